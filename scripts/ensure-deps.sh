@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Make sure the system packages the workspace links against exist (design.md section 8).
+# As root they are installed with apt-get; otherwise the exact command is printed and we fail.
+set -euo pipefail
+packages=(libudev-dev pkg-config)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+[ ${#missing[@]} -eq 0 ] && exit 0
+if [ "$(id -u)" -eq 0 ]; then
+  echo "ensure-deps: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}"
+else
+  echo "ensure-deps: missing system packages: ${missing[*]}" >&2
+  echo "ensure-deps: run: sudo apt-get install -y ${missing[*]}" >&2
+  exit 1
+fi

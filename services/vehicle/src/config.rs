@@ -1,0 +1,516 @@
+//! The vehicle file: every constant of `shared/spec/vehicles.md`, read from TOML and validated.
+//!
+//! Structure errors (a missing key, an unknown key, a wrong type) come from the TOML reader and
+//! name the key; value errors (a negative length, limits in the wrong order, a reach volume the
+//! leg cannot reach) come from [`VehicleConfig::validate`] and name the key path and the value.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::frames::{LEG_COUNT, LegId};
+
+/// A whole vehicle file.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleConfig {
+    /// Name and mass.
+    pub vehicle: VehicleInfo,
+    /// Foot equilibrium positions, reach volumes and body height.
+    pub geometry: Geometry,
+    /// Leg mechanism and joint limits.
+    pub leg: LegConfig,
+    /// Foot rates of the swing sequences.
+    pub rates: Rates,
+    /// Full-stick scales of the joystick in each mode.
+    pub joystick: JoystickScale,
+    /// Contact and stability thresholds.
+    pub thresholds: Thresholds,
+    /// Normalize Body parameters.
+    pub normalize: Normalize,
+    /// Body Stabilization and Optimally Stable Position search parameters.
+    pub stabilization: Stabilization,
+    /// Dual Tripod switch points.
+    pub dual_tripod: DualTripod,
+}
+
+/// `[vehicle]`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleInfo {
+    /// Human-readable vehicle name.
+    pub name: String,
+    /// Total mass, used for energy in joules and the simulator's weight.
+    pub mass_kg: f64,
+}
+
+/// `[geometry]`: body-frame geometry shared by both leg kinds.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Geometry {
+    /// Equilibrium foot XY per leg (centre of each reach circle, seed L2512).
+    pub equilibrium_xy_m: [[f64; 2]; LEG_COUNT],
+    /// Radius R_A of the reach circle (seed L2511).
+    pub reach_radius_m: f64,
+    /// Body-frame foot z at the top of the swing (seed L2509).
+    pub transfer_height_m: f64,
+    /// Lowest allowed body-frame foot z (seed L3424).
+    pub foot_z_min_m: f64,
+    /// Highest allowed body-frame foot z (seed L3424).
+    pub foot_z_max_m: f64,
+    /// Body height above the feet after Normalize Body (seed L4387).
+    pub normalized_body_height_m: f64,
+}
+
+/// `[leg]`: the mechanism, tagged by `kind`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum LegConfig {
+    /// Three revolute joints: hip yaw, femur pitch, knee pitch (knee up).
+    Arthropod(ArthropodConfig),
+    /// Hip yaw and a planar pantograph driven by two decoupled strokes.
+    Pantograph(PantographConfig),
+}
+
+/// `[leg]` with `kind = "arthropod"`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ArthropodConfig {
+    /// Hip yaw axis XY per leg; the femur joint is at body z = 0.
+    pub hip_xy_m: [[f64; 2]; LEG_COUNT],
+    /// Horizontal offset from the yaw axis to the femur joint.
+    pub coxa_m: f64,
+    /// Femur length.
+    pub femur_m: f64,
+    /// Tibia length.
+    pub tibia_m: f64,
+    /// Lower joint limits [hip yaw, femur, knee] in rad.
+    pub joint_min: [f64; 3],
+    /// Upper joint limits [hip yaw, femur, knee] in rad.
+    pub joint_max: [f64; 3],
+    /// Joint rate limits in rad/s.
+    pub joint_rate_limit: [f64; 3],
+}
+
+/// `[leg]` with `kind = "pantograph"`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PantographConfig {
+    /// Hip yaw axis XY per leg.
+    pub hip_xy_m: [[f64; 2]; LEG_COUNT],
+    /// Foot motion per unit actuator stroke.
+    pub pantograph_ratio: f64,
+    /// Horizontal distance of the foot from the yaw axis at zero stroke.
+    pub neutral_reach_m: f64,
+    /// Body-frame foot z at zero stroke.
+    pub neutral_z_m: f64,
+    /// Lower joint limits [hip yaw (rad), horizontal stroke (m), vertical stroke (m)].
+    pub joint_min: [f64; 3],
+    /// Upper joint limits, same units.
+    pub joint_max: [f64; 3],
+    /// Joint rate limits [rad/s, m/s, m/s].
+    pub joint_rate_limit: [f64; 3],
+}
+
+/// `[rates]`: swing foot rates (seed L2528-2538).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Rates {
+    /// Dual Tripod LiftOff rate (FastLiftRate).
+    pub dual_tripod_lift_m_s: f64,
+    /// Dual Tripod Return rate (FastReturnRate).
+    pub dual_tripod_return_m_s: f64,
+    /// Dual Tripod PlaceDown rate (FastPlaceRate).
+    pub dual_tripod_place_m_s: f64,
+    /// Lift rate of the other sequences (LiftRate).
+    pub sequence_lift_m_s: f64,
+    /// Return rate of the other sequences (ReturnRate).
+    pub sequence_return_m_s: f64,
+    /// Place rate of the other sequences (PlaceRate).
+    pub sequence_place_m_s: f64,
+    /// Place-point arrival tolerance (MaxError).
+    pub arrival_tolerance_m: f64,
+}
+
+/// `[joystick]`: full-stick scales (seed L3218, L3250, L3286, L4672).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct JoystickScale {
+    /// Linear rate at full stick in Dual and Manual Tripod.
+    pub tripod_linear_m_s: f64,
+    /// Yaw rate at full twist in Dual and Manual Tripod.
+    pub tripod_angular_rad_s: f64,
+    /// Body linear rate at full stick (LINEAR MOTION).
+    pub body_linear_m_s: f64,
+    /// Body angular rate at full stick (ANGULAR MOTION).
+    pub body_angular_rad_s: f64,
+    /// Single-foot rate at full stick (LEG MOTION).
+    pub foot_m_s: f64,
+}
+
+/// `[thresholds]`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Thresholds {
+    /// Contact force threshold in Dual and Manual Tripod (seed L2954).
+    pub contact_tripod_n: f64,
+    /// Contact force threshold in the other modes (seed L2956).
+    pub contact_other_n: f64,
+    /// Static stability margin for UNSTABLE and critical feet (seed L6130).
+    pub static_margin_m: f64,
+    /// Body accommodation rate as a fraction of the commanded foot rate (seed L3825).
+    pub body_accommodation_ratio: f64,
+}
+
+/// `[normalize]`: Normalize Body (seed L4164-4387).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Normalize {
+    /// Erection levelling rate.
+    pub erection_rate_rad_s: f64,
+    /// Pitch and roll below which the body counts as level.
+    pub level_tolerance_rad: f64,
+    /// Elevation rate.
+    pub elevation_rate_m_s: f64,
+    /// Height error at which Elevation ends.
+    pub height_tolerance_m: f64,
+}
+
+/// `[stabilization]`: Body Stabilization and the OSP search (seed L6414-6901).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Stabilization {
+    /// Body speed while moving to the OSP.
+    pub speed_m_s: f64,
+    /// Distance to the OSP at which the move ends.
+    pub arrival_tolerance_m: f64,
+    /// Step length of the steepest-ascent search (Delta).
+    pub osp_step_m: f64,
+    /// Half-width of the blending band, in metres of energy level (EpsMax).
+    pub osp_blend_band_m: f64,
+    /// Stop when the minimum level improves by less than this over 4 steps (Change).
+    pub osp_stop_change_m: f64,
+    /// Pitch and roll below this are taken as zero.
+    pub attitude_deadband_rad: f64,
+}
+
+/// `[dual_tripod]`: switch points as fractions of R_A.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DualTripod {
+    /// Lift the transfer tripod when a support foot moving outward passes this (prose L949).
+    pub switch_fraction: f64,
+    /// Force a SpecialSection when a support foot moving outward passes this (seed L4885).
+    pub safety_fraction: f64,
+    /// Turning centre within this fraction of R_A of E uses the small-radius foothold (L4768).
+    pub small_turn_fraction: f64,
+}
+
+/// One value that fails validation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InvalidValue {
+    /// Dotted key path, e.g. `leg.femur_m` or `geometry.equilibrium_xy_m[2]`.
+    pub key: String,
+    /// The offending value, as written.
+    pub value: String,
+    /// What is wrong with it.
+    pub problem: String,
+}
+
+impl core::fmt::Display for InvalidValue {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{} = {}: {}", self.key, self.value, self.problem)
+    }
+}
+
+/// Why a vehicle file could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read vehicle file {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The TOML is malformed, or a key is missing, unknown or of the wrong type.
+    #[error("vehicle file {origin}: {message}")]
+    Parse {
+        /// File path or other origin of the text.
+        origin: String,
+        /// The reader's message, which names the key.
+        message: String,
+    },
+    /// Values that parse but cannot describe a vehicle.
+    #[error("vehicle file {origin}: invalid values:\n  {}", list(.problems))]
+    Invalid {
+        /// File path or other origin of the text.
+        origin: String,
+        /// Every problem found, in file order.
+        problems: Vec<InvalidValue>,
+    },
+}
+
+fn list(problems: &[InvalidValue]) -> String {
+    problems
+        .iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join("\n  ")
+}
+
+impl VehicleConfig {
+    /// Parse and validate TOML text; `origin` names it in errors.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<VehicleConfig, ConfigError> {
+        let config: VehicleConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            origin: origin.to_owned(),
+            message: e.to_string(),
+        })?;
+        let problems = config.validate();
+        if problems.is_empty() {
+            Ok(config)
+        } else {
+            Err(ConfigError::Invalid {
+                origin: origin.to_owned(),
+                problems,
+            })
+        }
+    }
+
+    /// Read, parse and validate a vehicle file.
+    pub fn load(path: impl AsRef<Path>) -> Result<VehicleConfig, ConfigError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        VehicleConfig::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// Every value-level problem of this configuration (empty when it is usable).
+    ///
+    /// Reachability of the whole reach volume by the leg is checked separately by
+    /// [`crate::Vehicle::from_config`], which needs the built kinematics.
+    pub fn validate(&self) -> Vec<InvalidValue> {
+        let mut v = Validator::default();
+        v.positive("vehicle.mass_kg", self.vehicle.mass_kg);
+        if self.vehicle.name.trim().is_empty() {
+            v.push("vehicle.name", "\"\"", "must not be empty");
+        }
+
+        let g = &self.geometry;
+        v.side_points("geometry.equilibrium_xy_m", &g.equilibrium_xy_m);
+        v.positive("geometry.reach_radius_m", g.reach_radius_m);
+        v.finite("geometry.foot_z_min_m", g.foot_z_min_m);
+        v.finite("geometry.foot_z_max_m", g.foot_z_max_m);
+        if g.foot_z_max_m >= 0.0 {
+            v.push(
+                "geometry.foot_z_max_m",
+                g.foot_z_max_m,
+                "feet must be below the body (z < 0)",
+            );
+        }
+        if g.foot_z_min_m >= g.foot_z_max_m {
+            v.push(
+                "geometry.foot_z_min_m",
+                g.foot_z_min_m,
+                &format!("must be below geometry.foot_z_max_m = {}", g.foot_z_max_m),
+            );
+        }
+        v.within_z(
+            "geometry.transfer_height_m",
+            g.transfer_height_m,
+            g.foot_z_min_m,
+            g.foot_z_max_m,
+        );
+        v.positive(
+            "geometry.normalized_body_height_m",
+            g.normalized_body_height_m,
+        );
+        v.within_z(
+            "geometry.normalized_body_height_m (as foot z)",
+            -g.normalized_body_height_m,
+            g.foot_z_min_m,
+            g.foot_z_max_m,
+        );
+        // Reach circles must not overlap (prose L932), or two feet could collide.
+        for a in 0..LEG_COUNT {
+            for b in a + 1..LEG_COUNT {
+                let [ax, ay] = g.equilibrium_xy_m[a];
+                let [bx, by] = g.equilibrium_xy_m[b];
+                let d = (ax - bx).hypot(ay - by);
+                if d < 2.0 * g.reach_radius_m {
+                    v.push(
+                        "geometry.reach_radius_m",
+                        g.reach_radius_m,
+                        &format!(
+                            "reach circles of legs {} and {} overlap ({d:.4} m apart)",
+                            a + 1,
+                            b + 1
+                        ),
+                    );
+                }
+            }
+        }
+
+        match &self.leg {
+            LegConfig::Arthropod(a) => {
+                v.side_points("leg.hip_xy_m", &a.hip_xy_m);
+                v.non_negative("leg.coxa_m", a.coxa_m);
+                v.positive("leg.femur_m", a.femur_m);
+                v.positive("leg.tibia_m", a.tibia_m);
+                v.joint_table(&a.joint_min, &a.joint_max, &a.joint_rate_limit);
+            }
+            LegConfig::Pantograph(p) => {
+                v.side_points("leg.hip_xy_m", &p.hip_xy_m);
+                v.positive("leg.pantograph_ratio", p.pantograph_ratio);
+                v.positive("leg.neutral_reach_m", p.neutral_reach_m);
+                v.finite("leg.neutral_z_m", p.neutral_z_m);
+                if p.neutral_z_m >= 0.0 {
+                    v.push(
+                        "leg.neutral_z_m",
+                        p.neutral_z_m,
+                        "must be below the hip (< 0)",
+                    );
+                }
+                v.joint_table(&p.joint_min, &p.joint_max, &p.joint_rate_limit);
+            }
+        }
+
+        let r = &self.rates;
+        v.positive("rates.dual_tripod_lift_m_s", r.dual_tripod_lift_m_s);
+        v.positive("rates.dual_tripod_return_m_s", r.dual_tripod_return_m_s);
+        v.positive("rates.dual_tripod_place_m_s", r.dual_tripod_place_m_s);
+        v.positive("rates.sequence_lift_m_s", r.sequence_lift_m_s);
+        v.positive("rates.sequence_return_m_s", r.sequence_return_m_s);
+        v.positive("rates.sequence_place_m_s", r.sequence_place_m_s);
+        v.positive("rates.arrival_tolerance_m", r.arrival_tolerance_m);
+
+        let j = &self.joystick;
+        v.positive("joystick.tripod_linear_m_s", j.tripod_linear_m_s);
+        v.positive("joystick.tripod_angular_rad_s", j.tripod_angular_rad_s);
+        v.positive("joystick.body_linear_m_s", j.body_linear_m_s);
+        v.positive("joystick.body_angular_rad_s", j.body_angular_rad_s);
+        v.positive("joystick.foot_m_s", j.foot_m_s);
+
+        let t = &self.thresholds;
+        v.positive("thresholds.contact_tripod_n", t.contact_tripod_n);
+        v.positive("thresholds.contact_other_n", t.contact_other_n);
+        v.positive("thresholds.static_margin_m", t.static_margin_m);
+        v.fraction(
+            "thresholds.body_accommodation_ratio",
+            t.body_accommodation_ratio,
+        );
+
+        let n = &self.normalize;
+        v.positive("normalize.erection_rate_rad_s", n.erection_rate_rad_s);
+        v.positive("normalize.level_tolerance_rad", n.level_tolerance_rad);
+        v.positive("normalize.elevation_rate_m_s", n.elevation_rate_m_s);
+        v.positive("normalize.height_tolerance_m", n.height_tolerance_m);
+
+        let s = &self.stabilization;
+        v.positive("stabilization.speed_m_s", s.speed_m_s);
+        v.positive("stabilization.arrival_tolerance_m", s.arrival_tolerance_m);
+        v.positive("stabilization.osp_step_m", s.osp_step_m);
+        v.positive("stabilization.osp_blend_band_m", s.osp_blend_band_m);
+        v.positive("stabilization.osp_stop_change_m", s.osp_stop_change_m);
+        v.non_negative(
+            "stabilization.attitude_deadband_rad",
+            s.attitude_deadband_rad,
+        );
+
+        let d = &self.dual_tripod;
+        v.fraction("dual_tripod.switch_fraction", d.switch_fraction);
+        v.fraction("dual_tripod.safety_fraction", d.safety_fraction);
+        v.fraction("dual_tripod.small_turn_fraction", d.small_turn_fraction);
+        if d.switch_fraction >= d.safety_fraction {
+            v.push(
+                "dual_tripod.switch_fraction",
+                d.switch_fraction,
+                &format!(
+                    "must be below dual_tripod.safety_fraction = {}",
+                    d.safety_fraction
+                ),
+            );
+        }
+        v.problems
+    }
+}
+
+/// Collects problems with their key paths.
+#[derive(Default)]
+struct Validator {
+    problems: Vec<InvalidValue>,
+}
+
+impl Validator {
+    fn push(&mut self, key: &str, value: impl core::fmt::Display, problem: &str) {
+        self.problems.push(InvalidValue {
+            key: key.to_owned(),
+            value: value.to_string(),
+            problem: problem.to_owned(),
+        });
+    }
+
+    fn finite(&mut self, key: &str, x: f64) -> bool {
+        if x.is_finite() {
+            true
+        } else {
+            self.push(key, x, "must be a finite number");
+            false
+        }
+    }
+
+    fn positive(&mut self, key: &str, x: f64) {
+        if self.finite(key, x) && x <= 0.0 {
+            self.push(key, x, "must be positive");
+        }
+    }
+
+    fn non_negative(&mut self, key: &str, x: f64) {
+        if self.finite(key, x) && x < 0.0 {
+            self.push(key, x, "must not be negative");
+        }
+    }
+
+    fn fraction(&mut self, key: &str, x: f64) {
+        if self.finite(key, x) && !(x > 0.0 && x <= 1.0) {
+            self.push(key, x, "must be in (0, 1]");
+        }
+    }
+
+    fn within_z(&mut self, key: &str, z: f64, lo: f64, hi: f64) {
+        if self.finite(key, z) && !(lo..=hi).contains(&z) {
+            self.push(
+                key,
+                z,
+                &format!("must lie within the foot z limits [{lo}, {hi}]"),
+            );
+        }
+    }
+
+    /// Per-leg XY points: finite, and on the leg's own side (odd legs at +Y).
+    fn side_points(&mut self, key: &str, points: &[[f64; 2]; LEG_COUNT]) {
+        for (leg, &[x, y]) in LegId::ALL.iter().zip(points) {
+            let k = format!("{key}[{}] ({leg})", leg.index());
+            if self.finite(&k, x) && self.finite(&k, y) && y * leg.side().y_sign() <= 0.0 {
+                self.push(
+                    &k,
+                    format!("[{x}, {y}]"),
+                    &format!("y must be on the leg's side ({:?})", leg.side()),
+                );
+            }
+        }
+    }
+
+    fn joint_table(&mut self, min: &[f64; 3], max: &[f64; 3], rate: &[f64; 3]) {
+        for j in 0..3 {
+            let (kmin, kmax) = (format!("leg.joint_min[{j}]"), format!("leg.joint_max[{j}]"));
+            if self.finite(&kmin, min[j]) && self.finite(&kmax, max[j]) && min[j] >= max[j] {
+                self.push(&kmin, min[j], &format!("must be below {kmax} = {}", max[j]));
+            }
+            self.positive(&format!("leg.joint_rate_limit[{j}]"), rate[j]);
+        }
+    }
+}
