@@ -32,6 +32,8 @@ pub struct VehicleConfig {
     pub stabilization: Stabilization,
     /// Dual Tripod switch points.
     pub dual_tripod: DualTripod,
+    /// Scales of the sensor feedback words.
+    pub sensors: Sensors,
 }
 
 /// `[vehicle]`.
@@ -204,6 +206,16 @@ pub struct DualTripod {
     pub safety_fraction: f64,
     /// Turning centre within this fraction of R_A of E uses the small-radius foothold (L4768).
     pub small_turn_fraction: f64,
+}
+
+/// `[sensors]`: full scales of the 10-bit feedback words (see [`crate::data_link`]).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Sensors {
+    /// Each foot-force component is quantized over +-this.
+    pub foot_force_full_scale_n: f64,
+    /// Pitch and roll are quantized over +-this.
+    pub attitude_full_scale_rad: f64,
 }
 
 /// One value that fails validation.
@@ -434,6 +446,14 @@ impl VehicleConfig {
                 ),
             );
         }
+        v.positive(
+            "sensors.foot_force_full_scale_n",
+            self.sensors.foot_force_full_scale_n,
+        );
+        v.positive(
+            "sensors.attitude_full_scale_rad",
+            self.sensors.attitude_full_scale_rad,
+        );
         v.problems
     }
 }

@@ -6,15 +6,19 @@
 //! * [`kinematics`]: the leg trait with the arthropod and pantograph legs (FK, IK, Jacobian).
 //! * [`reach`]: the reach cylinder of each foot.
 //! * [`body_motion`]: body motion on an arc and the motion of support feet (eqs. 4.15-4.36).
+//! * [`polygon`]: support polygon (convex hull) and static stability margins.
+//! * [`data_link`]: drive codes and 10-bit feedback scales shared by both ends of the link.
 //!
 //! The crate does no I/O besides reading the vehicle file, and depends on no other crate of the
 //! workspace. Units are SI, frames are named in identifiers (`foot_pos_body_m`).
 
 pub mod body_motion;
 pub mod config;
+pub mod data_link;
 pub mod frames;
 pub mod kinematics;
 mod model;
+pub mod polygon;
 pub mod reach;
 
 pub use config::{ConfigError, VehicleConfig};

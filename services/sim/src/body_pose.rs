@@ -1,0 +1,371 @@
+//! The quasi-static body pose: where the body must be, given where the legs put the feet.
+//!
+//! Each tick the legs have moved (joint angles are the state); the body pose follows from two
+//! balances, solved in turn until they agree:
+//!
+//! * horizontal position and yaw from the no-slip contacts: the least-squares rigid fit of the
+//!   body-frame feet onto their world anchors (a 2-D Procrustes problem, closed form);
+//! * height, roll and pitch from vertical force and moment balance of the weight on the contact
+//!   springs (Newton's method on three equations, piecewise linear in the penetrations).
+//!
+//! When no equilibrium exists (the weight cannot be carried with the CG over the support), the
+//! solve fails: the vehicle is tipping over.
+
+use hexapod_vehicle::LEG_COUNT;
+use hexapod_vehicle::kinematics::LegKinematics as _;
+use nalgebra::{Matrix3, Point2, Point3, Rotation3, Vector3};
+
+use crate::terrain::Terrain;
+
+/// The body pose in the world frame. Attitude is Z-Y-X Euler: R = Rz(yaw) Ry(pitch) Rx(roll),
+/// REP 103 (positive pitch = nose down, positive roll = right side down).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BodyPose {
+    /// World position of the body origin (the CG).
+    pub position_world_m: Point3<f64>,
+    /// Heading, unwrapped (keeps counting past +-pi).
+    pub yaw_rad: f64,
+    /// Pitch.
+    pub pitch_rad: f64,
+    /// Roll.
+    pub roll_rad: f64,
+}
+
+impl BodyPose {
+    /// Body-to-world rotation.
+    pub fn rotation(&self) -> Rotation3<f64> {
+        Rotation3::from_euler_angles(self.roll_rad, self.pitch_rad, self.yaw_rad)
+    }
+
+    /// A body-frame point in the world frame.
+    pub fn to_world(&self, p_body: &Point3<f64>) -> Point3<f64> {
+        self.rotation() * p_body + self.position_world_m.coords
+    }
+}
+
+/// Contact springs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactModel {
+    /// Vertical stiffness of one foot's contact.
+    pub stiffness_n_per_m: f64,
+    /// Body weight carried by the feet.
+    pub weight_n: f64,
+    /// Largest |roll| or |pitch| an equilibrium may have.
+    pub max_tilt_rad: f64,
+    /// Smallest margin of the CG inside the loaded feet's polygon for a stable equilibrium.
+    pub min_support_margin_m: f64,
+}
+
+/// A solved stance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Equilibrium {
+    /// The body pose.
+    pub pose: BodyPose,
+    /// Vertical ground reaction on each foot (0 for a foot off the ground).
+    pub force_n: [f64; LEG_COUNT],
+    /// Penetration of each foot into the ground (negative = above it).
+    pub penetration_m: [f64; LEG_COUNT],
+}
+
+/// Why no stable stance exists.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum Tipping {
+    /// Force and moment balance could not be met within the tilt limit.
+    #[error("no equilibrium within {max_tilt_rad:.3} rad of tilt")]
+    NoEquilibrium {
+        /// The tilt limit.
+        max_tilt_rad: f64,
+    },
+    /// Balance is met only with the CG on or outside the edge of the loaded feet.
+    #[error("CG {margin_m:.4} m from the edge of the {loaded} loaded feet")]
+    OutsideSupport {
+        /// Signed margin of the CG (negative = outside).
+        margin_m: f64,
+        /// How many feet carry load.
+        loaded: usize,
+    },
+}
+
+/// Horizontal and vertical balances are alternated this many times per tick.
+const ROUNDS: usize = 3;
+/// Newton iterations allowed for the vertical balance.
+const MAX_NEWTON: usize = 80;
+/// Largest height change of one Newton step.
+const MAX_STEP_Z_M: f64 = 0.02;
+/// Largest attitude change of one Newton step.
+const MAX_STEP_RAD: f64 = 0.02;
+/// Relative residual at which the vertical balance has converged.
+const TOLERANCE: f64 = 1e-10;
+
+/// Solves the stance for body-frame feet `feet_body_m` and world anchors (`Some` for feet held
+/// by no-slip contact), starting from `guess`.
+pub fn solve(
+    guess: &BodyPose,
+    feet_body_m: &[Point3<f64>; LEG_COUNT],
+    anchors: &[Option<Point3<f64>>; LEG_COUNT],
+    terrain: &Terrain,
+    model: &ContactModel,
+) -> Result<Equilibrium, Tipping> {
+    let mut pose = *guess;
+    let mut eq = None;
+    for _ in 0..ROUNDS {
+        fit_horizontal(&mut pose, feet_body_m, anchors);
+        eq = Some(balance_vertical(
+            &mut pose,
+            feet_body_m,
+            anchors,
+            terrain,
+            model,
+        )?);
+    }
+    let eq = eq.ok_or(Tipping::NoEquilibrium {
+        max_tilt_rad: model.max_tilt_rad,
+    })?;
+    check_support(&eq, feet_body_m, model)?;
+    Ok(eq)
+}
+
+/// Least-squares rigid fit (x, y, yaw) of the anchored feet, at the current roll and pitch.
+fn fit_horizontal(
+    pose: &mut BodyPose,
+    feet_body_m: &[Point3<f64>; LEG_COUNT],
+    anchors: &[Option<Point3<f64>>; LEG_COUNT],
+) {
+    let tilt = Rotation3::from_euler_angles(pose.roll_rad, pose.pitch_rad, 0.0);
+    let pairs: Vec<(Point2<f64>, Point2<f64>)> = feet_body_m
+        .iter()
+        .zip(anchors)
+        .filter_map(|(p, a)| a.map(|a| ((tilt * p).xy(), a.xy())))
+        .collect();
+    let n = pairs.len();
+    if n == 0 {
+        return;
+    }
+    let inv = 1.0 / n as f64;
+    let q_mean = pairs
+        .iter()
+        .fold(Vector3::zeros().xy(), |s, (q, _)| s + q.coords)
+        * inv;
+    let a_mean = pairs
+        .iter()
+        .fold(Vector3::zeros().xy(), |s, (_, a)| s + a.coords)
+        * inv;
+    if n >= 2 {
+        let (mut c, mut s) = (0.0, 0.0);
+        for (q, a) in &pairs {
+            let (dq, da) = (q.coords - q_mean, a.coords - a_mean);
+            c += dq.dot(&da);
+            s += dq.x * da.y - dq.y * da.x;
+        }
+        if c != 0.0 || s != 0.0 {
+            let yaw = s.atan2(c);
+            // Keep the heading continuous (unwrapped) from tick to tick.
+            pose.yaw_rad += wrap(yaw - pose.yaw_rad);
+        }
+    }
+    let (sy, cy) = pose.yaw_rad.sin_cos();
+    let rotated =
+        nalgebra::Vector2::new(cy * q_mean.x - sy * q_mean.y, sy * q_mean.x + cy * q_mean.y);
+    let t = a_mean - rotated;
+    pose.position_world_m.x = t.x;
+    pose.position_world_m.y = t.y;
+}
+
+fn wrap(a: f64) -> f64 {
+    (a + core::f64::consts::PI).rem_euclid(core::f64::consts::TAU) - core::f64::consts::PI
+}
+
+/// Ground height under each foot: at the anchor for held feet, under the foot for free ones.
+fn ground_under(world: &Point3<f64>, anchor: &Option<Point3<f64>>, terrain: &Terrain) -> f64 {
+    match anchor {
+        Some(a) => a.z,
+        None => terrain.height_m(world.x, world.y),
+    }
+}
+
+/// The vertical balance at one pose: residual (total force - weight, roll moment, pitch moment),
+/// its Jacobian over (height, roll, pitch), and the per-foot forces and penetrations.
+struct Balance {
+    residual: Vector3<f64>,
+    jacobian: Matrix3<f64>,
+    force_n: [f64; LEG_COUNT],
+    penetration_m: [f64; LEG_COUNT],
+    loaded: usize,
+}
+
+impl Balance {
+    /// Residual size with moments over a 1 m lever, so forces and moments weigh alike.
+    fn norm(&self) -> f64 {
+        self.residual.norm()
+    }
+}
+
+fn evaluate(
+    pose: &BodyPose,
+    feet_body_m: &[Point3<f64>; LEG_COUNT],
+    anchors: &[Option<Point3<f64>>; LEG_COUNT],
+    terrain: &Terrain,
+    model: &ContactModel,
+) -> Balance {
+    let k = model.stiffness_n_per_m;
+    let (rx, ry, rz) = (
+        Rotation3::from_axis_angle(&Vector3::x_axis(), pose.roll_rad),
+        Rotation3::from_axis_angle(&Vector3::y_axis(), pose.pitch_rad),
+        Rotation3::from_axis_angle(&Vector3::z_axis(), pose.yaw_rad),
+    );
+    let (sr, cr) = pose.roll_rad.sin_cos();
+    let (sp, cp) = pose.pitch_rad.sin_cos();
+    let d_rx = Matrix3::new(0.0, 0.0, 0.0, 0.0, -sr, -cr, 0.0, cr, -sr);
+    let d_ry = Matrix3::new(-sp, 0.0, cp, 0.0, 0.0, 0.0, -cp, 0.0, -sp);
+    let r = rz * ry * rx;
+    let d_roll = rz.matrix() * ry.matrix() * d_rx;
+    let d_pitch = rz.matrix() * d_ry * rx.matrix();
+    let t = pose.position_world_m.coords;
+    let mut b = Balance {
+        residual: Vector3::new(-model.weight_n, 0.0, 0.0),
+        jacobian: Matrix3::zeros(),
+        force_n: [0.0; LEG_COUNT],
+        penetration_m: [0.0; LEG_COUNT],
+        loaded: 0,
+    };
+    for i in 0..LEG_COUNT {
+        let p = feet_body_m[i].coords;
+        let world = Point3::from(r * p + t);
+        let delta = ground_under(&world, &anchors[i], terrain) - world.z;
+        b.penetration_m[i] = delta;
+        if delta <= 0.0 {
+            continue;
+        }
+        let f = k * delta;
+        b.force_n[i] = f;
+        b.loaded += 1;
+        let lever = world.coords - t;
+        b.residual += Vector3::new(f, f * lever.y, f * lever.x);
+        // Columns: d/dz, d/droll, d/dpitch of the world foot position.
+        let dw = [Vector3::z(), d_roll * p, d_pitch * p];
+        for (c, dwc) in dw.iter().enumerate() {
+            let df = -k * dwc.z;
+            b.jacobian[(0, c)] += df;
+            b.jacobian[(1, c)] += df * lever.y + f * dwc.y;
+            b.jacobian[(2, c)] += df * lever.x + f * dwc.x;
+        }
+    }
+    b
+}
+
+/// Moves (height, roll, pitch) by `step`.
+fn moved(pose: &BodyPose, step: &Vector3<f64>) -> BodyPose {
+    let mut p = *pose;
+    p.position_world_m.z += step.x;
+    p.roll_rad += step.y;
+    p.pitch_rad += step.z;
+    p
+}
+
+/// Newton's method with a backtracking line search on (total vertical force - weight, roll
+/// moment, pitch moment) over (height, roll, pitch). With fewer than three loaded feet the
+/// rotations are undetermined, so the body only sinks until more feet carry it.
+fn balance_vertical(
+    pose: &mut BodyPose,
+    feet_body_m: &[Point3<f64>; LEG_COUNT],
+    anchors: &[Option<Point3<f64>>; LEG_COUNT],
+    terrain: &Terrain,
+    model: &ContactModel,
+) -> Result<Equilibrium, Tipping> {
+    let fail = Tipping::NoEquilibrium {
+        max_tilt_rad: model.max_tilt_rad,
+    };
+    let tolerance = TOLERANCE * model.weight_n.max(1.0);
+    let mut b = evaluate(pose, feet_body_m, anchors, terrain, model);
+    for _ in 0..MAX_NEWTON {
+        if b.loaded > 0 && b.residual.iter().all(|x| x.abs() <= tolerance) {
+            return Ok(Equilibrium {
+                pose: *pose,
+                force_n: b.force_n,
+                penetration_m: b.penetration_m,
+            });
+        }
+        let step = if b.loaded == 0 {
+            // Airborne: drop until the lowest foot just touches.
+            let highest = b
+                .penetration_m
+                .iter()
+                .copied()
+                .fold(f64::NEG_INFINITY, f64::max);
+            Vector3::new(highest - 1e-6, 0.0, 0.0)
+        } else if b.loaded < 3 {
+            let sink = b.residual.x / (model.stiffness_n_per_m * b.loaded as f64);
+            if sink.abs() <= tolerance / model.stiffness_n_per_m {
+                return Err(fail); // carried, but not around the CG: no equilibrium
+            }
+            Vector3::new(sink.clamp(-MAX_STEP_Z_M, MAX_STEP_Z_M), 0.0, 0.0)
+        } else {
+            let newton = b
+                .jacobian
+                .lu()
+                .solve(&-b.residual)
+                .unwrap_or_else(Vector3::zeros);
+            Vector3::new(
+                newton.x.clamp(-MAX_STEP_Z_M, MAX_STEP_Z_M),
+                newton.y.clamp(-MAX_STEP_RAD, MAX_STEP_RAD),
+                newton.z.clamp(-MAX_STEP_RAD, MAX_STEP_RAD),
+            )
+        };
+        if !step.iter().all(|x| x.is_finite()) {
+            return Err(fail);
+        }
+        // Backtrack while the step makes the balance worse (active-set changes are nonsmooth).
+        let mut alpha = 1.0;
+        let mut next = moved(pose, &step);
+        let mut nb = evaluate(&next, feet_body_m, anchors, terrain, model);
+        while b.loaded >= 3 && nb.norm() >= b.norm() && alpha > 1e-3 {
+            alpha *= 0.5;
+            next = moved(pose, &(step * alpha));
+            nb = evaluate(&next, feet_body_m, anchors, terrain, model);
+        }
+        *pose = next;
+        b = nb;
+        if pose.roll_rad.abs() > model.max_tilt_rad || pose.pitch_rad.abs() > model.max_tilt_rad {
+            return Err(fail);
+        }
+    }
+    Err(fail)
+}
+
+/// A balanced stance is stable only with at least three loaded feet around the CG.
+fn check_support(
+    eq: &Equilibrium,
+    feet_body_m: &[Point3<f64>; LEG_COUNT],
+    model: &ContactModel,
+) -> Result<(), Tipping> {
+    let loaded: Vec<Point2<f64>> = (0..LEG_COUNT)
+        .filter(|&i| eq.force_n[i] > 0.0)
+        .map(|i| eq.pose.to_world(&feet_body_m[i]).xy())
+        .collect();
+    let cg = eq.pose.position_world_m.xy();
+    let margin_m =
+        hexapod_vehicle::polygon::static_margin_m(&loaded, &cg).unwrap_or(f64::NEG_INFINITY);
+    if margin_m < model.min_support_margin_m {
+        return Err(Tipping::OutsideSupport {
+            margin_m,
+            loaded: loaded.len(),
+        });
+    }
+    Ok(())
+}
+
+/// The world feet of a stance, for ground truth.
+pub fn world_feet(
+    pose: &BodyPose,
+    feet_body_m: &[Point3<f64>; LEG_COUNT],
+) -> [Point3<f64>; LEG_COUNT] {
+    feet_body_m.map(|p| pose.to_world(&p))
+}
+
+/// Body-frame feet of a vehicle at joint positions `q`.
+pub fn feet_body(
+    vehicle: &hexapod_vehicle::Vehicle,
+    q: &[hexapod_vehicle::JointPositions; LEG_COUNT],
+) -> [Point3<f64>; LEG_COUNT] {
+    core::array::from_fn(|i| vehicle.legs()[i].forward(&q[i]))
+}

@@ -1,0 +1,23 @@
+//! The simulated vehicle at the far end of the serial link: quasi-static six-leg physics on a
+//! terrain, 8-bit drives into lagging, rate-limited joints with hard stops, compliant no-slip
+//! foot contacts, a body pose solved from force and moment balance, tip-over detection, and the
+//! OSU data-link sensors (seed L476-483), all as one pure, deterministic step function.
+//!
+//! * [`terrain`]: flat or inclined ground with platforms, ditches and rocks.
+//! * [`actuator`]: drive code to joint motion.
+//! * [`body_pose`]: the quasi-static stance solve.
+//! * [`sim`]: the state, the step, the feedback words and the ground truth.
+//! * [`scenario`]: the scenario file's vehicle, terrain, initial pose and parameters.
+//!
+//! Nothing in the control path may depend on this crate: it is the vehicle's truth.
+
+pub mod actuator;
+pub mod body_pose;
+pub mod scenario;
+pub mod sim;
+pub mod terrain;
+
+pub use body_pose::{BodyPose, Tipping};
+pub use scenario::{Scenario, ScenarioError};
+pub use sim::{SimError, SimParams, SimState, Simulator, Truth};
+pub use terrain::Terrain;

@@ -1,0 +1,388 @@
+//! The simulated vehicle as one pure function: `step(state, drives, dt) -> (state, feedback)`.
+//!
+//! Per tick: the command watchdog, the 18 actuators, forward kinematics of the six legs, the
+//! quasi-static stance (`body_pose`), the no-slip contact anchors, and the data-link sensors.
+//! Everything is a function of the state and the inputs: the same inputs give the same bits.
+
+use hexapod_vehicle::data_link::{
+    Drives, Feedback, FeedbackScales, STATUS_JOINT_AT_LIMIT, STATUS_TIPPED_OVER,
+    STATUS_WATCHDOG_TRIPPED,
+};
+use hexapod_vehicle::{JointPositions, JointRates, LEG_COUNT, LegKinematics, Vehicle};
+use nalgebra::{Point3, Vector3};
+
+use crate::actuator::{JointState, Stop, lag_factor, step_joint};
+use crate::body_pose::{self, BodyPose, ContactModel, Equilibrium, Tipping};
+use crate::terrain::Terrain;
+
+/// Physical parameters of the simulation (scenario `[sim]`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimParams {
+    /// First-order time constant of every joint actuator.
+    pub actuator_time_constant_s: f64,
+    /// Vertical stiffness of one foot contact.
+    pub foot_stiffness_n_per_m: f64,
+    /// The vehicle zeroes its drives when no command arrived for this long.
+    pub watchdog_timeout_s: f64,
+    /// Largest |roll| or |pitch| of a stance before the vehicle counts as tipped.
+    pub max_tilt_rad: f64,
+    /// Largest attitude change in one tick: a quasi-static vehicle that must rotate more is
+    /// falling onto another foot.
+    pub max_tilt_step_rad: f64,
+    /// Smallest margin of the CG inside the loaded feet for a stable stance.
+    pub min_support_margin_m: f64,
+    /// Horizontal mismatch between a contact foot's leg and its ground point that the leg and
+    /// contact compliance absorb; beyond it the foot slips (friction is exceeded).
+    pub slip_distance_m: f64,
+}
+
+impl SimParams {
+    /// Defaults for `vehicle` on `terrain`. Contact stiffness is such that three feet carrying
+    /// the weight compress by 2 % of the normalized body height (about 9 mm on the OSU Hexapod),
+    /// so a touchdown builds force over a few ticks as a load cell sees it. The tilt limit is
+    /// 0.2 rad beyond the base slope, so a body parallel to an incline stands.
+    ///
+    /// Why a tilt limit: a quasi-static rigid body whose tripod support foot is withdrawn does
+    /// not drop the foot; it hinges about the edge of the two other feet and follows it down,
+    /// kinematically the same as a commanded body rotation. What marks that failure is the tilt
+    /// it produces (on the OSU Hexapod, about 15 deg at the leg's stop).
+    pub fn defaults_for(vehicle: &Vehicle, terrain: &Terrain) -> SimParams {
+        let h = vehicle.config().geometry.normalized_body_height_m;
+        SimParams {
+            actuator_time_constant_s: 0.03,
+            foot_stiffness_n_per_m: vehicle.weight_n() / (3.0 * 0.02 * h),
+            watchdog_timeout_s: 0.25,
+            max_tilt_rad: 0.2 + terrain.base_normal().z.acos(),
+            max_tilt_step_rad: 0.05,
+            min_support_margin_m: 1e-3,
+            slip_distance_m: 0.01 * h,
+        }
+    }
+}
+
+/// Everything that changes from tick to tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimState {
+    /// Ticks simulated so far.
+    pub tick: u64,
+    /// Joint positions and rates, `[leg index][joint]`.
+    pub joints: [[JointState; 3]; LEG_COUNT],
+    /// Hard-stop status of each joint.
+    pub stops: [[Stop; 3]; LEG_COUNT],
+    /// Body pose in the world.
+    pub pose: BodyPose,
+    /// World point of each no-slip contact (`None` for a foot off the ground).
+    pub anchors: [Option<Point3<f64>>; LEG_COUNT],
+    /// Which contact feet slipped this tick.
+    pub slipped: [bool; LEG_COUNT],
+    /// Vertical ground reaction on each foot.
+    pub force_n: [f64; LEG_COUNT],
+    /// The drive codes in force (last received).
+    pub drives: Drives,
+    /// Time since the last command arrived.
+    pub since_command_s: f64,
+    /// Whether the watchdog has zeroed the drives.
+    pub watchdog_tripped: bool,
+    /// Set once the vehicle has tipped over; integration stops.
+    pub tipped_over: Option<Tipping>,
+}
+
+/// Ground truth of one tick: what the vehicle really did (never seen by the control path).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Truth {
+    /// Tick of this truth.
+    pub tick: u64,
+    /// Body pose in the world.
+    pub pose: BodyPose,
+    /// World foot positions: the ground point for a foot in contact, the leg's foot otherwise.
+    pub feet_world_m: [Point3<f64>; LEG_COUNT],
+    /// Which feet are in contact.
+    pub contact: [bool; LEG_COUNT],
+    /// Vertical ground reaction on each foot.
+    pub force_n: [f64; LEG_COUNT],
+    /// Which contact feet slipped this tick.
+    pub slipped: [bool; LEG_COUNT],
+    /// Whether the vehicle has tipped over.
+    pub tipped_over: bool,
+}
+
+/// Why a simulation cannot start.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// A foot of the initial stance is outside what its leg can reach.
+    #[error("initial stance: {0}")]
+    Unreachable(#[from] hexapod_vehicle::KinematicsError),
+    /// The initial stance cannot carry the vehicle.
+    #[error("initial stance is not stable: {0}")]
+    Unstable(Tipping),
+}
+
+/// The vehicle, its terrain and the physical parameters: everything that does not change.
+#[derive(Clone, Debug)]
+pub struct Simulator {
+    vehicle: Vehicle,
+    terrain: Terrain,
+    params: SimParams,
+    scales: FeedbackScales,
+    contact: ContactModel,
+}
+
+impl Simulator {
+    /// A simulator for `vehicle` on `terrain`.
+    pub fn new(vehicle: Vehicle, terrain: Terrain, params: SimParams) -> Simulator {
+        let scales = FeedbackScales::for_vehicle(&vehicle);
+        let contact = ContactModel {
+            stiffness_n_per_m: params.foot_stiffness_n_per_m,
+            weight_n: vehicle.weight_n(),
+            max_tilt_rad: params.max_tilt_rad,
+            min_support_margin_m: params.min_support_margin_m,
+        };
+        Simulator {
+            vehicle,
+            terrain,
+            params,
+            scales,
+            contact,
+        }
+    }
+
+    /// The simulated vehicle.
+    pub fn vehicle(&self) -> &Vehicle {
+        &self.vehicle
+    }
+
+    /// The terrain.
+    pub fn terrain(&self) -> &Terrain {
+        &self.terrain
+    }
+
+    /// The physical parameters.
+    pub fn params(&self) -> &SimParams {
+        &self.params
+    }
+
+    /// The scales of the feedback words.
+    pub fn scales(&self) -> &FeedbackScales {
+        &self.scales
+    }
+
+    /// A settled state for the body at `pose` with its feet at `feet_body_m` (body frame): the
+    /// joints come from inverse kinematics, feet on or in the ground become contacts, and the
+    /// body settles onto its springs.
+    pub fn settle(
+        &self,
+        pose: BodyPose,
+        feet_body_m: &[Point3<f64>; LEG_COUNT],
+    ) -> Result<SimState, SimError> {
+        let mut joints = [[JointState::default(); 3]; LEG_COUNT];
+        for (i, leg) in self.vehicle.legs().iter().enumerate() {
+            let q = leg.inverse(&feet_body_m[i])?;
+            joints[i] = core::array::from_fn(|j| JointState {
+                position: q.0[j],
+                rate: 0.0,
+            });
+        }
+        let mut state = SimState {
+            tick: 0,
+            joints,
+            stops: [[Stop::None; 3]; LEG_COUNT],
+            pose,
+            anchors: [None; LEG_COUNT],
+            slipped: [false; LEG_COUNT],
+            force_n: [0.0; LEG_COUNT],
+            drives: Drives::STOP,
+            since_command_s: 0.0,
+            watchdog_tripped: false,
+            tipped_over: None,
+        };
+        let feet = self.feet_body(&state);
+        // Contacts settle in a few passes: each pass anchors the feet the last one loaded.
+        for _ in 0..4 {
+            let eq = body_pose::solve(
+                &state.pose,
+                &feet,
+                &state.anchors,
+                &self.terrain,
+                &self.contact,
+            )
+            .map_err(SimError::Unstable)?;
+            self.apply(&mut state, &eq, &feet);
+        }
+        Ok(state)
+    }
+
+    /// One tick: `drives` is the command that arrived this tick, or `None` when none did.
+    pub fn step(
+        &self,
+        state: &SimState,
+        drives: Option<&Drives>,
+        dt_s: f64,
+    ) -> (SimState, Feedback) {
+        let mut next = *state;
+        next.tick += 1;
+        match drives {
+            Some(d) => {
+                next.drives = *d;
+                next.since_command_s = 0.0;
+                next.watchdog_tripped = false;
+            }
+            None => {
+                next.since_command_s += dt_s;
+                if next.since_command_s > self.params.watchdog_timeout_s {
+                    next.watchdog_tripped = true;
+                }
+            }
+        }
+        if next.tipped_over.is_some() {
+            // A tipped vehicle is not integrated further.
+            let feedback = self.sensors(&next);
+            return (next, feedback);
+        }
+        let effective = if next.watchdog_tripped {
+            Drives::STOP
+        } else {
+            next.drives
+        };
+        let lag = lag_factor(dt_s, self.params.actuator_time_constant_s);
+        for (i, leg) in self.vehicle.legs().iter().enumerate() {
+            for j in 0..3 {
+                let (joint, stop) = step_joint(
+                    state.joints[i][j],
+                    effective.0[i][j],
+                    leg.limits(),
+                    j,
+                    lag,
+                    dt_s,
+                );
+                next.joints[i][j] = joint;
+                next.stops[i][j] = stop;
+            }
+        }
+        let feet = self.feet_body(&next);
+        match body_pose::solve(
+            &state.pose,
+            &feet,
+            &state.anchors,
+            &self.terrain,
+            &self.contact,
+        ) {
+            Ok(eq) => {
+                let tilt_step = (eq.pose.roll_rad - state.pose.roll_rad)
+                    .abs()
+                    .max((eq.pose.pitch_rad - state.pose.pitch_rad).abs());
+                if tilt_step > self.params.max_tilt_step_rad {
+                    next = Self::tipped(
+                        state,
+                        next.tick,
+                        Tipping::NoEquilibrium {
+                            max_tilt_rad: self.params.max_tilt_step_rad,
+                        },
+                    );
+                } else {
+                    self.apply(&mut next, &eq, &feet);
+                }
+            }
+            Err(reason) => next = Self::tipped(state, next.tick, reason),
+        }
+        let feedback = self.sensors(&next);
+        (next, feedback)
+    }
+
+    /// The last stable state, frozen and flagged.
+    fn tipped(last: &SimState, tick: u64, reason: Tipping) -> SimState {
+        SimState {
+            tick,
+            tipped_over: Some(reason),
+            ..*last
+        }
+    }
+
+    /// Takes over a solved stance: pose, forces, and contact anchors. New contacts are anchored
+    /// where they touched; unloaded feet are released; a contact whose leg has moved more than
+    /// the slip distance from its ground point slides to that distance (friction exceeded).
+    fn apply(&self, state: &mut SimState, eq: &Equilibrium, feet: &[Point3<f64>; LEG_COUNT]) {
+        state.pose = eq.pose;
+        state.force_n = eq.force_n;
+        for (i, foot) in feet.iter().enumerate() {
+            state.slipped[i] = false;
+            let w = eq.pose.to_world(foot);
+            let ground = |x: f64, y: f64| Point3::new(x, y, self.terrain.height_m(x, y));
+            state.anchors[i] = match state.anchors[i] {
+                _ if eq.penetration_m[i] <= 0.0 => None,
+                None => Some(ground(w.x, w.y)),
+                Some(a) => {
+                    let strain = w.xy() - a.xy();
+                    let excess = strain.norm() - self.params.slip_distance_m;
+                    if excess > 0.0 {
+                        state.slipped[i] = true;
+                        let to = a.xy() + strain * (excess / strain.norm());
+                        Some(ground(to.x, to.y))
+                    } else {
+                        Some(a)
+                    }
+                }
+            };
+        }
+    }
+
+    /// Body-frame foot positions of a state.
+    pub fn feet_body(&self, state: &SimState) -> [Point3<f64>; LEG_COUNT] {
+        body_pose::feet_body(&self.vehicle, &joint_positions(state))
+    }
+
+    /// The 72 feedback words of a state.
+    pub fn sensors(&self, state: &SimState) -> Feedback {
+        let rotation = state.pose.rotation();
+        let force: [Vector3<f64>; LEG_COUNT] = state
+            .force_n
+            .map(|f| rotation.inverse() * Vector3::new(0.0, 0.0, -f));
+        let rates: [JointRates; LEG_COUNT] =
+            core::array::from_fn(|i| JointRates(Vector3::from_fn(|j, _| state.joints[i][j].rate)));
+        let mut status = [0u16; 14];
+        if state.tipped_over.is_some() {
+            status[0] |= STATUS_TIPPED_OVER;
+        }
+        if state.watchdog_tripped {
+            status[0] |= STATUS_WATCHDOG_TRIPPED;
+        }
+        for (leg, stops) in state.stops.iter().enumerate() {
+            for (j, stop) in stops.iter().enumerate() {
+                match stop {
+                    Stop::None => {}
+                    Stop::Min => status[1 + leg] |= 1 << j,
+                    Stop::Max => status[1 + leg] |= 1 << (3 + j),
+                }
+            }
+            if status[1 + leg] != 0 {
+                status[0] |= STATUS_JOINT_AT_LIMIT;
+            }
+        }
+        self.scales.encode(
+            &joint_positions(state),
+            &rates,
+            &force,
+            state.pose.pitch_rad,
+            state.pose.roll_rad,
+            status,
+        )
+    }
+
+    /// Ground truth of a state.
+    pub fn truth(&self, state: &SimState) -> Truth {
+        let legs = body_pose::world_feet(&state.pose, &self.feet_body(state));
+        Truth {
+            tick: state.tick,
+            pose: state.pose,
+            feet_world_m: core::array::from_fn(|i| state.anchors[i].unwrap_or(legs[i])),
+            contact: state.anchors.map(|a| a.is_some()),
+            force_n: state.force_n,
+            slipped: state.slipped,
+            tipped_over: state.tipped_over.is_some(),
+        }
+    }
+}
+
+/// The joint positions of a state, per leg.
+pub fn joint_positions(state: &SimState) -> [JointPositions; LEG_COUNT] {
+    core::array::from_fn(|i| JointPositions(Vector3::from_fn(|j, _| state.joints[i][j].position)))
+}
