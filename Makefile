@@ -2,7 +2,7 @@
 CARGO ?= cargo
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: deps test run bench lint fmt
+.PHONY: deps test run bench fmt figures
 
 deps:
 	@scripts/ensure-deps.sh
@@ -24,3 +24,12 @@ bench: deps
 
 fmt:
 	$(CARGO) fmt --all
+
+## The Energy Stability figures of the seed's configurations (configs/esm/*.json -> docs/figures/).
+figures: deps
+	$(CARGO) build --locked -p hexapod-launcher
+	@mkdir -p docs/figures
+	@for f in configs/esm/*.json; do \
+	  n=$$(basename $$f .json); \
+	  target/debug/hexapod esm $$f --plot docs/figures/esm-$$n.png > /dev/null && echo "docs/figures/esm-$$n.png"; \
+	done

@@ -2,7 +2,8 @@
 # Make sure the system packages the workspace links against exist (design.md section 8).
 # As root they are installed with apt-get; otherwise the exact command is printed and we fail.
 set -euo pipefail
-packages=(libudev-dev pkg-config)
+# fonts-dejavu-core: the font of the rendered figures (hexapod esm --plot OUT.png).
+packages=(libudev-dev pkg-config fonts-dejavu-core)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
