@@ -1,7 +1,9 @@
 //! The `hexapod` command's library: each subcommand's logic, so `main.rs` stays a thin shell.
 //!
+//! * [`closed_loop`]: simulator + planner + servo in one process (tests, replay).
 //! * [`esm`]: `hexapod esm`, the stability of a foot configuration (seed section 5.4.2).
 //! * [`esm_plot`]: its figure (the seed's Figures 5.14-5.25) as SVG or PNG.
 
+pub mod closed_loop;
 pub mod esm;
 pub mod esm_plot;

@@ -1,7 +1,30 @@
 //! The locomotion planner of the hexapod control stack (Messuri 1985).
 //!
-//! * [`stability`]: support boundary, static margins, Energy Stability Levels and Margin
-//!   (seed section 5.4.2, eq. 5.21), the Optimally Stable Position search (eqs. 5.78-5.82) and
-//!   Level Energy Curves (eq. 5.67). Pure functions of foot positions and attitude.
+//! One deterministic [`Planner::step`] per tick turns the vehicle's feedback and the operator's
+//! command into a [`Plan`]: per-foot phases, desired positions and rates, body rates, stability
+//! margins and warnings.
+//!
+//! * [`mode`]: modes, the operator command, the mode sequencer (AX 4.4).
+//! * [`foot`]: per-foot state and the Relative/Absolute foot-rate mixing (AX 3.5, 10.1).
+//! * [`body_servo`]: attitude and height feedback on the body rates.
+//! * [`foothold`]: PlacePointCalculated (eqs. 4.83-4.90).
+//! * [`dual_tripod`], [`special_section`]: Close Maneuvering (seed chapter 4, AX 5).
+//! * [`normalize_body`], [`tripod_initialize`]: the N and I sequences (AX 9).
+//! * [`stability`]: ESM, OSP, Level Energy Curves (seed section 5.4.2).
 
+pub mod body_servo;
+pub mod context;
+pub mod dual_tripod;
+pub mod foot;
+pub mod foothold;
+pub mod mode;
+pub mod normalize_body;
+mod planner;
+pub mod special_section;
 pub mod stability;
+pub mod tripod_initialize;
+pub mod warnings;
+
+pub use mode::{Command, Mode};
+pub use planner::{FootPlan, Odometry, Plan, Planner, PlannerState};
+pub use warnings::Warnings;

@@ -191,6 +191,8 @@ struct Balance {
     force_n: [f64; LEG_COUNT],
     penetration_m: [f64; LEG_COUNT],
     loaded: usize,
+    /// The CG's projection lies strictly inside the loaded feet's polygon.
+    surrounds_cg: bool,
 }
 
 impl Balance {
@@ -227,7 +229,9 @@ fn evaluate(
         force_n: [0.0; LEG_COUNT],
         penetration_m: [0.0; LEG_COUNT],
         loaded: 0,
+        surrounds_cg: false,
     };
+    let mut loaded_xy = [Point2::origin(); LEG_COUNT];
     for i in 0..LEG_COUNT {
         let p = feet_body_m[i].coords;
         let world = Point3::from(r * p + t);
@@ -238,6 +242,7 @@ fn evaluate(
         }
         let f = k * delta;
         b.force_n[i] = f;
+        loaded_xy[b.loaded] = world.xy();
         b.loaded += 1;
         let lever = world.coords - t;
         b.residual += Vector3::new(f, f * lever.y, f * lever.x);
@@ -250,6 +255,12 @@ fn evaluate(
             b.jacobian[(2, c)] += df * lever.x + f * dwc.x;
         }
     }
+    b.surrounds_cg = b.loaded >= 3
+        && hexapod_vehicle::polygon::static_margin_m(
+            &loaded_xy[..b.loaded],
+            &Point2::new(t.x, t.y),
+        )
+        .is_some_and(|m| m > 0.0);
     b
 }
 
@@ -263,8 +274,8 @@ fn moved(pose: &BodyPose, step: &Vector3<f64>) -> BodyPose {
 }
 
 /// Newton's method with a backtracking line search on (total vertical force - weight, roll
-/// moment, pitch moment) over (height, roll, pitch). With fewer than three loaded feet the
-/// rotations are undetermined, so the body only sinks until more feet carry it.
+/// moment, pitch moment) over (height, roll, pitch). While the loaded feet do not surround the
+/// CG the balance has no solution on them, so the body first sinks until more feet carry it.
 fn balance_vertical(
     pose: &mut BodyPose,
     feet_body_m: &[Point3<f64>; LEG_COUNT],
@@ -293,23 +304,39 @@ fn balance_vertical(
                 .copied()
                 .fold(f64::NEG_INFINITY, f64::max);
             Vector3::new(highest - 1e-6, 0.0, 0.0)
-        } else if b.loaded < 3 {
-            let sink = b.residual.x / (model.stiffness_n_per_m * b.loaded as f64);
-            if sink.abs() <= tolerance / model.stiffness_n_per_m {
-                return Err(fail); // carried, but not around the CG: no equilibrium
+        } else if !b.surrounds_cg {
+            // Feet that do not surround the CG cannot hold it: the body tips onto more feet.
+            // Sink at least until the next lowest foot touches (then Newton balances height and
+            // tilt); with no other foot left to land on there is no equilibrium.
+            let next_gap = b
+                .penetration_m
+                .iter()
+                .zip(&b.force_n)
+                .filter(|(_, f)| **f == 0.0)
+                .map(|(p, _)| -p)
+                .fold(f64::INFINITY, f64::min);
+            if !next_gap.is_finite() {
+                return Err(fail);
             }
-            Vector3::new(sink.clamp(-MAX_STEP_Z_M, MAX_STEP_Z_M), 0.0, 0.0)
+            let for_weight = -b.residual.x / (model.stiffness_n_per_m * b.loaded as f64);
+            let sink = for_weight.max(next_gap + 1e-6);
+            Vector3::new(-sink.min(MAX_STEP_Z_M), 0.0, 0.0)
         } else {
             let newton = b
                 .jacobian
                 .lu()
                 .solve(&-b.residual)
                 .unwrap_or_else(Vector3::zeros);
-            Vector3::new(
-                newton.x.clamp(-MAX_STEP_Z_M, MAX_STEP_Z_M),
-                newton.y.clamp(-MAX_STEP_RAD, MAX_STEP_RAD),
-                newton.z.clamp(-MAX_STEP_RAD, MAX_STEP_RAD),
-            )
+            // Shrink the whole step into the limits: clamping components alone would turn it
+            // away from the Newton direction.
+            let scale = [
+                MAX_STEP_Z_M / newton.x.abs(),
+                MAX_STEP_RAD / newton.y.abs(),
+                MAX_STEP_RAD / newton.z.abs(),
+            ]
+            .into_iter()
+            .fold(1.0_f64, f64::min);
+            newton * scale
         };
         if !step.iter().all(|x| x.is_finite()) {
             return Err(fail);
@@ -318,7 +345,7 @@ fn balance_vertical(
         let mut alpha = 1.0;
         let mut next = moved(pose, &step);
         let mut nb = evaluate(&next, feet_body_m, anchors, terrain, model);
-        while b.loaded >= 3 && nb.norm() >= b.norm() && alpha > 1e-3 {
+        while b.surrounds_cg && nb.norm() >= b.norm() && alpha > 1e-3 {
             alpha *= 0.5;
             next = moved(pose, &(step * alpha));
             nb = evaluate(&next, feet_body_m, anchors, terrain, model);

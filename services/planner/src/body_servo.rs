@@ -1,0 +1,48 @@
+//! The body servo: attitude and height feedback on the commanded body rates (seed L880-921;
+//! BodyServo in the listing's main loop, AX 10.1).
+//!
+//! The listing's build passed desired values as actual ones, so its body servo only forwarded
+//! the commanded rates. With compliant feet that leaves a ratchet in the Dual Tripod gait: a
+//! tripod touches down when its load reaches the contact threshold, then takes the whole weight
+//! when the other tripod lifts, so every interchange lowers the body by the difference in
+//! compression (about 7 mm on the OSU Hexapod model) and bakes the present tilt into the new
+//! footholds. The body servo therefore closes the loops the original design had: it turns the
+//! measured tilt back to level and holds the mean support-foot height at the normalized height,
+//! each at most at the Normalize Body rates (erection and elevation rates).
+
+use hexapod_vehicle::LEG_COUNT;
+use nalgebra::{Rotation3, Vector3};
+
+use crate::context::Context;
+use crate::foot::{BodyRates, Foot, FootPhase};
+
+/// Attitude loop gain, 1/s.
+pub const ATTITUDE_GAIN_PER_S: f64 = 1.0;
+/// Height loop gain, 1/s.
+pub const HEIGHT_GAIN_PER_S: f64 = 1.0;
+
+/// Adds the attitude and height corrections to `body`.
+pub fn regulate(body: &mut BodyRates, feet: &[Foot; LEG_COUNT], ctx: &Context) {
+    let cfg = ctx.vehicle.config();
+    // Attitude: rotate about the horizontal axis that brings the body's Z to the vertical.
+    let attitude = Rotation3::from_euler_angles(ctx.roll_rad, ctx.pitch_rad, 0.0);
+    let up_in_body = attitude.inverse() * Vector3::z();
+    let tilt = up_in_body.z.clamp(-1.0, 1.0).acos();
+    let axis = Vector3::z().cross(&up_in_body);
+    if axis.norm() > 0.0 {
+        let rate = (ATTITUDE_GAIN_PER_S * tilt).min(cfg.normalize.erection_rate_rad_s);
+        body.angular_rad_s += axis.normalize() * rate;
+    }
+    // Height: the mean support-foot depth below the body, as ElevateBody measures it.
+    let support: Vec<f64> = feet
+        .iter()
+        .filter(|f| f.phase == FootPhase::Support)
+        .map(|f| f.desired_pos_body_m.z)
+        .collect();
+    if !support.is_empty() {
+        let height = -support.iter().sum::<f64>() / support.len() as f64;
+        let limit = cfg.normalize.elevation_rate_m_s;
+        let error = cfg.geometry.normalized_body_height_m - height;
+        body.linear_m_s.z += (HEIGHT_GAIN_PER_S * error).clamp(-limit, limit);
+    }
+}

@@ -1,0 +1,330 @@
+//! Close Maneuvering: the Dual Tripod leg-placement gait (seed chapter 4, L680-1338; listing
+//! OSUDUTRI1.PAS L4700-5478, AX 5.1-5.11).
+//!
+//! The body moves at the joystick's (u, v, r) without filtering (L951). Support feet hold their
+//! ground points. A support foot that passes the switch circle (`switch_fraction` R_A, 0.56 by
+//! the prose, L949) moving outward makes the transfer tripod descend (SupportPhase State2/3);
+//! once all six are down, the next support foot moving outward past the switch circle lifts its
+//! own tripod (State4), which rises (LiftOff), hovers over its foothold for the current command
+//! (Return, [`crate::foothold`]), and descends on the next switch (PlaceDown) until its load
+//! reaches the contact threshold. A support foot reaching the safety circle (0.95 R_A) before the
+//! interchange completes starts a [`SpecialSection`] with the body stopped.
+
+use hexapod_vehicle::body_motion::PlanarVelocity;
+use hexapod_vehicle::{LEG_COUNT, LegId, Tripod};
+use nalgebra::{Point2, Vector3};
+
+use crate::context::Context;
+use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
+use crate::foothold::foothold;
+use crate::special_section::SpecialSection;
+use crate::warnings::Warnings;
+
+/// The support-leg state of SupportPhase (the listing's FiveSubstates).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SupportState {
+    /// Inside the switch circle or not moving outward: hold.
+    State1,
+    /// A foot of tripod B past the switch circle: lower tripod A.
+    State2,
+    /// A foot of tripod A past the switch circle: lower tripod B.
+    State3,
+    /// All six down, a foot past the switch circle: lift its own tripod.
+    State4,
+    /// Past the safety circle before the interchange: SpecialSection.
+    Special,
+}
+
+/// Dual Tripod state between ticks.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DualTripod {
+    /// Each support foot's last SupportPhase state.
+    pub support_state: [SupportState; LEG_COUNT],
+    /// Per tripod (A, B): commanded down and not lifted since (Tripod145Down, Tripod236Down).
+    pub tripod_down: [bool; 2],
+    /// The SpecialSection in progress.
+    pub special: Option<SpecialSection>,
+    /// SpecialSections started so far (for the plan and the statistics).
+    pub special_count: u64,
+    /// Tripod interchanges completed so far (a tripod lifted by State4).
+    pub interchange_count: u64,
+}
+
+impl Default for DualTripod {
+    fn default() -> DualTripod {
+        DualTripod {
+            support_state: [SupportState::State1; LEG_COUNT],
+            tripod_down: [false; 2],
+            special: None,
+            special_count: 0,
+            interchange_count: 0,
+        }
+    }
+}
+
+/// What SupportPhase asks of the leg loop.
+enum Next {
+    Continue,
+    Restart,
+    Special,
+}
+
+/// Restarts of the leg loop allowed in one tick (each needs a flag change, so few ever happen).
+const MAX_RESTARTS: usize = 16;
+
+fn tripod_index(t: Tripod) -> usize {
+    match t {
+        Tripod::A => 0,
+        Tripod::B => 1,
+    }
+}
+
+impl DualTripod {
+    /// DTInitialize (L4730-4735), called by Tripod Initialize: no SpecialSection, flags clear.
+    pub fn reset(&mut self) {
+        self.special = None;
+        self.tripod_down = [false; 2];
+        self.support_state = [SupportState::State1; LEG_COUNT];
+    }
+
+    /// One tick of the gait (the DualTripod driver, L5383-5478). `radius` and `past_radius` are
+    /// each foot's distance from its equilibrium XY this tick and last tick.
+    pub fn step(
+        &mut self,
+        feet: &mut [Foot; LEG_COUNT],
+        radius: &[f64; LEG_COUNT],
+        past_radius: &[f64; LEG_COUNT],
+        cmd: &PlanarVelocity,
+        ctx: &Context,
+        warnings: &mut Warnings,
+    ) -> BodyRates {
+        if self.special.is_some() {
+            return self.run_special(feet, cmd, ctx, warnings);
+        }
+        let mut restarts = 0;
+        'legs: loop {
+            for leg in LegId::ALL {
+                if feet[leg.index()].phase == FootPhase::Support {
+                    match self.support_phase(leg, feet, radius, past_radius, ctx) {
+                        Next::Continue => {}
+                        Next::Restart if restarts < MAX_RESTARTS => {
+                            restarts += 1;
+                            continue 'legs;
+                        }
+                        Next::Restart => {}
+                        Next::Special => return self.run_special(feet, cmd, ctx, warnings),
+                    }
+                } else {
+                    transfer_phase(leg, &mut feet[leg.index()], cmd, ctx, warnings);
+                }
+            }
+            break;
+        }
+        BodyRates {
+            linear_m_s: Vector3::new(cmd.u_m_s, cmd.v_m_s, 0.0),
+            angular_rad_s: Vector3::new(0.0, 0.0, cmd.r_rad_s),
+        }
+    }
+
+    fn run_special(
+        &mut self,
+        feet: &mut [Foot; LEG_COUNT],
+        cmd: &PlanarVelocity,
+        ctx: &Context,
+        warnings: &mut Warnings,
+    ) -> BodyRates {
+        warnings.set(Warnings::SPECIAL_SECTION);
+        if let Some(special) = &mut self.special
+            && !special.step(feet, cmd, ctx, warnings)
+        {
+            self.special = None;
+            self.tripod_down = [false; 2];
+        }
+        BodyRates::default()
+    }
+
+    /// SupportPhase (L4868-4979): the state of support foot `leg` and its action.
+    fn support_phase(
+        &mut self,
+        leg: LegId,
+        feet: &mut [Foot; LEG_COUNT],
+        radius: &[f64; LEG_COUNT],
+        past_radius: &[f64; LEG_COUNT],
+        ctx: &Context,
+    ) -> Next {
+        let i = leg.index();
+        let state = classify(leg, feet, radius[i], past_radius[i], ctx);
+        self.support_state[i] = state;
+        match state {
+            SupportState::State1 => {
+                feet[i].hold();
+                Next::Continue
+            }
+            SupportState::State2 | SupportState::State3 => {
+                // The other tripod is in the air: start lowering it, once. A tripod still rising
+                // is not lowered: from LiftOff it would land back on the ground points it just
+                // left, behind and moving out of reach. The support tripod carries on; at the
+                // safety circle a SpecialSection places everything with the body stopped.
+                let other = leg.tripod().other();
+                let rising = other
+                    .legs()
+                    .iter()
+                    .any(|l| feet[l.index()].transfer == TransferState::LiftOff);
+                if self.tripod_down[tripod_index(other)] || rising {
+                    feet[i].hold();
+                    Next::Continue
+                } else {
+                    for l in other.legs() {
+                        feet[l.index()].transfer = TransferState::PlaceDown;
+                    }
+                    self.tripod_down[tripod_index(other)] = true;
+                    Next::Restart
+                }
+            }
+            SupportState::State4 => {
+                let own = leg.tripod();
+                for l in own.legs() {
+                    feet[l.index()].phase = FootPhase::Transfer;
+                    feet[l.index()].transfer = TransferState::Ground;
+                }
+                self.tripod_down[tripod_index(own)] = false;
+                self.interchange_count += 1;
+                Next::Restart
+            }
+            SupportState::Special => {
+                self.special = Some(SpecialSection::new(leg.tripod()));
+                self.special_count += 1;
+                Next::Special
+            }
+        }
+    }
+}
+
+/// The boundary evaluation of SupportPhase (L4868-4908): past the switch circle and moving
+/// outward (radius grew since last tick) decides; the safety circle forces a SpecialSection.
+fn classify(
+    leg: LegId,
+    feet: &[Foot; LEG_COUNT],
+    r: f64,
+    r_prev: f64,
+    ctx: &Context,
+) -> SupportState {
+    let cfg = ctx.vehicle.config();
+    let ra = cfg.geometry.reach_radius_m;
+    let d = &cfg.dual_tripod;
+    if r >= d.switch_fraction * ra && r > r_prev {
+        if feet.iter().all(|f| f.phase == FootPhase::Support) {
+            SupportState::State4
+        } else if r >= d.safety_fraction * ra {
+            SupportState::Special
+        } else if leg.tripod() == Tripod::B {
+            SupportState::State2
+        } else {
+            SupportState::State3
+        }
+    } else {
+        SupportState::State1
+    }
+}
+
+/// The foothold of `leg` for the current command.
+pub(crate) fn place_point(
+    leg: LegId,
+    foot: &Foot,
+    cmd: &PlanarVelocity,
+    ctx: &Context,
+) -> nalgebra::Point3<f64> {
+    let cfg = ctx.vehicle.config();
+    let e = ctx.vehicle.reach(leg).centre_xy_m;
+    foothold(
+        &e,
+        cmd,
+        &Point2::new(foot.desired_pos_body_m.x, foot.desired_pos_body_m.y),
+        cfg.geometry.reach_radius_m,
+        cfg.dual_tripod.small_turn_fraction,
+        cfg.geometry.transfer_height_m,
+    )
+}
+
+/// TransferPhase (L4980-5088): transitions first, then the rate of the new state, with the
+/// Dual Tripod's fast rates. A descending foot that finds no ground by the lower z limit stops
+/// there and raises a warning (the listing has no limit, AX 5.5).
+fn transfer_phase(
+    leg: LegId,
+    foot: &mut Foot,
+    cmd: &PlanarVelocity,
+    ctx: &Context,
+    warnings: &mut Warnings,
+) {
+    let cfg = ctx.vehicle.config();
+    let i = leg.index();
+    match foot.transfer {
+        TransferState::Ground => foot.transfer = TransferState::LiftOff,
+        TransferState::LiftOff => {
+            // Up at the transfer height and off the ground.
+            if foot.desired_pos_body_m.z >= cfg.geometry.transfer_height_m && !ctx.contact[i] {
+                foot.transfer = TransferState::Return;
+                foot.force_tare_n = ctx.load_n[i];
+            }
+        }
+        TransferState::Return => foot.force_tare_n = ctx.load_n[i],
+        TransferState::PlaceDown => {
+            if ctx.contact[i] {
+                foot.transfer = TransferState::Ground;
+                foot.phase = FootPhase::Support;
+            }
+        }
+    }
+    match foot.transfer {
+        TransferState::Ground => foot.hold(),
+        TransferState::LiftOff => foot.plan(
+            Vector3::new(0.0, 0.0, cfg.rates.dual_tripod_lift_m_s),
+            RateType::Relative,
+        ),
+        TransferState::Return => {
+            let delta = place_point(leg, foot, cmd, ctx) - foot.desired_pos_body_m;
+            let distance = delta.norm();
+            let rate = if distance > cfg.rates.arrival_tolerance_m {
+                delta * (cfg.rates.dual_tripod_return_m_s / distance)
+            } else {
+                Vector3::zeros()
+            };
+            foot.plan(rate, RateType::Absolute);
+        }
+        TransferState::PlaceDown => {
+            descend(leg, foot, cfg.rates.dual_tripod_place_m_s, ctx, warnings)
+        }
+    }
+}
+
+/// Lower a foot straight down (relative to the ground) at `rate`, or stop at the lower z limit.
+///
+/// A foot is never put down outside its reach circle: beyond the safety circle a descending foot
+/// moves toward its equilibrium point (in the body frame) while it descends, instead of following
+/// its ground point outward. (The listing lowers straight down; a tripod carried outward while it
+/// rose, or by a changed command while it descends, would otherwise land beyond reach.)
+pub(crate) fn descend(
+    leg: LegId,
+    foot: &mut Foot,
+    rate_m_s: f64,
+    ctx: &Context,
+    warnings: &mut Warnings,
+) {
+    let cfg = ctx.vehicle.config();
+    if foot.desired_pos_body_m.z <= cfg.geometry.foot_z_min_m {
+        foot.hold();
+        warnings.set(Warnings::no_ground(leg));
+        return;
+    }
+    let reach = ctx.vehicle.reach(leg);
+    let p = foot.desired_pos_body_m;
+    if reach.radius_fraction(&p) > cfg.dual_tripod.safety_fraction {
+        let inward = (reach.centre_xy_m - Point2::new(p.x, p.y)).normalize() * rate_m_s;
+        foot.plan(
+            Vector3::new(inward.x, inward.y, -rate_m_s),
+            RateType::Absolute,
+        );
+    } else {
+        foot.plan(Vector3::new(0.0, 0.0, -rate_m_s), RateType::Relative);
+    }
+}

@@ -1,0 +1,127 @@
+//! Per-foot planning state and the foot-rate mixing of the listing (AX 3.5, 10.1).
+//!
+//! A planner sets, for each foot, a phase, a planned rate and its type. [`mix`] turns that into
+//! the desired foot rate and integrates the desired position (MixFootRates, seed L2894-2936):
+//! a **Relative** rate is relative to the ground, so the rigid-body rate of a ground point
+//! `p x w - V` (eq. 4.36, AX 3.4) is added; an **Absolute** rate is the foot's rate in the body
+//! frame. Positions are integrated with explicit Euler at the fixed tick (decisions D2, D3).
+
+use nalgebra::{Point3, Vector3};
+
+/// Support or transfer (the listing's FootState).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum FootPhase {
+    /// On the ground, carrying the body.
+    Support,
+    /// In the air (or being placed).
+    Transfer,
+}
+
+/// The transfer sub-state of a foot (the listing's FootSubstate; `Error` is never used).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TransferState {
+    /// On the ground.
+    Ground,
+    /// Rising to the transfer height.
+    LiftOff,
+    /// Moving to (and hovering over) its foothold.
+    Return,
+    /// Descending until contact.
+    PlaceDown,
+}
+
+/// How a planned foot rate is meant (AX 3.5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum RateType {
+    /// In the body frame: zero keeps the foot fixed relative to the body.
+    Absolute,
+    /// Relative to the ground: zero keeps the foot fixed on the ground while the body moves.
+    Relative,
+}
+
+/// The body's commanded rates in the body frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BodyRates {
+    /// Linear rate.
+    pub linear_m_s: Vector3<f64>,
+    /// Angular rate.
+    pub angular_rad_s: Vector3<f64>,
+}
+
+/// One foot as the planner sees it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Foot {
+    /// Desired position in the body frame (planning, stability and display use this, D4).
+    pub desired_pos_body_m: Point3<f64>,
+    /// Desired rate in the body frame after mixing.
+    pub desired_rate_body_m_s: Vector3<f64>,
+    /// Support or transfer.
+    pub phase: FootPhase,
+    /// Transfer sub-state.
+    pub transfer: TransferState,
+    /// The planner's rate for this tick.
+    pub planned_rate_m_s: Vector3<f64>,
+    /// How `planned_rate_m_s` is meant.
+    pub rate_type: RateType,
+    /// Vertical force reading captured while airborne (the listing's ZeroForce tare, AX 5.9).
+    pub force_tare_n: f64,
+}
+
+impl Foot {
+    /// A supporting foot at `desired_pos_body_m`, not moving.
+    pub fn standing(desired_pos_body_m: Point3<f64>) -> Foot {
+        Foot {
+            desired_pos_body_m,
+            desired_rate_body_m_s: Vector3::zeros(),
+            phase: FootPhase::Support,
+            transfer: TransferState::Ground,
+            planned_rate_m_s: Vector3::zeros(),
+            rate_type: RateType::Relative,
+            force_tare_n: 0.0,
+        }
+    }
+
+    /// Plans a rate of the given type.
+    pub fn plan(&mut self, rate_m_s: Vector3<f64>, rate_type: RateType) {
+        self.planned_rate_m_s = rate_m_s;
+        self.rate_type = rate_type;
+    }
+
+    /// Holds still relative to the ground (the listing's "0, Relative").
+    pub fn hold(&mut self) {
+        self.plan(Vector3::zeros(), RateType::Relative);
+    }
+}
+
+/// MixFootRates: desired rate and position of every foot for body rates `body` over `dt_s`.
+pub fn mix(feet: &mut [Foot], body: &BodyRates, dt_s: f64) {
+    for f in feet {
+        let ground = f.desired_pos_body_m.coords.cross(&body.angular_rad_s) - body.linear_m_s;
+        f.desired_rate_body_m_s = match f.rate_type {
+            RateType::Relative => f.planned_rate_m_s + ground,
+            RateType::Absolute => f.planned_rate_m_s,
+        };
+        f.desired_pos_body_m += f.desired_rate_body_m_s * dt_s;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn relative_zero_stays_on_the_ground_absolute_zero_stays_with_the_body() {
+        let body = BodyRates {
+            linear_m_s: Vector3::new(0.1, 0.0, 0.0),
+            angular_rad_s: Vector3::new(0.0, 0.0, 0.2),
+        };
+        let mut feet = [Foot::standing(Point3::new(0.5, 0.6, -0.45)); 2];
+        feet[1].plan(Vector3::zeros(), RateType::Absolute);
+        mix(&mut feet, &body, 0.01);
+        // eq. 4.36: (r y - u, -r x - v)
+        let want = Vector3::new(0.2 * 0.6 - 0.1, -0.2 * 0.5, 0.0);
+        assert!((feet[0].desired_rate_body_m_s - want).norm() < 1e-15);
+        assert_eq!(feet[1].desired_rate_body_m_s, Vector3::zeros());
+        assert_eq!(feet[1].desired_pos_body_m, Point3::new(0.5, 0.6, -0.45));
+    }
+}

@@ -1,0 +1,141 @@
+//! Vehicle modes, the operator command, and the mode sequencer (seed L2728-2754, AX 4.4).
+
+use hexapod_vehicle::body_motion::PlanarVelocity;
+use hexapod_vehicle::config::JoystickScale;
+
+/// A vehicle mode, named after the listing's mode keys.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Mode {
+    /// 'H': halt; every foot holds still and the body does not move.
+    Halt,
+    /// 'N': Normalize Body (Erection, Move1, Move2, Elevation), then Halt.
+    Normalize,
+    /// 'I': Tripod Initialize (tripod A down, B lifted), then Halt.
+    TripodInitialize,
+    /// 'D': Close Maneuvering with the Dual Tripod gait.
+    DualTripod,
+}
+
+impl Mode {
+    /// The listing's key for this mode.
+    pub const fn key(self) -> char {
+        match self {
+            Mode::Halt => 'H',
+            Mode::Normalize => 'N',
+            Mode::TripodInitialize => 'I',
+            Mode::DualTripod => 'D',
+        }
+    }
+
+    /// Sequences (N, I) run until done and then return to Halt whatever is commanded.
+    pub const fn is_sequence(self) -> bool {
+        matches!(self, Mode::Normalize | Mode::TripodInitialize)
+    }
+
+    /// Modes with the tripod contact threshold (25 lb); others use 10 lb (seed L2954-2956).
+    pub const fn uses_tripod_contact_threshold(self) -> bool {
+        matches!(self, Mode::DualTripod)
+    }
+}
+
+/// What the operator commands for one tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Command {
+    /// The commanded mode.
+    pub mode: Mode,
+    /// Joystick deflections in [-1, 1]: `[0]` lateral (+ = right), `[1]` fore/aft
+    /// (+ = forward), `[2]` twist (+ = counter-clockwise seen from above) (AX 4.6).
+    pub axes: [f64; 3],
+}
+
+impl Command {
+    /// Halt with the stick centred.
+    pub const HALT: Command = Command {
+        mode: Mode::Halt,
+        axes: [0.0; 3],
+    };
+
+    /// The axes clamped to [-1, 1], with non-finite values read as 0: a broken input never
+    /// becomes a motion command.
+    pub fn clean_axes(&self) -> [f64; 3] {
+        self.axes.map(|a| {
+            if a.is_finite() {
+                a.clamp(-1.0, 1.0)
+            } else {
+                0.0
+            }
+        })
+    }
+
+    /// The Dual/Manual Tripod velocity command (UpdateVelocity, seed L4683-4685): u from fore/aft,
+    /// v from lateral (right = -Y), r from twist. No input filtering (L951).
+    pub fn tripod_velocity(&self, scale: &JoystickScale) -> PlanarVelocity {
+        let [lateral, fore_aft, twist] = self.clean_axes();
+        PlanarVelocity {
+            u_m_s: fore_aft * scale.tripod_linear_m_s,
+            v_m_s: -lateral * scale.tripod_linear_m_s,
+            r_rad_s: twist * scale.tripod_angular_rad_s,
+        }
+    }
+}
+
+/// The mode for this tick (AX 4.4): a running sequence stays until it is done (then Halt); any
+/// other mode follows the command at once.
+pub fn sequence(current: Mode, commanded: Mode, sequence_done: bool) -> Mode {
+    if current.is_sequence() {
+        if sequence_done { Mode::Halt } else { current }
+    } else {
+        commanded
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sequences_run_to_completion_then_halt() {
+        assert_eq!(
+            sequence(Mode::Halt, Mode::Normalize, false),
+            Mode::Normalize
+        );
+        assert_eq!(
+            sequence(Mode::Normalize, Mode::DualTripod, false),
+            Mode::Normalize
+        );
+        assert_eq!(
+            sequence(Mode::Normalize, Mode::DualTripod, true),
+            Mode::Halt
+        );
+        assert_eq!(sequence(Mode::DualTripod, Mode::Halt, false), Mode::Halt);
+        assert_eq!(
+            sequence(Mode::TripodInitialize, Mode::Halt, true),
+            Mode::Halt
+        );
+    }
+
+    #[test]
+    fn axes_are_cleaned_and_mapped_as_the_listing() {
+        let scale = JoystickScale {
+            tripod_linear_m_s: 0.02794,
+            tripod_angular_rad_s: 0.075,
+            body_linear_m_s: 0.0508,
+            body_angular_rad_s: 0.1,
+            foot_m_s: 0.1524,
+        };
+        let c = Command {
+            mode: Mode::DualTripod,
+            axes: [0.5, 1.0, -1.0],
+        };
+        let v = c.tripod_velocity(&scale);
+        assert_eq!(
+            (v.u_m_s, v.v_m_s, v.r_rad_s),
+            (0.02794, -0.5 * 0.02794, -0.075)
+        );
+        let bad = Command {
+            mode: Mode::DualTripod,
+            axes: [f64::NAN, 7.0, f64::NEG_INFINITY],
+        };
+        assert_eq!(bad.clean_axes(), [0.0, 1.0, 0.0]);
+    }
+}

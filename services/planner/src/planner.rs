@@ -1,0 +1,313 @@
+//! The planner: one deterministic `step(feedback, command, dt) -> plan` per tick.
+//!
+//! Order within a tick (the listing's main loop, AX 4.2): contacts from the measured forces
+//! (after the airborne tare, against the mode's threshold), foot radii, the mode sequencer, the
+//! mode's planner (foot phases, planned rates, body rates), the foot-rate mixing, and the plan.
+//! No wall clock, no hash maps: the same inputs give the same plan.
+
+use hexapod_vehicle::body_motion::PlanarVelocity;
+use hexapod_vehicle::data_link::Measured;
+use hexapod_vehicle::{LEG_COUNT, LegId, LegKinematics, Vehicle};
+use nalgebra::{Point3, Vector2, Vector3};
+
+use crate::body_servo;
+use crate::context::Context;
+use crate::dual_tripod::DualTripod;
+use crate::foot::{self, BodyRates, Foot, FootPhase, TransferState};
+use crate::mode::{Command, Mode, sequence};
+use crate::normalize_body::NormalizeBody;
+use crate::stability::SupportBoundary;
+use crate::tripod_initialize;
+use crate::warnings::Warnings;
+
+/// The body's planar pose dead-reckoned from the commanded rates (world frame of the start).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Odometry {
+    /// Forward of the start.
+    pub x_m: f64,
+    /// Left of the start.
+    pub y_m: f64,
+    /// Heading change since the start.
+    pub yaw_rad: f64,
+}
+
+/// Everything the planner remembers between ticks.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlannerState {
+    /// Ticks planned.
+    pub tick: u64,
+    /// The mode in force.
+    pub mode: Mode,
+    /// The six feet (None until the first feedback arrived).
+    pub feet: Option<[Foot; LEG_COUNT]>,
+    /// Each foot's distance from its equilibrium XY, this tick and last tick.
+    pub radius_m: [f64; LEG_COUNT],
+    /// Last tick's radii.
+    pub past_radius_m: [f64; LEG_COUNT],
+    /// Dual Tripod state.
+    pub dual: DualTripod,
+    /// Normalize Body state.
+    pub normalize: NormalizeBody,
+    /// Normalize Body has completed since start-up.
+    pub normalized: bool,
+    /// Dead-reckoned body pose.
+    pub odometry: Odometry,
+    /// A sequence (N, I) that completed while still commanded: its command is consumed until
+    /// the commanded mode changes, as the listing sets Commanded := 'H' (AX 4.4).
+    pub consumed: Option<Mode>,
+}
+
+/// One foot of a plan.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FootPlan {
+    /// Desired position in the body frame.
+    pub desired_pos_body_m: Point3<f64>,
+    /// Desired rate in the body frame.
+    pub desired_rate_body_m_s: Vector3<f64>,
+    /// Support or transfer.
+    pub phase: FootPhase,
+    /// Transfer sub-state.
+    pub transfer: TransferState,
+    /// Measured contact used this tick.
+    pub contact: bool,
+}
+
+/// The planner's output for one tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plan {
+    /// Tick number.
+    pub tick: u64,
+    /// Mode in force.
+    pub mode: Mode,
+    /// The six feet.
+    pub feet: [FootPlan; LEG_COUNT],
+    /// Commanded body rates.
+    pub body: BodyRates,
+    /// The operator's velocity command as the tripod modes read it.
+    pub command: PlanarVelocity,
+    /// Static stability margin of the desired support feet (level frame), if they span an area.
+    pub static_margin_m: Option<f64>,
+    /// Energy Stability Margin of the desired support feet, if they span an area.
+    pub esm_m: Option<f64>,
+    /// Warnings.
+    pub warnings: Warnings,
+    /// Normalize Body has completed.
+    pub normalized: bool,
+    /// A SpecialSection is running.
+    pub special_section: bool,
+    /// SpecialSections started so far.
+    pub special_count: u64,
+    /// Tripod interchanges so far.
+    pub interchange_count: u64,
+    /// Dead-reckoned body pose.
+    pub odometry: Odometry,
+}
+
+/// The planner for one vehicle.
+#[derive(Clone, Debug)]
+pub struct Planner {
+    vehicle: Vehicle,
+    state: PlannerState,
+}
+
+impl Planner {
+    /// A planner in Halt, waiting for its first feedback.
+    pub fn new(vehicle: Vehicle) -> Planner {
+        Planner {
+            vehicle,
+            state: PlannerState {
+                tick: 0,
+                mode: Mode::Halt,
+                feet: None,
+                radius_m: [0.0; LEG_COUNT],
+                past_radius_m: [0.0; LEG_COUNT],
+                dual: DualTripod::default(),
+                normalize: NormalizeBody::default(),
+                normalized: false,
+                odometry: Odometry::default(),
+                consumed: None,
+            },
+        }
+    }
+
+    /// The vehicle planned for.
+    pub fn vehicle(&self) -> &Vehicle {
+        &self.vehicle
+    }
+
+    /// The state between ticks.
+    pub fn state(&self) -> &PlannerState {
+        &self.state
+    }
+
+    /// One tick: the measured feedback of this tick and the operator's command.
+    pub fn step(&mut self, measured: &Measured, command: &Command, dt_s: f64) -> Plan {
+        let v = &self.vehicle;
+        let cfg = v.config();
+        let actual: [Point3<f64>; LEG_COUNT] =
+            core::array::from_fn(|i| v.legs()[i].forward(&measured.joint_position[i]));
+        let load_n: [f64; LEG_COUNT] = measured.foot_force_body_n.map(|f| -f.z);
+        let mut feet = self
+            .state
+            .feet
+            .unwrap_or_else(|| initial_feet(&actual, &load_n, cfg.thresholds.contact_other_n));
+        let threshold = if self.state.mode.uses_tripod_contact_threshold() {
+            cfg.thresholds.contact_tripod_n
+        } else {
+            cfg.thresholds.contact_other_n
+        };
+        let contact: [bool; LEG_COUNT] =
+            core::array::from_fn(|i| load_n[i] - feet[i].force_tare_n >= threshold);
+        let ctx = Context {
+            vehicle: v,
+            contact,
+            load_n,
+            actual_pos_body_m: actual,
+            pitch_rad: measured.pitch_rad,
+            roll_rad: measured.roll_rad,
+            dt_s,
+        };
+        // Radii are tracked every tick, so the first Dual Tripod tick compares against the last
+        // tick's radius whatever the previous mode was (AX 5.11).
+        self.state.past_radius_m = self.state.radius_m;
+        self.state.radius_m = core::array::from_fn(|i| {
+            let p = feet[i].desired_pos_body_m;
+            (Vector2::new(p.x, p.y) - v.reach(LegId::ALL[i]).centre_xy_m.coords).norm()
+        });
+
+        let mut warnings = Warnings::default();
+        let velocity = command.tripod_velocity(&cfg.joystick);
+        let previous = self.state.mode;
+        if self.state.consumed.is_some_and(|m| m != command.mode) {
+            self.state.consumed = None;
+        }
+        let commanded = if self.state.consumed == Some(command.mode) {
+            Mode::Halt
+        } else {
+            command.mode
+        };
+        let mode = sequence(previous, commanded, false);
+        if mode == Mode::Normalize && previous != Mode::Normalize {
+            self.state.normalize = NormalizeBody::default();
+        }
+        if mode == Mode::TripodInitialize && previous != Mode::TripodInitialize {
+            self.state.dual.reset();
+        }
+        let (body, done) = match mode {
+            Mode::Halt => (halt(&mut feet), false),
+            Mode::Normalize => {
+                let (body, done) = self.state.normalize.step(&mut feet, &ctx, &mut warnings);
+                if done {
+                    self.state.normalized = true;
+                }
+                (body, done)
+            }
+            Mode::TripodInitialize => {
+                if self.state.normalized {
+                    (
+                        BodyRates::default(),
+                        tripod_initialize::step(&mut feet, &ctx),
+                    )
+                } else {
+                    warnings.set(Warnings::NOT_NORMALIZED);
+                    (halt(&mut feet), true)
+                }
+            }
+            Mode::DualTripod => {
+                let (radius, past) = (self.state.radius_m, self.state.past_radius_m);
+                let mut body =
+                    self.state
+                        .dual
+                        .step(&mut feet, &radius, &past, &velocity, &ctx, &mut warnings);
+                // The body stands still through a SpecialSection (seed L5139-5140).
+                if self.state.dual.special.is_none() {
+                    body_servo::regulate(&mut body, &feet, &ctx);
+                }
+                (body, false)
+            }
+        };
+        self.state.mode = sequence(mode, commanded, done);
+        if done && mode.is_sequence() {
+            self.state.consumed = Some(mode);
+        }
+        foot::mix(&mut feet, &body, dt_s);
+        self.integrate_odometry(&body, dt_s);
+        self.state.feet = Some(feet);
+        self.state.tick += 1;
+
+        let (static_margin_m, esm_m) = stability_of(&feet, measured);
+        Plan {
+            tick: self.state.tick,
+            mode,
+            feet: core::array::from_fn(|i| FootPlan {
+                desired_pos_body_m: feet[i].desired_pos_body_m,
+                desired_rate_body_m_s: feet[i].desired_rate_body_m_s,
+                phase: feet[i].phase,
+                transfer: feet[i].transfer,
+                contact: contact[i],
+            }),
+            body,
+            command: velocity,
+            static_margin_m,
+            esm_m,
+            warnings,
+            normalized: self.state.normalized,
+            special_section: self.state.dual.special.is_some(),
+            special_count: self.state.dual.special_count,
+            interchange_count: self.state.dual.interchange_count,
+            odometry: self.state.odometry,
+        }
+    }
+
+    fn integrate_odometry(&mut self, body: &BodyRates, dt_s: f64) {
+        let o = &mut self.state.odometry;
+        let (s, c) = o.yaw_rad.sin_cos();
+        o.x_m += (c * body.linear_m_s.x - s * body.linear_m_s.y) * dt_s;
+        o.y_m += (s * body.linear_m_s.x + c * body.linear_m_s.y) * dt_s;
+        o.yaw_rad += body.angular_rad_s.z * dt_s;
+    }
+}
+
+/// HaltVehicle: every foot holds, the body does not move (AX 12.1).
+fn halt(feet: &mut [Foot; LEG_COUNT]) -> BodyRates {
+    feet.iter_mut().for_each(Foot::hold);
+    BodyRates::default()
+}
+
+/// The first feedback's feet: loaded feet support, the others are in transfer (Return).
+fn initial_feet(
+    actual: &[Point3<f64>; LEG_COUNT],
+    load_n: &[f64; LEG_COUNT],
+    threshold_n: f64,
+) -> [Foot; LEG_COUNT] {
+    core::array::from_fn(|i| {
+        let mut f = Foot::standing(actual[i]);
+        if load_n[i] < threshold_n {
+            f.phase = FootPhase::Transfer;
+            f.transfer = TransferState::Return;
+            f.force_tare_n = load_n[i];
+        }
+        f
+    })
+}
+
+/// Static and energy stability margins of the desired support feet at the measured attitude.
+fn stability_of(feet: &[Foot; LEG_COUNT], measured: &Measured) -> (Option<f64>, Option<f64>) {
+    let support: Vec<Point3<f64>> = feet
+        .iter()
+        .filter(|f| f.phase == FootPhase::Support)
+        .map(|f| f.desired_pos_body_m)
+        .collect();
+    match SupportBoundary::new(
+        &support,
+        &Point3::origin(),
+        measured.pitch_rad,
+        measured.roll_rad,
+    ) {
+        Ok(b) => {
+            let here = Vector2::zeros();
+            (Some(b.static_margin_m(&here)), Some(b.esm_m(&here)))
+        }
+        Err(_) => (None, None),
+    }
+}

@@ -1,0 +1,143 @@
+//! SpecialSection: the forced tripod interchange with the body stopped (seed L1286-1307,
+//! Figure 4.17; listing L5092-5382, AX 5.6), used when a support foot reaches the safety circle
+//! before the transfer tripod is down.
+//!
+//! StopLegs, then LegsDown (every foot in the air descends until contact), LiftTripod (the old
+//! tripod rises to the transfer height), ReturnTripod (it moves to the footholds of the *current*
+//! joystick command), then normal walking resumes. Fixes of algorithms.md: a foot that touches
+//! down here gets transfer state Ground (AX 5.11, else a later lift livelocks); the B tripod's
+//! return vector is computed like A's (AX 5.6); only the old tripod's "up" flags are tested.
+
+use hexapod_vehicle::body_motion::PlanarVelocity;
+use hexapod_vehicle::{LEG_COUNT, LegId, Tripod};
+use nalgebra::Vector3;
+
+use crate::context::Context;
+use crate::dual_tripod::{descend, place_point};
+use crate::foot::{Foot, FootPhase, RateType, TransferState};
+use crate::warnings::Warnings;
+
+/// The sub-state of a SpecialSection (the listing's SpecialSubstates).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SpecialState {
+    /// Stop every foot for one tick.
+    StopLegs,
+    /// Lower every foot in the air until contact.
+    LegsDown,
+    /// Lift the old tripod to the transfer height.
+    LiftTripod,
+    /// Move the old tripod to its footholds.
+    ReturnTripod,
+}
+
+/// A SpecialSection in progress.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpecialSection {
+    /// Where it is.
+    pub state: SpecialState,
+    /// The tripod to lift: the one whose foot reached the safety circle.
+    pub old: Tripod,
+}
+
+impl SpecialSection {
+    /// A SpecialSection that will lift `old`.
+    pub fn new(old: Tripod) -> SpecialSection {
+        SpecialSection {
+            state: SpecialState::StopLegs,
+            old,
+        }
+    }
+
+    /// One tick; false once it has finished (walking resumes next tick).
+    pub fn step(
+        &mut self,
+        feet: &mut [Foot; LEG_COUNT],
+        cmd: &PlanarVelocity,
+        ctx: &Context,
+        warnings: &mut Warnings,
+    ) -> bool {
+        let cfg = ctx.vehicle.config();
+        let rates = &cfg.rates;
+        let old = self.old.legs();
+        // Rates for the present state.
+        let mut returned = [true; 3];
+        match self.state {
+            SpecialState::StopLegs => feet.iter_mut().for_each(Foot::hold),
+            SpecialState::LegsDown => {
+                for leg in LegId::ALL {
+                    let f = &mut feet[leg.index()];
+                    if ctx.contact[leg.index()] {
+                        if f.phase == FootPhase::Transfer {
+                            f.phase = FootPhase::Support;
+                            f.transfer = TransferState::Ground;
+                        }
+                        f.hold();
+                    } else {
+                        descend(leg, f, rates.sequence_place_m_s, ctx, warnings);
+                    }
+                }
+            }
+            SpecialState::LiftTripod => {
+                feet.iter_mut().for_each(Foot::hold);
+                for leg in old {
+                    let f = &mut feet[leg.index()];
+                    f.phase = FootPhase::Transfer;
+                    f.transfer = TransferState::LiftOff;
+                    if !self.is_up(f, ctx, leg) {
+                        f.plan(
+                            Vector3::new(0.0, 0.0, rates.sequence_lift_m_s),
+                            RateType::Relative,
+                        );
+                    }
+                }
+            }
+            SpecialState::ReturnTripod => {
+                feet.iter_mut().for_each(Foot::hold);
+                for (k, leg) in old.iter().enumerate() {
+                    let f = &mut feet[leg.index()];
+                    let delta = place_point(*leg, f, cmd, ctx) - f.desired_pos_body_m;
+                    let distance = delta.norm();
+                    if distance <= rates.arrival_tolerance_m {
+                        f.plan(Vector3::zeros(), RateType::Absolute);
+                    } else {
+                        returned[k] = false;
+                        f.plan(
+                            delta * (rates.sequence_return_m_s / distance),
+                            RateType::Absolute,
+                        );
+                    }
+                }
+            }
+        }
+        // Transitions.
+        match self.state {
+            SpecialState::StopLegs => self.state = SpecialState::LegsDown,
+            SpecialState::LegsDown => {
+                if feet.iter().all(|f| f.phase == FootPhase::Support) {
+                    self.state = SpecialState::LiftTripod;
+                }
+            }
+            SpecialState::LiftTripod => {
+                if old.iter().all(|&l| self.is_up(&feet[l.index()], ctx, l)) {
+                    for l in old {
+                        feet[l.index()].transfer = TransferState::Return;
+                        feet[l.index()].force_tare_n = ctx.load_n[l.index()];
+                    }
+                    self.state = SpecialState::ReturnTripod;
+                }
+            }
+            SpecialState::ReturnTripod => {
+                if returned.iter().all(|&r| r) {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    /// An old-tripod foot is up when it reached the transfer height and left the ground.
+    fn is_up(&self, f: &Foot, ctx: &Context, leg: LegId) -> bool {
+        f.desired_pos_body_m.z >= ctx.vehicle.config().geometry.transfer_height_m
+            && !ctx.contact[leg.index()]
+    }
+}
