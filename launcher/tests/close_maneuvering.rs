@@ -190,6 +190,42 @@ fn full_stick_in_eight_directions_walks_the_commanded_distance_without_special_s
     }
 }
 
+/// The stride of a support foot per cycle: how far it travels in the body frame between its
+/// touchdown and its lift-off, against the seed's theoretical 1.56 R_A (a foot placed at the
+/// front edge and lifted at the switch circle behind). The touchdown comes later than the
+/// foothold because the foot descends while tracking its ground point.
+#[test]
+fn stride_per_cycle_walking_straight() {
+    for (file, base) in initialized() {
+        let ra = base.simulator().vehicle().config().geometry.reach_radius_m;
+        let mut cl = base.clone();
+        let ticks = walk(&mut cl, [0.0, 1.0, 0.0], 6000);
+        let mut strides = Vec::new();
+        let mut touchdown: [Option<nalgebra::Point3<f64>>; LEG_COUNT] = [None; LEG_COUNT];
+        for w in ticks.windows(2) {
+            for (i, down) in touchdown.iter_mut().enumerate() {
+                let (a, b) = (&w[0].plan.feet[i], &w[1].plan.feet[i]);
+                if a.phase == FootPhase::Transfer && b.phase == FootPhase::Support {
+                    *down = Some(b.desired_pos_body_m);
+                }
+                if a.phase == FootPhase::Support
+                    && b.phase == FootPhase::Transfer
+                    && let Some(t) = down.take()
+                {
+                    strides.push((a.desired_pos_body_m - t).xy().norm() / ra);
+                }
+            }
+        }
+        assert!(strides.len() >= 6, "{file}: {} strides", strides.len());
+        let mean = strides.iter().sum::<f64>() / strides.len() as f64;
+        println!(
+            "{file}: stride per cycle {mean:.3} R_A (theory 1.56 R_A) over {} support phases",
+            strides.len()
+        );
+        assert!(mean > 1.0 && mean <= 1.56 + 0.02, "{file}: {mean}");
+    }
+}
+
 /// Least-squares circle through points: centre and radius.
 fn fit_circle(points: &[Point2<f64>]) -> (Point2<f64>, f64) {
     // Solve x^2 + y^2 + D x + E y + F = 0.

@@ -1,0 +1,52 @@
+//! Planner step cost (issue: report the planner step cost).
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use hexapod_planner::{Command, Mode, Planner};
+use hexapod_vehicle::data_link::Measured;
+use hexapod_vehicle::{JointRates, LEG_COUNT, LegId, LegKinematics, Vehicle, bundled_vehicles_dir};
+use nalgebra::Vector3;
+
+fn standing(v: &Vehicle) -> Measured {
+    Measured {
+        joint_position: core::array::from_fn(|i| {
+            v.legs()[i]
+                .inverse(&v.stance_foot_body_m(LegId::ALL[i]))
+                .expect("stance")
+        }),
+        joint_rate: [JointRates(Vector3::zeros()); LEG_COUNT],
+        foot_force_body_n: [Vector3::new(0.0, 0.0, -v.weight_n() / 6.0); LEG_COUNT],
+        pitch_rad: 0.0,
+        roll_rad: 0.0,
+        status_flags: 0,
+    }
+}
+
+fn planner(c: &mut Criterion) {
+    let v = Vehicle::load(bundled_vehicles_dir().join("osu-hexapod.toml")).expect("osu");
+    let m = standing(&v);
+    let mut p = Planner::new(v.clone());
+    c.bench_function("planner_step/halt", |b| {
+        b.iter(|| black_box(p.step(black_box(&m), &Command::HALT, 0.01)))
+    });
+    // Dual Tripod on six loaded feet with full stick: SupportPhase, foothold, mixing, ESM.
+    let walk = Command {
+        mode: Mode::DualTripod,
+        axes: [0.3, 0.9, 0.2],
+    };
+    let mut p = Planner::new(v.clone());
+    let mut n = 0u32;
+    c.bench_function("planner_step/dual_tripod", |b| {
+        b.iter(|| {
+            n += 1;
+            if n.is_multiple_of(300) {
+                p = Planner::new(v.clone()); // stay inside the reach circles
+            }
+            black_box(p.step(black_box(&m), &walk, 0.01))
+        })
+    });
+}
+
+criterion_group!(benches, planner);
+criterion_main!(benches);

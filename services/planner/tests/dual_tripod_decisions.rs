@@ -1,0 +1,346 @@
+//! One test per decision of algorithms.md for Close Maneuvering (Dual Tripod).
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
+
+use hexapod_planner::context::Context;
+use hexapod_planner::dual_tripod::{DualTripod, SupportState};
+use hexapod_planner::foot::{Foot, FootPhase, RateType, TransferState};
+use hexapod_planner::special_section::{SpecialSection, SpecialState};
+use hexapod_planner::{Command, Mode, Planner, Warnings};
+use hexapod_vehicle::body_motion::PlanarVelocity;
+use hexapod_vehicle::{LEG_COUNT, LegId, Tripod, Vehicle, VehicleConfig, bundled_vehicles_dir};
+use nalgebra::{Point3, Vector3};
+
+fn osu() -> Vehicle {
+    Vehicle::load(bundled_vehicles_dir().join("osu-hexapod.toml")).unwrap()
+}
+
+fn ctx(v: &Vehicle, contact: [bool; LEG_COUNT]) -> Context<'_> {
+    Context {
+        vehicle: v,
+        contact,
+        load_n: contact.map(|c| if c { 400.0 } else { 0.0 }),
+        actual_pos_body_m: core::array::from_fn(|i| v.stance_foot_body_m(LegId::ALL[i])),
+        pitch_rad: 0.0,
+        roll_rad: 0.0,
+        dt_s: 0.01,
+    }
+}
+
+/// Tripod A supporting at its equilibrium points, B hovering at the transfer height.
+fn tripod_stance(v: &Vehicle) -> [Foot; LEG_COUNT] {
+    core::array::from_fn(|i| {
+        let leg = LegId::ALL[i];
+        let mut f = Foot::standing(v.stance_foot_body_m(leg));
+        if leg.tripod() == Tripod::B {
+            f.phase = FootPhase::Transfer;
+            f.transfer = TransferState::Return;
+            f.desired_pos_body_m.z = v.config().geometry.transfer_height_m;
+        }
+        f
+    })
+}
+
+const FORWARD: PlanarVelocity = PlanarVelocity {
+    u_m_s: 0.02794,
+    v_m_s: 0.0,
+    r_rad_s: 0.0,
+};
+
+/// Runs one Dual Tripod tick with support foot 1 at `r` (fraction of R_A) and `r_prev` last tick.
+fn tick_with_foot1(
+    v: &Vehicle,
+    r: f64,
+    r_prev: f64,
+) -> (DualTripod, [Foot; LEG_COUNT], Warnings, Vector3<f64>) {
+    let ra = v.config().geometry.reach_radius_m;
+    let mut feet = tripod_stance(v);
+    feet[0].desired_pos_body_m.x -= r * ra;
+    let mut radius = [0.0; LEG_COUNT];
+    let mut past = [0.0; LEG_COUNT];
+    radius[0] = r * ra;
+    past[0] = r_prev * ra;
+    let mut dual = DualTripod::default();
+    let mut warnings = Warnings::default();
+    let c = ctx(v, [true, false, false, true, true, false]);
+    let body = dual.step(&mut feet, &radius, &past, &FORWARD, &c, &mut warnings);
+    (dual, feet, warnings, body.linear_m_s)
+}
+
+fn lowering(feet: &[Foot; LEG_COUNT]) -> bool {
+    Tripod::B
+        .legs()
+        .iter()
+        .all(|l| feet[l.index()].transfer == TransferState::PlaceDown)
+}
+
+#[test]
+fn the_switch_circle_is_0_56_ra_and_needs_outward_motion() {
+    let v = osu();
+    let (dual, feet, _, _) = tick_with_foot1(&v, 0.561, 0.559);
+    assert!(
+        lowering(&feet) && dual.tripod_down[1] && dual.support_state[0] == SupportState::State3
+    );
+    let (_, feet, _, _) = tick_with_foot1(&v, 0.559, 0.557);
+    assert!(!lowering(&feet), "inside the switch circle");
+    let (dual, feet, _, _) = tick_with_foot1(&v, 0.7, 0.71);
+    assert!(
+        !lowering(&feet) && dual.support_state[0] == SupportState::State1,
+        "moving inward"
+    );
+    // The listing's 0.5 is a configuration option.
+    let text = std::fs::read_to_string(bundled_vehicles_dir().join("osu-hexapod.toml")).unwrap();
+    let listing = Vehicle::from_config(
+        VehicleConfig::from_toml_str(
+            &text.replace("switch_fraction = 0.56", "switch_fraction = 0.5"),
+            "t",
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let (_, feet, _, _) = tick_with_foot1(&listing, 0.53, 0.52);
+    assert!(lowering(&feet));
+}
+
+#[test]
+fn the_safety_circle_is_0_95_ra_and_starts_a_special_section_with_the_body_stopped() {
+    let v = osu();
+    let (dual, _, warnings, body) = tick_with_foot1(&v, 0.951, 0.949);
+    assert_eq!(dual.special.map(|s| s.old), Some(Tripod::A));
+    assert_eq!(dual.special_count, 1);
+    assert!(warnings.has(Warnings::SPECIAL_SECTION));
+    assert_eq!(body, Vector3::zeros());
+    let (dual, feet, _, body) = tick_with_foot1(&v, 0.949, 0.947);
+    assert!(dual.special.is_none() && lowering(&feet) && body.x > 0.0);
+}
+
+#[test]
+fn a_rising_tripod_is_not_lowered() {
+    let v = osu();
+    let ra = v.config().geometry.reach_radius_m;
+    let mut feet = tripod_stance(&v);
+    for l in Tripod::B.legs() {
+        feet[l.index()].transfer = TransferState::LiftOff;
+        feet[l.index()].desired_pos_body_m.z = -0.35;
+    }
+    feet[0].desired_pos_body_m.x -= 0.6 * ra;
+    let (mut radius, mut past) = ([0.0; LEG_COUNT], [0.0; LEG_COUNT]);
+    radius[0] = 0.6 * ra;
+    past[0] = 0.59 * ra;
+    let mut dual = DualTripod::default();
+    let c = ctx(&v, [true, false, false, true, true, false]);
+    dual.step(
+        &mut feet,
+        &radius,
+        &past,
+        &FORWARD,
+        &c,
+        &mut Warnings::default(),
+    );
+    assert!(
+        Tripod::B
+            .legs()
+            .iter()
+            .all(|l| feet[l.index()].transfer == TransferState::LiftOff)
+    );
+    assert!(!dual.tripod_down[1]);
+}
+
+#[test]
+fn a_descending_foot_stops_at_the_lower_z_limit_with_a_warning_and_never_lands_out_of_reach() {
+    let v = osu();
+    let g = &v.config().geometry;
+    let mut feet = tripod_stance(&v);
+    feet[1].transfer = TransferState::PlaceDown;
+    feet[1].desired_pos_body_m.z = g.foot_z_min_m - 1e-6;
+    feet[2].transfer = TransferState::PlaceDown;
+    // Foot 3 hovering beyond the safety circle, behind.
+    feet[2].desired_pos_body_m.x -= 0.99 * g.reach_radius_m;
+    let mut dual = DualTripod::default();
+    dual.tripod_down[1] = true;
+    let mut warnings = Warnings::default();
+    let c = ctx(&v, [true, false, false, true, true, false]);
+    dual.step(
+        &mut feet,
+        &[0.0; LEG_COUNT],
+        &[0.0; LEG_COUNT],
+        &FORWARD,
+        &c,
+        &mut warnings,
+    );
+    assert!(warnings.has(Warnings::no_ground(LegId::ALL[1])));
+    assert_eq!(
+        (feet[1].planned_rate_m_s, feet[1].rate_type),
+        (Vector3::zeros(), RateType::Relative)
+    );
+    // Foot 3 descends and moves back toward its equilibrium point.
+    assert_eq!(feet[2].rate_type, RateType::Absolute);
+    assert!(feet[2].planned_rate_m_s.x > 0.0 && feet[2].planned_rate_m_s.z < 0.0);
+}
+
+#[test]
+fn special_section_touchdown_sets_ground_and_only_the_old_tripod_is_lifted_and_returned() {
+    let v = osu();
+    let g = &v.config().geometry;
+    let mut feet = tripod_stance(&v);
+    // B in PlaceDown when the SpecialSection started; it touches down now.
+    for l in Tripod::B.legs() {
+        feet[l.index()].transfer = TransferState::PlaceDown;
+    }
+    let mut s = SpecialSection::new(Tripod::A);
+    let mut w = Warnings::default();
+    assert!(s.step(
+        &mut feet,
+        &FORWARD,
+        &ctx(&v, [true, false, false, true, true, false]),
+        &mut w
+    ));
+    assert_eq!(s.state, SpecialState::LegsDown);
+    assert!(s.step(&mut feet, &FORWARD, &ctx(&v, [true; LEG_COUNT]), &mut w));
+    for l in Tripod::B.legs() {
+        // The fix of AX 5.11: a foot that touches down is Ground, not left in PlaceDown.
+        assert_eq!(
+            (feet[l.index()].phase, feet[l.index()].transfer),
+            (FootPhase::Support, TransferState::Ground)
+        );
+    }
+    assert_eq!(s.state, SpecialState::LiftTripod);
+    // LiftTripod lifts A only; it ends when A is up, whatever B's feet read.
+    s.step(&mut feet, &FORWARD, &ctx(&v, [true; LEG_COUNT]), &mut w);
+    for l in Tripod::A.legs() {
+        assert_eq!(feet[l.index()].phase, FootPhase::Transfer);
+        assert!(feet[l.index()].planned_rate_m_s.z > 0.0);
+        feet[l.index()].desired_pos_body_m.z = g.transfer_height_m;
+    }
+    for l in Tripod::B.legs() {
+        assert_eq!(feet[l.index()].planned_rate_m_s, Vector3::zeros());
+    }
+    s.step(
+        &mut feet,
+        &FORWARD,
+        &ctx(&v, [false, true, true, false, false, true]),
+        &mut w,
+    );
+    assert_eq!(s.state, SpecialState::ReturnTripod);
+    // ReturnTripod with old = B computes B's return vectors too (the listing's missing VectSub).
+    let mut feet_b = tripod_stance(&v);
+    let mut sb = SpecialSection {
+        state: SpecialState::ReturnTripod,
+        old: Tripod::B,
+    };
+    sb.step(
+        &mut feet_b,
+        &FORWARD,
+        &ctx(&v, [true, false, false, true, true, false]),
+        &mut w,
+    );
+    for l in Tripod::B.legs() {
+        let f = &feet_b[l.index()];
+        assert_eq!(f.rate_type, RateType::Absolute);
+        // Towards the forward foothold: +x, and up from the stance height.
+        assert!(f.planned_rate_m_s.x > 0.0, "{l}: {:?}", f.planned_rate_m_s);
+    }
+}
+
+/// Feedback of the vehicle standing level on six loaded feet at their stance points (built from
+/// the vehicle's own kinematics: the planner never sees the simulator).
+fn measured_flat() -> hexapod_vehicle::data_link::Measured {
+    use hexapod_vehicle::LegKinematics;
+    let v = osu();
+    let load = v.weight_n() / 6.0;
+    hexapod_vehicle::data_link::Measured {
+        joint_position: core::array::from_fn(|i| {
+            v.legs()[i]
+                .inverse(&v.stance_foot_body_m(LegId::ALL[i]))
+                .unwrap()
+        }),
+        joint_rate: [hexapod_vehicle::JointRates(Vector3::zeros()); LEG_COUNT],
+        foot_force_body_n: [Vector3::new(0.0, 0.0, -load); LEG_COUNT],
+        pitch_rad: 0.0,
+        roll_rad: 0.0,
+        status_flags: 0,
+    }
+}
+
+#[test]
+fn tripod_initialize_before_normalize_falls_back_to_halt_with_a_message() {
+    let mut p = Planner::new(osu());
+    let m = measured_flat();
+    let plan = p.step(
+        &m,
+        &Command {
+            mode: Mode::TripodInitialize,
+            axes: [0.0; 3],
+        },
+        0.01,
+    );
+    assert!(plan.warnings.has(Warnings::NOT_NORMALIZED));
+    assert!(
+        plan.feet
+            .iter()
+            .all(|f| f.desired_rate_body_m_s == Vector3::zeros())
+    );
+    assert_eq!(p.state().mode, Mode::Halt);
+    // The command is consumed: still commanding I keeps the vehicle halted.
+    let plan = p.step(
+        &m,
+        &Command {
+            mode: Mode::TripodInitialize,
+            axes: [0.0; 3],
+        },
+        0.01,
+    );
+    assert_eq!(plan.mode, Mode::Halt);
+}
+
+#[test]
+fn a_joystick_change_acts_on_the_next_tick_without_filtering() {
+    let mut p = Planner::new(osu());
+    let m = measured_flat();
+    p.step(
+        &m,
+        &Command {
+            mode: Mode::DualTripod,
+            axes: [0.0; 3],
+        },
+        0.01,
+    );
+    let plan = p.step(
+        &m,
+        &Command {
+            mode: Mode::DualTripod,
+            axes: [0.0, 1.0, 0.0],
+        },
+        0.01,
+    );
+    assert_eq!(plan.command.u_m_s, 0.02794);
+    assert_eq!(plan.body.linear_m_s.x, 0.02794);
+    let plan = p.step(
+        &m,
+        &Command {
+            mode: Mode::DualTripod,
+            axes: [0.0, -1.0, 0.0],
+        },
+        0.01,
+    );
+    assert_eq!(plan.body.linear_m_s.x, -0.02794);
+}
+
+/// Support feet use the foothold geometry: a foot placed for a command starts on its reach
+/// circle (test-cases.md "Foothold"; the small-radius branch is a unit test of `foothold`).
+#[test]
+fn support_feet_start_from_point3_footholds() {
+    let v = osu();
+    let e = v.reach(LegId::ALL[0]).centre_xy_m;
+    let p = hexapod_planner::foothold::foothold(
+        &e,
+        &FORWARD,
+        &e,
+        v.config().geometry.reach_radius_m,
+        0.5,
+        -0.254,
+    );
+    assert_eq!(
+        p,
+        Point3::new(e.x + v.config().geometry.reach_radius_m, e.y, -0.254)
+    );
+}
