@@ -10,9 +10,11 @@
 //! * [`foothold`]: PlacePointCalculated (eqs. 4.83-4.90).
 //! * [`dual_tripod`], [`special_section`]: Close Maneuvering (seed chapter 4, AX 5).
 //! * [`normalize_body`], [`tripod_initialize`]: the N and I sequences (AX 9).
+//! * [`body_stabilization`]: Body Stabilization to the OSP (mode O, AX 8.6).
 //! * [`stability`]: ESM, OSP, Level Energy Curves (seed section 5.4.2).
 
 pub mod body_servo;
+pub mod body_stabilization;
 pub mod context;
 pub mod dual_tripod;
 pub mod foot;

@@ -14,6 +14,8 @@ pub enum Mode {
     TripodInitialize,
     /// 'D': Close Maneuvering with the Dual Tripod gait.
     DualTripod,
+    /// 'O': Body Stabilization to the Optimally Stable Position, then Halt.
+    Optimize,
 }
 
 impl Mode {
@@ -24,12 +26,16 @@ impl Mode {
             Mode::Normalize => 'N',
             Mode::TripodInitialize => 'I',
             Mode::DualTripod => 'D',
+            Mode::Optimize => 'O',
         }
     }
 
-    /// Sequences (N, I) run until done and then return to Halt whatever is commanded.
+    /// Sequences (N, I, O) run until done and then return to Halt whatever is commanded.
     pub const fn is_sequence(self) -> bool {
-        matches!(self, Mode::Normalize | Mode::TripodInitialize)
+        matches!(
+            self,
+            Mode::Normalize | Mode::TripodInitialize | Mode::Optimize
+        )
     }
 
     /// Modes with the tripod contact threshold (25 lb); others use 10 lb (seed L2954-2956).

@@ -11,6 +11,7 @@ use hexapod_vehicle::{LEG_COUNT, LegId, LegKinematics, Vehicle};
 use nalgebra::{Point3, Vector2, Vector3};
 
 use crate::body_servo;
+use crate::body_stabilization::BodyStabilization;
 use crate::context::Context;
 use crate::dual_tripod::DualTripod;
 use crate::foot::{self, BodyRates, Foot, FootPhase, TransferState};
@@ -48,6 +49,8 @@ pub struct PlannerState {
     pub dual: DualTripod,
     /// Normalize Body state.
     pub normalize: NormalizeBody,
+    /// Body Stabilization state.
+    pub stabilize: BodyStabilization,
     /// Normalize Body has completed since start-up.
     pub normalized: bool,
     /// Dead-reckoned body pose.
@@ -101,6 +104,9 @@ pub struct Plan {
     pub interchange_count: u64,
     /// Dead-reckoned body pose.
     pub odometry: Odometry,
+    /// Body Stabilization's Optimally Stable Position (body-plane displacement at the time of
+    /// calculation) and the progress towards it, for the display's OSP marker.
+    pub osp: Option<(Vector2<f64>, Vector2<f64>)>,
 }
 
 /// The planner for one vehicle.
@@ -123,6 +129,7 @@ impl Planner {
                 past_radius_m: [0.0; LEG_COUNT],
                 dual: DualTripod::default(),
                 normalize: NormalizeBody::default(),
+                stabilize: BodyStabilization::default(),
                 normalized: false,
                 odometry: Odometry::default(),
                 consumed: None,
@@ -193,6 +200,9 @@ impl Planner {
         if mode == Mode::TripodInitialize && previous != Mode::TripodInitialize {
             self.state.dual.reset();
         }
+        if mode == Mode::Optimize && previous != Mode::Optimize {
+            self.state.stabilize = BodyStabilization::default();
+        }
         let (body, done) = match mode {
             Mode::Halt => (halt(&mut feet), false),
             Mode::Normalize => {
@@ -213,6 +223,7 @@ impl Planner {
                     (halt(&mut feet), true)
                 }
             }
+            Mode::Optimize => self.state.stabilize.step(&mut feet, &ctx, &mut warnings),
             Mode::DualTripod => {
                 let (radius, past) = (self.state.radius_m, self.state.past_radius_m);
                 let mut body =
@@ -256,6 +267,11 @@ impl Planner {
             special_count: self.state.dual.special_count,
             interchange_count: self.state.dual.interchange_count,
             odometry: self.state.odometry,
+            osp: self
+                .state
+                .stabilize
+                .osp_ab_m
+                .map(|o| (o, self.state.stabilize.present_ab_m)),
         }
     }
 

@@ -12,6 +12,8 @@ impl Warnings {
     pub const NOT_NORMALIZED: u32 = 1 << 0;
     /// A SpecialSection (forced tripod interchange with the body stopped) is running.
     pub const SPECIAL_SECTION: u32 = 1 << 1;
+    /// Body Stabilization stopped early: a support foot would have left its reach cylinder.
+    pub const BODY_LIMIT: u32 = 1 << 2;
     /// First bit of the per-leg "descending foot found no ground by the lower z limit" bits.
     const NO_GROUND_LEG0: u32 = 8;
 
