@@ -1,0 +1,55 @@
+//! The message types shared by every process of the hexapod graph (design.md section 4):
+//! `#[repr(C)]`, `Copy`, fixed-size, zero-copy over iceoryx2 with stable type names, each with
+//! its ROS 2 `.msg` definition and CDR encoding so MCAP recordings open in Foxglove and the
+//! official readers.
+//!
+//! * [`messages`]: the topic types, all starting with a [`messages::Stamp`].
+//! * [`ros`]: `.msg` definitions and CDR, generated from the field lists.
+//! * [`cdr`]: the CDR writer and reader.
+
+pub mod cdr;
+pub mod messages;
+pub mod ros;
+
+/// The zero-copy marker of iceoryx2, re-exported for [`ros_message!`].
+pub use iceoryx2::prelude::ZeroCopySend;
+pub use messages::*;
+pub use ros::{RosField, RosMessage};
+
+/// The services of the graph, as `Stamp::source` and in events and status.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum Source {
+    /// The launcher and its recorder.
+    Launcher = 0,
+    /// Operator input.
+    Input = 1,
+    /// The planner.
+    Planner = 2,
+    /// The servo.
+    Servo = 3,
+    /// The serial link driver.
+    Link = 4,
+    /// The simulated vehicle.
+    Sim = 5,
+    /// The operator display.
+    Display = 6,
+}
+
+/// The topics, each an iceoryx2 publish-subscribe service `hexapod/<topic>` (and an event
+/// service of the same name for wake-ups), with its message type's schema name.
+pub const TOPICS: [(&str, &str); 8] = [
+    ("command", <Command as RosMessage>::NAME),
+    ("feedback", <Feedback as RosMessage>::NAME),
+    ("plan", <Plan as RosMessage>::NAME),
+    ("joints", <Joints as RosMessage>::NAME),
+    ("key", <Key as RosMessage>::NAME),
+    ("event", <Event as RosMessage>::NAME),
+    ("status", <Status as RosMessage>::NAME),
+    ("truth", <Truth as RosMessage>::NAME),
+];
+
+/// The iceoryx2 service name of a topic.
+pub fn service_name(topic: &str) -> String {
+    format!("hexapod/{topic}")
+}

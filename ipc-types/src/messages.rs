@@ -1,0 +1,243 @@
+//! The topic types of the process graph (design.md section 4). Every one begins with a
+//! [`Stamp`]; all are fixed-size and heap-free for zero-copy transport. Units are SI, frames as
+//! in the field names (body frame X forward, Y left, Z up).
+
+use crate::{ZeroCopySend, ros_message};
+
+ros_message! {
+    /// The header of every sample.
+    Stamp = "hexapod_msgs/Stamp" {
+        /// The control tick the sample belongs to.
+        tick: u64,
+        /// The publisher's sample counter.
+        seq: u64,
+        /// CLOCK_MONOTONIC at publication, ns (timing only, never used by an algorithm).
+        t_pub_ns: u64,
+        /// The publishing service (see [`crate::Source`]).
+        source: u32,
+        /// Per-topic flags.
+        flags: u32,
+    }
+}
+
+ros_message! {
+    /// A vector.
+    Vec3 = "hexapod_msgs/Vec3" {
+        /// X component.
+        x: f64,
+        /// Y component.
+        y: f64,
+        /// Z component.
+        z: f64,
+    }
+}
+
+ros_message! {
+    /// The three joints of a leg, in the leg kind's joint order and units.
+    Joint3 = "hexapod_msgs/Joint3" {
+        /// Joint 0 (hip yaw).
+        q0: f64,
+        /// Joint 1 (femur, or horizontal stroke).
+        q1: f64,
+        /// Joint 2 (knee, or vertical stroke).
+        q2: f64,
+    }
+}
+
+ros_message! {
+    /// The operator's command for one tick (published by `input`).
+    Command = "hexapod_msgs/Command" {
+        /// Header.
+        stamp: Stamp,
+        /// Commanded mode as the listing's key ('H', 'N', 'I', 'D', 'O', ...).
+        mode: u8,
+        /// Sub-command key (Manual Tripod 'S' / 'T'), 0 for none.
+        sub_mode: u8,
+        /// Selected leg 1..6, 0 for none.
+        leg: u8,
+        /// Deadman held (1) or released (0).
+        deadman: u8,
+        /// Joystick deflections in [-1, 1]: lateral (+ right), fore/aft (+ forward), twist (+ CCW).
+        axes: [f64; 3],
+    }
+}
+
+ros_message! {
+    /// The vehicle's feedback for one tick, decoded by `link`.
+    Feedback = "hexapod_msgs/Feedback" {
+        /// Header.
+        stamp: Stamp,
+        /// Joint positions per leg.
+        joint_position: [Joint3; 6],
+        /// Joint rates per leg.
+        joint_rate: [Joint3; 6],
+        /// Body-frame force of each foot on the ground (z < 0 under load).
+        foot_force_body_n: [Vec3; 6],
+        /// Gyro pitch.
+        pitch_rad: f64,
+        /// Gyro roll.
+        roll_rad: f64,
+        /// Status word 0 of the data link.
+        status_flags: u32,
+        /// The 72 raw feedback words as received.
+        words: [u16; 72],
+        /// Link frames dropped so far (CRC, bad type).
+        link_dropped_frames: u64,
+        /// Link bytes skipped so far while resynchronizing.
+        link_skipped_bytes: u64,
+    }
+}
+
+ros_message! {
+    /// One foot of a plan.
+    FootPlan = "hexapod_msgs/FootPlan" {
+        /// Desired position in the body frame.
+        desired_pos_body_m: Vec3,
+        /// Desired rate in the body frame.
+        desired_rate_body_m_s: Vec3,
+        /// 0 support, 1 transfer.
+        phase: u8,
+        /// 0 ground, 1 lift-off, 2 return, 3 place-down.
+        transfer: u8,
+        /// Measured contact used.
+        contact: u8,
+    }
+}
+
+ros_message! {
+    /// The planner's output for one tick.
+    Plan = "hexapod_msgs/Plan" {
+        /// Header.
+        stamp: Stamp,
+        /// The seq of the Command this plan used.
+        command_seq: u64,
+        /// The seq of the Feedback this plan used.
+        feedback_seq: u64,
+        /// Mode in force (key).
+        mode: u8,
+        /// Normalize Body has completed.
+        normalized: u8,
+        /// A SpecialSection is running.
+        special_section: u8,
+        /// `static_margin_m` and `esm_m` are valid.
+        has_stability: u8,
+        /// Warning bits.
+        warnings: u32,
+        /// The six feet.
+        feet: [FootPlan; 6],
+        /// Commanded body linear rate.
+        body_linear_m_s: Vec3,
+        /// Commanded body angular rate.
+        body_angular_rad_s: Vec3,
+        /// The operator's velocity command (u, v, r).
+        command_velocity: Vec3,
+        /// Static margin of the support feet.
+        static_margin_m: f64,
+        /// Energy Stability Margin of the support feet.
+        esm_m: f64,
+        /// SpecialSections so far.
+        special_count: u64,
+        /// Tripod interchanges so far.
+        interchange_count: u64,
+        /// Dead-reckoned pose (x, y, yaw).
+        odometry: Vec3,
+        /// `osp_ab_m` is valid.
+        has_osp: u8,
+        /// Body Stabilization's OSP (a, b) and the progress towards it (a, b).
+        osp_ab_m: [f64; 4],
+    }
+}
+
+ros_message! {
+    /// The servo's output for one tick.
+    Joints = "hexapod_msgs/Joints" {
+        /// Header.
+        stamp: Stamp,
+        /// The seq of the Plan this used.
+        plan_seq: u64,
+        /// The seq of the Feedback this used.
+        feedback_seq: u64,
+        /// Commanded joint rates per leg.
+        joint_rate: [Joint3; 6],
+        /// The 18 actuator codes (128 = stop), leg-major.
+        drives: [u8; 18],
+        /// Per-leg bits: rate-limited.
+        rate_limited: u8,
+        /// Per-leg bits: a joint held at its limit.
+        at_joint_limit: u8,
+        /// Per-leg bits: singular Jacobian, zero drive.
+        singular: u8,
+        /// 0 when the servo is holding (zero drive).
+        enabled: u8,
+    }
+}
+
+ros_message! {
+    /// The simulator's ground truth (recorded; never read by the control path).
+    Truth = "hexapod_msgs/Truth" {
+        /// Header.
+        stamp: Stamp,
+        /// World position of the body origin.
+        position_world_m: Vec3,
+        /// Heading.
+        yaw_rad: f64,
+        /// Pitch.
+        pitch_rad: f64,
+        /// Roll.
+        roll_rad: f64,
+        /// World foot positions.
+        feet_world_m: [Vec3; 6],
+        /// Contact per foot.
+        contact: [u8; 6],
+        /// Vertical ground reaction per foot.
+        force_n: [f64; 6],
+        /// Slipped this tick, per foot.
+        slipped: [u8; 6],
+        /// The vehicle has tipped over.
+        tipped_over: u8,
+    }
+}
+
+ros_message! {
+    /// A key pressed at the console.
+    Key = "hexapod_msgs/Key" {
+        /// Header.
+        stamp: Stamp,
+        /// Unicode scalar value of the key.
+        code: u32,
+    }
+}
+
+ros_message! {
+    /// A launcher or fault event.
+    Event = "hexapod_msgs/Event" {
+        /// Header.
+        stamp: Stamp,
+        /// What happened (see the launcher's event kinds).
+        kind: u32,
+        /// The service concerned.
+        service: u32,
+        /// A number that goes with it (exit code, restart count, ...).
+        value: i64,
+        /// UTF-8 text, NUL-padded.
+        text: [u8; 64],
+    }
+}
+
+ros_message! {
+    /// A service's health.
+    Status = "hexapod_msgs/Status" {
+        /// Header.
+        stamp: Stamp,
+        /// The service.
+        service: u32,
+        /// 0 starting, 1 running, 2 degraded, 3 stopping.
+        state: u32,
+        /// Restarts so far.
+        restarts: u32,
+        /// Deadline misses so far.
+        deadline_misses: u64,
+        /// Samples dropped so far.
+        dropped: u64,
+    }
+}

@@ -1,0 +1,235 @@
+//! Message definitions and CDR: exact bytes, round trips of every topic type, schema text, and
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
+//! clear errors on bad bytes.
+
+use hexapod_ipc_types::cdr::CdrError;
+use hexapod_ipc_types::*;
+
+fn stamp(k: u64) -> Stamp {
+    Stamp {
+        tick: 1000 + k,
+        seq: 7 + k,
+        t_pub_ns: 123_456_789_000 + k,
+        source: 2,
+        flags: 0x8000_0001,
+    }
+}
+
+#[test]
+fn a_stamp_is_plain_little_endian_cdr() {
+    let bytes = stamp(0).to_cdr();
+    let mut want = vec![0x00, 0x01, 0x00, 0x00];
+    want.extend(1000u64.to_le_bytes());
+    want.extend(7u64.to_le_bytes());
+    want.extend(123_456_789_000u64.to_le_bytes());
+    want.extend(2u32.to_le_bytes());
+    want.extend(0x8000_0001u32.to_le_bytes());
+    assert_eq!(bytes, want);
+}
+
+#[test]
+fn fields_are_aligned_to_their_size() {
+    // Key: a 32-byte stamp, then a u32 (no padding needed); Command: stamp, four u8, then
+    // f64s aligned to 8 (4 bytes of padding after the u8s).
+    let key = Key {
+        stamp: stamp(1),
+        code: 'N' as u32,
+    }
+    .to_cdr();
+    assert_eq!(key.len(), 4 + 32 + 4);
+    let cmd = Command {
+        stamp: stamp(2),
+        mode: b'D',
+        sub_mode: 0,
+        leg: 3,
+        deadman: 1,
+        axes: [0.5, -1.0, 0.25],
+    };
+    let bytes = cmd.to_cdr();
+    assert_eq!(bytes.len(), 4 + 32 + 4 + 4 + 24);
+    assert_eq!(&bytes[4 + 32..4 + 36], &[b'D', 0, 3, 1]);
+    assert_eq!(&bytes[4 + 36..4 + 40], &[0, 0, 0, 0]);
+    assert_eq!(Command::from_cdr(&bytes).unwrap(), cmd);
+}
+
+fn filled<T: RosMessage + PartialEq + core::fmt::Debug>(m: T) {
+    let bytes = m.to_cdr();
+    assert_eq!(T::from_cdr(&bytes).unwrap(), m, "{}", T::NAME);
+    // Truncation anywhere is an error, never a panic.
+    for cut in [0, 3, 4, bytes.len() / 2, bytes.len() - 1] {
+        assert!(
+            T::from_cdr(&bytes[..cut]).is_err(),
+            "{} cut at {cut}",
+            T::NAME
+        );
+    }
+}
+
+#[test]
+fn every_topic_type_round_trips() {
+    let v = |k: f64| Vec3 {
+        x: k,
+        y: -2.0 * k,
+        z: 0.5 + k,
+    };
+    let j = |k: f64| Joint3 {
+        q0: k,
+        q1: 1.0 - k,
+        q2: -k,
+    };
+    let mut words = [0u16; 72];
+    words
+        .iter_mut()
+        .enumerate()
+        .for_each(|(i, w)| *w = (i as u16 * 37) & 0x3FF);
+    filled(Feedback {
+        stamp: stamp(3),
+        joint_position: core::array::from_fn(|i| j(i as f64 * 0.1)),
+        joint_rate: core::array::from_fn(|i| j(-(i as f64))),
+        foot_force_body_n: core::array::from_fn(|i| v(100.0 + i as f64)),
+        pitch_rad: 0.01,
+        roll_rad: -0.02,
+        status_flags: 5,
+        words,
+        link_dropped_frames: 2,
+        link_skipped_bytes: 300,
+    });
+    filled(Plan {
+        stamp: stamp(4),
+        command_seq: 41,
+        feedback_seq: 40,
+        mode: b'D',
+        normalized: 1,
+        special_section: 0,
+        has_stability: 1,
+        warnings: 0x100,
+        feet: core::array::from_fn(|i| FootPlan {
+            desired_pos_body_m: v(i as f64),
+            desired_rate_body_m_s: v(0.01 * i as f64),
+            phase: (i % 2) as u8,
+            transfer: (i % 4) as u8,
+            contact: 1,
+        }),
+        body_linear_m_s: v(0.02),
+        body_angular_rad_s: v(0.0),
+        command_velocity: v(0.03),
+        static_margin_m: 0.26,
+        esm_m: 0.07,
+        special_count: 1,
+        interchange_count: 12,
+        odometry: v(3.0),
+        has_osp: 1,
+        osp_ab_m: [0.1, 0.0, 0.05, 0.0],
+    });
+    filled(Joints {
+        stamp: stamp(5),
+        plan_seq: 41,
+        feedback_seq: 40,
+        joint_rate: core::array::from_fn(|i| j(i as f64)),
+        drives: core::array::from_fn(|i| 120 + i as u8),
+        rate_limited: 0b10,
+        at_joint_limit: 0,
+        singular: 0,
+        enabled: 1,
+    });
+    filled(Truth {
+        stamp: stamp(6),
+        position_world_m: v(1.0),
+        yaw_rad: 0.3,
+        pitch_rad: 0.0,
+        roll_rad: 0.01,
+        feet_world_m: core::array::from_fn(|i| v(i as f64)),
+        contact: [1, 0, 0, 1, 1, 0],
+        force_n: [445.0, 0.0, 0.0, 445.0, 445.0, 0.0],
+        slipped: [0; 6],
+        tipped_over: 0,
+    });
+    let mut text = [0u8; 64];
+    text[..7].copy_from_slice(b"restart");
+    filled(Event {
+        stamp: stamp(7),
+        kind: 3,
+        service: 2,
+        value: -9,
+        text,
+    });
+    filled(Status {
+        stamp: stamp(8),
+        service: 4,
+        state: 1,
+        restarts: 0,
+        deadline_misses: 2,
+        dropped: 0,
+    });
+    filled(Key {
+        stamp: stamp(9),
+        code: 'D' as u32,
+    });
+}
+
+#[test]
+fn schemas_are_ros2msg_with_their_dependencies() {
+    let s = Plan::schema();
+    assert!(
+        s.starts_with("hexapod_msgs/Stamp stamp\nuint64 command_seq\n"),
+        "{s}"
+    );
+    assert!(s.contains("hexapod_msgs/FootPlan[6] feet\n"));
+    assert!(s.contains("float64[4] osp_ab_m\n"));
+    let sep = format!("{}\nMSG: ", "=".repeat(80));
+    for dep in [
+        "hexapod_msgs/Stamp",
+        "hexapod_msgs/Vec3",
+        "hexapod_msgs/FootPlan",
+    ] {
+        assert_eq!(
+            s.matches(&format!("{sep}{dep}\n")).count(),
+            1,
+            "{dep} once in\n{s}"
+        );
+    }
+    assert!(s.contains("MSG: hexapod_msgs/Stamp\nuint64 tick\nuint64 seq\nuint64 t_pub_ns\nuint32 source\nuint32 flags\n"));
+    assert!(!s.contains("MSG: hexapod_msgs/Plan"));
+    assert!(Feedback::schema().contains("uint16[72] words\n"));
+    assert_eq!(
+        Stamp::schema(),
+        "uint64 tick\nuint64 seq\nuint64 t_pub_ns\nuint32 source\nuint32 flags\n"
+    );
+    // Every topic names its schema.
+    assert_eq!(TOPICS.len(), 8);
+    assert!(
+        TOPICS
+            .iter()
+            .all(|(_, schema)| schema.starts_with("hexapod_msgs/"))
+    );
+    assert_eq!(service_name("plan"), "hexapod/plan");
+}
+
+#[test]
+fn bad_bytes_are_errors() {
+    assert!(matches!(
+        Key::from_cdr(&[0x01, 0x00, 0x00, 0x00]),
+        Err(CdrError::Encapsulation(_))
+    ));
+    assert!(matches!(
+        Key::from_cdr(&[]),
+        Err(CdrError::Truncated { .. })
+    ));
+    let mut long = Key {
+        stamp: stamp(0),
+        code: 1,
+    }
+    .to_cdr();
+    long.extend([0u8; 16]);
+    assert!(matches!(Key::from_cdr(&long), Err(CdrError::Trailing(16))));
+}
+
+#[test]
+fn messages_are_fixed_size_and_copy() {
+    // Zero-copy payloads have no heap: their size is a constant.
+    assert_eq!(core::mem::size_of::<Stamp>(), 32);
+    assert!(core::mem::size_of::<Feedback>() < 4096);
+    let a = Truth::default();
+    let b = a;
+    assert_eq!(a, b);
+}
