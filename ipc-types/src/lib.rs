@@ -16,6 +16,22 @@ pub use iceoryx2::prelude::ZeroCopySend;
 pub use messages::*;
 pub use ros::{RosField, RosMessage};
 
+/// A topic message: it begins with a [`Stamp`].
+pub trait Stamped: RosMessage {
+    /// The header.
+    fn stamp(&self) -> &Stamp;
+}
+
+macro_rules! stamped {
+    ($($t:ty),*) => {$(
+        impl Stamped for $t {
+            fn stamp(&self) -> &Stamp { &self.stamp }
+        }
+    )*};
+}
+
+stamped!(Command, Feedback, Plan, Joints, Key, Event, Status, Truth);
+
 /// The services of the graph, as `Stamp::source` and in events and status.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[repr(u32)]

@@ -17,12 +17,16 @@ pub trait RosField: Sized + Copy {
     fn read(r: &mut CdrReader) -> Result<Self, CdrError>;
     /// Adds the definitions of the message types it uses, once each, in first-use order.
     fn dependencies(_out: &mut Vec<(&'static str, String)>) {}
+    /// Appends it as JSON (numbers in shortest round-trip form), for tests and tools that
+    /// compare decoded recordings with the values that were sent.
+    fn json(&self, out: &mut String);
 }
 
 macro_rules! primitive {
     ($($t:ty => $name:literal),* $(,)?) => {$(
         impl RosField for $t {
             fn zero() -> Self { 0 as $t }
+            fn json(&self, out: &mut String) { out.push_str(&self.to_string()) }
             fn ros_type() -> String { $name.to_owned() }
             fn write(&self, w: &mut CdrWriter) { w.put(core::mem::size_of::<$t>(), &self.to_le_bytes()) }
             fn read(r: &mut CdrReader) -> Result<Self, CdrError> {
@@ -54,6 +58,16 @@ impl<T: RosField, const N: usize> RosField for [T; N] {
     fn dependencies(out: &mut Vec<(&'static str, String)>) {
         T::dependencies(out)
     }
+    fn json(&self, out: &mut String) {
+        out.push('[');
+        for (i, x) in self.iter().enumerate() {
+            if i > 0 {
+                out.push(',');
+            }
+            x.json(out);
+        }
+        out.push(']');
+    }
 }
 
 /// A whole message: a schema name and a definition for MCAP's `ros2msg` schema encoding.
@@ -81,6 +95,13 @@ pub trait RosMessage: RosField {
         let mut w = CdrWriter::new();
         self.write(&mut w);
         w.finish()
+    }
+
+    /// The message as a JSON object.
+    fn to_json(&self) -> String {
+        let mut s = String::new();
+        self.json(&mut s);
+        s
     }
 
     /// A message from CDR bytes.
@@ -118,6 +139,18 @@ macro_rules! ros_message {
             }
             fn read(r: &mut $crate::cdr::CdrReader) -> Result<Self, $crate::cdr::CdrError> {
                 Ok($name { $($field: <$ty as $crate::ros::RosField>::read(r)?,)* })
+            }
+            fn json(&self, out: &mut String) {
+                out.push('{');
+                let mut first = true;
+                $(
+                    if !first { out.push(','); }
+                    first = false;
+                    out.push_str(concat!("\"", stringify!($field), "\":"));
+                    <$ty as $crate::ros::RosField>::json(&self.$field, out);
+                )*
+                let _ = first;
+                out.push('}');
             }
             fn dependencies(out: &mut Vec<(&'static str, String)>) {
                 $(<$ty as $crate::ros::RosField>::dependencies(out);)*

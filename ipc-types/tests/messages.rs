@@ -233,3 +233,21 @@ fn messages_are_fixed_size_and_copy() {
     let b = a;
     assert_eq!(a, b);
 }
+
+#[test]
+fn json_has_every_field_in_shortest_round_trip_form() {
+    let k = Key {
+        stamp: stamp(1),
+        code: 68,
+    };
+    assert_eq!(
+        k.to_json(),
+        r#"{"stamp":{"tick":1001,"seq":8,"t_pub_ns":123456789001,"source":2,"flags":2147483649},"code":68}"#
+    );
+    let v = Vec3 {
+        x: 0.1,
+        y: -2.5e-7,
+        z: 3.0,
+    };
+    assert_eq!(v.to_json(), r#"{"x":0.1,"y":-0.00000025,"z":3}"#);
+}

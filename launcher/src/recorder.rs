@@ -1,0 +1,172 @@
+//! The MCAP recorder (design.md section 5): one channel per topic, schema encoding `ros2msg`
+//! with the definition generated from the Rust type, message encoding `cdr`, so Foxglove, the
+//! official `mcap` readers and ROS 2 tools decode the recording.
+//!
+//! `log_time` is the receive time, `publish_time` the stamp's `t_pub_ns`, `sequence` the stamp's
+//! seq (modulo 2^32, the MCAP field's width). Chunks are zstd-compressed and closed at least
+//! once a second of log time, so a crash loses at most the last second; [`Recorder::finish`]
+//! writes the summary and indexes. Metadata records and attachments carry the configuration.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::Path;
+
+use hexapod_ipc_types::{RosMessage, Stamped};
+
+/// The recorder's library name in the MCAP header.
+pub const LIBRARY: &str = concat!("hexapod-launcher ", env!("CARGO_PKG_VERSION"));
+/// Longest time between chunk flushes, in ns of log time.
+pub const FLUSH_INTERVAL_NS: u64 = 1_000_000_000;
+
+/// Why recording failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RecorderError {
+    /// The file could not be created.
+    #[error("cannot create recording {path}: {source}")]
+    Create {
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The MCAP writer failed.
+    #[error("recording: {0}")]
+    Mcap(#[from] mcap::McapError),
+    /// A message for a topic that was never added.
+    #[error("recording: topic {0:?} was not added")]
+    UnknownTopic(String),
+}
+
+/// Writes one recording.
+pub struct Recorder<W: Write + Seek> {
+    writer: mcap::Writer<W>,
+    channels: BTreeMap<String, (u16, &'static str)>,
+    last_flush_ns: Option<u64>,
+    messages: u64,
+}
+
+impl Recorder<BufWriter<File>> {
+    /// A new recording at `path`.
+    pub fn create(path: &Path) -> Result<Recorder<BufWriter<File>>, RecorderError> {
+        let file = File::create(path).map_err(|source| RecorderError::Create {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Recorder::new(BufWriter::new(file))
+    }
+}
+
+impl<W: Write + Seek> Recorder<W> {
+    /// A recording written to `w`.
+    pub fn new(w: W) -> Result<Recorder<W>, RecorderError> {
+        let writer = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .profile("ros2")
+            .library(LIBRARY)
+            .create(w)?;
+        Ok(Recorder {
+            writer,
+            channels: BTreeMap::new(),
+            last_flush_ns: None,
+            messages: 0,
+        })
+    }
+
+    /// Adds a channel for `topic` carrying `T`.
+    pub fn add_topic<T: RosMessage>(&mut self, topic: &str) -> Result<(), RecorderError> {
+        let schema = self
+            .writer
+            .add_schema(T::NAME, "ros2msg", T::schema().as_bytes())?;
+        let channel = self
+            .writer
+            .add_channel(schema, topic, "cdr", &BTreeMap::new())?;
+        self.channels.insert(topic.to_owned(), (channel, T::NAME));
+        Ok(())
+    }
+
+    /// Records a message received at `log_time_ns`.
+    pub fn write<T: Stamped>(
+        &mut self,
+        topic: &str,
+        msg: &T,
+        log_time_ns: u64,
+    ) -> Result<(), RecorderError> {
+        let &(channel_id, schema) = self
+            .channels
+            .get(topic)
+            .ok_or_else(|| RecorderError::UnknownTopic(topic.to_owned()))?;
+        if schema != T::NAME {
+            return Err(RecorderError::UnknownTopic(format!(
+                "{topic} as {}",
+                T::NAME
+            )));
+        }
+        let stamp = msg.stamp();
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: stamp.seq as u32,
+            log_time: log_time_ns,
+            publish_time: stamp.t_pub_ns,
+        };
+        self.writer.write_to_known_channel(&header, &msg.to_cdr())?;
+        self.messages += 1;
+        match self.last_flush_ns {
+            None => self.last_flush_ns = Some(log_time_ns),
+            Some(t) if log_time_ns.saturating_sub(t) >= FLUSH_INTERVAL_NS => {
+                self.writer.flush()?;
+                self.last_flush_ns = Some(log_time_ns);
+            }
+            Some(_) => {}
+        }
+        Ok(())
+    }
+
+    /// Writes a metadata record (graph config, vehicle, scenario, software version).
+    pub fn metadata(
+        &mut self,
+        name: &str,
+        entries: BTreeMap<String, String>,
+    ) -> Result<(), RecorderError> {
+        self.writer.write_metadata(&mcap::records::Metadata {
+            name: name.to_owned(),
+            metadata: entries,
+        })?;
+        Ok(())
+    }
+
+    /// Attaches a file's content (a configuration file).
+    pub fn attach(
+        &mut self,
+        name: &str,
+        media_type: &str,
+        data: &[u8],
+        time_ns: u64,
+    ) -> Result<(), RecorderError> {
+        self.writer.attach(&mcap::Attachment {
+            log_time: time_ns,
+            create_time: time_ns,
+            name: name.to_owned(),
+            media_type: media_type.to_owned(),
+            data: std::borrow::Cow::Borrowed(data),
+        })?;
+        Ok(())
+    }
+
+    /// Messages written so far.
+    pub fn message_count(&self) -> u64 {
+        self.messages
+    }
+
+    /// Closes the current chunk: everything so far survives a crash.
+    pub fn flush(&mut self) -> Result<(), RecorderError> {
+        self.writer.flush()?;
+        Ok(())
+    }
+
+    /// Writes the summary and indexes (a clean stop).
+    pub fn finish(mut self) -> Result<(), RecorderError> {
+        self.writer.finish()?;
+        Ok(())
+    }
+}
