@@ -6,8 +6,10 @@
 //! * [`messages`]: the topic types, all starting with a [`messages::Stamp`].
 //! * [`ros`]: `.msg` definitions and CDR, generated from the field lists.
 //! * [`cdr`]: the CDR writer and reader.
+//! * [`graph`]: iceoryx2 ports per topic, with a per-run prefix.
 
 pub mod cdr;
+pub mod graph;
 pub mod messages;
 pub mod ros;
 

@@ -1,0 +1,195 @@
+//! Ports of the process graph over iceoryx2: for every topic one publish-subscribe service and
+//! one event service of the same name (`hexapod/<topic>`), so a subscriber sleeps until a sample
+//! is there instead of polling. Every run uses its own iceoryx2 prefix (the `HEXAPOD_IOX_PREFIX`
+//! environment variable, set by the launcher), so parallel runs and tests never share memory.
+//!
+//! Only the service binaries and the launcher open ports; the libraries take plain values.
+
+use core::fmt::Debug;
+use core::time::Duration;
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2_bb_system_types::file_name::FileName;
+
+use crate::service_name;
+
+/// The environment variable holding the run's iceoryx2 prefix.
+pub const PREFIX_ENV: &str = "HEXAPOD_IOX_PREFIX";
+
+/// Samples a subscriber can hold: enough for the recorder to fall a few hundred ticks behind.
+const SUBSCRIBER_BUFFER: usize = 1024;
+
+/// Why a port could not be opened or used.
+#[derive(Debug, thiserror::Error)]
+#[error("iceoryx2 {what}: {detail}")]
+pub struct GraphError {
+    what: &'static str,
+    detail: String,
+}
+
+fn err<E: Debug>(what: &'static str) -> impl FnOnce(E) -> GraphError {
+    move |e| GraphError {
+        what,
+        detail: format!("{e:?}"),
+    }
+}
+
+/// The pub-sub and event service factories of one topic.
+type Services<T> = (
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+    iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+);
+
+/// One process's node in the graph.
+pub struct Graph {
+    node: Node<ipc::Service>,
+}
+
+impl Graph {
+    /// Joins the graph of the run named by `HEXAPOD_IOX_PREFIX` (the default domain if unset)
+    /// as node `name`.
+    pub fn join(name: &str) -> Result<Graph, GraphError> {
+        let prefix = std::env::var(PREFIX_ENV).ok();
+        Graph::join_with_prefix(name, prefix.as_deref())
+    }
+
+    /// Joins the graph with an explicit prefix.
+    pub fn join_with_prefix(name: &str, prefix: Option<&str>) -> Result<Graph, GraphError> {
+        let mut config = Config::global_config().clone();
+        if let Some(p) = prefix {
+            config.global.prefix = FileName::new(p.as_bytes()).map_err(err("prefix"))?;
+        }
+        let node_name: NodeName = name.try_into().map_err(err("node name"))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(&config)
+            .create::<ipc::Service>()
+            .map_err(err("node"))?;
+        Ok(Graph { node })
+    }
+
+    /// The iceoryx2 node.
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+
+    fn services<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: &str,
+    ) -> Result<Services<T>, GraphError> {
+        let name: ServiceName = service_name(topic)
+            .as_str()
+            .try_into()
+            .map_err(err("service name"))?;
+        let ps = self
+            .node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+            .history_size(0)
+            .max_publishers(2)
+            .max_subscribers(8)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(err("publish-subscribe service"))?;
+        let ev = self
+            .node
+            .service_builder(&name)
+            .event()
+            .open_or_create()
+            .map_err(err("event service"))?;
+        Ok((ps, ev))
+    }
+
+    /// A publisher for `topic`.
+    pub fn publisher<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        topic: &str,
+    ) -> Result<Pub<T>, GraphError> {
+        let (ps, ev) = self.services::<T>(topic)?;
+        Ok(Pub {
+            publisher: ps.publisher_builder().create().map_err(err("publisher"))?,
+            notifier: ev.notifier_builder().create().map_err(err("notifier"))?,
+        })
+    }
+
+    /// A subscriber for `topic`.
+    pub fn subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        topic: &str,
+    ) -> Result<Sub<T>, GraphError> {
+        let (ps, ev) = self.services::<T>(topic)?;
+        Ok(Sub {
+            subscriber: ps
+                .subscriber_builder()
+                .buffer_size(SUBSCRIBER_BUFFER)
+                .create()
+                .map_err(err("subscriber"))?,
+            listener: ev.listener_builder().create().map_err(err("listener"))?,
+        })
+    }
+}
+
+/// Removes what a run's prefix left in `/dev/shm` (iceoryx2 keeps a small management segment
+/// per prefix after the last node is gone). Call once every node of the run has ended.
+pub fn remove_prefix_leftovers(prefix: &str) -> std::io::Result<usize> {
+    let mut removed = 0;
+    for entry in std::fs::read_dir("/dev/shm")? {
+        let entry = entry?;
+        if entry.file_name().to_string_lossy().starts_with(prefix) {
+            std::fs::remove_file(entry.path())?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
+/// Publishes samples of one topic and wakes its subscribers.
+pub struct Pub<T: Debug + ZeroCopySend + 'static> {
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
+    /// Sends a copy of `value` and notifies the listeners.
+    pub fn send(&self, value: T) -> Result<(), GraphError> {
+        self.publisher.send_copy(value).map_err(err("send"))?;
+        self.notifier.notify().map_err(err("notify"))?;
+        Ok(())
+    }
+}
+
+/// Receives samples of one topic.
+pub struct Sub<T: Debug + ZeroCopySend + 'static> {
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    listener: Listener<ipc::Service>,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
+    /// The next sample, if any.
+    pub fn try_recv(&self) -> Result<Option<T>, GraphError> {
+        Ok(self
+            .subscriber
+            .receive()
+            .map_err(err("receive"))?
+            .map(|s| *s))
+    }
+
+    /// Sleeps until a publisher notifies or `timeout` passes; consumes the notifications (a
+    /// WaitSet woken and not drained would spin). Returns whether a notification came.
+    pub fn wait(&self, timeout: Duration) -> Result<bool, GraphError> {
+        let mut woken = false;
+        self.listener
+            .timed_wait(|_| woken = true, timeout)
+            .map_err(err("wait"))?;
+        // Drain whatever else arrived meanwhile.
+        self.listener
+            .try_wait(|_| woken = true)
+            .map_err(err("wait"))?;
+        Ok(woken)
+    }
+}
