@@ -7,16 +7,19 @@ export CARGO_TERM_COLOR ?= never
 deps:
 	@scripts/ensure-deps.sh
 
-## Everything CI checks: formatting, lints, and the whole test suite.
+## Everything CI checks: formatting, lints, and the whole test suite. The service binaries are
+## built first: the end-to-end test runs them as separate processes.
 test: deps
 	$(CARGO) fmt --all --check
 	$(CARGO) clippy --workspace --all-targets --locked -- -D warnings
+	$(CARGO) build --workspace --bins --locked
 	$(CARGO) test --workspace --locked
 
-## The main job. The process graph does not exist yet (see README, "Status").
+## The main job: the process graph with the simulated vehicle on the default demo scenario, in
+## real time, recorded under recordings/runs/.
 run: deps
-	@echo "make run: nothing to run yet: the process graph (issue 7) has not landed."
-	@echo "What works today is the library layer; try: make test, make bench."
+	$(CARGO) build --workspace --bins --release --locked
+	target/release/hexapod run --scenario configs/scenarios/demo.toml
 
 ## Benchmarks (cargo bench): kinematics and simulator step cost.
 bench: deps

@@ -8,7 +8,7 @@
 use core::fmt::Debug;
 use core::time::Duration;
 
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -105,6 +105,15 @@ impl Graph {
         Ok((ps, ev))
     }
 
+    /// How many subscribers `topic` has now (to start a run only once every service listens).
+    pub fn subscriber_count<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        topic: &str,
+    ) -> Result<usize, GraphError> {
+        let (ps, _) = self.services::<T>(topic)?;
+        Ok(ps.dynamic_config().number_of_subscribers())
+    }
+
     /// A publisher for `topic`.
     pub fn publisher<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
@@ -181,15 +190,19 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
 
     /// Sleeps until a publisher notifies or `timeout` passes; consumes the notifications (a
     /// WaitSet woken and not drained would spin). Returns whether a notification came.
+    /// A signal (SIGTERM at shutdown) ends the wait early without an error; the caller's loop
+    /// sees the termination request through `Node::wait`.
     pub fn wait(&self, timeout: Duration) -> Result<bool, GraphError> {
         let mut woken = false;
-        self.listener
-            .timed_wait(|_| woken = true, timeout)
-            .map_err(err("wait"))?;
+        match self.listener.timed_wait(|_| woken = true, timeout) {
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+            Err(e) => return Err(err("wait")(e)),
+        }
         // Drain whatever else arrived meanwhile.
-        self.listener
-            .try_wait(|_| woken = true)
-            .map_err(err("wait"))?;
+        match self.listener.try_wait(|_| woken = true) {
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+            Err(e) => return Err(err("wait")(e)),
+        }
         Ok(woken)
     }
 }

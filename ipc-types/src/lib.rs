@@ -71,3 +71,11 @@ pub const TOPICS: [(&str, &str); 8] = [
 pub fn service_name(topic: &str) -> String {
     format!("hexapod/{topic}")
 }
+
+/// CLOCK_MONOTONIC in ns: the clock of `Stamp::t_pub_ns` and of recording log times (timing
+/// only; no algorithm reads it).
+pub fn monotonic_ns() -> u64 {
+    nix::time::clock_gettime(nix::time::ClockId::CLOCK_MONOTONIC)
+        .map(|t| t.tv_sec() as u64 * 1_000_000_000 + t.tv_nsec() as u64)
+        .unwrap_or(0)
+}

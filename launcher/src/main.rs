@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use hexapod_launcher::esm::Analysis;
 use hexapod_launcher::esm_plot::write_plot;
+use hexapod_launcher::run::{RunOptions, run};
 
 #[derive(Parser)]
 #[command(
@@ -20,6 +21,27 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run the process graph on a scenario with the simulated vehicle, recorded to MCAP.
+    Run {
+        /// The scenario (default: configs/scenarios/demo.toml).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Lockstep: as fast as the machine allows, exactly deterministic.
+        #[arg(long)]
+        lockstep: bool,
+        /// The recording (default: recordings/runs/<scenario>-<mode>.mcap).
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// No console (the console is not built yet; runs are headless either way).
+        #[arg(long)]
+        headless: bool,
+        /// Tick period, s.
+        #[arg(long, default_value_t = 0.01)]
+        dt: f64,
+        /// Print the summary as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Stability of a foot configuration: edges, static margin, ESM, OSP; optional figure.
     Esm {
         /// Input JSON (see `launcher/src/esm.rs` or the README).
@@ -34,7 +56,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    match run(Cli::parse()) {
+    match run_cli(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("hexapod: {e:#}");
@@ -43,8 +65,90 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(cli: Cli) -> anyhow::Result<()> {
+fn run_cli(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Run {
+            scenario,
+            lockstep,
+            record,
+            headless: _,
+            dt,
+            json,
+        } => {
+            let scenario = scenario.unwrap_or_else(|| PathBuf::from("configs/scenarios/demo.toml"));
+            let name = scenario
+                .file_stem()
+                .map_or_else(|| "run".to_owned(), |s| s.to_string_lossy().into_owned());
+            let record = record.unwrap_or_else(|| {
+                PathBuf::from(format!(
+                    "recordings/runs/{name}-{}.mcap",
+                    if lockstep { "lockstep" } else { "realtime" }
+                ))
+            });
+            let bin_dir = std::env::current_exe()?
+                .parent()
+                .map(PathBuf::from)
+                .unwrap_or_default();
+            let s = run(&RunOptions {
+                scenario,
+                lockstep,
+                record,
+                dt_s: dt,
+                bin_dir,
+            })?;
+            if json {
+                println!(
+                    "{{\"ticks\":{},\"distance_m\":{},\"min_static_margin_m\":{},\"min_esm_m\":{},\"warnings\":{},\"special_sections\":{},\"tipped_over\":{},\"faults\":{},\"latency_p50_us\":{},\"latency_p99_us\":{},\"messages\":{},\"wall_s\":{},\"recording\":{:?}}}",
+                    s.ticks,
+                    s.distance_m,
+                    s.min_static_margin_m,
+                    s.min_esm_m,
+                    s.warnings,
+                    s.special_sections,
+                    s.tipped_over,
+                    serde_json::to_string(&s.faults)?,
+                    s.latency_us.0,
+                    s.latency_us.1,
+                    s.messages,
+                    s.wall_s,
+                    s.recording.display().to_string()
+                );
+            } else {
+                println!(
+                    "hexapod run: {} ticks in {:.1} s ({})",
+                    s.ticks,
+                    s.wall_s,
+                    if lockstep { "lockstep" } else { "real time" }
+                );
+                println!(
+                    "  distance walked {:.3} m, tipped over: {}",
+                    s.distance_m, s.tipped_over
+                );
+                println!(
+                    "  min static margin {:.1} mm, min ESM {:.1} mm",
+                    s.min_static_margin_m * 1e3,
+                    s.min_esm_m * 1e3
+                );
+                println!(
+                    "  warnings 0x{:x}, SpecialSections {}, faults {:?}",
+                    s.warnings, s.special_sections, s.faults
+                );
+                println!(
+                    "  latency feedback -> joints p50 {:.0} us, p99 {:.0} us",
+                    s.latency_us.0, s.latency_us.1
+                );
+                println!(
+                    "  recording {} ({} messages)",
+                    s.recording.display(),
+                    s.messages
+                );
+            }
+            if s.faults.is_empty() {
+                Ok(())
+            } else {
+                anyhow::bail!("the run had faults: {:?}", s.faults)
+            }
+        }
         Command::Esm { file, json, plot } => {
             let analysis = Analysis::load(&file)?;
             let name = file

@@ -1,10 +1,5 @@
-//! The serial link between the control computer and the vehicle (simulated or real).
-//!
-//! * [`wire`]: the frames of the OSU data link (18 drive words, 72 feedback words) with CRC,
-//!   a streaming decoder that resynchronizes after garbage, and drop counters.
-//! * [`crc16`]: the frame check.
+//! The serial link driver between the control computer and the vehicle (simulated or real):
+//! the `hexapod-link` binary moves the OSU data-link frames (`hexapod_vehicle::data_link::wire`)
+//! between the serial device and the graph; [`ipc`] converts them to and from messages.
 
-pub mod crc16;
-pub mod wire;
-
-pub use wire::{DecodeStats, Decoder, Frame, Payload};
+pub mod ipc;

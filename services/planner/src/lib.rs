@@ -11,6 +11,7 @@
 //! * [`dual_tripod`], [`special_section`]: Close Maneuvering (seed chapter 4, AX 5).
 //! * [`normalize_body`], [`tripod_initialize`]: the N and I sequences (AX 9).
 //! * [`body_stabilization`]: Body Stabilization to the OSP (mode O, AX 8.6).
+//! * [`ipc`]: conversions to and from the graph's messages.
 //! * [`stability`]: ESM, OSP, Level Energy Curves (seed section 5.4.2).
 
 pub mod body_servo;
@@ -19,6 +20,7 @@ pub mod context;
 pub mod dual_tripod;
 pub mod foot;
 pub mod foothold;
+pub mod ipc;
 pub mod mode;
 pub mod normalize_body;
 mod planner;

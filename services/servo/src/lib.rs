@@ -220,3 +220,74 @@ mod tests {
         assert!(out.singular[4] && out.drives.0[4] == [DRIVE_STOP; 3]);
     }
 }
+
+/// Conversions to and from the graph's messages.
+pub mod ipc {
+    use hexapod_ipc_types as msg;
+    use hexapod_vehicle::{JointPositions, LEG_COUNT};
+    use nalgebra::{Point3, Vector3};
+
+    use super::{FootTarget, ServoOutput};
+
+    /// The servo's targets from a Plan message.
+    pub fn targets(plan: &msg::Plan) -> [FootTarget; LEG_COUNT] {
+        core::array::from_fn(|i| {
+            let f = &plan.feet[i];
+            FootTarget {
+                desired_pos_body_m: Point3::new(
+                    f.desired_pos_body_m.x,
+                    f.desired_pos_body_m.y,
+                    f.desired_pos_body_m.z,
+                ),
+                desired_rate_body_m_s: Vector3::new(
+                    f.desired_rate_body_m_s.x,
+                    f.desired_rate_body_m_s.y,
+                    f.desired_rate_body_m_s.z,
+                ),
+            }
+        })
+    }
+
+    /// The measured joint positions of a Feedback message.
+    pub fn joint_positions(fb: &msg::Feedback) -> [JointPositions; LEG_COUNT] {
+        core::array::from_fn(|i| {
+            let j = fb.joint_position[i];
+            JointPositions(Vector3::new(j.q0, j.q1, j.q2))
+        })
+    }
+
+    fn bits(flags: &[bool; LEG_COUNT]) -> u8 {
+        flags
+            .iter()
+            .enumerate()
+            .fold(0, |b, (i, &f)| b | (u8::from(f) << i))
+    }
+
+    /// The Joints message of a servo output.
+    pub fn joints(
+        out: &ServoOutput,
+        stamp: msg::Stamp,
+        plan_seq: u64,
+        feedback_seq: u64,
+        enabled: bool,
+    ) -> msg::Joints {
+        msg::Joints {
+            stamp,
+            plan_seq,
+            feedback_seq,
+            joint_rate: core::array::from_fn(|i| {
+                let r = out.joint_rate[i].0;
+                msg::Joint3 {
+                    q0: r.x,
+                    q1: r.y,
+                    q2: r.z,
+                }
+            }),
+            drives: core::array::from_fn(|k| out.drives.0[k / 3][k % 3]),
+            rate_limited: bits(&out.rate_limited),
+            at_joint_limit: bits(&out.at_joint_limit),
+            singular: bits(&out.singular),
+            enabled: u8::from(enabled),
+        }
+    }
+}

@@ -44,6 +44,14 @@ pub struct ScenarioFile {
     /// Overrides of the physical parameters.
     #[serde(default)]
     pub sim: SimOverrides,
+    /// How long the scenario runs (read by the input service's timeline).
+    #[serde(default)]
+    pub duration_s: Option<f64>,
+    /// Timed operator inputs (read and validated by the input service, never by the simulator:
+    /// nothing that drives the vehicle may depend on the simulator, and the reverse is kept
+    /// symmetric here).
+    #[serde(default)]
+    pub inputs: Option<toml::Value>,
 }
 
 /// How the initial feet are placed when `foot_pos_body_m` is not given.

@@ -386,3 +386,24 @@ impl Simulator {
 pub fn joint_positions(state: &SimState) -> [JointPositions; LEG_COUNT] {
     core::array::from_fn(|i| JointPositions(Vector3::from_fn(|j, _| state.joints[i][j].position)))
 }
+
+/// The Truth message of a state's ground truth.
+pub fn truth_message(t: &Truth, stamp: hexapod_ipc_types::Stamp) -> hexapod_ipc_types::Truth {
+    let v = |p: &Point3<f64>| hexapod_ipc_types::Vec3 {
+        x: p.x,
+        y: p.y,
+        z: p.z,
+    };
+    hexapod_ipc_types::Truth {
+        stamp,
+        position_world_m: v(&t.pose.position_world_m),
+        yaw_rad: t.pose.yaw_rad,
+        pitch_rad: t.pose.pitch_rad,
+        roll_rad: t.pose.roll_rad,
+        feet_world_m: core::array::from_fn(|i| v(&t.feet_world_m[i])),
+        contact: t.contact.map(u8::from),
+        force_n: t.force_n,
+        slipped: t.slipped.map(u8::from),
+        tipped_over: u8::from(t.tipped_over),
+    }
+}

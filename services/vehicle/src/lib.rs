@@ -7,7 +7,8 @@
 //! * [`reach`]: the reach cylinder of each foot.
 //! * [`body_motion`]: body motion on an arc and the motion of support feet (eqs. 4.15-4.36).
 //! * [`polygon`]: support polygon (convex hull) and static stability margins.
-//! * [`data_link`]: drive codes and 10-bit feedback scales shared by both ends of the link.
+//! * [`data_link`]: drive codes, 10-bit feedback scales and the serial frames, shared by both
+//!   ends of the link.
 //!
 //! The crate does no I/O besides reading the vehicle file, and depends on no other crate of the
 //! workspace. Units are SI, frames are named in identifiers (`foot_pos_body_m`).

@@ -13,9 +13,8 @@
 //! one: it never needs more than the bytes of one frame to find the next (a CRC failure skips
 //! only the sync byte it started at). Every dropped byte and frame is counted.
 
-use hexapod_vehicle::data_link::{DRIVE_WORDS, Drives, FEEDBACK_WORDS, Feedback};
-
-use crate::crc16::crc16;
+use super::crc16::crc16;
+use super::{DRIVE_WORDS, Drives, FEEDBACK_WORDS, Feedback};
 
 /// The two sync bytes that start every frame.
 pub const SYNC: [u8; 2] = [0xA5, 0x5A];

@@ -1,8 +1,9 @@
 //! The link's frames: round trips, resync after garbage, corrupted, truncated and duplicated
 //! frames, and property tests that random input never panics and never invents a frame.
 
-use hexapod_link::wire::{DRIVES_FRAME_LEN, FEEDBACK_FRAME_LEN};
-use hexapod_link::{Decoder, Frame, Payload};
+use hexapod_vehicle::data_link::wire::{
+    DRIVES_FRAME_LEN, Decoder, FEEDBACK_FRAME_LEN, Frame, Payload,
+};
 use hexapod_vehicle::data_link::{Drives, Feedback};
 use proptest::prelude::*;
 
@@ -34,7 +35,7 @@ fn frames() -> Vec<Frame> {
         .collect()
 }
 
-fn decode_all(bytes: &[u8]) -> (Vec<Frame>, hexapod_link::DecodeStats) {
+fn decode_all(bytes: &[u8]) -> (Vec<Frame>, hexapod_vehicle::data_link::wire::DecodeStats) {
     let mut d = Decoder::new();
     d.push(bytes);
     let mut out = Vec::new();

@@ -3,7 +3,11 @@
 //!
 //! The seed gives no scale factors (AX 10.2); these are ours, derived from the vehicle file, and
 //! shared here because both ends (the simulated or real vehicle, and the servo and link driver)
-//! must agree on them without depending on each other.
+//! must agree on them without depending on each other. For the same reason the frames that
+//! carry the words on the serial line ([`wire`], with its [`crc16`]) are defined here.
+
+pub mod crc16;
+pub mod wire;
 
 use nalgebra::Vector3;
 

@@ -1,0 +1,139 @@
+//! End to end: `hexapod run --lockstep` with the real processes (sim on a pseudo-terminal, link,
+//! planner, servo, input) in their own iceoryx2 prefix, recorded to MCAP and read back by the
+//! official Python readers. Every topic has every tick with consecutive ticks and seqs, each
+//! Plan names its Command and Feedback, each Joints its Plan, the vehicle walks and never tips,
+//! and two lockstep runs give identical payloads apart from the timing fields.
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
+
+use std::path::{Path, PathBuf};
+use std::process::Command as Process;
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The official readers' environment, created by the recording test or here on first use.
+fn python() -> PathBuf {
+    let env = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pyenv-mcap");
+    let py = env.join("bin/python");
+    let ready = env.join(".ready");
+    if !ready.exists() {
+        assert!(
+            Process::new("python3")
+                .args(["-m", "venv"])
+                .arg(&env)
+                .status()
+                .unwrap()
+                .success()
+        );
+        let ok = Process::new(&py)
+            .args([
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+                "mcap==1.6.0",
+                "mcap-ros2-support==0.6.0",
+            ])
+            .status()
+            .unwrap()
+            .success();
+        assert!(ok, "pip install failed");
+        std::fs::write(&ready, "").unwrap();
+    }
+    py
+}
+
+fn run_once(record: &Path) -> serde_json::Value {
+    let hexapod = Path::new(env!("CARGO_BIN_EXE_hexapod"));
+    let bins = hexapod.parent().unwrap();
+    for s in [
+        "hexapod-sim",
+        "hexapod-link",
+        "hexapod-planner",
+        "hexapod-servo",
+        "hexapod-input",
+    ] {
+        assert!(
+            bins.join(s).exists(),
+            "{s} is not built: run `cargo build --workspace --bins` (make test does)"
+        );
+    }
+    let out = Process::new(hexapod)
+        .current_dir(workspace())
+        .args([
+            "run",
+            "--lockstep",
+            "--json",
+            "--scenario",
+            "configs/scenarios/walk-short.toml",
+            "--record",
+        ])
+        .arg(record)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(stdout.lines().last().unwrap()).unwrap()
+}
+
+fn check(py: &Path, record: &Path) -> serde_json::Value {
+    let out = Process::new(py)
+        .arg(workspace().join("scripts/check_run.py"))
+        .arg(record)
+        .arg("3000")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(&stdout).unwrap()
+}
+
+#[test]
+fn the_graph_walks_in_lockstep_records_every_tick_and_is_deterministic() {
+    let dir =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("graph-run-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let py = python();
+    let shm = || -> std::collections::BTreeSet<String> {
+        std::fs::read_dir("/dev/shm")
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with("hexapod_"))
+            .collect()
+    };
+    let before = shm();
+    let (a, b) = (dir.join("a.mcap"), dir.join("b.mcap"));
+    let sa = run_once(&a);
+    let sb = run_once(&b);
+    for s in [&sa, &sb] {
+        assert_eq!(s["faults"], serde_json::json!([]), "{s}");
+        assert_eq!(s["tipped_over"], false);
+        assert_eq!(s["ticks"], 3000);
+    }
+    let (ra, rb) = (check(&py, &a), check(&py, &b));
+    assert_eq!(ra["problems"], serde_json::json!([]));
+    for topic in ["command", "feedback", "plan", "joints", "truth"] {
+        assert_eq!(ra["counts"][topic], 3000, "{topic}: {}", ra["counts"]);
+    }
+    assert!(
+        ra["walked_x_m"].as_f64().unwrap() > 0.1,
+        "walked {}",
+        ra["walked_x_m"]
+    );
+    assert_eq!(ra["tipped_over"], false);
+    assert_eq!(ra["digests"], rb["digests"], "two lockstep runs differ");
+    std::fs::remove_dir_all(&dir).unwrap();
+    // The runs cleaned their shared memory.
+    let left: Vec<String> = shm().difference(&before).cloned().collect();
+    assert!(left.is_empty(), "left in /dev/shm: {left:?}");
+}

@@ -1,0 +1,193 @@
+//! The scenario timeline: timed operator inputs (mode keys and joystick deflections) from the
+//! scenario file's `duration_s` and `[[inputs]]` entries. Each entry holds from its time until
+//! the next; ticks are `round(at_s / dt)`.
+//!
+//! ```toml
+//! duration_s = 120.0
+//! [[inputs]]
+//! at_s = 0.0
+//! mode = "N"               # a mode key: H, N, I, D, O
+//! axes = [0.0, 1.0, 0.0]   # lateral (+ right), fore/aft (+ forward), twist (+ CCW), in [-1, 1]
+//! ```
+
+use serde::Deserialize;
+
+/// Mode keys the planner implements.
+pub const MODE_KEYS: &str = "HNIDO";
+
+#[derive(Deserialize)]
+struct TimelineFile {
+    #[serde(default)]
+    duration_s: Option<f64>,
+    #[serde(default)]
+    inputs: Vec<InputEntry>,
+}
+
+/// One `[[inputs]]` entry.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct InputEntry {
+    /// When it starts, s from the start of the run.
+    pub at_s: f64,
+    /// The mode key.
+    pub mode: String,
+    /// Joystick deflections.
+    #[serde(default)]
+    pub axes: [f64; 3],
+}
+
+/// Why a timeline is unusable.
+#[derive(Debug, thiserror::Error)]
+pub enum TimelineError {
+    /// Malformed TOML or a wrong or unknown key.
+    #[error("scenario inputs: {0}")]
+    Parse(String),
+    /// A value that cannot be used.
+    #[error("scenario inputs[{index}]: {problem}")]
+    Invalid {
+        /// The entry.
+        index: usize,
+        /// What is wrong.
+        problem: String,
+    },
+}
+
+/// The operator's command at one tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Input {
+    /// Mode key.
+    pub mode: u8,
+    /// Joystick deflections.
+    pub axes: [f64; 3],
+}
+
+/// A validated timeline.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Timeline {
+    entries: Vec<(u64, Input)>,
+    /// The tick at which the scenario ends.
+    pub end_tick: u64,
+}
+
+impl Timeline {
+    /// The timeline of a scenario file's text, at tick period `dt_s`.
+    pub fn parse(text: &str, dt_s: f64) -> Result<Timeline, TimelineError> {
+        let file: TimelineFile =
+            toml::from_str(text).map_err(|e| TimelineError::Parse(e.to_string()))?;
+        let mut entries = Vec::new();
+        let mut last = 0.0;
+        for (index, e) in file.inputs.iter().enumerate() {
+            let bad = |problem: String| TimelineError::Invalid { index, problem };
+            if !(e.at_s.is_finite() && e.at_s >= last) {
+                return Err(bad(format!(
+                    "at_s = {} must be finite and not before the previous entry",
+                    e.at_s
+                )));
+            }
+            last = e.at_s;
+            let key = match e.mode.as_bytes() {
+                [k] if MODE_KEYS.as_bytes().contains(&k.to_ascii_uppercase()) => {
+                    k.to_ascii_uppercase()
+                }
+                _ => {
+                    return Err(bad(format!(
+                        "mode = {:?} is not one of the keys {MODE_KEYS}",
+                        e.mode
+                    )));
+                }
+            };
+            if e.axes
+                .iter()
+                .any(|a| !(a.is_finite() && (-1.0..=1.0).contains(a)))
+            {
+                return Err(bad(format!(
+                    "axes = {:?} must be finite and within [-1, 1]",
+                    e.axes
+                )));
+            }
+            entries.push((
+                (e.at_s / dt_s).round() as u64,
+                Input {
+                    mode: key,
+                    axes: e.axes,
+                },
+            ));
+        }
+        let duration = file.duration_s.unwrap_or(last + 10.0);
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(TimelineError::Parse(format!(
+                "duration_s = {duration} must be positive"
+            )));
+        }
+        Ok(Timeline {
+            entries,
+            end_tick: (duration / dt_s).round() as u64,
+        })
+    }
+
+    /// The command in force at `tick` (Halt with the stick centred before the first entry).
+    pub fn at(&self, tick: u64) -> Input {
+        self.entries
+            .iter()
+            .take_while(|(t, _)| *t <= tick)
+            .last()
+            .map_or(
+                Input {
+                    mode: b'H',
+                    axes: [0.0; 3],
+                },
+                |(_, i)| *i,
+            )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn entries_hold_until_the_next() {
+        let t = Timeline::parse(
+            "vehicle = \"x\"\nduration_s = 3.0\n[[inputs]]\nat_s = 0.5\nmode = \"n\"\n[[inputs]]\nat_s = 1.0\nmode = \"D\"\naxes = [0.0, 1.0, 0.0]\n",
+            0.01,
+        )
+        .unwrap();
+        assert_eq!(t.end_tick, 300);
+        assert_eq!(
+            t.at(0),
+            Input {
+                mode: b'H',
+                axes: [0.0; 3]
+            }
+        );
+        assert_eq!(t.at(50).mode, b'N');
+        assert_eq!(t.at(99).mode, b'N');
+        assert_eq!(
+            t.at(100),
+            Input {
+                mode: b'D',
+                axes: [0.0, 1.0, 0.0]
+            }
+        );
+        assert_eq!(t.at(10_000).mode, b'D');
+    }
+
+    #[test]
+    fn bad_entries_are_named() {
+        let e = |s: &str| Timeline::parse(s, 0.01).unwrap_err().to_string();
+        assert!(e("[[inputs]]\nat_s = 1.0\nmode = \"Q\"\n").contains("inputs[0]: mode = \"Q\""));
+        assert!(
+            e("[[inputs]]\nat_s = 1.0\nmode = \"D\"\naxes = [0.0, 2.0, 0.0]\n")
+                .contains("within [-1, 1]")
+        );
+        assert!(
+            e("[[inputs]]\nat_s = 2.0\nmode = \"D\"\n[[inputs]]\nat_s = 1.0\nmode = \"H\"\n")
+                .contains("inputs[1]")
+        );
+        assert!(
+            e("[[inputs]]\nat_s = 1.0\nmode = \"D\"\nspeed = 3\n")
+                .contains("unknown field `speed`")
+        );
+        assert!(e("duration_s = -1\n").contains("must be positive"));
+    }
+}

@@ -1,0 +1,60 @@
+//! The link's messages: feedback frames out as Feedback messages, Joints messages in as drive
+//! frames.
+
+use hexapod_ipc_types as msg;
+use hexapod_vehicle::data_link::{Drives, Feedback, FeedbackScales};
+
+use hexapod_vehicle::data_link::wire::DecodeStats;
+
+/// The Feedback message of a feedback frame, decoded with the vehicle's scales.
+pub fn feedback(
+    words: &Feedback,
+    scales: &FeedbackScales,
+    stamp: msg::Stamp,
+    stats: &DecodeStats,
+) -> msg::Feedback {
+    let m = scales.decode(words);
+    msg::Feedback {
+        stamp,
+        joint_position: core::array::from_fn(|i| {
+            let q = m.joint_position[i].0;
+            msg::Joint3 {
+                q0: q.x,
+                q1: q.y,
+                q2: q.z,
+            }
+        }),
+        joint_rate: core::array::from_fn(|i| {
+            let q = m.joint_rate[i].0;
+            msg::Joint3 {
+                q0: q.x,
+                q1: q.y,
+                q2: q.z,
+            }
+        }),
+        foot_force_body_n: core::array::from_fn(|i| {
+            let f = m.foot_force_body_n[i];
+            msg::Vec3 {
+                x: f.x,
+                y: f.y,
+                z: f.z,
+            }
+        }),
+        pitch_rad: m.pitch_rad,
+        roll_rad: m.roll_rad,
+        status_flags: u32::from(m.status_flags),
+        words: words.to_words(),
+        link_dropped_frames: stats.dropped_frames(),
+        link_skipped_bytes: stats.skipped_bytes,
+    }
+}
+
+/// The drive codes of a Joints message (zero drive when the servo is not enabled).
+pub fn drives(j: &msg::Joints) -> Drives {
+    if j.enabled == 0 {
+        return Drives::STOP;
+    }
+    Drives(core::array::from_fn(|leg| {
+        core::array::from_fn(|k| j.drives[3 * leg + k])
+    }))
+}

@@ -1,0 +1,112 @@
+//! The planner's messages: the operator command and the feedback in, the plan out
+//! (`hexapod-ipc-types`).
+
+use hexapod_ipc_types as msg;
+use hexapod_vehicle::data_link::Measured;
+use hexapod_vehicle::{JointPositions, JointRates};
+use nalgebra::Vector3;
+
+use crate::foot::{FootPhase, TransferState};
+use crate::{Command, Mode, Plan};
+
+/// The mode of a listing key; unknown keys halt.
+pub fn mode_of_key(key: u8) -> Mode {
+    match key.to_ascii_uppercase() {
+        b'N' => Mode::Normalize,
+        b'I' => Mode::TripodInitialize,
+        b'D' => Mode::DualTripod,
+        b'O' => Mode::Optimize,
+        _ => Mode::Halt,
+    }
+}
+
+/// The planner's command from a Command message.
+pub fn command(m: &msg::Command) -> Command {
+    Command {
+        mode: mode_of_key(m.mode),
+        axes: m.axes,
+    }
+}
+
+fn v3(v: &Vector3<f64>) -> msg::Vec3 {
+    msg::Vec3 {
+        x: v.x,
+        y: v.y,
+        z: v.z,
+    }
+}
+
+/// The feedback in physical units from a Feedback message.
+pub fn measured(m: &msg::Feedback) -> Measured {
+    Measured {
+        joint_position: core::array::from_fn(|i| {
+            let j = m.joint_position[i];
+            JointPositions(Vector3::new(j.q0, j.q1, j.q2))
+        }),
+        joint_rate: core::array::from_fn(|i| {
+            let j = m.joint_rate[i];
+            JointRates(Vector3::new(j.q0, j.q1, j.q2))
+        }),
+        foot_force_body_n: core::array::from_fn(|i| {
+            let f = m.foot_force_body_n[i];
+            Vector3::new(f.x, f.y, f.z)
+        }),
+        pitch_rad: m.pitch_rad,
+        roll_rad: m.roll_rad,
+        status_flags: m.status_flags as u16,
+    }
+}
+
+/// The Plan message of a plan.
+pub fn plan(p: &Plan, stamp: msg::Stamp, command_seq: u64, feedback_seq: u64) -> msg::Plan {
+    let (has_osp, osp) = match p.osp {
+        Some((o, progress)) => (1, [o.x, o.y, progress.x, progress.y]),
+        None => (0, [0.0; 4]),
+    };
+    msg::Plan {
+        stamp,
+        command_seq,
+        feedback_seq,
+        mode: p.mode.key() as u8,
+        normalized: u8::from(p.normalized),
+        special_section: u8::from(p.special_section),
+        has_stability: u8::from(p.static_margin_m.is_some() && p.esm_m.is_some()),
+        warnings: p.warnings.0,
+        feet: core::array::from_fn(|i| {
+            let f = &p.feet[i];
+            msg::FootPlan {
+                desired_pos_body_m: v3(&f.desired_pos_body_m.coords),
+                desired_rate_body_m_s: v3(&f.desired_rate_body_m_s),
+                phase: match f.phase {
+                    FootPhase::Support => 0,
+                    FootPhase::Transfer => 1,
+                },
+                transfer: match f.transfer {
+                    TransferState::Ground => 0,
+                    TransferState::LiftOff => 1,
+                    TransferState::Return => 2,
+                    TransferState::PlaceDown => 3,
+                },
+                contact: u8::from(f.contact),
+            }
+        }),
+        body_linear_m_s: v3(&p.body.linear_m_s),
+        body_angular_rad_s: v3(&p.body.angular_rad_s),
+        command_velocity: msg::Vec3 {
+            x: p.command.u_m_s,
+            y: p.command.v_m_s,
+            z: p.command.r_rad_s,
+        },
+        static_margin_m: p.static_margin_m.unwrap_or(0.0),
+        esm_m: p.esm_m.unwrap_or(0.0),
+        special_count: p.special_count,
+        interchange_count: p.interchange_count,
+        odometry: msg::Vec3 {
+            x: p.odometry.x_m,
+            y: p.odometry.y_m,
+            z: p.odometry.yaw_rad,
+        },
+        has_osp,
+        osp_ab_m: osp,
+    }
+}

@@ -1,0 +1,56 @@
+//! `hexapod-servo`: for each Plan(n), with Feedback(n), the Jacobian servo -> Joints(n).
+
+use std::time::Duration;
+
+use clap::Parser;
+use hexapod_ipc_types::graph::Graph;
+use hexapod_ipc_types::{Feedback, Joints, Plan, Source, Stamp, monotonic_ns};
+use hexapod_servo::{ServoParams, ipc, servo};
+use hexapod_vehicle::Vehicle;
+
+#[derive(Parser)]
+struct Args {
+    /// The vehicle file.
+    #[arg(long)]
+    vehicle: std::path::PathBuf,
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let vehicle = Vehicle::load(&args.vehicle)?;
+    let params = ServoParams::default();
+    let graph = Graph::join("servo")?;
+    let plans = graph.subscriber::<Plan>("plan")?;
+    let feedback = graph.subscriber::<Feedback>("feedback")?;
+    let joints = graph.publisher::<Joints>("joints")?;
+    let mut latest: Option<Feedback> = None;
+    let mut seq = 0;
+    while graph.node().wait(Duration::ZERO).is_ok() {
+        plans.wait(Duration::from_millis(200))?;
+        while let Some(plan) = plans.try_recv()? {
+            while let Some(fb) = feedback.try_recv()? {
+                latest = Some(fb);
+            }
+            let Some(fb) = latest.filter(|f| f.stamp.tick == plan.stamp.tick) else {
+                continue;
+            };
+            let out = servo(
+                &vehicle,
+                &params,
+                &ipc::joint_positions(&fb),
+                &ipc::targets(&plan),
+                true,
+            );
+            seq += 1;
+            let stamp = Stamp {
+                tick: plan.stamp.tick,
+                seq,
+                t_pub_ns: monotonic_ns(),
+                source: Source::Servo as u32,
+                flags: 0,
+            };
+            joints.send(ipc::joints(&out, stamp, plan.stamp.seq, fb.stamp.seq, true))?;
+        }
+    }
+    Ok(())
+}
