@@ -59,6 +59,9 @@ impl Graph {
 
     /// Joins the graph with an explicit prefix.
     pub fn join_with_prefix(name: &str, prefix: Option<&str>) -> Result<Graph, GraphError> {
+        // iceoryx2 warns in every process that it runs on its built-in defaults (we ship no
+        // iceoryx2.toml on purpose); errors only, unless its environment variable says otherwise.
+        set_log_level_from_env_or(LogLevel::Error);
         let mut config = Config::global_config().clone();
         if let Some(p) = prefix {
             config.global.prefix = FileName::new(p.as_bytes()).map_err(err("prefix"))?;
