@@ -10,15 +10,7 @@ import sys
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-
-def to_py(m):
-    if hasattr(m, "__slots__"):
-        return {k: to_py(getattr(m, k)) for k in m.__slots__}
-    if isinstance(m, (bytes, bytearray)):
-        return list(m)
-    if isinstance(m, (list, tuple)):
-        return [to_py(x) for x in m]
-    return m
+from check_mcap import to_py
 
 
 def main(path, end_tick):

@@ -301,8 +301,11 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let mut latencies = Vec::new();
     let mut start_xy: Option<(f64, f64)> = None;
     let mut last_progress = Instant::now();
-    let mut done = false;
-    while !done {
+    // The run is complete when the last tick's Joints and the vehicle's truth for it are in:
+    // they come from different processes, so either may be recorded last.
+    let last_tick = timeline.end_tick.saturating_sub(1);
+    let (mut joints_done, mut truth_done) = (false, false);
+    while !(joints_done && truth_done) {
         let mut any = false;
         macro_rules! drain {
             ($sub:expr, $topic:literal, |$m:ident| $body:block) => {
@@ -330,9 +333,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
                 latencies.push(m.stamp.t_pub_ns.saturating_sub(t) as f64 / 1000.0);
             }
             s.ticks = s.ticks.max(m.stamp.tick + 1);
-            if m.stamp.tick + 1 >= timeline.end_tick {
-                done = true;
-            }
+            joints_done |= m.stamp.tick >= last_tick;
         });
         drain!(topics.key, "key", |_m| {});
         drain!(topics.event, "event", |_m| {});
@@ -344,6 +345,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
                 .distance_m
                 .max(((p.0 - start.0).powi(2) + (p.1 - start.1).powi(2)).sqrt());
             s.tipped_over |= m.tipped_over != 0;
+            truth_done |= m.stamp.tick >= last_tick;
         });
         if any {
             last_progress = Instant::now();

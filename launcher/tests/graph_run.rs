@@ -5,44 +5,15 @@
 //! and two lockstep runs give identical payloads apart from the timing fields.
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
+mod common;
+
+use common::python;
+
 use std::path::{Path, PathBuf};
 use std::process::Command as Process;
 
 fn workspace() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-/// The official readers' environment, created by the recording test or here on first use.
-fn python() -> PathBuf {
-    let env = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pyenv-mcap");
-    let py = env.join("bin/python");
-    let ready = env.join(".ready");
-    if !ready.exists() {
-        assert!(
-            Process::new("python3")
-                .args(["-m", "venv"])
-                .arg(&env)
-                .status()
-                .unwrap()
-                .success()
-        );
-        let ok = Process::new(&py)
-            .args([
-                "-m",
-                "pip",
-                "install",
-                "--quiet",
-                "--disable-pip-version-check",
-                "mcap==1.6.0",
-                "mcap-ros2-support==0.6.0",
-            ])
-            .status()
-            .unwrap()
-            .success();
-        assert!(ok, "pip install failed");
-        std::fs::write(&ready, "").unwrap();
-    }
-    py
 }
 
 fn run_once(record: &Path) -> serde_json::Value {

@@ -3,44 +3,16 @@
 //! message of every topic must decode to exactly the values the Rust side wrote.
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
+mod common;
+
+use common::python;
+
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command as Process;
 
 use hexapod_ipc_types::*;
 use hexapod_launcher::recorder::Recorder;
-
-/// A private Python environment with the official readers, created on first use.
-fn python() -> PathBuf {
-    let env = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pyenv-mcap");
-    let py = env.join("bin/python");
-    let ready = env.join(".ready");
-    if !ready.exists() {
-        let ok = Process::new("python3")
-            .args(["-m", "venv"])
-            .arg(&env)
-            .status()
-            .unwrap()
-            .success();
-        assert!(ok, "python3 -m venv failed");
-        let ok = Process::new(&py)
-            .args([
-                "-m",
-                "pip",
-                "install",
-                "--quiet",
-                "--disable-pip-version-check",
-                "mcap==1.6.0",
-                "mcap-ros2-support==0.6.0",
-            ])
-            .status()
-            .unwrap()
-            .success();
-        assert!(ok, "pip install of mcap and mcap-ros2-support failed");
-        std::fs::write(&ready, "").unwrap();
-    }
-    py
-}
 
 fn stamp(k: u64, source: Source) -> Stamp {
     Stamp {

@@ -10,7 +10,7 @@ use nalgebra::{Point3, Vector2, Vector3};
 
 use crate::context::Context;
 use crate::foot::{BodyRates, Foot, FootPhase, RateType};
-use crate::stability::{OspParams, SupportBoundary, find_optimum};
+use crate::stability::{OspParams, find_optimum};
 use crate::warnings::Warnings;
 
 /// The phase of Body Stabilization (the listing's StabilizeMode).
@@ -77,14 +77,8 @@ impl BodyStabilization {
                         a
                     }
                 };
-                let support: Vec<Point3<f64>> = feet
-                    .iter()
-                    .filter(|f| f.phase == FootPhase::Support)
-                    .map(|f| f.desired_pos_body_m)
-                    .collect();
-                match SupportBoundary::new(
-                    &support,
-                    &Point3::origin(),
+                match crate::foot::support_boundary(
+                    feet,
                     deadband(ctx.pitch_rad),
                     deadband(ctx.roll_rad),
                 ) {

@@ -93,6 +93,20 @@ impl Foot {
     }
 }
 
+/// The support boundary of the desired support feet (D4) at an attitude, CG at the body origin.
+pub fn support_boundary(
+    feet: &[Foot],
+    pitch_rad: f64,
+    roll_rad: f64,
+) -> Result<crate::stability::SupportBoundary, crate::stability::StabilityError> {
+    let support: Vec<Point3<f64>> = feet
+        .iter()
+        .filter(|f| f.phase == FootPhase::Support)
+        .map(|f| f.desired_pos_body_m)
+        .collect();
+    crate::stability::SupportBoundary::new(&support, &Point3::origin(), pitch_rad, roll_rad)
+}
+
 /// MixFootRates: desired rate and position of every foot for body rates `body` over `dt_s`.
 pub fn mix(feet: &mut [Foot], body: &BodyRates, dt_s: f64) {
     for f in feet {

@@ -17,7 +17,6 @@ use crate::dual_tripod::DualTripod;
 use crate::foot::{self, BodyRates, Foot, FootPhase, TransferState};
 use crate::mode::{Command, Mode, sequence};
 use crate::normalize_body::NormalizeBody;
-use crate::stability::SupportBoundary;
 use crate::tripod_initialize;
 use crate::warnings::Warnings;
 
@@ -309,17 +308,7 @@ fn initial_feet(
 
 /// Static and energy stability margins of the desired support feet at the measured attitude.
 fn stability_of(feet: &[Foot; LEG_COUNT], measured: &Measured) -> (Option<f64>, Option<f64>) {
-    let support: Vec<Point3<f64>> = feet
-        .iter()
-        .filter(|f| f.phase == FootPhase::Support)
-        .map(|f| f.desired_pos_body_m)
-        .collect();
-    match SupportBoundary::new(
-        &support,
-        &Point3::origin(),
-        measured.pitch_rad,
-        measured.roll_rad,
-    ) {
+    match foot::support_boundary(feet, measured.pitch_rad, measured.roll_rad) {
         Ok(b) => {
             let here = Vector2::zeros();
             (Some(b.static_margin_m(&here)), Some(b.esm_m(&here)))
