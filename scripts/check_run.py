@@ -55,6 +55,8 @@ def main(path, end_tick):
         "digests": digests,
         "walked_x_m": end["x"] - start["x"],
         "tipped_over": any(t["tipped_over"] for t in truth),
+        "link_dropped_frames": topics["feedback"][-1]["link_dropped_frames"],
+        "link_skipped_bytes": topics["feedback"][-1]["link_skipped_bytes"],
     }
     print(json.dumps(report))
     return 1 if problems else 0

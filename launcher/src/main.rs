@@ -41,6 +41,9 @@ enum Command {
         /// Print the summary as JSON.
         #[arg(long)]
         json: bool,
+        /// Test aid: line noise on the serial wire before every Nth feedback frame.
+        #[arg(long, value_name = "N")]
+        inject_line_noise: Option<u64>,
     },
     /// Stability of a foot configuration: edges, static margin, ESM, OSP; optional figure.
     Esm {
@@ -74,6 +77,7 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
             headless: _,
             dt,
             json,
+            inject_line_noise,
         } => {
             let scenario = scenario.unwrap_or_else(|| PathBuf::from("configs/scenarios/demo.toml"));
             let name = scenario
@@ -95,6 +99,7 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                 record,
                 dt_s: dt,
                 bin_dir,
+                line_noise_every: inject_line_noise,
             })?;
             if json {
                 println!(

@@ -32,6 +32,8 @@ pub struct RunOptions {
     pub dt_s: f64,
     /// Where the service binaries are.
     pub bin_dir: PathBuf,
+    /// Test aid: the simulator puts line noise on the wire before every Nth feedback frame.
+    pub line_noise_every: Option<u64>,
 }
 
 /// What a run did.
@@ -221,6 +223,9 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     ];
     if opts.lockstep {
         sim_args.push("--lockstep".into());
+    }
+    if let Some(n) = opts.line_noise_every {
+        sim_args.extend(["--line-noise-every".into(), n.to_string()]);
     }
     services.spawn(&opts.bin_dir, "hexapod-sim", &sim_args, &prefix)?;
     let wait_until = Instant::now() + Duration::from_secs(10);

@@ -16,7 +16,7 @@ fn workspace() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-fn run_once(record: &Path) -> serde_json::Value {
+fn run_once(record: &Path, extra: &[&str]) -> serde_json::Value {
     let hexapod = Path::new(env!("CARGO_BIN_EXE_hexapod"));
     let bins = hexapod.parent().unwrap();
     for s in [
@@ -42,6 +42,7 @@ fn run_once(record: &Path) -> serde_json::Value {
             "--record",
         ])
         .arg(record)
+        .args(extra)
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -84,8 +85,8 @@ fn the_graph_walks_in_lockstep_records_every_tick_and_is_deterministic() {
     };
     let before = shm();
     let (a, b) = (dir.join("a.mcap"), dir.join("b.mcap"));
-    let sa = run_once(&a);
-    let sb = run_once(&b);
+    let sa = run_once(&a, &[]);
+    let sb = run_once(&b, &[]);
     for s in [&sa, &sb] {
         assert_eq!(s["faults"], serde_json::json!([]), "{s}");
         assert_eq!(s["tipped_over"], false);
@@ -103,6 +104,37 @@ fn the_graph_walks_in_lockstep_records_every_tick_and_is_deterministic() {
     );
     assert_eq!(ra["tipped_over"], false);
     assert_eq!(ra["digests"], rb["digests"], "two lockstep runs differ");
+    assert_eq!(
+        (
+            ra["link_dropped_frames"].as_u64(),
+            ra["link_skipped_bytes"].as_u64()
+        ),
+        (Some(0), Some(0))
+    );
+
+    // Line noise on the wire before every 97th frame: each corrupted frame is dropped and
+    // counted, the link resyncs on the next frame, and the run is otherwise the same.
+    let c = dir.join("c.mcap");
+    let sc = run_once(&c, &["--inject-line-noise", "97"]);
+    assert_eq!(sc["faults"], serde_json::json!([]), "{sc}");
+    let rc = check(&py, &c);
+    assert_eq!(rc["problems"], serde_json::json!([]));
+    let noisy = 3000 / 97;
+    assert!(
+        rc["link_dropped_frames"].as_u64().unwrap() >= noisy,
+        "{rc}\n{sc}\n{}",
+        c.display()
+    );
+    assert!(
+        rc["link_skipped_bytes"].as_u64().unwrap() >= 8 * noisy,
+        "{rc}"
+    );
+    for topic in ["command", "plan", "joints", "truth"] {
+        assert_eq!(
+            rc["digests"][topic], ra["digests"][topic],
+            "{topic} changed under line noise"
+        );
+    }
     std::fs::remove_dir_all(&dir).unwrap();
     // The runs cleaned their shared memory.
     let left: Vec<String> = shm().difference(&before).cloned().collect();

@@ -32,6 +32,10 @@ struct Args {
     /// Where to write the pseudo-terminal's path.
     #[arg(long)]
     pty_path_file: std::path::PathBuf,
+    /// Test aid: before every Nth feedback frame, put line noise on the wire (junk bytes, a sync
+    /// pattern, and a copy of the frame with a flipped bit), to exercise the link's resync.
+    #[arg(long)]
+    line_noise_every: Option<u64>,
     /// Send nothing until this file exists (the launcher creates it once every service listens).
     #[arg(long)]
     start_file: Option<std::path::PathBuf>,
@@ -80,16 +84,24 @@ fn main() -> anyhow::Result<()> {
         }
     }
     publish(0, &state)?;
+    let noise_every = args.line_noise_every.filter(|&n| n > 0);
     let mut send = |master: &mut serialport::TTYPort, tick: u64, fb| -> anyhow::Result<()> {
         frame_seq = frame_seq.wrapping_add(1);
-        master.write_all(
-            &Frame {
-                seq: frame_seq,
-                tick,
-                payload: Payload::Feedback(fb),
-            }
-            .encode(),
-        )?;
+        let frame = Frame {
+            seq: frame_seq,
+            tick,
+            payload: Payload::Feedback(fb),
+        }
+        .encode();
+        if noise_every.is_some_and(|n| tick % n == n - 1) {
+            // Junk, a false sync, then the frame with one bit flipped, then the frame itself.
+            let mut corrupt = frame.clone();
+            let at = 3 + (tick as usize * 7) % (corrupt.len() - 3);
+            corrupt[at] ^= 1 << (tick % 8);
+            master.write_all(&[0x00, 0xA5, 0x13, 0x5A, 0xFF, 0xA5, 0x5A, 0x07])?;
+            master.write_all(&corrupt)?;
+        }
+        master.write_all(&frame)?;
         Ok(())
     };
     send(&mut master, 0, feedback)?;
