@@ -3,11 +3,13 @@
 //! * [`closed_loop`]: simulator + planner + servo in one process (tests, replay).
 //! * [`esm`]: `hexapod esm`, the stability of a foot configuration (seed section 5.4.2).
 //! * [`esm_plot`]: its figure (the seed's Figures 5.14-5.25) as SVG or PNG.
+//! * [`graph_config`]: the graph file of `hexapod run` (tick, link device, supervision).
 //! * [`run`]: `hexapod run`, the process graph with recording.
 //! * [`recorder`]: the MCAP recorder (ros2msg schemas, CDR messages).
 
 pub mod closed_loop;
 pub mod esm;
 pub mod esm_plot;
+pub mod graph_config;
 pub mod recorder;
 pub mod run;

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use hexapod_launcher::esm::Analysis;
 use hexapod_launcher::esm_plot::write_plot;
+use hexapod_launcher::graph_config::GraphConfig;
 use hexapod_launcher::run::{RunOptions, run};
 
 #[derive(Parser)]
@@ -23,6 +24,12 @@ struct Cli {
 enum Command {
     /// Run the process graph on a scenario with the simulated vehicle, recorded to MCAP.
     Run {
+        /// The graph file (tick rate, link device, supervision; see configs/graph.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// The run's iceoryx2 prefix (default: unique per run).
+        #[arg(long)]
+        prefix: Option<String>,
         /// The scenario (default: configs/scenarios/demo.toml).
         #[arg(long)]
         scenario: Option<PathBuf>,
@@ -35,9 +42,9 @@ enum Command {
         /// No console (the console is not built yet; runs are headless either way).
         #[arg(long)]
         headless: bool,
-        /// Tick period, s.
-        #[arg(long, default_value_t = 0.01)]
-        dt: f64,
+        /// Tick period, s (default: from the graph file, else 0.01).
+        #[arg(long)]
+        dt: Option<f64>,
         /// Print the summary as JSON.
         #[arg(long)]
         json: bool,
@@ -71,6 +78,8 @@ fn main() -> ExitCode {
 fn run_cli(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Run {
+            config,
+            prefix,
             scenario,
             lockstep,
             record,
@@ -79,20 +88,29 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
             json,
             inject_line_noise,
         } => {
-            let scenario = scenario.unwrap_or_else(|| PathBuf::from("configs/scenarios/demo.toml"));
+            let graph = match &config {
+                Some(path) => GraphConfig::load(path)?,
+                None => GraphConfig::default(),
+            };
+            let scenario = scenario
+                .or(graph.scenario)
+                .unwrap_or_else(|| PathBuf::from("configs/scenarios/demo.toml"));
+            let lockstep = lockstep || graph.lockstep.unwrap_or(false);
             let name = scenario
                 .file_stem()
                 .map_or_else(|| "run".to_owned(), |s| s.to_string_lossy().into_owned());
-            let record = record.unwrap_or_else(|| {
+            let record = record.or(graph.record).unwrap_or_else(|| {
                 PathBuf::from(format!(
                     "recordings/runs/{name}-{}.mcap",
                     if lockstep { "lockstep" } else { "realtime" }
                 ))
             });
+            let dt = dt.or(graph.tick_hz.map(|hz| 1.0 / hz)).unwrap_or(0.01);
             let bin_dir = std::env::current_exe()?
                 .parent()
                 .map(PathBuf::from)
                 .unwrap_or_default();
+            let device = (graph.link.device != "sim").then(|| graph.link.device.clone());
             let s = run(&RunOptions {
                 scenario,
                 lockstep,
@@ -100,10 +118,14 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                 dt_s: dt,
                 bin_dir,
                 line_noise_every: inject_line_noise,
+                device,
+                baud: graph.link.baud,
+                supervision: graph.supervision,
+                prefix,
             })?;
             if json {
                 println!(
-                    "{{\"ticks\":{},\"distance_m\":{},\"min_static_margin_m\":{},\"min_esm_m\":{},\"warnings\":{},\"special_sections\":{},\"tipped_over\":{},\"faults\":{},\"latency_p50_us\":{},\"latency_p99_us\":{},\"messages\":{},\"wall_s\":{},\"recording\":{:?}}}",
+                    "{{\"ticks\":{},\"distance_m\":{},\"min_static_margin_m\":{},\"min_esm_m\":{},\"warnings\":{},\"special_sections\":{},\"tipped_over\":{},\"faults\":{},\"latency_p50_us\":{},\"latency_p99_us\":{},\"messages\":{},\"wall_s\":{},\"recording\":{:?},\"restarts\":{},\"interrupted\":{}}}",
                     s.ticks,
                     s.distance_m,
                     s.min_static_margin_m,
@@ -116,7 +138,9 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                     s.latency_us.1,
                     s.messages,
                     s.wall_s,
-                    s.recording.display().to_string()
+                    s.recording.display().to_string(),
+                    serde_json::to_string(&s.restarts)?,
+                    s.interrupted
                 );
             } else {
                 println!(
@@ -135,8 +159,12 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                     s.min_esm_m * 1e3
                 );
                 println!(
-                    "  warnings 0x{:x}, SpecialSections {}, faults {:?}",
-                    s.warnings, s.special_sections, s.faults
+                    "  warnings 0x{:x}, SpecialSections {}, faults {:?}, restarts {:?}{}",
+                    s.warnings,
+                    s.special_sections,
+                    s.faults,
+                    s.restarts,
+                    if s.interrupted { ", interrupted" } else { "" }
                 );
                 println!(
                     "  latency feedback -> joints p50 {:.0} us, p99 {:.0} us",

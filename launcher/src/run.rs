@@ -14,9 +14,14 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, bail};
 use hexapod_input::Timeline;
-use hexapod_ipc_types::graph::{Graph, PREFIX_ENV, Sub, remove_prefix_leftovers};
-use hexapod_ipc_types::{Command, Event, Feedback, Joints, Key, Plan, Status, Truth, monotonic_ns};
+use std::os::unix::process::CommandExt as _;
 
+use hexapod_ipc_types::graph::{Graph, PREFIX_ENV, Pub, Sub, remove_prefix_leftovers};
+use hexapod_ipc_types::{
+    Command, Event, Feedback, Joints, Key, Plan, Source, Status, Truth, monotonic_ns,
+};
+
+use crate::graph_config::{Policy, Supervision};
 use crate::recorder::Recorder;
 
 /// How to run.
@@ -34,6 +39,14 @@ pub struct RunOptions {
     pub bin_dir: PathBuf,
     /// Test aid: the simulator puts line noise on the wire before every Nth feedback frame.
     pub line_noise_every: Option<u64>,
+    /// The serial device of a real vehicle; `None` runs the simulator on a pseudo-terminal.
+    pub device: Option<String>,
+    /// Baud rate of a real device.
+    pub baud: u32,
+    /// What to do when a control service exits early.
+    pub supervision: Supervision,
+    /// The run's iceoryx2 prefix (default: unique per run).
+    pub prefix: Option<String>,
 }
 
 /// What a run did.
@@ -55,6 +68,10 @@ pub struct RunSummary {
     pub tipped_over: bool,
     /// Faults (services that died, stalls).
     pub faults: Vec<String>,
+    /// Services restarted by the supervision policy: (service, count).
+    pub restarts: Vec<(String, u32)>,
+    /// Stopped by Ctrl-C (SIGINT) or SIGTERM before the end.
+    pub interrupted: bool,
     /// Feedback published to Joints published, per tick: p50 and p99, us.
     pub latency_us: (f64, f64),
     /// Messages recorded.
@@ -65,32 +82,120 @@ pub struct RunSummary {
     pub recording: PathBuf,
 }
 
+/// Kinds of the launcher's Event samples.
+pub mod event_kind {
+    /// The graph started.
+    pub const STARTED: u32 = 1;
+    /// A service exited before the end (value: exit code, or -signal).
+    pub const SERVICE_EXITED: u32 = 2;
+    /// A service was restarted (value: its restart count).
+    pub const SERVICE_RESTARTED: u32 = 3;
+    /// The graph stopped (value: 0 clean, 1 fault, 2 interrupted).
+    pub const STOPPED: u32 = 4;
+}
+
+struct Service {
+    name: &'static str,
+    source: Source,
+    args: Vec<String>,
+    child: Child,
+    restarts: u32,
+    /// Control services are restarted by the policy; the vehicle (simulator) is not.
+    restartable: bool,
+}
+
 struct Services {
-    children: Vec<(String, Child)>,
+    list: Vec<Service>,
+    bin_dir: PathBuf,
+    prefix: String,
 }
 
 impl Services {
-    fn spawn(
-        &mut self,
-        bin_dir: &Path,
-        name: &str,
-        args: &[String],
-        prefix: &str,
-    ) -> anyhow::Result<()> {
+    fn start(bin_dir: &Path, name: &str, args: &[String], prefix: &str) -> anyhow::Result<Child> {
         let exe = bin_dir.join(name);
-        let child = Process::new(&exe)
+        Process::new(&exe)
             .args(args)
             .env(PREFIX_ENV, prefix)
+            // Their own process group: a terminal's Ctrl-C reaches the launcher, which stops them
+            // in order and finishes the recording.
+            .process_group(0)
             .spawn()
-            .with_context(|| format!("cannot start {} (build the workspace binaries: cargo build --workspace --bins)", exe.display()))?;
-        self.children.push((name.to_owned(), child));
+            .with_context(|| format!("cannot start {} (build the workspace binaries: cargo build --workspace --bins)", exe.display()))
+    }
+
+    fn spawn(
+        &mut self,
+        name: &'static str,
+        source: Source,
+        args: Vec<String>,
+        restartable: bool,
+    ) -> anyhow::Result<()> {
+        let child = Services::start(&self.bin_dir, name, &args, &self.prefix)?;
+        self.list.push(Service {
+            name,
+            source,
+            args,
+            child,
+            restarts: 0,
+            restartable,
+        });
+        Ok(())
+    }
+
+    /// Reaps exited services: restarts them as the policy says (with an Event for the exit and
+    /// for the restart), or returns the fault that stops the graph.
+    fn supervise(
+        &mut self,
+        policy: &Supervision,
+        events: &Pub<Event>,
+        tick: u64,
+    ) -> Result<(), String> {
+        for svc in &mut self.list {
+            let Ok(Some(status)) = svc.child.try_wait() else {
+                continue;
+            };
+            let code = status.code().map_or_else(
+                || -i64::from(std::os::unix::process::ExitStatusExt::signal(&status).unwrap_or(0)),
+                i64::from,
+            );
+            let _ = events.send(event(
+                tick,
+                event_kind::SERVICE_EXITED,
+                svc.source,
+                code,
+                &format!("{} exited ({status})", svc.name),
+            ));
+            let can = svc.restartable
+                && policy.policy == Policy::Restart
+                && svc.restarts < policy.max_restarts;
+            if !can {
+                return Err(format!("{} exited ({status})", svc.name));
+            }
+            std::thread::sleep(Duration::from_millis(
+                policy.backoff_ms << svc.restarts.min(10),
+            ));
+            match Services::start(&self.bin_dir, svc.name, &svc.args, &self.prefix) {
+                Ok(child) => {
+                    svc.child = child;
+                    svc.restarts += 1;
+                    let _ = events.send(event(
+                        tick,
+                        event_kind::SERVICE_RESTARTED,
+                        svc.source,
+                        i64::from(svc.restarts),
+                        &format!("{} restarted", svc.name),
+                    ));
+                }
+                Err(e) => return Err(format!("{} could not be restarted: {e}", svc.name)),
+            }
+        }
         Ok(())
     }
 
     fn exited(&mut self) -> Option<String> {
-        for (name, c) in &mut self.children {
-            if let Ok(Some(status)) = c.try_wait() {
-                return Some(format!("{name} exited ({status})"));
+        for svc in &mut self.list {
+            if let Ok(Some(status)) = svc.child.try_wait() {
+                return Some(format!("{} exited ({status})", svc.name));
             }
         }
         None
@@ -99,7 +204,8 @@ impl Services {
     /// Stops the services in reverse start order, each before the next: the link is gone
     /// before the simulator closes the far end of its line.
     fn stop(&mut self) {
-        for (_, c) in self.children.iter_mut().rev() {
+        for svc in self.list.iter_mut().rev() {
+            let c = &mut svc.child;
             if c.try_wait().ok().flatten().is_some() {
                 continue;
             }
@@ -116,6 +222,26 @@ impl Services {
                 let _ = c.wait();
             }
         }
+    }
+}
+
+/// An Event sample from the launcher.
+fn event(tick: u64, kind: u32, service: Source, value: i64, text: &str) -> Event {
+    let mut t = [0u8; 64];
+    let n = text.len().min(64);
+    t[..n].copy_from_slice(&text.as_bytes()[..n]);
+    Event {
+        stamp: hexapod_ipc_types::Stamp {
+            tick,
+            seq: 0,
+            t_pub_ns: monotonic_ns(),
+            source: Source::Launcher as u32,
+            flags: 0,
+        },
+        kind,
+        service: service as u32,
+        value,
+        text: t,
     }
 }
 
@@ -146,11 +272,13 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let base = opts.scenario.parent().unwrap_or(Path::new("."));
     let vehicle_path = base.join(&scenario.file.vehicle);
     let vehicle_text = std::fs::read_to_string(&vehicle_path)?;
-    let prefix = format!(
-        "hexapod_{}_{}_",
-        std::process::id(),
-        monotonic_ns() % 1_000_000_000
-    );
+    let prefix = opts.prefix.clone().unwrap_or_else(|| {
+        format!(
+            "hexapod_{}_{}_",
+            std::process::id(),
+            monotonic_ns() % 1_000_000_000
+        )
+    });
     let work = std::env::temp_dir().join(&prefix);
     std::fs::create_dir_all(&work)?;
     let pty_file = work.join("pty");
@@ -207,73 +335,83 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     )?;
 
     let mut services = Services {
-        children: Vec::new(),
+        list: Vec::new(),
+        bin_dir: opts.bin_dir.clone(),
+        prefix: prefix.clone(),
     };
-    let mut sim_args = vec![
-        "--scenario".into(),
-        scenario_arg.clone(),
-        "--dt".into(),
-        dt.clone(),
-        "--pty-path-file".into(),
-        pty_file.display().to_string(),
-        "--start-file".into(),
-        start_file.display().to_string(),
-        "--end-tick".into(),
-        timeline.end_tick.to_string(),
-    ];
-    if opts.lockstep {
-        sim_args.push("--lockstep".into());
-    }
-    if let Some(n) = opts.line_noise_every {
-        sim_args.extend(["--line-noise-every".into(), n.to_string()]);
-    }
-    services.spawn(&opts.bin_dir, "hexapod-sim", &sim_args, &prefix)?;
-    let wait_until = Instant::now() + Duration::from_secs(10);
-    let device = loop {
-        if let Ok(p) = std::fs::read_to_string(&pty_file) {
-            break p;
+    let simulated = opts.device.is_none();
+    let device = match &opts.device {
+        Some(d) => d.clone(),
+        None => {
+            let mut sim_args = vec![
+                "--scenario".into(),
+                scenario_arg.clone(),
+                "--dt".into(),
+                dt.clone(),
+                "--pty-path-file".into(),
+                pty_file.display().to_string(),
+                "--start-file".into(),
+                start_file.display().to_string(),
+                "--end-tick".into(),
+                timeline.end_tick.to_string(),
+            ];
+            if opts.lockstep {
+                sim_args.push("--lockstep".into());
+            }
+            if let Some(n) = opts.line_noise_every {
+                sim_args.extend(["--line-noise-every".into(), n.to_string()]);
+            }
+            services.spawn("hexapod-sim", Source::Sim, sim_args, false)?;
+            let wait_until = Instant::now() + Duration::from_secs(10);
+            loop {
+                if let Ok(p) = std::fs::read_to_string(&pty_file) {
+                    break p;
+                }
+                if let Some(f) = services.exited() {
+                    bail!("{f} before opening its pseudo-terminal");
+                }
+                if Instant::now() > wait_until {
+                    bail!("the simulator did not open its pseudo-terminal within 10 s");
+                }
+                std::thread::sleep(Duration::from_millis(5));
+            }
         }
-        if let Some(f) = services.exited() {
-            bail!("{f} before opening its pseudo-terminal");
-        }
-        if Instant::now() > wait_until {
-            bail!("the simulator did not open its pseudo-terminal within 10 s");
-        }
-        std::thread::sleep(Duration::from_millis(5));
     };
     let mut link_args = vec![
         "--device".into(),
         device,
+        "--baud".into(),
+        opts.baud.to_string(),
         "--vehicle".into(),
         vehicle_arg.clone(),
     ];
     if opts.lockstep {
         link_args.push("--lockstep".into());
     }
-    services.spawn(&opts.bin_dir, "hexapod-link", &link_args, &prefix)?;
+    services.spawn("hexapod-link", Source::Link, link_args, true)?;
+    let mut planner_args = vec![
+        "--vehicle".into(),
+        vehicle_arg.clone(),
+        "--dt".into(),
+        dt.clone(),
+    ];
+    if opts.lockstep {
+        planner_args.push("--lockstep".into());
+    }
+    services.spawn("hexapod-planner", Source::Planner, planner_args, true)?;
     services.spawn(
-        &opts.bin_dir,
-        "hexapod-planner",
-        &[
-            "--vehicle".into(),
-            vehicle_arg.clone(),
-            "--dt".into(),
-            dt.clone(),
-        ],
-        &prefix,
-    )?;
-    services.spawn(
-        &opts.bin_dir,
         "hexapod-servo",
-        &["--vehicle".into(), vehicle_arg],
-        &prefix,
+        Source::Servo,
+        vec!["--vehicle".into(), vehicle_arg],
+        true,
     )?;
     services.spawn(
-        &opts.bin_dir,
         "hexapod-input",
-        &["--scenario".into(), scenario_arg, "--dt".into(), dt],
-        &prefix,
+        Source::Input,
+        vec!["--scenario".into(), scenario_arg, "--dt".into(), dt],
+        true,
     )?;
+    let events = graph.publisher::<Event>("event")?;
 
     // Start barrier: every sample of a lockstep run is published once, so the vehicle's first
     // feedback waits until every service is subscribed (recorder included).
@@ -295,6 +433,13 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         std::thread::sleep(Duration::from_millis(5));
     }
     std::fs::write(&start_file, "")?;
+    let _ = events.send(event(
+        0,
+        event_kind::STARTED,
+        Source::Launcher,
+        0,
+        "graph started",
+    ));
 
     let mut s = RunSummary {
         min_static_margin_m: f64::INFINITY,
@@ -309,7 +454,8 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     // The run is complete when the last tick's Joints and the vehicle's truth for it are in:
     // they come from different processes, so either may be recorded last.
     let last_tick = timeline.end_tick.saturating_sub(1);
-    let (mut joints_done, mut truth_done) = (false, false);
+    let (mut joints_done, mut truth_done) = (false, !simulated);
+    let mut tick_now = 0;
     while !(joints_done && truth_done) {
         let mut any = false;
         macro_rules! drain {
@@ -339,6 +485,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
             }
             s.ticks = s.ticks.max(m.stamp.tick + 1);
             joints_done |= m.stamp.tick >= last_tick;
+            tick_now = m.stamp.tick;
         });
         drain!(topics.key, "key", |_m| {});
         drain!(topics.event, "event", |_m| {});
@@ -355,8 +502,12 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         if any {
             last_progress = Instant::now();
         } else {
-            if let Some(f) = services.exited() {
+            if let Err(f) = services.supervise(&opts.supervision, &events, tick_now) {
                 s.faults.push(f);
+                break;
+            }
+            if graph.node().wait(Duration::ZERO).is_err() {
+                s.interrupted = true;
                 break;
             }
             if last_progress.elapsed() > Duration::from_secs(5) {
@@ -366,7 +517,30 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
             std::thread::sleep(Duration::from_micros(100));
         }
     }
+    let outcome = if s.interrupted {
+        2
+    } else {
+        i64::from(!s.faults.is_empty())
+    };
+    let _ = events.send(event(
+        tick_now,
+        event_kind::STOPPED,
+        Source::Launcher,
+        outcome,
+        "graph stopped",
+    ));
+    // The stop event is recorded before the recording closes.
+    std::thread::sleep(Duration::from_millis(5));
+    while let Some(m) = topics.event.try_recv()? {
+        rec.write("event", &m, monotonic_ns())?;
+    }
     services.stop();
+    s.restarts = services
+        .list
+        .iter()
+        .filter(|v| v.restarts > 0)
+        .map(|v| (v.name.to_owned(), v.restarts))
+        .collect();
     s.messages = rec.message_count();
     rec.finish()?;
     drop(topics);

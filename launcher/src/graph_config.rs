@@ -1,0 +1,150 @@
+//! The graph file (`configs/graph.toml`): tick rate, mode, scenario, recording, link device and
+//! the supervision policy of `hexapod run`. Relative paths resolve against the file.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+/// `[link]`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LinkConfig {
+    /// `"sim"` for the simulator's pseudo-terminal, or a serial device path.
+    #[serde(default = "default_device")]
+    pub device: String,
+    /// Baud rate of a real device.
+    #[serde(default = "default_baud")]
+    pub baud: u32,
+}
+
+fn default_device() -> String {
+    "sim".to_owned()
+}
+fn default_baud() -> u32 {
+    1_000_000
+}
+
+impl Default for LinkConfig {
+    fn default() -> LinkConfig {
+        LinkConfig {
+            device: default_device(),
+            baud: default_baud(),
+        }
+    }
+}
+
+/// What to do when a control service exits before the end.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Policy {
+    /// Restart it with backoff, up to `max_restarts` times.
+    #[default]
+    Restart,
+    /// Stop the whole graph.
+    Stop,
+}
+
+/// `[supervision]`.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Supervision {
+    /// The policy.
+    #[serde(default)]
+    pub policy: Policy,
+    /// Restarts allowed per service.
+    #[serde(default = "default_max_restarts")]
+    pub max_restarts: u32,
+    /// First restart delay; doubles each time.
+    #[serde(default = "default_backoff_ms")]
+    pub backoff_ms: u64,
+}
+
+fn default_max_restarts() -> u32 {
+    3
+}
+fn default_backoff_ms() -> u64 {
+    100
+}
+
+impl Default for Supervision {
+    fn default() -> Supervision {
+        Supervision {
+            policy: Policy::Restart,
+            max_restarts: default_max_restarts(),
+            backoff_ms: default_backoff_ms(),
+        }
+    }
+}
+
+/// The graph file.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GraphConfig {
+    /// Control ticks per second.
+    #[serde(default)]
+    pub tick_hz: Option<f64>,
+    /// Lockstep instead of real time.
+    #[serde(default)]
+    pub lockstep: Option<bool>,
+    /// The scenario.
+    #[serde(default)]
+    pub scenario: Option<PathBuf>,
+    /// The recording.
+    #[serde(default)]
+    pub record: Option<PathBuf>,
+    /// The serial link.
+    #[serde(default)]
+    pub link: LinkConfig,
+    /// The supervision policy.
+    #[serde(default)]
+    pub supervision: Supervision,
+}
+
+impl GraphConfig {
+    /// Reads and validates a graph file; its relative paths are made relative to its folder.
+    pub fn load(path: &Path) -> anyhow::Result<GraphConfig> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| anyhow::anyhow!("cannot read graph file {}: {e}", path.display()))?;
+        let mut c: GraphConfig = toml::from_str(&text)
+            .map_err(|e| anyhow::anyhow!("graph file {}: {e}", path.display()))?;
+        if let Some(hz) = c.tick_hz
+            && !(hz.is_finite() && hz > 0.0 && hz <= 10_000.0)
+        {
+            anyhow::bail!(
+                "graph file {}: tick_hz = {hz} must be in (0, 10000]",
+                path.display()
+            );
+        }
+        let base = path.parent().unwrap_or(Path::new("."));
+        c.scenario = c.scenario.map(|p| base.join(p));
+        c.record = c.record.map(|p| base.join(p));
+        Ok(c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bundled_graph_file_loads_and_bad_ones_are_named() {
+        let c =
+            GraphConfig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/graph.toml"))
+                .unwrap();
+        assert_eq!(c.tick_hz, Some(100.0));
+        assert_eq!(c.link.device, "sim");
+        assert_eq!(c.supervision.policy, Policy::Restart);
+        assert!(c.scenario.unwrap().ends_with("scenarios/demo.toml"));
+        let dir = std::env::temp_dir().join(format!("hexapod-graph-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let bad = |text: &str| {
+            let p = dir.join("g.toml");
+            std::fs::write(&p, text).unwrap();
+            GraphConfig::load(&p).unwrap_err().to_string()
+        };
+        assert!(bad("tick_hz = 0\n").contains("tick_hz = 0"));
+        assert!(bad("[supervision]\npolicy = \"retry\"\n").contains("retry"));
+        assert!(bad("[link]\nport = \"x\"\n").contains("unknown field `port`"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
