@@ -1,4 +1,4 @@
-//! End to end: `hexapod run --lockstep` with the real processes (sim on a pseudo-terminal, link,
+//! End to end: `hexapod run --lockstep` on the default demo scenario with the real processes (sim on a pseudo-terminal, link,
 //! planner, servo, input) in their own iceoryx2 prefix, recorded to MCAP and read back by the
 //! official Python readers. Every topic has every tick with consecutive ticks and seqs, each
 //! Plan names its Command and Feedback, each Joints its Plan, the vehicle walks and never tips,
@@ -11,6 +11,9 @@ use common::python;
 
 use std::path::{Path, PathBuf};
 use std::process::Command as Process;
+
+/// The demo scenario's 90 s at 100 Hz.
+const END_TICK: u64 = 9000;
 
 fn workspace() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -38,7 +41,7 @@ fn run_once(record: &Path, extra: &[&str]) -> serde_json::Value {
             "--lockstep",
             "--json",
             "--scenario",
-            "configs/scenarios/walk-short.toml",
+            "configs/scenarios/demo.toml",
             "--record",
         ])
         .arg(record)
@@ -58,7 +61,7 @@ fn check(py: &Path, record: &Path) -> serde_json::Value {
     let out = Process::new(py)
         .arg(workspace().join("scripts/check_run.py"))
         .arg(record)
-        .arg("3000")
+        .arg(END_TICK.to_string())
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -90,12 +93,12 @@ fn the_graph_walks_in_lockstep_records_every_tick_and_is_deterministic() {
     for s in [&sa, &sb] {
         assert_eq!(s["faults"], serde_json::json!([]), "{s}");
         assert_eq!(s["tipped_over"], false);
-        assert_eq!(s["ticks"], 3000);
+        assert_eq!(s["ticks"], END_TICK);
     }
     let (ra, rb) = (check(&py, &a), check(&py, &b));
     assert_eq!(ra["problems"], serde_json::json!([]));
     for topic in ["command", "feedback", "plan", "joints", "truth"] {
-        assert_eq!(ra["counts"][topic], 3000, "{topic}: {}", ra["counts"]);
+        assert_eq!(ra["counts"][topic], END_TICK, "{topic}: {}", ra["counts"]);
     }
     assert!(
         ra["walked_x_m"].as_f64().unwrap() > 0.1,
@@ -119,7 +122,7 @@ fn the_graph_walks_in_lockstep_records_every_tick_and_is_deterministic() {
     assert_eq!(sc["faults"], serde_json::json!([]), "{sc}");
     let rc = check(&py, &c);
     assert_eq!(rc["problems"], serde_json::json!([]));
-    let noisy = 3000 / 97;
+    let noisy = END_TICK / 97;
     assert!(
         rc["link_dropped_frames"].as_u64().unwrap() >= noisy,
         "{rc}\n{sc}\n{}",
