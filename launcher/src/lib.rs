@@ -5,6 +5,7 @@
 //! * [`esm_plot`]: its figure (the seed's Figures 5.14-5.25) as SVG or PNG.
 //! * [`graph_config`]: the graph file of `hexapod run` (tick, link device, supervision).
 //! * [`run`]: `hexapod run`, the process graph with recording.
+//! * [`replay`]: `hexapod replay FILE --check`, a recording as a regression test.
 //! * [`recorder`]: the MCAP recorder (ros2msg schemas, CDR messages).
 
 pub mod closed_loop;
@@ -12,4 +13,5 @@ pub mod esm;
 pub mod esm_plot;
 pub mod graph_config;
 pub mod recorder;
+pub mod replay;
 pub mod run;

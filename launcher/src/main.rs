@@ -22,6 +22,17 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Replay a recording's inputs through today's planner and servo and compare every output.
+    Replay {
+        /// The recording.
+        file: PathBuf,
+        /// Compare every Plan and Joints field bit for bit (the only mode so far).
+        #[arg(long)]
+        check: bool,
+        /// Print the result as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Run the process graph on a scenario with the simulated vehicle, recorded to MCAP.
     Run {
         /// The graph file (tick rate, link device, supervision; see configs/graph.toml).
@@ -77,6 +88,46 @@ fn main() -> ExitCode {
 
 fn run_cli(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Replay {
+            file,
+            check: _,
+            json,
+        } => {
+            let recording = hexapod_launcher::replay::Recording::load(&file)?;
+            let report = recording
+                .check()
+                .map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+            if json {
+                let d = report.divergence.as_ref().map(|d| {
+                    serde_json::json!({"tick": d.tick, "topic": d.topic, "field": d.field, "recorded": d.recorded, "replayed": d.replayed})
+                });
+                println!(
+                    "{}",
+                    serde_json::json!({"identical": d.is_none(), "ticks": report.ticks, "joints": report.joints, "divergence": d})
+                );
+            } else if let Some(d) = &report.divergence {
+                println!(
+                    "{}: diverged at tick {}, topic {}, field {}: recorded {}, replayed {}",
+                    file.display(),
+                    d.tick,
+                    d.topic,
+                    d.field,
+                    d.recorded,
+                    d.replayed
+                );
+            } else {
+                println!(
+                    "{}: {} plans and {} joints replayed, identical",
+                    file.display(),
+                    report.ticks,
+                    report.joints
+                );
+            }
+            if report.divergence.is_some() {
+                std::process::exit(1);
+            }
+            Ok(())
+        }
         Command::Run {
             config,
             prefix,

@@ -1,0 +1,142 @@
+//! `hexapod replay --check`: a lockstep recording replays bit for bit through today's planner
+//! and servo; one flipped bit in one recorded Plan is found and named (tick and field).
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::Command as Process;
+
+use hexapod_ipc_types::{Plan, RosMessage};
+
+fn hexapod(args: &[&str], dir: &Path) -> std::process::Output {
+    Process::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// A copy of `src` with the payload of the recorded Plan of `tick` changed by `edit`.
+fn copy_with_edited_plan(src: &Path, dst: &Path, tick: u64, edit: impl Fn(&mut Vec<u8>)) {
+    let bytes = std::fs::read(src).unwrap();
+    let mut w =
+        mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(dst).unwrap())).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    for a in &summary.attachment_indexes {
+        w.attach(&mcap::read::attachment(&bytes, a).unwrap())
+            .unwrap();
+    }
+    for m in &summary.metadata_indexes {
+        w.write_metadata(&mcap::read::metadata(&bytes, m).unwrap())
+            .unwrap();
+    }
+    let mut channels: BTreeMap<u16, u16> = BTreeMap::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let id = *channels.entry(m.channel.id).or_insert_with(|| {
+            let s = m.channel.schema.as_ref().unwrap();
+            let schema = w.add_schema(&s.name, &s.encoding, &s.data).unwrap();
+            w.add_channel(
+                schema,
+                &m.channel.topic,
+                &m.channel.message_encoding,
+                &m.channel.metadata,
+            )
+            .unwrap()
+        });
+        let mut data = m.data.to_vec();
+        if m.channel.topic == "plan" && Plan::from_cdr(&data).unwrap().stamp.tick == tick {
+            edit(&mut data);
+        }
+        let header = mcap::records::MessageHeader {
+            channel_id: id,
+            sequence: m.sequence,
+            log_time: m.log_time,
+            publish_time: m.publish_time,
+        };
+        w.write_to_known_channel(&header, &data).unwrap();
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn a_recording_replays_bit_for_bit_and_a_flipped_bit_is_named() {
+    let workspace = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("replay-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rec = dir.join("run.mcap");
+    let out = hexapod(
+        &[
+            "run",
+            "--lockstep",
+            "--scenario",
+            "configs/scenarios/walk-short.toml",
+            "--record",
+            rec.to_str().unwrap(),
+        ],
+        &workspace,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let out = hexapod(
+        &["replay", rec.to_str().unwrap(), "--check", "--json"],
+        &workspace,
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(out.status.success(), "{r}");
+    assert_eq!(r["identical"], true);
+    assert_eq!(
+        (r["ticks"].as_u64(), r["joints"].as_u64()),
+        (Some(3000), Some(3000))
+    );
+
+    // Flip the lowest bit of the ESM of the Plan of tick 2100 (its offset from the message end:
+    // esm_m is followed by five u64/f64 groups and the OSP fields; find it by decoding instead).
+    let bad = dir.join("flipped.mcap");
+    copy_with_edited_plan(&rec, &bad, 2100, |data| {
+        let original = Plan::from_cdr(data).unwrap();
+        let mut changed = original;
+        changed.esm_m = f64::from_bits(original.esm_m.to_bits() ^ 1);
+        let re = changed.to_cdr();
+        let at = (0..data.len()).find(|&i| data[i] != re[i]).unwrap();
+        data[at] = re[at];
+        assert_eq!(
+            Plan::from_cdr(data).unwrap(),
+            changed,
+            "exactly one bit differs"
+        );
+    });
+    let out = hexapod(
+        &["replay", bad.to_str().unwrap(), "--check", "--json"],
+        &workspace,
+    );
+    assert!(!out.status.success(), "a flipped bit must fail the check");
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["identical"], false);
+    assert_eq!(r["divergence"]["tick"], 2100, "{r}");
+    assert_eq!(r["divergence"]["topic"], "plan");
+    assert_eq!(r["divergence"]["field"], "esm_m");
+    // The text form names them too.
+    let out = hexapod(&["replay", bad.to_str().unwrap(), "--check"], &workspace);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("diverged at tick 2100, topic plan, field esm_m"),
+        "{text}"
+    );
+
+    // A truncated recording is a clear error, not a panic.
+    let bytes = std::fs::read(&rec).unwrap();
+    let cut = dir.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let out = hexapod(&["replay", cut.to_str().unwrap(), "--check"], &workspace);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("cut.mcap") && !err.contains("panicked"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
