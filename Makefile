@@ -2,7 +2,7 @@
 CARGO ?= cargo
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: deps test run bench fmt figures
+.PHONY: deps test run bench fmt figures golden
 
 deps:
 	@scripts/ensure-deps.sh
@@ -35,4 +35,13 @@ figures: deps
 	@for f in configs/esm/*.json; do \
 	  n=$$(basename $$f .json); \
 	  target/debug/hexapod esm $$f --plot docs/figures/esm-$$n.png > /dev/null && echo "docs/figures/esm-$$n.png"; \
+	done
+
+## Regenerate the golden recordings (recordings/golden/) after a deliberate change of behaviour;
+## the commit must say why. The replay test checks that today's code reproduces them.
+golden: deps
+	$(CARGO) build --workspace --bins --locked
+	@mkdir -p recordings/golden
+	@for s in walk-short stabilize-incline; do \
+	  target/debug/hexapod run --lockstep --scenario configs/scenarios/$$s.toml --record recordings/golden/$$s.mcap; \
 	done

@@ -140,3 +140,36 @@ fn a_recording_replays_bit_for_bit_and_a_flipped_bit_is_named() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The golden recordings (recordings/golden/, one per mode family; `make golden` regenerates
+/// them after a deliberate change, whose commit says why) replay bit for bit through today's
+/// planner and servo.
+#[test]
+fn the_golden_recordings_replay_bit_for_bit() {
+    let workspace = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let golden = workspace.join("recordings/golden");
+    let mut names: Vec<_> = std::fs::read_dir(&golden)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 2, "{names:?}");
+    for path in names {
+        let out = hexapod(
+            &["replay", path.to_str().unwrap(), "--check", "--json"],
+            &workspace,
+        );
+        let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert!(
+            out.status.success() && r["identical"] == true,
+            "{}: {r}",
+            path.display()
+        );
+        assert!(
+            r["ticks"].as_u64().unwrap() >= 2500,
+            "{}: {r}",
+            path.display()
+        );
+    }
+}
