@@ -175,24 +175,24 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                 prefix,
             })?;
             if json {
-                println!(
-                    "{{\"ticks\":{},\"distance_m\":{},\"min_static_margin_m\":{},\"min_esm_m\":{},\"warnings\":{},\"special_sections\":{},\"tipped_over\":{},\"faults\":{},\"latency_p50_us\":{},\"latency_p99_us\":{},\"messages\":{},\"wall_s\":{},\"recording\":{:?},\"restarts\":{},\"interrupted\":{}}}",
-                    s.ticks,
-                    s.distance_m,
-                    s.min_static_margin_m,
-                    s.min_esm_m,
-                    s.warnings,
-                    s.special_sections,
-                    s.tipped_over,
-                    serde_json::to_string(&s.faults)?,
-                    s.latency_us.0,
-                    s.latency_us.1,
-                    s.messages,
-                    s.wall_s,
-                    s.recording.display().to_string(),
-                    serde_json::to_string(&s.restarts)?,
-                    s.interrupted
-                );
+                let summary = serde_json::json!({
+                    "ticks": s.ticks,
+                    "distance_m": s.distance_m,
+                    "min_static_margin_m": s.min_static_margin_m,
+                    "min_esm_m": s.min_esm_m,
+                    "warnings": s.warnings,
+                    "special_sections": s.special_sections,
+                    "tipped_over": s.tipped_over,
+                    "faults": s.faults,
+                    "latency_p50_us": s.latency_us.0,
+                    "latency_p99_us": s.latency_us.1,
+                    "messages": s.messages,
+                    "wall_s": s.wall_s,
+                    "recording": s.recording.display().to_string(),
+                    "restarts": s.restarts,
+                    "interrupted": s.interrupted,
+                });
+                println!("{summary}");
             } else {
                 println!(
                     "hexapod run: {} ticks in {:.1} s ({})",

@@ -11,7 +11,6 @@
 //! each at most at the Normalize Body rates (erection and elevation rates).
 
 use hexapod_vehicle::LEG_COUNT;
-use nalgebra::{Rotation3, Vector3};
 
 use crate::context::Context;
 use crate::foot::{BodyRates, Foot, FootPhase};
@@ -25,10 +24,7 @@ pub const HEIGHT_GAIN_PER_S: f64 = 1.0;
 pub fn regulate(body: &mut BodyRates, feet: &[Foot; LEG_COUNT], ctx: &Context) {
     let cfg = ctx.vehicle.config();
     // Attitude: rotate about the horizontal axis that brings the body's Z to the vertical.
-    let attitude = Rotation3::from_euler_angles(ctx.roll_rad, ctx.pitch_rad, 0.0);
-    let up_in_body = attitude.inverse() * Vector3::z();
-    let tilt = up_in_body.z.clamp(-1.0, 1.0).acos();
-    let axis = Vector3::z().cross(&up_in_body);
+    let (tilt, axis) = ctx.tilt_from_vertical();
     if axis.norm() > 0.0 {
         let rate = (ATTITUDE_GAIN_PER_S * tilt).min(cfg.normalize.erection_rate_rad_s);
         body.angular_rad_s += axis.normalize() * rate;

@@ -8,7 +8,7 @@
 //! vehicle the measured attitude is what must become level.
 
 use hexapod_vehicle::{LEG_COUNT, LegId, Tripod};
-use nalgebra::{Point3, Rotation3, Vector3};
+use nalgebra::{Point3, Vector3};
 
 use crate::context::Context;
 use crate::dual_tripod::descend;
@@ -112,13 +112,10 @@ impl NormalizeBody {
 /// the world vertical.
 fn erection_rate(ctx: &Context) -> Option<Vector3<f64>> {
     let cfg = ctx.vehicle.config();
-    let attitude = Rotation3::from_euler_angles(ctx.roll_rad, ctx.pitch_rad, 0.0);
-    let up_in_body = attitude.inverse() * Vector3::z();
-    let tilt = up_in_body.z.clamp(-1.0, 1.0).acos();
+    let (tilt, axis) = ctx.tilt_from_vertical();
     if tilt <= cfg.normalize.level_tolerance_rad {
         return None;
     }
-    let axis = Vector3::z().cross(&up_in_body);
     let n = axis.norm();
     if n == 0.0 {
         return None;

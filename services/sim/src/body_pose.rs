@@ -12,7 +12,7 @@
 //! solve fails: the vehicle is tipping over.
 
 use hexapod_vehicle::LEG_COUNT;
-use hexapod_vehicle::kinematics::LegKinematics as _;
+use hexapod_vehicle::kinematics::{LegKinematics as _, wrap_angle};
 use nalgebra::{Matrix3, Point2, Point3, Rotation3, Vector3};
 
 use crate::terrain::Terrain;
@@ -160,7 +160,7 @@ fn fit_horizontal(
         if c != 0.0 || s != 0.0 {
             let yaw = s.atan2(c);
             // Keep the heading continuous (unwrapped) from tick to tick.
-            pose.yaw_rad += wrap(yaw - pose.yaw_rad);
+            pose.yaw_rad += wrap_angle(yaw - pose.yaw_rad);
         }
     }
     let (sy, cy) = pose.yaw_rad.sin_cos();
@@ -169,10 +169,6 @@ fn fit_horizontal(
     let t = a_mean - rotated;
     pose.position_world_m.x = t.x;
     pose.position_world_m.y = t.y;
-}
-
-fn wrap(a: f64) -> f64 {
-    (a + core::f64::consts::PI).rem_euclid(core::f64::consts::TAU) - core::f64::consts::PI
 }
 
 /// Ground height under each foot: at the anchor for held feet, under the foot for free ones.

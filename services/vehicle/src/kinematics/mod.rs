@@ -198,7 +198,7 @@ pub trait LegKinematics {
 }
 
 /// Wraps an angle to (-pi, pi].
-pub(crate) fn wrap_angle(a: f64) -> f64 {
+pub fn wrap_angle(a: f64) -> f64 {
     let w = a.rem_euclid(core::f64::consts::TAU);
     if w > core::f64::consts::PI {
         w - core::f64::consts::TAU
