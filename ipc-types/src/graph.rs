@@ -20,6 +20,86 @@ use crate::service_name;
 /// The environment variable holding the run's iceoryx2 prefix.
 pub const PREFIX_ENV: &str = "HEXAPOD_IOX_PREFIX";
 
+/// The environment variable naming the CPUs a service's threads may run on (`"1"`, `"0,1"`),
+/// set by the launcher from the graph file's `[scheduling]`. Every thread that joins the graph
+/// applies it to itself, so a service's later threads are pinned as well.
+pub const CPUS_ENV: &str = "HEXAPOD_CPUS";
+
+/// Pins the calling thread to the CPUs of [`CPUS_ENV`], for good, if set.
+pub fn pin_thread_from_env() -> Result<(), GraphError> {
+    if let Ok(list) = std::env::var(CPUS_ENV) {
+        pin_thread(&list)?.keep();
+    }
+    Ok(())
+}
+
+/// The CPUs the machine has online (`/sys/devices/system/cpu/online`, whatever this thread's
+/// affinity; the thread's available parallelism where that file is missing).
+pub fn online_cpus() -> usize {
+    let parsed = std::fs::read_to_string("/sys/devices/system/cpu/online")
+        .ok()
+        .and_then(|text| {
+            text.trim()
+                .split(',')
+                .map(|range| {
+                    let mut ends = range.split('-').map(|n| n.parse::<usize>().ok());
+                    match (ends.next().flatten(), ends.next()) {
+                        (Some(a), None) => Some(a + 1),
+                        (Some(_), Some(Some(b))) => Some(b + 1),
+                        _ => None,
+                    }
+                })
+                .try_fold(0, |max, n| n.map(|n| max.max(n)))
+        });
+    parsed.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from))
+}
+
+/// A thread pinned by [`pin_thread`]: dropping it restores the affinity it had before.
+#[must_use = "dropping it restores the previous affinity at once; call keep() to stay pinned"]
+pub struct Pinned(Option<nix::sched::CpuSet>);
+
+impl Pinned {
+    /// Stays pinned.
+    pub fn keep(mut self) {
+        self.0 = None;
+    }
+}
+
+impl Drop for Pinned {
+    fn drop(&mut self) {
+        if let Some(previous) = self.0.take() {
+            let _ = nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(0), &previous);
+        }
+    }
+}
+
+/// Pins the calling thread to a CPU list (`"1"`, `"0,1"`); CPUs the machine does not have are
+/// an error that names them.
+pub fn pin_thread(list: &str) -> Result<Pinned, GraphError> {
+    let bad = |detail: String| GraphError {
+        what: "CPU list",
+        detail,
+    };
+    let mut set = nix::sched::CpuSet::new();
+    let online = online_cpus();
+    for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let cpu: usize = item
+            .parse()
+            .map_err(|_| bad(format!("{list:?}: {item:?} is not a CPU number")))?;
+        if cpu >= online {
+            return Err(bad(format!(
+                "{list:?}: CPU {cpu} does not exist (this machine has {online})"
+            )));
+        }
+        set.set(cpu).map_err(|e| bad(format!("{list:?}: {e}")))?;
+    }
+    let me = nix::unistd::Pid::from_raw(0);
+    let previous = nix::sched::sched_getaffinity(me).ok();
+    nix::sched::sched_setaffinity(me, &set)
+        .map_err(|e| bad(format!("{list:?}: sched_setaffinity: {e}")))?;
+    Ok(Pinned(previous))
+}
+
 /// Samples a subscriber can hold: enough for the recorder to fall a few hundred ticks behind.
 const SUBSCRIBER_BUFFER: usize = 1024;
 
@@ -62,6 +142,7 @@ impl Graph {
         // iceoryx2 warns in every process that it runs on its built-in defaults (we ship no
         // iceoryx2.toml on purpose); errors only, unless its environment variable says otherwise.
         set_log_level_from_env_or(LogLevel::Error);
+        pin_thread_from_env()?;
         let mut config = Config::global_config().clone();
         if let Some(p) = prefix {
             config.global.prefix = FileName::new(p.as_bytes()).map_err(err("prefix"))?;
@@ -129,10 +210,27 @@ impl Graph {
         })
     }
 
-    /// A subscriber for `topic`.
+    /// A subscriber for `topic` that can sleep until a sample comes ([`Sub::wait`]).
     pub fn subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         topic: &str,
+    ) -> Result<Sub<T>, GraphError> {
+        self.sub(topic, true)
+    }
+
+    /// A subscriber for `topic` that is only read, never waited on: it has no listener, so
+    /// publishers do not spend a notification on it every sample.
+    pub fn reader<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        topic: &str,
+    ) -> Result<Sub<T>, GraphError> {
+        self.sub(topic, false)
+    }
+
+    fn sub<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        topic: &str,
+        listen: bool,
     ) -> Result<Sub<T>, GraphError> {
         let (ps, ev) = self.services::<T>(topic)?;
         Ok(Sub {
@@ -141,7 +239,11 @@ impl Graph {
                 .buffer_size(SUBSCRIBER_BUFFER)
                 .create()
                 .map_err(err("subscriber"))?,
-            listener: ev.listener_builder().create().map_err(err("listener"))?,
+            listener: if listen {
+                Some(ev.listener_builder().create().map_err(err("listener"))?)
+            } else {
+                None
+            },
         })
     }
 }
@@ -178,7 +280,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
 /// Receives samples of one topic.
 pub struct Sub<T: Debug + ZeroCopySend + 'static> {
     subscriber: Subscriber<ipc::Service, T, ()>,
-    listener: Listener<ipc::Service>,
+    listener: Option<Listener<ipc::Service>>,
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
@@ -191,18 +293,19 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
             .map(|s| *s))
     }
 
-    /// Sleeps until a publisher notifies or `timeout` passes; consumes the notifications (a
-    /// WaitSet woken and not drained would spin). Returns whether a notification came.
+    /// Sleeps until a publisher notifies or `timeout` passes; consumes every notification
+    /// there is (iceoryx2 drains the listener's buffer after the wake-up, so a WaitSet-like
+    /// spin on stale notifications cannot happen). Returns whether a notification came.
     /// A signal (SIGTERM at shutdown) ends the wait early without an error; the caller's loop
-    /// sees the termination request through `Node::wait`.
+    /// sees the termination request through `Node::wait`. A [`Graph::reader`] cannot wait: it
+    /// sleeps for `timeout` and reports no notification.
     pub fn wait(&self, timeout: Duration) -> Result<bool, GraphError> {
+        let Some(listener) = &self.listener else {
+            std::thread::sleep(timeout);
+            return Ok(false);
+        };
         let mut woken = false;
-        match self.listener.timed_wait(|_| woken = true, timeout) {
-            Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-            Err(e) => return Err(err("wait")(e)),
-        }
-        // Drain whatever else arrived meanwhile.
-        match self.listener.try_wait(|_| woken = true) {
+        match listener.timed_wait(|_| woken = true, timeout) {
             Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
             Err(e) => return Err(err("wait")(e)),
         }

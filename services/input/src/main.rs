@@ -1,4 +1,15 @@
-//! `hexapod-input`: publishes Command(n) for every Feedback(n), from the scenario timeline.
+//! `hexapod-input`: publishes the Command of every tick from the scenario timeline.
+//!
+//! Command(n + 1) (and at 1 kHz a few more, see [`lead_ticks`]) is published as soon as
+//! Feedback(n) arrives, so it is waiting at the planner when Feedback(n + 1) comes: the control
+//! path feedback -> planner -> servo -> link then has three hops, not four (the operator's state
+//! is sampled a period or a few ms earlier, which a person at a joystick cannot notice). The first Feedback seen also brings its own tick's Command, so a
+//! (re)started input never leaves the planner waiting.
+//!
+//! In real time the input does not even wake on feedback: it reads it, and sleeps until half a
+//! period after the latest. A wake-up on Feedback would land on the same core at the same moment
+//! as the planner's, and delay it (measured by `hexapod bench`). Lockstep has no clock to sleep
+//! by, so there it wakes on every Feedback.
 
 use std::time::Duration;
 
@@ -16,36 +27,77 @@ struct Args {
     /// Tick period, s.
     #[arg(long, default_value_t = 0.01)]
     dt: f64,
+    /// Lockstep: wake on every Feedback instead of sleeping by the clock.
+    #[arg(long)]
+    lockstep: bool,
+    /// The run's end: no Command for this tick or later (default: the scenario's duration).
+    #[arg(long)]
+    end_tick: Option<u64>,
 }
+
+/// How many ticks ahead Commands are published: at least one, and at least [`LEAD_S`], so a
+/// burst of Feedback (a vehicle catching up after a stall of its line) finds its Commands
+/// waiting instead of waiting for the input's next wake-up.
+fn lead_ticks(dt_s: f64) -> u64 {
+    ((LEAD_S / dt_s).ceil() as u64).clamp(1, 16)
+}
+
+/// The least time ahead a Command is published, s.
+const LEAD_S: f64 = 0.003;
 
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     let text = std::fs::read_to_string(&args.scenario)
         .with_context(|| format!("reading {}", args.scenario.display()))?;
     let timeline = Timeline::parse(&text, args.dt)?;
+    let end_tick = args.end_tick.unwrap_or(timeline.end_tick);
+    let lead = lead_ticks(args.dt);
     let graph = Graph::join("input")?;
-    let feedback = graph.subscriber::<Feedback>("feedback")?;
+    let feedback = if args.lockstep {
+        graph.subscriber::<Feedback>("feedback")?
+    } else {
+        graph.reader::<Feedback>("feedback")?
+    };
+    let half_period_ns = (args.dt * 0.5e9) as u64;
     let commands = graph.publisher::<Command>("command")?;
     let mut seq = 0;
+    // The next tick without a published Command.
+    let mut next: Option<u64> = None;
+    let mut sleep = Duration::from_nanos(half_period_ns);
     while graph.node().wait(Duration::ZERO).is_ok() {
-        feedback.wait(Duration::from_millis(200))?;
+        if args.lockstep {
+            feedback.wait(Duration::from_millis(200))?;
+        } else {
+            std::thread::sleep(sleep);
+        }
         while let Some(fb) = feedback.try_recv()? {
-            let input = timeline.at(fb.stamp.tick);
-            seq += 1;
-            commands.send(Command {
-                stamp: Stamp {
-                    tick: fb.stamp.tick,
-                    seq,
-                    t_pub_ns: monotonic_ns(),
-                    source: Source::Input as u32,
-                    flags: 0,
-                },
-                mode: input.mode,
-                sub_mode: 0,
-                leg: 0,
-                deadman: 1,
-                axes: input.axes,
-            })?;
+            // Real time: wake again half a period after this feedback (mid-way to the next).
+            let wake_ns = fb.stamp.t_pub_ns + half_period_ns;
+            sleep = Duration::from_nanos(
+                wake_ns
+                    .saturating_sub(monotonic_ns())
+                    .clamp(half_period_ns / 4, 2 * half_period_ns),
+            );
+            let from = next.map_or(fb.stamp.tick, |t| t.max(fb.stamp.tick));
+            for tick in from..(fb.stamp.tick + 1 + lead).min(end_tick) {
+                let input = timeline.at(tick);
+                seq += 1;
+                commands.send(Command {
+                    stamp: Stamp {
+                        tick,
+                        seq,
+                        t_pub_ns: monotonic_ns(),
+                        source: Source::Input as u32,
+                        flags: 0,
+                    },
+                    mode: input.mode,
+                    sub_mode: 0,
+                    leg: 0,
+                    deadman: 1,
+                    axes: input.axes,
+                })?;
+            }
+            next = Some(fb.stamp.tick + 1 + lead);
         }
     }
     Ok(())

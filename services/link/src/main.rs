@@ -1,5 +1,7 @@
 //! `hexapod-link`: the serial link driver. Feedback frames from the vehicle become Feedback(n)
-//! samples; Joints(n) samples become drive frames. The same driver serves the simulator's
+//! samples; Joints(n) samples become drive frames, each followed by a Status(n) sample stamped
+//! with the time the Joints arrived (the last hop of the control path, for profiling), its
+//! watchdog stops and the frames dropped so far. The same driver serves the simulator's
 //! pseudo-terminal and a real `/dev/tty*` device.
 
 use std::io::{Read, Write};
@@ -7,7 +9,10 @@ use std::time::Duration;
 
 use clap::Parser;
 use hexapod_ipc_types::graph::Graph;
-use hexapod_ipc_types::{Feedback, Joints, Source, Stamp, monotonic_ns};
+use hexapod_ipc_types::{Feedback, Joints, Source, Stamp, Status, monotonic_ns};
+
+/// `Status::state` of a running service.
+const STATE_RUNNING: u32 = 1;
 use hexapod_link::ipc;
 use hexapod_vehicle::Vehicle;
 use hexapod_vehicle::data_link::wire::{Decoder, Frame, Payload};
@@ -41,18 +46,23 @@ fn main() -> anyhow::Result<()> {
     let mut writer = port.try_clone_native()?;
     // The termination request reaches one node of the process: the reader is told explicitly.
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let dropped = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
     let reader = {
-        let stop = stop.clone();
-        std::thread::spawn(move || receive(port, scales, &stop))
+        let (stop, dropped) = (stop.clone(), dropped.clone());
+        std::thread::spawn(move || receive(port, scales, &stop, &dropped))
     };
     let graph = Graph::join("link")?;
     let joints = graph.subscriber::<Joints>("joints")?;
+    let status = graph.publisher::<Status>("status")?;
     let mut seq = 0u32;
     let mut last_tick = 0;
+    // Zero-drive frames sent because the servo was silent.
+    let mut watchdog_stops = 0u64;
     while graph.node().wait(Duration::ZERO).is_ok() {
         let woken = joints.wait(Duration::from_secs_f64(args.watchdog_s))?;
         let mut sent = false;
         while let Some(j) = joints.try_recv()? {
+            let received_ns = monotonic_ns();
             seq = seq.wrapping_add(1);
             last_tick = j.stamp.tick;
             writer.write_all(
@@ -64,9 +74,26 @@ fn main() -> anyhow::Result<()> {
                 .encode(),
             )?;
             sent = true;
+            // The drives of this tick are on the wire: one health sample per tick, stamped with
+            // the time the Joints arrived (it closes the control path for `hexapod profile`).
+            status.send(Status {
+                stamp: Stamp {
+                    tick: j.stamp.tick,
+                    seq: u64::from(seq),
+                    t_pub_ns: received_ns,
+                    source: Source::Link as u32,
+                    flags: 0,
+                },
+                service: Source::Link as u32,
+                state: STATE_RUNNING,
+                restarts: 0,
+                deadline_misses: watchdog_stops,
+                dropped: dropped.load(std::sync::atomic::Ordering::Relaxed),
+            })?;
         }
         if !woken && !sent && !args.lockstep {
             // The servo is silent: zero drive (design.md section 6).
+            watchdog_stops += 1;
             seq = seq.wrapping_add(1);
             writer.write_all(
                 &Frame {
@@ -91,6 +118,7 @@ fn receive(
     mut port: serialport::TTYPort,
     scales: FeedbackScales,
     stop: &std::sync::atomic::AtomicBool,
+    dropped: &std::sync::atomic::AtomicU64,
 ) -> anyhow::Result<()> {
     let graph = Graph::join("link-rx")?;
     let publisher = graph.publisher::<Feedback>("feedback")?;
@@ -130,7 +158,9 @@ fn receive(
                 source: Source::Link as u32,
                 flags: 0,
             };
-            publisher.send(ipc::feedback(&words, &scales, stamp, &decoder.stats()))?;
+            let stats = decoder.stats();
+            dropped.store(stats.dropped_frames(), std::sync::atomic::Ordering::Relaxed);
+            publisher.send(ipc::feedback(&words, &scales, stamp, &stats))?;
         }
     }
     Ok(())

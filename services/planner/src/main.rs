@@ -1,9 +1,13 @@
-//! `hexapod-planner`: for each Command(n), with Feedback(n), one planner step -> Plan(n).
+//! `hexapod-planner`: for each Feedback(n), with Command(n), one planner step -> Plan(n).
+//!
+//! The planner wakes on feedback: the input publishes Command(n) one period ahead, so it is
+//! normally here already and the step starts at once (design.md section 3, tick steps 1-3).
 
+use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
-use hexapod_ipc_types::graph::Graph;
+use hexapod_ipc_types::graph::{Graph, Sub};
 use hexapod_ipc_types::{Command, Feedback, Plan, Source, Stamp, monotonic_ns};
 use hexapod_planner::{Planner, ipc};
 use hexapod_vehicle::Vehicle;
@@ -16,7 +20,7 @@ struct Args {
     /// Tick period, s.
     #[arg(long, default_value_t = 0.01)]
     dt: f64,
-    /// Lockstep: plan only from commands (a wall-clock fallback would change results).
+    /// Lockstep: wait for every tick's Command (a wall-clock fallback would change results).
     #[arg(long)]
     lockstep: bool,
     /// Real time: without a fresh Command, keep the last one for this long, then halt.
@@ -27,16 +31,49 @@ struct Args {
 /// `Stamp::flags` bit of a Plan made without a fresh Command (design.md section 6).
 pub const PLAN_NO_FRESH_COMMAND: u32 = 1;
 
+/// Commands received and not yet used, oldest first (at most a few ticks ahead).
+struct Commands {
+    sub: Sub<Command>,
+    queue: VecDeque<Command>,
+    last: Option<(Command, Instant)>,
+}
+
+impl Commands {
+    fn drain(&mut self) -> anyhow::Result<()> {
+        while let Some(c) = self.sub.try_recv()? {
+            self.last = Some((c, Instant::now()));
+            self.queue.push_back(c);
+            if self.queue.len() > 64 {
+                self.queue.pop_front();
+            }
+        }
+        Ok(())
+    }
+
+    /// Takes Command(`tick`), dropping older ones.
+    fn take(&mut self, tick: u64) -> Option<Command> {
+        while self.queue.front().is_some_and(|c| c.stamp.tick < tick) {
+            self.queue.pop_front();
+        }
+        if self.queue.front().is_some_and(|c| c.stamp.tick == tick) {
+            self.queue.pop_front()
+        } else {
+            None
+        }
+    }
+}
+
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     let mut planner = Planner::new(Vehicle::load(&args.vehicle)?);
     let graph = Graph::join("planner")?;
-    let commands = graph.subscriber::<Command>("command")?;
     let feedback = graph.subscriber::<Feedback>("feedback")?;
+    let mut commands = Commands {
+        sub: graph.subscriber::<Command>("command")?,
+        queue: VecDeque::new(),
+        last: None,
+    };
     let plans = graph.publisher::<Plan>("plan")?;
-    let mut latest: Option<Feedback> = None;
-    let mut last_command: Option<(Command, Instant)> = None;
-    let mut last_planned: Option<u64> = None;
     let mut seq = 0;
     let mut publish =
         |plan: &hexapod_planner::Plan, tick: u64, command_seq: u64, fb: &Feedback, flags: u32| {
@@ -50,58 +87,62 @@ fn main() -> anyhow::Result<()> {
             };
             plans.send(ipc::plan(plan, stamp, command_seq, fb.stamp.seq))
         };
-    // Real time wakes every tick to notice a silent input; lockstep only ever needs commands.
+    // Real time wakes every tick to notice a silent line; lockstep waits as long as it takes.
     let timeout = if args.lockstep {
         Duration::from_millis(200)
     } else {
         Duration::from_secs_f64(args.dt)
     };
+    // Real time: how long a feedback waits for its late Command before the fallback.
+    let command_wait = Duration::from_secs_f64(args.dt / 2.0);
+    // Every Feedback is planned, in order, even when two arrive together (a late vehicle
+    // catching up): each planner step integrates one period, as the vehicle did.
+    let mut batch = Vec::new();
     while graph.node().wait(Duration::ZERO).is_ok() {
-        // Command(n) is published after Feedback(n): wake on commands, then read the feedback.
-        commands.wait(timeout)?;
-        while let Some(cmd) = commands.try_recv()? {
-            while let Some(fb) = feedback.try_recv()? {
-                latest = Some(fb);
-            }
-            last_command = Some((cmd, Instant::now()));
-            let Some(fb) = latest.filter(|f| f.stamp.tick == cmd.stamp.tick) else {
-                continue; // no feedback for this tick: nothing to plan from
-            };
-            let plan = planner.step(&ipc::measured(&fb), &ipc::command(&cmd), args.dt);
-            publish(&plan, cmd.stamp.tick, cmd.stamp.seq, &fb, 0)?;
-            last_planned = Some(cmd.stamp.tick);
-        }
-        if args.lockstep {
-            continue;
-        }
-        // Design.md section 6: without a fresh Command the planner keeps the last one for a short
-        // grace period, then commands zero motion. The plan is flagged either way.
+        feedback.wait(timeout)?;
+        batch.clear();
         while let Some(fb) = feedback.try_recv()? {
-            latest = Some(fb);
+            batch.push(fb);
         }
-        let Some(fb) = latest.filter(|f| last_planned.is_none_or(|t| f.stamp.tick > t)) else {
-            continue;
-        };
-        let silent = last_command.map_or(Duration::MAX, |(_, at)| at.elapsed());
-        if silent < Duration::from_secs_f64(2.0 * args.dt) {
-            continue; // its Command is on the way
-        }
-        let (command, command_seq) = match last_command {
-            Some((c, _)) if silent < Duration::from_secs_f64(args.grace_s) => {
-                (ipc::command(&c), c.stamp.seq)
+        for fb in &batch {
+            let tick = fb.stamp.tick;
+            commands.drain()?;
+            let arrived = Instant::now();
+            let cmd = loop {
+                if let Some(c) = commands.take(tick) {
+                    break Some(c);
+                }
+                if args.lockstep {
+                    if graph.node().wait(Duration::ZERO).is_err() {
+                        return Ok(());
+                    }
+                    commands.sub.wait(timeout)?;
+                } else {
+                    let waited = arrived.elapsed();
+                    if waited >= command_wait {
+                        break None;
+                    }
+                    commands.sub.wait(command_wait - waited)?;
+                }
+                commands.drain()?;
+            };
+            if let Some(cmd) = cmd {
+                let plan = planner.step(&ipc::measured(fb), &ipc::command(&cmd), args.dt);
+                publish(&plan, tick, cmd.stamp.seq, fb, 0)?;
+                continue;
             }
-            Some((c, _)) => (hexapod_planner::Command::HALT, c.stamp.seq),
-            None => (hexapod_planner::Command::HALT, 0),
-        };
-        let plan = planner.step(&ipc::measured(&fb), &command, args.dt);
-        publish(
-            &plan,
-            fb.stamp.tick,
-            command_seq,
-            &fb,
-            PLAN_NO_FRESH_COMMAND,
-        )?;
-        last_planned = Some(fb.stamp.tick);
+            // Design.md section 6: without a fresh Command the planner keeps the last one for
+            // a short grace period, then commands zero motion. The plan is flagged either way.
+            let (command, command_seq) = match commands.last {
+                Some((c, at)) if at.elapsed() < Duration::from_secs_f64(args.grace_s) => {
+                    (ipc::command(&c), c.stamp.seq)
+                }
+                Some((c, _)) => (hexapod_planner::Command::HALT, c.stamp.seq),
+                None => (hexapod_planner::Command::HALT, 0),
+            };
+            let plan = planner.step(&ipc::measured(fb), &command, args.dt);
+            publish(&plan, tick, command_seq, fb, PLAN_NO_FRESH_COMMAND)?;
+        }
     }
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! `hexapod-servo`: for each Plan(n), with Feedback(n), the Jacobian servo -> Joints(n).
 
+use std::collections::VecDeque;
 use std::time::Duration;
 
 use clap::Parser;
@@ -7,6 +8,9 @@ use hexapod_ipc_types::graph::Graph;
 use hexapod_ipc_types::{Feedback, Joints, Plan, Source, Stamp, monotonic_ns};
 use hexapod_servo::{ServoParams, ipc, servo};
 use hexapod_vehicle::Vehicle;
+
+/// Feedback kept to match plans against.
+const RECENT_FEEDBACK: usize = 16;
 
 #[derive(Parser)]
 struct Args {
@@ -21,17 +25,27 @@ fn main() -> anyhow::Result<()> {
     let params = ServoParams::default();
     let graph = Graph::join("servo")?;
     let plans = graph.subscriber::<Plan>("plan")?;
-    let feedback = graph.subscriber::<Feedback>("feedback")?;
+    let feedback = graph.reader::<Feedback>("feedback")?;
     let joints = graph.publisher::<Joints>("joints")?;
-    let mut latest: Option<Feedback> = None;
+    // The last few Feedback: two may arrive before a plan (a vehicle catching up), and each
+    // plan is served with exactly the Feedback it was made from.
+    let mut recent: VecDeque<Feedback> = VecDeque::with_capacity(RECENT_FEEDBACK);
     let mut seq = 0;
     while graph.node().wait(Duration::ZERO).is_ok() {
         plans.wait(Duration::from_millis(200))?;
         while let Some(plan) = plans.try_recv()? {
             while let Some(fb) = feedback.try_recv()? {
-                latest = Some(fb);
+                if recent.len() == RECENT_FEEDBACK {
+                    recent.pop_front();
+                }
+                recent.push_back(fb);
             }
-            let Some(fb) = latest.filter(|f| f.stamp.tick == plan.stamp.tick) else {
+            let Some(fb) = recent
+                .iter()
+                .rev()
+                .find(|f| f.stamp.seq == plan.feedback_seq)
+                .copied()
+            else {
                 continue;
             };
             let out = servo(

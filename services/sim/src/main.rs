@@ -109,6 +109,11 @@ fn main() -> anyhow::Result<()> {
     let mut next_step = Instant::now() + Duration::from_secs_f64(args.dt);
     let mut pending: Option<Drives> = None;
     while graph.node().wait(Duration::ZERO).is_ok() {
+        if !args.lockstep {
+            // Real time: never sleep past the next step (the period is the vehicle's clock).
+            let left = next_step.saturating_duration_since(Instant::now());
+            master.set_timeout(left.min(Duration::from_millis(10)))?;
+        }
         match master.read(&mut buf) {
             Ok(n) => decoder.push(&buf[..n]),
             Err(e)
