@@ -19,11 +19,14 @@ test: deps
 ## real time, recorded under recordings/runs/.
 run: deps
 	$(CARGO) build --workspace --bins --release --locked
-	target/release/hexapod run --scenario configs/scenarios/demo.toml
+	target/release/hexapod run --config configs/graph.toml
 
-## Benchmarks (cargo bench): kinematics and simulator step cost.
+## Benchmarks: cargo bench (kinematics, simulator, planner, replay), then the graph against the
+## raw iceoryx2 hop (hexapod bench, 1 kHz).
 bench: deps
 	$(CARGO) bench --workspace --locked
+	$(CARGO) build --workspace --bins --release --locked
+	target/release/hexapod bench
 
 fmt:
 	$(CARGO) fmt --all

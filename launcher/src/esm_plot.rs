@@ -279,7 +279,8 @@ fn nice_length(x: f64) -> f64 {
         .unwrap_or(p)
 }
 
-fn escape(t: &str) -> String {
+/// Text made safe for SVG.
+pub(crate) fn escape(t: &str) -> String {
     t.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
@@ -306,7 +307,11 @@ pub enum PlotError {
 
 /// Writes the figure to `path` (`.svg` as text, `.png` rendered).
 pub fn write_plot(a: &Analysis, title: &str, path: &Path) -> Result<(), PlotError> {
-    let svg = render_svg(a, title);
+    write_figure(&render_svg(a, title), path)
+}
+
+/// Writes an SVG figure to `path`: `.svg` as text, `.png` rendered.
+pub fn write_figure(svg: &str, path: &Path) -> Result<(), PlotError> {
     let shown = path.display().to_string();
     let io = |source| PlotError::Io {
         path: shown.clone(),
@@ -314,7 +319,7 @@ pub fn write_plot(a: &Analysis, title: &str, path: &Path) -> Result<(), PlotErro
     };
     match path.extension().and_then(|e| e.to_str()) {
         Some("svg") => std::fs::write(path, svg).map_err(io),
-        Some("png") => std::fs::write(path, rasterize(&svg)?).map_err(io),
+        Some("png") => std::fs::write(path, rasterize(svg)?).map_err(io),
         _ => Err(PlotError::Extension(shown.clone())),
     }
 }

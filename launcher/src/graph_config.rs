@@ -76,6 +76,52 @@ impl Default for Supervision {
     }
 }
 
+/// `[scheduling]`: which CPUs the processes run on. Empty lists leave it to the kernel.
+///
+/// Why pin: on a small machine, a wake-up of a process on the other, idle core costs the waker
+/// an inter-processor interrupt (tens of us in a VM), and the control path has three of them per
+/// tick. With link, planner and servo on one core every hop is a local wake-up, and the sim,
+/// the input and the recorder keep the other core (measured by `hexapod bench --pinned`).
+#[derive(Clone, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(deny_unknown_fields)]
+pub struct Scheduling {
+    /// Split the machine: the control path on the last CPU, the rest on the others (see
+    /// [`Scheduling::split`]); explicit lists win. No effect on a one-CPU machine.
+    #[serde(default)]
+    pub split: bool,
+    /// The CPUs of the control path (link, planner, servo).
+    #[serde(default)]
+    pub control_cpus: Vec<usize>,
+    /// The CPUs of everything else (simulator, input, the launcher and its recorder).
+    #[serde(default)]
+    pub other_cpus: Vec<usize>,
+}
+
+impl Scheduling {
+    /// The control path on the last CPU, the rest on the others (one CPU: no pinning).
+    pub fn split() -> Scheduling {
+        let n = hexapod_ipc_types::graph::online_cpus();
+        if n < 2 {
+            return Scheduling::default();
+        }
+        Scheduling {
+            split: true,
+            control_cpus: vec![n - 1],
+            other_cpus: (0..n - 1).collect(),
+        }
+    }
+
+    /// A list as the services' environment variable wants it (`"0,1"`).
+    pub fn env(cpus: &[usize]) -> Option<String> {
+        (!cpus.is_empty()).then(|| {
+            cpus.iter()
+                .map(usize::to_string)
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+    }
+}
+
 /// The graph file.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -98,6 +144,9 @@ pub struct GraphConfig {
     /// The supervision policy.
     #[serde(default)]
     pub supervision: Supervision,
+    /// CPU placement.
+    #[serde(default)]
+    pub scheduling: Scheduling,
 }
 
 impl GraphConfig {
@@ -114,6 +163,24 @@ impl GraphConfig {
                 "graph file {}: tick_hz = {hz} must be in (0, 10000]",
                 path.display()
             );
+        }
+        let online = hexapod_ipc_types::graph::online_cpus();
+        for (key, cpus) in [
+            ("control_cpus", &c.scheduling.control_cpus),
+            ("other_cpus", &c.scheduling.other_cpus),
+        ] {
+            if let Some(cpu) = cpus.iter().find(|&&cpu| cpu >= online) {
+                anyhow::bail!(
+                    "graph file {}: [scheduling] {key} names CPU {cpu}, but this machine has {online}",
+                    path.display()
+                );
+            }
+        }
+        if c.scheduling.split
+            && c.scheduling.control_cpus.is_empty()
+            && c.scheduling.other_cpus.is_empty()
+        {
+            c.scheduling = Scheduling::split();
         }
         let base = path.parent().unwrap_or(Path::new("."));
         c.scenario = c.scenario.map(|p| base.join(p));
@@ -145,6 +212,7 @@ mod tests {
         assert!(bad("tick_hz = 0\n").contains("tick_hz = 0"));
         assert!(bad("[supervision]\npolicy = \"retry\"\n").contains("retry"));
         assert!(bad("[link]\nport = \"x\"\n").contains("unknown field `port`"));
+        assert!(bad("[scheduling]\ncontrol_cpus = [4096]\n").contains("CPU 4096"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

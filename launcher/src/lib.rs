@@ -7,11 +7,21 @@
 //! * [`run`]: `hexapod run`, the process graph with recording.
 //! * [`replay`]: `hexapod replay FILE --check`, a recording as a regression test.
 //! * [`recorder`]: the MCAP recorder (ros2msg schemas, CDR messages).
+//! * [`recording`]: a recording read back (shared by replay and profile).
+//! * [`profile`]: `hexapod profile`, per-stage latency, jitter, deadline misses.
+//! * [`bench`]: `hexapod bench`, the graph against the raw iceoryx2 hop.
+//! * [`supervisor`]: the launcher's children (spawn, reap, restart, stop).
 
+pub mod bench;
 pub mod closed_loop;
 pub mod esm;
 pub mod esm_plot;
 pub mod graph_config;
+pub mod playback;
+pub mod profile;
 pub mod recorder;
+pub mod recording;
 pub mod replay;
+pub mod replay_graph;
 pub mod run;
+pub mod supervisor;

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use hexapod_launcher::esm::Analysis;
-use hexapod_launcher::esm_plot::write_plot;
+use hexapod_launcher::esm_plot::{write_figure, write_plot};
 use hexapod_launcher::graph_config::GraphConfig;
 use hexapod_launcher::run::{RunOptions, run};
 
@@ -22,13 +22,26 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Replay a recording's inputs through today's planner and servo and compare every output.
+    /// Replay a recording: check today's code against it, or play it back on a graph.
     Replay {
         /// The recording.
         file: PathBuf,
-        /// Compare every Plan and Joints field bit for bit (the only mode so far).
-        #[arg(long)]
+        /// Replay the inputs through the planner and servo libraries in this process and compare
+        /// every Plan and Joints field bit for bit (the default).
+        #[arg(long, group = "how")]
         check: bool,
+        /// The same through the real planner and servo processes on a fresh graph.
+        #[arg(long, group = "how")]
+        graph: bool,
+        /// Play every recorded topic back on a graph at this multiple of the recorded pace.
+        #[arg(long, group = "how", value_name = "X", allow_negative_numbers = true)]
+        speed: Option<f64>,
+        /// The graph's iceoryx2 prefix for --speed (default: unique, printed).
+        #[arg(long, requires = "speed")]
+        prefix: Option<String>,
+        /// Where --graph records the replayed run (default: recordings/runs/<name>-replay.mcap).
+        #[arg(long, requires = "graph")]
+        record: Option<PathBuf>,
         /// Print the result as JSON.
         #[arg(long)]
         json: bool,
@@ -50,6 +63,12 @@ enum Command {
         /// The recording (default: recordings/runs/<scenario>-<mode>.mcap).
         #[arg(long)]
         record: Option<PathBuf>,
+        /// Do not record (to measure what recording costs; the summary is still printed).
+        #[arg(long, conflicts_with = "record")]
+        no_record: bool,
+        /// Run this many ticks instead of the scenario's duration.
+        #[arg(long)]
+        ticks: Option<u64>,
         /// No console (the console is not built yet; runs are headless either way).
         #[arg(long)]
         headless: bool,
@@ -62,6 +81,38 @@ enum Command {
         /// Test aid: line noise on the serial wire before every Nth feedback frame.
         #[arg(long, value_name = "N")]
         inject_line_noise: Option<u64>,
+    },
+    /// The graph's latency against the raw iceoryx2 hop of the same machine, in one run.
+    Bench {
+        /// Tick rate, Hz.
+        #[arg(long, default_value_t = 1000.0)]
+        rate: f64,
+        /// Ticks per measurement.
+        #[arg(long, default_value_t = 10_000)]
+        ticks: u64,
+        /// The scenario the graph runs.
+        #[arg(long, default_value = "configs/scenarios/demo.toml")]
+        scenario: PathBuf,
+        /// The recording of the recorded run.
+        #[arg(long, default_value = "recordings/runs/bench.mcap")]
+        record: PathBuf,
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The far end of `hexapod bench`'s ping-pong (started by it).
+    #[command(hide = true)]
+    BenchPong,
+    /// Per-stage latency, tick jitter and deadline misses of a recording.
+    Profile {
+        /// The recording.
+        file: PathBuf,
+        /// Print the profile as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Write the latency histograms to this .svg or .png.
+        #[arg(long, value_name = "OUT")]
+        plot: Option<PathBuf>,
     },
     /// Stability of a foot configuration: edges, static margin, ESM, OSP; optional figure.
     Esm {
@@ -91,19 +142,68 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
         Command::Replay {
             file,
             check: _,
+            graph,
+            speed,
+            prefix,
+            record,
             json,
         } => {
-            let recording = hexapod_launcher::replay::Recording::load(&file)?;
-            let report = recording
-                .check()
-                .map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+            let started = std::time::Instant::now();
+            let run = hexapod_launcher::recording::RecordedRun::load(&file)?;
+            if let Some(speed) = speed {
+                let prefix =
+                    prefix.unwrap_or_else(|| format!("hexapod_playback_{}_", std::process::id()));
+                if !json {
+                    println!(
+                        "{}: playing back at {speed}x on iceoryx2 prefix {prefix}",
+                        file.display()
+                    );
+                }
+                let s = hexapod_launcher::playback::play(&run, &prefix, speed)?;
+                let _ = hexapod_ipc_types::graph::remove_prefix_leftovers(&prefix);
+                if json {
+                    println!(
+                        "{}",
+                        serde_json::json!({"published": s.published, "recorded_s": s.recorded_ns as f64 / 1e9, "wall_s": s.wall_ns as f64 / 1e9, "prefix": prefix})
+                    );
+                } else {
+                    println!(
+                        "  {} samples, {:.2} s recorded in {:.2} s",
+                        s.published,
+                        s.recorded_ns as f64 / 1e9,
+                        s.wall_ns as f64 / 1e9
+                    );
+                }
+                return Ok(());
+            }
+            let report = if graph {
+                let name = file
+                    .file_stem()
+                    .map_or_else(|| "run".to_owned(), |s| s.to_string_lossy().into_owned());
+                let record = record.unwrap_or_else(|| {
+                    PathBuf::from(format!("recordings/runs/{name}-replay.mcap"))
+                });
+                hexapod_launcher::replay_graph::replay_on_graph(
+                    &run,
+                    &hexapod_launcher::replay_graph::GraphReplayOptions {
+                        bin_dir: bin_dir()?,
+                        record,
+                    },
+                )?
+            } else {
+                hexapod_launcher::replay::Recording::from_run(&run)?
+                    .check()
+                    .map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?
+            };
+            let wall_s = started.elapsed().as_secs_f64();
+            let how = if graph { "graph" } else { "check" };
             if json {
                 let d = report.divergence.as_ref().map(|d| {
                     serde_json::json!({"tick": d.tick, "topic": d.topic, "field": d.field, "recorded": d.recorded, "replayed": d.replayed})
                 });
                 println!(
                     "{}",
-                    serde_json::json!({"identical": d.is_none(), "ticks": report.ticks, "joints": report.joints, "divergence": d})
+                    serde_json::json!({"identical": d.is_none(), "how": how, "ticks": report.ticks, "joints": report.joints, "wall_s": wall_s, "divergence": d})
                 );
             } else if let Some(d) = &report.divergence {
                 println!(
@@ -117,10 +217,11 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                 );
             } else {
                 println!(
-                    "{}: {} plans and {} joints replayed, identical",
+                    "{}: {} plans and {} joints replayed ({how}), identical ({:.0} ticks/s)",
                     file.display(),
                     report.ticks,
-                    report.joints
+                    report.joints,
+                    report.ticks as f64 / wall_s
                 );
             }
             if report.divergence.is_some() {
@@ -134,6 +235,8 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
             scenario,
             lockstep,
             record,
+            no_record,
+            ticks,
             headless: _,
             dt,
             json,
@@ -157,15 +260,13 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                 ))
             });
             let dt = dt.or(graph.tick_hz.map(|hz| 1.0 / hz)).unwrap_or(0.01);
-            let bin_dir = std::env::current_exe()?
-                .parent()
-                .map(PathBuf::from)
-                .unwrap_or_default();
+            let bin_dir = bin_dir()?;
             let device = (graph.link.device != "sim").then(|| graph.link.device.clone());
             let s = run(&RunOptions {
                 scenario,
                 lockstep,
-                record,
+                record: (!no_record).then_some(record),
+                ticks,
                 dt_s: dt,
                 bin_dir,
                 line_noise_every: inject_line_noise,
@@ -173,6 +274,7 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                 baud: graph.link.baud,
                 supervision: graph.supervision,
                 prefix,
+                scheduling: graph.scheduling,
             })?;
             if json {
                 let summary = serde_json::json!({
@@ -188,7 +290,8 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                     "latency_p99_us": s.latency_us.1,
                     "messages": s.messages,
                     "wall_s": s.wall_s,
-                    "recording": s.recording.display().to_string(),
+                    "recording": s.recording.as_ref().map(|r| r.display().to_string()),
+                    "deadline_misses": s.profile.as_ref().map(|p| p.deadline_misses),
                     "restarts": s.restarts,
                     "interrupted": s.interrupted,
                 });
@@ -218,20 +321,59 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                     if s.interrupted { ", interrupted" } else { "" }
                 );
                 println!(
-                    "  latency feedback -> joints p50 {:.0} us, p99 {:.0} us",
-                    s.latency_us.0, s.latency_us.1
+                    "  control path feedback -> joints at the link: p50 {:.0} us, p99 {:.0} us, deadline misses {}",
+                    s.latency_us.0,
+                    s.latency_us.1,
+                    s.profile.as_ref().map_or(0, |p| p.deadline_misses)
                 );
-                println!(
-                    "  recording {} ({} messages)",
-                    s.recording.display(),
-                    s.messages
-                );
+                match &s.recording {
+                    Some(r) => println!("  recording {} ({} messages)", r.display(), s.messages),
+                    None => println!("  not recorded"),
+                }
             }
             if s.faults.is_empty() {
                 Ok(())
             } else {
                 anyhow::bail!("the run had faults: {:?}", s.faults)
             }
+        }
+        Command::Bench {
+            rate,
+            ticks,
+            scenario,
+            record,
+            json,
+        } => {
+            let r = hexapod_launcher::bench::bench(&hexapod_launcher::bench::BenchOptions {
+                rate_hz: rate,
+                ticks,
+                scenario,
+                bin_dir: bin_dir()?,
+                record,
+            })?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                print!("{}", r.text());
+            }
+            Ok(())
+        }
+        Command::BenchPong => hexapod_launcher::bench::pong(),
+        Command::Profile { file, json, plot } => {
+            let p = hexapod_launcher::profile::profile_file(&file)?;
+            let name = file.display().to_string();
+            if json {
+                println!("{}", serde_json::to_string_pretty(&p)?);
+            } else {
+                print!("{}", p.text(&name));
+            }
+            if let Some(out) = plot {
+                write_figure(&p.svg(&name), &out)?;
+                if !json {
+                    println!("  figure: {}", out.display());
+                }
+            }
+            Ok(())
         }
         Command::Esm { file, json, plot } => {
             let analysis = Analysis::load(&file)?;
@@ -279,4 +421,12 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// Where this binary and the service binaries are.
+fn bin_dir() -> anyhow::Result<PathBuf> {
+    Ok(std::env::current_exe()?
+        .parent()
+        .map(PathBuf::from)
+        .unwrap_or_default())
 }

@@ -16,6 +16,9 @@ use hexapod_ipc_types::{RosMessage, Stamped};
 
 /// The recorder's library name in the MCAP header.
 pub const LIBRARY: &str = concat!("hexapod-launcher ", env!("CARGO_PKG_VERSION"));
+/// Uncompressed bytes per chunk.
+const CHUNK_BYTES: u64 = 128 * 1024;
+
 /// Longest time between chunk flushes, in ns of log time.
 pub const FLUSH_INTERVAL_NS: u64 = 1_000_000_000;
 
@@ -62,6 +65,9 @@ impl<W: Write + Seek> Recorder<W> {
     pub fn new(w: W) -> Result<Recorder<W>, RecorderError> {
         let writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            // Small chunks: each compression is a short burst of the recorder's CPU (about
+            // 50 ms of a 1 kHz run), never milliseconds that would delay the vehicle's clock.
+            .chunk_size(Some(CHUNK_BYTES))
             .profile("ros2")
             .library(LIBRARY)
             .create(w)?;

@@ -7,30 +7,11 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use hexapod_ipc_types::{Command, Feedback, Joints, Plan, RosMessage};
+
+use crate::recording::{RecordedRun, RecordingError};
 use hexapod_planner::Planner;
 use hexapod_servo::{ServoParams, servo};
 use hexapod_vehicle::Vehicle;
-
-/// Why a recording cannot be replayed.
-#[derive(Debug, thiserror::Error)]
-pub enum ReplayError {
-    /// Unreadable, truncated or corrupt.
-    #[error("recording {path}: {detail}")]
-    Read {
-        /// The file.
-        path: String,
-        /// What went wrong.
-        detail: String,
-    },
-    /// Readable, but not a replayable run.
-    #[error("recording {path}: {detail}")]
-    Content {
-        /// The file.
-        path: String,
-        /// What is missing or unsupported.
-        detail: String,
-    },
-}
 
 /// A recording's inputs and outputs.
 pub struct Recording {
@@ -70,75 +51,59 @@ pub struct CheckReport {
 
 impl Recording {
     /// Reads a recording of `hexapod run`.
-    pub fn load(path: &Path) -> Result<Recording, ReplayError> {
-        let shown = path.display().to_string();
-        let read = |detail: String| ReplayError::Read {
-            path: shown.clone(),
-            detail,
-        };
-        let content = |detail: String| ReplayError::Content {
-            path: shown.clone(),
-            detail,
-        };
-        let bytes = std::fs::read(path).map_err(|e| read(e.to_string()))?;
-        let summary = mcap::Summary::read(&bytes).map_err(|e| read(e.to_string()))?;
-        let summary =
-            summary.ok_or_else(|| read("no summary (truncated? try `hexapod recover`)".into()))?;
-        let vehicle_toml = mcap::read::attachment(
-            &bytes,
-            summary
-                .attachment_indexes
-                .iter()
-                .find(|a| a.name == "vehicle.toml")
-                .ok_or_else(|| content("no vehicle.toml attachment".into()))?,
-        )
-        .map_err(|e| read(e.to_string()))?;
+    pub fn load(path: &Path) -> Result<Recording, RecordingError> {
+        Recording::from_run(&RecordedRun::load(path)?)
+    }
+
+    /// The replayable part of a decoded recording.
+    pub fn from_run(run: &RecordedRun) -> Result<Recording, RecordingError> {
         let vehicle = Vehicle::from_toml_str(
-            &String::from_utf8_lossy(&vehicle_toml.data),
+            &run.attachment_text("vehicle.toml")?,
             "recorded vehicle.toml",
         )
-        .map_err(|e| content(e.to_string()))?;
-        let dt_s = summary
-            .metadata_indexes
-            .iter()
-            .find(|m| m.name == "run")
-            .and_then(|m| mcap::read::metadata(&bytes, m).ok())
-            .and_then(|m| m.metadata.get("dt_s").and_then(|v| v.parse().ok()))
-            .ok_or_else(|| content("no run metadata with dt_s".into()))?;
-        let mut rec = Recording {
+        .map_err(|e| run.content(e.to_string()))?;
+        let rec = Recording {
             vehicle,
-            dt_s,
-            feedback: BTreeMap::new(),
-            command: BTreeMap::new(),
-            plans: Vec::new(),
-            joints: BTreeMap::new(),
+            dt_s: run.dt_s()?,
+            feedback: run.feedback().map(|f| (f.stamp.seq, f)).collect(),
+            command: run.commands().map(|c| (c.stamp.seq, c)).collect(),
+            plans: run.plans().collect(),
+            joints: run.joints().map(|j| (j.plan_seq, j)).collect(),
         };
-        for m in mcap::MessageStream::new(&bytes).map_err(|e| read(e.to_string()))? {
-            let m = m.map_err(|e| read(e.to_string()))?;
-            let bad = |e: hexapod_ipc_types::cdr::CdrError| {
-                read(format!("{} message: {e}", m.channel.topic))
-            };
-            match m.channel.topic.as_str() {
-                "feedback" => {
-                    let f = Feedback::from_cdr(&m.data).map_err(bad)?;
-                    rec.feedback.insert(f.stamp.seq, f);
-                }
-                "command" => {
-                    let c = Command::from_cdr(&m.data).map_err(bad)?;
-                    rec.command.insert(c.stamp.seq, c);
-                }
-                "plan" => rec.plans.push(Plan::from_cdr(&m.data).map_err(bad)?),
-                "joints" => {
-                    let j = Joints::from_cdr(&m.data).map_err(bad)?;
-                    rec.joints.insert(j.plan_seq, j);
-                }
-                _ => {}
-            }
-        }
         if rec.plans.is_empty() {
-            return Err(content("no plans to replay".into()));
+            return Err(run.content("no plans to replay"));
         }
         Ok(rec)
+    }
+
+    /// The recorded vehicle.
+    pub fn vehicle(&self) -> &Vehicle {
+        &self.vehicle
+    }
+
+    /// The recorded tick period, s.
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// The recorded plans, in order.
+    pub fn plans(&self) -> &[Plan] {
+        &self.plans
+    }
+
+    /// The recorded Feedback of a seq.
+    pub fn feedback(&self, seq: u64) -> Option<&Feedback> {
+        self.feedback.get(&seq)
+    }
+
+    /// The recorded Command of a seq.
+    pub fn command(&self, seq: u64) -> Option<&Command> {
+        self.command.get(&seq)
+    }
+
+    /// The recorded Joints made from the plan of a seq.
+    pub fn joints_of_plan(&self, plan_seq: u64) -> Option<&Joints> {
+        self.joints.get(&plan_seq)
     }
 
     /// Replays every plan and joints through today's libraries and compares.
@@ -210,7 +175,7 @@ impl Recording {
 
 /// The first field where two messages differ, with its path: bytes are compared first (cheap);
 /// only a mismatch is walked field by field through the JSON renderings.
-fn first_difference<M: RosMessage>(
+pub fn first_difference<M: RosMessage>(
     tick: u64,
     topic: &'static str,
     recorded: &M,

@@ -9,20 +9,20 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command as Process};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, bail};
 use hexapod_input::Timeline;
-use std::os::unix::process::CommandExt as _;
 
-use hexapod_ipc_types::graph::{Graph, PREFIX_ENV, Pub, Sub, remove_prefix_leftovers};
+use hexapod_ipc_types::graph::{Graph, Sub, pin_thread, remove_prefix_leftovers};
 use hexapod_ipc_types::{
     Command, Event, Feedback, Joints, Key, Plan, Source, Status, Truth, monotonic_ns,
 };
 
-use crate::graph_config::{Policy, Supervision};
+use crate::graph_config::{Scheduling, Supervision};
 use crate::recorder::Recorder;
+pub use crate::supervisor::event_kind;
+use crate::supervisor::{Services, event};
 
 /// How to run.
 #[derive(Clone, Debug)]
@@ -31,8 +31,10 @@ pub struct RunOptions {
     pub scenario: PathBuf,
     /// Lockstep instead of real time.
     pub lockstep: bool,
-    /// The recording to write.
-    pub record: PathBuf,
+    /// The recording to write; `None` runs unrecorded (to measure what recording costs).
+    pub record: Option<PathBuf>,
+    /// Run this many ticks instead of the scenario's duration.
+    pub ticks: Option<u64>,
     /// Tick period, s.
     pub dt_s: f64,
     /// Where the service binaries are.
@@ -47,6 +49,8 @@ pub struct RunOptions {
     pub supervision: Supervision,
     /// The run's iceoryx2 prefix (default: unique per run).
     pub prefix: Option<String>,
+    /// CPU placement of the processes.
+    pub scheduling: Scheduling,
 }
 
 /// What a run did.
@@ -72,192 +76,27 @@ pub struct RunSummary {
     pub restarts: Vec<(String, u32)>,
     /// Stopped by Ctrl-C (SIGINT) or SIGTERM before the end.
     pub interrupted: bool,
-    /// Feedback published to Joints published, per tick: p50 and p99, us.
+    /// The control path per tick, Feedback published to Joints at the link: p50 and p99, us.
     pub latency_us: (f64, f64),
+    /// The run's timing profile (stages, jitter, deadline misses).
+    pub profile: Option<crate::profile::Profile>,
     /// Messages recorded.
     pub messages: u64,
     /// Wall time of the run, s.
     pub wall_s: f64,
-    /// The recording.
-    pub recording: PathBuf,
+    /// The recording, if any.
+    pub recording: Option<PathBuf>,
 }
 
-/// Kinds of the launcher's Event samples.
-pub mod event_kind {
-    /// The graph started.
-    pub const STARTED: u32 = 1;
-    /// A service exited before the end (value: exit code, or -signal).
-    pub const SERVICE_EXITED: u32 = 2;
-    /// A service was restarted (value: its restart count).
-    pub const SERVICE_RESTARTED: u32 = 3;
-    /// The graph stopped (value: 0 clean, 1 fault, 2 interrupted).
-    pub const STOPPED: u32 = 4;
-}
-
-struct Service {
-    name: &'static str,
-    source: Source,
-    args: Vec<String>,
-    child: Child,
-    restarts: u32,
-    /// Control services are restarted by the policy; the vehicle (simulator) is not.
-    restartable: bool,
-}
-
-struct Services {
-    list: Vec<Service>,
-    bin_dir: PathBuf,
-    prefix: String,
-}
-
-impl Services {
-    fn start(bin_dir: &Path, name: &str, args: &[String], prefix: &str) -> anyhow::Result<Child> {
-        let exe = bin_dir.join(name);
-        Process::new(&exe)
-            .args(args)
-            .env(PREFIX_ENV, prefix)
-            // Their own process group: a terminal's Ctrl-C reaches the launcher, which stops them
-            // in order and finishes the recording.
-            .process_group(0)
-            .spawn()
-            .with_context(|| format!("cannot start {} (build the workspace binaries: cargo build --workspace --bins)", exe.display()))
-    }
-
-    fn spawn(
-        &mut self,
-        name: &'static str,
-        source: Source,
-        args: Vec<String>,
-        restartable: bool,
-    ) -> anyhow::Result<()> {
-        let child = Services::start(&self.bin_dir, name, &args, &self.prefix)?;
-        self.list.push(Service {
-            name,
-            source,
-            args,
-            child,
-            restarts: 0,
-            restartable,
-        });
-        Ok(())
-    }
-
-    /// Reaps exited services: restarts them as the policy says (with an Event for the exit and
-    /// for the restart), or returns the fault that stops the graph.
-    fn supervise(
-        &mut self,
-        policy: &Supervision,
-        events: &Pub<Event>,
-        tick: u64,
-    ) -> Result<(), String> {
-        for svc in &mut self.list {
-            let Ok(Some(status)) = svc.child.try_wait() else {
-                continue;
-            };
-            let code = status.code().map_or_else(
-                || -i64::from(std::os::unix::process::ExitStatusExt::signal(&status).unwrap_or(0)),
-                i64::from,
-            );
-            let _ = events.send(event(
-                tick,
-                event_kind::SERVICE_EXITED,
-                svc.source,
-                code,
-                &format!("{} exited ({status})", svc.name),
-            ));
-            let can = svc.restartable
-                && policy.policy == Policy::Restart
-                && svc.restarts < policy.max_restarts;
-            if !can {
-                return Err(format!("{} exited ({status})", svc.name));
-            }
-            std::thread::sleep(Duration::from_millis(
-                policy.backoff_ms << svc.restarts.min(10),
-            ));
-            match Services::start(&self.bin_dir, svc.name, &svc.args, &self.prefix) {
-                Ok(child) => {
-                    svc.child = child;
-                    svc.restarts += 1;
-                    let _ = events.send(event(
-                        tick,
-                        event_kind::SERVICE_RESTARTED,
-                        svc.source,
-                        i64::from(svc.restarts),
-                        &format!("{} restarted", svc.name),
-                    ));
-                }
-                Err(e) => return Err(format!("{} could not be restarted: {e}", svc.name)),
-            }
-        }
-        Ok(())
-    }
-
-    fn exited(&mut self) -> Option<String> {
-        for svc in &mut self.list {
-            if let Ok(Some(status)) = svc.child.try_wait() {
-                return Some(format!("{} exited ({status})", svc.name));
-            }
-        }
-        None
-    }
-
-    /// Stops the services in reverse start order, each before the next: the link is gone
-    /// before the simulator closes the far end of its line.
-    fn stop(&mut self) {
-        for svc in self.list.iter_mut().rev() {
-            let c = &mut svc.child;
-            if c.try_wait().ok().flatten().is_some() {
-                continue;
-            }
-            let _ = nix::sys::signal::kill(
-                nix::unistd::Pid::from_raw(c.id() as i32),
-                nix::sys::signal::Signal::SIGTERM,
-            );
-            let deadline = Instant::now() + Duration::from_secs(2);
-            while c.try_wait().ok().flatten().is_none() && Instant::now() < deadline {
-                std::thread::sleep(Duration::from_millis(2));
-            }
-            if c.try_wait().ok().flatten().is_none() {
-                let _ = c.kill();
-                let _ = c.wait();
-            }
-        }
-    }
-}
-
-/// An Event sample from the launcher.
-fn event(tick: u64, kind: u32, service: Source, value: i64, text: &str) -> Event {
-    let mut t = [0u8; 64];
-    let n = text.len().min(64);
-    t[..n].copy_from_slice(&text.as_bytes()[..n]);
-    Event {
-        stamp: hexapod_ipc_types::Stamp {
-            tick,
-            seq: 0,
-            t_pub_ns: monotonic_ns(),
-            source: Source::Launcher as u32,
-            flags: 0,
-        },
-        kind,
-        service: service as u32,
-        value,
-        text: t,
-    }
-}
-
-impl Drop for Services {
-    fn drop(&mut self) {
-        self.stop();
-    }
-}
-
+/// The launcher's subscriptions: feedback, plan, joints, status and truth for the summary
+/// always; the others only for the recorder.
 struct Topics {
-    command: Sub<Command>,
+    command: Option<Sub<Command>>,
     feedback: Sub<Feedback>,
     plan: Sub<Plan>,
     joints: Sub<Joints>,
-    key: Sub<Key>,
-    event: Sub<Event>,
+    key: Option<Sub<Key>>,
+    event: Option<Sub<Event>>,
     status: Sub<Status>,
     truth: Sub<Truth>,
 }
@@ -268,7 +107,10 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let text = std::fs::read_to_string(&opts.scenario)
         .with_context(|| format!("reading {}", opts.scenario.display()))?;
     let scenario = hexapod_sim::Scenario::load(&opts.scenario)?;
-    let timeline = Timeline::parse(&text, opts.dt_s)?;
+    let mut timeline = Timeline::parse(&text, opts.dt_s)?;
+    if let Some(n) = opts.ticks {
+        timeline.end_tick = n;
+    }
     let base = opts.scenario.parent().unwrap_or(Path::new("."));
     let vehicle_path = base.join(&scenario.file.vehicle);
     let vehicle_text = std::fs::read_to_string(&vehicle_path)?;
@@ -287,58 +129,28 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let scenario_arg = opts.scenario.display().to_string();
     let vehicle_arg = vehicle_path.display().to_string();
 
+    // The recorder (this thread) stays off the control path's CPUs.
+    let _pinned = Scheduling::env(&opts.scheduling.other_cpus)
+        .map(|cpus| pin_thread(&cpus))
+        .transpose()?;
     // The recorder's node and subscriptions exist before any publisher, so nothing is missed.
     let graph = Graph::join_with_prefix("recorder", Some(&prefix))?;
+    let recording = opts.record.is_some();
     let topics = Topics {
-        command: graph.subscriber("command")?,
-        feedback: graph.subscriber("feedback")?,
-        plan: graph.subscriber("plan")?,
-        joints: graph.subscriber("joints")?,
-        key: graph.subscriber("key")?,
-        event: graph.subscriber("event")?,
-        status: graph.subscriber("status")?,
-        truth: graph.subscriber("truth")?,
+        command: recording.then(|| graph.reader("command")).transpose()?,
+        feedback: graph.reader("feedback")?,
+        plan: graph.reader("plan")?,
+        joints: graph.reader("joints")?,
+        key: recording.then(|| graph.reader("key")).transpose()?,
+        event: recording.then(|| graph.reader("event")).transpose()?,
+        status: graph.reader("status")?,
+        truth: graph.reader("truth")?,
     };
-    if let Some(dir) = opts.record.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
-    let mut rec = Recorder::create(&opts.record)?;
-    rec.add_topic::<Command>("command")?;
-    rec.add_topic::<Feedback>("feedback")?;
-    rec.add_topic::<Plan>("plan")?;
-    rec.add_topic::<Joints>("joints")?;
-    rec.add_topic::<Key>("key")?;
-    rec.add_topic::<Event>("event")?;
-    rec.add_topic::<Status>("status")?;
-    rec.add_topic::<Truth>("truth")?;
-    let mut meta = BTreeMap::new();
-    meta.insert("version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
-    meta.insert(
-        "mode".to_owned(),
-        if opts.lockstep {
-            "lockstep"
-        } else {
-            "real-time"
-        }
-        .to_owned(),
-    );
-    meta.insert("dt_s".to_owned(), dt.clone());
-    meta.insert("end_tick".to_owned(), timeline.end_tick.to_string());
-    rec.metadata("run", meta)?;
-    let now = monotonic_ns();
-    rec.attach("scenario.toml", "application/toml", text.as_bytes(), now)?;
-    rec.attach(
-        "vehicle.toml",
-        "application/toml",
-        vehicle_text.as_bytes(),
-        now,
-    )?;
-
-    let mut services = Services {
-        list: Vec::new(),
-        bin_dir: opts.bin_dir.clone(),
-        prefix: prefix.clone(),
+    let mut rec = match &opts.record {
+        Some(path) => Some(open_recording(path, opts, &timeline, &text, &vehicle_text)?),
+        None => None,
     };
+    let mut services = Services::new(&opts.bin_dir, &prefix, &opts.scheduling);
     let simulated = opts.device.is_none();
     let device = match &opts.device {
         Some(d) => d.clone(),
@@ -405,12 +217,18 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         vec!["--vehicle".into(), vehicle_arg],
         true,
     )?;
-    services.spawn(
-        "hexapod-input",
-        Source::Input,
-        vec!["--scenario".into(), scenario_arg, "--dt".into(), dt],
-        true,
-    )?;
+    let mut input_args = vec![
+        "--scenario".into(),
+        scenario_arg,
+        "--dt".into(),
+        dt,
+        "--end-tick".into(),
+        timeline.end_tick.to_string(),
+    ];
+    if opts.lockstep {
+        input_args.push("--lockstep".into());
+    }
+    services.spawn("hexapod-input", Source::Input, input_args, true)?;
     let events = graph.publisher::<Event>("event")?;
 
     // Start barrier: every sample of a lockstep run is published once, so the vehicle's first
@@ -418,7 +236,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let wait_until = Instant::now() + Duration::from_secs(20);
     loop {
         let ready = graph.subscriber_count::<Feedback>("feedback")? >= 4
-            && graph.subscriber_count::<Command>("command")? >= 2
+            && graph.subscriber_count::<Command>("command")? > usize::from(recording)
             && graph.subscriber_count::<Plan>("plan")? >= 2
             && graph.subscriber_count::<Joints>("joints")? >= 2;
         if ready {
@@ -447,8 +265,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         recording: opts.record.clone(),
         ..RunSummary::default()
     };
-    let mut feedback_t: BTreeMap<u64, u64> = BTreeMap::new();
-    let mut latencies = Vec::new();
+    let mut timing = crate::profile::Timing::default();
     let mut start_xy: Option<(f64, f64)> = None;
     let mut last_progress = Instant::now();
     // The run is complete when the last tick's Joints and the vehicle's truth for it are in:
@@ -456,20 +273,27 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let last_tick = timeline.end_tick.saturating_sub(1);
     let (mut joints_done, mut truth_done) = (false, !simulated);
     let mut tick_now = 0;
-    while !(joints_done && truth_done) {
+    loop {
         let mut any = false;
         macro_rules! drain {
             ($sub:expr, $topic:literal, |$m:ident| $body:block) => {
                 while let Some($m) = $sub.try_recv()? {
                     any = true;
-                    rec.write($topic, &$m, monotonic_ns())?;
+                    if let Some(r) = rec.as_mut() {
+                        r.write($topic, &$m, monotonic_ns())?;
+                    }
                     $body
                 }
             };
+            (optional $sub:expr, $topic:literal) => {
+                if let Some(sub) = &$sub {
+                    drain!(sub, $topic, |_m| {});
+                }
+            };
         }
-        drain!(topics.command, "command", |_m| {});
+        drain!(optional topics.command, "command");
         drain!(topics.feedback, "feedback", |m| {
-            feedback_t.insert(m.stamp.tick, m.stamp.t_pub_ns);
+            timing.feedback(&m);
         });
         drain!(topics.plan, "plan", |m| {
             if m.has_stability == 1 {
@@ -478,18 +302,19 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
             }
             s.warnings |= m.warnings;
             s.special_sections = s.special_sections.max(m.special_count);
+            timing.plan(&m);
         });
         drain!(topics.joints, "joints", |m| {
-            if let Some(t) = feedback_t.remove(&m.stamp.tick) {
-                latencies.push(m.stamp.t_pub_ns.saturating_sub(t) as f64 / 1000.0);
-            }
+            timing.joints(&m);
             s.ticks = s.ticks.max(m.stamp.tick + 1);
             joints_done |= m.stamp.tick >= last_tick;
             tick_now = m.stamp.tick;
         });
-        drain!(topics.key, "key", |_m| {});
-        drain!(topics.event, "event", |_m| {});
-        drain!(topics.status, "status", |_m| {});
+        drain!(optional topics.key, "key");
+        drain!(optional topics.event, "event");
+        drain!(topics.status, "status", |m| {
+            timing.status(&m);
+        });
         drain!(topics.truth, "truth", |m| {
             let p = (m.position_world_m.x, m.position_world_m.y);
             let start = *start_xy.get_or_insert(p);
@@ -501,6 +326,11 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         });
         if any {
             last_progress = Instant::now();
+        } else if joints_done && truth_done {
+            // Complete, and one more pass found nothing: the samples published between this
+            // pass's drain of one topic and the next (Feedback of the last ticks while their
+            // Joints came in) are all recorded.
+            break;
         } else {
             if let Err(f) = services.supervise(&opts.supervision, &events, tick_now) {
                 s.faults.push(f);
@@ -514,7 +344,10 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
                 s.faults.push("the graph stalled for 5 s".into());
                 break;
             }
-            std::thread::sleep(Duration::from_micros(100));
+            // Joints end each tick's control path: sleep until the next ones (or a period).
+            topics
+                .joints
+                .wait(Duration::from_secs_f64(opts.dt_s.min(0.005)))?;
         }
     }
     let outcome = if s.interrupted {
@@ -531,8 +364,10 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     ));
     // The stop event is recorded before the recording closes.
     std::thread::sleep(Duration::from_millis(5));
-    while let Some(m) = topics.event.try_recv()? {
-        rec.write("event", &m, monotonic_ns())?;
+    if let (Some(sub), Some(r)) = (&topics.event, rec.as_mut()) {
+        while let Some(m) = sub.try_recv()? {
+            r.write("event", &m, monotonic_ns())?;
+        }
     }
     services.stop();
     s.restarts = services
@@ -541,20 +376,73 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         .filter(|v| v.restarts > 0)
         .map(|v| (v.name.to_owned(), v.restarts))
         .collect();
-    s.messages = rec.message_count();
-    rec.finish()?;
+    if let Some(r) = rec {
+        s.messages = r.message_count();
+        r.finish()?;
+    }
     drop(topics);
     drop(graph);
     let _ = remove_prefix_leftovers(&prefix);
     let _ = std::fs::remove_dir_all(&work);
-    latencies.sort_by(f64::total_cmp);
-    let pct = |q: f64| {
-        latencies
-            .get(((latencies.len() as f64 - 1.0) * q).round() as usize)
-            .copied()
-            .unwrap_or(0.0)
-    };
-    s.latency_us = (pct(0.5), pct(0.99));
+    let profile = timing.profile(
+        opts.dt_s,
+        if opts.lockstep {
+            "lockstep"
+        } else {
+            "real-time"
+        },
+    );
+    let e2e = &profile.stages["feedback_to_joints"];
+    s.latency_us = (e2e.p50, e2e.p99);
+    s.profile = Some(profile);
     s.wall_s = started.elapsed().as_secs_f64();
     Ok(s)
+}
+
+/// The recorder of a run: every topic, the run metadata, the configs attached.
+fn open_recording(
+    path: &Path,
+    opts: &RunOptions,
+    timeline: &Timeline,
+    scenario_text: &str,
+    vehicle_text: &str,
+) -> anyhow::Result<Recorder<std::io::BufWriter<std::fs::File>>> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let mut rec = Recorder::create(path)?;
+    let dt = opts.dt_s.to_string();
+    let text = scenario_text;
+    rec.add_topic::<Command>("command")?;
+    rec.add_topic::<Feedback>("feedback")?;
+    rec.add_topic::<Plan>("plan")?;
+    rec.add_topic::<Joints>("joints")?;
+    rec.add_topic::<Key>("key")?;
+    rec.add_topic::<Event>("event")?;
+    rec.add_topic::<Status>("status")?;
+    rec.add_topic::<Truth>("truth")?;
+    let mut meta = BTreeMap::new();
+    meta.insert("version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
+    meta.insert(
+        "mode".to_owned(),
+        if opts.lockstep {
+            "lockstep"
+        } else {
+            "real-time"
+        }
+        .to_owned(),
+    );
+    meta.insert("dt_s".to_owned(), dt.clone());
+    meta.insert("end_tick".to_owned(), timeline.end_tick.to_string());
+    rec.metadata("run", meta)?;
+    let now = monotonic_ns();
+    rec.attach("scenario.toml", "application/toml", text.as_bytes(), now)?;
+    rec.attach(
+        "vehicle.toml",
+        "application/toml",
+        vehicle_text.as_bytes(),
+        now,
+    )?;
+
+    Ok(rec)
 }

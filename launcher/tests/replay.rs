@@ -120,6 +120,28 @@ fn a_recording_replays_bit_for_bit_and_a_flipped_bit_is_named() {
     assert_eq!(r["divergence"]["tick"], 2100, "{r}");
     assert_eq!(r["divergence"]["topic"], "plan");
     assert_eq!(r["divergence"]["field"], "esm_m");
+    // The real processes find it as well.
+    let out = hexapod(
+        &[
+            "replay",
+            bad.to_str().unwrap(),
+            "--graph",
+            "--record",
+            dir.join("flipped-replay.mcap").to_str().unwrap(),
+            "--json",
+        ],
+        &workspace,
+    );
+    assert!(
+        !out.status.success(),
+        "a flipped bit must fail the graph replay"
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        (&r["divergence"]["tick"], &r["divergence"]["field"]),
+        (&serde_json::json!(2100), &serde_json::json!("esm_m")),
+        "{r}"
+    );
     // The text form names them too.
     let out = hexapod(&["replay", bad.to_str().unwrap(), "--check"], &workspace);
     let text = String::from_utf8_lossy(&out.stdout);
@@ -171,5 +193,117 @@ fn the_golden_recordings_replay_bit_for_bit() {
             "{}: {r}",
             path.display()
         );
+        // And through the real planner and servo processes, recording what they made.
+        let replayed = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!(
+            "graph-replay-{}-{}",
+            std::process::id(),
+            path.file_name().unwrap().to_string_lossy()
+        ));
+        let out = hexapod(
+            &[
+                "replay",
+                path.to_str().unwrap(),
+                "--graph",
+                "--record",
+                replayed.to_str().unwrap(),
+                "--json",
+            ],
+            &workspace,
+        );
+        let g: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|_| {
+            panic!("{}", String::from_utf8_lossy(&out.stderr));
+        });
+        assert!(
+            out.status.success() && g["identical"] == true && g["how"] == "graph",
+            "{}: {g}",
+            path.display()
+        );
+        assert_eq!(g["ticks"], r["ticks"], "{g}");
+        assert_eq!(g["joints"], r["joints"], "{g}");
+        // The replayed run is a recording in its own right: it replays bit for bit again.
+        let out = hexapod(
+            &["replay", replayed.to_str().unwrap(), "--check", "--json"],
+            &workspace,
+        );
+        let again: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert!(
+            out.status.success() && again["ticks"] == r["ticks"],
+            "{again}"
+        );
+        std::fs::remove_file(&replayed).unwrap();
     }
+}
+
+/// `--speed X` publishes every recorded sample on the graph at X times the recorded pace.
+#[test]
+fn playback_publishes_every_sample_at_the_asked_pace() {
+    use hexapod_ipc_types::graph::{Graph, remove_prefix_leftovers};
+    let workspace = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let golden = workspace.join("recordings/golden/walk-short.mcap");
+    let prefix = format!("hexapod_playback_test_{}_", std::process::id());
+    let speed = 4.0;
+    let (plans_recorded, span_s) = {
+        let run = hexapod_launcher::recording::RecordedRun::load(&golden).unwrap();
+        let t: Vec<u64> = run.samples.iter().map(|(t, _)| *t).collect();
+        let span = (t.iter().max().unwrap() - t.iter().min().unwrap()) as f64 / 1e9;
+        (run.plans().count(), span)
+    };
+    let graph = Graph::join_with_prefix("watcher", Some(&prefix)).unwrap();
+    let plans = graph.subscriber::<Plan>("plan").unwrap();
+    let started = std::time::Instant::now();
+    let mut child = Process::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(&workspace)
+        .args([
+            "replay",
+            golden.to_str().unwrap(),
+            "--speed",
+            &speed.to_string(),
+            "--prefix",
+            &prefix,
+            "--json",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut seen = Vec::new();
+    let mut last_tick = None;
+    while child.try_wait().unwrap().is_none() || seen.len() < plans_recorded {
+        while let Some(p) = plans.try_recv().unwrap() {
+            assert!(last_tick.is_none_or(|t| p.stamp.tick > t), "in order");
+            last_tick = Some(p.stamp.tick);
+            seen.push(p.stamp.tick);
+        }
+        if started.elapsed() > std::time::Duration::from_secs(60) {
+            break;
+        }
+        plans.wait(std::time::Duration::from_millis(20)).unwrap();
+    }
+    let wall_s = started.elapsed().as_secs_f64();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(seen.len(), plans_recorded, "every plan, once: {r}");
+    assert!(
+        wall_s >= 0.9 * span_s / speed,
+        "{wall_s} s for {span_s} s at {speed}x"
+    );
+    assert!(
+        (r["wall_s"].as_f64().unwrap() - span_s / speed).abs() < 0.5,
+        "{r}"
+    );
+    // Not a real number of times faster, and not a number at all: clear errors.
+    for bad in ["0", "-1", "nan"] {
+        let out = hexapod(
+            &["replay", golden.to_str().unwrap(), "--speed", bad],
+            &workspace,
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains("speed"),
+            "{bad}: {err}"
+        );
+    }
+    drop(plans);
+    drop(graph);
+    let _ = remove_prefix_leftovers(&prefix);
 }

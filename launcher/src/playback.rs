@@ -1,0 +1,90 @@
+//! `hexapod replay FILE --speed X`: a recording played back on a graph, every topic, at X times
+//! the recorded pace, for a display or any other subscriber to watch. Nothing is recomputed:
+//! the samples are published as recorded, in file order, spaced by their recorded publication
+//! times divided by X.
+
+use std::time::{Duration, Instant};
+
+use anyhow::bail;
+use hexapod_ipc_types::graph::{Graph, Pub};
+use hexapod_ipc_types::{Command, Event, Feedback, Joints, Key, Plan, Status, Truth};
+
+use crate::recording::{RecordedRun, Sample};
+
+/// What a playback did.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct PlaybackSummary {
+    /// Samples published.
+    pub published: u64,
+    /// Recorded span, ns.
+    pub recorded_ns: u64,
+    /// Wall time taken, ns.
+    pub wall_ns: u64,
+}
+
+struct Publishers {
+    command: Pub<Command>,
+    feedback: Pub<Feedback>,
+    plan: Pub<Plan>,
+    joints: Pub<Joints>,
+    key: Pub<Key>,
+    event: Pub<Event>,
+    status: Pub<Status>,
+    truth: Pub<Truth>,
+}
+
+/// Plays `run` back on the graph of `prefix` at `speed` times the recorded pace.
+pub fn play(run: &RecordedRun, prefix: &str, speed: f64) -> anyhow::Result<PlaybackSummary> {
+    if !(speed.is_finite() && speed > 0.0) {
+        bail!("--speed must be a positive number, not {speed}");
+    }
+    let graph = Graph::join_with_prefix("playback", Some(prefix))?;
+    let p = Publishers {
+        command: graph.publisher("command")?,
+        feedback: graph.publisher("feedback")?,
+        plan: graph.publisher("plan")?,
+        joints: graph.publisher("joints")?,
+        key: graph.publisher("key")?,
+        event: graph.publisher("event")?,
+        status: graph.publisher("status")?,
+        truth: graph.publisher("truth")?,
+    };
+    let first = run.samples.iter().map(|(t, _)| *t).min().unwrap_or(0);
+    let last = run.samples.iter().map(|(t, _)| *t).max().unwrap_or(0);
+    let started = Instant::now();
+    let mut summary = PlaybackSummary {
+        recorded_ns: last - first,
+        ..PlaybackSummary::default()
+    };
+    for (t_pub, sample) in &run.samples {
+        let due = Duration::from_secs_f64(t_pub.saturating_sub(first) as f64 / 1e9 / speed);
+        // Sleep in short steps so Ctrl-C (the node's termination request) ends it promptly.
+        let mut interrupted = false;
+        while let Some(wait) = due.checked_sub(started.elapsed()) {
+            if graph
+                .node()
+                .wait(wait.min(Duration::from_millis(100)))
+                .is_err()
+            {
+                interrupted = true;
+                break;
+            }
+        }
+        if interrupted {
+            break;
+        }
+        match *sample {
+            Sample::Command(m) => p.command.send(m)?,
+            Sample::Feedback(m) => p.feedback.send(m)?,
+            Sample::Plan(m) => p.plan.send(m)?,
+            Sample::Joints(m) => p.joints.send(m)?,
+            Sample::Key(m) => p.key.send(m)?,
+            Sample::Event(m) => p.event.send(m)?,
+            Sample::Status(m) => p.status.send(m)?,
+            Sample::Truth(m) => p.truth.send(m)?,
+        }
+        summary.published += 1;
+    }
+    summary.wall_ns = started.elapsed().as_nanos() as u64;
+    Ok(summary)
+}

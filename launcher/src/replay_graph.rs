@@ -1,0 +1,210 @@
+//! `hexapod replay FILE --graph`: the recording as a test of the real processes. The launcher
+//! starts `hexapod-planner` (lockstep) and `hexapod-servo` in a fresh iceoryx2 prefix, publishes
+//! each recorded tick's Feedback and Command on the graph exactly as recorded, waits for the
+//! Plan and Joints the processes make of them, records inputs and outputs, and compares every
+//! output field with the recording (the publication time is the only field allowed to differ).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context as _, bail};
+use hexapod_ipc_types::graph::{Graph, Sub, remove_prefix_leftovers};
+use hexapod_ipc_types::{Command, Feedback, Joints, Plan, Source, monotonic_ns};
+
+use crate::graph_config::Scheduling;
+use crate::recorder::Recorder;
+use crate::recording::RecordedRun;
+use crate::replay::{CheckReport, Recording, first_difference};
+use crate::supervisor::Services;
+
+/// How long one tick may take the processes before the replay gives up.
+const TICK_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// What to replay.
+#[derive(Clone, Debug)]
+pub struct GraphReplayOptions {
+    /// Where the service binaries are.
+    pub bin_dir: PathBuf,
+    /// Where the replayed run (inputs and outputs) is recorded.
+    pub record: PathBuf,
+}
+
+/// Replays a recording through the planner and servo processes and compares.
+pub fn replay_on_graph(
+    run: &RecordedRun,
+    opts: &GraphReplayOptions,
+) -> anyhow::Result<CheckReport> {
+    let recording = Recording::from_run(run)?;
+    let prefix = format!(
+        "hexapod_replay_{}_{}_",
+        std::process::id(),
+        monotonic_ns() % 1_000_000_000
+    );
+    let work = std::env::temp_dir().join(&prefix);
+    std::fs::create_dir_all(&work)?;
+    let result = replay_in(run, &recording, opts, &prefix, &work);
+    let _ = remove_prefix_leftovers(&prefix);
+    let _ = std::fs::remove_dir_all(&work);
+    result
+}
+
+fn replay_in(
+    run: &RecordedRun,
+    recording: &Recording,
+    opts: &GraphReplayOptions,
+    prefix: &str,
+    work: &Path,
+) -> anyhow::Result<CheckReport> {
+    let vehicle_path = work.join("vehicle.toml");
+    std::fs::write(&vehicle_path, run.attachment_text("vehicle.toml")?)?;
+    let vehicle = vehicle_path.display().to_string();
+    let graph = Graph::join_with_prefix("replay", Some(prefix))?;
+    let plans: Sub<Plan> = graph.subscriber("plan")?;
+    let joints: Sub<Joints> = graph.subscriber("joints")?;
+    let feedback_pub = graph.publisher::<Feedback>("feedback")?;
+    let command_pub = graph.publisher::<Command>("command")?;
+    let mut services = Services::new(&opts.bin_dir, prefix, &Scheduling::default());
+    services.spawn(
+        "hexapod-planner",
+        Source::Planner,
+        vec![
+            "--vehicle".into(),
+            vehicle.clone(),
+            "--dt".into(),
+            recording.dt_s().to_string(),
+            "--lockstep".into(),
+        ],
+        false,
+    )?;
+    services.spawn(
+        "hexapod-servo",
+        Source::Servo,
+        vec!["--vehicle".into(), vehicle],
+        false,
+    )?;
+    let until = Instant::now() + Duration::from_secs(20);
+    while !(graph.subscriber_count::<Feedback>("feedback")? >= 2
+        && graph.subscriber_count::<Command>("command")? >= 1
+        && graph.subscriber_count::<Plan>("plan")? >= 2)
+    {
+        if let Some(f) = services.exited() {
+            bail!("{f} while the replay was starting");
+        }
+        if Instant::now() > until {
+            bail!("the planner and servo did not subscribe within 20 s");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+
+    if let Some(dir) = opts.record.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let mut rec = Recorder::create(&opts.record)?;
+    rec.add_topic::<Command>("command")?;
+    rec.add_topic::<Feedback>("feedback")?;
+    rec.add_topic::<Plan>("plan")?;
+    rec.add_topic::<Joints>("joints")?;
+    let mut meta: BTreeMap<String, String> = run.run.clone();
+    meta.insert("mode".into(), "replay-graph".into());
+    meta.insert("replayed".into(), run.path.clone());
+    rec.metadata("run", meta)?;
+    for (name, data) in &run.attachments {
+        rec.attach(name, "application/toml", data, monotonic_ns())?;
+    }
+
+    let mut report = CheckReport {
+        ticks: 0,
+        joints: 0,
+        divergence: None,
+    };
+    for recorded in recording.plans() {
+        let tick = recorded.stamp.tick;
+        if recorded.stamp.flags != 0 {
+            bail!(
+                "the plan of tick {tick} was made without a fresh command (a real-time fallback); it cannot be replayed"
+            );
+        }
+        let fb = *recording.feedback(recorded.feedback_seq).with_context(|| {
+            format!(
+                "tick {tick}: its feedback (seq {}) is not in the recording",
+                recorded.feedback_seq
+            )
+        })?;
+        let cmd = *recording.command(recorded.command_seq).with_context(|| {
+            format!(
+                "tick {tick}: its command (seq {}) is not in the recording",
+                recorded.command_seq
+            )
+        })?;
+        rec.write("feedback", &fb, monotonic_ns())?;
+        feedback_pub.send(fb)?;
+        rec.write("command", &cmd, monotonic_ns())?;
+        command_pub.send(cmd)?;
+        let mut plan = next_of_tick(&plans, tick, &mut services, "plan")?;
+        rec.write("plan", &plan, monotonic_ns())?;
+        plan.stamp.t_pub_ns = recorded.stamp.t_pub_ns;
+        report.ticks += 1;
+        if let Some(d) = first_difference(tick, "plan", recorded, &plan) {
+            report.divergence = Some(d);
+            break;
+        }
+        if let Some(want) = recording.joints_of_plan(recorded.stamp.seq) {
+            let mut got = next_of_tick(&joints, tick, &mut services, "joints")?;
+            rec.write("joints", &got, monotonic_ns())?;
+            got.stamp.t_pub_ns = want.stamp.t_pub_ns;
+            report.joints += 1;
+            if let Some(d) = first_difference(tick, "joints", want, &got) {
+                report.divergence = Some(d);
+                break;
+            }
+        }
+    }
+    services.stop();
+    rec.finish()?;
+    Ok(report)
+}
+
+/// Something with a stamp.
+trait Ticked {
+    fn tick(&self) -> u64;
+}
+
+impl Ticked for Plan {
+    fn tick(&self) -> u64 {
+        self.stamp.tick
+    }
+}
+
+impl Ticked for Joints {
+    fn tick(&self) -> u64 {
+        self.stamp.tick
+    }
+}
+
+/// The next sample of `tick` (earlier ones are skipped), or why none came.
+fn next_of_tick<T: Ticked + Copy + core::fmt::Debug + hexapod_ipc_types::ZeroCopySend>(
+    sub: &Sub<T>,
+    tick: u64,
+    services: &mut Services,
+    topic: &str,
+) -> anyhow::Result<T> {
+    let until = Instant::now() + TICK_TIMEOUT;
+    loop {
+        while let Some(m) = sub.try_recv()? {
+            if m.tick() == tick {
+                return Ok(m);
+            }
+        }
+        if let Some(f) = services.exited() {
+            bail!("{f} during the replay (tick {tick})");
+        }
+        if Instant::now() > until {
+            bail!(
+                "no {topic} for tick {tick} within {} s",
+                TICK_TIMEOUT.as_secs()
+            );
+        }
+        sub.wait(Duration::from_millis(50))?;
+    }
+}

@@ -1,0 +1,225 @@
+//! The launcher's children: each service a separate process in the run's iceoryx2 prefix (and
+//! on its CPUs), reaped and restarted by the supervision policy, stopped in reverse start order.
+//! Every exit and restart is an Event sample, so it is in the recording.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command as Process};
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use std::os::unix::process::CommandExt as _;
+
+use hexapod_ipc_types::graph::{CPUS_ENV, PREFIX_ENV, Pub};
+use hexapod_ipc_types::{Event, Source, monotonic_ns};
+
+use crate::graph_config::{Policy, Scheduling, Supervision};
+
+/// Kinds of the launcher's Event samples.
+pub mod event_kind {
+    /// The graph started.
+    pub const STARTED: u32 = 1;
+    /// A service exited before the end (value: exit code, or -signal).
+    pub const SERVICE_EXITED: u32 = 2;
+    /// A service was restarted (value: its restart count).
+    pub const SERVICE_RESTARTED: u32 = 3;
+    /// The graph stopped (value: 0 clean, 1 fault, 2 interrupted).
+    pub const STOPPED: u32 = 4;
+}
+
+pub(crate) struct Service {
+    pub(crate) name: &'static str,
+    pub(crate) source: Source,
+    pub(crate) args: Vec<String>,
+    /// Its CPU list ([`CPUS_ENV`]), if pinned.
+    pub(crate) cpus: Option<String>,
+    pub(crate) child: Child,
+    pub(crate) restarts: u32,
+    /// Control services are restarted by the policy; the vehicle (simulator) is not.
+    pub(crate) restartable: bool,
+}
+
+pub(crate) struct Services {
+    pub(crate) list: Vec<Service>,
+    pub(crate) bin_dir: PathBuf,
+    pub(crate) prefix: String,
+    pub(crate) scheduling: Scheduling,
+}
+
+impl Services {
+    /// No services yet; they will run from `bin_dir` in `prefix`, placed by `scheduling`.
+    pub(crate) fn new(bin_dir: &Path, prefix: &str, scheduling: &Scheduling) -> Services {
+        Services {
+            list: Vec::new(),
+            bin_dir: bin_dir.to_path_buf(),
+            prefix: prefix.to_owned(),
+            scheduling: scheduling.clone(),
+        }
+    }
+
+    pub(crate) fn start(
+        bin_dir: &Path,
+        name: &str,
+        args: &[String],
+        prefix: &str,
+        cpus: Option<&str>,
+    ) -> anyhow::Result<Child> {
+        let exe = bin_dir.join(name);
+        let mut process = Process::new(&exe);
+        process.args(args).env(PREFIX_ENV, prefix);
+        match cpus {
+            Some(c) => process.env(CPUS_ENV, c),
+            None => process.env_remove(CPUS_ENV),
+        };
+        process
+            // Their own process group: a terminal's Ctrl-C reaches the launcher, which stops them
+            // in order and finishes the recording.
+            .process_group(0)
+            .spawn()
+            .with_context(|| format!("cannot start {} (build the workspace binaries: cargo build --workspace --bins)", exe.display()))
+    }
+
+    pub(crate) fn spawn(
+        &mut self,
+        name: &'static str,
+        source: Source,
+        args: Vec<String>,
+        restartable: bool,
+    ) -> anyhow::Result<()> {
+        // The simulated vehicle shares the control path's CPU: its clock must not wait for the
+        // recorder's compression (a real vehicle has its own computer).
+        let control = matches!(
+            source,
+            Source::Sim | Source::Link | Source::Planner | Source::Servo
+        );
+        let cpus = Scheduling::env(if control {
+            &self.scheduling.control_cpus
+        } else {
+            &self.scheduling.other_cpus
+        });
+        let child = Services::start(&self.bin_dir, name, &args, &self.prefix, cpus.as_deref())?;
+        self.list.push(Service {
+            name,
+            source,
+            args,
+            cpus,
+            child,
+            restarts: 0,
+            restartable,
+        });
+        Ok(())
+    }
+
+    /// Reaps exited services: restarts them as the policy says (with an Event for the exit and
+    /// for the restart), or returns the fault that stops the graph.
+    pub(crate) fn supervise(
+        &mut self,
+        policy: &Supervision,
+        events: &Pub<Event>,
+        tick: u64,
+    ) -> Result<(), String> {
+        for svc in &mut self.list {
+            let Ok(Some(status)) = svc.child.try_wait() else {
+                continue;
+            };
+            let code = status.code().map_or_else(
+                || -i64::from(std::os::unix::process::ExitStatusExt::signal(&status).unwrap_or(0)),
+                i64::from,
+            );
+            let _ = events.send(event(
+                tick,
+                event_kind::SERVICE_EXITED,
+                svc.source,
+                code,
+                &format!("{} exited ({status})", svc.name),
+            ));
+            let can = svc.restartable
+                && policy.policy == Policy::Restart
+                && svc.restarts < policy.max_restarts;
+            if !can {
+                return Err(format!("{} exited ({status})", svc.name));
+            }
+            std::thread::sleep(Duration::from_millis(
+                policy.backoff_ms << svc.restarts.min(10),
+            ));
+            match Services::start(
+                &self.bin_dir,
+                svc.name,
+                &svc.args,
+                &self.prefix,
+                svc.cpus.as_deref(),
+            ) {
+                Ok(child) => {
+                    svc.child = child;
+                    svc.restarts += 1;
+                    let _ = events.send(event(
+                        tick,
+                        event_kind::SERVICE_RESTARTED,
+                        svc.source,
+                        i64::from(svc.restarts),
+                        &format!("{} restarted", svc.name),
+                    ));
+                }
+                Err(e) => return Err(format!("{} could not be restarted: {e}", svc.name)),
+            }
+        }
+        Ok(())
+    }
+
+    pub(crate) fn exited(&mut self) -> Option<String> {
+        for svc in &mut self.list {
+            if let Ok(Some(status)) = svc.child.try_wait() {
+                return Some(format!("{} exited ({status})", svc.name));
+            }
+        }
+        None
+    }
+
+    /// Stops the services in reverse start order, each before the next: the link is gone
+    /// before the simulator closes the far end of its line.
+    pub(crate) fn stop(&mut self) {
+        for svc in self.list.iter_mut().rev() {
+            let c = &mut svc.child;
+            if c.try_wait().ok().flatten().is_some() {
+                continue;
+            }
+            let _ = nix::sys::signal::kill(
+                nix::unistd::Pid::from_raw(c.id() as i32),
+                nix::sys::signal::Signal::SIGTERM,
+            );
+            let deadline = Instant::now() + Duration::from_secs(2);
+            while c.try_wait().ok().flatten().is_none() && Instant::now() < deadline {
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            if c.try_wait().ok().flatten().is_none() {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+        }
+    }
+}
+
+/// An Event sample from the launcher.
+pub(crate) fn event(tick: u64, kind: u32, service: Source, value: i64, text: &str) -> Event {
+    let mut t = [0u8; 64];
+    let n = text.len().min(64);
+    t[..n].copy_from_slice(&text.as_bytes()[..n]);
+    Event {
+        stamp: hexapod_ipc_types::Stamp {
+            tick,
+            seq: 0,
+            t_pub_ns: monotonic_ns(),
+            source: Source::Launcher as u32,
+            flags: 0,
+        },
+        kind,
+        service: service as u32,
+        value,
+        text: t,
+    }
+}
+
+impl Drop for Services {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}

@@ -1,0 +1,145 @@
+//! `hexapod profile` reads a recording's stamps back into per-stage latency and deadline
+//! misses; `hexapod bench` runs its three measurements and reports them (the numbers are
+//! benchmarks, reported in the closing note, not asserted here).
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
+
+use std::path::Path;
+use std::process::Command as Process;
+
+fn hexapod(args: &[&str]) -> (std::process::ExitStatus, String, String) {
+    let out = Process::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status,
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn profile_of_a_golden_recording_and_its_histograms() {
+    let tmp =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("profile-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    let png = tmp.join("profile.png");
+    let (ok, out, err) = hexapod(&[
+        "profile",
+        "recordings/golden/walk-short.mcap",
+        "--json",
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    assert!(ok.success(), "{err}");
+    let p: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(p["ticks"], 3000);
+    assert_eq!(p["mode"], "lockstep");
+    assert_eq!(p["dt_s"], 0.01);
+    // Lockstep at 100 Hz: every tick's drives were at the link long before the next period.
+    assert_eq!(p["deadline_misses"], 0, "{p}");
+    for stage in [
+        "feedback_to_plan",
+        "plan_to_joints",
+        "joints_to_link",
+        "feedback_to_joints",
+        "period_jitter",
+    ] {
+        let s = &p["stages"][stage];
+        let q = |k: &str| s[k].as_f64().unwrap();
+        assert!(s["count"].as_u64().unwrap() >= 2999, "{stage}: {s}");
+        assert!(
+            0.0 <= q("p50") && q("p50") <= q("p90") && q("p90") <= q("p99"),
+            "{stage}: {s}"
+        );
+        assert!(
+            q("p99") <= q("p999") && q("p999") <= q("max"),
+            "{stage}: {s}"
+        );
+    }
+    // The whole path is at least as long as each of its stages.
+    let p50 = |stage: &str| p["stages"][stage]["p50"].as_f64().unwrap();
+    assert!(p50("feedback_to_joints") >= p50("feedback_to_plan"));
+    assert!(p50("feedback_to_joints") >= p50("joints_to_link"));
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    // The text form.
+    let (ok, out, _) = hexapod(&["profile", "recordings/golden/walk-short.mcap"]);
+    assert!(
+        ok.success() && out.contains("feedback_to_joints") && out.contains("deadline misses 0")
+    );
+    // Truncated, missing, or a bad plot name: clear errors.
+    let full = std::fs::read(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../recordings/golden/walk-short.mcap"),
+    )
+    .unwrap();
+    let cut = tmp.join("cut.mcap");
+    std::fs::write(&cut, &full[..full.len() / 3]).unwrap();
+    for (args, expect) in [
+        (vec!["profile", cut.to_str().unwrap()], "cut.mcap"),
+        (vec!["profile", "no/such.mcap"], "no/such.mcap"),
+        (
+            vec![
+                "profile",
+                "recordings/golden/walk-short.mcap",
+                "--plot",
+                "x.gif",
+            ],
+            "x.gif",
+        ),
+    ] {
+        let (ok, _, err) = hexapod(&args);
+        assert!(
+            !ok.success() && err.contains(expect) && !err.contains("panicked"),
+            "{err}"
+        );
+    }
+    std::fs::remove_dir_all(&tmp).unwrap();
+}
+
+#[test]
+fn bench_reports_the_floor_and_the_graph() {
+    let record =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bench-{}.mcap", std::process::id()));
+    let (ok, out, err) = hexapod(&[
+        "bench",
+        "--rate",
+        "500",
+        "--ticks",
+        "300",
+        "--record",
+        record.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(ok.success(), "{err}");
+    let r: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(r["ticks"], 300);
+    for key in [
+        "raw_hop_p50_us",
+        "raw_hop_p99_us",
+        "e2e_p50_us",
+        "e2e_p99_us",
+        "ratio_p50",
+        "ratio_p99",
+        "e2e_unrecorded_p50_us",
+        "e2e_unpinned_p50_us",
+    ] {
+        let v = r[key].as_f64().unwrap_or(f64::NAN);
+        assert!(v.is_finite() && v > 0.0, "{key}: {r}");
+    }
+    assert!(r["deadline_misses"].is_u64(), "{r}");
+    let ratio = r["e2e_p50_us"].as_f64().unwrap() / r["raw_hop_p50_us"].as_f64().unwrap();
+    assert!((ratio - r["ratio_p50"].as_f64().unwrap()).abs() < 1e-9);
+    // The recorded run is a recording profile can read.
+    let (ok, out, err) = hexapod(&["profile", record.to_str().unwrap(), "--json"]);
+    assert!(ok.success(), "{err}");
+    let p: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(p["mode"], "real-time");
+    assert_eq!(p["ticks"], 300);
+    std::fs::remove_file(&record).unwrap();
+    for bad in [["--rate", "0"], ["--ticks", "5"]] {
+        let (ok, _, err) = hexapod(&["bench", bad[0], bad[1]]);
+        assert!(!ok.success() && err.contains(bad[0]), "{err}");
+    }
+}
