@@ -20,6 +20,69 @@ use crate::service_name;
 /// The environment variable holding the run's iceoryx2 prefix.
 pub const PREFIX_ENV: &str = "HEXAPOD_IOX_PREFIX";
 
+/// The environment variable holding the launcher's process id: a service started by it exits
+/// when it dies (design.md section 6), so no orphan keeps driving motors.
+pub const PARENT_ENV: &str = "HEXAPOD_PARENT_PID";
+
+/// Asks the kernel for SIGTERM when the launcher of [`PARENT_ENV`] dies (PR_SET_PDEATHSIG; the
+/// node turns it into a termination request, and the service stops as on Ctrl-C), and fails if
+/// it is already gone. Without the variable (a service started by hand) nothing is asked.
+pub fn exit_with_parent() -> Result<(), GraphError> {
+    let Some(parent) = std::env::var(PARENT_ENV)
+        .ok()
+        .and_then(|p| p.parse::<i32>().ok())
+    else {
+        return Ok(());
+    };
+    nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM).map_err(|e| GraphError {
+        what: "parent-death signal",
+        detail: e.to_string(),
+    })?;
+    // The launcher may have died before the request was made.
+    if nix::unistd::getppid().as_raw() != parent {
+        return Err(GraphError {
+            what: "parent-death signal",
+            detail: format!("the launcher (pid {parent}) is already gone"),
+        });
+    }
+    Ok(())
+}
+
+/// Cleans what a dead run left under `prefix`: the stale resources of its dead iceoryx2 nodes
+/// (a SIGKILLed launcher or service), then its files in `/dev/shm`. Refuses while a node of the
+/// prefix is still alive (another run uses it). Returns the dead nodes cleaned.
+pub fn clean_stale_prefix(prefix: &str) -> Result<usize, GraphError> {
+    set_log_level_from_env_or(LogLevel::Error);
+    let mut config = Config::global_config().clone();
+    config.global.prefix = FileName::new(prefix.as_bytes()).map_err(err("prefix"))?;
+    let (mut alive, mut dead) = (0usize, Vec::new());
+    Node::<ipc::Service>::list(&config, |state| {
+        match state {
+            NodeState::Alive(_) => alive += 1,
+            NodeState::Dead(d) => dead.push(d),
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => {}
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(err("node list"))?;
+    if alive > 0 {
+        return Err(GraphError {
+            what: "prefix",
+            detail: format!("{prefix:?} is in use by {alive} live node(s) of another run"),
+        });
+    }
+    let cleaned = dead.len();
+    for d in dead {
+        d.try_remove_stale_resources()
+            .map_err(err("stale node cleanup"))?;
+    }
+    remove_prefix_leftovers(prefix).map_err(|e| GraphError {
+        what: "shared memory cleanup",
+        detail: e.to_string(),
+    })?;
+    Ok(cleaned)
+}
+
 /// The environment variable naming the CPUs a service's threads may run on (`"1"`, `"0,1"`),
 /// set by the launcher from the graph file's `[scheduling]`. Every thread that joins the graph
 /// applies it to itself, so a service's later threads are pinned as well.
@@ -131,8 +194,10 @@ pub struct Graph {
 
 impl Graph {
     /// Joins the graph of the run named by `HEXAPOD_IOX_PREFIX` (the default domain if unset)
-    /// as node `name`.
+    /// as node `name`: the way a service joins, so it also asks to die with its launcher
+    /// ([`exit_with_parent`]) and runs on the CPUs it was given ([`CPUS_ENV`]).
     pub fn join(name: &str) -> Result<Graph, GraphError> {
+        exit_with_parent()?;
         let prefix = std::env::var(PREFIX_ENV).ok();
         Graph::join_with_prefix(name, prefix.as_deref())
     }

@@ -21,6 +21,7 @@ pub mod playback;
 pub mod profile;
 pub mod recorder;
 pub mod recording;
+pub mod recover;
 pub mod replay;
 pub mod replay_graph;
 pub mod run;

@@ -103,6 +103,25 @@ enum Command {
     /// The far end of `hexapod bench`'s ping-pong (started by it).
     #[command(hide = true)]
     BenchPong,
+    /// What a recording holds: topics and counts, span, metadata, attachments, whether complete.
+    Info {
+        /// The recording.
+        file: PathBuf,
+        /// Print it as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Salvage a truncated recording: every complete record up to the cut, into a new file.
+    Recover {
+        /// The truncated recording.
+        file: PathBuf,
+        /// The recording to write.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Print what was kept as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Per-stage latency, tick jitter and deadline misses of a recording.
     Profile {
         /// The recording.
@@ -293,6 +312,7 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                     "recording": s.recording.as_ref().map(|r| r.display().to_string()),
                     "deadline_misses": s.profile.as_ref().map(|p| p.deadline_misses),
                     "restarts": s.restarts,
+                    "late_episodes": s.late_episodes,
                     "interrupted": s.interrupted,
                 });
                 println!("{summary}");
@@ -359,6 +379,23 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::BenchPong => hexapod_launcher::bench::pong(),
+        Command::Info { file, json } => {
+            let scan = hexapod_launcher::recover::scan(&file)?;
+            print_scan(&file, &scan, json)
+        }
+        Command::Recover { file, output, json } => {
+            let kept = hexapod_launcher::recover::recover(&file, &output)?;
+            if !json {
+                println!(
+                    "{} -> {}: kept {} messages ({})",
+                    file.display(),
+                    output.display(),
+                    kept.total(),
+                    kept.stopped.as_deref().unwrap_or("the input was complete")
+                );
+            }
+            print_scan(&output, &hexapod_launcher::recover::scan(&output)?, json)
+        }
         Command::Profile { file, json, plot } => {
             let p = hexapod_launcher::profile::profile_file(&file)?;
             let name = file.display().to_string();
@@ -429,4 +466,53 @@ fn bin_dir() -> anyhow::Result<PathBuf> {
         .parent()
         .map(PathBuf::from)
         .unwrap_or_default())
+}
+
+/// Prints a recording scan (`info`, `recover`).
+fn print_scan(
+    file: &std::path::Path,
+    scan: &hexapod_launcher::recover::Scan,
+    json: bool,
+) -> anyhow::Result<()> {
+    let span_s = scan.span_ns.map_or(0.0, |(a, b)| (b - a) as f64 / 1e9);
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "file": file.display().to_string(),
+                "complete": scan.complete,
+                "stopped": scan.stopped,
+                "messages": scan.messages,
+                "total": scan.total(),
+                "span_s": span_s,
+                "attachments": scan.attachments,
+                "metadata": scan.metadata,
+            })
+        );
+        return Ok(());
+    }
+    println!(
+        "{}: {} messages over {span_s:.2} s, {}",
+        file.display(),
+        scan.total(),
+        if scan.complete {
+            "complete".to_owned()
+        } else {
+            format!(
+                "truncated ({}; `hexapod recover` salvages it)",
+                scan.stopped.as_deref().unwrap_or("no data end")
+            )
+        }
+    );
+    for (topic, n) in &scan.messages {
+        println!("  {topic:<10} {n:>8}");
+    }
+    for (name, entries) in &scan.metadata {
+        let kv: Vec<String> = entries.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        println!("  metadata {name}: {}", kv.join(", "));
+    }
+    if !scan.attachments.is_empty() {
+        println!("  attachments: {}", scan.attachments.join(", "));
+    }
+    Ok(())
 }

@@ -14,7 +14,9 @@ use std::time::{Duration, Instant};
 use anyhow::{Context as _, bail};
 use hexapod_input::Timeline;
 
-use hexapod_ipc_types::graph::{Graph, Sub, pin_thread, remove_prefix_leftovers};
+use hexapod_ipc_types::graph::{
+    Graph, Sub, clean_stale_prefix, pin_thread, remove_prefix_leftovers,
+};
 use hexapod_ipc_types::{
     Command, Event, Feedback, Joints, Key, Plan, Source, Status, Truth, monotonic_ns,
 };
@@ -72,6 +74,9 @@ pub struct RunSummary {
     pub tipped_over: bool,
     /// Faults (services that died, stalls).
     pub faults: Vec<String>,
+    /// Times the control path fell behind the vehicle by more than the late limit (a hung or
+    /// starved service), each an Event in the recording.
+    pub late_episodes: u32,
     /// Services restarted by the supervision policy: (service, count).
     pub restarts: Vec<(String, u32)>,
     /// Stopped by Ctrl-C (SIGINT) or SIGTERM before the end.
@@ -121,8 +126,21 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
             monotonic_ns() % 1_000_000_000
         )
     });
+    // A run killed with SIGKILL left its work folder and shared memory: clean them first.
+    sweep_stale_runs();
+    if opts.prefix.is_some() {
+        clean_stale_prefix(&prefix)?;
+    }
     let work = std::env::temp_dir().join(&prefix);
+    let _ = std::fs::remove_dir_all(&work);
     std::fs::create_dir_all(&work)?;
+    // Whatever happens below, the work folder and the prefix's shared memory go at the end
+    // (declared before the services, so dropped after they are stopped).
+    let _cleanup = RunCleanup {
+        work: work.clone(),
+        prefix: prefix.clone(),
+    };
+    std::fs::write(work.join(OWNER_FILE), std::process::id().to_string())?;
     let pty_file = work.join("pty");
     let start_file = work.join("start");
     let dt = opts.dt_s.to_string();
@@ -273,6 +291,11 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let last_tick = timeline.end_tick.saturating_sub(1);
     let (mut joints_done, mut truth_done) = (false, !simulated);
     let mut tick_now = 0;
+    // Real time: the control path is late when the vehicle is this many ticks ahead of the last
+    // Joints (0.2 s, and at least a few ticks).
+    let late_ticks = ((LATE_S / opts.dt_s).ceil() as u64).max(5);
+    let (mut feedback_tick, mut plan_tick) = (0u64, 0u64);
+    let mut late: Option<u64> = None;
     loop {
         let mut any = false;
         macro_rules! drain {
@@ -294,6 +317,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         drain!(optional topics.command, "command");
         drain!(topics.feedback, "feedback", |m| {
             timing.feedback(&m);
+            feedback_tick = feedback_tick.max(m.stamp.tick);
         });
         drain!(topics.plan, "plan", |m| {
             if m.has_stability == 1 {
@@ -303,6 +327,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
             s.warnings |= m.warnings;
             s.special_sections = s.special_sections.max(m.special_count);
             timing.plan(&m);
+            plan_tick = plan_tick.max(m.stamp.tick);
         });
         drain!(topics.joints, "joints", |m| {
             timing.joints(&m);
@@ -324,6 +349,40 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
             s.tipped_over |= m.tipped_over != 0;
             truth_done |= m.stamp.tick >= last_tick;
         });
+        if !opts.lockstep && s.ticks > 0 {
+            let behind = feedback_tick.saturating_sub(s.ticks - 1);
+            match late {
+                None if behind > late_ticks => {
+                    // Which service stopped answering: no plans either, or only no joints.
+                    let (service, name) = if feedback_tick.saturating_sub(plan_tick) > late_ticks {
+                        (Source::Planner, "planner")
+                    } else {
+                        (Source::Servo, "servo")
+                    };
+                    let _ = events.send(event(
+                        tick_now,
+                        event_kind::SERVICE_LATE,
+                        service,
+                        behind as i64,
+                        &format!("{name} late: no joints for {behind} ticks"),
+                    ));
+                    s.late_episodes += 1;
+                    late = Some(behind);
+                }
+                Some(worst) if behind <= 2 => {
+                    let _ = events.send(event(
+                        tick_now,
+                        event_kind::SERVICE_RECOVERED,
+                        Source::Launcher,
+                        worst as i64,
+                        "control path caught up",
+                    ));
+                    late = None;
+                }
+                Some(worst) => late = Some(worst.max(behind)),
+                None => {}
+            }
+        }
         if any {
             last_progress = Instant::now();
         } else if joints_done && truth_done {
@@ -382,8 +441,6 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     }
     drop(topics);
     drop(graph);
-    let _ = remove_prefix_leftovers(&prefix);
-    let _ = std::fs::remove_dir_all(&work);
     let profile = timing.profile(
         opts.dt_s,
         if opts.lockstep {
@@ -445,4 +502,46 @@ fn open_recording(
     )?;
 
     Ok(rec)
+}
+
+/// How far, s, the vehicle may run ahead of the last Joints before the control path is late.
+const LATE_S: f64 = 0.2;
+
+/// Removes a run's work folder and what its prefix left in `/dev/shm` when dropped.
+struct RunCleanup {
+    work: PathBuf,
+    prefix: String,
+}
+
+impl Drop for RunCleanup {
+    fn drop(&mut self) {
+        let _ = remove_prefix_leftovers(&self.prefix);
+        let _ = std::fs::remove_dir_all(&self.work);
+    }
+}
+
+/// The file in a run's work folder naming the launcher that owns it.
+const OWNER_FILE: &str = "launcher.pid";
+
+/// Removes what runs whose launcher died left behind: each work folder
+/// (`$TMPDIR/<prefix>/`, named after the run's iceoryx2 prefix) whose owner is gone, with the
+/// prefix's stale iceoryx2 nodes and shared memory. A prefix still in use is left alone.
+fn sweep_stale_runs() {
+    let Ok(dir) = std::fs::read_dir(std::env::temp_dir()) else {
+        return;
+    };
+    for entry in dir.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let owner = entry.path().join(OWNER_FILE);
+        let Some(pid) = std::fs::read_to_string(&owner)
+            .ok()
+            .and_then(|p| p.trim().parse::<i32>().ok())
+        else {
+            continue;
+        };
+        let alive = nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid), None).is_ok();
+        if name.starts_with("hexapod_") && !alive && clean_stale_prefix(&name).is_ok() {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
 }

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use std::os::unix::process::CommandExt as _;
 
-use hexapod_ipc_types::graph::{CPUS_ENV, PREFIX_ENV, Pub};
+use hexapod_ipc_types::graph::{CPUS_ENV, PARENT_ENV, PREFIX_ENV, Pub};
 use hexapod_ipc_types::{Event, Source, monotonic_ns};
 
 use crate::graph_config::{Policy, Scheduling, Supervision};
@@ -24,6 +24,11 @@ pub mod event_kind {
     pub const SERVICE_RESTARTED: u32 = 3;
     /// The graph stopped (value: 0 clean, 1 fault, 2 interrupted).
     pub const STOPPED: u32 = 4;
+    /// The control path fell behind the vehicle: no Joints for a while (value: ticks behind;
+    /// service: the one that stopped answering).
+    pub const SERVICE_LATE: u32 = 5;
+    /// The control path caught up again (value: ticks it was behind at most).
+    pub const SERVICE_RECOVERED: u32 = 6;
 }
 
 pub(crate) struct Service {
@@ -65,7 +70,10 @@ impl Services {
     ) -> anyhow::Result<Child> {
         let exe = bin_dir.join(name);
         let mut process = Process::new(&exe);
-        process.args(args).env(PREFIX_ENV, prefix);
+        process
+            .args(args)
+            .env(PREFIX_ENV, prefix)
+            .env(PARENT_ENV, std::process::id().to_string());
         match cpus {
             Some(c) => process.env(CPUS_ENV, c),
             None => process.env_remove(CPUS_ENV),

@@ -28,6 +28,9 @@ struct Args {
     grace_s: f64,
 }
 
+/// Real time: how many ticks behind the newest Feedback are still planned after a stall.
+const REALTIME_BACKLOG_TICKS: u64 = 2;
+
 /// `Stamp::flags` bit of a Plan made without a fresh Command (design.md section 6).
 pub const PLAN_NO_FRESH_COMMAND: u32 = 1;
 
@@ -96,13 +99,21 @@ fn main() -> anyhow::Result<()> {
     // Real time: how long a feedback waits for its late Command before the fallback.
     let command_wait = Duration::from_secs_f64(args.dt / 2.0);
     // Every Feedback is planned, in order, even when two arrive together (a late vehicle
-    // catching up): each planner step integrates one period, as the vehicle did.
+    // catching up): each planner step integrates one period, as the vehicle did. Only a real
+    // backlog (the planner itself was stalled) is skipped.
     let mut batch = Vec::new();
     while graph.node().wait(Duration::ZERO).is_ok() {
         feedback.wait(timeout)?;
         batch.clear();
         while let Some(fb) = feedback.try_recv()? {
             batch.push(fb);
+        }
+        if !args.lockstep
+            && let Some(newest) = batch.last().map(|f| f.stamp.tick)
+        {
+            // Back from a stall (the planner stopped, starved of CPU): the backlog is history,
+            // only the last few ticks are worth planning.
+            batch.retain(|f| f.stamp.tick + REALTIME_BACKLOG_TICKS >= newest);
         }
         for fb in &batch {
             let tick = fb.stamp.tick;

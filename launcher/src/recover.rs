@@ -1,0 +1,154 @@
+//! `hexapod recover FILE -o OUT`: a recording cut short (the launcher killed, the disk full)
+//! has no summary and may end inside a chunk. The recorder closes a chunk at least once a second,
+//! so every complete record before the cut is readable: they are read in file order until the
+//! first one that is not, and written to a new, complete recording (same schema and channel
+//! ids, attachments and metadata kept, a fresh summary and index).
+
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::io::BufWriter;
+use std::path::Path;
+
+use mcap::records::Record;
+
+use crate::recording::RecordingError;
+
+/// What a scan of a recording found.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Scan {
+    /// Messages per topic.
+    pub messages: BTreeMap<String, u64>,
+    /// First and last publish time of any message, ns.
+    pub span_ns: Option<(u64, u64)>,
+    /// Attachment names.
+    pub attachments: Vec<String>,
+    /// Metadata records: name -> entries.
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// The file ended cleanly (data end record reached).
+    pub complete: bool,
+    /// Why reading stopped early, if it did.
+    pub stopped: Option<String>,
+}
+
+impl Scan {
+    /// Messages of every topic.
+    pub fn total(&self) -> u64 {
+        self.messages.values().sum()
+    }
+}
+
+/// Reads every complete record of `bytes` in order, handing each to `each`; stops at the end
+/// of the data or at the first record that cannot be read.
+fn records(bytes: &[u8], mut each: impl FnMut(Record<'_>) -> mcap::McapResult<()>) -> Scan {
+    let mut scan = Scan::default();
+    let options = mcap::read::Options::IgnoreEndMagic.into();
+    let reader = match mcap::read::ChunkFlattener::new_with_options(bytes, options) {
+        Ok(r) => r,
+        Err(e) => {
+            scan.stopped = Some(e.to_string());
+            return scan;
+        }
+    };
+    let mut channels: BTreeMap<u16, String> = BTreeMap::new();
+    for record in reader {
+        let record = match record {
+            Ok(r) => r,
+            Err(e) => {
+                scan.stopped = Some(e.to_string());
+                break;
+            }
+        };
+        match &record {
+            Record::Channel(c) => {
+                channels.insert(c.id, c.topic.clone());
+            }
+            Record::Message { header, .. } => {
+                let topic = channels
+                    .get(&header.channel_id)
+                    .cloned()
+                    .unwrap_or_else(|| format!("channel {}", header.channel_id));
+                *scan.messages.entry(topic).or_default() += 1;
+                let t = header.publish_time;
+                scan.span_ns = Some(scan.span_ns.map_or((t, t), |(a, b)| (a.min(t), b.max(t))));
+            }
+            Record::Attachment { header, .. } => scan.attachments.push(header.name.clone()),
+            Record::Metadata(m) => {
+                scan.metadata.insert(m.name.clone(), m.metadata.clone());
+            }
+            Record::DataEnd(_) => scan.complete = true,
+            _ => {}
+        }
+        if let Err(e) = each(record) {
+            scan.stopped = Some(e.to_string());
+            break;
+        }
+        if scan.complete {
+            break;
+        }
+    }
+    scan
+}
+
+/// What a recording holds, read record by record (works on a truncated file too).
+pub fn scan(path: &Path) -> Result<Scan, RecordingError> {
+    let bytes = std::fs::read(path).map_err(|e| RecordingError::Read {
+        path: path.display().to_string(),
+        detail: e.to_string(),
+    })?;
+    Ok(records(&bytes, |_| Ok(())))
+}
+
+/// Salvages `input` into `output`; returns what was kept.
+pub fn recover(input: &Path, output: &Path) -> Result<Scan, RecordingError> {
+    let shown = input.display().to_string();
+    let read = |detail: String| RecordingError::Read {
+        path: shown.clone(),
+        detail,
+    };
+    let bytes = std::fs::read(input).map_err(|e| read(e.to_string()))?;
+    if input.canonicalize().ok() == output.canonicalize().ok() {
+        return Err(read("the output must be another file".into()));
+    }
+    let file = std::fs::File::create(output).map_err(|e| RecordingError::Read {
+        path: output.display().to_string(),
+        detail: e.to_string(),
+    })?;
+    let mut w = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .profile("ros2")
+        .create(BufWriter::new(file))
+        .map_err(|e| read(e.to_string()))?;
+    let scan = records(&bytes, |record| match record {
+        Record::Schema { header, data } => w
+            .add_schema_with_id(header.id, &header.name, &header.encoding, &data)
+            .map(|_| ()),
+        Record::Channel(c) => w
+            .add_channel_with_id(
+                c.id,
+                c.schema_id,
+                &c.topic,
+                &c.message_encoding,
+                &c.metadata,
+            )
+            .map(|_| ()),
+        Record::Message { header, data } => w.write_to_known_channel(&header, &data),
+        Record::Attachment { header, data, .. } => w.attach(&mcap::Attachment {
+            log_time: header.log_time,
+            create_time: header.create_time,
+            name: header.name,
+            media_type: header.media_type,
+            data: Cow::Borrowed(&data),
+        }),
+        Record::Metadata(m) => w.write_metadata(&m),
+        _ => Ok(()),
+    });
+    w.finish().map_err(|e| read(e.to_string()))?;
+    if scan.total() == 0 {
+        let _ = std::fs::remove_file(output);
+        return Err(read(format!(
+            "no complete message to salvage ({})",
+            scan.stopped.as_deref().unwrap_or("empty")
+        )));
+    }
+    Ok(scan)
+}

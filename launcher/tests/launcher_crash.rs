@@ -1,0 +1,184 @@
+//! The launcher killed with SIGKILL mid-run: every service exits by itself within a second
+//! (parent-death signal), the next run on the same prefix starts cleanly (stale iceoryx2 nodes
+//! and shared memory cleaned), and `hexapod recover` salvages the partial recording up to its
+//! last flush, which the official reader then opens.
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
+
+mod common;
+
+use std::path::Path;
+use std::process::Command as Process;
+use std::time::{Duration, Instant};
+
+fn hexapod(args: &[&str]) -> std::process::Output {
+    Process::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// The processes started by launcher `pid` (they carry its pid in their environment).
+fn children_of(pid: u32) -> Vec<u32> {
+    let needle = format!("{}={pid}", hexapod_ipc_types::graph::PARENT_ENV);
+    std::fs::read_dir("/proc")
+        .unwrap()
+        .flatten()
+        .filter_map(|e| e.file_name().to_string_lossy().parse::<u32>().ok())
+        .filter(|p| {
+            std::fs::read(format!("/proc/{p}/environ"))
+                .is_ok_and(|env| env.split(|&b| b == 0).any(|kv| kv == needle.as_bytes()))
+        })
+        .collect()
+}
+
+#[test]
+fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
+    let prefix = format!("hexapod_crash_{}_", std::process::id());
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(&prefix);
+    std::fs::create_dir_all(&dir).unwrap();
+    let rec = dir.join("killed.mcap");
+    let mut launcher = Process::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .args([
+            "run",
+            "--scenario",
+            "configs/scenarios/demo.toml",
+            "--prefix",
+            &prefix,
+            "--record",
+            rec.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Let it run (real time) for a few of the recorder's one-second flushes.
+    let until = Instant::now() + Duration::from_secs(20);
+    while children_of(launcher.id()).len() < 5 && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let children = children_of(launcher.id());
+    assert_eq!(children.len(), 5, "sim, link, planner, servo, input");
+    std::thread::sleep(Duration::from_secs(3));
+    launcher.kill().unwrap(); // SIGKILL
+    let killed = Instant::now();
+    launcher.wait().unwrap();
+    let alive = |p: &u32| {
+        Path::new(&format!("/proc/{p}")).exists() && {
+            // A zombie (reaped by init soon) has exited already.
+            std::fs::read_to_string(format!("/proc/{p}/stat"))
+                .is_ok_and(|s| s.split_whitespace().nth(2).is_none_or(|st| st != "Z"))
+        }
+    };
+    while children.iter().any(alive) && killed.elapsed() < Duration::from_secs(5) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let gone_after = killed.elapsed();
+    assert!(
+        !children.iter().any(alive),
+        "services still running 5 s after the launcher died"
+    );
+    assert!(
+        gone_after < Duration::from_secs(1),
+        "the services took {gone_after:?} to exit"
+    );
+
+    // The recording is cut short: info says so; recover salvages it.
+    let out = hexapod(&["info", rec.to_str().unwrap(), "--json"]);
+    assert!(out.status.success());
+    let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(info["complete"], false, "{info}");
+    let salvaged = dir.join("salvaged.mcap");
+    let out = hexapod(&[
+        "recover",
+        rec.to_str().unwrap(),
+        "-o",
+        salvaged.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let kept: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(kept["complete"], true, "{kept}");
+    // Three seconds ran, the recorder flushes every second: at least 1.5 s of 100 Hz ticks.
+    let plans = kept["messages"]["plan"].as_u64().unwrap();
+    assert!(plans >= 150, "{kept}");
+    assert!(kept["metadata"]["run"]["dt_s"] == "0.01", "{kept}");
+    // The official reader opens the salvaged file, summary and all, and decodes every message.
+    let py = common::python();
+    let out = Process::new(&py)
+        .args([
+            "-c",
+            "import sys, json\n\
+             from mcap.reader import make_reader\n\
+             from mcap_ros2.decoder import DecoderFactory\n\
+             r = make_reader(open(sys.argv[1], 'rb'), decoder_factories=[DecoderFactory()])\n\
+             assert r.get_summary() is not None\n\
+             n = {}\n\
+             for s, c, m, d in r.iter_decoded_messages():\n\
+             \x20   n[c.topic] = n.get(c.topic, 0) + 1\n\
+             print(json.dumps(n))",
+            salvaged.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let counts: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(counts["plan"].as_u64(), Some(plans), "{counts}");
+    // And it is still a replayable recording.
+    let out = hexapod(&["replay", salvaged.to_str().unwrap(), "--check", "--json"]);
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(out.status.success() && r["identical"] == true, "{r}");
+
+    // The next run on the same prefix starts cleanly and leaves nothing behind.
+    let out = hexapod(&[
+        "run",
+        "--lockstep",
+        "--scenario",
+        "configs/scenarios/walk-short.toml",
+        "--prefix",
+        &prefix,
+        "--ticks",
+        "100",
+        "--no-record",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let leftovers: Vec<String> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(&prefix))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+
+    // Not a recording at all: a clear error, no panic.
+    let junk = dir.join("junk.mcap");
+    std::fs::write(&junk, b"not an mcap file").unwrap();
+    for cmd in ["recover", "info"] {
+        let mut args = vec![cmd, junk.to_str().unwrap()];
+        if cmd == "recover" {
+            args.extend(["-o", "/tmp/never-written.mcap"]);
+        }
+        let out = hexapod(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(
+            !out.status.success() || text.contains("truncated"),
+            "{cmd}: {text} {err}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
