@@ -52,6 +52,23 @@ pub fn exit_with_parent() -> Result<(), GraphError> {
 /// (a SIGKILLed launcher or service), then its files in `/dev/shm`. Refuses while a node of the
 /// prefix is still alive (another run uses it). Returns the dead nodes cleaned.
 pub fn clean_stale_prefix(prefix: &str) -> Result<usize, GraphError> {
+    let (alive, cleaned) = remove_dead_nodes(prefix)?;
+    if alive > 0 {
+        return Err(GraphError {
+            what: "prefix",
+            detail: format!("{prefix:?} is in use by {alive} live node(s) of another run"),
+        });
+    }
+    remove_prefix_leftovers(prefix).map_err(|e| GraphError {
+        what: "shared memory cleanup",
+        detail: e.to_string(),
+    })?;
+    Ok(cleaned)
+}
+
+/// Removes the stale resources of the dead iceoryx2 nodes of `prefix` (a service killed mid-run:
+/// its ports would otherwise stay connected, and its queues fill). Returns (alive, cleaned).
+pub fn remove_dead_nodes(prefix: &str) -> Result<(usize, usize), GraphError> {
     set_log_level_from_env_or(LogLevel::Error);
     let mut config = Config::global_config().clone();
     config.global.prefix = FileName::new(prefix.as_bytes()).map_err(err("prefix"))?;
@@ -65,22 +82,12 @@ pub fn clean_stale_prefix(prefix: &str) -> Result<usize, GraphError> {
         CallbackProgression::Continue
     })
     .map_err(err("node list"))?;
-    if alive > 0 {
-        return Err(GraphError {
-            what: "prefix",
-            detail: format!("{prefix:?} is in use by {alive} live node(s) of another run"),
-        });
-    }
     let cleaned = dead.len();
     for d in dead {
         d.try_remove_stale_resources()
             .map_err(err("stale node cleanup"))?;
     }
-    remove_prefix_leftovers(prefix).map_err(|e| GraphError {
-        what: "shared memory cleanup",
-        detail: e.to_string(),
-    })?;
-    Ok(cleaned)
+    Ok((alive, cleaned))
 }
 
 /// The environment variable naming the CPUs a service's threads may run on (`"1"`, `"0,1"`),
@@ -163,6 +170,9 @@ pub fn pin_thread(list: &str) -> Result<Pinned, GraphError> {
     Ok(Pinned(previous))
 }
 
+/// Samples of every topic kept for subscribers that join late (a restarted service).
+const HISTORY: usize = 16;
+
 /// Samples a subscriber can hold: enough for the recorder to fall a few hundred ticks behind.
 const SUBSCRIBER_BUFFER: usize = 1024;
 
@@ -239,7 +249,9 @@ impl Graph {
             .service_builder(&name)
             .publish_subscribe::<T>()
             .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
-            .history_size(0)
+            // A service restarted mid-run finds the last few samples of its inputs waiting
+            // (in lockstep each sample is published once: without them it would wait forever).
+            .history_size(HISTORY)
             .max_publishers(2)
             .max_subscribers(8)
             .enable_safe_overflow(true)
@@ -334,6 +346,15 @@ pub struct Pub<T: Debug + ZeroCopySend + 'static> {
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
+    /// Connects subscribers that joined since the last send and hands them the history (a
+    /// restarted service's inputs). Call when idle: sending does it as well.
+    pub fn refresh(&self) -> Result<(), GraphError> {
+        use iceoryx2::port::update_connections::UpdateConnections as _;
+        self.publisher
+            .update_connections()
+            .map_err(err("update connections"))
+    }
+
     /// Sends a copy of `value` and notifies the listeners.
     pub fn send(&self, value: T) -> Result<(), GraphError> {
         self.publisher.send_copy(value).map_err(err("send"))?;

@@ -29,6 +29,47 @@ pub enum RecordingError {
     },
 }
 
+/// The longest record (or decompressed chunk) a reader accepts: a corrupt length field must
+/// give an error, not an allocation of exabytes. The recorder's chunks are 128 KiB.
+pub const RECORD_LIMIT: usize = 256 * 1024 * 1024;
+
+/// Every record of an MCAP file in file order, chunks decompressed, every length bounded by
+/// [`RECORD_LIMIT`] and every chunk's CRC checked before it is used; `each` may stop the read
+/// with an error. Returns whether the data section ended properly (a complete file), or the
+/// reason it could not be read further.
+pub fn read_records(
+    bytes: &[u8],
+    mut each: impl FnMut(mcap::records::Record<'_>) -> Result<(), String>,
+) -> Result<bool, String> {
+    use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_end_magic(true)
+            .with_record_length_limit(RECORD_LIMIT)
+            .with_prevalidate_chunk_crcs(true)
+            .with_validate_chunk_crcs(true),
+    );
+    let mut rest = bytes;
+    while let Some(event) = reader.next_event() {
+        match event.map_err(|e| e.to_string())? {
+            LinearReadEvent::ReadRequest(need) => {
+                let n = need.min(rest.len());
+                reader.insert(n).copy_from_slice(&rest[..n]);
+                reader.notify_read(n);
+                rest = &rest[n..];
+            }
+            LinearReadEvent::Record { data, opcode } => {
+                let record = mcap::parse_record(opcode, data).map_err(|e| e.to_string())?;
+                if matches!(record, mcap::records::Record::DataEnd(_)) {
+                    return Ok(true);
+                }
+                each(record)?;
+            }
+        }
+    }
+    Ok(false)
+}
+
 /// One recorded message in file order, with its MCAP times (for playback).
 #[derive(Clone, Copy, Debug)]
 pub enum Sample {
@@ -71,38 +112,57 @@ impl RecordedRun {
             detail,
         };
         let bytes = std::fs::read(path).map_err(|e| read(e.to_string()))?;
-        let summary = mcap::Summary::read(&bytes)
-            .map_err(|e| read(e.to_string()))?
-            .ok_or_else(|| read("no summary (truncated? try `hexapod recover`)".into()))?;
+        RecordedRun::from_bytes(&bytes, &shown)
+    }
+
+    /// Decodes a recording held in memory; `shown` names it in errors.
+    pub fn from_bytes(bytes: &[u8], shown: &str) -> Result<RecordedRun, RecordingError> {
+        let read = |detail: String| RecordingError::Read {
+            path: shown.to_owned(),
+            detail,
+        };
         let mut attachments = BTreeMap::new();
-        for a in &summary.attachment_indexes {
-            let a = mcap::read::attachment(&bytes, a).map_err(|e| read(e.to_string()))?;
-            attachments.insert(a.name.clone(), a.data.into_owned());
-        }
         let mut run = BTreeMap::new();
-        for m in summary.metadata_indexes.iter().filter(|m| m.name == "run") {
-            let m = mcap::read::metadata(&bytes, m).map_err(|e| read(e.to_string()))?;
-            run.extend(m.metadata);
-        }
         let mut samples = Vec::new();
-        for m in mcap::MessageStream::new(&bytes).map_err(|e| read(e.to_string()))? {
-            let m = m.map_err(|e| read(e.to_string()))?;
-            let bad = |e: CdrError| read(format!("{} message: {e}", m.channel.topic));
-            let sample = match m.channel.topic.as_str() {
-                "command" => Sample::Command(Command::from_cdr(&m.data).map_err(bad)?),
-                "feedback" => Sample::Feedback(Feedback::from_cdr(&m.data).map_err(bad)?),
-                "plan" => Sample::Plan(Plan::from_cdr(&m.data).map_err(bad)?),
-                "joints" => Sample::Joints(Joints::from_cdr(&m.data).map_err(bad)?),
-                "key" => Sample::Key(Key::from_cdr(&m.data).map_err(bad)?),
-                "event" => Sample::Event(Event::from_cdr(&m.data).map_err(bad)?),
-                "status" => Sample::Status(Status::from_cdr(&m.data).map_err(bad)?),
-                "truth" => Sample::Truth(Truth::from_cdr(&m.data).map_err(bad)?),
-                _ => continue,
-            };
-            samples.push((m.publish_time, sample));
+        let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+        let complete = read_records(bytes, |record| {
+            use mcap::records::Record;
+            match record {
+                Record::Channel(c) => {
+                    topics.insert(c.id, c.topic);
+                }
+                Record::Attachment { header, data, .. } => {
+                    attachments.insert(header.name, data.into_owned());
+                }
+                Record::Metadata(m) if m.name == "run" => run.extend(m.metadata),
+                Record::Message { header, data } => {
+                    let topic = topics.get(&header.channel_id).map_or("", String::as_str);
+                    let bad = |e: CdrError| format!("{topic} message: {e}");
+                    let sample = match topic {
+                        "command" => Sample::Command(Command::from_cdr(&data).map_err(bad)?),
+                        "feedback" => Sample::Feedback(Feedback::from_cdr(&data).map_err(bad)?),
+                        "plan" => Sample::Plan(Plan::from_cdr(&data).map_err(bad)?),
+                        "joints" => Sample::Joints(Joints::from_cdr(&data).map_err(bad)?),
+                        "key" => Sample::Key(Key::from_cdr(&data).map_err(bad)?),
+                        "event" => Sample::Event(Event::from_cdr(&data).map_err(bad)?),
+                        "status" => Sample::Status(Status::from_cdr(&data).map_err(bad)?),
+                        "truth" => Sample::Truth(Truth::from_cdr(&data).map_err(bad)?),
+                        _ => return Ok(()),
+                    };
+                    samples.push((header.publish_time, sample));
+                }
+                _ => {}
+            }
+            Ok(())
+        })
+        .map_err(read)?;
+        if !complete {
+            return Err(read(
+                "the file ends early (truncated? `hexapod recover` salvages it)".into(),
+            ));
         }
         Ok(RecordedRun {
-            path: shown,
+            path: shown.to_owned(),
             run,
             attachments,
             samples,

@@ -41,23 +41,8 @@ impl Scan {
 /// of the data or at the first record that cannot be read.
 fn records(bytes: &[u8], mut each: impl FnMut(Record<'_>) -> mcap::McapResult<()>) -> Scan {
     let mut scan = Scan::default();
-    let options = mcap::read::Options::IgnoreEndMagic.into();
-    let reader = match mcap::read::ChunkFlattener::new_with_options(bytes, options) {
-        Ok(r) => r,
-        Err(e) => {
-            scan.stopped = Some(e.to_string());
-            return scan;
-        }
-    };
     let mut channels: BTreeMap<u16, String> = BTreeMap::new();
-    for record in reader {
-        let record = match record {
-            Ok(r) => r,
-            Err(e) => {
-                scan.stopped = Some(e.to_string());
-                break;
-            }
-        };
+    let result = crate::recording::read_records(bytes, |record| {
         match &record {
             Record::Channel(c) => {
                 channels.insert(c.id, c.topic.clone());
@@ -75,16 +60,18 @@ fn records(bytes: &[u8], mut each: impl FnMut(Record<'_>) -> mcap::McapResult<()
             Record::Metadata(m) => {
                 scan.metadata.insert(m.name.clone(), m.metadata.clone());
             }
-            Record::DataEnd(_) => scan.complete = true,
             _ => {}
         }
-        if let Err(e) = each(record) {
-            scan.stopped = Some(e.to_string());
-            break;
+        each(record).map_err(|e| e.to_string())
+    });
+    match result {
+        Ok(complete) => {
+            scan.complete = complete;
+            if !complete {
+                scan.stopped = Some("the file ends without its data end record".into());
+            }
         }
-        if scan.complete {
-            break;
-        }
+        Err(e) => scan.stopped = Some(e),
     }
     scan
 }
@@ -95,7 +82,12 @@ pub fn scan(path: &Path) -> Result<Scan, RecordingError> {
         path: path.display().to_string(),
         detail: e.to_string(),
     })?;
-    Ok(records(&bytes, |_| Ok(())))
+    Ok(scan_bytes(&bytes))
+}
+
+/// [`scan`] of a recording held in memory.
+pub fn scan_bytes(bytes: &[u8]) -> Scan {
+    records(bytes, |_| Ok(()))
 }
 
 /// Salvages `input` into `output`; returns what was kept.

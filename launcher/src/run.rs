@@ -383,6 +383,16 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
                 None => {}
             }
         }
+        // Reap and restart, and look for Ctrl-C, every pass: at 1 kHz there is always
+        // something to drain.
+        if let Err(f) = services.supervise(&opts.supervision, &events, tick_now) {
+            s.faults.push(f);
+            break;
+        }
+        if graph.node().wait(Duration::ZERO).is_err() {
+            s.interrupted = true;
+            break;
+        }
         if any {
             last_progress = Instant::now();
         } else if joints_done && truth_done {
@@ -391,19 +401,12 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
             // Joints came in) are all recorded.
             break;
         } else {
-            if let Err(f) = services.supervise(&opts.supervision, &events, tick_now) {
-                s.faults.push(f);
-                break;
-            }
-            if graph.node().wait(Duration::ZERO).is_err() {
-                s.interrupted = true;
-                break;
-            }
             if last_progress.elapsed() > Duration::from_secs(5) {
                 s.faults.push("the graph stalled for 5 s".into());
                 break;
             }
-            // Joints end each tick's control path: sleep until the next ones (or a period).
+            // Sleep a little (the recorder's subscriptions only read: waking on every sample
+            // would put the recorder on the control path's heels).
             topics
                 .joints
                 .wait(Duration::from_secs_f64(opts.dt_s.min(0.005)))?;

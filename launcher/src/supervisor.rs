@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use std::os::unix::process::CommandExt as _;
 
-use hexapod_ipc_types::graph::{CPUS_ENV, PARENT_ENV, PREFIX_ENV, Pub};
+use hexapod_ipc_types::graph::{CPUS_ENV, PARENT_ENV, PREFIX_ENV, Pub, remove_dead_nodes};
 use hexapod_ipc_types::{Event, Source, monotonic_ns};
 
 use crate::graph_config::{Policy, Scheduling, Supervision};
@@ -146,9 +146,14 @@ impl Services {
             if !can {
                 return Err(format!("{} exited ({status})", svc.name));
             }
-            std::thread::sleep(Duration::from_millis(
-                policy.backoff_ms << svc.restarts.min(10),
-            ));
+            // Its dead node's ports go before the new one joins (design.md section 6); the
+            // cleanup counts toward the backoff.
+            let backoff =
+                Instant::now() + Duration::from_millis(policy.backoff_ms << svc.restarts.min(10));
+            let _ = remove_dead_nodes(&self.prefix);
+            if let Some(rest) = backoff.checked_duration_since(Instant::now()) {
+                std::thread::sleep(rest);
+            }
             match Services::start(
                 &self.bin_dir,
                 svc.name,

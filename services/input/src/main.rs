@@ -66,7 +66,10 @@ fn main() -> anyhow::Result<()> {
     let mut sleep = Duration::from_nanos(half_period_ns);
     while graph.node().wait(Duration::ZERO).is_ok() {
         if args.lockstep {
-            feedback.wait(Duration::from_millis(200))?;
+            if !feedback.wait(Duration::from_millis(200))? {
+                // Idle: a restarted planner gets the last commands.
+                commands.refresh()?;
+            }
         } else {
             std::thread::sleep(sleep);
         }

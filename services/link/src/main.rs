@@ -62,6 +62,10 @@ fn main() -> anyhow::Result<()> {
         let woken = joints.wait(Duration::from_secs_f64(args.watchdog_s))?;
         let mut sent = false;
         while let Some(j) = joints.try_recv()? {
+            if j.stamp.tick < last_tick {
+                // Older than what is on the wire already (a restarted servo's history).
+                continue;
+            }
             let received_ns = monotonic_ns();
             seq = seq.wrapping_add(1);
             last_tick = j.stamp.tick;
@@ -138,6 +142,8 @@ fn receive(
                     std::io::ErrorKind::TimedOut | std::io::ErrorKind::Interrupted
                 ) =>
             {
+                // Idle line: a restarted planner, servo or input gets the last feedback.
+                publisher.refresh()?;
                 continue;
             }
             Err(e) => return Err(e.into()),

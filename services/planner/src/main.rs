@@ -101,19 +101,29 @@ fn main() -> anyhow::Result<()> {
     // Every Feedback is planned, in order, even when two arrive together (a late vehicle
     // catching up): each planner step integrates one period, as the vehicle did. Only a real
     // backlog (the planner itself was stalled) is skipped.
-    let mut batch = Vec::new();
+    let mut batch: Vec<Feedback> = Vec::new();
+    let mut last_planned: Option<u64> = None;
     while graph.node().wait(Duration::ZERO).is_ok() {
-        feedback.wait(timeout)?;
+        if !feedback.wait(timeout)? {
+            // Idle: a restarted servo gets the last plans.
+            plans.refresh()?;
+        }
         batch.clear();
         while let Some(fb) = feedback.try_recv()? {
             batch.push(fb);
         }
-        if !args.lockstep
-            && let Some(newest) = batch.last().map(|f| f.stamp.tick)
-        {
-            // Back from a stall (the planner stopped, starved of CPU): the backlog is history,
-            // only the last few ticks are worth planning.
-            batch.retain(|f| f.stamp.tick + REALTIME_BACKLOG_TICKS >= newest);
+        // A tick is planned once: a restarted link publishes the tick it finds again.
+        batch.retain(|f| last_planned.is_none_or(|t| f.stamp.tick > t));
+        if let Some(newest) = batch.last().map(|f| f.stamp.tick) {
+            if last_planned.is_none() {
+                // Just (re)started: what came before is the iceoryx2 history of a run already
+                // going; the vehicle waits for the newest tick only.
+                batch.retain(|f| f.stamp.tick == newest);
+            } else if !args.lockstep {
+                // Back from a stall (the planner stopped, starved of CPU): the backlog is
+                // history, only the last few ticks are worth planning.
+                batch.retain(|f| f.stamp.tick + REALTIME_BACKLOG_TICKS >= newest);
+            }
         }
         for fb in &batch {
             let tick = fb.stamp.tick;
@@ -140,6 +150,7 @@ fn main() -> anyhow::Result<()> {
             if let Some(cmd) = cmd {
                 let plan = planner.step(&ipc::measured(fb), &ipc::command(&cmd), args.dt);
                 publish(&plan, tick, cmd.stamp.seq, fb, 0)?;
+                last_planned = Some(tick);
                 continue;
             }
             // Design.md section 6: without a fresh Command the planner keeps the last one for
@@ -153,6 +164,7 @@ fn main() -> anyhow::Result<()> {
             };
             let plan = planner.step(&ipc::measured(fb), &command, args.dt);
             publish(&plan, tick, command_seq, fb, PLAN_NO_FRESH_COMMAND)?;
+            last_planned = Some(tick);
         }
     }
     Ok(())

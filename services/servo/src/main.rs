@@ -32,7 +32,10 @@ fn main() -> anyhow::Result<()> {
     let mut recent: VecDeque<Feedback> = VecDeque::with_capacity(RECENT_FEEDBACK);
     let mut seq = 0;
     while graph.node().wait(Duration::ZERO).is_ok() {
-        plans.wait(Duration::from_millis(200))?;
+        if !plans.wait(Duration::from_millis(200))? {
+            // Idle: a restarted link gets the last joints.
+            joints.refresh()?;
+        }
         while let Some(plan) = plans.try_recv()? {
             while let Some(fb) = feedback.try_recv()? {
                 if recent.len() == RECENT_FEEDBACK {

@@ -1,0 +1,242 @@
+//! Broken inputs give errors, never panics: every config loader (vehicle, scenario, timeline,
+//! graph file) and every recording reader (replay, profile, info, recover) is fed truncated and
+//! corrupted versions of good files. A recording that still decodes is even replayed: corrupted
+//! numbers (NaN, infinities) reach the planner and servo, which must not panic either. (This test
+//! found that a flipped length field made the MCAP readers try to allocate exabytes and abort:
+//! `recording::read_records` bounds every record and checks chunk CRCs first.)
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use hexapod_launcher::graph_config::GraphConfig;
+use hexapod_launcher::recording::RecordedRun;
+use hexapod_launcher::replay::Recording;
+use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
+
+/// Fixed, so CI runs the same cases every time (change it to explore others).
+const SEED: u64 = 1985;
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// A way of breaking a file.
+#[derive(Clone, Debug)]
+enum Damage {
+    /// Keep this fraction of it.
+    Truncate(f64),
+    /// XOR these bytes at these fractions of its length.
+    Flip(Vec<(f64, u8)>),
+    /// Replace the n-th number with this text.
+    Number(usize, &'static str),
+}
+
+fn damage() -> impl Strategy<Value = Damage> {
+    prop_oneof![
+        (0.0..1.0f64).prop_map(Damage::Truncate),
+        prop::collection::vec((0.0..1.0f64, 1..=255u8), 1..8).prop_map(Damage::Flip),
+        (
+            0..200usize,
+            prop::sample::select(vec!["nan", "inf", "-inf", "1e400", "-0", "\"x\"", "", "[]"])
+        )
+            .prop_map(|(n, t)| Damage::Number(n, t)),
+    ]
+}
+
+fn apply(bytes: &[u8], d: &Damage) -> Vec<u8> {
+    let at = |f: f64| ((bytes.len() as f64 * f) as usize).min(bytes.len().saturating_sub(1));
+    match d {
+        Damage::Truncate(f) => bytes[..at(*f)].to_vec(),
+        Damage::Flip(flips) => {
+            let mut b = bytes.to_vec();
+            for (f, x) in flips {
+                if !b.is_empty() {
+                    let i = at(*f);
+                    b[i] ^= x;
+                }
+            }
+            b
+        }
+        Damage::Number(n, text) => {
+            // The n-th run of digits (wrapping), replaced.
+            let s = String::from_utf8_lossy(bytes).into_owned();
+            let runs: Vec<(usize, usize)> = {
+                let mut v = Vec::new();
+                let mut start = None;
+                for (i, c) in s.char_indices() {
+                    match (c.is_ascii_digit() || c == '.', start) {
+                        (true, None) => start = Some(i),
+                        (false, Some(a)) => {
+                            v.push((a, i));
+                            start = None;
+                        }
+                        _ => {}
+                    }
+                }
+                v
+            };
+            if runs.is_empty() {
+                return bytes.to_vec();
+            }
+            let (a, b) = runs[n % runs.len()];
+            format!("{}{}{}", &s[..a], text, &s[b..]).into_bytes()
+        }
+    }
+}
+
+const CONFIGS: [&str; 5] = [
+    "configs/vehicles/osu-hexapod.toml",
+    "configs/vehicles/asv.toml",
+    "configs/scenarios/walk-short.toml",
+    "configs/scenarios/rocks.toml",
+    "configs/graph.toml",
+];
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 192, rng_seed: RngSeed::Fixed(SEED), ..ProptestConfig::default() })]
+
+    #[test]
+    fn config_loaders_never_panic(which in 0..CONFIGS.len(), d in damage()) {
+        let path = workspace().join(CONFIGS[which]);
+        let good = std::fs::read(&path).unwrap();
+        let text = String::from_utf8_lossy(&apply(&good, &d)).into_owned();
+        let base = path.parent().unwrap();
+        match which {
+            0 | 1 => {
+                if let Ok(v) = hexapod_vehicle::Vehicle::from_toml_str(&text, "damaged") {
+                    // Whatever is accepted is a vehicle a controller can use.
+                    let _ = format!("{v:?}");
+                }
+            }
+            2 | 3 => {
+                let _ = hexapod_sim::Scenario::from_toml_str(&text, "damaged", base);
+                let _ = hexapod_input::Timeline::parse(&text, 0.01);
+            }
+            _ => {
+                let dir = std::env::temp_dir().join(format!("hexapod-bad-graph-{}", std::process::id()));
+                std::fs::create_dir_all(&dir).unwrap();
+                let p = dir.join("graph.toml");
+                std::fs::write(&p, &text).unwrap();
+                let _ = GraphConfig::load(&p);
+            }
+        }
+    }
+}
+
+/// A short lockstep recording to break (made once).
+fn small_recording() -> &'static [u8] {
+    static BYTES: OnceLock<Vec<u8>> = OnceLock::new();
+    BYTES.get_or_init(|| {
+        let path = Path::new(env!("CARGO_TARGET_TMPDIR"))
+            .join(format!("bad-files-{}.mcap", std::process::id()));
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_hexapod"))
+            .current_dir(workspace())
+            .args([
+                "run",
+                "--lockstep",
+                "--scenario",
+                "configs/scenarios/walk-short.toml",
+                "--ticks",
+                "120",
+                "--record",
+                path.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        bytes
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 128, rng_seed: RngSeed::Fixed(SEED), ..ProptestConfig::default() })]
+
+    #[test]
+    fn recording_readers_never_panic(d in damage()) {
+        let bytes = apply(small_recording(), &d);
+        // info and recover read record by record.
+        let scan = hexapod_launcher::recover::scan_bytes(&bytes);
+        prop_assert!(scan.total() <= 10_000);
+        // replay and profile need the whole file.
+        if let Ok(run) = RecordedRun::from_bytes(&bytes, "damaged") {
+            let _ = hexapod_launcher::profile::profile(&run);
+            if let Ok(rec) = Recording::from_run(&run) {
+                let _ = rec.check();
+            }
+        }
+    }
+}
+
+#[test]
+fn the_undamaged_recording_passes_every_reader() {
+    let bytes = small_recording();
+    let scan = hexapod_launcher::recover::scan_bytes(bytes);
+    assert!(scan.complete && scan.messages["plan"] == 120, "{scan:?}");
+    let run = RecordedRun::from_bytes(bytes, "small").unwrap();
+    assert_eq!(hexapod_launcher::profile::profile(&run).unwrap().ticks, 120);
+    let report = Recording::from_run(&run).unwrap().check().unwrap();
+    assert!(report.divergence.is_none() && report.ticks == 120);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 32, rng_seed: RngSeed::Fixed(SEED), ..ProptestConfig::default() })]
+
+    /// Feedback that decodes but holds nonsense (a broken sensor, a corrupted frame that
+    /// passed its CRC): the planner and servo run on, no panic.
+    #[test]
+    fn nonsense_feedback_never_panics_the_planner_or_servo(
+        at in 0..120usize,
+        field in 0..4usize,
+        value in prop::sample::select(vec![f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e300, -1e300, 0.0]),
+    ) {
+        let mut run = RecordedRun::from_bytes(small_recording(), "small").unwrap();
+        let mut seen = 0;
+        for (_, s) in &mut run.samples {
+            if let hexapod_launcher::recording::Sample::Feedback(f) = s {
+                if seen == at {
+                    match field {
+                        0 => f.joint_position[at % 6].q1 = value,
+                        1 => f.joint_rate[at % 6].q2 = value,
+                        2 => f.foot_force_body_n[at % 6].z = value,
+                        _ => f.pitch_rad = value,
+                    }
+                }
+                seen += 1;
+            }
+        }
+        // Every tick from the damaged one on runs through a planner and the servo.
+        let rec = Recording::from_run(&run).unwrap();
+        let mut planner = hexapod_planner::Planner::new(rec.vehicle().clone());
+        let params = hexapod_servo::ServoParams::default();
+        for p in rec.plans() {
+            let fb = rec.feedback(p.feedback_seq).unwrap();
+            let cmd = rec.command(p.command_seq).unwrap();
+            let plan = planner.step(
+                &hexapod_planner::ipc::measured(fb),
+                &hexapod_planner::ipc::command(cmd),
+                rec.dt_s(),
+            );
+            let msg = hexapod_planner::ipc::plan(&plan, p.stamp, p.command_seq, p.feedback_seq);
+            let out = hexapod_servo::servo(
+                rec.vehicle(),
+                &params,
+                &hexapod_servo::ipc::joint_positions(fb),
+                &hexapod_servo::ipc::targets(&msg),
+                true,
+            );
+            let joints = hexapod_servo::ipc::joints(&out, p.stamp, p.stamp.seq, p.feedback_seq, true);
+            // What goes to the wire is a drive code, and the rates behind it are numbers.
+            for leg in joints.joint_rate {
+                prop_assert!(leg.q0.is_finite() && leg.q1.is_finite() && leg.q2.is_finite(), "{joints:?}");
+            }
+        }
+    }
+}

@@ -1,0 +1,216 @@
+//! Every control service killed with SIGKILL in turn, mid-run, in lockstep and in real time:
+//! the launcher reaps it, cleans its node, restarts it within 200 ms, and the run finishes
+//! without a fault and without the vehicle tipping; each crash and restart is an Event in the
+//! recording. The simulator (the vehicle) is not restarted: killing it stops the graph with a
+//! fault that names it, and the recording is still finished.
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
+
+use std::path::Path;
+use std::process::Command as Process;
+use std::time::{Duration, Instant};
+
+use hexapod_ipc_types::{Event, RosMessage, Source, Truth};
+
+/// The pid of this run's `name` process, found by its iceoryx2 prefix in its environment.
+fn find(name: &str, prefix: &str) -> Option<i32> {
+    let needle = format!("HEXAPOD_IOX_PREFIX={prefix}");
+    std::fs::read_dir("/proc")
+        .ok()?
+        .filter_map(Result::ok)
+        .find_map(|e| {
+            let pid: i32 = e.file_name().to_str()?.parse().ok()?;
+            let comm = std::fs::read_to_string(e.path().join("comm")).ok()?;
+            let env = std::fs::read(e.path().join("environ")).ok()?;
+            let has = env.split(|&b| b == 0).any(|kv| kv == needle.as_bytes());
+            (comm.trim() == name && has).then_some(pid)
+        })
+}
+
+fn kill(pid: i32) {
+    let _ = nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(pid),
+        nix::sys::signal::Signal::SIGKILL,
+    );
+}
+
+/// Runs walk-short, killing `victims` one after another; returns the summary and the events.
+fn run_with_kills(
+    lockstep: bool,
+    victims: &[&str],
+    tag: &str,
+) -> (bool, serde_json::Value, Vec<Event>, Vec<Truth>) {
+    let dir =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("crash-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let record = dir.join("run.mcap");
+    let prefix = format!("hxcrash_{tag}_{}_", std::process::id());
+    let mut args = vec![
+        "run",
+        "--json",
+        "--scenario",
+        "configs/scenarios/walk-short.toml",
+        "--prefix",
+        &prefix,
+        "--record",
+        record.to_str().unwrap(),
+    ];
+    if lockstep {
+        args.push("--lockstep");
+    } else {
+        args.extend(["--ticks", "700"]);
+    }
+    let child = Process::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .args(&args)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let until = Instant::now() + Duration::from_secs(20);
+    while find("hexapod-input", &prefix).is_none() {
+        assert!(Instant::now() < until, "the graph did not start");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    for victim in victims {
+        std::thread::sleep(Duration::from_millis(if lockstep { 300 } else { 1000 }));
+        let pid = find(victim, &prefix).unwrap_or_else(|| panic!("no {victim}"));
+        kill(pid);
+        // Wait for its successor before the next kill.
+        let until = Instant::now() + Duration::from_secs(5);
+        while find(victim, &prefix).is_none_or(|p| p == pid) {
+            if Instant::now() > until {
+                break; // not restarted (the simulator): the run ends with a fault
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let summary: serde_json::Value =
+        serde_json::from_str(stdout.lines().last().unwrap()).unwrap_or_else(|_| panic!("{stdout}"));
+    let bytes = std::fs::read(&record).unwrap();
+    let (mut events, mut truth) = (Vec::new(), Vec::new());
+    for m in mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+    {
+        match m.channel.topic.as_str() {
+            "event" => events.push(Event::from_cdr(&m.data).unwrap()),
+            "truth" => truth.push(Truth::from_cdr(&m.data).unwrap()),
+            _ => {}
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    let _ = hexapod_ipc_types::graph::remove_prefix_leftovers(&prefix);
+    (out.status.success(), summary, events, truth)
+}
+
+fn check_restarts(lockstep: bool, summary: &serde_json::Value, events: &[Event], truth: &[Truth]) {
+    let victims = [
+        ("hexapod-link", Source::Link),
+        ("hexapod-planner", Source::Planner),
+        ("hexapod-servo", Source::Servo),
+        ("hexapod-input", Source::Input),
+    ];
+    assert_eq!(summary["faults"], serde_json::json!([]), "{summary}");
+    assert_eq!(summary["tipped_over"], false, "{summary}");
+    assert_eq!(
+        summary["ticks"],
+        if lockstep { 3000 } else { 700 },
+        "{summary}"
+    );
+    for (name, source) in victims {
+        assert!(
+            summary["restarts"]
+                .as_array()
+                .unwrap()
+                .contains(&serde_json::json!([name, 1])),
+            "{name}: {summary}"
+        );
+        let exited = events
+            .iter()
+            .find(|e| e.kind == 2 && e.service == source as u32)
+            .unwrap_or_else(|| panic!("no exit event for {name}"));
+        assert_eq!(exited.value, -9, "{name} was killed by SIGKILL");
+        let restarted = events
+            .iter()
+            .find(|e| e.kind == 3 && e.service == source as u32)
+            .unwrap_or_else(|| panic!("no restart event for {name}"));
+        let ms = (restarted.stamp.t_pub_ns - exited.stamp.t_pub_ns) as f64 / 1e6;
+        println!(
+            "{} {name}: restarted {ms:.1} ms after its exit was seen",
+            if lockstep { "lockstep" } else { "real time" }
+        );
+        assert!(ms < 200.0, "{name}: {ms} ms");
+        // Around the crash (until well after the restart) no foot on the ground slips: the
+        // vehicle stands on its feet while the drives stop.
+        let window: Vec<&Truth> = truth
+            .iter()
+            .filter(|t| (exited.stamp.tick..exited.stamp.tick + 60).contains(&t.stamp.tick))
+            .collect();
+        assert!(!window.is_empty(), "{name}: no truth around the crash");
+        for t in &window {
+            assert!(
+                t.slipped.iter().all(|&s| s == 0),
+                "{name}: a foot slipped at tick {}",
+                t.stamp.tick
+            );
+        }
+        let (first, last) = (window[0], window[window.len() - 1]);
+        for leg in 0..6 {
+            if window.iter().all(|t| t.contact[leg] != 0) {
+                let (a, b) = (first.feet_world_m[leg], last.feet_world_m[leg]);
+                let moved =
+                    ((a.x - b.x).powi(2) + (a.y - b.y).powi(2) + (a.z - b.z).powi(2)).sqrt();
+                assert!(
+                    moved < 1e-3,
+                    "{name}: support foot {} moved {moved} m",
+                    leg + 1
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn every_control_service_killed_in_lockstep_is_restarted_and_the_run_finishes() {
+    let victims = [
+        "hexapod-link",
+        "hexapod-planner",
+        "hexapod-servo",
+        "hexapod-input",
+    ];
+    let (ok, summary, events, truth) = run_with_kills(true, &victims, "lock");
+    assert!(ok, "{summary}");
+    check_restarts(true, &summary, &events, &truth);
+}
+
+#[test]
+fn every_control_service_killed_in_real_time_is_restarted_and_the_run_finishes() {
+    let victims = [
+        "hexapod-link",
+        "hexapod-planner",
+        "hexapod-servo",
+        "hexapod-input",
+    ];
+    let (ok, summary, events, truth) = run_with_kills(false, &victims, "rt");
+    assert!(ok, "{summary}");
+    check_restarts(false, &summary, &events, &truth);
+}
+
+#[test]
+fn a_killed_simulator_stops_the_graph_with_a_fault() {
+    let (ok, summary, events, _) = run_with_kills(false, &["hexapod-sim"], "sim");
+    assert!(!ok, "{summary}");
+    let faults = summary["faults"].to_string();
+    assert!(faults.contains("hexapod-sim exited"), "{summary}");
+    assert!(
+        events
+            .iter()
+            .any(|e| e.kind == 2 && e.service == Source::Sim as u32),
+        "the exit is recorded"
+    );
+    assert!(
+        events.iter().any(|e| e.kind == 4 && e.value == 1),
+        "the stop, with a fault, is recorded"
+    );
+}
