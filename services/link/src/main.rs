@@ -59,6 +59,9 @@ fn main() -> anyhow::Result<()> {
     // Zero-drive frames sent because the servo was silent.
     let mut watchdog_stops = 0u64;
     while graph.node().wait(Duration::ZERO).is_ok() {
+        if reader.is_finished() {
+            break; // the line failed (unplugged, hung up): its error ends the link
+        }
         let woken = joints.wait(Duration::from_secs_f64(args.watchdog_s))?;
         let mut sent = false;
         while let Some(j) = joints.try_recv()? {
@@ -134,7 +137,9 @@ fn receive(
         && graph.node().wait(Duration::ZERO).is_ok()
     {
         match port.read(&mut buf) {
-            Ok(0) => continue,
+            // Readable and empty: the far end hung up (a pseudo-terminal closed, a USB adapter
+            // pulled). The link exits with the reason; the supervisor decides what follows.
+            Ok(0) => anyhow::bail!("the serial line hung up"),
             Ok(n) => decoder.push(&buf[..n]),
             Err(e)
                 if matches!(
