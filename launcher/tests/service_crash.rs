@@ -5,26 +5,15 @@
 //! fault that names it, and the recording is still finished.
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
+mod common;
+
 use std::path::Path;
 use std::process::Command as Process;
 use std::time::{Duration, Instant};
 
-use hexapod_ipc_types::{Event, RosMessage, Source, Truth};
+use common::find_service;
 
-/// The pid of this run's `name` process, found by its iceoryx2 prefix in its environment.
-fn find(name: &str, prefix: &str) -> Option<i32> {
-    let needle = format!("HEXAPOD_IOX_PREFIX={prefix}");
-    std::fs::read_dir("/proc")
-        .ok()?
-        .filter_map(Result::ok)
-        .find_map(|e| {
-            let pid: i32 = e.file_name().to_str()?.parse().ok()?;
-            let comm = std::fs::read_to_string(e.path().join("comm")).ok()?;
-            let env = std::fs::read(e.path().join("environ")).ok()?;
-            let has = env.split(|&b| b == 0).any(|kv| kv == needle.as_bytes());
-            (comm.trim() == name && has).then_some(pid)
-        })
-}
+use hexapod_ipc_types::{Event, RosMessage, Source, Truth};
 
 fn kill(pid: i32) {
     let _ = nix::sys::signal::kill(
@@ -66,17 +55,17 @@ fn run_with_kills(
         .spawn()
         .unwrap();
     let until = Instant::now() + Duration::from_secs(20);
-    while find("hexapod-input", &prefix).is_none() {
+    while find_service("hexapod-input", &prefix).is_none() {
         assert!(Instant::now() < until, "the graph did not start");
         std::thread::sleep(Duration::from_millis(10));
     }
     for victim in victims {
         std::thread::sleep(Duration::from_millis(if lockstep { 300 } else { 1000 }));
-        let pid = find(victim, &prefix).unwrap_or_else(|| panic!("no {victim}"));
+        let pid = find_service(victim, &prefix).unwrap_or_else(|| panic!("no {victim}"));
         kill(pid);
         // Wait for its successor before the next kill.
         let until = Instant::now() + Duration::from_secs(5);
-        while find(victim, &prefix).is_none_or(|p| p == pid) {
+        while find_service(victim, &prefix).is_none_or(|p| p == pid) {
             if Instant::now() > until {
                 break; // not restarted (the simulator): the run ends with a fault
             }

@@ -3,25 +3,53 @@
 //! recording.
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
+mod common;
+
 use std::path::Path;
 use std::process::Command as Process;
 use std::time::{Duration, Instant};
 
+use common::find_service;
+
 use hexapod_ipc_types::{Event, Joints, Plan, RosMessage, Truth};
 
-/// The pid of this run's `name` process, found by its iceoryx2 prefix in its environment.
-fn find(name: &str, prefix: &str) -> Option<i32> {
-    let needle = format!("HEXAPOD_IOX_PREFIX={prefix}");
-    std::fs::read_dir("/proc")
-        .ok()?
-        .filter_map(Result::ok)
-        .find_map(|e| {
-            let pid: i32 = e.file_name().to_str()?.parse().ok()?;
-            let comm = std::fs::read_to_string(e.path().join("comm")).ok()?;
-            let env = std::fs::read(e.path().join("environ")).ok()?;
-            let has = env.split(|&b| b == 0).any(|kv| kv == needle.as_bytes());
-            (comm.trim() == name && has).then_some(pid)
-        })
+/// Starts a real-time run of `scenario` and waits for its planner: (the launcher, the planner).
+fn start_run(
+    workspace: &Path,
+    scenario: &str,
+    prefix: &str,
+    record: &Path,
+) -> (std::process::Child, i32) {
+    let child = Process::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(workspace)
+        .args([
+            "run",
+            "--json",
+            "--config",
+            "configs/graph.toml",
+            "--scenario",
+            scenario,
+            "--prefix",
+            prefix,
+            "--record",
+        ])
+        .arg(record)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut child = child;
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        if let Some(p) = find_service("hexapod-planner", prefix) {
+            return (child, p);
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("no planner appeared");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
 }
 
 #[test]
@@ -32,32 +60,12 @@ fn a_killed_planner_is_restarted_and_the_run_finishes() {
     let record = dir.join("run.mcap");
     let prefix = format!("hxsup_{}_", std::process::id());
     let workspace = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let child = Process::new(env!("CARGO_BIN_EXE_hexapod"))
-        .current_dir(&workspace)
-        .args([
-            "run",
-            "--json",
-            "--config",
-            "configs/graph.toml",
-            "--scenario",
-            "configs/scenarios/stand-4s.toml",
-            "--prefix",
-            &prefix,
-            "--record",
-        ])
-        .arg(&record)
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Kill the planner once the run is going.
-    let deadline = Instant::now() + Duration::from_secs(10);
-    let pid = loop {
-        if let Some(p) = find("hexapod-planner", &prefix) {
-            break p;
-        }
-        assert!(Instant::now() < deadline, "no planner appeared");
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let (child, pid) = start_run(
+        &workspace,
+        "configs/scenarios/stand-4s.toml",
+        &prefix,
+        &record,
+    );
     std::thread::sleep(Duration::from_millis(1500));
     nix::sys::signal::kill(
         nix::unistd::Pid::from_raw(pid),
@@ -120,31 +128,12 @@ fn a_stopped_planner_leaves_the_vehicle_standing_and_the_graph_recovers() {
     let record = dir.join("run.mcap");
     let prefix = format!("hxhung_{}_", std::process::id());
     let workspace = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let child = Process::new(env!("CARGO_BIN_EXE_hexapod"))
-        .current_dir(&workspace)
-        .args([
-            "run",
-            "--json",
-            "--config",
-            "configs/graph.toml",
-            "--scenario",
-            "configs/scenarios/walk-short.toml",
-            "--prefix",
-            &prefix,
-            "--record",
-        ])
-        .arg(&record)
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(10);
-    let pid = loop {
-        if let Some(p) = find("hexapod-planner", &prefix) {
-            break p;
-        }
-        assert!(Instant::now() < deadline, "no planner appeared");
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let (child, pid) = start_run(
+        &workspace,
+        "configs/scenarios/walk-short.toml",
+        &prefix,
+        &record,
+    );
     // Walking starts at 21 s; stop the planner at 24 s for one second.
     std::thread::sleep(Duration::from_secs(24));
     let planner = nix::unistd::Pid::from_raw(pid);

@@ -39,3 +39,18 @@ pub fn python() -> PathBuf {
     }
     py
 }
+
+/// The pid of a run's `name` process, found by the run's iceoryx2 prefix in its environment.
+pub fn find_service(name: &str, prefix: &str) -> Option<i32> {
+    let needle = format!("HEXAPOD_IOX_PREFIX={prefix}");
+    std::fs::read_dir("/proc")
+        .ok()?
+        .filter_map(Result::ok)
+        .find_map(|e| {
+            let pid: i32 = e.file_name().to_str()?.parse().ok()?;
+            let comm = std::fs::read_to_string(e.path().join("comm")).ok()?;
+            let env = std::fs::read(e.path().join("environ")).ok()?;
+            let has = env.split(|&b| b == 0).any(|kv| kv == needle.as_bytes());
+            (comm.trim() == name && has).then_some(pid)
+        })
+}
