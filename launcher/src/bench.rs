@@ -112,6 +112,8 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             supervision: Supervision::default(),
             prefix: None,
             scheduling,
+            operator: None,
+            gamepad: false,
         })
     };
     let recorded = graph_run(Some(opts.record.clone()), Scheduling::split())?;

@@ -147,6 +147,12 @@ pub struct GraphConfig {
     /// CPU placement.
     #[serde(default)]
     pub scheduling: Scheduling,
+    /// The operator file (joystick assignment, deadzone, gamepad mapping).
+    #[serde(default)]
+    pub operator: Option<PathBuf>,
+    /// Read a gamepad (the operator takes over from the script with the deadman).
+    #[serde(default)]
+    pub gamepad: Option<bool>,
 }
 
 impl GraphConfig {
@@ -185,6 +191,7 @@ impl GraphConfig {
         let base = path.parent().unwrap_or(Path::new("."));
         c.scenario = c.scenario.map(|p| base.join(p));
         c.record = c.record.map(|p| base.join(p));
+        c.operator = c.operator.map(|p| base.join(p));
         Ok(c)
     }
 }

@@ -69,6 +69,12 @@ enum Command {
         /// Run this many ticks instead of the scenario's duration.
         #[arg(long)]
         ticks: Option<u64>,
+        /// The operator file (joystick assignment, deadzone, gamepad mapping).
+        #[arg(long)]
+        operator: Option<PathBuf>,
+        /// Read a gamepad: hold its deadman to take over from the script.
+        #[arg(long)]
+        gamepad: bool,
         /// No console (the console is not built yet; runs are headless either way).
         #[arg(long)]
         headless: bool,
@@ -256,6 +262,8 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
             record,
             no_record,
             ticks,
+            operator,
+            gamepad,
             headless: _,
             dt,
             json,
@@ -294,6 +302,8 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                 supervision: graph.supervision,
                 prefix,
                 scheduling: graph.scheduling,
+                operator: operator.or(graph.operator),
+                gamepad: gamepad || graph.gamepad.unwrap_or(false),
             })?;
             if json {
                 let summary = serde_json::json!({

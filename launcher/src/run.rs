@@ -53,6 +53,10 @@ pub struct RunOptions {
     pub prefix: Option<String>,
     /// CPU placement of the processes.
     pub scheduling: Scheduling,
+    /// The operator file for the input service (assignment, deadzone, gamepad mapping).
+    pub operator: Option<PathBuf>,
+    /// Let the input service read a gamepad.
+    pub gamepad: bool,
 }
 
 /// What a run did.
@@ -232,17 +236,25 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     services.spawn(
         "hexapod-servo",
         Source::Servo,
-        vec!["--vehicle".into(), vehicle_arg],
+        vec!["--vehicle".into(), vehicle_arg.clone()],
         true,
     )?;
     let mut input_args = vec![
         "--scenario".into(),
         scenario_arg,
+        "--vehicle".into(),
+        vehicle_arg.clone(),
         "--dt".into(),
         dt,
         "--end-tick".into(),
         timeline.end_tick.to_string(),
     ];
+    if let Some(path) = &opts.operator {
+        input_args.extend(["--operator".into(), path.display().to_string()]);
+    }
+    if opts.gamepad {
+        input_args.push("--gamepad".into());
+    }
     if opts.lockstep {
         input_args.push("--lockstep".into());
     }

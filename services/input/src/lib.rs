@@ -1,6 +1,12 @@
-//! Operator input for the hexapod graph. Today: the scenario timeline ([`timeline`]), scripted
-//! maneuvers published as one Command per tick.
+//! Operator input for the hexapod graph: every source merged into one Command per tick
+//! ([`operator`]): a gamepad ([`gamepad`]), the console's keys ([`keyboard`]), and the scenario's
+//! script ([`timeline`]), through one of the seed's three joystick assignments ([`assignment`]).
 
+pub mod assignment;
+pub mod gamepad;
+pub mod keyboard;
+pub mod operator;
 pub mod timeline;
 
+pub use operator::{Operator, OperatorCommand, OperatorConfig};
 pub use timeline::{Input, Timeline, TimelineError};

@@ -1,0 +1,336 @@
+//! The operator: every input source merged into one command per tick (design.md section 3,
+//! tick step 2). Sources, in order of authority:
+//!
+//! 1. a gamepad with its deadman held: its stick, through the joystick assignment;
+//! 2. the keyboard's incremental velocity (once a velocity key was used);
+//! 3. the scenario's script, until the operator takes over (the first key, or the deadman).
+//!
+//! Mode keys come from the keyboard and from the pad's buttons. Two rules keep contradictions
+//! safe: within one tick Halt (H) and Stop (X) win over any other mode key; otherwise the last
+//! key pressed wins. Whatever comes in, the axes that leave are finite and within [-1, 1], and
+//! every value that had to be repaired is counted.
+
+use serde::Deserialize;
+
+use crate::assignment::{Assignment, Scale, axes};
+use crate::gamepad::{PadMap, PadState};
+use crate::keyboard::{KeyAction, action};
+use crate::timeline::Input;
+
+/// The operator file (`configs/operator.toml`); every key optional.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct OperatorConfig {
+    /// The joystick assignment at start (J or the pad's Select cycles through them).
+    pub assignment: Assignment,
+    /// Turning-centre assignment: full fore/aft puts the centre this far ahead, m.
+    pub centre_range_m: f64,
+    /// Vertut controller: full left/right puts the centre this close, m.
+    pub centre_min_m: f64,
+    /// One velocity key press, as a fraction of full stick.
+    pub velocity_step: f64,
+    /// The gamepad mapping.
+    pub gamepad: PadMap,
+}
+
+impl Default for OperatorConfig {
+    fn default() -> OperatorConfig {
+        OperatorConfig {
+            assignment: Assignment::Velocity,
+            centre_range_m: 1.0,
+            centre_min_m: 0.5,
+            velocity_step: 0.1,
+            gamepad: PadMap::default(),
+        }
+    }
+}
+
+/// One tick's command (the fields of the Command message).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OperatorCommand {
+    /// Mode key.
+    pub mode: u8,
+    /// Sub-command key (S, T) or 0.
+    pub sub_mode: u8,
+    /// Selected leg 1-6 or 0.
+    pub leg: u8,
+    /// The deadman: 1 when motion is allowed (the script, the keyboard, or the pad's button).
+    pub deadman: u8,
+    /// Lateral, fore/aft, twist in [-1, 1].
+    pub axes: [f64; 3],
+    /// The assignment in force (1-3).
+    pub assignment: u8,
+}
+
+/// The operator's state across ticks.
+pub struct Operator {
+    config: OperatorConfig,
+    scale: Scale,
+    assignment: Assignment,
+    mode: u8,
+    sub_mode: u8,
+    leg: u8,
+    keyboard: [f64; 3],
+    keyboard_used: bool,
+    taken_over: bool,
+    pad_before: PadState,
+    repaired: u64,
+}
+
+impl Operator {
+    /// Starts in Halt with the stick centred, at the vehicle's joystick rates.
+    pub fn new(config: OperatorConfig, linear_m_s: f64, angular_rad_s: f64) -> Operator {
+        let scale = Scale {
+            linear_m_s,
+            angular_rad_s,
+            centre_range_m: config.centre_range_m,
+            centre_min_m: config.centre_min_m,
+        };
+        Operator {
+            assignment: config.assignment,
+            config,
+            scale,
+            mode: b'H',
+            sub_mode: 0,
+            leg: 0,
+            keyboard: [0.0; 3],
+            keyboard_used: false,
+            taken_over: false,
+            pad_before: PadState::default(),
+            repaired: 0,
+        }
+    }
+
+    /// Values repaired so far (non-finite or out of range, from any source).
+    pub fn repaired(&self) -> u64 {
+        self.repaired
+    }
+
+    /// The command of one tick from the keys pressed since the last one, the pad as it is now
+    /// (`None`: no pad), and the script's input for the tick.
+    pub fn command(
+        &mut self,
+        keys: &[char],
+        pad: Option<&PadState>,
+        script: &Input,
+    ) -> OperatorCommand {
+        let idle = PadState::default();
+        let pad_now = pad.unwrap_or(&idle);
+        let mut pressed: Vec<char> = keys.to_vec();
+        pressed.extend(self.config.gamepad.pressed_keys(&self.pad_before, pad_now));
+        let reading = self.config.gamepad.read(pad_now);
+        self.repaired += u64::from(reading.bad_values);
+        self.pad_before = pad_now.clone();
+
+        let mut modes = Vec::new();
+        for key in pressed {
+            let Some(act) = action(key) else { continue };
+            self.taken_over = true;
+            match act {
+                KeyAction::Mode(m) => modes.push(m),
+                KeyAction::SubMode(s) => self.sub_mode = s,
+                KeyAction::Leg(l) => self.leg = l,
+                KeyAction::Step(step) => {
+                    self.keyboard_used = true;
+                    for (v, s) in self.keyboard.iter_mut().zip(step) {
+                        *v = (*v + f64::from(s) * self.config.velocity_step).clamp(-1.0, 1.0);
+                    }
+                }
+                KeyAction::Zero => self.keyboard = [0.0; 3],
+                KeyAction::Stop => {
+                    self.keyboard = [0.0; 3];
+                    modes.push(b'H');
+                }
+                KeyAction::NextAssignment => self.assignment = self.assignment.next(),
+            }
+        }
+        if modes.contains(&b'H') {
+            self.mode = b'H'; // Halt (or Stop) in the same tick as anything else: Halt
+        } else if let Some(&m) = modes.last() {
+            self.mode = m;
+        }
+        if reading.deadman {
+            self.taken_over = true;
+        }
+
+        let (mode, stick, deadman) = if !self.taken_over {
+            (script.mode, script.axes, 1)
+        } else if reading.deadman {
+            (self.mode, reading.stick, 1)
+        } else if self.keyboard_used && pad.is_none_or(|p| !p.connected) {
+            (self.mode, self.keyboard, 1)
+        } else {
+            // A pad without its deadman (or unplugged): centred, whatever else was asked.
+            (
+                self.mode,
+                [0.0; 3],
+                u8::from(pad.is_none_or(|p| !p.connected)),
+            )
+        };
+        let bad = stick
+            .iter()
+            .filter(|a| !a.is_finite() || a.abs() > 1.0)
+            .count();
+        self.repaired += bad as u64;
+        OperatorCommand {
+            mode,
+            sub_mode: self.sub_mode,
+            leg: self.leg,
+            deadman,
+            axes: axes(self.assignment, stick, &self.scale),
+            assignment: self.assignment.number(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gamepad::{Axis, Button};
+
+    fn script() -> Input {
+        Input {
+            mode: b'D',
+            axes: [0.0, 1.0, 0.0],
+        }
+    }
+
+    fn pad(y: f64, deadman: bool, held: &[Button]) -> PadState {
+        let mut h = held.to_vec();
+        if deadman {
+            h.push(Button::RightTrigger);
+        }
+        PadState {
+            connected: true,
+            axes: [(Axis::LeftStickY, y)].into_iter().collect(),
+            held: h,
+        }
+    }
+
+    fn op() -> Operator {
+        Operator::new(OperatorConfig::default(), 0.1, 0.2)
+    }
+
+    #[test]
+    fn the_script_drives_until_the_operator_takes_over() {
+        let mut o = op();
+        let c = o.command(&[], None, &script());
+        assert_eq!((c.mode, c.axes, c.deadman), (b'D', [0.0, 1.0, 0.0], 1));
+        // A connected pad without its deadman does not take over.
+        let c = o.command(&[], Some(&pad(0.5, false, &[])), &script());
+        assert_eq!(c.mode, b'D');
+        // The deadman does: the pad's stick, in the operator's mode (still Halt).
+        let c = o.command(&[], Some(&pad(0.5, true, &[])), &script());
+        assert_eq!(c.mode, b'H');
+        assert!(c.axes[1] > 0.4 && c.deadman == 1, "{c:?}");
+    }
+
+    #[test]
+    fn keyboard_modes_subcommands_legs_and_increments() {
+        let mut o = op();
+        let c = o.command(&['m', 't', '4'], None, &script());
+        assert_eq!((c.mode, c.sub_mode, c.leg), (b'M', b'T', 4));
+        let c = o.command(&['d', keys_up(), keys_up(), '<'], None, &script());
+        assert_eq!(c.mode, b'D');
+        assert!(
+            (c.axes[1] - 0.2).abs() < 1e-12 && (c.axes[2] - 0.1).abs() < 1e-12,
+            "{c:?}"
+        );
+        // Increments saturate at full stick.
+        let many: Vec<char> = std::iter::repeat_n(keys_up(), 40).collect();
+        assert_eq!(o.command(&many, None, &script()).axes[1], 1.0);
+        let c = o.command(&[' '], None, &script());
+        assert_eq!(c.axes, [0.0; 3]);
+        let c = o.command(&[keys_up(), 'x'], None, &script());
+        assert_eq!((c.mode, c.axes), (b'H', [0.0; 3]), "X: halt and zero");
+    }
+
+    fn keys_up() -> char {
+        crate::keyboard::keys::UP
+    }
+
+    #[test]
+    fn contradictory_keys_in_one_tick_resolve_to_halt() {
+        let mut o = op();
+        assert_eq!(o.command(&['d', 'h', 'n'], None, &script()).mode, b'H');
+        assert_eq!(
+            o.command(&['d', 'n'], None, &script()).mode,
+            b'N',
+            "else the last"
+        );
+        // A pad button and a key in the same tick: halt still wins.
+        let c = o.command(&['d'], Some(&pad(0.0, false, &[Button::East])), &script());
+        assert_eq!(c.mode, b'H');
+    }
+
+    #[test]
+    fn a_pad_unplugged_at_full_stick_is_a_centred_stick_in_that_very_tick() {
+        let mut o = op();
+        let c = o.command(&['d'], Some(&pad(1.0, true, &[])), &script());
+        assert_eq!(c.axes[1], 1.0);
+        let mut gone = pad(1.0, true, &[]);
+        gone.connected = false; // the driver's last values are still full stick
+        let c = o.command(&[], Some(&gone), &script());
+        assert_eq!(c.axes, [0.0; 3]);
+        // Releasing the deadman does the same.
+        let c = o.command(&[], Some(&pad(1.0, false, &[])), &script());
+        assert_eq!((c.axes, c.deadman), ([0.0; 3], 0));
+    }
+
+    #[test]
+    fn the_assignment_switches_at_run_time() {
+        let mut o = op();
+        let c = o.command(&['d'], Some(&pad(0.5, true, &[])), &script());
+        assert_eq!(c.assignment, 1);
+        let c = o.command(&['j'], Some(&pad(0.5, true, &[])), &script());
+        // Turning centre, no twist: the centre is placed, but nothing turns.
+        assert_eq!((c.assignment, c.axes), (2, [0.0; 3]));
+        let c = o.command(&[], Some(&pad(0.5, true, &[Button::Select])), &script());
+        assert_eq!(c.assignment, 3);
+        assert!(c.axes[1] > 0.4, "Vertut: fore/aft is the speed");
+    }
+
+    #[test]
+    fn nonsense_is_repaired_and_counted_and_never_leaves() {
+        let mut o = op();
+        let mut p = pad(f64::NAN, true, &[]);
+        p.axes.insert(Axis::LeftStickX, f64::INFINITY);
+        p.axes.insert(Axis::RightStickX, -1e300);
+        let c = o.command(&['d'], Some(&p), &script());
+        assert!(
+            c.axes.iter().all(|a| a.is_finite() && a.abs() <= 1.0),
+            "{c:?}"
+        );
+        assert_eq!(o.repaired(), 3);
+        let bad_script = Input {
+            mode: b'D',
+            axes: [f64::NAN, 9.0, 0.0],
+        };
+        let c = Operator::new(OperatorConfig::default(), 0.1, 0.2).command(&[], None, &bad_script);
+        assert!(
+            c.axes.iter().all(|a| a.is_finite() && a.abs() <= 1.0),
+            "{c:?}"
+        );
+    }
+}
+
+#[cfg(test)]
+mod file_tests {
+    use super::*;
+
+    #[test]
+    fn the_bundled_operator_file_is_the_defaults_and_bad_ones_are_named() {
+        let text = std::fs::read_to_string(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/operator.toml"),
+        )
+        .unwrap();
+        assert_eq!(
+            toml::from_str::<OperatorConfig>(&text).unwrap(),
+            OperatorConfig::default()
+        );
+        let err = toml::from_str::<OperatorConfig>("assignment = \"joystick\"\n").unwrap_err();
+        assert!(err.to_string().contains("joystick"), "{err}");
+        let err = toml::from_str::<OperatorConfig>("[gamepad]\nspeed = 2\n").unwrap_err();
+        assert!(err.to_string().contains("speed"), "{err}");
+    }
+}
