@@ -9,6 +9,27 @@ use hexapod_launcher::esm_plot::{write_figure, write_plot};
 use hexapod_launcher::graph_config::GraphConfig;
 use hexapod_launcher::run::{RunOptions, run};
 
+/// `println!` that ends the program quietly when stdout is gone (`hexapod info FILE | head`)
+/// instead of panicking, with the status a shell gives a process killed by SIGPIPE.
+macro_rules! println {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if writeln!(std::io::stdout(), $($t)*).is_err() {
+            std::process::exit(141);
+        }
+    }};
+}
+
+/// `print!`, likewise.
+macro_rules! print {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if write!(std::io::stdout(), $($t)*).is_err() {
+            std::process::exit(141);
+        }
+    }};
+}
+
 #[derive(Parser)]
 #[command(
     name = "hexapod",
