@@ -189,10 +189,31 @@ impl GraphConfig {
             c.scheduling = Scheduling::split();
         }
         let base = path.parent().unwrap_or(Path::new("."));
-        c.scenario = c.scenario.map(|p| base.join(p));
-        c.record = c.record.map(|p| base.join(p));
-        c.operator = c.operator.map(|p| base.join(p));
+        c.scenario = c.scenario.map(|p| tidy(&base.join(p)));
+        c.record = c.record.map(|p| tidy(&base.join(p)));
+        c.operator = c.operator.map(|p| tidy(&base.join(p)));
         Ok(c)
+    }
+}
+
+/// `configs/../recordings/x` as `recordings/x`: a folder followed by `..` cancels out (no file
+/// system access; a leading `..` stays).
+fn tidy(path: &Path) -> PathBuf {
+    use std::path::Component;
+    let mut out: Vec<Component> = Vec::new();
+    for c in path.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir if matches!(out.last(), Some(Component::Normal(_))) => {
+                out.pop();
+            }
+            _ => out.push(c),
+        }
+    }
+    if out.is_empty() {
+        PathBuf::from(".")
+    } else {
+        out.iter().collect()
     }
 }
 
@@ -209,6 +230,12 @@ mod tests {
         assert_eq!(c.link.device, "sim");
         assert_eq!(c.supervision.policy, Policy::Restart);
         assert!(c.scenario.unwrap().ends_with("scenarios/demo.toml"));
+        assert!(!c.record.unwrap().to_string_lossy().contains(".."));
+        assert_eq!(
+            tidy(Path::new("configs/../recordings/runs/a.mcap")),
+            Path::new("recordings/runs/a.mcap")
+        );
+        assert_eq!(tidy(Path::new("../x/./y")), Path::new("../x/y"));
         let dir = std::env::temp_dir().join(format!("hexapod-graph-config-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let bad = |text: &str| {

@@ -301,7 +301,8 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     // The run is complete when the last tick's Joints and the vehicle's truth for it are in:
     // they come from different processes, so either may be recorded last.
     let last_tick = timeline.end_tick.saturating_sub(1);
-    let (mut joints_done, mut truth_done) = (false, !simulated);
+    // (The link's Status of the last tick, too: it comes after the Joints, from the link.)
+    let (mut joints_done, mut truth_done, mut link_done) = (false, !simulated, false);
     let mut tick_now = 0;
     // Real time: the control path is late when the vehicle is this many ticks ahead of the last
     // Joints (0.2 s, and at least a few ticks).
@@ -351,6 +352,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         drain!(optional topics.event, "event");
         drain!(topics.status, "status", |m| {
             timing.status(&m);
+            link_done |= m.stamp.source == Source::Link as u32 && m.stamp.tick >= last_tick;
         });
         drain!(topics.truth, "truth", |m| {
             let p = (m.position_world_m.x, m.position_world_m.y);
@@ -407,7 +409,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         }
         if any {
             last_progress = Instant::now();
-        } else if joints_done && truth_done {
+        } else if joints_done && truth_done && link_done {
             // Complete, and one more pass found nothing: the samples published between this
             // pass's drain of one topic and the next (Feedback of the last ticks while their
             // Joints came in) are all recorded.

@@ -97,7 +97,7 @@ fn the_graph_walks_in_lockstep_records_every_tick_and_is_deterministic() {
     }
     let (ra, rb) = (check(&py, &a), check(&py, &b));
     assert_eq!(ra["problems"], serde_json::json!([]));
-    for topic in ["command", "feedback", "plan", "joints", "truth"] {
+    for topic in ["command", "feedback", "plan", "joints", "truth", "status"] {
         assert_eq!(ra["counts"][topic], END_TICK, "{topic}: {}", ra["counts"]);
     }
     assert!(
