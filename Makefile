@@ -40,7 +40,8 @@ figures: deps
 	  target/debug/hexapod esm $$f --plot docs/figures/esm-$$n.png > /dev/null && echo "docs/figures/esm-$$n.png"; \
 	done
 
-## Regenerate the golden recordings (recordings/golden/) after a deliberate change of behaviour;
+## Regenerate the golden recordings (recordings/golden/) and the reference frames rendered from
+## them (launcher/tests/reference/) after a deliberate change of behaviour;
 ## the commit must say why. The replay test checks that today's code reproduces them.
 golden: deps
 	$(CARGO) build --workspace --bins --locked
@@ -48,3 +49,5 @@ golden: deps
 	@for s in walk-short stabilize-incline; do \
 	  target/debug/hexapod run --lockstep --scenario configs/scenarios/$$s.toml --record recordings/golden/$$s.mcap; \
 	done
+	target/debug/hexapod render recordings/golden/walk-short.mcap --tick 2600 -o launcher/tests/reference/walk-short-2600.png
+	target/debug/hexapod render recordings/golden/stabilize-incline.mcap --tick 2000 -o launcher/tests/reference/stabilize-incline-2000.png

@@ -26,3 +26,4 @@ pub mod replay;
 pub mod replay_graph;
 pub mod run;
 pub mod supervisor;
+pub mod top_view;

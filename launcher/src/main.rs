@@ -130,6 +130,17 @@ enum Command {
     /// The far end of `hexapod bench`'s ping-pong (started by it).
     #[command(hide = true)]
     BenchPong,
+    /// The operator's top view (Figure 5.3) of one recorded tick, as SVG or PNG.
+    Render {
+        /// The recording.
+        file: PathBuf,
+        /// The tick.
+        #[arg(long)]
+        tick: u64,
+        /// The figure to write (.svg or .png).
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// What a recording holds: topics and counts, span, metadata, attachments, whether complete.
     Info {
         /// The recording.
@@ -410,6 +421,20 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::BenchPong => hexapod_launcher::bench::pong(),
+        Command::Render { file, tick, output } => {
+            let run = hexapod_launcher::recording::RecordedRun::load(&file)?;
+            let title = format!(
+                "{} tick {tick}",
+                file.file_name()
+                    .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+            );
+            write_figure(
+                &hexapod_launcher::top_view::render(&run, tick, &title)?,
+                &output,
+            )?;
+            println!("{}", output.display());
+            Ok(())
+        }
         Command::Info { file, json } => {
             let scan = hexapod_launcher::recover::scan(&file)?;
             print_scan(&file, &scan, json)
