@@ -241,3 +241,48 @@ ros_message! {
         dropped: u64,
     }
 }
+
+/// The message vectors and the libraries' nalgebra vectors, one way and the other: every service
+/// converts at its edge, with these.
+mod conversions {
+    use super::{Joint3, Vec3};
+    use nalgebra::{Point3, Vector3};
+
+    impl From<Vector3<f64>> for Vec3 {
+        fn from(v: Vector3<f64>) -> Vec3 {
+            Vec3 {
+                x: v.x,
+                y: v.y,
+                z: v.z,
+            }
+        }
+    }
+
+    impl From<Point3<f64>> for Vec3 {
+        fn from(p: Point3<f64>) -> Vec3 {
+            Vec3::from(p.coords)
+        }
+    }
+
+    impl From<Vec3> for Vector3<f64> {
+        fn from(v: Vec3) -> Vector3<f64> {
+            Vector3::new(v.x, v.y, v.z)
+        }
+    }
+
+    impl From<Vector3<f64>> for Joint3 {
+        fn from(q: Vector3<f64>) -> Joint3 {
+            Joint3 {
+                q0: q.x,
+                q1: q.y,
+                q2: q.z,
+            }
+        }
+    }
+
+    impl From<Joint3> for Vector3<f64> {
+        fn from(j: Joint3) -> Vector3<f64> {
+            Vector3::new(j.q0, j.q1, j.q2)
+        }
+    }
+}

@@ -203,7 +203,7 @@ fn raw_hop(opts: &BenchOptions) -> anyhow::Result<Percentiles> {
                 if let Some(k) = pong.try_recv()? {
                     break k;
                 }
-                if !pong.wait(Duration::from_secs(1))? && pong_missing(&mut child)? {
+                if !pong.wait(Duration::from_secs(1))? && child.try_wait()?.is_some() {
                     bail!("the pong process exited");
                 }
             };
@@ -227,10 +227,6 @@ fn raw_hop(opts: &BenchOptions) -> anyhow::Result<Percentiles> {
     drop((ping, pong, graph));
     let _ = remove_prefix_leftovers(&prefix);
     result
-}
-
-fn pong_missing(child: &mut std::process::Child) -> anyhow::Result<bool> {
-    Ok(child.try_wait()?.is_some())
 }
 
 fn key(tick: u64, code: u32, t_pub_ns: u64) -> Key {

@@ -240,10 +240,11 @@ impl Timing {
                 }
             }
         }
-        let samples = vec![fb_plan, plan_joints, joints_link, e2e, jitter];
+        // Sorted in place by the percentiles (the histograms do not care about order).
+        let mut samples = vec![fb_plan, plan_joints, joints_link, e2e, jitter];
         let stages = samples
-            .iter()
-            .map(|s| (s.name, Percentiles::of(&mut s.samples_us.clone())))
+            .iter_mut()
+            .map(|s| (s.name, Percentiles::of(&mut s.samples_us)))
             .collect();
         Profile {
             mode: mode.to_owned(),

@@ -16,30 +16,9 @@ pub fn feedback(
     let m = scales.decode(words);
     msg::Feedback {
         stamp,
-        joint_position: core::array::from_fn(|i| {
-            let q = m.joint_position[i].0;
-            msg::Joint3 {
-                q0: q.x,
-                q1: q.y,
-                q2: q.z,
-            }
-        }),
-        joint_rate: core::array::from_fn(|i| {
-            let q = m.joint_rate[i].0;
-            msg::Joint3 {
-                q0: q.x,
-                q1: q.y,
-                q2: q.z,
-            }
-        }),
-        foot_force_body_n: core::array::from_fn(|i| {
-            let f = m.foot_force_body_n[i];
-            msg::Vec3 {
-                x: f.x,
-                y: f.y,
-                z: f.z,
-            }
-        }),
+        joint_position: m.joint_position.map(|q| q.0.into()),
+        joint_rate: m.joint_rate.map(|q| q.0.into()),
+        foot_force_body_n: m.foot_force_body_n.map(msg::Vec3::from),
         pitch_rad: m.pitch_rad,
         roll_rad: m.roll_rad,
         status_flags: u32::from(m.status_flags),

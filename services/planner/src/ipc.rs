@@ -28,29 +28,12 @@ pub fn command(m: &msg::Command) -> Command {
     }
 }
 
-fn v3(v: &Vector3<f64>) -> msg::Vec3 {
-    msg::Vec3 {
-        x: v.x,
-        y: v.y,
-        z: v.z,
-    }
-}
-
 /// The feedback in physical units from a Feedback message.
 pub fn measured(m: &msg::Feedback) -> Measured {
     Measured {
-        joint_position: core::array::from_fn(|i| {
-            let j = m.joint_position[i];
-            JointPositions(Vector3::new(j.q0, j.q1, j.q2))
-        }),
-        joint_rate: core::array::from_fn(|i| {
-            let j = m.joint_rate[i];
-            JointRates(Vector3::new(j.q0, j.q1, j.q2))
-        }),
-        foot_force_body_n: core::array::from_fn(|i| {
-            let f = m.foot_force_body_n[i];
-            Vector3::new(f.x, f.y, f.z)
-        }),
+        joint_position: m.joint_position.map(|j| JointPositions(j.into())),
+        joint_rate: m.joint_rate.map(|j| JointRates(j.into())),
+        foot_force_body_n: m.foot_force_body_n.map(Vector3::from),
         pitch_rad: m.pitch_rad,
         roll_rad: m.roll_rad,
         status_flags: m.status_flags as u16,
@@ -75,8 +58,8 @@ pub fn plan(p: &Plan, stamp: msg::Stamp, command_seq: u64, feedback_seq: u64) ->
         feet: core::array::from_fn(|i| {
             let f = &p.feet[i];
             msg::FootPlan {
-                desired_pos_body_m: v3(&f.desired_pos_body_m.coords),
-                desired_rate_body_m_s: v3(&f.desired_rate_body_m_s),
+                desired_pos_body_m: f.desired_pos_body_m.into(),
+                desired_rate_body_m_s: f.desired_rate_body_m_s.into(),
                 phase: match f.phase {
                     FootPhase::Support => 0,
                     FootPhase::Transfer => 1,
@@ -90,8 +73,8 @@ pub fn plan(p: &Plan, stamp: msg::Stamp, command_seq: u64, feedback_seq: u64) ->
                 contact: u8::from(f.contact),
             }
         }),
-        body_linear_m_s: v3(&p.body.linear_m_s),
-        body_angular_rad_s: v3(&p.body.angular_rad_s),
+        body_linear_m_s: p.body.linear_m_s.into(),
+        body_angular_rad_s: p.body.angular_rad_s.into(),
         command_velocity: msg::Vec3 {
             x: p.command.u_m_s,
             y: p.command.v_m_s,

@@ -250,10 +250,7 @@ pub mod ipc {
 
     /// The measured joint positions of a Feedback message.
     pub fn joint_positions(fb: &msg::Feedback) -> [JointPositions; LEG_COUNT] {
-        core::array::from_fn(|i| {
-            let j = fb.joint_position[i];
-            JointPositions(Vector3::new(j.q0, j.q1, j.q2))
-        })
+        fb.joint_position.map(|j| JointPositions(j.into()))
     }
 
     fn bits(flags: &[bool; LEG_COUNT]) -> u8 {
@@ -275,14 +272,7 @@ pub mod ipc {
             stamp,
             plan_seq,
             feedback_seq,
-            joint_rate: core::array::from_fn(|i| {
-                let r = out.joint_rate[i].0;
-                msg::Joint3 {
-                    q0: r.x,
-                    q1: r.y,
-                    q2: r.z,
-                }
-            }),
+            joint_rate: out.joint_rate.map(|r| r.0.into()),
             drives: core::array::from_fn(|k| out.drives.0[k / 3][k % 3]),
             rate_limited: bits(&out.rate_limited),
             at_joint_limit: bits(&out.at_joint_limit),

@@ -389,11 +389,7 @@ pub fn joint_positions(state: &SimState) -> [JointPositions; LEG_COUNT] {
 
 /// The Truth message of a state's ground truth.
 pub fn truth_message(t: &Truth, stamp: hexapod_ipc_types::Stamp) -> hexapod_ipc_types::Truth {
-    let v = |p: &Point3<f64>| hexapod_ipc_types::Vec3 {
-        x: p.x,
-        y: p.y,
-        z: p.z,
-    };
+    let v = |p: &Point3<f64>| hexapod_ipc_types::Vec3::from(*p);
     hexapod_ipc_types::Truth {
         stamp,
         position_world_m: v(&t.pose.position_world_m),
