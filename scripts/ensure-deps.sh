@@ -3,7 +3,8 @@
 # As root they are installed with apt-get; otherwise the exact command is printed and we fail.
 set -euo pipefail
 # fonts-dejavu-core: the font of the rendered figures (hexapod esm --plot OUT.png).
-packages=(libudev-dev pkg-config fonts-dejavu-core)
+# tmux: the console test drives the operator console in a tmux pane.
+packages=(libudev-dev pkg-config fonts-dejavu-core tmux)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

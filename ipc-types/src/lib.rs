@@ -7,16 +7,21 @@
 //! * [`ros`]: `.msg` definitions and CDR, generated from the field lists.
 //! * [`cdr`]: the CDR writer and reader.
 //! * [`graph`]: iceoryx2 ports per topic, with a per-run prefix.
+//! * [`warnings`]: the Plan's warning bits and their operator texts.
+//! * [`key_codes`]: the `key` topic's codes for the arrow keys.
 
 pub mod cdr;
 pub mod graph;
+pub mod key_codes;
 pub mod messages;
 pub mod ros;
+pub mod warnings;
 
 /// The zero-copy marker of iceoryx2, re-exported for [`ros_message!`].
 pub use iceoryx2::prelude::ZeroCopySend;
 pub use messages::*;
 pub use ros::{RosField, RosMessage};
+pub use warnings::Warnings;
 
 /// A topic message: it begins with a [`Stamp`].
 pub trait Stamped: RosMessage {

@@ -145,6 +145,16 @@ ros_message! {
         has_osp: u8,
         /// Body Stabilization's OSP (a, b) and the progress towards it (a, b).
         osp_ab_m: [f64; 4],
+        /// Feet on the support boundary: the first `boundary_count` of `boundary_legs`.
+        boundary_count: u8,
+        /// The support boundary's vertices counter-clockwise, as leg indices 0-5 (level frame).
+        boundary_legs: [u8; 6],
+        /// The Energy Stability Level (eq. 5.21) of each boundary edge, from `boundary_legs[k]`
+        /// to the next vertex (the seed's energy-level segments, Figure 5.3).
+        energy_level_m: [f64; 6],
+        /// Critical feet, bit i for leg index i: lifting one would leave less than the
+        /// static-margin threshold (seed L6189-6233).
+        critical_feet: u8,
     }
 }
 

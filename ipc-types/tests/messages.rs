@@ -120,6 +120,10 @@ fn every_topic_type_round_trips() {
         odometry: v(3.0),
         has_osp: 1,
         osp_ab_m: [0.1, 0.0, 0.05, 0.0],
+        boundary_count: 3,
+        boundary_legs: [0, 3, 4, 0, 0, 0],
+        energy_level_m: [0.07, 0.09, 0.12, 0.0, 0.0, 0.0],
+        critical_feet: 0b11001,
     });
     filled(Joints {
         stamp: stamp(5),

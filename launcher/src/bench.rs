@@ -114,6 +114,7 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             scheduling,
             operator: None,
             gamepad: false,
+            console: false,
         })
     };
     let recorded = graph_run(Some(opts.record.clone()), Scheduling::split())?;

@@ -280,11 +280,7 @@ fn nice_length(x: f64) -> f64 {
 }
 
 /// Text made safe for SVG.
-pub(crate) fn escape(t: &str) -> String {
-    t.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-}
+pub(crate) use hexapod_display::svg::escape;
 
 /// Why a figure could not be written.
 #[derive(Debug, thiserror::Error)]

@@ -153,6 +153,9 @@ pub struct GraphConfig {
     /// Read a gamepad (the operator takes over from the script with the deadman).
     #[serde(default)]
     pub gamepad: Option<bool>,
+    /// Open the operator console when `hexapod run` is started in a terminal.
+    #[serde(default)]
+    pub console: Option<bool>,
 }
 
 impl GraphConfig {

@@ -1,5 +1,6 @@
 //! `hexapod`: the command-line front end of the hexapod control stack.
 
+use std::io::IsTerminal as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -96,7 +97,10 @@ enum Command {
         /// Read a gamepad: hold its deadman to take over from the script.
         #[arg(long)]
         gamepad: bool,
-        /// No console (the console is not built yet; runs are headless either way).
+        /// Open the operator console in this terminal (needs one); closing it (q) ends the run.
+        #[arg(long, conflicts_with_all = ["headless", "json"])]
+        console: bool,
+        /// No console, even when the graph file asks for one.
         #[arg(long)]
         headless: bool,
         /// Tick period, s (default: from the graph file, else 0.01).
@@ -296,7 +300,8 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
             ticks,
             operator,
             gamepad,
-            headless: _,
+            console,
+            headless,
             dt,
             json,
             inject_line_noise,
@@ -320,6 +325,13 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
             });
             let dt = dt.or(graph.tick_hz.map(|hz| 1.0 / hz)).unwrap_or(0.01);
             let bin_dir = bin_dir()?;
+            let terminal = std::io::stdin().is_terminal() && std::io::stdout().is_terminal();
+            if console && !terminal {
+                anyhow::bail!("--console needs a terminal: stdin and stdout are not one");
+            }
+            // The graph file's `console = true` opens it when there is a terminal to open it in.
+            let console =
+                console || (!headless && !json && terminal && graph.console.unwrap_or(false));
             let device = (graph.link.device != "sim").then(|| graph.link.device.clone());
             let s = run(&RunOptions {
                 scenario,
@@ -336,6 +348,7 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                 scheduling: graph.scheduling,
                 operator: operator.or(graph.operator),
                 gamepad: gamepad || graph.gamepad.unwrap_or(false),
+                console,
             })?;
             if json {
                 let summary = serde_json::json!({
@@ -356,6 +369,7 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                     "restarts": s.restarts,
                     "late_episodes": s.late_episodes,
                     "interrupted": s.interrupted,
+                    "console_closed": s.console_closed,
                 });
                 println!("{summary}");
             } else {
@@ -380,7 +394,13 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                     s.special_sections,
                     s.faults,
                     s.restarts,
-                    if s.interrupted { ", interrupted" } else { "" }
+                    if s.console_closed {
+                        ", console closed"
+                    } else if s.interrupted {
+                        ", interrupted"
+                    } else {
+                        ""
+                    }
                 );
                 println!(
                     "  control path feedback -> joints at the link: p50 {:.0} us, p99 {:.0} us, deadline misses {}",
@@ -429,7 +449,7 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                     .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
             );
             write_figure(
-                &hexapod_launcher::top_view::render(&run, tick, &title)?,
+                &hexapod_launcher::render::render(&run, tick, &title)?,
                 &output,
             )?;
             println!("{}", output.display());

@@ -57,6 +57,8 @@ pub struct RunOptions {
     pub operator: Option<PathBuf>,
     /// Let the input service read a gamepad.
     pub gamepad: bool,
+    /// Open the operator console in this terminal (`hexapod-display`); closing it ends the run.
+    pub console: bool,
 }
 
 /// What a run did.
@@ -83,8 +85,10 @@ pub struct RunSummary {
     pub late_episodes: u32,
     /// Services restarted by the supervision policy: (service, count).
     pub restarts: Vec<(String, u32)>,
-    /// Stopped by Ctrl-C (SIGINT) or SIGTERM before the end.
+    /// Stopped by Ctrl-C (SIGINT) or SIGTERM before the end, or by closing the console.
     pub interrupted: bool,
+    /// The operator closed the console before the end.
+    pub console_closed: bool,
     /// The control path per tick, Feedback published to Joints at the link: p50 and p99, us.
     pub latency_us: (f64, f64),
     /// The run's timing profile (stages, jitter, deadline misses).
@@ -173,6 +177,15 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         None => None,
     };
     let mut services = Services::new(&opts.bin_dir, &prefix, &opts.scheduling);
+    // The console owns the terminal: what the other services print waits in a file, and is
+    // shown once the console has closed.
+    let service_log = work.join("services.log");
+    if opts.console {
+        services.log = Some(
+            std::fs::File::create(&service_log)
+                .with_context(|| format!("creating {}", service_log.display()))?,
+        );
+    }
     let simulated = opts.device.is_none();
     let device = match &opts.device {
         Some(d) => d.clone(),
@@ -259,6 +272,14 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         input_args.push("--lockstep".into());
     }
     services.spawn("hexapod-input", Source::Input, input_args, true)?;
+    if opts.console {
+        services.spawn(
+            crate::supervisor::CONSOLE,
+            Source::Display,
+            vec!["--vehicle".into(), vehicle_arg.clone()],
+            true,
+        )?;
+    }
     let events = graph.publisher::<Event>("event")?;
 
     // Start barrier: every sample of a lockstep run is published once, so the vehicle's first
@@ -397,6 +418,11 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
                 None => {}
             }
         }
+        if opts.console && services.console_closed() {
+            s.interrupted = true;
+            s.console_closed = true;
+            break;
+        }
         // Reap and restart, and look for Ctrl-C, every pass: at 1 kHz there is always
         // something to drain.
         if let Err(f) = services.supervise(&opts.supervision, &events, tick_now) {
@@ -446,6 +472,12 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         }
     }
     services.stop();
+    if opts.console
+        && let Ok(text) = std::fs::read_to_string(&service_log)
+        && !text.is_empty()
+    {
+        eprint!("{text}");
+    }
     s.restarts = services
         .list
         .iter()

@@ -31,6 +31,9 @@ pub mod event_kind {
     pub const SERVICE_RECOVERED: u32 = 6;
 }
 
+/// The console's binary: the one service that keeps the terminal.
+pub(crate) const CONSOLE: &str = "hexapod-display";
+
 pub(crate) struct Service {
     pub(crate) name: &'static str,
     pub(crate) source: Source,
@@ -48,6 +51,9 @@ pub(crate) struct Services {
     pub(crate) bin_dir: PathBuf,
     pub(crate) prefix: String,
     pub(crate) scheduling: Scheduling,
+    /// Where the services' output goes while the console owns the terminal (`None`: the
+    /// launcher's own stdout and stderr).
+    pub(crate) log: Option<std::fs::File>,
 }
 
 impl Services {
@@ -58,6 +64,7 @@ impl Services {
             bin_dir: bin_dir.to_path_buf(),
             prefix: prefix.to_owned(),
             scheduling: scheduling.clone(),
+            log: None,
         }
     }
 
@@ -67,6 +74,7 @@ impl Services {
         args: &[String],
         prefix: &str,
         cpus: Option<&str>,
+        log: Option<&std::fs::File>,
     ) -> anyhow::Result<Child> {
         let exe = bin_dir.join(name);
         let mut process = Process::new(&exe);
@@ -78,12 +86,26 @@ impl Services {
             Some(c) => process.env(CPUS_ENV, c),
             None => process.env_remove(CPUS_ENV),
         };
-        process
-            // Their own process group: a terminal's Ctrl-C reaches the launcher, which stops them
-            // in order and finishes the recording.
-            .process_group(0)
-            .spawn()
-            .with_context(|| format!("cannot start {} (build the workspace binaries: cargo build --workspace --bins)", exe.display()))
+        if name == CONSOLE {
+            // The console stays in the terminal's foreground process group: only that group may
+            // read the terminal and set it to raw mode. Ctrl-C is a key there, and closes it.
+        } else {
+            // Their own process group: a terminal's Ctrl-C reaches the launcher, which stops
+            // them in order and finishes the recording.
+            process.process_group(0);
+            if let Some(log) = log {
+                process
+                    .stdin(std::process::Stdio::null())
+                    .stdout(log.try_clone()?)
+                    .stderr(log.try_clone()?);
+            }
+        }
+        process.spawn().with_context(|| {
+            format!(
+                "cannot start {} (build the workspace binaries: cargo build --workspace --bins)",
+                exe.display()
+            )
+        })
     }
 
     pub(crate) fn spawn(
@@ -104,7 +126,14 @@ impl Services {
         } else {
             &self.scheduling.other_cpus
         });
-        let child = Services::start(&self.bin_dir, name, &args, &self.prefix, cpus.as_deref())?;
+        let child = Services::start(
+            &self.bin_dir,
+            name,
+            &args,
+            &self.prefix,
+            cpus.as_deref(),
+            self.log.as_ref(),
+        )?;
         self.list.push(Service {
             name,
             source,
@@ -160,6 +189,7 @@ impl Services {
                 &svc.args,
                 &self.prefix,
                 svc.cpus.as_deref(),
+                self.log.as_ref(),
             ) {
                 Ok(child) => {
                     svc.child = child;
@@ -176,6 +206,19 @@ impl Services {
             }
         }
         Ok(())
+    }
+
+    /// Whether the operator closed the console (it exited cleanly): the run ends.
+    pub(crate) fn console_closed(&mut self) -> bool {
+        self.list.iter_mut().any(|svc| {
+            svc.name == CONSOLE
+                && svc
+                    .child
+                    .try_wait()
+                    .ok()
+                    .flatten()
+                    .is_some_and(|status| status.success())
+        })
     }
 
     pub(crate) fn exited(&mut self) -> Option<String> {

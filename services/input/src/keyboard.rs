@@ -6,17 +6,8 @@
 //!   velocity by a fixed increment"). F and L are mode keys in the listing, so the increments
 //!   are on the arrows (fore/aft, lateral), `<` and `>` (twist) and space (all to zero).
 
-/// Arrow keys as the console publishes them (Unicode arrows).
-pub mod keys {
-    /// Forward.
-    pub const UP: char = '\u{2191}';
-    /// Backward.
-    pub const DOWN: char = '\u{2193}';
-    /// Left.
-    pub const LEFT: char = '\u{2190}';
-    /// Right.
-    pub const RIGHT: char = '\u{2192}';
-}
+/// Arrow keys as the console publishes them (Unicode arrows; the `key` topic's contract).
+pub use hexapod_ipc_types::key_codes as keys;
 
 /// What one key means.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

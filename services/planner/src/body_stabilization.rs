@@ -8,10 +8,10 @@
 use hexapod_vehicle::{LEG_COUNT, LegId};
 use nalgebra::{Point3, Vector2, Vector3};
 
+use crate::Warnings;
 use crate::context::Context;
 use crate::foot::{BodyRates, Foot, FootPhase, RateType};
 use crate::stability::{OspParams, find_optimum};
-use crate::warnings::Warnings;
 
 /// The phase of Body Stabilization (the listing's StabilizeMode).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

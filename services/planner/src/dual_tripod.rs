@@ -14,11 +14,11 @@ use hexapod_vehicle::body_motion::PlanarVelocity;
 use hexapod_vehicle::{LEG_COUNT, LegId, Tripod};
 use nalgebra::{Point2, Vector3};
 
+use crate::Warnings;
 use crate::context::Context;
 use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
 use crate::foothold::foothold;
 use crate::special_section::SpecialSection;
-use crate::warnings::Warnings;
 
 /// The support-leg state of SupportPhase (the listing's FiveSubstates).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -313,7 +313,7 @@ pub(crate) fn descend(
     let cfg = ctx.vehicle.config();
     if foot.desired_pos_body_m.z <= cfg.geometry.foot_z_min_m {
         foot.hold();
-        warnings.set(Warnings::no_ground(leg));
+        warnings.set(Warnings::no_ground(leg.index()));
         return;
     }
     let reach = ctx.vehicle.reach(leg);

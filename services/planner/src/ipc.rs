@@ -3,7 +3,7 @@
 
 use hexapod_ipc_types as msg;
 use hexapod_vehicle::data_link::Measured;
-use hexapod_vehicle::{JointPositions, JointRates};
+use hexapod_vehicle::{JointPositions, JointRates, LEG_COUNT};
 use nalgebra::Vector3;
 
 use crate::foot::{FootPhase, TransferState};
@@ -46,6 +46,7 @@ pub fn plan(p: &Plan, stamp: msg::Stamp, command_seq: u64, feedback_seq: u64) ->
         Some((o, progress)) => (1, [o.x, o.y, progress.x, progress.y]),
         None => (0, [0.0; 4]),
     };
+    let edges = p.support_boundary.as_slice();
     msg::Plan {
         stamp,
         command_seq,
@@ -91,5 +92,11 @@ pub fn plan(p: &Plan, stamp: msg::Stamp, command_seq: u64, feedback_seq: u64) ->
         },
         has_osp,
         osp_ab_m: osp,
+        boundary_count: edges.len() as u8,
+        boundary_legs: core::array::from_fn(|k| edges.get(k).map_or(0, |e| e.from_leg as u8)),
+        energy_level_m: core::array::from_fn(|k| edges.get(k).map_or(0.0, |e| e.energy_level_m)),
+        critical_feet: (0..LEG_COUNT)
+            .filter(|&i| p.critical_feet[i])
+            .fold(0, |bits, i| bits | 1 << i),
     }
 }

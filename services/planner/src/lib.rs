@@ -11,12 +11,14 @@
 //! * [`dual_tripod`], [`special_section`]: Close Maneuvering (seed chapter 4, AX 5).
 //! * [`normalize_body`], [`tripod_initialize`]: the N and I sequences (AX 9).
 //! * [`body_stabilization`]: Body Stabilization to the OSP (mode O, AX 8.6).
+//! * [`critical_feet`]: DetermineCriticalFeet (AX 7.5).
 //! * [`ipc`]: conversions to and from the graph's messages.
 //! * [`stability`]: ESM, OSP, Level Energy Curves (seed section 5.4.2).
 
 pub mod body_servo;
 pub mod body_stabilization;
 pub mod context;
+pub mod critical_feet;
 pub mod dual_tripod;
 pub mod foot;
 pub mod foothold;
@@ -27,8 +29,8 @@ mod planner;
 pub mod special_section;
 pub mod stability;
 pub mod tripod_initialize;
-pub mod warnings;
 
+/// The Plan's warning bits (the message contract, so they live with the messages).
+pub use hexapod_ipc_types::Warnings;
 pub use mode::{Command, Mode};
-pub use planner::{FootPlan, Odometry, Plan, Planner, PlannerState};
-pub use warnings::Warnings;
+pub use planner::{BoundaryEdge, BoundaryEdges, FootPlan, Odometry, Plan, Planner, PlannerState};

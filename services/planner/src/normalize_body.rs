@@ -10,10 +10,10 @@
 use hexapod_vehicle::{LEG_COUNT, LegId, Tripod};
 use nalgebra::{Point3, Vector3};
 
+use crate::Warnings;
 use crate::context::Context;
 use crate::dual_tripod::descend;
 use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
-use crate::warnings::Warnings;
 
 /// The phase of Normalize Body (the listing's NormalizeMode).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

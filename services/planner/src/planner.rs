@@ -10,15 +10,16 @@ use hexapod_vehicle::data_link::Measured;
 use hexapod_vehicle::{LEG_COUNT, LegId, LegKinematics, Vehicle};
 use nalgebra::{Point3, Vector2, Vector3};
 
+use crate::Warnings;
 use crate::body_servo;
 use crate::body_stabilization::BodyStabilization;
 use crate::context::Context;
+use crate::critical_feet::critical_feet;
 use crate::dual_tripod::DualTripod;
 use crate::foot::{self, BodyRates, Foot, FootPhase, TransferState};
 use crate::mode::{Command, Mode, sequence};
 use crate::normalize_body::NormalizeBody;
 use crate::tripod_initialize;
-use crate::warnings::Warnings;
 
 /// The body's planar pose dead-reckoned from the commanded rates (world frame of the start).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -91,6 +92,11 @@ pub struct Plan {
     pub static_margin_m: Option<f64>,
     /// Energy Stability Margin of the desired support feet, if they span an area.
     pub esm_m: Option<f64>,
+    /// The support boundary (counter-clockwise) with each edge's Energy Stability Level, for
+    /// the display's energy-level segments (seed Figure 5.3); empty without an area.
+    pub support_boundary: BoundaryEdges,
+    /// Critical feet: lifting one would leave less than the static-margin threshold (AX 7.5).
+    pub critical_feet: [bool; LEG_COUNT],
     /// Warnings.
     pub warnings: Warnings,
     /// Normalize Body has completed.
@@ -245,7 +251,11 @@ impl Planner {
         self.state.feet = Some(feet);
         self.state.tick += 1;
 
-        let (static_margin_m, esm_m) = stability_of(&feet, measured);
+        let stability = stability_of(
+            &feet,
+            measured,
+            self.vehicle.config().thresholds.static_margin_m,
+        );
         Plan {
             tick: self.state.tick,
             mode,
@@ -258,8 +268,10 @@ impl Planner {
             }),
             body,
             command: velocity,
-            static_margin_m,
-            esm_m,
+            static_margin_m: stability.static_margin_m,
+            esm_m: stability.esm_m,
+            support_boundary: stability.boundary,
+            critical_feet: stability.critical,
             warnings,
             normalized: self.state.normalized,
             special_section: self.state.dual.special.is_some(),
@@ -306,13 +318,83 @@ fn initial_feet(
     })
 }
 
-/// Static and energy stability margins of the desired support feet at the measured attitude.
-fn stability_of(feet: &[Foot; LEG_COUNT], measured: &Measured) -> (Option<f64>, Option<f64>) {
+/// One edge of the support boundary.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BoundaryEdge {
+    /// The leg (index 0-5) the edge starts at, counter-clockwise.
+    pub from_leg: usize,
+    /// The leg it ends at.
+    pub to_leg: usize,
+    /// Its Energy Stability Level (eq. 5.21), m.
+    pub energy_level_m: f64,
+}
+
+/// The support boundary's edges, counter-clockwise (at most one per leg; fixed-size, so a
+/// [`Plan`] stays `Copy`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BoundaryEdges {
+    edges: [BoundaryEdge; LEG_COUNT],
+    len: usize,
+}
+
+impl BoundaryEdges {
+    /// The edges.
+    pub fn as_slice(&self) -> &[BoundaryEdge] {
+        &self.edges[..self.len]
+    }
+}
+
+impl FromIterator<BoundaryEdge> for BoundaryEdges {
+    /// The first six edges of `iter` (a boundary of six feet has six).
+    fn from_iter<I: IntoIterator<Item = BoundaryEdge>>(iter: I) -> BoundaryEdges {
+        let mut out = BoundaryEdges::default();
+        for e in iter.into_iter().take(LEG_COUNT) {
+            out.edges[out.len] = e;
+            out.len += 1;
+        }
+        out
+    }
+}
+
+/// What the plan says about stability.
+struct Stability {
+    static_margin_m: Option<f64>,
+    esm_m: Option<f64>,
+    boundary: BoundaryEdges,
+    critical: [bool; LEG_COUNT],
+}
+
+/// Static and energy stability of the desired support feet at the measured attitude, the
+/// support boundary with its levels, and the critical feet.
+fn stability_of(feet: &[Foot; LEG_COUNT], measured: &Measured, threshold_m: f64) -> Stability {
+    let critical = critical_feet(feet, measured.pitch_rad, measured.roll_rad, threshold_m);
     match foot::support_boundary(feet, measured.pitch_rad, measured.roll_rad) {
         Ok(b) => {
             let here = Vector2::zeros();
-            (Some(b.static_margin_m(&here)), Some(b.esm_m(&here)))
+            // The boundary numbers the support feet in leg order.
+            let legs: Vec<usize> = (0..LEG_COUNT)
+                .filter(|&i| feet[i].phase == FootPhase::Support)
+                .collect();
+            Stability {
+                static_margin_m: Some(b.static_margin_m(&here)),
+                esm_m: Some(b.esm_m(&here)),
+                boundary: b
+                    .levels(&here)
+                    .into_iter()
+                    .map(|e| BoundaryEdge {
+                        from_leg: legs[e.from],
+                        to_leg: legs[e.to],
+                        energy_level_m: e.energy_level_m,
+                    })
+                    .collect(),
+                critical,
+            }
         }
-        Err(_) => (None, None),
+        Err(_) => Stability {
+            static_margin_m: None,
+            esm_m: None,
+            boundary: BoundaryEdges::default(),
+            critical,
+        },
     }
 }

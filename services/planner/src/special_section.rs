@@ -12,10 +12,10 @@ use hexapod_vehicle::body_motion::PlanarVelocity;
 use hexapod_vehicle::{LEG_COUNT, LegId, Tripod};
 use nalgebra::Vector3;
 
+use crate::Warnings;
 use crate::context::Context;
 use crate::dual_tripod::{descend, place_point};
 use crate::foot::{Foot, FootPhase, RateType, TransferState};
-use crate::warnings::Warnings;
 
 /// The sub-state of a SpecialSection (the listing's SpecialSubstates).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -167,7 +167,7 @@ fn a_descending_foot_stops_at_the_lower_z_limit_with_a_warning_and_never_lands_o
         &c,
         &mut warnings,
     );
-    assert!(warnings.has(Warnings::no_ground(LegId::ALL[1])));
+    assert!(warnings.has(Warnings::no_ground(LegId::ALL[1].index())));
     assert_eq!(
         (feet[1].planned_rate_m_s, feet[1].rate_type),
         (Vector3::zeros(), RateType::Relative)

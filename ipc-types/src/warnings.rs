@@ -1,0 +1,77 @@
+//! The warnings a Plan carries to the operator (seed L1447-1461, AX 11.4), as a bit set so the
+//! plan stays fixed-size. The planner sets them; the console and the rendered frames show them
+//! with the seed's texts ([`Warnings::texts`]).
+
+/// A set of warnings (`Plan::warnings`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Warnings(pub u32);
+
+impl Warnings {
+    /// Tripod Initialize was asked for before Normalize Body ("Body must first be normalized").
+    pub const NOT_NORMALIZED: u32 = 1 << 0;
+    /// A SpecialSection (forced tripod interchange with the body stopped) is running.
+    pub const SPECIAL_SECTION: u32 = 1 << 1;
+    /// Body Stabilization stopped early: a support foot would have left its reach cylinder.
+    pub const BODY_LIMIT: u32 = 1 << 2;
+    /// First bit of the per-leg "descending foot found no ground by the lower z limit" bits.
+    const NO_GROUND_LEG0: u32 = 8;
+
+    /// The flags with their operator texts, in display order.
+    const TEXTS: [(u32, &'static str); 3] = [
+        (Self::NOT_NORMALIZED, "BODY MUST FIRST BE NORMALIZED"),
+        (Self::SPECIAL_SECTION, "SPECIAL SECTION"),
+        (Self::BODY_LIMIT, "BODY LIMIT"),
+    ];
+
+    /// Sets a flag.
+    pub fn set(&mut self, flag: u32) {
+        self.0 |= flag;
+    }
+
+    /// Whether a flag is set.
+    pub fn has(&self, flag: u32) -> bool {
+        self.0 & flag != 0
+    }
+
+    /// The "no ground" bit of a leg (index 0-5).
+    pub fn no_ground(leg_index: usize) -> u32 {
+        1 << (Self::NO_GROUND_LEG0 + leg_index as u32)
+    }
+
+    /// The operator's texts of every warning set, in display order (legs numbered 1-6).
+    pub fn texts(&self) -> Vec<String> {
+        let mut out: Vec<String> = Self::TEXTS
+            .iter()
+            .filter(|(flag, _)| self.has(*flag))
+            .map(|(_, text)| (*text).to_owned())
+            .collect();
+        out.extend(
+            (0..6)
+                .filter(|&i| self.has(Self::no_ground(i)))
+                .map(|i| format!("NO GROUND {}", i + 1)),
+        );
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_flag_has_its_own_bit_and_text() {
+        let mut w = Warnings::default();
+        assert!(w.texts().is_empty());
+        w.set(Warnings::BODY_LIMIT);
+        w.set(Warnings::no_ground(4));
+        assert_eq!(w.texts(), ["BODY LIMIT", "NO GROUND 5"]);
+        let all = [
+            Warnings::NOT_NORMALIZED,
+            Warnings::SPECIAL_SECTION,
+            Warnings::BODY_LIMIT,
+        ]
+        .into_iter()
+        .chain((0..6).map(Warnings::no_ground));
+        assert_eq!(all.fold(0, |acc, b| acc | b).count_ones(), 9);
+    }
+}

@@ -1,0 +1,263 @@
+//! The operator console in a real terminal: `hexapod run --console` in a tmux pane, driven by
+//! keys sent to the pane and checked on the captured screen, then in the recording. The keys are
+//! the operator's (I before N, N, I, D, then the arrow "stick" keys, then q), so this is the
+//! path a user takes: terminal -> hexapod-display -> `key` topic -> input -> planner -> display.
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use hexapod_ipc_types::{Source, key_codes};
+use hexapod_launcher::recording::{RecordedRun, Sample};
+
+/// A tmux server of this test's own (its own socket), killed when the test ends.
+struct Tmux {
+    socket: String,
+}
+
+impl Tmux {
+    fn start(name: &str, width: u16, height: u16, command: &str) -> Tmux {
+        let socket = format!("hexapod-{name}-{}", std::process::id());
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let ok = Command::new("tmux")
+            .args(["-L", &socket, "-f", "/dev/null", "new-session", "-d"])
+            .args(["-x", &width.to_string(), "-y", &height.to_string()])
+            .arg("-c")
+            .arg(&root)
+            .args(["-s", "console", command])
+            .env("TERM", "xterm-256color")
+            .status()
+            .unwrap_or_else(|e| panic!("tmux is needed for the console test (make deps): {e}"))
+            .success();
+        assert!(ok, "tmux could not start a session");
+        Tmux { socket }
+    }
+
+    fn pane(&self) -> String {
+        let out = Command::new("tmux")
+            .args(["-L", &self.socket, "capture-pane", "-p", "-t", "console"])
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    }
+
+    fn keys(&self, keys: &[&str]) {
+        for k in keys {
+            let ok = Command::new("tmux")
+                .args(["-L", &self.socket, "send-keys", "-t", "console", k])
+                .status()
+                .unwrap()
+                .success();
+            assert!(ok, "tmux send-keys {k}");
+            // One key per console frame (20 Hz), as a hand would type them.
+            std::thread::sleep(Duration::from_millis(120));
+        }
+    }
+
+    /// Waits until the pane shows what `ok` looks for; panics with the pane if it never does.
+    fn wait_for(&self, what: &str, timeout_s: u64, ok: impl Fn(&str) -> bool) -> String {
+        let until = Instant::now() + Duration::from_secs(timeout_s);
+        loop {
+            let pane = self.pane();
+            if ok(&pane) {
+                return pane;
+            }
+            if Instant::now() > until {
+                panic!("the console did not show {what} within {timeout_s} s:\n{pane}");
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    fn wait_text(&self, text: &str, timeout_s: u64) -> String {
+        self.wait_for(&format!("{text:?}"), timeout_s, |p| p.contains(text))
+    }
+}
+
+impl Drop for Tmux {
+    fn drop(&mut self) {
+        let _ = Command::new("tmux")
+            .args(["-L", &self.socket, "kill-server"])
+            .status();
+    }
+}
+
+fn work_dir(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The shell command of a run in the pane: its exit code lands in a file; the pane stays open.
+fn run_command(args: &str, exit_file: &Path) -> String {
+    format!(
+        "{} run --console {args}; echo $? > {}; sleep 600",
+        env!("CARGO_BIN_EXE_hexapod"),
+        exit_file.display()
+    )
+}
+
+fn wait_exit(exit_file: &Path, tmux: &Tmux) -> i32 {
+    let until = Instant::now() + Duration::from_secs(20);
+    loop {
+        if let Ok(t) = std::fs::read_to_string(exit_file)
+            && !t.trim().is_empty()
+        {
+            return t.trim().parse().unwrap();
+        }
+        if Instant::now() > until {
+            panic!("the run did not end:\n{}", tmux.pane());
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// The commanded forward velocity the console shows (`u +0.025 m/s`).
+fn shown_u(pane: &str) -> Option<f64> {
+    let at = pane.find("u ")?;
+    pane[at + 2..].split_whitespace().next()?.parse().ok()
+}
+
+/// The left half of the pane: the top view.
+fn top_view(pane: &str, width: usize) -> String {
+    pane.lines()
+        .map(|l| l.chars().take(width * 58 / 100).collect::<String>())
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn the_operator_drives_through_the_modes_from_the_console() {
+    let dir = work_dir("console-drive");
+    let record = dir.join("run.mcap");
+    let exit_file = dir.join("exit");
+    let prefix = format!("hxconsole_{}_", std::process::id());
+    let tmux = Tmux::start(
+        "drive",
+        140,
+        44,
+        &run_command(
+            &format!(
+                "--scenario configs/scenarios/operator.toml --prefix {prefix} --record {}",
+                record.display()
+            ),
+            &exit_file,
+        ),
+    );
+    tmux.wait_text("MODE H Halt", 30);
+    assert!(tmux.pane().contains("q quit"), "the key help line is shown");
+
+    // Tripod Initialize before Normalize Body: refused with the seed's message.
+    tmux.keys(&["I"]);
+    tmux.wait_text("BODY MUST FIRST BE NORMALIZED", 10);
+    tmux.keys(&["N"]);
+    tmux.wait_text("MODE N Normalize Body", 10);
+    tmux.wait_text("MODE H Halt", 40);
+    tmux.keys(&["I"]);
+    tmux.wait_text("MODE I Tripod Initialize", 10);
+    tmux.wait_text("MODE H Halt", 40);
+    tmux.keys(&["D"]);
+    let pane = tmux.wait_text("MODE D Dual Tripod", 10);
+    assert!(!pane.contains("BODY MUST FIRST BE NORMALIZED"), "{pane}");
+    // Stick keys: three steps forward.
+    tmux.keys(&["Up", "Up", "Up"]);
+    let pane = tmux.wait_for("a forward velocity", 10, |p| {
+        shown_u(p).is_some_and(|u| u > 0.0)
+    });
+    // The view: the support polygon and reach circles (braille lines), support feet X, feet in
+    // transfer o once the tripods step, the stability numbers.
+    let view = tmux.wait_for("a tripod in transfer", 20, |p| {
+        top_view(p, 140).contains('o')
+    });
+    let lines = view
+        .chars()
+        .filter(|c| ('\u{2801}'..='\u{28ff}').contains(c))
+        .count();
+    assert!(
+        lines > 200,
+        "the top view draws its polygons and circles:\n{view}"
+    );
+    assert!(top_view(&view, 140).contains('X'), "support feet:\n{view}");
+    assert!(
+        pane.contains("ESM ") && pane.contains("static margin"),
+        "{pane}"
+    );
+    assert!(pane.contains("critical feet"), "{pane}");
+    assert!(pane.contains("pitch") && pane.contains("roll"), "{pane}");
+
+    tmux.keys(&["q"]);
+    assert_eq!(wait_exit(&exit_file, &tmux), 0, "{}", tmux.pane());
+    let pane = tmux.wait_text("console closed", 5);
+    assert!(
+        pane.contains("hexapod run:"),
+        "the terminal is back:\n{pane}"
+    );
+
+    // The recording has the operator's keys, from the display, in order, and what they did.
+    let run = RecordedRun::load(&record).unwrap();
+    let keys: Vec<char> = run
+        .topic(|s| match s {
+            Sample::Key(k) => Some(*k),
+            _ => None,
+        })
+        .inspect(|k| assert_eq!(k.stamp.source, Source::Display as u32))
+        .map(|k| char::from_u32(k.code).unwrap())
+        .collect();
+    let up = key_codes::UP;
+    assert_eq!(keys, ['I', 'N', 'I', 'D', up, up, up], "{keys:?}");
+    let plans: Vec<_> = run.plans().collect();
+    assert!(plans.iter().any(|p| p.mode == b'N'));
+    assert!(plans.iter().any(|p| p.mode == b'I'));
+    let walking = plans
+        .iter()
+        .filter(|p| p.mode == b'D' && p.command_velocity.x > 0.0)
+        .count();
+    assert!(walking > 0, "the vehicle walked in Dual Tripod");
+    // The console never held the control loop up.
+    let late = run
+        .events()
+        .filter(|e| e.kind == hexapod_launcher::run::event_kind::SERVICE_LATE)
+        .count();
+    assert_eq!(late, 0);
+}
+
+#[test]
+fn the_console_closes_and_gives_the_terminal_back_when_the_run_ends() {
+    let dir = work_dir("console-end");
+    let exit_file = dir.join("exit");
+    let prefix = format!("hxconsole_end_{}_", std::process::id());
+    let tmux = Tmux::start(
+        "end",
+        120,
+        40,
+        &run_command(
+            &format!(
+                "--scenario configs/scenarios/stand-4s.toml --ticks 200 --prefix {prefix} --record {}",
+                dir.join("run.mcap").display()
+            ),
+            &exit_file,
+        ),
+    );
+    tmux.wait_text("MODE D Dual Tripod", 30);
+    assert_eq!(wait_exit(&exit_file, &tmux), 0, "{}", tmux.pane());
+    let pane = tmux.wait_text("hexapod run: 200 ticks", 5);
+    assert!(!pane.contains("console closed"), "{pane}");
+    assert!(
+        !pane.contains("MODE D"),
+        "the console's screen is gone:\n{pane}"
+    );
+}
+
+#[test]
+fn the_console_without_a_terminal_is_a_clear_error() {
+    let out = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .args(["run", "--console", "--lockstep", "--ticks", "10"])
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--console needs a terminal"), "{err}");
+}

@@ -1,0 +1,91 @@
+//! The console's keyboard: which terminal keys become samples on the `key` topic (the input
+//! service gives them their meaning, services/input keyboard.rs) and which belong to the console
+//! itself. Only keys with a meaning are published: any published key takes the vehicle over
+//! from the script, so a stray key must not.
+
+use hexapod_ipc_types::key_codes;
+use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
+
+/// The characters the input service reads (upper case; letters are published upper case): the
+/// listing's mode keys (AX 4.5), S and T, legs 1-6, X, J, and the velocity steps.
+pub const OPERATOR_KEYS: &str = "DMFLAONIHST123456XJ <>";
+
+/// What a key press does at the console.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum KeyInput {
+    /// Publish this code on the `key` topic.
+    Publish(char),
+    /// Close the console (q, Esc, Ctrl-C): the launcher then stops the run.
+    Quit,
+}
+
+/// The meaning of a terminal key event at the console, if any (releases and repeats of other
+/// kinds are ignored; a held key repeats as presses).
+pub fn key_input(k: &KeyEvent) -> Option<KeyInput> {
+    if k.kind == KeyEventKind::Release {
+        return None;
+    }
+    match k.code {
+        KeyCode::Char('c') if k.modifiers.contains(KeyModifiers::CONTROL) => Some(KeyInput::Quit),
+        KeyCode::Char('q' | 'Q') | KeyCode::Esc => Some(KeyInput::Quit),
+        KeyCode::Up => Some(KeyInput::Publish(key_codes::UP)),
+        KeyCode::Down => Some(KeyInput::Publish(key_codes::DOWN)),
+        KeyCode::Left => Some(KeyInput::Publish(key_codes::LEFT)),
+        KeyCode::Right => Some(KeyInput::Publish(key_codes::RIGHT)),
+        KeyCode::Char(c) if !k.modifiers.contains(KeyModifiers::CONTROL) => {
+            let c = c.to_ascii_uppercase();
+            OPERATOR_KEYS.contains(c).then_some(KeyInput::Publish(c))
+        }
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn press(code: KeyCode) -> KeyEvent {
+        KeyEvent::new(code, KeyModifiers::NONE)
+    }
+
+    #[test]
+    fn mode_keys_are_published_upper_case_and_arrows_as_arrows() {
+        for c in "dmflaonihst123456xj <>".chars() {
+            assert_eq!(
+                key_input(&press(KeyCode::Char(c))),
+                Some(KeyInput::Publish(c.to_ascii_uppercase())),
+                "{c:?}"
+            );
+        }
+        assert_eq!(
+            key_input(&press(KeyCode::Up)),
+            Some(KeyInput::Publish(key_codes::UP))
+        );
+        assert_eq!(
+            key_input(&press(KeyCode::Left)),
+            Some(KeyInput::Publish(key_codes::LEFT))
+        );
+    }
+
+    #[test]
+    fn quit_keys_close_and_stray_keys_do_nothing() {
+        for code in [KeyCode::Char('q'), KeyCode::Esc] {
+            assert_eq!(key_input(&press(code)), Some(KeyInput::Quit));
+        }
+        let ctrl_c = KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL);
+        assert_eq!(key_input(&ctrl_c), Some(KeyInput::Quit));
+        for code in [
+            KeyCode::Char('z'),
+            KeyCode::Char('7'),
+            KeyCode::Tab,
+            KeyCode::F(1),
+        ] {
+            assert_eq!(key_input(&press(code)), None, "{code:?}");
+        }
+        let ctrl_d = KeyEvent::new(KeyCode::Char('d'), KeyModifiers::CONTROL);
+        assert_eq!(key_input(&ctrl_d), None);
+        let mut release = press(KeyCode::Char('d'));
+        release.kind = KeyEventKind::Release;
+        assert_eq!(key_input(&release), None);
+    }
+}

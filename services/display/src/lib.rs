@@ -1,0 +1,16 @@
+//! The operator's display (seed section 5.3.2, Figure 5.3; design.md section 2): the top view
+//! with every item of the seed's figure, the pitch and roll views, and the numbers and warnings
+//! the operator needs, drawn from what the Plan carries.
+//!
+//! * [`top_view`]: the view of one tick as geometry.
+//! * [`svg`]: the view as SVG (the headless frames of `hexapod render`).
+//! * [`console`]: the terminal console (ratatui), fed the newest samples.
+//! * [`keys`]: which terminal keys the console publishes on the `key` topic.
+
+pub mod console;
+pub mod keys;
+pub mod svg;
+pub mod top_view;
+
+pub use console::Console;
+pub use top_view::TopView;

@@ -1,0 +1,277 @@
+//! The operator's top view (the seed's Figure 5.3, L1447-1461) of one tick, as geometry: support
+//! feet (X), feet in transfer (o), critical feet (boxed, AX 7.5), the present support polygon, the
+//! predicted one (where the transfer tripod will stand), the CG square at the body origin, every
+//! leg's reach circle, an Energy Stability Level segment perpendicular to each support edge (its
+//! length the edge's level), and the OSP marker in Body Stabilization; beside it the pitch and
+//! roll views (the listing's commented-out side views), and the mode, commanded velocity, ESM,
+//! static margin and warnings.
+//!
+//! Everything comes from what the Plan carries (design.md: the display does not recompute the
+//! planner); only the reach circles come from the vehicle model, and the attitude from Feedback.
+//! The console ([`crate::console`]) and the headless frames ([`crate::svg`]) draw this model.
+
+use hexapod_ipc_types::{Feedback, Plan, Warnings};
+use hexapod_vehicle::{LegId, Vehicle};
+use nalgebra::Point2;
+
+/// One foot.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FootMark {
+    /// Body-frame position, m.
+    pub pos_body_m: [f64; 3],
+    /// On the ground and carrying (support phase).
+    pub support: bool,
+    /// Lifting it would leave the vehicle with less than the static-margin threshold.
+    pub critical: bool,
+}
+
+/// A support edge and its stability.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EdgeMark {
+    /// Its two feet (leg indices 0-5), counter-clockwise.
+    pub legs: [usize; 2],
+    /// Energy Stability Level, m (negative: outside).
+    pub energy_level_m: f64,
+}
+
+/// Everything the view shows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TopView {
+    /// The tick.
+    pub tick: u64,
+    /// The six feet.
+    pub feet: [FootMark; 6],
+    /// Reach circles: centre and radius, m.
+    pub reach: [([f64; 2], f64); 6],
+    /// The present support polygon (leg indices, in order).
+    pub support_polygon: Vec<usize>,
+    /// The predicted support polygon: the feet in transfer where they are going (leg indices).
+    pub predicted_polygon: Vec<usize>,
+    /// The support edges with their levels.
+    pub edges: Vec<EdgeMark>,
+    /// The OSP (Body Stabilization), body-plane (a, b), m.
+    pub osp_ab_m: Option<[f64; 2]>,
+    /// Mode key.
+    pub mode: char,
+    /// Commanded velocity (u m/s, v m/s, r rad/s).
+    pub velocity: [f64; 3],
+    /// ESM and static margin, m (when the plan had them).
+    pub margins_m: Option<(f64, f64)>,
+    /// Warning texts.
+    pub warnings: Vec<String>,
+    /// Measured pitch and roll, rad.
+    pub attitude_rad: (f64, f64),
+}
+
+/// The operator's name of a mode key (AX 4.4).
+pub fn mode_name(key: char) -> &'static str {
+    match key {
+        'H' => "Halt",
+        'N' => "Normalize Body",
+        'I' => "Tripod Initialize",
+        'D' => "Dual Tripod",
+        'O' => "Body Stabilization",
+        'M' => "Manual Tripod",
+        'F' => "Foot Control",
+        'L' => "Linear Motion",
+        'A' => "Angular Motion",
+        _ => "?",
+    }
+}
+
+impl TopView {
+    /// The view of one tick.
+    pub fn new(vehicle: &Vehicle, plan: &Plan, feedback: &Feedback) -> TopView {
+        let feet: [FootMark; 6] = std::array::from_fn(|i| {
+            let p = plan.feet[i].desired_pos_body_m;
+            FootMark {
+                pos_body_m: [p.x, p.y, p.z],
+                support: plan.feet[i].phase == 0,
+                critical: plan.critical_feet & (1 << i) != 0,
+            }
+        });
+        let reach = std::array::from_fn(|i| {
+            let r = vehicle.reach(LegId::ALL[i]);
+            ([r.centre_xy_m.x, r.centre_xy_m.y], r.radius_m)
+        });
+        let transfer: Vec<usize> = (0..6).filter(|&i| !feet[i].support).collect();
+        // The boundary as the planner found it; only sane leg numbers are drawn.
+        let n = usize::from(plan.boundary_count).min(6);
+        let boundary: Vec<usize> = plan.boundary_legs[..n]
+            .iter()
+            .map(|&l| usize::from(l))
+            .filter(|&l| l < 6)
+            .collect();
+        let edges = if boundary.len() == n && n >= 3 {
+            (0..n)
+                .map(|k| EdgeMark {
+                    legs: [boundary[k], boundary[(k + 1) % n]],
+                    energy_level_m: plan.energy_level_m[k],
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let v = plan.command_velocity;
+        TopView {
+            tick: plan.stamp.tick,
+            feet,
+            reach,
+            support_polygon: if edges.is_empty() {
+                Vec::new()
+            } else {
+                boundary
+            },
+            predicted_polygon: hull(&feet, &transfer),
+            edges,
+            osp_ab_m: (plan.has_osp != 0).then(|| [plan.osp_ab_m[0], plan.osp_ab_m[1]]),
+            mode: char::from(plan.mode),
+            velocity: [v.x, v.y, v.z],
+            margins_m: (plan.has_stability != 0).then_some((plan.esm_m, plan.static_margin_m)),
+            warnings: Warnings(plan.warnings).texts(),
+            attitude_rad: (feedback.pitch_rad, feedback.roll_rad),
+        }
+    }
+
+    /// The half-width of a square around the body that holds every reach circle, m: the scale
+    /// both drawings use.
+    pub fn extent_m(&self) -> f64 {
+        self.reach
+            .iter()
+            .map(|(c, r)| c[0].abs().max(c[1].abs()) + r)
+            .fold(0.1f64, f64::max)
+            * 1.15
+    }
+
+    /// An energy-level segment: from the edge's midpoint, perpendicular to it toward the CG
+    /// side, as long as the level (the CG rise to tumble about that edge); (x, y) body, m.
+    pub fn level_segment(&self, e: &EdgeMark) -> ([f64; 2], [f64; 2]) {
+        let (a, b) = (
+            self.feet[e.legs[0]].pos_body_m,
+            self.feet[e.legs[1]].pos_body_m,
+        );
+        let (mx, my) = ((a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0);
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let len = dx.hypot(dy).max(1e-9);
+        let (mut nx, mut ny) = (-dy / len, dx / len);
+        if nx * -mx + ny * -my < 0.0 {
+            (nx, ny) = (-nx, -ny);
+        }
+        let l = e.energy_level_m;
+        ([mx, my], [mx + nx * l, my + ny * l])
+    }
+}
+
+/// The convex hull of some feet, in order (empty for fewer than three).
+fn hull(feet: &[FootMark; 6], legs: &[usize]) -> Vec<usize> {
+    if legs.len() < 3 {
+        return Vec::new();
+    }
+    let pts: Vec<Point2<f64>> = legs
+        .iter()
+        .map(|&i| Point2::new(feet[i].pos_body_m[0], feet[i].pos_body_m[1]))
+        .collect();
+    hexapod_vehicle::polygon::convex_hull(&pts)
+        .into_iter()
+        .map(|k| legs[k])
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+    use crate::console::tests::plan;
+
+    fn vehicle() -> Vehicle {
+        Vehicle::load(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../configs/vehicles/osu-hexapod.toml"
+        ))
+        .unwrap()
+    }
+
+    fn feedback(plan: &Plan) -> Feedback {
+        let z = hexapod_ipc_types::Joint3 {
+            q0: 0.0,
+            q1: 0.0,
+            q2: 0.0,
+        };
+        let f = hexapod_ipc_types::Vec3 {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+        };
+        Feedback {
+            stamp: plan.stamp,
+            joint_position: [z; 6],
+            joint_rate: [z; 6],
+            foot_force_body_n: [f; 6],
+            pitch_rad: 0.05,
+            roll_rad: -0.02,
+            status_flags: 0,
+            words: [0; 72],
+            link_dropped_frames: 0,
+            link_skipped_bytes: 0,
+        }
+    }
+
+    #[test]
+    fn the_view_is_what_the_plan_carries() {
+        let p = plan(Warnings::SPECIAL_SECTION);
+        let v = TopView::new(&vehicle(), &p, &feedback(&p));
+        assert_eq!(v.support_polygon, [0, 4, 3]);
+        assert_eq!(
+            v.edges,
+            [
+                EdgeMark {
+                    legs: [0, 4],
+                    energy_level_m: 0.05
+                },
+                EdgeMark {
+                    legs: [4, 3],
+                    energy_level_m: 0.06
+                },
+                EdgeMark {
+                    legs: [3, 0],
+                    energy_level_m: -0.01
+                },
+            ]
+        );
+        assert_eq!(v.predicted_polygon.len(), 3);
+        let critical: Vec<bool> = v.feet.iter().map(|f| f.critical).collect();
+        assert_eq!(critical, [true, false, false, true, true, false]);
+        assert_eq!(v.warnings, ["SPECIAL SECTION"]);
+        assert_eq!(v.osp_ab_m, Some([0.02, 0.0]));
+        assert_eq!(v.margins_m, Some((0.0456, 0.123)));
+        assert_eq!(v.attitude_rad, (0.05, -0.02));
+        assert_eq!(mode_name(v.mode), "Dual Tripod");
+    }
+
+    #[test]
+    fn an_energy_segment_starts_mid_edge_and_points_to_the_cg_for_a_positive_level() {
+        let p = plan(0);
+        let v = TopView::new(&vehicle(), &p, &feedback(&p));
+        for e in &v.edges {
+            let (a, b) = v.level_segment(e);
+            let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+            assert!((len - e.energy_level_m.abs()).abs() < 1e-12);
+            let toward_cg = (b[0] - a[0]) * -a[0] + (b[1] - a[1]) * -a[1];
+            assert_eq!(toward_cg > 0.0, e.energy_level_m > 0.0, "{e:?}");
+        }
+    }
+
+    #[test]
+    fn a_damaged_boundary_draws_no_polygon_and_does_not_panic() {
+        let mut p = plan(0);
+        p.boundary_legs = [0, 9, 3, 0, 0, 0];
+        let v = TopView::new(&vehicle(), &p, &feedback(&p));
+        assert!(v.edges.is_empty() && v.support_polygon.is_empty());
+        p.boundary_count = 200;
+        let v = TopView::new(&vehicle(), &p, &feedback(&p));
+        assert!(v.edges.is_empty());
+        let svg = v.svg("damaged");
+        assert!(svg.ends_with("</svg>"));
+    }
+}
