@@ -129,7 +129,8 @@ ros_message! {
         body_linear_m_s: Vec3,
         /// Commanded body angular rate.
         body_angular_rad_s: Vec3,
-        /// The operator's velocity command (u, v, r).
+        /// The commanded planar velocity (u, v, r): the stick's in Dual and Manual Tripod, the
+        /// body's commanded rates in the other modes.
         command_velocity: Vec3,
         /// Static margin of the support feet.
         static_margin_m: f64,
@@ -155,6 +156,9 @@ ros_message! {
         /// Critical feet, bit i for leg index i: lifting one would leave less than the
         /// static-margin threshold (seed L6189-6233).
         critical_feet: u8,
+        /// The leg under Individual Foot Control, 1-6 (0: none): the predicted support polygon
+        /// is the support feet without it.
+        selected_leg: u8,
     }
 }
 

@@ -13,14 +13,28 @@ impl Warnings {
     pub const SPECIAL_SECTION: u32 = 1 << 1;
     /// Body Stabilization stopped early: a support foot would have left its reach cylinder.
     pub const BODY_LIMIT: u32 = 1 << 2;
+    /// A motion was refused: it would have taken the static margin of the predicted support
+    /// polygon below the threshold, or lowered it further (CheckBodyStability, seed L3654-3757).
+    pub const UNSTABLE: u32 = 1 << 3;
+    /// The selected foot is critical and may not be lifted (seed L3153-3169, AX 7.5).
+    pub const CRITICAL: u32 = 1 << 4;
+    /// The controlled foot is held at a kinematic limit (its height, depth or reach circle) and
+    /// the body cannot accommodate (KinematicLimits, seed L3931-4110).
+    pub const KINEMATIC_LIMIT: u32 = 1 << 5;
     /// First bit of the per-leg "descending foot found no ground by the lower z limit" bits.
     const NO_GROUND_LEG0: u32 = 8;
+    /// First bit of the per-leg "support leg at the end of its reach" bits ("AT-LIMIT n",
+    /// BodyLimit L3401-3540 and Manual Tripod's BodyMotion L5491-5622).
+    const AT_LIMIT_LEG0: u32 = 16;
 
     /// The flags with their operator texts, in display order.
-    const TEXTS: [(u32, &'static str); 3] = [
+    const TEXTS: [(u32, &'static str); 6] = [
         (Self::NOT_NORMALIZED, "BODY MUST FIRST BE NORMALIZED"),
         (Self::SPECIAL_SECTION, "SPECIAL SECTION"),
         (Self::BODY_LIMIT, "BODY LIMIT"),
+        (Self::UNSTABLE, "UNSTABLE"),
+        (Self::CRITICAL, "CRITICAL"),
+        (Self::KINEMATIC_LIMIT, "KINEMATIC LIMIT"),
     ];
 
     /// Sets a flag.
@@ -38,6 +52,11 @@ impl Warnings {
         1 << (Self::NO_GROUND_LEG0 + leg_index as u32)
     }
 
+    /// The "AT-LIMIT" bit of a leg (index 0-5).
+    pub fn at_limit(leg_index: usize) -> u32 {
+        1 << (Self::AT_LIMIT_LEG0 + leg_index as u32)
+    }
+
     /// The operator's texts of every warning set, in display order (legs numbered 1-6).
     pub fn texts(&self) -> Vec<String> {
         let mut out: Vec<String> = Self::TEXTS
@@ -49,6 +68,11 @@ impl Warnings {
             (0..6)
                 .filter(|&i| self.has(Self::no_ground(i)))
                 .map(|i| format!("NO GROUND {}", i + 1)),
+        );
+        out.extend(
+            (0..6)
+                .filter(|&i| self.has(Self::at_limit(i)))
+                .map(|i| format!("AT-LIMIT {}", i + 1)),
         );
         out
     }
@@ -64,14 +88,23 @@ mod tests {
         assert!(w.texts().is_empty());
         w.set(Warnings::BODY_LIMIT);
         w.set(Warnings::no_ground(4));
-        assert_eq!(w.texts(), ["BODY LIMIT", "NO GROUND 5"]);
+        w.set(Warnings::at_limit(1));
+        w.set(Warnings::UNSTABLE);
+        assert_eq!(
+            w.texts(),
+            ["BODY LIMIT", "UNSTABLE", "NO GROUND 5", "AT-LIMIT 2"]
+        );
         let all = [
             Warnings::NOT_NORMALIZED,
             Warnings::SPECIAL_SECTION,
             Warnings::BODY_LIMIT,
+            Warnings::UNSTABLE,
+            Warnings::CRITICAL,
+            Warnings::KINEMATIC_LIMIT,
         ]
         .into_iter()
-        .chain((0..6).map(Warnings::no_ground));
-        assert_eq!(all.fold(0, |acc, b| acc | b).count_ones(), 9);
+        .chain((0..6).map(Warnings::no_ground))
+        .chain((0..6).map(Warnings::at_limit));
+        assert_eq!(all.fold(0, |acc, b| acc | b).count_ones(), 18);
     }
 }

@@ -124,6 +124,7 @@ fn every_topic_type_round_trips() {
         boundary_legs: [0, 3, 4, 0, 0, 0],
         energy_level_m: [0.07, 0.09, 0.12, 0.0, 0.0, 0.0],
         critical_feet: 0b11001,
+        selected_leg: 2,
     });
     filled(Joints {
         stamp: stamp(5),

@@ -48,6 +48,7 @@ fn run(file: &str, text_extra: &str) -> (f64, f64, f64, f64, Warnings) {
         let tick = cl.step(&Command {
             mode: Mode::Optimize,
             axes: [0.0; 3],
+            ..Command::HALT
         });
         warnings.set(tick.plan.warnings.0);
         assert!(!tick.truth.tipped_over);

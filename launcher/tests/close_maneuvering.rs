@@ -57,6 +57,7 @@ fn run_sequence(cl: &mut ClosedLoop, mode: Mode, max_ticks: usize) -> usize {
         let tick = cl.step(&Command {
             mode,
             axes: [0.0; 3],
+            ..Command::HALT
         });
         assert!(!tick.truth.tipped_over, "{mode:?}: tipped at tick {t}");
         if t > 0 && tick.plan.mode == Mode::Halt {
@@ -147,6 +148,7 @@ fn walk(cl: &mut ClosedLoop, axes: [f64; 3], ticks: usize) -> Vec<Tick> {
             cl.step(&Command {
                 mode: Mode::DualTripod,
                 axes,
+                ..Command::HALT
             })
         })
         .collect()
@@ -417,6 +419,7 @@ fn a_sudden_reversal_is_safe() {
                 let t = cl.step(&Command {
                     mode: Mode::DualTripod,
                     axes,
+                    ..Command::HALT
                 });
                 check_safe(file, &cl, &t, i);
             }
@@ -446,6 +449,7 @@ fn ten_minutes_of_random_joystick_are_safe() {
                 let t = cl.step(&Command {
                     mode: Mode::DualTripod,
                     axes,
+                    ..Command::HALT
                 });
                 check_safe(file, &cl, &t, tick);
                 tick += 1;
@@ -455,6 +459,7 @@ fn ten_minutes_of_random_joystick_are_safe() {
         let last = cl.step(&Command {
             mode: Mode::DualTripod,
             axes: [0.0; 3],
+            ..Command::HALT
         });
         println!(
             "{file}: 10 min random, {segments} commands, {} interchanges, {} SpecialSections",

@@ -58,6 +58,11 @@ fn rendered_frames_match_their_references() {
             2000,
             "stabilize-incline-2000.png",
         ),
+        (
+            "recordings/golden/figure-5-30.mcap",
+            462,
+            "figure-5-30-462.png",
+        ),
     ] {
         let got = render(recording, tick, &dir.join(name));
         let want = reference(name);

@@ -176,7 +176,7 @@ fn the_golden_recordings_replay_bit_for_bit() {
         .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
         .collect();
     names.sort();
-    assert!(names.len() >= 2, "{names:?}");
+    assert!(names.len() >= 3, "{names:?}");
     for path in names {
         let out = hexapod(
             &["replay", path.to_str().unwrap(), "--check", "--json"],
@@ -189,7 +189,7 @@ fn the_golden_recordings_replay_bit_for_bit() {
             path.display()
         );
         assert!(
-            r["ticks"].as_u64().unwrap() >= 2500,
+            r["ticks"].as_u64().unwrap() >= 1500,
             "{}: {r}",
             path.display()
         );

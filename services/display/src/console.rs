@@ -333,8 +333,8 @@ fn draw_top(frame: &mut Frame, area: Rect, v: &TopView) {
                     color: Color::DarkGray,
                 });
             }
-            polygon(ctx, v, &v.predicted_polygon, Color::LightRed);
             polygon(ctx, v, &v.support_polygon, Color::Cyan);
+            polygon(ctx, v, &v.predicted_polygon, Color::LightRed);
             for e in &v.edges {
                 let (a, b) = v.level_segment(e);
                 ctx.draw(&Segment::new(
@@ -513,6 +513,7 @@ pub(crate) mod tests {
             boundary_legs: [0, 4, 3, 0, 0, 0],
             energy_level_m: [0.05, 0.06, -0.01, 0.0, 0.0, 0.0],
             critical_feet: 0b11001,
+            selected_leg: 0,
         }
     }
 

@@ -47,15 +47,16 @@ impl TopView {
                 .collect();
             let _ = write!(s, r#"<polygon points="{}" {style}/>"#, pts.join(" "));
         };
-        poly(
-            &mut s,
-            &self.predicted_polygon,
-            r##"fill="none" stroke="#c77" stroke-width="1.5" stroke-dasharray="6 4""##,
-        );
+        // The predicted polygon over the present one: in foot control it shares most edges.
         poly(
             &mut s,
             &self.support_polygon,
             r##"fill="#e8f0fa" stroke="#246" stroke-width="2""##,
+        );
+        poly(
+            &mut s,
+            &self.predicted_polygon,
+            r##"fill="none" stroke="#c44" stroke-width="2" stroke-dasharray="6 4""##,
         );
         // Energy levels: from each edge's midpoint, perpendicular, inward for a positive level,
         // as long as the level at the plot's scale.
@@ -175,7 +176,10 @@ impl TopView {
         side(&mut s, 20.0, "pitch", self.attitude_rad.0, 0);
         side(&mut s, 150.0, "roll", self.attitude_rad.1, 1);
         let mut lines = vec![
-            format!("tick {}   mode {}", self.tick, self.mode),
+            match self.selected_leg {
+                Some(l) => format!("tick {}   mode {}   leg {}", self.tick, self.mode, l + 1),
+                None => format!("tick {}   mode {}", self.tick, self.mode),
+            },
             format!(
                 "u {:+.3} m/s  v {:+.3} m/s",
                 self.velocity[0], self.velocity[1]

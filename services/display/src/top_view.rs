@@ -45,8 +45,12 @@ pub struct TopView {
     pub reach: [([f64; 2], f64); 6],
     /// The present support polygon (leg indices, in order).
     pub support_polygon: Vec<usize>,
-    /// The predicted support polygon: the feet in transfer where they are going (leg indices).
+    /// The predicted support polygon (leg indices): in Individual Foot Control the support
+    /// feet without the selected one (what is left when it lifts); otherwise the feet in
+    /// transfer where they are going (the tripod that will stand next).
     pub predicted_polygon: Vec<usize>,
+    /// The leg under Individual Foot Control (index 0-5).
+    pub selected_leg: Option<usize>,
     /// The support edges with their levels.
     pub edges: Vec<EdgeMark>,
     /// The OSP (Body Stabilization), body-plane (a, b), m.
@@ -95,6 +99,16 @@ impl TopView {
             ([r.centre_xy_m.x, r.centre_xy_m.y], r.radius_m)
         });
         let transfer: Vec<usize> = (0..6).filter(|&i| !feet[i].support).collect();
+        let selected_leg = (1..=6)
+            .contains(&plan.selected_leg)
+            .then(|| usize::from(plan.selected_leg) - 1);
+        let predicted = match selected_leg {
+            Some(s) if feet[s].support => {
+                let rest: Vec<usize> = (0..6).filter(|&i| feet[i].support && i != s).collect();
+                hull(&feet, &rest)
+            }
+            _ => hull(&feet, &transfer),
+        };
         // The boundary as the planner found it; only sane leg numbers are drawn.
         let n = usize::from(plan.boundary_count).min(6);
         let boundary: Vec<usize> = plan.boundary_legs[..n]
@@ -122,7 +136,8 @@ impl TopView {
             } else {
                 boundary
             },
-            predicted_polygon: hull(&feet, &transfer),
+            predicted_polygon: predicted,
+            selected_leg,
             edges,
             osp_ab_m: (plan.has_osp != 0).then(|| [plan.osp_ab_m[0], plan.osp_ab_m[1]]),
             mode: char::from(plan.mode),

@@ -154,6 +154,10 @@ impl Operator {
         }
 
         let (mode, stick, deadman) = if !self.taken_over {
+            // The script's sub-command and leg hold until the operator takes over; the
+            // operator's keys then start from them.
+            self.sub_mode = script.sub_mode;
+            self.leg = script.leg;
             (script.mode, script.axes, 1)
         } else if reading.deadman {
             (self.mode, reading.stick, 1)
@@ -192,6 +196,7 @@ mod tests {
         Input {
             mode: b'D',
             axes: [0.0, 1.0, 0.0],
+            ..Input::HALT
         }
     }
 
@@ -305,6 +310,7 @@ mod tests {
         let bad_script = Input {
             mode: b'D',
             axes: [f64::NAN, 9.0, 0.0],
+            ..Input::HALT
         };
         let c = Operator::new(OperatorConfig::default(), 0.1, 0.2).command(&[], None, &bad_script);
         assert!(

@@ -6,14 +6,16 @@
 //! duration_s = 120.0
 //! [[inputs]]
 //! at_s = 0.0
-//! mode = "N"               # a mode key: H, N, I, D, O
+//! mode = "N"               # a mode key: H, N, I, D, O, M, F, L, A
 //! axes = [0.0, 1.0, 0.0]   # lateral (+ right), fore/aft (+ forward), twist (+ CCW), in [-1, 1]
+//! sub_mode = "T"           # Manual Tripod's S or T (optional)
+//! leg = 1                  # the leg of Individual Foot Control, 1-6 (optional)
 //! ```
 
 use serde::Deserialize;
 
 /// Mode keys the planner implements.
-pub const MODE_KEYS: &str = "HNIDO";
+pub const MODE_KEYS: &str = "HNIDOMFLA";
 
 #[derive(Deserialize)]
 struct TimelineFile {
@@ -34,6 +36,12 @@ pub struct InputEntry {
     /// Joystick deflections.
     #[serde(default)]
     pub axes: [f64; 3],
+    /// Manual Tripod's sub-command, "S" or "T".
+    #[serde(default)]
+    pub sub_mode: Option<String>,
+    /// The leg for Individual Foot Control, 1-6.
+    #[serde(default)]
+    pub leg: Option<u8>,
 }
 
 /// Why a timeline is unusable.
@@ -59,6 +67,20 @@ pub struct Input {
     pub mode: u8,
     /// Joystick deflections.
     pub axes: [f64; 3],
+    /// Sub-command key (b'S' or b'T'), 0 for none.
+    pub sub_mode: u8,
+    /// Selected leg 1-6, 0 for none.
+    pub leg: u8,
+}
+
+impl Input {
+    /// Halt with the stick centred.
+    pub const HALT: Input = Input {
+        mode: b'H',
+        axes: [0.0; 3],
+        sub_mode: 0,
+        leg: 0,
+    };
 }
 
 /// A validated timeline.
@@ -105,11 +127,24 @@ impl Timeline {
                     e.axes
                 )));
             }
+            let sub_mode = match e.sub_mode.as_deref() {
+                None => 0,
+                Some(s) if s.eq_ignore_ascii_case("S") => b'S',
+                Some(s) if s.eq_ignore_ascii_case("T") => b'T',
+                Some(s) => return Err(bad(format!("sub_mode = {s:?} must be \"S\" or \"T\""))),
+            };
+            let leg = match e.leg {
+                None => 0,
+                Some(l @ 1..=6) => l,
+                Some(l) => return Err(bad(format!("leg = {l} must be 1-6"))),
+            };
             entries.push((
                 (e.at_s / dt_s).round() as u64,
                 Input {
                     mode: key,
                     axes: e.axes,
+                    sub_mode,
+                    leg,
                 },
             ));
         }
@@ -131,13 +166,7 @@ impl Timeline {
             .iter()
             .take_while(|(t, _)| *t <= tick)
             .last()
-            .map_or(
-                Input {
-                    mode: b'H',
-                    axes: [0.0; 3],
-                },
-                |(_, i)| *i,
-            )
+            .map_or(Input::HALT, |(_, i)| *i)
     }
 }
 
@@ -153,20 +182,15 @@ mod tests {
         )
         .unwrap();
         assert_eq!(t.end_tick, 300);
-        assert_eq!(
-            t.at(0),
-            Input {
-                mode: b'H',
-                axes: [0.0; 3]
-            }
-        );
+        assert_eq!(t.at(0), Input::HALT);
         assert_eq!(t.at(50).mode, b'N');
         assert_eq!(t.at(99).mode, b'N');
         assert_eq!(
             t.at(100),
             Input {
                 mode: b'D',
-                axes: [0.0, 1.0, 0.0]
+                axes: [0.0, 1.0, 0.0],
+                ..Input::HALT
             }
         );
         assert_eq!(t.at(10_000).mode, b'D');
@@ -189,5 +213,29 @@ mod tests {
                 .contains("unknown field `speed`")
         );
         assert!(e("duration_s = -1\n").contains("must be positive"));
+        assert!(
+            e("[[inputs]]\nat_s = 1.0\nmode = \"M\"\nsub_mode = \"X\"\n")
+                .contains("sub_mode = \"X\" must be")
+        );
+        assert!(
+            e("[[inputs]]\nat_s = 1.0\nmode = \"F\"\nleg = 7\n").contains("leg = 7 must be 1-6")
+        );
+    }
+
+    #[test]
+    fn sub_commands_and_legs_are_read() {
+        let t = Timeline::parse(
+            "[[inputs]]\nat_s = 0.0\nmode = \"m\"\nsub_mode = \"t\"\n[[inputs]]\nat_s = 1.0\nmode = \"F\"\nleg = 3\n",
+            0.01,
+        )
+        .unwrap();
+        assert_eq!(
+            (t.at(0).mode, t.at(0).sub_mode, t.at(0).leg),
+            (b'M', b'T', 0)
+        );
+        assert_eq!(
+            (t.at(100).mode, t.at(100).sub_mode, t.at(100).leg),
+            (b'F', 0, 3)
+        );
     }
 }

@@ -34,6 +34,7 @@ fn planner(c: &mut Criterion) {
     let walk = Command {
         mode: Mode::DualTripod,
         axes: [0.3, 0.9, 0.2],
+        ..Command::HALT
     };
     let mut p = Planner::new(v.clone());
     let mut n = 0u32;

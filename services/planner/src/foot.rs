@@ -119,6 +119,20 @@ pub fn mix(feet: &mut [Foot], body: &BodyRates, dt_s: f64) {
     }
 }
 
+/// PredictedPosition (seed L3541-3594): the feet `dt_s` ahead under their planned rates and
+/// the body rates, on a copy (the safeguards judge a motion before it is made).
+pub fn predict<const N: usize>(feet: &[Foot; N], body: &BodyRates, dt_s: f64) -> [Foot; N] {
+    let mut ahead = *feet;
+    mix(&mut ahead, body, dt_s);
+    ahead
+}
+
+/// HaltVehicle (AX 12.1): every foot holds still relative to the ground, the body stops.
+pub fn halt(feet: &mut [Foot], body: &mut BodyRates) {
+    feet.iter_mut().for_each(Foot::hold);
+    *body = BodyRates::default();
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -3,10 +3,11 @@
 
 use hexapod_ipc_types as msg;
 use hexapod_vehicle::data_link::Measured;
-use hexapod_vehicle::{JointPositions, JointRates, LEG_COUNT};
+use hexapod_vehicle::{JointPositions, JointRates, LEG_COUNT, LegId};
 use nalgebra::Vector3;
 
 use crate::foot::{FootPhase, TransferState};
+use crate::mode::ManualSub;
 use crate::{Command, Mode, Plan};
 
 /// The mode of a listing key; unknown keys halt.
@@ -16,6 +17,10 @@ pub fn mode_of_key(key: u8) -> Mode {
         b'I' => Mode::TripodInitialize,
         b'D' => Mode::DualTripod,
         b'O' => Mode::Optimize,
+        b'M' => Mode::ManualTripod,
+        b'F' => Mode::FootControl,
+        b'L' => Mode::LinearMotion,
+        b'A' => Mode::AngularMotion,
         _ => Mode::Halt,
     }
 }
@@ -25,6 +30,15 @@ pub fn command(m: &msg::Command) -> Command {
     Command {
         mode: mode_of_key(m.mode),
         axes: m.axes,
+        sub_mode: match m.sub_mode.to_ascii_uppercase() {
+            b'S' => Some(ManualSub::Support),
+            b'T' => Some(ManualSub::Transfer),
+            _ => None,
+        },
+        // Keys 1-6 (the Command carries the leg number); anything else selects none.
+        leg: (1..=6)
+            .contains(&m.leg)
+            .then(|| LegId::ALL[usize::from(m.leg) - 1]),
     }
 }
 
@@ -98,5 +112,6 @@ pub fn plan(p: &Plan, stamp: msg::Stamp, command_seq: u64, feedback_seq: u64) ->
         critical_feet: (0..LEG_COUNT)
             .filter(|&i| p.critical_feet[i])
             .fold(0, |bits, i| bits | 1 << i),
+        selected_leg: p.selected_leg.map_or(0, |l| l.number()),
     }
 }

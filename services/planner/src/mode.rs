@@ -1,7 +1,9 @@
 //! Vehicle modes, the operator command, and the mode sequencer (seed L2728-2754, AX 4.4).
 
+use hexapod_vehicle::LegId;
 use hexapod_vehicle::body_motion::PlanarVelocity;
 use hexapod_vehicle::config::JoystickScale;
+use nalgebra::Vector3;
 
 /// A vehicle mode, named after the listing's mode keys.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -16,6 +18,15 @@ pub enum Mode {
     DualTripod,
     /// 'O': Body Stabilization to the Optimally Stable Position, then Halt.
     Optimize,
+    /// 'M': Manual Tripod (Precision Footing, seed section 5.2): the operator moves the transfer
+    /// tripod (T) and interchanges the tripods, then moves the body (S).
+    ManualTripod,
+    /// 'F': Individual Foot Control, LEG MOTION: the selected foot under rate control.
+    FootControl,
+    /// 'L': Individual Foot Control, LINEAR MOTION: body linear rates, altitude included.
+    LinearMotion,
+    /// 'A': Individual Foot Control, ANGULAR MOTION: body roll, pitch and yaw rates.
+    AngularMotion,
 }
 
 impl Mode {
@@ -27,6 +38,10 @@ impl Mode {
             Mode::TripodInitialize => 'I',
             Mode::DualTripod => 'D',
             Mode::Optimize => 'O',
+            Mode::ManualTripod => 'M',
+            Mode::FootControl => 'F',
+            Mode::LinearMotion => 'L',
+            Mode::AngularMotion => 'A',
         }
     }
 
@@ -40,8 +55,17 @@ impl Mode {
 
     /// Modes with the tripod contact threshold (25 lb); others use 10 lb (seed L2954-2956).
     pub const fn uses_tripod_contact_threshold(self) -> bool {
-        matches!(self, Mode::DualTripod)
+        matches!(self, Mode::DualTripod | Mode::ManualTripod)
     }
+}
+
+/// Manual Tripod's sub-commands (AX 6.1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ManualSub {
+    /// 'T': move the transfer tripod relative to the body.
+    Transfer,
+    /// 'S': interchange the tripods (on the first S after a T), then move the body.
+    Support,
 }
 
 /// What the operator commands for one tick.
@@ -52,6 +76,10 @@ pub struct Command {
     /// Joystick deflections in [-1, 1]: `[0]` lateral (+ = right), `[1]` fore/aft
     /// (+ = forward), `[2]` twist (+ = counter-clockwise seen from above) (AX 4.6).
     pub axes: [f64; 3],
+    /// Manual Tripod's sub-command (S or T), if one was given.
+    pub sub_mode: Option<ManualSub>,
+    /// The leg selected for Individual Foot Control (keys 1-6), if any.
+    pub leg: Option<LegId>,
 }
 
 impl Command {
@@ -59,7 +87,19 @@ impl Command {
     pub const HALT: Command = Command {
         mode: Mode::Halt,
         axes: [0.0; 3],
+        sub_mode: None,
+        leg: None,
     };
+
+    /// A mode with the stick at `axes`, no sub-command and no leg selected.
+    pub const fn new(mode: Mode, axes: [f64; 3]) -> Command {
+        Command {
+            mode,
+            axes,
+            sub_mode: None,
+            leg: None,
+        }
+    }
 
     /// The axes clamped to [-1, 1], with non-finite values read as 0: a broken input never
     /// becomes a motion command.
@@ -82,6 +122,36 @@ impl Command {
             v_m_s: -lateral * scale.tripod_linear_m_s,
             r_rad_s: twist * scale.tripod_angular_rad_s,
         }
+    }
+}
+
+impl Command {
+    /// Manual Tripod's transfer-tripod rate (ManualTripod 'T', L5735-5768): (u, v) from the
+    /// stick as UpdateVelocity, and the vertical rate from twist on the same linear scale
+    /// (algorithms.md: not the listing's reuse of the yaw scale, AX 6.2). Body-frame, m/s.
+    pub fn manual_foot_rate(&self, scale: &JoystickScale) -> Vector3<f64> {
+        let [lateral, fore_aft, twist] = self.clean_axes();
+        Vector3::new(fore_aft, -lateral, twist) * scale.tripod_linear_m_s
+    }
+
+    /// LEG MOTION's foot rate (LegMotion, L3285-3327): resolved-motion rate control of the
+    /// selected foot, (fore/aft, -lateral, twist) at the foot scale (6 in/s). Body-frame, m/s.
+    pub fn foot_rate(&self, scale: &JoystickScale) -> Vector3<f64> {
+        let [lateral, fore_aft, twist] = self.clean_axes();
+        Vector3::new(fore_aft, -lateral, twist) * scale.foot_m_s
+    }
+
+    /// LINEAR MOTION's body rate (L3216-3249): (fore/aft, -lateral, twist) at 2 in/s; twist
+    /// is the altitude. Body-frame, m/s.
+    pub fn body_linear_rate(&self, scale: &JoystickScale) -> Vector3<f64> {
+        let [lateral, fore_aft, twist] = self.clean_axes();
+        Vector3::new(fore_aft, -lateral, twist) * scale.body_linear_m_s
+    }
+
+    /// ANGULAR MOTION's body rate (L3250-3284): roll from lateral, pitch from fore/aft, yaw
+    /// from twist, at 0.1 rad/s. Body-frame, rad/s.
+    pub fn body_angular_rate(&self, scale: &JoystickScale) -> Vector3<f64> {
+        Vector3::from(self.clean_axes()) * scale.body_angular_rad_s
     }
 }
 
@@ -132,6 +202,7 @@ mod tests {
         let c = Command {
             mode: Mode::DualTripod,
             axes: [0.5, 1.0, -1.0],
+            ..Command::HALT
         };
         let v = c.tripod_velocity(&scale);
         assert_eq!(
@@ -141,6 +212,7 @@ mod tests {
         let bad = Command {
             mode: Mode::DualTripod,
             axes: [f64::NAN, 7.0, f64::NEG_INFINITY],
+            ..Command::HALT
         };
         assert_eq!(bad.clean_axes(), [0.0, 1.0, 0.0]);
     }

@@ -12,11 +12,14 @@ use nalgebra::{Point3, Vector2, Vector3};
 
 use crate::Warnings;
 use crate::body_servo;
+use crate::body_stability::check_body_stability;
 use crate::body_stabilization::BodyStabilization;
 use crate::context::Context;
 use crate::critical_feet::critical_feet;
 use crate::dual_tripod::DualTripod;
 use crate::foot::{self, BodyRates, Foot, FootPhase, TransferState};
+use crate::foot_control::{self, BodyAxes};
+use crate::manual_tripod::ManualTripod;
 use crate::mode::{Command, Mode, sequence};
 use crate::normalize_body::NormalizeBody;
 use crate::tripod_initialize;
@@ -51,6 +54,8 @@ pub struct PlannerState {
     pub normalize: NormalizeBody,
     /// Body Stabilization state.
     pub stabilize: BodyStabilization,
+    /// Manual Tripod state.
+    pub manual: ManualTripod,
     /// Normalize Body has completed since start-up.
     pub normalized: bool,
     /// Dead-reckoned body pose.
@@ -86,7 +91,8 @@ pub struct Plan {
     pub feet: [FootPlan; LEG_COUNT],
     /// Commanded body rates.
     pub body: BodyRates,
-    /// The operator's velocity command as the tripod modes read it.
+    /// The commanded planar velocity: the stick's (u, v, r) in the tripod modes (D, M), the
+    /// body's commanded planar rates after the safeguards in the others.
     pub command: PlanarVelocity,
     /// Static stability margin of the desired support feet (level frame), if they span an area.
     pub static_margin_m: Option<f64>,
@@ -97,6 +103,8 @@ pub struct Plan {
     pub support_boundary: BoundaryEdges,
     /// Critical feet: lifting one would leave less than the static-margin threshold (AX 7.5).
     pub critical_feet: [bool; LEG_COUNT],
+    /// The leg under Individual Foot Control, for the display's predicted support polygon.
+    pub selected_leg: Option<LegId>,
     /// Warnings.
     pub warnings: Warnings,
     /// Normalize Body has completed.
@@ -135,6 +143,7 @@ impl Planner {
                 dual: DualTripod::default(),
                 normalize: NormalizeBody::default(),
                 stabilize: BodyStabilization::default(),
+                manual: ManualTripod::default(),
                 normalized: false,
                 odometry: Odometry::default(),
                 consumed: None,
@@ -208,7 +217,18 @@ impl Planner {
         if mode == Mode::Optimize && previous != Mode::Optimize {
             self.state.stabilize = BodyStabilization::default();
         }
-        let (body, done) = match mode {
+        if mode == Mode::ManualTripod && previous != Mode::ManualTripod {
+            self.state.manual.enter(&feet);
+        }
+        // The critical feet as they stand (the listing feeds the last Projection's set back to
+        // FetchCommand, AX 7.5).
+        let critical = critical_feet(
+            &feet,
+            measured.pitch_rad,
+            measured.roll_rad,
+            cfg.thresholds.static_margin_m,
+        );
+        let (mut body, done) = match mode {
             Mode::Halt => (halt(&mut feet), false),
             Mode::Normalize => {
                 let (body, done) = self.state.normalize.step(&mut feet, &ctx, &mut warnings);
@@ -229,6 +249,37 @@ impl Planner {
                 }
             }
             Mode::Optimize => self.state.stabilize.step(&mut feet, &ctx, &mut warnings),
+            Mode::ManualTripod => (
+                self.state
+                    .manual
+                    .step(command, &mut feet, &ctx, &mut warnings),
+                false,
+            ),
+            Mode::FootControl => (
+                foot_control::leg_motion(
+                    command.leg,
+                    command,
+                    &critical,
+                    &mut feet,
+                    &ctx,
+                    &mut warnings,
+                ),
+                false,
+            ),
+            Mode::LinearMotion | Mode::AngularMotion => (
+                foot_control::body_motion(
+                    if mode == Mode::LinearMotion {
+                        BodyAxes::Linear
+                    } else {
+                        BodyAxes::Angular
+                    },
+                    command,
+                    &mut feet,
+                    &ctx,
+                    &mut warnings,
+                ),
+                false,
+            ),
             Mode::DualTripod => {
                 let (radius, past) = (self.state.radius_m, self.state.past_radius_m);
                 let mut body =
@@ -242,6 +293,11 @@ impl Planner {
                 (body, false)
             }
         };
+        // UNSTABLE (CheckBodyStability) in every mode that moves the vehicle on the operator's
+        // command; the N and I sequences re-stand the vehicle from whatever pose it is in.
+        if !(mode.is_sequence() && mode != Mode::Optimize) && mode != Mode::Halt {
+            check_body_stability(&mut feet, &mut body, &ctx, &mut warnings);
+        }
         self.state.mode = sequence(mode, commanded, done);
         if done && mode.is_sequence() {
             self.state.consumed = Some(mode);
@@ -267,7 +323,17 @@ impl Planner {
                 contact: contact[i],
             }),
             body,
-            command: velocity,
+            // The tripod modes report the stick's (u, v, r); the others the body's commanded
+            // planar rates after the safeguards (the stick means foot or body rates there).
+            command: if matches!(mode, Mode::DualTripod | Mode::ManualTripod) {
+                velocity
+            } else {
+                PlanarVelocity {
+                    u_m_s: body.linear_m_s.x,
+                    v_m_s: body.linear_m_s.y,
+                    r_rad_s: body.angular_rad_s.z,
+                }
+            },
             static_margin_m: stability.static_margin_m,
             esm_m: stability.esm_m,
             support_boundary: stability.boundary,
@@ -276,7 +342,9 @@ impl Planner {
             normalized: self.state.normalized,
             special_section: self.state.dual.special.is_some(),
             special_count: self.state.dual.special_count,
-            interchange_count: self.state.dual.interchange_count,
+            interchange_count: self.state.dual.interchange_count
+                + self.state.manual.interchange_count,
+            selected_leg: (mode == Mode::FootControl).then_some(command.leg).flatten(),
             odometry: self.state.odometry,
             osp: self
                 .state

@@ -270,6 +270,7 @@ fn tripod_initialize_before_normalize_falls_back_to_halt_with_a_message() {
         &Command {
             mode: Mode::TripodInitialize,
             axes: [0.0; 3],
+            ..Command::HALT
         },
         0.01,
     );
@@ -286,6 +287,7 @@ fn tripod_initialize_before_normalize_falls_back_to_halt_with_a_message() {
         &Command {
             mode: Mode::TripodInitialize,
             axes: [0.0; 3],
+            ..Command::HALT
         },
         0.01,
     );
@@ -301,6 +303,7 @@ fn a_joystick_change_acts_on_the_next_tick_without_filtering() {
         &Command {
             mode: Mode::DualTripod,
             axes: [0.0; 3],
+            ..Command::HALT
         },
         0.01,
     );
@@ -309,6 +312,7 @@ fn a_joystick_change_acts_on_the_next_tick_without_filtering() {
         &Command {
             mode: Mode::DualTripod,
             axes: [0.0, 1.0, 0.0],
+            ..Command::HALT
         },
         0.01,
     );
@@ -319,6 +323,7 @@ fn a_joystick_change_acts_on_the_next_tick_without_filtering() {
         &Command {
             mode: Mode::DualTripod,
             axes: [0.0, -1.0, 0.0],
+            ..Command::HALT
         },
         0.01,
     );

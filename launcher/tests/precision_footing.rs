@@ -1,0 +1,679 @@
+//! Precision Footing acceptance in closed loop on the simulator (OSU Hexapod): Individual Foot
+//! Control (lifting, moving and placing single feet; critical feet refused with CRITICAL; the
+//! body driven toward a support edge stopping at the static-margin threshold with UNSTABLE and
+//! free to move back at once; a foot lowered onto a 4 in platform stopping on contact as
+//! support), Body Accommodation (the body following the selected foot at 1/3 of its rate past
+//! the reach circle and the top limit, stopping when a support leg reaches its own limit), and
+//! Manual Tripod walks of T / S cycles on flat ground and across a rock field. Judged from the
+//! simulator's truth, and from the plans for the warnings.
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
+
+use hexapod_launcher::closed_loop::{ClosedLoop, Tick};
+use hexapod_planner::foot::FootPhase;
+use hexapod_planner::{Command, ManualSub, Mode, Warnings};
+use hexapod_sim::Scenario;
+use hexapod_vehicle::LegId;
+
+const DT: f64 = 0.01;
+
+fn scenario(name: &str) -> Scenario {
+    Scenario::load(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../configs/scenarios")
+            .join(format!("{name}.toml")),
+    )
+    .unwrap()
+}
+
+fn leg(n: u8) -> LegId {
+    LegId::ALL[usize::from(n) - 1]
+}
+
+fn foot(n: u8, axes: [f64; 3]) -> Command {
+    Command {
+        leg: Some(leg(n)),
+        ..Command::new(Mode::FootControl, axes)
+    }
+}
+
+/// Steps under `command` until `done` says so (or panics after `max` ticks); every tick must be
+/// upright. Returns the ticks.
+fn until(
+    cl: &mut ClosedLoop,
+    command: Command,
+    max: usize,
+    what: &str,
+    done: impl Fn(&Tick) -> bool,
+) -> Vec<Tick> {
+    let mut ticks = Vec::new();
+    for _ in 0..max {
+        let t = cl.step(&command);
+        assert!(!t.truth.tipped_over, "{what}: tipped over");
+        let stop = done(&t);
+        ticks.push(t);
+        if stop {
+            return ticks;
+        }
+    }
+    panic!("{what}: not done in {max} ticks");
+}
+
+fn run(cl: &mut ClosedLoop, command: Command, n: usize) -> Vec<Tick> {
+    (0..n)
+        .map(|_| {
+            let t = cl.step(&command);
+            assert!(!t.truth.tipped_over, "tipped over");
+            t
+        })
+        .collect()
+}
+
+trait FeetX {
+    fn sim_state_feet_x(&self, i: usize) -> f64;
+}
+
+impl FeetX for ClosedLoop {
+    /// A foot's world x (truth).
+    fn sim_state_feet_x(&self, i: usize) -> f64 {
+        self.simulator().truth(self.sim_state()).feet_world_m[i].x
+    }
+}
+
+fn warned(ticks: &[Tick], flag: u32) -> bool {
+    ticks.iter().any(|t| t.plan.warnings.has(flag))
+}
+
+/// Lifts foot `n` by `height_m` (body frame) off the ground.
+fn lift(cl: &mut ClosedLoop, n: u8, height_m: f64) {
+    let i = usize::from(n) - 1;
+    let z0 = cl
+        .planner()
+        .state()
+        .feet
+        .map_or(-0.45, |f| f[i].desired_pos_body_m.z);
+    until(cl, foot(n, [0.0, 0.0, 1.0]), 400, "lift", |t| {
+        t.plan.feet[i].phase == FootPhase::Transfer
+            && t.plan.feet[i].desired_pos_body_m.z >= z0 + height_m
+    });
+}
+
+/// Lowers foot `n` until it is support again.
+fn lower(cl: &mut ClosedLoop, n: u8) -> Vec<Tick> {
+    let i = usize::from(n) - 1;
+    until(cl, foot(n, [0.0, 0.0, -1.0]), 1000, "lower", |t| {
+        t.plan.feet[i].phase == FootPhase::Support
+    })
+}
+
+#[test]
+fn individual_foot_control_critical_feet_and_the_unstable_margin() {
+    let mut cl = ClosedLoop::new(scenario("flat"), DT);
+    let threshold = cl.simulator().vehicle().config().thresholds.static_margin_m;
+    run(&mut cl, Command::HALT, 50);
+    // Six feet down on a wide stance: lifting foot 5 works.
+    lift(&mut cl, 5, 0.05);
+    let t = run(&mut cl, Command::new(Mode::FootControl, [0.0; 3]), 5);
+    assert!(!t.last().unwrap().truth.contact[4], "foot 5 is in the air");
+    // With 5 up, foot 6 is critical (the rest would leave the CG on the edge 3-4): refused.
+    let t = run(&mut cl, foot(6, [0.0, 0.0, 1.0]), 100);
+    assert!(t.iter().all(|t| t.plan.warnings.has(Warnings::CRITICAL)));
+    assert!(t.iter().all(|t| t.truth.contact[5]), "foot 6 stays down");
+    assert!(t.iter().all(|t| t.plan.critical_feet[5]));
+    // Put 5 down again; move the middle feet 3 and 4 back 0.12 m, one at a time.
+    let t = lower(&mut cl, 5);
+    assert!(t.last().unwrap().truth.contact[4]);
+    for n in [3, 4] {
+        let i = usize::from(n) - 1;
+        let x0 = cl.sim_state_feet_x(i);
+        lift(&mut cl, n, 0.03);
+        run(&mut cl, foot(n, [0.0, -1.0, 0.0]), 79);
+        let t = lower(&mut cl, n);
+        assert!(t.last().unwrap().truth.contact[i], "foot {n} is down");
+        let moved = x0 - cl.sim_state_feet_x(i);
+        assert!((moved - 0.12).abs() < 0.01, "foot {n} moved back {moved} m");
+    }
+    // Now 6 is no longer critical with 5 up: both rear feet lift.
+    lift(&mut cl, 5, 0.05);
+    let t = run(&mut cl, foot(6, [0.0; 3]), 2);
+    assert!(!t.last().unwrap().plan.critical_feet[5]);
+    lift(&mut cl, 6, 0.05);
+    let t = run(&mut cl, Command::new(Mode::LinearMotion, [0.0; 3]), 20);
+    let last = t.last().unwrap();
+    assert_eq!(last.truth.contact, [true, true, true, true, false, false]);
+    let margin = last.plan.static_margin_m.unwrap();
+    assert!(margin > threshold + 0.03, "four feet, margin {margin}");
+    // The body backward: the rear edge 3-4 comes toward the CG; the motion stops at the
+    // threshold with UNSTABLE and the vehicle holds there.
+    let back = Command::new(Mode::LinearMotion, [0.0, -1.0, 0.0]);
+    let t = until(&mut cl, back, 3000, "toward the edge", |t| {
+        t.plan.warnings.has(Warnings::UNSTABLE)
+    });
+    let stopped_at = t.last().unwrap().plan.static_margin_m.unwrap();
+    println!("stopped at {stopped_at} after {} ticks", t.len());
+    let held = run(&mut cl, back, 200);
+    assert!(held.iter().all(|t| t.plan.warnings.has(Warnings::UNSTABLE)));
+    let x = |t: &Tick| t.truth.pose.position_world_m.x;
+    let drift = (x(held.last().unwrap()) - x(&held[0])).abs();
+    assert!(drift < 0.002, "held still, drift {drift} m");
+    for t in &held {
+        let m = t.plan.static_margin_m.unwrap();
+        assert!(m >= threshold - 0.002, "margin {m} below the threshold");
+    }
+    // Forward (away from the edge) is allowed at once.
+    let t = run(
+        &mut cl,
+        Command::new(Mode::LinearMotion, [0.0, 1.0, 0.0]),
+        100,
+    );
+    assert!(t.iter().all(|t| !t.plan.warnings.has(Warnings::UNSTABLE)));
+    assert!(t[0].plan.body.linear_m_s.x > 0.0, "moves on the first tick");
+    assert!(
+        x(t.last().unwrap()) - x(&t[0]) > 0.03,
+        "the body moved forward"
+    );
+}
+
+#[test]
+fn a_foot_lowered_onto_a_4_in_platform_stops_on_contact_and_becomes_support() {
+    let mut cl = ClosedLoop::new(scenario("platform-4in"), DT);
+    run(&mut cl, Command::HALT, 50);
+    lift(&mut cl, 1, 0.15);
+    // Forward 0.15 m, over the platform's edge (0.12 m ahead of the foot).
+    run(&mut cl, foot(1, [0.0, 1.0, 0.0]), 98);
+    let t = lower(&mut cl, 1);
+    let last = t.last().unwrap();
+    let on = last.truth.feet_world_m[0];
+    assert!(last.truth.contact[0], "foot 1 is down");
+    assert!(
+        (on.z - 0.1016).abs() < 0.01,
+        "on the platform top, z {}",
+        on.z
+    );
+    assert!(on.x > 0.70, "beyond the platform's edge, x {}", on.x);
+    // It stays support and carries: the stick still pushes down, the foot does not.
+    let held = run(&mut cl, foot(1, [0.0, 0.0, -1.0]), 100);
+    for t in &held {
+        assert_eq!(t.plan.feet[0].phase, FootPhase::Support);
+        assert!(t.plan.feet[0].desired_rate_body_m_s.z.abs() < 1e-9);
+    }
+    let z = held.last().unwrap().truth.feet_world_m[0].z;
+    assert!(
+        (z - on.z).abs() < 0.003,
+        "not pushed into the platform: {z}"
+    );
+}
+
+/// The body's world velocity over the ticks, m/s.
+fn velocity(ticks: &[Tick]) -> nalgebra::Vector3<f64> {
+    let (a, b) = (
+        &ticks[0].truth.pose.position_world_m,
+        &ticks[ticks.len() - 1].truth.pose.position_world_m,
+    );
+    (b - a) / ((ticks.len() - 1) as f64 * DT)
+}
+
+#[test]
+fn past_its_reach_circle_the_selected_foot_moves_the_body_at_a_third_of_its_rate() {
+    let mut cl = ClosedLoop::new(scenario("flat"), DT);
+    let v = cl.simulator().vehicle().clone();
+    let cfg = v.config();
+    let expected = cfg.joystick.foot_m_s * cfg.thresholds.body_accommodation_ratio;
+    run(&mut cl, Command::HALT, 50);
+    lift(&mut cl, 1, 0.05);
+    let forward = foot(1, [0.0, 1.0, 0.0]);
+    // Until the foot is at its reach circle (0.184 m at 0.15 m/s), the body stands.
+    let t = run(&mut cl, forward, 100);
+    assert!(velocity(&t[..80]).norm() < 0.005);
+    // Then the body follows.
+    let t = run(&mut cl, forward, 200);
+    let u = velocity(&t[50..]);
+    assert!(
+        (u.x - expected).abs() < 0.15 * expected,
+        "body {u:?}, expected {expected} m/s forward"
+    );
+    assert!(u.y.abs() < 0.1 * expected);
+    // It stops when a support foot reaches its own reach circle: KINEMATIC LIMIT.
+    let t = until(&mut cl, forward, 1000, "support leg at its limit", |t| {
+        t.plan.warnings.has(Warnings::KINEMATIC_LIMIT)
+    });
+    assert!(t.iter().all(|t| !t.truth.slipped.iter().any(|&s| s)));
+    let held = run(&mut cl, forward, 100);
+    assert!(
+        velocity(&held).norm() < 0.002,
+        "the body stopped: {:?}",
+        velocity(&held)
+    );
+    assert!(
+        held.iter()
+            .all(|t| t.plan.warnings.has(Warnings::KINEMATIC_LIMIT))
+    );
+    let feet = cl.simulator().feet_body(cl.sim_state());
+    for leg in LegId::ALL {
+        let r = v.reach(leg).radius_from_centre_m(&feet[leg.index()]);
+        assert!(
+            r <= v.reach(leg).radius_m + 0.01,
+            "{leg}: {r} m from its centre"
+        );
+    }
+}
+
+#[test]
+fn past_its_top_the_selected_foot_raises_the_body_at_a_third_of_its_rate() {
+    let mut cl = ClosedLoop::new(scenario("flat"), DT);
+    let cfg = cl.simulator().vehicle().config().clone();
+    let expected = cfg.joystick.foot_m_s * cfg.thresholds.body_accommodation_ratio;
+    run(&mut cl, Command::HALT, 50);
+    let up = foot(1, [0.0, 0.0, 1.0]);
+    until(&mut cl, up, 1000, "foot at its top", |t| {
+        t.plan.body.linear_m_s.z > 0.0
+    });
+    let t = run(&mut cl, up, 150);
+    let w = velocity(&t[50..]);
+    assert!(
+        (w.z - expected).abs() < 0.15 * expected,
+        "body rises at {} m/s, expected {expected}",
+        w.z
+    );
+    let t = until(&mut cl, up, 2000, "a support leg stretched", |t| {
+        t.plan.warnings.has(Warnings::KINEMATIC_LIMIT)
+    });
+    println!("stretched after {} ticks", t.len());
+    let held = run(&mut cl, up, 100);
+    assert!(velocity(&held).norm() < 0.002);
+}
+
+fn manual(sub: ManualSub, axes: [f64; 3]) -> Command {
+    Command {
+        sub_mode: Some(sub),
+        ..Command::new(Mode::ManualTripod, axes)
+    }
+}
+
+/// The operator's Manual Tripod walk: T (the transfer tripod forward, then down until it
+/// stands), S (the interchange), S with the stick forward (the body, until AT-LIMIT), for
+/// `halves` half-cycles. Returns the distance walked, the worst landing error and the highest
+/// foothold.
+fn manual_walk(file: &str, halves: usize) -> (f64, f64, f64) {
+    let mut cl = ClosedLoop::new(scenario(file), DT);
+    let v = cl.simulator().vehicle().clone();
+    let tolerance = v.config().rates.arrival_tolerance_m;
+    until(
+        &mut cl,
+        Command::new(Mode::Normalize, [0.0; 3]),
+        30_000,
+        "N",
+        |t| t.plan.mode == Mode::Halt && t.plan.normalized,
+    );
+    until(
+        &mut cl,
+        Command::new(Mode::TripodInitialize, [0.0; 3]),
+        5_000,
+        "I",
+        |t| t.plan.mode == Mode::Halt,
+    );
+    let start = cl.simulator().truth(cl.sim_state()).pose.position_world_m;
+    let (mut worst_landing, mut highest): (f64, f64) = (0.0, 0.0);
+    for half in 0..halves {
+        let transfer: Vec<usize> = (0..6)
+            .filter(|&i| cl.planner().state().feet.unwrap()[i].phase == FootPhase::Transfer)
+            .collect();
+        assert_eq!(transfer.len(), 3, "half {half}: one tripod up");
+        // T: forward until every transfer foot is 0.14 m ahead of its centre (or held there).
+        let ahead = |t: &Tick| {
+            transfer.iter().all(|&i| {
+                t.plan.feet[i].desired_pos_body_m.x - v.reach(LegId::ALL[i]).centre_xy_m.x >= 0.14
+            })
+        };
+        until(
+            &mut cl,
+            manual(ManualSub::Transfer, [0.0, 1.0, 0.0]),
+            3_000,
+            "T forward",
+            ahead,
+        );
+        let placed = cl.simulator().truth(cl.sim_state()).feet_world_m;
+        // T: down until the three stand.
+        let t = until(
+            &mut cl,
+            manual(ManualSub::Transfer, [0.0, 0.0, -1.0]),
+            3_000,
+            "T down",
+            |t| {
+                transfer
+                    .iter()
+                    .all(|&i| t.plan.feet[i].phase == FootPhase::Support)
+            },
+        );
+        let landed = t.last().unwrap().truth.feet_world_m;
+        for &i in &transfer {
+            let e = (landed[i].xy() - placed[i].xy()).norm();
+            worst_landing = worst_landing.max(e);
+            highest = highest.max(landed[i].z);
+            assert!(
+                e <= tolerance,
+                "half {half}: foot {} landed {e} m from where it was put",
+                i + 1
+            );
+        }
+        // S: the interchange (legs down, the old tripod up and returned).
+        run(&mut cl, manual(ManualSub::Support, [0.0; 3]), 1);
+        let mut ticks = 0;
+        while cl.planner().state().manual.interchange.is_some() {
+            run(&mut cl, manual(ManualSub::Support, [0.0; 3]), 1);
+            ticks += 1;
+            assert!(ticks < 5_000, "half {half}: the interchange did not finish");
+        }
+        // S with the stick forward: the body walks until a support foot is at its limit.
+        let t = until(
+            &mut cl,
+            manual(ManualSub::Support, [0.0, 1.0, 0.0]),
+            3_000,
+            "S body",
+            |t| (0..6).any(|i| t.plan.warnings.has(Warnings::at_limit(i))),
+        );
+        assert!(
+            t.iter().all(|t| !t.truth.slipped.iter().any(|&s| s)),
+            "half {half}: a foot slipped"
+        );
+        let margin = t
+            .iter()
+            .filter_map(|t| t.plan.static_margin_m)
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            margin > v.config().thresholds.static_margin_m,
+            "half {half}: margin {margin}"
+        );
+    }
+    let end = cl.simulator().truth(cl.sim_state()).pose.position_world_m;
+    assert_eq!(cl.planner().state().manual.interchange_count, halves as u64);
+    ((end - start).xy().norm(), worst_landing, highest)
+}
+
+#[test]
+fn manual_tripod_walks_three_tripod_cycles_on_flat_ground() {
+    let (distance, landing, highest) = manual_walk("flat", 6);
+    println!("flat: {distance} m, worst landing {landing} m, highest foothold {highest} m");
+    assert!(distance > 1.2, "walked {distance} m");
+}
+
+#[test]
+fn manual_tripod_walks_three_tripod_cycles_across_a_rock_field() {
+    let (distance, landing, highest) = manual_walk("rocks", 6);
+    println!("rocks: {distance} m, worst landing {landing} m, highest foothold {highest} m");
+    assert!(distance > 1.2, "walked {distance} m");
+    assert!(highest > 0.03, "a foot stood on a rock ({highest} m)");
+}
+
+#[test]
+fn the_figure_5_30_maneuver_puts_both_front_feet_on_the_platform_through_the_graph() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("figure-5-30-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let record = dir.join("run.mcap");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .args([
+            "run",
+            "--lockstep",
+            "--json",
+            "--scenario",
+            "configs/scenarios/figure-5-30.toml",
+            "--record",
+        ])
+        .arg(&record)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let run = hexapod_launcher::recording::RecordedRun::load(&record).unwrap();
+    let truth: Vec<hexapod_ipc_types::Truth> = run
+        .topic(|s| match s {
+            hexapod_launcher::recording::Sample::Truth(t) => Some(*t),
+            _ => None,
+        })
+        .collect();
+    assert!(truth.iter().all(|t| t.tipped_over == 0), "never tipped");
+    let last = truth.last().unwrap();
+    for i in [0, 1] {
+        assert_eq!(last.contact[i], 1, "front foot {} stands", i + 1);
+        let z = last.feet_world_m[i].z;
+        assert!(
+            (z - 0.1016).abs() < 0.01,
+            "front foot {} on the platform: z {z}",
+            i + 1
+        );
+        assert!(last.feet_world_m[i].x > 0.70);
+    }
+    for i in 2..6 {
+        assert!(
+            last.feet_world_m[i].z.abs() < 0.01,
+            "foot {} on the ground",
+            i + 1
+        );
+    }
+    let moved = last.position_world_m.x - truth[0].position_world_m.x;
+    assert!(moved > 0.15, "the body moved forward {moved} m");
+    let plans: Vec<_> = run.plans().collect();
+    // Body Accommodation acted while foot 1 and foot 2 were pushed past their reach circles.
+    for leg in [1u8, 2] {
+        let followed = plans
+            .iter()
+            .filter(|p| p.mode == b'F' && p.selected_leg == leg && p.body_linear_m_s.x > 0.0)
+            .count();
+        assert!(
+            followed > 10,
+            "the body followed foot {leg} ({followed} ticks)"
+        );
+    }
+    // The body motion ended at a support foot's limit, with AT-LIMIT recorded.
+    let at_limit = plans
+        .iter()
+        .filter(|p| {
+            p.mode == b'L' && (0..6).any(|i| Warnings(p.warnings).has(Warnings::at_limit(i)))
+        })
+        .count();
+    assert!(at_limit > 0, "AT-LIMIT was recorded");
+    assert!(
+        plans
+            .iter()
+            .all(|p| p.has_stability == 0 || p.static_margin_m > 0.0762)
+    );
+}
+
+#[test]
+fn a_loaded_foot_can_only_be_lifted() {
+    let mut cl = ClosedLoop::new(scenario("flat"), DT);
+    run(&mut cl, Command::HALT, 50);
+    let before = cl.simulator().truth(cl.sim_state()).feet_world_m[2];
+    // Sideways, forward and down on a standing foot: nothing moves.
+    for axes in [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]] {
+        let t = run(&mut cl, foot(3, axes), 50);
+        assert!(t.iter().all(|t| t.plan.feet[2].phase == FootPhase::Support));
+        assert!(
+            t.iter()
+                .all(|t| t.plan.feet[2].desired_rate_body_m_s.norm() < 1e-9)
+        );
+    }
+    let after = cl.simulator().truth(cl.sim_state()).feet_world_m[2];
+    assert!((after - before).norm() < 0.001, "foot 3 stayed put");
+}
+
+#[test]
+fn in_linear_motion_an_airborne_foot_that_touches_down_becomes_support_and_the_legs_limit_the_body()
+{
+    let mut cl = ClosedLoop::new(scenario("flat"), DT);
+    run(&mut cl, Command::HALT, 50);
+    lift(&mut cl, 1, 0.05);
+    // Lower the body (altitude down): foot 1 rides with it until it touches the ground.
+    let down = Command::new(Mode::LinearMotion, [0.0, 0.0, -1.0]);
+    let t = until(&mut cl, down, 2000, "foot 1 touches", |t| {
+        t.plan.feet[0].phase == FootPhase::Support
+    });
+    assert!(t.last().unwrap().truth.contact[0]);
+    // Keep lowering: the support legs compress to their top limit, then AT-LIMIT halts.
+    let t = until(&mut cl, down, 5000, "squashed", |t| {
+        (0..6).any(|i| t.plan.warnings.has(Warnings::at_limit(i)))
+    });
+    let top = cl.simulator().vehicle().config().geometry.foot_z_max_m;
+    let z = t.last().unwrap().plan.feet.map(|f| f.desired_pos_body_m.z);
+    assert!(
+        z.iter().any(|&z| z >= top - 0.005),
+        "a leg at its top: {z:?}"
+    );
+    // Held (what is left is the feet's compliance settling, a tenth of the commanded rate).
+    let held = run(&mut cl, down, 50);
+    assert!(held.iter().all(|t| t.plan.body.linear_m_s.norm() == 0.0));
+    assert!(velocity(&held).norm() < 0.005, "{:?}", velocity(&held));
+    // Up again is allowed at once.
+    let t = run(
+        &mut cl,
+        Command::new(Mode::LinearMotion, [0.0, 0.0, 1.0]),
+        50,
+    );
+    assert!(!warned(&t, Warnings::at_limit(0)) && velocity(&t).z > 0.03);
+}
+
+#[test]
+fn angular_motion_rolls_and_pitches_the_body_as_the_listing_maps_the_stick() {
+    let mut cl = ClosedLoop::new(scenario("flat"), DT);
+    let rate = cl
+        .simulator()
+        .vehicle()
+        .config()
+        .joystick
+        .body_angular_rad_s;
+    run(&mut cl, Command::HALT, 50);
+    // Stick right: roll about +X at the angular scale.
+    let t = run(
+        &mut cl,
+        Command::new(Mode::AngularMotion, [1.0, 0.0, 0.0]),
+        100,
+    );
+    let roll = t.last().unwrap().truth.pose.roll_rad - t[0].truth.pose.roll_rad;
+    assert!(
+        (roll - rate * 0.99).abs() < 0.2 * rate,
+        "rolled {roll} rad in 1 s"
+    );
+    // Stick forward: pitch about +Y.
+    let t = run(
+        &mut cl,
+        Command::new(Mode::AngularMotion, [0.0, 1.0, 0.0]),
+        100,
+    );
+    let pitch = t.last().unwrap().truth.pose.pitch_rad - t[0].truth.pose.pitch_rad;
+    assert!(
+        (pitch - rate * 0.99).abs() < 0.2 * rate,
+        "pitched {pitch} rad in 1 s"
+    );
+    // Twist: yaw.
+    let t = run(
+        &mut cl,
+        Command::new(Mode::AngularMotion, [0.0, 0.0, 1.0]),
+        100,
+    );
+    let yaw = t.last().unwrap().truth.pose.yaw_rad - t[0].truth.pose.yaw_rad;
+    assert!(
+        (yaw - rate * 0.99).abs() < 0.2 * rate,
+        "yawed {yaw} rad in 1 s"
+    );
+    assert!(t.iter().all(|t| !t.truth.slipped.iter().any(|&s| s)));
+}
+
+/// Normalized and tripod-initialized on flat ground (tripod A down, B at the transfer height).
+fn initialized() -> ClosedLoop {
+    let mut cl = ClosedLoop::new(scenario("flat"), DT);
+    until(
+        &mut cl,
+        Command::new(Mode::Normalize, [0.0; 3]),
+        30_000,
+        "N",
+        |t| t.plan.mode == Mode::Halt && t.plan.normalized,
+    );
+    until(
+        &mut cl,
+        Command::new(Mode::TripodInitialize, [0.0; 3]),
+        5_000,
+        "I",
+        |t| t.plan.mode == Mode::Halt,
+    );
+    cl
+}
+
+#[test]
+fn manual_tripod_t_holds_the_transfer_tripod_inside_its_limits_without_moving_the_body() {
+    let mut cl = initialized();
+    let v = cl.simulator().vehicle().clone();
+    let g = v.config().geometry.clone();
+    // Far forward: the transfer feet stop on their reach circles, KINEMATIC LIMIT, body still.
+    let t = run(&mut cl, manual(ManualSub::Transfer, [0.0, 1.0, 0.0]), 1000);
+    assert!(warned(&t[900..], Warnings::KINEMATIC_LIMIT));
+    assert!(velocity(&t).norm() < 0.002, "the body stands");
+    let last = t.last().unwrap();
+    for leg in [LegId::ALL[1], LegId::ALL[2], LegId::ALL[5]] {
+        let r = v
+            .reach(leg)
+            .radius_from_centre_m(&last.plan.feet[leg.index()].desired_pos_body_m);
+        assert!(
+            r <= v.reach(leg).radius_m + 1e-6 && r > 0.95 * v.reach(leg).radius_m,
+            "{leg}: {r}"
+        );
+    }
+    // Up: they stop at the top limit (on the linear scale: 1.1 in/s, not the yaw scale).
+    let t = run(&mut cl, manual(ManualSub::Transfer, [0.0, 0.0, 1.0]), 100);
+    let rise = t[99].plan.feet[1].desired_pos_body_m.z - t[0].plan.feet[1].desired_pos_body_m.z;
+    let scale = v.config().joystick.tripod_linear_m_s;
+    assert!(
+        (rise - 0.99 * scale).abs() < 0.05 * scale,
+        "rose {rise} m in 1 s"
+    );
+    let t = run(&mut cl, manual(ManualSub::Transfer, [0.0, 0.0, 1.0]), 1500);
+    let z = t.last().unwrap().truth.feet_world_m[1].z;
+    assert!(warned(&t, Warnings::KINEMATIC_LIMIT));
+    let body_z = t.last().unwrap().truth.pose.position_world_m.z;
+    assert!(
+        z - body_z <= g.foot_z_max_m + 0.01,
+        "foot 2 at most at its top: {}",
+        z - body_z
+    );
+}
+
+#[test]
+fn the_interchange_returns_the_old_tripod_to_the_foothold_of_the_present_command() {
+    // The prose's optional feature: during the interchange, the lifted tripod goes to the
+    // foothold of the stick as it is then: ahead for a forward stick, at the centre for none.
+    let mut returned = Vec::new();
+    for axes in [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0]] {
+        let mut cl = initialized();
+        until(
+            &mut cl,
+            manual(ManualSub::Transfer, [0.0, 0.0, -1.0]),
+            3_000,
+            "T down",
+            |t| {
+                [1, 2, 5]
+                    .iter()
+                    .all(|&i| t.plan.feet[i].phase == FootPhase::Support)
+            },
+        );
+        run(&mut cl, manual(ManualSub::Support, axes), 1);
+        let mut n = 0;
+        while cl.planner().state().manual.interchange.is_some() {
+            run(&mut cl, manual(ManualSub::Support, axes), 1);
+            n += 1;
+            assert!(n < 5_000);
+        }
+        let feet = cl.planner().state().feet.unwrap();
+        let v = cl.simulator().vehicle();
+        returned.push(feet[0].desired_pos_body_m.x - v.reach(LegId::ALL[0]).centre_xy_m.x);
+        assert_eq!(feet[0].phase, FootPhase::Transfer, "the old tripod is up");
+    }
+    assert!(
+        returned[0].abs() < 0.02,
+        "centred stick: at the centre ({})",
+        returned[0]
+    );
+    assert!(returned[1] > 0.05, "forward stick: ahead ({})", returned[1]);
+}

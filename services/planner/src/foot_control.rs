@@ -1,0 +1,97 @@
+//! Individual Foot Control (seed section 5.3, L1427-1540; DMGUIDE L3206-3342; AX 7.1-7.2): the
+//! operator in the loop for extremely rough terrain.
+//!
+//! * LEG MOTION (mode 'F' with a leg 1-6): the body holds still; the selected foot moves at the
+//!   commanded Cartesian rate (resolved-motion rate control), within its [`kinematic_limits`],
+//!   with the body accommodating at its limits. A critical foot (AX 7.5) may not be lifted:
+//!   the vehicle holds and "CRITICAL" is shown (every leg, algorithms.md).
+//! * LINEAR MOTION ('L') and ANGULAR MOTION ('A'): every foot holds (support feet on the
+//!   ground, airborne feet with the body), a foot in the air that touches something becomes
+//!   support (prose L1441), and the body moves at the commanded rates within [`body_limit`].
+
+use hexapod_vehicle::{LEG_COUNT, LegId};
+
+use crate::Warnings;
+use crate::body_limit::body_limit;
+use crate::context::Context;
+use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
+use crate::kinematic_limits::{Controller, kinematic_limits};
+use crate::mode::Command;
+
+/// The rate type that keeps a foot where it is: on the ground if support, with the body if not.
+fn hold_type(f: &Foot) -> RateType {
+    match f.phase {
+        FootPhase::Support => RateType::Relative,
+        FootPhase::Transfer => RateType::Absolute,
+    }
+}
+
+/// LEG MOTION: one tick of foot control of `leg` (none selected: everything holds).
+pub fn leg_motion(
+    leg: Option<LegId>,
+    command: &Command,
+    critical: &[bool; LEG_COUNT],
+    feet: &mut [Foot; LEG_COUNT],
+    ctx: &Context,
+    warnings: &mut Warnings,
+) -> BodyRates {
+    let mut body = BodyRates::default();
+    for f in feet.iter_mut() {
+        let t = hold_type(f);
+        f.plan(nalgebra::Vector3::zeros(), t);
+    }
+    let Some(leg) = leg else {
+        return body;
+    };
+    let i = leg.index();
+    if critical[i] && feet[i].phase == FootPhase::Support {
+        warnings.set(Warnings::CRITICAL);
+        return body;
+    }
+    let t = feet[i].rate_type;
+    feet[i].plan(command.foot_rate(&ctx.vehicle.config().joystick), t);
+    if kinematic_limits(leg, Controller::FootControl, feet, &mut body, ctx) {
+        warnings.set(Warnings::KINEMATIC_LIMIT);
+    }
+    body
+}
+
+/// Which body motion the stick commands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BodyAxes {
+    /// LINEAR MOTION: fore/aft, lateral and altitude.
+    Linear,
+    /// ANGULAR MOTION: roll, pitch and yaw.
+    Angular,
+}
+
+/// LINEAR or ANGULAR MOTION: one tick of body motion on the feet as they stand.
+pub fn body_motion(
+    axes: BodyAxes,
+    command: &Command,
+    feet: &mut [Foot; LEG_COUNT],
+    ctx: &Context,
+    warnings: &mut Warnings,
+) -> BodyRates {
+    for (i, f) in feet.iter_mut().enumerate() {
+        if ctx.contact[i] {
+            f.phase = FootPhase::Support;
+            f.transfer = TransferState::Ground;
+        }
+        let t = hold_type(f);
+        f.plan(nalgebra::Vector3::zeros(), t);
+    }
+    let scale = &ctx.vehicle.config().joystick;
+    let mut body = match axes {
+        BodyAxes::Linear => BodyRates {
+            linear_m_s: command.body_linear_rate(scale),
+            ..BodyRates::default()
+        },
+        BodyAxes::Angular => BodyRates {
+            angular_rad_s: command.body_angular_rate(scale),
+            ..BodyRates::default()
+        },
+    };
+    body_limit(feet, &mut body, ctx, warnings);
+    body
+}

@@ -1,0 +1,245 @@
+//! KINEMATIC LIMITS (KinematicLimits, seed L3931-4110; AX 7.4): what the operator may do with a
+//! foot under direct control, in Manual Tripod's T (each foot of the transfer tripod) and in
+//! Individual Foot Control (the selected foot).
+//!
+//! * A foot in contact is support: it may not slide (no X/Y rate) and may not push further
+//!   down; it may only be lifted. A foot that still reads contact when lifted to its top limit
+//!   has a drifting force sensor: the reading is taken as the new tare (the operator's
+//!   recalibration) and the lift stops.
+//! * A foot in the air is transfer. At its top (`foot_z_max_m`, -7 in) it may not rise, at its
+//!   bottom (`foot_z_min_m`, -27 in) it may not descend, and its XY may not leave the reach
+//!   circle (checked one tick ahead). Manual Tripod just stops that component; Individual Foot
+//!   Control lets the body follow ([`crate::body_accommodation`]).
+//!
+//! Decision (as the UNSTABLE rule of algorithms.md): the reach check refuses only motion that
+//! takes the foot further out, so a foot found outside can always be brought back.
+
+use hexapod_vehicle::{LEG_COUNT, LegId};
+
+use crate::body_accommodation::{Vertical, up_down_limit, xy_limit};
+use crate::context::Context;
+use crate::foot::{BodyRates, Foot, FootPhase, TransferState, predict};
+
+/// Who applies the limits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Controller {
+    /// Manual Tripod (mode 'M'): a component that would pass a limit stops.
+    ManualTripod,
+    /// Individual Foot Control (mode 'F'): the body accommodates (UPDOWN and XY LIMIT).
+    FootControl,
+}
+
+/// Applies the limits to foot `leg`'s planned rate (and, in foot control, to the body rates).
+/// Returns true when the foot was held at a limit the body could not take over (KINEMATIC
+/// LIMIT).
+pub fn kinematic_limits(
+    leg: LegId,
+    controller: Controller,
+    feet: &mut [Foot; LEG_COUNT],
+    body: &mut BodyRates,
+    ctx: &Context,
+) -> bool {
+    let cfg = ctx.vehicle.config();
+    let g = &cfg.geometry;
+    let i = leg.index();
+    let actual_z = ctx.actual_pos_body_m[i].z;
+    let mut limited = false;
+    if ctx.contact[i] {
+        let f = &mut feet[i];
+        f.phase = FootPhase::Support;
+        f.transfer = TransferState::Ground;
+        f.planned_rate_m_s.x = 0.0;
+        f.planned_rate_m_s.y = 0.0;
+        if f.planned_rate_m_s.z < 0.0 {
+            f.planned_rate_m_s.z = 0.0;
+        } else if actual_z >= g.foot_z_max_m {
+            // Lifted to the top and still "loaded": re-tare (seed L4003-4011).
+            f.force_tare_n = ctx.load_n[i];
+            f.planned_rate_m_s.z = 0.0;
+            limited = true;
+        }
+        return limited;
+    }
+    {
+        let f = &mut feet[i];
+        f.phase = FootPhase::Transfer;
+        if f.transfer == TransferState::Ground {
+            f.transfer = TransferState::LiftOff;
+        }
+    }
+    let rate_z = feet[i].planned_rate_m_s.z;
+    let vertical = if rate_z > 0.0 && actual_z >= g.foot_z_max_m {
+        Some(Vertical::Up)
+    } else if rate_z < 0.0 && actual_z <= g.foot_z_min_m {
+        Some(Vertical::Down)
+    } else {
+        None
+    };
+    if let Some(dir) = vertical {
+        limited |= match controller {
+            Controller::ManualTripod => {
+                feet[i].planned_rate_m_s.z = 0.0;
+                true
+            }
+            Controller::FootControl => up_down_limit(leg, dir, feet, body, ctx),
+        };
+    }
+    let reach = ctx.vehicle.reach(leg);
+    let ahead = predict(feet, body, ctx.dt_s);
+    let r_ahead = reach.radius_from_centre_m(&ahead[i].desired_pos_body_m);
+    if r_ahead > reach.radius_m && r_ahead > reach.radius_from_centre_m(&feet[i].desired_pos_body_m)
+    {
+        limited |= match controller {
+            Controller::ManualTripod => {
+                feet[i].planned_rate_m_s.x = 0.0;
+                feet[i].planned_rate_m_s.y = 0.0;
+                true
+            }
+            Controller::FootControl => xy_limit(leg, feet, body, ctx),
+        };
+    }
+    limited
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+    use crate::foot::RateType;
+    use hexapod_vehicle::{Vehicle, bundled_vehicles_dir};
+    use nalgebra::{Point3, Vector3};
+
+    fn vehicle() -> Vehicle {
+        Vehicle::load(bundled_vehicles_dir().join("osu-hexapod.toml")).unwrap()
+    }
+
+    fn stance(v: &Vehicle) -> [Foot; LEG_COUNT] {
+        core::array::from_fn(|i| Foot::standing(v.stance_foot_body_m(LegId::ALL[i])))
+    }
+
+    fn ctx<'a>(v: &'a Vehicle, feet: &[Foot; LEG_COUNT], contact: bool) -> Context<'a> {
+        let mut c = [true; LEG_COUNT];
+        c[0] = contact;
+        Context {
+            vehicle: v,
+            contact: c,
+            load_n: [400.0; LEG_COUNT],
+            actual_pos_body_m: feet.map(|f| f.desired_pos_body_m),
+            pitch_rad: 0.0,
+            roll_rad: 0.0,
+            dt_s: 0.01,
+        }
+    }
+
+    fn leg1() -> LegId {
+        LegId::ALL[0]
+    }
+
+    #[test]
+    fn a_foot_in_contact_cannot_slide_or_push_and_is_support() {
+        let v = vehicle();
+        let mut feet = stance(&v);
+        feet[0].phase = FootPhase::Transfer;
+        feet[0].plan(Vector3::new(0.1, 0.1, -0.1), RateType::Relative);
+        let c = ctx(&v, &feet, true);
+        let mut body = BodyRates::default();
+        let limited = kinematic_limits(leg1(), Controller::FootControl, &mut feet, &mut body, &c);
+        assert!(!limited);
+        assert_eq!(feet[0].phase, FootPhase::Support);
+        assert_eq!(feet[0].planned_rate_m_s, Vector3::zeros());
+    }
+
+    #[test]
+    fn a_foot_still_loaded_at_its_top_is_re_tared() {
+        let v = vehicle();
+        let mut feet = stance(&v);
+        feet[0].desired_pos_body_m.z = v.config().geometry.foot_z_max_m;
+        feet[0].plan(Vector3::new(0.0, 0.0, 0.1), RateType::Relative);
+        let c = ctx(&v, &feet, true);
+        let mut body = BodyRates::default();
+        assert!(kinematic_limits(
+            leg1(),
+            Controller::FootControl,
+            &mut feet,
+            &mut body,
+            &c
+        ));
+        assert_eq!(feet[0].force_tare_n, 400.0);
+        assert_eq!(feet[0].planned_rate_m_s.z, 0.0);
+    }
+
+    #[test]
+    fn manual_tripod_clamps_and_foot_control_accommodates() {
+        let v = vehicle();
+        let g = v.config().geometry.clone();
+        // In the air at the top, commanded up.
+        let mut feet = stance(&v);
+        feet[0].desired_pos_body_m = Point3::new(0.58, 0.61, g.foot_z_max_m);
+        feet[0].plan(Vector3::new(0.0, 0.0, 0.1), RateType::Absolute);
+        let c = ctx(&v, &feet, false);
+        let (mut m, mut f) = (feet, feet);
+        let (mut body_m, mut body_f) = (BodyRates::default(), BodyRates::default());
+        assert!(kinematic_limits(
+            leg1(),
+            Controller::ManualTripod,
+            &mut m,
+            &mut body_m,
+            &c
+        ));
+        assert_eq!(
+            (m[0].planned_rate_m_s.z, body_m),
+            (0.0, BodyRates::default())
+        );
+        assert!(!kinematic_limits(
+            leg1(),
+            Controller::FootControl,
+            &mut f,
+            &mut body_f,
+            &c
+        ));
+        assert_eq!(f[0].planned_rate_m_s.z, 0.0);
+        let ratio = v.config().thresholds.body_accommodation_ratio;
+        assert!((body_f.linear_m_s.z - 0.1 * ratio).abs() < 1e-12);
+        // On its reach circle, commanded outward.
+        let r = v.reach(leg1());
+        let mut feet = stance(&v);
+        feet[0].desired_pos_body_m.x = r.centre_xy_m.x + r.radius_m;
+        feet[0].desired_pos_body_m.z = -0.3;
+        feet[0].plan(Vector3::new(0.1, 0.0, 0.0), RateType::Absolute);
+        let c = ctx(&v, &feet, false);
+        let (mut m, mut f) = (feet, feet);
+        let (mut body_m, mut body_f) = (BodyRates::default(), BodyRates::default());
+        assert!(kinematic_limits(
+            leg1(),
+            Controller::ManualTripod,
+            &mut m,
+            &mut body_m,
+            &c
+        ));
+        assert_eq!(m[0].planned_rate_m_s, Vector3::zeros());
+        assert!(!kinematic_limits(
+            leg1(),
+            Controller::FootControl,
+            &mut f,
+            &mut body_f,
+            &c
+        ));
+        assert!((body_f.linear_m_s.x - 0.1 * ratio).abs() < 1e-12);
+        // Inward from outside is always allowed.
+        let mut feet = stance(&v);
+        feet[0].desired_pos_body_m.x = r.centre_xy_m.x + 1.05 * r.radius_m;
+        feet[0].desired_pos_body_m.z = -0.3;
+        feet[0].plan(Vector3::new(-0.1, 0.0, 0.0), RateType::Absolute);
+        let c = ctx(&v, &feet, false);
+        let mut body = BodyRates::default();
+        assert!(!kinematic_limits(
+            leg1(),
+            Controller::ManualTripod,
+            &mut feet,
+            &mut body,
+            &c
+        ));
+        assert_eq!(feet[0].planned_rate_m_s.x, -0.1);
+    }
+}
