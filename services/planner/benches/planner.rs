@@ -3,7 +3,7 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use hexapod_planner::{Command, Mode, Planner};
+use hexapod_planner::{Command, ManualSub, Mode, Planner};
 use hexapod_vehicle::data_link::Measured;
 use hexapod_vehicle::{JointRates, LEG_COUNT, LegId, LegKinematics, Vehicle, bundled_vehicles_dir};
 use nalgebra::Vector3;
@@ -47,6 +47,40 @@ fn planner(c: &mut Criterion) {
             black_box(p.step(black_box(&m), &walk, 0.01))
         })
     });
+    // Precision Footing: every safeguard runs each tick (critical feet, UNSTABLE two ticks
+    // ahead, the limits one tick ahead).
+    for (name, command) in [
+        (
+            "planner_step/foot_control",
+            Command {
+                leg: Some(LegId::ALL[0]),
+                ..Command::new(Mode::FootControl, [0.2, 0.5, 0.3])
+            },
+        ),
+        (
+            "planner_step/linear_motion",
+            Command::new(Mode::LinearMotion, [0.2, 0.5, 0.1]),
+        ),
+        (
+            "planner_step/manual_tripod",
+            Command {
+                sub_mode: Some(ManualSub::Transfer),
+                ..Command::new(Mode::ManualTripod, [0.2, 0.5, 0.3])
+            },
+        ),
+    ] {
+        let mut p = Planner::new(v.clone());
+        let mut n = 0u32;
+        c.bench_function(name, |b| {
+            b.iter(|| {
+                n += 1;
+                if n.is_multiple_of(300) {
+                    p = Planner::new(v.clone());
+                }
+                black_box(p.step(black_box(&m), &command, 0.01))
+            })
+        });
+    }
 }
 
 criterion_group!(benches, planner);
