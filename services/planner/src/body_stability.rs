@@ -9,7 +9,6 @@
 //! motion below the threshold. A refused motion halts the vehicle for the tick ("UNSTABLE").
 
 use hexapod_vehicle::LEG_COUNT;
-use nalgebra::Vector2;
 
 use crate::Warnings;
 use crate::context::Context;
@@ -22,11 +21,9 @@ pub const PREDICTION_TICKS: f64 = 2.0;
 /// such as a pure height change, must not be refused for rounding).
 const MARGIN_EPS_M: f64 = 1e-9;
 
-/// The static margin of the support feet, if they span an area.
+/// The static margin of the support feet at the measured attitude, if they span an area.
 pub fn static_margin_m(feet: &[Foot; LEG_COUNT], ctx: &Context) -> Option<f64> {
-    foot::support_boundary(feet, ctx.pitch_rad, ctx.roll_rad)
-        .ok()
-        .map(|b| b.static_margin_m(&Vector2::zeros()))
+    foot::static_margin_m(feet, ctx.pitch_rad, ctx.roll_rad, None)
 }
 
 /// Refuses the planned motion (halts, warns UNSTABLE) if it would take the predicted static

@@ -4,10 +4,7 @@
 //! The display boxes critical feet; Individual Foot Control refuses to lift one ("CRITICAL").
 //! Every leg is checked, not only leg 1 as printed (algorithms.md, prose L1475).
 
-use nalgebra::{Point3, Vector2};
-
-use crate::foot::{Foot, FootPhase};
-use crate::stability::SupportBoundary;
+use crate::foot::{Foot, FootPhase, static_margin_m};
 use hexapod_vehicle::LEG_COUNT;
 
 /// Which feet are critical, from the desired foot positions (body frame) projected to the
@@ -20,23 +17,16 @@ pub fn critical_feet(
     threshold_m: f64,
 ) -> [bool; LEG_COUNT] {
     core::array::from_fn(|lifted| {
-        if feet[lifted].phase != FootPhase::Support {
-            return false;
-        }
-        let rest: Vec<Point3<f64>> = (0..LEG_COUNT)
-            .filter(|&i| i != lifted && feet[i].phase == FootPhase::Support)
-            .map(|i| feet[i].desired_pos_body_m)
-            .collect();
-        match SupportBoundary::new(&rest, &Point3::origin(), pitch_rad, roll_rad) {
-            Ok(b) => b.static_margin_m(&Vector2::zeros()) < threshold_m,
-            Err(_) => true,
-        }
+        feet[lifted].phase == FootPhase::Support
+            && static_margin_m(feet, pitch_rad, roll_rad, Some(lifted))
+                .is_none_or(|m| m < threshold_m)
     })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Point3;
 
     /// Six feet on a hexagon-like stance: (x, y) in m, all at z = -0.5.
     fn stance(xy: [(f64, f64); LEG_COUNT]) -> [Foot; LEG_COUNT] {

@@ -6,7 +6,7 @@
 //! `p x w - V` (eq. 4.36, AX 3.4) is added; an **Absolute** rate is the foot's rate in the body
 //! frame. Positions are integrated with explicit Euler at the fixed tick (decisions D2, D3).
 
-use nalgebra::{Point3, Vector3};
+use nalgebra::{Point2, Point3, Rotation3, Vector3};
 
 /// Support or transfer (the listing's FootState).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -117,6 +117,26 @@ pub fn mix(feet: &mut [Foot], body: &BodyRates, dt_s: f64) {
         };
         f.desired_pos_body_m += f.desired_rate_body_m_s * dt_s;
     }
+}
+
+/// The static stability margin of the support feet (CheckPolygonStability, AX 7.6): level-
+/// projected at the attitude, the smallest horizontal distance from the CG (the body origin) to
+/// an edge of their convex hull, positive inside; `without` leaves one foot out (the critical-
+/// foot test). `None` when they span no area (or a value is not finite).
+pub fn static_margin_m(
+    feet: &[Foot],
+    pitch_rad: f64,
+    roll_rad: f64,
+    without: Option<usize>,
+) -> Option<f64> {
+    let level = Rotation3::from_euler_angles(roll_rad, pitch_rad, 0.0);
+    let points: Vec<Point2<f64>> = feet
+        .iter()
+        .enumerate()
+        .filter(|&(i, f)| f.phase == FootPhase::Support && Some(i) != without)
+        .map(|(_, f)| (level * f.desired_pos_body_m).xy())
+        .collect();
+    hexapod_vehicle::polygon::static_margin_m(&points, &Point2::origin())
 }
 
 /// PredictedPosition (seed L3541-3594): the feet `dt_s` ahead under their planned rates and

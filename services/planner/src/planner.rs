@@ -220,14 +220,18 @@ impl Planner {
         if mode == Mode::ManualTripod && previous != Mode::ManualTripod {
             self.state.manual.enter(&feet);
         }
-        // The critical feet as they stand (the listing feeds the last Projection's set back to
-        // FetchCommand, AX 7.5).
-        let critical = critical_feet(
-            &feet,
-            measured.pitch_rad,
-            measured.roll_rad,
-            cfg.thresholds.static_margin_m,
-        );
+        // The critical feet as they stand, for LEG MOTION's refusal (the listing feeds the last
+        // Projection's set back to FetchCommand, AX 7.5).
+        let critical = if mode == Mode::FootControl {
+            critical_feet(
+                &feet,
+                measured.pitch_rad,
+                measured.roll_rad,
+                cfg.thresholds.static_margin_m,
+            )
+        } else {
+            [false; LEG_COUNT]
+        };
         let (mut body, done) = match mode {
             Mode::Halt => (halt(&mut feet), false),
             Mode::Normalize => {
