@@ -294,23 +294,9 @@ fn manual(sub: ManualSub, axes: [f64; 3]) -> Command {
 /// `halves` half-cycles. Returns the distance walked, the worst landing error and the highest
 /// foothold.
 fn manual_walk(file: &str, halves: usize) -> (f64, f64, f64) {
-    let mut cl = ClosedLoop::new(scenario(file), DT);
+    let mut cl = initialized(file);
     let v = cl.simulator().vehicle().clone();
     let tolerance = v.config().rates.arrival_tolerance_m;
-    until(
-        &mut cl,
-        Command::new(Mode::Normalize, [0.0; 3]),
-        30_000,
-        "N",
-        |t| t.plan.mode == Mode::Halt && t.plan.normalized,
-    );
-    until(
-        &mut cl,
-        Command::new(Mode::TripodInitialize, [0.0; 3]),
-        5_000,
-        "I",
-        |t| t.plan.mode == Mode::Halt,
-    );
     let start = cl.simulator().truth(cl.sim_state()).pose.position_world_m;
     let (mut worst_landing, mut highest): (f64, f64) = (0.0, 0.0);
     for half in 0..halves {
@@ -546,45 +532,27 @@ fn angular_motion_rolls_and_pitches_the_body_as_the_listing_maps_the_stick() {
         .joystick
         .body_angular_rad_s;
     run(&mut cl, Command::HALT, 50);
-    // Stick right: roll about +X at the angular scale.
-    let t = run(
-        &mut cl,
-        Command::new(Mode::AngularMotion, [1.0, 0.0, 0.0]),
-        100,
-    );
-    let roll = t.last().unwrap().truth.pose.roll_rad - t[0].truth.pose.roll_rad;
-    assert!(
-        (roll - rate * 0.99).abs() < 0.2 * rate,
-        "rolled {roll} rad in 1 s"
-    );
-    // Stick forward: pitch about +Y.
-    let t = run(
-        &mut cl,
-        Command::new(Mode::AngularMotion, [0.0, 1.0, 0.0]),
-        100,
-    );
-    let pitch = t.last().unwrap().truth.pose.pitch_rad - t[0].truth.pose.pitch_rad;
-    assert!(
-        (pitch - rate * 0.99).abs() < 0.2 * rate,
-        "pitched {pitch} rad in 1 s"
-    );
-    // Twist: yaw.
-    let t = run(
-        &mut cl,
-        Command::new(Mode::AngularMotion, [0.0, 0.0, 1.0]),
-        100,
-    );
-    let yaw = t.last().unwrap().truth.pose.yaw_rad - t[0].truth.pose.yaw_rad;
-    assert!(
-        (yaw - rate * 0.99).abs() < 0.2 * rate,
-        "yawed {yaw} rad in 1 s"
-    );
-    assert!(t.iter().all(|t| !t.truth.slipped.iter().any(|&s| s)));
+    // Stick right: roll about +X; forward: pitch about +Y; twist: yaw, each at the scale.
+    type Angle = fn(&Tick) -> f64;
+    let cases: [(&str, [f64; 3], Angle); 3] = [
+        ("roll", [1.0, 0.0, 0.0], |t| t.truth.pose.roll_rad),
+        ("pitch", [0.0, 1.0, 0.0], |t| t.truth.pose.pitch_rad),
+        ("yaw", [0.0, 0.0, 1.0], |t| t.truth.pose.yaw_rad),
+    ];
+    for (name, axes, angle) in cases {
+        let t = run(&mut cl, Command::new(Mode::AngularMotion, axes), 100);
+        let turned = angle(t.last().unwrap()) - angle(&t[0]);
+        assert!(
+            (turned - rate * 0.99).abs() < 0.2 * rate,
+            "{name}: {turned} rad in 1 s"
+        );
+        assert!(t.iter().all(|t| !t.truth.slipped.iter().any(|&s| s)));
+    }
 }
 
-/// Normalized and tripod-initialized on flat ground (tripod A down, B at the transfer height).
-fn initialized() -> ClosedLoop {
-    let mut cl = ClosedLoop::new(scenario("flat"), DT);
+/// Normalized and tripod-initialized on a scenario (tripod A down, B at the transfer height).
+fn initialized(file: &str) -> ClosedLoop {
+    let mut cl = ClosedLoop::new(scenario(file), DT);
     until(
         &mut cl,
         Command::new(Mode::Normalize, [0.0; 3]),
@@ -604,7 +572,7 @@ fn initialized() -> ClosedLoop {
 
 #[test]
 fn manual_tripod_t_holds_the_transfer_tripod_inside_its_limits_without_moving_the_body() {
-    let mut cl = initialized();
+    let mut cl = initialized("flat");
     let v = cl.simulator().vehicle().clone();
     let g = v.config().geometry.clone();
     // Far forward: the transfer feet stop on their reach circles, KINEMATIC LIMIT, body still.
@@ -646,7 +614,7 @@ fn the_interchange_returns_the_old_tripod_to_the_foothold_of_the_present_command
     // foothold of the stick as it is then: ahead for a forward stick, at the centre for none.
     let mut returned = Vec::new();
     for axes in [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0]] {
-        let mut cl = initialized();
+        let mut cl = initialized("flat");
         until(
             &mut cl,
             manual(ManualSub::Transfer, [0.0, 0.0, -1.0]),

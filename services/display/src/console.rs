@@ -281,7 +281,7 @@ fn printable(k: char) -> String {
 }
 
 /// A feedback with only the stamp of the plan (attitude level), for a plan seen first.
-fn zeroed_feedback(plan: &Plan) -> Feedback {
+pub(crate) fn zeroed_feedback(plan: &Plan) -> Feedback {
     let zero_j = hexapod_ipc_types::Joint3 {
         q0: 0.0,
         q1: 0.0,
@@ -454,7 +454,7 @@ pub(crate) mod tests {
     use ratatui::Terminal;
     use ratatui::backend::TestBackend;
 
-    fn vehicle() -> Vehicle {
+    pub fn vehicle() -> Vehicle {
         Vehicle::load(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../../configs/vehicles/osu-hexapod.toml"

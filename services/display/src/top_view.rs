@@ -197,38 +197,13 @@ mod tests {
     #![allow(clippy::unwrap_used)]
 
     use super::*;
-    use crate::console::tests::plan;
-
-    fn vehicle() -> Vehicle {
-        Vehicle::load(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../configs/vehicles/osu-hexapod.toml"
-        ))
-        .unwrap()
-    }
+    use crate::console::tests::{plan, vehicle};
 
     fn feedback(plan: &Plan) -> Feedback {
-        let z = hexapod_ipc_types::Joint3 {
-            q0: 0.0,
-            q1: 0.0,
-            q2: 0.0,
-        };
-        let f = hexapod_ipc_types::Vec3 {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-        };
         Feedback {
-            stamp: plan.stamp,
-            joint_position: [z; 6],
-            joint_rate: [z; 6],
-            foot_force_body_n: [f; 6],
             pitch_rad: 0.05,
             roll_rad: -0.02,
-            status_flags: 0,
-            words: [0; 72],
-            link_dropped_frames: 0,
-            link_skipped_bytes: 0,
+            ..crate::console::zeroed_feedback(plan)
         }
     }
 

@@ -169,63 +169,42 @@ mod tests {
         assert_eq!(feet[0].planned_rate_m_s.z, 0.0);
     }
 
+    /// Foot 1 in the air at `pos`, commanded at `rate`: what Manual Tripod and foot control
+    /// make of it (limited?, the foot's planned rate, the body rates).
+    fn both(
+        v: &Vehicle,
+        pos: Point3<f64>,
+        rate: Vector3<f64>,
+    ) -> [(bool, Vector3<f64>, BodyRates); 2] {
+        let mut feet = stance(v);
+        feet[0].desired_pos_body_m = pos;
+        feet[0].plan(rate, RateType::Absolute);
+        let c = ctx(v, &feet, false);
+        [Controller::ManualTripod, Controller::FootControl].map(|who| {
+            let (mut f, mut body) = (feet, BodyRates::default());
+            let limited = kinematic_limits(leg1(), who, &mut f, &mut body, &c);
+            (limited, f[0].planned_rate_m_s, body)
+        })
+    }
+
     #[test]
     fn manual_tripod_clamps_and_foot_control_accommodates() {
         let v = vehicle();
         let g = v.config().geometry.clone();
-        // In the air at the top, commanded up.
-        let mut feet = stance(&v);
-        feet[0].desired_pos_body_m = Point3::new(0.58, 0.61, g.foot_z_max_m);
-        feet[0].plan(Vector3::new(0.0, 0.0, 0.1), RateType::Absolute);
-        let c = ctx(&v, &feet, false);
-        let (mut m, mut f) = (feet, feet);
-        let (mut body_m, mut body_f) = (BodyRates::default(), BodyRates::default());
-        assert!(kinematic_limits(
-            leg1(),
-            Controller::ManualTripod,
-            &mut m,
-            &mut body_m,
-            &c
-        ));
-        assert_eq!(
-            (m[0].planned_rate_m_s.z, body_m),
-            (0.0, BodyRates::default())
-        );
-        assert!(!kinematic_limits(
-            leg1(),
-            Controller::FootControl,
-            &mut f,
-            &mut body_f,
-            &c
-        ));
-        assert_eq!(f[0].planned_rate_m_s.z, 0.0);
         let ratio = v.config().thresholds.body_accommodation_ratio;
-        assert!((body_f.linear_m_s.z - 0.1 * ratio).abs() < 1e-12);
+        // In the air at the top, commanded up.
+        let top = Point3::new(0.58, 0.61, g.foot_z_max_m);
+        let [m, f] = both(&v, top, Vector3::new(0.0, 0.0, 0.1));
+        assert_eq!(m, (true, Vector3::zeros(), BodyRates::default()));
+        assert!(!f.0 && f.1 == Vector3::zeros());
+        assert!((f.2.linear_m_s.z - 0.1 * ratio).abs() < 1e-12);
         // On its reach circle, commanded outward.
         let r = v.reach(leg1());
-        let mut feet = stance(&v);
-        feet[0].desired_pos_body_m.x = r.centre_xy_m.x + r.radius_m;
-        feet[0].desired_pos_body_m.z = -0.3;
-        feet[0].plan(Vector3::new(0.1, 0.0, 0.0), RateType::Absolute);
-        let c = ctx(&v, &feet, false);
-        let (mut m, mut f) = (feet, feet);
-        let (mut body_m, mut body_f) = (BodyRates::default(), BodyRates::default());
-        assert!(kinematic_limits(
-            leg1(),
-            Controller::ManualTripod,
-            &mut m,
-            &mut body_m,
-            &c
-        ));
-        assert_eq!(m[0].planned_rate_m_s, Vector3::zeros());
-        assert!(!kinematic_limits(
-            leg1(),
-            Controller::FootControl,
-            &mut f,
-            &mut body_f,
-            &c
-        ));
-        assert!((body_f.linear_m_s.x - 0.1 * ratio).abs() < 1e-12);
+        let edge = Point3::new(r.centre_xy_m.x + r.radius_m, r.centre_xy_m.y, -0.3);
+        let [m, f] = both(&v, edge, Vector3::new(0.1, 0.0, 0.0));
+        assert_eq!(m, (true, Vector3::zeros(), BodyRates::default()));
+        assert!(!f.0 && f.1 == Vector3::zeros());
+        assert!((f.2.linear_m_s.x - 0.1 * ratio).abs() < 1e-12);
         // Inward from outside is always allowed.
         let mut feet = stance(&v);
         feet[0].desired_pos_body_m.x = r.centre_xy_m.x + 1.05 * r.radius_m;
