@@ -119,10 +119,19 @@ fn shown_u(pane: &str) -> Option<f64> {
     pane[at + 2..].split_whitespace().next()?.parse().ok()
 }
 
-/// The left half of the pane: the top view.
+/// Inside the top view's box: the left part of the pane without its title line, its bottom
+/// border and the help lines under it.
 fn top_view(pane: &str, width: usize) -> String {
-    pane.lines()
-        .map(|l| l.chars().take(width * 58 / 100).collect::<String>())
+    let lines: Vec<&str> = pane.lines().collect();
+    let inside = &lines[1.min(lines.len())..lines.len().saturating_sub(3).max(1)];
+    inside
+        .iter()
+        .map(|l| {
+            l.chars()
+                .skip(1)
+                .take(width * 58 / 100 - 2)
+                .collect::<String>()
+        })
         .collect::<Vec<_>>()
         .join("\n")
 }
@@ -260,4 +269,44 @@ fn the_console_without_a_terminal_is_a_clear_error() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--console needs a terminal"), "{err}");
+}
+
+#[test]
+fn the_operator_reaches_the_precision_footing_modes_from_the_console() {
+    let dir = work_dir("console-footing");
+    let exit_file = dir.join("exit");
+    let prefix = format!("hxconsole_pf_{}_", std::process::id());
+    let tmux = Tmux::start(
+        "footing",
+        140,
+        44,
+        &run_command(
+            &format!(
+                "--scenario configs/scenarios/operator.toml --prefix {prefix} --record {}",
+                dir.join("run.mcap").display()
+            ),
+            &exit_file,
+        ),
+    );
+    let pane = tmux.wait_text("MODE H Halt", 30);
+    assert!(
+        !top_view(&pane, 140).contains('o'),
+        "six feet down:\n{pane}"
+    );
+    assert_eq!(top_view(&pane, 140).matches('X').count(), 6, "{pane}");
+    // F, leg 1, twist up three steps: foot 1 lifts (o in the top view), the others hold.
+    tmux.keys(&["F", "1", "<", "<", "<"]);
+    tmux.wait_text("MODE F Foot Control", 10);
+    tmux.wait_text("leg 1", 10);
+    tmux.wait_for("foot 1 in transfer", 20, |p| top_view(p, 140).contains('o'));
+    // Space stops it; L and A are the body motions; M with T is Manual Tripod.
+    tmux.keys(&["Space", "L"]);
+    tmux.wait_text("MODE L Linear Motion", 10);
+    tmux.keys(&["A"]);
+    tmux.wait_text("MODE A Angular Motion", 10);
+    tmux.keys(&["M", "T"]);
+    tmux.wait_text("MODE M Manual Tripod", 10);
+    tmux.wait_text("sub-mode T", 10);
+    tmux.keys(&["q"]);
+    assert_eq!(wait_exit(&exit_file, &tmux), 0, "{}", tmux.pane());
 }
