@@ -124,6 +124,7 @@ fn a_virtual_gamepad_drives_the_graph() {
     button(&mut pad, KeyCode::BTN_TR, true);
     std::thread::sleep(Duration::from_millis(1000));
     drop(pad);
+    let unplugged_ns = hexapod_ipc_types::monotonic_ns();
     let out = child.wait_with_output().unwrap();
     assert!(
         out.status.success(),
@@ -155,21 +156,25 @@ fn a_virtual_gamepad_drives_the_graph() {
             );
         }
     }
-    // Unplugged while held and pushed: every command after the last pushed one is centred
-    // (in the very next tick; with no pad the keyboard may drive, so the deadman may read 1).
-    let last_pushed = commands
+    // Unplugged while held and pushed: once the kernel has told gilrs (allow 50 ms), every
+    // command is centred (with no pad the keyboard may drive, so the deadman may read 1).
+    let after: Vec<_> = commands
         .iter()
-        .rposition(|c| c.deadman == 1 && c.axes[1] > 0.95)
-        .unwrap();
-    assert!(
-        last_pushed + 1 < commands.len(),
-        "the run went on after the unplug"
-    );
-    for c in &commands[last_pushed + 1..] {
+        .filter(|c| c.stamp.t_pub_ns > unplugged_ns + 50_000_000)
+        .collect();
+    assert!(after.len() > 100, "the run went on after the unplug");
+    for c in after {
         assert_eq!(
             c.axes, [0.0; 3],
             "tick {}: unplugged is centred",
             c.stamp.tick
         );
     }
+    // And just before the unplug the pad was driving.
+    assert!(
+        commands
+            .iter()
+            .rfind(|c| c.stamp.t_pub_ns < unplugged_ns)
+            .is_some_and(|c| c.deadman == 1 && c.axes[1] > 0.95)
+    );
 }
