@@ -117,6 +117,12 @@ struct Topics {
 /// Runs the graph on a scenario until its end.
 pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let started = Instant::now();
+    // A closed terminal (SIGHUP) stops the graph in order and finishes the recording, like
+    // Ctrl-C, instead of killing the launcher mid-record: SIGHUP is blocked (first, before any
+    // thread exists, so no thread takes it) and read from a signal file descriptor each pass.
+    // The services inherit the block; they are in process groups of their own and are never
+    // sent one, except the console, which unblocks it.
+    let hangup = hangup_signal();
     let text = std::fs::read_to_string(&opts.scenario)
         .with_context(|| format!("reading {}", opts.scenario.display()))?;
     let scenario = hexapod_sim::Scenario::load(&opts.scenario)?;
@@ -418,6 +424,15 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
                 None => {}
             }
         }
+        if hangup
+            .as_ref()
+            .is_some_and(|h| matches!(h.read_signal(), Ok(Some(_))))
+        {
+            // The terminal went away (its window closed): stop as on Ctrl-C, before the
+            // console's failing restarts.
+            s.interrupted = true;
+            break;
+        }
         if opts.console && services.console_closed() {
             s.interrupted = true;
             s.console_closed = true;
@@ -433,6 +448,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
             s.interrupted = true;
             break;
         }
+
         if any {
             last_progress = Instant::now();
         } else if joints_done && truth_done && link_done {
@@ -503,6 +519,17 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     s.profile = Some(profile);
     s.wall_s = started.elapsed().as_secs_f64();
     Ok(s)
+}
+
+/// SIGHUP, blocked and readable without waiting; `None` if the system refuses (then a hang-up
+/// ends the launcher as before, and the next run cleans up after it).
+fn hangup_signal() -> Option<nix::sys::signalfd::SignalFd> {
+    use nix::sys::signal::{SigSet, Signal};
+    use nix::sys::signalfd::{SfdFlags, SignalFd};
+    let mut set = SigSet::empty();
+    set.add(Signal::SIGHUP);
+    set.thread_block().ok()?;
+    SignalFd::with_flags(&set, SfdFlags::SFD_NONBLOCK | SfdFlags::SFD_CLOEXEC).ok()
 }
 
 /// The recorder of a run: every topic, the run metadata, the configs attached.

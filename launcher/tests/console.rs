@@ -4,6 +4,8 @@
 //! path a user takes: terminal -> hexapod-display -> `key` topic -> input -> planner -> display.
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -309,4 +311,68 @@ fn the_operator_reaches_the_precision_footing_modes_from_the_console() {
     tmux.wait_text("sub-mode T", 10);
     tmux.keys(&["q"]);
     assert_eq!(wait_exit(&exit_file, &tmux), 0, "{}", tmux.pane());
+}
+
+/// Whether the `hexapod run --prefix PREFIX` process still exists.
+fn launcher_alive(prefix: &str) -> bool {
+    let needle = format!("--prefix\0{prefix}\0");
+    std::fs::read_dir("/proc")
+        .unwrap()
+        .filter_map(Result::ok)
+        .any(|e| {
+            std::fs::read(e.path().join("cmdline"))
+                .is_ok_and(|c| c.windows(needle.len()).any(|w| w == needle.as_bytes()))
+        })
+}
+
+#[test]
+fn closing_the_terminal_stops_the_run_in_order_and_finishes_the_recording() {
+    let dir = work_dir("console-hangup");
+    let record = dir.join("run.mcap");
+    let prefix = format!("hxconsole_hup_{}_", std::process::id());
+    let tmux = Tmux::start(
+        "hangup",
+        120,
+        40,
+        &run_command(
+            &format!(
+                "--scenario configs/scenarios/operator.toml --prefix {prefix} --record {}",
+                record.display()
+            ),
+            &dir.join("exit"),
+        ),
+    );
+    tmux.wait_text("MODE H Halt", 30);
+    std::thread::sleep(Duration::from_millis(500));
+    // The window closes: tmux hangs up the pane's terminal.
+    let ok = Command::new("tmux")
+        .args(["-L", &tmux.socket, "kill-session", "-t", "console"])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok);
+    let until = Instant::now() + Duration::from_secs(20);
+    while launcher_alive(&prefix)
+        || ["hexapod-sim", "hexapod-display", "hexapod-planner"]
+            .iter()
+            .any(|n| common::find_service(n, &prefix).is_some())
+    {
+        assert!(Instant::now() < until, "the run did not stop");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // The recording was finished (summary, index), ending with the launcher's stop event.
+    let info = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .args(["info", "--json"])
+        .arg(&record)
+        .output()
+        .unwrap();
+    let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(info["complete"], true, "{info}");
+    let run = RecordedRun::load(&record).unwrap();
+    let last = run.events().last().unwrap();
+    assert_eq!(
+        (last.kind, last.value),
+        (hexapod_launcher::run::event_kind::STOPPED, 2),
+        "stopped as interrupted"
+    );
 }
