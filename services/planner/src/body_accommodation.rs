@@ -73,8 +73,12 @@ pub fn xy_limit(
     let leaves = LegId::ALL.iter().any(|&other| {
         let j = other.index();
         let reach = ctx.vehicle.reach(other);
-        let r = reach.radius_from_centre_m(&ahead[j].desired_pos_body_m);
-        j != i && r > reach.radius_m && r > reach.radius_from_centre_m(&feet[j].desired_pos_body_m)
+        j != i
+            && reach.crossed_outward(
+                &feet[j].desired_pos_body_m,
+                &ahead[j].desired_pos_body_m,
+                1.0,
+            )
     });
     if leaves {
         body.linear_m_s = Vector3::zeros();

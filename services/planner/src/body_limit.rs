@@ -29,8 +29,7 @@ pub fn body_limit(
         }
         let reach = ctx.vehicle.reach(leg);
         let (now, next) = (&feet[i].desired_pos_body_m, &ahead[i].desired_pos_body_m);
-        let r_next = reach.radius_from_centre_m(next);
-        let out = r_next > reach.radius_m && r_next > reach.radius_from_centre_m(now);
+        let out = reach.crossed_outward(now, next, 1.0);
         let rate_z = ahead[i].desired_rate_body_m_s.z;
         let stretched = next.z <= g.foot_z_min_m && rate_z < 0.0;
         let squashed = next.z >= g.foot_z_max_m && rate_z > 0.0;

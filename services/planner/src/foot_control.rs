@@ -9,7 +9,7 @@
 //!   ground, airborne feet with the body), a foot in the air that touches something becomes
 //!   support (prose L1441), and the body moves at the commanded rates within [`body_limit`].
 
-use hexapod_vehicle::{LEG_COUNT, LegId};
+use hexapod_vehicle::LEG_COUNT;
 
 use crate::Warnings;
 use crate::body_limit::body_limit;
@@ -26,9 +26,8 @@ fn hold_type(f: &Foot) -> RateType {
     }
 }
 
-/// LEG MOTION: one tick of foot control of `leg` (none selected: everything holds).
+/// LEG MOTION: one tick of foot control of the command's leg (none selected: everything holds).
 pub fn leg_motion(
-    leg: Option<LegId>,
     command: &Command,
     critical: &[bool; LEG_COUNT],
     feet: &mut [Foot; LEG_COUNT],
@@ -40,7 +39,7 @@ pub fn leg_motion(
         let t = hold_type(f);
         f.plan(nalgebra::Vector3::zeros(), t);
     }
-    let Some(leg) = leg else {
+    let Some(leg) = command.leg else {
         return body;
     };
     let i = leg.index();

@@ -86,9 +86,11 @@ pub fn kinematic_limits(
     }
     let reach = ctx.vehicle.reach(leg);
     let ahead = predict(feet, body, ctx.dt_s);
-    let r_ahead = reach.radius_from_centre_m(&ahead[i].desired_pos_body_m);
-    if r_ahead > reach.radius_m && r_ahead > reach.radius_from_centre_m(&feet[i].desired_pos_body_m)
-    {
+    if reach.crossed_outward(
+        &feet[i].desired_pos_body_m,
+        &ahead[i].desired_pos_body_m,
+        1.0,
+    ) {
         limited |= match controller {
             Controller::ManualTripod => {
                 feet[i].planned_rate_m_s.x = 0.0;

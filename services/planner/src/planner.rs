@@ -22,6 +22,7 @@ use crate::foot_control::{self, BodyAxes};
 use crate::manual_tripod::ManualTripod;
 use crate::mode::{Command, Mode, sequence};
 use crate::normalize_body::NormalizeBody;
+use crate::stability::EdgeLevel;
 use crate::tripod_initialize;
 
 /// The body's planar pose dead-reckoned from the commanded rates (world frame of the start).
@@ -260,14 +261,7 @@ impl Planner {
                 false,
             ),
             Mode::FootControl => (
-                foot_control::leg_motion(
-                    command.leg,
-                    command,
-                    &critical,
-                    &mut feet,
-                    &ctx,
-                    &mut warnings,
-                ),
+                foot_control::leg_motion(command, &critical, &mut feet, &ctx, &mut warnings),
                 false,
             ),
             Mode::LinearMotion | Mode::AngularMotion => (
@@ -299,7 +293,7 @@ impl Planner {
         };
         // UNSTABLE (CheckBodyStability) in every mode that moves the vehicle on the operator's
         // command; the N and I sequences re-stand the vehicle from whatever pose it is in.
-        if !(mode.is_sequence() && mode != Mode::Optimize) && mode != Mode::Halt {
+        if !matches!(mode, Mode::Halt | Mode::Normalize | Mode::TripodInitialize) {
             check_body_stability(&mut feet, &mut body, &ctx, &mut warnings);
         }
         self.state.mode = sequence(mode, commanded, done);
@@ -442,17 +436,18 @@ fn stability_of(feet: &[Foot; LEG_COUNT], measured: &Measured, threshold_m: f64)
     let critical = critical_feet(feet, measured.pitch_rad, measured.roll_rad, threshold_m);
     match foot::support_boundary(feet, measured.pitch_rad, measured.roll_rad) {
         Ok(b) => {
-            let here = Vector2::zeros();
-            // The boundary numbers the support feet in leg order.
+            // The boundary numbers the support feet in leg order. Both margins are the minima
+            // of the per-edge values (one pass over the edges, not three).
             let legs: Vec<usize> = (0..LEG_COUNT)
                 .filter(|&i| feet[i].phase == FootPhase::Support)
                 .collect();
+            let levels = b.levels(&Vector2::zeros());
+            let min = |f: fn(&EdgeLevel) -> f64| levels.iter().map(f).fold(f64::INFINITY, f64::min);
             Stability {
-                static_margin_m: Some(b.static_margin_m(&here)),
-                esm_m: Some(b.esm_m(&here)),
-                boundary: b
-                    .levels(&here)
-                    .into_iter()
+                static_margin_m: Some(min(|e| e.static_margin_m)),
+                esm_m: Some(min(|e| e.energy_level_m)),
+                boundary: levels
+                    .iter()
                     .map(|e| BoundaryEdge {
                         from_leg: legs[e.from],
                         to_leg: legs[e.to],
