@@ -12,7 +12,7 @@ mod common;
 
 use std::path::Path;
 use std::process::Command as Process;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use evdev::uinput::VirtualDevice;
 use evdev::{
@@ -103,11 +103,10 @@ fn a_virtual_gamepad_drives_the_graph() {
         .stdout(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let until = Instant::now() + Duration::from_secs(20);
-    while common::find_service("hexapod-input", &prefix).is_none() {
-        assert!(Instant::now() < until, "the graph did not start");
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    assert!(
+        common::wait_for_service("hexapod-input", &prefix),
+        "the graph did not start"
+    );
     // gilrs opens the pad when the input service starts.
     std::thread::sleep(Duration::from_millis(1000));
     button(&mut pad, KeyCode::BTN_WEST, true);

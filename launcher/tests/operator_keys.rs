@@ -8,7 +8,7 @@ mod common;
 
 use std::path::Path;
 use std::process::Command as Process;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use hexapod_ipc_types::graph::Graph;
 use hexapod_ipc_types::{Command, Key, Plan, RosMessage, Source, Stamp, monotonic_ns};
@@ -47,14 +47,10 @@ fn keys_published_on_the_graph_change_the_mode() {
         .stdout(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let until = Instant::now() + Duration::from_secs(20);
-    while common::find_service("hexapod-input", &prefix).is_none() {
-        if Instant::now() > until {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("the graph did not start");
-        }
-        std::thread::sleep(Duration::from_millis(10));
+    if !common::wait_for_service("hexapod-input", &prefix) {
+        let _ = child.kill();
+        let _ = child.wait();
+        panic!("the graph did not start");
     }
     let console = Graph::join_with_prefix("test-console", Some(&prefix)).unwrap();
     let keys = console.publisher::<Key>("key").unwrap();

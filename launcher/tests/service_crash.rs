@@ -54,11 +54,10 @@ fn run_with_kills(
         .stdout(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let until = Instant::now() + Duration::from_secs(20);
-    while find_service("hexapod-input", &prefix).is_none() {
-        assert!(Instant::now() < until, "the graph did not start");
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    assert!(
+        common::wait_for_service("hexapod-input", &prefix),
+        "the graph did not start"
+    );
     for victim in victims {
         std::thread::sleep(Duration::from_millis(if lockstep { 300 } else { 1000 }));
         let pid = find_service(victim, &prefix).unwrap_or_else(|| panic!("no {victim}"));

@@ -54,3 +54,15 @@ pub fn find_service(name: &str, prefix: &str) -> Option<i32> {
             (comm.trim() == name && has).then_some(pid)
         })
 }
+
+/// Waits up to 20 s for a run's `name` process to exist (the graph has started it).
+pub fn wait_for_service(name: &str, prefix: &str) -> bool {
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    while find_service(name, prefix).is_none() {
+        if std::time::Instant::now() > until {
+            return false;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    true
+}
