@@ -4,18 +4,24 @@
 //! environment variable, set by the launcher), so parallel runs and tests never share memory.
 //!
 //! Only the service binaries and the launcher open ports; the libraries take plain values.
+//!
+//! How a sleeping subscriber is woken is the run's [`Wakeup`] (`[ipc] wakeup` in the graph
+//! file): each is an iceoryx2 service variant, so [`Graph`], [`Pub`] and [`Sub`] hold the ports
+//! of the variant the run uses and pass every call on to them.
+
+mod ports;
+pub mod wakeup;
 
 use core::fmt::Debug;
 use core::time::Duration;
 
-use iceoryx2::port::listener::{Listener, ListenerWaitError};
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::node::NodeWaitFailure;
 use iceoryx2::prelude::*;
 use iceoryx2_bb_system_types::file_name::FileName;
 
-use crate::service_name;
+pub use hexapod_futex_event::{set_spin_budget, spin_budget};
+use ports::{Ports, PubPorts, SubPorts};
+pub use wakeup::{FutexService, SPIN_ENV, SemaphoreService, WAKEUP_ENV, Wakeup, spin_from_env};
 
 /// The environment variable holding the run's iceoryx2 prefix.
 pub const PREFIX_ENV: &str = "HEXAPOD_IOX_PREFIX";
@@ -51,8 +57,8 @@ pub fn exit_with_parent() -> Result<(), GraphError> {
 /// Cleans what a dead run left under `prefix`: the stale resources of its dead iceoryx2 nodes
 /// (a SIGKILLed launcher or service), then its files in `/dev/shm`. Refuses while a node of the
 /// prefix is still alive (another run uses it). Returns the dead nodes cleaned.
-pub fn clean_stale_prefix(prefix: &str) -> Result<usize, GraphError> {
-    let (alive, cleaned) = remove_dead_nodes(prefix)?;
+pub fn clean_stale_prefix(prefix: &str, wakeup: Wakeup) -> Result<usize, GraphError> {
+    let (alive, cleaned) = remove_dead_nodes(prefix, wakeup)?;
     if alive > 0 {
         return Err(GraphError {
             what: "prefix",
@@ -67,27 +73,25 @@ pub fn clean_stale_prefix(prefix: &str) -> Result<usize, GraphError> {
 }
 
 /// Removes the stale resources of the dead iceoryx2 nodes of `prefix` (a service killed mid-run:
-/// its ports would otherwise stay connected, and its queues fill). Returns (alive, cleaned).
-pub fn remove_dead_nodes(prefix: &str) -> Result<(usize, usize), GraphError> {
+/// its ports would otherwise stay connected, and its queues fill), with the run's wake-up.
+/// Returns (alive, cleaned).
+pub fn remove_dead_nodes(prefix: &str, wakeup: Wakeup) -> Result<(usize, usize), GraphError> {
     set_log_level_from_env_or(LogLevel::Error);
-    let mut config = Config::global_config().clone();
-    config.global.prefix = FileName::new(prefix.as_bytes()).map_err(err("prefix"))?;
-    let (mut alive, mut dead) = (0usize, Vec::new());
-    Node::<ipc::Service>::list(&config, |state| {
-        match state {
-            NodeState::Alive(_) => alive += 1,
-            NodeState::Dead(d) => dead.push(d),
-            NodeState::Inaccessible(_) | NodeState::Undefined(_) => {}
-        }
-        CallbackProgression::Continue
-    })
-    .map_err(err("node list"))?;
-    let cleaned = dead.len();
-    for d in dead {
-        d.try_remove_stale_resources()
-            .map_err(err("stale node cleanup"))?;
+    let config = prefixed_config(Some(prefix))?;
+    match wakeup {
+        Wakeup::Futex => ports::remove_dead_nodes::<FutexService>(&config),
+        Wakeup::Semaphore => ports::remove_dead_nodes::<SemaphoreService>(&config),
+        Wakeup::Socket => ports::remove_dead_nodes::<ipc::Service>(&config),
     }
-    Ok((alive, cleaned))
+}
+
+/// The global iceoryx2 configuration with the run's prefix.
+fn prefixed_config(prefix: Option<&str>) -> Result<Config, GraphError> {
+    let mut config = Config::global_config().clone();
+    if let Some(p) = prefix {
+        config.global.prefix = FileName::new(p.as_bytes()).map_err(err("prefix"))?;
+    }
+    Ok(config)
 }
 
 /// The environment variable naming the CPUs a service's threads may run on (`"1"`, `"0,1"`),
@@ -171,10 +175,10 @@ pub fn pin_thread(list: &str) -> Result<Pinned, GraphError> {
 }
 
 /// Samples of every topic kept for subscribers that join late (a restarted service).
-const HISTORY: usize = 16;
+pub(crate) const HISTORY: usize = 16;
 
 /// Samples a subscriber can hold: enough for the recorder to fall a few hundred ticks behind.
-const SUBSCRIBER_BUFFER: usize = 1024;
+pub(crate) const SUBSCRIBER_BUFFER: usize = 1024;
 
 /// Why a port could not be opened or used.
 #[derive(Debug, thiserror::Error)]
@@ -184,86 +188,93 @@ pub struct GraphError {
     detail: String,
 }
 
-fn err<E: Debug>(what: &'static str) -> impl FnOnce(E) -> GraphError {
+pub(crate) fn err<E: Debug>(what: &'static str) -> impl FnOnce(E) -> GraphError {
     move |e| GraphError {
         what,
         detail: format!("{e:?}"),
     }
 }
 
-/// The pub-sub and event service factories of one topic.
-type Services<T> = (
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
-    iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
-);
+/// The ports of one variant, by wake-up: `dispatch!` passes a call on to whichever it is.
+enum ByWakeup<F, M, S> {
+    Futex(F),
+    Semaphore(M),
+    Socket(S),
+}
+
+/// `dispatch!(value, x => expr)` evaluates `expr` with `x` bound to the variant's ports;
+/// `dispatch!(value, x => expr, wrap)` also wraps the result in the same variant.
+macro_rules! dispatch {
+    ($value:expr, $x:ident => $body:expr) => {
+        match $value {
+            ByWakeup::Futex($x) => $body,
+            ByWakeup::Semaphore($x) => $body,
+            ByWakeup::Socket($x) => $body,
+        }
+    };
+    ($value:expr, $x:ident => $body:expr, wrap) => {
+        match $value {
+            ByWakeup::Futex($x) => ByWakeup::Futex($body),
+            ByWakeup::Semaphore($x) => ByWakeup::Semaphore($body),
+            ByWakeup::Socket($x) => ByWakeup::Socket($body),
+        }
+    };
+}
 
 /// One process's node in the graph.
 pub struct Graph {
-    node: Node<ipc::Service>,
+    ports: ByWakeup<Ports<FutexService>, Ports<SemaphoreService>, Ports<ipc::Service>>,
 }
 
 impl Graph {
     /// Joins the graph of the run named by `HEXAPOD_IOX_PREFIX` (the default domain if unset)
-    /// as node `name`: the way a service joins, so it also asks to die with its launcher
-    /// ([`exit_with_parent`]) and runs on the CPUs it was given ([`CPUS_ENV`]).
+    /// with the run's wake-up ([`WAKEUP_ENV`], [`SPIN_ENV`]) as node `name`: the way a service
+    /// joins, so it also asks to die with its launcher ([`exit_with_parent`]) and runs on the CPUs it was
+    /// given ([`CPUS_ENV`]).
     pub fn join(name: &str) -> Result<Graph, GraphError> {
         exit_with_parent()?;
+        set_spin_budget(spin_from_env()?);
         let prefix = std::env::var(PREFIX_ENV).ok();
         Graph::join_with_prefix(name, prefix.as_deref())
     }
 
-    /// Joins the graph with an explicit prefix.
+    /// Joins the graph with an explicit prefix and the wake-up of [`WAKEUP_ENV`].
     pub fn join_with_prefix(name: &str, prefix: Option<&str>) -> Result<Graph, GraphError> {
+        Graph::join_with(name, prefix, Wakeup::from_env()?)
+    }
+
+    /// Joins the graph with an explicit prefix and wake-up.
+    pub fn join_with(
+        name: &str,
+        prefix: Option<&str>,
+        wakeup: Wakeup,
+    ) -> Result<Graph, GraphError> {
         // iceoryx2 warns in every process that it runs on its built-in defaults (we ship no
         // iceoryx2.toml on purpose); errors only, unless its environment variable says otherwise.
         set_log_level_from_env_or(LogLevel::Error);
         pin_thread_from_env()?;
-        let mut config = Config::global_config().clone();
-        if let Some(p) = prefix {
-            config.global.prefix = FileName::new(p.as_bytes()).map_err(err("prefix"))?;
+        let config = prefixed_config(prefix)?;
+        let ports = match wakeup {
+            Wakeup::Futex => ByWakeup::Futex(Ports::join(name, &config)?),
+            Wakeup::Semaphore => ByWakeup::Semaphore(Ports::join(name, &config)?),
+            Wakeup::Socket => ByWakeup::Socket(Ports::join(name, &config)?),
+        };
+        Ok(Graph { ports })
+    }
+
+    /// The wake-up of this node.
+    pub fn wakeup(&self) -> Wakeup {
+        match self.ports {
+            ByWakeup::Futex(_) => Wakeup::Futex,
+            ByWakeup::Semaphore(_) => Wakeup::Semaphore,
+            ByWakeup::Socket(_) => Wakeup::Socket,
         }
-        let node_name: NodeName = name.try_into().map_err(err("node name"))?;
-        let node = NodeBuilder::new()
-            .name(&node_name)
-            .config(&config)
-            .create::<ipc::Service>()
-            .map_err(err("node"))?;
-        Ok(Graph { node })
     }
 
-    /// The iceoryx2 node.
-    pub fn node(&self) -> &Node<ipc::Service> {
-        &self.node
-    }
-
-    fn services<T: Debug + ZeroCopySend + 'static>(
-        &self,
-        topic: &str,
-    ) -> Result<Services<T>, GraphError> {
-        let name: ServiceName = service_name(topic)
-            .as_str()
-            .try_into()
-            .map_err(err("service name"))?;
-        let ps = self
-            .node
-            .service_builder(&name)
-            .publish_subscribe::<T>()
-            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
-            // A service restarted mid-run finds the last few samples of its inputs waiting
-            // (in lockstep each sample is published once: without them it would wait forever).
-            .history_size(HISTORY)
-            .max_publishers(2)
-            .max_subscribers(8)
-            .enable_safe_overflow(true)
-            .open_or_create()
-            .map_err(err("publish-subscribe service"))?;
-        let ev = self
-            .node
-            .service_builder(&name)
-            .event()
-            .open_or_create()
-            .map_err(err("event service"))?;
-        Ok((ps, ev))
+    /// Sleeps for `cycle` (not at all for zero) and fails once the process was asked to
+    /// terminate (SIGTERM, SIGINT): the condition of every service's main loop.
+    pub fn wait(&self, cycle: Duration) -> Result<(), NodeWaitFailure> {
+        dispatch!(&self.ports, p => p.node.wait(cycle))
     }
 
     /// How many subscribers `topic` has now (to start a run only once every service listens).
@@ -271,8 +282,7 @@ impl Graph {
         &self,
         topic: &str,
     ) -> Result<usize, GraphError> {
-        let (ps, _) = self.services::<T>(topic)?;
-        Ok(ps.dynamic_config().number_of_subscribers())
+        dispatch!(&self.ports, p => p.subscriber_count::<T>(topic))
     }
 
     /// A publisher for `topic`.
@@ -280,10 +290,8 @@ impl Graph {
         &self,
         topic: &str,
     ) -> Result<Pub<T>, GraphError> {
-        let (ps, ev) = self.services::<T>(topic)?;
         Ok(Pub {
-            publisher: ps.publisher_builder().create().map_err(err("publisher"))?,
-            notifier: ev.notifier_builder().create().map_err(err("notifier"))?,
+            ports: dispatch!(&self.ports, p => p.publisher(topic)?, wrap),
         })
     }
 
@@ -292,7 +300,9 @@ impl Graph {
         &self,
         topic: &str,
     ) -> Result<Sub<T>, GraphError> {
-        self.sub(topic, true)
+        Ok(Sub {
+            ports: dispatch!(&self.ports, p => p.subscriber(topic, true)?, wrap),
+        })
     }
 
     /// A subscriber for `topic` that is only read, never waited on: it has no listener, so
@@ -301,27 +311,57 @@ impl Graph {
         &self,
         topic: &str,
     ) -> Result<Sub<T>, GraphError> {
-        self.sub(topic, false)
+        Ok(Sub {
+            ports: dispatch!(&self.ports, p => p.subscriber(topic, false)?, wrap),
+        })
+    }
+}
+
+/// Publishes samples of one topic and wakes its subscribers.
+pub struct Pub<T: Debug + ZeroCopySend + 'static> {
+    ports: ByWakeup<
+        PubPorts<FutexService, T>,
+        PubPorts<SemaphoreService, T>,
+        PubPorts<ipc::Service, T>,
+    >,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
+    /// Connects subscribers that joined since the last send and hands them the history (a
+    /// restarted service's inputs). Call when idle: sending does it as well.
+    pub fn refresh(&self) -> Result<(), GraphError> {
+        dispatch!(&self.ports, p => p.refresh())
     }
 
-    fn sub<T: Debug + ZeroCopySend + Copy + 'static>(
-        &self,
-        topic: &str,
-        listen: bool,
-    ) -> Result<Sub<T>, GraphError> {
-        let (ps, ev) = self.services::<T>(topic)?;
-        Ok(Sub {
-            subscriber: ps
-                .subscriber_builder()
-                .buffer_size(SUBSCRIBER_BUFFER)
-                .create()
-                .map_err(err("subscriber"))?,
-            listener: if listen {
-                Some(ev.listener_builder().create().map_err(err("listener"))?)
-            } else {
-                None
-            },
-        })
+    /// Sends a copy of `value` and notifies the listeners.
+    pub fn send(&self, value: T) -> Result<(), GraphError> {
+        dispatch!(&self.ports, p => p.send(value))
+    }
+}
+
+/// Receives samples of one topic.
+pub struct Sub<T: Debug + ZeroCopySend + 'static> {
+    ports: ByWakeup<
+        SubPorts<FutexService, T>,
+        SubPorts<SemaphoreService, T>,
+        SubPorts<ipc::Service, T>,
+    >,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
+    /// The next sample, if any.
+    pub fn try_recv(&self) -> Result<Option<T>, GraphError> {
+        dispatch!(&self.ports, p => p.try_recv())
+    }
+
+    /// Sleeps until a publisher notifies or `timeout` passes; consumes every notification
+    /// there is (iceoryx2 drains the listener's buffer after the wake-up, so a WaitSet-like
+    /// spin on stale notifications cannot happen). Returns whether a notification came.
+    /// A signal (SIGTERM at shutdown) ends the wait early without an error; the caller's loop
+    /// sees the termination request through [`Graph::wait`]. A [`Graph::reader`] cannot wait:
+    /// it sleeps for `timeout` and reports no notification.
+    pub fn wait(&self, timeout: Duration) -> Result<bool, GraphError> {
+        dispatch!(&self.ports, p => p.wait(timeout))
     }
 }
 
@@ -337,64 +377,4 @@ pub fn remove_prefix_leftovers(prefix: &str) -> std::io::Result<usize> {
         }
     }
     Ok(removed)
-}
-
-/// Publishes samples of one topic and wakes its subscribers.
-pub struct Pub<T: Debug + ZeroCopySend + 'static> {
-    publisher: Publisher<ipc::Service, T, ()>,
-    notifier: Notifier<ipc::Service>,
-}
-
-impl<T: Debug + ZeroCopySend + Copy + 'static> Pub<T> {
-    /// Connects subscribers that joined since the last send and hands them the history (a
-    /// restarted service's inputs). Call when idle: sending does it as well.
-    pub fn refresh(&self) -> Result<(), GraphError> {
-        use iceoryx2::port::update_connections::UpdateConnections as _;
-        self.publisher
-            .update_connections()
-            .map_err(err("update connections"))
-    }
-
-    /// Sends a copy of `value` and notifies the listeners.
-    pub fn send(&self, value: T) -> Result<(), GraphError> {
-        self.publisher.send_copy(value).map_err(err("send"))?;
-        self.notifier.notify().map_err(err("notify"))?;
-        Ok(())
-    }
-}
-
-/// Receives samples of one topic.
-pub struct Sub<T: Debug + ZeroCopySend + 'static> {
-    subscriber: Subscriber<ipc::Service, T, ()>,
-    listener: Option<Listener<ipc::Service>>,
-}
-
-impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
-    /// The next sample, if any.
-    pub fn try_recv(&self) -> Result<Option<T>, GraphError> {
-        Ok(self
-            .subscriber
-            .receive()
-            .map_err(err("receive"))?
-            .map(|s| *s))
-    }
-
-    /// Sleeps until a publisher notifies or `timeout` passes; consumes every notification
-    /// there is (iceoryx2 drains the listener's buffer after the wake-up, so a WaitSet-like
-    /// spin on stale notifications cannot happen). Returns whether a notification came.
-    /// A signal (SIGTERM at shutdown) ends the wait early without an error; the caller's loop
-    /// sees the termination request through `Node::wait`. A [`Graph::reader`] cannot wait: it
-    /// sleeps for `timeout` and reports no notification.
-    pub fn wait(&self, timeout: Duration) -> Result<bool, GraphError> {
-        let Some(listener) = &self.listener else {
-            std::thread::sleep(timeout);
-            return Ok(false);
-        };
-        let mut woken = false;
-        match listener.timed_wait(|_| woken = true, timeout) {
-            Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-            Err(e) => return Err(err("wait")(e)),
-        }
-        Ok(woken)
-    }
 }

@@ -1,35 +1,46 @@
 //! Ports: samples published on a topic reach a subscriber in order, with event wake-ups, inside
-//! a private iceoryx2 prefix.
+//! a private iceoryx2 prefix, with every wake-up.
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
 use core::time::Duration;
+use std::time::Instant;
 
-use hexapod_ipc_types::graph::Graph;
+use hexapod_ipc_types::graph::{Graph, Wakeup};
 use hexapod_ipc_types::{Key, Stamp};
 
+fn key(k: u64) -> Key {
+    Key {
+        stamp: Stamp {
+            tick: k,
+            seq: k,
+            ..Stamp::default()
+        },
+        code: 65,
+    }
+}
+
 #[test]
-fn samples_arrive_in_order_and_wake_the_subscriber() {
-    let prefix = format!("hxtest_graph_{}_", std::process::id());
+fn samples_arrive_in_order_and_wake_the_subscriber_with_every_wakeup() {
+    for wakeup in Wakeup::ALL {
+        samples_arrive_in_order(wakeup);
+    }
+}
+
+fn samples_arrive_in_order(wakeup: Wakeup) {
+    let prefix = format!("hxtest_graph_{}_{wakeup}_", std::process::id());
     let prefix2 = prefix.clone();
-    let consumer = Graph::join_with_prefix("consumer", Some(&prefix)).unwrap();
+    let consumer = Graph::join_with("consumer", Some(&prefix), wakeup).unwrap();
+    assert_eq!(consumer.wakeup(), wakeup);
     let sub = consumer.subscriber::<Key>("key").unwrap();
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
     let t = std::thread::spawn(move || {
         // iceoryx2 ipc ports are not Send: the producer lives entirely in its thread.
-        let producer = Graph::join_with_prefix("producer", Some(&prefix)).unwrap();
+        let producer = Graph::join_with("producer", Some(&prefix), wakeup).unwrap();
         let publ = producer.publisher::<Key>("key").unwrap();
         ready_tx.send(()).unwrap();
         for k in 0..200u64 {
-            publ.send(Key {
-                stamp: Stamp {
-                    tick: k,
-                    seq: k,
-                    ..Stamp::default()
-                },
-                code: 65,
-            })
-            .unwrap();
+            publ.send(key(k)).unwrap();
             if k % 50 == 0 {
                 std::thread::sleep(Duration::from_millis(2));
             }
@@ -62,4 +73,105 @@ fn samples_arrive_in_order_and_wake_the_subscriber() {
             .to_string_lossy()
             .starts_with(&prefix2)
     }));
+}
+
+/// A sleeping subscriber is woken at once by a sample, a silent one sleeps its whole timeout,
+/// and 2000 ping-pongs lose no wake-up (a lost one would sleep its 2 s timeout: a failure).
+#[test]
+fn wakeups_are_prompt_and_none_is_lost_with_every_wakeup() {
+    for wakeup in Wakeup::ALL {
+        prompt_and_none_lost(wakeup);
+    }
+}
+
+fn prompt_and_none_lost(wakeup: Wakeup) {
+    const ROUNDS: u64 = 2000;
+    let prefix = format!("hxtest_wake_{}_{wakeup}_", std::process::id());
+    let graph = Graph::join_with("ping", Some(&prefix), wakeup).unwrap();
+    let ping = graph.publisher::<Key>("ping").unwrap();
+    let pong = graph.subscriber::<Key>("pong").unwrap();
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+    let prefix_t = prefix.clone();
+    let t = std::thread::spawn(move || {
+        let graph = Graph::join_with("pong", Some(&prefix_t), wakeup).unwrap();
+        let ping = graph.subscriber::<Key>("ping").unwrap();
+        let pong = graph.publisher::<Key>("pong").unwrap();
+        ready_tx.send(()).unwrap();
+        // First: the test sleeps 100 ms before its first ping, so this wait really sleeps.
+        let started = Instant::now();
+        assert!(
+            ping.wait(Duration::from_secs(5)).unwrap(),
+            "{wakeup}: not woken"
+        );
+        let slept = started.elapsed();
+        let mut answered = 0;
+        while answered <= ROUNDS {
+            while let Some(k) = ping.try_recv().unwrap() {
+                pong.send(k).unwrap();
+                answered += 1;
+            }
+            if answered <= ROUNDS {
+                let asleep = Instant::now();
+                ping.wait(Duration::from_secs(2)).unwrap();
+                assert!(
+                    asleep.elapsed() < Duration::from_secs(1),
+                    "{wakeup}: a ping was not noticed for {:?} ({answered} answered)",
+                    asleep.elapsed()
+                );
+            }
+        }
+        slept
+    });
+    ready_rx.recv().unwrap();
+    std::thread::sleep(Duration::from_millis(100));
+    ping.send(key(0)).unwrap();
+    let started = Instant::now();
+    for k in 0..=ROUNDS {
+        if k > 0 {
+            ping.send(key(k)).unwrap();
+        }
+        let back = loop {
+            if let Some(b) = pong.try_recv().unwrap() {
+                break b;
+            }
+            let asleep = Instant::now();
+            pong.wait(Duration::from_secs(2)).unwrap();
+            assert!(
+                asleep.elapsed() < Duration::from_secs(1),
+                "{wakeup}: pong {k} was not noticed for {:?}",
+                asleep.elapsed()
+            );
+        };
+        assert_eq!(back.stamp.tick, k);
+    }
+    let round_trips = started.elapsed();
+    let slept = t.join().unwrap();
+    assert!(
+        slept >= Duration::from_millis(90) && slept < Duration::from_secs(2),
+        "{wakeup}: the first wait returned after {slept:?}, the ping came after 100 ms"
+    );
+    assert!(
+        round_trips < Duration::from_secs(20),
+        "{wakeup}: {round_trips:?}"
+    );
+    // Silence: a wait sleeps its timeout, then says nothing came.
+    pong.wait(Duration::from_millis(1)).unwrap();
+    let started = Instant::now();
+    assert!(!pong.wait(Duration::from_millis(50)).unwrap());
+    let waited = started.elapsed();
+    assert!(
+        waited >= Duration::from_millis(50) && waited < Duration::from_secs(1),
+        "{wakeup}: a 50 ms wait took {waited:?}"
+    );
+    drop((ping, pong, graph));
+    hexapod_ipc_types::graph::remove_prefix_leftovers(&prefix).unwrap();
+}
+
+/// A wake-up named in the environment that does not exist is a clear error, not a default.
+#[test]
+fn the_wakeup_names_parse_and_a_bad_one_is_refused() {
+    for w in Wakeup::ALL {
+        assert_eq!(w.name().parse::<Wakeup>(), Ok(w));
+    }
+    assert!("Futex ".parse::<Wakeup>().is_err());
 }

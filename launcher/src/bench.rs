@@ -8,13 +8,23 @@
 //!    with the recorder on but no CPU placement (the kernel's choice, for the side-by-side of
 //!    `[scheduling] split`). The control path feedback -> planner -> servo -> link is three
 //!    hops, so its latency is compared with three floors' worth.
+//! 3. The side-by-side of the wake-ups (`[ipc] wakeup`, `spin_us`): the floor and the recorded
+//!    graph run again with each of the others, so each is compared with its own floor and all
+//!    with iceoryx2's default (the socket).
+//!
+//! The floor runs where the control path runs: ping and pong on the control core of
+//! `[scheduling] split`, so it is the very hop the control path makes three times (across two
+//! cores a spinning listener would not be woken at all, and the floor would not be a hop).
 
 use std::path::PathBuf;
 use std::process::Command as Process;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, bail};
-use hexapod_ipc_types::graph::{Graph, PREFIX_ENV, remove_prefix_leftovers};
+use hexapod_ipc_types::graph::{
+    CPUS_ENV, Graph, PREFIX_ENV, SPIN_ENV, WAKEUP_ENV, Wakeup, pin_thread, remove_prefix_leftovers,
+    set_spin_budget,
+};
 use hexapod_ipc_types::{Key, Source, Stamp, monotonic_ns};
 use serde::Serialize;
 
@@ -44,6 +54,84 @@ pub struct BenchOptions {
     pub bin_dir: PathBuf,
     /// Where the recording of the recorded run goes.
     pub record: PathBuf,
+    /// The wake-up measured in full; the others are measured side by side.
+    pub wakeup: Wakeup,
+    /// Its spin budget, us (futex only).
+    pub spin_us: u64,
+}
+
+/// A wake-up with its spin budget: what `[ipc]` sets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Variant {
+    /// The event trigger.
+    pub wakeup: Wakeup,
+    /// The futex listeners' spin budget, us.
+    pub spin_us: u64,
+}
+
+impl Variant {
+    /// `futex`, `futex+spin 2000 us`, `socket`.
+    pub fn label(self) -> String {
+        if self.spin_us > 0 {
+            format!("{}+spin {} us", self.wakeup, self.spin_us)
+        } else {
+            self.wakeup.to_string()
+        }
+    }
+
+    /// The variants side by side: `first`, then futex without and with a spin of two periods,
+    /// then iceoryx2's own two, each once.
+    pub fn side_by_side(first: Variant, period_us: u64) -> Vec<Variant> {
+        let mut all = vec![first];
+        for v in [
+            Variant {
+                wakeup: Wakeup::Futex,
+                spin_us: 0,
+            },
+            Variant {
+                wakeup: Wakeup::Futex,
+                spin_us: 2 * period_us,
+            },
+            Variant {
+                wakeup: Wakeup::Semaphore,
+                spin_us: 0,
+            },
+            Variant {
+                wakeup: Wakeup::Socket,
+                spin_us: 0,
+            },
+        ] {
+            if !all.contains(&v) {
+                all.push(v);
+            }
+        }
+        all
+    }
+}
+
+/// One wake-up's floor and recorded graph run, us.
+#[derive(Clone, Debug, Serialize)]
+pub struct WakeupReport {
+    /// The wake-up and its spin, as text (`futex+spin 2000 us`).
+    pub label: String,
+    /// The wake-up.
+    pub wakeup: &'static str,
+    /// Its spin budget, us.
+    pub spin_us: u64,
+    /// Its raw hop: p50.
+    pub raw_hop_p50_us: f64,
+    /// p99.
+    pub raw_hop_p99_us: f64,
+    /// The control path with it, recorder on: p50.
+    pub e2e_p50_us: f64,
+    /// p99.
+    pub e2e_p99_us: f64,
+    /// `e2e_p50_us / raw_hop_p50_us` (its own floor).
+    pub ratio_p50: f64,
+    /// `e2e_p99_us / raw_hop_p99_us`.
+    pub ratio_p99: f64,
+    /// Deadline misses of its run.
+    pub deadline_misses: usize,
 }
 
 /// The measurements, us.
@@ -53,7 +141,13 @@ pub struct BenchReport {
     pub rate_hz: f64,
     /// Ticks per graph run.
     pub ticks: u64,
-    /// One raw iceoryx2 hop between two processes: p50.
+    /// The wake-up and spin of the measurements below, as text (the others are in `wakeups`).
+    pub label: String,
+    /// The wake-up.
+    pub wakeup: &'static str,
+    /// Its spin budget, us.
+    pub spin_us: u64,
+    /// One raw iceoryx2 hop between two processes, with that wake-up: p50.
     pub raw_hop_p50_us: f64,
     /// p99.
     pub raw_hop_p99_us: f64,
@@ -87,6 +181,11 @@ pub struct BenchReport {
     pub deadline_misses_unpinned: usize,
     /// Every stage of the recorded run.
     pub stages: std::collections::BTreeMap<&'static str, Percentiles>,
+    /// `e2e_p50_us` over the raw hop p50 of iceoryx2's default wake-up (the socket): how the
+    /// graph compares with the floor iceoryx2 gives out of the box.
+    pub ratio_p50_socket_floor: f64,
+    /// Every wake-up side by side, this one first.
+    pub wakeups: Vec<WakeupReport>,
 }
 
 /// Runs the three measurements.
@@ -97,8 +196,15 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
     if opts.ticks < 100 {
         bail!("--ticks must be at least 100, not {}", opts.ticks);
     }
-    let raw = raw_hop(opts)?;
-    let graph_run = |record: Option<PathBuf>, scheduling: Scheduling| {
+    if opts.spin_us > 0 && opts.wakeup != Wakeup::Futex {
+        bail!("--spin-us is for the futex wake-up, not {}", opts.wakeup);
+    }
+    let first = Variant {
+        wakeup: opts.wakeup,
+        spin_us: opts.spin_us,
+    };
+    let raw = raw_hop(opts, first)?;
+    let graph_run = |record: Option<PathBuf>, scheduling: Scheduling, v: Variant| {
         run(&RunOptions {
             scenario: opts.scenario.clone(),
             lockstep: false,
@@ -112,14 +218,17 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             supervision: Supervision::default(),
             prefix: None,
             scheduling,
+            wakeup: v.wakeup,
+            spin_us: v.spin_us,
             operator: None,
             gamepad: false,
             console: false,
         })
     };
-    let recorded = graph_run(Some(opts.record.clone()), Scheduling::split())?;
-    let unrecorded = graph_run(None, Scheduling::split())?;
-    let unpinned = graph_run(Some(opts.record.clone()), Scheduling::default())?;
+    let record = Some(opts.record.clone());
+    let recorded = graph_run(record.clone(), Scheduling::split(), first)?;
+    let unrecorded = graph_run(None, Scheduling::split(), first)?;
+    let unpinned = graph_run(record.clone(), Scheduling::default(), first)?;
     for (name, s) in [
         ("recorded", &recorded),
         ("unrecorded", &unrecorded),
@@ -134,6 +243,39 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             .clone()
             .ok_or_else(|| anyhow::anyhow!("the graph run has no profile"))
     };
+    let side_by_side = |v: Variant, raw: &Percentiles, p: &crate::profile::Profile| {
+        let e2e = &p.stages["feedback_to_joints"];
+        WakeupReport {
+            label: v.label(),
+            wakeup: v.wakeup.name(),
+            spin_us: v.spin_us,
+            raw_hop_p50_us: raw.p50,
+            raw_hop_p99_us: raw.p99,
+            e2e_p50_us: e2e.p50,
+            e2e_p99_us: e2e.p99,
+            ratio_p50: e2e.p50 / raw.p50,
+            ratio_p99: e2e.p99 / raw.p99,
+            deadline_misses: p.deadline_misses,
+        }
+    };
+    let period_us = (1e6 / opts.rate_hz).round() as u64;
+    let mut wakeups = vec![side_by_side(first, &raw, &profile(&recorded)?)];
+    for other in Variant::side_by_side(first, period_us).into_iter().skip(1) {
+        let other_raw = raw_hop(opts, other)?;
+        let run = graph_run(record.clone(), Scheduling::split(), other)?;
+        if !run.faults.is_empty() {
+            bail!(
+                "the {} graph run had faults: {:?}",
+                other.label(),
+                run.faults
+            );
+        }
+        wakeups.push(side_by_side(other, &other_raw, &profile(&run)?));
+    }
+    let socket_floor_p50 = wakeups
+        .iter()
+        .find(|w| w.wakeup == Wakeup::Socket.name() && w.spin_us == 0)
+        .map_or(raw.p50, |w| w.raw_hop_p50_us);
     let (p_on, p_off, p_free) = (
         profile(&recorded)?,
         profile(&unrecorded)?,
@@ -147,6 +289,11 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
     Ok(BenchReport {
         rate_hz: opts.rate_hz,
         ticks: opts.ticks,
+        label: first.label(),
+        wakeup: opts.wakeup.name(),
+        spin_us: opts.spin_us,
+        ratio_p50_socket_floor: on.p50 / socket_floor_p50,
+        wakeups,
         raw_hop_p50_us: raw.p50,
         raw_hop_p99_us: raw.p99,
         e2e_p50_us: on.p50,
@@ -166,20 +313,41 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
     })
 }
 
-/// The floor: one-way hops of a paced ping-pong with a child process.
-fn raw_hop(opts: &BenchOptions) -> anyhow::Result<Percentiles> {
+/// The floor: one-way hops of a paced ping-pong with a child process, woken by `v`, both on the
+/// control core.
+fn raw_hop(opts: &BenchOptions, v: Variant) -> anyhow::Result<Percentiles> {
+    let control = Scheduling::env(&Scheduling::split().control_cpus);
+    let _pinned = control.as_deref().map(pin_thread).transpose()?;
+    // This process's listeners spin as the graph's would, for this measurement only.
+    struct SpinReset;
+    impl Drop for SpinReset {
+        fn drop(&mut self) {
+            set_spin_budget(Duration::ZERO);
+        }
+    }
+    set_spin_budget(Duration::from_micros(v.spin_us));
+    let _reset = SpinReset;
+    let wakeup = v.wakeup;
     let prefix = format!(
         "hexapod_bench_{}_{}_",
         std::process::id(),
         monotonic_ns() % 1_000_000_000
     );
-    let graph = Graph::join_with_prefix("bench-ping", Some(&prefix))?;
+    let graph = Graph::join_with("bench-ping", Some(&prefix), wakeup)?;
     let ping = graph.publisher::<Key>(PING)?;
     let pong = graph.subscriber::<Key>(PONG)?;
     let exe = opts.bin_dir.join("hexapod");
-    let mut child = Process::new(&exe)
+    let mut child = Process::new(&exe);
+    child
         .arg("bench-pong")
         .env(PREFIX_ENV, &prefix)
+        .env(WAKEUP_ENV, wakeup.name())
+        .env(SPIN_ENV, v.spin_us.to_string());
+    match &control {
+        Some(cpus) => child.env(CPUS_ENV, cpus),
+        None => child.env_remove(CPUS_ENV),
+    };
+    let mut child = child
         .spawn()
         .with_context(|| format!("cannot start {}", exe.display()))?;
     let result = (|| -> anyhow::Result<Percentiles> {
@@ -248,7 +416,7 @@ pub fn pong() -> anyhow::Result<()> {
     let graph = Graph::join("bench-pong")?;
     let pong = graph.publisher::<Key>(PONG)?;
     let ping = graph.subscriber::<Key>(PING)?;
-    while graph.node().wait(Duration::ZERO).is_ok() {
+    while graph.wait(Duration::ZERO).is_ok() {
         ping.wait(Duration::from_secs(1))?;
         while let Some(k) = ping.try_recv()? {
             if k.code == STOP_CODE {
@@ -263,8 +431,8 @@ pub fn pong() -> anyhow::Result<()> {
 impl BenchReport {
     /// The report as text.
     pub fn text(&self) -> String {
-        format!(
-            "hexapod bench: {ticks} ticks at {rate:.0} Hz\n\
+        let mut text = format!(
+            "hexapod bench: {ticks} ticks at {rate:.0} Hz, woken by {wakeup}\n\
              \x20 raw iceoryx2 hop (two processes): p50 {rp50:.1} us, p99 {rp99:.1} us\n\
              \x20 control path (3 hops), recorder on: p50 {ep50:.1} us ({r50:.2} x raw p50), p99 {ep99:.1} us ({r99:.2} x raw p99), deadline misses {dm}\n\
              \x20 control path, recorder off: p50 {up50:.1} us, p99 {up99:.1} us, deadline misses {udm}\n\
@@ -272,6 +440,7 @@ impl BenchReport {
              \x20 without CPU placement (recorder on): p50 {fp50:.1} us, p99 {fp99:.1} us, deadline misses {fdm}\n",
             ticks = self.ticks,
             rate = self.rate_hz,
+            wakeup = self.label,
             rp50 = self.raw_hop_p50_us,
             rp99 = self.raw_hop_p99_us,
             ep50 = self.e2e_p50_us,
@@ -286,6 +455,25 @@ impl BenchReport {
             fp50 = self.e2e_unpinned_p50_us,
             fp99 = self.e2e_unpinned_p99_us,
             fdm = self.deadline_misses_unpinned,
-        )
+        );
+        text.push_str(&format!(
+            "  the same over iceoryx2's default floor (socket): {:.2} x raw p50\n\
+             \x20 wake-ups side by side (recorder on, each against its own floor):\n",
+            self.ratio_p50_socket_floor
+        ));
+        for w in &self.wakeups {
+            text.push_str(&format!(
+                "    {:<21} raw hop p50 {:5.1} us, p99 {:6.1} us | control path p50 {:6.1} us ({:.2} x), p99 {:6.1} us ({:.2} x), deadline misses {}\n",
+                w.label,
+                w.raw_hop_p50_us,
+                w.raw_hop_p99_us,
+                w.e2e_p50_us,
+                w.ratio_p50,
+                w.e2e_p99_us,
+                w.ratio_p99,
+                w.deadline_misses
+            ));
+        }
+        text
     }
 }

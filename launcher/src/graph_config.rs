@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use hexapod_ipc_types::graph::Wakeup;
 use serde::Deserialize;
 
 /// `[link]`.
@@ -73,6 +74,30 @@ impl Default for Supervision {
             max_restarts: default_max_restarts(),
             backoff_ms: default_backoff_ms(),
         }
+    }
+}
+
+/// `[ipc]`: how the graph's processes talk.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(deny_unknown_fields)]
+pub struct IpcConfig {
+    /// How a subscriber is woken: `"futex"` (the default), `"semaphore"` or `"socket"`
+    /// (iceoryx2's own triggers; `hexapod bench` measures all three).
+    #[serde(default)]
+    pub wakeup: Option<String>,
+    /// With the futex wake-up: how long a waiting service yields its core in a loop before it
+    /// sleeps, us (0, the default: it sleeps at once). Longer than the tick period, the control
+    /// path never sleeps and its core is always busy; in exchange no hop pays for a wake-up.
+    #[serde(default)]
+    pub spin_us: u64,
+}
+
+impl IpcConfig {
+    /// The wake-up named, the default if none.
+    pub fn wakeup(&self) -> Result<Wakeup, String> {
+        self.wakeup
+            .as_deref()
+            .map_or(Ok(Wakeup::default()), Wakeup::parse)
     }
 }
 
@@ -147,6 +172,9 @@ pub struct GraphConfig {
     /// CPU placement.
     #[serde(default)]
     pub scheduling: Scheduling,
+    /// How the processes talk.
+    #[serde(default)]
+    pub ipc: IpcConfig,
     /// The operator file (joystick assignment, deadzone, gamepad mapping).
     #[serde(default)]
     pub operator: Option<PathBuf>,
@@ -172,6 +200,14 @@ impl GraphConfig {
                 "graph file {}: tick_hz = {hz} must be in (0, 10000]",
                 path.display()
             );
+        }
+        match c.ipc.wakeup() {
+            Err(e) => anyhow::bail!("graph file {}: [ipc] wakeup: {e}", path.display()),
+            Ok(w) if w != Wakeup::Futex && c.ipc.spin_us > 0 => anyhow::bail!(
+                "graph file {}: [ipc] spin_us is for the futex wake-up, not {w}",
+                path.display()
+            ),
+            Ok(_) => {}
         }
         let online = hexapod_ipc_types::graph::online_cpus();
         for (key, cpus) in [
@@ -250,6 +286,8 @@ mod tests {
         assert!(bad("[supervision]\npolicy = \"retry\"\n").contains("retry"));
         assert!(bad("[link]\nport = \"x\"\n").contains("unknown field `port`"));
         assert!(bad("[scheduling]\ncontrol_cpus = [4096]\n").contains("CPU 4096"));
+        assert!(bad("[ipc]\nwakeup = \"spin\"\n").contains("futex, semaphore, socket"));
+        assert!(bad("[ipc]\nwakeup = \"socket\"\nspin_us = 10\n").contains("not socket"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

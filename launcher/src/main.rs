@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use hexapod_ipc_types::graph::Wakeup;
 use hexapod_launcher::esm::Analysis;
 use hexapod_launcher::esm_plot::{write_figure, write_plot};
 use hexapod_launcher::graph_config::GraphConfig;
@@ -106,6 +107,14 @@ enum Command {
         /// Tick period, s (default: from the graph file, else 0.01).
         #[arg(long)]
         dt: Option<f64>,
+        /// How subscribers are woken: futex, semaphore or socket (default: the graph file's
+        /// `[ipc] wakeup`, else futex).
+        #[arg(long)]
+        wakeup: Option<Wakeup>,
+        /// With the futex wake-up: how long a waiting service yields its core before it
+        /// sleeps, us (default: the graph file's `[ipc] spin_us`, else 0).
+        #[arg(long)]
+        spin_us: Option<u64>,
         /// Print the summary as JSON.
         #[arg(long)]
         json: bool,
@@ -127,6 +136,12 @@ enum Command {
         /// The recording of the recorded run.
         #[arg(long, default_value = "recordings/runs/bench.mcap")]
         record: PathBuf,
+        /// The wake-up measured in full (the others are measured side by side).
+        #[arg(long, default_value_t = Wakeup::default())]
+        wakeup: Wakeup,
+        /// Its spin budget, us (default: two tick periods with the futex wake-up, else 0).
+        #[arg(long)]
+        spin_us: Option<u64>,
         /// Print the report as JSON.
         #[arg(long)]
         json: bool,
@@ -303,6 +318,8 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
             console,
             headless,
             dt,
+            wakeup,
+            spin_us,
             json,
             inject_line_noise,
         } => {
@@ -346,6 +363,11 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                 supervision: graph.supervision,
                 prefix,
                 scheduling: graph.scheduling,
+                wakeup: match wakeup {
+                    Some(w) => w,
+                    None => graph.ipc.wakeup().map_err(anyhow::Error::msg)?,
+                },
+                spin_us: spin_us.unwrap_or(graph.ipc.spin_us),
                 operator: operator.or(graph.operator),
                 gamepad: gamepad || graph.gamepad.unwrap_or(false),
                 console,
@@ -424,14 +446,27 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
             ticks,
             scenario,
             record,
+            wakeup,
+            spin_us,
             json,
         } => {
+            let two_periods = if rate.is_finite() && rate > 0.0 {
+                (2e6 / rate).round() as u64
+            } else {
+                0 // bench() refuses the rate with a clear error
+            };
             let r = hexapod_launcher::bench::bench(&hexapod_launcher::bench::BenchOptions {
                 rate_hz: rate,
                 ticks,
                 scenario,
                 bin_dir: bin_dir()?,
                 record,
+                wakeup,
+                spin_us: spin_us.unwrap_or(if wakeup == Wakeup::Futex {
+                    two_periods
+                } else {
+                    0
+                }),
             })?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);

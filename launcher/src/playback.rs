@@ -61,11 +61,7 @@ pub fn play(run: &RecordedRun, prefix: &str, speed: f64) -> anyhow::Result<Playb
         // Sleep in short steps so Ctrl-C (the node's termination request) ends it promptly.
         let mut interrupted = false;
         while let Some(wait) = due.checked_sub(started.elapsed()) {
-            if graph
-                .node()
-                .wait(wait.min(Duration::from_millis(100)))
-                .is_err()
-            {
+            if graph.wait(wait.min(Duration::from_millis(100))).is_err() {
                 interrupted = true;
                 break;
             }

@@ -64,7 +64,12 @@ fn replay_in(
     let joints: Sub<Joints> = graph.subscriber("joints")?;
     let feedback_pub = graph.publisher::<Feedback>("feedback")?;
     let command_pub = graph.publisher::<Command>("command")?;
-    let mut services = Services::new(&opts.bin_dir, prefix, &Scheduling::default());
+    let mut services = Services::new(
+        &opts.bin_dir,
+        prefix,
+        &Scheduling::default(),
+        graph.wakeup(),
+    );
     services.spawn(
         "hexapod-planner",
         Source::Planner,

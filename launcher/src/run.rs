@@ -15,7 +15,7 @@ use anyhow::{Context as _, bail};
 use hexapod_input::Timeline;
 
 use hexapod_ipc_types::graph::{
-    Graph, Sub, clean_stale_prefix, pin_thread, remove_prefix_leftovers,
+    Graph, Sub, Wakeup, clean_stale_prefix, pin_thread, remove_prefix_leftovers,
 };
 use hexapod_ipc_types::{
     Command, Event, Feedback, Joints, Key, Plan, Source, Status, Truth, monotonic_ns,
@@ -53,6 +53,10 @@ pub struct RunOptions {
     pub prefix: Option<String>,
     /// CPU placement of the processes.
     pub scheduling: Scheduling,
+    /// How subscribers are woken (every process of the run uses the same).
+    pub wakeup: Wakeup,
+    /// With the futex wake-up, how long a waiting service yields before it sleeps, us.
+    pub spin_us: u64,
     /// The operator file for the input service (assignment, deadzone, gamepad mapping).
     pub operator: Option<PathBuf>,
     /// Let the input service read a gamepad.
@@ -117,6 +121,12 @@ struct Topics {
 /// Runs the graph on a scenario until its end.
 pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let started = Instant::now();
+    if opts.spin_us > 0 && opts.wakeup != Wakeup::Futex {
+        bail!(
+            "a spin budget is for the futex wake-up, not {}",
+            opts.wakeup
+        );
+    }
     // A closed terminal (SIGHUP) stops the graph in order and finishes the recording, like
     // Ctrl-C, instead of killing the launcher mid-record: SIGHUP is blocked (first, before any
     // thread exists, so no thread takes it) and read from a signal file descriptor each pass.
@@ -143,7 +153,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     // A run killed with SIGKILL left its work folder and shared memory: clean them first.
     sweep_stale_runs();
     if opts.prefix.is_some() {
-        clean_stale_prefix(&prefix)?;
+        clean_stale_prefix(&prefix, opts.wakeup)?;
     }
     let work = std::env::temp_dir().join(&prefix);
     let _ = std::fs::remove_dir_all(&work);
@@ -166,7 +176,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         .map(|cpus| pin_thread(&cpus))
         .transpose()?;
     // The recorder's node and subscriptions exist before any publisher, so nothing is missed.
-    let graph = Graph::join_with_prefix("recorder", Some(&prefix))?;
+    let graph = Graph::join_with("recorder", Some(&prefix), opts.wakeup)?;
     let recording = opts.record.is_some();
     let topics = Topics {
         command: recording.then(|| graph.reader("command")).transpose()?,
@@ -182,7 +192,8 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         Some(path) => Some(open_recording(path, opts, &timeline, &text, &vehicle_text)?),
         None => None,
     };
-    let mut services = Services::new(&opts.bin_dir, &prefix, &opts.scheduling);
+    let mut services = Services::new(&opts.bin_dir, &prefix, &opts.scheduling, opts.wakeup);
+    services.spin_us = opts.spin_us;
     // The console owns the terminal: what the other services print waits in a file, and is
     // shown once the console has closed.
     let service_log = work.join("services.log");
@@ -444,7 +455,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
             s.faults.push(f);
             break;
         }
-        if graph.node().wait(Duration::ZERO).is_err() {
+        if graph.wait(Duration::ZERO).is_err() {
             s.interrupted = true;
             break;
         }
@@ -616,7 +627,13 @@ fn sweep_stale_runs() {
             continue;
         };
         let alive = nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid), None).is_ok();
-        if name.starts_with("hexapod_") && !alive && clean_stale_prefix(&name).is_ok() {
+        // The dead run's wake-up is not known: the one whose cleanup succeeds was it.
+        if name.starts_with("hexapod_")
+            && !alive
+            && Wakeup::ALL
+                .into_iter()
+                .any(|w| clean_stale_prefix(&name, w).is_ok())
+        {
             let _ = std::fs::remove_dir_all(entry.path());
         }
     }

@@ -9,7 +9,9 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use std::os::unix::process::CommandExt as _;
 
-use hexapod_ipc_types::graph::{CPUS_ENV, PARENT_ENV, PREFIX_ENV, Pub, remove_dead_nodes};
+use hexapod_ipc_types::graph::{
+    CPUS_ENV, PARENT_ENV, PREFIX_ENV, Pub, SPIN_ENV, WAKEUP_ENV, Wakeup, remove_dead_nodes,
+};
 use hexapod_ipc_types::{Event, Source, monotonic_ns};
 
 use crate::graph_config::{Policy, Scheduling, Supervision};
@@ -51,36 +53,48 @@ pub(crate) struct Services {
     pub(crate) bin_dir: PathBuf,
     pub(crate) prefix: String,
     pub(crate) scheduling: Scheduling,
+    /// The run's wake-up, handed to every service ([`WAKEUP_ENV`]).
+    pub(crate) wakeup: Wakeup,
+    /// Its spin budget, us ([`SPIN_ENV`]).
+    pub(crate) spin_us: u64,
     /// Where the services' output goes while the console owns the terminal (`None`: the
     /// launcher's own stdout and stderr).
     pub(crate) log: Option<std::fs::File>,
 }
 
 impl Services {
-    /// No services yet; they will run from `bin_dir` in `prefix`, placed by `scheduling`.
-    pub(crate) fn new(bin_dir: &Path, prefix: &str, scheduling: &Scheduling) -> Services {
+    /// No services yet; they will run from `bin_dir` in `prefix` with `wakeup`, placed by
+    /// `scheduling`.
+    pub(crate) fn new(
+        bin_dir: &Path,
+        prefix: &str,
+        scheduling: &Scheduling,
+        wakeup: Wakeup,
+    ) -> Services {
         Services {
             list: Vec::new(),
             bin_dir: bin_dir.to_path_buf(),
             prefix: prefix.to_owned(),
             scheduling: scheduling.clone(),
+            wakeup,
+            spin_us: 0,
             log: None,
         }
     }
 
     pub(crate) fn start(
-        bin_dir: &Path,
+        &self,
         name: &str,
         args: &[String],
-        prefix: &str,
         cpus: Option<&str>,
-        log: Option<&std::fs::File>,
     ) -> anyhow::Result<Child> {
-        let exe = bin_dir.join(name);
+        let exe = self.bin_dir.join(name);
         let mut process = Process::new(&exe);
         process
             .args(args)
-            .env(PREFIX_ENV, prefix)
+            .env(PREFIX_ENV, &self.prefix)
+            .env(WAKEUP_ENV, self.wakeup.name())
+            .env(SPIN_ENV, self.spin_us.to_string())
             .env(PARENT_ENV, std::process::id().to_string());
         match cpus {
             Some(c) => process.env(CPUS_ENV, c),
@@ -93,7 +107,7 @@ impl Services {
             // Their own process group: a terminal's Ctrl-C reaches the launcher, which stops
             // them in order and finishes the recording.
             process.process_group(0);
-            if let Some(log) = log {
+            if let Some(log) = &self.log {
                 process
                     .stdin(std::process::Stdio::null())
                     .stdout(log.try_clone()?)
@@ -126,14 +140,7 @@ impl Services {
         } else {
             &self.scheduling.other_cpus
         });
-        let child = Services::start(
-            &self.bin_dir,
-            name,
-            &args,
-            &self.prefix,
-            cpus.as_deref(),
-            self.log.as_ref(),
-        )?;
+        let child = self.start(name, &args, cpus.as_deref())?;
         self.list.push(Service {
             name,
             source,
@@ -154,56 +161,63 @@ impl Services {
         events: &Pub<Event>,
         tick: u64,
     ) -> Result<(), String> {
-        for svc in &mut self.list {
-            let Ok(Some(status)) = svc.child.try_wait() else {
-                continue;
-            };
-            let code = status.code().map_or_else(
-                || -i64::from(std::os::unix::process::ExitStatusExt::signal(&status).unwrap_or(0)),
-                i64::from,
-            );
-            let _ = events.send(event(
-                tick,
-                event_kind::SERVICE_EXITED,
-                svc.source,
-                code,
-                &format!("{} exited ({status})", svc.name),
-            ));
-            let can = svc.restartable
-                && policy.policy == Policy::Restart
-                && svc.restarts < policy.max_restarts;
-            if !can {
-                return Err(format!("{} exited ({status})", svc.name));
+        // The list is set aside while each service is looked at, so a restart can use the rest.
+        let mut list = std::mem::take(&mut self.list);
+        let result = list
+            .iter_mut()
+            .try_for_each(|svc| self.supervise_one(svc, policy, events, tick));
+        self.list = list;
+        result
+    }
+
+    fn supervise_one(
+        &self,
+        svc: &mut Service,
+        policy: &Supervision,
+        events: &Pub<Event>,
+        tick: u64,
+    ) -> Result<(), String> {
+        let Ok(Some(status)) = svc.child.try_wait() else {
+            return Ok(());
+        };
+        let code = status.code().map_or_else(
+            || -i64::from(std::os::unix::process::ExitStatusExt::signal(&status).unwrap_or(0)),
+            i64::from,
+        );
+        let _ = events.send(event(
+            tick,
+            event_kind::SERVICE_EXITED,
+            svc.source,
+            code,
+            &format!("{} exited ({status})", svc.name),
+        ));
+        let can = svc.restartable
+            && policy.policy == Policy::Restart
+            && svc.restarts < policy.max_restarts;
+        if !can {
+            return Err(format!("{} exited ({status})", svc.name));
+        }
+        // Its dead node's ports go before the new one joins (design.md section 6); the
+        // cleanup counts toward the backoff.
+        let backoff =
+            Instant::now() + Duration::from_millis(policy.backoff_ms << svc.restarts.min(10));
+        let _ = remove_dead_nodes(&self.prefix, self.wakeup);
+        if let Some(rest) = backoff.checked_duration_since(Instant::now()) {
+            std::thread::sleep(rest);
+        }
+        match self.start(svc.name, &svc.args, svc.cpus.as_deref()) {
+            Ok(child) => {
+                svc.child = child;
+                svc.restarts += 1;
+                let _ = events.send(event(
+                    tick,
+                    event_kind::SERVICE_RESTARTED,
+                    svc.source,
+                    i64::from(svc.restarts),
+                    &format!("{} restarted", svc.name),
+                ));
             }
-            // Its dead node's ports go before the new one joins (design.md section 6); the
-            // cleanup counts toward the backoff.
-            let backoff =
-                Instant::now() + Duration::from_millis(policy.backoff_ms << svc.restarts.min(10));
-            let _ = remove_dead_nodes(&self.prefix);
-            if let Some(rest) = backoff.checked_duration_since(Instant::now()) {
-                std::thread::sleep(rest);
-            }
-            match Services::start(
-                &self.bin_dir,
-                svc.name,
-                &svc.args,
-                &self.prefix,
-                svc.cpus.as_deref(),
-                self.log.as_ref(),
-            ) {
-                Ok(child) => {
-                    svc.child = child;
-                    svc.restarts += 1;
-                    let _ = events.send(event(
-                        tick,
-                        event_kind::SERVICE_RESTARTED,
-                        svc.source,
-                        i64::from(svc.restarts),
-                        &format!("{} restarted", svc.name),
-                    ));
-                }
-                Err(e) => return Err(format!("{} could not be restarted: {e}", svc.name)),
-            }
+            Err(e) => return Err(format!("{} could not be restarted: {e}", svc.name)),
         }
         Ok(())
     }

@@ -2,7 +2,8 @@
 //! planner, servo, input) in their own iceoryx2 prefix, recorded to MCAP and read back by the
 //! official Python readers. Every topic has every tick with consecutive ticks and seqs, each
 //! Plan names its Command and Feedback, each Joints its Plan, the vehicle walks and never tips,
-//! and two lockstep runs give identical payloads apart from the timing fields.
+//! and two lockstep runs give identical payloads apart from the timing fields, whatever wakes
+//! the subscribers (the other tests run the default, the futex without a spin).
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
 mod common;
@@ -88,8 +89,8 @@ fn the_graph_walks_in_lockstep_records_every_tick_and_is_deterministic() {
     };
     let before = shm();
     let (a, b) = (dir.join("a.mcap"), dir.join("b.mcap"));
-    let sa = run_once(&a, &[]);
-    let sb = run_once(&b, &[]);
+    let sa = run_once(&a, &["--wakeup", "futex", "--spin-us", "300"]);
+    let sb = run_once(&b, &["--wakeup", "socket"]);
     for s in [&sa, &sb] {
         assert_eq!(s["faults"], serde_json::json!([]), "{s}");
         assert_eq!(s["tipped_over"], false);
@@ -106,7 +107,10 @@ fn the_graph_walks_in_lockstep_records_every_tick_and_is_deterministic() {
         ra["walked_x_m"]
     );
     assert_eq!(ra["tipped_over"], false);
-    assert_eq!(ra["digests"], rb["digests"], "two lockstep runs differ");
+    assert_eq!(
+        ra["digests"], rb["digests"],
+        "two lockstep runs differ (futex with a spin, socket)"
+    );
     assert_eq!(
         (
             ra["link_dropped_frames"].as_u64(),
@@ -116,9 +120,10 @@ fn the_graph_walks_in_lockstep_records_every_tick_and_is_deterministic() {
     );
 
     // Line noise on the wire before every 97th frame: each corrupted frame is dropped and
-    // counted, the link resyncs on the next frame, and the run is otherwise the same.
+    // counted, the link resyncs on the next frame, and the run is otherwise the same (woken by
+    // iceoryx2's semaphore trigger, the third wake-up).
     let c = dir.join("c.mcap");
-    let sc = run_once(&c, &["--inject-line-noise", "97"]);
+    let sc = run_once(&c, &["--inject-line-noise", "97", "--wakeup", "semaphore"]);
     assert_eq!(sc["faults"], serde_json::json!([]), "{sc}");
     let rc = check(&py, &c);
     assert_eq!(rc["problems"], serde_json::json!([]));

@@ -1,5 +1,5 @@
 //! `hexapod profile` reads a recording's stamps back into per-stage latency and deadline
-//! misses; `hexapod bench` runs its three measurements and reports them (the numbers are
+//! misses; `hexapod bench` runs its measurements, every wake-up side by side, and reports them (the numbers are
 //! benchmarks, reported in the closing note, not asserted here).
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
@@ -131,6 +131,34 @@ fn bench_reports_the_floor_and_the_graph() {
     assert!(r["deadline_misses"].is_u64(), "{r}");
     let ratio = r["e2e_p50_us"].as_f64().unwrap() / r["raw_hop_p50_us"].as_f64().unwrap();
     assert!((ratio - r["ratio_p50"].as_f64().unwrap()).abs() < 1e-9);
+    // The wake-ups side by side, the measured one first (the futex with a spin of two 2 ms
+    // periods by default), each against its own floor.
+    assert_eq!(r["label"], "futex+spin 4000 us", "{r}");
+    let labels: Vec<&str> = r["wakeups"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w["label"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        labels,
+        ["futex+spin 4000 us", "futex", "semaphore", "socket"]
+    );
+    for w in r["wakeups"].as_array().unwrap() {
+        for key in ["raw_hop_p50_us", "e2e_p50_us", "ratio_p50", "ratio_p99"] {
+            let v = w[key].as_f64().unwrap_or(f64::NAN);
+            assert!(v.is_finite() && v > 0.0, "{key}: {w}");
+        }
+        let ratio = w["e2e_p50_us"].as_f64().unwrap() / w["raw_hop_p50_us"].as_f64().unwrap();
+        assert!(
+            (ratio - w["ratio_p50"].as_f64().unwrap()).abs() < 1e-9,
+            "{w}"
+        );
+    }
+    assert_eq!(r["wakeups"][0]["e2e_p50_us"], r["e2e_p50_us"]);
+    let socket_floor = r["wakeups"][3]["raw_hop_p50_us"].as_f64().unwrap();
+    let vs_socket = r["e2e_p50_us"].as_f64().unwrap() / socket_floor;
+    assert!((vs_socket - r["ratio_p50_socket_floor"].as_f64().unwrap()).abs() < 1e-9);
     // The recorded run is a recording profile can read.
     let (ok, out, err) = hexapod(&["profile", record.to_str().unwrap(), "--json"]);
     assert!(ok.success(), "{err}");
@@ -142,4 +170,11 @@ fn bench_reports_the_floor_and_the_graph() {
         let (ok, _, err) = hexapod(&["bench", bad[0], bad[1]]);
         assert!(!ok.success() && err.contains(bad[0]), "{err}");
     }
+    let (ok, _, err) = hexapod(&["bench", "--wakeup", "socket", "--spin-us", "10"]);
+    assert!(!ok.success() && err.contains("futex"), "{err}");
+    let (ok, _, err) = hexapod(&["bench", "--wakeup", "spin"]);
+    assert!(
+        !ok.success() && err.contains("futex, semaphore, socket"),
+        "{err}"
+    );
 }

@@ -62,7 +62,7 @@ fn run(
     let mut last_feedback: Option<Instant> = None;
     let mut seq = 0;
     // SIGTERM from the launcher (or its death) ends the loop, and the terminal is restored.
-    while graph.node().wait(Duration::ZERO).is_ok() {
+    while graph.wait(Duration::ZERO).is_ok() {
         let frame_end = Instant::now() + period;
         // The newest of each; events all, in order.
         while let Some(p) = plans.try_recv()? {

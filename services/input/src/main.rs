@@ -102,7 +102,7 @@ fn main() -> anyhow::Result<()> {
     let mut next: Option<u64> = None;
     let mut sleep = Duration::from_nanos(half_period_ns);
     let mut keys: Vec<char> = Vec::new();
-    while graph.node().wait(Duration::ZERO).is_ok() {
+    while graph.wait(Duration::ZERO).is_ok() {
         if args.lockstep {
             if !feedback.wait(Duration::from_millis(200))? {
                 // Idle: a restarted planner gets the last commands.

@@ -58,7 +58,7 @@ fn main() -> anyhow::Result<()> {
     let mut last_tick = 0;
     // Zero-drive frames sent because the servo was silent.
     let mut watchdog_stops = 0u64;
-    while graph.node().wait(Duration::ZERO).is_ok() {
+    while graph.wait(Duration::ZERO).is_ok() {
         if reader.is_finished() {
             break; // the line failed (unplugged, hung up): its error ends the link
         }
@@ -133,9 +133,7 @@ fn receive(
     let mut buf = [0u8; 4096];
     let mut last: Option<u64> = None;
     let mut seq = 0;
-    while !stop.load(std::sync::atomic::Ordering::Relaxed)
-        && graph.node().wait(Duration::ZERO).is_ok()
-    {
+    while !stop.load(std::sync::atomic::Ordering::Relaxed) && graph.wait(Duration::ZERO).is_ok() {
         match port.read(&mut buf) {
             // Readable and empty: the far end hung up (a pseudo-terminal closed, a USB adapter
             // pulled). The link exits with the reason; the supervisor decides what follows.

@@ -103,7 +103,7 @@ fn main() -> anyhow::Result<()> {
     // backlog (the planner itself was stalled) is skipped.
     let mut batch: Vec<Feedback> = Vec::new();
     let mut last_planned: Option<u64> = None;
-    while graph.node().wait(Duration::ZERO).is_ok() {
+    while graph.wait(Duration::ZERO).is_ok() {
         if !feedback.wait(timeout)? {
             // Idle: a restarted servo gets the last plans.
             plans.refresh()?;
@@ -134,7 +134,7 @@ fn main() -> anyhow::Result<()> {
                     break Some(c);
                 }
                 if args.lockstep {
-                    if graph.node().wait(Duration::ZERO).is_err() {
+                    if graph.wait(Duration::ZERO).is_err() {
                         return Ok(());
                     }
                     commands.sub.wait(timeout)?;

@@ -31,7 +31,7 @@ fn main() -> anyhow::Result<()> {
     // plan is served with exactly the Feedback it was made from.
     let mut recent: VecDeque<Feedback> = VecDeque::with_capacity(RECENT_FEEDBACK);
     let mut seq = 0;
-    while graph.node().wait(Duration::ZERO).is_ok() {
+    while graph.wait(Duration::ZERO).is_ok() {
         if !plans.wait(Duration::from_millis(200))? {
             // Idle: a restarted link gets the last joints.
             joints.refresh()?;

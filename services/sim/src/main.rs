@@ -78,7 +78,7 @@ fn main() -> anyhow::Result<()> {
     };
     if let Some(start) = &args.start_file {
         while !start.exists() {
-            if graph.node().wait(Duration::from_millis(2)).is_err() {
+            if graph.wait(Duration::from_millis(2)).is_err() {
                 return Ok(());
             }
         }
@@ -108,7 +108,7 @@ fn main() -> anyhow::Result<()> {
     let mut last_sent = Instant::now();
     let mut next_step = Instant::now() + Duration::from_secs_f64(args.dt);
     let mut pending: Option<Drives> = None;
-    while graph.node().wait(Duration::ZERO).is_ok() {
+    while graph.wait(Duration::ZERO).is_ok() {
         if !args.lockstep {
             // Real time: never sleep past the next step (the period is the vehicle's clock).
             let left = next_step.saturating_duration_since(Instant::now());

@@ -1,0 +1,178 @@
+//! The ports of one iceoryx2 service variant: for every topic a publish-subscribe service and an
+//! event service of the same name. [`super::Graph`], [`super::Pub`] and [`super::Sub`] hold
+//! these for the variant of the run's wake-up.
+
+use core::fmt::Debug;
+use core::time::Duration;
+
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::Service;
+
+use super::{GraphError, HISTORY, SUBSCRIBER_BUFFER, err};
+use crate::service_name;
+
+/// The pub-sub and event service factories of one topic.
+type Services<S, T> = (
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>,
+    iceoryx2::service::port_factory::event::PortFactory<S>,
+);
+
+/// One process's node, of variant `S`.
+pub(super) struct Ports<S: Service> {
+    pub(super) node: Node<S>,
+}
+
+/// Removes the stale resources of the dead nodes of variant `S`. Returns (alive, cleaned).
+pub(super) fn remove_dead_nodes<S: Service>(config: &Config) -> Result<(usize, usize), GraphError> {
+    let (mut alive, mut dead) = (0usize, Vec::new());
+    Node::<S>::list(config, |state| {
+        match state {
+            NodeState::Alive(_) => alive += 1,
+            NodeState::Dead(d) => dead.push(d),
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => {}
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(err("node list"))?;
+    let cleaned = dead.len();
+    for d in dead {
+        d.try_remove_stale_resources()
+            .map_err(err("stale node cleanup"))?;
+    }
+    Ok((alive, cleaned))
+}
+
+impl<S: Service> Ports<S> {
+    pub(super) fn join(name: &str, config: &Config) -> Result<Ports<S>, GraphError> {
+        let node_name: NodeName = name.try_into().map_err(err("node name"))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(config)
+            .create::<S>()
+            .map_err(err("node"))?;
+        Ok(Ports { node })
+    }
+
+    fn services<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: &str,
+    ) -> Result<Services<S, T>, GraphError> {
+        let name: ServiceName = service_name(topic)
+            .as_str()
+            .try_into()
+            .map_err(err("service name"))?;
+        let ps = self
+            .node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+            // A service restarted mid-run finds the last few samples of its inputs waiting
+            // (in lockstep each sample is published once: without them it would wait forever).
+            .history_size(HISTORY)
+            .max_publishers(2)
+            .max_subscribers(8)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(err("publish-subscribe service"))?;
+        let ev = self
+            .node
+            .service_builder(&name)
+            .event()
+            .open_or_create()
+            .map_err(err("event service"))?;
+        Ok((ps, ev))
+    }
+
+    pub(super) fn subscriber_count<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        topic: &str,
+    ) -> Result<usize, GraphError> {
+        let (ps, _) = self.services::<T>(topic)?;
+        Ok(ps.dynamic_config().number_of_subscribers())
+    }
+
+    pub(super) fn publisher<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        topic: &str,
+    ) -> Result<PubPorts<S, T>, GraphError> {
+        let (ps, ev) = self.services::<T>(topic)?;
+        Ok(PubPorts {
+            publisher: ps.publisher_builder().create().map_err(err("publisher"))?,
+            notifier: ev.notifier_builder().create().map_err(err("notifier"))?,
+        })
+    }
+
+    pub(super) fn subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        topic: &str,
+        listen: bool,
+    ) -> Result<SubPorts<S, T>, GraphError> {
+        let (ps, ev) = self.services::<T>(topic)?;
+        Ok(SubPorts {
+            subscriber: ps
+                .subscriber_builder()
+                .buffer_size(SUBSCRIBER_BUFFER)
+                .create()
+                .map_err(err("subscriber"))?,
+            listener: if listen {
+                Some(ev.listener_builder().create().map_err(err("listener"))?)
+            } else {
+                None
+            },
+        })
+    }
+}
+
+/// A publisher and the notifier that wakes its subscribers.
+pub(super) struct PubPorts<S: Service, T: Debug + ZeroCopySend + 'static> {
+    publisher: Publisher<S, T, ()>,
+    notifier: Notifier<S>,
+}
+
+impl<S: Service, T: Debug + ZeroCopySend + Copy + 'static> PubPorts<S, T> {
+    pub(super) fn refresh(&self) -> Result<(), GraphError> {
+        use iceoryx2::port::update_connections::UpdateConnections as _;
+        self.publisher
+            .update_connections()
+            .map_err(err("update connections"))
+    }
+
+    pub(super) fn send(&self, value: T) -> Result<(), GraphError> {
+        self.publisher.send_copy(value).map_err(err("send"))?;
+        self.notifier.notify().map_err(err("notify"))?;
+        Ok(())
+    }
+}
+
+/// A subscriber and, unless it is only read, the listener it sleeps on.
+pub(super) struct SubPorts<S: Service, T: Debug + ZeroCopySend + 'static> {
+    subscriber: Subscriber<S, T, ()>,
+    listener: Option<Listener<S>>,
+}
+
+impl<S: Service, T: Debug + ZeroCopySend + Copy + 'static> SubPorts<S, T> {
+    pub(super) fn try_recv(&self) -> Result<Option<T>, GraphError> {
+        Ok(self
+            .subscriber
+            .receive()
+            .map_err(err("receive"))?
+            .map(|s| *s))
+    }
+
+    pub(super) fn wait(&self, timeout: Duration) -> Result<bool, GraphError> {
+        let Some(listener) = &self.listener else {
+            std::thread::sleep(timeout);
+            return Ok(false);
+        };
+        let mut woken = false;
+        match listener.timed_wait(|_| woken = true, timeout) {
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+            Err(e) => return Err(err("wait")(e)),
+        }
+        Ok(woken)
+    }
+}
