@@ -163,13 +163,16 @@ fn receive(
             let stamp = Stamp {
                 tick: frame.tick,
                 seq,
-                t_pub_ns: monotonic_ns(),
+                t_pub_ns: 0,
                 source: Source::Link as u32,
                 flags: 0,
             };
             let stats = decoder.stats();
             dropped.store(stats.dropped_frames(), std::sync::atomic::Ordering::Relaxed);
-            publisher.send(ipc::feedback(&words, &scales, stamp, &stats))?;
+            let mut sample = ipc::feedback(&words, &scales, stamp, &stats);
+            // Stamped as it is published: the control path's clock starts here.
+            sample.stamp.t_pub_ns = monotonic_ns();
+            publisher.send(sample)?;
         }
     }
     Ok(())

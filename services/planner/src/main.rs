@@ -84,11 +84,14 @@ fn main() -> anyhow::Result<()> {
             let stamp = Stamp {
                 tick,
                 seq,
-                t_pub_ns: monotonic_ns(),
+                t_pub_ns: 0,
                 source: Source::Planner as u32,
                 flags,
             };
-            plans.send(ipc::plan(plan, stamp, command_seq, fb.stamp.seq))
+            let mut sample = ipc::plan(plan, stamp, command_seq, fb.stamp.seq);
+            // Stamped as it is published (hexapod profile's stage boundary).
+            sample.stamp.t_pub_ns = monotonic_ns();
+            plans.send(sample)
         };
     // Real time wakes every tick to notice a silent line; lockstep waits as long as it takes.
     let timeout = if args.lockstep {

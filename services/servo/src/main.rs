@@ -62,11 +62,14 @@ fn main() -> anyhow::Result<()> {
             let stamp = Stamp {
                 tick: plan.stamp.tick,
                 seq,
-                t_pub_ns: monotonic_ns(),
+                t_pub_ns: 0,
                 source: Source::Servo as u32,
                 flags: 0,
             };
-            joints.send(ipc::joints(&out, stamp, plan.stamp.seq, fb.stamp.seq, true))?;
+            let mut sample = ipc::joints(&out, stamp, plan.stamp.seq, fb.stamp.seq, true);
+            // Stamped as it is published (hexapod profile's stage boundary).
+            sample.stamp.t_pub_ns = monotonic_ns();
+            joints.send(sample)?;
         }
     }
     Ok(())
