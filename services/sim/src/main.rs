@@ -109,9 +109,16 @@ fn main() -> anyhow::Result<()> {
     let mut next_step = Instant::now() + Duration::from_secs_f64(args.dt);
     let mut pending: Option<Drives> = None;
     while graph.wait(Duration::ZERO).is_ok() {
+        let ended = args.end_tick.is_some_and(|end| tick + 1 >= end);
         if !args.lockstep {
-            // Real time: never sleep past the next step (the period is the vehicle's clock).
-            let left = next_step.saturating_duration_since(Instant::now());
+            // Real time: never sleep past the next step (the period is the vehicle's clock);
+            // past the scenario's end there is no next step, and the vehicle just stands by
+            // (without this it would poll the line with a zero timeout until stopped).
+            let left = if ended {
+                Duration::from_millis(10)
+            } else {
+                next_step.saturating_duration_since(Instant::now())
+            };
             master.set_timeout(left.min(Duration::from_millis(10)))?;
         }
         match master.read(&mut buf) {
