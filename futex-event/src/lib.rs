@@ -237,6 +237,11 @@ static SPIN_BUDGET_NS: AtomicU64 = AtomicU64::new(0);
 /// for leaving idle (on a VM, tens of us, and cold caches). The price is the whole core: with a
 /// budget longer than the tick period the listeners never sleep. `sched_yield` rather than a
 /// pure spin, because the notifier usually runs on the same core and must get it.
+///
+/// Measured (`hexapod bench`): past the tick period it halves the control path's p50, but its
+/// tail is unpredictable (p99 from 65 us to 1 ms, up to 5 % deadline misses at 1 kHz), most
+/// likely because yielding spinners use up their fair share and the scheduler then makes the
+/// one with work wait. Hence off by default.
 pub fn set_spin_budget(budget: Duration) {
     let ns = u64::try_from(budget.as_nanos()).unwrap_or(u64::MAX);
     SPIN_BUDGET_NS.store(ns, Ordering::Relaxed);

@@ -81,13 +81,14 @@ impl Default for Supervision {
 #[derive(Clone, Debug, Default, Deserialize, PartialEq, Eq)]
 #[serde(deny_unknown_fields)]
 pub struct IpcConfig {
-    /// How a subscriber is woken: `"futex"` (the default), `"semaphore"` or `"socket"`
-    /// (iceoryx2's own triggers; `hexapod bench` measures all three).
+    /// How a subscriber is woken: `"socket"` (iceoryx2's default, and ours), `"futex"` or
+    /// `"semaphore"` (`hexapod bench` measures all three).
     #[serde(default)]
     pub wakeup: Option<String>,
     /// With the futex wake-up: how long a waiting service yields its core in a loop before it
     /// sleeps, us (0, the default: it sleeps at once). Longer than the tick period, the control
-    /// path never sleeps and its core is always busy; in exchange no hop pays for a wake-up.
+    /// path never sleeps and its core is always busy; in exchange no hop pays for a wake-up
+    /// (half the p50 here, but a tail that varies from run to run: README).
     #[serde(default)]
     pub spin_us: u64,
 }

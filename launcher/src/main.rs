@@ -139,9 +139,9 @@ enum Command {
         /// The wake-up measured in full (the others are measured side by side).
         #[arg(long, default_value_t = Wakeup::default())]
         wakeup: Wakeup,
-        /// Its spin budget, us (default: two tick periods with the futex wake-up, else 0).
-        #[arg(long)]
-        spin_us: Option<u64>,
+        /// Its spin budget, us (futex only; default 0, as in the graph file).
+        #[arg(long, default_value_t = 0)]
+        spin_us: u64,
         /// Print the report as JSON.
         #[arg(long)]
         json: bool,
@@ -450,11 +450,6 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
             spin_us,
             json,
         } => {
-            let two_periods = if rate.is_finite() && rate > 0.0 {
-                (2e6 / rate).round() as u64
-            } else {
-                0 // bench() refuses the rate with a clear error
-            };
             let r = hexapod_launcher::bench::bench(&hexapod_launcher::bench::BenchOptions {
                 rate_hz: rate,
                 ticks,
@@ -462,11 +457,7 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                 bin_dir: bin_dir()?,
                 record,
                 wakeup,
-                spin_us: spin_us.unwrap_or(if wakeup == Wakeup::Futex {
-                    two_periods
-                } else {
-                    0
-                }),
+                spin_us,
             })?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);

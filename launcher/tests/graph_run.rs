@@ -3,7 +3,7 @@
 //! official Python readers. Every topic has every tick with consecutive ticks and seqs, each
 //! Plan names its Command and Feedback, each Joints its Plan, the vehicle walks and never tips,
 //! and two lockstep runs give identical payloads apart from the timing fields, whatever wakes
-//! the subscribers (the other tests run the default, the futex without a spin).
+//! the subscribers (the other tests run the default, iceoryx2's socket).
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
 mod common;
@@ -90,7 +90,7 @@ fn the_graph_walks_in_lockstep_records_every_tick_and_is_deterministic() {
     let before = shm();
     let (a, b) = (dir.join("a.mcap"), dir.join("b.mcap"));
     let sa = run_once(&a, &["--wakeup", "futex", "--spin-us", "300"]);
-    let sb = run_once(&b, &["--wakeup", "socket"]);
+    let sb = run_once(&b, &["--wakeup", "futex"]);
     for s in [&sa, &sb] {
         assert_eq!(s["faults"], serde_json::json!([]), "{s}");
         assert_eq!(s["tipped_over"], false);
@@ -109,7 +109,7 @@ fn the_graph_walks_in_lockstep_records_every_tick_and_is_deterministic() {
     assert_eq!(ra["tipped_over"], false);
     assert_eq!(
         ra["digests"], rb["digests"],
-        "two lockstep runs differ (futex with a spin, socket)"
+        "two lockstep runs differ (futex with a spin, futex)"
     );
     assert_eq!(
         (

@@ -43,26 +43,29 @@ pub fn spin_from_env() -> Result<Duration, GraphError> {
 /// The event trigger of the graph's topics.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum Wakeup {
-    /// A futex in the event's shared memory ([`hexapod_futex_event`]): one system call to sleep
-    /// and one to wake. The fastest measured (`hexapod bench`), so the default.
+    /// iceoryx2's default (`ipc::Service`): a unix datagram socket per listener. The default
+    /// here too: its raw hop is slower, but in the graph it measured as fast as the futex
+    /// (`hexapod bench`: the cost of a hop is the wake-up itself, not the system calls), and
+    /// it is iceoryx2's own, tested mechanism.
     #[default]
+    Socket,
+    /// A futex in the event's shared memory ([`hexapod_futex_event`]): one system call to sleep
+    /// and one to wake (a quarter faster raw hop), and the only one with a spin budget.
     Futex,
     /// iceoryx2's semaphore trigger: waits with a timeout by polling with `sched_yield`.
     Semaphore,
-    /// iceoryx2's default (`ipc::Service`): a unix datagram socket per listener.
-    Socket,
 }
 
 impl Wakeup {
     /// Every wake-up, the default first.
-    pub const ALL: [Wakeup; 3] = [Wakeup::Futex, Wakeup::Semaphore, Wakeup::Socket];
+    pub const ALL: [Wakeup; 3] = [Wakeup::Socket, Wakeup::Futex, Wakeup::Semaphore];
 
     /// Its name in graph files, flags and [`WAKEUP_ENV`].
     pub fn name(self) -> &'static str {
         match self {
+            Wakeup::Socket => "socket",
             Wakeup::Futex => "futex",
             Wakeup::Semaphore => "semaphore",
-            Wakeup::Socket => "socket",
         }
     }
 
@@ -165,6 +168,6 @@ mod tests {
             e.contains("\"spin\"") && e.contains("futex, semaphore, socket"),
             "{e}"
         );
-        assert_eq!(Wakeup::default(), Wakeup::Futex);
+        assert_eq!(Wakeup::default(), Wakeup::Socket);
     }
 }
