@@ -141,29 +141,13 @@ pub struct BenchReport {
     pub rate_hz: f64,
     /// Ticks per graph run.
     pub ticks: u64,
-    /// The wake-up and spin of the measurements below, as text (the others are in `wakeups`).
-    pub label: String,
-    /// The wake-up.
-    pub wakeup: &'static str,
-    /// Its spin budget, us.
-    pub spin_us: u64,
-    /// One raw iceoryx2 hop between two processes, with that wake-up: p50.
-    pub raw_hop_p50_us: f64,
-    /// p99.
-    pub raw_hop_p99_us: f64,
-    /// The raw hop in full.
+    /// The wake-up measured in full: its floor and its recorded run (`raw_hop_p50_us`,
+    /// `e2e_p50_us`, `ratio_p50` ... at the top level of the JSON). `ratio_p50` is at most 3.5
+    /// for three hops and less than half a hop of compute, serialization and recording.
+    #[serde(flatten)]
+    pub measured: WakeupReport,
+    /// Its raw hop in full.
     pub raw_hop: Percentiles,
-    /// The control path, Feedback published to Joints at the link, recorder on: p50.
-    pub e2e_p50_us: f64,
-    /// p99.
-    pub e2e_p99_us: f64,
-    /// `e2e_p50_us / raw_hop_p50_us`: at most 3.5 for three hops and less than half a hop of
-    /// compute, serialization and recording.
-    pub ratio_p50: f64,
-    /// `e2e_p99_us / raw_hop_p99_us`.
-    pub ratio_p99: f64,
-    /// Deadline misses of the recorded run.
-    pub deadline_misses: usize,
     /// The control path with the recorder off: p50.
     pub e2e_unrecorded_p50_us: f64,
     /// p99.
@@ -289,18 +273,9 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
     Ok(BenchReport {
         rate_hz: opts.rate_hz,
         ticks: opts.ticks,
-        label: first.label(),
-        wakeup: opts.wakeup.name(),
-        spin_us: opts.spin_us,
+        measured: wakeups[0].clone(),
         ratio_p50_socket_floor: on.p50 / socket_floor_p50,
         wakeups,
-        raw_hop_p50_us: raw.p50,
-        raw_hop_p99_us: raw.p99,
-        e2e_p50_us: on.p50,
-        e2e_p99_us: on.p99,
-        ratio_p50: on.p50 / raw.p50,
-        ratio_p99: on.p99 / raw.p99,
-        deadline_misses: p_on.deadline_misses,
         e2e_unrecorded_p50_us: off.p50,
         e2e_unrecorded_p99_us: off.p99,
         deadline_misses_unrecorded: p_off.deadline_misses,
@@ -440,14 +415,14 @@ impl BenchReport {
              \x20 without CPU placement (recorder on): p50 {fp50:.1} us, p99 {fp99:.1} us, deadline misses {fdm}\n",
             ticks = self.ticks,
             rate = self.rate_hz,
-            wakeup = self.label,
-            rp50 = self.raw_hop_p50_us,
-            rp99 = self.raw_hop_p99_us,
-            ep50 = self.e2e_p50_us,
-            r50 = self.ratio_p50,
-            ep99 = self.e2e_p99_us,
-            r99 = self.ratio_p99,
-            dm = self.deadline_misses,
+            wakeup = self.measured.label,
+            rp50 = self.measured.raw_hop_p50_us,
+            rp99 = self.measured.raw_hop_p99_us,
+            ep50 = self.measured.e2e_p50_us,
+            r50 = self.measured.ratio_p50,
+            ep99 = self.measured.e2e_p99_us,
+            r99 = self.measured.ratio_p99,
+            dm = self.measured.deadline_misses,
             up50 = self.e2e_unrecorded_p50_us,
             up99 = self.e2e_unrecorded_p99_us,
             udm = self.deadline_misses_unrecorded,
