@@ -238,10 +238,10 @@ static SPIN_BUDGET_NS: AtomicU64 = AtomicU64::new(0);
 /// budget longer than the tick period the listeners never sleep. `sched_yield` rather than a
 /// pure spin, because the notifier usually runs on the same core and must get it.
 ///
-/// Measured (`hexapod bench`): past the tick period it halves the control path's p50, but its
-/// tail is unpredictable (p99 from 65 us to 1 ms, up to 5 % deadline misses at 1 kHz), most
-/// likely because yielding spinners use up their fair share and the scheduler then makes the
-/// one with work wait. Hence off by default.
+/// Measured (`hexapod bench`): past the tick period it halves the control path's p50, and the
+/// core is always busy. Off by default; a graph that runs at 1 kHz on a core of its own turns it
+/// on (`[ipc] spin_us`). Nothing else may spin on that core: a busy task there is picked in
+/// turn with the yielding listeners and holds the core for its whole slice.
 pub fn set_spin_budget(budget: Duration) {
     let ns = u64::try_from(budget.as_nanos()).unwrap_or(u64::MAX);
     SPIN_BUDGET_NS.store(ns, Ordering::Relaxed);

@@ -88,7 +88,7 @@ pub struct IpcConfig {
     /// With the futex wake-up: how long a waiting service yields its core in a loop before it
     /// sleeps, us (0, the default: it sleeps at once). Longer than the tick period, the control
     /// path never sleeps and its core is always busy; in exchange no hop pays for a wake-up
-    /// (half the p50 here, but a tail that varies from run to run: README).
+    /// (half the p50 here: README).
     #[serde(default)]
     pub spin_us: u64,
 }

@@ -136,12 +136,13 @@ enum Command {
         /// The recording of the recorded run.
         #[arg(long, default_value = "recordings/runs/bench.mcap")]
         record: PathBuf,
-        /// The wake-up measured in full (the others are measured side by side).
-        #[arg(long, default_value_t = Wakeup::default())]
+        /// The wake-up measured in full (the others are measured side by side). Default: the
+        /// fastest measured at 1 kHz, the futex with a spin.
+        #[arg(long, default_value_t = Wakeup::Futex)]
         wakeup: Wakeup,
-        /// Its spin budget, us (futex only; default 0, as in the graph file).
-        #[arg(long, default_value_t = 0)]
-        spin_us: u64,
+        /// Its spin budget, us (futex only; default: two tick periods with the futex, else 0).
+        #[arg(long)]
+        spin_us: Option<u64>,
         /// Print the report as JSON.
         #[arg(long)]
         json: bool,
@@ -450,6 +451,16 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
             spin_us,
             json,
         } => {
+            let two_periods = if rate.is_finite() && rate > 0.0 {
+                (2e6 / rate).round() as u64
+            } else {
+                0 // bench() refuses the rate with a clear error
+            };
+            let spin_us = spin_us.unwrap_or(if wakeup == Wakeup::Futex {
+                two_periods
+            } else {
+                0
+            });
             let r = hexapod_launcher::bench::bench(&hexapod_launcher::bench::BenchOptions {
                 rate_hz: rate,
                 ticks,
