@@ -129,36 +129,27 @@ impl<E, Storage> FutexWaiter<E, Storage> {
         unsafe { self.mgmt.as_ref() }
     }
 
-    /// Sleeps until a notification or the deadline (`None`: no deadline).
+    /// Sleeps until a notification or the deadline (`None`: no deadline); for the spin budget
+    /// first ([`set_spin_budget`]) it yields the core in a loop instead of sleeping.
     fn wait_until(&self, deadline: Option<Instant>) -> Result<(), ListenerWaitError> {
         let mgmt = self.mgmt();
-        let spin = spin_budget();
-        if !spin.is_zero() {
-            let start = Instant::now();
-            let until = start
-                .checked_add(spin)
-                .map(|end| deadline.map_or(end, |d| d.min(end)));
-            loop {
-                if mgmt.pending.swap(0, Ordering::SeqCst) != 0 {
-                    return Ok(());
-                }
-                if until.is_none_or(|u| Instant::now() >= u) {
-                    break;
-                }
-                std::thread::yield_now();
-            }
-        }
+        let spin_until = Instant::now().checked_add(spin_budget());
         loop {
             if mgmt.pending.swap(0, Ordering::SeqCst) != 0 {
                 return Ok(());
             }
+            let now = Instant::now();
             let left = match deadline {
-                Some(d) => match d.checked_duration_since(Instant::now()) {
+                Some(d) => match d.checked_duration_since(now) {
                     Some(left) if !left.is_zero() => Some(left),
                     _ => return Ok(()),
                 },
                 None => None,
             };
+            if spin_until.is_some_and(|end| now < end) {
+                std::thread::yield_now();
+                continue;
+            }
             mgmt.sleeping.store(1, Ordering::SeqCst);
             let slept = if mgmt.pending.load(Ordering::SeqCst) == 0 {
                 futex_wait(&mgmt.pending, left)

@@ -229,8 +229,8 @@ pub struct Graph {
 impl Graph {
     /// Joins the graph of the run named by `HEXAPOD_IOX_PREFIX` (the default domain if unset)
     /// with the run's wake-up ([`WAKEUP_ENV`], [`SPIN_ENV`]) as node `name`: the way a service
-    /// joins, so it also asks to die with its launcher ([`exit_with_parent`]) and runs on the CPUs it was
-    /// given ([`CPUS_ENV`]).
+    /// joins, so it also asks to die with its launcher ([`exit_with_parent`]) and runs on the
+    /// CPUs it was given ([`CPUS_ENV`]).
     pub fn join(name: &str) -> Result<Graph, GraphError> {
         exit_with_parent()?;
         set_spin_budget(spin_from_env()?);
