@@ -28,8 +28,8 @@ use hexapod_ipc_types::graph::{
 use hexapod_ipc_types::{Key, Source, Stamp, monotonic_ns};
 use serde::Serialize;
 
-use crate::graph_config::{Scheduling, Supervision};
-use crate::profile::Percentiles;
+use crate::graph_config::{Ipc, Scheduling, Supervision};
+use crate::profile::{Percentiles, Profile};
 use crate::run::{RunOptions, run};
 
 /// The ping topic of the floor measurement.
@@ -55,58 +55,24 @@ pub struct BenchOptions {
     /// Where the recording of the recorded run goes.
     pub record: PathBuf,
     /// The wake-up measured in full; the others are measured side by side.
-    pub wakeup: Wakeup,
-    /// Its spin budget, us (futex only).
-    pub spin_us: u64,
+    pub ipc: Ipc,
 }
 
-/// A wake-up with its spin budget: what `[ipc]` sets.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Variant {
-    /// The event trigger.
-    pub wakeup: Wakeup,
-    /// The futex listeners' spin budget, us.
-    pub spin_us: u64,
-}
-
-impl Variant {
-    /// `futex`, `futex+spin 2000 us`, `socket`.
-    pub fn label(self) -> String {
-        if self.spin_us > 0 {
-            format!("{}+spin {} us", self.wakeup, self.spin_us)
-        } else {
-            self.wakeup.to_string()
+/// The variants side by side: `first`, then futex without and with a spin of two periods (long
+/// enough that the control path never sleeps), then iceoryx2's two, each once.
+pub fn side_by_side(first: Ipc, period_us: u64) -> Vec<Ipc> {
+    let mut all = vec![first];
+    for v in [
+        Ipc::plain(Wakeup::Futex),
+        Ipc::futex(2 * period_us),
+        Ipc::plain(Wakeup::Semaphore),
+        Ipc::plain(Wakeup::Socket),
+    ] {
+        if !all.contains(&v) {
+            all.push(v);
         }
     }
-
-    /// The variants side by side: `first`, then futex without and with a spin of two periods,
-    /// then iceoryx2's own two, each once.
-    pub fn side_by_side(first: Variant, period_us: u64) -> Vec<Variant> {
-        let mut all = vec![first];
-        for v in [
-            Variant {
-                wakeup: Wakeup::Futex,
-                spin_us: 0,
-            },
-            Variant {
-                wakeup: Wakeup::Futex,
-                spin_us: 2 * period_us,
-            },
-            Variant {
-                wakeup: Wakeup::Semaphore,
-                spin_us: 0,
-            },
-            Variant {
-                wakeup: Wakeup::Socket,
-                spin_us: 0,
-            },
-        ] {
-            if !all.contains(&v) {
-                all.push(v);
-            }
-        }
-        all
-    }
+    all
 }
 
 /// One wake-up's floor and recorded graph run, us.
@@ -180,16 +146,15 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
     if opts.ticks < 100 {
         bail!("--ticks must be at least 100, not {}", opts.ticks);
     }
-    if opts.spin_us > 0 && opts.wakeup != Wakeup::Futex {
-        bail!("--spin-us is for the futex wake-up, not {}", opts.wakeup);
-    }
-    let first = Variant {
-        wakeup: opts.wakeup,
-        spin_us: opts.spin_us,
-    };
+    let first = opts.ipc;
     let raw = raw_hop(opts, first)?;
-    let graph_run = |record: Option<PathBuf>, scheduling: Scheduling, v: Variant| {
-        run(&RunOptions {
+    // One graph run in real time; its profile, or an error if it had faults.
+    let graph_run = |name: &str,
+                     record: Option<PathBuf>,
+                     scheduling: Scheduling,
+                     ipc: Ipc|
+     -> anyhow::Result<Profile> {
+        let summary = run(&RunOptions {
             scenario: opts.scenario.clone(),
             lockstep: false,
             record,
@@ -202,37 +167,28 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             supervision: Supervision::default(),
             prefix: None,
             scheduling,
-            wakeup: v.wakeup,
-            spin_us: v.spin_us,
+            ipc,
             operator: None,
             gamepad: false,
             console: false,
-        })
+        })?;
+        if !summary.faults.is_empty() {
+            bail!("the {name} graph run had faults: {:?}", summary.faults);
+        }
+        summary
+            .profile
+            .ok_or_else(|| anyhow::anyhow!("the {name} graph run has no profile"))
     };
     let record = Some(opts.record.clone());
-    let recorded = graph_run(record.clone(), Scheduling::split(), first)?;
-    let unrecorded = graph_run(None, Scheduling::split(), first)?;
-    let unpinned = graph_run(record.clone(), Scheduling::default(), first)?;
-    for (name, s) in [
-        ("recorded", &recorded),
-        ("unrecorded", &unrecorded),
-        ("unpinned", &unpinned),
-    ] {
-        if !s.faults.is_empty() {
-            bail!("the {name} graph run had faults: {:?}", s.faults);
-        }
-    }
-    let profile = |s: &crate::run::RunSummary| {
-        s.profile
-            .clone()
-            .ok_or_else(|| anyhow::anyhow!("the graph run has no profile"))
-    };
-    let side_by_side = |v: Variant, raw: &Percentiles, p: &crate::profile::Profile| {
+    let p_on = graph_run("recorded", record.clone(), Scheduling::split(), first)?;
+    let p_off = graph_run("unrecorded", None, Scheduling::split(), first)?;
+    let p_free = graph_run("unpinned", record.clone(), Scheduling::default(), first)?;
+    let report = |v: Ipc, raw: &Percentiles, p: &Profile| {
         let e2e = &p.stages["feedback_to_joints"];
         WakeupReport {
             label: v.label(),
-            wakeup: v.wakeup.name(),
-            spin_us: v.spin_us,
+            wakeup: v.wakeup().name(),
+            spin_us: v.spin_us(),
             raw_hop_p50_us: raw.p50,
             raw_hop_p99_us: raw.p99,
             e2e_p50_us: e2e.p50,
@@ -242,55 +198,43 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             deadline_misses: p.deadline_misses,
         }
     };
+    let measured = report(first, &raw, &p_on);
     let period_us = (1e6 / opts.rate_hz).round() as u64;
-    let mut wakeups = vec![side_by_side(first, &raw, &profile(&recorded)?)];
-    for other in Variant::side_by_side(first, period_us).into_iter().skip(1) {
+    let mut wakeups = vec![measured.clone()];
+    for other in side_by_side(first, period_us).into_iter().skip(1) {
         let other_raw = raw_hop(opts, other)?;
-        let run = graph_run(record.clone(), Scheduling::split(), other)?;
-        if !run.faults.is_empty() {
-            bail!(
-                "the {} graph run had faults: {:?}",
-                other.label(),
-                run.faults
-            );
-        }
-        wakeups.push(side_by_side(other, &other_raw, &profile(&run)?));
+        let p = graph_run(&other.label(), record.clone(), Scheduling::split(), other)?;
+        wakeups.push(report(other, &other_raw, &p));
     }
     let socket_floor_p50 = wakeups
         .iter()
         .find(|w| w.wakeup == Wakeup::Socket.name() && w.spin_us == 0)
         .map_or(raw.p50, |w| w.raw_hop_p50_us);
-    let (p_on, p_off, p_free) = (
-        profile(&recorded)?,
-        profile(&unrecorded)?,
-        profile(&unpinned)?,
-    );
-    let (on, off, free) = (
-        &p_on.stages["feedback_to_joints"],
+    let (off, free) = (
         &p_off.stages["feedback_to_joints"],
         &p_free.stages["feedback_to_joints"],
     );
     Ok(BenchReport {
         rate_hz: opts.rate_hz,
         ticks: opts.ticks,
-        measured: wakeups[0].clone(),
-        ratio_p50_socket_floor: on.p50 / socket_floor_p50,
+        ratio_p50_socket_floor: measured.e2e_p50_us / socket_floor_p50,
+        recorder_cost_p50: (measured.e2e_p50_us - off.p50) / off.p50,
+        measured,
         wakeups,
         e2e_unrecorded_p50_us: off.p50,
         e2e_unrecorded_p99_us: off.p99,
         deadline_misses_unrecorded: p_off.deadline_misses,
-        recorder_cost_p50: (on.p50 - off.p50) / off.p50,
         e2e_unpinned_p50_us: free.p50,
         e2e_unpinned_p99_us: free.p99,
         deadline_misses_unpinned: p_free.deadline_misses,
-        stages: p_on.stages.clone(),
+        stages: p_on.stages,
         raw_hop: raw,
     })
 }
 
 /// The floor: one-way hops of a paced ping-pong with a child process, woken by `v`, both on the
 /// control core.
-fn raw_hop(opts: &BenchOptions, v: Variant) -> anyhow::Result<Percentiles> {
+fn raw_hop(opts: &BenchOptions, v: Ipc) -> anyhow::Result<Percentiles> {
     let control = Scheduling::env(&Scheduling::split().control_cpus);
     let _pinned = control.as_deref().map(pin_thread).transpose()?;
     // This process's listeners spin as the graph's would, for this measurement only.
@@ -300,9 +244,9 @@ fn raw_hop(opts: &BenchOptions, v: Variant) -> anyhow::Result<Percentiles> {
             set_spin_budget(Duration::ZERO);
         }
     }
-    set_spin_budget(Duration::from_micros(v.spin_us));
+    set_spin_budget(Duration::from_micros(v.spin_us()));
     let _reset = SpinReset;
-    let wakeup = v.wakeup;
+    let wakeup = v.wakeup();
     let prefix = format!(
         "hexapod_bench_{}_{}_",
         std::process::id(),
@@ -317,7 +261,7 @@ fn raw_hop(opts: &BenchOptions, v: Variant) -> anyhow::Result<Percentiles> {
         .arg("bench-pong")
         .env(PREFIX_ENV, &prefix)
         .env(WAKEUP_ENV, wakeup.name())
-        .env(SPIN_ENV, v.spin_us.to_string());
+        .env(SPIN_ENV, v.spin_us().to_string());
     match &control {
         Some(cpus) => child.env(CPUS_ENV, cpus),
         None => child.env_remove(CPUS_ENV),

@@ -100,6 +100,63 @@ impl IpcConfig {
             .as_deref()
             .map_or(Ok(Wakeup::default()), Wakeup::parse)
     }
+
+    /// The wake-up and spin budget it sets, checked.
+    pub fn ipc(&self) -> Result<Ipc, String> {
+        Ipc::new(self.wakeup()?, self.spin_us)
+    }
+}
+
+/// A wake-up with its spin budget: what `[ipc]` sets, for every process of a run. Only the
+/// futex spins, so a spin budget with another wake-up cannot be made.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Ipc {
+    wakeup: Wakeup,
+    spin_us: u64,
+}
+
+impl Ipc {
+    /// `wakeup` with `spin_us`; an error for a spin budget with another wake-up than the futex.
+    pub fn new(wakeup: Wakeup, spin_us: u64) -> Result<Ipc, String> {
+        if spin_us > 0 && wakeup != Wakeup::Futex {
+            return Err(format!(
+                "a spin budget is for the futex wake-up, not {wakeup}"
+            ));
+        }
+        Ok(Ipc { wakeup, spin_us })
+    }
+
+    /// `wakeup` without a spin.
+    pub fn plain(wakeup: Wakeup) -> Ipc {
+        Ipc { wakeup, spin_us: 0 }
+    }
+
+    /// The futex with a spin budget, us.
+    pub fn futex(spin_us: u64) -> Ipc {
+        Ipc {
+            wakeup: Wakeup::Futex,
+            spin_us,
+        }
+    }
+
+    /// The wake-up.
+    pub fn wakeup(self) -> Wakeup {
+        self.wakeup
+    }
+
+    /// The futex listeners' spin budget, us (0 for the others).
+    pub fn spin_us(self) -> u64 {
+        self.spin_us
+    }
+
+    /// `futex`, `futex+spin 2000 us`, `socket`.
+    pub fn label(self) -> String {
+        if self.spin_us > 0 {
+            format!("{}+spin {} us", self.wakeup, self.spin_us)
+        } else {
+            self.wakeup.to_string()
+        }
+    }
 }
 
 /// `[scheduling]`: which CPUs the processes run on. Empty lists leave it to the kernel.
@@ -202,13 +259,8 @@ impl GraphConfig {
                 path.display()
             );
         }
-        match c.ipc.wakeup() {
-            Err(e) => anyhow::bail!("graph file {}: [ipc] wakeup: {e}", path.display()),
-            Ok(w) if w != Wakeup::Futex && c.ipc.spin_us > 0 => anyhow::bail!(
-                "graph file {}: [ipc] spin_us is for the futex wake-up, not {w}",
-                path.display()
-            ),
-            Ok(_) => {}
+        if let Err(e) = c.ipc.ipc() {
+            anyhow::bail!("graph file {}: [ipc]: {e}", path.display());
         }
         let online = hexapod_ipc_types::graph::online_cpus();
         for (key, cpus) in [

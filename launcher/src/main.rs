@@ -8,7 +8,7 @@ use clap::{Parser, Subcommand};
 use hexapod_ipc_types::graph::Wakeup;
 use hexapod_launcher::esm::Analysis;
 use hexapod_launcher::esm_plot::{write_figure, write_plot};
-use hexapod_launcher::graph_config::GraphConfig;
+use hexapod_launcher::graph_config::{GraphConfig, Ipc};
 use hexapod_launcher::run::{RunOptions, run};
 
 /// `println!` that ends the program quietly when stdout is gone (`hexapod info FILE | head`)
@@ -364,11 +364,14 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                 supervision: graph.supervision,
                 prefix,
                 scheduling: graph.scheduling,
-                wakeup: match wakeup {
-                    Some(w) => w,
-                    None => graph.ipc.wakeup().map_err(anyhow::Error::msg)?,
-                },
-                spin_us: spin_us.unwrap_or(graph.ipc.spin_us),
+                ipc: Ipc::new(
+                    match wakeup {
+                        Some(w) => w,
+                        None => graph.ipc.wakeup().map_err(anyhow::Error::msg)?,
+                    },
+                    spin_us.unwrap_or(graph.ipc.spin_us),
+                )
+                .map_err(anyhow::Error::msg)?,
                 operator: operator.or(graph.operator),
                 gamepad: gamepad || graph.gamepad.unwrap_or(false),
                 console,
@@ -467,8 +470,7 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                 scenario,
                 bin_dir: bin_dir()?,
                 record,
-                wakeup,
-                spin_us,
+                ipc: Ipc::new(wakeup, spin_us).map_err(anyhow::Error::msg)?,
             })?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);

@@ -12,7 +12,7 @@ use anyhow::{Context as _, bail};
 use hexapod_ipc_types::graph::{Graph, Sub, remove_prefix_leftovers};
 use hexapod_ipc_types::{Command, Feedback, Joints, Plan, Source, monotonic_ns};
 
-use crate::graph_config::Scheduling;
+use crate::graph_config::{Ipc, Scheduling};
 use crate::recorder::Recorder;
 use crate::recording::RecordedRun;
 use crate::replay::{CheckReport, Recording, first_difference};
@@ -68,7 +68,7 @@ fn replay_in(
         &opts.bin_dir,
         prefix,
         &Scheduling::default(),
-        graph.wakeup(),
+        Ipc::plain(graph.wakeup()),
     );
     services.spawn(
         "hexapod-planner",

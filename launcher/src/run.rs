@@ -21,7 +21,7 @@ use hexapod_ipc_types::{
     Command, Event, Feedback, Joints, Key, Plan, Source, Status, Truth, monotonic_ns,
 };
 
-use crate::graph_config::{Scheduling, Supervision};
+use crate::graph_config::{Ipc, Scheduling, Supervision};
 use crate::recorder::Recorder;
 pub use crate::supervisor::event_kind;
 use crate::supervisor::{Services, event};
@@ -54,9 +54,7 @@ pub struct RunOptions {
     /// CPU placement of the processes.
     pub scheduling: Scheduling,
     /// How subscribers are woken (every process of the run uses the same).
-    pub wakeup: Wakeup,
-    /// With the futex wake-up, how long a waiting service yields before it sleeps, us.
-    pub spin_us: u64,
+    pub ipc: Ipc,
     /// The operator file for the input service (assignment, deadzone, gamepad mapping).
     pub operator: Option<PathBuf>,
     /// Let the input service read a gamepad.
@@ -121,12 +119,6 @@ struct Topics {
 /// Runs the graph on a scenario until its end.
 pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let started = Instant::now();
-    if opts.spin_us > 0 && opts.wakeup != Wakeup::Futex {
-        bail!(
-            "a spin budget is for the futex wake-up, not {}",
-            opts.wakeup
-        );
-    }
     // A closed terminal (SIGHUP) stops the graph in order and finishes the recording, like
     // Ctrl-C, instead of killing the launcher mid-record: SIGHUP is blocked (first, before any
     // thread exists, so no thread takes it) and read from a signal file descriptor each pass.
@@ -153,7 +145,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     // A run killed with SIGKILL left its work folder and shared memory: clean them first.
     sweep_stale_runs();
     if opts.prefix.is_some() {
-        clean_stale_prefix(&prefix, opts.wakeup)?;
+        clean_stale_prefix(&prefix, opts.ipc.wakeup())?;
     }
     let work = std::env::temp_dir().join(&prefix);
     let _ = std::fs::remove_dir_all(&work);
@@ -176,7 +168,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         .map(|cpus| pin_thread(&cpus))
         .transpose()?;
     // The recorder's node and subscriptions exist before any publisher, so nothing is missed.
-    let graph = Graph::join_with("recorder", Some(&prefix), opts.wakeup)?;
+    let graph = Graph::join_with("recorder", Some(&prefix), opts.ipc.wakeup())?;
     let recording = opts.record.is_some();
     let topics = Topics {
         command: recording.then(|| graph.reader("command")).transpose()?,
@@ -192,8 +184,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         Some(path) => Some(open_recording(path, opts, &timeline, &text, &vehicle_text)?),
         None => None,
     };
-    let mut services = Services::new(&opts.bin_dir, &prefix, &opts.scheduling, opts.wakeup);
-    services.spin_us = opts.spin_us;
+    let mut services = Services::new(&opts.bin_dir, &prefix, &opts.scheduling, opts.ipc);
     // The console owns the terminal: what the other services print waits in a file, and is
     // shown once the console has closed.
     let service_log = work.join("services.log");

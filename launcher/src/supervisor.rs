@@ -10,11 +10,11 @@ use anyhow::Context as _;
 use std::os::unix::process::CommandExt as _;
 
 use hexapod_ipc_types::graph::{
-    CPUS_ENV, PARENT_ENV, PREFIX_ENV, Pub, SPIN_ENV, WAKEUP_ENV, Wakeup, remove_dead_nodes,
+    CPUS_ENV, PARENT_ENV, PREFIX_ENV, Pub, SPIN_ENV, WAKEUP_ENV, remove_dead_nodes,
 };
 use hexapod_ipc_types::{Event, Source, monotonic_ns};
 
-use crate::graph_config::{Policy, Scheduling, Supervision};
+use crate::graph_config::{Ipc, Policy, Scheduling, Supervision};
 
 /// Kinds of the launcher's Event samples.
 pub mod event_kind {
@@ -53,31 +53,24 @@ pub(crate) struct Services {
     pub(crate) bin_dir: PathBuf,
     pub(crate) prefix: String,
     pub(crate) scheduling: Scheduling,
-    /// The run's wake-up, handed to every service ([`WAKEUP_ENV`]).
-    pub(crate) wakeup: Wakeup,
-    /// Its spin budget, us ([`SPIN_ENV`]).
-    pub(crate) spin_us: u64,
+    /// The run's wake-up and spin budget, handed to every service ([`WAKEUP_ENV`],
+    /// [`SPIN_ENV`]).
+    pub(crate) ipc: Ipc,
     /// Where the services' output goes while the console owns the terminal (`None`: the
     /// launcher's own stdout and stderr).
     pub(crate) log: Option<std::fs::File>,
 }
 
 impl Services {
-    /// No services yet; they will run from `bin_dir` in `prefix` with `wakeup`, placed by
+    /// No services yet; they will run from `bin_dir` in `prefix` woken by `ipc`, placed by
     /// `scheduling`.
-    pub(crate) fn new(
-        bin_dir: &Path,
-        prefix: &str,
-        scheduling: &Scheduling,
-        wakeup: Wakeup,
-    ) -> Services {
+    pub(crate) fn new(bin_dir: &Path, prefix: &str, scheduling: &Scheduling, ipc: Ipc) -> Services {
         Services {
             list: Vec::new(),
             bin_dir: bin_dir.to_path_buf(),
             prefix: prefix.to_owned(),
             scheduling: scheduling.clone(),
-            wakeup,
-            spin_us: 0,
+            ipc,
             log: None,
         }
     }
@@ -93,8 +86,8 @@ impl Services {
         process
             .args(args)
             .env(PREFIX_ENV, &self.prefix)
-            .env(WAKEUP_ENV, self.wakeup.name())
-            .env(SPIN_ENV, self.spin_us.to_string())
+            .env(WAKEUP_ENV, self.ipc.wakeup().name())
+            .env(SPIN_ENV, self.ipc.spin_us().to_string())
             .env(PARENT_ENV, std::process::id().to_string());
         match cpus {
             Some(c) => process.env(CPUS_ENV, c),
@@ -201,7 +194,7 @@ impl Services {
         // cleanup counts toward the backoff.
         let backoff =
             Instant::now() + Duration::from_millis(policy.backoff_ms << svc.restarts.min(10));
-        let _ = remove_dead_nodes(&self.prefix, self.wakeup);
+        let _ = remove_dead_nodes(&self.prefix, self.ipc.wakeup());
         if let Some(rest) = backoff.checked_duration_since(Instant::now()) {
             std::thread::sleep(rest);
         }
