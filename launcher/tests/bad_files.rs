@@ -6,6 +6,8 @@
 //! `recording::read_records` bounds every record and checks chunk CRCs first.)
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -145,11 +147,7 @@ fn small_recording() -> &'static [u8] {
             ])
             .output()
             .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        common::assert_success(&out);
         let bytes = std::fs::read(&path).unwrap();
         std::fs::remove_file(&path).unwrap();
         bytes

@@ -1,6 +1,8 @@
 //! `hexapod esm` end to end: the real binary on the bundled configurations and on bad input.
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -39,11 +41,7 @@ fn json_report_has_the_documented_fields_and_values() {
         .arg(configs().join("incline-20.json"))
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out);
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let edges = r["edges"].as_array().unwrap();
     assert_eq!(edges.len(), 4);
@@ -116,11 +114,7 @@ fn every_seed_configuration_plots_and_its_paths_reach_the_optimum() {
                 .arg(&out)
                 .output()
                 .unwrap();
-            assert!(
-                status.status.success(),
-                "{}",
-                String::from_utf8_lossy(&status.stderr)
-            );
+            common::assert_success(&status);
             let bytes = std::fs::read(&out).unwrap();
             match ext {
                 "png" => assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n"),

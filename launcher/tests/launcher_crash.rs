@@ -96,11 +96,7 @@ fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
         salvaged.to_str().unwrap(),
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out);
     let kept: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(kept["complete"], true, "{kept}");
     // Three seconds ran, the recorder flushes every second: at least 1.5 s of 100 Hz ticks.
@@ -125,11 +121,7 @@ fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
         ])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out);
     let counts: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(counts["plan"].as_u64(), Some(plans), "{counts}");
     // And it is still a replayable recording.
@@ -150,11 +142,7 @@ fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
         "--no-record",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out);
     let leftovers: Vec<String> = std::fs::read_dir("/dev/shm")
         .unwrap()
         .flatten()

@@ -8,6 +8,8 @@
 //! simulator's truth, and from the plans for the warnings.
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
+mod common;
+
 use hexapod_launcher::closed_loop::{ClosedLoop, Tick};
 use hexapod_planner::foot::FootPhase;
 use hexapod_planner::{Command, ManualSub, Mode, Warnings};
@@ -409,11 +411,7 @@ fn the_figure_5_30_maneuver_puts_both_front_feet_on_the_platform_through_the_gra
         .arg(&record)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out);
     let run = hexapod_launcher::recording::RecordedRun::load(&record).unwrap();
     let truth: Vec<hexapod_ipc_types::Truth> = run
         .topic(|s| match s {

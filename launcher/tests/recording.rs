@@ -211,11 +211,7 @@ fn the_official_readers_decode_every_message_to_the_values_written() {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out);
     assert!(
         stdout.starts_with(&format!("OK {count} messages, 8 channels")),
         "{stdout}"

@@ -2,6 +2,8 @@
 //! and servo; one flipped bit in one recorded Plan is found and named (tick and field).
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command as Process;
@@ -76,11 +78,7 @@ fn a_recording_replays_bit_for_bit_and_a_flipped_bit_is_named() {
         ],
         &workspace,
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::assert_success(&out);
 
     let out = hexapod(
         &["replay", rec.to_str().unwrap(), "--check", "--json"],

@@ -2,7 +2,7 @@
 #![allow(dead_code, clippy::unwrap_used)]
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Output};
 
 /// A private Python environment with the official MCAP readers (`mcap`, `mcap-ros2-support`,
 /// pinned), created on first use under the target directory.
@@ -65,4 +65,15 @@ pub fn wait_for_service(name: &str, prefix: &str) -> bool {
         std::thread::sleep(std::time::Duration::from_millis(10));
     }
     true
+}
+
+/// Fails the test unless the command succeeded, with what it printed (stdout, then stderr).
+pub fn assert_success(out: &Output) {
+    assert!(
+        out.status.success(),
+        "{}: {}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
