@@ -3,36 +3,48 @@
 //! its ROS 2 `.msg` definition and CDR encoding so MCAP recordings open in Foxglove and the
 //! official readers.
 //!
+//! This crate is plain data: it knows nothing of iceoryx2's runtime (only its zero-copy marker
+//! trait and derive), so every service library can depend on it and stay free of the IPC layer
+//! (`hexapod-runtime` holds that).
+//!
 //! * [`messages`]: the topic types, all starting with a [`messages::Stamp`].
 //! * [`ros`]: `.msg` definitions and CDR, generated from the field lists.
 //! * [`cdr`]: the CDR writer and reader.
-//! * [`graph`]: iceoryx2 ports per topic, with a per-run prefix.
+//! * [`topics`]: the graph's topics, typed by their messages.
+//! * [`wire`]: the codes inside messages (mode, phase, event kind, ...) as enums.
 //! * [`warnings`]: the Plan's warning bits and their operator texts.
 //! * [`key_codes`]: the `key` topic's codes for the arrow keys.
 
 pub mod cdr;
-pub mod graph;
 pub mod key_codes;
 pub mod messages;
 pub mod ros;
+pub mod topics;
 pub mod warnings;
+pub mod wire;
 
-/// The zero-copy marker of iceoryx2, re-exported for [`ros_message!`].
-pub use iceoryx2::prelude::ZeroCopySend;
+/// The zero-copy marker of iceoryx2 (trait and derive, both named `ZeroCopySend`), re-exported
+/// for [`ros_message!`]: the only part of iceoryx2 a message needs.
+pub use iceoryx2_bb_derive_macros::ZeroCopySend;
+pub use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 pub use messages::*;
 pub use ros::{RosField, RosMessage};
 pub use warnings::Warnings;
+pub use wire::{EventKind, ModeKey, Phase, ServiceState, StampFlags, StopReason, TransferStage};
 
 /// A topic message: it begins with a [`Stamp`].
 pub trait Stamped: RosMessage {
     /// The header.
     fn stamp(&self) -> &Stamp;
+    /// The header, to fill in.
+    fn stamp_mut(&mut self) -> &mut Stamp;
 }
 
 macro_rules! stamped {
     ($($t:ty),*) => {$(
         impl Stamped for $t {
             fn stamp(&self) -> &Stamp { &self.stamp }
+            fn stamp_mut(&mut self) -> &mut Stamp { &mut self.stamp }
         }
     )*};
 }
@@ -59,28 +71,15 @@ pub enum Source {
     Display = 6,
 }
 
-/// The topics, each an iceoryx2 publish-subscribe service `hexapod/<topic>` (and an event
-/// service of the same name for wake-ups), with its message type's schema name.
-pub const TOPICS: [(&str, &str); 8] = [
-    ("command", <Command as RosMessage>::NAME),
-    ("feedback", <Feedback as RosMessage>::NAME),
-    ("plan", <Plan as RosMessage>::NAME),
-    ("joints", <Joints as RosMessage>::NAME),
-    ("key", <Key as RosMessage>::NAME),
-    ("event", <Event as RosMessage>::NAME),
-    ("status", <Status as RosMessage>::NAME),
-    ("truth", <Truth as RosMessage>::NAME),
-];
-
-/// The iceoryx2 service name of a topic.
-pub fn service_name(topic: &str) -> String {
-    format!("hexapod/{topic}")
-}
-
-/// CLOCK_MONOTONIC in ns: the clock of `Stamp::t_pub_ns` and of recording log times (timing
-/// only; no algorithm reads it).
-pub fn monotonic_ns() -> u64 {
-    nix::time::clock_gettime(nix::time::ClockId::CLOCK_MONOTONIC)
-        .map(|t| t.tv_sec() as u64 * 1_000_000_000 + t.tv_nsec() as u64)
-        .unwrap_or(0)
+impl Source {
+    /// Every source, by code.
+    pub const ALL: [Source; 7] = [
+        Source::Launcher,
+        Source::Input,
+        Source::Planner,
+        Source::Servo,
+        Source::Link,
+        Source::Sim,
+        Source::Display,
+    ];
 }

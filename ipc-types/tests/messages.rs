@@ -201,13 +201,14 @@ fn schemas_are_ros2msg_with_their_dependencies() {
         "uint64 tick\nuint64 seq\nuint64 t_pub_ns\nuint32 source\nuint32 flags\n"
     );
     // Every topic names its schema.
-    assert_eq!(TOPICS.len(), 8);
+    assert_eq!(topics::ALL.len(), 8);
     assert!(
-        TOPICS
+        topics::ALL
             .iter()
             .all(|(_, schema)| schema.starts_with("hexapod_msgs/"))
     );
-    assert_eq!(service_name("plan"), "hexapod/plan");
+    assert_eq!(topics::PLAN.service_name(), "hexapod/plan");
+    assert_eq!(topics::PLAN.schema(), "hexapod_msgs/Plan");
 }
 
 #[test]

@@ -21,21 +21,20 @@ use std::process::Command as Process;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, bail};
-use hexapod_ipc_types::graph::{
+use hexapod_ipc_types::{Key, Source, Stamp};
+use hexapod_runtime::graph::{
     CPUS_ENV, Graph, PREFIX_ENV, SPIN_ENV, WAKEUP_ENV, Wakeup, pin_thread, remove_prefix_leftovers,
     set_spin_budget,
 };
-use hexapod_ipc_types::{Key, Source, Stamp, monotonic_ns};
+use hexapod_runtime::monotonic_ns;
 use serde::Serialize;
 
 use crate::graph_config::{Ipc, Scheduling, Supervision};
 use crate::profile::{Percentiles, Profile};
 use crate::run::{RunOptions, run};
 
-/// The ping topic of the floor measurement.
-const PING: &str = "bench-ping";
-/// The pong topic.
-const PONG: &str = "bench-pong";
+/// The topics of the floor measurement.
+use hexapod_ipc_types::topics::bench::{PING, PONG};
 /// Tells the pong process to exit.
 const STOP_CODE: u32 = u32::MAX;
 /// Round trips before measuring (page faults, first wake-ups).
@@ -253,8 +252,8 @@ fn raw_hop(opts: &BenchOptions, v: Ipc) -> anyhow::Result<Percentiles> {
         monotonic_ns() % 1_000_000_000
     );
     let graph = Graph::join_with("bench-ping", Some(&prefix), wakeup)?;
-    let ping = graph.publisher::<Key>(PING)?;
-    let pong = graph.subscriber::<Key>(PONG)?;
+    let ping = graph.publisher(PING)?;
+    let pong = graph.subscriber(PONG)?;
     let exe = opts.bin_dir.join("hexapod");
     let mut child = Process::new(&exe);
     child
@@ -271,7 +270,7 @@ fn raw_hop(opts: &BenchOptions, v: Ipc) -> anyhow::Result<Percentiles> {
         .with_context(|| format!("cannot start {}", exe.display()))?;
     let result = (|| -> anyhow::Result<Percentiles> {
         let until = Instant::now() + Duration::from_secs(10);
-        while graph.subscriber_count::<Key>(PING)? < 1 {
+        while graph.subscriber_count(PING)? < 1 {
             if Instant::now() > until {
                 bail!("the pong process did not subscribe within 10 s");
             }
@@ -333,8 +332,8 @@ fn key(tick: u64, code: u32, t_pub_ns: u64) -> Key {
 /// The pong process (`hexapod bench-pong`): answers every ping at once.
 pub fn pong() -> anyhow::Result<()> {
     let graph = Graph::join("bench-pong")?;
-    let pong = graph.publisher::<Key>(PONG)?;
-    let ping = graph.subscriber::<Key>(PING)?;
+    let pong = graph.publisher(PONG)?;
+    let ping = graph.subscriber(PING)?;
     while graph.wait(Duration::ZERO).is_ok() {
         ping.wait(Duration::from_secs(1))?;
         while let Some(k) = ping.try_recv()? {

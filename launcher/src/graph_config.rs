@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use hexapod_ipc_types::graph::Wakeup;
+use hexapod_runtime::graph::Wakeup;
 use serde::Deserialize;
 
 /// `[link]`.
@@ -183,7 +183,7 @@ pub struct Scheduling {
 impl Scheduling {
     /// The control path on the last CPU, the rest on the others (one CPU: no pinning).
     pub fn split() -> Scheduling {
-        let n = hexapod_ipc_types::graph::online_cpus();
+        let n = hexapod_runtime::graph::online_cpus();
         if n < 2 {
             return Scheduling::default();
         }
@@ -262,7 +262,7 @@ impl GraphConfig {
         if let Err(e) = c.ipc.ipc() {
             anyhow::bail!("graph file {}: [ipc]: {e}", path.display());
         }
-        let online = hexapod_ipc_types::graph::online_cpus();
+        let online = hexapod_runtime::graph::online_cpus();
         for (key, cpus) in [
             ("control_cpus", &c.scheduling.control_cpus),
             ("other_cpus", &c.scheduling.other_cpus),

@@ -5,11 +5,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use hexapod_ipc_types::graph::Wakeup;
 use hexapod_launcher::esm::Analysis;
 use hexapod_launcher::esm_plot::{write_figure, write_plot};
 use hexapod_launcher::graph_config::{GraphConfig, Ipc};
 use hexapod_launcher::run::{RunOptions, run};
+use hexapod_runtime::graph::Wakeup;
 
 /// `println!` that ends the program quietly when stdout is gone (`hexapod info FILE | head`)
 /// instead of panicking, with the status a shell gives a process killed by SIGPIPE.
@@ -237,7 +237,7 @@ fn run_cli(cli: Cli) -> anyhow::Result<()> {
                     );
                 }
                 let s = hexapod_launcher::playback::play(&run, &prefix, speed)?;
-                let _ = hexapod_ipc_types::graph::remove_prefix_leftovers(&prefix);
+                let _ = hexapod_runtime::graph::remove_prefix_leftovers(&prefix);
                 if json {
                     println!(
                         "{}",

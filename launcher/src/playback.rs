@@ -6,8 +6,9 @@
 use std::time::{Duration, Instant};
 
 use anyhow::bail;
-use hexapod_ipc_types::graph::{Graph, Pub};
+use hexapod_ipc_types::topics;
 use hexapod_ipc_types::{Command, Event, Feedback, Joints, Key, Plan, Status, Truth};
+use hexapod_runtime::graph::{Graph, Pub};
 
 use crate::recording::{RecordedRun, Sample};
 
@@ -40,14 +41,14 @@ pub fn play(run: &RecordedRun, prefix: &str, speed: f64) -> anyhow::Result<Playb
     }
     let graph = Graph::join_with_prefix("playback", Some(prefix))?;
     let p = Publishers {
-        command: graph.publisher("command")?,
-        feedback: graph.publisher("feedback")?,
-        plan: graph.publisher("plan")?,
-        joints: graph.publisher("joints")?,
-        key: graph.publisher("key")?,
-        event: graph.publisher("event")?,
-        status: graph.publisher("status")?,
-        truth: graph.publisher("truth")?,
+        command: graph.publisher(topics::COMMAND)?,
+        feedback: graph.publisher(topics::FEEDBACK)?,
+        plan: graph.publisher(topics::PLAN)?,
+        joints: graph.publisher(topics::JOINTS)?,
+        key: graph.publisher(topics::KEY)?,
+        event: graph.publisher(topics::EVENT)?,
+        status: graph.publisher(topics::STATUS)?,
+        truth: graph.publisher(topics::TRUTH)?,
     };
     let first = run.samples.iter().map(|(t, _)| *t).min().unwrap_or(0);
     let last = run.samples.iter().map(|(t, _)| *t).max().unwrap_or(0);

@@ -12,6 +12,7 @@ use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 
+use hexapod_ipc_types::topics::Topic;
 use hexapod_ipc_types::{RosMessage, Stamped};
 
 /// The recorder's library name in the MCAP header.
@@ -80,7 +81,8 @@ impl<W: Write + Seek> Recorder<W> {
     }
 
     /// Adds a channel for `topic` carrying `T`.
-    pub fn add_topic<T: RosMessage>(&mut self, topic: &str) -> Result<(), RecorderError> {
+    pub fn add_topic<T: RosMessage>(&mut self, topic: Topic<T>) -> Result<(), RecorderError> {
+        let topic = topic.name();
         let schema = self
             .writer
             .add_schema(T::NAME, "ros2msg", T::schema().as_bytes())?;
@@ -94,10 +96,11 @@ impl<W: Write + Seek> Recorder<W> {
     /// Records a message received at `log_time_ns`.
     pub fn write<T: Stamped>(
         &mut self,
-        topic: &str,
+        topic: Topic<T>,
         msg: &T,
         log_time_ns: u64,
     ) -> Result<(), RecorderError> {
+        let topic = topic.name();
         let &(channel_id, schema) = self
             .channels
             .get(topic)

@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use hexapod_ipc_types::cdr::CdrError;
+use hexapod_ipc_types::topics;
 use hexapod_ipc_types::{Command, Event, Feedback, Joints, Key, Plan, RosMessage, Status, Truth};
 
 /// Why a recording cannot be used.
@@ -139,14 +140,30 @@ impl RecordedRun {
                     let topic = topics.get(&header.channel_id).map_or("", String::as_str);
                     let bad = |e: CdrError| format!("{topic} message: {e}");
                     let sample = match topic {
-                        "command" => Sample::Command(Command::from_cdr(&data).map_err(bad)?),
-                        "feedback" => Sample::Feedback(Feedback::from_cdr(&data).map_err(bad)?),
-                        "plan" => Sample::Plan(Plan::from_cdr(&data).map_err(bad)?),
-                        "joints" => Sample::Joints(Joints::from_cdr(&data).map_err(bad)?),
-                        "key" => Sample::Key(Key::from_cdr(&data).map_err(bad)?),
-                        "event" => Sample::Event(Event::from_cdr(&data).map_err(bad)?),
-                        "status" => Sample::Status(Status::from_cdr(&data).map_err(bad)?),
-                        "truth" => Sample::Truth(Truth::from_cdr(&data).map_err(bad)?),
+                        t if t == topics::COMMAND.name() => {
+                            Sample::Command(Command::from_cdr(&data).map_err(bad)?)
+                        }
+                        t if t == topics::FEEDBACK.name() => {
+                            Sample::Feedback(Feedback::from_cdr(&data).map_err(bad)?)
+                        }
+                        t if t == topics::PLAN.name() => {
+                            Sample::Plan(Plan::from_cdr(&data).map_err(bad)?)
+                        }
+                        t if t == topics::JOINTS.name() => {
+                            Sample::Joints(Joints::from_cdr(&data).map_err(bad)?)
+                        }
+                        t if t == topics::KEY.name() => {
+                            Sample::Key(Key::from_cdr(&data).map_err(bad)?)
+                        }
+                        t if t == topics::EVENT.name() => {
+                            Sample::Event(Event::from_cdr(&data).map_err(bad)?)
+                        }
+                        t if t == topics::STATUS.name() => {
+                            Sample::Status(Status::from_cdr(&data).map_err(bad)?)
+                        }
+                        t if t == topics::TRUTH.name() => {
+                            Sample::Truth(Truth::from_cdr(&data).map_err(bad)?)
+                        }
                         _ => return Ok(()),
                     };
                     samples.push((header.publish_time, sample));

@@ -6,11 +6,14 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use hexapod_ipc_types::topics;
 use hexapod_ipc_types::{Command, Feedback, Joints, Plan, RosMessage};
 
 use crate::recording::{RecordedRun, RecordingError};
+use hexapod_ipc_types::StampFlags;
 use hexapod_planner::Planner;
-use hexapod_servo::{ServoParams, servo};
+use hexapod_planner::tick::{Decision, PlannerTick, TickConfig};
+use hexapod_servo::{ServoParams, ServoTick};
 use hexapod_vehicle::Vehicle;
 
 /// A recording's inputs and outputs.
@@ -106,10 +109,17 @@ impl Recording {
         self.joints.get(&plan_seq)
     }
 
-    /// Replays every plan and joints through today's libraries and compares.
+    /// Replays every plan and joints through today's libraries and compares: the recorded
+    /// Command and Feedback of each plan go through the planner's and the servo's service ticks
+    /// (the structs the processes run), in lockstep.
     pub fn check(&self) -> Result<CheckReport, String> {
-        let mut planner = Planner::new(self.vehicle.clone());
-        let params = ServoParams::default();
+        let config = TickConfig {
+            dt_s: self.dt_s,
+            lockstep: true,
+            grace_s: 0.0,
+        };
+        let mut planner = PlannerTick::new(Planner::new(self.vehicle.clone()), config);
+        let mut servo = ServoTick::new(self.vehicle.clone(), ServoParams::default());
         let mut report = CheckReport {
             ticks: 0,
             joints: 0,
@@ -117,7 +127,7 @@ impl Recording {
         };
         for recorded in &self.plans {
             let tick = recorded.stamp.tick;
-            if recorded.stamp.flags != 0 {
+            if StampFlags(recorded.stamp.flags).contains(StampFlags::NO_FRESH_COMMAND) {
                 return Err(format!(
                     "the plan of tick {tick} was made without a fresh command (a real-time fallback); it cannot be replayed"
                 ));
@@ -130,40 +140,33 @@ impl Recording {
                 "tick {tick}: its command (seq {}) is not in the recording",
                 recorded.command_seq
             ))?;
-            let plan = planner.step(
-                &hexapod_planner::ipc::measured(fb),
-                &hexapod_planner::ipc::command(cmd),
-                self.dt_s,
-            );
-            let replayed = hexapod_planner::ipc::plan(
-                &plan,
-                recorded.stamp,
-                recorded.command_seq,
-                recorded.feedback_seq,
-            );
+            planner.command(*cmd, 0);
+            let mut replayed = match planner.step(fb, 0, 0) {
+                Decision::Plan(p) => *p,
+                Decision::WaitForCommand(_) => {
+                    return Err(format!(
+                        "tick {tick}: its command (seq {}) is for tick {}",
+                        recorded.command_seq, cmd.stamp.tick
+                    ));
+                }
+            };
+            // Seq, source and send time are the publisher's.
+            replayed.stamp = recorded.stamp;
             report.ticks += 1;
-            if let Some(d) = first_difference(tick, "plan", recorded, &replayed) {
+            if let Some(d) = first_difference(tick, topics::PLAN.name(), recorded, &replayed) {
                 report.divergence = Some(d);
                 return Ok(report);
             }
             if let Some(j) = self.joints.get(&recorded.stamp.seq) {
-                let jfb = self.feedback.get(&j.feedback_seq).unwrap_or(fb);
-                let out = servo(
-                    &self.vehicle,
-                    &params,
-                    &hexapod_servo::ipc::joint_positions(jfb),
-                    &hexapod_servo::ipc::targets(&replayed),
-                    j.enabled != 0,
-                );
-                let again = hexapod_servo::ipc::joints(
-                    &out,
-                    j.stamp,
-                    j.plan_seq,
-                    j.feedback_seq,
-                    j.enabled != 0,
-                );
+                servo.feedback(*self.feedback.get(&j.feedback_seq).unwrap_or(fb));
+                let Some(mut again) = servo.joints(&replayed) else {
+                    return Err(format!(
+                        "tick {tick}: the servo found no feedback for its plan"
+                    ));
+                };
+                again.stamp = j.stamp;
                 report.joints += 1;
-                if let Some(d) = first_difference(tick, "joints", j, &again) {
+                if let Some(d) = first_difference(tick, topics::JOINTS.name(), j, &again) {
                     report.divergence = Some(d);
                     return Ok(report);
                 }

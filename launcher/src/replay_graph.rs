@@ -9,8 +9,10 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, bail};
-use hexapod_ipc_types::graph::{Graph, Sub, remove_prefix_leftovers};
-use hexapod_ipc_types::{Command, Feedback, Joints, Plan, Source, monotonic_ns};
+use hexapod_ipc_types::topics;
+use hexapod_ipc_types::{Joints, Plan, Source};
+use hexapod_runtime::graph::{Graph, Sub, remove_prefix_leftovers};
+use hexapod_runtime::monotonic_ns;
 
 use crate::graph_config::{Ipc, Scheduling};
 use crate::recorder::Recorder;
@@ -60,10 +62,10 @@ fn replay_in(
     std::fs::write(&vehicle_path, run.attachment_text("vehicle.toml")?)?;
     let vehicle = vehicle_path.display().to_string();
     let graph = Graph::join_with_prefix("replay", Some(prefix))?;
-    let plans: Sub<Plan> = graph.subscriber("plan")?;
-    let joints: Sub<Joints> = graph.subscriber("joints")?;
-    let feedback_pub = graph.publisher::<Feedback>("feedback")?;
-    let command_pub = graph.publisher::<Command>("command")?;
+    let plans: Sub<Plan> = graph.subscriber(topics::PLAN)?;
+    let joints: Sub<Joints> = graph.subscriber(topics::JOINTS)?;
+    let feedback_pub = graph.publisher(topics::FEEDBACK)?;
+    let command_pub = graph.publisher(topics::COMMAND)?;
     let mut services = Services::new(
         &opts.bin_dir,
         prefix,
@@ -89,9 +91,9 @@ fn replay_in(
         false,
     )?;
     let until = Instant::now() + Duration::from_secs(20);
-    while !(graph.subscriber_count::<Feedback>("feedback")? >= 2
-        && graph.subscriber_count::<Command>("command")? >= 1
-        && graph.subscriber_count::<Plan>("plan")? >= 2)
+    while !(graph.subscriber_count(topics::FEEDBACK)? >= 2
+        && graph.subscriber_count(topics::COMMAND)? >= 1
+        && graph.subscriber_count(topics::PLAN)? >= 2)
     {
         if let Some(f) = services.exited() {
             bail!("{f} while the replay was starting");
@@ -106,10 +108,10 @@ fn replay_in(
         std::fs::create_dir_all(dir)?;
     }
     let mut rec = Recorder::create(&opts.record)?;
-    rec.add_topic::<Command>("command")?;
-    rec.add_topic::<Feedback>("feedback")?;
-    rec.add_topic::<Plan>("plan")?;
-    rec.add_topic::<Joints>("joints")?;
+    rec.add_topic(topics::COMMAND)?;
+    rec.add_topic(topics::FEEDBACK)?;
+    rec.add_topic(topics::PLAN)?;
+    rec.add_topic(topics::JOINTS)?;
     let mut meta: BTreeMap<String, String> = run.run.clone();
     meta.insert("mode".into(), "replay-graph".into());
     meta.insert("replayed".into(), run.path.clone());
@@ -142,24 +144,24 @@ fn replay_in(
                 recorded.command_seq
             )
         })?;
-        rec.write("feedback", &fb, monotonic_ns())?;
+        rec.write(topics::FEEDBACK, &fb, monotonic_ns())?;
         feedback_pub.send(fb)?;
-        rec.write("command", &cmd, monotonic_ns())?;
+        rec.write(topics::COMMAND, &cmd, monotonic_ns())?;
         command_pub.send(cmd)?;
-        let mut plan = next_of_tick(&plans, tick, &mut services, "plan")?;
-        rec.write("plan", &plan, monotonic_ns())?;
+        let mut plan = next_of_tick(&plans, tick, &mut services, topics::PLAN.name())?;
+        rec.write(topics::PLAN, &plan, monotonic_ns())?;
         plan.stamp.t_pub_ns = recorded.stamp.t_pub_ns;
         report.ticks += 1;
-        if let Some(d) = first_difference(tick, "plan", recorded, &plan) {
+        if let Some(d) = first_difference(tick, topics::PLAN.name(), recorded, &plan) {
             report.divergence = Some(d);
             break;
         }
         if let Some(want) = recording.joints_of_plan(recorded.stamp.seq) {
-            let mut got = next_of_tick(&joints, tick, &mut services, "joints")?;
-            rec.write("joints", &got, monotonic_ns())?;
+            let mut got = next_of_tick(&joints, tick, &mut services, topics::JOINTS.name())?;
+            rec.write(topics::JOINTS, &got, monotonic_ns())?;
             got.stamp.t_pub_ns = want.stamp.t_pub_ns;
             report.joints += 1;
-            if let Some(d) = first_difference(tick, "joints", want, &got) {
+            if let Some(d) = first_difference(tick, topics::JOINTS.name(), want, &got) {
                 report.divergence = Some(d);
                 break;
             }

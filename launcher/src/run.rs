@@ -14,12 +14,12 @@ use std::time::{Duration, Instant};
 use anyhow::{Context as _, bail};
 use hexapod_input::Timeline;
 
-use hexapod_ipc_types::graph::{
+use hexapod_ipc_types::topics;
+use hexapod_ipc_types::{Command, Event, Feedback, Joints, Key, Plan, Source, Status, Truth};
+use hexapod_runtime::graph::{
     Graph, Sub, Wakeup, clean_stale_prefix, pin_thread, remove_prefix_leftovers,
 };
-use hexapod_ipc_types::{
-    Command, Event, Feedback, Joints, Key, Plan, Source, Status, Truth, monotonic_ns,
-};
+use hexapod_runtime::monotonic_ns;
 
 use crate::graph_config::{Ipc, Scheduling, Supervision};
 use crate::recorder::Recorder;
@@ -170,15 +170,17 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     // The recorder's node and subscriptions exist before any publisher, so nothing is missed.
     let graph = Graph::join_with("recorder", Some(&prefix), opts.ipc.wakeup())?;
     let recording = opts.record.is_some();
-    let topics = Topics {
-        command: recording.then(|| graph.reader("command")).transpose()?,
-        feedback: graph.reader("feedback")?,
-        plan: graph.reader("plan")?,
-        joints: graph.reader("joints")?,
-        key: recording.then(|| graph.reader("key")).transpose()?,
-        event: recording.then(|| graph.reader("event")).transpose()?,
-        status: graph.reader("status")?,
-        truth: graph.reader("truth")?,
+    let subs = Topics {
+        command: recording
+            .then(|| graph.reader(topics::COMMAND))
+            .transpose()?,
+        feedback: graph.reader(topics::FEEDBACK)?,
+        plan: graph.reader(topics::PLAN)?,
+        joints: graph.reader(topics::JOINTS)?,
+        key: recording.then(|| graph.reader(topics::KEY)).transpose()?,
+        event: recording.then(|| graph.reader(topics::EVENT)).transpose()?,
+        status: graph.reader(topics::STATUS)?,
+        truth: graph.reader(topics::TRUTH)?,
     };
     let mut rec = match &opts.record {
         Some(path) => Some(open_recording(path, opts, &timeline, &text, &vehicle_text)?),
@@ -288,16 +290,16 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
             true,
         )?;
     }
-    let events = graph.publisher::<Event>("event")?;
+    let events = graph.publisher(topics::EVENT)?;
 
     // Start barrier: every sample of a lockstep run is published once, so the vehicle's first
     // feedback waits until every service is subscribed (recorder included).
     let wait_until = Instant::now() + Duration::from_secs(20);
     loop {
-        let ready = graph.subscriber_count::<Feedback>("feedback")? >= 4
-            && graph.subscriber_count::<Command>("command")? > usize::from(recording)
-            && graph.subscriber_count::<Plan>("plan")? >= 2
-            && graph.subscriber_count::<Joints>("joints")? >= 2;
+        let ready = graph.subscriber_count(topics::FEEDBACK)? >= 4
+            && graph.subscriber_count(topics::COMMAND)? > usize::from(recording)
+            && graph.subscriber_count(topics::PLAN)? >= 2
+            && graph.subscriber_count(topics::JOINTS)? >= 2;
         if ready {
             break;
         }
@@ -341,7 +343,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     loop {
         let mut any = false;
         macro_rules! drain {
-            ($sub:expr, $topic:literal, |$m:ident| $body:block) => {
+            ($sub:expr, $topic:expr, |$m:ident| $body:block) => {
                 while let Some($m) = $sub.try_recv()? {
                     any = true;
                     if let Some(r) = rec.as_mut() {
@@ -350,18 +352,18 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
                     $body
                 }
             };
-            (optional $sub:expr, $topic:literal) => {
+            (optional $sub:expr, $topic:expr) => {
                 if let Some(sub) = &$sub {
                     drain!(sub, $topic, |_m| {});
                 }
             };
         }
-        drain!(optional topics.command, "command");
-        drain!(topics.feedback, "feedback", |m| {
+        drain!(optional subs.command, topics::COMMAND);
+        drain!(subs.feedback, topics::FEEDBACK, |m| {
             timing.feedback(&m);
             feedback_tick = feedback_tick.max(m.stamp.tick);
         });
-        drain!(topics.plan, "plan", |m| {
+        drain!(subs.plan, topics::PLAN, |m| {
             if m.has_stability == 1 {
                 s.min_static_margin_m = s.min_static_margin_m.min(m.static_margin_m);
                 s.min_esm_m = s.min_esm_m.min(m.esm_m);
@@ -371,19 +373,19 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
             timing.plan(&m);
             plan_tick = plan_tick.max(m.stamp.tick);
         });
-        drain!(topics.joints, "joints", |m| {
+        drain!(subs.joints, topics::JOINTS, |m| {
             timing.joints(&m);
             s.ticks = s.ticks.max(m.stamp.tick + 1);
             joints_done |= m.stamp.tick >= last_tick;
             tick_now = m.stamp.tick;
         });
-        drain!(optional topics.key, "key");
-        drain!(optional topics.event, "event");
-        drain!(topics.status, "status", |m| {
+        drain!(optional subs.key, topics::KEY);
+        drain!(optional subs.event, topics::EVENT);
+        drain!(subs.status, topics::STATUS, |m| {
             timing.status(&m);
             link_done |= m.stamp.source == Source::Link as u32 && m.stamp.tick >= last_tick;
         });
-        drain!(topics.truth, "truth", |m| {
+        drain!(subs.truth, topics::TRUTH, |m| {
             let p = (m.position_world_m.x, m.position_world_m.y);
             let start = *start_xy.get_or_insert(p);
             s.distance_m = s
@@ -465,8 +467,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
             }
             // Sleep a little (the recorder's subscriptions only read: waking on every sample
             // would put the recorder on the control path's heels).
-            topics
-                .joints
+            subs.joints
                 .wait(Duration::from_secs_f64(opts.dt_s.min(0.005)))?;
         }
     }
@@ -484,9 +485,9 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     ));
     // The stop event is recorded before the recording closes.
     std::thread::sleep(Duration::from_millis(5));
-    if let (Some(sub), Some(r)) = (&topics.event, rec.as_mut()) {
+    if let (Some(sub), Some(r)) = (&subs.event, rec.as_mut()) {
         while let Some(m) = sub.try_recv()? {
-            r.write("event", &m, monotonic_ns())?;
+            r.write(topics::EVENT, &m, monotonic_ns())?;
         }
     }
     services.stop();
@@ -506,7 +507,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         s.messages = r.message_count();
         r.finish()?;
     }
-    drop(topics);
+    drop(subs);
     drop(graph);
     let profile = timing.profile(
         opts.dt_s,
@@ -548,14 +549,14 @@ fn open_recording(
     let mut rec = Recorder::create(path)?;
     let dt = opts.dt_s.to_string();
     let text = scenario_text;
-    rec.add_topic::<Command>("command")?;
-    rec.add_topic::<Feedback>("feedback")?;
-    rec.add_topic::<Plan>("plan")?;
-    rec.add_topic::<Joints>("joints")?;
-    rec.add_topic::<Key>("key")?;
-    rec.add_topic::<Event>("event")?;
-    rec.add_topic::<Status>("status")?;
-    rec.add_topic::<Truth>("truth")?;
+    rec.add_topic(topics::COMMAND)?;
+    rec.add_topic(topics::FEEDBACK)?;
+    rec.add_topic(topics::PLAN)?;
+    rec.add_topic(topics::JOINTS)?;
+    rec.add_topic(topics::KEY)?;
+    rec.add_topic(topics::EVENT)?;
+    rec.add_topic(topics::STATUS)?;
+    rec.add_topic(topics::TRUTH)?;
     let mut meta = BTreeMap::new();
     meta.insert("version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
     meta.insert(

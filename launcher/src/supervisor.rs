@@ -9,10 +9,11 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use std::os::unix::process::CommandExt as _;
 
-use hexapod_ipc_types::graph::{
+use hexapod_ipc_types::{Event, Source};
+use hexapod_runtime::graph::{
     CPUS_ENV, PARENT_ENV, PREFIX_ENV, Pub, SPIN_ENV, WAKEUP_ENV, remove_dead_nodes,
 };
-use hexapod_ipc_types::{Event, Source, monotonic_ns};
+use hexapod_runtime::monotonic_ns;
 
 use crate::graph_config::{Ipc, Policy, Scheduling, Supervision};
 

@@ -123,7 +123,7 @@ fn a_virtual_gamepad_drives_the_graph() {
     button(&mut pad, KeyCode::BTN_TR, true);
     std::thread::sleep(Duration::from_millis(1000));
     drop(pad);
-    let unplugged_ns = hexapod_ipc_types::monotonic_ns();
+    let unplugged_ns = hexapod_runtime::monotonic_ns();
     let out = child.wait_with_output().unwrap();
     assert!(
         out.status.success(),

@@ -20,7 +20,7 @@ fn hexapod(args: &[&str]) -> std::process::Output {
 
 /// The processes started by launcher `pid` (they carry its pid in their environment).
 fn children_of(pid: u32) -> Vec<u32> {
-    let needle = format!("{}={pid}", hexapod_ipc_types::graph::PARENT_ENV);
+    let needle = format!("{}={pid}", hexapod_runtime::graph::PARENT_ENV);
     std::fs::read_dir("/proc")
         .unwrap()
         .flatten()

@@ -10,8 +10,10 @@ use std::path::Path;
 use std::process::Command as Process;
 use std::time::Duration;
 
-use hexapod_ipc_types::graph::Graph;
-use hexapod_ipc_types::{Command, Key, Plan, RosMessage, Source, Stamp, monotonic_ns};
+use hexapod_ipc_types::topics;
+use hexapod_ipc_types::{Command, Key, Plan, RosMessage, Source, Stamp};
+use hexapod_runtime::graph::Graph;
+use hexapod_runtime::monotonic_ns;
 
 fn key(code: char, seq: u64) -> Key {
     Key {
@@ -53,7 +55,7 @@ fn keys_published_on_the_graph_change_the_mode() {
         panic!("the graph did not start");
     }
     let console = Graph::join_with_prefix("test-console", Some(&prefix)).unwrap();
-    let keys = console.publisher::<Key>("key").unwrap();
+    let keys = console.publisher(topics::KEY).unwrap();
     std::thread::sleep(Duration::from_millis(1500));
     keys.send(key('d', 1)).unwrap();
     keys.send(key('h', 2)).unwrap();
@@ -99,5 +101,5 @@ fn keys_published_on_the_graph_change_the_mode() {
         "no plan in mode N"
     );
     std::fs::remove_dir_all(&dir).unwrap();
-    let _ = hexapod_ipc_types::graph::remove_prefix_leftovers(&prefix);
+    let _ = hexapod_runtime::graph::remove_prefix_leftovers(&prefix);
 }

@@ -11,6 +11,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command as Process;
 
+use hexapod_ipc_types::topics;
 use hexapod_ipc_types::*;
 use hexapod_launcher::recorder::Recorder;
 
@@ -50,14 +51,14 @@ fn the_official_readers_decode_every_message_to_the_values_written() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("all-topics.mcap");
     let mut rec = Recorder::create(&path).unwrap();
-    rec.add_topic::<Command>("command").unwrap();
-    rec.add_topic::<Feedback>("feedback").unwrap();
-    rec.add_topic::<Plan>("plan").unwrap();
-    rec.add_topic::<Joints>("joints").unwrap();
-    rec.add_topic::<Key>("key").unwrap();
-    rec.add_topic::<Event>("event").unwrap();
-    rec.add_topic::<Status>("status").unwrap();
-    rec.add_topic::<Truth>("truth").unwrap();
+    rec.add_topic(topics::COMMAND).unwrap();
+    rec.add_topic(topics::FEEDBACK).unwrap();
+    rec.add_topic(topics::PLAN).unwrap();
+    rec.add_topic(topics::JOINTS).unwrap();
+    rec.add_topic(topics::KEY).unwrap();
+    rec.add_topic(topics::EVENT).unwrap();
+    rec.add_topic(topics::STATUS).unwrap();
+    rec.add_topic(topics::TRUTH).unwrap();
     let mut meta = BTreeMap::new();
     meta.insert("version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
     rec.metadata("software", meta).unwrap();
@@ -86,7 +87,7 @@ fn the_official_readers_decode_every_message_to_the_values_written() {
             deadman: (k % 2) as u8,
             axes: [f(k, 0), -f(k, 1), f(k, 2) / 3.0],
         };
-        rec.write("command", &c, log).unwrap();
+        rec.write(topics::COMMAND, &c, log).unwrap();
         push(&mut rec, "command", c.to_json(), &c.stamp, log);
         let mut words = [0u16; 72];
         words
@@ -105,7 +106,7 @@ fn the_official_readers_decode_every_message_to_the_values_written() {
             link_dropped_frames: k / 50,
             link_skipped_bytes: k * 3,
         };
-        rec.write("feedback", &fb, log + 1).unwrap();
+        rec.write(topics::FEEDBACK, &fb, log + 1).unwrap();
         push(&mut rec, "feedback", fb.to_json(), &fb.stamp, log + 1);
         let plan = Plan {
             stamp: stamp(k, Source::Planner),
@@ -139,7 +140,7 @@ fn the_official_readers_decode_every_message_to_the_values_written() {
             critical_feet: (k % 64) as u8,
             selected_leg: (k % 7) as u8,
         };
-        rec.write("plan", &plan, log + 2).unwrap();
+        rec.write(topics::PLAN, &plan, log + 2).unwrap();
         push(&mut rec, "plan", plan.to_json(), &plan.stamp, log + 2);
         let joints = Joints {
             stamp: stamp(k, Source::Servo),
@@ -152,7 +153,7 @@ fn the_official_readers_decode_every_message_to_the_values_written() {
             singular: 0,
             enabled: 1,
         };
-        rec.write("joints", &joints, log + 3).unwrap();
+        rec.write(topics::JOINTS, &joints, log + 3).unwrap();
         push(&mut rec, "joints", joints.to_json(), &joints.stamp, log + 3);
         let truth = Truth {
             stamp: stamp(k, Source::Sim),
@@ -166,14 +167,14 @@ fn the_official_readers_decode_every_message_to_the_values_written() {
             slipped: [0; 6],
             tipped_over: 0,
         };
-        rec.write("truth", &truth, log + 4).unwrap();
+        rec.write(topics::TRUTH, &truth, log + 4).unwrap();
         push(&mut rec, "truth", truth.to_json(), &truth.stamp, log + 4);
         if k % 50 == 0 {
             let key = Key {
                 stamp: stamp(k, Source::Display),
                 code: 'N' as u32 + k as u32 % 3,
             };
-            rec.write("key", &key, log + 5).unwrap();
+            rec.write(topics::KEY, &key, log + 5).unwrap();
             push(&mut rec, "key", key.to_json(), &key.stamp, log + 5);
             let mut text = [0u8; 64];
             text[..5].copy_from_slice(b"tick ");
@@ -184,7 +185,7 @@ fn the_official_readers_decode_every_message_to_the_values_written() {
                 value: -(k as i64),
                 text,
             };
-            rec.write("event", &ev, log + 6).unwrap();
+            rec.write(topics::EVENT, &ev, log + 6).unwrap();
             push(&mut rec, "event", ev.to_json(), &ev.stamp, log + 6);
             let st = Status {
                 stamp: stamp(k, Source::Planner),
@@ -194,7 +195,7 @@ fn the_official_readers_decode_every_message_to_the_values_written() {
                 deadline_misses: k / 100,
                 dropped: 0,
             };
-            rec.write("status", &st, log + 7).unwrap();
+            rec.write(topics::STATUS, &st, log + 7).unwrap();
             push(&mut rec, "status", st.to_json(), &st.stamp, log + 7);
         }
     }

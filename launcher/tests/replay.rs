@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command as Process;
 
+use hexapod_ipc_types::topics;
 use hexapod_ipc_types::{Plan, RosMessage};
 
 fn hexapod(args: &[&str], dir: &Path) -> std::process::Output {
@@ -235,7 +236,7 @@ fn the_golden_recordings_replay_bit_for_bit() {
 /// `--speed X` publishes every recorded sample on the graph at X times the recorded pace.
 #[test]
 fn playback_publishes_every_sample_at_the_asked_pace() {
-    use hexapod_ipc_types::graph::{Graph, remove_prefix_leftovers};
+    use hexapod_runtime::graph::{Graph, remove_prefix_leftovers};
     let workspace = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let golden = workspace.join("recordings/golden/walk-short.mcap");
     let prefix = format!("hexapod_playback_test_{}_", std::process::id());
@@ -247,7 +248,7 @@ fn playback_publishes_every_sample_at_the_asked_pace() {
         (run.plans().count(), span)
     };
     let graph = Graph::join_with_prefix("watcher", Some(&prefix)).unwrap();
-    let plans = graph.subscriber::<Plan>("plan").unwrap();
+    let plans = graph.subscriber(topics::PLAN).unwrap();
     let started = std::time::Instant::now();
     let mut child = Process::new(env!("CARGO_BIN_EXE_hexapod"))
         .current_dir(&workspace)

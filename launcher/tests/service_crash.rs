@@ -88,7 +88,7 @@ fn run_with_kills(
         }
     }
     std::fs::remove_dir_all(&dir).unwrap();
-    let _ = hexapod_ipc_types::graph::remove_prefix_leftovers(&prefix);
+    let _ = hexapod_runtime::graph::remove_prefix_leftovers(&prefix);
     (out.status.success(), summary, events, truth)
 }
 

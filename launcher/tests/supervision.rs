@@ -115,7 +115,7 @@ fn a_killed_planner_is_restarted_and_the_run_finishes() {
         "plans stopped at tick {last_plan_tick}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
-    let _ = hexapod_ipc_types::graph::remove_prefix_leftovers(&prefix);
+    let _ = hexapod_runtime::graph::remove_prefix_leftovers(&prefix);
 }
 
 /// A hung planner (SIGSTOP) while walking: the link's watchdog zeroes the drives, the vehicle
@@ -203,5 +203,5 @@ fn a_stopped_planner_leaves_the_vehicle_standing_and_the_graph_recovers() {
         end.position_world_m.x - last.position_world_m.x
     );
     std::fs::remove_dir_all(&dir).unwrap();
-    let _ = hexapod_ipc_types::graph::remove_prefix_leftovers(&prefix);
+    let _ = hexapod_runtime::graph::remove_prefix_leftovers(&prefix);
 }

@@ -167,6 +167,46 @@ impl PadMap {
     }
 }
 
+/// The first gamepad's state now (after taking every pending event); disconnected if none.
+pub fn read_gilrs(pads: &mut gilrs::Gilrs) -> PadState {
+    while pads.next_event().is_some() {}
+    let Some((_, pad)) = pads.gamepads().find(|(_, p)| p.is_connected()) else {
+        return PadState::default();
+    };
+    let axes = [
+        (Axis::LeftStickX, gilrs::Axis::LeftStickX),
+        (Axis::LeftStickY, gilrs::Axis::LeftStickY),
+        (Axis::RightStickX, gilrs::Axis::RightStickX),
+        (Axis::RightStickY, gilrs::Axis::RightStickY),
+    ]
+    .into_iter()
+    .map(|(ours, theirs)| (ours, f64::from(pad.value(theirs))))
+    .collect();
+    let held = [
+        (Button::South, gilrs::Button::South),
+        (Button::East, gilrs::Button::East),
+        (Button::West, gilrs::Button::West),
+        (Button::North, gilrs::Button::North),
+        (Button::LeftTrigger, gilrs::Button::LeftTrigger),
+        (Button::RightTrigger, gilrs::Button::RightTrigger),
+        (Button::Select, gilrs::Button::Select),
+        (Button::Start, gilrs::Button::Start),
+        (Button::DPadUp, gilrs::Button::DPadUp),
+        (Button::DPadDown, gilrs::Button::DPadDown),
+        (Button::DPadLeft, gilrs::Button::DPadLeft),
+        (Button::DPadRight, gilrs::Button::DPadRight),
+    ]
+    .into_iter()
+    .filter(|(_, theirs)| pad.is_pressed(*theirs))
+    .map(|(ours, _)| ours)
+    .collect();
+    PadState {
+        connected: true,
+        axes,
+        held,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

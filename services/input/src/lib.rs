@@ -1,12 +1,15 @@
 //! Operator input for the hexapod graph: every source merged into one Command per tick
 //! ([`operator`]): a gamepad ([`gamepad`]), the console's keys ([`keyboard`]), and the scenario's
-//! script ([`timeline`]), through one of the seed's three joystick assignments ([`assignment`]).
+//! script ([`timeline`]), through one of the seed's three joystick assignments ([`assignment`]), paced
+//! one period ahead of the vehicle ([`pacing`]).
 
 pub mod assignment;
 pub mod gamepad;
 pub mod keyboard;
 pub mod operator;
+pub mod pacing;
 pub mod timeline;
 
 pub use operator::{Operator, OperatorCommand, OperatorConfig};
+pub use pacing::InputTick;
 pub use timeline::{Input, Timeline, TimelineError};

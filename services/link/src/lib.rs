@@ -1,5 +1,11 @@
 //! The serial link driver between the control computer and the vehicle (simulated or real):
 //! the `hexapod-link` binary moves the OSU data-link frames (`hexapod_vehicle::data_link::wire`)
-//! between the serial device and the graph; [`ipc`] converts them to and from messages.
+//! between the serial device and the graph.
+//!
+//! * [`line`]: both directions as state machines (tick order, dedupe, the watchdog).
+//! * [`ipc`]: frames to and from messages.
 
 pub mod ipc;
+pub mod line;
+
+pub use line::{DriveLine, FeedbackLine};

@@ -16,6 +16,7 @@
 //!   [`body_stability`] (UNSTABLE) and [`critical_feet`] (CRITICAL).
 //! * [`critical_feet`]: DetermineCriticalFeet (AX 7.5).
 //! * [`ipc`]: conversions to and from the graph's messages.
+//! * [`tick`]: the service tick: which Feedback is planned with which Command, and the fallback.
 //! * [`stability`]: ESM, OSP, Level Energy Curves (seed section 5.4.2).
 
 pub mod body_accommodation;
@@ -37,6 +38,7 @@ pub mod normalize_body;
 mod planner;
 pub mod special_section;
 pub mod stability;
+pub mod tick;
 pub mod tripod_initialize;
 
 /// The Plan's warning bits (the message contract, so they live with the messages).

@@ -12,6 +12,9 @@
 //! A leg whose Jacobian is singular gets zero drive and is reported. When told to stop, every
 //! drive is zero.
 
+pub mod tick;
+pub use tick::ServoTick;
+
 use hexapod_vehicle::data_link::{DRIVE_STOP, Drives, drive_code};
 use hexapod_vehicle::{JointPositions, JointRates, LEG_COUNT, LegKinematics, Vehicle};
 use nalgebra::{Point3, Vector3};

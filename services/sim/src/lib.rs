@@ -8,16 +8,19 @@
 //! * [`body_pose`]: the quasi-static stance solve.
 //! * [`sim`]: the state, the step, the feedback words and the ground truth.
 //! * [`scenario`]: the scenario file's vehicle, terrain, initial pose and parameters.
+//! * [`serial_vehicle`]: the vehicle's end of the data link (frames in, frames out).
 //!
 //! Nothing in the control path may depend on this crate: it is the vehicle's truth.
 
 pub mod actuator;
 pub mod body_pose;
 pub mod scenario;
+pub mod serial_vehicle;
 pub mod sim;
 pub mod terrain;
 
 pub use body_pose::{BodyPose, Tipping};
 pub use scenario::{Scenario, ScenarioError};
+pub use serial_vehicle::{SerialVehicle, SerialVehicleConfig};
 pub use sim::{SimError, SimParams, SimState, Simulator, Truth};
 pub use terrain::Terrain;

@@ -20,6 +20,7 @@ use iceoryx2::prelude::*;
 use iceoryx2_bb_system_types::file_name::FileName;
 
 pub use hexapod_futex_event::{set_spin_budget, spin_budget};
+use hexapod_ipc_types::topics::Topic;
 use ports::{Ports, PubPorts, SubPorts};
 pub use wakeup::{FutexService, SPIN_ENV, SemaphoreService, WAKEUP_ENV, Wakeup, spin_from_env};
 
@@ -280,28 +281,28 @@ impl Graph {
     /// How many subscribers `topic` has now (to start a run only once every service listens).
     pub fn subscriber_count<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
-        topic: &str,
+        topic: Topic<T>,
     ) -> Result<usize, GraphError> {
-        dispatch!(&self.ports, p => p.subscriber_count::<T>(topic))
+        dispatch!(&self.ports, p => p.subscriber_count::<T>(topic.name()))
     }
 
     /// A publisher for `topic`.
     pub fn publisher<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
-        topic: &str,
+        topic: Topic<T>,
     ) -> Result<Pub<T>, GraphError> {
         Ok(Pub {
-            ports: dispatch!(&self.ports, p => p.publisher(topic)?, wrap),
+            ports: dispatch!(&self.ports, p => p.publisher(topic.name())?, wrap),
         })
     }
 
     /// A subscriber for `topic` that can sleep until a sample comes ([`Sub::wait`]).
     pub fn subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
-        topic: &str,
+        topic: Topic<T>,
     ) -> Result<Sub<T>, GraphError> {
         Ok(Sub {
-            ports: dispatch!(&self.ports, p => p.subscriber(topic, true)?, wrap),
+            ports: dispatch!(&self.ports, p => p.subscriber(topic.name(), true)?, wrap),
         })
     }
 
@@ -309,10 +310,10 @@ impl Graph {
     /// publishers do not spend a notification on it every sample.
     pub fn reader<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
-        topic: &str,
+        topic: Topic<T>,
     ) -> Result<Sub<T>, GraphError> {
         Ok(Sub {
-            ports: dispatch!(&self.ports, p => p.subscriber(topic, false)?, wrap),
+            ports: dispatch!(&self.ports, p => p.subscriber(topic.name(), false)?, wrap),
         })
     }
 }

@@ -13,7 +13,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::Service;
 
 use super::{GraphError, HISTORY, SUBSCRIBER_BUFFER, err};
-use crate::service_name;
+use hexapod_ipc_types::topics::service_name;
 
 /// The pub-sub and event service factories of one topic.
 type Services<S, T> = (

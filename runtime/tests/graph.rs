@@ -5,8 +5,8 @@
 use core::time::Duration;
 use std::time::Instant;
 
-use hexapod_ipc_types::graph::{Graph, Wakeup};
-use hexapod_ipc_types::{Key, Stamp};
+use hexapod_ipc_types::{Key, Stamp, topics};
+use hexapod_runtime::graph::{Graph, Wakeup};
 
 fn key(k: u64) -> Key {
     Key {
@@ -31,13 +31,13 @@ fn samples_arrive_in_order(wakeup: Wakeup) {
     let prefix2 = prefix.clone();
     let consumer = Graph::join_with("consumer", Some(&prefix), wakeup).unwrap();
     assert_eq!(consumer.wakeup(), wakeup);
-    let sub = consumer.subscriber::<Key>("key").unwrap();
+    let sub = consumer.subscriber(topics::KEY).unwrap();
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
     let t = std::thread::spawn(move || {
         // iceoryx2 ipc ports are not Send: the producer lives entirely in its thread.
         let producer = Graph::join_with("producer", Some(&prefix), wakeup).unwrap();
-        let publ = producer.publisher::<Key>("key").unwrap();
+        let publ = producer.publisher(topics::KEY).unwrap();
         ready_tx.send(()).unwrap();
         for k in 0..200u64 {
             publ.send(key(k)).unwrap();
@@ -66,7 +66,7 @@ fn samples_arrive_in_order(wakeup: Wakeup) {
     assert_eq!(sub.try_recv().unwrap(), None);
     drop(sub);
     drop(consumer);
-    hexapod_ipc_types::graph::remove_prefix_leftovers(&prefix2).unwrap();
+    hexapod_runtime::graph::remove_prefix_leftovers(&prefix2).unwrap();
     assert!(!std::fs::read_dir("/dev/shm").unwrap().any(|e| {
         e.unwrap()
             .file_name()
@@ -88,14 +88,14 @@ fn prompt_and_none_lost(wakeup: Wakeup) {
     const ROUNDS: u64 = 2000;
     let prefix = format!("hxtest_wake_{}_{wakeup}_", std::process::id());
     let graph = Graph::join_with("ping", Some(&prefix), wakeup).unwrap();
-    let ping = graph.publisher::<Key>("ping").unwrap();
-    let pong = graph.subscriber::<Key>("pong").unwrap();
+    let ping = graph.publisher(topics::bench::PING).unwrap();
+    let pong = graph.subscriber(topics::bench::PONG).unwrap();
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let prefix_t = prefix.clone();
     let t = std::thread::spawn(move || {
         let graph = Graph::join_with("pong", Some(&prefix_t), wakeup).unwrap();
-        let ping = graph.subscriber::<Key>("ping").unwrap();
-        let pong = graph.publisher::<Key>("pong").unwrap();
+        let ping = graph.subscriber(topics::bench::PING).unwrap();
+        let pong = graph.publisher(topics::bench::PONG).unwrap();
         ready_tx.send(()).unwrap();
         // First: the test sleeps 100 ms before its first ping, so this wait really sleeps.
         let started = Instant::now();
@@ -164,7 +164,7 @@ fn prompt_and_none_lost(wakeup: Wakeup) {
         "{wakeup}: a 50 ms wait took {waited:?}"
     );
     drop((ping, pong, graph));
-    hexapod_ipc_types::graph::remove_prefix_leftovers(&prefix).unwrap();
+    hexapod_runtime::graph::remove_prefix_leftovers(&prefix).unwrap();
 }
 
 /// A wake-up named in the environment that does not exist is a clear error, not a default.

@@ -1,7 +1,8 @@
 //! `hexapod-display`: the operator console. Reads the newest Plan, Feedback, Command, Status and
 //! Event samples (readers only: no wake-ups are ever sent to it, and a slow terminal cannot hold
-//! up a publisher), draws them about 20 times a second, and publishes the operator's keys on the
-//! `key` topic. q, Esc or Ctrl-C closes it, which ends the run (the launcher stops the graph).
+//! up a publisher), draws them about 20 times a second (`hexapod_display::Console`), and
+//! publishes the operator's keys on the `key` topic. q, Esc or Ctrl-C closes it, which ends the
+//! run (the launcher stops the graph).
 
 use std::time::{Duration, Instant};
 
@@ -9,9 +10,8 @@ use anyhow::Context as _;
 use clap::Parser;
 use hexapod_display::Console;
 use hexapod_display::keys::{KeyInput, key_input};
-use hexapod_ipc_types::graph::Graph;
-use hexapod_ipc_types::{Command, Event, Feedback, Key, Plan, Source, Stamp, Status, monotonic_ns};
-use hexapod_vehicle::Vehicle;
+use hexapod_ipc_types::{Key, Source, Stamp, topics};
+use hexapod_runtime::{Next, Node, Trigger};
 use ratatui::crossterm::event::{self, Event as TermEvent};
 
 /// Feedback older than this (wall time) is shown as a fault.
@@ -37,32 +37,35 @@ fn main() -> anyhow::Result<()> {
     if !(args.fps.is_finite() && args.fps > 0.0 && args.fps <= 200.0) {
         anyhow::bail!("--fps must be in (0, 200], not {}", args.fps);
     }
-    let vehicle = Vehicle::load(&args.vehicle)?;
-    let graph = Graph::join("display")?;
+    let console = Console::new(hexapod_vehicle::Vehicle::load(&args.vehicle)?);
+    let node = Node::join("display", Source::Display)?;
     let mut terminal =
         ratatui::try_init().context("the console needs a terminal (stdin and stdout)")?;
-    let result = run(&graph, &mut terminal, Console::new(vehicle), args.fps);
+    // SIGTERM from the launcher (or its death) ends the loop, and the terminal is restored.
+    let result = run(
+        &node,
+        &mut terminal,
+        console,
+        Duration::from_secs_f64(1.0 / args.fps),
+    );
     ratatui::restore();
     result
 }
 
 fn run(
-    graph: &Graph,
-    terminal: &mut ratatui::DefaultTerminal,
+    node: &Node,
+    term: &mut ratatui::DefaultTerminal,
     mut console: Console,
-    fps: f64,
+    period: Duration,
 ) -> anyhow::Result<()> {
-    let plans = graph.reader::<Plan>("plan")?;
-    let feedback = graph.reader::<Feedback>("feedback")?;
-    let commands = graph.reader::<Command>("command")?;
-    let status = graph.reader::<Status>("status")?;
-    let events = graph.reader::<Event>("event")?;
-    let keys = graph.publisher::<Key>("key")?;
-    let period = Duration::from_secs_f64(1.0 / fps);
+    let plans = node.reader(topics::PLAN)?;
+    let feedback = node.reader(topics::FEEDBACK)?;
+    let commands = node.reader(topics::COMMAND)?;
+    let status = node.reader(topics::STATUS)?;
+    let events = node.reader(topics::EVENT)?;
+    let keys = node.publisher(topics::KEY)?;
     let mut last_feedback: Option<Instant> = None;
-    let mut seq = 0;
-    // SIGTERM from the launcher (or its death) ends the loop, and the terminal is restored.
-    while graph.wait(Duration::ZERO).is_ok() {
+    node.spin(Trigger::step_blocks(), |_| {
         let frame_end = Instant::now() + period;
         // The newest of each; events all, in order.
         while let Some(p) = plans.try_recv()? {
@@ -82,7 +85,7 @@ fn run(
             console.event(e);
         }
         console.set_stale(last_feedback.is_some_and(|t| t.elapsed() > STALE_AFTER));
-        terminal.draw(|f| console.draw(f))?;
+        term.draw(|f| console.draw(f))?;
         // Keys until the next frame.
         while let Some(left) = frame_end.checked_duration_since(Instant::now()) {
             if !event::poll(left)? {
@@ -92,17 +95,14 @@ fn run(
                 continue;
             };
             match key_input(&k) {
-                Some(KeyInput::Quit) => return Ok(()),
+                Some(KeyInput::Quit) => return Ok(Next::Stop),
                 Some(KeyInput::Publish(c)) => {
-                    seq += 1;
-                    keys.send(Key {
-                        stamp: Stamp {
-                            tick: console.tick(),
-                            seq,
-                            t_pub_ns: monotonic_ns(),
-                            source: Source::Display as u32,
-                            flags: 0,
-                        },
+                    let stamp = Stamp {
+                        tick: console.tick(),
+                        ..Stamp::default()
+                    };
+                    keys.publish(Key {
+                        stamp,
                         code: u32::from(c),
                     })?;
                     console.key_sent(c);
@@ -110,6 +110,6 @@ fn run(
                 None => {}
             }
         }
-    }
-    Ok(())
+        Ok::<_, anyhow::Error>(Next::Wait)
+    })
 }

@@ -4,8 +4,8 @@
 use core::time::Duration;
 use std::time::Instant;
 
-use hexapod_ipc_types::graph::{Graph, Wakeup, set_spin_budget, spin_budget};
-use hexapod_ipc_types::{Key, Stamp};
+use hexapod_ipc_types::{Key, Stamp, topics};
+use hexapod_runtime::graph::{Graph, Wakeup, set_spin_budget, spin_budget};
 
 /// A spinning listener still takes every sample, still sleeps after its budget (a sample that
 /// comes later wakes it from the futex), and a wait shorter than the budget still times out.
@@ -15,12 +15,12 @@ fn a_spinning_listener_misses_nothing_and_still_sleeps_and_times_out() {
     assert_eq!(spin_budget(), Duration::from_millis(20));
     let prefix = format!("hxtest_spin_{}_", std::process::id());
     let graph = Graph::join_with("listener", Some(&prefix), Wakeup::Futex).unwrap();
-    let sub = graph.subscriber::<Key>("key").unwrap();
+    let sub = graph.subscriber(topics::KEY).unwrap();
     let prefix_t = prefix.clone();
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let t = std::thread::spawn(move || {
         let graph = Graph::join_with("talker", Some(&prefix_t), Wakeup::Futex).unwrap();
-        let publ = graph.publisher::<Key>("key").unwrap();
+        let publ = graph.publisher(topics::KEY).unwrap();
         ready_tx.send(()).unwrap();
         for (k, pause_ms) in [(0u64, 5u64), (1, 0), (2, 80), (3, 1)] {
             std::thread::sleep(Duration::from_millis(pause_ms));
@@ -61,5 +61,5 @@ fn a_spinning_listener_misses_nothing_and_still_sleeps_and_times_out() {
     t.join().unwrap();
     set_spin_budget(Duration::ZERO);
     drop((sub, graph));
-    hexapod_ipc_types::graph::remove_prefix_leftovers(&prefix).unwrap();
+    hexapod_runtime::graph::remove_prefix_leftovers(&prefix).unwrap();
 }

@@ -1,0 +1,101 @@
+//! The graph's topics, typed: a [`Topic<T>`] names one topic and the message type it carries,
+//! so a port of the wrong type cannot be opened and no topic name is written as a string
+//! anywhere else. Each topic is an iceoryx2 publish-subscribe service `hexapod/<name>` (and an
+//! event service of the same name for wake-ups) and an MCAP channel `<name>`.
+
+use core::marker::PhantomData;
+
+use crate::ros::RosMessage;
+use crate::{Command, Event, Feedback, Joints, Key, Plan, Status, Truth};
+
+/// A topic carrying messages of type `T`.
+pub struct Topic<T> {
+    name: &'static str,
+    _message: PhantomData<fn() -> T>,
+}
+
+impl<T> Clone for Topic<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<T> Copy for Topic<T> {}
+
+impl<T> core::fmt::Debug for Topic<T> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "Topic({})", self.name)
+    }
+}
+
+impl<T> Topic<T> {
+    const fn new(name: &'static str) -> Topic<T> {
+        Topic {
+            name,
+            _message: PhantomData,
+        }
+    }
+
+    /// The topic's name (the MCAP channel).
+    pub const fn name(self) -> &'static str {
+        self.name
+    }
+
+    /// The topic's iceoryx2 service name.
+    pub fn service_name(self) -> String {
+        service_name(self.name)
+    }
+}
+
+impl<T: RosMessage> Topic<T> {
+    /// Its message type's schema name.
+    pub const fn schema(self) -> &'static str {
+        T::NAME
+    }
+}
+
+/// The operator's Command of each tick (input -> planner).
+pub const COMMAND: Topic<Command> = Topic::new("command");
+/// The vehicle's Feedback of each tick (link -> planner, servo, input).
+pub const FEEDBACK: Topic<Feedback> = Topic::new("feedback");
+/// The planner's Plan of each tick (planner -> servo).
+pub const PLAN: Topic<Plan> = Topic::new("plan");
+/// The servo's Joints of each tick (servo -> link).
+pub const JOINTS: Topic<Joints> = Topic::new("joints");
+/// The console's keys (display -> input).
+pub const KEY: Topic<Key> = Topic::new("key");
+/// Launcher and fault events.
+pub const EVENT: Topic<Event> = Topic::new("event");
+/// Service health (the link's per-tick Status closes the control path).
+pub const STATUS: Topic<Status> = Topic::new("status");
+/// The simulator's ground truth (recorded; never read by the control path).
+pub const TRUTH: Topic<Truth> = Topic::new("truth");
+
+/// Every topic as (name, schema name), in recording order.
+pub const ALL: [(&str, &str); 8] = [
+    (COMMAND.name, Command::NAME),
+    (FEEDBACK.name, Feedback::NAME),
+    (PLAN.name, Plan::NAME),
+    (JOINTS.name, Joints::NAME),
+    (KEY.name, Key::NAME),
+    (EVENT.name, Event::NAME),
+    (STATUS.name, Status::NAME),
+    (TRUTH.name, Truth::NAME),
+];
+
+/// The iceoryx2 service name of a topic name.
+pub fn service_name(topic: &str) -> String {
+    format!("hexapod/{topic}")
+}
+
+/// The raw iceoryx2 hop `hexapod bench` measures the graph against: Key samples sent back and
+/// forth between two threads, outside the graph's own topics.
+pub mod bench {
+    use super::Topic;
+    use crate::Key;
+
+    /// Ping, there.
+    pub const PING: Topic<Key> = Topic::new("bench-ping");
+    /// Pong, back.
+    pub const PONG: Topic<Key> = Topic::new("bench-pong");
+}

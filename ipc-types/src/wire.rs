@@ -1,0 +1,195 @@
+//! The codes carried in message fields, as enums: each is written with `as` and read back with
+//! `TryFrom`, so a reader names what it got instead of comparing with a bare number, and a code
+//! it does not know is an error that says so.
+
+use crate::Source;
+
+/// A field held a code its enum does not have.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{what}: unknown code {code}")]
+pub struct UnknownCode {
+    /// The field's enum.
+    pub what: &'static str,
+    /// The code read.
+    pub code: u32,
+}
+
+/// Declares a `#[repr]` enum with `TryFrom<repr>` from its codes.
+macro_rules! wire_enum {
+    ($(#[$meta:meta])* $name:ident : $repr:ty { $($(#[$vmeta:meta])* $variant:ident = $code:expr),* $(,)? }) => {
+        $(#[$meta])*
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        #[repr($repr)]
+        pub enum $name {
+            $($(#[$vmeta])* $variant = $code,)*
+        }
+
+        impl TryFrom<$repr> for $name {
+            type Error = UnknownCode;
+            fn try_from(code: $repr) -> Result<Self, UnknownCode> {
+                $(if code == $code { return Ok($name::$variant); })*
+                Err(UnknownCode { what: stringify!($name), code: u32::from(code) })
+            }
+        }
+
+        impl From<$name> for $repr {
+            fn from(v: $name) -> $repr {
+                v as $repr
+            }
+        }
+    };
+}
+
+wire_enum! {
+    /// `Command::mode` and `Plan::mode`: the listing's mode keys (AX 4.4).
+    ModeKey: u8 {
+        /// 'H' Halt.
+        Halt = b'H',
+        /// 'N' Normalize Body.
+        Normalize = b'N',
+        /// 'I' Tripod Initialize.
+        TripodInitialize = b'I',
+        /// 'D' Dual Tripod (Close Maneuvering).
+        DualTripod = b'D',
+        /// 'O' Body Stabilization to the Optimally Stable Position.
+        Optimize = b'O',
+        /// 'M' Manual Tripod.
+        ManualTripod = b'M',
+        /// 'F' Individual Foot Control, LEG MOTION.
+        FootControl = b'F',
+        /// 'L' Individual Foot Control, LINEAR MOTION.
+        LinearMotion = b'L',
+        /// 'A' Individual Foot Control, ANGULAR MOTION.
+        AngularMotion = b'A',
+    }
+}
+
+impl ModeKey {
+    /// The key of an operator's mode code, upper or lower case; `None` for any other byte.
+    pub fn of_key(key: u8) -> Option<ModeKey> {
+        ModeKey::try_from(key.to_ascii_uppercase()).ok()
+    }
+}
+
+wire_enum! {
+    /// `FootPlan::phase`.
+    Phase: u8 {
+        /// The foot carries the body.
+        Support = 0,
+        /// The foot is in the air or on its way there.
+        Transfer = 1,
+    }
+}
+
+wire_enum! {
+    /// `FootPlan::transfer`: where a transfer foot is in its cycle.
+    TransferStage: u8 {
+        /// On the ground.
+        Ground = 0,
+        /// Rising.
+        LiftOff = 1,
+        /// Moving to its foothold in the air.
+        Return = 2,
+        /// Coming down on the foothold.
+        PlaceDown = 3,
+    }
+}
+
+wire_enum! {
+    /// `Event::kind`: what the launcher saw.
+    EventKind: u32 {
+        /// The graph started.
+        Started = 1,
+        /// A service exited before the end (value: exit code, or -signal).
+        ServiceExited = 2,
+        /// A service was restarted (value: its restart count).
+        ServiceRestarted = 3,
+        /// The graph stopped (value: a [`StopReason`]).
+        Stopped = 4,
+        /// The control path fell behind the vehicle: no Joints for a while (value: ticks
+        /// behind; service: the one that stopped answering).
+        ServiceLate = 5,
+        /// The control path caught up again (value: ticks it was behind at most).
+        ServiceRecovered = 6,
+    }
+}
+
+wire_enum! {
+    /// `Event::value` of [`EventKind::Stopped`].
+    StopReason: u32 {
+        /// The scenario ended.
+        Clean = 0,
+        /// A fault stopped the graph.
+        Fault = 1,
+        /// Ctrl-C, SIGTERM, a closed terminal or console.
+        Interrupted = 2,
+    }
+}
+
+wire_enum! {
+    /// `Status::state`.
+    ServiceState: u32 {
+        /// Starting.
+        Starting = 0,
+        /// Running.
+        Running = 1,
+        /// Running with a fault.
+        Degraded = 2,
+        /// Stopping.
+        Stopping = 3,
+    }
+}
+
+impl TryFrom<u32> for Source {
+    type Error = UnknownCode;
+    fn try_from(code: u32) -> Result<Source, UnknownCode> {
+        Source::ALL
+            .into_iter()
+            .find(|s| *s as u32 == code)
+            .ok_or(UnknownCode {
+                what: "Source",
+                code,
+            })
+    }
+}
+
+/// `Stamp::flags`: per-topic bits.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct StampFlags(pub u32);
+
+impl StampFlags {
+    /// None set.
+    pub const NONE: StampFlags = StampFlags(0);
+    /// A Plan made without a fresh Command: the planner's real-time fallback (the last
+    /// Command kept for a grace period, then Halt).
+    pub const NO_FRESH_COMMAND: StampFlags = StampFlags(1);
+
+    /// Whether every bit of `other` is set.
+    pub const fn contains(self, other: StampFlags) -> bool {
+        self.0 & other.0 == other.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_code_reads_back_and_unknown_codes_are_named() {
+        for m in [ModeKey::Halt, ModeKey::DualTripod, ModeKey::AngularMotion] {
+            assert_eq!(ModeKey::try_from(m as u8), Ok(m));
+        }
+        assert_eq!(ModeKey::of_key(b'd'), Some(ModeKey::DualTripod));
+        assert_eq!(ModeKey::of_key(b'?'), None);
+        assert_eq!(TransferStage::try_from(3), Ok(TransferStage::PlaceDown));
+        let e = TransferStage::try_from(4).unwrap_err();
+        assert_eq!(e.to_string(), "TransferStage: unknown code 4");
+        assert_eq!(EventKind::try_from(5), Ok(EventKind::ServiceLate));
+        assert!(EventKind::try_from(0).is_err());
+        assert_eq!(ServiceState::try_from(1), Ok(ServiceState::Running));
+        assert_eq!(Source::try_from(4), Ok(Source::Link));
+        assert!(Source::try_from(7).is_err());
+        assert!(StampFlags(3).contains(StampFlags::NO_FRESH_COMMAND));
+        assert!(!StampFlags::NONE.contains(StampFlags::NO_FRESH_COMMAND));
+    }
+}

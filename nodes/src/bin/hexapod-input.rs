@@ -1,0 +1,75 @@
+//! `hexapod-input`: the operator's Command of every tick, from the console's keys (the `key`
+//! topic), a gamepad (with `--gamepad`) and the scenario's script, merged by
+//! `hexapod_input::Operator` and paced by `hexapod_input::pacing` (one period ahead of the
+//! vehicle; in real time the input sleeps by the clock instead of waking on Feedback).
+
+use std::time::Duration;
+
+use clap::Parser;
+use hexapod_input::InputTick;
+use hexapod_input::gamepad::read_gilrs;
+use hexapod_ipc_types::{Feedback, Source, topics};
+use hexapod_runtime::{Next, Node, Receive, Trigger, monotonic_ns};
+
+#[derive(Parser)]
+struct Args {
+    /// The scenario file (its `duration_s` and `[[inputs]]`).
+    #[arg(long)]
+    scenario: std::path::PathBuf,
+    /// The vehicle file (its `[joystick]` rates, for the joystick assignments).
+    #[arg(long)]
+    vehicle: std::path::PathBuf,
+    /// The operator file (assignment, deadzone, gamepad mapping; see configs/operator.toml).
+    #[arg(long)]
+    operator: Option<std::path::PathBuf>,
+    /// Read the first gamepad (gilrs); without one the keys and the script drive.
+    #[arg(long)]
+    gamepad: bool,
+    /// Tick period, s.
+    #[arg(long, default_value_t = 0.01)]
+    dt: f64,
+    /// Lockstep: wake on every Feedback instead of sleeping by the clock.
+    #[arg(long)]
+    lockstep: bool,
+    /// The run's end: no Command for this tick or later (default: the scenario's duration).
+    #[arg(long)]
+    end_tick: Option<u64>,
+}
+
+fn main() -> anyhow::Result<()> {
+    let a = Args::parse();
+    let operator = a.operator.as_deref();
+    let mut input = InputTick::load(&a.scenario, &a.vehicle, operator, a.dt, a.end_tick)?;
+    let mut pads = a.gamepad.then(gilrs::Gilrs::new).and_then(|g| {
+        g.map_err(|e| eprintln!("hexapod-input: no gamepad support ({e}); keys and script only"))
+            .ok()
+    });
+    let node = Node::join("input", Source::Input)?;
+    let keys = node.reader(topics::KEY)?;
+    let commands = node.publisher(topics::COMMAND)?;
+    let (sub, reader);
+    let (feedback, trigger): (&dyn Receive<Feedback>, _) = if a.lockstep {
+        sub = node.subscriber(topics::FEEDBACK)?;
+        (&sub, Trigger::on(&sub, Duration::from_millis(200)))
+    } else {
+        reader = node.reader(topics::FEEDBACK)?;
+        (&reader, Trigger::step_blocks())
+    };
+    let mut sleep = input.first_sleep();
+    node.spin(trigger.refreshing(&[&commands]), |_| {
+        while let Some(k) = keys.try_recv()? {
+            input.key(k.code);
+        }
+        let pad = pads.as_mut().map(read_gilrs);
+        while let Some(fb) = feedback.try_recv()? {
+            sleep = input.feedback(&fb, pad.as_ref(), monotonic_ns(), |c| {
+                commands.publish(c).map(drop)
+            })?;
+        }
+        Ok::<_, anyhow::Error>(if a.lockstep {
+            Next::Wait
+        } else {
+            Next::Sleep(sleep)
+        })
+    })
+}

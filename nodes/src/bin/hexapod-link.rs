@@ -1,0 +1,110 @@
+//! `hexapod-link`: the serial link driver. Feedback frames from the vehicle become Feedback(n);
+//! Joints(n) become drive frames, each answered by a Status(n) stamped with the time the Joints
+//! arrived (the control path's last hop). The same driver serves the simulator's pseudo-terminal
+//! and a real `/dev/tty*` device; `hexapod_link::line` holds the rules.
+
+use std::io::{ErrorKind, Read, Write};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
+use std::time::Duration;
+
+use clap::Parser;
+use hexapod_ipc_types::{Source, topics};
+use hexapod_link::{DriveLine, FeedbackLine};
+use hexapod_runtime::{Next, Node, Trigger, monotonic_ns};
+use hexapod_vehicle::data_link::FeedbackScales;
+
+#[derive(Parser)]
+struct Args {
+    /// The serial device (the simulator's pseudo-terminal or a real port).
+    #[arg(long)]
+    device: String,
+    /// Baud rate (ignored by a pseudo-terminal).
+    #[arg(long, default_value_t = 1_000_000)]
+    baud: u32,
+    /// The vehicle file (for the feedback scales).
+    #[arg(long)]
+    vehicle: std::path::PathBuf,
+    /// Lockstep: never send anything unasked (a zero-drive frame would be an extra tick).
+    #[arg(long)]
+    lockstep: bool,
+    /// Without fresh Joints for this long, send zero drive (real time only).
+    #[arg(long, default_value_t = 0.1)]
+    watchdog_s: f64,
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let scales = FeedbackScales::for_vehicle(&hexapod_vehicle::Vehicle::load(&args.vehicle)?);
+    let port = serialport::new(&args.device, args.baud)
+        .timeout(Duration::from_millis(20))
+        .open_native()?;
+    let mut writer = port.try_clone_native()?;
+    // A termination request reaches one node of the process: the reader is told explicitly.
+    let (stop, dropped) = (
+        Arc::new(AtomicBool::new(false)),
+        Arc::new(AtomicU64::new(0)),
+    );
+    let reader = std::thread::spawn({
+        let (stop, dropped) = (stop.clone(), dropped.clone());
+        move || receive(port, FeedbackLine::new(scales), &stop, &dropped)
+    });
+    let node = Node::join("link", Source::Link)?;
+    let joints = node.subscriber(topics::JOINTS)?;
+    let status = node.publisher(topics::STATUS)?;
+    let mut line = DriveLine::new(args.lockstep);
+    let watchdog = Duration::from_secs_f64(args.watchdog_s);
+    node.spin(Trigger::on(&joints, watchdog), |woken| {
+        if reader.is_finished() {
+            return Ok(Next::Stop); // the line failed: the reader's error ends the link
+        }
+        let mut sent = false;
+        while let Some(j) = joints.try_recv()? {
+            let received_ns = monotonic_ns();
+            if let Some(frame) = line.joints(&j) {
+                writer.write_all(&frame)?;
+                sent = true;
+                status.publish_at(line.status(dropped.load(Relaxed)), received_ns)?;
+            }
+        }
+        if let Some(zero_drive) = (!woken && !sent).then(|| line.silent()).flatten() {
+            writer.write_all(&zero_drive)?; // the servo is silent
+        }
+        Ok::<_, anyhow::Error>(Next::Wait)
+    })?;
+    stop.store(true, Relaxed);
+    drop(writer);
+    reader
+        .join()
+        .map_err(|_| anyhow::anyhow!("link reader panicked"))?
+}
+
+/// Reads the line until it fails or the link stops, publishing each new feedback tick once.
+fn receive(
+    mut port: serialport::TTYPort,
+    mut line: FeedbackLine,
+    stop: &AtomicBool,
+    dropped: &AtomicU64,
+) -> anyhow::Result<()> {
+    let node = Node::join("link-rx", Source::Link)?;
+    let feedback = node.publisher(topics::FEEDBACK)?;
+    let mut buf = [0u8; 4096];
+    node.spin(Trigger::step_blocks().refreshing(&[&feedback]), |_| {
+        match port.read(&mut buf) {
+            _ if stop.load(Relaxed) => return Ok(Next::Stop),
+            // Readable and empty: the far end hung up (a pseudo-terminal closed, a USB adapter
+            // pulled). The link exits with the reason; the supervisor decides what follows.
+            Ok(0) => anyhow::bail!("the serial line hung up"),
+            Ok(n) => line.push(&buf[..n]),
+            Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::Interrupted) => {
+                return Ok(Next::Idle); // a restarted planner, servo or input gets the last
+            }
+            Err(e) => return Err(e.into()),
+        }
+        while let Some(fb) = line.next_feedback() {
+            dropped.store(line.dropped_frames(), Relaxed);
+            feedback.publish(fb)?;
+        }
+        Ok(Next::Wait)
+    })
+}

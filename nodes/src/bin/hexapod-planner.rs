@@ -1,0 +1,70 @@
+//! `hexapod-planner`: for each Feedback(n), with Command(n), one planner step -> Plan(n)
+//! (`hexapod_planner::tick` decides; this shell moves samples and reads the clock).
+
+use std::time::Duration;
+
+use clap::Parser;
+use hexapod_ipc_types::{Source, topics};
+use hexapod_planner::tick::{Decision, PlannerTick, TickConfig};
+use hexapod_runtime::{Next, Node, Trigger, Wait as _, monotonic_ns};
+
+#[derive(Parser)]
+struct Args {
+    /// The vehicle file.
+    #[arg(long)]
+    vehicle: std::path::PathBuf,
+    /// Tick period, s.
+    #[arg(long, default_value_t = 0.01)]
+    dt: f64,
+    /// Lockstep: wait for every tick's Command (a wall-clock fallback would change results).
+    #[arg(long)]
+    lockstep: bool,
+    /// Real time: without a fresh Command, keep the last one for this long, then halt.
+    #[arg(long, default_value_t = 0.25)]
+    grace_s: f64,
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let planner = hexapod_planner::Planner::new(hexapod_vehicle::Vehicle::load(&args.vehicle)?);
+    let (dt_s, lockstep, grace_s) = (args.dt, args.lockstep, args.grace_s);
+    let mut tick = PlannerTick::new(
+        planner,
+        TickConfig {
+            dt_s,
+            lockstep,
+            grace_s,
+        },
+    );
+    let node = Node::join("planner", Source::Planner)?;
+    let feedback = node.subscriber(topics::FEEDBACK)?;
+    let commands = node.subscriber(topics::COMMAND)?;
+    let plans = node.publisher(topics::PLAN)?;
+    // Real time wakes every tick to notice a silent line; lockstep waits as long as it takes.
+    let timeout = Duration::from_secs_f64(if lockstep { 0.2 } else { dt_s });
+    let mut batch = Vec::new();
+    node.spin(
+        Trigger::on(&feedback, timeout).refreshing(&[&plans]),
+        |_| {
+            batch.clear();
+            while let Some(fb) = feedback.try_recv()? {
+                batch.push(fb);
+            }
+            tick.select(&mut batch);
+            for fb in &batch {
+                let arrived_ns = monotonic_ns();
+                loop {
+                    while let Some(c) = commands.try_recv()? {
+                        tick.command(c, monotonic_ns());
+                    }
+                    match tick.step(fb, arrived_ns, monotonic_ns()) {
+                        Decision::Plan(plan) => break plans.publish(*plan).map(drop)?,
+                        Decision::WaitForCommand(_) if !node.running() => return Ok(Next::Stop),
+                        Decision::WaitForCommand(wait) => commands.wait(wait.unwrap_or(timeout))?,
+                    };
+                }
+            }
+            Ok::<_, anyhow::Error>(Next::Wait)
+        },
+    )
+}

@@ -1,0 +1,38 @@
+//! `hexapod-servo`: for each Plan(n), with the Feedback it was made from, the Jacobian servo ->
+//! Joints(n) (`hexapod_servo::tick` decides; this shell moves samples).
+
+use std::time::Duration;
+
+use clap::Parser;
+use hexapod_ipc_types::{Source, topics};
+use hexapod_runtime::{Next, Node, Trigger};
+use hexapod_servo::{ServoParams, ServoTick};
+
+#[derive(Parser)]
+struct Args {
+    /// The vehicle file.
+    #[arg(long)]
+    vehicle: std::path::PathBuf,
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let vehicle = hexapod_vehicle::Vehicle::load(&args.vehicle)?;
+    let mut servo = ServoTick::new(vehicle, ServoParams::default());
+    let node = Node::join("servo", Source::Servo)?;
+    let plans = node.subscriber(topics::PLAN)?;
+    let feedback = node.reader(topics::FEEDBACK)?;
+    let joints = node.publisher(topics::JOINTS)?;
+    let idle = Duration::from_millis(200);
+    node.spin(Trigger::on(&plans, idle).refreshing(&[&joints]), |_| {
+        while let Some(plan) = plans.try_recv()? {
+            while let Some(fb) = feedback.try_recv()? {
+                servo.feedback(fb);
+            }
+            if let Some(j) = servo.joints(&plan) {
+                joints.publish(j)?;
+            }
+        }
+        Ok::<_, anyhow::Error>(Next::Wait)
+    })
+}

@@ -1,0 +1,21 @@
+//! The runtime of the hexapod process graph (docs/architecture.md): everything that touches
+//! iceoryx2 or the operating system on behalf of a service, so that the service libraries stay
+//! plain, deterministic values (they depend on `hexapod-ipc-types` only).
+//!
+//! * [`node`]: the [`Node`] a service joins the graph with: typed [`Publisher`]s that own the
+//!   sequence number, source and send time of every sample, waiting [`Subscriber`]s and
+//!   non-waiting [`Reader`]s, and [`Node::spin`], the one main loop (termination, timeout, idle
+//!   refresh).
+//! * [`graph`]: the iceoryx2 ports underneath (one publish-subscribe and one event service per
+//!   topic), the wake-up variants, CPU placement, the parent-death signal and cleanup.
+//! * [`clock`]: CLOCK_MONOTONIC, for stamps and the shells' real-time waits only.
+
+pub mod clock;
+pub mod graph;
+pub mod node;
+
+pub use clock::monotonic_ns;
+pub use graph::GraphError;
+pub use node::{
+    Message, Next, Node, Publisher, Reader, Receive, Refresh, Subscriber, Trigger, Wait,
+};

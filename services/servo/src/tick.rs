@@ -1,0 +1,121 @@
+//! The servo's service tick: each Plan is served with exactly the Feedback it was made from.
+//!
+//! Two Feedback may arrive before a Plan (a vehicle catching up), so the last few are kept and
+//! the Plan's `feedback_seq` picks one; a Plan whose Feedback is gone (older than the window, or
+//! from before a restart) is skipped rather than served with the wrong joints. The process
+//! (`hexapod-servo`) and `hexapod replay --check` both drive this struct.
+
+use std::collections::VecDeque;
+
+use hexapod_ipc_types as msg;
+use hexapod_vehicle::Vehicle;
+
+use crate::{ServoParams, ipc, servo};
+
+/// Feedback kept to match plans against.
+pub const RECENT_FEEDBACK: usize = 16;
+
+/// The Jacobian servo and its window of recent Feedback.
+pub struct ServoTick {
+    vehicle: Vehicle,
+    params: ServoParams,
+    recent: VecDeque<msg::Feedback>,
+}
+
+impl ServoTick {
+    /// A servo tick for `vehicle`.
+    pub fn new(vehicle: Vehicle, params: ServoParams) -> ServoTick {
+        ServoTick {
+            vehicle,
+            params,
+            recent: VecDeque::with_capacity(RECENT_FEEDBACK),
+        }
+    }
+
+    /// A Feedback arrived.
+    pub fn feedback(&mut self, feedback: msg::Feedback) {
+        if self.recent.len() == RECENT_FEEDBACK {
+            self.recent.pop_front();
+        }
+        self.recent.push_back(feedback);
+    }
+
+    /// The Joints of `plan` (stamped with the plan's tick; seq, source and send time are the
+    /// publisher's), or `None` if its Feedback is not in the window.
+    pub fn joints(&self, plan: &msg::Plan) -> Option<msg::Joints> {
+        let fb = self
+            .recent
+            .iter()
+            .rev()
+            .find(|f| f.stamp.seq == plan.feedback_seq)?;
+        let out = servo(
+            &self.vehicle,
+            &self.params,
+            &ipc::joint_positions(fb),
+            &ipc::targets(plan),
+            true,
+        );
+        let stamp = msg::Stamp {
+            tick: plan.stamp.tick,
+            ..msg::Stamp::default()
+        };
+        Some(ipc::joints(&out, stamp, plan.stamp.seq, fb.stamp.seq, true))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use hexapod_vehicle::bundled_vehicles_dir;
+
+    fn servo_tick() -> ServoTick {
+        let v = Vehicle::load(bundled_vehicles_dir().join("osu-hexapod.toml")).unwrap();
+        ServoTick::new(v, ServoParams::default())
+    }
+
+    fn feedback(seq: u64) -> msg::Feedback {
+        msg::Feedback {
+            stamp: msg::Stamp {
+                tick: seq,
+                seq,
+                ..msg::Stamp::default()
+            },
+            ..msg::Feedback::default()
+        }
+    }
+
+    fn plan(tick: u64, seq: u64, feedback_seq: u64) -> msg::Plan {
+        msg::Plan {
+            stamp: msg::Stamp {
+                tick,
+                seq,
+                ..msg::Stamp::default()
+            },
+            feedback_seq,
+            ..msg::Plan::default()
+        }
+    }
+
+    #[test]
+    fn a_plan_is_served_with_the_feedback_it_was_made_from() {
+        let mut s = servo_tick();
+        s.feedback(feedback(3));
+        s.feedback(feedback(4));
+        let j = s.joints(&plan(3, 30, 3)).unwrap();
+        assert_eq!((j.stamp.tick, j.plan_seq, j.feedback_seq), (3, 30, 3));
+        assert_eq!(j.enabled, 1);
+    }
+
+    #[test]
+    fn a_plan_whose_feedback_left_the_window_is_skipped() {
+        let mut s = servo_tick();
+        for k in 1..=(RECENT_FEEDBACK as u64 + 1) {
+            s.feedback(feedback(k));
+        }
+        assert!(s.joints(&plan(1, 1, 1)).is_none());
+        assert!(s.joints(&plan(2, 2, 2)).is_some());
+        // A restarted link begins its seqs again: a plan of an unknown seq is not served.
+        assert!(s.joints(&plan(9, 9, 999)).is_none());
+    }
+}
