@@ -107,8 +107,8 @@ enum Command {
         /// Tick period, s (default: from the graph file, else 0.01).
         #[arg(long)]
         dt: Option<f64>,
-        /// How subscribers are woken: futex, semaphore or socket (default: the graph file's
-        /// `[ipc] wakeup`, else futex).
+        /// How subscribers are woken: socket, futex or semaphore (default: the graph file's
+        /// `[ipc] wakeup`, else socket, iceoryx2's own).
         #[arg(long)]
         wakeup: Option<Wakeup>,
         /// With the futex wake-up: how long a waiting service yields its core before it

@@ -3,9 +3,11 @@
 //! the input service, each a separate process in this run's own iceoryx2 prefix; records every
 //! topic to MCAP; stops the graph at the end of the scenario; and summarizes the run.
 //!
-//! Supervision today: a service that exits before the end is a fault that stops the graph
-//! (restart policies are the reliability issue's). Lockstep runs are exactly deterministic: the
-//! simulator answers each drive frame at once, and stops integrating at the scenario's end tick.
+//! Supervision: a control service that exits before the end is restarted with a doubling
+//! backoff (`[supervision] policy = "restart"`, up to `max_restarts`), or stops the graph
+//! (`"stop"`); the simulated vehicle is never restarted. Lockstep runs are exactly
+//! deterministic: the simulator answers each drive frame at once, and stops integrating at the
+//! scenario's end tick.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -15,7 +17,9 @@ use anyhow::{Context as _, bail};
 use hexapod_input::Timeline;
 
 use hexapod_ipc_types::topics;
-use hexapod_ipc_types::{Command, Event, Feedback, Joints, Key, Plan, Source, Status, Truth};
+use hexapod_ipc_types::{
+    Command, Event, EventKind, Feedback, Joints, Key, Plan, Source, Status, StopReason, Truth,
+};
 use hexapod_runtime::graph::{
     Graph, Sub, Wakeup, clean_stale_prefix, pin_thread, remove_prefix_leftovers,
 };
@@ -23,7 +27,6 @@ use hexapod_runtime::monotonic_ns;
 
 use crate::graph_config::{Ipc, Scheduling, Supervision};
 use crate::recorder::Recorder;
-pub use crate::supervisor::event_kind;
 use crate::supervisor::{Services, event};
 
 /// How to run.
@@ -314,7 +317,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     std::fs::write(&start_file, "")?;
     let _ = events.send(event(
         0,
-        event_kind::STARTED,
+        EventKind::Started,
         Source::Launcher,
         0,
         "graph started",
@@ -406,7 +409,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
                     };
                     let _ = events.send(event(
                         tick_now,
-                        event_kind::SERVICE_LATE,
+                        EventKind::ServiceLate,
                         service,
                         behind as i64,
                         &format!("{name} late: no joints for {behind} ticks"),
@@ -417,7 +420,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
                 Some(worst) if behind <= 2 => {
                     let _ = events.send(event(
                         tick_now,
-                        event_kind::SERVICE_RECOVERED,
+                        EventKind::ServiceRecovered,
                         Source::Launcher,
                         worst as i64,
                         "control path caught up",
@@ -472,15 +475,17 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         }
     }
     let outcome = if s.interrupted {
-        2
+        StopReason::Interrupted
+    } else if s.faults.is_empty() {
+        StopReason::Clean
     } else {
-        i64::from(!s.faults.is_empty())
+        StopReason::Fault
     };
     let _ = events.send(event(
         tick_now,
-        event_kind::STOPPED,
+        EventKind::Stopped,
         Source::Launcher,
-        outcome,
+        i64::from(outcome as u32),
         "graph stopped",
     ));
     // The stop event is recorded before the recording closes.

@@ -9,30 +9,13 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use std::os::unix::process::CommandExt as _;
 
-use hexapod_ipc_types::{Event, Source};
+use hexapod_ipc_types::{Event, EventKind, Source};
 use hexapod_runtime::graph::{
     CPUS_ENV, PARENT_ENV, PREFIX_ENV, Pub, SPIN_ENV, WAKEUP_ENV, remove_dead_nodes,
 };
 use hexapod_runtime::monotonic_ns;
 
 use crate::graph_config::{Ipc, Policy, Scheduling, Supervision};
-
-/// Kinds of the launcher's Event samples.
-pub mod event_kind {
-    /// The graph started.
-    pub const STARTED: u32 = 1;
-    /// A service exited before the end (value: exit code, or -signal).
-    pub const SERVICE_EXITED: u32 = 2;
-    /// A service was restarted (value: its restart count).
-    pub const SERVICE_RESTARTED: u32 = 3;
-    /// The graph stopped (value: 0 clean, 1 fault, 2 interrupted).
-    pub const STOPPED: u32 = 4;
-    /// The control path fell behind the vehicle: no Joints for a while (value: ticks behind;
-    /// service: the one that stopped answering).
-    pub const SERVICE_LATE: u32 = 5;
-    /// The control path caught up again (value: ticks it was behind at most).
-    pub const SERVICE_RECOVERED: u32 = 6;
-}
 
 /// The console's binary: the one service that keeps the terminal.
 pub(crate) const CONSOLE: &str = "hexapod-display";
@@ -180,7 +163,7 @@ impl Services {
         );
         let _ = events.send(event(
             tick,
-            event_kind::SERVICE_EXITED,
+            EventKind::ServiceExited,
             svc.source,
             code,
             &format!("{} exited ({status})", svc.name),
@@ -205,7 +188,7 @@ impl Services {
                 svc.restarts += 1;
                 let _ = events.send(event(
                     tick,
-                    event_kind::SERVICE_RESTARTED,
+                    EventKind::ServiceRestarted,
                     svc.source,
                     i64::from(svc.restarts),
                     &format!("{} restarted", svc.name),
@@ -263,7 +246,7 @@ impl Services {
 }
 
 /// An Event sample from the launcher.
-pub(crate) fn event(tick: u64, kind: u32, service: Source, value: i64, text: &str) -> Event {
+pub(crate) fn event(tick: u64, kind: EventKind, service: Source, value: i64, text: &str) -> Event {
     let mut t = [0u8; 64];
     let n = text.len().min(64);
     t[..n].copy_from_slice(&text.as_bytes()[..n]);
@@ -275,7 +258,7 @@ pub(crate) fn event(tick: u64, kind: u32, service: Source, value: i64, text: &st
             source: Source::Launcher as u32,
             flags: 0,
         },
-        kind,
+        kind: kind as u32,
         service: service as u32,
         value,
         text: t,

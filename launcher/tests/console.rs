@@ -228,7 +228,7 @@ fn the_operator_drives_through_the_modes_from_the_console() {
     // The console never held the control loop up.
     let late = run
         .events()
-        .filter(|e| e.kind == hexapod_launcher::run::event_kind::SERVICE_LATE)
+        .filter(|e| e.kind == hexapod_ipc_types::EventKind::ServiceLate as u32)
         .count();
     assert_eq!(late, 0);
 }
@@ -372,7 +372,7 @@ fn closing_the_terminal_stops_the_run_in_order_and_finishes_the_recording() {
     let last = run.events().last().unwrap();
     assert_eq!(
         (last.kind, last.value),
-        (hexapod_launcher::run::event_kind::STOPPED, 2),
+        (hexapod_ipc_types::EventKind::Stopped as u32, 2),
         "stopped as interrupted"
     );
 }

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use common::find_service;
 
-use hexapod_ipc_types::{Event, Joints, Plan, RosMessage, Truth};
+use hexapod_ipc_types::{Event, EventKind, Joints, Plan, RosMessage, Truth};
 
 /// Starts a real-time run of `scenario` and waits for its planner: (the launcher, the planner).
 fn start_run(
@@ -159,10 +159,10 @@ fn a_stopped_planner_leaves_the_vehicle_standing_and_the_graph_recovers() {
             _ => {}
         }
     }
-    let late = events.iter().find(|e| e.kind == 5).expect("a late event");
+    let late = events.iter().find(|e| e.kind == EventKind::ServiceLate as u32).expect("a late event");
     let back = events
         .iter()
-        .find(|e| e.kind == 6)
+        .find(|e| e.kind == EventKind::ServiceRecovered as u32)
         .expect("a recovered event");
     assert_eq!(late.service, hexapod_ipc_types::Source::Planner as u32);
     // The last Joints before the stall, the first after it.

@@ -614,7 +614,7 @@ pub(crate) mod tests {
         text[..25].copy_from_slice(b"hexapod-planner restarted");
         c.event(Event {
             stamp: plan(0).stamp,
-            kind: 3,
+            kind: hexapod_ipc_types::EventKind::ServiceRestarted as u32,
             service: Source::Planner as u32,
             value: 1,
             text,

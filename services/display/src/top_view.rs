@@ -10,7 +10,7 @@
 //! planner); only the reach circles come from the vehicle model, and the attitude from Feedback.
 //! The console ([`crate::console`]) and the headless frames ([`crate::svg`]) draw this model.
 
-use hexapod_ipc_types::{Feedback, Plan, Warnings};
+use hexapod_ipc_types::{Feedback, Phase, Plan, Warnings};
 use hexapod_vehicle::{LegId, Vehicle};
 use nalgebra::Point2;
 
@@ -90,7 +90,7 @@ impl TopView {
             let p = plan.feet[i].desired_pos_body_m;
             FootMark {
                 pos_body_m: [p.x, p.y, p.z],
-                support: plan.feet[i].phase == 0,
+                support: plan.feet[i].phase == Phase::Support as u8,
                 critical: plan.critical_feet & (1 << i) != 0,
             }
         });

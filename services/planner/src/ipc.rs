@@ -10,18 +10,19 @@ use crate::foot::{FootPhase, TransferState};
 use crate::mode::ManualSub;
 use crate::{Command, Mode, Plan};
 
-/// The mode of a listing key; unknown keys halt.
+/// The mode of a listing key (either case); unknown keys halt.
 pub fn mode_of_key(key: u8) -> Mode {
-    match key.to_ascii_uppercase() {
-        b'N' => Mode::Normalize,
-        b'I' => Mode::TripodInitialize,
-        b'D' => Mode::DualTripod,
-        b'O' => Mode::Optimize,
-        b'M' => Mode::ManualTripod,
-        b'F' => Mode::FootControl,
-        b'L' => Mode::LinearMotion,
-        b'A' => Mode::AngularMotion,
-        _ => Mode::Halt,
+    use msg::ModeKey as K;
+    match K::of_key(key) {
+        Some(K::Normalize) => Mode::Normalize,
+        Some(K::TripodInitialize) => Mode::TripodInitialize,
+        Some(K::DualTripod) => Mode::DualTripod,
+        Some(K::Optimize) => Mode::Optimize,
+        Some(K::ManualTripod) => Mode::ManualTripod,
+        Some(K::FootControl) => Mode::FootControl,
+        Some(K::LinearMotion) => Mode::LinearMotion,
+        Some(K::AngularMotion) => Mode::AngularMotion,
+        Some(K::Halt) | None => Mode::Halt,
     }
 }
 
@@ -76,15 +77,15 @@ pub fn plan(p: &Plan, stamp: msg::Stamp, command_seq: u64, feedback_seq: u64) ->
                 desired_pos_body_m: f.desired_pos_body_m.into(),
                 desired_rate_body_m_s: f.desired_rate_body_m_s.into(),
                 phase: match f.phase {
-                    FootPhase::Support => 0,
-                    FootPhase::Transfer => 1,
-                },
+                    FootPhase::Support => msg::Phase::Support,
+                    FootPhase::Transfer => msg::Phase::Transfer,
+                } as u8,
                 transfer: match f.transfer {
-                    TransferState::Ground => 0,
-                    TransferState::LiftOff => 1,
-                    TransferState::Return => 2,
-                    TransferState::PlaceDown => 3,
-                },
+                    TransferState::Ground => msg::TransferStage::Ground,
+                    TransferState::LiftOff => msg::TransferStage::LiftOff,
+                    TransferState::Return => msg::TransferStage::Return,
+                    TransferState::PlaceDown => msg::TransferStage::PlaceDown,
+                } as u8,
                 contact: u8::from(f.contact),
             }
         }),
