@@ -159,7 +159,10 @@ fn a_stopped_planner_leaves_the_vehicle_standing_and_the_graph_recovers() {
             _ => {}
         }
     }
-    let late = events.iter().find(|e| e.kind == EventKind::ServiceLate as u32).expect("a late event");
+    let late = events
+        .iter()
+        .find(|e| e.kind == EventKind::ServiceLate as u32)
+        .expect("a late event");
     let back = events
         .iter()
         .find(|e| e.kind == EventKind::ServiceRecovered as u32)

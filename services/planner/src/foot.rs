@@ -6,7 +6,13 @@
 //! `p x w - V` (eq. 4.36, AX 3.4) is added; an **Absolute** rate is the foot's rate in the body
 //! frame. Positions are integrated with explicit Euler at the fixed tick (decisions D2, D3).
 
+use hexapod_vehicle::LegId;
+use hexapod_vehicle::body_motion::PlanarVelocity;
 use nalgebra::{Point2, Point3, Rotation3, Vector3};
+
+use crate::Warnings;
+use crate::context::Context;
+use crate::foothold::foothold;
 
 /// Support or transfer (the listing's FootState).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -151,6 +157,51 @@ pub fn predict<const N: usize>(feet: &[Foot; N], body: &BodyRates, dt_s: f64) ->
 pub fn halt(feet: &mut [Foot], body: &mut BodyRates) {
     feet.iter_mut().for_each(Foot::hold);
     *body = BodyRates::default();
+}
+
+/// The foothold of `leg` for the current command.
+pub fn place_point(
+    leg: LegId,
+    foot: &Foot,
+    cmd: &PlanarVelocity,
+    ctx: &Context,
+) -> nalgebra::Point3<f64> {
+    let cfg = ctx.vehicle.config();
+    let e = ctx.vehicle.reach(leg).centre_xy_m;
+    foothold(
+        &e,
+        cmd,
+        &Point2::new(foot.desired_pos_body_m.x, foot.desired_pos_body_m.y),
+        cfg.geometry.reach_radius_m,
+        cfg.dual_tripod.small_turn_fraction,
+        cfg.geometry.transfer_height_m,
+    )
+}
+
+/// Lower a foot straight down (relative to the ground) at `rate`, or stop at the lower z limit.
+///
+/// A foot is never put down outside its reach circle: beyond the safety circle a descending foot
+/// moves toward its equilibrium point (in the body frame) while it descends, instead of following
+/// its ground point outward. (The listing lowers straight down; a tripod carried outward while it
+/// rose, or by a changed command while it descends, would otherwise land beyond reach.)
+pub fn descend(leg: LegId, foot: &mut Foot, rate_m_s: f64, ctx: &Context, warnings: &mut Warnings) {
+    let cfg = ctx.vehicle.config();
+    if foot.desired_pos_body_m.z <= cfg.geometry.foot_z_min_m {
+        foot.hold();
+        warnings.set(Warnings::no_ground(leg.index()));
+        return;
+    }
+    let reach = ctx.vehicle.reach(leg);
+    let p = foot.desired_pos_body_m;
+    if reach.radius_fraction(&p) > cfg.dual_tripod.safety_fraction {
+        let inward = (reach.centre_xy_m - Point2::new(p.x, p.y)).normalize() * rate_m_s;
+        foot.plan(
+            Vector3::new(inward.x, inward.y, -rate_m_s),
+            RateType::Absolute,
+        );
+    } else {
+        foot.plan(Vector3::new(0.0, 0.0, -rate_m_s), RateType::Relative);
+    }
 }
 
 #[cfg(test)]

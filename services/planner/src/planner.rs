@@ -12,18 +12,18 @@ use nalgebra::{Point3, Vector2, Vector3};
 
 use crate::Warnings;
 use crate::body_servo;
-use crate::body_stability::check_body_stability;
-use crate::body_stabilization::BodyStabilization;
 use crate::context::Context;
-use crate::critical_feet::critical_feet;
-use crate::dual_tripod::DualTripod;
 use crate::foot::{self, BodyRates, Foot, FootPhase, TransferState};
-use crate::foot_control::{self, BodyAxes};
-use crate::manual_tripod::ManualTripod;
 use crate::mode::{Command, Mode, sequence};
-use crate::normalize_body::NormalizeBody;
+use crate::modes::body_stabilization::BodyStabilization;
+use crate::modes::dual_tripod::DualTripod;
+use crate::modes::foot_control::{self, BodyAxes};
+use crate::modes::manual_tripod::ManualTripod;
+use crate::modes::normalize_body::NormalizeBody;
+use crate::modes::tripod_initialize;
+use crate::safeguards::critical_feet::critical_feet;
+use crate::safeguards::unstable::check_body_stability;
 use crate::stability::EdgeLevel;
-use crate::tripod_initialize;
 
 /// The body's planar pose dead-reckoned from the commanded rates (world frame of the start).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

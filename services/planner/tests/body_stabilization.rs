@@ -2,9 +2,9 @@
 //! speed in the body plane, arrival within the tolerance, early stop at a kinematic limit.
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
-use hexapod_planner::body_stabilization::{BodyStabilization, StabilizeState};
 use hexapod_planner::context::Context;
 use hexapod_planner::foot::Foot;
+use hexapod_planner::modes::body_stabilization::{BodyStabilization, StabilizeState};
 use hexapod_planner::stability::{OspParams, SupportBoundary, find_optimum};
 use hexapod_planner::{Warnings, foot};
 use hexapod_vehicle::{LEG_COUNT, LegId, Vehicle, bundled_vehicles_dir};

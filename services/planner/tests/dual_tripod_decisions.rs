@@ -2,9 +2,9 @@
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
 use hexapod_planner::context::Context;
-use hexapod_planner::dual_tripod::{DualTripod, SupportState};
 use hexapod_planner::foot::{Foot, FootPhase, RateType, TransferState};
-use hexapod_planner::special_section::{SpecialSection, SpecialState};
+use hexapod_planner::modes::dual_tripod::{DualTripod, SupportState};
+use hexapod_planner::modes::special_section::{SpecialSection, SpecialState};
 use hexapod_planner::{Command, Mode, Planner, Warnings};
 use hexapod_vehicle::body_motion::PlanarVelocity;
 use hexapod_vehicle::{LEG_COUNT, LegId, Tripod, Vehicle, VehicleConfig, bundled_vehicles_dir};

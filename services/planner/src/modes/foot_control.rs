@@ -2,21 +2,21 @@
 //! operator in the loop for extremely rough terrain.
 //!
 //! * LEG MOTION (mode 'F' with a leg 1-6): the body holds still; the selected foot moves at the
-//!   commanded Cartesian rate (resolved-motion rate control), within its [`kinematic_limits`],
+//!   commanded Cartesian rate (resolved-motion rate control), within its [`safeguards::kinematic_limits`],
 //!   with the body accommodating at its limits. A critical foot (AX 7.5) may not be lifted:
 //!   the vehicle holds and "CRITICAL" is shown (every leg, algorithms.md).
 //! * LINEAR MOTION ('L') and ANGULAR MOTION ('A'): every foot holds (support feet on the
 //!   ground, airborne feet with the body), a foot in the air that touches something becomes
-//!   support (prose L1441), and the body moves at the commanded rates within [`body_limit`].
+//!   support (prose L1441), and the body moves at the commanded rates within [`safeguards::at_limit`].
 
 use hexapod_vehicle::LEG_COUNT;
 
 use crate::Warnings;
-use crate::body_limit::body_limit;
 use crate::context::Context;
 use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
-use crate::kinematic_limits::{Controller, kinematic_limits};
 use crate::mode::Command;
+use crate::safeguards::at_limit::body_limit;
+use crate::safeguards::kinematic_limits::{Controller, kinematic_limits};
 
 /// The rate type that keeps a foot where it is: on the ground if support, with the body if not.
 fn hold_type(f: &Foot) -> RateType {

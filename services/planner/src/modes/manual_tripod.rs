@@ -3,26 +3,26 @@
 //!
 //! * T: the body holds still and the transfer tripod moves at the stick's rate (XY from the
 //!   stick, up and down from twist, on the tripod linear scale: algorithms.md), within its
-//!   [`kinematic_limits`] without body accommodation; a foot that touches the ground becomes
+//!   [`safeguards::kinematic_limits`] without body accommodation; a foot that touches the ground becomes
 //!   support and can then only be lifted.
 //! * S, the first time after a T (or on entering M): the tripods interchange. The supporting
 //!   tripod changes; every foot not in contact is lowered until all six are loaded, the old
 //!   tripod is lifted to the transfer height and moved to the foothold of the present stick
 //!   command (the prose's optional feature, L1413-1417): the [`SpecialSection`] sequence.
 //! * S afterwards: the body moves at the stick's (u, v, r) on the supporting tripod, the other
-//!   tripod riding with it, within [`body_limit`] ("AT-LIMIT n").
+//!   tripod riding with it, within [`safeguards::at_limit`] ("AT-LIMIT n").
 
 use hexapod_vehicle::{LEG_COUNT, Tripod};
 use nalgebra::Vector3;
 
 use crate::Warnings;
-use crate::body_limit::body_limit;
 use crate::body_servo;
 use crate::context::Context;
 use crate::foot::{BodyRates, Foot, FootPhase, RateType};
-use crate::kinematic_limits::{Controller, kinematic_limits};
 use crate::mode::{Command, ManualSub};
-use crate::special_section::SpecialSection;
+use crate::modes::special_section::SpecialSection;
+use crate::safeguards::at_limit::body_limit;
+use crate::safeguards::kinematic_limits::{Controller, kinematic_limits};
 
 /// Manual Tripod state between ticks.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -12,13 +12,13 @@
 
 use hexapod_vehicle::body_motion::PlanarVelocity;
 use hexapod_vehicle::{LEG_COUNT, LegId, Tripod};
-use nalgebra::{Point2, Vector3};
+use nalgebra::Vector3;
 
 use crate::Warnings;
 use crate::context::Context;
 use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
-use crate::foothold::foothold;
-use crate::special_section::SpecialSection;
+use crate::foot::{descend, place_point};
+use crate::modes::special_section::SpecialSection;
 
 /// The support-leg state of SupportPhase (the listing's FiveSubstates).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -227,25 +227,6 @@ fn classify(
     }
 }
 
-/// The foothold of `leg` for the current command.
-pub(crate) fn place_point(
-    leg: LegId,
-    foot: &Foot,
-    cmd: &PlanarVelocity,
-    ctx: &Context,
-) -> nalgebra::Point3<f64> {
-    let cfg = ctx.vehicle.config();
-    let e = ctx.vehicle.reach(leg).centre_xy_m;
-    foothold(
-        &e,
-        cmd,
-        &Point2::new(foot.desired_pos_body_m.x, foot.desired_pos_body_m.y),
-        cfg.geometry.reach_radius_m,
-        cfg.dual_tripod.small_turn_fraction,
-        cfg.geometry.transfer_height_m,
-    )
-}
-
 /// TransferPhase (L4980-5088): transitions first, then the rate of the new state, with the
 /// Dual Tripod's fast rates. A descending foot that finds no ground by the lower z limit stops
 /// there and raises a warning (the listing has no limit, AX 5.5).
@@ -294,37 +275,5 @@ fn transfer_phase(
         TransferState::PlaceDown => {
             descend(leg, foot, cfg.rates.dual_tripod_place_m_s, ctx, warnings)
         }
-    }
-}
-
-/// Lower a foot straight down (relative to the ground) at `rate`, or stop at the lower z limit.
-///
-/// A foot is never put down outside its reach circle: beyond the safety circle a descending foot
-/// moves toward its equilibrium point (in the body frame) while it descends, instead of following
-/// its ground point outward. (The listing lowers straight down; a tripod carried outward while it
-/// rose, or by a changed command while it descends, would otherwise land beyond reach.)
-pub(crate) fn descend(
-    leg: LegId,
-    foot: &mut Foot,
-    rate_m_s: f64,
-    ctx: &Context,
-    warnings: &mut Warnings,
-) {
-    let cfg = ctx.vehicle.config();
-    if foot.desired_pos_body_m.z <= cfg.geometry.foot_z_min_m {
-        foot.hold();
-        warnings.set(Warnings::no_ground(leg.index()));
-        return;
-    }
-    let reach = ctx.vehicle.reach(leg);
-    let p = foot.desired_pos_body_m;
-    if reach.radius_fraction(&p) > cfg.dual_tripod.safety_fraction {
-        let inward = (reach.centre_xy_m - Point2::new(p.x, p.y)).normalize() * rate_m_s;
-        foot.plan(
-            Vector3::new(inward.x, inward.y, -rate_m_s),
-            RateType::Absolute,
-        );
-    } else {
-        foot.plan(Vector3::new(0.0, 0.0, -rate_m_s), RateType::Relative);
     }
 }

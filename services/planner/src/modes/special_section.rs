@@ -14,8 +14,8 @@ use nalgebra::Vector3;
 
 use crate::Warnings;
 use crate::context::Context;
-use crate::dual_tripod::{descend, place_point};
 use crate::foot::{Foot, FootPhase, RateType, TransferState};
+use crate::foot::{descend, place_point};
 
 /// The sub-state of a SpecialSection (the listing's SpecialSubstates).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

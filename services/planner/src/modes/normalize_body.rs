@@ -12,7 +12,7 @@ use nalgebra::{Point3, Vector3};
 
 use crate::Warnings;
 use crate::context::Context;
-use crate::dual_tripod::descend;
+use crate::foot::descend;
 use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
 
 /// The phase of Normalize Body (the listing's NormalizeMode).
