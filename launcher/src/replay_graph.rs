@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, bail};
 use hexapod_ipc_types::topics;
-use hexapod_ipc_types::{Joints, Plan, Source};
+use hexapod_ipc_types::{Joints, Plan, Source, StampFlags};
 use hexapod_runtime::graph::{Graph, Sub, remove_prefix_leftovers};
 use hexapod_runtime::monotonic_ns;
 
@@ -127,7 +127,7 @@ fn replay_in(
     };
     for recorded in recording.plans() {
         let tick = recorded.stamp.tick;
-        if recorded.stamp.flags != 0 {
+        if StampFlags(recorded.stamp.flags).contains(StampFlags::NO_FRESH_COMMAND) {
             bail!(
                 "the plan of tick {tick} was made without a fresh command (a real-time fallback); it cannot be replayed"
             );
