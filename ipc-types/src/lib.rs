@@ -1,4 +1,4 @@
-//! The message types shared by every process of the hexapod graph (design.md section 4):
+//! The message types shared by every process of the hexapod graph (docs/architecture.md):
 //! `#[repr(C)]`, `Copy`, fixed-size, zero-copy over iceoryx2 with stable type names, each with
 //! its ROS 2 `.msg` definition and CDR encoding so MCAP recordings open in Foxglove and the
 //! official readers.

@@ -1,4 +1,4 @@
-//! The topic types of the process graph (design.md section 4). Every one begins with a
+//! The topic types of the process graph (docs/architecture.md). Every one begins with a
 //! [`Stamp`]; all are fixed-size and heap-free for zero-copy transport. Units are SI, frames as
 //! in the field names (body frame X forward, Y left, Z up).
 

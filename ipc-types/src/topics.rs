@@ -71,16 +71,47 @@ pub const STATUS: Topic<Status> = Topic::new("status");
 /// The simulator's ground truth (recorded; never read by the control path).
 pub const TRUTH: Topic<Truth> = Topic::new("truth");
 
-/// Every topic as (name, schema name), in recording order.
-pub const ALL: [(&str, &str); 8] = [
-    (COMMAND.name, Command::NAME),
-    (FEEDBACK.name, Feedback::NAME),
-    (PLAN.name, Plan::NAME),
-    (JOINTS.name, Joints::NAME),
-    (KEY.name, Key::NAME),
-    (EVENT.name, Event::NAME),
-    (STATUS.name, Status::NAME),
-    (TRUTH.name, Truth::NAME),
+/// A topic with its message type erased: what a table of topics (the graph spec, the
+/// recorder's channel list) holds.
+#[derive(Clone, Copy, Debug)]
+pub struct AnyTopic {
+    /// The topic's name.
+    pub name: &'static str,
+    /// Its message type's schema name (`hexapod_msgs/Plan`).
+    pub schema_name: &'static str,
+    /// Its message type's ros2msg schema text.
+    pub schema: fn() -> String,
+}
+
+impl PartialEq for AnyTopic {
+    fn eq(&self, other: &AnyTopic) -> bool {
+        self.name == other.name
+    }
+}
+
+impl Eq for AnyTopic {}
+
+impl<T: RosMessage> Topic<T> {
+    /// The topic with its type erased.
+    pub const fn erased(self) -> AnyTopic {
+        AnyTopic {
+            name: self.name,
+            schema_name: T::NAME,
+            schema: T::schema,
+        }
+    }
+}
+
+/// Every topic, in recording order.
+pub const ALL: [AnyTopic; 8] = [
+    COMMAND.erased(),
+    FEEDBACK.erased(),
+    PLAN.erased(),
+    JOINTS.erased(),
+    KEY.erased(),
+    EVENT.erased(),
+    STATUS.erased(),
+    TRUTH.erased(),
 ];
 
 /// The iceoryx2 service name of a topic name.

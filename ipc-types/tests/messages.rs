@@ -202,11 +202,9 @@ fn schemas_are_ros2msg_with_their_dependencies() {
     );
     // Every topic names its schema.
     assert_eq!(topics::ALL.len(), 8);
-    assert!(
-        topics::ALL
-            .iter()
-            .all(|(_, schema)| schema.starts_with("hexapod_msgs/"))
-    );
+    assert!(topics::ALL.iter().all(
+        |t| t.schema_name.starts_with("hexapod_msgs/") && (t.schema)().contains("Stamp stamp")
+    ));
     assert_eq!(topics::PLAN.service_name(), "hexapod/plan");
     assert_eq!(topics::PLAN.schema(), "hexapod_msgs/Plan");
 }

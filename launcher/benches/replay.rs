@@ -6,8 +6,8 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use hexapod_launcher::recording::RecordedRun;
 use hexapod_launcher::replay::Recording;
+use hexapod_recording::recording::RecordedRun;
 
 fn replay(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../recordings/golden/walk-short.mcap");

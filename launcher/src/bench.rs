@@ -30,8 +30,8 @@ use hexapod_runtime::monotonic_ns;
 use serde::Serialize;
 
 use crate::graph_config::{Ipc, Scheduling, Supervision};
-use crate::profile::{Percentiles, Profile};
 use crate::run::{RunOptions, run};
+use hexapod_analysis::profile::{Percentiles, Profile};
 
 /// The topics of the floor measurement.
 use hexapod_ipc_types::topics::bench::{PING, PONG};
@@ -346,9 +346,8 @@ pub fn pong() -> anyhow::Result<()> {
     Ok(())
 }
 
-impl BenchReport {
-    /// The report as text.
-    pub fn text(&self) -> String {
+impl std::fmt::Display for BenchReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let mut text = format!(
             "hexapod bench: {ticks} ticks at {rate:.0} Hz, woken by {wakeup}\n\
              \x20 raw iceoryx2 hop (two processes): p50 {rp50:.1} us, p99 {rp99:.1} us\n\
@@ -392,6 +391,6 @@ impl BenchReport {
                 w.deadline_misses
             ));
         }
-        text
+        f.write_str(&text)
     }
 }

@@ -13,16 +13,9 @@
 //! * [`supervisor`]: the launcher's children (spawn, reap, restart, stop).
 
 pub mod bench;
-pub mod closed_loop;
-pub mod esm;
-pub mod esm_plot;
 pub mod graph_config;
+pub mod graph_spec;
 pub mod playback;
-pub mod profile;
-pub mod recorder;
-pub mod recording;
-pub mod recover;
-pub mod render;
 pub mod replay;
 pub mod replay_graph;
 pub mod run;

@@ -10,17 +10,29 @@ use hexapod_ipc_types::topics;
 use hexapod_ipc_types::{Command, Event, Feedback, Joints, Key, Plan, Status, Truth};
 use hexapod_runtime::graph::{Graph, Pub};
 
-use crate::recording::{RecordedRun, Sample};
+use hexapod_recording::recording::{RecordedRun, Sample};
 
 /// What a playback did.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct PlaybackSummary {
     /// Samples published.
     pub published: u64,
-    /// Recorded span, ns.
-    pub recorded_ns: u64,
-    /// Wall time taken, ns.
-    pub wall_ns: u64,
+    /// Recorded span, s.
+    pub recorded_s: f64,
+    /// Wall time taken, s.
+    pub wall_s: f64,
+    /// The graph's iceoryx2 prefix.
+    pub prefix: String,
+}
+
+impl std::fmt::Display for PlaybackSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "  {} samples, {:.2} s recorded in {:.2} s",
+            self.published, self.recorded_s, self.wall_s
+        )
+    }
 }
 
 struct Publishers {
@@ -54,7 +66,8 @@ pub fn play(run: &RecordedRun, prefix: &str, speed: f64) -> anyhow::Result<Playb
     let last = run.samples.iter().map(|(t, _)| *t).max().unwrap_or(0);
     let started = Instant::now();
     let mut summary = PlaybackSummary {
-        recorded_ns: last - first,
+        recorded_s: (last - first) as f64 / 1e9,
+        prefix: prefix.to_owned(),
         ..PlaybackSummary::default()
     };
     for (t_pub, sample) in &run.samples {
@@ -82,6 +95,6 @@ pub fn play(run: &RecordedRun, prefix: &str, speed: f64) -> anyhow::Result<Playb
         }
         summary.published += 1;
     }
-    summary.wall_ns = started.elapsed().as_nanos() as u64;
+    summary.wall_s = started.elapsed().as_secs_f64();
     Ok(summary)
 }

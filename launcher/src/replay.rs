@@ -9,10 +9,10 @@ use std::path::Path;
 use hexapod_ipc_types::topics;
 use hexapod_ipc_types::{Command, Feedback, Joints, Plan, RosMessage};
 
-use crate::recording::{RecordedRun, RecordingError};
 use hexapod_ipc_types::StampFlags;
 use hexapod_planner::Planner;
 use hexapod_planner::tick::{Decision, PlannerTick, TickConfig};
+use hexapod_recording::recording::{RecordedRun, RecordingError};
 use hexapod_servo::{ServoParams, ServoTick};
 use hexapod_vehicle::Vehicle;
 
@@ -27,7 +27,7 @@ pub struct Recording {
 }
 
 /// The first difference found.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Divergence {
     /// The tick.
     pub tick: u64,
@@ -50,6 +50,75 @@ pub struct CheckReport {
     pub joints: u64,
     /// The first divergence, if any.
     pub divergence: Option<Divergence>,
+}
+
+/// How a recording was replayed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum How {
+    /// In this process, through the planner's and servo's tick structs.
+    Check,
+    /// Through the real planner and servo processes.
+    Graph,
+}
+
+/// What `hexapod replay` reports: identical or the first divergence.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ReplayReport {
+    /// The recording.
+    #[serde(skip)]
+    pub file: String,
+    /// Every plan and joints field was the same.
+    pub identical: bool,
+    /// How.
+    pub how: How,
+    /// Ticks replayed (plans compared).
+    pub ticks: u64,
+    /// Joints compared.
+    pub joints: u64,
+    /// Wall time of the replay, s.
+    pub wall_s: f64,
+    /// The first divergence, if any.
+    pub divergence: Option<Divergence>,
+}
+
+impl ReplayReport {
+    /// The report of a check of `file` that took `wall_s`.
+    pub fn new(file: &Path, how: How, check: CheckReport, wall_s: f64) -> ReplayReport {
+        ReplayReport {
+            file: file.display().to_string(),
+            identical: check.divergence.is_none(),
+            how,
+            ticks: check.ticks,
+            joints: check.joints,
+            wall_s,
+            divergence: check.divergence,
+        }
+    }
+}
+
+impl std::fmt::Display for ReplayReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.divergence {
+            Some(d) => writeln!(
+                f,
+                "{}: diverged at tick {}, topic {}, field {}: recorded {}, replayed {}",
+                self.file, d.tick, d.topic, d.field, d.recorded, d.replayed
+            ),
+            None => writeln!(
+                f,
+                "{}: {} plans and {} joints replayed ({}), identical ({:.0} ticks/s)",
+                self.file,
+                self.ticks,
+                self.joints,
+                match self.how {
+                    How::Check => "check",
+                    How::Graph => "graph",
+                },
+                self.ticks as f64 / self.wall_s
+            ),
+        }
+    }
 }
 
 impl Recording {

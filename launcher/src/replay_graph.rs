@@ -10,15 +10,16 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, bail};
 use hexapod_ipc_types::topics;
-use hexapod_ipc_types::{Joints, Plan, Source, StampFlags};
+use hexapod_ipc_types::{Joints, Plan, StampFlags};
 use hexapod_runtime::graph::{Graph, Sub, remove_prefix_leftovers};
 use hexapod_runtime::monotonic_ns;
 
 use crate::graph_config::{Ipc, Scheduling};
-use crate::recorder::Recorder;
-use crate::recording::RecordedRun;
+use crate::graph_spec::{self, Launch};
 use crate::replay::{CheckReport, Recording, first_difference};
 use crate::supervisor::Services;
+use hexapod_recording::recorder::Recorder;
+use hexapod_recording::recording::RecordedRun;
 
 /// How long one tick may take the processes before the replay gives up.
 const TICK_TIMEOUT: Duration = Duration::from_secs(5);
@@ -60,7 +61,6 @@ fn replay_in(
 ) -> anyhow::Result<CheckReport> {
     let vehicle_path = work.join("vehicle.toml");
     std::fs::write(&vehicle_path, run.attachment_text("vehicle.toml")?)?;
-    let vehicle = vehicle_path.display().to_string();
     let graph = Graph::join_with_prefix("replay", Some(prefix))?;
     let plans: Sub<Plan> = graph.subscriber(topics::PLAN)?;
     let joints: Sub<Joints> = graph.subscriber(topics::JOINTS)?;
@@ -72,37 +72,32 @@ fn replay_in(
         &Scheduling::default(),
         Ipc::plain(graph.wakeup()),
     );
-    services.spawn(
-        "hexapod-planner",
-        Source::Planner,
-        vec![
-            "--vehicle".into(),
-            vehicle.clone(),
-            "--dt".into(),
-            recording.dt_s().to_string(),
-            "--lockstep".into(),
-        ],
-        false,
-    )?;
-    services.spawn(
-        "hexapod-servo",
-        Source::Servo,
-        vec!["--vehicle".into(), vehicle],
-        false,
-    )?;
-    let until = Instant::now() + Duration::from_secs(20);
-    while !(graph.subscriber_count(topics::FEEDBACK)? >= 2
-        && graph.subscriber_count(topics::COMMAND)? >= 1
-        && graph.subscriber_count(topics::PLAN)? >= 2)
-    {
-        if let Some(f) = services.exited() {
-            bail!("{f} while the replay was starting");
-        }
-        if Instant::now() > until {
-            bail!("the planner and servo did not subscribe within 20 s");
-        }
-        std::thread::sleep(Duration::from_millis(5));
+    // The planner and the servo as in a lockstep run (their command lines need nothing else).
+    let none = Path::new("");
+    let launch = Launch {
+        scenario: none,
+        vehicle: &vehicle_path,
+        dt_s: recording.dt_s(),
+        end_tick: 0,
+        lockstep: true,
+        pty_file: none,
+        start_file: none,
+        device: "",
+        baud: 0,
+        operator: None,
+        gamepad: false,
+        line_noise_every: None,
+    };
+    let specs = [&graph_spec::PLANNER, &graph_spec::SERVO];
+    for spec in specs {
+        services.spawn(spec, (spec.args)(&launch))?;
     }
+    let own = [topics::PLAN.erased(), topics::JOINTS.erased()];
+    services.wait_at_barrier(
+        &graph,
+        &graph_spec::barrier(&specs, &own),
+        Duration::from_secs(20),
+    )?;
 
     if let Some(dir) = opts.record.parent() {
         std::fs::create_dir_all(dir)?;

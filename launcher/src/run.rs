@@ -1,5 +1,5 @@
-//! `hexapod run`: the process graph of design.md section 3. The launcher spawns the simulated
-//! vehicle (which opens the pseudo-terminal), the link driver on it, the planner, the servo and
+//! `hexapod run`: the process graph (docs/architecture.md). The launcher spawns the services of
+//! the graph spec ([`crate::graph_spec`]): the simulated vehicle (which opens the pseudo-terminal), the link driver on it, the planner, the servo and
 //! the input service, each a separate process in this run's own iceoryx2 prefix; records every
 //! topic to MCAP; stops the graph at the end of the scenario; and summarizes the run.
 //!
@@ -21,13 +21,15 @@ use hexapod_ipc_types::{
     Command, Event, EventKind, Feedback, Joints, Key, Plan, Source, Status, StopReason, Truth,
 };
 use hexapod_runtime::graph::{
-    Graph, Sub, Wakeup, clean_stale_prefix, pin_thread, remove_prefix_leftovers,
+    Graph, Pub, Sub, Wakeup, clean_stale_prefix, pin_thread, remove_prefix_leftovers,
 };
 use hexapod_runtime::monotonic_ns;
+use serde::Serialize;
 
 use crate::graph_config::{Ipc, Scheduling, Supervision};
-use crate::recorder::Recorder;
+use crate::graph_spec::{self, Launch};
 use crate::supervisor::{Services, event};
+use hexapod_recording::recorder::Recorder;
 
 /// How to run.
 #[derive(Clone, Debug)]
@@ -66,8 +68,8 @@ pub struct RunOptions {
     pub console: bool,
 }
 
-/// What a run did.
-#[derive(Clone, Debug, Default)]
+/// What a run did: the summary `hexapod run` prints (as text, or as JSON with `--json`).
+#[derive(Clone, Debug, Default, Serialize)]
 pub struct RunSummary {
     /// Ticks run.
     pub ticks: u64,
@@ -94,32 +96,196 @@ pub struct RunSummary {
     pub interrupted: bool,
     /// The operator closed the console before the end.
     pub console_closed: bool,
-    /// The control path per tick, Feedback published to Joints at the link: p50 and p99, us.
-    pub latency_us: (f64, f64),
+    /// The control path per tick, Feedback published to Joints at the link: median, us.
+    pub latency_p50_us: f64,
+    /// Its 99th percentile, us.
+    pub latency_p99_us: f64,
+    /// Ticks whose Joints came after the period.
+    pub deadline_misses: Option<usize>,
     /// The run's timing profile (stages, jitter, deadline misses).
-    pub profile: Option<crate::profile::Profile>,
+    #[serde(skip)]
+    pub profile: Option<hexapod_analysis::profile::Profile>,
     /// Messages recorded.
     pub messages: u64,
     /// Wall time of the run, s.
     pub wall_s: f64,
     /// The recording, if any.
     pub recording: Option<PathBuf>,
+    /// Lockstep (else real time).
+    #[serde(skip)]
+    pub lockstep: bool,
 }
 
-/// The launcher's subscriptions: feedback, plan, joints, status and truth for the summary
-/// always; the others only for the recorder.
-struct Topics {
+impl RunSummary {
+    /// A plan of the run.
+    fn plan(&mut self, m: &Plan) {
+        if m.has_stability == 1 {
+            self.min_static_margin_m = self.min_static_margin_m.min(m.static_margin_m);
+            self.min_esm_m = self.min_esm_m.min(m.esm_m);
+        }
+        self.warnings |= m.warnings;
+        self.special_sections = self.special_sections.max(m.special_count);
+    }
+
+    /// The vehicle's truth, against where it started.
+    fn truth(&mut self, m: &Truth, start_xy: &mut Option<(f64, f64)>) {
+        let p = (m.position_world_m.x, m.position_world_m.y);
+        let start = *start_xy.get_or_insert(p);
+        self.distance_m = self
+            .distance_m
+            .max(((p.0 - start.0).powi(2) + (p.1 - start.1).powi(2)).sqrt());
+        self.tipped_over |= m.tipped_over != 0;
+    }
+}
+
+impl std::fmt::Display for RunSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "hexapod run: {} ticks in {:.1} s ({})",
+            self.ticks,
+            self.wall_s,
+            if self.lockstep {
+                "lockstep"
+            } else {
+                "real time"
+            }
+        )?;
+        writeln!(
+            f,
+            "  distance walked {:.3} m, tipped over: {}",
+            self.distance_m, self.tipped_over
+        )?;
+        writeln!(
+            f,
+            "  min static margin {:.1} mm, min ESM {:.1} mm",
+            self.min_static_margin_m * 1e3,
+            self.min_esm_m * 1e3
+        )?;
+        writeln!(
+            f,
+            "  warnings 0x{:x}, SpecialSections {}, faults {:?}, restarts {:?}{}",
+            self.warnings,
+            self.special_sections,
+            self.faults,
+            self.restarts,
+            if self.console_closed {
+                ", console closed"
+            } else if self.interrupted {
+                ", interrupted"
+            } else {
+                ""
+            }
+        )?;
+        writeln!(
+            f,
+            "  control path feedback -> joints at the link: p50 {:.0} us, p99 {:.0} us, deadline misses {}",
+            self.latency_p50_us,
+            self.latency_p99_us,
+            self.deadline_misses.unwrap_or(0)
+        )?;
+        match &self.recording {
+            Some(r) => writeln!(
+                f,
+                "  recording {} ({} messages)",
+                r.display(),
+                self.messages
+            ),
+            None => writeln!(f, "  not recorded"),
+        }
+    }
+}
+
+/// The launcher's readers: the summary's topics always, every recorded topic when recording
+/// ([`graph_spec::launcher_reads`]).
+struct Readers {
     command: Option<Sub<Command>>,
-    feedback: Sub<Feedback>,
-    plan: Sub<Plan>,
+    feedback: Option<Sub<Feedback>>,
+    plan: Option<Sub<Plan>>,
     joints: Sub<Joints>,
     key: Option<Sub<Key>>,
     event: Option<Sub<Event>>,
-    status: Sub<Status>,
-    truth: Sub<Truth>,
+    status: Option<Sub<Status>>,
+    truth: Option<Sub<Truth>>,
 }
 
-/// Runs the graph on a scenario until its end.
+impl Readers {
+    fn open(graph: &Graph, recording: bool) -> anyhow::Result<Readers> {
+        let reads = graph_spec::launcher_reads(recording);
+        macro_rules! reader {
+            ($topic:expr) => {
+                reads
+                    .contains(&$topic.erased())
+                    .then(|| graph.reader($topic))
+                    .transpose()?
+            };
+        }
+        Ok(Readers {
+            command: reader!(topics::COMMAND),
+            feedback: reader!(topics::FEEDBACK),
+            plan: reader!(topics::PLAN),
+            // The recorder sleeps on the Joints, the last sample of each tick.
+            joints: graph.reader(topics::JOINTS)?,
+            key: reader!(topics::KEY),
+            event: reader!(topics::EVENT),
+            status: reader!(topics::STATUS),
+            truth: reader!(topics::TRUTH),
+        })
+    }
+}
+
+/// What a run is made of before anything starts: its scenario, timeline and vehicle, its
+/// iceoryx2 prefix and its work folder.
+struct Setup {
+    scenario_text: String,
+    timeline: Timeline,
+    vehicle_path: PathBuf,
+    vehicle_text: String,
+    prefix: String,
+    work: PathBuf,
+}
+
+impl Setup {
+    fn prepare(opts: &RunOptions) -> anyhow::Result<Setup> {
+        let scenario_text = std::fs::read_to_string(&opts.scenario)
+            .with_context(|| format!("reading {}", opts.scenario.display()))?;
+        let scenario = hexapod_sim::Scenario::load(&opts.scenario)?;
+        let mut timeline = Timeline::parse(&scenario_text, opts.dt_s)?;
+        if let Some(n) = opts.ticks {
+            timeline.end_tick = n;
+        }
+        let base = opts.scenario.parent().unwrap_or(Path::new("."));
+        let vehicle_path = base.join(&scenario.file.vehicle);
+        let vehicle_text = std::fs::read_to_string(&vehicle_path)?;
+        let prefix = opts.prefix.clone().unwrap_or_else(|| {
+            format!(
+                "hexapod_{}_{}_",
+                std::process::id(),
+                monotonic_ns() % 1_000_000_000
+            )
+        });
+        let work = std::env::temp_dir().join(&prefix);
+        Ok(Setup {
+            scenario_text,
+            timeline,
+            vehicle_path,
+            vehicle_text,
+            prefix,
+            work,
+        })
+    }
+
+    fn pty_file(&self) -> PathBuf {
+        self.work.join("pty")
+    }
+
+    fn start_file(&self) -> PathBuf {
+        self.work.join("start")
+    }
+}
+
+/// Runs the graph on a scenario until its end: prepare, spawn (up to the start barrier),
+/// record (with the lateness watch and supervision), summarise.
 pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let started = Instant::now();
     // A closed terminal (SIGHUP) stops the graph in order and finishes the recording, like
@@ -128,193 +294,36 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     // The services inherit the block; they are in process groups of their own and are never
     // sent one, except the console, which unblocks it.
     let hangup = hangup_signal();
-    let text = std::fs::read_to_string(&opts.scenario)
-        .with_context(|| format!("reading {}", opts.scenario.display()))?;
-    let scenario = hexapod_sim::Scenario::load(&opts.scenario)?;
-    let mut timeline = Timeline::parse(&text, opts.dt_s)?;
-    if let Some(n) = opts.ticks {
-        timeline.end_tick = n;
-    }
-    let base = opts.scenario.parent().unwrap_or(Path::new("."));
-    let vehicle_path = base.join(&scenario.file.vehicle);
-    let vehicle_text = std::fs::read_to_string(&vehicle_path)?;
-    let prefix = opts.prefix.clone().unwrap_or_else(|| {
-        format!(
-            "hexapod_{}_{}_",
-            std::process::id(),
-            monotonic_ns() % 1_000_000_000
-        )
-    });
+    let setup = Setup::prepare(opts)?;
     // A run killed with SIGKILL left its work folder and shared memory: clean them first.
     sweep_stale_runs();
     if opts.prefix.is_some() {
-        clean_stale_prefix(&prefix, opts.ipc.wakeup())?;
+        clean_stale_prefix(&setup.prefix, opts.ipc.wakeup())?;
     }
-    let work = std::env::temp_dir().join(&prefix);
-    let _ = std::fs::remove_dir_all(&work);
-    std::fs::create_dir_all(&work)?;
+    let _ = std::fs::remove_dir_all(&setup.work);
+    std::fs::create_dir_all(&setup.work)?;
     // Whatever happens below, the work folder and the prefix's shared memory go at the end
     // (declared before the services, so dropped after they are stopped).
     let _cleanup = RunCleanup {
-        work: work.clone(),
-        prefix: prefix.clone(),
+        work: setup.work.clone(),
+        prefix: setup.prefix.clone(),
     };
-    std::fs::write(work.join(OWNER_FILE), std::process::id().to_string())?;
-    let pty_file = work.join("pty");
-    let start_file = work.join("start");
-    let dt = opts.dt_s.to_string();
-    let scenario_arg = opts.scenario.display().to_string();
-    let vehicle_arg = vehicle_path.display().to_string();
+    std::fs::write(setup.work.join(OWNER_FILE), std::process::id().to_string())?;
 
     // The recorder (this thread) stays off the control path's CPUs.
     let _pinned = Scheduling::env(&opts.scheduling.other_cpus)
         .map(|cpus| pin_thread(&cpus))
         .transpose()?;
     // The recorder's node and subscriptions exist before any publisher, so nothing is missed.
-    let graph = Graph::join_with("recorder", Some(&prefix), opts.ipc.wakeup())?;
-    let recording = opts.record.is_some();
-    let subs = Topics {
-        command: recording
-            .then(|| graph.reader(topics::COMMAND))
-            .transpose()?,
-        feedback: graph.reader(topics::FEEDBACK)?,
-        plan: graph.reader(topics::PLAN)?,
-        joints: graph.reader(topics::JOINTS)?,
-        key: recording.then(|| graph.reader(topics::KEY)).transpose()?,
-        event: recording.then(|| graph.reader(topics::EVENT)).transpose()?,
-        status: graph.reader(topics::STATUS)?,
-        truth: graph.reader(topics::TRUTH)?,
-    };
+    let graph = Graph::join_with("recorder", Some(&setup.prefix), opts.ipc.wakeup())?;
+    let subs = Readers::open(&graph, opts.record.is_some())?;
     let mut rec = match &opts.record {
-        Some(path) => Some(open_recording(path, opts, &timeline, &text, &vehicle_text)?),
+        Some(path) => Some(open_recording(path, opts, &setup)?),
         None => None,
     };
-    let mut services = Services::new(&opts.bin_dir, &prefix, &opts.scheduling, opts.ipc);
-    // The console owns the terminal: what the other services print waits in a file, and is
-    // shown once the console has closed.
-    let service_log = work.join("services.log");
-    if opts.console {
-        services.log = Some(
-            std::fs::File::create(&service_log)
-                .with_context(|| format!("creating {}", service_log.display()))?,
-        );
-    }
-    let simulated = opts.device.is_none();
-    let device = match &opts.device {
-        Some(d) => d.clone(),
-        None => {
-            let mut sim_args = vec![
-                "--scenario".into(),
-                scenario_arg.clone(),
-                "--dt".into(),
-                dt.clone(),
-                "--pty-path-file".into(),
-                pty_file.display().to_string(),
-                "--start-file".into(),
-                start_file.display().to_string(),
-                "--end-tick".into(),
-                timeline.end_tick.to_string(),
-            ];
-            if opts.lockstep {
-                sim_args.push("--lockstep".into());
-            }
-            if let Some(n) = opts.line_noise_every {
-                sim_args.extend(["--line-noise-every".into(), n.to_string()]);
-            }
-            services.spawn("hexapod-sim", Source::Sim, sim_args, false)?;
-            let wait_until = Instant::now() + Duration::from_secs(10);
-            loop {
-                if let Ok(p) = std::fs::read_to_string(&pty_file) {
-                    break p;
-                }
-                if let Some(f) = services.exited() {
-                    bail!("{f} before opening its pseudo-terminal");
-                }
-                if Instant::now() > wait_until {
-                    bail!("the simulator did not open its pseudo-terminal within 10 s");
-                }
-                std::thread::sleep(Duration::from_millis(5));
-            }
-        }
-    };
-    let mut link_args = vec![
-        "--device".into(),
-        device,
-        "--baud".into(),
-        opts.baud.to_string(),
-        "--vehicle".into(),
-        vehicle_arg.clone(),
-    ];
-    if opts.lockstep {
-        link_args.push("--lockstep".into());
-    }
-    services.spawn("hexapod-link", Source::Link, link_args, true)?;
-    let mut planner_args = vec![
-        "--vehicle".into(),
-        vehicle_arg.clone(),
-        "--dt".into(),
-        dt.clone(),
-    ];
-    if opts.lockstep {
-        planner_args.push("--lockstep".into());
-    }
-    services.spawn("hexapod-planner", Source::Planner, planner_args, true)?;
-    services.spawn(
-        "hexapod-servo",
-        Source::Servo,
-        vec!["--vehicle".into(), vehicle_arg.clone()],
-        true,
-    )?;
-    let mut input_args = vec![
-        "--scenario".into(),
-        scenario_arg,
-        "--vehicle".into(),
-        vehicle_arg.clone(),
-        "--dt".into(),
-        dt,
-        "--end-tick".into(),
-        timeline.end_tick.to_string(),
-    ];
-    if let Some(path) = &opts.operator {
-        input_args.extend(["--operator".into(), path.display().to_string()]);
-    }
-    if opts.gamepad {
-        input_args.push("--gamepad".into());
-    }
-    if opts.lockstep {
-        input_args.push("--lockstep".into());
-    }
-    services.spawn("hexapod-input", Source::Input, input_args, true)?;
-    if opts.console {
-        services.spawn(
-            crate::supervisor::CONSOLE,
-            Source::Display,
-            vec!["--vehicle".into(), vehicle_arg.clone()],
-            true,
-        )?;
-    }
+    let service_log = setup.work.join("services.log");
+    let mut services = spawn(opts, &setup, &graph, &service_log)?;
     let events = graph.publisher(topics::EVENT)?;
-
-    // Start barrier: every sample of a lockstep run is published once, so the vehicle's first
-    // feedback waits until every service is subscribed (recorder included).
-    let wait_until = Instant::now() + Duration::from_secs(20);
-    loop {
-        let ready = graph.subscriber_count(topics::FEEDBACK)? >= 4
-            && graph.subscriber_count(topics::COMMAND)? > usize::from(recording)
-            && graph.subscriber_count(topics::PLAN)? >= 2
-            && graph.subscriber_count(topics::JOINTS)? >= 2;
-        if ready {
-            break;
-        }
-        if let Some(f) = services.exited() {
-            bail!("{f} while the graph was starting");
-        }
-        if Instant::now() > wait_until {
-            bail!("the services did not all subscribe within 20 s");
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    std::fs::write(&start_file, "")?;
     let _ = events.send(event(
         0,
         EventKind::Started,
@@ -327,153 +336,23 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         min_static_margin_m: f64::INFINITY,
         min_esm_m: f64::INFINITY,
         recording: opts.record.clone(),
+        lockstep: opts.lockstep,
         ..RunSummary::default()
     };
-    let mut timing = crate::profile::Timing::default();
-    let mut start_xy: Option<(f64, f64)> = None;
-    let mut last_progress = Instant::now();
-    // The run is complete when the last tick's Joints and the vehicle's truth for it are in:
-    // they come from different processes, so either may be recorded last.
-    let last_tick = timeline.end_tick.saturating_sub(1);
-    // (The link's Status of the last tick, too: it comes after the Joints, from the link.)
-    let (mut joints_done, mut truth_done, mut link_done) = (false, !simulated, false);
-    let mut tick_now = 0;
-    // Real time: the control path is late when the vehicle is this many ticks ahead of the last
-    // Joints (0.2 s, and at least a few ticks).
-    let late_ticks = ((LATE_S / opts.dt_s).ceil() as u64).max(5);
-    let (mut feedback_tick, mut plan_tick) = (0u64, 0u64);
-    let mut late: Option<u64> = None;
-    loop {
-        let mut any = false;
-        macro_rules! drain {
-            ($sub:expr, $topic:expr, |$m:ident| $body:block) => {
-                while let Some($m) = $sub.try_recv()? {
-                    any = true;
-                    if let Some(r) = rec.as_mut() {
-                        r.write($topic, &$m, monotonic_ns())?;
-                    }
-                    $body
-                }
-            };
-            (optional $sub:expr, $topic:expr) => {
-                if let Some(sub) = &$sub {
-                    drain!(sub, $topic, |_m| {});
-                }
-            };
-        }
-        drain!(optional subs.command, topics::COMMAND);
-        drain!(subs.feedback, topics::FEEDBACK, |m| {
-            timing.feedback(&m);
-            feedback_tick = feedback_tick.max(m.stamp.tick);
-        });
-        drain!(subs.plan, topics::PLAN, |m| {
-            if m.has_stability == 1 {
-                s.min_static_margin_m = s.min_static_margin_m.min(m.static_margin_m);
-                s.min_esm_m = s.min_esm_m.min(m.esm_m);
-            }
-            s.warnings |= m.warnings;
-            s.special_sections = s.special_sections.max(m.special_count);
-            timing.plan(&m);
-            plan_tick = plan_tick.max(m.stamp.tick);
-        });
-        drain!(subs.joints, topics::JOINTS, |m| {
-            timing.joints(&m);
-            s.ticks = s.ticks.max(m.stamp.tick + 1);
-            joints_done |= m.stamp.tick >= last_tick;
-            tick_now = m.stamp.tick;
-        });
-        drain!(optional subs.key, topics::KEY);
-        drain!(optional subs.event, topics::EVENT);
-        drain!(subs.status, topics::STATUS, |m| {
-            timing.status(&m);
-            link_done |= m.stamp.source == Source::Link as u32 && m.stamp.tick >= last_tick;
-        });
-        drain!(subs.truth, topics::TRUTH, |m| {
-            let p = (m.position_world_m.x, m.position_world_m.y);
-            let start = *start_xy.get_or_insert(p);
-            s.distance_m = s
-                .distance_m
-                .max(((p.0 - start.0).powi(2) + (p.1 - start.1).powi(2)).sqrt());
-            s.tipped_over |= m.tipped_over != 0;
-            truth_done |= m.stamp.tick >= last_tick;
-        });
-        if !opts.lockstep && s.ticks > 0 {
-            let behind = feedback_tick.saturating_sub(s.ticks - 1);
-            match late {
-                None if behind > late_ticks => {
-                    // Which service stopped answering: no plans either, or only no joints.
-                    let (service, name) = if feedback_tick.saturating_sub(plan_tick) > late_ticks {
-                        (Source::Planner, "planner")
-                    } else {
-                        (Source::Servo, "servo")
-                    };
-                    let _ = events.send(event(
-                        tick_now,
-                        EventKind::ServiceLate,
-                        service,
-                        behind as i64,
-                        &format!("{name} late: no joints for {behind} ticks"),
-                    ));
-                    s.late_episodes += 1;
-                    late = Some(behind);
-                }
-                Some(worst) if behind <= 2 => {
-                    let _ = events.send(event(
-                        tick_now,
-                        EventKind::ServiceRecovered,
-                        Source::Launcher,
-                        worst as i64,
-                        "control path caught up",
-                    ));
-                    late = None;
-                }
-                Some(worst) => late = Some(worst.max(behind)),
-                None => {}
-            }
-        }
-        if hangup
-            .as_ref()
-            .is_some_and(|h| matches!(h.read_signal(), Ok(Some(_))))
-        {
-            // The terminal went away (its window closed): stop as on Ctrl-C, before the
-            // console's failing restarts.
-            s.interrupted = true;
-            break;
-        }
-        if opts.console && services.console_closed() {
-            s.interrupted = true;
-            s.console_closed = true;
-            break;
-        }
-        // Reap and restart, and look for Ctrl-C, every pass: at 1 kHz there is always
-        // something to drain.
-        if let Err(f) = services.supervise(&opts.supervision, &events, tick_now) {
-            s.faults.push(f);
-            break;
-        }
-        if graph.wait(Duration::ZERO).is_err() {
-            s.interrupted = true;
-            break;
-        }
+    let mut timing = hexapod_analysis::profile::Timing::default();
+    let tick_now = record(
+        opts,
+        &setup,
+        &graph,
+        &subs,
+        &mut rec,
+        &mut services,
+        &events,
+        hangup.as_ref(),
+        &mut s,
+        &mut timing,
+    )?;
 
-        if any {
-            last_progress = Instant::now();
-        } else if joints_done && truth_done && link_done {
-            // Complete, and one more pass found nothing: the samples published between this
-            // pass's drain of one topic and the next (Feedback of the last ticks while their
-            // Joints came in) are all recorded.
-            break;
-        } else {
-            if last_progress.elapsed() > Duration::from_secs(5) {
-                s.faults.push("the graph stalled for 5 s".into());
-                break;
-            }
-            // Sleep a little (the recorder's subscriptions only read: waking on every sample
-            // would put the recorder on the control path's heels).
-            subs.joints
-                .wait(Duration::from_secs_f64(opts.dt_s.min(0.005)))?;
-        }
-    }
     let outcome = if s.interrupted {
         StopReason::Interrupted
     } else if s.faults.is_empty() {
@@ -506,7 +385,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         .list
         .iter()
         .filter(|v| v.restarts > 0)
-        .map(|v| (v.name.to_owned(), v.restarts))
+        .map(|v| (v.spec.binary.to_owned(), v.restarts))
         .collect();
     if let Some(r) = rec {
         s.messages = r.message_count();
@@ -514,6 +393,204 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     }
     drop(subs);
     drop(graph);
+    summarise(&mut s, &timing, opts);
+    s.wall_s = started.elapsed().as_secs_f64();
+    Ok(s)
+}
+
+/// Starts the services of the graph spec in order and waits at the start barrier: every sample
+/// of a lockstep run is published once, so the vehicle's first feedback waits until every
+/// service is subscribed (the recorder included).
+fn spawn(
+    opts: &RunOptions,
+    setup: &Setup,
+    graph: &Graph,
+    service_log: &Path,
+) -> anyhow::Result<Services> {
+    let mut services = Services::new(&opts.bin_dir, &setup.prefix, &opts.scheduling, opts.ipc);
+    // The console owns the terminal: what the other services print waits in a file, and is
+    // shown once the console has closed.
+    if opts.console {
+        services.log = Some(
+            std::fs::File::create(service_log)
+                .with_context(|| format!("creating {}", service_log.display()))?,
+        );
+    }
+    let pty_file = setup.pty_file();
+    let start_file = setup.start_file();
+    let mut launch = Launch {
+        scenario: &opts.scenario,
+        vehicle: &setup.vehicle_path,
+        dt_s: opts.dt_s,
+        end_tick: setup.timeline.end_tick,
+        lockstep: opts.lockstep,
+        pty_file: &pty_file,
+        start_file: &start_file,
+        device: opts.device.as_deref().unwrap_or_default(),
+        baud: opts.baud,
+        operator: opts.operator.as_deref(),
+        gamepad: opts.gamepad,
+        line_noise_every: opts.line_noise_every,
+    };
+    let specs = graph_spec::services(opts.device.is_none(), opts.console);
+    // The simulator first: the link needs the pseudo-terminal it opens.
+    let pty = if specs.iter().any(|s| s.binary == graph_spec::SIM.binary) {
+        services.spawn(&graph_spec::SIM, (graph_spec::SIM.args)(&launch))?;
+        Some(wait_for_pty(&pty_file, &mut services)?)
+    } else {
+        None
+    };
+    if let Some(p) = &pty {
+        launch.device = p;
+    }
+    for spec in specs.iter().filter(|s| s.binary != graph_spec::SIM.binary) {
+        services.spawn(spec, (spec.args)(&launch))?;
+    }
+    let barrier = graph_spec::barrier(&specs, &graph_spec::launcher_reads(opts.record.is_some()));
+    services.wait_at_barrier(graph, &barrier, Duration::from_secs(20))?;
+    std::fs::write(&start_file, "")?;
+    Ok(services)
+}
+
+/// The simulator's pseudo-terminal, once it has opened it.
+fn wait_for_pty(pty_file: &Path, services: &mut Services) -> anyhow::Result<String> {
+    let wait_until = Instant::now() + Duration::from_secs(10);
+    loop {
+        if let Ok(p) = std::fs::read_to_string(pty_file) {
+            return Ok(p);
+        }
+        if let Some(f) = services.exited() {
+            bail!("{f} before opening its pseudo-terminal");
+        }
+        if Instant::now() > wait_until {
+            bail!("the simulator did not open its pseudo-terminal within 10 s");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// Records every sample until the run is complete, interrupted or faulted, keeping the summary
+/// and the timing, watching lateness and supervising the services each pass. Returns the last
+/// tick seen.
+#[allow(clippy::too_many_arguments)] // the run's parts, each borrowed once
+fn record(
+    opts: &RunOptions,
+    setup: &Setup,
+    graph: &Graph,
+    subs: &Readers,
+    rec: &mut Option<Recorder<std::io::BufWriter<std::fs::File>>>,
+    services: &mut Services,
+    events: &Pub<Event>,
+    hangup: Option<&nix::sys::signalfd::SignalFd>,
+    s: &mut RunSummary,
+    timing: &mut hexapod_analysis::profile::Timing,
+) -> anyhow::Result<u64> {
+    let mut start_xy: Option<(f64, f64)> = None;
+    let mut last_progress = Instant::now();
+    // The run is complete when the last tick's Joints and the vehicle's truth for it are in:
+    // they come from different processes, so either may be recorded last.
+    let last_tick = setup.timeline.end_tick.saturating_sub(1);
+    // (The link's Status of the last tick, too: it comes after the Joints, from the link.)
+    let simulated = opts.device.is_none();
+    let (mut joints_done, mut truth_done, mut link_done) = (false, !simulated, false);
+    let mut tick_now = 0;
+    let mut watch = LateWatch::new(opts.dt_s);
+    let (mut feedback_tick, mut plan_tick) = (0u64, 0u64);
+    loop {
+        let mut any = false;
+        macro_rules! drain {
+            ($sub:expr, $topic:expr, |$m:ident| $body:block) => {
+                if let Some(sub) = &$sub {
+                    while let Some($m) = sub.try_recv()? {
+                        any = true;
+                        if let Some(r) = rec.as_mut() {
+                            r.write($topic, &$m, monotonic_ns())?;
+                        }
+                        $body
+                    }
+                }
+            };
+        }
+        drain!(subs.command, topics::COMMAND, |_m| {});
+        drain!(subs.feedback, topics::FEEDBACK, |m| {
+            timing.feedback(&m);
+            feedback_tick = feedback_tick.max(m.stamp.tick);
+        });
+        drain!(subs.plan, topics::PLAN, |m| {
+            s.plan(&m);
+            timing.plan(&m);
+            plan_tick = plan_tick.max(m.stamp.tick);
+        });
+        drain!(Some(&subs.joints), topics::JOINTS, |m| {
+            timing.joints(&m);
+            s.ticks = s.ticks.max(m.stamp.tick + 1);
+            joints_done |= m.stamp.tick >= last_tick;
+            tick_now = m.stamp.tick;
+        });
+        drain!(subs.key, topics::KEY, |_m| {});
+        drain!(subs.event, topics::EVENT, |_m| {});
+        drain!(subs.status, topics::STATUS, |m| {
+            timing.status(&m);
+            link_done |= m.stamp.source == Source::Link as u32 && m.stamp.tick >= last_tick;
+        });
+        drain!(subs.truth, topics::TRUTH, |m| {
+            s.truth(&m, &mut start_xy);
+            truth_done |= m.stamp.tick >= last_tick;
+        });
+        if !opts.lockstep
+            && s.ticks > 0
+            && let Some(e) = watch.update(tick_now, feedback_tick, plan_tick, s.ticks - 1)
+        {
+            if e.kind == EventKind::ServiceLate as u32 {
+                s.late_episodes += 1;
+            }
+            let _ = events.send(e);
+        }
+        if hangup.is_some_and(|h| matches!(h.read_signal(), Ok(Some(_)))) {
+            // The terminal went away (its window closed): stop as on Ctrl-C, before the
+            // console's failing restarts.
+            s.interrupted = true;
+            break;
+        }
+        if opts.console && services.console_closed() {
+            s.interrupted = true;
+            s.console_closed = true;
+            break;
+        }
+        // Reap and restart, and look for Ctrl-C, every pass: at 1 kHz there is always
+        // something to drain.
+        if let Err(f) = services.supervise(&opts.supervision, events, tick_now) {
+            s.faults.push(f);
+            break;
+        }
+        if graph.wait(Duration::ZERO).is_err() {
+            s.interrupted = true;
+            break;
+        }
+
+        if any {
+            last_progress = Instant::now();
+        } else if joints_done && truth_done && link_done {
+            // Complete, and one more pass found nothing: the samples published between this
+            // pass's drain of one topic and the next (Feedback of the last ticks while their
+            // Joints came in) are all recorded.
+            break;
+        } else {
+            if last_progress.elapsed() > Duration::from_secs(5) && !services.restarting() {
+                s.faults.push("the graph stalled for 5 s".into());
+                break;
+            }
+            // Sleep a little (the recorder's subscriptions only read: waking on every sample
+            // would put the recorder on the control path's heels).
+            subs.joints
+                .wait(Duration::from_secs_f64(opts.dt_s.min(0.005)))?;
+        }
+    }
+    Ok(tick_now)
+}
+
+/// The end of a run: the control path's latency from its timing profile.
+fn summarise(s: &mut RunSummary, timing: &hexapod_analysis::profile::Timing, opts: &RunOptions) {
     let profile = timing.profile(
         opts.dt_s,
         if opts.lockstep {
@@ -523,10 +600,73 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         },
     );
     let e2e = &profile.stages["feedback_to_joints"];
-    s.latency_us = (e2e.p50, e2e.p99);
+    s.latency_p50_us = e2e.p50;
+    s.latency_p99_us = e2e.p99;
+    s.deadline_misses = Some(profile.deadline_misses);
     s.profile = Some(profile);
-    s.wall_s = started.elapsed().as_secs_f64();
-    Ok(s)
+}
+
+/// Real time: the control path is late when the vehicle is more than a limit of ticks ahead of
+/// the last Joints (0.2 s, and at least a few ticks); it has recovered when it is within two.
+/// Each change is one Event.
+#[derive(Clone, Copy, Debug)]
+struct LateWatch {
+    late_ticks: u64,
+    /// The worst lag of the present late episode.
+    late: Option<u64>,
+}
+
+impl LateWatch {
+    fn new(dt_s: f64) -> LateWatch {
+        LateWatch {
+            late_ticks: ((LATE_S / dt_s).ceil() as u64).max(5),
+            late: None,
+        }
+    }
+
+    /// The Event the latest ticks call for, if any.
+    fn update(
+        &mut self,
+        tick_now: u64,
+        feedback_tick: u64,
+        plan_tick: u64,
+        joints_tick: u64,
+    ) -> Option<Event> {
+        let behind = feedback_tick.saturating_sub(joints_tick);
+        match self.late {
+            None if behind > self.late_ticks => {
+                // Which service stopped answering: no plans either, or only no joints.
+                let (service, name) = if feedback_tick.saturating_sub(plan_tick) > self.late_ticks {
+                    (Source::Planner, "planner")
+                } else {
+                    (Source::Servo, "servo")
+                };
+                self.late = Some(behind);
+                Some(event(
+                    tick_now,
+                    EventKind::ServiceLate,
+                    service,
+                    behind as i64,
+                    &format!("{name} late: no joints for {behind} ticks"),
+                ))
+            }
+            Some(worst) if behind <= 2 => {
+                self.late = None;
+                Some(event(
+                    tick_now,
+                    EventKind::ServiceRecovered,
+                    Source::Launcher,
+                    worst as i64,
+                    "control path caught up",
+                ))
+            }
+            Some(worst) => {
+                self.late = Some(worst.max(behind));
+                None
+            }
+            None => None,
+        }
+    }
 }
 
 /// SIGHUP, blocked and readable without waiting; `None` if the system refuses (then a hang-up
@@ -540,28 +680,19 @@ fn hangup_signal() -> Option<nix::sys::signalfd::SignalFd> {
     SignalFd::with_flags(&set, SfdFlags::SFD_NONBLOCK | SfdFlags::SFD_CLOEXEC).ok()
 }
 
-/// The recorder of a run: every topic, the run metadata, the configs attached.
+/// The recorder of a run: every topic of the graph spec, the run metadata, the configs attached.
 fn open_recording(
     path: &Path,
     opts: &RunOptions,
-    timeline: &Timeline,
-    scenario_text: &str,
-    vehicle_text: &str,
+    setup: &Setup,
 ) -> anyhow::Result<Recorder<std::io::BufWriter<std::fs::File>>> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
     }
     let mut rec = Recorder::create(path)?;
-    let dt = opts.dt_s.to_string();
-    let text = scenario_text;
-    rec.add_topic(topics::COMMAND)?;
-    rec.add_topic(topics::FEEDBACK)?;
-    rec.add_topic(topics::PLAN)?;
-    rec.add_topic(topics::JOINTS)?;
-    rec.add_topic(topics::KEY)?;
-    rec.add_topic(topics::EVENT)?;
-    rec.add_topic(topics::STATUS)?;
-    rec.add_topic(topics::TRUTH)?;
+    for topic in graph_spec::recorded_topics() {
+        rec.add(topic)?;
+    }
     let mut meta = BTreeMap::new();
     meta.insert("version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
     meta.insert(
@@ -573,18 +704,22 @@ fn open_recording(
         }
         .to_owned(),
     );
-    meta.insert("dt_s".to_owned(), dt.clone());
-    meta.insert("end_tick".to_owned(), timeline.end_tick.to_string());
+    meta.insert("dt_s".to_owned(), opts.dt_s.to_string());
+    meta.insert("end_tick".to_owned(), setup.timeline.end_tick.to_string());
     rec.metadata("run", meta)?;
     let now = monotonic_ns();
-    rec.attach("scenario.toml", "application/toml", text.as_bytes(), now)?;
+    rec.attach(
+        "scenario.toml",
+        "application/toml",
+        setup.scenario_text.as_bytes(),
+        now,
+    )?;
     rec.attach(
         "vehicle.toml",
         "application/toml",
-        vehicle_text.as_bytes(),
+        setup.vehicle_text.as_bytes(),
         now,
     )?;
-
     Ok(rec)
 }
 
@@ -633,5 +768,77 @@ fn sweep_stale_runs() {
         {
             let _ = std::fs::remove_dir_all(entry.path());
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_late_watch_raises_one_event_per_episode_and_names_the_stalled_service() {
+        // 100 Hz: late past 20 ticks behind.
+        let mut w = LateWatch::new(0.01);
+        assert!(w.update(10, 10, 10, 10).is_none());
+        assert!(
+            w.update(30, 30, 30, 10).is_none(),
+            "20 behind is not late yet"
+        );
+        // Plans keep coming, joints do not: the servo.
+        let e = w.update(31, 31, 31, 10).unwrap();
+        assert_eq!(e.kind, EventKind::ServiceLate as u32);
+        assert_eq!(e.service, Source::Servo as u32);
+        assert_eq!(e.value, 21);
+        // Still late, and worse: no second event.
+        assert!(w.update(40, 40, 40, 10).is_none());
+        // Caught up: recovered, with the worst lag.
+        let e = w.update(41, 41, 41, 39).unwrap();
+        assert_eq!(e.kind, EventKind::ServiceRecovered as u32);
+        assert_eq!(e.value, 30);
+        // No plans either: the planner.
+        let e = w.update(80, 80, 50, 50).unwrap();
+        assert_eq!(e.service, Source::Planner as u32);
+    }
+
+    #[test]
+    fn the_summary_keeps_the_worst_of_the_plans_and_the_truth() {
+        let mut s = RunSummary {
+            min_static_margin_m: f64::INFINITY,
+            ..RunSummary::default()
+        };
+        let mut plan = Plan {
+            has_stability: 1,
+            static_margin_m: 0.1,
+            warnings: 0b10,
+            ..Plan::default()
+        };
+        s.plan(&plan);
+        plan.static_margin_m = 0.2;
+        plan.warnings = 0b01;
+        s.plan(&plan);
+        assert_eq!(s.min_static_margin_m, 0.1);
+        assert_eq!(s.warnings, 0b11);
+        let mut start = None;
+        let mut t = Truth::default();
+        s.truth(&t, &mut start);
+        t.position_world_m.x = 3.0;
+        t.position_world_m.y = 4.0;
+        s.truth(&t, &mut start);
+        t.position_world_m.x = 0.0;
+        t.position_world_m.y = 0.0;
+        s.truth(&t, &mut start);
+        assert_eq!(s.distance_m, 5.0, "the farthest from the start");
+        // The summary's JSON has the keys scripts read.
+        let json = serde_json::to_value(&s).unwrap();
+        for key in [
+            "ticks",
+            "latency_p50_us",
+            "deadline_misses",
+            "recording",
+            "restarts",
+        ] {
+            assert!(json.get(key).is_some(), "{key}");
+        }
+        assert!(json.get("profile").is_none());
     }
 }

@@ -6,30 +6,30 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command as Process};
 use std::time::{Duration, Instant};
 
-use anyhow::Context as _;
+use anyhow::{Context as _, bail};
 use std::os::unix::process::CommandExt as _;
 
+use hexapod_ipc_types::topics::AnyTopic;
 use hexapod_ipc_types::{Event, EventKind, Source};
 use hexapod_runtime::graph::{
-    CPUS_ENV, PARENT_ENV, PREFIX_ENV, Pub, SPIN_ENV, WAKEUP_ENV, remove_dead_nodes,
+    CPUS_ENV, Graph, PARENT_ENV, PREFIX_ENV, Pub, SPIN_ENV, WAKEUP_ENV, remove_dead_nodes,
 };
 use hexapod_runtime::monotonic_ns;
 
 use crate::graph_config::{Ipc, Policy, Scheduling, Supervision};
+use crate::graph_spec::{self, CpuClass, DISPLAY, ServiceSpec};
 
-/// The console's binary: the one service that keeps the terminal.
-pub(crate) const CONSOLE: &str = "hexapod-display";
-
+/// One running service of the graph.
 pub(crate) struct Service {
-    pub(crate) name: &'static str,
-    pub(crate) source: Source,
+    pub(crate) spec: &'static ServiceSpec,
     pub(crate) args: Vec<String>,
     /// Its CPU list ([`CPUS_ENV`]), if pinned.
     pub(crate) cpus: Option<String>,
     pub(crate) child: Child,
     pub(crate) restarts: u32,
-    /// Control services are restarted by the policy; the vehicle (simulator) is not.
-    pub(crate) restartable: bool,
+    /// It exited and is to be started again at this time (the restart backoff, waited out
+    /// without blocking the recorder).
+    pub(crate) restart_at: Option<Instant>,
 }
 
 pub(crate) struct Services {
@@ -59,13 +59,13 @@ impl Services {
         }
     }
 
-    pub(crate) fn start(
+    fn start(
         &self,
-        name: &str,
+        spec: &ServiceSpec,
         args: &[String],
         cpus: Option<&str>,
     ) -> anyhow::Result<Child> {
-        let exe = self.bin_dir.join(name);
+        let exe = self.bin_dir.join(spec.binary);
         let mut process = Process::new(&exe);
         process
             .args(args)
@@ -77,7 +77,7 @@ impl Services {
             Some(c) => process.env(CPUS_ENV, c),
             None => process.env_remove(CPUS_ENV),
         };
-        if name == CONSOLE {
+        if spec.binary == DISPLAY.binary {
             // The console stays in the terminal's foreground process group: only that group may
             // read the terminal and set it to raw mode. Ctrl-C is a key there, and closes it.
         } else {
@@ -99,35 +99,61 @@ impl Services {
         })
     }
 
+    /// Starts a service of the graph spec with its command line, on the CPUs of its class.
     pub(crate) fn spawn(
         &mut self,
-        name: &'static str,
-        source: Source,
+        spec: &'static ServiceSpec,
         args: Vec<String>,
-        restartable: bool,
     ) -> anyhow::Result<()> {
-        // The simulated vehicle shares the control path's CPU: its clock must not wait for the
-        // recorder's compression (a real vehicle has its own computer).
-        let control = matches!(
-            source,
-            Source::Sim | Source::Link | Source::Planner | Source::Servo
-        );
-        let cpus = Scheduling::env(if control {
-            &self.scheduling.control_cpus
-        } else {
-            &self.scheduling.other_cpus
+        let cpus = Scheduling::env(match spec.cpu {
+            CpuClass::Control => &self.scheduling.control_cpus,
+            CpuClass::Other => &self.scheduling.other_cpus,
         });
-        let child = self.start(name, &args, cpus.as_deref())?;
+        let child = self.start(spec, &args, cpus.as_deref())?;
         self.list.push(Service {
-            name,
-            source,
+            spec,
             args,
             cpus,
             child,
             restarts: 0,
-            restartable,
+            restart_at: None,
         });
         Ok(())
+    }
+
+    /// Waits until every topic has the subscribers the barrier asks for (every service
+    /// listening), or fails with the service that exited meanwhile, or after `timeout`.
+    pub(crate) fn wait_at_barrier(
+        &mut self,
+        graph: &Graph,
+        barrier: &[(AnyTopic, usize)],
+        timeout: Duration,
+    ) -> anyhow::Result<()> {
+        let wait_until = Instant::now() + timeout;
+        loop {
+            let mut ready = true;
+            for &(topic, n) in barrier {
+                ready &= graph_spec::subscriber_count(graph, topic)? >= n;
+            }
+            if ready {
+                return Ok(());
+            }
+            if let Some(f) = self.exited() {
+                bail!("{f} while the graph was starting");
+            }
+            if Instant::now() > wait_until {
+                bail!(
+                    "the services did not all subscribe within {} s",
+                    timeout.as_secs()
+                );
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
+    /// Whether a service is waiting out its restart backoff.
+    pub(crate) fn restarting(&self) -> bool {
+        self.list.iter().any(|s| s.restart_at.is_some())
     }
 
     /// Reaps exited services: restarts them as the policy says (with an Event for the exit and
@@ -154,6 +180,28 @@ impl Services {
         events: &Pub<Event>,
         tick: u64,
     ) -> Result<(), String> {
+        let name = svc.spec.binary;
+        if let Some(at) = svc.restart_at {
+            if Instant::now() < at {
+                return Ok(());
+            }
+            svc.restart_at = None;
+            return match self.start(svc.spec, &svc.args, svc.cpus.as_deref()) {
+                Ok(child) => {
+                    svc.child = child;
+                    svc.restarts += 1;
+                    let _ = events.send(event(
+                        tick,
+                        EventKind::ServiceRestarted,
+                        svc.spec.source,
+                        i64::from(svc.restarts),
+                        &format!("{name} restarted"),
+                    ));
+                    Ok(())
+                }
+                Err(e) => Err(format!("{name} could not be restarted: {e}")),
+            };
+        }
         let Ok(Some(status)) = svc.child.try_wait() else {
             return Ok(());
         };
@@ -164,45 +212,29 @@ impl Services {
         let _ = events.send(event(
             tick,
             EventKind::ServiceExited,
-            svc.source,
+            svc.spec.source,
             code,
-            &format!("{} exited ({status})", svc.name),
+            &format!("{name} exited ({status})"),
         ));
-        let can = svc.restartable
+        let can = svc.spec.restartable
             && policy.policy == Policy::Restart
             && svc.restarts < policy.max_restarts;
         if !can {
-            return Err(format!("{} exited ({status})", svc.name));
+            return Err(format!("{name} exited ({status})"));
         }
-        // Its dead node's ports go before the new one joins (design.md section 6); the
-        // cleanup counts toward the backoff.
-        let backoff =
-            Instant::now() + Duration::from_millis(policy.backoff_ms << svc.restarts.min(10));
+        // Its dead node's ports go before the new one joins (docs/architecture.md,
+        // supervision); the cleanup counts toward the backoff, which the recorder's loop waits
+        // out while it goes on recording.
+        svc.restart_at =
+            Some(Instant::now() + Duration::from_millis(policy.backoff_ms << svc.restarts.min(10)));
         let _ = remove_dead_nodes(&self.prefix, self.ipc.wakeup());
-        if let Some(rest) = backoff.checked_duration_since(Instant::now()) {
-            std::thread::sleep(rest);
-        }
-        match self.start(svc.name, &svc.args, svc.cpus.as_deref()) {
-            Ok(child) => {
-                svc.child = child;
-                svc.restarts += 1;
-                let _ = events.send(event(
-                    tick,
-                    EventKind::ServiceRestarted,
-                    svc.source,
-                    i64::from(svc.restarts),
-                    &format!("{} restarted", svc.name),
-                ));
-            }
-            Err(e) => return Err(format!("{} could not be restarted: {e}", svc.name)),
-        }
         Ok(())
     }
 
     /// Whether the operator closed the console (it exited cleanly): the run ends.
     pub(crate) fn console_closed(&mut self) -> bool {
         self.list.iter_mut().any(|svc| {
-            svc.name == CONSOLE
+            svc.spec.binary == DISPLAY.binary
                 && svc
                     .child
                     .try_wait()
@@ -215,7 +247,7 @@ impl Services {
     pub(crate) fn exited(&mut self) -> Option<String> {
         for svc in &mut self.list {
             if let Ok(Some(status)) = svc.child.try_wait() {
-                return Some(format!("{} exited ({status})", svc.name));
+                return Some(format!("{} exited ({status})", svc.spec.binary));
             }
         }
         None

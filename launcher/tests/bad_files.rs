@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use hexapod_launcher::graph_config::GraphConfig;
-use hexapod_launcher::recording::RecordedRun;
 use hexapod_launcher::replay::Recording;
+use hexapod_recording::recording::RecordedRun;
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 
@@ -161,11 +161,11 @@ proptest! {
     fn recording_readers_never_panic(d in damage()) {
         let bytes = apply(small_recording(), &d);
         // info and recover read record by record.
-        let scan = hexapod_launcher::recover::scan_bytes(&bytes);
+        let scan = hexapod_recording::recover::scan_bytes(&bytes);
         prop_assert!(scan.total() <= 10_000);
         // replay and profile need the whole file.
         if let Ok(run) = RecordedRun::from_bytes(&bytes, "damaged") {
-            let _ = hexapod_launcher::profile::profile(&run);
+            let _ = hexapod_analysis::profile::profile(&run);
             if let Ok(rec) = Recording::from_run(&run) {
                 let _ = rec.check();
             }
@@ -176,10 +176,10 @@ proptest! {
 #[test]
 fn the_undamaged_recording_passes_every_reader() {
     let bytes = small_recording();
-    let scan = hexapod_launcher::recover::scan_bytes(bytes);
+    let scan = hexapod_recording::recover::scan_bytes(bytes);
     assert!(scan.complete && scan.messages["plan"] == 120, "{scan:?}");
     let run = RecordedRun::from_bytes(bytes, "small").unwrap();
-    assert_eq!(hexapod_launcher::profile::profile(&run).unwrap().ticks, 120);
+    assert_eq!(hexapod_analysis::profile::profile(&run).unwrap().ticks, 120);
     let report = Recording::from_run(&run).unwrap().check().unwrap();
     assert!(report.divergence.is_none() && report.ticks == 120);
 }
@@ -198,7 +198,7 @@ proptest! {
         let mut run = RecordedRun::from_bytes(small_recording(), "small").unwrap();
         let mut seen = 0;
         for (_, s) in &mut run.samples {
-            if let hexapod_launcher::recording::Sample::Feedback(f) = s {
+            if let hexapod_recording::recording::Sample::Feedback(f) = s {
                 if seen == at {
                     match field {
                         0 => f.joint_position[at % 6].q1 = value,

@@ -11,7 +11,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use hexapod_ipc_types::{Source, key_codes};
-use hexapod_launcher::recording::{RecordedRun, Sample};
+use hexapod_recording::recording::{RecordedRun, Sample};
 
 /// A tmux server of this test's own (its own socket), killed when the test ends.
 struct Tmux {

@@ -89,7 +89,7 @@ fn every_seed_configuration_plots_and_its_paths_reach_the_optimum() {
     assert_eq!(files.len(), 5);
     let scratch = Scratch::new("plots");
     for f in files {
-        let a = hexapod_launcher::esm::Analysis::load(&f).unwrap();
+        let a = hexapod_analysis::esm::Analysis::load(&f).unwrap();
         for p in a.optimal_paths() {
             assert!(
                 p.esm_m > 0.995 * a.osp.esm_m,

@@ -18,7 +18,7 @@ use evdev::uinput::VirtualDevice;
 use evdev::{
     AbsInfo, AbsoluteAxisCode, AttributeSet, EventType, InputEvent, KeyCode, UinputAbsSetup,
 };
-use hexapod_launcher::recording::RecordedRun;
+use hexapod_recording::recording::RecordedRun;
 
 const UINPUT: &str = "/dev/uinput";
 

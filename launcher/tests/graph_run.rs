@@ -140,3 +140,84 @@ fn the_graph_walks_in_lockstep_records_every_tick_and_is_deterministic() {
     let left: Vec<String> = shm().difference(&before).cloned().collect();
     assert!(left.is_empty(), "left in /dev/shm: {left:?}");
 }
+
+/// The seed's Figure 5.30 maneuver (Individual Foot Control and Body Accommodation) through the
+/// real process graph, judged from the recorded truth and plans.
+#[test]
+fn the_figure_5_30_maneuver_puts_both_front_feet_on_the_platform_through_the_graph() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("figure-5-30-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let record = dir.join("run.mcap");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .args([
+            "run",
+            "--lockstep",
+            "--json",
+            "--scenario",
+            "configs/scenarios/figure-5-30.toml",
+            "--record",
+        ])
+        .arg(&record)
+        .output()
+        .unwrap();
+    common::assert_success(&out);
+    let run = hexapod_recording::RecordedRun::load(&record).unwrap();
+    let truth: Vec<hexapod_ipc_types::Truth> = run
+        .topic(|s| match s {
+            hexapod_recording::Sample::Truth(t) => Some(*t),
+            _ => None,
+        })
+        .collect();
+    assert!(truth.iter().all(|t| t.tipped_over == 0), "never tipped");
+    let last = truth.last().unwrap();
+    for i in [0, 1] {
+        assert_eq!(last.contact[i], 1, "front foot {} stands", i + 1);
+        let z = last.feet_world_m[i].z;
+        assert!(
+            (z - 0.1016).abs() < 0.01,
+            "front foot {} on the platform: z {z}",
+            i + 1
+        );
+        assert!(last.feet_world_m[i].x > 0.70);
+    }
+    for i in 2..6 {
+        assert!(
+            last.feet_world_m[i].z.abs() < 0.01,
+            "foot {} on the ground",
+            i + 1
+        );
+    }
+    let moved = last.position_world_m.x - truth[0].position_world_m.x;
+    assert!(moved > 0.15, "the body moved forward {moved} m");
+    let plans: Vec<_> = run.plans().collect();
+    // Body Accommodation acted while foot 1 and foot 2 were pushed past their reach circles.
+    for leg in [1u8, 2] {
+        let followed = plans
+            .iter()
+            .filter(|p| p.mode == b'F' && p.selected_leg == leg && p.body_linear_m_s.x > 0.0)
+            .count();
+        assert!(
+            followed > 10,
+            "the body followed foot {leg} ({followed} ticks)"
+        );
+    }
+    // The body motion ended at a support foot's limit, with AT-LIMIT recorded.
+    let at_limit = plans
+        .iter()
+        .filter(|p| {
+            p.mode == b'L'
+                && (0..6).any(|i| {
+                    hexapod_planner::Warnings(p.warnings)
+                        .has(hexapod_planner::Warnings::at_limit(i))
+                })
+        })
+        .count();
+    assert!(at_limit > 0, "AT-LIMIT was recorded");
+    assert!(
+        plans
+            .iter()
+            .all(|p| p.has_stability == 0 || p.static_margin_m > 0.0762)
+    );
+}

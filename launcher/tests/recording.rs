@@ -13,7 +13,7 @@ use std::process::Command as Process;
 
 use hexapod_ipc_types::topics;
 use hexapod_ipc_types::*;
-use hexapod_launcher::recorder::Recorder;
+use hexapod_recording::recorder::Recorder;
 
 fn stamp(k: u64, source: Source) -> Stamp {
     Stamp {

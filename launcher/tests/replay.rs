@@ -242,7 +242,7 @@ fn playback_publishes_every_sample_at_the_asked_pace() {
     let prefix = format!("hexapod_playback_test_{}_", std::process::id());
     let speed = 4.0;
     let (plans_recorded, span_s) = {
-        let run = hexapod_launcher::recording::RecordedRun::load(&golden).unwrap();
+        let run = hexapod_recording::recording::RecordedRun::load(&golden).unwrap();
         let t: Vec<u64> = run.samples.iter().map(|(t, _)| *t).collect();
         let span = (t.iter().max().unwrap() - t.iter().min().unwrap()) as f64 / 1e9;
         (run.plans().count(), span)

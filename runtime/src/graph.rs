@@ -28,7 +28,7 @@ pub use wakeup::{FutexService, SPIN_ENV, SemaphoreService, WAKEUP_ENV, Wakeup, s
 pub const PREFIX_ENV: &str = "HEXAPOD_IOX_PREFIX";
 
 /// The environment variable holding the launcher's process id: a service started by it exits
-/// when it dies (design.md section 6), so no orphan keeps driving motors.
+/// when it dies (docs/architecture.md, "Supervision"), so no orphan keeps driving motors.
 pub const PARENT_ENV: &str = "HEXAPOD_PARENT_PID";
 
 /// Asks the kernel for SIGTERM when the launcher of [`PARENT_ENV`] dies (PR_SET_PDEATHSIG; the

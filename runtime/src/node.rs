@@ -271,6 +271,19 @@ impl<T: Message> Reader<T> {
 pub trait Receive<T> {
     /// The next sample, if any.
     fn try_recv(&self) -> Result<Option<T>, GraphError>;
+
+    /// Every sample waiting, oldest first, each handed to `each`; returns how many.
+    fn drain(&self, mut each: impl FnMut(T)) -> Result<usize, GraphError>
+    where
+        Self: Sized,
+    {
+        let mut n = 0;
+        while let Some(m) = self.try_recv()? {
+            each(m);
+            n += 1;
+        }
+        Ok(n)
+    }
 }
 
 impl<T: Message> Receive<T> for Subscriber<T> {

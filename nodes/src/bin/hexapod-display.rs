@@ -9,10 +9,9 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use clap::Parser;
 use hexapod_display::Console;
-use hexapod_display::keys::{KeyInput, key_input};
+use hexapod_display::keys::keys_until;
 use hexapod_ipc_types::{Key, Source, Stamp, topics};
-use hexapod_runtime::{Next, Node, Trigger};
-use ratatui::crossterm::event::{self, Event as TermEvent};
+use hexapod_runtime::{Next, Node, Receive as _, Trigger};
 
 /// Feedback older than this (wall time) is shown as a fault.
 const STALE_AFTER: Duration = Duration::from_secs(1);
@@ -68,47 +67,29 @@ fn run(
     node.spin(Trigger::step_blocks(), |_| {
         let frame_end = Instant::now() + period;
         // The newest of each; events all, in order.
-        while let Some(p) = plans.try_recv()? {
-            console.plan(p);
-        }
-        while let Some(f) = feedback.try_recv()? {
-            console.feedback(f);
+        plans.drain(|p| console.plan(p))?;
+        if feedback.drain(|f| console.feedback(f))? > 0 {
             last_feedback = Some(Instant::now());
         }
-        while let Some(c) = commands.try_recv()? {
-            console.command(c);
-        }
-        while let Some(s) = status.try_recv()? {
-            console.status(s);
-        }
-        while let Some(e) = events.try_recv()? {
-            console.event(e);
-        }
+        commands.drain(|c| console.command(c))?;
+        status.drain(|s| console.status(s))?;
+        events.drain(|e| console.event(e))?;
         console.set_stale(last_feedback.is_some_and(|t| t.elapsed() > STALE_AFTER));
         term.draw(|f| console.draw(f))?;
-        // Keys until the next frame.
-        while let Some(left) = frame_end.checked_duration_since(Instant::now()) {
-            if !event::poll(left)? {
-                break;
-            }
-            let TermEvent::Key(k) = event::read()? else {
-                continue;
+        let quit = keys_until(frame_end, |c| {
+            let stamp = Stamp {
+                tick: console.tick(),
+                ..Stamp::default()
             };
-            match key_input(&k) {
-                Some(KeyInput::Quit) => return Ok(Next::Stop),
-                Some(KeyInput::Publish(c)) => {
-                    let stamp = Stamp {
-                        tick: console.tick(),
-                        ..Stamp::default()
-                    };
-                    keys.publish(Key {
-                        stamp,
-                        code: u32::from(c),
-                    })?;
-                    console.key_sent(c);
-                }
-                None => {}
-            }
+            keys.publish(Key {
+                stamp,
+                code: u32::from(c),
+            })?;
+            console.key_sent(c);
+            Ok::<_, anyhow::Error>(())
+        })?;
+        if quit {
+            return Ok(Next::Stop);
         }
         Ok::<_, anyhow::Error>(Next::Wait)
     })

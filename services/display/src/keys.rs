@@ -40,6 +40,29 @@ pub fn key_input(k: &KeyEvent) -> Option<KeyInput> {
     }
 }
 
+/// The terminal's keys until `deadline`: each key to publish is handed to `publish` on the
+/// way; returns whether the operator closed the console (then at once).
+pub fn keys_until<E: From<std::io::Error>>(
+    deadline: std::time::Instant,
+    mut publish: impl FnMut(char) -> Result<(), E>,
+) -> Result<bool, E> {
+    use ratatui::crossterm::event::{self, Event};
+    while let Some(left) = deadline.checked_duration_since(std::time::Instant::now()) {
+        if !event::poll(left)? {
+            break;
+        }
+        let Event::Key(k) = event::read()? else {
+            continue;
+        };
+        match key_input(&k) {
+            Some(KeyInput::Quit) => return Ok(true),
+            Some(KeyInput::Publish(c)) => publish(c)?,
+            None => {}
+        }
+    }
+    Ok(false)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,4 +1,4 @@
-//! The operator's display (seed section 5.3.2, Figure 5.3; design.md section 2): the top view
+//! The operator's display (seed section 5.3.2, Figure 5.3; docs/architecture.md): the top view
 //! with every item of the seed's figure, the pitch and roll views, and the numbers and warnings
 //! the operator needs, drawn from what the Plan carries.
 //!

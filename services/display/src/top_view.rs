@@ -6,7 +6,7 @@
 //! roll views (the listing's commented-out side views), and the mode, commanded velocity, ESM,
 //! static margin and warnings.
 //!
-//! Everything comes from what the Plan carries (design.md: the display does not recompute the
+//! Everything comes from what the Plan carries (docs/architecture.md: the display does not recompute the
 //! planner); only the reach circles come from the vehicle model, and the attitude from Feedback.
 //! The console ([`crate::console`]) and the headless frames ([`crate::svg`]) draw this model.
 

@@ -1,4 +1,4 @@
-//! The three joystick assignments of the seed's prose (section 3.4.1, L620-650; algorithms.md
+//! The three joystick assignments of the seed's prose (section 3.4.1, L620-650; docs/decisions.md
 //! "Operator interface"), each turning the stick into the planner's velocity axes
 //! (lateral + right, fore/aft + forward, twist + counter-clockwise, each in [-1, 1]; the planner
 //! scales them by the vehicle's `[joystick]` rates, AX 4.6):

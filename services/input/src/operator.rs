@@ -1,4 +1,4 @@
-//! The operator: every input source merged into one command per tick (design.md section 3,
+//! The operator: every input source merged into one command per tick (docs/architecture.md,
 //! tick step 2). Sources, in order of authority:
 //!
 //! 1. a gamepad with its deadman held: its stick, through the joystick assignment;

@@ -7,7 +7,7 @@
 //! through E and leaves the circle at the opposite side: the full stride. In closed form
 //! `P = O + Rot(sgn(r) gamma) (E - O)` with `cos gamma = 1 - R_A^2 / (2 RF^2)`, RF = |E - O|.
 //! For RF within `small_turn_fraction` R_A of E the arc cannot reach the circle twice; the
-//! continuous limit P = 2 O - E is used (algorithms.md, "small-RF branch"). Without rotation P is
+//! continuous limit P = 2 O - E is used (docs/decisions.md, "small-RF branch"). Without rotation P is
 //! the front edge of the circle along the velocity (eqs. 4.89, 4.90); with no motion at all the
 //! foot stays where it is. P's z is the transfer height.
 
@@ -72,7 +72,7 @@ mod tests {
         .map(|(x, y)| Point2::new(x, y))
     }
 
-    /// test-cases.md "Foothold": |P - E| = R_A; P lies on the circle about the turning centre
+    /// docs/decisions.md, test vector "Foothold": |P - E| = R_A; P lies on the circle about the turning centre
     /// through E; a support foot started at P, moved by the commanded body motion, passes through
     /// E and leaves the reach circle at the opposite intersection (the full stride).
     #[test]

@@ -128,7 +128,7 @@ impl Command {
 impl Command {
     /// Manual Tripod's transfer-tripod rate (ManualTripod 'T', L5735-5768): (u, v) from the
     /// stick as UpdateVelocity, and the vertical rate from twist on the same linear scale
-    /// (algorithms.md: not the listing's reuse of the yaw scale, AX 6.2). Body-frame, m/s.
+    /// (docs/decisions.md: not the listing's reuse of the yaw scale, AX 6.2). Body-frame, m/s.
     pub fn manual_foot_rate(&self, scale: &JoystickScale) -> Vector3<f64> {
         let [lateral, fore_aft, twist] = self.clean_axes();
         Vector3::new(fore_aft, -lateral, twist) * scale.tripod_linear_m_s

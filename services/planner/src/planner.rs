@@ -11,16 +11,17 @@ use hexapod_vehicle::{LEG_COUNT, LegId, LegKinematics, Vehicle};
 use nalgebra::{Point3, Vector2, Vector3};
 
 use crate::Warnings;
-use crate::body_servo;
 use crate::context::Context;
 use crate::foot::{self, BodyRates, Foot, FootPhase, TransferState};
 use crate::mode::{Command, Mode, sequence};
 use crate::modes::body_stabilization::BodyStabilization;
 use crate::modes::dual_tripod::DualTripod;
-use crate::modes::foot_control::{self, BodyAxes};
+use crate::modes::foot_control::{BodyAxes, BodyMotion, FootControl};
+use crate::modes::halt::Halt;
 use crate::modes::manual_tripod::ManualTripod;
 use crate::modes::normalize_body::NormalizeBody;
-use crate::modes::tripod_initialize;
+use crate::modes::tripod_initialize::TripodInitialize;
+use crate::modes::{ModePlanner, ModeTick, Outcome};
 use crate::safeguards::critical_feet::critical_feet;
 use crate::safeguards::unstable::check_body_stability;
 use crate::stability::EdgeLevel;
@@ -36,34 +37,94 @@ pub struct Odometry {
     pub yaw_rad: f64,
 }
 
-/// Everything the planner remembers between ticks.
+/// Everything the planner remembers between ticks. Only the planner changes it; the accessors
+/// are for the display's and the tests' eyes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlannerState {
-    /// Ticks planned.
-    pub tick: u64,
-    /// The mode in force.
-    pub mode: Mode,
-    /// The six feet (None until the first feedback arrived).
-    pub feet: Option<[Foot; LEG_COUNT]>,
-    /// Each foot's distance from its equilibrium XY, this tick and last tick.
-    pub radius_m: [f64; LEG_COUNT],
+    tick: u64,
+    mode: Mode,
+    /// None until the first feedback arrived.
+    feet: Option<[Foot; LEG_COUNT]>,
+    /// Each foot's distance from its equilibrium XY, this tick.
+    radius_m: [f64; LEG_COUNT],
     /// Last tick's radii.
-    pub past_radius_m: [f64; LEG_COUNT],
-    /// Dual Tripod state.
-    pub dual: DualTripod,
-    /// Normalize Body state.
-    pub normalize: NormalizeBody,
-    /// Body Stabilization state.
-    pub stabilize: BodyStabilization,
-    /// Manual Tripod state.
-    pub manual: ManualTripod,
-    /// Normalize Body has completed since start-up.
-    pub normalized: bool,
-    /// Dead-reckoned body pose.
-    pub odometry: Odometry,
+    past_radius_m: [f64; LEG_COUNT],
+    modes: Modes,
+    normalized: bool,
+    odometry: Odometry,
     /// A sequence (N, I) that completed while still commanded: its command is consumed until
     /// the commanded mode changes, as the listing sets Commanded := 'H' (AX 4.4).
-    pub consumed: Option<Mode>,
+    consumed: Option<Mode>,
+}
+
+/// The modes that keep state between ticks (the others have none).
+#[derive(Clone, Debug, Default, PartialEq)]
+struct Modes {
+    dual: DualTripod,
+    normalize: NormalizeBody,
+    stabilize: BodyStabilization,
+    manual: ManualTripod,
+}
+
+impl Modes {
+    /// Runs `f` on the planner of `mode`.
+    fn with<R>(&mut self, mode: Mode, f: impl FnOnce(&mut dyn ModePlanner) -> R) -> R {
+        match mode {
+            Mode::Halt => f(&mut Halt),
+            Mode::Normalize => f(&mut self.normalize),
+            Mode::TripodInitialize => f(&mut TripodInitialize {
+                gait: &mut self.dual,
+            }),
+            Mode::DualTripod => f(&mut self.dual),
+            Mode::Optimize => f(&mut self.stabilize),
+            Mode::ManualTripod => f(&mut self.manual),
+            Mode::FootControl => f(&mut FootControl),
+            Mode::LinearMotion => f(&mut BodyMotion(BodyAxes::Linear)),
+            Mode::AngularMotion => f(&mut BodyMotion(BodyAxes::Angular)),
+        }
+    }
+}
+
+impl PlannerState {
+    /// Ticks planned.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// The mode in force.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The six feet (None until the first feedback arrived).
+    pub fn feet(&self) -> Option<&[Foot; LEG_COUNT]> {
+        self.feet.as_ref()
+    }
+
+    /// Normalize Body has completed since start-up.
+    pub fn normalized(&self) -> bool {
+        self.normalized
+    }
+
+    /// Dead-reckoned body pose.
+    pub fn odometry(&self) -> Odometry {
+        self.odometry
+    }
+
+    /// The Dual Tripod gait's state.
+    pub fn dual(&self) -> &DualTripod {
+        &self.modes.dual
+    }
+
+    /// Manual Tripod's state.
+    pub fn manual(&self) -> &ManualTripod {
+        &self.modes.manual
+    }
+
+    /// Body Stabilization's state.
+    pub fn stabilize(&self) -> &BodyStabilization {
+        &self.modes.stabilize
+    }
 }
 
 /// One foot of a plan.
@@ -141,10 +202,7 @@ impl Planner {
                 feet: None,
                 radius_m: [0.0; LEG_COUNT],
                 past_radius_m: [0.0; LEG_COUNT],
-                dual: DualTripod::default(),
-                normalize: NormalizeBody::default(),
-                stabilize: BodyStabilization::default(),
-                manual: ManualTripod::default(),
+                modes: Modes::default(),
                 normalized: false,
                 odometry: Odometry::default(),
                 consumed: None,
@@ -209,17 +267,8 @@ impl Planner {
             command.mode
         };
         let mode = sequence(previous, commanded, false);
-        if mode == Mode::Normalize && previous != Mode::Normalize {
-            self.state.normalize = NormalizeBody::default();
-        }
-        if mode == Mode::TripodInitialize && previous != Mode::TripodInitialize {
-            self.state.dual.reset();
-        }
-        if mode == Mode::Optimize && previous != Mode::Optimize {
-            self.state.stabilize = BodyStabilization::default();
-        }
-        if mode == Mode::ManualTripod && previous != Mode::ManualTripod {
-            self.state.manual.enter(&feet);
+        if mode != previous {
+            self.state.modes.with(mode, |m| m.enter(&feet));
         }
         // The critical feet as they stand, for LEG MOTION's refusal (the listing feeds the last
         // Projection's set back to FetchCommand, AX 7.5).
@@ -233,64 +282,21 @@ impl Planner {
         } else {
             [false; LEG_COUNT]
         };
-        let (mut body, done) = match mode {
-            Mode::Halt => (halt(&mut feet), false),
-            Mode::Normalize => {
-                let (body, done) = self.state.normalize.step(&mut feet, &ctx, &mut warnings);
-                if done {
-                    self.state.normalized = true;
-                }
-                (body, done)
-            }
-            Mode::TripodInitialize => {
-                if self.state.normalized {
-                    (
-                        BodyRates::default(),
-                        tripod_initialize::step(&mut feet, &ctx),
-                    )
-                } else {
-                    warnings.set(Warnings::NOT_NORMALIZED);
-                    (halt(&mut feet), true)
-                }
-            }
-            Mode::Optimize => self.state.stabilize.step(&mut feet, &ctx, &mut warnings),
-            Mode::ManualTripod => (
-                self.state
-                    .manual
-                    .step(command, &mut feet, &ctx, &mut warnings),
-                false,
-            ),
-            Mode::FootControl => (
-                foot_control::leg_motion(command, &critical, &mut feet, &ctx, &mut warnings),
-                false,
-            ),
-            Mode::LinearMotion | Mode::AngularMotion => (
-                foot_control::body_motion(
-                    if mode == Mode::LinearMotion {
-                        BodyAxes::Linear
-                    } else {
-                        BodyAxes::Angular
-                    },
-                    command,
-                    &mut feet,
-                    &ctx,
-                    &mut warnings,
-                ),
-                false,
-            ),
-            Mode::DualTripod => {
-                let (radius, past) = (self.state.radius_m, self.state.past_radius_m);
-                let mut body =
-                    self.state
-                        .dual
-                        .step(&mut feet, &radius, &past, &velocity, &ctx, &mut warnings);
-                // The body stands still through a SpecialSection (seed L5139-5140).
-                if self.state.dual.special.is_none() {
-                    body_servo::regulate(&mut body, &feet, &ctx);
-                }
-                (body, false)
-            }
+        let tick = ModeTick {
+            command,
+            velocity,
+            radius_m: &self.state.radius_m,
+            past_radius_m: &self.state.past_radius_m,
+            critical: &critical,
+            normalized: self.state.normalized,
         };
+        let Outcome { mut body, done } = self
+            .state
+            .modes
+            .with(mode, |m| m.step(&tick, &mut feet, &ctx, &mut warnings));
+        if mode == Mode::Normalize && done {
+            self.state.normalized = true;
+        }
         // UNSTABLE (CheckBodyStability) in every mode that moves the vehicle on the operator's
         // command; the N and I sequences re-stand the vehicle from whatever pose it is in.
         if !matches!(mode, Mode::Halt | Mode::Normalize | Mode::TripodInitialize) {
@@ -338,17 +344,18 @@ impl Planner {
             critical_feet: stability.critical,
             warnings,
             normalized: self.state.normalized,
-            special_section: self.state.dual.special.is_some(),
-            special_count: self.state.dual.special_count,
-            interchange_count: self.state.dual.interchange_count
-                + self.state.manual.interchange_count,
+            special_section: self.state.modes.dual.special.is_some(),
+            special_count: self.state.modes.dual.special_count,
+            interchange_count: self.state.modes.dual.interchange_count
+                + self.state.modes.manual.interchange_count,
             selected_leg: (mode == Mode::FootControl).then_some(command.leg).flatten(),
             odometry: self.state.odometry,
             osp: self
                 .state
+                .modes
                 .stabilize
                 .osp_ab_m
-                .map(|o| (o, self.state.stabilize.present_ab_m)),
+                .map(|o| (o, self.state.modes.stabilize.present_ab_m)),
         }
     }
 
@@ -359,12 +366,6 @@ impl Planner {
         o.y_m += (s * body.linear_m_s.x + c * body.linear_m_s.y) * dt_s;
         o.yaw_rad += body.angular_rad_s.z * dt_s;
     }
-}
-
-/// HaltVehicle: every foot holds, the body does not move (AX 12.1).
-fn halt(feet: &mut [Foot; LEG_COUNT]) -> BodyRates {
-    feet.iter_mut().for_each(Foot::hold);
-    BodyRates::default()
 }
 
 /// The first feedback's feet: loaded feet support, the others are in transfer (Return).

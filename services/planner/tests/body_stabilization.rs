@@ -5,8 +5,11 @@
 use hexapod_planner::context::Context;
 use hexapod_planner::foot::Foot;
 use hexapod_planner::modes::body_stabilization::{BodyStabilization, StabilizeState};
+use hexapod_planner::modes::{ModePlanner, ModeTick, Outcome};
 use hexapod_planner::stability::{OspParams, SupportBoundary, find_optimum};
+use hexapod_planner::{Command, Mode};
 use hexapod_planner::{Warnings, foot};
+use hexapod_vehicle::body_motion::PlanarVelocity;
 use hexapod_vehicle::{LEG_COUNT, LegId, Vehicle, bundled_vehicles_dir};
 use nalgebra::{Point3, Vector2};
 
@@ -41,10 +44,20 @@ fn run(
     mut f: [Foot; LEG_COUNT],
 ) -> (BodyStabilization, Warnings, usize, [Foot; LEG_COUNT]) {
     let mut s = BodyStabilization::default();
+    s.enter(&f);
     let mut w = Warnings::default();
     let c = ctx(v);
+    let command = Command::new(Mode::Optimize, [0.0; 3]);
+    let tick = ModeTick {
+        command: &command,
+        velocity: PlanarVelocity::default(),
+        radius_m: &[0.0; LEG_COUNT],
+        past_radius_m: &[0.0; LEG_COUNT],
+        critical: &[false; LEG_COUNT],
+        normalized: true,
+    };
     for t in 0..100_000 {
-        let (body, done) = s.step(&mut f, &c, &mut w);
+        let Outcome { body, done } = s.step(&tick, &mut f, &c, &mut w);
         if s.state == StabilizeState::MoveBody && !done {
             let speed = body.linear_m_s.norm();
             assert!(

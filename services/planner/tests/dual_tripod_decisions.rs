@@ -1,4 +1,4 @@
-//! One test per decision of algorithms.md for Close Maneuvering (Dual Tripod).
+//! One test per decision of docs/decisions.md for Close Maneuvering (Dual Tripod).
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
 use hexapod_planner::context::Context;
@@ -62,7 +62,7 @@ fn tick_with_foot1(
     let mut dual = DualTripod::default();
     let mut warnings = Warnings::default();
     let c = ctx(v, [true, false, false, true, true, false]);
-    let body = dual.step(&mut feet, &radius, &past, &FORWARD, &c, &mut warnings);
+    let body = dual.gait(&mut feet, &radius, &past, &FORWARD, &c, &mut warnings);
     (dual, feet, warnings, body.linear_m_s)
 }
 
@@ -128,7 +128,7 @@ fn a_rising_tripod_is_not_lowered() {
     past[0] = 0.59 * ra;
     let mut dual = DualTripod::default();
     let c = ctx(&v, [true, false, false, true, true, false]);
-    dual.step(
+    dual.gait(
         &mut feet,
         &radius,
         &past,
@@ -159,7 +159,7 @@ fn a_descending_foot_stops_at_the_lower_z_limit_with_a_warning_and_never_lands_o
     dual.tripod_down[1] = true;
     let mut warnings = Warnings::default();
     let c = ctx(&v, [true, false, false, true, true, false]);
-    dual.step(
+    dual.gait(
         &mut feet,
         &[0.0; LEG_COUNT],
         &[0.0; LEG_COUNT],
@@ -280,7 +280,7 @@ fn tripod_initialize_before_normalize_falls_back_to_halt_with_a_message() {
             .iter()
             .all(|f| f.desired_rate_body_m_s == Vector3::zeros())
     );
-    assert_eq!(p.state().mode, Mode::Halt);
+    assert_eq!(p.state().mode(), Mode::Halt);
     // The command is consumed: still commanding I keeps the vehicle halted.
     let plan = p.step(
         &m,
@@ -331,7 +331,7 @@ fn a_joystick_change_acts_on_the_next_tick_without_filtering() {
 }
 
 /// Support feet use the foothold geometry: a foot placed for a command starts on its reach
-/// circle (test-cases.md "Foothold"; the small-radius branch is a unit test of `foothold`).
+/// circle (docs/decisions.md, test vector "Foothold"; the small-radius branch is a unit test of `foothold`).
 #[test]
 fn support_feet_start_from_point3_footholds() {
     let v = osu();

@@ -23,7 +23,7 @@ fn params(step: f64, blending: bool) -> OspParams {
     }
 }
 
-/// test-cases.md E4: on flat ground the curve of ESM e is the inward offset of the polygon by
+/// docs/decisions.md, test vector E4: on flat ground the curve of ESM e is the inward offset of the polygon by
 /// d = sqrt((e + H)^2 - H^2); the traced curves close and stay on their level.
 #[test]
 fn e4_level_curves_are_inward_offsets_and_close() {

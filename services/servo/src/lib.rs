@@ -1,5 +1,5 @@
 //! The servo chain from desired foot motion to actuator codes (seed L880-921, eqs. 4.37-4.39;
-//! listing Main L2894-2990, AX 10.1; decisions in algorithms.md "Servo").
+//! listing Main L2894-2990, AX 10.1; decisions in docs/decisions.md "Servo").
 //!
 //! Per leg and tick:
 //! 1. leg servo, a foot-position loop: `rate = desired rate + K_p (desired - measured position)`,

@@ -105,7 +105,7 @@ mod tests {
         r_rad_s: 0.2,
     };
 
-    /// test-cases.md "Body motion on an arc": quarter and half turn.
+    /// docs/decisions.md, test vector "Body motion on an arc": quarter and half turn.
     #[test]
     fn reproduces_the_external_arc_numbers() {
         let q = U.arc_displacement(7.853982);

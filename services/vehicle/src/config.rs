@@ -1,4 +1,4 @@
-//! The vehicle file: every constant of `shared/spec/vehicles.md`, read from TOML and validated.
+//! The vehicle file: every constant of docs/decisions.md, "Vehicle models", read from TOML and validated.
 //!
 //! Structure errors (a missing key, an unknown key, a wrong type) come from the TOML reader and
 //! name the key; value errors (a negative length, limits in the wrong order, a reach volume the

@@ -2,7 +2,7 @@
 //!
 //! The body frame has its origin at the body centre (taken as the CG), X forward, Y left, Z up
 //! (REP 103). This is the frame of the seed's listing ("NOTE: for ASV-84, z-axis is upward",
-//! seed L6623), not the Z-down frame of its prose (L485-490); see `appendix-extraction.md` 3.1.
+//! seed L6623), not the Z-down frame of its prose (L485-490); see docs/decisions.md, "Global".
 
 use core::fmt;
 

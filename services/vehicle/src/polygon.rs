@@ -1,7 +1,7 @@
 //! The support polygon: the convex hull of the support feet in the horizontal plane, and the
 //! static stability margin of a point (the CG) against it (seed L6121-6177; AX 7.6, 7.8).
 //!
-//! Decision (algorithms.md, Individual Foot Control): the hull is a general 2-D convex hull, kept
+//! Decision (docs/decisions.md, Individual Foot Control): the hull is a general 2-D convex hull, kept
 //! counter-clockwise seen from above, which for feet near their equilibrium positions is the
 //! listing's vertex order 1, 3, 5, 6, 4, 2.
 
@@ -109,7 +109,7 @@ mod tests {
         assert_eq!(convex_hull(&with_nan), vec![1, 2, 3]);
     }
 
-    /// test-cases.md E1: margins 0.2, 1.3, 0.8, 0.7 from edges x=0, y=2, x=1, y=0.
+    /// docs/decisions.md, test vector E1: margins 0.2, 1.3, 0.8, 0.7 from edges x=0, y=2, x=1, y=0.
     #[test]
     fn margins_of_the_e1_rectangle() {
         let pts = [

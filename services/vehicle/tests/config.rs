@@ -48,7 +48,7 @@ fn bundled_files_load_with_the_spec_constants() {
     let asv = Vehicle::load(bundled_vehicles_dir().join("asv.toml")).expect("asv");
     assert!(matches!(asv.config().leg, LegConfig::Pantograph(_)));
     assert_eq!(asv.config().vehicle.mass_kg, 2700.0);
-    // Ratios are identical between the vehicles (vehicles.md: "keep the ratios").
+    // Ratios are identical between the vehicles (docs/decisions.md, "Vehicle models": "keep the ratios").
     let ratio = |v: &Vehicle, x: f64| x / v.config().geometry.reach_radius_m;
     let (o, a) = (osu.config(), asv.config());
     assert!(

@@ -170,7 +170,7 @@ fn arthropod_straight_knee_is_singular() {
     ));
 }
 
-/// vehicles.md: with the assumed OSU lengths every cylinder point is away from the straight-knee
+/// docs/decisions.md, "Vehicle models": with the assumed OSU lengths every cylinder point is away from the straight-knee
 /// singularity: leg-plane distance 9.7 .. 34.4 in against |femur - tibia| = 6 in and
 /// femur + tibia = 36 in. The margins are printed for the issue note.
 #[test]

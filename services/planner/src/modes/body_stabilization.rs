@@ -11,6 +11,7 @@ use nalgebra::{Point3, Vector2, Vector3};
 use crate::Warnings;
 use crate::context::Context;
 use crate::foot::{BodyRates, Foot, FootPhase, RateType};
+use crate::modes::{ModePlanner, ModeTick, Outcome};
 use crate::stability::{OspParams, find_optimum};
 
 /// The phase of Body Stabilization (the listing's StabilizeMode).
@@ -54,7 +55,7 @@ impl Default for BodyStabilization {
 
 impl BodyStabilization {
     /// One tick; returns the body rates and whether the sequence is done.
-    pub fn step(
+    fn tick(
         &mut self,
         feet: &mut [Foot; LEG_COUNT],
         ctx: &Context,
@@ -136,5 +137,23 @@ impl BodyStabilization {
                 )
             }
         }
+    }
+}
+
+impl ModePlanner for BodyStabilization {
+    /// Every entry calculates the Optimally Stable Position afresh.
+    fn enter(&mut self, _feet: &[Foot; LEG_COUNT]) {
+        *self = BodyStabilization::default();
+    }
+
+    fn step(
+        &mut self,
+        _tick: &ModeTick<'_>,
+        feet: &mut [Foot; LEG_COUNT],
+        ctx: &Context<'_>,
+        warnings: &mut Warnings,
+    ) -> Outcome {
+        let (body, done) = self.tick(feet, ctx, warnings);
+        Outcome { body, done }
     }
 }

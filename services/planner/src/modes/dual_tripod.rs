@@ -15,10 +15,12 @@ use hexapod_vehicle::{LEG_COUNT, LegId, Tripod};
 use nalgebra::Vector3;
 
 use crate::Warnings;
+use crate::body_servo;
 use crate::context::Context;
 use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
 use crate::foot::{descend, place_point};
 use crate::modes::special_section::SpecialSection;
+use crate::modes::{ModePlanner, ModeTick, Outcome};
 
 /// The support-leg state of SupportPhase (the listing's FiveSubstates).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -88,8 +90,9 @@ impl DualTripod {
     }
 
     /// One tick of the gait (the DualTripod driver, L5383-5478). `radius` and `past_radius` are
-    /// each foot's distance from its equilibrium XY this tick and last tick.
-    pub fn step(
+    /// each foot's distance from its equilibrium XY this tick and last tick. Without the body
+    /// servo, which [`ModePlanner::step`] adds outside a SpecialSection.
+    pub fn gait(
         &mut self,
         feet: &mut [Foot; LEG_COUNT],
         radius: &[f64; LEG_COUNT],
@@ -275,5 +278,32 @@ fn transfer_phase(
         TransferState::PlaceDown => {
             descend(leg, foot, cfg.rates.dual_tripod_place_m_s, ctx, warnings)
         }
+    }
+}
+
+impl ModePlanner for DualTripod {
+    /// The gait goes on from the stance it finds (Tripod Initialize resets it, [`DualTripod::reset`]).
+    fn enter(&mut self, _feet: &[Foot; LEG_COUNT]) {}
+
+    fn step(
+        &mut self,
+        tick: &ModeTick<'_>,
+        feet: &mut [Foot; LEG_COUNT],
+        ctx: &Context<'_>,
+        warnings: &mut Warnings,
+    ) -> Outcome {
+        let mut body = self.gait(
+            feet,
+            tick.radius_m,
+            tick.past_radius_m,
+            &tick.velocity,
+            ctx,
+            warnings,
+        );
+        // The body stands still through a SpecialSection (seed L5139-5140).
+        if self.special.is_none() {
+            body_servo::regulate(&mut body, feet, ctx);
+        }
+        Outcome::moving(body)
     }
 }

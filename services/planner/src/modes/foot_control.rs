@@ -4,7 +4,7 @@
 //! * LEG MOTION (mode 'F' with a leg 1-6): the body holds still; the selected foot moves at the
 //!   commanded Cartesian rate (resolved-motion rate control), within its [`safeguards::kinematic_limits`],
 //!   with the body accommodating at its limits. A critical foot (AX 7.5) may not be lifted:
-//!   the vehicle holds and "CRITICAL" is shown (every leg, algorithms.md).
+//!   the vehicle holds and "CRITICAL" is shown (every leg, docs/decisions.md).
 //! * LINEAR MOTION ('L') and ANGULAR MOTION ('A'): every foot holds (support feet on the
 //!   ground, airborne feet with the body), a foot in the air that touches something becomes
 //!   support (prose L1441), and the body moves at the commanded rates within [`safeguards::at_limit`].
@@ -15,6 +15,7 @@ use crate::Warnings;
 use crate::context::Context;
 use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
 use crate::mode::Command;
+use crate::modes::{ModePlanner, ModeTick, Outcome};
 use crate::safeguards::at_limit::body_limit;
 use crate::safeguards::kinematic_limits::{Controller, kinematic_limits};
 
@@ -93,4 +94,40 @@ pub fn body_motion(
     };
     body_limit(feet, &mut body, ctx, warnings);
     body
+}
+
+/// INDIVIDUAL FOOT CONTROL's LEG MOTION (mode 'F'): no state of its own.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FootControl;
+
+impl ModePlanner for FootControl {
+    fn enter(&mut self, _feet: &[Foot; LEG_COUNT]) {}
+
+    fn step(
+        &mut self,
+        tick: &ModeTick<'_>,
+        feet: &mut [Foot; LEG_COUNT],
+        ctx: &Context<'_>,
+        warnings: &mut Warnings,
+    ) -> Outcome {
+        Outcome::moving(leg_motion(tick.command, tick.critical, feet, ctx, warnings))
+    }
+}
+
+/// LINEAR and ANGULAR MOTION (modes 'L' and 'A'): the body moved on the feet as they stand.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BodyMotion(pub BodyAxes);
+
+impl ModePlanner for BodyMotion {
+    fn enter(&mut self, _feet: &[Foot; LEG_COUNT]) {}
+
+    fn step(
+        &mut self,
+        tick: &ModeTick<'_>,
+        feet: &mut [Foot; LEG_COUNT],
+        ctx: &Context<'_>,
+        warnings: &mut Warnings,
+    ) -> Outcome {
+        Outcome::moving(body_motion(self.0, tick.command, feet, ctx, warnings))
+    }
 }

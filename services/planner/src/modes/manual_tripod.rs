@@ -2,7 +2,7 @@
 //! the operator places each tripod by hand.
 //!
 //! * T: the body holds still and the transfer tripod moves at the stick's rate (XY from the
-//!   stick, up and down from twist, on the tripod linear scale: algorithms.md), within its
+//!   stick, up and down from twist, on the tripod linear scale: docs/decisions.md), within its
 //!   [`safeguards::kinematic_limits`] without body accommodation; a foot that touches the ground becomes
 //!   support and can then only be lifted.
 //! * S, the first time after a T (or on entering M): the tripods interchange. The supporting
@@ -21,6 +21,7 @@ use crate::context::Context;
 use crate::foot::{BodyRates, Foot, FootPhase, RateType};
 use crate::mode::{Command, ManualSub};
 use crate::modes::special_section::SpecialSection;
+use crate::modes::{ModePlanner, ModeTick, Outcome};
 use crate::safeguards::at_limit::body_limit;
 use crate::safeguards::kinematic_limits::{Controller, kinematic_limits};
 
@@ -50,7 +51,7 @@ impl Default for ManualTripod {
 
 impl ManualTripod {
     /// Entering M: the supporting tripod is the one with every foot down (A if both are).
-    pub fn enter(&mut self, feet: &[Foot; LEG_COUNT]) {
+    fn start(&mut self, feet: &[Foot; LEG_COUNT]) {
         let down = |t: Tripod| {
             t.legs()
                 .iter()
@@ -66,7 +67,7 @@ impl ManualTripod {
     }
 
     /// One tick.
-    pub fn step(
+    fn tick(
         &mut self,
         command: &Command,
         feet: &mut [Foot; LEG_COUNT],
@@ -122,5 +123,21 @@ impl ManualTripod {
         }
         self.last_sub = sub;
         body
+    }
+}
+
+impl ModePlanner for ManualTripod {
+    fn enter(&mut self, feet: &[Foot; LEG_COUNT]) {
+        self.start(feet);
+    }
+
+    fn step(
+        &mut self,
+        tick: &ModeTick<'_>,
+        feet: &mut [Foot; LEG_COUNT],
+        ctx: &Context<'_>,
+        warnings: &mut Warnings,
+    ) -> Outcome {
+        Outcome::moving(self.tick(tick.command, feet, ctx, warnings))
     }
 }

@@ -14,6 +14,7 @@ use crate::Warnings;
 use crate::context::Context;
 use crate::foot::descend;
 use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
+use crate::modes::{ModePlanner, ModeTick, Outcome};
 
 /// The phase of Normalize Body (the listing's NormalizeMode).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -48,14 +49,20 @@ impl Default for NormalizeBody {
     }
 }
 
-impl NormalizeBody {
-    /// One tick; returns the body rates and whether the whole sequence is done.
-    pub fn step(
+impl ModePlanner for NormalizeBody {
+    /// Every entry starts the sequence from Erection.
+    fn enter(&mut self, _feet: &[Foot; LEG_COUNT]) {
+        *self = NormalizeBody::default();
+    }
+
+    /// One tick; done when the whole sequence is.
+    fn step(
         &mut self,
+        _tick: &ModeTick<'_>,
         feet: &mut [Foot; LEG_COUNT],
-        ctx: &Context,
+        ctx: &Context<'_>,
         warnings: &mut Warnings,
-    ) -> (BodyRates, bool) {
+    ) -> Outcome {
         let cfg = ctx.vehicle.config();
         let mut body = BodyRates::default();
         feet.iter_mut().for_each(Foot::hold);
@@ -103,7 +110,7 @@ impl NormalizeBody {
                 }
             }
         }
-        (body, done)
+        Outcome { body, done }
     }
 }
 

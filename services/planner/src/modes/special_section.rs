@@ -4,7 +4,7 @@
 //!
 //! StopLegs, then LegsDown (every foot in the air descends until contact), LiftTripod (the old
 //! tripod rises to the transfer height), ReturnTripod (it moves to the footholds of the *current*
-//! joystick command), then normal walking resumes. Fixes of algorithms.md: a foot that touches
+//! joystick command), then normal walking resumes. Fixes of docs/decisions.md: a foot that touches
 //! down here gets transfer state Ground (AX 5.11, else a later lift livelocks); the B tripod's
 //! return vector is computed like A's (AX 5.6); only the old tripod's "up" flags are tested.
 

@@ -2,15 +2,19 @@
 //! from a normalized stance, lift tripod B straight up to the transfer height, leaving tripod A
 //! supporting at the centres of its reach areas: the starting stance of the Dual Tripod gait.
 //!
-//! Decisions (algorithms.md): the transfer states are set explicitly (A Ground, B Return) and both
+//! Decisions (docs/decisions.md): the transfer states are set explicitly (A Ground, B Return) and both
 //! "tripod down" flags cleared; entered before Normalize Body it falls back to Halt with the
 //! warning "Body must first be normalized".
 
 use hexapod_vehicle::{LEG_COUNT, Tripod};
 use nalgebra::Vector3;
 
+use crate::Warnings;
 use crate::context::Context;
-use crate::foot::{Foot, FootPhase, RateType, TransferState};
+use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
+use crate::modes::dual_tripod::DualTripod;
+use crate::modes::halt::halt;
+use crate::modes::{ModePlanner, ModeTick, Outcome};
 
 /// One tick; returns whether tripod B is up (the sequence is done).
 pub fn step(feet: &mut [Foot; LEG_COUNT], ctx: &Context) -> bool {
@@ -40,4 +44,38 @@ pub fn step(feet: &mut [Foot; LEG_COUNT], ctx: &Context) -> bool {
         }
     }
     all_up
+}
+
+/// Tripod Initialize on the Dual Tripod gait's state, which it resets on entry (DTInitialize).
+#[derive(Debug)]
+pub struct TripodInitialize<'a> {
+    /// The gait it prepares.
+    pub gait: &'a mut DualTripod,
+}
+
+impl ModePlanner for TripodInitialize<'_> {
+    fn enter(&mut self, _feet: &[Foot; LEG_COUNT]) {
+        self.gait.reset();
+    }
+
+    fn step(
+        &mut self,
+        tick: &ModeTick<'_>,
+        feet: &mut [Foot; LEG_COUNT],
+        ctx: &Context<'_>,
+        warnings: &mut Warnings,
+    ) -> Outcome {
+        if tick.normalized {
+            Outcome {
+                body: BodyRates::default(),
+                done: step(feet, ctx),
+            }
+        } else {
+            warnings.set(Warnings::NOT_NORMALIZED);
+            Outcome {
+                body: halt(feet),
+                done: true,
+            }
+        }
+    }
 }

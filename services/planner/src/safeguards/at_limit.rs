@@ -3,7 +3,7 @@
 //! circle, stretch its leg past the bottom limit or squash it past the top one (one tick ahead)
 //! is refused; the vehicle halts and "AT-LIMIT n" names the first such foot.
 //!
-//! Decision (as the UNSTABLE rule of algorithms.md): only motion that takes the foot further
+//! Decision (as the UNSTABLE rule of docs/decisions.md): only motion that takes the foot further
 //! past its limit is refused, so the operator can always drive back.
 
 use hexapod_vehicle::{LEG_COUNT, LegId};

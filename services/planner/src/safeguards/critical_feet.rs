@@ -2,7 +2,7 @@
 //! polygon left without it would not hold the CG (at the body origin) the static-margin
 //! threshold inside every edge (CheckPolygonStability, 3.0 in on the OSU Hexapod, seed L6130).
 //! The display boxes critical feet; Individual Foot Control refuses to lift one ("CRITICAL").
-//! Every leg is checked, not only leg 1 as printed (algorithms.md, prose L1475).
+//! Every leg is checked, not only leg 1 as printed (docs/decisions.md, prose L1475).
 
 use crate::foot::{Foot, FootPhase, static_margin_m};
 use hexapod_vehicle::LEG_COUNT;

@@ -11,7 +11,7 @@
 //!   circle (checked one tick ahead). Manual Tripod just stops that component; Individual Foot
 //!   Control lets the body follow ([`crate::body_accommodation`]).
 //!
-//! Decision (as the UNSTABLE rule of algorithms.md): the reach check refuses only motion that
+//! Decision (as the UNSTABLE rule of docs/decisions.md): the reach check refuses only motion that
 //! takes the foot further out, so a foot found outside can always be brought back.
 
 use hexapod_vehicle::{LEG_COUNT, LegId};

@@ -3,7 +3,7 @@
 //! frame at the measured attitude; the static margin of their polygon (CG at the body origin)
 //! is compared with the threshold (3.0 in on the OSU Hexapod, seed L6130).
 //!
-//! Decision (algorithms.md, the prose's semantics, L1471): a motion is refused only while the
+//! Decision (docs/decisions.md, the prose's semantics, L1471): a motion is refused only while the
 //! predicted margin is below the threshold *and* lower than the present one, so a motion that
 //! improves stability is always allowed and the operator can recover. The listing vetoes any
 //! motion below the threshold. A refused motion halts the vehicle for the tick ("UNSTABLE").

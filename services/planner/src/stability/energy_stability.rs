@@ -230,7 +230,7 @@ mod tests {
         SupportBoundary::new(&feet, &Point3::new(cg[0], cg[1], cg[2]), pitch, roll).unwrap()
     }
 
-    /// test-cases.md E1: margins 0.2, 1.3, 0.8, 0.7; levels 0.019804, 0.640122, 0.280625,
+    /// docs/decisions.md, test vector E1: margins 0.2, 1.3, 0.8, 0.7; levels 0.019804, 0.640122, 0.280625,
     /// 0.220656 (edges x=0, y=2, x=1, y=0); ESM sqrt(1.04) - 1.
     #[test]
     fn e1_flat_rectangle() {
@@ -261,7 +261,7 @@ mod tests {
         assert!((b.static_margin_m(&Vector2::zeros()) - 0.2).abs() < 1e-12);
     }
 
-    /// test-cases.md E2: a 20 deg slope, two feet l apart along it, CG on the surface. Modelled as
+    /// docs/decisions.md, test vector E2: a 20 deg slope, two feet l apart along it, CG on the surface. Modelled as
     /// a long strip across the slope so only the two edges across it matter.
     #[test]
     fn e2_slope_equal_level_point_and_margin() {
@@ -364,7 +364,7 @@ mod tests {
         }
     }
 
-    /// test-cases.md E5: a constant z offset changes nothing; scaling lengths by k scales h by k.
+    /// docs/decisions.md, test vector E5: a constant z offset changes nothing; scaling lengths by k scales h by k.
     /// E5's third item ("CG height 0 on flat ground gives ESM 0") contradicts E4 (at H = 0 the
     /// level-e curve is the offset by d = e) and eq. 5.21 (R horizontal gives h = |R|), and the
     /// seed (L2148: the nearer the CG to the feet's height, the greater the ESM). What holds,

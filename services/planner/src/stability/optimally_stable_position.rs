@@ -8,7 +8,7 @@
 //! edges have equal levels) instead of zigzagging across it (the seed's Figure 5.17). The search
 //! stops when the lowest level improved by less than `stop_change` over the last four steps.
 //!
-//! Guards the listing lacks (algorithms.md): an iteration cap, zero-gradient handling, and the
+//! Guards the listing lacks (docs/decisions.md): an iteration cap, zero-gradient handling, and the
 //! result is the best point visited, so a plateau or a ridge top ends the search on a point of
 //! maximal ESM.
 
@@ -158,7 +158,7 @@ mod tests {
         }
     }
 
-    /// test-cases.md E3: flat tripod, feet (0.2, 0, 0), (-0.1, +-0.173205, 0), CG height 0.1:
+    /// docs/decisions.md, test vector E3: flat tripod, feet (0.2, 0, 0), (-0.1, +-0.173205, 0), CG height 0.1:
     /// OSP = incentre (0, 0), ESM sqrt(0.02) - 0.1; the search from the centroid converges there.
     #[test]
     fn e3_tripod_converges_to_the_incentre() {

@@ -1,5 +1,5 @@
 //! CRC-16 with polynomial 0x8005, initial value 0, not reflected (the CRC of the Dynamixel
-//! protocol 2.0, test-cases.md "Servo bus byte vectors": check value of "123456789" is 0xFEE8).
+//! protocol 2.0, docs/decisions.md, test vector "Servo bus byte vectors": check value of "123456789" is 0xFEE8).
 
 const POLY: u16 = 0x8005;
 

@@ -1,5 +1,5 @@
 //! The arthropod leg of the OSU Hexapod: hip yaw about body Z, then femur pitch and knee pitch in
-//! the leg plane, knee up (seed L474-476; geometry ASSUMED in `vehicles.md`).
+//! the leg plane, knee up (seed L474-476; geometry ASSUMED in docs/decisions.md, "Vehicle models").
 //!
 //! Joint order and sign: `q[0]` hip yaw (rad, positive counter-clockwise seen from above, zero =
 //! leg straight out from its side); `q[1]` femur pitch (rad, from horizontal, positive = knee up);

@@ -1,6 +1,6 @@
 //! The ASV's pantograph leg: hip yaw rotates the leg plane; two actuators drive the pantograph so
 //! that the foot moves `ratio` times each stroke, horizontal and vertical decoupled (seed L494;
-//! model ASSUMED in `vehicles.md`). The Jacobian is nearly constant, which is why the pantograph
+//! model ASSUMED in docs/decisions.md, "Vehicle models"). The Jacobian is nearly constant, which is why the pantograph
 //! was chosen; the planner runs on it unchanged.
 //!
 //! Joint order: `q[0]` hip yaw (rad, zero = straight out from the side), `q[1]` horizontal stroke

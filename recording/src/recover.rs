@@ -30,6 +30,74 @@ pub struct Scan {
     pub stopped: Option<String>,
 }
 
+/// What `hexapod info` (and `recover`) report about a file: its scan, flattened.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Info {
+    /// The file.
+    pub file: String,
+    /// The file ended cleanly.
+    pub complete: bool,
+    /// Why reading stopped early, if it did.
+    pub stopped: Option<String>,
+    /// Messages per topic.
+    pub messages: BTreeMap<String, u64>,
+    /// Messages in all.
+    pub total: u64,
+    /// From the first message's publish time to the last's, s.
+    pub span_s: f64,
+    /// Attachment names.
+    pub attachments: Vec<String>,
+    /// Metadata records: name -> entries.
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+}
+
+impl Info {
+    /// The report of a scan of `file`.
+    pub fn new(file: &Path, scan: &Scan) -> Info {
+        Info {
+            file: file.display().to_string(),
+            complete: scan.complete,
+            stopped: scan.stopped.clone(),
+            messages: scan.messages.clone(),
+            total: scan.total(),
+            span_s: scan.span_ns.map_or(0.0, |(a, b)| (b - a) as f64 / 1e9),
+            attachments: scan.attachments.clone(),
+            metadata: scan.metadata.clone(),
+        }
+    }
+}
+
+impl std::fmt::Display for Info {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "{}: {} messages over {:.2} s, {}",
+            self.file,
+            self.total,
+            self.span_s,
+            if self.complete {
+                "complete".to_owned()
+            } else {
+                format!(
+                    "truncated ({}; `hexapod recover` salvages it)",
+                    self.stopped.as_deref().unwrap_or("no data end")
+                )
+            }
+        )?;
+        for (topic, n) in &self.messages {
+            writeln!(f, "  {topic:<10} {n:>8}")?;
+        }
+        for (name, entries) in &self.metadata {
+            let kv: Vec<String> = entries.iter().map(|(k, v)| format!("{k}={v}")).collect();
+            writeln!(f, "  metadata {name}: {}", kv.join(", "))?;
+        }
+        if !self.attachments.is_empty() {
+            writeln!(f, "  attachments: {}", self.attachments.join(", "))?;
+        }
+        Ok(())
+    }
+}
+
 impl Scan {
     /// Messages of every topic.
     pub fn total(&self) -> u64 {

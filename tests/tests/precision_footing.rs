@@ -8,12 +8,10 @@
 //! simulator's truth, and from the plans for the warnings.
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
-mod common;
-
-use hexapod_launcher::closed_loop::{ClosedLoop, Tick};
 use hexapod_planner::foot::FootPhase;
 use hexapod_planner::{Command, ManualSub, Mode, Warnings};
 use hexapod_sim::Scenario;
+use hexapod_tests::{ClosedLoop, Tick};
 use hexapod_vehicle::LegId;
 
 const DT: f64 = 0.01;
@@ -91,7 +89,7 @@ fn lift(cl: &mut ClosedLoop, n: u8, height_m: f64) {
     let z0 = cl
         .planner()
         .state()
-        .feet
+        .feet()
         .map_or(-0.45, |f| f[i].desired_pos_body_m.z);
     until(cl, foot(n, [0.0, 0.0, 1.0]), 400, "lift", |t| {
         t.plan.feet[i].phase == FootPhase::Transfer
@@ -303,7 +301,7 @@ fn manual_walk(file: &str, halves: usize) -> (f64, f64, f64) {
     let (mut worst_landing, mut highest): (f64, f64) = (0.0, 0.0);
     for half in 0..halves {
         let transfer: Vec<usize> = (0..6)
-            .filter(|&i| cl.planner().state().feet.unwrap()[i].phase == FootPhase::Transfer)
+            .filter(|&i| cl.planner().state().feet().unwrap()[i].phase == FootPhase::Transfer)
             .collect();
         assert_eq!(transfer.len(), 3, "half {half}: one tripod up");
         // T: forward until every transfer foot is 0.14 m ahead of its centre (or held there).
@@ -346,7 +344,7 @@ fn manual_walk(file: &str, halves: usize) -> (f64, f64, f64) {
         // S: the interchange (legs down, the old tripod up and returned).
         run(&mut cl, manual(ManualSub::Support, [0.0; 3]), 1);
         let mut ticks = 0;
-        while cl.planner().state().manual.interchange.is_some() {
+        while cl.planner().state().manual().interchange.is_some() {
             run(&mut cl, manual(ManualSub::Support, [0.0; 3]), 1);
             ticks += 1;
             assert!(ticks < 5_000, "half {half}: the interchange did not finish");
@@ -373,7 +371,10 @@ fn manual_walk(file: &str, halves: usize) -> (f64, f64, f64) {
         );
     }
     let end = cl.simulator().truth(cl.sim_state()).pose.position_world_m;
-    assert_eq!(cl.planner().state().manual.interchange_count, halves as u64);
+    assert_eq!(
+        cl.planner().state().manual().interchange_count,
+        halves as u64
+    );
     ((end - start).xy().norm(), worst_landing, highest)
 }
 
@@ -390,81 +391,6 @@ fn manual_tripod_walks_three_tripod_cycles_across_a_rock_field() {
     println!("rocks: {distance} m, worst landing {landing} m, highest foothold {highest} m");
     assert!(distance > 1.2, "walked {distance} m");
     assert!(highest > 0.03, "a foot stood on a rock ({highest} m)");
-}
-
-#[test]
-fn the_figure_5_30_maneuver_puts_both_front_feet_on_the_platform_through_the_graph() {
-    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("figure-5-30-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let record = dir.join("run.mcap");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hexapod"))
-        .current_dir(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
-        .args([
-            "run",
-            "--lockstep",
-            "--json",
-            "--scenario",
-            "configs/scenarios/figure-5-30.toml",
-            "--record",
-        ])
-        .arg(&record)
-        .output()
-        .unwrap();
-    common::assert_success(&out);
-    let run = hexapod_launcher::recording::RecordedRun::load(&record).unwrap();
-    let truth: Vec<hexapod_ipc_types::Truth> = run
-        .topic(|s| match s {
-            hexapod_launcher::recording::Sample::Truth(t) => Some(*t),
-            _ => None,
-        })
-        .collect();
-    assert!(truth.iter().all(|t| t.tipped_over == 0), "never tipped");
-    let last = truth.last().unwrap();
-    for i in [0, 1] {
-        assert_eq!(last.contact[i], 1, "front foot {} stands", i + 1);
-        let z = last.feet_world_m[i].z;
-        assert!(
-            (z - 0.1016).abs() < 0.01,
-            "front foot {} on the platform: z {z}",
-            i + 1
-        );
-        assert!(last.feet_world_m[i].x > 0.70);
-    }
-    for i in 2..6 {
-        assert!(
-            last.feet_world_m[i].z.abs() < 0.01,
-            "foot {} on the ground",
-            i + 1
-        );
-    }
-    let moved = last.position_world_m.x - truth[0].position_world_m.x;
-    assert!(moved > 0.15, "the body moved forward {moved} m");
-    let plans: Vec<_> = run.plans().collect();
-    // Body Accommodation acted while foot 1 and foot 2 were pushed past their reach circles.
-    for leg in [1u8, 2] {
-        let followed = plans
-            .iter()
-            .filter(|p| p.mode == b'F' && p.selected_leg == leg && p.body_linear_m_s.x > 0.0)
-            .count();
-        assert!(
-            followed > 10,
-            "the body followed foot {leg} ({followed} ticks)"
-        );
-    }
-    // The body motion ended at a support foot's limit, with AT-LIMIT recorded.
-    let at_limit = plans
-        .iter()
-        .filter(|p| {
-            p.mode == b'L' && (0..6).any(|i| Warnings(p.warnings).has(Warnings::at_limit(i)))
-        })
-        .count();
-    assert!(at_limit > 0, "AT-LIMIT was recorded");
-    assert!(
-        plans
-            .iter()
-            .all(|p| p.has_stability == 0 || p.static_margin_m > 0.0762)
-    );
 }
 
 #[test]
@@ -626,12 +552,12 @@ fn the_interchange_returns_the_old_tripod_to_the_foothold_of_the_present_command
         );
         run(&mut cl, manual(ManualSub::Support, axes), 1);
         let mut n = 0;
-        while cl.planner().state().manual.interchange.is_some() {
+        while cl.planner().state().manual().interchange.is_some() {
             run(&mut cl, manual(ManualSub::Support, axes), 1);
             n += 1;
             assert!(n < 5_000);
         }
-        let feet = cl.planner().state().feet.unwrap();
+        let feet = cl.planner().state().feet().copied().unwrap();
         let v = cl.simulator().vehicle();
         returned.push(feet[0].desired_pos_body_m.x - v.reach(LegId::ALL[0]).centre_xy_m.x);
         assert_eq!(feet[0].phase, FootPhase::Transfer, "the old tripod is up");

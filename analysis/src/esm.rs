@@ -134,6 +134,41 @@ pub struct EsmReport {
     pub osp: OspReport,
 }
 
+impl std::fmt::Display for EsmReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "{}", self.name)?;
+        writeln!(f, "  edge    static margin   energy level")?;
+        for e in &self.edges {
+            writeln!(
+                f,
+                "  {}-{}    {:>10.1} mm   {:>9.1} mm",
+                e.legs[0],
+                e.legs[1],
+                e.static_margin * 1e3,
+                e.energy_level * 1e3
+            )?;
+        }
+        writeln!(f, "  static margin {:.1} mm", self.static_margin * 1e3)?;
+        writeln!(
+            f,
+            "  ESM {:.1} mm = {:.1} J (mass {} kg)",
+            self.esm * 1e3,
+            self.energy_j,
+            self.mass_kg
+        )?;
+        writeln!(
+            f,
+            "  OSP a {:.1} mm, b {:.1} mm: ESM {:.1} mm = {:.1} J ({} steps, {})",
+            self.osp.a * 1e3,
+            self.osp.b * 1e3,
+            self.osp.esm * 1e3,
+            self.osp.energy_j,
+            self.osp.iterations,
+            self.osp.stop
+        )
+    }
+}
+
 /// A loaded, analysed configuration (everything the report and the plot need).
 #[derive(Clone, Debug)]
 pub struct Analysis {

@@ -1,4 +1,4 @@
-//! The MCAP recorder (design.md section 5): one channel per topic, schema encoding `ros2msg`
+//! The MCAP recorder (docs/architecture.md): one channel per topic, schema encoding `ros2msg`
 //! with the definition generated from the Rust type, message encoding `cdr`, so Foxglove, the
 //! official `mcap` readers and ROS 2 tools decode the recording.
 //!
@@ -12,7 +12,7 @@ use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 
-use hexapod_ipc_types::topics::Topic;
+use hexapod_ipc_types::topics::{AnyTopic, Topic};
 use hexapod_ipc_types::{RosMessage, Stamped};
 
 /// The recorder's library name in the MCAP header.
@@ -82,14 +82,19 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// Adds a channel for `topic` carrying `T`.
     pub fn add_topic<T: RosMessage>(&mut self, topic: Topic<T>) -> Result<(), RecorderError> {
-        let topic = topic.name();
-        let schema = self
-            .writer
-            .add_schema(T::NAME, "ros2msg", T::schema().as_bytes())?;
+        self.add(topic.erased())
+    }
+
+    /// Adds a channel for a topic of a table (the graph's recorded topics).
+    pub fn add(&mut self, topic: AnyTopic) -> Result<(), RecorderError> {
+        let schema =
+            self.writer
+                .add_schema(topic.schema_name, "ros2msg", (topic.schema)().as_bytes())?;
         let channel = self
             .writer
-            .add_channel(schema, topic, "cdr", &BTreeMap::new())?;
-        self.channels.insert(topic.to_owned(), (channel, T::NAME));
+            .add_channel(schema, topic.name, "cdr", &BTreeMap::new())?;
+        self.channels
+            .insert(topic.name.to_owned(), (channel, topic.schema_name));
         Ok(())
     }
 

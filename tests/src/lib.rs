@@ -1,5 +1,5 @@
 //! The closed-loop harness: the simulated vehicle, the planner and the servo in one process,
-//! without IPC, tick by tick in the graph's order (design.md section 3): the vehicle's feedback
+//! without IPC, tick by tick in the graph's order (docs/architecture.md): the vehicle's feedback
 //! for tick n, the planner's plan from it and the command, the servo's drives from the plan and
 //! the feedback, and the vehicle integrating one period under those drives.
 //!

@@ -6,10 +6,10 @@
 
 use std::sync::OnceLock;
 
-use hexapod_launcher::closed_loop::{ClosedLoop, Tick};
 use hexapod_planner::foot::FootPhase;
 use hexapod_planner::{Command, Mode};
 use hexapod_sim::Scenario;
+use hexapod_tests::{ClosedLoop, Tick};
 use hexapod_vehicle::{LEG_COUNT, LegId, LegKinematics, Tripod, Vehicle, bundled_vehicles_dir};
 use nalgebra::{Point2, Vector2};
 
@@ -250,7 +250,7 @@ fn turn_and_path(
     ticks: usize,
 ) -> (f64, f64, Vec<Point2<f64>>, Vec<Tick>) {
     let start = cl.simulator().truth(cl.sim_state()).pose;
-    let odo0 = cl.planner().state().odometry.yaw_rad;
+    let odo0 = cl.planner().state().odometry().yaw_rad;
     let ticks = walk(cl, axes, ticks);
     let last = ticks.last().unwrap();
     let path = ticks

@@ -20,7 +20,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::recording::{RecordedRun, RecordingError, Sample};
+use hexapod_recording::recording::{RecordedRun, RecordingError, Sample};
 
 /// Percentiles of one stage, us.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -88,6 +88,9 @@ pub struct Profile {
     /// The per-tick samples (not in the JSON).
     #[serde(skip)]
     pub samples: Vec<Stage>,
+    /// What was profiled (the file's name in the text; not in the JSON).
+    #[serde(skip)]
+    pub name: String,
 }
 
 /// Stage names, in path order.
@@ -254,6 +257,7 @@ impl Timing {
             deadline_misses,
             missing_joints,
             samples,
+            name: String::new(),
         }
     }
 }
@@ -277,9 +281,9 @@ pub fn profile(run: &RecordedRun) -> Result<Profile, RecordingError> {
     Ok(timing.profile(dt_s, run.run.get("mode").map_or("", String::as_str)))
 }
 
-impl Profile {
-    /// The report as text.
-    pub fn text(&self, name: &str) -> String {
+impl std::fmt::Display for Profile {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let name = &self.name;
         let mut out = String::new();
         let _ = writeln!(
             out,
@@ -302,9 +306,11 @@ impl Profile {
                 p.count, p.p50, p.p90, p.p99, p.p999, p.max
             );
         }
-        out
+        f.write_str(&out)
     }
+}
 
+impl Profile {
     /// Histograms of the stages as an SVG figure (log-spaced bins, counts on a log axis).
     pub fn svg(&self, title: &str) -> String {
         let (w, panel_h, left, top) = (760.0, 120.0, 70.0, 40.0);
@@ -412,7 +418,9 @@ impl Profile {
 
 /// Loads, profiles and optionally plots a recording.
 pub fn profile_file(path: &Path) -> Result<Profile, RecordingError> {
-    profile(&RecordedRun::load(path)?)
+    let mut p = profile(&RecordedRun::load(path)?)?;
+    p.name = path.display().to_string();
+    Ok(p)
 }
 
 #[cfg(test)]
@@ -487,7 +495,7 @@ mod tests {
         assert_eq!(p.deadline_misses, 3, "{p:?}");
         assert_eq!(p.missing_joints, 1);
         assert!(p.stages["feedback_to_joints"].max >= 1200.0);
-        assert!(p.text("x").contains("deadline misses 3 (no joints 1)"));
+        assert!(p.to_string().contains("deadline misses 3 (no joints 1)"));
         let svg = p.svg("x");
         assert!(svg.starts_with("<svg") && svg.ends_with("</svg>"));
         assert_eq!(svg.matches("feedback_to_plan (").count(), 1);

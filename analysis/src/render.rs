@@ -6,10 +6,10 @@ use hexapod_vehicle::Vehicle;
 
 /// `hexapod render FILE --tick N -o OUT`: the view of one recorded tick, as SVG or PNG.
 pub fn render(
-    run: &crate::recording::RecordedRun,
+    run: &hexapod_recording::recording::RecordedRun,
     tick: u64,
     title: &str,
-) -> Result<String, crate::recording::RecordingError> {
+) -> Result<String, hexapod_recording::recording::RecordingError> {
     let vehicle = Vehicle::from_toml_str(
         &run.attachment_text("vehicle.toml")?,
         "recorded vehicle.toml",

@@ -1,0 +1,58 @@
+//! `hexapod bench`: the graph's latency against the raw iceoryx2 hop.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use hexapod_launcher::bench::{BenchOptions, bench};
+use hexapod_launcher::graph_config::Ipc;
+use hexapod_runtime::graph::Wakeup;
+
+use super::{Format, bin_dir, emit};
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Tick rate, Hz.
+    #[arg(long, default_value_t = 1000.0)]
+    rate: f64,
+    /// Ticks per measurement.
+    #[arg(long, default_value_t = 10_000)]
+    ticks: u64,
+    /// The scenario the graph runs.
+    #[arg(long, default_value = "configs/scenarios/demo.toml")]
+    scenario: PathBuf,
+    /// The recording of the recorded run.
+    #[arg(long, default_value = "recordings/runs/bench.mcap")]
+    record: PathBuf,
+    /// The wake-up measured in full (the others are measured side by side). Default: the
+    /// fastest measured at 1 kHz, the futex with a spin.
+    #[arg(long, default_value_t = Wakeup::Futex)]
+    wakeup: Wakeup,
+    /// Its spin budget, us (futex only; default: two tick periods with the futex, else 0).
+    #[arg(long)]
+    spin_us: Option<u64>,
+    /// Print the report as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn execute(a: BenchArgs) -> anyhow::Result<()> {
+    let two_periods = if a.rate.is_finite() && a.rate > 0.0 {
+        (2e6 / a.rate).round() as u64
+    } else {
+        0 // bench() refuses the rate with a clear error
+    };
+    let spin_us = a.spin_us.unwrap_or(if a.wakeup == Wakeup::Futex {
+        two_periods
+    } else {
+        0
+    });
+    let r = bench(&BenchOptions {
+        rate_hz: a.rate,
+        ticks: a.ticks,
+        scenario: a.scenario,
+        bin_dir: bin_dir()?,
+        record: a.record,
+        ipc: Ipc::new(a.wakeup, spin_us).map_err(anyhow::Error::msg)?,
+    })?;
+    emit(&r, Format::json(a.json, true))
+}

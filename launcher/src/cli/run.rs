@@ -1,0 +1,129 @@
+//! `hexapod run`: the graph file and the flags resolved into [`RunOptions`], the run, its
+//! summary.
+
+use std::io::IsTerminal as _;
+use std::path::PathBuf;
+
+use clap::Args;
+use hexapod_launcher::graph_config::{GraphConfig, Ipc};
+use hexapod_launcher::run::{RunOptions, run};
+use hexapod_runtime::graph::Wakeup;
+
+use super::{Format, bin_dir, emit, stem};
+
+#[derive(Args)]
+pub struct RunArgs {
+    /// The graph file (tick rate, link device, supervision; see configs/graph.toml).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// The run's iceoryx2 prefix (default: unique per run).
+    #[arg(long)]
+    prefix: Option<String>,
+    /// The scenario (default: configs/scenarios/demo.toml).
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Lockstep: as fast as the machine allows, exactly deterministic.
+    #[arg(long)]
+    lockstep: bool,
+    /// The recording (default: recordings/runs/<scenario>-<mode>.mcap).
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Do not record (to measure what recording costs; the summary is still printed).
+    #[arg(long, conflicts_with = "record")]
+    no_record: bool,
+    /// Run this many ticks instead of the scenario's duration.
+    #[arg(long)]
+    ticks: Option<u64>,
+    /// The operator file (joystick assignment, deadzone, gamepad mapping).
+    #[arg(long)]
+    operator: Option<PathBuf>,
+    /// Read a gamepad: hold its deadman to take over from the script.
+    #[arg(long)]
+    gamepad: bool,
+    /// Open the operator console in this terminal (needs one); closing it (q) ends the run.
+    #[arg(long, conflicts_with_all = ["headless", "json"])]
+    console: bool,
+    /// No console, even when the graph file asks for one.
+    #[arg(long)]
+    headless: bool,
+    /// Tick period, s (default: from the graph file, else 0.01).
+    #[arg(long)]
+    dt: Option<f64>,
+    /// How subscribers are woken: socket, futex or semaphore (default: the graph file's
+    /// `[ipc] wakeup`, else socket, iceoryx2's own).
+    #[arg(long)]
+    wakeup: Option<Wakeup>,
+    /// With the futex wake-up: how long a waiting service yields its core before it
+    /// sleeps, us (default: the graph file's `[ipc] spin_us`, else 0).
+    #[arg(long)]
+    spin_us: Option<u64>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+    /// Test aid: line noise on the serial wire before every Nth feedback frame.
+    #[arg(long, value_name = "N")]
+    inject_line_noise: Option<u64>,
+}
+
+impl RunArgs {
+    /// The run's options: each flag, else the graph file's setting, else the default.
+    fn options(self) -> anyhow::Result<RunOptions> {
+        let graph = match &self.config {
+            Some(path) => GraphConfig::load(path)?,
+            None => GraphConfig::default(),
+        };
+        let scenario = self
+            .scenario
+            .or(graph.scenario)
+            .unwrap_or_else(|| PathBuf::from("configs/scenarios/demo.toml"));
+        let lockstep = self.lockstep || graph.lockstep.unwrap_or(false);
+        let record = self.record.or(graph.record).unwrap_or_else(|| {
+            PathBuf::from(format!(
+                "recordings/runs/{}-{}.mcap",
+                stem(&scenario, "run"),
+                if lockstep { "lockstep" } else { "realtime" }
+            ))
+        });
+        let terminal = std::io::stdin().is_terminal() && std::io::stdout().is_terminal();
+        if self.console && !terminal {
+            anyhow::bail!("--console needs a terminal: stdin and stdout are not one");
+        }
+        // The graph file's `console = true` opens it when there is a terminal to open it in.
+        let console = self.console
+            || (!self.headless && !self.json && terminal && graph.console.unwrap_or(false));
+        let wakeup = match self.wakeup {
+            Some(w) => w,
+            None => graph.ipc.wakeup().map_err(anyhow::Error::msg)?,
+        };
+        Ok(RunOptions {
+            scenario,
+            lockstep,
+            record: (!self.no_record).then_some(record),
+            ticks: self.ticks,
+            dt_s: self.dt.or(graph.tick_hz.map(|hz| 1.0 / hz)).unwrap_or(0.01),
+            bin_dir: bin_dir()?,
+            line_noise_every: self.inject_line_noise,
+            device: (graph.link.device != "sim").then(|| graph.link.device.clone()),
+            baud: graph.link.baud,
+            supervision: graph.supervision,
+            prefix: self.prefix,
+            scheduling: graph.scheduling,
+            ipc: Ipc::new(wakeup, self.spin_us.unwrap_or(graph.ipc.spin_us))
+                .map_err(anyhow::Error::msg)?,
+            operator: self.operator.or(graph.operator),
+            gamepad: self.gamepad || graph.gamepad.unwrap_or(false),
+            console,
+        })
+    }
+}
+
+pub fn execute(a: RunArgs) -> anyhow::Result<()> {
+    let format = Format::json(a.json, false);
+    let s = run(&a.options()?)?;
+    emit(&s, format)?;
+    if s.faults.is_empty() {
+        Ok(())
+    } else {
+        anyhow::bail!("the run had faults: {:?}", s.faults)
+    }
+}

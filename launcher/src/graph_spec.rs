@@ -1,0 +1,380 @@
+//! The graph's shape, written once: each service's binary, source, restart rule, CPU class, the
+//! topics it publishes, waits on and reads, and how its command line is built. `hexapod run` and
+//! `hexapod replay --graph` derive from this table the processes they start, where they run, the
+//! start barrier (how many subscribers each topic must have before the vehicle's first tick) and
+//! the recorder's channel list.
+
+use std::path::Path;
+
+use hexapod_ipc_types::Source;
+use hexapod_ipc_types::topics::{self, AnyTopic};
+use hexapod_runtime::graph::{Graph, GraphError};
+
+/// Where a service runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CpuClass {
+    /// The control path's CPUs: the tick's chain (and the simulated vehicle, whose clock must
+    /// not wait for the recorder's compression; a real vehicle has its own computer).
+    Control,
+    /// The other CPUs: the input, the console and the recorder.
+    Other,
+}
+
+/// What the services' command lines are built from: one run's settings.
+#[derive(Clone, Copy, Debug)]
+pub struct Launch<'a> {
+    /// The scenario file.
+    pub scenario: &'a Path,
+    /// The vehicle file.
+    pub vehicle: &'a Path,
+    /// Tick period, s.
+    pub dt_s: f64,
+    /// The tick after the last.
+    pub end_tick: u64,
+    /// Lockstep instead of real time.
+    pub lockstep: bool,
+    /// Where the simulator writes its pseudo-terminal's path.
+    pub pty_file: &'a Path,
+    /// The file whose creation starts the simulator's clock (the start barrier passed).
+    pub start_file: &'a Path,
+    /// The link's serial device (the simulator's pseudo-terminal, or a real vehicle's).
+    pub device: &'a str,
+    /// Baud rate of a real device.
+    pub baud: u32,
+    /// The operator file for the input service.
+    pub operator: Option<&'a Path>,
+    /// Let the input service read a gamepad.
+    pub gamepad: bool,
+    /// Test aid: line noise before every Nth feedback frame.
+    pub line_noise_every: Option<u64>,
+}
+
+/// One service of the graph.
+#[derive(Clone, Copy, Debug)]
+pub struct ServiceSpec {
+    /// Its binary, next to `hexapod`.
+    pub binary: &'static str,
+    /// Its source code in every Stamp and Event.
+    pub source: Source,
+    /// Whether the supervision policy may restart it (the vehicle is never restarted).
+    pub restartable: bool,
+    /// Where it runs.
+    pub cpu: CpuClass,
+    /// Topics it publishes.
+    pub publishes: &'static [AnyTopic],
+    /// Topics it waits on (a subscriber that wakes it).
+    pub subscribes: &'static [AnyTopic],
+    /// Topics it reads without waiting.
+    pub reads: &'static [AnyTopic],
+    /// Its command line for a run.
+    pub args: fn(&Launch<'_>) -> Vec<String>,
+}
+
+impl ServiceSpec {
+    /// Whether it has a port on `topic` that counts as a subscriber.
+    pub fn listens_to(&self, topic: AnyTopic) -> bool {
+        self.subscribes.contains(&topic) || self.reads.contains(&topic)
+    }
+}
+
+fn flag(on: bool, name: &str) -> Option<String> {
+    on.then(|| name.to_owned())
+}
+
+fn path(p: &Path) -> String {
+    p.display().to_string()
+}
+
+/// The simulated vehicle, at the far end of the pseudo-terminal (only when there is no real
+/// vehicle).
+pub const SIM: ServiceSpec = ServiceSpec {
+    binary: "hexapod-sim",
+    source: Source::Sim,
+    restartable: false,
+    cpu: CpuClass::Control,
+    publishes: &[topics::TRUTH.erased()],
+    subscribes: &[],
+    reads: &[],
+    args: |l| {
+        let mut a = vec![
+            "--scenario".into(),
+            path(l.scenario),
+            "--dt".into(),
+            l.dt_s.to_string(),
+            "--pty-path-file".into(),
+            path(l.pty_file),
+            "--start-file".into(),
+            path(l.start_file),
+            "--end-tick".into(),
+            l.end_tick.to_string(),
+        ];
+        a.extend(flag(l.lockstep, "--lockstep"));
+        if let Some(n) = l.line_noise_every {
+            a.extend(["--line-noise-every".into(), n.to_string()]);
+        }
+        a
+    },
+};
+
+/// The link driver: the serial line to the vehicle.
+pub const LINK: ServiceSpec = ServiceSpec {
+    binary: "hexapod-link",
+    source: Source::Link,
+    restartable: true,
+    cpu: CpuClass::Control,
+    publishes: &[topics::FEEDBACK.erased(), topics::STATUS.erased()],
+    subscribes: &[topics::JOINTS.erased()],
+    reads: &[],
+    args: |l| {
+        let mut a = vec![
+            "--device".into(),
+            l.device.to_owned(),
+            "--baud".into(),
+            l.baud.to_string(),
+            "--vehicle".into(),
+            path(l.vehicle),
+        ];
+        a.extend(flag(l.lockstep, "--lockstep"));
+        a
+    },
+};
+
+/// The planner: Feedback and Command to Plan.
+pub const PLANNER: ServiceSpec = ServiceSpec {
+    binary: "hexapod-planner",
+    source: Source::Planner,
+    restartable: true,
+    cpu: CpuClass::Control,
+    publishes: &[topics::PLAN.erased()],
+    subscribes: &[topics::FEEDBACK.erased(), topics::COMMAND.erased()],
+    reads: &[],
+    args: |l| {
+        let mut a = vec![
+            "--vehicle".into(),
+            path(l.vehicle),
+            "--dt".into(),
+            l.dt_s.to_string(),
+        ];
+        a.extend(flag(l.lockstep, "--lockstep"));
+        a
+    },
+};
+
+/// The servo: Plan and Feedback to Joints.
+pub const SERVO: ServiceSpec = ServiceSpec {
+    binary: "hexapod-servo",
+    source: Source::Servo,
+    restartable: true,
+    cpu: CpuClass::Control,
+    publishes: &[topics::JOINTS.erased()],
+    subscribes: &[topics::PLAN.erased()],
+    reads: &[topics::FEEDBACK.erased()],
+    args: |l| vec!["--vehicle".into(), path(l.vehicle)],
+};
+
+/// The input service: the scenario's timeline, the gamepad and the console's keys to Command.
+/// (It waits on Feedback in lockstep and only reads it in real time; either is one port.)
+pub const INPUT: ServiceSpec = ServiceSpec {
+    binary: "hexapod-input",
+    source: Source::Input,
+    restartable: true,
+    cpu: CpuClass::Other,
+    publishes: &[topics::COMMAND.erased()],
+    subscribes: &[topics::FEEDBACK.erased()],
+    reads: &[topics::KEY.erased()],
+    args: |l| {
+        let mut a = vec![
+            "--scenario".into(),
+            path(l.scenario),
+            "--vehicle".into(),
+            path(l.vehicle),
+            "--dt".into(),
+            l.dt_s.to_string(),
+            "--end-tick".into(),
+            l.end_tick.to_string(),
+        ];
+        if let Some(p) = l.operator {
+            a.extend(["--operator".into(), path(p)]);
+        }
+        a.extend(flag(l.gamepad, "--gamepad"));
+        a.extend(flag(l.lockstep, "--lockstep"));
+        a
+    },
+};
+
+/// The operator console: the one service that keeps the terminal.
+pub const DISPLAY: ServiceSpec = ServiceSpec {
+    binary: "hexapod-display",
+    source: Source::Display,
+    restartable: true,
+    cpu: CpuClass::Other,
+    publishes: &[topics::KEY.erased()],
+    subscribes: &[],
+    reads: &[
+        topics::PLAN.erased(),
+        topics::FEEDBACK.erased(),
+        topics::COMMAND.erased(),
+        topics::STATUS.erased(),
+        topics::EVENT.erased(),
+    ],
+    args: |l| vec!["--vehicle".into(), path(l.vehicle)],
+};
+
+/// What the launcher itself publishes (supervision events).
+pub const LAUNCHER_PUBLISHES: &[AnyTopic] = &[topics::EVENT.erased()];
+
+/// What the launcher reads for the run's summary, recorded or not.
+pub const SUMMARY_READS: &[AnyTopic] = &[
+    topics::FEEDBACK.erased(),
+    topics::PLAN.erased(),
+    topics::JOINTS.erased(),
+    topics::STATUS.erased(),
+    topics::TRUTH.erased(),
+];
+
+/// The services of a run, in start order (the simulator first: it opens the line the link
+/// needs; the console last). Stopped in reverse.
+pub fn services(simulated: bool, console: bool) -> Vec<&'static ServiceSpec> {
+    let mut list = Vec::new();
+    if simulated {
+        list.push(&SIM);
+    }
+    list.extend([&LINK, &PLANNER, &SERVO, &INPUT]);
+    if console {
+        list.push(&DISPLAY);
+    }
+    list
+}
+
+/// Every topic someone in the graph (any service of the table, or the launcher) publishes, in
+/// recording order: the recorder's channels. A run without the console or the simulator still
+/// has their channels, empty, so every recording has the same layout.
+pub fn recorded_topics() -> Vec<AnyTopic> {
+    let table = services(true, true);
+    topics::ALL
+        .into_iter()
+        .filter(|t| LAUNCHER_PUBLISHES.contains(t) || table.iter().any(|s| s.publishes.contains(t)))
+        .collect()
+}
+
+/// What the launcher reads: the summary's topics, and every recorded one when it records.
+pub fn launcher_reads(recording: bool) -> Vec<AnyTopic> {
+    if recording {
+        recorded_topics()
+    } else {
+        topics::ALL
+            .into_iter()
+            .filter(|t| SUMMARY_READS.contains(t))
+            .collect()
+    }
+}
+
+/// The start barrier: for each topic, how many subscriber ports it must have before the first
+/// sample of a lockstep run is published (each is published once): the services' and the
+/// launcher's own (`launcher_reads`).
+pub fn barrier(services: &[&ServiceSpec], launcher_reads: &[AnyTopic]) -> Vec<(AnyTopic, usize)> {
+    topics::ALL
+        .into_iter()
+        .map(|t| {
+            let n = services.iter().filter(|s| s.listens_to(t)).count()
+                + usize::from(launcher_reads.contains(&t));
+            (t, n)
+        })
+        .filter(|&(_, n)| n > 0)
+        .collect()
+}
+
+/// How many subscriber ports `topic` has now, by its message type.
+pub fn subscriber_count(graph: &Graph, topic: AnyTopic) -> Result<usize, GraphError> {
+    macro_rules! typed {
+        ($($t:ident),*) => {
+            $(if topic == topics::$t.erased() {
+                return graph.subscriber_count(topics::$t);
+            })*
+        };
+    }
+    typed!(COMMAND, FEEDBACK, PLAN, JOINTS, KEY, EVENT, STATUS, TRUTH);
+    Ok(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn count(b: &[(AnyTopic, usize)], t: AnyTopic) -> usize {
+        b.iter().find(|(x, _)| *x == t).map_or(0, |(_, n)| *n)
+    }
+
+    #[test]
+    fn every_topic_a_service_listens_to_is_published_by_one() {
+        let all = services(true, true);
+        for s in &all {
+            for t in s.subscribes.iter().chain(s.reads) {
+                assert!(
+                    LAUNCHER_PUBLISHES.contains(t) || all.iter().any(|p| p.publishes.contains(t)),
+                    "{} listens to {} that nobody publishes",
+                    s.binary,
+                    t.name
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_barrier_counts_every_listener_of_the_control_path() {
+        // Recorded run without the console: Feedback has the planner, the servo, the input and
+        // the recorder; Command the planner and the recorder; Plan the servo and the recorder.
+        let b = barrier(&services(true, false), &launcher_reads(true));
+        assert_eq!(count(&b, topics::FEEDBACK.erased()), 4);
+        assert_eq!(count(&b, topics::COMMAND.erased()), 2);
+        assert_eq!(count(&b, topics::PLAN.erased()), 2);
+        assert_eq!(count(&b, topics::JOINTS.erased()), 2);
+        // Unrecorded, Command has only the planner.
+        let b = barrier(&services(true, false), SUMMARY_READS);
+        assert_eq!(count(&b, topics::COMMAND.erased()), 1);
+        // The console reads five topics more.
+        let b = barrier(&services(true, true), SUMMARY_READS);
+        assert_eq!(count(&b, topics::FEEDBACK.erased()), 5);
+    }
+
+    #[test]
+    fn the_recorder_records_every_topic() {
+        assert_eq!(recorded_topics(), topics::ALL.to_vec());
+        assert_eq!(launcher_reads(false).len(), SUMMARY_READS.len());
+    }
+
+    #[test]
+    fn the_command_lines_carry_the_run_settings() {
+        let l = Launch {
+            scenario: Path::new("s.toml"),
+            vehicle: Path::new("v.toml"),
+            dt_s: 0.001,
+            end_tick: 42,
+            lockstep: true,
+            pty_file: Path::new("pty"),
+            start_file: Path::new("start"),
+            device: "/dev/pts/9",
+            baud: 115_200,
+            operator: None,
+            gamepad: false,
+            line_noise_every: Some(7),
+        };
+        assert_eq!(
+            (SIM.args)(&l).join(" "),
+            "--scenario s.toml --dt 0.001 --pty-path-file pty --start-file start --end-tick 42 --lockstep --line-noise-every 7"
+        );
+        assert_eq!(
+            (LINK.args)(&l).join(" "),
+            "--device /dev/pts/9 --baud 115200 --vehicle v.toml --lockstep"
+        );
+        assert_eq!(
+            (INPUT.args)(&l).join(" "),
+            "--scenario s.toml --vehicle v.toml --dt 0.001 --end-tick 42 --lockstep"
+        );
+        assert!(
+            services(false, false)
+                .iter()
+                .all(|s| s.binary != "hexapod-sim")
+        );
+    }
+}

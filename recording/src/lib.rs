@@ -1,0 +1,12 @@
+//! Recordings of the process graph, with `mcap` as the only outside dependency.
+//!
+//! * [`recorder`]: writes the graph's topics as ros2msg schemas and CDR messages.
+//! * [`recording`]: reads a recording back into samples (shared by replay, profile and render).
+//! * [`recover`]: scans a damaged or truncated file and salvages what it can.
+
+pub mod recorder;
+pub mod recording;
+pub mod recover;
+
+pub use recorder::{Recorder, RecorderError};
+pub use recording::{RecordedRun, RecordingError, Sample};
