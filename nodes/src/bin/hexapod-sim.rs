@@ -4,11 +4,11 @@
 //! ground truth of every tick.
 
 use std::io::{ErrorKind, Read, Write};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use clap::Parser;
 use hexapod_ipc_types::{Source, topics};
-use hexapod_runtime::{Next, Node, Trigger};
+use hexapod_runtime::{Next, Node, Trigger, monotonic_ns};
 use hexapod_sim::{Scenario, SerialVehicle, SerialVehicleConfig};
 use serialport::SerialPort as _;
 
@@ -39,13 +39,11 @@ struct Args {
 
 fn main() -> anyhow::Result<()> {
     let a = Args::parse();
-    let (dt_s, lockstep, end_tick, line_noise_every) =
-        (a.dt, a.lockstep, a.end_tick, a.line_noise_every);
     let config = SerialVehicleConfig {
-        dt_s,
-        lockstep,
-        end_tick,
-        line_noise_every,
+        dt_s: a.dt,
+        lockstep: a.lockstep,
+        end_tick: a.end_tick,
+        line_noise_every: a.line_noise_every,
     };
     let mut vehicle = SerialVehicle::new(Scenario::load(&a.scenario)?, config);
     let (mut master, slave) = serialport::TTYPort::pair()?;
@@ -55,7 +53,6 @@ fn main() -> anyhow::Result<()> {
     let tmp = a.pty_path_file.with_extension("tmp");
     std::fs::write(&tmp, &path)?;
     std::fs::rename(&tmp, &a.pty_path_file)?;
-    master.set_timeout(Duration::from_millis(10))?;
     let node = Node::join("sim", Source::Sim)?;
     let truth = node.publisher(topics::TRUTH)?;
     while a.start_file.as_ref().is_some_and(|f| !f.exists()) {
@@ -65,39 +62,24 @@ fn main() -> anyhow::Result<()> {
         std::thread::sleep(Duration::from_millis(2));
     }
     let (mut wire, mut truths, mut buf) = (Vec::new(), vec![vehicle.truth()], [0u8; 4096]);
-    vehicle.send_feedback(&mut wire);
-    let period = Duration::from_secs_f64(dt_s);
-    let (mut last_sent, mut next_step) = (Instant::now(), Instant::now() + period);
+    vehicle.start(monotonic_ns(), &mut wire);
     node.spin(Trigger::step_blocks(), |_| {
-        master.write_all(&wire)?;
+        match master.write_all(&wire) {
+            // The line is full (the link stopped reading): drop the frame, as a serial line.
+            Err(e) if e.kind() == ErrorKind::TimedOut => vehicle.frame_dropped(),
+            other => other?,
+        }
+        wire.clear();
         truths
             .drain(..)
             .try_for_each(|t| truth.publish(t).map(drop))?;
-        wire.clear();
-        if !lockstep {
-            // Never sleep past the next step; past the end the vehicle just stands by.
-            let left = next_step.saturating_duration_since(Instant::now());
-            master.set_timeout(if vehicle.ended() {
-                Duration::from_millis(10)
-            } else {
-                left.min(Duration::from_millis(10))
-            })?;
-        }
-        match master.read(&mut buf) {
-            Ok(n) => vehicle.received(&buf[..n], &mut wire, &mut truths),
-            Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::Interrupted) => {}
+        master.set_timeout(vehicle.read_timeout(monotonic_ns()))?;
+        let n = match master.read(&mut buf) {
+            Ok(n) => n,
+            Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::Interrupted) => 0,
             Err(e) => return Err(e.into()),
-        }
-        if !truths.is_empty() {
-            last_sent = Instant::now();
-        } else if lockstep && !vehicle.ended() && last_sent.elapsed() > Duration::from_millis(100) {
-            vehicle.send_feedback(&mut wire); // until the link listens (it drops duplicates)
-            last_sent = Instant::now();
-        }
-        if !lockstep && Instant::now() >= next_step && !vehicle.ended() {
-            vehicle.step_period(&mut wire, &mut truths);
-            next_step += period;
-        }
+        };
+        vehicle.poll(&buf[..n], monotonic_ns(), &mut wire, &mut truths);
         Ok::<_, anyhow::Error>(Next::Wait)
     })?;
     drop(slave);

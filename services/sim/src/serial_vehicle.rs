@@ -7,6 +7,13 @@
 //! * Real time: the latest drives are kept, and [`SerialVehicle::step_period`] integrates one
 //!   period with them (none: the vehicle's own watchdog zeroes them).
 //! * The run covers ticks `0..end_tick`; after that the vehicle stands idle.
+//! * The clock comes in as a value ([`SerialVehicle::poll`] at `now_ns`): in real time a step is
+//!   due every period, and a read never waits past it; in lockstep the first feedback is sent
+//!   again every [`LOCKSTEP_RESEND_NS`] until the link answers.
+//! * A line that cannot take a frame (the far end stopped reading) drops it and counts it, as
+//!   a serial line would ([`SerialVehicle::frame_dropped`]); the vehicle never stops for it.
+
+use std::time::Duration;
 
 use hexapod_ipc_types::{self as msg};
 use hexapod_vehicle::data_link::wire::{Decoder, Frame, Payload};
@@ -17,6 +24,13 @@ use crate::{Scenario, SimState, Simulator};
 
 /// Junk, then a false sync pattern: line noise before a corrupted frame.
 const LINE_NOISE: [u8; 8] = [0x00, 0xA5, 0x13, 0x5A, 0xFF, 0xA5, 0x5A, 0x07];
+
+/// Lockstep: the feedback is sent again after this long without an answer (until the link
+/// listens; it drops duplicates).
+pub const LOCKSTEP_RESEND_NS: u64 = 100_000_000;
+
+/// The longest a read of the line waits, so a stop request is noticed.
+pub const MAX_READ_WAIT: Duration = Duration::from_millis(10);
 
 /// How the vehicle runs.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -42,6 +56,12 @@ pub struct SerialVehicle {
     frame_seq: u32,
     decoder: Decoder,
     pending: Option<Drives>,
+    /// Real time: when the next step is due, ns.
+    next_step_ns: u64,
+    /// When a frame was last sent, ns.
+    last_sent_ns: u64,
+    /// Frames the line could not take.
+    dropped_frames: u64,
 }
 
 impl SerialVehicle {
@@ -60,7 +80,68 @@ impl SerialVehicle {
             frame_seq: 0,
             decoder: Decoder::new(),
             pending: None,
+            next_step_ns: 0,
+            last_sent_ns: 0,
+            dropped_frames: 0,
         }
+    }
+
+    /// Starts the clock at `now_ns`: the first feedback frame goes to `wire`.
+    pub fn start(&mut self, now_ns: u64, wire: &mut Vec<u8>) {
+        self.send_feedback(wire);
+        self.last_sent_ns = now_ns;
+        self.next_step_ns = now_ns + self.period_ns();
+    }
+
+    fn period_ns(&self) -> u64 {
+        (self.config.dt_s * 1e9).round() as u64
+    }
+
+    /// How long the next read of the line may wait at `now_ns`: never past a real-time step.
+    pub fn read_timeout(&self, now_ns: u64) -> Duration {
+        if self.config.lockstep || self.ended() {
+            MAX_READ_WAIT
+        } else {
+            Duration::from_nanos(self.next_step_ns.saturating_sub(now_ns)).min(MAX_READ_WAIT)
+        }
+    }
+
+    /// One pass at `now_ns` with the bytes read (maybe none): lockstep steps on each drive
+    /// frame and resends the first feedback until answered; real time keeps the latest drives
+    /// and steps each period that is due. Frames to send go to `wire`, truths to `truths`.
+    pub fn poll(
+        &mut self,
+        bytes: &[u8],
+        now_ns: u64,
+        wire: &mut Vec<u8>,
+        truths: &mut Vec<msg::Truth>,
+    ) {
+        let before = truths.len();
+        self.received(bytes, wire, truths);
+        if truths.len() > before {
+            self.last_sent_ns = now_ns;
+        } else if self.config.lockstep
+            && !self.ended()
+            && now_ns.saturating_sub(self.last_sent_ns) > LOCKSTEP_RESEND_NS
+        {
+            self.send_feedback(wire);
+            self.last_sent_ns = now_ns;
+        }
+        if !self.config.lockstep && now_ns >= self.next_step_ns && !self.ended() {
+            self.step_period(wire, truths);
+            self.next_step_ns += self.period_ns();
+        }
+    }
+
+    /// The line could not take the frames of this pass (it is full: the far end stopped
+    /// reading). They are dropped, as on a serial line.
+    pub fn frame_dropped(&mut self) {
+        self.dropped_frames += 1;
+    }
+
+    /// Frames the line could not take so far.
+    pub fn dropped_frames(&self) -> u64 {
+        self.dropped_frames
     }
 
     /// The tick the vehicle is at.
@@ -141,5 +222,92 @@ impl SerialVehicle {
         self.tick += 1;
         self.send_feedback(wire);
         truths.push(self.truth());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hexapod_vehicle::data_link::wire::{Decoder, Frame, Payload};
+
+    const MS: u64 = 1_000_000;
+
+    fn vehicle(lockstep: bool) -> SerialVehicle {
+        let scenario = Scenario::load(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../configs/scenarios/flat.toml"),
+        )
+        .expect("the flat scenario loads");
+        SerialVehicle::new(
+            scenario,
+            SerialVehicleConfig {
+                dt_s: 0.01,
+                lockstep,
+                end_tick: Some(5),
+                line_noise_every: None,
+            },
+        )
+    }
+
+    fn ticks_of(wire: &[u8]) -> Vec<u64> {
+        let mut d = Decoder::new();
+        d.push(wire);
+        std::iter::from_fn(|| d.next_frame())
+            .map(|f| f.tick)
+            .collect()
+    }
+
+    fn drives(tick: u64) -> Vec<u8> {
+        Frame {
+            seq: 1,
+            tick,
+            payload: Payload::Drives(Drives::STOP),
+        }
+        .encode()
+    }
+
+    #[test]
+    fn real_time_steps_once_per_period_and_never_reads_past_a_step() {
+        let mut v = vehicle(false);
+        let (mut wire, mut truths) = (Vec::new(), Vec::new());
+        v.start(0, &mut wire);
+        assert_eq!(ticks_of(&wire), [0]);
+        assert_eq!(v.read_timeout(4 * MS), Duration::from_millis(6));
+        wire.clear();
+        v.poll(&[], 9 * MS, &mut wire, &mut truths);
+        assert!(wire.is_empty(), "no step before the period");
+        v.poll(&drives(0), 10 * MS, &mut wire, &mut truths);
+        assert_eq!(ticks_of(&wire), [1]);
+        assert_eq!(truths.len(), 1);
+        // Late by three periods: one step per pass, until caught up.
+        wire.clear();
+        v.poll(&[], 40 * MS, &mut wire, &mut truths);
+        v.poll(&[], 40 * MS, &mut wire, &mut truths);
+        v.poll(&[], 40 * MS, &mut wire, &mut truths);
+        assert_eq!(ticks_of(&wire), [2, 3, 4]);
+        // The end: tick 4 is the last; the vehicle stands by and reads wait the longest.
+        assert!(v.ended());
+        assert_eq!(v.read_timeout(40 * MS), MAX_READ_WAIT);
+    }
+
+    #[test]
+    fn lockstep_answers_each_drive_frame_and_resends_until_the_link_listens() {
+        let mut v = vehicle(true);
+        let (mut wire, mut truths) = (Vec::new(), Vec::new());
+        v.start(0, &mut wire);
+        wire.clear();
+        v.poll(&[], 50 * MS, &mut wire, &mut truths);
+        assert!(wire.is_empty(), "the clock never steps lockstep");
+        v.poll(&[], 101 * MS, &mut wire, &mut truths);
+        assert_eq!(ticks_of(&wire), [0], "the first feedback again");
+        wire.clear();
+        // A frame for another tick is ignored; the one for tick 0 is a step.
+        v.poll(&drives(3), 102 * MS, &mut wire, &mut truths);
+        assert!(wire.is_empty());
+        v.poll(&drives(0), 103 * MS, &mut wire, &mut truths);
+        assert_eq!(ticks_of(&wire), [1]);
+        assert_eq!(v.tick(), 1);
+        v.frame_dropped();
+        assert_eq!(v.dropped_frames(), 1);
     }
 }
