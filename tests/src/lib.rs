@@ -6,6 +6,8 @@
 //! Used by the closed-loop tests and reusable for replay. The control path sees only the
 //! feedback words; the simulator's truth is returned beside it for judging what really happened.
 
+pub mod gait_bench;
+
 use hexapod_planner::{Command, Plan, Planner};
 use hexapod_servo::{FootTarget, ServoOutput, ServoParams, servo};
 use hexapod_sim::{Scenario, SimState, Simulator, Truth};
@@ -39,8 +41,13 @@ pub struct ClosedLoop {
 impl ClosedLoop {
     /// A loop on a loaded scenario at tick period `dt_s`.
     pub fn new(scenario: Scenario, dt_s: f64) -> ClosedLoop {
-        let feedback = scenario.simulator.sensors(&scenario.initial_state);
         let planner = Planner::new(scenario.simulator.vehicle().clone());
+        ClosedLoop::with_planner(scenario, planner, dt_s)
+    }
+
+    /// A loop whose planner was built apart (another gait profile of the same vehicle).
+    pub fn with_planner(scenario: Scenario, planner: Planner, dt_s: f64) -> ClosedLoop {
+        let feedback = scenario.simulator.sensors(&scenario.initial_state);
         ClosedLoop {
             sim: scenario.simulator,
             state: scenario.initial_state,

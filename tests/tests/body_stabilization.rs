@@ -3,10 +3,10 @@
 //! measured ESM rises and ends within 2 % of the optimum of the final stance.
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
+use hexapod_closed_loop::ClosedLoop;
 use hexapod_planner::stability::{OspParams, SupportBoundary, find_optimum};
 use hexapod_planner::{Command, Mode, Warnings};
 use hexapod_sim::Scenario;
-use hexapod_tests::ClosedLoop;
 use hexapod_vehicle::{LEG_COUNT, bundled_vehicles_dir};
 use nalgebra::{Point3, Vector2};
 

@@ -6,11 +6,13 @@
 
 use std::sync::OnceLock;
 
+use hexapod_closed_loop::{ClosedLoop, Tick};
 use hexapod_planner::foot::FootPhase;
-use hexapod_planner::{Command, Mode};
+use hexapod_planner::{Command, Mode, Planner};
 use hexapod_sim::Scenario;
-use hexapod_tests::{ClosedLoop, Tick};
-use hexapod_vehicle::{LEG_COUNT, LegId, LegKinematics, Tripod, Vehicle, bundled_vehicles_dir};
+use hexapod_vehicle::{
+    GaitProfile, LEG_COUNT, LegId, LegKinematics, Tripod, Vehicle, bundled_vehicles_dir,
+};
 use nalgebra::{Point2, Vector2};
 
 const DT: f64 = 0.01;
@@ -75,17 +77,31 @@ fn feet_body(cl: &ClosedLoop) -> [nalgebra::Point3<f64>; LEG_COUNT] {
 /// Both vehicles normalized and tripod-initialized from the arbitrary pose, computed once.
 fn initialized() -> &'static Vec<(String, ClosedLoop)> {
     static LOOPS: OnceLock<Vec<(String, ClosedLoop)>> = OnceLock::new();
-    LOOPS.get_or_init(|| {
-        VEHICLES
-            .iter()
-            .map(|&file| {
-                let mut cl = ClosedLoop::new(arbitrary_scenario(file), DT);
-                run_sequence(&mut cl, Mode::Normalize, 30_000);
-                run_sequence(&mut cl, Mode::TripodInitialize, 5_000);
-                (file.to_owned(), cl)
-            })
-            .collect()
-    })
+    LOOPS.get_or_init(|| initialize(None))
+}
+
+/// The same with the seed's gait profile.
+fn initialized_seed() -> &'static Vec<(String, ClosedLoop)> {
+    static LOOPS: OnceLock<Vec<(String, ClosedLoop)>> = OnceLock::new();
+    LOOPS.get_or_init(|| initialize(Some(GaitProfile::Seed)))
+}
+
+fn initialize(profile: Option<GaitProfile>) -> Vec<(String, ClosedLoop)> {
+    VEHICLES
+        .iter()
+        .map(|&file| {
+            let scenario = arbitrary_scenario(file);
+            let mut config = scenario.simulator.vehicle().config().clone();
+            if let Some(p) = profile {
+                config.gait.profile = p;
+            }
+            let planner = Planner::new(Vehicle::from_config(config).unwrap());
+            let mut cl = ClosedLoop::with_planner(scenario, planner, DT);
+            run_sequence(&mut cl, Mode::Normalize, 30_000);
+            run_sequence(&mut cl, Mode::TripodInitialize, 5_000);
+            (file.to_owned(), cl)
+        })
+        .collect()
 }
 
 #[test]
@@ -314,12 +330,38 @@ fn turning_in_place_and_on_an_arc_match_the_command() {
     }
 }
 
-/// Pure yaw at full twist outruns the gait (the corner feet move at more than twice the rated
-/// linear speed): SpecialSections occur, each completes and walking resumes, and the body turns
-/// as the planner commanded it (pauses included).
+/// The default gait at full twist: the governor and the short step keep the turn in place
+/// going, at least 90 % of the stick's yaw, with no SpecialSection after the first support cycle
+/// (and none at all here).
 #[test]
-fn pure_yaw_at_full_twist_special_sections_complete_and_walking_resumes() {
+fn full_twist_turns_in_place_without_a_special_section_in_the_default_gait() {
     for (file, base) in initialized() {
+        let j = base.simulator().vehicle().config().joystick.clone();
+        let mut cl = base.clone();
+        let (turned, _, path, ticks) = turn_and_path(&mut cl, [0.0, 0.0, 1.0], 3000);
+        let want = j.tripod_angular_rad_s * 30.0;
+        assert!(
+            turned >= 0.9 * want,
+            "{file}: turned {turned} rad of {want}"
+        );
+        assert_eq!(ticks.last().unwrap().plan.special_count, 0, "{file}");
+        let drift = path.last().unwrap().coords.norm();
+        assert!(
+            drift < 0.05 * base.simulator().vehicle().config().geometry.reach_radius_m,
+            "{file}: the turning centre moved {drift} m"
+        );
+        for (i, t) in ticks.iter().enumerate() {
+            check_safe(file, &cl, t, i);
+        }
+    }
+}
+
+/// The seed's gait at full twist outruns the transfer (the corner feet move at more than twice
+/// the rated linear speed): SpecialSections occur, each completes and walking resumes, and the
+/// body turns as the planner commanded it (pauses included).
+#[test]
+fn pure_yaw_at_full_twist_special_sections_complete_and_walking_resumes_in_the_seed_gait() {
+    for (file, base) in initialized_seed() {
         let mut cl = base.clone();
         let (turned, commanded, _, ticks) = turn_and_path(&mut cl, [0.0, 0.0, 1.0], 6000);
         let last = ticks.last().unwrap();

@@ -8,10 +8,10 @@
 //! simulator's truth, and from the plans for the warnings.
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
+use hexapod_closed_loop::{ClosedLoop, Tick};
 use hexapod_planner::foot::FootPhase;
 use hexapod_planner::{Command, ManualSub, Mode, Warnings};
 use hexapod_sim::Scenario;
-use hexapod_tests::{ClosedLoop, Tick};
 use hexapod_vehicle::LegId;
 
 const DT: f64 = 0.01;

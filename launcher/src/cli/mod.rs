@@ -29,6 +29,7 @@ macro_rules! print {
 
 mod bench;
 mod esm;
+mod gait_bench;
 mod info;
 mod profile;
 mod render;
@@ -67,6 +68,8 @@ enum Command {
     Profile(profile::ProfileArgs),
     /// Stability of a foot configuration: edges, static margin, ESM, OSP; optional figure.
     Esm(esm::EsmArgs),
+    /// Locomotion quality: driving scenarios in the closed loop, the walk against the stick.
+    GaitBench(gait_bench::GaitBenchArgs),
 }
 
 impl Cli {
@@ -82,6 +85,7 @@ impl Cli {
             Command::Recover(a) => info::recover(a),
             Command::Profile(a) => profile::execute(a),
             Command::Esm(a) => esm::execute(a),
+            Command::GaitBench(a) => gait_bench::execute(a),
         }
     }
 }

@@ -10,10 +10,11 @@
 //! measured tilt back to level and holds the mean support-foot height at the normalized height,
 //! each at most at the Normalize Body rates (erection and elevation rates).
 
-use hexapod_vehicle::LEG_COUNT;
+use hexapod_vehicle::{GaitProfile, LEG_COUNT};
 
 use crate::context::Context;
 use crate::foot::{BodyRates, Foot, FootPhase};
+use crate::ground_plane::GroundPlane;
 
 /// Attitude loop gain, 1/s.
 pub const ATTITUDE_GAIN_PER_S: f64 = 1.0;
@@ -29,14 +30,20 @@ pub fn regulate(body: &mut BodyRates, feet: &[Foot; LEG_COUNT], ctx: &Context) {
         let rate = (ATTITUDE_GAIN_PER_S * tilt).min(cfg.normalize.erection_rate_rad_s);
         body.angular_rad_s += axis.normalize() * rate;
     }
-    // Height: the mean support-foot depth below the body, as ElevateBody measures it.
+    // Height: the mean support-foot depth below the body, as ElevateBody measures it; in the
+    // default gait profile, the depth of the support feet's plane (the same for either tripod
+    // on an incline, where the mean of a tripod with two uphill feet is not).
     let support: Vec<f64> = feet
         .iter()
         .filter(|f| f.phase == FootPhase::Support)
         .map(|f| f.desired_pos_body_m.z)
         .collect();
     if !support.is_empty() {
-        let height = -support.iter().sum::<f64>() / support.len() as f64;
+        let mean = -support.iter().sum::<f64>() / support.len() as f64;
+        let height = match cfg.gait.profile {
+            GaitProfile::Seed => mean,
+            GaitProfile::Governed => GroundPlane::of_support(feet).map_or(mean, |g| g.depth_m()),
+        };
         let limit = cfg.normalize.elevation_rate_m_s;
         let error = cfg.geometry.normalized_body_height_m - height;
         body.linear_m_s.z += (HEIGHT_GAIN_PER_S * error).clamp(-limit, limit);

@@ -6,13 +6,14 @@
 //! `p x w - V` (eq. 4.36, AX 3.4) is added; an **Absolute** rate is the foot's rate in the body
 //! frame. Positions are integrated with explicit Euler at the fixed tick (decisions D2, D3).
 
-use hexapod_vehicle::LegId;
 use hexapod_vehicle::body_motion::PlanarVelocity;
+use hexapod_vehicle::{GaitProfile, LegId};
 use nalgebra::{Point2, Point3, Rotation3, Vector3};
 
 use crate::Warnings;
 use crate::context::Context;
 use crate::foothold::foothold;
+use crate::ground_plane::GroundPlane;
 
 /// Support or transfer (the listing's FootState).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -71,6 +72,9 @@ pub struct Foot {
     pub rate_type: RateType,
     /// Vertical force reading captured while airborne (the listing's ZeroForce tare, AX 5.9).
     pub force_tare_n: f64,
+    /// The body-frame height of the ground point the foot last lifted from: the default gait
+    /// profile's step rises [`crate::gait`]'s step height above it.
+    pub lift_from_z_m: f64,
 }
 
 impl Foot {
@@ -84,7 +88,15 @@ impl Foot {
             planned_rate_m_s: Vector3::zeros(),
             rate_type: RateType::Relative,
             force_tare_n: 0.0,
+            lift_from_z_m: desired_pos_body_m.z,
         }
+    }
+
+    /// Leaves the ground: the transfer begins, and the ground point's height is kept.
+    pub fn lift(&mut self) {
+        self.phase = FootPhase::Transfer;
+        self.transfer = TransferState::LiftOff;
+        self.lift_from_z_m = self.desired_pos_body_m.z;
     }
 
     /// Plans a rate of the given type.
@@ -164,17 +176,25 @@ pub fn place_point(
     leg: LegId,
     foot: &Foot,
     cmd: &PlanarVelocity,
+    profile: GaitProfile,
+    ground: Option<&GroundPlane>,
     ctx: &Context,
 ) -> nalgebra::Point3<f64> {
     let cfg = ctx.vehicle.config();
     let e = ctx.vehicle.reach(leg).centre_xy_m;
-    foothold(
+    let p = foothold(
         &e,
         cmd,
         &Point2::new(foot.desired_pos_body_m.x, foot.desired_pos_body_m.y),
         cfg.geometry.reach_radius_m,
         cfg.dual_tripod.small_turn_fraction,
-        cfg.geometry.transfer_height_m,
+        0.0,
+    );
+    let xy = Point2::new(p.x, p.y);
+    nalgebra::Point3::new(
+        p.x,
+        p.y,
+        crate::gait::lift_target_z_m(profile, foot, &xy, ground, cfg),
     )
 }
 

@@ -27,6 +27,8 @@ pub mod body_servo;
 pub mod context;
 pub mod foot;
 pub mod foothold;
+pub mod gait;
+pub mod ground_plane;
 pub mod ipc;
 pub mod mode;
 pub mod modes;
@@ -34,6 +36,7 @@ mod planner;
 pub mod safeguards;
 pub mod stability;
 pub mod tick;
+pub mod velocity_governor;
 
 /// The Plan's warning bits (the message contract, so they live with the messages).
 pub use hexapod_ipc_types::Warnings;

@@ -175,6 +175,9 @@ pub struct Plan {
     pub special_section: bool,
     /// SpecialSections started so far.
     pub special_count: u64,
+    /// The velocity governor's factor on the stick (Dual Tripod; 1 elsewhere and when the
+    /// stick passed unchanged).
+    pub speed_factor: f64,
     /// Tripod interchanges so far.
     pub interchange_count: u64,
     /// Dead-reckoned body pose.
@@ -346,6 +349,11 @@ impl Planner {
             normalized: self.state.normalized,
             special_section: self.state.modes.dual.special.is_some(),
             special_count: self.state.modes.dual.special_count,
+            speed_factor: if mode == Mode::DualTripod {
+                self.state.modes.dual.speed_factor
+            } else {
+                1.0
+            },
             interchange_count: self.state.modes.dual.interchange_count
                 + self.state.modes.manual.interchange_count,
             selected_leg: (mode == Mode::FootControl).then_some(command.leg).flatten(),

@@ -7,11 +7,18 @@ use hexapod_planner::modes::dual_tripod::{DualTripod, SupportState};
 use hexapod_planner::modes::special_section::{SpecialSection, SpecialState};
 use hexapod_planner::{Command, Mode, Planner, Warnings};
 use hexapod_vehicle::body_motion::PlanarVelocity;
-use hexapod_vehicle::{LEG_COUNT, LegId, Tripod, Vehicle, VehicleConfig, bundled_vehicles_dir};
+use hexapod_vehicle::{
+    GaitProfile, LEG_COUNT, LegId, Tripod, Vehicle, VehicleConfig, bundled_vehicles_dir,
+};
 use nalgebra::{Point3, Vector3};
 
+/// The OSU Hexapod with the seed's gait profile: these are the listing's decisions (the default
+/// profile's rules have tests of their own in `gait`, `velocity_governor` and the closed loop).
 fn osu() -> Vehicle {
-    Vehicle::load(bundled_vehicles_dir().join("osu-hexapod.toml")).unwrap()
+    let v = Vehicle::load(bundled_vehicles_dir().join("osu-hexapod.toml")).unwrap();
+    let mut config = v.config().clone();
+    config.gait.profile = GaitProfile::Seed;
+    Vehicle::from_config(config).unwrap()
 }
 
 fn ctx(v: &Vehicle, contact: [bool; LEG_COUNT]) -> Context<'_> {
@@ -186,7 +193,7 @@ fn special_section_touchdown_sets_ground_and_only_the_old_tripod_is_lifted_and_r
     for l in Tripod::B.legs() {
         feet[l.index()].transfer = TransferState::PlaceDown;
     }
-    let mut s = SpecialSection::new(Tripod::A);
+    let mut s = SpecialSection::new(Tripod::A, GaitProfile::Seed);
     let mut w = Warnings::default();
     assert!(s.step(
         &mut feet,
@@ -226,6 +233,7 @@ fn special_section_touchdown_sets_ground_and_only_the_old_tripod_is_lifted_and_r
     let mut sb = SpecialSection {
         state: SpecialState::ReturnTripod,
         old: Tripod::B,
+        profile: GaitProfile::Seed,
     };
     sb.step(
         &mut feet_b,

@@ -34,6 +34,77 @@ pub struct VehicleConfig {
     pub dual_tripod: DualTripod,
     /// Scales of the sensor feedback words.
     pub sensors: Sensors,
+    /// The walking gait's profile and step height (absent: the seed's gait, so a vehicle file
+    /// written before the table existed, as in an older recording, walks as it did).
+    #[serde(default)]
+    pub gait: Gait,
+}
+
+/// Which gait Dual Tripod walks.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq, Hash)]
+pub enum GaitProfile {
+    /// The listing's: the transfer tripod rises to `geometry.transfer_height_m`, SpecialSection
+    /// at the sequence rates, no velocity governor.
+    #[default]
+    #[serde(rename = "seed")]
+    Seed,
+    /// Ours: the foot rises `gait.step_height_m` above the ground point it left, SpecialSection
+    /// at the Dual Tripod rates and that height, and the velocity governor keeps the stick
+    /// within what the transfer tripod can follow.
+    #[serde(rename = "default")]
+    Governed,
+}
+
+impl GaitProfile {
+    /// Both, the seed's first.
+    pub const ALL: [GaitProfile; 2] = [GaitProfile::Seed, GaitProfile::Governed];
+
+    /// Its name in the vehicle file.
+    pub fn name(self) -> &'static str {
+        match self {
+            GaitProfile::Seed => "seed",
+            GaitProfile::Governed => "default",
+        }
+    }
+
+    /// The profile named `name`.
+    pub fn from_name(name: &str) -> Option<GaitProfile> {
+        GaitProfile::ALL.into_iter().find(|p| p.name() == name)
+    }
+}
+
+/// `[gait]`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Gait {
+    /// Which gait.
+    #[serde(default)]
+    pub profile: GaitProfile,
+    /// The default profile's foot clearance above the ground point it lifted from, m.
+    #[serde(default = "default_step_height")]
+    pub step_height_m: f64,
+    /// The governor's reserve: the transfer tripod must be able to touch down this long before
+    /// a support foot reaches its safety circle, s.
+    #[serde(default = "default_governor_margin")]
+    pub governor_margin_s: f64,
+}
+
+fn default_step_height() -> f64 {
+    0.0508
+}
+
+fn default_governor_margin() -> f64 {
+    0.3
+}
+
+impl Default for Gait {
+    fn default() -> Gait {
+        Gait {
+            profile: GaitProfile::default(),
+            step_height_m: default_step_height(),
+            governor_margin_s: default_governor_margin(),
+        }
+    }
 }
 
 /// `[vehicle]`.
@@ -446,6 +517,16 @@ impl VehicleConfig {
                 ),
             );
         }
+        let gait = &self.gait;
+        v.positive("gait.step_height_m", gait.step_height_m);
+        if gait.step_height_m > g.foot_z_max_m - g.foot_z_min_m {
+            v.push(
+                "gait.step_height_m",
+                gait.step_height_m,
+                "must be within the leg's vertical reach (geometry.foot_z_max_m - foot_z_min_m)",
+            );
+        }
+        v.non_negative("gait.governor_margin_s", gait.governor_margin_s);
         v.positive(
             "sensors.foot_force_full_scale_n",
             self.sensors.foot_force_full_scale_n,

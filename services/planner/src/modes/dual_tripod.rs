@@ -11,7 +11,7 @@
 //! interchange completes starts a [`SpecialSection`] with the body stopped.
 
 use hexapod_vehicle::body_motion::PlanarVelocity;
-use hexapod_vehicle::{LEG_COUNT, LegId, Tripod};
+use hexapod_vehicle::{GaitProfile, LEG_COUNT, LegId, Tripod};
 use nalgebra::Vector3;
 
 use crate::Warnings;
@@ -19,8 +19,11 @@ use crate::body_servo;
 use crate::context::Context;
 use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
 use crate::foot::{descend, place_point};
+use crate::gait;
+use crate::ground_plane::GroundPlane;
 use crate::modes::special_section::SpecialSection;
 use crate::modes::{ModePlanner, ModeTick, Outcome};
+use crate::velocity_governor;
 
 /// The support-leg state of SupportPhase (the listing's FiveSubstates).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -50,6 +53,8 @@ pub struct DualTripod {
     pub special_count: u64,
     /// Tripod interchanges completed so far (a tripod lifted by State4).
     pub interchange_count: u64,
+    /// The velocity governor's factor of the last tick (1: the stick passed unchanged).
+    pub speed_factor: f64,
 }
 
 impl Default for DualTripod {
@@ -60,6 +65,7 @@ impl Default for DualTripod {
             special: None,
             special_count: 0,
             interchange_count: 0,
+            speed_factor: 1.0,
         }
     }
 }
@@ -70,6 +76,10 @@ enum Next {
     Restart,
     Special,
 }
+
+/// The default profile's least outward step of a foot's radius in one tick that counts as moving
+/// outward, m (1 mm/s at 100 Hz; the full stick moves a foot 0.3 mm or more a tick).
+const OUTWARD_DEADBAND_M: f64 = 1e-5;
 
 /// Restarts of the leg loop allowed in one tick (each needs a flag change, so few ever happen).
 const MAX_RESTARTS: usize = 16;
@@ -104,6 +114,8 @@ impl DualTripod {
         if self.special.is_some() {
             return self.run_special(feet, cmd, ctx, warnings);
         }
+        // The ground under the footholds, as the support feet stand at the start of the tick.
+        let ground = GroundPlane::of_support(feet);
         let mut restarts = 0;
         'legs: loop {
             for leg in LegId::ALL {
@@ -118,7 +130,14 @@ impl DualTripod {
                         Next::Special => return self.run_special(feet, cmd, ctx, warnings),
                     }
                 } else {
-                    transfer_phase(leg, &mut feet[leg.index()], cmd, ctx, warnings);
+                    transfer_phase(
+                        leg,
+                        &mut feet[leg.index()],
+                        cmd,
+                        ground.as_ref(),
+                        ctx,
+                        warnings,
+                    );
                 }
             }
             break;
@@ -195,7 +214,10 @@ impl DualTripod {
                 Next::Restart
             }
             SupportState::Special => {
-                self.special = Some(SpecialSection::new(leg.tripod()));
+                self.special = Some(SpecialSection::new(
+                    leg.tripod(),
+                    ctx.vehicle.config().gait.profile,
+                ));
                 self.special_count += 1;
                 Next::Special
             }
@@ -215,7 +237,13 @@ fn classify(
     let cfg = ctx.vehicle.config();
     let ra = cfg.geometry.reach_radius_m;
     let d = &cfg.dual_tripod;
-    if r >= d.switch_fraction * ra && r > r_prev {
+    // Moving outward. The default profile does not count the body servo's sub-millimetre
+    // sway of a foot the governor holds still as motion.
+    let outward = match cfg.gait.profile {
+        GaitProfile::Seed => r > r_prev,
+        GaitProfile::Governed => r > r_prev + OUTWARD_DEADBAND_M,
+    };
+    if r >= d.switch_fraction * ra && outward {
         if feet.iter().all(|f| f.phase == FootPhase::Support) {
             SupportState::State4
         } else if r >= d.safety_fraction * ra {
@@ -237,16 +265,20 @@ fn transfer_phase(
     leg: LegId,
     foot: &mut Foot,
     cmd: &PlanarVelocity,
+    ground: Option<&GroundPlane>,
     ctx: &Context,
     warnings: &mut Warnings,
 ) {
     let cfg = ctx.vehicle.config();
+    let rates = gait::dual_tripod_rates(cfg);
     let i = leg.index();
     match foot.transfer {
-        TransferState::Ground => foot.transfer = TransferState::LiftOff,
+        TransferState::Ground => foot.lift(),
         TransferState::LiftOff => {
-            // Up at the transfer height and off the ground.
-            if foot.desired_pos_body_m.z >= cfg.geometry.transfer_height_m && !ctx.contact[i] {
+            // Up at the transfer height (the step height above where it left) and off the
+            // ground.
+            let top = place_point(leg, foot, cmd, cfg.gait.profile, ground, ctx).z;
+            if foot.desired_pos_body_m.z >= top && !ctx.contact[i] {
                 foot.transfer = TransferState::Return;
                 foot.force_tare_n = ctx.load_n[i];
             }
@@ -261,23 +293,21 @@ fn transfer_phase(
     }
     match foot.transfer {
         TransferState::Ground => foot.hold(),
-        TransferState::LiftOff => foot.plan(
-            Vector3::new(0.0, 0.0, cfg.rates.dual_tripod_lift_m_s),
-            RateType::Relative,
-        ),
+        TransferState::LiftOff => {
+            foot.plan(Vector3::new(0.0, 0.0, rates.lift_m_s), RateType::Relative)
+        }
         TransferState::Return => {
-            let delta = place_point(leg, foot, cmd, ctx) - foot.desired_pos_body_m;
+            let delta = place_point(leg, foot, cmd, cfg.gait.profile, ground, ctx)
+                - foot.desired_pos_body_m;
             let distance = delta.norm();
             let rate = if distance > cfg.rates.arrival_tolerance_m {
-                delta * (cfg.rates.dual_tripod_return_m_s / distance)
+                delta * (rates.return_m_s / distance)
             } else {
                 Vector3::zeros()
             };
             foot.plan(rate, RateType::Absolute);
         }
-        TransferState::PlaceDown => {
-            descend(leg, foot, cfg.rates.dual_tripod_place_m_s, ctx, warnings)
-        }
+        TransferState::PlaceDown => descend(leg, foot, rates.place_m_s, ctx, warnings),
     }
 }
 
@@ -292,11 +322,18 @@ impl ModePlanner for DualTripod {
         ctx: &Context<'_>,
         warnings: &mut Warnings,
     ) -> Outcome {
+        // The governor limits the stick (the default profile; the seed's passes it as it is).
+        self.speed_factor = if self.special.is_some() {
+            1.0
+        } else {
+            velocity_governor::factor(feet, &tick.velocity, ctx)
+        };
+        let velocity = velocity_governor::scaled(&tick.velocity, self.speed_factor);
         let mut body = self.gait(
             feet,
             tick.radius_m,
             tick.past_radius_m,
-            &tick.velocity,
+            &velocity,
             ctx,
             warnings,
         );

@@ -12,7 +12,7 @@
 //! * S afterwards: the body moves at the stick's (u, v, r) on the supporting tripod, the other
 //!   tripod riding with it, within [`safeguards::at_limit`] ("AT-LIMIT n").
 
-use hexapod_vehicle::{LEG_COUNT, Tripod};
+use hexapod_vehicle::{GaitProfile, LEG_COUNT, Tripod};
 use nalgebra::Vector3;
 
 use crate::Warnings;
@@ -96,7 +96,7 @@ impl ManualTripod {
                     // The first S: the other tripod takes the load, this one is lifted.
                     let old = self.support;
                     self.support = old.other();
-                    self.interchange = Some(SpecialSection::new(old));
+                    self.interchange = Some(SpecialSection::new(old, GaitProfile::Seed));
                 }
                 let velocity = command.tripod_velocity(&cfg.joystick);
                 if let Some(interchange) = &mut self.interchange {

@@ -9,13 +9,15 @@
 //! return vector is computed like A's (AX 5.6); only the old tripod's "up" flags are tested.
 
 use hexapod_vehicle::body_motion::PlanarVelocity;
-use hexapod_vehicle::{LEG_COUNT, LegId, Tripod};
+use hexapod_vehicle::{GaitProfile, LEG_COUNT, LegId, Tripod};
 use nalgebra::Vector3;
 
 use crate::Warnings;
 use crate::context::Context;
 use crate::foot::{Foot, FootPhase, RateType, TransferState};
 use crate::foot::{descend, place_point};
+use crate::gait;
+use crate::ground_plane::GroundPlane;
 
 /// The sub-state of a SpecialSection (the listing's SpecialSubstates).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -37,14 +39,18 @@ pub struct SpecialSection {
     pub state: SpecialState,
     /// The tripod to lift: the one whose foot reached the safety circle.
     pub old: Tripod,
+    /// Its heights and rates: Dual Tripod's gait profile, or the seed's for Manual Tripod's
+    /// interchange (a precision mode keeps the listing's transfer height).
+    pub profile: GaitProfile,
 }
 
 impl SpecialSection {
-    /// A SpecialSection that will lift `old`.
-    pub fn new(old: Tripod) -> SpecialSection {
+    /// A SpecialSection that will lift `old`, with the heights and rates of `profile`.
+    pub fn new(old: Tripod, profile: GaitProfile) -> SpecialSection {
         SpecialSection {
             state: SpecialState::StopLegs,
             old,
+            profile,
         }
     }
 
@@ -57,8 +63,9 @@ impl SpecialSection {
         warnings: &mut Warnings,
     ) -> bool {
         let cfg = ctx.vehicle.config();
-        let rates = &cfg.rates;
+        let rates = gait::special_section_rates(self.profile, cfg);
         let old = self.old.legs();
+        let ground = GroundPlane::of_support(feet);
         // Rates for the present state.
         let mut returned = [true; 3];
         match self.state {
@@ -73,7 +80,7 @@ impl SpecialSection {
                         }
                         f.hold();
                     } else {
-                        descend(leg, f, rates.sequence_place_m_s, ctx, warnings);
+                        descend(leg, f, rates.place_m_s, ctx, warnings);
                     }
                 }
             }
@@ -81,13 +88,11 @@ impl SpecialSection {
                 feet.iter_mut().for_each(Foot::hold);
                 for leg in old {
                     let f = &mut feet[leg.index()];
-                    f.phase = FootPhase::Transfer;
-                    f.transfer = TransferState::LiftOff;
-                    if !self.is_up(f, ctx, leg) {
-                        f.plan(
-                            Vector3::new(0.0, 0.0, rates.sequence_lift_m_s),
-                            RateType::Relative,
-                        );
+                    if f.transfer != TransferState::LiftOff {
+                        f.lift();
+                    }
+                    if !self.is_up(f, cmd, ground.as_ref(), ctx, leg) {
+                        f.plan(Vector3::new(0.0, 0.0, rates.lift_m_s), RateType::Relative);
                     }
                 }
             }
@@ -95,16 +100,14 @@ impl SpecialSection {
                 feet.iter_mut().for_each(Foot::hold);
                 for (k, leg) in old.iter().enumerate() {
                     let f = &mut feet[leg.index()];
-                    let delta = place_point(*leg, f, cmd, ctx) - f.desired_pos_body_m;
+                    let delta = place_point(*leg, f, cmd, self.profile, ground.as_ref(), ctx)
+                        - f.desired_pos_body_m;
                     let distance = delta.norm();
-                    if distance <= rates.arrival_tolerance_m {
+                    if distance <= cfg.rates.arrival_tolerance_m {
                         f.plan(Vector3::zeros(), RateType::Absolute);
                     } else {
                         returned[k] = false;
-                        f.plan(
-                            delta * (rates.sequence_return_m_s / distance),
-                            RateType::Absolute,
-                        );
+                        f.plan(delta * (rates.return_m_s / distance), RateType::Absolute);
                     }
                 }
             }
@@ -118,7 +121,10 @@ impl SpecialSection {
                 }
             }
             SpecialState::LiftTripod => {
-                if old.iter().all(|&l| self.is_up(&feet[l.index()], ctx, l)) {
+                if old
+                    .iter()
+                    .all(|&l| self.is_up(&feet[l.index()], cmd, ground.as_ref(), ctx, l))
+                {
                     for l in old {
                         feet[l.index()].transfer = TransferState::Return;
                         feet[l.index()].force_tare_n = ctx.load_n[l.index()];
@@ -135,9 +141,17 @@ impl SpecialSection {
         true
     }
 
-    /// An old-tripod foot is up when it reached the transfer height and left the ground.
-    fn is_up(&self, f: &Foot, ctx: &Context, leg: LegId) -> bool {
-        f.desired_pos_body_m.z >= ctx.vehicle.config().geometry.transfer_height_m
+    /// An old-tripod foot is up when it reached the transfer height (the profile's) and left
+    /// the ground.
+    fn is_up(
+        &self,
+        f: &Foot,
+        cmd: &PlanarVelocity,
+        ground: Option<&GroundPlane>,
+        ctx: &Context,
+        leg: LegId,
+    ) -> bool {
+        f.desired_pos_body_m.z >= place_point(leg, f, cmd, self.profile, ground, ctx).z
             && !ctx.contact[leg.index()]
     }
 }

@@ -1,0 +1,85 @@
+//! The ground as the support feet see it: the least-squares plane through their desired
+//! positions in the body frame. It tells the body servo its height over the ground whichever
+//! tripod stands (on an incline the mean depth of a tripod with two uphill feet is not the
+//! other's), and the default gait how high the ground is under a foothold not yet reached.
+
+use hexapod_vehicle::LEG_COUNT;
+use nalgebra::{Matrix3, Point2, Point3, Vector3};
+
+use crate::foot::{Foot, FootPhase};
+
+/// z = a + b x + c y in the body frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GroundPlane {
+    abc: Vector3<f64>,
+}
+
+/// Below this determinant of the normal equations (a sliver, nearly collinear feet) there is
+/// no trustworthy plane.
+const MIN_DETERMINANT: f64 = 1e-9;
+
+impl GroundPlane {
+    /// The plane through `points` (`None` when they do not span one).
+    pub fn through(points: &[Point3<f64>]) -> Option<GroundPlane> {
+        if points.len() < 3 {
+            return None;
+        }
+        let mut m = Matrix3::zeros();
+        let mut rhs = Vector3::zeros();
+        for p in points {
+            let row = Vector3::new(1.0, p.x, p.y);
+            m += row * row.transpose();
+            rhs += row * p.z;
+        }
+        if m.determinant().abs() < MIN_DETERMINANT {
+            return None;
+        }
+        m.lu().solve(&rhs).map(|abc| GroundPlane { abc })
+    }
+
+    /// The plane of the support feet.
+    pub fn of_support(feet: &[Foot; LEG_COUNT]) -> Option<GroundPlane> {
+        let support: Vec<Point3<f64>> = feet
+            .iter()
+            .filter(|f| f.phase == FootPhase::Support)
+            .map(|f| f.desired_pos_body_m)
+            .collect();
+        GroundPlane::through(&support)
+    }
+
+    /// Its height at `xy`.
+    pub fn z_at(&self, xy: &Point2<f64>) -> f64 {
+        self.abc.x + self.abc.y * xy.x + self.abc.z * xy.y
+    }
+
+    /// How far below the body origin it is.
+    pub fn depth_m(&self) -> f64 {
+        -self.abc.x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_depth_is_the_same_for_either_tripod_on_an_incline() {
+        // A 10 deg cross slope (rising to +y), the body 0.45 m above the ground at its origin.
+        let z = |y: f64| -0.45 + y * 10f64.to_radians().tan();
+        let a = [(0.58, 0.61), (0.0, -0.61), (-0.58, 0.61)].map(|(x, y)| Point3::new(x, y, z(y)));
+        let b = [(0.58, -0.61), (0.0, 0.61), (-0.58, -0.61)].map(|(x, y)| Point3::new(x, y, z(y)));
+        let (pa, pb) = (
+            GroundPlane::through(&a).unwrap(),
+            GroundPlane::through(&b).unwrap(),
+        );
+        assert!((pa.depth_m() - 0.45).abs() < 1e-12);
+        assert!((pb.depth_m() - 0.45).abs() < 1e-12);
+        assert!((pa.z_at(&Point2::new(0.3, 0.4)) - z(0.4)).abs() < 1e-12);
+        // The mean depths differ by a third of the cross-slope's rise.
+        let mean = |p: &[Point3<f64>]| -p.iter().map(|q| q.z).sum::<f64>() / 3.0;
+        assert!((mean(&a) - mean(&b)).abs() > 0.07);
+        // Collinear feet span no plane.
+        let line = [0.0, 0.1, 0.2].map(|x| Point3::new(x, 0.0, -0.45));
+        assert_eq!(GroundPlane::through(&line), None);
+    }
+}

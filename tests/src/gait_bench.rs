@@ -1,0 +1,673 @@
+//! `hexapod gait-bench`: how well the walking follows the stick. Each scenario of a suite drives
+//! the closed loop (normalize, tripod-initialize, then Dual Tripod under a stick program) on
+//! flat ground, a seeded rock field or an incline, and is judged from the simulator's truth:
+//! travel, yaw and path against the stick's, SpecialSections, standing still while asked to
+//! move, tips, slipped feet, support feet that lost contact, the smallest margins and joint-limit
+//! ticks. Deterministic: the same suite gives the same numbers.
+//!
+//! "Commanded" is always the operator's stick, before any limiting, integrated in the world
+//! frame as if the body followed it exactly.
+
+use std::path::{Path, PathBuf};
+
+use hexapod_planner::foot::FootPhase;
+use hexapod_planner::{Command, Mode, Planner};
+use hexapod_sim::Scenario;
+use hexapod_vehicle::data_link::STATUS_JOINT_AT_LIMIT;
+use hexapod_vehicle::{GaitProfile, LEG_COUNT, Vehicle};
+use serde::{Deserialize, Serialize};
+
+use crate::ClosedLoop;
+
+/// The true path is measured between samples this many ticks apart (the body's sway within a
+/// step is not travel).
+const SAMPLE_TICKS: u64 = 10;
+
+/// The default suite's file, in `configs/`.
+pub const DEFAULT_SUITE: &str = "gait-suite.toml";
+
+/// A suite of driving scenarios.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Suite {
+    /// Tick period, s.
+    #[serde(default = "default_dt")]
+    pub dt_s: f64,
+    /// The scenarios.
+    pub scenario: Vec<Drive>,
+}
+
+fn default_dt() -> f64 {
+    0.01
+}
+
+/// One driving scenario.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Drive {
+    /// Its name in the report.
+    pub name: String,
+    /// The vehicle file, relative to the suite's folder.
+    pub vehicle: PathBuf,
+    /// The ground.
+    #[serde(default)]
+    pub ground: Ground,
+    /// The stick.
+    pub stick: Stick,
+    /// How long the stick drives, s (after the vehicle is normalized and initialized).
+    pub duration_s: f64,
+}
+
+/// The ground of a scenario.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum Ground {
+    /// Flat.
+    #[default]
+    Flat,
+    /// A field of seeded rocks around the start.
+    Rocks {
+        /// The field's seed.
+        seed: u64,
+        /// Rock heights, m: [lowest, highest].
+        height_m: [f64; 2],
+        /// Rock footprint radii, m: [smallest, largest].
+        radius_m: [f64; 2],
+        /// Rocks per square metre.
+        per_m2: f64,
+        /// The field covers the square of this half-width about the start, m.
+        half_width_m: f64,
+    },
+    /// A plane.
+    Incline {
+        /// Its slope, deg.
+        slope_deg: f64,
+        /// Its uphill direction against the vehicle's heading, deg (0: straight ahead).
+        uphill_deg: f64,
+    },
+}
+
+/// What the stick does.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum Stick {
+    /// One deflection (lateral, fore/aft, twist; each -1..1) all the time.
+    Constant {
+        /// The axes.
+        axes: [f64; 3],
+    },
+    /// A new seeded deflection every `every_s`.
+    Random {
+        /// The seed.
+        seed: u64,
+        /// Seconds between deflections.
+        every_s: f64,
+    },
+}
+
+/// A deterministic generator (SplitMix64): the suite's randomness, the same on every machine.
+#[derive(Clone, Debug)]
+pub struct SplitMix(u64);
+
+impl SplitMix {
+    /// A generator from `seed`.
+    pub fn new(seed: u64) -> SplitMix {
+        SplitMix(seed)
+    }
+
+    /// The next value in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// The next value in [lo, hi).
+    pub fn range(&mut self, [lo, hi]: [f64; 2]) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+}
+
+/// What one scenario measured.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct DriveReport {
+    /// The scenario.
+    pub name: String,
+    /// The gait profile.
+    pub profile: String,
+    /// Seconds driven.
+    pub duration_s: f64,
+    /// The stick's displacement, m.
+    pub commanded_travel_m: f64,
+    /// The body's displacement, m.
+    pub true_travel_m: f64,
+    /// True travel along the commanded displacement over the commanded (None: no travel asked).
+    pub travel_ratio: Option<f64>,
+    /// The stick's heading change, rad.
+    pub commanded_yaw_rad: f64,
+    /// The body's heading change, rad.
+    pub true_yaw_rad: f64,
+    /// True over commanded yaw (None: no turn asked).
+    pub yaw_ratio: Option<f64>,
+    /// The stick's path length, m (a turn counts by its front feet's arc: yaw times the front
+    /// foot radius).
+    pub commanded_path_m: f64,
+    /// The body's path length, m (the same measure).
+    pub true_path_m: f64,
+    /// True over commanded path.
+    pub path_ratio: Option<f64>,
+    /// SpecialSections in all.
+    pub special_sections: u64,
+    /// SpecialSections after the first support cycle (the first tripod change).
+    pub special_sections_after_first_cycle: u64,
+    /// SpecialSections per minute.
+    pub special_sections_per_min: f64,
+    /// The fraction of the time the stick asked for motion while the body stood still.
+    pub still_fraction: f64,
+    /// The vehicle tipped over.
+    pub tipped: bool,
+    /// Foot slips (feet, ticks).
+    pub slipped_feet: u64,
+    /// Times a support foot (planned) lost its ground contact (truth) for longer than a tick.
+    pub lost_contacts: u64,
+    /// The smallest static margin of the plans, m.
+    pub min_static_margin_m: f64,
+    /// The smallest ESM of the plans, m.
+    pub min_esm_m: f64,
+    /// Ticks with a joint against its limit.
+    pub joint_limit_ticks: u64,
+    /// The true path in the world (x, y), every [`SAMPLE_TICKS`] ticks.
+    #[serde(skip)]
+    pub true_xy: Vec<(f64, f64)>,
+    /// The commanded path, likewise.
+    #[serde(skip)]
+    pub commanded_xy: Vec<(f64, f64)>,
+}
+
+/// A suite's report.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct BenchReport {
+    /// Each scenario, per profile.
+    pub scenarios: Vec<DriveReport>,
+}
+
+/// Why a suite cannot run.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// The suite file.
+    #[error("{path}: {message}")]
+    Suite {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A scenario's vehicle or terrain.
+    #[error("gait-bench scenario {name}: {message}")]
+    Scenario {
+        /// The scenario.
+        name: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl Suite {
+    /// Reads a suite file.
+    pub fn load(path: &Path) -> Result<(Suite, PathBuf), BenchError> {
+        let err = |message: String| BenchError::Suite {
+            path: path.display().to_string(),
+            message,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
+        let suite: Suite = toml::from_str(&text).map_err(|e| err(e.to_string()))?;
+        if !(suite.dt_s.is_finite() && suite.dt_s > 0.0 && suite.dt_s <= 0.1) {
+            return Err(err(format!("dt_s must be in (0, 0.1], not {}", suite.dt_s)));
+        }
+        for d in &suite.scenario {
+            if !(d.duration_s.is_finite() && d.duration_s > 0.0) {
+                return Err(err(format!(
+                    "{}: duration_s must be positive, not {}",
+                    d.name, d.duration_s
+                )));
+            }
+            if let Stick::Random { every_s, .. } = d.stick
+                && !(every_s.is_finite() && every_s > 0.0)
+            {
+                return Err(err(format!("{}: every_s must be positive", d.name)));
+            }
+        }
+        Ok((suite, path.parent().unwrap_or(Path::new(".")).to_path_buf()))
+    }
+}
+
+impl Drive {
+    /// The drive's scenario: its vehicle (relative to `base`) on its ground.
+    pub fn scenario(&self, base: &Path) -> Result<Scenario, BenchError> {
+        Scenario::from_toml_str(&self.scenario_text(base), &self.name, Path::new(".")).map_err(
+            |e| BenchError::Scenario {
+                name: self.name.clone(),
+                message: e.to_string(),
+            },
+        )
+    }
+
+    /// The scenario file text of this drive (vehicle, terrain).
+    fn scenario_text(&self, base: &Path) -> String {
+        let vehicle = base.join(&self.vehicle);
+        let mut text = format!("vehicle = {:?}\n", vehicle.display().to_string());
+        match &self.ground {
+            Ground::Flat => {}
+            Ground::Incline {
+                slope_deg,
+                uphill_deg,
+            } => {
+                text.push_str(&format!(
+                    "[terrain.base]\nkind = \"incline\"\nslope_rad = {}\nuphill_heading_rad = {}\n",
+                    slope_deg.to_radians(),
+                    uphill_deg.to_radians()
+                ));
+            }
+            Ground::Rocks {
+                seed,
+                height_m,
+                radius_m,
+                per_m2,
+                half_width_m,
+            } => {
+                let mut rng = SplitMix::new(*seed);
+                let area = (2.0 * half_width_m).powi(2);
+                let n = (area * per_m2).round() as usize;
+                for _ in 0..n {
+                    let x = rng.range([-half_width_m, *half_width_m]);
+                    let y = rng.range([-half_width_m, *half_width_m]);
+                    text.push_str(&format!(
+                        "[[terrain.rocks]]\nat_m = [{x}, {y}]\nradius_m = {}\nheight_m = {}\n",
+                        rng.range(*radius_m),
+                        rng.range(*height_m)
+                    ));
+                }
+            }
+        }
+        text
+    }
+}
+
+/// The stick of tick `t` of a drive.
+struct StickProgram {
+    stick: Stick,
+    rng: SplitMix,
+    every_ticks: u64,
+    axes: [f64; 3],
+}
+
+impl StickProgram {
+    fn new(stick: &Stick, dt_s: f64) -> StickProgram {
+        let (rng, every_ticks) = match *stick {
+            Stick::Constant { .. } => (SplitMix::new(0), u64::MAX),
+            Stick::Random { seed, every_s } => (
+                SplitMix::new(seed),
+                ((every_s / dt_s).round() as u64).max(1),
+            ),
+        };
+        StickProgram {
+            stick: stick.clone(),
+            rng,
+            every_ticks,
+            axes: [0.0; 3],
+        }
+    }
+
+    fn axes(&mut self, t: u64) -> [f64; 3] {
+        match self.stick {
+            Stick::Constant { axes } => axes,
+            Stick::Random { .. } => {
+                if t.is_multiple_of(self.every_ticks) {
+                    self.axes = core::array::from_fn(|_| self.rng.range([-1.0, 1.0]));
+                }
+                self.axes
+            }
+        }
+    }
+}
+
+/// Runs a sequence mode (N, I) until it ends in Halt.
+pub fn sequence(cl: &mut ClosedLoop, mode: Mode, max_ticks: u64) -> Result<(), String> {
+    for t in 0..max_ticks {
+        let tick = cl.step(&Command::new(mode, [0.0; 3]));
+        if tick.truth.tipped_over {
+            return Err(format!("tipped during {mode:?}"));
+        }
+        if t > 0 && tick.plan.mode == Mode::Halt {
+            return Ok(());
+        }
+    }
+    Err(format!("{mode:?} did not finish"))
+}
+
+/// Runs one drive with `profile`.
+pub fn run_drive(
+    drive: &Drive,
+    base: &Path,
+    dt_s: f64,
+    profile: GaitProfile,
+) -> Result<DriveReport, BenchError> {
+    let err = |message: String| BenchError::Scenario {
+        name: drive.name.clone(),
+        message,
+    };
+    let scenario = drive.scenario(base)?;
+    let mut config = scenario.simulator.vehicle().config().clone();
+    config.gait.profile = profile;
+    let vehicle = Vehicle::from_config(config).map_err(|e| err(e.to_string()))?;
+    let front_radius_m = vehicle
+        .reach(hexapod_vehicle::LegId::ALL[0])
+        .centre_xy_m
+        .coords
+        .norm();
+    let joystick = vehicle.config().joystick.clone();
+    let mut cl = ClosedLoop::with_planner(scenario, Planner::new(vehicle), dt_s);
+    sequence(&mut cl, Mode::Normalize, 60_000).map_err(err)?;
+    sequence(&mut cl, Mode::TripodInitialize, 10_000).map_err(err)?;
+
+    let start = cl.simulator().truth(cl.sim_state()).pose;
+    let mut r = DriveReport {
+        name: drive.name.clone(),
+        profile: profile.name().to_owned(),
+        duration_s: drive.duration_s,
+        min_static_margin_m: f64::INFINITY,
+        min_esm_m: f64::INFINITY,
+        ..DriveReport::default()
+    };
+    let mut program = StickProgram::new(&drive.stick, dt_s);
+    let (mut cx, mut cy, mut cyaw) = (start.position_world_m.x, start.position_world_m.y, 0.0);
+    let mut last = start;
+    let (mut asked, mut still) = (0u64, 0u64);
+    let mut unloaded = [0u32; LEG_COUNT];
+    let mut first_cycle_specials: Option<u64> = None;
+    let ticks = (drive.duration_s / dt_s).round() as u64;
+    for t in 0..ticks {
+        let axes = program.axes(t);
+        let tick = cl.step(&Command::new(Mode::DualTripod, axes));
+        let v = Command::new(Mode::DualTripod, axes).tripod_velocity(&joystick);
+        // The stick, integrated as if the body followed it (world frame of the start).
+        let heading = start.yaw_rad + cyaw;
+        let (s, c) = heading.sin_cos();
+        let (dx, dy) = (
+            (c * v.u_m_s - s * v.v_m_s) * dt_s,
+            (s * v.u_m_s + c * v.v_m_s) * dt_s,
+        );
+        cx += dx;
+        cy += dy;
+        cyaw += v.r_rad_s * dt_s;
+        r.commanded_path_m += dx.hypot(dy) + (v.r_rad_s * dt_s).abs() * front_radius_m;
+        let pose = tick.truth.pose;
+        let step_m = (pose.position_world_m.x - last.position_world_m.x)
+            .hypot(pose.position_world_m.y - last.position_world_m.y);
+        let turn = wrap(pose.yaw_rad - last.yaw_rad);
+        r.true_path_m += turn.abs() * front_radius_m;
+        r.true_yaw_rad += turn;
+        last = pose;
+        let moving_asked = v.u_m_s != 0.0 || v.v_m_s != 0.0 || v.r_rad_s != 0.0;
+        if moving_asked {
+            asked += 1;
+            // Still: under a twentieth of the asked speed (a stopped body, not a slow one).
+            let asked_speed = v.u_m_s.hypot(v.v_m_s) + v.r_rad_s.abs() * front_radius_m;
+            if (step_m + turn.abs() * front_radius_m) / dt_s < 0.05 * asked_speed {
+                still += 1;
+            }
+        }
+        r.tipped |= tick.truth.tipped_over;
+        r.slipped_feet += tick.truth.slipped.iter().filter(|&&s| s).count() as u64;
+        for (i, n) in unloaded.iter_mut().enumerate() {
+            let support = tick.plan.feet[i].phase == FootPhase::Support;
+            if support && !tick.truth.contact[i] {
+                *n += 1;
+                if *n == 2 {
+                    r.lost_contacts += 1;
+                }
+            } else {
+                *n = 0;
+            }
+        }
+        if let Some(m) = tick.plan.static_margin_m {
+            r.min_static_margin_m = r.min_static_margin_m.min(m);
+        }
+        if let Some(m) = tick.plan.esm_m {
+            r.min_esm_m = r.min_esm_m.min(m);
+        }
+        let status = cl.simulator().scales().decode(&tick.feedback).status_flags;
+        if status & STATUS_JOINT_AT_LIMIT != 0 {
+            r.joint_limit_ticks += 1;
+        }
+        if first_cycle_specials.is_none() && tick.plan.interchange_count >= 2 {
+            first_cycle_specials = Some(tick.plan.special_count);
+        }
+        r.special_sections = tick.plan.special_count;
+        if t.is_multiple_of(SAMPLE_TICKS) {
+            let (x, y) = (pose.position_world_m.x, pose.position_world_m.y);
+            if let Some(&(px, py)) = r.true_xy.last() {
+                r.true_path_m += (x - px).hypot(y - py);
+            }
+            r.true_xy.push((x, y));
+            r.commanded_xy.push((cx, cy));
+        }
+        if r.tipped {
+            break;
+        }
+    }
+    let (sx, sy) = (start.position_world_m.x, start.position_world_m.y);
+    let (ax, ay) = (cx - sx, cy - sy);
+    r.commanded_travel_m = ax.hypot(ay);
+    let (tx, ty) = (last.position_world_m.x - sx, last.position_world_m.y - sy);
+    r.true_travel_m = tx.hypot(ty);
+    // Travel is judged along the commanded displacement.
+    r.travel_ratio = (r.commanded_travel_m > 1e-6)
+        .then(|| (tx * ax + ty * ay) / (r.commanded_travel_m * r.commanded_travel_m));
+    r.commanded_yaw_rad = cyaw;
+    r.yaw_ratio = (cyaw.abs() > 1e-6).then(|| r.true_yaw_rad / cyaw);
+    r.path_ratio = (r.commanded_path_m > 1e-6).then(|| r.true_path_m / r.commanded_path_m);
+    r.special_sections_after_first_cycle =
+        r.special_sections - first_cycle_specials.unwrap_or(r.special_sections);
+    r.special_sections_per_min = r.special_sections as f64 / (drive.duration_s / 60.0);
+    r.still_fraction = if asked > 0 {
+        still as f64 / asked as f64
+    } else {
+        0.0
+    };
+    Ok(r)
+}
+
+/// An angle in [-pi, pi).
+fn wrap(a: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    a - t * ((a + std::f64::consts::PI) / t).floor()
+}
+
+/// Runs every drive of a suite with each profile.
+pub fn run_suite(
+    suite: &Suite,
+    base: &Path,
+    profiles: &[GaitProfile],
+) -> Result<BenchReport, BenchError> {
+    let mut out = BenchReport::default();
+    for d in &suite.scenario {
+        for &p in profiles {
+            out.scenarios.push(run_drive(d, base, suite.dt_s, p)?);
+        }
+    }
+    Ok(out)
+}
+
+fn pct(x: Option<f64>) -> String {
+    x.map_or_else(|| "-".to_owned(), |x| format!("{:.0}%", x * 100.0))
+}
+
+impl std::fmt::Display for BenchReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "{:<28} {:<7} {:>7} {:>6} {:>6} {:>5} {:>5} {:>6} {:>4} {:>4} {:>4} {:>7} {:>6}",
+            "scenario",
+            "profile",
+            "travel",
+            "yaw",
+            "path",
+            "SS",
+            "SS/m",
+            "still",
+            "tip",
+            "slip",
+            "lost",
+            "SM mm",
+            "limit"
+        )?;
+        for r in &self.scenarios {
+            writeln!(
+                f,
+                "{:<28} {:<7} {:>7} {:>6} {:>6} {:>5} {:>5.1} {:>5.0}% {:>4} {:>4} {:>4} {:>7.1} {:>6}",
+                r.name,
+                r.profile,
+                pct(r.travel_ratio),
+                pct(r.yaw_ratio),
+                pct(r.path_ratio),
+                r.special_sections,
+                r.special_sections_per_min,
+                r.still_fraction * 100.0,
+                if r.tipped { "TIP" } else { "no" },
+                r.slipped_feet,
+                r.lost_contacts,
+                r.min_static_margin_m * 1e3,
+                r.joint_limit_ticks
+            )?;
+        }
+        let mut profiles: Vec<&str> = self.scenarios.iter().map(|r| r.profile.as_str()).collect();
+        profiles.dedup();
+        profiles.sort_unstable();
+        profiles.dedup();
+        for p in profiles {
+            let rs: Vec<&DriveReport> = self.scenarios.iter().filter(|r| r.profile == p).collect();
+            let mean = |f: fn(&DriveReport) -> Option<f64>| {
+                let v: Vec<f64> = rs.iter().filter_map(|r| f(r)).collect();
+                (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+            };
+            writeln!(
+                f,
+                "summary {p}: mean path {}, SpecialSections {}, tips {}, slips {}, lost contacts {}",
+                pct(mean(|r| r.path_ratio)),
+                rs.iter().map(|r| r.special_sections).sum::<u64>(),
+                rs.iter().filter(|r| r.tipped).count(),
+                rs.iter().map(|r| r.slipped_feet).sum::<u64>(),
+                rs.iter().map(|r| r.lost_contacts).sum::<u64>(),
+            )?;
+        }
+        Ok(())
+    }
+}
+
+impl BenchReport {
+    /// Each scenario's commanded (dashed) and true path as an SVG figure, one panel each.
+    pub fn svg(&self) -> String {
+        let (cols, panel) = (4usize, 220.0);
+        let rows = self.scenarios.len().div_ceil(cols).max(1);
+        let (w, h) = (cols as f64 * panel, rows as f64 * panel);
+        let mut s = format!(
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="DejaVu Sans, sans-serif"><rect width="100%" height="100%" fill="white"/>"#
+        );
+        for (k, r) in self.scenarios.iter().enumerate() {
+            let (ox, oy) = ((k % cols) as f64 * panel, (k / cols) as f64 * panel);
+            let all = r.true_xy.iter().chain(&r.commanded_xy);
+            let (mut lo, mut hi) = (
+                (f64::INFINITY, f64::INFINITY),
+                (f64::NEG_INFINITY, f64::NEG_INFINITY),
+            );
+            for &(x, y) in all {
+                lo = (lo.0.min(x), lo.1.min(y));
+                hi = (hi.0.max(x), hi.1.max(y));
+            }
+            let span = (hi.0 - lo.0).max(hi.1 - lo.1).max(0.1);
+            let scale = (panel - 40.0) / span;
+            let map = |&(x, y): &(f64, f64)| {
+                (
+                    ox + 20.0 + (x - lo.0) * scale,
+                    oy + panel - 20.0 - (y - lo.1) * scale,
+                )
+            };
+            let line = |pts: &[(f64, f64)], style: &str| {
+                let p: Vec<String> = pts
+                    .iter()
+                    .map(|q| {
+                        let (x, y) = map(q);
+                        format!("{x:.1},{y:.1}")
+                    })
+                    .collect();
+                format!(
+                    r#"<polyline points="{}" fill="none" {style}/>"#,
+                    p.join(" ")
+                )
+            };
+            s.push_str(&line(
+                &r.commanded_xy,
+                r#"stroke="gray" stroke-dasharray="4 3""#,
+            ));
+            s.push_str(&line(&r.true_xy, r#"stroke="black" stroke-width="1.5""#));
+            s.push_str(&format!(
+                r#"<text x="{}" y="{}" font-size="11">{} ({}) path {}</text>"#,
+                ox + 6.0,
+                oy + 14.0,
+                r.name,
+                r.profile,
+                pct(r.path_ratio)
+            ));
+        }
+        s.push_str("</svg>");
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_generator_is_deterministic_and_in_range() {
+        let mut a = SplitMix::new(7);
+        let mut b = SplitMix::new(7);
+        for _ in 0..1000 {
+            let x = a.range([-1.0, 1.0]);
+            assert_eq!(x, b.range([-1.0, 1.0]));
+            assert!((-1.0..1.0).contains(&x));
+        }
+        assert_ne!(SplitMix::new(8).unit(), SplitMix::new(7).unit());
+    }
+
+    #[test]
+    fn angles_wrap_into_one_turn() {
+        assert!((wrap(3.0 * std::f64::consts::PI) + std::f64::consts::PI).abs() < 1e-12);
+        assert!((wrap(2.5) - 2.5).abs() < 1e-12);
+        assert!((wrap(-0.1) + 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_rock_field_has_the_asked_density_and_sizes() {
+        let d = Drive {
+            name: "r".into(),
+            vehicle: "v.toml".into(),
+            ground: Ground::Rocks {
+                seed: 3,
+                height_m: [0.01, 0.04],
+                radius_m: [0.05, 0.15],
+                per_m2: 0.5,
+                half_width_m: 2.0,
+            },
+            stick: Stick::Constant { axes: [0.0; 3] },
+            duration_s: 1.0,
+        };
+        let text = d.scenario_text(Path::new("."));
+        assert_eq!(text.matches("[[terrain.rocks]]").count(), 8);
+        assert_eq!(text, d.scenario_text(Path::new(".")), "seeded");
+    }
+}
