@@ -102,6 +102,11 @@ impl<'a> CdrReader<'a> {
         Ok(out)
     }
 
+    /// Whether every byte has been read.
+    pub fn at_end(&self) -> bool {
+        self.pos >= self.buf.len()
+    }
+
     /// Fails when bytes other than final alignment padding are left.
     pub fn finish(self) -> Result<(), CdrError> {
         let left = self.buf.len().saturating_sub(self.pos);

@@ -159,6 +159,10 @@ ros_message! {
         /// The leg under Individual Foot Control, 1-6 (0: none): the predicted support polygon
         /// is the support feet without it.
         selected_leg: u8,
+        /// The fraction of the stick the velocity governor held back (0: the stick passed
+        /// unchanged; 0.38: the body moved at 62 % of it). Appended last: a recording made
+        /// before it existed reads as 0, which it was.
+        governor_cut: f64,
     }
 }
 

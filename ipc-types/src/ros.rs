@@ -111,6 +111,31 @@ pub trait RosMessage: RosField {
         r.finish()?;
         Ok(m)
     }
+
+    /// The message from CDR written by an older version of its type, whose definition is a
+    /// prefix of today's ([`RosMessage::is_older_definition`]): the fields it lacks at the end
+    /// are zero.
+    fn from_cdr_evolved(bytes: &[u8]) -> Result<Self, CdrError> {
+        let mut r = CdrReader::new(bytes)?;
+        let m = Self::read_evolved(&mut r)?;
+        r.finish()?;
+        Ok(m)
+    }
+
+    /// Reads the top-level fields while there are bytes, and zeroes the rest.
+    fn read_evolved(r: &mut CdrReader) -> Result<Self, CdrError>;
+
+    /// Whether `recorded` (a schema text, as a recording holds it) is an older version of this
+    /// type: its own definition is a proper prefix of today's, line by line, so the new fields
+    /// were appended. Equal definitions are not older.
+    fn is_older_definition(recorded: &str) -> bool {
+        let own = match recorded.find("\n===") {
+            Some(i) => &recorded[..=i],
+            None => recorded,
+        };
+        let today = Self::own_definition();
+        own.len() < today.len() && today.starts_with(own) && own.ends_with('\n')
+    }
 }
 
 /// Declares a message type: the struct (`#[repr(C)]`, `Copy`, zero-copy with a stable type
@@ -162,6 +187,13 @@ macro_rules! ros_message {
 
         impl $crate::ros::RosMessage for $name {
             const NAME: &'static str = $ros;
+            fn read_evolved(r: &mut $crate::cdr::CdrReader) -> Result<Self, $crate::cdr::CdrError> {
+                Ok($name { $($field: if r.at_end() {
+                    <$ty as $crate::ros::RosField>::zero()
+                } else {
+                    <$ty as $crate::ros::RosField>::read(r)?
+                },)* })
+            }
             fn own_definition() -> String {
                 let mut s = String::new();
                 $(s.push_str(&format!("{} {}\n", <$ty as $crate::ros::RosField>::ros_type(), stringify!($field)));)*

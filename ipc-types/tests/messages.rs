@@ -125,6 +125,7 @@ fn every_topic_type_round_trips() {
         energy_level_m: [0.07, 0.09, 0.12, 0.0, 0.0, 0.0],
         critical_feet: 0b11001,
         selected_leg: 2,
+        governor_cut: 0.25,
     });
     filled(Joints {
         stamp: stamp(5),
@@ -254,4 +255,40 @@ fn json_has_every_field_in_shortest_round_trip_form() {
         z: 3.0,
     };
     assert_eq!(v.to_json(), r#"{"x":0.1,"y":-0.00000025,"z":3}"#);
+}
+
+/// A recording made before a field was appended to a message reads with that field zero; one of
+/// today's version reads strictly; a schema that is not a prefix is not taken for an older one.
+#[test]
+fn an_older_version_of_a_message_reads_with_its_missing_fields_zero() {
+    let today = Plan::schema();
+    // The Plan before `governor_cut` was appended: its own definition without the last line.
+    let own = Plan::own_definition();
+    let old_own = own.strip_suffix("float64 governor_cut\n").unwrap();
+    let old_schema = today.replacen(&own, old_own, 1);
+    assert!(Plan::is_older_definition(&old_schema));
+    assert!(!Plan::is_older_definition(&today), "today's is not older");
+    assert!(!Plan::is_older_definition("uint8 something_else\n"));
+    // Its bytes: today's encoding without the last field.
+    let plan = Plan {
+        governor_cut: 0.5,
+        mode: b'D',
+        selected_leg: 3,
+        ..Plan::default()
+    };
+    let bytes = plan.to_cdr();
+    // The old message ended at `selected_leg` (non-zero here): no padding, no last field.
+    let mut end = bytes.len() - 8;
+    while bytes[end - 1] == 0 {
+        end -= 1;
+    }
+    let old_bytes = &bytes[..end];
+    assert!(
+        Plan::from_cdr(old_bytes).is_err(),
+        "strictly, it is truncated"
+    );
+    let read = Plan::from_cdr_evolved(old_bytes).unwrap();
+    assert_eq!(read.governor_cut, 0.0);
+    assert_eq!((read.mode, read.selected_leg), (b'D', 3));
+    assert_eq!(Plan::from_cdr_evolved(&bytes).unwrap(), plan);
 }

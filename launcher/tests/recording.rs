@@ -139,6 +139,7 @@ fn the_official_readers_decode_every_message_to_the_values_written() {
             energy_level_m: core::array::from_fn(|i| f(k, i + 7)),
             critical_feet: (k % 64) as u8,
             selected_leg: (k % 7) as u8,
+            governor_cut: k as f64 / 100.0,
         };
         rec.write(topics::PLAN, &plan, log + 2).unwrap();
         push(&mut rec, "plan", plan.to_json(), &plan.stamp, log + 2);

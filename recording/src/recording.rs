@@ -125,44 +125,54 @@ impl RecordedRun {
         let mut attachments = BTreeMap::new();
         let mut run = BTreeMap::new();
         let mut samples = Vec::new();
-        let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+        // Each channel's topic, and whether its schema is an older version of today's type
+        // (then the fields it lacks at the end read as zero).
+        let mut topics: BTreeMap<u16, (String, bool)> = BTreeMap::new();
+        let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
         let complete = read_records(bytes, |record| {
             use mcap::records::Record;
             match record {
+                Record::Schema { header, data } => {
+                    schemas.insert(header.id, String::from_utf8_lossy(&data).into_owned());
+                }
                 Record::Channel(c) => {
-                    topics.insert(c.id, c.topic);
+                    let schema = schemas.get(&c.schema_id).map_or("", String::as_str);
+                    let older = older_schema(&c.topic, schema);
+                    topics.insert(c.id, (c.topic, older));
                 }
                 Record::Attachment { header, data, .. } => {
                     attachments.insert(header.name, data.into_owned());
                 }
                 Record::Metadata(m) if m.name == "run" => run.extend(m.metadata),
                 Record::Message { header, data } => {
-                    let topic = topics.get(&header.channel_id).map_or("", String::as_str);
+                    let (topic, older) = topics
+                        .get(&header.channel_id)
+                        .map_or(("", false), |(t, o)| (t.as_str(), *o));
                     let bad = |e: CdrError| format!("{topic} message: {e}");
                     let sample = match topic {
                         t if t == topics::COMMAND.name() => {
-                            Sample::Command(Command::from_cdr(&data).map_err(bad)?)
+                            Sample::Command(decode::<Command>(&data, older).map_err(bad)?)
                         }
                         t if t == topics::FEEDBACK.name() => {
-                            Sample::Feedback(Feedback::from_cdr(&data).map_err(bad)?)
+                            Sample::Feedback(decode::<Feedback>(&data, older).map_err(bad)?)
                         }
                         t if t == topics::PLAN.name() => {
-                            Sample::Plan(Plan::from_cdr(&data).map_err(bad)?)
+                            Sample::Plan(decode::<Plan>(&data, older).map_err(bad)?)
                         }
                         t if t == topics::JOINTS.name() => {
-                            Sample::Joints(Joints::from_cdr(&data).map_err(bad)?)
+                            Sample::Joints(decode::<Joints>(&data, older).map_err(bad)?)
                         }
                         t if t == topics::KEY.name() => {
-                            Sample::Key(Key::from_cdr(&data).map_err(bad)?)
+                            Sample::Key(decode::<Key>(&data, older).map_err(bad)?)
                         }
                         t if t == topics::EVENT.name() => {
-                            Sample::Event(Event::from_cdr(&data).map_err(bad)?)
+                            Sample::Event(decode::<Event>(&data, older).map_err(bad)?)
                         }
                         t if t == topics::STATUS.name() => {
-                            Sample::Status(Status::from_cdr(&data).map_err(bad)?)
+                            Sample::Status(decode::<Status>(&data, older).map_err(bad)?)
                         }
                         t if t == topics::TRUTH.name() => {
-                            Sample::Truth(Truth::from_cdr(&data).map_err(bad)?)
+                            Sample::Truth(decode::<Truth>(&data, older).map_err(bad)?)
                         }
                         _ => return Ok(()),
                     };
@@ -257,5 +267,29 @@ impl RecordedRun {
             Sample::Event(m) => Some(*m),
             _ => None,
         })
+    }
+}
+
+/// A message of today's type `T`, from a recording of its version (`older`: an earlier one).
+fn decode<T: RosMessage>(data: &[u8], older: bool) -> Result<T, CdrError> {
+    if older {
+        T::from_cdr_evolved(data)
+    } else {
+        T::from_cdr(data)
+    }
+}
+
+/// Whether the schema a recording gives `topic` is an older version of today's type.
+fn older_schema(topic: &str, schema: &str) -> bool {
+    match topic {
+        t if t == topics::COMMAND.name() => Command::is_older_definition(schema),
+        t if t == topics::FEEDBACK.name() => Feedback::is_older_definition(schema),
+        t if t == topics::PLAN.name() => Plan::is_older_definition(schema),
+        t if t == topics::JOINTS.name() => Joints::is_older_definition(schema),
+        t if t == topics::KEY.name() => Key::is_older_definition(schema),
+        t if t == topics::EVENT.name() => Event::is_older_definition(schema),
+        t if t == topics::STATUS.name() => Status::is_older_definition(schema),
+        t if t == topics::TRUTH.name() => Truth::is_older_definition(schema),
+        _ => false,
     }
 }

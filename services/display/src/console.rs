@@ -140,6 +140,7 @@ impl Console {
         let fb = self.feedback.unwrap_or_else(|| zeroed_feedback(plan));
         let mut view = TopView::new(&self.vehicle, plan, &fb);
         view.warnings = self.warnings().texts();
+        view.warnings.extend(crate::top_view::limited(plan));
         Some(view)
     }
 
@@ -514,6 +515,7 @@ pub(crate) mod tests {
             energy_level_m: [0.05, 0.06, -0.01, 0.0, 0.0, 0.0],
             critical_feet: 0b11001,
             selected_leg: 0,
+            governor_cut: 0.0,
         }
     }
 

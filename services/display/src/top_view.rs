@@ -67,6 +67,27 @@ pub struct TopView {
     pub attitude_rad: (f64, f64),
 }
 
+/// The plan's warnings, and "LIMITED n%" while the velocity governor holds the stick back
+/// (n: the share of the stick the body follows).
+pub fn warnings(plan: &Plan) -> Vec<String> {
+    let mut w = Warnings(plan.warnings).texts();
+    w.extend(limited(plan));
+    w
+}
+
+/// "LIMITED n%" while the velocity governor holds the stick back.
+pub fn limited(plan: &Plan) -> Option<String> {
+    (plan.governor_cut.is_finite() && plan.governor_cut >= LIMITED_SHOWN).then(|| {
+        format!(
+            "LIMITED {:.0}%",
+            (1.0 - plan.governor_cut).clamp(0.0, 1.0) * 100.0
+        )
+    })
+}
+
+/// The least cut of the stick the display shows (under it the walk follows the stick).
+const LIMITED_SHOWN: f64 = 0.01;
+
 /// The operator's name of a mode key (AX 4.4).
 pub fn mode_name(key: char) -> &'static str {
     match key {
@@ -143,7 +164,7 @@ impl TopView {
             mode: char::from(plan.mode),
             velocity: [v.x, v.y, v.z],
             margins_m: (plan.has_stability != 0).then_some((plan.esm_m, plan.static_margin_m)),
-            warnings: Warnings(plan.warnings).texts(),
+            warnings: warnings(plan),
             attitude_rad: (feedback.pitch_rad, feedback.roll_rad),
         }
     }
@@ -233,6 +254,12 @@ mod tests {
         let critical: Vec<bool> = v.feet.iter().map(|f| f.critical).collect();
         assert_eq!(critical, [true, false, false, true, true, false]);
         assert_eq!(v.warnings, ["SPECIAL SECTION"]);
+        // The governor's cut of the stick is shown as the share the body follows.
+        let mut p = plan(0);
+        p.governor_cut = 0.38;
+        assert_eq!(warnings(&p), ["LIMITED 62%"]);
+        p.governor_cut = 0.001;
+        assert!(warnings(&p).is_empty(), "a negligible cut is not shown");
         assert_eq!(v.osp_ab_m, Some([0.02, 0.0]));
         assert_eq!(v.margins_m, Some((0.0456, 0.123)));
         assert_eq!(v.attitude_rad, (0.05, -0.02));

@@ -114,5 +114,6 @@ pub fn plan(p: &Plan, stamp: msg::Stamp, command_seq: u64, feedback_seq: u64) ->
             .filter(|&i| p.critical_feet[i])
             .fold(0, |bits, i| bits | 1 << i),
         selected_leg: p.selected_leg.map_or(0, |l| l.number()),
+        governor_cut: 1.0 - p.speed_factor,
     }
 }
