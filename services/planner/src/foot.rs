@@ -186,7 +186,10 @@ pub fn place_point(
         &e,
         cmd,
         &Point2::new(foot.desired_pos_body_m.x, foot.desired_pos_body_m.y),
-        cfg.geometry.reach_radius_m,
+        match profile {
+            GaitProfile::Seed => cfg.geometry.reach_radius_m,
+            GaitProfile::Governed => cfg.gait.place_fraction * cfg.geometry.reach_radius_m,
+        },
         cfg.dual_tripod.small_turn_fraction,
         0.0,
     );

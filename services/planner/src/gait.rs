@@ -15,6 +15,10 @@ use nalgebra::Point2;
 use crate::foot::Foot;
 use crate::ground_plane::GroundPlane;
 
+/// The default profile's foot rises straight up off the ground for this fraction of the step
+/// height, then sets off for its foothold while it rises the rest.
+pub const LIFT_CLEAR_FRACTION: f64 = 0.5;
+
 /// The transfer rates of one sequence, m/s.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TransferRates {

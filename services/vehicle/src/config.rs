@@ -87,6 +87,14 @@ pub struct Gait {
     /// a support foot reaches its safety circle, s.
     #[serde(default = "default_governor_margin")]
     pub governor_margin_s: f64,
+    /// The default profile's footholds lie on this fraction of R_A (the seed's on R_A itself,
+    /// beyond its own safety circle): a foot that lands there has room when the stick turns.
+    #[serde(default = "default_place_fraction")]
+    pub place_fraction: f64,
+}
+
+fn default_place_fraction() -> f64 {
+    0.8
 }
 
 fn default_step_height() -> f64 {
@@ -103,6 +111,7 @@ impl Default for Gait {
             profile: GaitProfile::default(),
             step_height_m: default_step_height(),
             governor_margin_s: default_governor_margin(),
+            place_fraction: default_place_fraction(),
         }
     }
 }
@@ -527,6 +536,7 @@ impl VehicleConfig {
             );
         }
         v.non_negative("gait.governor_margin_s", gait.governor_margin_s);
+        v.fraction("gait.place_fraction", gait.place_fraction);
         v.positive(
             "sensors.foot_force_full_scale_n",
             self.sensors.foot_force_full_scale_n,

@@ -294,7 +294,25 @@ fn transfer_phase(
     match foot.transfer {
         TransferState::Ground => foot.hold(),
         TransferState::LiftOff => {
-            foot.plan(Vector3::new(0.0, 0.0, rates.lift_m_s), RateType::Relative)
+            let target = place_point(leg, foot, cmd, cfg.gait.profile, ground, ctx);
+            let clear = foot.lift_from_z_m + gait::LIFT_CLEAR_FRACTION * cfg.gait.step_height_m;
+            if cfg.gait.profile == GaitProfile::Governed && foot.desired_pos_body_m.z >= clear {
+                // Clear of the ground: on its way to the foothold while it rises the rest.
+                let mut across = target - foot.desired_pos_body_m;
+                across.z = 0.0;
+                let d = across.norm();
+                let horizontal = if d > cfg.rates.arrival_tolerance_m {
+                    across * (rates.return_m_s / d)
+                } else {
+                    Vector3::zeros()
+                };
+                foot.plan(
+                    horizontal + Vector3::new(0.0, 0.0, rates.lift_m_s),
+                    RateType::Absolute,
+                );
+            } else {
+                foot.plan(Vector3::new(0.0, 0.0, rates.lift_m_s), RateType::Relative)
+            }
         }
         TransferState::Return => {
             let delta = place_point(leg, foot, cmd, cfg.gait.profile, ground, ctx)
