@@ -43,10 +43,12 @@ figures: deps
 ## Regenerate the golden recordings (recordings/golden/) and the reference frames rendered from
 ## them (launcher/tests/reference/) after a deliberate change of behaviour;
 ## the commit must say why. The replay test checks that today's code reproduces them.
+## (walk-short-before-gait.mcap is not regenerated: it is a recording made before the [gait]
+## table and the Plan's governor_cut existed, kept to show that older recordings still replay.)
 golden: deps
 	$(CARGO) build --workspace --bins --locked
 	@mkdir -p recordings/golden
-	@for s in walk-short stabilize-incline figure-5-30; do \
+	@for s in walk-short walk-short-seed stabilize-incline figure-5-30; do \
 	  target/debug/hexapod run --lockstep --scenario configs/scenarios/$$s.toml --record recordings/golden/$$s.mcap; \
 	done
 	target/debug/hexapod render recordings/golden/walk-short.mcap --tick 2600 -o launcher/tests/reference/walk-short-2600.png

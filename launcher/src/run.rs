@@ -243,6 +243,8 @@ struct Setup {
     vehicle_text: String,
     prefix: String,
     work: PathBuf,
+    /// `vehicle_path` is the vehicle file with the scenario's gait profile, to be written.
+    vehicle_override: bool,
 }
 
 impl Setup {
@@ -255,8 +257,9 @@ impl Setup {
             timeline.end_tick = n;
         }
         let base = opts.scenario.parent().unwrap_or(Path::new("."));
-        let vehicle_path = base.join(&scenario.file.vehicle);
-        let vehicle_text = std::fs::read_to_string(&vehicle_path)?;
+        let mut vehicle_path = base.join(&scenario.file.vehicle);
+        let mut vehicle_text = std::fs::read_to_string(&vehicle_path)
+            .with_context(|| format!("reading {}", vehicle_path.display()))?;
         let prefix = opts.prefix.clone().unwrap_or_else(|| {
             format!(
                 "hexapod_{}_{}_",
@@ -265,6 +268,20 @@ impl Setup {
             )
         });
         let work = std::env::temp_dir().join(&prefix);
+        // The scenario's gait profile: the services get (and the recording keeps) the vehicle
+        // file with it set, written into the run's work folder.
+        let vehicle_override = match scenario.file.gait_profile.as_deref() {
+            Some(name) => {
+                let profile = hexapod_vehicle::GaitProfile::from_name(name)
+                    .with_context(|| format!("gait_profile {name:?}"))?;
+                vehicle_text = hexapod_vehicle::with_gait_profile(&vehicle_text, profile)
+                    .map_err(anyhow::Error::msg)
+                    .with_context(|| format!("{}", vehicle_path.display()))?;
+                vehicle_path = work.join("vehicle.toml");
+                true
+            }
+            None => false,
+        };
         Ok(Setup {
             scenario_text,
             timeline,
@@ -272,6 +289,7 @@ impl Setup {
             vehicle_text,
             prefix,
             work,
+            vehicle_override,
         })
     }
 
@@ -309,6 +327,9 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         prefix: setup.prefix.clone(),
     };
     std::fs::write(setup.work.join(OWNER_FILE), std::process::id().to_string())?;
+    if setup.vehicle_override {
+        std::fs::write(&setup.vehicle_path, &setup.vehicle_text)?;
+    }
 
     // The recorder (this thread) stays off the control path's CPUs.
     let _pinned = Scheduling::env(&opts.scheduling.other_cpus)

@@ -176,6 +176,18 @@ fn the_golden_recordings_replay_bit_for_bit() {
         .collect();
     names.sort();
     assert!(names.len() >= 3, "{names:?}");
+    // Both gait profiles are guarded, and a recording made before the [gait] table existed.
+    let profile_of = |path: &Path| {
+        let run = hexapod_recording::RecordedRun::load(path).unwrap();
+        let text = run.attachment_text("vehicle.toml").unwrap();
+        let v = hexapod_vehicle::VehicleConfig::from_toml_str(&text, "recorded").unwrap();
+        (text.contains("[gait]"), v.gait.profile)
+    };
+    let profiles: Vec<_> = names.iter().map(|p| profile_of(p)).collect();
+    use hexapod_vehicle::GaitProfile::{Governed, Seed};
+    assert!(profiles.contains(&(true, Governed)), "{profiles:?}");
+    assert!(profiles.contains(&(true, Seed)), "{profiles:?}");
+    assert!(profiles.contains(&(false, Seed)), "{profiles:?}");
     for path in names {
         let out = hexapod(
             &["replay", path.to_str().unwrap(), "--check", "--json"],

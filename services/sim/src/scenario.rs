@@ -15,6 +15,7 @@
 
 use std::path::{Path, PathBuf};
 
+use hexapod_vehicle::GaitProfile;
 use hexapod_vehicle::{ConfigError, LEG_COUNT, LegId, Vehicle};
 use nalgebra::{Point3, Vector3};
 use serde::Deserialize;
@@ -47,6 +48,11 @@ pub struct ScenarioFile {
     /// How long the scenario runs (read by the input service's timeline).
     #[serde(default)]
     pub duration_s: Option<f64>,
+    /// The gait profile the planner walks this scenario with ("seed" or "default"), over the
+    /// vehicle file's `[gait] profile`; `hexapod run` hands the services, and records, the
+    /// vehicle file with it set.
+    #[serde(default)]
+    pub gait_profile: Option<String>,
     /// Timed operator inputs (read and validated by the input service, never by the simulator:
     /// nothing that drives the vehicle may depend on the simulator, and the reverse is kept
     /// symmetric here).
@@ -205,6 +211,14 @@ impl Scenario {
             origin: origin.to_owned(),
             problems,
         };
+        if let Some(name) = &file.gait_profile
+            && GaitProfile::from_name(name).is_none()
+        {
+            return Err(invalid(vec![(
+                "gait_profile".to_owned(),
+                format!("{name:?} is not a gait profile (seed or default)"),
+            )]));
+        }
         let terrain = Terrain::new(file.terrain.clone()).map_err(invalid)?;
         let params = resolve_params(&vehicle, &terrain, &file.sim).map_err(invalid)?;
         let simulator = Simulator::new(vehicle, terrain, params);

@@ -73,6 +73,19 @@ impl GaitProfile {
     }
 }
 
+/// The vehicle file `text` with its `[gait] profile` set to `profile` (the file's other
+/// settings as they are; its comments are not kept).
+pub fn with_gait_profile(text: &str, profile: GaitProfile) -> Result<String, String> {
+    let mut table: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
+    let gait = table
+        .entry("gait")
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    if let toml::Value::Table(gait) = gait {
+        gait.insert("profile".into(), toml::Value::String(profile.name().into()));
+    }
+    toml::to_string(&table).map_err(|e| e.to_string())
+}
+
 /// `[gait]`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
