@@ -13,6 +13,9 @@
 //! * [`foot`]: per-foot state, the Relative/Absolute foot-rate mixing (AX 3.5, 10.1), and the
 //!   foot moves the modes share (foothold, descend).
 //! * [`foothold`]: PlacePointCalculated (eqs. 4.83-4.90).
+//! * [`gait`]: the gait profile's heights and rates (seed or default).
+//! * [`velocity_governor`]: the default profile's limit on the stick.
+//! * [`ground_plane`]: the support feet's plane (body height, the ground at a foothold).
 //! * [`body_servo`]: attitude and height feedback on the body rates.
 //! * [`body_accommodation`]: Body Accommodation (AX 8.1-8.2).
 //! * [`stability`]: ESM, OSP, Level Energy Curves (seed section 5.4.2).
