@@ -2,3 +2,7 @@
 //! parses its flags, joins the graph with a [`hexapod_runtime::Node`], and moves samples between
 //! the graph and its library's tick struct (the logic, unit-tested there and replayed by
 //! `hexapod replay --check`). Nothing here decides anything a test would want to check.
+
+pub mod link_rx;
+pub mod serial;
+pub mod terminal;

@@ -28,11 +28,7 @@ struct Args {
 
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
-    // The launcher blocks SIGHUP (it stops the graph itself when the terminal goes); the
-    // console must die with its terminal, whose reads only return end-of-file from then on.
-    let mut hangup = nix::sys::signal::SigSet::empty();
-    hangup.add(nix::sys::signal::Signal::SIGHUP);
-    hangup.thread_unblock()?;
+    hexapod_nodes::terminal::unblock_hangup()?;
     if !(args.fps.is_finite() && args.fps > 0.0 && args.fps <= 200.0) {
         anyhow::bail!("--fps must be in (0, 200], not {}", args.fps);
     }

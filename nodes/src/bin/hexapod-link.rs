@@ -3,7 +3,7 @@
 //! arrived (the control path's last hop). The same driver serves the simulator's pseudo-terminal
 //! and a real `/dev/tty*` device; `hexapod_link::line` holds the rules.
 
-use std::io::{ErrorKind, Read, Write};
+use std::io::Write;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
 use std::time::Duration;
@@ -11,6 +11,7 @@ use std::time::Duration;
 use clap::Parser;
 use hexapod_ipc_types::{Source, topics};
 use hexapod_link::{DriveLine, FeedbackLine};
+use hexapod_nodes::link_rx::receive;
 use hexapod_runtime::{Next, Node, Trigger, monotonic_ns};
 use hexapod_vehicle::data_link::FeedbackScales;
 
@@ -77,34 +78,4 @@ fn main() -> anyhow::Result<()> {
     reader
         .join()
         .map_err(|_| anyhow::anyhow!("link reader panicked"))?
-}
-
-/// Reads the line until it fails or the link stops, publishing each new feedback tick once.
-fn receive(
-    mut port: serialport::TTYPort,
-    mut line: FeedbackLine,
-    stop: &AtomicBool,
-    dropped: &AtomicU64,
-) -> anyhow::Result<()> {
-    let node = Node::join("link-rx", Source::Link)?;
-    let feedback = node.publisher(topics::FEEDBACK)?;
-    let mut buf = [0u8; 4096];
-    node.spin(Trigger::step_blocks().refreshing(&[&feedback]), |_| {
-        match port.read(&mut buf) {
-            _ if stop.load(Relaxed) => return Ok(Next::Stop),
-            // Readable and empty: the far end hung up (a pseudo-terminal closed, a USB adapter
-            // pulled). The link exits with the reason; the supervisor decides what follows.
-            Ok(0) => anyhow::bail!("the serial line hung up"),
-            Ok(n) => line.push(&buf[..n]),
-            Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::Interrupted) => {
-                return Ok(Next::Idle); // a restarted planner, servo or input gets the last
-            }
-            Err(e) => return Err(e.into()),
-        }
-        while let Some(fb) = line.next_feedback() {
-            dropped.store(line.dropped_frames(), Relaxed);
-            feedback.publish(fb)?;
-        }
-        Ok(Next::Wait)
-    })
 }

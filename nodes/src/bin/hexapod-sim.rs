@@ -3,11 +3,12 @@
 //! answers drive frames with feedback frames (`hexapod_sim::serial_vehicle`), publishing the
 //! ground truth of every tick.
 
-use std::io::{ErrorKind, Read, Write};
+use std::io::{ErrorKind, Write};
 use std::time::Duration;
 
 use clap::Parser;
 use hexapod_ipc_types::{Source, topics};
+use hexapod_nodes::serial::{read_some, write_whole};
 use hexapod_runtime::{Next, Node, Trigger, monotonic_ns};
 use hexapod_sim::{Scenario, SerialVehicle, SerialVehicleConfig};
 use serialport::SerialPort as _;
@@ -50,9 +51,7 @@ fn main() -> anyhow::Result<()> {
     let path = slave
         .name()
         .ok_or_else(|| anyhow::anyhow!("the pseudo-terminal has no name"))?;
-    let tmp = a.pty_path_file.with_extension("tmp");
-    std::fs::write(&tmp, &path)?;
-    std::fs::rename(&tmp, &a.pty_path_file)?;
+    write_whole(&a.pty_path_file, &path)?;
     let node = Node::join("sim", Source::Sim)?;
     let truth = node.publisher(topics::TRUTH)?;
     while a.start_file.as_ref().is_some_and(|f| !f.exists()) {
@@ -74,11 +73,7 @@ fn main() -> anyhow::Result<()> {
             .drain(..)
             .try_for_each(|t| truth.publish(t).map(drop))?;
         master.set_timeout(vehicle.read_timeout(monotonic_ns()))?;
-        let n = match master.read(&mut buf) {
-            Ok(n) => n,
-            Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::Interrupted) => 0,
-            Err(e) => return Err(e.into()),
-        };
+        let n = read_some(&mut master, &mut buf)?.unwrap_or(0);
         vehicle.poll(&buf[..n], monotonic_ns(), &mut wire, &mut truths);
         Ok::<_, anyhow::Error>(Next::Wait)
     })?;

@@ -1,0 +1,50 @@
+//! The serial line as the shells use it: a read that waits at most the port's timeout, and the
+//! pseudo-terminal's path handed over in one piece.
+
+use std::io::{ErrorKind, Read};
+use std::path::Path;
+
+/// Reads what the line has: `Ok(None)` when the port's timeout passed (or a signal came) with
+/// nothing, `Ok(Some(0))` when the far end hung up.
+pub fn read_some(port: &mut impl Read, buf: &mut [u8]) -> std::io::Result<Option<usize>> {
+    match port.read(buf) {
+        Ok(n) => Ok(Some(n)),
+        Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::Interrupted) => Ok(None),
+        Err(e) => Err(e),
+    }
+}
+
+/// Writes `contents` to `path` so that a reader sees all of it or nothing (a temporary file
+/// beside it, renamed).
+pub fn write_whole(path: &Path, contents: &str) -> std::io::Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, contents)?;
+    std::fs::rename(&tmp, path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Timeout;
+
+    impl Read for Timeout {
+        fn read(&mut self, _: &mut [u8]) -> std::io::Result<usize> {
+            Err(ErrorKind::TimedOut.into())
+        }
+    }
+
+    #[test]
+    fn a_timeout_is_no_bytes_and_end_of_file_is_a_hang_up() {
+        let mut buf = [0u8; 4];
+        assert_eq!(read_some(&mut Timeout, &mut buf).unwrap(), None);
+        assert_eq!(read_some(&mut &b""[..], &mut buf).unwrap(), Some(0));
+        assert_eq!(read_some(&mut &b"ab"[..], &mut buf).unwrap(), Some(2));
+        let dir = std::env::temp_dir().join(format!("hexapod-nodes-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("pty");
+        write_whole(&path, "/dev/pts/7").unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "/dev/pts/7");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
