@@ -29,7 +29,7 @@ use hexapod_runtime::graph::{
 use hexapod_runtime::monotonic_ns;
 use serde::Serialize;
 
-use crate::graph_config::{Ipc, Scheduling, Supervision};
+use crate::graph_config::{Ipc, MAX_TICK_HZ, Scheduling, Supervision};
 use crate::run::{RunOptions, run};
 use hexapod_analysis::profile::{Percentiles, Profile};
 
@@ -139,8 +139,11 @@ pub struct BenchReport {
 
 /// Runs the three measurements.
 pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
-    if !(opts.rate_hz.is_finite() && opts.rate_hz > 0.0 && opts.rate_hz <= 10_000.0) {
-        bail!("--rate must be in (0, 10000] Hz, not {}", opts.rate_hz);
+    if !(opts.rate_hz.is_finite() && opts.rate_hz > 0.0 && opts.rate_hz <= MAX_TICK_HZ) {
+        bail!(
+            "--rate must be in (0, {MAX_TICK_HZ}] Hz, not {}",
+            opts.rate_hz
+        );
     }
     if opts.ticks < 100 {
         bail!("--ticks must be at least 100, not {}", opts.ticks);
@@ -157,6 +160,9 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             scenario: opts.scenario.clone(),
             lockstep: false,
             record,
+            // The bench's own recording: each bench replaces the last.
+            overwrite: true,
+            config: None,
             ticks: Some(opts.ticks),
             dt_s: 1.0 / opts.rate_hz,
             bin_dir: opts.bin_dir.clone(),

@@ -6,6 +6,21 @@ use std::path::{Path, PathBuf};
 use hexapod_runtime::graph::Wakeup;
 use serde::Deserialize;
 
+/// The fastest tick a run may have, Hz (`tick_hz`, `--dt`, `bench --rate`).
+pub const MAX_TICK_HZ: f64 = 10_000.0;
+
+/// A tick period from the command line: finite, positive, and no shorter than the fastest tick.
+pub fn check_dt(dt_s: f64) -> Result<f64, String> {
+    if dt_s.is_finite() && dt_s >= 1.0 / MAX_TICK_HZ {
+        Ok(dt_s)
+    } else {
+        Err(format!(
+            "--dt {dt_s} must be a period of at least {} s (a tick rate of at most {MAX_TICK_HZ} Hz)",
+            1.0 / MAX_TICK_HZ
+        ))
+    }
+}
+
 /// `[link]`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -252,10 +267,10 @@ impl GraphConfig {
         let mut c: GraphConfig = toml::from_str(&text)
             .map_err(|e| anyhow::anyhow!("graph file {}: {e}", path.display()))?;
         if let Some(hz) = c.tick_hz
-            && !(hz.is_finite() && hz > 0.0 && hz <= 10_000.0)
+            && !(hz.is_finite() && hz > 0.0 && hz <= MAX_TICK_HZ)
         {
             anyhow::bail!(
-                "graph file {}: tick_hz = {hz} must be in (0, 10000]",
+                "graph file {}: tick_hz = {hz} must be in (0, {MAX_TICK_HZ}]",
                 path.display()
             );
         }
@@ -336,6 +351,11 @@ mod tests {
             GraphConfig::load(&p).unwrap_err().to_string()
         };
         assert!(bad("tick_hz = 0\n").contains("tick_hz = 0"));
+        for dt in [0.0, 1e-9, -0.01, f64::NAN, f64::INFINITY] {
+            assert!(check_dt(dt).is_err(), "{dt}");
+        }
+        assert_eq!(check_dt(0.001), Ok(0.001));
+        assert_eq!(check_dt(1e-4), Ok(1e-4));
         assert!(bad("[supervision]\npolicy = \"retry\"\n").contains("retry"));
         assert!(bad("[link]\nport = \"x\"\n").contains("unknown field `port`"));
         assert!(bad("[scheduling]\ncontrol_cpus = [4096]\n").contains("CPU 4096"));

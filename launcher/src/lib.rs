@@ -16,6 +16,7 @@ pub mod bench;
 pub mod graph_config;
 pub mod graph_spec;
 pub mod playback;
+pub mod recording_file;
 pub mod replay;
 pub mod replay_graph;
 pub mod run;

@@ -28,6 +28,7 @@ use serde::Serialize;
 
 use crate::graph_config::{Ipc, Scheduling, Supervision};
 use crate::graph_spec::{self, Launch};
+use crate::recording_file::RecordingFile;
 use crate::supervisor::{Services, event};
 use hexapod_recording::recorder::Recorder;
 
@@ -40,6 +41,10 @@ pub struct RunOptions {
     pub lockstep: bool,
     /// The recording to write; `None` runs unrecorded (to measure what recording costs).
     pub record: Option<PathBuf>,
+    /// An existing recording at `record` may be replaced.
+    pub overwrite: bool,
+    /// The graph file the run was configured from (never recorded over).
+    pub config: Option<PathBuf>,
     /// Run this many ticks instead of the scenario's duration.
     pub ticks: Option<u64>,
     /// Tick period, s.
@@ -338,13 +343,27 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     // The recorder's node and subscriptions exist before any publisher, so nothing is missed.
     let graph = Graph::join_with("recorder", Some(&setup.prefix), opts.ipc.wakeup())?;
     let subs = Readers::open(&graph, opts.record.is_some())?;
-    let mut rec = match &opts.record {
-        Some(path) => Some(open_recording(path, opts, &setup)?),
+    // The recording's path is claimed (never another run's, never an input, an existing file
+    // only with overwrite); the recorder writes a partial file beside it until the end.
+    let mut claim = match &opts.record {
+        Some(path) => {
+            let mut inputs = vec![opts.scenario.as_path(), setup.vehicle_path.as_path()];
+            inputs.extend(opts.operator.as_deref());
+            inputs.extend(opts.config.as_deref());
+            Some(RecordingFile::claim(path, opts.overwrite, &inputs)?)
+        }
+        None => None,
+    };
+    let mut rec = match &claim {
+        Some(c) => Some(open_recording(c.partial(), opts, &setup)?),
         None => None,
     };
     let service_log = setup.work.join("services.log");
     let mut services = spawn(opts, &setup, &graph, &service_log)?;
     let events = graph.publisher(topics::EVENT)?;
+    if let Some(c) = claim.as_mut() {
+        c.started();
+    }
     let _ = events.send(event(
         0,
         EventKind::Started,
@@ -411,6 +430,9 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     if let Some(r) = rec {
         s.messages = r.message_count();
         r.finish()?;
+    }
+    if let Some(c) = claim {
+        s.recording = Some(c.commit()?);
     }
     drop(subs);
     drop(graph);

@@ -5,7 +5,8 @@ use std::io::IsTerminal as _;
 use std::path::PathBuf;
 
 use clap::Args;
-use hexapod_launcher::graph_config::{GraphConfig, Ipc};
+use hexapod_launcher::graph_config::{GraphConfig, Ipc, check_dt};
+use hexapod_launcher::recording_file::default_path;
 use hexapod_launcher::run::{RunOptions, run};
 use hexapod_runtime::graph::Wakeup;
 
@@ -25,9 +26,13 @@ pub struct RunArgs {
     /// Lockstep: as fast as the machine allows, exactly deterministic.
     #[arg(long)]
     lockstep: bool,
-    /// The recording (default: recordings/runs/<scenario>-<mode>.mcap).
+    /// The recording (default: recordings/runs/<scenario>-<mode>-<UTC time>-<pid>.mcap;
+    /// recordings/runs/latest.mcap links to the newest).
     #[arg(long)]
     record: Option<PathBuf>,
+    /// Replace an existing recording at --record (without it such a path is refused).
+    #[arg(long, requires = "record")]
+    overwrite: bool,
     /// Do not record (to measure what recording costs; the summary is still printed).
     #[arg(long, conflicts_with = "record")]
     no_record: bool,
@@ -78,11 +83,11 @@ impl RunArgs {
             .unwrap_or_else(|| PathBuf::from("configs/scenarios/demo.toml"));
         let lockstep = self.lockstep || graph.lockstep.unwrap_or(false);
         let record = self.record.or(graph.record).unwrap_or_else(|| {
-            PathBuf::from(format!(
-                "recordings/runs/{}-{}.mcap",
-                stem(&scenario, "run"),
-                if lockstep { "lockstep" } else { "realtime" }
-            ))
+            default_path(
+                &stem(&scenario, "run"),
+                if lockstep { "lockstep" } else { "realtime" },
+                std::time::SystemTime::now(),
+            )
         });
         let terminal = std::io::stdin().is_terminal() && std::io::stdout().is_terminal();
         if self.console && !terminal {
@@ -99,8 +104,11 @@ impl RunArgs {
             scenario,
             lockstep,
             record: (!self.no_record).then_some(record),
+            overwrite: self.overwrite,
+            config: self.config.clone(),
             ticks: self.ticks,
-            dt_s: self.dt.or(graph.tick_hz.map(|hz| 1.0 / hz)).unwrap_or(0.01),
+            dt_s: check_dt(self.dt.or(graph.tick_hz.map(|hz| 1.0 / hz)).unwrap_or(0.01))
+                .map_err(anyhow::Error::msg)?,
             bin_dir: bin_dir()?,
             line_noise_every: self.inject_line_noise,
             device: (graph.link.device != "sim").then(|| graph.link.device.clone()),

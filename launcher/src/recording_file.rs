@@ -1,0 +1,275 @@
+//! Where a run's recording goes, so that no run ever clobbers another's:
+//!
+//! * the default name carries the UTC date and time and the launcher's process id;
+//! * an explicit path that exists is refused unless the run may overwrite it, and a path that
+//!   is one of the run's inputs (its scenario, vehicle, operator or graph file) always is;
+//! * the run writes `.<name>.partial` in the same folder, and renames it into place only when
+//!   the recording is complete, so a failed start leaves the previous file at that path as it
+//!   was, and a killed run leaves a partial file for `hexapod recover`;
+//! * an advisory lock on `<path>.lock` is held for the whole run: a second run on the same
+//!   path is refused at once, with the process id of the one that holds it;
+//! * `latest.mcap` in the recording's folder links to the newest recording.
+
+use std::fs::File;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+/// The link to the newest recording, beside it.
+pub const LATEST: &str = "latest.mcap";
+
+/// Why a recording path cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingPathError {
+    /// The path exists and the run may not overwrite it.
+    #[error("{0} exists (give --overwrite to replace it, or another --record path)")]
+    Exists(String),
+    /// The path is one of the run's own inputs.
+    #[error("--record {0} is one of the run's inputs; it would be overwritten")]
+    IsInput(String),
+    /// Another run is recording to it.
+    #[error("{path} is being recorded by another run (launcher process {owner})")]
+    Busy {
+        /// The path.
+        path: String,
+        /// The process id in its lock file.
+        owner: String,
+    },
+    /// The file system refused.
+    #[error("{path}: {source}")]
+    Io {
+        /// The path.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+}
+
+/// The default recording of a run of `scenario` (`mode`: lockstep or realtime) started at
+/// `now`: `recordings/runs/<scenario>-<mode>-<YYYYmmdd-HHMMSS>-<pid>.mcap`.
+pub fn default_path(scenario: &str, mode: &str, now: SystemTime) -> PathBuf {
+    PathBuf::from(format!(
+        "recordings/runs/{scenario}-{mode}-{}-{}.mcap",
+        utc_stamp(now),
+        std::process::id()
+    ))
+}
+
+/// `YYYYmmdd-HHMMSS` in UTC.
+pub fn utc_stamp(t: SystemTime) -> String {
+    let secs = t.duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let (days, rest) = (secs / 86_400, secs % 86_400);
+    let (y, m, d) = civil_from_days(days as i64);
+    format!(
+        "{y:04}{m:02}{d:02}-{:02}{:02}{:02}",
+        rest / 3600,
+        rest / 60 % 60,
+        rest % 60
+    )
+}
+
+/// The proleptic Gregorian date of a day count since 1970-01-01 (H. Hinnant's algorithm).
+fn civil_from_days(z: i64) -> (i64, u32, u32) {
+    let z = z + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    (yoe + era * 400 + i64::from(m <= 2), m, d)
+}
+
+/// A recording being written: the partial file, the lock, and where it goes at the end.
+#[derive(Debug)]
+pub struct RecordingFile {
+    path: PathBuf,
+    partial: PathBuf,
+    lock_path: PathBuf,
+    _lock: nix::fcntl::Flock<File>,
+    committed: bool,
+    /// The run started: a partial file is worth keeping for `hexapod recover`.
+    started: bool,
+}
+
+impl RecordingFile {
+    /// Claims `path` for this run: refuses an existing file without `overwrite`, a path among
+    /// `inputs`, and a path another run holds.
+    pub fn claim(
+        path: &Path,
+        overwrite: bool,
+        inputs: &[&Path],
+    ) -> Result<RecordingFile, RecordingPathError> {
+        let shown = path.display().to_string();
+        let io = |source| RecordingPathError::Io {
+            path: shown.clone(),
+            source,
+        };
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(io)?;
+        }
+        let same = |a: &Path| {
+            a.canonicalize()
+                .ok()
+                .is_some_and(|a| path.canonicalize().is_ok_and(|p| p == a))
+        };
+        if inputs.iter().any(|i| same(i)) {
+            return Err(RecordingPathError::IsInput(shown));
+        }
+        let name = path
+            .file_name()
+            .map_or_else(|| "recording".into(), |n| n.to_string_lossy().into_owned());
+        let lock_path = path.with_file_name(format!("{name}.lock"));
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .read(true)
+            .write(true)
+            .open(&lock_path)
+            .map_err(io)?;
+        let lock = match nix::fcntl::Flock::lock(file, nix::fcntl::FlockArg::LockExclusiveNonblock)
+        {
+            Ok(lock) => lock,
+            Err(_) => {
+                let owner = std::fs::read_to_string(&lock_path).unwrap_or_default();
+                return Err(RecordingPathError::Busy {
+                    path: shown,
+                    owner: owner.trim().to_owned(),
+                });
+            }
+        };
+        if path.exists() && !overwrite {
+            drop(lock);
+            let _ = std::fs::remove_file(&lock_path);
+            return Err(RecordingPathError::Exists(shown));
+        }
+        lock.set_len(0).map_err(io)?;
+        write!(&*lock, "{}", std::process::id()).map_err(io)?;
+        Ok(RecordingFile {
+            partial: path.with_file_name(format!(".{name}.partial")),
+            path: path.to_path_buf(),
+            lock_path,
+            _lock: lock,
+            committed: false,
+            started: false,
+        })
+    }
+
+    /// The graph has started: from now on a run that fails keeps its partial file.
+    pub fn started(&mut self) {
+        self.started = true;
+    }
+
+    /// Where the recorder writes until the end.
+    pub fn partial(&self) -> &Path {
+        &self.partial
+    }
+
+    /// Where the recording goes.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The recording is complete: into place, and `latest.mcap` beside it links to it.
+    pub fn commit(mut self) -> Result<PathBuf, RecordingPathError> {
+        let io = |source| RecordingPathError::Io {
+            path: self.path.display().to_string(),
+            source,
+        };
+        std::fs::rename(&self.partial, &self.path).map_err(io)?;
+        self.committed = true;
+        if let (Some(name), Some(dir)) = (self.path.file_name(), self.path.parent()) {
+            let latest = dir.join(LATEST);
+            if latest != self.path {
+                let tmp = dir.join(format!(".{LATEST}.{}", std::process::id()));
+                let _ = std::fs::remove_file(&tmp);
+                std::os::unix::fs::symlink(name, &tmp)
+                    .and_then(|()| std::fs::rename(&tmp, &latest))
+                    .map_err(io)?;
+            }
+        }
+        Ok(self.path.clone())
+    }
+}
+
+impl Drop for RecordingFile {
+    /// Without a commit (the run failed): the partial file goes if the graph never started
+    /// (nothing to salvage), else it stays for `hexapod recover`; the lock goes in any case.
+    fn drop(&mut self) {
+        if !self.committed && !self.started {
+            let _ = std::fs::remove_file(&self.partial);
+        }
+        let _ = std::fs::remove_file(&self.lock_path);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("hexapod-recfile-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap_or_default();
+        d
+    }
+
+    #[test]
+    fn the_stamp_is_the_utc_date_and_time() {
+        let t = UNIX_EPOCH + std::time::Duration::from_secs(1_797_339_296);
+        assert_eq!(utc_stamp(t), "20261215-125456");
+        assert_eq!(utc_stamp(UNIX_EPOCH), "19700101-000000");
+        let p = default_path("demo", "realtime", t);
+        assert!(p.starts_with("recordings/runs"));
+        assert!(
+            p.to_string_lossy()
+                .contains("demo-realtime-20261215-125456-")
+        );
+    }
+
+    #[test]
+    fn a_claimed_path_is_refused_to_a_second_run_and_an_existing_one_without_overwrite() {
+        let d = dir("claim");
+        let path = d.join("run.mcap");
+        let first = RecordingFile::claim(&path, false, &[]).expect("free");
+        let second = RecordingFile::claim(&path, true, &[]).unwrap_err();
+        assert!(
+            second.to_string().contains(&std::process::id().to_string()),
+            "{second}"
+        );
+        std::fs::write(first.partial(), b"x").unwrap_or_default();
+        let done = first.commit().expect("renamed");
+        assert_eq!(done, path);
+        assert!(path.exists());
+        assert_eq!(
+            std::fs::read_link(d.join(LATEST)).ok(),
+            Some(PathBuf::from("run.mcap"))
+        );
+        // Now it exists: refused without --overwrite, taken with it.
+        let again = RecordingFile::claim(&path, false, &[]).unwrap_err();
+        assert!(matches!(again, RecordingPathError::Exists(_)), "{again}");
+        assert!(RecordingFile::claim(&path, true, &[]).is_ok());
+        // An input is never a recording.
+        let input = d.join("scenario.toml");
+        std::fs::write(&input, "x").unwrap_or_default();
+        let e = RecordingFile::claim(&input, true, &[&input]).unwrap_err();
+        assert!(matches!(e, RecordingPathError::IsInput(_)), "{e}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_failed_start_leaves_the_previous_recording_as_it_was() {
+        let d = dir("failed");
+        let path = d.join("run.mcap");
+        std::fs::write(&path, b"previous").unwrap_or_default();
+        {
+            let claim = RecordingFile::claim(&path, true, &[]).expect("free");
+            assert!(claim.partial().starts_with(&d));
+            // The run fails before its recording is complete: no commit.
+        }
+        assert_eq!(std::fs::read(&path).unwrap_or_default(), b"previous");
+        assert!(!d.join("run.mcap.lock").exists());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}

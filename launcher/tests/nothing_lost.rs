@@ -1,0 +1,154 @@
+//! No run loses another's recording, and bad run settings are refused before anything starts:
+//! two runs on one explicit path (the second is refused while the first exists, and takes it
+//! with --overwrite), a failed start-up (a bad operator file) that leaves the previous recording
+//! at its path as it was, default names that never collide with a `latest.mcap` link to the
+//! newest, `--record` onto the scenario itself, and `--dt` values that are not a tick.
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A short lockstep run of walk-short (2 s), recorded to `record` with `extra` flags.
+fn run(record: Option<&Path>, extra: &[&str], cwd: &Path) -> Output {
+    let ws = workspace();
+    let mut c = Command::new(env!("CARGO_BIN_EXE_hexapod"));
+    c.current_dir(cwd).args([
+        "run",
+        "--lockstep",
+        "--json",
+        "--ticks",
+        "200",
+        "--scenario",
+    ]);
+    c.arg(ws.join("configs/scenarios/walk-short.toml"));
+    if let Some(r) = record {
+        c.arg("--record").arg(r);
+    }
+    c.args(extra).output().unwrap()
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn an_existing_recording_is_never_overwritten_unasked_nor_lost_by_a_failed_start() {
+    let d = dir("nothing-lost");
+    let path = d.join("run.mcap");
+    let first = run(Some(&path), &[], &d);
+    common::assert_success(&first);
+    let before = std::fs::read(&path).unwrap();
+    // The same path again: refused, with the reason, and the first recording untouched.
+    let second = run(Some(&path), &[], &d);
+    assert!(!second.status.success());
+    assert!(stderr(&second).contains("exists"), "{}", stderr(&second));
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+    // A start-up that fails (a bad operator file) with --overwrite: the previous recording
+    // stays as it was, and no partial file is left.
+    let bad = d.join("operator.toml");
+    std::fs::write(&bad, "assignment = 7\n").unwrap();
+    let failed = run(
+        Some(&path),
+        &["--overwrite", "--operator", bad.to_str().unwrap()],
+        &d,
+    );
+    assert!(!failed.status.success(), "{}", stderr(&failed));
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+    let left: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".partial") || n.ends_with(".lock"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+    // With --overwrite the run replaces it, and the recording reads back.
+    let third = run(Some(&path), &["--overwrite"], &d);
+    common::assert_success(&third);
+    assert!(hexapod_recording::RecordedRun::load(&path).is_ok());
+    // The scenario itself is never a recording.
+    let scenario = d.join("s.toml");
+    let vehicle = workspace().join("configs/vehicles/osu-hexapod.toml");
+    std::fs::write(
+        &scenario,
+        format!("vehicle = {:?}\n", vehicle.display().to_string()),
+    )
+    .unwrap();
+    let onto = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(workspace())
+        .args([
+            "run",
+            "--lockstep",
+            "--ticks",
+            "10",
+            "--overwrite",
+            "--scenario",
+        ])
+        .arg(&scenario)
+        .arg("--record")
+        .arg(&scenario)
+        .output()
+        .unwrap();
+    assert!(!onto.status.success());
+    assert!(
+        stderr(&onto).contains("one of the run's inputs"),
+        "{}",
+        stderr(&onto)
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn default_recordings_have_names_of_their_own_and_latest_links_the_newest() {
+    let d = dir("default-names");
+    let a = run(None, &[], &d);
+    common::assert_success(&a);
+    let b = run(None, &[], &d);
+    common::assert_success(&b);
+    let recorded = |out: &Output| -> PathBuf {
+        let s = String::from_utf8_lossy(&out.stdout);
+        let v: serde_json::Value = serde_json::from_str(s.lines().last().unwrap()).unwrap();
+        d.join(v["recording"].as_str().unwrap())
+    };
+    let (ra, rb) = (recorded(&a), recorded(&b));
+    assert_ne!(ra, rb);
+    assert!(ra.exists() && rb.exists());
+    assert!(
+        ra.file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with("walk-short-lockstep-")
+    );
+    let latest = d.join("recordings/runs/latest.mcap");
+    assert_eq!(
+        std::fs::read_link(&latest).unwrap(),
+        PathBuf::from(rb.file_name().unwrap())
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_tick_period_that_is_not_a_tick_is_refused() {
+    for dt in ["0", "1e-9", "NaN", "inf", "-0.01"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+            .current_dir(workspace())
+            .args(["run", "--lockstep", "--no-record", "--scenario"])
+            .arg("configs/scenarios/walk-short.toml")
+            .arg(format!("--dt={dt}"))
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1), "--dt {dt}");
+        assert!(stderr(&out).contains("--dt"), "{}", stderr(&out));
+    }
+}
