@@ -111,6 +111,9 @@ wire_enum! {
         ServiceLate = 5,
         /// The control path caught up again (value: ticks it was behind at most).
         ServiceRecovered = 6,
+        /// The recorder could not write (a full disk, a device gone) and stopped; control went
+        /// on (value: the tick from which the recording is lost).
+        RecordingFailed = 7,
     }
 }
 

@@ -29,7 +29,7 @@ use hexapod_runtime::graph::{
 use hexapod_runtime::monotonic_ns;
 use serde::Serialize;
 
-use crate::graph_config::{Ipc, MAX_TICK_HZ, Scheduling, Supervision};
+use crate::graph_config::{Ipc, MAX_TICK_HZ, OnRecordError, Scheduling, Supervision};
 use crate::run::{RunOptions, run};
 use hexapod_analysis::profile::{Percentiles, Profile};
 
@@ -163,6 +163,7 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             // The bench's own recording: each bench replaces the last.
             overwrite: true,
             config: None,
+            on_record_error: OnRecordError::Stop,
             ticks: Some(opts.ticks),
             dt_s: 1.0 / opts.rate_hz,
             bin_dir: opts.bin_dir.clone(),

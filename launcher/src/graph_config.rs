@@ -6,6 +6,27 @@ use std::path::{Path, PathBuf};
 use hexapod_runtime::graph::Wakeup;
 use serde::Deserialize;
 
+/// What a write error of the recorder (a full disk, a device gone) does.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum OnRecordError {
+    /// The recorder stops, keeping what it wrote; the vehicle's control goes on, and the
+    /// summary says from which tick the recording is lost.
+    #[default]
+    Continue,
+    /// The run stops, with a fault.
+    Stop,
+}
+
+/// `[recording]` in the graph file (beside the `record` path).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(deny_unknown_fields)]
+pub struct RecordConfig {
+    /// `on_error = "continue" | "stop"`.
+    #[serde(default)]
+    pub on_error: OnRecordError,
+}
+
 /// The fastest tick a run may have, Hz (`tick_hz`, `--dt`, `bench --rate`).
 pub const MAX_TICK_HZ: f64 = 10_000.0;
 
@@ -236,6 +257,9 @@ pub struct GraphConfig {
     /// The recording.
     #[serde(default)]
     pub record: Option<PathBuf>,
+    /// `[recording]`: what recording trouble does.
+    #[serde(default)]
+    pub recording: RecordConfig,
     /// The serial link.
     #[serde(default)]
     pub link: LinkConfig,
@@ -337,7 +361,8 @@ mod tests {
         assert_eq!(c.link.device, "sim");
         assert_eq!(c.supervision.policy, Policy::Restart);
         assert!(c.scenario.unwrap().ends_with("scenarios/demo.toml"));
-        assert!(!c.record.unwrap().to_string_lossy().contains(".."));
+        assert!(c.record.is_none(), "each run records to a name of its own");
+        assert_eq!(c.recording.on_error, OnRecordError::Continue);
         assert_eq!(
             tidy(Path::new("configs/../recordings/runs/a.mcap")),
             Path::new("recordings/runs/a.mcap")

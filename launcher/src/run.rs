@@ -26,7 +26,7 @@ use hexapod_runtime::graph::{
 use hexapod_runtime::monotonic_ns;
 use serde::Serialize;
 
-use crate::graph_config::{Ipc, Scheduling, Supervision};
+use crate::graph_config::{Ipc, OnRecordError, Scheduling, Supervision};
 use crate::graph_spec::{self, Launch};
 use crate::recording_file::RecordingFile;
 use crate::supervisor::{Services, event};
@@ -45,6 +45,8 @@ pub struct RunOptions {
     pub overwrite: bool,
     /// The graph file the run was configured from (never recorded over).
     pub config: Option<PathBuf>,
+    /// What a write error of the recorder does.
+    pub on_record_error: OnRecordError,
     /// Run this many ticks instead of the scenario's duration.
     pub ticks: Option<u64>,
     /// Tick period, s.
@@ -116,6 +118,10 @@ pub struct RunSummary {
     pub wall_s: f64,
     /// The recording, if any.
     pub recording: Option<PathBuf>,
+    /// The recorder failed (a full disk, a device gone): the recording is lost from this tick.
+    pub recording_lost_from_tick: Option<u64>,
+    /// Why.
+    pub recording_error: Option<String>,
     /// Lockstep (else real time).
     #[serde(skip)]
     pub lockstep: bool,
@@ -197,6 +203,48 @@ impl std::fmt::Display for RunSummary {
                 self.messages
             ),
             None => writeln!(f, "  not recorded"),
+        }
+    }
+}
+
+/// The run's recorder until it fails; then the tick from which the recording is lost.
+struct Sink {
+    rec: Option<Recorder<std::io::BufWriter<std::fs::File>>>,
+    on_error: OnRecordError,
+    lost: Option<(u64, String)>,
+    /// Messages written before it failed.
+    written: u64,
+}
+
+impl Sink {
+    /// Records a message. A write error stops the recorder (what it wrote stays in the file)
+    /// and is returned once, as the Event to publish; with `on_error = "stop"` it is a fault.
+    fn write<T: hexapod_ipc_types::Stamped>(
+        &mut self,
+        topic: topics::Topic<T>,
+        msg: &T,
+    ) -> Result<Option<Event>, String> {
+        let Some(r) = self.rec.as_mut() else {
+            return Ok(None);
+        };
+        let Err(e) = r.write(topic, msg, monotonic_ns()) else {
+            return Ok(None);
+        };
+        let tick = msg.stamp().tick;
+        let why = e.to_string();
+        self.written = r.message_count();
+        eprintln!("hexapod run: the recorder stopped at tick {tick}: {why}");
+        self.rec = None;
+        self.lost = Some((tick, why.clone()));
+        match self.on_error {
+            OnRecordError::Continue => Ok(Some(event(
+                tick,
+                EventKind::RecordingFailed,
+                Source::Launcher,
+                tick as i64,
+                "recording failed; control goes on",
+            ))),
+            OnRecordError::Stop => Err(format!("the recorder failed at tick {tick}: {why}")),
         }
     }
 }
@@ -354,9 +402,14 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         }
         None => None,
     };
-    let mut rec = match &claim {
-        Some(c) => Some(open_recording(c.partial(), opts, &setup)?),
-        None => None,
+    let mut sink = Sink {
+        rec: match &claim {
+            Some(c) => Some(open_recording(c.partial(), opts, &setup)?),
+            None => None,
+        },
+        on_error: opts.on_record_error,
+        lost: None,
+        written: 0,
     };
     let service_log = setup.work.join("services.log");
     let mut services = spawn(opts, &setup, &graph, &service_log)?;
@@ -385,7 +438,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         &setup,
         &graph,
         &subs,
-        &mut rec,
+        &mut sink,
         &mut services,
         &events,
         hangup.as_ref(),
@@ -409,9 +462,11 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     ));
     // The stop event is recorded before the recording closes.
     std::thread::sleep(Duration::from_millis(5));
-    if let (Some(sub), Some(r)) = (&subs.event, rec.as_mut()) {
+    if let Some(sub) = &subs.event {
         while let Some(m) = sub.try_recv()? {
-            r.write(topics::EVENT, &m, monotonic_ns())?;
+            if let Err(f) = sink.write(topics::EVENT, &m) {
+                s.faults.push(f);
+            }
         }
     }
     services.stop();
@@ -427,9 +482,14 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         .filter(|v| v.restarts > 0)
         .map(|v| (v.spec.binary.to_owned(), v.restarts))
         .collect();
-    if let Some(r) = rec {
+    if let Some(r) = sink.rec {
         s.messages = r.message_count();
         r.finish()?;
+    }
+    if let Some((tick, why)) = sink.lost {
+        s.messages = sink.written;
+        s.recording_lost_from_tick = Some(tick);
+        s.recording_error = Some(why);
     }
     if let Some(c) = claim {
         s.recording = Some(c.commit()?);
@@ -521,7 +581,7 @@ fn record(
     setup: &Setup,
     graph: &Graph,
     subs: &Readers,
-    rec: &mut Option<Recorder<std::io::BufWriter<std::fs::File>>>,
+    sink: &mut Sink,
     services: &mut Services,
     events: &Pub<Event>,
     hangup: Option<&nix::sys::signalfd::SignalFd>,
@@ -539,15 +599,22 @@ fn record(
     let mut tick_now = 0;
     let mut watch = LateWatch::new(opts.dt_s);
     let (mut feedback_tick, mut plan_tick) = (0u64, 0u64);
-    loop {
+    'run: loop {
         let mut any = false;
         macro_rules! drain {
             ($sub:expr, $topic:expr, |$m:ident| $body:block) => {
                 if let Some(sub) = &$sub {
                     while let Some($m) = sub.try_recv()? {
                         any = true;
-                        if let Some(r) = rec.as_mut() {
-                            r.write($topic, &$m, monotonic_ns())?;
+                        match sink.write($topic, &$m) {
+                            Ok(None) => {}
+                            Ok(Some(e)) => {
+                                let _ = events.send(e);
+                            }
+                            Err(f) => {
+                                s.faults.push(f);
+                                break 'run;
+                            }
                         }
                         $body
                     }

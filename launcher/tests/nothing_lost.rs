@@ -23,6 +23,11 @@ fn dir(name: &str) -> PathBuf {
 
 /// A short lockstep run of walk-short (2 s), recorded to `record` with `extra` flags.
 fn run(record: Option<&Path>, extra: &[&str], cwd: &Path) -> Output {
+    run_ticks(record, 200, extra, cwd)
+}
+
+/// A lockstep run of `ticks` of walk-short.
+fn run_ticks(record: Option<&Path>, ticks: u64, extra: &[&str], cwd: &Path) -> Output {
     let ws = workspace();
     let mut c = Command::new(env!("CARGO_BIN_EXE_hexapod"));
     c.current_dir(cwd).args([
@@ -30,7 +35,7 @@ fn run(record: Option<&Path>, extra: &[&str], cwd: &Path) -> Output {
         "--lockstep",
         "--json",
         "--ticks",
-        "200",
+        &ticks.to_string(),
         "--scenario",
     ]);
     c.arg(ws.join("configs/scenarios/walk-short.toml"));
@@ -151,4 +156,77 @@ fn a_tick_period_that_is_not_a_tick_is_refused() {
         assert_eq!(out.status.code(), Some(1), "--dt {dt}");
         assert!(stderr(&out).contains("--dt"), "{}", stderr(&out));
     }
+}
+
+/// A small file system (a tmpfs of 600 kB) that fills during the run, unmounted at the end.
+struct SmallDisk(PathBuf);
+
+impl SmallDisk {
+    /// `None` where this machine cannot mount one (not root): the test says so and passes.
+    fn mount(name: &str) -> Option<SmallDisk> {
+        let d = dir(name);
+        let ok = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", "size=600k", "tmpfs"])
+            .arg(&d)
+            .status()
+            .is_ok_and(|s| s.success());
+        ok.then_some(SmallDisk(d))
+    }
+}
+
+impl Drop for SmallDisk {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+#[test]
+fn a_full_disk_stops_the_recorder_not_the_vehicle() {
+    let Some(disk) = SmallDisk::mount("full-disk") else {
+        println!("skipped: cannot mount a small tmpfs here (needs root)");
+        return;
+    };
+    let path = disk.0.join("run.mcap");
+    let out = run_ticks(Some(&path), 3000, &[], &workspace());
+    common::assert_success(&out);
+    let s = String::from_utf8_lossy(&out.stdout);
+    let v: serde_json::Value = serde_json::from_str(s.lines().last().unwrap()).unwrap();
+    // Control went on to the end; the summary says from when the recording is lost.
+    assert_eq!(v["ticks"], 3000, "{v}");
+    assert_eq!(v["tipped_over"], false);
+    let lost = v["recording_lost_from_tick"]
+        .as_u64()
+        .expect("the loss is reported");
+    assert!(lost > 0 && lost < 3000, "{v}");
+    assert!(v["messages"].as_u64().unwrap() > 0, "{v}");
+    // What was written is at the path, and salvages.
+    let salvaged = disk.0.join("salvaged.mcap");
+    let _ = std::fs::remove_file(&salvaged);
+    let rec = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .args(["recover", "--json"])
+        .arg(&path)
+        .arg("-o")
+        .arg(Path::new(env!("CARGO_TARGET_TMPDIR")).join("salvaged-full-disk.mcap"))
+        .output()
+        .unwrap();
+    common::assert_success(&rec);
+    let kept: serde_json::Value = serde_json::from_slice(&rec.stdout).unwrap();
+    assert!(kept["total"].as_u64().unwrap() > 1000, "{kept}");
+    // With on_error = "stop" the run ends with a fault instead.
+    std::fs::remove_file(&path).unwrap();
+    let config = Path::new(env!("CARGO_TARGET_TMPDIR")).join("graph-stop-on-error.toml");
+    std::fs::write(&config, "[recording]\non_error = \"stop\"\n").unwrap();
+    let stop = run_ticks(
+        Some(&path),
+        3000,
+        &["--config", config.to_str().unwrap()],
+        &workspace(),
+    );
+    assert!(!stop.status.success());
+    assert!(
+        stderr(&stop).contains("recorder failed"),
+        "{}",
+        stderr(&stop)
+    );
 }

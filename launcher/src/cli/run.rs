@@ -105,6 +105,7 @@ impl RunArgs {
             lockstep,
             record: (!self.no_record).then_some(record),
             overwrite: self.overwrite,
+            on_record_error: graph.recording.on_error,
             config: self.config.clone(),
             ticks: self.ticks,
             dt_s: check_dt(self.dt.or(graph.tick_hz.map(|hz| 1.0 / hz)).unwrap_or(0.01))
