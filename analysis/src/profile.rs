@@ -113,6 +113,7 @@ struct FeedbackTime {
 /// The timing of one Plan.
 #[derive(Clone, Copy, Debug)]
 struct PlanTime {
+    tick: u64,
     seq: u64,
     feedback_seq: u64,
     t_pub_ns: u64,
@@ -157,6 +158,7 @@ impl Timing {
     /// Adds a Plan.
     pub fn plan(&mut self, p: &hexapod_ipc_types::Plan) {
         self.plans.push(PlanTime {
+            tick: p.stamp.tick,
             seq: p.stamp.seq,
             feedback_seq: p.feedback_seq,
             t_pub_ns: p.stamp.t_pub_ns,
@@ -175,9 +177,14 @@ impl Timing {
 
     /// The profile of the stamps collected.
     pub fn profile(&self, dt_s: f64, mode: &str) -> Profile {
-        let feedback: BTreeMap<u64, FeedbackTime> =
-            self.feedback.iter().map(|f| (f.seq, *f)).collect();
-        let plans: BTreeMap<u64, PlanTime> = self.plans.iter().map(|p| (p.seq, *p)).collect();
+        // By (seq, tick): a restarted service counts its seq from 1 again.
+        let feedback: BTreeMap<(u64, u64), FeedbackTime> = self
+            .feedback
+            .iter()
+            .map(|f| ((f.seq, f.tick), *f))
+            .collect();
+        let plans: BTreeMap<(u64, u64), PlanTime> =
+            self.plans.iter().map(|p| ((p.seq, p.tick), *p)).collect();
         let link_rx = &self.link_rx;
         let us = |later: u64, earlier: u64| later.saturating_sub(earlier) as f64 / 1e3;
         let stage = |name| Stage {
@@ -192,7 +199,7 @@ impl Timing {
             stage(STAGES[4]),
         );
         for p in plans.values() {
-            if let Some(f) = feedback.get(&p.feedback_seq) {
+            if let Some(f) = feedback.get(&(p.feedback_seq, p.tick)) {
                 fb_plan.samples_us.push(us(p.t_pub_ns, f.t_pub_ns));
             }
         }
@@ -200,11 +207,11 @@ impl Timing {
         let mut done: BTreeMap<u64, f64> = BTreeMap::new();
         let mut has_joints = std::collections::BTreeSet::new();
         for j in &self.joints {
-            let Some(f) = feedback.get(&j.feedback_seq) else {
+            let Some(f) = feedback.get(&(j.feedback_seq, j.tick)) else {
                 continue;
             };
             has_joints.insert(f.tick);
-            if let Some(p) = plans.get(&j.plan_seq) {
+            if let Some(p) = plans.get(&(j.plan_seq, j.tick)) {
                 plan_joints.samples_us.push(us(j.t_pub_ns, p.t_pub_ns));
             }
             let end = match link_rx.get(&j.tick) {
@@ -220,8 +227,19 @@ impl Timing {
             done.entry(f.tick).or_insert(total);
             e2e.samples_us.push(total);
         }
-        let mut by_tick: Vec<&FeedbackTime> = feedback.values().collect();
-        by_tick.sort_by_key(|f| f.tick);
+        // One Feedback per tick (a restarted link may send a tick again: the first counts).
+        let mut first: BTreeMap<u64, &FeedbackTime> = BTreeMap::new();
+        for f in feedback.values() {
+            first
+                .entry(f.tick)
+                .and_modify(|e| {
+                    if f.t_pub_ns < e.t_pub_ns {
+                        *e = f;
+                    }
+                })
+                .or_insert(f);
+        }
+        let by_tick: Vec<&FeedbackTime> = first.into_values().collect();
         for w in by_tick.windows(2) {
             if w[1].tick == w[0].tick + 1 {
                 let period = us(w[1].t_pub_ns, w[0].t_pub_ns);
@@ -429,12 +447,25 @@ mod tests {
 
     /// A 1 kHz run of `n` ticks where each stage takes the given us.
     fn run(n: u64, stage_us: impl Fn(u64) -> Option<[u64; 3]>) -> Timing {
+        run_restarted(n, None, stage_us)
+    }
+
+    /// The same with every service restarted at tick `restart` (its seqs from 1 again).
+    fn run_restarted(
+        n: u64,
+        restart: Option<u64>,
+        stage_us: impl Fn(u64) -> Option<[u64; 3]>,
+    ) -> Timing {
         let mut t = Timing::default();
         for tick in 0..n {
             let fb_ns = 1_000_000 + tick * 1_000_000;
+            let seq = match restart {
+                Some(r) if tick >= r => tick - r + 1,
+                _ => tick + 1,
+            };
             t.feedback.push(FeedbackTime {
                 tick,
-                seq: tick + 1,
+                seq,
                 t_pub_ns: fb_ns,
             });
             let Some([plan, joints, link]) = stage_us(tick) else {
@@ -443,14 +474,15 @@ mod tests {
             let plan_ns = fb_ns + plan * 1000;
             let joints_ns = plan_ns + joints * 1000;
             t.plans.push(PlanTime {
-                seq: tick + 1,
-                feedback_seq: tick + 1,
+                tick,
+                seq,
+                feedback_seq: seq,
                 t_pub_ns: plan_ns,
             });
             t.joints.push(JointsTime {
                 tick,
-                plan_seq: tick + 1,
-                feedback_seq: tick + 1,
+                plan_seq: seq,
+                feedback_seq: seq,
                 t_pub_ns: joints_ns,
             });
             t.link_rx.insert(tick, joints_ns + link * 1000);
@@ -479,6 +511,14 @@ mod tests {
             (500.0, 900.0, 990.0, 999.0, 1000.0)
         );
         assert_eq!(Percentiles::of(&mut []), Percentiles::default());
+    }
+
+    #[test]
+    fn a_restart_that_counts_seqs_from_one_again_loses_no_tick() {
+        let p = run_restarted(1000, Some(400), |_| Some([10, 20, 5])).profile(0.001, "real-time");
+        assert_eq!(p.ticks, 1000);
+        assert_eq!(p.stages["feedback_to_joints"].count, 1000);
+        assert_eq!(p.deadline_misses, 0);
     }
 
     #[test]

@@ -166,6 +166,14 @@ impl StampFlags {
     /// A Plan made without a fresh Command: the planner's real-time fallback (the last
     /// Command kept for a grace period, then Halt).
     pub const NO_FRESH_COMMAND: StampFlags = StampFlags(1);
+    /// With [`StampFlags::NO_FRESH_COMMAND`]: the grace period had passed, the plan is Halt's
+    /// (else the last Command was kept).
+    pub const HALT_FALLBACK: StampFlags = StampFlags(2);
+
+    /// Both sets of bits.
+    pub const fn with(self, other: StampFlags) -> StampFlags {
+        StampFlags(self.0 | other.0)
+    }
 
     /// Whether every bit of `other` is set.
     pub const fn contains(self, other: StampFlags) -> bool {

@@ -20,10 +20,15 @@ use hexapod_vehicle::Vehicle;
 pub struct Recording {
     vehicle: Vehicle,
     dt_s: f64,
-    feedback: BTreeMap<u64, Feedback>,
-    command: BTreeMap<u64, Command>,
+    /// By (seq, tick): a restarted link counts its seq from 1 again, so a seq alone is not
+    /// one message; with the tick it is.
+    feedback: BTreeMap<(u64, u64), Feedback>,
+    /// By seq, every Command of it (a restarted input reuses seqs; the one at or just before
+    /// a plan's tick is the one the plan used).
+    command: BTreeMap<u64, Vec<Command>>,
     plans: Vec<Plan>,
-    joints: BTreeMap<u64, Joints>,
+    /// By (plan seq, tick), as the feedback.
+    joints: BTreeMap<(u64, u64), Joints>,
 }
 
 /// The first difference found.
@@ -137,13 +142,33 @@ impl Recording {
         let rec = Recording {
             vehicle,
             dt_s: run.dt_s()?,
-            feedback: run.feedback().map(|f| (f.stamp.seq, f)).collect(),
-            command: run.commands().map(|c| (c.stamp.seq, c)).collect(),
+            feedback: run
+                .feedback()
+                .map(|f| ((f.stamp.seq, f.stamp.tick), f))
+                .collect(),
+            command: run.commands().fold(BTreeMap::new(), |mut m, c| {
+                m.entry(c.stamp.seq).or_insert_with(Vec::new).push(c);
+                m
+            }),
             plans: run.plans().collect(),
-            joints: run.joints().map(|j| (j.plan_seq, j)).collect(),
+            joints: run
+                .joints()
+                .map(|j| ((j.plan_seq, j.stamp.tick), j))
+                .collect(),
         };
-        if rec.plans.is_empty() {
-            return Err(run.content("no plans to replay"));
+        // Every topic a replay compares or feeds must be there: a recording without its
+        // joints would otherwise "replay identically" with nothing compared.
+        for (topic, missing) in [
+            (topics::PLAN.name(), rec.plans.is_empty()),
+            (topics::FEEDBACK.name(), rec.feedback.is_empty()),
+            (topics::COMMAND.name(), rec.command.is_empty()),
+            (topics::JOINTS.name(), rec.joints.is_empty()),
+        ] {
+            if missing {
+                return Err(run.content(format!(
+                    "no {topic} messages: a replay needs the plan, feedback, command and joints topics"
+                )));
+            }
         }
         Ok(rec)
     }
@@ -163,19 +188,32 @@ impl Recording {
         &self.plans
     }
 
-    /// The recorded Feedback of a seq.
-    pub fn feedback(&self, seq: u64) -> Option<&Feedback> {
-        self.feedback.get(&seq)
+    /// The recorded Feedback a plan of `tick` named by `seq`.
+    pub fn feedback(&self, seq: u64, tick: u64) -> Option<&Feedback> {
+        self.feedback.get(&(seq, tick))
     }
 
-    /// The recorded Command of a seq.
-    pub fn command(&self, seq: u64) -> Option<&Command> {
-        self.command.get(&seq)
+    /// The recorded Command a plan of `tick` named by `seq`: of the Commands with that seq
+    /// (one per run of the input), the latest at or before the tick.
+    pub fn command(&self, seq: u64, tick: u64) -> Option<&Command> {
+        self.command
+            .get(&seq)?
+            .iter()
+            .filter(|c| c.stamp.tick <= tick)
+            .max_by_key(|c| c.stamp.tick)
     }
 
-    /// The recorded Joints made from the plan of a seq.
-    pub fn joints_of_plan(&self, plan_seq: u64) -> Option<&Joints> {
-        self.joints.get(&plan_seq)
+    /// The recorded Joints made from the plan of `plan_seq` of `tick`.
+    pub fn joints_of_plan(&self, plan_seq: u64, tick: u64) -> Option<&Joints> {
+        self.joints.get(&(plan_seq, tick))
+    }
+
+    /// The Feedback the servo of `j` used: its seq at its tick, else the nearest before.
+    fn feedback_of_joints(&self, j: &Joints) -> Option<&Feedback> {
+        self.feedback
+            .range((j.feedback_seq, 0)..=(j.feedback_seq, j.stamp.tick))
+            .next_back()
+            .map(|(_, f)| f)
     }
 
     /// Replays every plan and joints through today's libraries and compares: the recorded
@@ -187,8 +225,10 @@ impl Recording {
             lockstep: true,
             grace_s: 0.0,
         };
-        let mut planner = PlannerTick::new(Planner::new(self.vehicle.clone()), config);
-        let mut servo = ServoTick::new(self.vehicle.clone(), ServoParams::default());
+        let fresh_planner = || PlannerTick::new(Planner::new(self.vehicle.clone()), config);
+        let fresh_servo = || ServoTick::new(self.vehicle.clone(), ServoParams::default());
+        let (mut planner, mut servo) = (fresh_planner(), fresh_servo());
+        let (mut last_plan_seq, mut last_joints_seq) = (0u64, 0u64);
         let mut report = CheckReport {
             ticks: 0,
             joints: 0,
@@ -196,27 +236,37 @@ impl Recording {
         };
         for recorded in &self.plans {
             let tick = recorded.stamp.tick;
-            if StampFlags(recorded.stamp.flags).contains(StampFlags::NO_FRESH_COMMAND) {
-                return Err(format!(
-                    "the plan of tick {tick} was made without a fresh command (a real-time fallback); it cannot be replayed"
-                ));
+            // A seq that does not grow is a restarted planner: so is the replay's.
+            if recorded.stamp.seq <= last_plan_seq {
+                planner = fresh_planner();
             }
-            let fb = self.feedback.get(&recorded.feedback_seq).ok_or(format!(
+            last_plan_seq = recorded.stamp.seq;
+            let fb = self.feedback(recorded.feedback_seq, tick).ok_or(format!(
                 "tick {tick}: its feedback (seq {}) is not in the recording",
                 recorded.feedback_seq
             ))?;
-            let cmd = self.command.get(&recorded.command_seq).ok_or(format!(
-                "tick {tick}: its command (seq {}) is not in the recording",
-                recorded.command_seq
-            ))?;
-            planner.command(*cmd, 0);
-            let mut replayed = match planner.step(fb, 0, 0) {
-                Decision::Plan(p) => *p,
-                Decision::WaitForCommand(_) => {
-                    return Err(format!(
-                        "tick {tick}: its command (seq {}) is for tick {}",
-                        recorded.command_seq, cmd.stamp.tick
-                    ));
+            let cmd = self.command(recorded.command_seq, tick);
+            let flags = StampFlags(recorded.stamp.flags);
+            let mut replayed = if flags.contains(StampFlags::NO_FRESH_COMMAND) {
+                // The real-time fallback: the kept Command, or Halt, as the flags say.
+                if let Some(c) = cmd {
+                    planner.command(*c, 0);
+                }
+                planner.replay_fallback(fb, cmd, recorded.command_seq, flags)
+            } else {
+                let cmd = cmd.ok_or(format!(
+                    "tick {tick}: its command (seq {}) is not in the recording",
+                    recorded.command_seq
+                ))?;
+                planner.command(*cmd, 0);
+                match planner.step(fb, 0, 0) {
+                    Decision::Plan(p) => *p,
+                    Decision::WaitForCommand(_) => {
+                        return Err(format!(
+                            "tick {tick}: its command (seq {}) is for tick {}",
+                            recorded.command_seq, cmd.stamp.tick
+                        ));
+                    }
                 }
             };
             // Seq, source and send time are the publisher's.
@@ -226,8 +276,12 @@ impl Recording {
                 report.divergence = Some(d);
                 return Ok(report);
             }
-            if let Some(j) = self.joints.get(&recorded.stamp.seq) {
-                servo.feedback(*self.feedback.get(&j.feedback_seq).unwrap_or(fb));
+            if let Some(j) = self.joints_of_plan(recorded.stamp.seq, tick) {
+                if j.stamp.seq <= last_joints_seq {
+                    servo = fresh_servo();
+                }
+                last_joints_seq = j.stamp.seq;
+                servo.feedback(*self.feedback_of_joints(j).unwrap_or(fb));
                 let Some(mut again) = servo.joints(&replayed) else {
                     return Err(format!(
                         "tick {tick}: the servo found no feedback for its plan"

@@ -127,18 +127,22 @@ fn replay_in(
                 "the plan of tick {tick} was made without a fresh command (a real-time fallback); it cannot be replayed"
             );
         }
-        let fb = *recording.feedback(recorded.feedback_seq).with_context(|| {
-            format!(
-                "tick {tick}: its feedback (seq {}) is not in the recording",
-                recorded.feedback_seq
-            )
-        })?;
-        let cmd = *recording.command(recorded.command_seq).with_context(|| {
-            format!(
-                "tick {tick}: its command (seq {}) is not in the recording",
-                recorded.command_seq
-            )
-        })?;
+        let fb = *recording
+            .feedback(recorded.feedback_seq, tick)
+            .with_context(|| {
+                format!(
+                    "tick {tick}: its feedback (seq {}) is not in the recording",
+                    recorded.feedback_seq
+                )
+            })?;
+        let cmd = *recording
+            .command(recorded.command_seq, tick)
+            .with_context(|| {
+                format!(
+                    "tick {tick}: its command (seq {}) is not in the recording",
+                    recorded.command_seq
+                )
+            })?;
         rec.write(topics::FEEDBACK, &fb, monotonic_ns())?;
         feedback_pub.send(fb)?;
         rec.write(topics::COMMAND, &cmd, monotonic_ns())?;
@@ -151,7 +155,7 @@ fn replay_in(
             report.divergence = Some(d);
             break;
         }
-        if let Some(want) = recording.joints_of_plan(recorded.stamp.seq) {
+        if let Some(want) = recording.joints_of_plan(recorded.stamp.seq, tick) {
             let mut got = next_of_tick(&joints, tick, &mut services, topics::JOINTS.name())?;
             rec.write(topics::JOINTS, &got, monotonic_ns())?;
             got.stamp.t_pub_ns = want.stamp.t_pub_ns;

@@ -215,8 +215,8 @@ proptest! {
         let mut planner = hexapod_planner::Planner::new(rec.vehicle().clone());
         let params = hexapod_servo::ServoParams::default();
         for p in rec.plans() {
-            let fb = rec.feedback(p.feedback_seq).unwrap();
-            let cmd = rec.command(p.command_seq).unwrap();
+            let fb = rec.feedback(p.feedback_seq, p.stamp.tick).unwrap();
+            let cmd = rec.command(p.command_seq, p.stamp.tick).unwrap();
             let plan = planner.step(
                 &hexapod_planner::ipc::measured(fb),
                 &hexapod_planner::ipc::command(cmd),

@@ -318,3 +318,42 @@ fn playback_publishes_every_sample_at_the_asked_pace() {
     drop(graph);
     let _ = remove_prefix_leftovers(&prefix);
 }
+
+/// A recording without a topic replay needs (here the joints) is an error, exit 1, not an
+/// "identical" with nothing compared.
+#[test]
+fn a_recording_missing_a_topic_replay_needs_is_an_error() {
+    use hexapod_ipc_types::topics;
+    use hexapod_recording::{Recorder, Sample};
+    let workspace = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let run =
+        hexapod_recording::RecordedRun::load(&workspace.join("recordings/golden/walk-short.mcap"))
+            .unwrap();
+    let path = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("no-joints-{}.mcap", std::process::id()));
+    let mut rec = Recorder::create(&path).unwrap();
+    rec.add_topic(topics::COMMAND).unwrap();
+    rec.add_topic(topics::FEEDBACK).unwrap();
+    rec.add_topic(topics::PLAN).unwrap();
+    rec.metadata("run", run.run.clone()).unwrap();
+    for (name, data) in &run.attachments {
+        rec.attach(name, "application/toml", data, 0).unwrap();
+    }
+    for (t, s) in &run.samples {
+        match s {
+            Sample::Command(m) => rec.write(topics::COMMAND, m, *t).unwrap(),
+            Sample::Feedback(m) => rec.write(topics::FEEDBACK, m, *t).unwrap(),
+            Sample::Plan(m) => rec.write(topics::PLAN, m, *t).unwrap(),
+            _ => {}
+        }
+    }
+    rec.finish().unwrap();
+    let out = hexapod(
+        &["replay", path.to_str().unwrap(), "--check", "--json"],
+        &workspace,
+    );
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no joints messages"), "{err}");
+    std::fs::remove_file(&path).unwrap();
+}

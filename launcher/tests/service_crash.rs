@@ -27,7 +27,13 @@ fn run_with_kills(
     lockstep: bool,
     victims: &[&str],
     tag: &str,
-) -> (bool, serde_json::Value, Vec<Event>, Vec<Truth>) {
+) -> (
+    bool,
+    serde_json::Value,
+    Vec<Event>,
+    Vec<Truth>,
+    serde_json::Value,
+) {
     let dir =
         Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("crash-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -87,9 +93,18 @@ fn run_with_kills(
             _ => {}
         }
     }
+    // The recording, restarts and fallbacks included, as a regression test.
+    let replay = Process::new(env!("CARGO_BIN_EXE_hexapod"))
+        .args(["replay", "--check", "--json"])
+        .arg(&record)
+        .output()
+        .unwrap();
+    let replay: serde_json::Value = serde_json::from_slice(&replay.stdout).unwrap_or_else(
+        |_| serde_json::json!({ "error": String::from_utf8_lossy(&replay.stderr) }),
+    );
     std::fs::remove_dir_all(&dir).unwrap();
     let _ = hexapod_runtime::graph::remove_prefix_leftovers(&prefix);
-    (out.status.success(), summary, events, truth)
+    (out.status.success(), summary, events, truth, replay)
 }
 
 fn check_restarts(lockstep: bool, summary: &serde_json::Value, events: &[Event], truth: &[Truth]) {
@@ -167,9 +182,11 @@ fn every_control_service_killed_in_lockstep_is_restarted_and_the_run_finishes() 
         "hexapod-servo",
         "hexapod-input",
     ];
-    let (ok, summary, events, truth) = run_with_kills(true, &victims, "lock");
+    let (ok, summary, events, truth, replay) = run_with_kills(true, &victims, "lock");
     assert!(ok, "{summary}");
     check_restarts(true, &summary, &events, &truth);
+    assert_eq!(replay["identical"], true, "replay after restarts: {replay}");
+    assert_eq!(replay["ticks"], 3000, "every tick replayed: {replay}");
 }
 
 #[test]
@@ -180,14 +197,16 @@ fn every_control_service_killed_in_real_time_is_restarted_and_the_run_finishes()
         "hexapod-servo",
         "hexapod-input",
     ];
-    let (ok, summary, events, truth) = run_with_kills(false, &victims, "rt");
+    let (ok, summary, events, truth, replay) = run_with_kills(false, &victims, "rt");
     assert!(ok, "{summary}");
     check_restarts(false, &summary, &events, &truth);
+    // Restarts and the input's stall (fallback plans) replay as they were made.
+    assert_eq!(replay["identical"], true, "replay after restarts: {replay}");
 }
 
 #[test]
 fn a_killed_simulator_stops_the_graph_with_a_fault() {
-    let (ok, summary, events, _) = run_with_kills(false, &["hexapod-sim"], "sim");
+    let (ok, summary, events, _, _) = run_with_kills(false, &["hexapod-sim"], "sim");
     assert!(!ok, "{summary}");
     let faults = summary["faults"].to_string();
     assert!(faults.contains("hexapod-sim exited"), "{summary}");

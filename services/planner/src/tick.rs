@@ -103,12 +103,13 @@ impl PlannerTick {
     pub fn step(&mut self, feedback: &msg::Feedback, arrived_ns: u64, now_ns: u64) -> Decision {
         let tick = feedback.stamp.tick;
         if let Some(cmd) = self.take(tick) {
-            return self.plan(
+            let plan = self.plan(
                 feedback,
                 &ipc::command(&cmd),
                 cmd.stamp.seq,
                 StampFlags::NONE,
             );
+            return Decision::Plan(Box::new(plan));
         }
         if self.config.lockstep {
             return Decision::WaitForCommand(None);
@@ -121,19 +122,29 @@ impl PlannerTick {
             )));
         }
         let grace_ns = (self.config.grace_s * 1e9) as u64;
-        let (command, command_seq) = match self.last {
+        let halt = StampFlags::NO_FRESH_COMMAND.with(StampFlags::HALT_FALLBACK);
+        let (command, command_seq, flags) = match self.last {
             Some((c, at)) if now_ns.saturating_sub(at) < grace_ns => {
-                (ipc::command(&c), c.stamp.seq)
+                (ipc::command(&c), c.stamp.seq, StampFlags::NO_FRESH_COMMAND)
             }
-            Some((c, _)) => (Command::HALT, c.stamp.seq),
-            None => (Command::HALT, 0),
+            Some((c, _)) => (Command::HALT, c.stamp.seq, halt),
+            None => (Command::HALT, 0, halt),
         };
-        self.plan(
-            feedback,
-            &command,
-            command_seq,
-            StampFlags::NO_FRESH_COMMAND,
-        )
+        Decision::Plan(Box::new(self.plan(feedback, &command, command_seq, flags)))
+    }
+
+    /// Replays a recorded fallback plan (its flags say which): the kept `command`, or Halt.
+    pub fn replay_fallback(
+        &mut self,
+        feedback: &msg::Feedback,
+        command: Option<&msg::Command>,
+        command_seq: u64,
+        flags: StampFlags,
+    ) -> msg::Plan {
+        let kept = command
+            .filter(|_| !flags.contains(StampFlags::HALT_FALLBACK))
+            .map_or(Command::HALT, ipc::command);
+        self.plan(feedback, &kept, command_seq, flags)
     }
 
     fn plan(
@@ -142,7 +153,7 @@ impl PlannerTick {
         command: &Command,
         command_seq: u64,
         flags: StampFlags,
-    ) -> Decision {
+    ) -> msg::Plan {
         let plan = self
             .planner
             .step(&ipc::measured(feedback), command, self.config.dt_s);
@@ -152,12 +163,7 @@ impl PlannerTick {
             ..msg::Stamp::default()
         };
         self.last_planned = Some(feedback.stamp.tick);
-        Decision::Plan(Box::new(ipc::plan(
-            &plan,
-            stamp,
-            command_seq,
-            feedback.stamp.seq,
-        )))
+        ipc::plan(&plan, stamp, command_seq, feedback.stamp.seq)
     }
 
     /// Takes Command(`tick`), dropping older ones.
