@@ -81,6 +81,15 @@ fn civil_from_days(z: i64) -> (i64, u32, u32) {
     (yoe + era * 400 + i64::from(m <= 2), m, d)
 }
 
+/// Where a run recording to `path` writes until the end (`.NAME.partial` beside it): what a
+/// killed run leaves for `hexapod recover`.
+pub fn partial_of(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map_or_else(|| "recording".into(), |n| n.to_string_lossy().into_owned());
+    path.with_file_name(format!(".{name}.partial"))
+}
+
 /// A recording being written: the partial file, the lock, and where it goes at the end.
 #[derive(Debug)]
 pub struct RecordingFile {
@@ -147,7 +156,7 @@ impl RecordingFile {
         lock.set_len(0).map_err(io)?;
         write!(&*lock, "{}", std::process::id()).map_err(io)?;
         Ok(RecordingFile {
-            partial: path.with_file_name(format!(".{name}.partial")),
+            partial: partial_of(path),
             path: path.to_path_buf(),
             lock_path,
             _lock: lock,

@@ -83,7 +83,16 @@ fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
         "the services took {gone_after:?} to exit"
     );
 
-    // The recording is cut short: info says so; recover salvages it.
+    // The recording is cut short: it never went into place, and info says where it is; the
+    // partial file is incomplete, and recover salvages it.
+    let out = hexapod(&["info", rec.to_str().unwrap()]);
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("partial recording"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rec = hexapod_launcher::recording_file::partial_of(&rec);
     let out = hexapod(&["info", rec.to_str().unwrap(), "--json"]);
     assert!(out.status.success());
     let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();

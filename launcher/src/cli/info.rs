@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use hexapod_launcher::recording_file::partial_of;
 use hexapod_recording::recover::{Info, recover as salvage, scan};
 
 use super::{Format, emit};
@@ -30,13 +31,30 @@ pub struct RecoverArgs {
 }
 
 pub fn execute(a: InfoArgs) -> anyhow::Result<()> {
+    missing_but_partial(&a.file)?;
     emit(
         &Info::new(&a.file, &scan(&a.file)?),
         Format::json(a.json, false),
     )
 }
 
+/// A recording that is not there, when its run's partial file is: the run was killed before
+/// it finished (the file is renamed into place only then).
+fn missing_but_partial(file: &std::path::Path) -> anyhow::Result<()> {
+    let partial = partial_of(file);
+    if !file.exists() && partial.exists() {
+        anyhow::bail!(
+            "{} is not there, but its run's partial recording {} is (the run did not finish): `hexapod recover {} -o OUT` salvages it",
+            file.display(),
+            partial.display(),
+            partial.display()
+        );
+    }
+    Ok(())
+}
+
 pub fn recover(a: RecoverArgs) -> anyhow::Result<()> {
+    missing_but_partial(&a.file)?;
     let kept = salvage(&a.file, &a.output)?;
     if !a.json {
         println!(
