@@ -598,7 +598,9 @@ fn record(
     let (mut joints_done, mut truth_done, mut link_done) = (false, !simulated, false);
     let mut tick_now = 0;
     let mut watch = LateWatch::new(opts.dt_s);
-    let (mut feedback_tick, mut plan_tick) = (0u64, 0u64);
+    let (mut feedback_tick, mut plan_tick, mut truth_tick) = (0u64, 0u64, 0u64);
+    // A silent graph (a paused vehicle): an Event after a second, a fault after a minute.
+    let mut silent_reported = false;
     'run: loop {
         let mut any = false;
         macro_rules! drain {
@@ -646,10 +648,12 @@ fn record(
         drain!(subs.truth, topics::TRUTH, |m| {
             s.truth(&m, &mut start_xy);
             truth_done |= m.stamp.tick >= last_tick;
+            truth_tick = truth_tick.max(m.stamp.tick);
         });
         if !opts.lockstep
             && s.ticks > 0
-            && let Some(e) = watch.update(tick_now, feedback_tick, plan_tick, s.ticks - 1)
+            && let Some(e) =
+                watch.update(tick_now, truth_tick, feedback_tick, plan_tick, s.ticks - 1)
         {
             if e.kind == EventKind::ServiceLate as u32 {
                 s.late_episodes += 1;
@@ -679,6 +683,16 @@ fn record(
         }
 
         if any {
+            if silent_reported {
+                silent_reported = false;
+                let _ = events.send(event(
+                    tick_now,
+                    EventKind::ServiceRecovered,
+                    Source::Launcher,
+                    last_progress.elapsed().as_millis() as i64,
+                    "the graph is talking again",
+                ));
+            }
             last_progress = Instant::now();
         } else if joints_done && truth_done && link_done {
             // Complete, and one more pass found nothing: the samples published between this
@@ -686,8 +700,27 @@ fn record(
             // Joints came in) are all recorded.
             break;
         } else {
-            if last_progress.elapsed() > Duration::from_secs(5) && !services.restarting() {
-                s.faults.push("the graph stalled for 5 s".into());
+            let silent = last_progress.elapsed();
+            if !opts.lockstep && silent > SILENT_EVENT && !silent_reported {
+                // The vehicle (or its line) went quiet: recorded, and waited for.
+                silent_reported = true;
+                s.late_episodes += 1;
+                let _ = events.send(event(
+                    tick_now,
+                    EventKind::ServiceLate,
+                    if simulated { Source::Sim } else { Source::Link },
+                    silent.as_millis() as i64,
+                    "the vehicle is silent",
+                ));
+            }
+            let limit = if opts.lockstep {
+                LOCKSTEP_STALL
+            } else {
+                REALTIME_STALL
+            };
+            if silent > limit && !services.restarting() {
+                s.faults
+                    .push(format!("the graph stalled for {} s", limit.as_secs()));
                 break;
             }
             // Sleep a little (the recorder's subscriptions only read: waking on every sample
@@ -734,23 +767,29 @@ impl LateWatch {
         }
     }
 
-    /// The Event the latest ticks call for, if any.
+    /// The Event the latest ticks call for, if any. `vehicle_tick` is the newest the vehicle
+    /// is known to be at (its truth, when simulated; else its feedback).
     fn update(
         &mut self,
         tick_now: u64,
+        vehicle_tick: u64,
         feedback_tick: u64,
         plan_tick: u64,
         joints_tick: u64,
     ) -> Option<Event> {
-        let behind = feedback_tick.saturating_sub(joints_tick);
+        let vehicle_tick = vehicle_tick.max(feedback_tick);
+        let behind = vehicle_tick.saturating_sub(joints_tick);
         match self.late {
             None if behind > self.late_ticks => {
-                // Which service stopped answering: no plans either, or only no joints.
-                let (service, name) = if feedback_tick.saturating_sub(plan_tick) > self.late_ticks {
-                    (Source::Planner, "planner")
-                } else {
-                    (Source::Servo, "servo")
-                };
+                // Which service stopped answering: no feedback, no plans, or only no joints.
+                let (service, name) =
+                    if vehicle_tick.saturating_sub(feedback_tick) > self.late_ticks {
+                        (Source::Link, "link")
+                    } else if feedback_tick.saturating_sub(plan_tick) > self.late_ticks {
+                        (Source::Planner, "planner")
+                    } else {
+                        (Source::Servo, "servo")
+                    };
                 self.late = Some(behind);
                 Some(event(
                     tick_now,
@@ -833,6 +872,13 @@ fn open_recording(
     Ok(rec)
 }
 
+/// A real-time graph silent this long is recorded as an Event (the vehicle or its line paused).
+const SILENT_EVENT: Duration = Duration::from_secs(1);
+/// ... and this long is a fault (a paused VM resumes well within it).
+const REALTIME_STALL: Duration = Duration::from_secs(60);
+/// A lockstep graph silent this long is a fault (every sample is owed at once).
+const LOCKSTEP_STALL: Duration = Duration::from_secs(5);
+
 /// How far, s, the vehicle may run ahead of the last Joints before the control path is late.
 const LATE_S: f64 = 0.2;
 
@@ -889,25 +935,29 @@ mod tests {
     fn the_late_watch_raises_one_event_per_episode_and_names_the_stalled_service() {
         // 100 Hz: late past 20 ticks behind.
         let mut w = LateWatch::new(0.01);
-        assert!(w.update(10, 10, 10, 10).is_none());
+        assert!(w.update(10, 10, 10, 10, 10).is_none());
         assert!(
-            w.update(30, 30, 30, 10).is_none(),
+            w.update(30, 30, 30, 30, 10).is_none(),
             "20 behind is not late yet"
         );
         // Plans keep coming, joints do not: the servo.
-        let e = w.update(31, 31, 31, 10).unwrap();
+        let e = w.update(31, 31, 31, 31, 10).unwrap();
         assert_eq!(e.kind, EventKind::ServiceLate as u32);
         assert_eq!(e.service, Source::Servo as u32);
         assert_eq!(e.value, 21);
         // Still late, and worse: no second event.
-        assert!(w.update(40, 40, 40, 10).is_none());
+        assert!(w.update(40, 40, 40, 40, 10).is_none());
         // Caught up: recovered, with the worst lag.
-        let e = w.update(41, 41, 41, 39).unwrap();
+        let e = w.update(41, 41, 41, 41, 39).unwrap();
         assert_eq!(e.kind, EventKind::ServiceRecovered as u32);
         assert_eq!(e.value, 30);
         // No plans either: the planner.
-        let e = w.update(80, 80, 50, 50).unwrap();
+        let e = w.update(80, 80, 80, 50, 50).unwrap();
         assert_eq!(e.service, Source::Planner as u32);
+        // The vehicle goes on but no feedback comes: the link.
+        let mut w = LateWatch::new(0.01);
+        let e = w.update(90, 120, 90, 90, 90).unwrap();
+        assert_eq!(e.service, Source::Link as u32);
     }
 
     #[test]

@@ -14,6 +14,16 @@ pub fn read_some(port: &mut impl Read, buf: &mut [u8]) -> std::io::Result<Option
     }
 }
 
+/// Writes a frame, or drops it when the line cannot take it within the port's timeout (the
+/// far end stopped reading; a serial line loses it the same way). Returns whether it went.
+pub fn write_or_drop(port: &mut impl std::io::Write, frame: &[u8]) -> std::io::Result<bool> {
+    match port.write_all(frame) {
+        Ok(()) => Ok(true),
+        Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock) => Ok(false),
+        Err(e) => Err(e),
+    }
+}
+
 /// Writes `contents` to `path` so that a reader sees all of it or nothing (a temporary file
 /// beside it, renamed).
 pub fn write_whole(path: &Path, contents: &str) -> std::io::Result<()> {
@@ -32,6 +42,23 @@ mod tests {
         fn read(&mut self, _: &mut [u8]) -> std::io::Result<usize> {
             Err(ErrorKind::TimedOut.into())
         }
+    }
+
+    impl std::io::Write for Timeout {
+        fn write(&mut self, _: &[u8]) -> std::io::Result<usize> {
+            Err(ErrorKind::TimedOut.into())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_full_line_drops_the_frame() {
+        assert!(!write_or_drop(&mut Timeout, b"frame").unwrap());
+        let mut sink = Vec::new();
+        assert!(write_or_drop(&mut sink, b"frame").unwrap());
+        assert_eq!(sink, b"frame");
     }
 
     #[test]

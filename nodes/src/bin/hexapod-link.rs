@@ -3,7 +3,6 @@
 //! arrived (the control path's last hop). The same driver serves the simulator's pseudo-terminal
 //! and a real `/dev/tty*` device; `hexapod_link::line` holds the rules.
 
-use std::io::Write;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
 use std::time::Duration;
@@ -12,6 +11,7 @@ use clap::Parser;
 use hexapod_ipc_types::{Source, topics};
 use hexapod_link::{DriveLine, FeedbackLine};
 use hexapod_nodes::link_rx::receive;
+use hexapod_nodes::serial::write_or_drop;
 use hexapod_runtime::{Next, Node, Trigger, monotonic_ns};
 use hexapod_vehicle::data_link::FeedbackScales;
 
@@ -63,13 +63,14 @@ fn main() -> anyhow::Result<()> {
         while let Some(j) = joints.try_recv()? {
             let received_ns = monotonic_ns();
             if let Some(frame) = line.joints(&j) {
-                writer.write_all(&frame)?;
+                // A stopped vehicle end fills the line: the frame is lost, the link goes on.
+                write_or_drop(&mut writer, &frame)?;
                 sent = true;
                 status.publish_at(line.status(dropped.load(Relaxed)), received_ns)?;
             }
         }
         if let Some(zero_drive) = (!woken && !sent).then(|| line.silent()).flatten() {
-            writer.write_all(&zero_drive)?; // the servo is silent
+            write_or_drop(&mut writer, &zero_drive)?; // the servo is silent
         }
         Ok::<_, anyhow::Error>(Next::Wait)
     })?;

@@ -3,12 +3,11 @@
 //! answers drive frames with feedback frames (`hexapod_sim::serial_vehicle`), publishing the
 //! ground truth of every tick.
 
-use std::io::{ErrorKind, Write};
 use std::time::Duration;
 
 use clap::Parser;
 use hexapod_ipc_types::{Source, topics};
-use hexapod_nodes::serial::{read_some, write_whole};
+use hexapod_nodes::serial::{read_some, write_or_drop, write_whole};
 use hexapod_runtime::{Next, Node, Trigger, monotonic_ns};
 use hexapod_sim::{Scenario, SerialVehicle, SerialVehicleConfig};
 use serialport::SerialPort as _;
@@ -63,10 +62,9 @@ fn main() -> anyhow::Result<()> {
     let (mut wire, mut truths, mut buf) = (Vec::new(), vec![vehicle.truth()], [0u8; 4096]);
     vehicle.start(monotonic_ns(), &mut wire);
     node.spin(Trigger::step_blocks(), |_| {
-        match master.write_all(&wire) {
-            // The line is full (the link stopped reading): drop the frame, as a serial line.
-            Err(e) if e.kind() == ErrorKind::TimedOut => vehicle.frame_dropped(),
-            other => other?,
+        // The line is full (the link stopped reading): the frame is lost, as on a serial line.
+        if !write_or_drop(&mut master, &wire)? {
+            vehicle.frame_dropped();
         }
         wire.clear();
         truths

@@ -1,0 +1,113 @@
+//! A paused link or a paused vehicle (SIGSTOP, as a starved core or a paused VM does it) never
+//! ends the run: in real time, the link and the simulator drop what a full line cannot take,
+//! the vehicle's own watchdog zeroes its drives, the launcher records the stall as an Event and
+//! waits, and the run finishes with the vehicle standing.
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
+
+mod common;
+
+use std::path::Path;
+use std::process::Command as Process;
+use std::time::Duration;
+
+use common::find_service;
+use hexapod_ipc_types::{Event, EventKind, RosMessage, Truth};
+
+fn signal(pid: i32, s: nix::sys::signal::Signal) {
+    let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid), s);
+}
+
+/// A real-time run of 800 ticks with `victim` stopped for `stop_s` after 2 s.
+fn stalled_run(victim: &str, stop_s: u64) -> (serde_json::Value, Vec<Event>, Vec<Truth>) {
+    let tag = format!("{}{stop_s}", victim.trim_start_matches("hexapod-"));
+    let dir =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("stall-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let record = dir.join("run.mcap");
+    let prefix = format!("hxstall_{tag}_{}_", std::process::id());
+    let child = Process::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .args([
+            "run",
+            "--json",
+            "--ticks",
+            "800",
+            "--scenario",
+            "configs/scenarios/walk-short.toml",
+            "--prefix",
+            &prefix,
+            "--record",
+        ])
+        .arg(&record)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    assert!(common::wait_for_service("hexapod-input", &prefix));
+    std::thread::sleep(Duration::from_secs(2));
+    let pid = find_service(victim, &prefix).unwrap();
+    signal(pid, nix::sys::signal::Signal::SIGSTOP);
+    std::thread::sleep(Duration::from_secs(stop_s));
+    signal(pid, nix::sys::signal::Signal::SIGCONT);
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let summary: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap())
+        .unwrap_or_else(|_| panic!("{stdout}\n{}", String::from_utf8_lossy(&out.stderr)));
+    assert!(
+        out.status.success(),
+        "{victim} stopped {stop_s} s: {summary}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&record).unwrap();
+    let (mut events, mut truth) = (Vec::new(), Vec::new());
+    for m in mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+    {
+        match m.channel.topic.as_str() {
+            "event" => events.push(Event::from_cdr(&m.data).unwrap()),
+            "truth" => truth.push(Truth::from_cdr(&m.data).unwrap()),
+            _ => {}
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    let _ = hexapod_runtime::graph::remove_prefix_leftovers(&prefix);
+    (summary, events, truth)
+}
+
+#[test]
+fn a_stopped_link_or_vehicle_is_waited_for_and_the_run_finishes_standing() {
+    for (victim, stop_s) in [
+        ("hexapod-link", 2),
+        ("hexapod-link", 5),
+        ("hexapod-sim", 2),
+        ("hexapod-sim", 5),
+    ] {
+        let (summary, events, truth) = stalled_run(victim, stop_s);
+        println!("{victim} stopped {stop_s} s: {summary}");
+        assert_eq!(
+            summary["faults"],
+            serde_json::json!([]),
+            "{victim} {stop_s}: {summary}"
+        );
+        assert_eq!(summary["tipped_over"], false, "{victim} {stop_s}");
+        assert!(truth.iter().all(|t| t.tipped_over == 0));
+        assert_eq!(
+            summary["ticks"], 800,
+            "{victim} {stop_s}: the run went to its end"
+        );
+        // The stall is in the recording, and so is the recovery.
+        assert!(
+            events
+                .iter()
+                .any(|e| e.kind == EventKind::ServiceLate as u32),
+            "{victim} {stop_s}: no stall event"
+        );
+        assert!(
+            events
+                .iter()
+                .any(|e| e.kind == EventKind::ServiceRecovered as u32),
+            "{victim} {stop_s}: no recovery event"
+        );
+    }
+}
