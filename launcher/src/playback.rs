@@ -46,10 +46,15 @@ struct Publishers {
     truth: Pub<Truth>,
 }
 
+/// The slowest playback, times the recorded pace (a 90 s run then takes a day).
+pub const MIN_SPEED: f64 = 0.001;
+/// The fastest (a 90 s run in under a second).
+pub const MAX_SPEED: f64 = 1000.0;
+
 /// Plays `run` back on the graph of `prefix` at `speed` times the recorded pace.
 pub fn play(run: &RecordedRun, prefix: &str, speed: f64) -> anyhow::Result<PlaybackSummary> {
-    if !(speed.is_finite() && speed > 0.0) {
-        bail!("--speed must be a positive number, not {speed}");
+    if !(MIN_SPEED..=MAX_SPEED).contains(&speed) {
+        bail!("--speed must be in [{MIN_SPEED}, {MAX_SPEED}], not {speed}");
     }
     let graph = Graph::join_with_prefix("playback", Some(prefix))?;
     let p = Publishers {

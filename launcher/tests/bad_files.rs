@@ -238,3 +238,32 @@ proptest! {
         }
     }
 }
+
+/// Something that is not an MCAP file at all is an error for `info` and `recover` (exit 1),
+/// not "0 messages, truncated".
+#[test]
+fn a_file_that_is_not_a_recording_is_an_error() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let path = dir.join(format!("random-{}.mcap", std::process::id()));
+    // Deterministic junk: no MCAP magic at its start.
+    let junk: Vec<u8> = (0..5000u32)
+        .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8)
+        .collect();
+    std::fs::write(&path, &junk).unwrap();
+    for args in [
+        vec!["info", path.to_str().unwrap()],
+        vec!["recover", path.to_str().unwrap(), "-o", "/dev/null"],
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_hexapod"))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains("not an MCAP recording"),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    std::fs::remove_file(&path).unwrap();
+}

@@ -303,7 +303,7 @@ fn playback_publishes_every_sample_at_the_asked_pace() {
         "{r}"
     );
     // Not a real number of times faster, and not a number at all: clear errors.
-    for bad in ["0", "-1", "nan"] {
+    for bad in ["0", "-1", "nan", "1e-300", "1e9"] {
         let out = hexapod(
             &["replay", golden.to_str().unwrap(), "--speed", bad],
             &workspace,

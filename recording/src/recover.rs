@@ -146,11 +146,23 @@ fn records(bytes: &[u8], mut each: impl FnMut(Record<'_>) -> mcap::McapResult<()
 
 /// What a recording holds, read record by record (works on a truncated file too).
 pub fn scan(path: &Path) -> Result<Scan, RecordingError> {
-    let bytes = std::fs::read(path).map_err(|e| RecordingError::Read {
+    let read = |detail: String| RecordingError::Read {
         path: path.display().to_string(),
-        detail: e.to_string(),
-    })?;
+        detail,
+    };
+    let bytes = std::fs::read(path).map_err(|e| read(e.to_string()))?;
+    if !is_mcap(&bytes) {
+        return Err(read(NOT_MCAP.into()));
+    }
     Ok(scan_bytes(&bytes))
+}
+
+/// What a file that does not begin as an MCAP file is called.
+const NOT_MCAP: &str = "not an MCAP recording (it does not begin with the MCAP magic)";
+
+/// Whether `bytes` begin as an MCAP file does (a cut one included).
+pub fn is_mcap(bytes: &[u8]) -> bool {
+    bytes.starts_with(mcap::MAGIC)
 }
 
 /// [`scan`] of a recording held in memory.
@@ -166,6 +178,9 @@ pub fn recover(input: &Path, output: &Path) -> Result<Scan, RecordingError> {
         detail,
     };
     let bytes = std::fs::read(input).map_err(|e| read(e.to_string()))?;
+    if !is_mcap(&bytes) {
+        return Err(read(NOT_MCAP.into()));
+    }
     if input.canonicalize().ok() == output.canonicalize().ok() {
         return Err(read("the output must be another file".into()));
     }
