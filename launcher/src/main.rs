@@ -10,7 +10,7 @@ fn main() -> ExitCode {
     match cli::Cli::parse().execute() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("hexapod: {e:#}");
+            eprintln!("hexapod: {}", hexapod_runtime::error_text(&e));
             ExitCode::FAILURE
         }
     }

@@ -9,13 +9,16 @@
 //! * [`graph`]: the iceoryx2 ports underneath (one publish-subscribe and one event service per
 //!   topic), the wake-up variants, CPU placement, the parent-death signal and cleanup.
 //! * [`clock`]: CLOCK_MONOTONIC, for stamps and the shells' real-time waits only.
+//! * [`report`]: the one-line error a process ends with.
 
 pub mod clock;
 pub mod graph;
 pub mod node;
+pub mod report;
 
 pub use clock::monotonic_ns;
 pub use graph::GraphError;
 pub use node::{
     Message, Next, Node, Publisher, Reader, Receive, Refresh, Subscriber, Trigger, Wait,
 };
+pub use report::{error_text, main_of};

@@ -26,7 +26,11 @@ struct Args {
     fps: f64,
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
+    hexapod_runtime::main_of("hexapod-display", run)
+}
+
+fn run() -> anyhow::Result<()> {
     let args = Args::parse();
     hexapod_nodes::terminal::unblock_hangup()?;
     if !(args.fps.is_finite() && args.fps > 0.0 && args.fps <= 200.0) {
@@ -37,7 +41,7 @@ fn main() -> anyhow::Result<()> {
     let mut terminal =
         ratatui::try_init().context("the console needs a terminal (stdin and stdout)")?;
     // SIGTERM from the launcher (or its death) ends the loop, and the terminal is restored.
-    let result = run(
+    let result = frames(
         &node,
         &mut terminal,
         console,
@@ -47,7 +51,7 @@ fn main() -> anyhow::Result<()> {
     result
 }
 
-fn run(
+fn frames(
     node: &Node,
     term: &mut ratatui::DefaultTerminal,
     mut console: Console,

@@ -36,7 +36,11 @@ struct Args {
     end_tick: Option<u64>,
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
+    hexapod_runtime::main_of("hexapod-input", run)
+}
+
+fn run() -> anyhow::Result<()> {
     let a = Args::parse();
     let operator = a.operator.as_deref();
     let mut input = InputTick::load(&a.scenario, &a.vehicle, operator, a.dt, a.end_tick)?;

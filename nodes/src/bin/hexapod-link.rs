@@ -34,7 +34,11 @@ struct Args {
     watchdog_s: f64,
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
+    hexapod_runtime::main_of("hexapod-link", run)
+}
+
+fn run() -> anyhow::Result<()> {
     let args = Args::parse();
     let scales = FeedbackScales::for_vehicle(&hexapod_vehicle::Vehicle::load(&args.vehicle)?);
     let port = serialport::new(&args.device, args.baud)

@@ -24,7 +24,11 @@ struct Args {
     grace_s: f64,
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
+    hexapod_runtime::main_of("hexapod-planner", run)
+}
+
+fn run() -> anyhow::Result<()> {
     let args = Args::parse();
     let planner = hexapod_planner::Planner::new(hexapod_vehicle::Vehicle::load(&args.vehicle)?);
     let (dt_s, lockstep, grace_s) = (args.dt, args.lockstep, args.grace_s);

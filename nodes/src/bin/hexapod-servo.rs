@@ -15,7 +15,11 @@ struct Args {
     vehicle: std::path::PathBuf,
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
+    hexapod_runtime::main_of("hexapod-servo", run)
+}
+
+fn run() -> anyhow::Result<()> {
     let args = Args::parse();
     let vehicle = hexapod_vehicle::Vehicle::load(&args.vehicle)?;
     let mut servo = ServoTick::new(vehicle, ServoParams::default());

@@ -37,7 +37,11 @@ struct Args {
     end_tick: Option<u64>,
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
+    hexapod_runtime::main_of("hexapod-sim", run)
+}
+
+fn run() -> anyhow::Result<()> {
     let a = Args::parse();
     let config = SerialVehicleConfig {
         dt_s: a.dt,

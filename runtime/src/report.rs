@@ -1,0 +1,41 @@
+//! How a process of the graph (a service, or the launcher) reports the error it ends with: the
+//! error and its causes on one line, each once, and exit status 1.
+
+/// The text of an error and its causes, each cause once: a cause whose text the message already
+/// holds (a `source` shown in its parent's message) is not repeated.
+pub fn error_text(e: &anyhow::Error) -> String {
+    let mut text = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !text.contains(&c) {
+            text.push_str(": ");
+            text.push_str(&c);
+        }
+    }
+    text
+}
+
+/// A service's `main`: runs it, and on an error prints `name: the error` once and exits 1.
+pub fn main_of(name: &str, run: impl FnOnce() -> anyhow::Result<()>) -> std::process::ExitCode {
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{name}: {}", error_text(&e));
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cause_already_in_the_message_is_not_repeated() {
+        let io = std::io::Error::other("No such file or directory");
+        let e = anyhow::Error::new(io).context("reading x.toml: No such file or directory");
+        assert_eq!(error_text(&e), "reading x.toml: No such file or directory");
+        let e = anyhow::anyhow!("the line hung up").context("hexapod-link");
+        assert_eq!(error_text(&e), "hexapod-link: the line hung up");
+    }
+}
