@@ -17,6 +17,10 @@ use serde::Deserialize;
 /// Mode keys the planner implements.
 pub const MODE_KEYS: &str = "HNIDOMFLA";
 
+fn no_axes() -> Vec<f64> {
+    vec![0.0; 3]
+}
+
 #[derive(Deserialize)]
 struct TimelineFile {
     #[serde(default)]
@@ -34,8 +38,8 @@ pub struct InputEntry {
     /// The mode key.
     pub mode: String,
     /// Joystick deflections.
-    #[serde(default)]
-    pub axes: [f64; 3],
+    #[serde(default = "no_axes")]
+    pub axes: Vec<f64>,
     /// Manual Tripod's sub-command, "S" or "T".
     #[serde(default)]
     pub sub_mode: Option<String>,
@@ -118,7 +122,13 @@ impl Timeline {
                     )));
                 }
             };
-            if e.axes
+            let Ok(axes) = <[f64; 3]>::try_from(e.axes.as_slice()) else {
+                return Err(bad(format!(
+                    "axes = {:?} must be three values (lateral, fore/aft, twist)",
+                    e.axes
+                )));
+            };
+            if axes
                 .iter()
                 .any(|a| !(a.is_finite() && (-1.0..=1.0).contains(a)))
             {
@@ -135,14 +145,28 @@ impl Timeline {
             };
             let leg = match e.leg {
                 None => 0,
-                Some(l @ 1..=6) => l,
+                Some(l @ 1..=6) if key == b'F' => l,
+                Some(l @ 1..=6) => {
+                    return Err(bad(format!(
+                        "leg = {l} is only for mode \"F\" (Individual Foot Control), not {:?}",
+                        e.mode
+                    )));
+                }
                 Some(l) => return Err(bad(format!("leg = {l} must be 1-6"))),
             };
+            if let Some(d) = file.duration_s
+                && e.at_s > d
+            {
+                return Err(bad(format!(
+                    "at_s = {} is past the scenario's end (duration_s = {d})",
+                    e.at_s
+                )));
+            }
             entries.push((
                 (e.at_s / dt_s).round() as u64,
                 Input {
                     mode: key,
-                    axes: e.axes,
+                    axes,
                     sub_mode,
                     leg,
                 },
@@ -219,6 +243,23 @@ mod tests {
         );
         assert!(
             e("[[inputs]]\nat_s = 1.0\nmode = \"F\"\nleg = 7\n").contains("leg = 7 must be 1-6")
+        );
+        // Exactly three axes, a leg only for F, and no entry past the end.
+        for axes in ["[1.0]", "[0.0, 1.0, 0.0, 0.5]"] {
+            assert!(
+                e(&format!(
+                    "[[inputs]]\nat_s = 1.0\nmode = \"D\"\naxes = {axes}\n"
+                ))
+                .contains("must be three values"),
+                "{axes}"
+            );
+        }
+        assert!(
+            e("[[inputs]]\nat_s = 1.0\nmode = \"D\"\nleg = 2\n").contains("only for mode \"F\"")
+        );
+        assert!(
+            e("duration_s = 5.0\n[[inputs]]\nat_s = 6.0\nmode = \"D\"\n")
+                .contains("past the scenario's end")
         );
     }
 
