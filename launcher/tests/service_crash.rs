@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use common::find_service;
 
-use hexapod_ipc_types::{Event, RosMessage, Source, Truth};
+use hexapod_ipc_types::{Event, Source, Truth, topics};
 
 fn kill(pid: i32) {
     let _ = nix::sys::signal::kill(
@@ -82,17 +82,8 @@ fn run_with_kills(
     let summary: serde_json::Value =
         serde_json::from_str(stdout.lines().last().unwrap()).unwrap_or_else(|_| panic!("{stdout}"));
     let bytes = std::fs::read(&record).unwrap();
-    let (mut events, mut truth) = (Vec::new(), Vec::new());
-    for m in mcap::MessageStream::new(&bytes)
-        .unwrap()
-        .map(Result::unwrap)
-    {
-        match m.channel.topic.as_str() {
-            "event" => events.push(Event::from_cdr(&m.data).unwrap()),
-            "truth" => truth.push(Truth::from_cdr(&m.data).unwrap()),
-            _ => {}
-        }
-    }
+    let events: Vec<Event> = common::decoded(&bytes, topics::EVENT.name());
+    let truth: Vec<Truth> = common::decoded(&bytes, topics::TRUTH.name());
     // The recording, restarts and fallbacks included, as a regression test.
     let replay = Process::new(env!("CARGO_BIN_EXE_hexapod"))
         .args(["replay", "--check", "--json"])

@@ -11,7 +11,7 @@ use std::process::Command as Process;
 use std::time::Duration;
 
 use common::find_service;
-use hexapod_ipc_types::{Event, EventKind, RosMessage, Truth};
+use hexapod_ipc_types::{Event, EventKind, Truth, topics};
 
 fn signal(pid: i32, s: nix::sys::signal::Signal) {
     let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid), s);
@@ -59,17 +59,8 @@ fn stalled_run(victim: &str, stop_s: u64) -> (serde_json::Value, Vec<Event>, Vec
         String::from_utf8_lossy(&out.stderr)
     );
     let bytes = std::fs::read(&record).unwrap();
-    let (mut events, mut truth) = (Vec::new(), Vec::new());
-    for m in mcap::MessageStream::new(&bytes)
-        .unwrap()
-        .map(Result::unwrap)
-    {
-        match m.channel.topic.as_str() {
-            "event" => events.push(Event::from_cdr(&m.data).unwrap()),
-            "truth" => truth.push(Truth::from_cdr(&m.data).unwrap()),
-            _ => {}
-        }
-    }
+    let events: Vec<Event> = common::decoded(&bytes, topics::EVENT.name());
+    let truth: Vec<Truth> = common::decoded(&bytes, topics::TRUTH.name());
     std::fs::remove_dir_all(&dir).unwrap();
     let _ = hexapod_runtime::graph::remove_prefix_leftovers(&prefix);
     (summary, events, truth)

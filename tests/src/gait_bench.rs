@@ -390,9 +390,9 @@ pub fn run_drive(
     let mut first_cycle_specials: Option<u64> = None;
     let ticks = (drive.duration_s / dt_s).round() as u64;
     for t in 0..ticks {
-        let axes = program.axes(t);
-        let tick = cl.step(&Command::new(Mode::DualTripod, axes));
-        let v = Command::new(Mode::DualTripod, axes).tripod_velocity(&joystick);
+        let command = Command::new(Mode::DualTripod, program.axes(t));
+        let tick = cl.step(&command);
+        let v = command.tripod_velocity(&joystick);
         // The stick, integrated as if the body followed it (world frame of the start).
         let heading = start.yaw_rad + cyaw;
         let (s, c) = heading.sin_cos();

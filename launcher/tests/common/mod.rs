@@ -77,3 +77,13 @@ pub fn assert_success(out: &Output) {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// Every message of `topic` in a recording, decoded, read with the official `mcap` reader.
+pub fn decoded<T: hexapod_ipc_types::RosMessage>(bytes: &[u8], topic: &str) -> Vec<T> {
+    mcap::MessageStream::new(bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == topic)
+        .map(|m| T::from_cdr(&m.data).unwrap())
+        .collect()
+}
