@@ -781,11 +781,12 @@ impl LateWatch {
         let behind = vehicle_tick.saturating_sub(joints_tick);
         match self.late {
             None if behind > self.late_ticks => {
-                // Which service stopped answering: no feedback, no plans, or only no joints.
+                // Which service stopped answering: no feedback, no plans, or only no joints
+                // (each judged against the vehicle's tick, as the lateness itself is).
                 let (service, name) =
                     if vehicle_tick.saturating_sub(feedback_tick) > self.late_ticks {
                         (Source::Link, "link")
-                    } else if feedback_tick.saturating_sub(plan_tick) > self.late_ticks {
+                    } else if vehicle_tick.saturating_sub(plan_tick) > self.late_ticks {
                         (Source::Planner, "planner")
                     } else {
                         (Source::Servo, "servo")
@@ -953,6 +954,11 @@ mod tests {
         assert_eq!(e.value, 30);
         // No plans either: the planner.
         let e = w.update(80, 80, 80, 50, 50).unwrap();
+        assert_eq!(e.service, Source::Planner as u32);
+        // The vehicle's truth a few ticks ahead of its feedback while the planner stalls: still
+        // the planner (each lag is judged against the same tick).
+        let mut w = LateWatch::new(0.01);
+        let e = w.update(31, 31, 28, 10, 10).unwrap();
         assert_eq!(e.service, Source::Planner as u32);
         // The vehicle goes on but no feedback comes: the link.
         let mut w = LateWatch::new(0.01);
