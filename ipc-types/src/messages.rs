@@ -59,6 +59,10 @@ ros_message! {
         deadman: u8,
         /// Joystick deflections in [-1, 1]: lateral (+ right), fore/aft (+ forward), twist (+ CCW).
         axes: [f64; 3],
+        /// The operator's step height, m (the `+` and `-` keys; 0: the vehicle file's). The
+        /// planner keeps it within the vehicle's range. Appended last: a recording made before
+        /// it existed reads as 0, the vehicle's, which it was.
+        step_height_m: f64,
     }
 }
 
@@ -163,6 +167,11 @@ ros_message! {
         /// unchanged; 0.38: the body moved at 62 % of it). Appended last: a recording made
         /// before it existed reads as 0, which it was.
         governor_cut: f64,
+        /// The step height in force, m (appended; 0 in older recordings).
+        step_height_m: f64,
+        /// Support feet lost so far: a foot that lost its ground contact under load (the
+        /// per-leg LOST FOOT warnings say which; appended, 0 in older recordings).
+        lost_foot_count: u64,
     }
 }
 

@@ -26,6 +26,9 @@ impl Warnings {
     /// First bit of the per-leg "support leg at the end of its reach" bits ("AT-LIMIT n",
     /// BodyLimit L3401-3540 and Manual Tripod's BodyMotion L5491-5622).
     const AT_LIMIT_LEG0: u32 = 16;
+    /// First bit of the per-leg "support foot lost its ground and is being searched for" bits
+    /// ("LOST FOOT n", Dual Tripod).
+    const LOST_FOOT_LEG0: u32 = 24;
 
     /// The flags with their operator texts, in display order.
     const TEXTS: [(u32, &'static str); 6] = [
@@ -57,6 +60,11 @@ impl Warnings {
         1 << (Self::AT_LIMIT_LEG0 + leg_index as u32)
     }
 
+    /// The "LOST FOOT" bit of a leg (index 0-5).
+    pub fn lost_foot(leg_index: usize) -> u32 {
+        1 << (Self::LOST_FOOT_LEG0 + leg_index as u32)
+    }
+
     /// The operator's texts of every warning set, in display order (legs numbered 1-6).
     pub fn texts(&self) -> Vec<String> {
         let mut out: Vec<String> = Self::TEXTS
@@ -74,6 +82,11 @@ impl Warnings {
                 .filter(|&i| self.has(Self::at_limit(i)))
                 .map(|i| format!("AT-LIMIT {}", i + 1)),
         );
+        out.extend(
+            (0..6)
+                .filter(|&i| self.has(Self::lost_foot(i)))
+                .map(|i| format!("LOST FOOT {}", i + 1)),
+        );
         out
     }
 }
@@ -90,9 +103,16 @@ mod tests {
         w.set(Warnings::no_ground(4));
         w.set(Warnings::at_limit(1));
         w.set(Warnings::UNSTABLE);
+        w.set(Warnings::lost_foot(5));
         assert_eq!(
             w.texts(),
-            ["BODY LIMIT", "UNSTABLE", "NO GROUND 5", "AT-LIMIT 2"]
+            [
+                "BODY LIMIT",
+                "UNSTABLE",
+                "NO GROUND 5",
+                "AT-LIMIT 2",
+                "LOST FOOT 6"
+            ]
         );
         let all = [
             Warnings::NOT_NORMALIZED,
@@ -104,7 +124,8 @@ mod tests {
         ]
         .into_iter()
         .chain((0..6).map(Warnings::no_ground))
-        .chain((0..6).map(Warnings::at_limit));
-        assert_eq!(all.fold(0, |acc, b| acc | b).count_ones(), 18);
+        .chain((0..6).map(Warnings::at_limit))
+        .chain((0..6).map(Warnings::lost_foot));
+        assert_eq!(all.fold(0, |acc, b| acc | b).count_ones(), 24);
     }
 }

@@ -44,9 +44,10 @@ fn fields_are_aligned_to_their_size() {
         leg: 3,
         deadman: 1,
         axes: [0.5, -1.0, 0.25],
+        step_height_m: 0.0635,
     };
     let bytes = cmd.to_cdr();
-    assert_eq!(bytes.len(), 4 + 32 + 4 + 4 + 24);
+    assert_eq!(bytes.len(), 4 + 32 + 4 + 4 + 24 + 8);
     assert_eq!(&bytes[4 + 32..4 + 36], &[b'D', 0, 3, 1]);
     assert_eq!(&bytes[4 + 36..4 + 40], &[0, 0, 0, 0]);
     assert_eq!(Command::from_cdr(&bytes).unwrap(), cmd);
@@ -126,6 +127,8 @@ fn every_topic_type_round_trips() {
         critical_feet: 0b11001,
         selected_leg: 2,
         governor_cut: 0.25,
+        step_height_m: 0.0508,
+        lost_foot_count: 2,
     });
     filled(Joints {
         stamp: stamp(5),
@@ -262,23 +265,28 @@ fn json_has_every_field_in_shortest_round_trip_form() {
 #[test]
 fn an_older_version_of_a_message_reads_with_its_missing_fields_zero() {
     let today = Plan::schema();
-    // The Plan before `governor_cut` was appended: its own definition without the last line.
+    // The Plan before `governor_cut` (and the later fields) was appended: its own definition
+    // without the last lines.
     let own = Plan::own_definition();
-    let old_own = own.strip_suffix("float64 governor_cut\n").unwrap();
+    let old_own = own
+        .strip_suffix("float64 governor_cut\nfloat64 step_height_m\nuint64 lost_foot_count\n")
+        .unwrap();
     let old_schema = today.replacen(&own, old_own, 1);
     assert!(Plan::is_older_definition(&old_schema));
     assert!(!Plan::is_older_definition(&today), "today's is not older");
     assert!(!Plan::is_older_definition("uint8 something_else\n"));
-    // Its bytes: today's encoding without the last field.
+    // Its bytes: today's encoding without the last three fields (8 bytes each).
     let plan = Plan {
         governor_cut: 0.5,
+        step_height_m: 0.06,
+        lost_foot_count: 2,
         mode: b'D',
         selected_leg: 3,
         ..Plan::default()
     };
     let bytes = plan.to_cdr();
-    // The old message ended at `selected_leg` (non-zero here): no padding, no last field.
-    let mut end = bytes.len() - 8;
+    // The old message ended at `selected_leg` (non-zero here): no padding, no last fields.
+    let mut end = bytes.len() - 24;
     while bytes[end - 1] == 0 {
         end -= 1;
     }
@@ -288,7 +296,16 @@ fn an_older_version_of_a_message_reads_with_its_missing_fields_zero() {
         "strictly, it is truncated"
     );
     let read = Plan::from_cdr_evolved(old_bytes).unwrap();
-    assert_eq!(read.governor_cut, 0.0);
+    assert_eq!(
+        (read.governor_cut, read.step_height_m, read.lost_foot_count),
+        (0.0, 0.0, 0)
+    );
     assert_eq!((read.mode, read.selected_leg), (b'D', 3));
+    // One version back: with `governor_cut`, without the step height and the lost feet.
+    let read = Plan::from_cdr_evolved(&bytes[..bytes.len() - 16]).unwrap();
+    assert_eq!(
+        (read.governor_cut, read.step_height_m, read.lost_foot_count),
+        (0.5, 0.0, 0)
+    );
     assert_eq!(Plan::from_cdr_evolved(&bytes).unwrap(), plan);
 }

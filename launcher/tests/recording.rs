@@ -86,6 +86,7 @@ fn the_official_readers_decode_every_message_to_the_values_written() {
             leg: (k % 7) as u8,
             deadman: (k % 2) as u8,
             axes: [f(k, 0), -f(k, 1), f(k, 2) / 3.0],
+            step_height_m: f(k, 3).abs() / 10.0,
         };
         rec.write(topics::COMMAND, &c, log).unwrap();
         push(&mut rec, "command", c.to_json(), &c.stamp, log);
@@ -140,6 +141,8 @@ fn the_official_readers_decode_every_message_to_the_values_written() {
             critical_feet: (k % 64) as u8,
             selected_leg: (k % 7) as u8,
             governor_cut: k as f64 / 100.0,
+            step_height_m: f(k, 6).abs() / 10.0,
+            lost_foot_count: k / 13,
         };
         rec.write(topics::PLAN, &plan, log + 2).unwrap();
         push(&mut rec, "plan", plan.to_json(), &plan.stamp, log + 2);

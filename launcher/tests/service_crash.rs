@@ -66,7 +66,22 @@ fn run_with_kills(
     );
     for victim in victims {
         std::thread::sleep(Duration::from_millis(if lockstep { 300 } else { 1000 }));
-        let pid = find_service(victim, &prefix).unwrap_or_else(|| panic!("no {victim}"));
+        // It may be between a death and its successor (a kill of the service before it can
+        // take its neighbours with it on a loaded machine): wait for it a while.
+        let until = Instant::now() + Duration::from_secs(5);
+        let pid = loop {
+            match find_service(victim, &prefix) {
+                Some(pid) => break pid,
+                None if Instant::now() > until => {
+                    let out = child.wait_with_output().unwrap();
+                    panic!(
+                        "no {victim}; the run said: {}",
+                        String::from_utf8_lossy(&out.stdout)
+                    );
+                }
+                None => std::thread::sleep(Duration::from_millis(5)),
+            }
+        };
         kill(pid);
         // Wait for its successor before the next kill.
         let until = Instant::now() + Duration::from_secs(5);

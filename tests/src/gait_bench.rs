@@ -11,6 +11,7 @@
 use std::path::{Path, PathBuf};
 
 use hexapod_planner::foot::FootPhase;
+use hexapod_planner::modes::lost_foot::LOST_AFTER_TICKS;
 use hexapod_planner::{Command, Mode, Planner};
 use hexapod_sim::Scenario;
 use hexapod_vehicle::data_link::STATUS_JOINT_AT_LIMIT;
@@ -171,8 +172,11 @@ pub struct DriveReport {
     pub tipped: bool,
     /// Foot slips (feet, ticks).
     pub slipped_feet: u64,
-    /// Times a support foot (planned) lost its ground contact (truth) for longer than a tick.
+    /// Times a support foot (planned) was without ground contact (truth) for longer than the
+    /// planner takes to see a lost foot: a loss left unhandled.
     pub lost_contacts: u64,
+    /// Support feet the planner found lost and searched for (LOST FOOT).
+    pub lost_feet: u64,
     /// The smallest static margin of the plans, m.
     pub min_static_margin_m: f64,
     /// The smallest ESM of the plans, m.
@@ -426,7 +430,9 @@ pub fn run_drive(
             let support = tick.plan.feet[i].phase == FootPhase::Support;
             if support && !tick.truth.contact[i] {
                 *n += 1;
-                if *n == 2 {
+                // Within the detection time (and the feedback's tick of delay) a lost foot is
+                // still planned as support.
+                if *n == u32::from(LOST_AFTER_TICKS) + 2 {
                     r.lost_contacts += 1;
                 }
             } else {
@@ -447,6 +453,7 @@ pub fn run_drive(
             first_cycle_specials = Some(tick.plan.special_count);
         }
         r.special_sections = tick.plan.special_count;
+        r.lost_feet = tick.plan.lost_foot_count;
         if t.is_multiple_of(SAMPLE_TICKS) {
             let (x, y) = (pose.position_world_m.x, pose.position_world_m.y);
             if let Some(&(px, py)) = r.true_xy.last() {
@@ -510,7 +517,7 @@ impl std::fmt::Display for BenchReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
-            "{:<28} {:<7} {:>7} {:>6} {:>6} {:>5} {:>5} {:>6} {:>4} {:>4} {:>4} {:>7} {:>6}",
+            "{:<28} {:<7} {:>7} {:>6} {:>6} {:>5} {:>5} {:>6} {:>4} {:>4} {:>4} {:>4} {:>7} {:>6}",
             "scenario",
             "profile",
             "travel",
@@ -522,13 +529,14 @@ impl std::fmt::Display for BenchReport {
             "tip",
             "slip",
             "lost",
+            "LOST",
             "SM mm",
             "limit"
         )?;
         for r in &self.scenarios {
             writeln!(
                 f,
-                "{:<28} {:<7} {:>7} {:>6} {:>6} {:>5} {:>5.1} {:>5.0}% {:>4} {:>4} {:>4} {:>7.1} {:>6}",
+                "{:<28} {:<7} {:>7} {:>6} {:>6} {:>5} {:>5.1} {:>5.0}% {:>4} {:>4} {:>4} {:>4} {:>7.1} {:>6}",
                 r.name,
                 r.profile,
                 pct(r.travel_ratio),
@@ -540,6 +548,7 @@ impl std::fmt::Display for BenchReport {
                 if r.tipped { "TIP" } else { "no" },
                 r.slipped_feet,
                 r.lost_contacts,
+                r.lost_feet,
                 r.min_static_margin_m * 1e3,
                 r.joint_limit_ticks
             )?;
@@ -556,12 +565,13 @@ impl std::fmt::Display for BenchReport {
             };
             writeln!(
                 f,
-                "summary {p}: mean path {}, SpecialSections {}, tips {}, slips {}, lost contacts {}",
+                "summary {p}: mean path {}, SpecialSections {}, tips {}, slips {}, unhandled lost contacts {}, LOST FOOT {}",
                 pct(mean(|r| r.path_ratio)),
                 rs.iter().map(|r| r.special_sections).sum::<u64>(),
                 rs.iter().filter(|r| r.tipped).count(),
                 rs.iter().map(|r| r.slipped_feet).sum::<u64>(),
                 rs.iter().map(|r| r.lost_contacts).sum::<u64>(),
+                rs.iter().map(|r| r.lost_feet).sum::<u64>(),
             )?;
         }
         Ok(())

@@ -32,7 +32,7 @@ const EVENTS_SHOWN: usize = 4;
 pub const WARNING_HOLD_FRAMES: u64 = 40;
 
 /// The key help line (the listing's keys, AX 4.5, and the console's own).
-pub const HELP: &str = "N normalize  I initialize  D dual tripod  O stabilize  M manual (S T)  F foot (1-6)  L linear  A angular  H halt  X stop  arrows < > space: velocity  J joystick  q quit";
+pub const HELP: &str = "N normalize  I initialize  D dual tripod  O stabilize  M manual (S T)  F foot (1-6)  L linear  A angular  H halt  X stop  arrows < > space: velocity  + - step height  J joystick  q quit";
 
 /// The console's picture of the graph: the newest sample of each topic it shows.
 pub struct Console {
@@ -220,8 +220,11 @@ impl Console {
         }
         if let Some(v) = view {
             out.push(Line::from(format!(
-                "u {:+.3} m/s  v {:+.3} m/s  r {:+.3} rad/s",
-                v.velocity[0], v.velocity[1], v.velocity[2]
+                "u {:+.3} m/s  v {:+.3} m/s  r {:+.3} rad/s  {}",
+                v.velocity[0],
+                v.velocity[1],
+                v.velocity[2],
+                v.step_line()
             )));
             out.push(Line::from(match v.margins_m {
                 Some((esm, sm)) => {
@@ -516,6 +519,8 @@ pub(crate) mod tests {
             critical_feet: 0b11001,
             selected_leg: 0,
             governor_cut: 0.0,
+            step_height_m: 0.0508,
+            lost_foot_count: 0,
         }
     }
 

@@ -184,7 +184,7 @@ impl TopView {
                 "u {:+.3} m/s  v {:+.3} m/s",
                 self.velocity[0], self.velocity[1]
             ),
-            format!("r {:+.3} rad/s", self.velocity[2]),
+            format!("r {:+.3} rad/s   {}", self.velocity[2], self.step_line()),
         ];
         match self.margins_m {
             Some((esm, sm)) => {

@@ -65,6 +65,9 @@ pub struct TopView {
     pub warnings: Vec<String>,
     /// Measured pitch and roll, rad.
     pub attitude_rad: (f64, f64),
+    /// The default gait's step height in force, m (`+` and `-` change it); none in the seed's
+    /// gait and in recordings made before it was carried.
+    pub step_height_m: Option<f64>,
 }
 
 /// The plan's warnings, and "LIMITED n%" while the velocity governor holds the stick back
@@ -166,6 +169,16 @@ impl TopView {
             margins_m: (plan.has_stability != 0).then_some((plan.esm_m, plan.static_margin_m)),
             warnings: warnings(plan),
             attitude_rad: (feedback.pitch_rad, feedback.roll_rad),
+            step_height_m: (plan.step_height_m.is_finite() && plan.step_height_m > 0.0)
+                .then_some(plan.step_height_m),
+        }
+    }
+
+    /// The step height as the operator reads it.
+    pub fn step_line(&self) -> String {
+        match self.step_height_m {
+            Some(h) => format!("step {:.1} cm", h * 100.0),
+            None => "step -".to_owned(),
         }
     }
 
@@ -263,6 +276,8 @@ mod tests {
         assert_eq!(v.osp_ab_m, Some([0.02, 0.0]));
         assert_eq!(v.margins_m, Some((0.0456, 0.123)));
         assert_eq!(v.attitude_rad, (0.05, -0.02));
+        assert_eq!(v.step_height_m, Some(0.0508));
+        assert_eq!(v.step_line(), "step 5.1 cm");
         assert_eq!(mode_name(v.mode), "Dual Tripod");
     }
 

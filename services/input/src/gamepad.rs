@@ -4,7 +4,8 @@
 //!
 //! Default mapping (configurable in the operator file's `[gamepad]`): left stick = lateral and
 //! fore/aft, right stick horizontal = twist; the right shoulder button is the deadman (held to
-//! move); South/East/West/North = D, H, N, I; Select = next assignment; Start = Stop (X).
+//! move); South/East/West/North = D, H, N, I; Select = next assignment; Start = Stop (X);
+//! D-pad up and down raise and lower the step height (+, -).
 //! The translation stick has a radial deadzone (a small deflection in any direction is zero, and
 //! the rest is rescaled so full deflection stays full); twist a scalar one.
 
@@ -81,6 +82,8 @@ impl Default for PadMap {
             ("North", 'I'),
             ("Select", 'J'),
             ("Start", 'X'),
+            ("DPadUp", '+'),
+            ("DPadDown", '-'),
         ]
         .into_iter()
         .map(|(b, k)| (b.to_owned(), k))

@@ -4,7 +4,9 @@
 //!   (the listing's exit; here: halt and zero every velocity);
 //! * the prose's incremental velocity keys (L603-615: "pressing the F key increments the forward
 //!   velocity by a fixed increment"). F and L are mode keys in the listing, so the increments
-//!   are on the arrows (fore/aft, lateral), `<` and `>` (twist) and space (all to zero).
+//!   are on the arrows (fore/aft, lateral), `<` and `>` (twist) and space (all to zero);
+//! * the step height of the default gait, raised with `+` (or `=`) and lowered with `-`, one
+//!   `[gait] step_height_increment_m` a press: high steps for rocks, low ones for flat ground.
 
 /// Arrow keys as the console publishes them (Unicode arrows; the `key` topic's contract).
 pub use hexapod_ipc_types::key_codes as keys;
@@ -26,6 +28,8 @@ pub enum KeyAction {
     Stop,
     /// Switch to the next joystick assignment (J).
     NextAssignment,
+    /// Raise (+1) or lower (-1) the step height by one increment.
+    StepHeight(i8),
 }
 
 /// The meaning of a key, if it has one (letters in either case).
@@ -37,6 +41,8 @@ pub fn action(key: char) -> Option<KeyAction> {
         'X' => KeyAction::Stop,
         'J' => KeyAction::NextAssignment,
         ' ' => KeyAction::Zero,
+        '+' | '=' => KeyAction::StepHeight(1),
+        '-' => KeyAction::StepHeight(-1),
         keys::UP => KeyAction::Step([0, 1, 0]),
         keys::DOWN => KeyAction::Step([0, -1, 0]),
         keys::LEFT => KeyAction::Step([-1, 0, 0]),
@@ -70,6 +76,9 @@ mod tests {
         assert_eq!(action(keys::UP), Some(KeyAction::Step([0, 1, 0])));
         assert_eq!(action('>'), Some(KeyAction::Step([0, 0, -1])));
         assert_eq!(action(' '), Some(KeyAction::Zero));
+        assert_eq!(action('+'), Some(KeyAction::StepHeight(1)));
+        assert_eq!(action('='), Some(KeyAction::StepHeight(1)));
+        assert_eq!(action('-'), Some(KeyAction::StepHeight(-1)));
         assert_eq!(action('q'), None);
     }
 }

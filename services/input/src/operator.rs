@@ -10,6 +10,7 @@
 //! key pressed wins. Whatever comes in, the axes that leave are finite and within [-1, 1], and
 //! every value that had to be repaired is counted.
 
+use hexapod_vehicle::StepHeightRange;
 use serde::Deserialize;
 
 use crate::assignment::{Assignment, Scale, axes};
@@ -60,6 +61,8 @@ pub struct OperatorCommand {
     pub axes: [f64; 3],
     /// The assignment in force (1-3).
     pub assignment: u8,
+    /// The step height the operator chose, m (the vehicle file's until + or - is pressed).
+    pub step_height_m: f64,
 }
 
 /// The operator's state across ticks.
@@ -75,11 +78,18 @@ pub struct Operator {
     taken_over: bool,
     pad_before: PadState,
     repaired: u64,
+    step_heights: StepHeightRange,
+    step_height_m: f64,
 }
 
 impl Operator {
-    /// Starts in Halt with the stick centred, at the vehicle's joystick rates.
-    pub fn new(config: OperatorConfig, linear_m_s: f64, angular_rad_s: f64) -> Operator {
+    /// Starts in Halt with the stick centred, at the vehicle's joystick rates and step height.
+    pub fn new(
+        config: OperatorConfig,
+        linear_m_s: f64,
+        angular_rad_s: f64,
+        step_heights: StepHeightRange,
+    ) -> Operator {
         let scale = Scale {
             linear_m_s,
             angular_rad_s,
@@ -98,6 +108,8 @@ impl Operator {
             taken_over: false,
             pad_before: PadState::default(),
             repaired: 0,
+            step_height_m: step_heights.default_m,
+            step_heights,
         }
     }
 
@@ -125,6 +137,13 @@ impl Operator {
         let mut modes = Vec::new();
         for key in pressed {
             let Some(act) = action(key) else { continue };
+            if let KeyAction::StepHeight(steps) = act {
+                // Not a take-over: the script may go on driving at the new height.
+                self.step_height_m = self
+                    .step_heights
+                    .stepped(self.step_height_m, i32::from(steps));
+                continue;
+            }
             self.taken_over = true;
             match act {
                 KeyAction::Mode(m) => modes.push(m),
@@ -142,6 +161,7 @@ impl Operator {
                     modes.push(b'H');
                 }
                 KeyAction::NextAssignment => self.assignment = self.assignment.next(),
+                KeyAction::StepHeight(_) => {}
             }
         }
         if modes.contains(&b'H') {
@@ -183,6 +203,7 @@ impl Operator {
             deadman,
             axes: axes(self.assignment, stick, &self.scale),
             assignment: self.assignment.number(),
+            step_height_m: self.step_height_m,
         }
     }
 }
@@ -212,8 +233,42 @@ mod tests {
         }
     }
 
+    const STEPS: StepHeightRange = StepHeightRange {
+        default_m: 0.05,
+        min_m: 0.025,
+        max_m: 0.1,
+        increment_m: 0.0125,
+    };
+
     fn op() -> Operator {
-        Operator::new(OperatorConfig::default(), 0.1, 0.2)
+        Operator::new(OperatorConfig::default(), 0.1, 0.2, STEPS)
+    }
+
+    #[test]
+    fn plus_and_minus_step_the_height_within_its_range_without_taking_over() {
+        let mut o = op();
+        assert_eq!(o.command(&[], None, &script()).step_height_m, 0.05);
+        let c = o.command(&['+', '='], None, &script());
+        assert!((c.step_height_m - 0.075).abs() < 1e-12, "{c:?}");
+        // The script still drives: a step-height key is not a take-over.
+        assert_eq!((c.mode, c.axes), (b'D', [0.0, 1.0, 0.0]));
+        let c = o.command(&['+'; 9], None, &script());
+        assert_eq!(c.step_height_m, 0.1, "held at the top");
+        let c = o.command(&['-'; 20], None, &script());
+        assert_eq!(c.step_height_m, 0.025, "held at the bottom");
+        // The pad's D-pad does the same (on the press, not while held).
+        let up = PadState {
+            connected: true,
+            held: vec![Button::DPadUp],
+            ..PadState::default()
+        };
+        let c = o.command(&[], Some(&up), &script());
+        assert!((c.step_height_m - 0.0375).abs() < 1e-12, "{c:?}");
+        let c = o.command(&[], Some(&up), &script());
+        assert!(
+            (c.step_height_m - 0.0375).abs() < 1e-12,
+            "held is one press"
+        );
     }
 
     #[test]
@@ -312,7 +367,11 @@ mod tests {
             axes: [f64::NAN, 9.0, 0.0],
             ..Input::HALT
         };
-        let c = Operator::new(OperatorConfig::default(), 0.1, 0.2).command(&[], None, &bad_script);
+        let c = Operator::new(OperatorConfig::default(), 0.1, 0.2, STEPS).command(
+            &[],
+            None,
+            &bad_script,
+        );
         assert!(
             c.axes.iter().all(|a| a.is_finite() && a.abs() <= 1.0),
             "{c:?}"

@@ -82,7 +82,13 @@ impl InputTick {
             None => OperatorConfig::default(),
         };
         let j = &vehicle.config().joystick;
-        let operator = Operator::new(config, j.tripod_linear_m_s, j.tripod_angular_rad_s);
+        let cfg = vehicle.config();
+        let operator = Operator::new(
+            config,
+            j.tripod_linear_m_s,
+            j.tripod_angular_rad_s,
+            cfg.gait.step_height_range(&cfg.geometry),
+        );
         Ok(InputTick::new(operator, timeline, dt_s, end_tick))
     }
 
@@ -121,6 +127,7 @@ impl InputTick {
                 leg: c.leg,
                 deadman: c.deadman,
                 axes: c.axes,
+                step_height_m: c.step_height_m,
             })?;
         }
         self.next = Some(fb.stamp.tick + 1 + self.lead);
@@ -149,7 +156,13 @@ mod tests {
 
     fn input(dt_s: f64, end_tick: u64) -> InputTick {
         let timeline = Timeline::parse("duration_s = 10.0\n", dt_s).unwrap();
-        let operator = Operator::new(OperatorConfig::default(), 0.1, 0.1);
+        let steps = hexapod_vehicle::StepHeightRange {
+            default_m: 0.05,
+            min_m: 0.025,
+            max_m: 0.1,
+            increment_m: 0.0125,
+        };
+        let operator = Operator::new(OperatorConfig::default(), 0.1, 0.1, steps);
         InputTick::new(operator, timeline, dt_s, Some(end_tick))
     }
 

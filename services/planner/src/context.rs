@@ -20,6 +20,8 @@ pub struct Context<'a> {
     pub roll_rad: f64,
     /// The tick.
     pub dt_s: f64,
+    /// The default profile's step height in force: the operator's, within the vehicle's range.
+    pub step_height_m: f64,
 }
 
 impl Context<'_> {

@@ -197,7 +197,7 @@ pub fn place_point(
     nalgebra::Point3::new(
         p.x,
         p.y,
-        crate::gait::lift_target_z_m(profile, foot, &xy, ground, cfg),
+        crate::gait::lift_target_z_m(profile, foot, &xy, ground, cfg, ctx.step_height_m),
     )
 }
 

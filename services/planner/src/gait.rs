@@ -31,21 +31,23 @@ pub struct TransferRates {
 }
 
 /// Where a transfer foot bound for `foothold_xy` rises to: its body-frame z. In the default
-/// profile, the step height above the higher of the ground it left and the ground at the
-/// foothold as the support feet's plane has it (uphill the foothold is the higher).
+/// profile, `step_height_m` (the operator's, [`crate::context::Context::step_height_m`]) above
+/// the higher of the ground it left and the ground at the foothold as the support feet's plane
+/// has it (uphill the foothold is the higher).
 pub fn lift_target_z_m(
     profile: GaitProfile,
     foot: &Foot,
     foothold_xy: &Point2<f64>,
     ground: Option<&GroundPlane>,
     cfg: &VehicleConfig,
+    step_height_m: f64,
 ) -> f64 {
     let g = &cfg.geometry;
     match profile {
         GaitProfile::Seed => g.transfer_height_m,
         GaitProfile::Governed => {
             let ahead = ground.map_or(foot.lift_from_z_m, |p| p.z_at(foothold_xy));
-            (foot.lift_from_z_m.max(ahead) + cfg.gait.step_height_m).min(g.foot_z_max_m)
+            (foot.lift_from_z_m.max(ahead) + step_height_m).min(g.foot_z_max_m)
         }
     }
 }

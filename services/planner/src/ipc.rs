@@ -40,6 +40,7 @@ pub fn command(m: &msg::Command) -> Command {
         leg: (1..=6)
             .contains(&m.leg)
             .then(|| LegId::ALL[usize::from(m.leg) - 1]),
+        step_height_m: m.step_height_m,
     }
 }
 
@@ -115,5 +116,7 @@ pub fn plan(p: &Plan, stamp: msg::Stamp, command_seq: u64, feedback_seq: u64) ->
             .fold(0, |bits, i| bits | 1 << i),
         selected_leg: p.selected_leg.map_or(0, |l| l.number()),
         governor_cut: 1.0 - p.speed_factor,
+        step_height_m: p.step_height_m,
+        lost_foot_count: p.lost_foot_count,
     }
 }

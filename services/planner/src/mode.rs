@@ -80,6 +80,9 @@ pub struct Command {
     pub sub_mode: Option<ManualSub>,
     /// The leg selected for Individual Foot Control (keys 1-6), if any.
     pub leg: Option<LegId>,
+    /// The operator's step height, m; 0 (or anything not a positive number) is the vehicle
+    /// file's, and the planner keeps it within `[gait]`'s range.
+    pub step_height_m: f64,
 }
 
 impl Command {
@@ -89,6 +92,7 @@ impl Command {
         axes: [0.0; 3],
         sub_mode: None,
         leg: None,
+        step_height_m: 0.0,
     };
 
     /// A mode with the stick at `axes`, no sub-command and no leg selected.
@@ -98,6 +102,7 @@ impl Command {
             axes,
             sub_mode: None,
             leg: None,
+            step_height_m: 0.0,
         }
     }
 

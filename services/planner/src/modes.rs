@@ -14,6 +14,7 @@ pub mod body_stabilization;
 pub mod dual_tripod;
 pub mod foot_control;
 pub mod halt;
+pub mod lost_foot;
 pub mod manual_tripod;
 pub mod normalize_body;
 pub mod special_section;

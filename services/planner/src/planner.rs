@@ -7,7 +7,7 @@
 
 use hexapod_vehicle::body_motion::PlanarVelocity;
 use hexapod_vehicle::data_link::Measured;
-use hexapod_vehicle::{LEG_COUNT, LegId, LegKinematics, Vehicle};
+use hexapod_vehicle::{GaitProfile, LEG_COUNT, LegId, LegKinematics, Vehicle};
 use nalgebra::{Point3, Vector2, Vector3};
 
 use crate::Warnings;
@@ -180,6 +180,11 @@ pub struct Plan {
     pub speed_factor: f64,
     /// Tripod interchanges so far.
     pub interchange_count: u64,
+    /// The step height in force (the operator's, within the vehicle's range), m; 0 in the seed's
+    /// gait profile, which lifts to the fixed transfer height.
+    pub step_height_m: f64,
+    /// Support feet lost so far (Dual Tripod's LOST FOOT).
+    pub lost_foot_count: u64,
     /// Dead-reckoned body pose.
     pub odometry: Odometry,
     /// Body Stabilization's Optimally Stable Position (body-plane displacement at the time of
@@ -249,6 +254,10 @@ impl Planner {
             pitch_rad: measured.pitch_rad,
             roll_rad: measured.roll_rad,
             dt_s,
+            step_height_m: cfg
+                .gait
+                .step_height_range(&cfg.geometry)
+                .clamp(command.step_height_m),
         };
         // Radii are tracked every tick, so the first Dual Tripod tick compares against the last
         // tick's radius whatever the previous mode was (AX 5.11).
@@ -309,6 +318,10 @@ impl Planner {
         if done && mode.is_sequence() {
             self.state.consumed = Some(mode);
         }
+        let step_height_m = match cfg.gait.profile {
+            GaitProfile::Governed => ctx.step_height_m,
+            GaitProfile::Seed => 0.0,
+        };
         foot::mix(&mut feet, &body, dt_s);
         self.integrate_odometry(&body, dt_s);
         self.state.feet = Some(feet);
@@ -356,6 +369,8 @@ impl Planner {
             },
             interchange_count: self.state.modes.dual.interchange_count
                 + self.state.modes.manual.interchange_count,
+            step_height_m,
+            lost_foot_count: self.state.modes.dual.lost_foot_count(),
             selected_leg: (mode == Mode::FootControl).then_some(command.leg).flatten(),
             odometry: self.state.odometry,
             osp: self

@@ -131,7 +131,7 @@ pub fn transfer_time_s(
                 let rise = (top - z).max(0.0) / rates.lift_m_s;
                 let at_top = Point3::new(f.desired_pos_body_m.x, f.desired_pos_body_m.y, top);
                 // Above the clear height it already travels toward the foothold.
-                let clear = ground_z + gait::LIFT_CLEAR_FRACTION * cfg.gait.step_height_m;
+                let clear = ground_z + gait::LIFT_CLEAR_FRACTION * ctx.step_height_m;
                 let travelled = (top - z.max(clear)).max(0.0) / rates.lift_m_s * rates.return_m_s;
                 let back = ((target - at_top).norm() - travelled).max(0.0) / rates.return_m_s;
                 rise + back + place_time

@@ -30,6 +30,7 @@ fn ctx(v: &Vehicle, contact: [bool; LEG_COUNT]) -> Context<'_> {
         pitch_rad: 0.0,
         roll_rad: 0.0,
         dt_s: 0.01,
+        step_height_m: v.config().gait.step_height_m,
     }
 }
 

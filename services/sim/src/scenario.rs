@@ -338,7 +338,7 @@ fn initial_state(sim: &Simulator, init: &InitialPose) -> Result<SimState, Initia
         position_world_m: Point3::new(
             init.x_m,
             init.y_m,
-            sim.terrain().height_m(init.x_m, init.y_m) + height,
+            sim.terrain().at(0.0).height_m(init.x_m, init.y_m) + height,
         ),
         yaw_rad: init.yaw_rad,
         pitch_rad: init.pitch_rad,
@@ -365,7 +365,7 @@ fn placed_feet(
     pose: &BodyPose,
     placement: FeetPlacement,
 ) -> [Point3<f64>; LEG_COUNT] {
-    let terrain = sim.terrain();
+    let terrain = sim.terrain().at(0.0);
     let rotation = pose.rotation();
     let origin = pose.position_world_m;
     let (start, down) = match placement {

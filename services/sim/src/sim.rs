@@ -117,6 +117,9 @@ pub enum SimError {
     Unstable(Tipping),
 }
 
+/// A contact whose ground dropped more than this under it has lost that ground, m.
+const GIVEN_WAY_M: f64 = 1e-3;
+
 /// The vehicle, its terrain and the physical parameters: everything that does not change.
 #[derive(Clone, Debug)]
 pub struct Simulator {
@@ -196,17 +199,12 @@ impl Simulator {
             tipped_over: None,
         };
         let feet = self.feet_body(&state);
+        let terrain = self.terrain.at(0.0);
         // Contacts settle in a few passes: each pass anchors the feet the last one loaded.
         for _ in 0..4 {
-            let eq = body_pose::solve(
-                &state.pose,
-                &feet,
-                &state.anchors,
-                &self.terrain,
-                &self.contact,
-            )
-            .map_err(SimError::Unstable)?;
-            self.apply(&mut state, &eq, &feet);
+            let eq = body_pose::solve(&state.pose, &feet, &state.anchors, &terrain, &self.contact)
+                .map_err(SimError::Unstable)?;
+            self.apply(&mut state, &eq, &feet, &terrain);
         }
         Ok(state)
     }
@@ -259,13 +257,15 @@ impl Simulator {
             }
         }
         let feet = self.feet_body(&next);
-        match body_pose::solve(
-            &state.pose,
-            &feet,
-            &state.anchors,
-            &self.terrain,
-            &self.contact,
-        ) {
+        let terrain = self.terrain.at(next.tick as f64 * dt_s);
+        // Ground that gave way under a contact lets it go.
+        let mut anchors = state.anchors;
+        for a in anchors.iter_mut() {
+            if a.is_some_and(|p| terrain.height_m(p.x, p.y) < p.z - GIVEN_WAY_M) {
+                *a = None;
+            }
+        }
+        match body_pose::solve(&state.pose, &feet, &anchors, &terrain, &self.contact) {
             Ok(eq) => {
                 let tilt_step = (eq.pose.roll_rad - state.pose.roll_rad)
                     .abs()
@@ -279,7 +279,8 @@ impl Simulator {
                         },
                     );
                 } else {
-                    self.apply(&mut next, &eq, &feet);
+                    next.anchors = anchors;
+                    self.apply(&mut next, &eq, &feet, &terrain);
                 }
             }
             Err(reason) => next = Self::tipped(state, next.tick, reason),
@@ -300,13 +301,19 @@ impl Simulator {
     /// Takes over a solved stance: pose, forces, and contact anchors. New contacts are anchored
     /// where they touched; unloaded feet are released; a contact whose leg has moved more than
     /// the slip distance from its ground point slides to that distance (friction exceeded).
-    fn apply(&self, state: &mut SimState, eq: &Equilibrium, feet: &[Point3<f64>; LEG_COUNT]) {
+    fn apply(
+        &self,
+        state: &mut SimState,
+        eq: &Equilibrium,
+        feet: &[Point3<f64>; LEG_COUNT],
+        terrain: &Terrain,
+    ) {
         state.pose = eq.pose;
         state.force_n = eq.force_n;
         for (i, foot) in feet.iter().enumerate() {
             state.slipped[i] = false;
             let w = eq.pose.to_world(foot);
-            let ground = |x: f64, y: f64| Point3::new(x, y, self.terrain.height_m(x, y));
+            let ground = |x: f64, y: f64| Point3::new(x, y, terrain.height_m(x, y));
             state.anchors[i] = match state.anchors[i] {
                 _ if eq.penetration_m[i] <= 0.0 => None,
                 None => Some(ground(w.x, w.y)),

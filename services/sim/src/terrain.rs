@@ -1,5 +1,11 @@
 //! Terrain as a height function of world XY: a flat or inclined base plus platforms (the seed's
 //! Figure 5.30 climb), ditches and rocks. World frame: X, Y horizontal, Z up.
+//!
+//! Ground can give way, for the lost-foot tests: a platform with `gives_way_at_s` is gone from
+//! that time on, and a ditch with `opens_at_s` is covered (level with the base) until then.
+//! [`Terrain::at`] is the terrain standing at a time.
+
+use std::borrow::Cow;
 
 use nalgebra::{Unit, Vector3};
 use serde::Deserialize;
@@ -61,6 +67,9 @@ pub struct Platform {
     pub y_m: [f64; 2],
     /// Height above the base.
     pub height_m: f64,
+    /// From this time on (s from the start) the platform is gone: the ground gave way.
+    #[serde(default)]
+    pub gives_way_at_s: Option<f64>,
 }
 
 /// An axis-aligned pit of `depth_m` below the base.
@@ -73,6 +82,9 @@ pub struct Ditch {
     pub y_m: [f64; 2],
     /// Depth below the base.
     pub depth_m: f64,
+    /// Until this time (s from the start) the ditch is covered: then its cover gives way.
+    #[serde(default)]
+    pub opens_at_s: Option<f64>,
 }
 
 /// A smooth (raised-cosine) bump.
@@ -152,6 +164,16 @@ impl Terrain {
                 finite(format!("terrain.rocks[{i}] value {k}"), x);
             }
         }
+        for (i, p) in config.platforms.iter().enumerate() {
+            if let Some(t) = p.gives_way_at_s {
+                finite(format!("terrain.platforms[{i}].gives_way_at_s"), t);
+            }
+        }
+        for (i, d) in config.ditches.iter().enumerate() {
+            if let Some(t) = d.opens_at_s {
+                finite(format!("terrain.ditches[{i}].opens_at_s"), t);
+            }
+        }
         if let Base::Incline { slope_rad, .. } = config.base
             && slope_rad.abs() > MAX_SLOPE_RAD
         {
@@ -222,6 +244,31 @@ impl Terrain {
     /// The description this terrain was built from.
     pub fn config(&self) -> &TerrainConfig {
         &self.config
+    }
+
+    /// Whether any of it changes with time (ground that gives way).
+    pub fn changes(&self) -> bool {
+        self.config
+            .platforms
+            .iter()
+            .any(|p| p.gives_way_at_s.is_some())
+            || self.config.ditches.iter().any(|d| d.opens_at_s.is_some())
+    }
+
+    /// The terrain standing at `t_s` from the start: without the platforms that gave way by
+    /// then, and without the ditches still covered (itself when nothing changes).
+    pub fn at(&self, t_s: f64) -> Cow<'_, Terrain> {
+        if !self.changes() {
+            return Cow::Borrowed(self);
+        }
+        let mut t = self.clone();
+        t.config
+            .platforms
+            .retain(|p| p.gives_way_at_s.is_none_or(|at| t_s < at));
+        t.config
+            .ditches
+            .retain(|d| d.opens_at_s.is_none_or(|at| t_s >= at));
+        Cow::Owned(t)
     }
 
     /// Height of the base plane alone.
@@ -304,6 +351,21 @@ mod tests {
         assert!((t.height_m(5.0, 0.0) - 0.05).abs() < 1e-15);
         assert!((t.height_m(5.1, 0.0) - 0.025).abs() < 1e-12);
         assert_eq!(t.height_m(5.2, 0.0), 0.0);
+    }
+
+    #[test]
+    fn ground_gives_way_at_its_time() {
+        let t = terrain(
+            "[[platforms]]\nx_m = [0.0, 1.0]\ny_m = [0.0, 1.0]\nheight_m = 0.03\ngives_way_at_s = 2.0\n\
+             [[ditches]]\nx_m = [2.0, 3.0]\ny_m = [0.0, 1.0]\ndepth_m = 0.5\nopens_at_s = 4.0\n",
+        );
+        assert!(t.changes());
+        assert_eq!(t.at(1.99).height_m(0.5, 0.5), 0.03);
+        assert_eq!(t.at(2.0).height_m(0.5, 0.5), 0.0);
+        assert_eq!(t.at(3.99).height_m(2.5, 0.5), 0.0);
+        assert_eq!(t.at(4.0).height_m(2.5, 0.5), -0.5);
+        assert!(!Terrain::flat().changes());
+        assert!(matches!(Terrain::flat().at(9.0), Cow::Borrowed(_)));
     }
 
     #[test]

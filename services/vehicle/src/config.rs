@@ -96,6 +96,17 @@ pub struct Gait {
     /// The default profile's foot clearance above the ground point it lifted from, m.
     #[serde(default = "default_step_height")]
     pub step_height_m: f64,
+    /// The lowest step height the operator can choose at run time, m (default: half of
+    /// `step_height_m`).
+    #[serde(default)]
+    pub step_height_min_m: Option<f64>,
+    /// The highest, m (default: twice `step_height_m`, within the leg's vertical reach).
+    #[serde(default)]
+    pub step_height_max_m: Option<f64>,
+    /// One press of the operator's raise or lower key, m (default: a quarter of
+    /// `step_height_m`).
+    #[serde(default)]
+    pub step_height_increment_m: Option<f64>,
     /// The governor's reserve: the transfer tripod must be able to touch down this long before
     /// a support foot reaches its safety circle, s.
     #[serde(default = "default_governor_margin")]
@@ -118,11 +129,61 @@ fn default_governor_margin() -> f64 {
     0.3
 }
 
+/// The step heights an operator may choose at run time (`[gait]`, default profile).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepHeightRange {
+    /// The vehicle file's step height: where a run starts.
+    pub default_m: f64,
+    /// Lowest.
+    pub min_m: f64,
+    /// Highest.
+    pub max_m: f64,
+    /// One key press.
+    pub increment_m: f64,
+}
+
+impl StepHeightRange {
+    /// `requested_m` kept within the range; a value that is not a finite positive number
+    /// (an absent request is 0) is the default.
+    pub fn clamp(&self, requested_m: f64) -> f64 {
+        if requested_m.is_finite() && requested_m > 0.0 {
+            requested_m.clamp(self.min_m, self.max_m)
+        } else {
+            self.default_m
+        }
+    }
+
+    /// `from_m` raised (`steps` > 0) or lowered by whole increments, within the range.
+    pub fn stepped(&self, from_m: f64, steps: i32) -> f64 {
+        self.clamp(self.clamp(from_m) + f64::from(steps) * self.increment_m)
+    }
+}
+
+impl Gait {
+    /// The run-time step heights, with the defaults filled in for `geometry`'s vertical reach.
+    pub fn step_height_range(&self, geometry: &Geometry) -> StepHeightRange {
+        let reach = geometry.foot_z_max_m - geometry.foot_z_min_m;
+        StepHeightRange {
+            default_m: self.step_height_m,
+            min_m: self.step_height_min_m.unwrap_or(self.step_height_m / 2.0),
+            max_m: self
+                .step_height_max_m
+                .unwrap_or((2.0 * self.step_height_m).min(reach)),
+            increment_m: self
+                .step_height_increment_m
+                .unwrap_or(self.step_height_m / 4.0),
+        }
+    }
+}
+
 impl Default for Gait {
     fn default() -> Gait {
         Gait {
             profile: GaitProfile::default(),
             step_height_m: default_step_height(),
+            step_height_min_m: None,
+            step_height_max_m: None,
+            step_height_increment_m: None,
             governor_margin_s: default_governor_margin(),
             place_fraction: default_place_fraction(),
         }
@@ -545,6 +606,26 @@ impl VehicleConfig {
             v.push(
                 "gait.step_height_m",
                 gait.step_height_m,
+                "must be within the leg's vertical reach (geometry.foot_z_max_m - foot_z_min_m)",
+            );
+        }
+        let range = gait.step_height_range(g);
+        v.positive("gait.step_height_min_m", range.min_m);
+        v.positive("gait.step_height_increment_m", range.increment_m);
+        if !(range.min_m <= gait.step_height_m && gait.step_height_m <= range.max_m) {
+            v.push(
+                "gait.step_height_m",
+                gait.step_height_m,
+                &format!(
+                    "must be within gait.step_height_min_m = {} and gait.step_height_max_m = {}",
+                    range.min_m, range.max_m
+                ),
+            );
+        }
+        if range.max_m > g.foot_z_max_m - g.foot_z_min_m {
+            v.push(
+                "gait.step_height_max_m",
+                range.max_m,
                 "must be within the leg's vertical reach (geometry.foot_z_max_m - foot_z_min_m)",
             );
         }

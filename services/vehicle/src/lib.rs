@@ -22,7 +22,9 @@ mod model;
 pub mod polygon;
 pub mod reach;
 
-pub use config::{ConfigError, Gait, GaitProfile, VehicleConfig, with_gait_profile};
+pub use config::{
+    ConfigError, Gait, GaitProfile, StepHeightRange, VehicleConfig, with_gait_profile,
+};
 pub use frames::{LEG_COUNT, LegId, POLYGON_ORDER, Side, Tripod};
 pub use kinematics::{
     JointLimits, JointPositions, JointRates, KinematicsError, Leg, LegKinematics,

@@ -131,3 +131,35 @@ fn wrong_unknown_kind_and_bad_toml_are_clear() {
     let text = osu_text().replace("mass_kg = 136.0", "mass_kg = nan");
     assert!(err_text(&text).contains("vehicle.mass_kg = NaN: must be a finite number"));
 }
+
+#[test]
+fn the_step_height_range_holds_the_default_and_fits_the_leg() {
+    let osu = Vehicle::load(bundled_vehicles_dir().join("osu-hexapod.toml")).expect("osu");
+    let cfg = osu.config();
+    let r = cfg.gait.step_height_range(&cfg.geometry);
+    assert_eq!((r.default_m, r.min_m, r.max_m), (0.0508, 0.0254, 0.2032));
+    assert_eq!(r.clamp(f64::NAN), 0.0508);
+    assert_eq!(r.clamp(1.0), 0.2032);
+    assert!((r.stepped(0.0508, 2) - 0.0762).abs() < 1e-12);
+    // Without the range keys: half to twice the step height, a quarter a press.
+    let bare = osu_text()
+        .lines()
+        .filter(|l| !l.starts_with("step_height_m") || l.starts_with("step_height_m "))
+        .filter(|l| {
+            !l.starts_with("step_height_min_m")
+                && !l.starts_with("step_height_max_m")
+                && !l.starts_with("step_height_increment_m")
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let v = Vehicle::from_toml_str(&bare, "bare.toml").expect("bare");
+    let r = v.config().gait.step_height_range(&v.config().geometry);
+    assert_eq!((r.min_m, r.max_m, r.increment_m), (0.0254, 0.1016, 0.0127));
+    let e = err_text(&osu_text().replace("step_height_min_m = 0.0254", "step_height_min_m = 0.06"));
+    assert!(
+        e.contains("gait.step_height_m = 0.0508: must be within gait.step_height_min_m = 0.06"),
+        "{e}"
+    );
+    let e = err_text(&osu_text().replace("step_height_max_m = 0.2032", "step_height_max_m = 0.6"));
+    assert!(e.contains("gait.step_height_max_m = 0.6"), "{e}");
+}

@@ -8,7 +8,8 @@
 //! own tripod (State4), which rises (LiftOff), hovers over its foothold for the current command
 //! (Return, [`crate::foothold`]), and descends on the next switch (PlaceDown) until its load
 //! reaches the contact threshold. A support foot reaching the safety circle (0.95 R_A) before the
-//! interchange completes starts a [`SpecialSection`] with the body stopped.
+//! interchange completes starts a [`SpecialSection`] with the body stopped. A support foot that
+//! loses its ground stops the body until it is found again ([`LostFeet`]).
 
 use hexapod_vehicle::body_motion::PlanarVelocity;
 use hexapod_vehicle::{GaitProfile, LEG_COUNT, LegId, Tripod};
@@ -21,8 +22,10 @@ use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
 use crate::foot::{descend, place_point};
 use crate::gait;
 use crate::ground_plane::GroundPlane;
+use crate::modes::lost_foot::{LostFeet, tripod_index};
 use crate::modes::special_section::SpecialSection;
 use crate::modes::{ModePlanner, ModeTick, Outcome};
+use crate::safeguards::unstable::would_destabilize;
 use crate::velocity_governor;
 
 /// The support-leg state of SupportPhase (the listing's FiveSubstates).
@@ -55,6 +58,8 @@ pub struct DualTripod {
     pub interchange_count: u64,
     /// The velocity governor's factor of the last tick (1: the stick passed unchanged).
     pub speed_factor: f64,
+    /// Support feet that lost their ground, and their searches.
+    pub lost: LostFeet,
 }
 
 impl Default for DualTripod {
@@ -66,6 +71,7 @@ impl Default for DualTripod {
             special_count: 0,
             interchange_count: 0,
             speed_factor: 1.0,
+            lost: LostFeet::default(),
         }
     }
 }
@@ -84,19 +90,18 @@ const OUTWARD_DEADBAND_M: f64 = 1e-5;
 /// Restarts of the leg loop allowed in one tick (each needs a flag change, so few ever happen).
 const MAX_RESTARTS: usize = 16;
 
-fn tripod_index(t: Tripod) -> usize {
-    match t {
-        Tripod::A => 0,
-        Tripod::B => 1,
-    }
-}
-
 impl DualTripod {
     /// DTInitialize (L4730-4735), called by Tripod Initialize: no SpecialSection, flags clear.
     pub fn reset(&mut self) {
         self.special = None;
         self.tripod_down = [false; 2];
         self.support_state = [SupportState::State1; LEG_COUNT];
+        self.lost.reset();
+    }
+
+    /// Support feet lost so far.
+    pub fn lost_foot_count(&self) -> u64 {
+        self.lost.count
     }
 
     /// One tick of the gait (the DualTripod driver, L5383-5478). `radius` and `past_radius` are
@@ -113,6 +118,9 @@ impl DualTripod {
     ) -> BodyRates {
         if self.special.is_some() {
             return self.run_special(feet, cmd, ctx, warnings);
+        }
+        if self.lost.any() {
+            return self.search_lost(feet, ctx, warnings);
         }
         // The ground under the footholds, as the support feet stand at the start of the tick.
         let ground = GroundPlane::of_support(feet);
@@ -145,6 +153,62 @@ impl DualTripod {
         BodyRates {
             linear_m_s: Vector3::new(cmd.u_m_s, cmd.v_m_s, 0.0),
             angular_rad_s: Vector3::new(0.0, 0.0, cmd.r_rad_s),
+        }
+    }
+
+    /// A tick with a foot lost: the body stands, the support feet hold, the lost feet search,
+    /// and the other transfer feet go on (down, when the loss put them down).
+    fn search_lost(
+        &mut self,
+        feet: &mut [Foot; LEG_COUNT],
+        ctx: &Context,
+        warnings: &mut Warnings,
+    ) -> BodyRates {
+        let ground = GroundPlane::of_support(feet);
+        let still = PlanarVelocity::default();
+        for leg in LegId::ALL {
+            let foot = &mut feet[leg.index()];
+            if self.lost.search(leg).is_some() {
+                if let Some(rejoined) = self.lost.step(leg, foot, ctx, warnings) {
+                    self.tripod_down[tripod_index(rejoined)] = false;
+                }
+            } else if foot.phase == FootPhase::Support {
+                foot.hold();
+            } else {
+                transfer_phase(leg, foot, &still, ground.as_ref(), ctx, warnings);
+            }
+        }
+        BodyRates::default()
+    }
+
+    /// UNSTABLE in the default gait: the body waits, and a tripod hovering over its footholds is
+    /// put down, so that the motion is allowed again on six feet. (The planner's generic
+    /// refusal, [`crate::safeguards::unstable::check_body_stability`], would also stop the
+    /// transfer tripod, and with the body and that tripod still nothing could change.)
+    fn steady(
+        &mut self,
+        feet: &mut [Foot; LEG_COUNT],
+        body: &mut BodyRates,
+        warnings: &mut Warnings,
+    ) {
+        *body = BodyRates::default();
+        warnings.set(Warnings::UNSTABLE);
+        for t in [Tripod::A, Tripod::B] {
+            let legs = t.legs();
+            let hovering = legs
+                .iter()
+                .any(|l| feet[l.index()].transfer == TransferState::Return)
+                && legs
+                    .iter()
+                    .all(|l| feet[l.index()].transfer != TransferState::LiftOff);
+            if hovering && !self.tripod_down[tripod_index(t)] {
+                for l in legs {
+                    if feet[l.index()].phase == FootPhase::Transfer {
+                        feet[l.index()].transfer = TransferState::PlaceDown;
+                    }
+                }
+                self.tripod_down[tripod_index(t)] = true;
+            }
         }
     }
 
@@ -295,7 +359,7 @@ fn transfer_phase(
         TransferState::Ground => foot.hold(),
         TransferState::LiftOff => {
             let target = place_point(leg, foot, cmd, cfg.gait.profile, ground, ctx);
-            let clear = foot.lift_from_z_m + gait::LIFT_CLEAR_FRACTION * cfg.gait.step_height_m;
+            let clear = foot.lift_from_z_m + gait::LIFT_CLEAR_FRACTION * ctx.step_height_m;
             if cfg.gait.profile == GaitProfile::Governed && foot.desired_pos_body_m.z >= clear {
                 // Clear of the ground: on its way to the foothold while it rises the rest.
                 let mut across = target - foot.desired_pos_body_m;
@@ -340,8 +404,14 @@ impl ModePlanner for DualTripod {
         ctx: &Context<'_>,
         warnings: &mut Warnings,
     ) -> Outcome {
+        // A support foot without ground stops the body until it is found (the default profile;
+        // the seed's gait assumes a foot once down stays down). Not in a SpecialSection, which
+        // puts every foot down with the body stopped anyway.
+        if self.special.is_none() && ctx.vehicle.config().gait.profile == GaitProfile::Governed {
+            self.lost.detect(feet, &mut self.tripod_down, ctx);
+        }
         // The governor limits the stick (the default profile; the seed's passes it as it is).
-        self.speed_factor = if self.special.is_some() {
+        self.speed_factor = if self.special.is_some() || self.lost.any() {
             1.0
         } else {
             velocity_governor::factor(feet, &tick.velocity, ctx)
@@ -358,6 +428,11 @@ impl ModePlanner for DualTripod {
         // The body stands still through a SpecialSection (seed L5139-5140).
         if self.special.is_none() {
             body_servo::regulate(&mut body, feet, ctx);
+            if ctx.vehicle.config().gait.profile == GaitProfile::Governed
+                && would_destabilize(feet, &body, ctx)
+            {
+                self.steady(feet, &mut body, warnings);
+            }
         }
         Outcome::moving(body)
     }

@@ -131,6 +131,7 @@ mod tests {
             pitch_rad: 0.0,
             roll_rad: 0.0,
             dt_s: 0.01,
+            step_height_m: v.config().gait.step_height_m,
         }
     }
 

@@ -26,6 +26,21 @@ pub fn static_margin_m(feet: &[Foot; LEG_COUNT], ctx: &Context) -> Option<f64> {
     foot::static_margin_m(feet, ctx.pitch_rad, ctx.roll_rad, None)
 }
 
+/// Whether the planned motion would take the predicted static margin below the threshold or
+/// further below it (the test of [`check_body_stability`]).
+pub fn would_destabilize(feet: &[Foot; LEG_COUNT], body: &BodyRates, ctx: &Context) -> bool {
+    let threshold = ctx.vehicle.config().thresholds.static_margin_m;
+    let ahead = predict(feet, body, PREDICTION_TICKS * ctx.dt_s);
+    match (static_margin_m(feet, ctx), static_margin_m(&ahead, ctx)) {
+        (_, Some(next)) if next >= threshold => false,
+        (Some(now), Some(next)) => next < now - MARGIN_EPS_M,
+        // The motion would leave no support area at all.
+        (Some(_), None) => true,
+        // Nothing to judge against (fewer than three feet down already).
+        (None, _) => false,
+    }
+}
+
 /// Refuses the planned motion (halts, warns UNSTABLE) if it would take the predicted static
 /// margin below the threshold or further below it. Returns true when it refused.
 pub fn check_body_stability(
@@ -34,16 +49,7 @@ pub fn check_body_stability(
     ctx: &Context,
     warnings: &mut Warnings,
 ) -> bool {
-    let threshold = ctx.vehicle.config().thresholds.static_margin_m;
-    let ahead = predict(feet, body, PREDICTION_TICKS * ctx.dt_s);
-    let refuse = match (static_margin_m(feet, ctx), static_margin_m(&ahead, ctx)) {
-        (_, Some(next)) if next >= threshold => false,
-        (Some(now), Some(next)) => next < now - MARGIN_EPS_M,
-        // The motion would leave no support area at all.
-        (Some(_), None) => true,
-        // Nothing to judge against (fewer than three feet down already).
-        (None, _) => false,
-    };
+    let refuse = would_destabilize(feet, body, ctx);
     if refuse {
         halt(feet, body);
         warnings.set(Warnings::UNSTABLE);
@@ -94,6 +100,7 @@ mod tests {
             pitch_rad: 0.0,
             roll_rad: 0.0,
             dt_s: 0.01,
+            step_height_m: v.config().gait.step_height_m,
         }
     }
 
