@@ -49,8 +49,9 @@ golden: deps
 	$(CARGO) build --workspace --bins --locked
 	@mkdir -p recordings/golden
 	@for s in walk-short walk-short-seed stabilize-incline figure-5-30; do \
-	  target/debug/hexapod run --lockstep --scenario configs/scenarios/$$s.toml --record recordings/golden/$$s.mcap; \
+	  target/debug/hexapod run --lockstep --scenario configs/scenarios/$$s.toml --record recordings/golden/$$s.mcap --overwrite; \
 	done
+	@rm -f recordings/golden/latest.mcap
 	target/debug/hexapod render recordings/golden/walk-short.mcap --tick 2600 -o launcher/tests/reference/walk-short-2600.png
 	target/debug/hexapod render recordings/golden/stabilize-incline.mcap --tick 2000 -o launcher/tests/reference/stabilize-incline-2000.png
 	target/debug/hexapod render recordings/golden/figure-5-30.mcap --tick 462 -o launcher/tests/reference/figure-5-30-462.png
