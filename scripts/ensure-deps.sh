@@ -4,7 +4,8 @@
 set -euo pipefail
 # fonts-dejavu-core: the font of the rendered figures (hexapod esm --plot OUT.png).
 # tmux: the console test drives the operator console in a tmux pane.
-packages=(libudev-dev pkg-config fonts-dejavu-core tmux)
+# time: GNU time measures the peak memory of the recording tools (launcher/tests/bounded_memory.rs).
+packages=(libudev-dev pkg-config fonts-dejavu-core tmux time)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

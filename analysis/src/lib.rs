@@ -4,8 +4,10 @@
 //! * [`esm_plot`]: its figure (the seed's Figures 5.14-5.25) as SVG or PNG.
 //! * [`render`]: a recording drawn as the display's top view.
 //! * [`profile`]: per-stage latency, jitter and deadline misses of a recording, and its plot.
+//! * [`histogram`]: the bounded latency histogram the profile keeps.
 
 pub mod esm;
 pub mod esm_plot;
+pub mod histogram;
 pub mod profile;
 pub mod render;

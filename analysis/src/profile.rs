@@ -20,7 +20,9 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use hexapod_recording::recording::{RecordedRun, RecordingError, Sample};
+use hexapod_recording::recording::{RecordingError, Sample};
+
+use crate::histogram::Histogram;
 
 /// Percentiles of one stage, us.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -40,6 +42,19 @@ pub struct Percentiles {
 }
 
 impl Percentiles {
+    /// Of a histogram of ns, in us.
+    pub fn of_histogram(h: &Histogram) -> Percentiles {
+        let us = |q: f64| h.quantile_ns(q) / 1e3;
+        Percentiles {
+            count: h.count() as usize,
+            p50: us(0.5),
+            p90: us(0.9),
+            p99: us(0.99),
+            p999: us(0.999),
+            max: h.max_ns() as f64 / 1e3,
+        }
+    }
+
     /// Of a set of samples (sorted here); nearest-rank.
     pub fn of(samples: &mut [f64]) -> Percentiles {
         samples.sort_by(f64::total_cmp);
@@ -61,15 +76,6 @@ impl Percentiles {
     }
 }
 
-/// The samples of one stage, us.
-#[derive(Clone, Debug, Default)]
-pub struct Stage {
-    /// Name as printed.
-    pub name: &'static str,
-    /// One value per tick, us.
-    pub samples_us: Vec<f64>,
-}
-
 /// The profile of a recording.
 #[derive(Clone, Debug, Serialize)]
 pub struct Profile {
@@ -85,9 +91,9 @@ pub struct Profile {
     pub deadline_misses: usize,
     /// Of those, ticks with no Joints at all (the others had theirs late).
     pub missing_joints: usize,
-    /// The per-tick samples (not in the JSON).
+    /// Each stage's histogram, in [`STAGES`] order (not in the JSON).
     #[serde(skip)]
-    pub samples: Vec<Stage>,
+    pub histograms: Vec<(&'static str, Histogram)>,
     /// What was profiled (the file's name in the text; not in the JSON).
     #[serde(skip)]
     pub name: String,
@@ -102,201 +108,211 @@ pub const STAGES: [&str; 5] = [
     "period_jitter",
 ];
 
-/// The timing of one Feedback.
-#[derive(Clone, Copy, Debug)]
-struct FeedbackTime {
-    tick: u64,
-    seq: u64,
-    t_pub_ns: u64,
+/// Ticks a tick's samples are kept for after a later tick was seen: the samples of one tick
+/// may come in any order within this (a restarted service, a recorder that drains its topics
+/// one after the other), and memory stays bounded by it, whatever the run's length.
+pub const WINDOW_TICKS: u64 = 4096;
+
+/// The stamps of one tick.
+#[derive(Clone, Debug, Default)]
+struct TickStamps {
+    /// Feedback: (seq, t_pub_ns), in arrival order.
+    feedback: Vec<(u64, u64)>,
+    /// Plans: (seq, feedback_seq, t_pub_ns).
+    plans: Vec<(u64, u64, u64)>,
+    /// Joints: (plan_seq, feedback_seq, t_pub_ns).
+    joints: Vec<(u64, u64, u64)>,
+    /// When Joints(tick) arrived at the link (its Status).
+    link_rx_ns: Option<u64>,
 }
 
-/// The timing of one Plan.
-#[derive(Clone, Copy, Debug)]
-struct PlanTime {
-    tick: u64,
-    seq: u64,
-    feedback_seq: u64,
-    t_pub_ns: u64,
-}
-
-/// The timing of one Joints.
-#[derive(Clone, Copy, Debug)]
-struct JointsTime {
-    tick: u64,
-    plan_seq: u64,
-    feedback_seq: u64,
-    t_pub_ns: u64,
-}
-
-/// The stamps of a run, collected live (`hexapod run`) or from a recording, compactly.
+/// The stamps of a run, taken live (`hexapod run`) or streamed from a recording: matched tick by
+/// tick within a window ([`WINDOW_TICKS`]) and reduced to histograms as the window moves on, so
+/// its memory does not grow with the run.
 #[derive(Clone, Debug, Default)]
 pub struct Timing {
-    feedback: Vec<FeedbackTime>,
-    plans: Vec<PlanTime>,
-    joints: Vec<JointsTime>,
-    /// Tick -> when its Joints arrived at the link (the link's Status).
-    link_rx: BTreeMap<u64, u64>,
+    dt_s: f64,
+    /// The ticks within the window.
+    open: BTreeMap<u64, TickStamps>,
+    newest_tick: u64,
+    /// A link Status has been seen: a Joints without one never reached the link.
+    link_seen: bool,
+    /// The first Feedback of the last tick closed: (tick, t_pub_ns), for the period jitter.
+    last_feedback: Option<(u64, u64)>,
+    /// The last tick closed was missing its joints (decided when the next is closed: the run
+    /// may end before the last tick's Joints reach the link).
+    pending_miss: Option<bool>,
+    stages: [Histogram; 5],
+    ticks: usize,
+    deadline_misses: usize,
+    missing_joints: usize,
 }
 
 impl Timing {
+    /// Stamps of a run at tick period `dt_s`.
+    pub fn new(dt_s: f64) -> Timing {
+        Timing {
+            dt_s,
+            ..Timing::default()
+        }
+    }
+
+    fn tick(&mut self, tick: u64) -> &mut TickStamps {
+        if tick > self.newest_tick {
+            self.newest_tick = tick;
+            self.close_before(tick.saturating_sub(WINDOW_TICKS));
+        }
+        self.open.entry(tick).or_default()
+    }
+
     /// Adds a Feedback.
     pub fn feedback(&mut self, f: &hexapod_ipc_types::Feedback) {
-        self.feedback.push(FeedbackTime {
-            tick: f.stamp.tick,
-            seq: f.stamp.seq,
-            t_pub_ns: f.stamp.t_pub_ns,
-        });
+        let (seq, t) = (f.stamp.seq, f.stamp.t_pub_ns);
+        self.tick(f.stamp.tick).feedback.push((seq, t));
     }
 
     /// Adds a Status; the link's say when a tick's Joints arrived there.
     pub fn status(&mut self, s: &hexapod_ipc_types::Status) {
         if s.stamp.source == hexapod_ipc_types::Source::Link as u32 {
-            self.link_rx.entry(s.stamp.tick).or_insert(s.stamp.t_pub_ns);
+            self.link_seen = true;
+            let t = s.stamp.t_pub_ns;
+            self.tick(s.stamp.tick).link_rx_ns.get_or_insert(t);
         }
     }
 
     /// Adds a Plan.
     pub fn plan(&mut self, p: &hexapod_ipc_types::Plan) {
-        self.plans.push(PlanTime {
-            tick: p.stamp.tick,
-            seq: p.stamp.seq,
-            feedback_seq: p.feedback_seq,
-            t_pub_ns: p.stamp.t_pub_ns,
-        });
+        let v = (p.stamp.seq, p.feedback_seq, p.stamp.t_pub_ns);
+        self.tick(p.stamp.tick).plans.push(v);
     }
 
     /// Adds a Joints.
     pub fn joints(&mut self, j: &hexapod_ipc_types::Joints) {
-        self.joints.push(JointsTime {
-            tick: j.stamp.tick,
-            plan_seq: j.plan_seq,
-            feedback_seq: j.feedback_seq,
-            t_pub_ns: j.stamp.t_pub_ns,
-        });
+        let v = (j.plan_seq, j.feedback_seq, j.stamp.t_pub_ns);
+        self.tick(j.stamp.tick).joints.push(v);
     }
 
-    /// The profile of the stamps collected.
-    pub fn profile(&self, dt_s: f64, mode: &str) -> Profile {
-        // By (seq, tick): a restarted service counts its seq from 1 again.
-        let feedback: BTreeMap<(u64, u64), FeedbackTime> = self
-            .feedback
-            .iter()
-            .map(|f| ((f.seq, f.tick), *f))
-            .collect();
-        let plans: BTreeMap<(u64, u64), PlanTime> =
-            self.plans.iter().map(|p| ((p.seq, p.tick), *p)).collect();
-        let link_rx = &self.link_rx;
-        let us = |later: u64, earlier: u64| later.saturating_sub(earlier) as f64 / 1e3;
-        let stage = |name| Stage {
-            name,
-            samples_us: Vec::new(),
-        };
-        let (mut fb_plan, mut plan_joints, mut joints_link, mut e2e, mut jitter) = (
-            stage(STAGES[0]),
-            stage(STAGES[1]),
-            stage(STAGES[2]),
-            stage(STAGES[3]),
-            stage(STAGES[4]),
-        );
-        for p in plans.values() {
-            if let Some(f) = feedback.get(&(p.feedback_seq, p.tick)) {
-                fb_plan.samples_us.push(us(p.t_pub_ns, f.t_pub_ns));
+    /// Whether any Feedback was taken.
+    pub fn is_empty(&self) -> bool {
+        self.ticks == 0 && self.open.values().all(|t| t.feedback.is_empty())
+    }
+
+    /// Reduces every tick before `tick` to the histograms.
+    fn close_before(&mut self, tick: u64) {
+        while let Some(entry) = self.open.first_entry() {
+            if *entry.key() >= tick {
+                break;
+            }
+            let (n, stamps) = entry.remove_entry();
+            self.close(n, &stamps);
+        }
+    }
+
+    /// One tick's stages (by (seq, tick): a restarted service counts its seq from 1 again).
+    fn close(&mut self, tick: u64, t: &TickStamps) {
+        let ns = |later: u64, earlier: u64| later.saturating_sub(earlier);
+        let feedback = |seq: u64| t.feedback.iter().find(|f| f.0 == seq).map(|f| f.1);
+        for &(_, fseq, plan_ns) in &t.plans {
+            if let Some(fb) = feedback(fseq) {
+                self.stages[0].add(ns(plan_ns, fb));
             }
         }
-        // Feedback tick -> the control path's time for it, to the link (or to the servo).
-        let mut done: BTreeMap<u64, f64> = BTreeMap::new();
-        let mut has_joints = std::collections::BTreeSet::new();
-        for j in &self.joints {
-            let Some(f) = feedback.get(&(j.feedback_seq, j.tick)) else {
-                continue;
-            };
-            has_joints.insert(f.tick);
-            if let Some(p) = plans.get(&(j.plan_seq, j.tick)) {
-                plan_joints.samples_us.push(us(j.t_pub_ns, p.t_pub_ns));
+        let mut done: Option<u64> = None;
+        let mut has_joints = false;
+        for &(pseq, fseq, joints_ns) in &t.joints {
+            let Some(fb) = feedback(fseq) else { continue };
+            has_joints = true;
+            if let Some(&(_, _, plan_ns)) = t.plans.iter().find(|p| p.0 == pseq) {
+                self.stages[1].add(ns(joints_ns, plan_ns));
             }
-            let end = match link_rx.get(&j.tick) {
-                Some(&rx) => {
-                    joints_link.samples_us.push(us(rx, j.t_pub_ns));
+            let end = match t.link_rx_ns {
+                Some(rx) => {
+                    self.stages[2].add(ns(rx, joints_ns));
                     rx
                 }
-                None if link_rx.is_empty() => j.t_pub_ns,
+                None if !self.link_seen => joints_ns,
                 // Never at the link (it was gone, or the run ended first).
                 None => continue,
             };
-            let total = us(end, f.t_pub_ns);
-            done.entry(f.tick).or_insert(total);
-            e2e.samples_us.push(total);
+            let total = ns(end, fb);
+            done.get_or_insert(total);
+            self.stages[3].add(total);
         }
         // One Feedback per tick (a restarted link may send a tick again: the first counts).
-        let mut first: BTreeMap<u64, &FeedbackTime> = BTreeMap::new();
-        for f in feedback.values() {
-            first
-                .entry(f.tick)
-                .and_modify(|e| {
-                    if f.t_pub_ns < e.t_pub_ns {
-                        *e = f;
-                    }
-                })
-                .or_insert(f);
+        let Some(first) = t.feedback.iter().map(|f| f.1).min() else {
+            return;
+        };
+        if let Some((last_tick, last_ns)) = self.last_feedback
+            && tick == last_tick + 1
+        {
+            let period = ns(first, last_ns) as f64;
+            self.stages[4].add((period - self.dt_s * 1e9).abs().round() as u64);
         }
-        let by_tick: Vec<&FeedbackTime> = first.into_values().collect();
-        for w in by_tick.windows(2) {
-            if w[1].tick == w[0].tick + 1 {
-                let period = us(w[1].t_pub_ns, w[0].t_pub_ns);
-                jitter.samples_us.push((period - dt_s * 1e6).abs());
-            }
+        self.last_feedback = Some((tick, first));
+        self.ticks += 1;
+        if let Some(missing) = self.pending_miss.take() {
+            self.deadline_misses += 1;
+            self.missing_joints += usize::from(missing);
         }
-        let last_tick = by_tick.last().map_or(0, |f| f.tick);
-        let deadline_us = dt_s * 1e6;
-        let (mut deadline_misses, mut missing_joints) = (0, 0);
-        for f in &by_tick {
-            match done.get(&f.tick) {
-                Some(&t) if t > deadline_us => deadline_misses += 1,
-                Some(_) => {}
-                // The run may end before the last tick's Joints are at the link.
-                None if f.tick == last_tick => {}
-                None => {
-                    deadline_misses += 1;
-                    missing_joints += usize::from(!has_joints.contains(&f.tick));
-                }
-            }
+        match done {
+            Some(total) if total as f64 > self.dt_s * 1e9 => self.deadline_misses += 1,
+            Some(_) => {}
+            None => self.pending_miss = Some(!has_joints),
         }
-        // Sorted in place by the percentiles (the histograms do not care about order).
-        let mut samples = vec![fb_plan, plan_joints, joints_link, e2e, jitter];
-        let stages = samples
-            .iter_mut()
-            .map(|s| (s.name, Percentiles::of(&mut s.samples_us)))
+    }
+
+    /// The profile of the stamps taken so far.
+    pub fn profile(&self, mode: &str) -> Profile {
+        let mut all = self.clone();
+        all.close_before(u64::MAX);
+        let stages = STAGES
+            .iter()
+            .zip(&all.stages)
+            .map(|(&name, h)| (name, Percentiles::of_histogram(h)))
             .collect();
         Profile {
             mode: mode.to_owned(),
-            dt_s,
-            ticks: by_tick.len(),
+            dt_s: self.dt_s,
+            ticks: all.ticks,
             stages,
-            deadline_misses,
-            missing_joints,
-            samples,
+            deadline_misses: all.deadline_misses,
+            missing_joints: all.missing_joints,
+            histograms: STAGES.iter().copied().zip(all.stages).collect(),
             name: String::new(),
         }
     }
 }
 
-/// Profiles a decoded recording.
-pub fn profile(run: &RecordedRun) -> Result<Profile, RecordingError> {
-    let dt_s = run.dt_s()?;
-    let mut timing = Timing::default();
-    for (_, s) in &run.samples {
+/// Profiles a recording, streamed: memory is bounded by the window, not by the file.
+pub fn profile_file(path: &Path) -> Result<Profile, RecordingError> {
+    let shown = path.display().to_string();
+    profile_stream(hexapod_recording::recording::open(path)?, &shown)
+}
+
+/// [`profile_file`] of any source; `shown` names it.
+pub fn profile_stream(source: impl std::io::Read, shown: &str) -> Result<Profile, RecordingError> {
+    let mut timing: Option<Timing> = None;
+    let header = hexapod_recording::recording::stream_from(source, shown, |header, _, s| {
+        let t = match &mut timing {
+            Some(t) => t,
+            None => timing.insert(Timing::new(header.dt_s().map_err(|e| e.to_string())?)),
+        };
         match s {
-            Sample::Feedback(f) => timing.feedback(f),
-            Sample::Plan(p) => timing.plan(p),
-            Sample::Joints(j) => timing.joints(j),
-            Sample::Status(st) => timing.status(st),
+            Sample::Feedback(f) => t.feedback(&f),
+            Sample::Plan(p) => t.plan(&p),
+            Sample::Joints(j) => t.joints(&j),
+            Sample::Status(st) => t.status(&st),
             _ => {}
         }
-    }
-    if timing.feedback.is_empty() {
-        return Err(run.content("no feedback to profile"));
-    }
-    Ok(timing.profile(dt_s, run.run.get("mode").map_or("", String::as_str)))
+        Ok(())
+    })?;
+    let timing = match timing {
+        Some(t) if !t.is_empty() => t,
+        _ => return Err(header.content("no feedback to profile")),
+    };
+    let mut p = timing.profile(header.run.get("mode").map_or("", String::as_str));
+    p.name = shown.to_owned();
+    Ok(p)
 }
 
 impl std::fmt::Display for Profile {
@@ -335,9 +351,9 @@ impl Profile {
         let plot_w = w - left - 20.0;
         let h = top + panel_h * STAGES.len() as f64 + 40.0;
         let all: Vec<f64> = self
-            .samples
+            .histograms
             .iter()
-            .flat_map(|s| s.samples_us.iter().copied())
+            .flat_map(|(_, h)| h.buckets().map(|(ns, _)| ns / 1e3))
             .filter(|v| *v > 0.0)
             .collect();
         let lo = all.iter().copied().fold(f64::INFINITY, f64::min).max(0.1);
@@ -359,13 +375,13 @@ impl Profile {
             self.deadline_misses
         );
         let bins = 60;
-        for (i, stage) in self.samples.iter().enumerate() {
+        for (i, (name, histogram)) in self.histograms.iter().enumerate() {
             let y0 = top + panel_h * i as f64;
             let base = y0 + panel_h - 25.0;
             let mut counts = vec![0usize; bins];
-            for &v in &stage.samples_us {
-                let f = (v.max(lo).log10() - l0) / (l1 - l0);
-                counts[((f * bins as f64) as usize).min(bins - 1)] += 1;
+            for (ns, n) in histogram.buckets() {
+                let f = ((ns / 1e3).max(lo).log10() - l0) / (l1 - l0);
+                counts[((f * bins as f64) as usize).min(bins - 1)] += n as usize;
             }
             let cmax = counts.iter().copied().max().unwrap_or(1).max(1) as f64;
             let bh = |c: usize| {
@@ -380,10 +396,10 @@ impl Profile {
                 r##"<line x1="{left}" y1="{base}" x2="{}" y2="{base}" stroke="#444"/><text x="{left}" y="{}" font-size="12">{} (p50 {:.1} us, p99 {:.1} us, max {:.1} us)</text>"##,
                 left + plot_w,
                 y0 + 12.0,
-                stage.name,
-                self.stages[stage.name].p50,
-                self.stages[stage.name].p99,
-                self.stages[stage.name].max
+                name,
+                self.stages[name].p50,
+                self.stages[name].p99,
+                self.stages[name].max
             );
             let bw = plot_w / bins as f64;
             for (b, &c) in counts.iter().enumerate() {
@@ -398,7 +414,7 @@ impl Profile {
                     );
                 }
             }
-            if stage.name != "period_jitter" {
+            if *name != "period_jitter" {
                 let d = x(self.dt_s * 1e6);
                 let _ = write!(
                     s,
@@ -434,19 +450,24 @@ impl Profile {
     }
 }
 
-/// Loads, profiles and optionally plots a recording.
-pub fn profile_file(path: &Path) -> Result<Profile, RecordingError> {
-    let mut p = profile(&RecordedRun::load(path)?)?;
-    p.name = path.display().to_string();
-    Ok(p)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use hexapod_ipc_types::{Feedback, Joints, Plan, Source, Stamp, Status};
 
-    /// A 1 kHz run of `n` ticks where each stage takes the given us.
-    fn run(n: u64, stage_us: impl Fn(u64) -> Option<[u64; 3]>) -> Timing {
+    fn stamp(tick: u64, seq: u64, t_pub_ns: u64, source: Source) -> Stamp {
+        Stamp {
+            tick,
+            seq,
+            t_pub_ns,
+            source: source as u32,
+            flags: 0,
+        }
+    }
+
+    /// A 1 kHz run of `n` ticks where each stage takes the given us (None: no plan or joints;
+    /// a link time of None: the Joints never reached the link).
+    fn run(n: u64, stage_us: impl Fn(u64) -> Option<[Option<u64>; 3]>) -> Timing {
         run_restarted(n, None, stage_us)
     }
 
@@ -454,55 +475,61 @@ mod tests {
     fn run_restarted(
         n: u64,
         restart: Option<u64>,
-        stage_us: impl Fn(u64) -> Option<[u64; 3]>,
+        stage_us: impl Fn(u64) -> Option<[Option<u64>; 3]>,
     ) -> Timing {
-        let mut t = Timing::default();
+        let mut t = Timing::new(0.001);
         for tick in 0..n {
             let fb_ns = 1_000_000 + tick * 1_000_000;
             let seq = match restart {
                 Some(r) if tick >= r => tick - r + 1,
                 _ => tick + 1,
             };
-            t.feedback.push(FeedbackTime {
-                tick,
-                seq,
-                t_pub_ns: fb_ns,
+            t.feedback(&Feedback {
+                stamp: stamp(tick, seq, fb_ns, Source::Link),
+                ..Feedback::default()
             });
-            let Some([plan, joints, link]) = stage_us(tick) else {
+            let Some([Some(plan), Some(joints), link]) = stage_us(tick) else {
                 continue;
             };
             let plan_ns = fb_ns + plan * 1000;
             let joints_ns = plan_ns + joints * 1000;
-            t.plans.push(PlanTime {
-                tick,
-                seq,
+            t.plan(&Plan {
+                stamp: stamp(tick, seq, plan_ns, Source::Planner),
                 feedback_seq: seq,
-                t_pub_ns: plan_ns,
+                ..Plan::default()
             });
-            t.joints.push(JointsTime {
-                tick,
+            t.joints(&Joints {
+                stamp: stamp(tick, seq, joints_ns, Source::Servo),
                 plan_seq: seq,
                 feedback_seq: seq,
-                t_pub_ns: joints_ns,
+                ..Joints::default()
             });
-            t.link_rx.insert(tick, joints_ns + link * 1000);
+            if let Some(link) = link {
+                t.status(&Status {
+                    stamp: stamp(tick, seq, joints_ns + link * 1000, Source::Link),
+                    ..Status::default()
+                });
+            }
         }
         t
     }
 
+    fn all(plan: u64, joints: u64, link: u64) -> Option<[Option<u64>; 3]> {
+        Some([Some(plan), Some(joints), Some(link)])
+    }
+
     #[test]
     fn stages_add_up_per_tick_and_percentiles_are_nearest_rank() {
-        let p = run(1000, |tick| Some([10 + tick % 10, 20, 5])).profile(0.001, "real-time");
+        let p = run(1000, |tick| all(10 + tick % 10, 20, 5)).profile("real-time");
         assert_eq!(p.ticks, 1000);
         assert_eq!(p.deadline_misses, 0);
         let e2e = &p.stages["feedback_to_joints"];
         assert_eq!(e2e.count, 1000);
-        assert_eq!((e2e.p50, e2e.max), (39.0, 44.0));
+        let near = |got: f64, want: f64| (got - want).abs() <= want / 2048.0;
+        assert!(near(e2e.p50, 39.0) && e2e.max == 44.0, "{e2e:?}");
         let plan = &p.stages["feedback_to_plan"];
-        assert_eq!(
-            (plan.count, plan.p50, plan.p90, plan.max),
-            (1000, 14.0, 18.0, 19.0)
-        );
+        assert_eq!((plan.count, plan.max), (1000, 19.0));
+        assert!(near(plan.p50, 14.0) && near(plan.p90, 18.0), "{plan:?}");
         assert_eq!(p.stages["period_jitter"].max, 0.0);
         let mut v: Vec<f64> = (1..=1000).map(f64::from).collect();
         let q = Percentiles::of(&mut v);
@@ -515,7 +542,7 @@ mod tests {
 
     #[test]
     fn a_restart_that_counts_seqs_from_one_again_loses_no_tick() {
-        let p = run_restarted(1000, Some(400), |_| Some([10, 20, 5])).profile(0.001, "real-time");
+        let p = run_restarted(1000, Some(400), |_| all(10, 20, 5)).profile("real-time");
         assert_eq!(p.ticks, 1000);
         assert_eq!(p.stages["feedback_to_joints"].count, 1000);
         assert_eq!(p.deadline_misses, 0);
@@ -525,13 +552,13 @@ mod tests {
     fn late_and_missing_joints_are_deadline_misses() {
         // Tick 100: the path takes 1.2 ms (late); tick 200: no plan at all; tick 300: the
         // Joints never reach the link.
-        let mut t = run(400, |tick| match tick {
-            100 => Some([400, 400, 400]),
+        let t = run(400, |tick| match tick {
+            100 => all(400, 400, 400),
             200 => None,
-            _ => Some([10, 10, 10]),
+            300 => Some([Some(10), Some(10), None]),
+            _ => all(10, 10, 10),
         });
-        t.link_rx.remove(&300);
-        let p = t.profile(0.001, "real-time");
+        let p = t.profile("real-time");
         assert_eq!(p.deadline_misses, 3, "{p:?}");
         assert_eq!(p.missing_joints, 1);
         assert!(p.stages["feedback_to_joints"].max >= 1200.0);
@@ -539,5 +566,42 @@ mod tests {
         let svg = p.svg("x");
         assert!(svg.starts_with("<svg") && svg.ends_with("</svg>"));
         assert_eq!(svg.matches("feedback_to_plan (").count(), 1);
+    }
+
+    #[test]
+    fn memory_is_bounded_by_the_window_and_order_within_it_does_not_matter() {
+        let t = run(3 * WINDOW_TICKS + 7, |_| all(10, 20, 5));
+        assert!(t.open.len() as u64 <= WINDOW_TICKS + 1, "{}", t.open.len());
+        let p = t.profile("lockstep");
+        assert_eq!(p.ticks as u64, 3 * WINDOW_TICKS + 7);
+        assert_eq!(p.stages["feedback_to_joints"].count, p.ticks);
+        // A tick's samples in reverse order (its Joints first) are matched all the same.
+        let mut t = Timing::new(0.001);
+        for tick in 0..100u64 {
+            let fb = 1_000_000 * (tick + 1);
+            t.status(&Status {
+                stamp: stamp(tick, tick + 1, fb + 30_000, Source::Link),
+                ..Status::default()
+            });
+            t.joints(&Joints {
+                stamp: stamp(tick, tick + 1, fb + 25_000, Source::Servo),
+                plan_seq: tick + 1,
+                feedback_seq: tick + 1,
+                ..Joints::default()
+            });
+            t.plan(&Plan {
+                stamp: stamp(tick, tick + 1, fb + 10_000, Source::Planner),
+                feedback_seq: tick + 1,
+                ..Plan::default()
+            });
+            t.feedback(&Feedback {
+                stamp: stamp(tick, tick + 1, fb, Source::Link),
+                ..Feedback::default()
+            });
+        }
+        let p = t.profile("lockstep");
+        assert_eq!(p.stages["feedback_to_joints"].count, 100);
+        assert_eq!(p.stages["feedback_to_joints"].max, 30.0);
+        assert_eq!(p.deadline_misses, 0);
     }
 }

@@ -3,7 +3,7 @@
 //! libraries in one process; every field of every replayed Plan and Joints must equal the
 //! recording, or the first divergence is named: tick, topic, field path, both values.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::path::Path;
 
 use hexapod_ipc_types::topics;
@@ -12,23 +12,145 @@ use hexapod_ipc_types::{Command, Feedback, Joints, Plan, RosMessage};
 use hexapod_ipc_types::StampFlags;
 use hexapod_planner::Planner;
 use hexapod_planner::tick::{Decision, PlannerTick, TickConfig};
-use hexapod_recording::recording::{RecordedRun, RecordingError};
+use hexapod_recording::recording::{RecordedRun, RecordingError, RunHeader, Sample};
 use hexapod_servo::{ServoParams, ServoTick};
 use hexapod_vehicle::Vehicle;
 
-/// A recording's inputs and outputs.
+/// The recorded messages a replay looks a plan's inputs and outputs up in. By (seq, tick): a
+/// restarted service counts its seq from 1 again, so a seq alone is not one message; with the
+/// tick it is.
+#[derive(Clone, Debug, Default)]
+pub struct Inputs {
+    feedback: BTreeMap<(u64, u64), Feedback>,
+    /// Every Command (a restarted input reuses seqs; the one at or just before a plan's tick is
+    /// the one the plan used).
+    command: BTreeMap<(u64, u64), Command>,
+    /// By (plan seq, tick).
+    joints: BTreeMap<(u64, u64), Joints>,
+    /// The keys of each map in arrival order with their ticks, for a stream to forget the old.
+    order: [VecDeque<(u64, (u64, u64))>; 3],
+    /// Messages seen of plan, feedback, command, joints.
+    seen: [u64; 4],
+}
+
+/// Which map of [`Inputs`].
+#[derive(Clone, Copy)]
+enum Kind {
+    Feedback = 0,
+    Command = 1,
+    Joints = 2,
+}
+
+/// A streamed replay keeps this many ticks of messages behind the plan it replays (and waits as
+/// long before it replays a plan, so its joints have arrived): the samples of one tick come
+/// within it in any order. Commands are kept far longer: a real-time fallback plan uses the
+/// last Command before an input's stall, which the graph allows to last a minute.
+pub const WINDOW_TICKS: u64 = 4096;
+/// See [`WINDOW_TICKS`].
+pub const COMMAND_WINDOW_TICKS: u64 = 1 << 17;
+
+impl Inputs {
+    /// Takes a recorded message (plans are the caller's).
+    fn add(&mut self, sample: &Sample) {
+        match sample {
+            Sample::Feedback(f) => {
+                let key = (f.stamp.seq, f.stamp.tick);
+                self.feedback.insert(key, *f);
+                self.order[Kind::Feedback as usize].push_back((f.stamp.tick, key));
+                self.seen[1] += 1;
+            }
+            Sample::Command(c) => {
+                let key = (c.stamp.seq, c.stamp.tick);
+                self.command.insert(key, *c);
+                self.order[Kind::Command as usize].push_back((c.stamp.tick, key));
+                self.seen[2] += 1;
+            }
+            Sample::Joints(j) => {
+                let key = (j.plan_seq, j.stamp.tick);
+                self.joints.insert(key, *j);
+                self.order[Kind::Joints as usize].push_back((j.stamp.tick, key));
+                self.seen[3] += 1;
+            }
+            Sample::Plan(_) => self.seen[0] += 1,
+            _ => {}
+        }
+    }
+
+    /// Forgets what arrived with a tick before `tick` (commands: [`COMMAND_WINDOW_TICKS`]
+    /// further back).
+    fn forget_before(&mut self, tick: u64) {
+        let command_tick = tick.saturating_sub(COMMAND_WINDOW_TICKS - WINDOW_TICKS);
+        for (kind, limit) in [
+            (Kind::Feedback, tick),
+            (Kind::Command, command_tick),
+            (Kind::Joints, tick),
+        ] {
+            let order = &mut self.order[kind as usize];
+            while let Some(&(t, key)) = order.front() {
+                if t >= limit {
+                    break;
+                }
+                order.pop_front();
+                match kind {
+                    Kind::Feedback => self.feedback.remove(&key).map(drop),
+                    Kind::Command => self.command.remove(&key).map(drop),
+                    Kind::Joints => self.joints.remove(&key).map(drop),
+                };
+            }
+        }
+    }
+
+    /// Every topic a replay compares or feeds must be there: a recording without its joints
+    /// would otherwise "replay identically" with nothing compared.
+    fn complete(&self) -> Result<(), String> {
+        let names = [
+            topics::PLAN.name(),
+            topics::FEEDBACK.name(),
+            topics::COMMAND.name(),
+            topics::JOINTS.name(),
+        ];
+        match names.iter().zip(self.seen).find(|(_, n)| *n == 0) {
+            Some((topic, _)) => Err(format!(
+                "no {topic} messages: a replay needs the plan, feedback, command and joints topics"
+            )),
+            None => Ok(()),
+        }
+    }
+
+    /// The recorded Feedback a plan of `tick` named by `seq`.
+    pub fn feedback(&self, seq: u64, tick: u64) -> Option<&Feedback> {
+        self.feedback.get(&(seq, tick))
+    }
+
+    /// The recorded Command a plan of `tick` named by `seq`: of the Commands with that seq
+    /// (one per run of the input), the latest at or before the tick.
+    pub fn command(&self, seq: u64, tick: u64) -> Option<&Command> {
+        self.command
+            .range((seq, 0)..=(seq, tick))
+            .next_back()
+            .map(|(_, c)| c)
+    }
+
+    /// The recorded Joints made from the plan of `plan_seq` of `tick`.
+    pub fn joints_of_plan(&self, plan_seq: u64, tick: u64) -> Option<&Joints> {
+        self.joints.get(&(plan_seq, tick))
+    }
+
+    /// The Feedback the servo of `j` used: its seq at its tick, else the nearest before.
+    fn feedback_of_joints(&self, j: &Joints) -> Option<&Feedback> {
+        self.feedback
+            .range((j.feedback_seq, 0)..=(j.feedback_seq, j.stamp.tick))
+            .next_back()
+            .map(|(_, f)| f)
+    }
+}
+
+/// A recording's inputs and outputs, in memory (for the graph replay; `--check` streams).
 pub struct Recording {
     vehicle: Vehicle,
     dt_s: f64,
-    /// By (seq, tick): a restarted link counts its seq from 1 again, so a seq alone is not
-    /// one message; with the tick it is.
-    feedback: BTreeMap<(u64, u64), Feedback>,
-    /// By seq, every Command of it (a restarted input reuses seqs; the one at or just before
-    /// a plan's tick is the one the plan used).
-    command: BTreeMap<u64, Vec<Command>>,
+    inputs: Inputs,
     plans: Vec<Plan>,
-    /// By (plan seq, tick), as the feedback.
-    joints: BTreeMap<(u64, u64), Joints>,
 }
 
 /// The first difference found.
@@ -134,43 +256,21 @@ impl Recording {
 
     /// The replayable part of a decoded recording.
     pub fn from_run(run: &RecordedRun) -> Result<Recording, RecordingError> {
-        let vehicle = Vehicle::from_toml_str(
-            &run.attachment_text("vehicle.toml")?,
-            "recorded vehicle.toml",
-        )
-        .map_err(|e| run.content(e.to_string()))?;
-        let rec = Recording {
-            vehicle,
-            dt_s: run.dt_s()?,
-            feedback: run
-                .feedback()
-                .map(|f| ((f.stamp.seq, f.stamp.tick), f))
-                .collect(),
-            command: run.commands().fold(BTreeMap::new(), |mut m, c| {
-                m.entry(c.stamp.seq).or_insert_with(Vec::new).push(c);
-                m
-            }),
-            plans: run.plans().collect(),
-            joints: run
-                .joints()
-                .map(|j| ((j.plan_seq, j.stamp.tick), j))
-                .collect(),
-        };
-        // Every topic a replay compares or feeds must be there: a recording without its
-        // joints would otherwise "replay identically" with nothing compared.
-        for (topic, missing) in [
-            (topics::PLAN.name(), rec.plans.is_empty()),
-            (topics::FEEDBACK.name(), rec.feedback.is_empty()),
-            (topics::COMMAND.name(), rec.command.is_empty()),
-            (topics::JOINTS.name(), rec.joints.is_empty()),
-        ] {
-            if missing {
-                return Err(run.content(format!(
-                    "no {topic} messages: a replay needs the plan, feedback, command and joints topics"
-                )));
+        let mut inputs = Inputs::default();
+        let mut plans = Vec::new();
+        for (_, s) in &run.samples {
+            inputs.add(s);
+            if let Sample::Plan(p) = s {
+                plans.push(*p);
             }
         }
-        Ok(rec)
+        inputs.complete().map_err(|e| run.content(e))?;
+        Ok(Recording {
+            vehicle: recorded_vehicle(&run.header)?,
+            dt_s: run.dt_s()?,
+            inputs,
+            plans,
+        })
     }
 
     /// The recorded vehicle.
@@ -188,114 +288,207 @@ impl Recording {
         &self.plans
     }
 
-    /// The recorded Feedback a plan of `tick` named by `seq`.
-    pub fn feedback(&self, seq: u64, tick: u64) -> Option<&Feedback> {
-        self.feedback.get(&(seq, tick))
+    /// The recorded messages the plans name.
+    pub fn inputs(&self) -> &Inputs {
+        &self.inputs
     }
 
-    /// The recorded Command a plan of `tick` named by `seq`: of the Commands with that seq
-    /// (one per run of the input), the latest at or before the tick.
-    pub fn command(&self, seq: u64, tick: u64) -> Option<&Command> {
-        self.command
-            .get(&seq)?
-            .iter()
-            .filter(|c| c.stamp.tick <= tick)
-            .max_by_key(|c| c.stamp.tick)
-    }
-
-    /// The recorded Joints made from the plan of `plan_seq` of `tick`.
-    pub fn joints_of_plan(&self, plan_seq: u64, tick: u64) -> Option<&Joints> {
-        self.joints.get(&(plan_seq, tick))
-    }
-
-    /// The Feedback the servo of `j` used: its seq at its tick, else the nearest before.
-    fn feedback_of_joints(&self, j: &Joints) -> Option<&Feedback> {
-        self.feedback
-            .range((j.feedback_seq, 0)..=(j.feedback_seq, j.stamp.tick))
-            .next_back()
-            .map(|(_, f)| f)
-    }
-
-    /// Replays every plan and joints through today's libraries and compares: the recorded
-    /// Command and Feedback of each plan go through the planner's and the servo's service ticks
-    /// (the structs the processes run), in lockstep.
+    /// Replays every plan and joints through today's libraries and compares (see [`Checker`]).
     pub fn check(&self) -> Result<CheckReport, String> {
+        let mut checker = Checker::new(self.vehicle.clone(), self.dt_s);
+        for recorded in &self.plans {
+            if !checker.plan(recorded, &self.inputs)? {
+                break;
+            }
+        }
+        Ok(checker.report)
+    }
+}
+
+/// The vehicle a recording was made with.
+fn recorded_vehicle(header: &RunHeader) -> Result<Vehicle, RecordingError> {
+    Vehicle::from_toml_str(
+        &header.attachment_text("vehicle.toml")?,
+        "recorded vehicle.toml",
+    )
+    .map_err(|e| header.content(e.to_string()))
+}
+
+/// `replay --check` of a file, streamed: each plan is replayed once the stream is
+/// [`WINDOW_TICKS`] past its tick, and older messages are forgotten, so memory is bounded by the
+/// window whatever the file's size.
+pub fn check_file(path: &Path) -> Result<CheckReport, RecordingError> {
+    let shown = path.display().to_string();
+    check_stream(hexapod_recording::recording::open(path)?, &shown)
+}
+
+/// [`check_file`] of any source; `shown` names it.
+pub fn check_stream(
+    source: impl std::io::Read,
+    shown: &str,
+) -> Result<CheckReport, RecordingError> {
+    struct Stream {
+        checker: Checker,
+        inputs: Inputs,
+        pending: VecDeque<Plan>,
+        newest_tick: u64,
+        done: bool,
+    }
+    impl Stream {
+        /// Replays the pending plans before `tick` (all of them at the end).
+        fn replay_before(&mut self, tick: u64) -> Result<(), String> {
+            while !self.done
+                && let Some(p) = self.pending.front()
+                && p.stamp.tick < tick
+            {
+                let p = self.pending.pop_front().unwrap_or_default();
+                self.done = !self.checker.plan(&p, &self.inputs)?;
+                self.inputs
+                    .forget_before(p.stamp.tick.saturating_sub(WINDOW_TICKS));
+            }
+            Ok(())
+        }
+    }
+    let mut stream: Option<Stream> = None;
+    let header = hexapod_recording::recording::stream_from(source, shown, |header, _, sample| {
+        let s = match &mut stream {
+            Some(s) => s,
+            None => stream.insert(Stream {
+                checker: Checker::new(
+                    recorded_vehicle(header).map_err(|e| e.to_string())?,
+                    header.dt_s().map_err(|e| e.to_string())?,
+                ),
+                inputs: Inputs::default(),
+                pending: VecDeque::new(),
+                newest_tick: 0,
+                done: false,
+            }),
+        };
+        if s.done {
+            return Ok(());
+        }
+        s.inputs.add(&sample);
+        let tick = match &sample {
+            Sample::Plan(p) => {
+                s.pending.push_back(*p);
+                p.stamp.tick
+            }
+            Sample::Feedback(f) => f.stamp.tick,
+            Sample::Command(c) => c.stamp.tick,
+            Sample::Joints(j) => j.stamp.tick,
+            _ => return Ok(()),
+        };
+        s.newest_tick = s.newest_tick.max(tick);
+        s.replay_before(s.newest_tick.saturating_sub(WINDOW_TICKS))
+    })?;
+    let Some(mut s) = stream else {
+        let none = Inputs::default().complete().err();
+        return Err(header.content(none.unwrap_or_else(|| "no messages".into())));
+    };
+    s.inputs.complete().map_err(|e| header.content(e))?;
+    s.replay_before(u64::MAX).map_err(|e| header.content(e))?;
+    Ok(s.checker.report)
+}
+
+/// Replays plans one by one through today's libraries and compares: the recorded Command and
+/// Feedback of each plan go through the planner's and the servo's service ticks (the structs the
+/// processes run), in lockstep.
+pub struct Checker {
+    vehicle: Vehicle,
+    config: TickConfig,
+    planner: PlannerTick,
+    servo: ServoTick,
+    last_plan_seq: u64,
+    last_joints_seq: u64,
+    report: CheckReport,
+}
+
+impl Checker {
+    fn new(vehicle: Vehicle, dt_s: f64) -> Checker {
         let config = TickConfig {
-            dt_s: self.dt_s,
+            dt_s,
             lockstep: true,
             grace_s: 0.0,
         };
-        let fresh_planner = || PlannerTick::new(Planner::new(self.vehicle.clone()), config);
-        let fresh_servo = || ServoTick::new(self.vehicle.clone(), ServoParams::default());
-        let (mut planner, mut servo) = (fresh_planner(), fresh_servo());
-        let (mut last_plan_seq, mut last_joints_seq) = (0u64, 0u64);
-        let mut report = CheckReport {
-            ticks: 0,
-            joints: 0,
-            divergence: None,
-        };
-        for recorded in &self.plans {
-            let tick = recorded.stamp.tick;
-            // A seq that does not grow is a restarted planner: so is the replay's.
-            if recorded.stamp.seq <= last_plan_seq {
-                planner = fresh_planner();
+        Checker {
+            planner: PlannerTick::new(Planner::new(vehicle.clone()), config),
+            servo: ServoTick::new(vehicle.clone(), ServoParams::default()),
+            vehicle,
+            config,
+            last_plan_seq: 0,
+            last_joints_seq: 0,
+            report: CheckReport {
+                ticks: 0,
+                joints: 0,
+                divergence: None,
+            },
+        }
+    }
+
+    /// Replays one recorded plan (and the joints made from it); false once they diverged.
+    fn plan(&mut self, recorded: &Plan, inputs: &Inputs) -> Result<bool, String> {
+        let tick = recorded.stamp.tick;
+        // A seq that does not grow is a restarted planner: so is the replay's.
+        if recorded.stamp.seq <= self.last_plan_seq {
+            self.planner = PlannerTick::new(Planner::new(self.vehicle.clone()), self.config);
+        }
+        self.last_plan_seq = recorded.stamp.seq;
+        let fb = inputs.feedback(recorded.feedback_seq, tick).ok_or(format!(
+            "tick {tick}: its feedback (seq {}) is not in the recording",
+            recorded.feedback_seq
+        ))?;
+        let cmd = inputs.command(recorded.command_seq, tick);
+        let flags = StampFlags(recorded.stamp.flags);
+        let mut replayed = if flags.contains(StampFlags::NO_FRESH_COMMAND) {
+            // The real-time fallback: the kept Command, or Halt, as the flags say.
+            if let Some(c) = cmd {
+                self.planner.command(*c, 0);
             }
-            last_plan_seq = recorded.stamp.seq;
-            let fb = self.feedback(recorded.feedback_seq, tick).ok_or(format!(
-                "tick {tick}: its feedback (seq {}) is not in the recording",
-                recorded.feedback_seq
+            self.planner
+                .replay_fallback(fb, cmd, recorded.command_seq, flags)
+        } else {
+            let cmd = cmd.ok_or(format!(
+                "tick {tick}: its command (seq {}) is not in the recording",
+                recorded.command_seq
             ))?;
-            let cmd = self.command(recorded.command_seq, tick);
-            let flags = StampFlags(recorded.stamp.flags);
-            let mut replayed = if flags.contains(StampFlags::NO_FRESH_COMMAND) {
-                // The real-time fallback: the kept Command, or Halt, as the flags say.
-                if let Some(c) = cmd {
-                    planner.command(*c, 0);
-                }
-                planner.replay_fallback(fb, cmd, recorded.command_seq, flags)
-            } else {
-                let cmd = cmd.ok_or(format!(
-                    "tick {tick}: its command (seq {}) is not in the recording",
-                    recorded.command_seq
-                ))?;
-                planner.command(*cmd, 0);
-                match planner.step(fb, 0, 0) {
-                    Decision::Plan(p) => *p,
-                    Decision::WaitForCommand(_) => {
-                        return Err(format!(
-                            "tick {tick}: its command (seq {}) is for tick {}",
-                            recorded.command_seq, cmd.stamp.tick
-                        ));
-                    }
-                }
-            };
-            // Seq, source and send time are the publisher's.
-            replayed.stamp = recorded.stamp;
-            report.ticks += 1;
-            if let Some(d) = first_difference(tick, topics::PLAN.name(), recorded, &replayed) {
-                report.divergence = Some(d);
-                return Ok(report);
-            }
-            if let Some(j) = self.joints_of_plan(recorded.stamp.seq, tick) {
-                if j.stamp.seq <= last_joints_seq {
-                    servo = fresh_servo();
-                }
-                last_joints_seq = j.stamp.seq;
-                servo.feedback(*self.feedback_of_joints(j).unwrap_or(fb));
-                let Some(mut again) = servo.joints(&replayed) else {
+            self.planner.command(*cmd, 0);
+            match self.planner.step(fb, 0, 0) {
+                Decision::Plan(p) => *p,
+                Decision::WaitForCommand(_) => {
                     return Err(format!(
-                        "tick {tick}: the servo found no feedback for its plan"
+                        "tick {tick}: its command (seq {}) is for tick {}",
+                        recorded.command_seq, cmd.stamp.tick
                     ));
-                };
-                again.stamp = j.stamp;
-                report.joints += 1;
-                if let Some(d) = first_difference(tick, topics::JOINTS.name(), j, &again) {
-                    report.divergence = Some(d);
-                    return Ok(report);
                 }
+            }
+        };
+        // Seq, source and send time are the publisher's.
+        replayed.stamp = recorded.stamp;
+        self.report.ticks += 1;
+        if let Some(d) = first_difference(tick, topics::PLAN.name(), recorded, &replayed) {
+            self.report.divergence = Some(d);
+            return Ok(false);
+        }
+        if let Some(j) = inputs.joints_of_plan(recorded.stamp.seq, tick) {
+            if j.stamp.seq <= self.last_joints_seq {
+                self.servo = ServoTick::new(self.vehicle.clone(), ServoParams::default());
+            }
+            self.last_joints_seq = j.stamp.seq;
+            self.servo
+                .feedback(*inputs.feedback_of_joints(j).unwrap_or(fb));
+            let Some(mut again) = self.servo.joints(&replayed) else {
+                return Err(format!(
+                    "tick {tick}: the servo found no feedback for its plan"
+                ));
+            };
+            again.stamp = j.stamp;
+            self.report.joints += 1;
+            if let Some(d) = first_difference(tick, topics::JOINTS.name(), j, &again) {
+                self.report.divergence = Some(d);
+                return Ok(false);
             }
         }
-        Ok(report)
+        Ok(true)
     }
 }
 

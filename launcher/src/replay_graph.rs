@@ -107,11 +107,11 @@ fn replay_in(
     rec.add_topic(topics::FEEDBACK)?;
     rec.add_topic(topics::PLAN)?;
     rec.add_topic(topics::JOINTS)?;
-    let mut meta: BTreeMap<String, String> = run.run.clone();
+    let mut meta: BTreeMap<String, String> = run.header.run.clone();
     meta.insert("mode".into(), "replay-graph".into());
-    meta.insert("replayed".into(), run.path.clone());
+    meta.insert("replayed".into(), run.header.path.clone());
     rec.metadata("run", meta)?;
-    for (name, data) in &run.attachments {
+    for (name, data) in &run.header.attachments {
         rec.attach(name, "application/toml", data, monotonic_ns())?;
     }
 
@@ -128,6 +128,7 @@ fn replay_in(
             );
         }
         let fb = *recording
+            .inputs()
             .feedback(recorded.feedback_seq, tick)
             .with_context(|| {
                 format!(
@@ -136,6 +137,7 @@ fn replay_in(
                 )
             })?;
         let cmd = *recording
+            .inputs()
             .command(recorded.command_seq, tick)
             .with_context(|| {
                 format!(
@@ -155,7 +157,7 @@ fn replay_in(
             report.divergence = Some(d);
             break;
         }
-        if let Some(want) = recording.joints_of_plan(recorded.stamp.seq, tick) {
+        if let Some(want) = recording.inputs().joints_of_plan(recorded.stamp.seq, tick) {
             let mut got = next_of_tick(&joints, tick, &mut services, topics::JOINTS.name())?;
             rec.write(topics::JOINTS, &got, monotonic_ns())?;
             got.stamp.t_pub_ns = want.stamp.t_pub_ns;

@@ -432,7 +432,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         lockstep: opts.lockstep,
         ..RunSummary::default()
     };
-    let mut timing = hexapod_analysis::profile::Timing::default();
+    let mut timing = hexapod_analysis::profile::Timing::new(opts.dt_s);
     let tick_now = record(
         opts,
         &setup,
@@ -734,14 +734,11 @@ fn record(
 
 /// The end of a run: the control path's latency from its timing profile.
 fn summarise(s: &mut RunSummary, timing: &hexapod_analysis::profile::Timing, opts: &RunOptions) {
-    let profile = timing.profile(
-        opts.dt_s,
-        if opts.lockstep {
-            "lockstep"
-        } else {
-            "real-time"
-        },
-    );
+    let profile = timing.profile(if opts.lockstep {
+        "lockstep"
+    } else {
+        "real-time"
+    });
     let e2e = &profile.stages["feedback_to_joints"];
     s.latency_p50_us = e2e.p50;
     s.latency_p99_us = e2e.p99;

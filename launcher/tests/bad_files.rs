@@ -163,12 +163,13 @@ proptest! {
         // info and recover read record by record.
         let scan = hexapod_recording::recover::scan_bytes(&bytes);
         prop_assert!(scan.total() <= 10_000);
-        // replay and profile need the whole file.
-        if let Ok(run) = RecordedRun::from_bytes(&bytes, "damaged") {
-            let _ = hexapod_analysis::profile::profile(&run);
-            if let Ok(rec) = Recording::from_run(&run) {
-                let _ = rec.check();
-            }
+        // replay and profile stream it; the graph replay holds it in memory.
+        let _ = hexapod_analysis::profile::profile_stream(&bytes[..], "damaged");
+        let _ = hexapod_launcher::replay::check_stream(&bytes[..], "damaged");
+        if let Ok(run) = RecordedRun::from_bytes(&bytes, "damaged")
+            && let Ok(rec) = Recording::from_run(&run)
+        {
+            let _ = rec.check();
         }
     }
 }
@@ -179,9 +180,12 @@ fn the_undamaged_recording_passes_every_reader() {
     let scan = hexapod_recording::recover::scan_bytes(bytes);
     assert!(scan.complete && scan.messages["plan"] == 120, "{scan:?}");
     let run = RecordedRun::from_bytes(bytes, "small").unwrap();
-    assert_eq!(hexapod_analysis::profile::profile(&run).unwrap().ticks, 120);
+    let p = hexapod_analysis::profile::profile_stream(bytes, "small").unwrap();
+    assert_eq!(p.ticks, 120);
     let report = Recording::from_run(&run).unwrap().check().unwrap();
     assert!(report.divergence.is_none() && report.ticks == 120);
+    let streamed = hexapod_launcher::replay::check_stream(bytes, "small").unwrap();
+    assert_eq!(streamed, report, "the streamed check is the in-memory one");
 }
 
 proptest! {
@@ -215,8 +219,8 @@ proptest! {
         let mut planner = hexapod_planner::Planner::new(rec.vehicle().clone());
         let params = hexapod_servo::ServoParams::default();
         for p in rec.plans() {
-            let fb = rec.feedback(p.feedback_seq, p.stamp.tick).unwrap();
-            let cmd = rec.command(p.command_seq, p.stamp.tick).unwrap();
+            let fb = rec.inputs().feedback(p.feedback_seq, p.stamp.tick).unwrap();
+            let cmd = rec.inputs().command(p.command_seq, p.stamp.tick).unwrap();
             let plan = planner.step(
                 &hexapod_planner::ipc::measured(fb),
                 &hexapod_planner::ipc::command(cmd),

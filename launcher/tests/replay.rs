@@ -335,8 +335,8 @@ fn a_recording_missing_a_topic_replay_needs_is_an_error() {
     rec.add_topic(topics::COMMAND).unwrap();
     rec.add_topic(topics::FEEDBACK).unwrap();
     rec.add_topic(topics::PLAN).unwrap();
-    rec.metadata("run", run.run.clone()).unwrap();
-    for (name, data) in &run.attachments {
+    rec.metadata("run", run.header.run.clone()).unwrap();
+    for (name, data) in &run.header.attachments {
         rec.attach(name, "application/toml", data, 0).unwrap();
     }
     for (t, s) in &run.samples {

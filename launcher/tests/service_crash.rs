@@ -64,6 +64,16 @@ fn run_with_kills(
         common::wait_for_service("hexapod-input", &prefix),
         "the graph did not start"
     );
+    // Past the start barrier: a service killed before it fails the start, by design. The
+    // recorder writes its header before the services start and the rest only once the graph
+    // runs, so the partial recording growing says the graph is running.
+    let partial = hexapod_launcher::recording_file::partial_of(&record);
+    let size = |p: &Path| std::fs::metadata(p).map_or(0, |m| m.len());
+    let header = size(&partial);
+    let until = Instant::now() + Duration::from_secs(20);
+    while size(&partial) <= header && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(10));
+    }
     for victim in victims {
         std::thread::sleep(Duration::from_millis(if lockstep { 300 } else { 1000 }));
         // It may be between a death and its successor (a kill of the service before it can

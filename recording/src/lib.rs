@@ -1,7 +1,8 @@
 //! Recordings of the process graph, with `mcap` as the only outside dependency.
 //!
 //! * [`recorder`]: writes the graph's topics as ros2msg schemas and CDR messages.
-//! * [`recording`]: reads a recording back into samples (shared by replay, profile and render).
+//! * [`recording`]: reads a recording back, streamed sample by sample (replay --check, profile,
+//!   info) or into memory (playback, render, the graph replay).
 //! * [`recover`]: scans a damaged or truncated file and salvages what it can.
 
 pub mod recorder;
@@ -9,4 +10,4 @@ pub mod recording;
 pub mod recover;
 
 pub use recorder::{Recorder, RecorderError};
-pub use recording::{RecordedRun, RecordingError, Sample};
+pub use recording::{RecordedRun, RecordingError, RunHeader, Sample};

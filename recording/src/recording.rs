@@ -34,12 +34,13 @@ pub enum RecordingError {
 /// give an error, not an allocation of exabytes. The recorder's chunks are 128 KiB.
 pub const RECORD_LIMIT: usize = 256 * 1024 * 1024;
 
-/// Every record of an MCAP file in file order, chunks decompressed, every length bounded by
-/// [`RECORD_LIMIT`] and every chunk's CRC checked before it is used; `each` may stop the read
-/// with an error. Returns whether the data section ended properly (a complete file), or the
-/// reason it could not be read further.
+/// Every record of an MCAP file in file order, read from `source` as it is needed (memory is
+/// bounded by a record or a chunk, never by the file), chunks decompressed, every length
+/// bounded by [`RECORD_LIMIT`] and every chunk's CRC checked before it is used; `each` may stop
+/// the read with an error. Returns whether the data section ended properly (a complete file),
+/// or the reason it could not be read further.
 pub fn read_records(
-    bytes: &[u8],
+    mut source: impl std::io::Read,
     mut each: impl FnMut(mcap::records::Record<'_>) -> Result<(), String>,
 ) -> Result<bool, String> {
     use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
@@ -50,14 +51,18 @@ pub fn read_records(
             .with_prevalidate_chunk_crcs(true)
             .with_validate_chunk_crcs(true),
     );
-    let mut rest = bytes;
     while let Some(event) = reader.next_event() {
         match event.map_err(|e| e.to_string())? {
             LinearReadEvent::ReadRequest(need) => {
-                let n = need.min(rest.len());
-                reader.insert(n).copy_from_slice(&rest[..n]);
+                let buf = reader.insert(need);
+                let n = loop {
+                    match source.read(buf) {
+                        Ok(n) => break n,
+                        Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                        Err(e) => return Err(e.to_string()),
+                    }
+                };
                 reader.notify_read(n);
-                rest = &rest[n..];
             }
             LinearReadEvent::Record { data, opcode } => {
                 let record = mcap::parse_record(opcode, data).map_err(|e| e.to_string())?;
@@ -70,6 +75,28 @@ pub fn read_records(
     }
     Ok(false)
 }
+
+/// Opens a recording for a streaming read; a file that does not begin as MCAP is refused.
+pub fn open(path: &Path) -> Result<std::io::BufReader<std::fs::File>, RecordingError> {
+    use std::io::{BufRead, BufReader};
+    let read = |detail: String| RecordingError::Read {
+        path: path.display().to_string(),
+        detail,
+    };
+    let file = std::fs::File::open(path).map_err(|e| read(e.to_string()))?;
+    let mut r = BufReader::with_capacity(READ_BUFFER, file);
+    let head = r.fill_buf().map_err(|e| read(e.to_string()))?;
+    if !head.starts_with(mcap::MAGIC) {
+        return Err(read(NOT_MCAP.into()));
+    }
+    Ok(r)
+}
+
+/// The read buffer of a streaming read.
+const READ_BUFFER: usize = 1 << 16;
+
+/// What a file that does not begin as an MCAP file is called.
+pub const NOT_MCAP: &str = "not an MCAP recording (it does not begin with the MCAP magic)";
 
 /// One recorded message in file order, with its MCAP times (for playback).
 #[derive(Clone, Copy, Debug)]
@@ -92,110 +119,19 @@ pub enum Sample {
     Truth(Truth),
 }
 
-/// A recording, decoded.
-pub struct RecordedRun {
+/// What a recording says about its run: the `run` metadata and the attached configs, which the
+/// recorder writes before the first message.
+#[derive(Clone, Debug, Default)]
+pub struct RunHeader {
     /// The file, for messages.
     pub path: String,
     /// The `run` metadata record (mode, dt_s, end_tick, version).
     pub run: BTreeMap<String, String>,
     /// The attachments by name (`vehicle.toml`, `scenario.toml`).
     pub attachments: BTreeMap<String, Vec<u8>>,
-    /// Every message in file order with its publish time, ns.
-    pub samples: Vec<(u64, Sample)>,
 }
 
-impl RecordedRun {
-    /// Reads and decodes a whole recording.
-    pub fn load(path: &Path) -> Result<RecordedRun, RecordingError> {
-        let shown = path.display().to_string();
-        let read = |detail: String| RecordingError::Read {
-            path: shown.clone(),
-            detail,
-        };
-        let bytes = std::fs::read(path).map_err(|e| read(e.to_string()))?;
-        RecordedRun::from_bytes(&bytes, &shown)
-    }
-
-    /// Decodes a recording held in memory; `shown` names it in errors.
-    pub fn from_bytes(bytes: &[u8], shown: &str) -> Result<RecordedRun, RecordingError> {
-        let read = |detail: String| RecordingError::Read {
-            path: shown.to_owned(),
-            detail,
-        };
-        let mut attachments = BTreeMap::new();
-        let mut run = BTreeMap::new();
-        let mut samples = Vec::new();
-        // Each channel's topic, and whether its schema is an older version of today's type
-        // (then the fields it lacks at the end read as zero).
-        let mut topics: BTreeMap<u16, (String, bool)> = BTreeMap::new();
-        let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
-        let complete = read_records(bytes, |record| {
-            use mcap::records::Record;
-            match record {
-                Record::Schema { header, data } => {
-                    schemas.insert(header.id, String::from_utf8_lossy(&data).into_owned());
-                }
-                Record::Channel(c) => {
-                    let schema = schemas.get(&c.schema_id).map_or("", String::as_str);
-                    let older = older_schema(&c.topic, schema);
-                    topics.insert(c.id, (c.topic, older));
-                }
-                Record::Attachment { header, data, .. } => {
-                    attachments.insert(header.name, data.into_owned());
-                }
-                Record::Metadata(m) if m.name == "run" => run.extend(m.metadata),
-                Record::Message { header, data } => {
-                    let (topic, older) = topics
-                        .get(&header.channel_id)
-                        .map_or(("", false), |(t, o)| (t.as_str(), *o));
-                    let bad = |e: CdrError| format!("{topic} message: {e}");
-                    let sample = match topic {
-                        t if t == topics::COMMAND.name() => {
-                            Sample::Command(decode::<Command>(&data, older).map_err(bad)?)
-                        }
-                        t if t == topics::FEEDBACK.name() => {
-                            Sample::Feedback(decode::<Feedback>(&data, older).map_err(bad)?)
-                        }
-                        t if t == topics::PLAN.name() => {
-                            Sample::Plan(decode::<Plan>(&data, older).map_err(bad)?)
-                        }
-                        t if t == topics::JOINTS.name() => {
-                            Sample::Joints(decode::<Joints>(&data, older).map_err(bad)?)
-                        }
-                        t if t == topics::KEY.name() => {
-                            Sample::Key(decode::<Key>(&data, older).map_err(bad)?)
-                        }
-                        t if t == topics::EVENT.name() => {
-                            Sample::Event(decode::<Event>(&data, older).map_err(bad)?)
-                        }
-                        t if t == topics::STATUS.name() => {
-                            Sample::Status(decode::<Status>(&data, older).map_err(bad)?)
-                        }
-                        t if t == topics::TRUTH.name() => {
-                            Sample::Truth(decode::<Truth>(&data, older).map_err(bad)?)
-                        }
-                        _ => return Ok(()),
-                    };
-                    samples.push((header.publish_time, sample));
-                }
-                _ => {}
-            }
-            Ok(())
-        })
-        .map_err(read)?;
-        if !complete {
-            return Err(read(
-                "the file ends early (truncated? `hexapod recover` salvages it)".into(),
-            ));
-        }
-        Ok(RecordedRun {
-            path: shown.to_owned(),
-            run,
-            attachments,
-            samples,
-        })
-    }
-
+impl RunHeader {
     /// An error about this recording's content.
     pub fn content(&self, detail: impl Into<String>) -> RecordingError {
         RecordingError::Content {
@@ -219,6 +155,147 @@ impl RecordedRun {
             .get(name)
             .map(|d| String::from_utf8_lossy(d).into_owned())
             .ok_or_else(|| self.content(format!("no {name} attachment")))
+    }
+}
+
+/// Streams a recording: each message, decoded, in file order with its publish time (ns), and
+/// the header as read so far (complete from the first message on). Memory is bounded by a
+/// chunk, not by the file. `each` may stop the read with an error (reported as a content
+/// error of the file). Returns the header.
+pub fn stream(
+    path: &Path,
+    each: impl FnMut(&RunHeader, u64, Sample) -> Result<(), String>,
+) -> Result<RunHeader, RecordingError> {
+    let shown = path.display().to_string();
+    stream_from(open(path)?, &shown, each)
+}
+
+/// [`stream`] from any source; `shown` names it in errors.
+pub fn stream_from(
+    source: impl std::io::Read,
+    shown: &str,
+    mut each: impl FnMut(&RunHeader, u64, Sample) -> Result<(), String>,
+) -> Result<RunHeader, RecordingError> {
+    let mut header = RunHeader {
+        path: shown.to_owned(),
+        ..RunHeader::default()
+    };
+    // Each channel's topic, and whether its schema is an older version of today's type
+    // (then the fields it lacks at the end read as zero).
+    let mut topics: BTreeMap<u16, (String, bool)> = BTreeMap::new();
+    let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
+    let mut stopped = None;
+    let complete = read_records(source, |record| {
+        use mcap::records::Record;
+        match record {
+            Record::Schema { header, data } => {
+                schemas.insert(header.id, String::from_utf8_lossy(&data).into_owned());
+            }
+            Record::Channel(c) => {
+                let schema = schemas.get(&c.schema_id).map_or("", String::as_str);
+                let older = older_schema(&c.topic, schema);
+                topics.insert(c.id, (c.topic, older));
+            }
+            Record::Attachment {
+                header: a, data, ..
+            } => {
+                header.attachments.insert(a.name, data.into_owned());
+            }
+            Record::Metadata(m) if m.name == "run" => header.run.extend(m.metadata),
+            Record::Message { header: m, data } => {
+                let (topic, older) = topics
+                    .get(&m.channel_id)
+                    .map_or(("", false), |(t, o)| (t.as_str(), *o));
+                if let Some(sample) = decode_sample(topic, &data, older)? {
+                    each(&header, m.publish_time, sample)
+                        .inspect_err(|e| stopped = Some(e.clone()))?;
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    });
+    match (complete, stopped) {
+        (_, Some(detail)) => Err(header.content(detail)),
+        (Err(detail), None) => Err(RecordingError::Read {
+            path: shown.to_owned(),
+            detail,
+        }),
+        (Ok(false), None) => Err(RecordingError::Read {
+            path: shown.to_owned(),
+            detail: "the file ends early (truncated? `hexapod recover` salvages it)".into(),
+        }),
+        (Ok(true), None) => Ok(header),
+    }
+}
+
+/// A message of a recorded topic, decoded (`None`: a topic this reader does not know).
+fn decode_sample(topic: &str, data: &[u8], older: bool) -> Result<Option<Sample>, String> {
+    let bad = |e: CdrError| format!("{topic} message: {e}");
+    Ok(Some(match topic {
+        t if t == topics::COMMAND.name() => {
+            Sample::Command(decode::<Command>(data, older).map_err(bad)?)
+        }
+        t if t == topics::FEEDBACK.name() => {
+            Sample::Feedback(decode::<Feedback>(data, older).map_err(bad)?)
+        }
+        t if t == topics::PLAN.name() => Sample::Plan(decode::<Plan>(data, older).map_err(bad)?),
+        t if t == topics::JOINTS.name() => {
+            Sample::Joints(decode::<Joints>(data, older).map_err(bad)?)
+        }
+        t if t == topics::KEY.name() => Sample::Key(decode::<Key>(data, older).map_err(bad)?),
+        t if t == topics::EVENT.name() => Sample::Event(decode::<Event>(data, older).map_err(bad)?),
+        t if t == topics::STATUS.name() => {
+            Sample::Status(decode::<Status>(data, older).map_err(bad)?)
+        }
+        t if t == topics::TRUTH.name() => Sample::Truth(decode::<Truth>(data, older).map_err(bad)?),
+        _ => return Ok(None),
+    }))
+}
+
+/// A recording, decoded and held in memory (for the tools that need all of it at once:
+/// playback, render, the tests); the others [`stream`] it.
+pub struct RecordedRun {
+    /// Its run metadata and attachments.
+    pub header: RunHeader,
+    /// Every message in file order with its publish time, ns.
+    pub samples: Vec<(u64, Sample)>,
+}
+
+impl RecordedRun {
+    /// Reads and decodes a whole recording.
+    pub fn load(path: &Path) -> Result<RecordedRun, RecordingError> {
+        let mut samples = Vec::new();
+        let header = stream(path, |_, t, s| {
+            samples.push((t, s));
+            Ok(())
+        })?;
+        Ok(RecordedRun { header, samples })
+    }
+
+    /// Decodes a recording held in memory; `shown` names it in errors.
+    pub fn from_bytes(bytes: &[u8], shown: &str) -> Result<RecordedRun, RecordingError> {
+        let mut samples = Vec::new();
+        let header = stream_from(bytes, shown, |_, t, s| {
+            samples.push((t, s));
+            Ok(())
+        })?;
+        Ok(RecordedRun { header, samples })
+    }
+
+    /// An error about this recording's content.
+    pub fn content(&self, detail: impl Into<String>) -> RecordingError {
+        self.header.content(detail)
+    }
+
+    /// The tick period the run used.
+    pub fn dt_s(&self) -> Result<f64, RecordingError> {
+        self.header.dt_s()
+    }
+
+    /// An attachment as text.
+    pub fn attachment_text(&self, name: &str) -> Result<String, RecordingError> {
+        self.header.attachment_text(name)
     }
 
     /// Every message of one topic, in file order.

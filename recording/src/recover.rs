@@ -11,7 +11,7 @@ use std::path::Path;
 
 use mcap::records::Record;
 
-use crate::recording::RecordingError;
+use crate::recording::{RecordingError, open};
 
 /// What a scan of a recording found.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -105,12 +105,15 @@ impl Scan {
     }
 }
 
-/// Reads every complete record of `bytes` in order, handing each to `each`; stops at the end
-/// of the data or at the first record that cannot be read.
-fn records(bytes: &[u8], mut each: impl FnMut(Record<'_>) -> mcap::McapResult<()>) -> Scan {
+/// Reads every complete record of `source` in order (streaming: a chunk at a time), handing
+/// each to `each`; stops at the end of the data or at the first record that cannot be read.
+fn records(
+    source: impl std::io::Read,
+    mut each: impl FnMut(Record<'_>) -> mcap::McapResult<()>,
+) -> Scan {
     let mut scan = Scan::default();
     let mut channels: BTreeMap<u16, String> = BTreeMap::new();
-    let result = crate::recording::read_records(bytes, |record| {
+    let result = crate::recording::read_records(source, |record| {
         match &record {
             Record::Channel(c) => {
                 channels.insert(c.id, c.topic.clone());
@@ -144,25 +147,9 @@ fn records(bytes: &[u8], mut each: impl FnMut(Record<'_>) -> mcap::McapResult<()
     scan
 }
 
-/// What a recording holds, read record by record (works on a truncated file too).
+/// What a recording holds, read record by record as a stream (works on a truncated file too).
 pub fn scan(path: &Path) -> Result<Scan, RecordingError> {
-    let read = |detail: String| RecordingError::Read {
-        path: path.display().to_string(),
-        detail,
-    };
-    let bytes = std::fs::read(path).map_err(|e| read(e.to_string()))?;
-    if !is_mcap(&bytes) {
-        return Err(read(NOT_MCAP.into()));
-    }
-    Ok(scan_bytes(&bytes))
-}
-
-/// What a file that does not begin as an MCAP file is called.
-const NOT_MCAP: &str = "not an MCAP recording (it does not begin with the MCAP magic)";
-
-/// Whether `bytes` begin as an MCAP file does (a cut one included).
-pub fn is_mcap(bytes: &[u8]) -> bool {
-    bytes.starts_with(mcap::MAGIC)
+    Ok(records(open(path)?, |_| Ok(())))
 }
 
 /// [`scan`] of a recording held in memory.
@@ -177,10 +164,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<Scan, RecordingError> {
         path: shown.clone(),
         detail,
     };
-    let bytes = std::fs::read(input).map_err(|e| read(e.to_string()))?;
-    if !is_mcap(&bytes) {
-        return Err(read(NOT_MCAP.into()));
-    }
+    let source = open(input)?;
     if input.canonicalize().ok() == output.canonicalize().ok() {
         return Err(read("the output must be another file".into()));
     }
@@ -193,7 +177,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<Scan, RecordingError> {
         .profile("ros2")
         .create(BufWriter::new(file))
         .map_err(|e| read(e.to_string()))?;
-    let scan = records(&bytes, |record| match record {
+    let scan = records(source, |record| match record {
         Record::Schema { header, data } => w
             .add_schema_with_id(header.id, &header.name, &header.encoding, &data)
             .map(|_| ()),

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use hexapod_launcher::replay::{How, Recording, ReplayReport};
+use hexapod_launcher::replay::{How, ReplayReport, check_file};
 use hexapod_launcher::replay_graph::{GraphReplayOptions, replay_on_graph};
 use hexapod_recording::RecordedRun;
 
@@ -36,9 +36,9 @@ pub struct ReplayArgs {
 
 pub fn execute(a: ReplayArgs) -> anyhow::Result<()> {
     let started = std::time::Instant::now();
-    let run = RecordedRun::load(&a.file)?;
     let format = Format::json(a.json, false);
     if let Some(speed) = a.speed {
+        let run = RecordedRun::load(&a.file)?;
         let prefix = a
             .prefix
             .unwrap_or_else(|| format!("hexapod_playback_{}_", std::process::id()));
@@ -63,12 +63,13 @@ pub fn execute(a: ReplayArgs) -> anyhow::Result<()> {
             bin_dir: bin_dir()?,
             record,
         };
-        (How::Graph, replay_on_graph(&run, &opts)?)
+        (
+            How::Graph,
+            replay_on_graph(&RecordedRun::load(&a.file)?, &opts)?,
+        )
     } else {
-        let check = Recording::from_run(&run)?
-            .check()
-            .map_err(|e| anyhow::anyhow!("{}: {e}", a.file.display()))?;
-        (How::Check, check)
+        // Streamed: memory bounded by a window of ticks, whatever the file's size.
+        (How::Check, check_file(&a.file)?)
     };
     let report = ReplayReport::new(&a.file, how, check, started.elapsed().as_secs_f64());
     emit(&report, format)?;
