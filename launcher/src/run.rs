@@ -92,6 +92,8 @@ pub struct RunSummary {
     pub special_sections: u64,
     /// Whether the vehicle tipped over.
     pub tipped_over: bool,
+    /// The tick of the first truth that had it tipped over.
+    pub tipped_at_tick: Option<u64>,
     /// Faults (services that died, stalls).
     pub faults: Vec<String>,
     /// Times the control path fell behind the vehicle by more than the late limit (a hung or
@@ -145,7 +147,21 @@ impl RunSummary {
         self.distance_m = self
             .distance_m
             .max(((p.0 - start.0).powi(2) + (p.1 - start.1).powi(2)).sqrt());
-        self.tipped_over |= m.tipped_over != 0;
+        if m.tipped_over != 0 && !self.tipped_over {
+            self.tipped_over = true;
+            self.tipped_at_tick = Some(m.stamp.tick);
+        }
+    }
+
+    /// Why the run failed, if it did: its faults, or a vehicle that tipped over (a run that
+    /// ends with the vehicle on its side is no success, even without a fault of the graph).
+    pub fn failure(&self) -> Option<String> {
+        if !self.faults.is_empty() {
+            Some(format!("the run had faults: {:?}", self.faults))
+        } else {
+            self.tipped_at_tick
+                .map(|t| format!("the vehicle tipped over (at tick {t})"))
+        }
     }
 }
 
@@ -308,6 +324,13 @@ impl Setup {
         let mut timeline = Timeline::parse(&scenario_text, opts.dt_s)?;
         if let Some(n) = opts.ticks {
             timeline.end_tick = n;
+        }
+        if let Some(device) = &opts.device
+            && !Path::new(device).exists()
+        {
+            anyhow::bail!(
+                "serial device {device}: no such device (the graph file's [link] device)"
+            );
         }
         let base = opts.scenario.parent().unwrap_or(Path::new("."));
         let mut vehicle_path = base.join(&scenario.file.vehicle);
@@ -913,9 +936,9 @@ fn sweep_stale_runs() {
             continue;
         };
         let alive = nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid), None).is_ok();
-        // The dead run's wake-up is not known: the one whose cleanup succeeds was it.
-        if name.starts_with("hexapod_")
-            && !alive
+        // Any prefix (the folder is the prefix; the owner file says it is a run's). The dead
+        // run's wake-up is not known: the one whose cleanup succeeds was it.
+        if !alive
             && Wakeup::ALL
                 .into_iter()
                 .any(|w| clean_stale_prefix(&name, w).is_ok())

@@ -34,7 +34,8 @@ fn children_of(pid: u32) -> Vec<u32> {
 
 #[test]
 fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
-    let prefix = format!("hexapod_crash_{}_", std::process::id());
+    // A prefix of the user's own (not the launcher's default pattern).
+    let prefix = format!("hxcrash_{}_", std::process::id());
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(&prefix);
     std::fs::create_dir_all(&dir).unwrap();
     let rec = dir.join("killed.mcap");
@@ -138,7 +139,39 @@ fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(out.status.success() && r["identical"] == true, "{r}");
 
-    // The next run on the same prefix starts cleanly and leaves nothing behind.
+    // The killed run left its work folder (and shared memory); the next run, on a prefix of
+    // its own, sweeps them (the folder's owner is dead), and a run on the same prefix starts
+    // cleanly and leaves nothing behind.
+    let work = std::env::temp_dir().join(&prefix);
+    assert!(
+        work.exists(),
+        "the killed run's work folder {}",
+        work.display()
+    );
+    let other = hexapod(&[
+        "run",
+        "--lockstep",
+        "--scenario",
+        "configs/scenarios/walk-short.toml",
+        "--ticks",
+        "50",
+        "--no-record",
+        "--json",
+    ]);
+    common::assert_success(&other);
+    let leftovers = || -> Vec<String> {
+        std::fs::read_dir("/dev/shm")
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with(&prefix))
+            .collect()
+    };
+    assert!(
+        !work.exists(),
+        "another run swept the dead run's work folder"
+    );
+    assert!(leftovers().is_empty(), "{:?}", leftovers());
     let out = hexapod(&[
         "run",
         "--lockstep",
@@ -152,13 +185,7 @@ fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
         "--json",
     ]);
     common::assert_success(&out);
-    let leftovers: Vec<String> = std::fs::read_dir("/dev/shm")
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with(&prefix))
-        .collect();
-    assert!(leftovers.is_empty(), "{leftovers:?}");
+    assert!(leftovers().is_empty(), "{:?}", leftovers());
 
     // Not a recording at all: a clear error, no panic.
     let junk = dir.join("junk.mcap");

@@ -230,3 +230,66 @@ fn a_full_disk_stops_the_recorder_not_the_vehicle() {
         stderr(&stop)
     );
 }
+
+/// A vehicle that tips over (here at once: the simulator takes any change of tilt, as Normalize
+/// Body levels the body on an incline, for a fall) is no successful run: the summary says so,
+/// and the exit status is 1.
+#[test]
+fn a_run_whose_vehicle_tips_over_exits_1() {
+    let d = dir("tipped");
+    let scenario = d.join("tipped.toml");
+    std::fs::write(
+        &scenario,
+        format!(
+            "name = \"tipped\"\nvehicle = \"{}\"\nduration_s = 1.0\n\
+             [terrain.base]\nkind = \"incline\"\nslope_rad = 0.1\n\
+             [sim]\nmax_tilt_step_rad = 1e-9\n[[inputs]]\nat_s = 0.0\nmode = \"N\"\n",
+            workspace()
+                .join("configs/vehicles/osu-hexapod.toml")
+                .display()
+        ),
+    )
+    .unwrap();
+    let record = d.join("tipped.mcap");
+    let out = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .args(["run", "--lockstep", "--json", "--scenario"])
+        .arg(&scenario)
+        .arg("--record")
+        .arg(&record)
+        .current_dir(workspace())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("the vehicle tipped over (at tick"),
+        "{}",
+        stderr(&out)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).lines().last().unwrap()).unwrap();
+    assert_eq!(summary["tipped_over"], true, "{summary}");
+    assert!(record.exists(), "the recording of a failed run is kept");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// A serial device that is not there is named, before anything starts.
+#[test]
+fn a_missing_serial_device_is_named() {
+    let d = dir("device");
+    let graph = d.join("graph.toml");
+    std::fs::write(&graph, "[link]\ndevice = \"/dev/hexapod-no-such-line\"\n").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .args(["run", "--lockstep", "--no-record", "--config"])
+        .arg(&graph)
+        .args(["--scenario", "configs/scenarios/stand-4s.toml"])
+        .current_dir(workspace())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("serial device /dev/hexapod-no-such-line: no such device"),
+        "{}",
+        stderr(&out)
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}

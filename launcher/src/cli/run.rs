@@ -130,9 +130,8 @@ pub fn execute(a: RunArgs) -> anyhow::Result<()> {
     let format = Format::json(a.json, false);
     let s = run(&a.options()?)?;
     emit(&s, format)?;
-    if s.faults.is_empty() {
-        Ok(())
-    } else {
-        anyhow::bail!("the run had faults: {:?}", s.faults)
+    match s.failure() {
+        None => Ok(()),
+        Some(why) => anyhow::bail!(why),
     }
 }

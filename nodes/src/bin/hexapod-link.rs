@@ -7,6 +7,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
 use std::time::Duration;
 
+use anyhow::Context;
 use clap::Parser;
 use hexapod_ipc_types::{Source, topics};
 use hexapod_link::{DriveLine, FeedbackLine};
@@ -43,7 +44,8 @@ fn run() -> anyhow::Result<()> {
     let scales = FeedbackScales::for_vehicle(&hexapod_vehicle::Vehicle::load(&args.vehicle)?);
     let port = serialport::new(&args.device, args.baud)
         .timeout(Duration::from_millis(20))
-        .open_native()?;
+        .open_native()
+        .with_context(|| format!("serial device {}", args.device))?;
     let mut writer = port.try_clone_native()?;
     // A termination request reaches one node of the process: the reader is told explicitly.
     let (stop, dropped) = (

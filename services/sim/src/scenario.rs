@@ -354,17 +354,26 @@ fn initial_state(sim: &Simulator, init: &InitialPose) -> Result<SimState, Initia
             }
             explicit.map(|[x, y, z]| Point3::new(x, y, z))
         }
-        None => placed_feet(sim, &pose, init.feet),
+        None => placed_feet(sim, &pose, init.feet).map_err(|leg| {
+            InitialError::Invalid(vec![(
+                "initial.feet".into(),
+                format!(
+                    "leg {}: no ground below its reach area along the placement direction",
+                    leg.number()
+                ),
+            )])
+        })?,
     };
     sim.settle(pose, &feet).map_err(InitialError::Sim)
 }
 
-/// Feet at their equilibrium XY, brought down to the ground by the placement rule.
+/// Feet at their equilibrium XY, brought down to the ground by the placement rule; the leg whose
+/// foot finds no ground that way is the error.
 fn placed_feet(
     sim: &Simulator,
     pose: &BodyPose,
     placement: FeetPlacement,
-) -> [Point3<f64>; LEG_COUNT] {
+) -> Result<[Point3<f64>; LEG_COUNT], LegId> {
     let terrain = sim.terrain().at(0.0);
     let rotation = pose.rotation();
     let origin = pose.position_world_m;
@@ -378,23 +387,44 @@ fn placed_feet(
             (Some((x_t, y_t)), -n)
         }
     };
-    LegId::ALL.map(|leg| {
+    let mut feet = [Point3::origin(); LEG_COUNT];
+    for leg in LegId::ALL {
         let c = sim.vehicle().reach(leg).centre_xy_m;
         let above = match start {
             None => origin + rotation * Vector3::new(c.x, c.y, 0.0),
             Some((x_t, y_t)) => origin + x_t * c.x + y_t * c.y,
         };
-        // Walk along `down` until the point is on the ground (a few Newton steps).
-        let mut s = 0.0;
-        for _ in 0..50 {
+        // Walk along `down` until the point is on the ground: Newton steps on the height above
+        // the ground, with its slope along `down` measured (on an incline that slope is not
+        // `down.z`; taking it for that diverges on a steep one).
+        let gap = |s: f64| {
             let p = above + down * s;
-            let gap = p.z - terrain.height_m(p.x, p.y);
-            s += gap / -down.z;
-            if gap.abs() < 1e-12 {
+            p.z - terrain.height_m(p.x, p.y)
+        };
+        let mut s = 0.0;
+        let mut on_ground = false;
+        for _ in 0..PLACEMENT_STEPS {
+            let g = gap(s);
+            if g.abs() < 1e-12 {
+                on_ground = true;
                 break;
             }
+            let slope = (gap(s + SLOPE_STEP_M) - g) / SLOPE_STEP_M;
+            if slope.is_nan() || slope >= 0.0 {
+                break; // the ray does not go down towards the ground here
+            }
+            s -= g / slope;
+        }
+        if !on_ground || !s.is_finite() {
+            return Err(leg);
         }
         let foot_world = above + down * s;
-        Point3::from(rotation.inverse() * (foot_world - origin))
-    })
+        feet[leg.index()] = Point3::from(rotation.inverse() * (foot_world - origin));
+    }
+    Ok(feet)
 }
+
+/// Newton steps a foot's placement may take.
+const PLACEMENT_STEPS: usize = 50;
+/// The step of the slope's difference quotient, m.
+const SLOPE_STEP_M: f64 = 1e-6;

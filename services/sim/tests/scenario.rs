@@ -201,3 +201,21 @@ fn random_stances_settle_into_balance_or_fail_cleanly() {
         "settled {settled}, refused {refused}"
     );
 }
+
+/// On a steep incline the feet are placed down the incline's normal without diverging: the
+/// stance is refused with the leg and a joint angle that means something.
+#[test]
+fn a_steep_incline_gives_a_sane_stance_error() {
+    for feet in ["body", "terrain"] {
+        let e = error_of(&format!(
+            "name = \"steep\"\n\
+             [terrain.base]\nkind = \"incline\"\nslope_rad = 0.99\n[initial]\nfeet = \"{feet}\"\n"
+        ));
+        let numbers: Vec<f64> = e
+            .split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-'))
+            .filter_map(|w| w.parse().ok())
+            .collect();
+        assert!(e.contains("leg 1"), "{feet}: {e}");
+        assert!(numbers.iter().all(|n: &f64| n.abs() < 100.0), "{feet}: {e}");
+    }
+}
