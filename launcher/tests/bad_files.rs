@@ -271,3 +271,139 @@ fn a_file_that_is_not_a_recording_is_an_error() {
     }
     std::fs::remove_file(&path).unwrap();
 }
+
+/// The top-level records of an MCAP file up to its data end: (opcode, offset, length).
+fn top_level(bytes: &[u8]) -> Vec<(u8, usize, usize)> {
+    let mut out = Vec::new();
+    let mut pos = 8;
+    while pos + 9 <= bytes.len() {
+        let op = bytes[pos];
+        let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap()) as usize;
+        out.push((op, pos, len));
+        if op == 0x0F {
+            break;
+        }
+        pos += 9 + len;
+    }
+    out
+}
+
+/// `recover` of `bytes`: the salvaged file's plans (read by the mcap crate's own reader), its
+/// attachments, and what the salvage reported.
+fn salvage(bytes: &[u8], tag: &str) -> (usize, Vec<String>, serde_json::Value) {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let damaged = dir.join(format!("damaged-{tag}-{}.mcap", std::process::id()));
+    let salvaged = dir.join(format!("salvaged-{tag}-{}.mcap", std::process::id()));
+    std::fs::write(&damaged, bytes).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .arg("recover")
+        .arg(&damaged)
+        .arg("-o")
+        .arg(&salvaged)
+        .arg("--json")
+        .output()
+        .unwrap();
+    common::assert_success(&out);
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let kept = std::fs::read(&salvaged).unwrap();
+    let plans = common::decoded::<hexapod_ipc_types::Plan>(&kept, "plan").len();
+    let summary = mcap::Summary::read(&kept).unwrap().unwrap();
+    let attachments = summary
+        .attachment_indexes
+        .iter()
+        .map(|a| a.name.clone())
+        .collect();
+    for f in [damaged, salvaged] {
+        std::fs::remove_file(f).unwrap();
+    }
+    (plans, attachments, report)
+}
+
+/// One flipped bit in a chunk loses that chunk's messages and no others; one in an attachment
+/// loses the attachment; a damaged record header is skipped to the next good record. The
+/// salvage goes on past each, and says what it skipped.
+#[test]
+fn recover_salvages_around_a_damaged_chunk_attachment_or_header() {
+    let golden = std::fs::read(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../recordings/golden/walk-short.mcap"),
+    )
+    .unwrap();
+    let all = common::decoded::<hexapod_ipc_types::Plan>(&golden, "plan").len();
+    let records = top_level(&golden);
+    let chunks: Vec<_> = records.iter().filter(|r| r.0 == 0x06).collect();
+    assert!(chunks.len() >= 6, "{} chunks", chunks.len());
+    // The plans in each chunk: from the message indexes the mcap crate reads.
+    let summary = mcap::Summary::read(&golden).unwrap().unwrap();
+    let plan_channel = summary
+        .channels
+        .values()
+        .find(|c| c.topic == "plan")
+        .unwrap()
+        .id;
+    let in_chunk = |offset: usize| -> usize {
+        let index = summary
+            .chunk_indexes
+            .iter()
+            .find(|c| c.chunk_start_offset as usize == offset)
+            .unwrap();
+        summary
+            .read_message_indexes(&golden, index)
+            .unwrap()
+            .iter()
+            .filter(|(c, _)| c.id == plan_channel)
+            .map(|(_, m)| m.len())
+            .sum()
+    };
+    let victim = chunks[3];
+    let lost = in_chunk(victim.1);
+    assert!(lost > 0);
+
+    // A bit in the middle of a chunk's compressed data.
+    let mut bytes = golden.clone();
+    bytes[victim.1 + 9 + victim.2 / 2] ^= 0x10;
+    let (plans, attachments, report) = salvage(&bytes, "chunk");
+    assert_eq!(plans, all - lost, "{report}");
+    assert!(attachments.contains(&"vehicle.toml".to_owned()));
+    let damaged = report["damaged"].to_string();
+    assert!(
+        damaged.contains(&format!("chunk at byte {}", victim.1)),
+        "{report}"
+    );
+
+    // A bit in the vehicle file's attachment.
+    let attachment = records
+        .iter()
+        .find(|r| {
+            r.0 == 0x09
+                && golden[r.1..r.1 + 9 + r.2]
+                    .windows(12)
+                    .any(|w| w == b"vehicle.toml")
+        })
+        .unwrap();
+    let mut bytes = golden.clone();
+    bytes[attachment.1 + 9 + attachment.2 - 40] ^= 0x01;
+    let (plans, attachments, report) = salvage(&bytes, "attachment");
+    assert_eq!(plans, all, "{report}");
+    assert!(
+        !attachments.contains(&"vehicle.toml".to_owned()),
+        "{attachments:?}"
+    );
+    assert!(
+        attachments.contains(&"scenario.toml".to_owned()),
+        "{attachments:?}"
+    );
+    assert!(
+        report["damaged"].to_string().contains("attachment at byte"),
+        "{report}"
+    );
+
+    // A chunk's length destroyed: the walk resynchronises at the next record.
+    let mut bytes = golden.clone();
+    bytes[victim.1 + 1..victim.1 + 9].copy_from_slice(&[0xEE; 8]);
+    let (plans, _, report) = salvage(&bytes, "header");
+    assert_eq!(plans, all - lost, "{report}");
+    assert!(
+        report["damaged"].to_string().contains("a damaged header"),
+        "{report}"
+    );
+}

@@ -9,9 +9,11 @@ use std::collections::BTreeMap;
 use std::io::BufWriter;
 use std::path::Path;
 
-use mcap::records::Record;
+use std::io::{Read, Seek, SeekFrom};
 
-use crate::recording::{RecordingError, open};
+use mcap::records::{Record, op};
+
+use crate::recording::{RECORD_LIMIT, RecordingError, open};
 
 /// What a scan of a recording found.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -28,6 +30,8 @@ pub struct Scan {
     pub complete: bool,
     /// Why reading stopped early, if it did.
     pub stopped: Option<String>,
+    /// The records that could not be read and were skipped (the walk went on after each).
+    pub damaged: Vec<String>,
 }
 
 /// What `hexapod info` (and `recover`) report about a file: its scan, flattened.
@@ -39,6 +43,8 @@ pub struct Info {
     pub complete: bool,
     /// Why reading stopped early, if it did.
     pub stopped: Option<String>,
+    /// The records that could not be read and were skipped.
+    pub damaged: Vec<String>,
     /// Messages per topic.
     pub messages: BTreeMap<String, u64>,
     /// Messages in all.
@@ -58,6 +64,7 @@ impl Info {
             file: file.display().to_string(),
             complete: scan.complete,
             stopped: scan.stopped.clone(),
+            damaged: scan.damaged.clone(),
             messages: scan.messages.clone(),
             total: scan.total(),
             span_s: scan.span_ns.map_or(0.0, |(a, b)| (b - a) as f64 / 1e9),
@@ -87,6 +94,9 @@ impl std::fmt::Display for Info {
         for (topic, n) in &self.messages {
             writeln!(f, "  {topic:<10} {n:>8}")?;
         }
+        for d in &self.damaged {
+            writeln!(f, "  damaged: {d}")?;
+        }
         for (name, entries) in &self.metadata {
             let kv: Vec<String> = entries.iter().map(|(k, v)| format!("{k}={v}")).collect();
             writeln!(f, "  metadata {name}: {}", kv.join(", "))?;
@@ -105,46 +115,237 @@ impl Scan {
     }
 }
 
-/// Reads every complete record of `source` in order (streaming: a chunk at a time), handing
-/// each to `each`; stops at the end of the data or at the first record that cannot be read.
-fn records(
-    source: impl std::io::Read,
+/// Opcodes a record of an MCAP data section may have.
+const DATA_OPCODES: [u8; 9] = [
+    op::HEADER,
+    op::SCHEMA,
+    op::CHANNEL,
+    op::MESSAGE,
+    op::CHUNK,
+    op::MESSAGE_INDEX,
+    op::ATTACHMENT,
+    op::METADATA,
+    op::DATA_END,
+];
+
+/// How far past a damaged record header the walk looks for the next good one, bytes (more than
+/// a chunk of the recorder's, compressed or not).
+const RESYNC_WINDOW: usize = 4 << 20;
+
+/// The length of an MCAP record header: opcode and length.
+const HEADER: u64 = 9;
+
+/// Whether `bytes` (at least a header) begin like a record of the data section that fits in
+/// `room` bytes.
+fn plausible(bytes: &[u8], room: u64) -> Option<u64> {
+    let opcode = *bytes.first()?;
+    let len = u64::from_le_bytes(bytes.get(1..9)?.try_into().ok()?);
+    (DATA_OPCODES.contains(&opcode) && len <= RECORD_LIMIT as u64 && HEADER + len <= room)
+        .then_some(len)
+}
+
+/// Reads every readable record of `source` in file order, handing each to `each`. Each
+/// top-level record (a chunk with everything in it, an attachment, ...) is read and checked on
+/// its own, so a damaged one (a CRC that does not match, a record that does not parse) is
+/// skipped, named in the scan, and the walk goes on at the next; past a damaged record header it
+/// resynchronises at the next plausible one. It stops at the data end record or where the file
+/// ends. A record `each` refuses (a message of a channel lost with a damaged chunk) is counted,
+/// not fatal.
+fn records<S: Read + Seek>(
+    mut source: S,
     mut each: impl FnMut(Record<'_>) -> mcap::McapResult<()>,
 ) -> Scan {
     let mut scan = Scan::default();
     let mut channels: BTreeMap<u16, String> = BTreeMap::new();
-    let result = crate::recording::read_records(source, |record| {
-        match &record {
-            Record::Channel(c) => {
-                channels.insert(c.id, c.topic.clone());
-            }
-            Record::Message { header, .. } => {
-                let topic = channels
-                    .get(&header.channel_id)
-                    .cloned()
-                    .unwrap_or_else(|| format!("channel {}", header.channel_id));
-                *scan.messages.entry(topic).or_default() += 1;
-                let t = header.publish_time;
-                scan.span_ns = Some(scan.span_ns.map_or((t, t), |(a, b)| (a.min(t), b.max(t))));
-            }
-            Record::Attachment { header, .. } => scan.attachments.push(header.name.clone()),
-            Record::Metadata(m) => {
-                scan.metadata.insert(m.name.clone(), m.metadata.clone());
-            }
-            _ => {}
+    let len = match source.seek(SeekFrom::End(0)) {
+        Ok(len) => len,
+        Err(e) => {
+            scan.stopped = Some(e.to_string());
+            return scan;
         }
-        each(record).map_err(|e| e.to_string())
+    };
+    let mut refused = 0u64;
+    // A complete file's summary repeats its schemas and channels: known first, the chunks after
+    // a damaged first one (which holds them in the data) still name their topics.
+    summary_records(&mut source, |r| {
+        if let Record::Channel(c) = &r {
+            channels.insert(c.id, c.topic.clone());
+        }
+        if each(r).is_err() {
+            refused += 1;
+        }
     });
-    match result {
-        Ok(complete) => {
-            scan.complete = complete;
-            if !complete {
-                scan.stopped = Some("the file ends without its data end record".into());
+    let mut pos = mcap::MAGIC.len() as u64;
+    let mut record = Vec::new();
+    while pos < len {
+        let mut header = [0u8; HEADER as usize];
+        let got = read_at(&mut source, pos, &mut header);
+        let Some(rlen) = plausible(&header[..got], len - pos) else {
+            if got < HEADER as usize || pos + HEADER > len {
+                scan.stopped = Some("the file ends inside a record header".into());
+                break;
             }
+            match resync(&mut source, pos + 1, len) {
+                Some(next) => {
+                    scan.damaged.push(format!(
+                        "bytes {pos}-{next}: not a record (a damaged header); skipped"
+                    ));
+                    pos = next;
+                    continue;
+                }
+                None => {
+                    scan.stopped = Some(format!(
+                        "byte {pos}: not a record, and no good one follows (truncated or damaged)"
+                    ));
+                    break;
+                }
+            }
+        };
+        // One record on its own, as a file of its own: magic, then the record.
+        record.clear();
+        record.extend_from_slice(mcap::MAGIC);
+        record.extend_from_slice(&header);
+        record.resize(record.len() + rlen as usize, 0);
+        let body = &mut record[mcap::MAGIC.len() + HEADER as usize..];
+        if read_at(&mut source, pos + HEADER, body) < body.len() {
+            scan.stopped = Some(format!("the file ends inside a record (at byte {pos})"));
+            break;
         }
-        Err(e) => scan.stopped = Some(e),
+        let result = crate::recording::read_records(&record[..], |r| {
+            match &r {
+                Record::Channel(c) => {
+                    channels.insert(c.id, c.topic.clone());
+                }
+                Record::Message { header, .. } => {
+                    let topic = channels
+                        .get(&header.channel_id)
+                        .cloned()
+                        .unwrap_or_else(|| format!("channel {}", header.channel_id));
+                    *scan.messages.entry(topic).or_default() += 1;
+                    let t = header.publish_time;
+                    scan.span_ns = Some(scan.span_ns.map_or((t, t), |(a, b)| (a.min(t), b.max(t))));
+                }
+                Record::Attachment { header, .. } => scan.attachments.push(header.name.clone()),
+                Record::Metadata(m) => {
+                    scan.metadata.insert(m.name.clone(), m.metadata.clone());
+                }
+                _ => {}
+            }
+            if each(r).is_err() {
+                refused += 1;
+            }
+            Ok(())
+        });
+        match result {
+            Ok(true) => {
+                scan.complete = true;
+                break;
+            }
+            Ok(false) => {}
+            Err(e) => scan.damaged.push(format!(
+                "{} at byte {pos}: {e}; skipped",
+                opcode_name(header[0])
+            )),
+        }
+        pos += HEADER + rlen;
+    }
+    if !scan.complete && scan.stopped.is_none() {
+        scan.stopped = Some("the file ends without its data end record".into());
+    }
+    if refused > 0 {
+        scan.damaged.push(format!(
+            "{refused} records that name a schema or channel lost with a damaged record; skipped"
+        ));
     }
     scan
+}
+
+/// Reads up to `buf.len()` bytes at `pos`; how many it read.
+fn read_at<S: Read + Seek>(source: &mut S, pos: u64, buf: &mut [u8]) -> usize {
+    if source.seek(SeekFrom::Start(pos)).is_err() {
+        return 0;
+    }
+    let mut n = 0;
+    while n < buf.len() {
+        match source.read(&mut buf[n..]) {
+            Ok(0) | Err(_) => break,
+            Ok(k) => n += k,
+        }
+    }
+    n
+}
+
+/// The offset of the first plausible record after `from` (within [`RESYNC_WINDOW`]) whose
+/// successor is plausible too (or the end of the file).
+fn resync<S: Read + Seek>(source: &mut S, from: u64, len: u64) -> Option<u64> {
+    let mut window = vec![0u8; RESYNC_WINDOW.min((len - from) as usize)];
+    let n = read_at(source, from, &mut window);
+    window.truncate(n);
+    (0..window.len()).find_map(|k| {
+        let at = from + k as u64;
+        let rlen = plausible(&window[k..], len - at)?;
+        let next = at + HEADER + rlen;
+        let mut h = [0u8; HEADER as usize];
+        let got = read_at(source, next, &mut h);
+        (next == len || plausible(&h[..got], len - next).is_some()).then_some(at)
+    })
+}
+
+/// A record kind as the report names it.
+fn opcode_name(opcode: u8) -> &'static str {
+    match opcode {
+        op::SCHEMA => "schema",
+        op::CHANNEL => "channel",
+        op::MESSAGE => "message",
+        op::CHUNK => "chunk",
+        op::MESSAGE_INDEX => "message index",
+        op::ATTACHMENT => "attachment",
+        op::METADATA => "metadata",
+        _ => "record",
+    }
+}
+
+/// The schemas and channels of a complete file's summary (which repeats them), for the chunks
+/// after a damaged first one; nothing when the file has no summary (it was cut short).
+fn summary_records<S: Read + Seek>(source: &mut S, mut each: impl FnMut(Record<'_>)) {
+    let Ok(len) = source.seek(SeekFrom::End(0)) else {
+        return;
+    };
+    // The footer: opcode, length 20, summary start, summary offset start, CRC; then the magic.
+    let footer_len = HEADER + 20 + mcap::MAGIC.len() as u64;
+    if len < footer_len + mcap::MAGIC.len() as u64 {
+        return;
+    }
+    let mut footer = [0u8; 37];
+    if read_at(source, len - footer_len, &mut footer) < footer.len()
+        || footer[0] != op::FOOTER
+        || &footer[29..] != mcap::MAGIC
+    {
+        return;
+    }
+    let start = u64::from_le_bytes(footer[9..17].try_into().unwrap_or_default());
+    if start == 0 || start >= len - footer_len {
+        return;
+    }
+    let mut pos = start;
+    while pos + HEADER <= len - footer_len {
+        let mut header = [0u8; HEADER as usize];
+        let got = read_at(source, pos, &mut header);
+        let opcode = header[0];
+        let rlen = u64::from_le_bytes(header[1..9].try_into().unwrap_or_default());
+        if got < header.len() || rlen > RECORD_LIMIT as u64 || pos + HEADER + rlen > len {
+            return;
+        }
+        if opcode == op::SCHEMA || opcode == op::CHANNEL {
+            let mut body = vec![0u8; rlen as usize];
+            if read_at(source, pos + HEADER, &mut body) == body.len()
+                && let Ok(r) = mcap::parse_record(opcode, &body)
+            {
+                each(r);
+            }
+        }
+        pos += HEADER + rlen;
+    }
 }
 
 /// What a recording holds, read record by record as a stream (works on a truncated file too).
@@ -154,7 +355,7 @@ pub fn scan(path: &Path) -> Result<Scan, RecordingError> {
 
 /// [`scan`] of a recording held in memory.
 pub fn scan_bytes(bytes: &[u8]) -> Scan {
-    records(bytes, |_| Ok(()))
+    records(std::io::Cursor::new(bytes), |_| Ok(()))
 }
 
 /// Salvages `input` into `output`; returns what was kept.

@@ -65,8 +65,8 @@ pub fn recover(a: RecoverArgs) -> anyhow::Result<()> {
             kept.stopped.as_deref().unwrap_or("the input was complete")
         );
     }
-    emit(
-        &Info::new(&a.output, &scan(&a.output)?),
-        Format::json(a.json, false),
-    )
+    // What was kept, and what of the input was damaged and skipped.
+    let mut info = Info::new(&a.output, &scan(&a.output)?);
+    info.damaged = kept.damaged;
+    emit(&info, Format::json(a.json, false))
 }
