@@ -71,6 +71,16 @@ pub const STATUS: Topic<Status> = Topic::new("status");
 /// The simulator's ground truth (recorded; never read by the control path).
 pub const TRUTH: Topic<Truth> = Topic::new("truth");
 
+/// Lockstep's pace-maker: the launcher's progress, a Status whose tick is the newest tick whose
+/// Joints it has drained (and recorded). In lockstep the link holds a tick's drives while the
+/// launcher is [`RECORDER_LAG_TICKS`] behind, so the recorder never loses a sample to a full
+/// buffer however fast the graph runs. Not recorded (it is not in [`ALL`]).
+pub const RECORDED: Topic<Status> = Topic::new("recorded");
+
+/// How many ticks the launcher may lag behind the link in lockstep (well within a subscriber's
+/// buffer of samples).
+pub const RECORDER_LAG_TICKS: u64 = 256;
+
 /// A topic with its message type erased: what a table of topics (the graph spec, the
 /// recorder's channel list) holds.
 #[derive(Clone, Copy, Debug)]

@@ -135,6 +135,8 @@ pub const LINK: ServiceSpec = ServiceSpec {
             path(l.vehicle),
         ];
         a.extend(flag(l.lockstep, "--lockstep"));
+        // The launcher is part of lockstep's loop (it records every topic): hexapod_link::pace.
+        a.extend(flag(l.lockstep, "--paced-by-launcher"));
         a
     },
 };
@@ -365,7 +367,7 @@ mod tests {
         );
         assert_eq!(
             (LINK.args)(&l).join(" "),
-            "--device /dev/pts/9 --baud 115200 --vehicle v.toml --lockstep"
+            "--device /dev/pts/9 --baud 115200 --vehicle v.toml --lockstep --paced-by-launcher"
         );
         assert_eq!(
             (INPUT.args)(&l).join(" "),

@@ -18,10 +18,11 @@ use hexapod_input::Timeline;
 
 use hexapod_ipc_types::topics;
 use hexapod_ipc_types::{
-    Command, Event, EventKind, Feedback, Joints, Key, Plan, Source, Status, StopReason, Truth,
+    Command, Event, EventKind, Feedback, Joints, Key, Plan, Source, Stamp, Status, StopReason,
+    Truth,
 };
 use hexapod_runtime::graph::{
-    Graph, Pub, Sub, Wakeup, clean_stale_prefix, pin_thread, remove_prefix_leftovers,
+    Graph, GraphError, Pub, Sub, Wakeup, clean_stale_prefix, pin_thread, remove_prefix_leftovers,
 };
 use hexapod_runtime::monotonic_ns;
 use serde::Serialize;
@@ -230,9 +231,37 @@ struct Sink {
     lost: Option<(u64, String)>,
     /// Messages written before it failed.
     written: u64,
+    /// Lockstep: where the launcher tells the link how far it has drained (and recorded) the
+    /// graph, so the link never runs more than `topics::RECORDER_LAG_TICKS` ahead of it.
+    progress: Option<Pub<Status>>,
+    /// The tick last told.
+    progress_tick: Option<u64>,
 }
 
 impl Sink {
+    /// Lockstep: every sample up to the Joints of `tick` is drained (and recorded if recording).
+    fn progress(&mut self, tick: u64) -> Result<(), GraphError> {
+        let Some(p) = &self.progress else {
+            return Ok(());
+        };
+        if self.progress_tick.is_some_and(|t| t >= tick) {
+            return Ok(());
+        }
+        self.progress_tick = Some(tick);
+        p.send(Status {
+            stamp: Stamp {
+                tick,
+                seq: tick + 1,
+                t_pub_ns: monotonic_ns(),
+                source: Source::Launcher as u32,
+                flags: 0,
+            },
+            service: Source::Launcher as u32,
+            state: 1,
+            ..Status::default()
+        })
+    }
+
     /// Records a message. A write error stops the recorder (what it wrote stays in the file)
     /// and is returned once, as the Event to publish; with `on_error = "stop"` it is a fault.
     fn write<T: hexapod_ipc_types::Stamped>(
@@ -433,6 +462,12 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         on_error: opts.on_record_error,
         lost: None,
         written: 0,
+        progress: if opts.lockstep {
+            Some(graph.publisher(topics::RECORDED)?)
+        } else {
+            None
+        },
+        progress_tick: None,
     };
     let service_log = setup.work.join("services.log");
     let mut services = spawn(opts, &setup, &graph, &service_log)?;
@@ -673,6 +708,9 @@ fn record(
             truth_done |= m.stamp.tick >= last_tick;
             truth_tick = truth_tick.max(m.stamp.tick);
         });
+        if s.ticks > 0 {
+            sink.progress(s.ticks - 1)?;
+        }
         if !opts.lockstep
             && s.ticks > 0
             && let Some(e) =

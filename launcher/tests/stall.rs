@@ -102,3 +102,65 @@ fn a_stopped_link_or_vehicle_is_waited_for_and_the_run_finishes_standing() {
         );
     }
 }
+
+/// In lockstep the launcher, which records every topic, is part of the loop: stopped for 2 s
+/// (a starved core), the graph waits for it a few hundred ticks ahead instead of running on and
+/// overflowing the recorder's subscriptions. Every sample of every tick is recorded, and the
+/// recording replays bit for bit.
+#[test]
+fn a_stopped_recorder_holds_a_lockstep_graph_and_loses_nothing() {
+    const TICKS: u64 = 5000;
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("stall-recorder-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let record = dir.join("run.mcap");
+    let prefix = format!("hxstallrec_{}_", std::process::id());
+    let ticks = TICKS.to_string();
+    let child = Process::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .args([
+            "run",
+            "--lockstep",
+            "--json",
+            "--ticks",
+            &ticks,
+            "--scenario",
+            "configs/scenarios/walk-short.toml",
+            "--prefix",
+            &prefix,
+            "--record",
+        ])
+        .arg(&record)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    assert!(common::wait_for_service("hexapod-input", &prefix));
+    std::thread::sleep(Duration::from_secs(1));
+    let launcher = child.id() as i32;
+    signal(launcher, nix::sys::signal::Signal::SIGSTOP);
+    // Meanwhile the graph runs on to the lag and holds there.
+    std::thread::sleep(Duration::from_secs(2));
+    signal(launcher, nix::sys::signal::Signal::SIGCONT);
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let summary: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    assert!(out.status.success(), "{summary}");
+    let bytes = std::fs::read(&record).unwrap();
+    for topic in ["command", "feedback", "plan", "joints", "status", "truth"] {
+        let n = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(Result::unwrap)
+            .filter(|m| m.channel.topic == topic)
+            .count() as u64;
+        assert_eq!(n, TICKS, "{topic}: {n} of {TICKS} recorded");
+    }
+    let replay = Process::new(env!("CARGO_BIN_EXE_hexapod"))
+        .args(["replay", "--check", "--json"])
+        .arg(&record)
+        .output()
+        .unwrap();
+    let r: serde_json::Value = serde_json::from_slice(&replay.stdout).unwrap();
+    assert!(replay.status.success() && r["identical"] == true, "{r}");
+    std::fs::remove_dir_all(&dir).unwrap();
+    let _ = hexapod_runtime::graph::remove_prefix_leftovers(&prefix);
+}

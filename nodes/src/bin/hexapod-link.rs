@@ -10,11 +10,14 @@ use std::time::Duration;
 use anyhow::Context;
 use clap::Parser;
 use hexapod_ipc_types::{Source, topics};
-use hexapod_link::{DriveLine, FeedbackLine};
+use hexapod_link::{DriveLine, FeedbackLine, pace};
 use hexapod_nodes::link_rx::receive;
 use hexapod_nodes::serial::write_or_drop;
 use hexapod_runtime::{Next, Node, Trigger, monotonic_ns};
 use hexapod_vehicle::data_link::FeedbackScales;
+
+/// How often a link holding drives looks at the launcher's progress again.
+const PACE_POLL: Duration = Duration::from_micros(100);
 
 #[derive(Parser)]
 struct Args {
@@ -30,6 +33,10 @@ struct Args {
     /// Lockstep: never send anything unasked (a zero-drive frame would be an extra tick).
     #[arg(long)]
     lockstep: bool,
+    /// Lockstep: hold a tick's drives while the launcher (which records every topic) is
+    /// behind (`hexapod_link::pace`).
+    #[arg(long, requires = "lockstep")]
+    paced_by_launcher: bool,
     /// Without fresh Joints for this long, send zero drive (real time only).
     #[arg(long, default_value_t = 0.1)]
     watchdog_s: f64,
@@ -61,18 +68,41 @@ fn run() -> anyhow::Result<()> {
     let status = node.publisher(topics::STATUS)?;
     let mut line = DriveLine::new(args.lockstep);
     let watchdog = Duration::from_secs_f64(args.watchdog_s);
+    let launcher = args
+        .paced_by_launcher
+        .then(|| node.reader(topics::RECORDED))
+        .transpose()?;
+    let mut recorded: Option<u64> = None;
+    // Lockstep's drives of a tick the launcher is too far behind for, and their tick.
+    let mut held: Option<(u64, Vec<u8>)> = None;
     node.spin(Trigger::on(&joints, watchdog), |woken| {
         if reader.is_finished() {
             return Ok(Next::Stop); // the line failed: the reader's error ends the link
+        }
+        if let Some(l) = &launcher {
+            while let Some(p) = l.try_recv()? {
+                recorded = recorded.max(Some(p.stamp.tick));
+            }
+        }
+        if let Some((tick, frame)) = held.take() {
+            if !pace::may_send(tick, recorded) {
+                held = Some((tick, frame));
+                return Ok(Next::Sleep(PACE_POLL));
+            }
+            write_or_drop(&mut writer, &frame)?;
         }
         let mut sent = false;
         while let Some(j) = joints.try_recv()? {
             let received_ns = monotonic_ns();
             if let Some(frame) = line.joints(&j) {
+                status.publish_at(line.status(dropped.load(Relaxed)), received_ns)?;
+                sent = true;
+                if launcher.is_some() && !pace::may_send(j.stamp.tick, recorded) {
+                    held = Some((j.stamp.tick, frame));
+                    return Ok(Next::Sleep(PACE_POLL));
+                }
                 // A stopped vehicle end fills the line: the frame is lost, the link goes on.
                 write_or_drop(&mut writer, &frame)?;
-                sent = true;
-                status.publish_at(line.status(dropped.load(Relaxed)), received_ns)?;
             }
         }
         if let Some(zero_drive) = (!woken && !sent).then(|| line.silent()).flatten() {

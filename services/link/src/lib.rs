@@ -4,8 +4,10 @@
 //!
 //! * [`line`]: both directions as state machines (tick order, dedupe, the watchdog).
 //! * [`ipc`]: frames to and from messages.
+//! * [`pace`]: lockstep's pace, the launcher's recorder included.
 
 pub mod ipc;
 pub mod line;
+pub mod pace;
 
 pub use line::{DriveLine, FeedbackLine};
