@@ -20,7 +20,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use hexapod_recording::recording::{RecordingError, Sample};
+use hexapod_recording::recording::{Each, RecordingError, RunHeader, Sample};
 
 use crate::histogram::Histogram;
 
@@ -284,15 +284,28 @@ impl Timing {
 }
 
 /// Profiles a recording, streamed: memory is bounded by the window, not by the file.
+/// A recording split into parts is profiled as one.
 pub fn profile_file(path: &Path) -> Result<Profile, RecordingError> {
     let shown = path.display().to_string();
-    profile_stream(hexapod_recording::recording::open(path)?, &shown)
+    profile_with(&shown, |each| {
+        hexapod_recording::recording::stream(path, each)
+    })
 }
 
 /// [`profile_file`] of any source; `shown` names it.
 pub fn profile_stream(source: impl std::io::Read, shown: &str) -> Result<Profile, RecordingError> {
+    profile_with(shown, |each| {
+        hexapod_recording::recording::stream_from(source, shown, each)
+    })
+}
+
+/// The profile of what `read` streams.
+fn profile_with(
+    shown: &str,
+    read: impl FnOnce(&mut Each<'_>) -> Result<RunHeader, RecordingError>,
+) -> Result<Profile, RecordingError> {
     let mut timing: Option<Timing> = None;
-    let header = hexapod_recording::recording::stream_from(source, shown, |header, _, s| {
+    let header = read(&mut |header, _, s| {
         let t = match &mut timing {
             Some(t) => t,
             None => timing.insert(Timing::new(header.dt_s().map_err(|e| e.to_string())?)),

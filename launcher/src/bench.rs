@@ -164,6 +164,7 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             overwrite: true,
             config: None,
             on_record_error: OnRecordError::Stop,
+            split_bytes: None,
             ticks: Some(opts.ticks),
             dt_s: 1.0 / opts.rate_hz,
             bin_dir: opts.bin_dir.clone(),

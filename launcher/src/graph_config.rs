@@ -25,6 +25,10 @@ pub struct RecordConfig {
     /// `on_error = "continue" | "stop"`.
     #[serde(default)]
     pub on_error: OnRecordError,
+    /// `split_mb = N`: a long run records a series of files of about N MB each (`run.mcap`,
+    /// `run.part001.mcap`, ...), read by every tool as one recording. Absent: one file.
+    #[serde(default)]
+    pub split_mb: Option<u64>,
 }
 
 /// The fastest tick a run may have, Hz (`tick_hz`, `--dt`, `bench --rate`).

@@ -15,6 +15,8 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
+use hexapod_recording::series::part_path;
+
 /// The link to the newest recording, beside it.
 pub const LATEST: &str = "latest.mcap";
 
@@ -94,6 +96,8 @@ pub fn partial_of(path: &Path) -> PathBuf {
 #[derive(Debug)]
 pub struct RecordingFile {
     path: PathBuf,
+    /// The part being written (0 until a split; `hexapod_recording::series`).
+    part: u32,
     partial: PathBuf,
     lock_path: PathBuf,
     _lock: nix::fcntl::Flock<File>,
@@ -155,8 +159,16 @@ impl RecordingFile {
         }
         lock.set_len(0).map_err(io)?;
         write!(&*lock, "{}", std::process::id()).map_err(io)?;
+        // The later parts of a recording this one replaces would read as its own.
+        for n in 1.. {
+            let stale = part_path(path, n);
+            if std::fs::remove_file(&stale).is_err() {
+                break;
+            }
+        }
         Ok(RecordingFile {
             partial: partial_of(path),
+            part: 0,
             path: path.to_path_buf(),
             lock_path,
             _lock: lock,
@@ -180,13 +192,31 @@ impl RecordingFile {
         &self.path
     }
 
+    /// Files of the recording so far (the part being written included).
+    pub fn parts(&self) -> u32 {
+        self.part + 1
+    }
+
+    /// The part being written is complete (`[recording] split_mb`): into place, and the next
+    /// part's partial file is where the recorder writes on. Returns the finished part.
+    pub fn next_part(&mut self) -> Result<PathBuf, RecordingPathError> {
+        let done = part_path(&self.path, self.part);
+        std::fs::rename(&self.partial, &done).map_err(|source| RecordingPathError::Io {
+            path: done.display().to_string(),
+            source,
+        })?;
+        self.part += 1;
+        self.partial = partial_of(&part_path(&self.path, self.part));
+        Ok(done)
+    }
+
     /// The recording is complete: into place, and `latest.mcap` beside it links to it.
     pub fn commit(mut self) -> Result<PathBuf, RecordingPathError> {
         let io = |source| RecordingPathError::Io {
             path: self.path.display().to_string(),
             source,
         };
-        std::fs::rename(&self.partial, &self.path).map_err(io)?;
+        std::fs::rename(&self.partial, part_path(&self.path, self.part)).map_err(io)?;
         self.committed = true;
         if let (Some(name), Some(dir)) = (self.path.file_name(), self.path.parent()) {
             let latest = dir.join(LATEST);

@@ -12,7 +12,7 @@ use hexapod_ipc_types::{Command, Feedback, Joints, Plan, RosMessage};
 use hexapod_ipc_types::StampFlags;
 use hexapod_planner::Planner;
 use hexapod_planner::tick::{Decision, PlannerTick, TickConfig};
-use hexapod_recording::recording::{RecordedRun, RecordingError, RunHeader, Sample};
+use hexapod_recording::recording::{Each, RecordedRun, RecordingError, RunHeader, Sample};
 use hexapod_servo::{ServoParams, ServoTick};
 use hexapod_vehicle::Vehicle;
 
@@ -317,15 +317,22 @@ fn recorded_vehicle(header: &RunHeader) -> Result<Vehicle, RecordingError> {
 /// `replay --check` of a file, streamed: each plan is replayed once the stream is
 /// [`WINDOW_TICKS`] past its tick, and older messages are forgotten, so memory is bounded by the
 /// window whatever the file's size.
+/// A recording split into parts is checked as one.
 pub fn check_file(path: &Path) -> Result<CheckReport, RecordingError> {
-    let shown = path.display().to_string();
-    check_stream(hexapod_recording::recording::open(path)?, &shown)
+    check_with(|each| hexapod_recording::recording::stream(path, each))
 }
 
 /// [`check_file`] of any source; `shown` names it.
 pub fn check_stream(
     source: impl std::io::Read,
     shown: &str,
+) -> Result<CheckReport, RecordingError> {
+    check_with(|each| hexapod_recording::recording::stream_from(source, shown, each))
+}
+
+/// The check of what `read` streams.
+fn check_with(
+    read: impl FnOnce(&mut Each<'_>) -> Result<RunHeader, RecordingError>,
 ) -> Result<CheckReport, RecordingError> {
     struct Stream {
         checker: Checker,
@@ -350,7 +357,7 @@ pub fn check_stream(
         }
     }
     let mut stream: Option<Stream> = None;
-    let header = hexapod_recording::recording::stream_from(source, shown, |header, _, sample| {
+    let header = read(&mut |header, _, sample| {
         let s = match &mut stream {
             Some(s) => s,
             None => stream.insert(Stream {

@@ -48,6 +48,8 @@ pub struct RunOptions {
     pub config: Option<PathBuf>,
     /// What a write error of the recorder does.
     pub on_record_error: OnRecordError,
+    /// Start a new file of the recording at about this size (`[recording] split_mb`).
+    pub split_bytes: Option<u64>,
     /// Run this many ticks instead of the scenario's duration.
     pub ticks: Option<u64>,
     /// Tick period, s.
@@ -119,8 +121,10 @@ pub struct RunSummary {
     pub messages: u64,
     /// Wall time of the run, s.
     pub wall_s: f64,
-    /// The recording, if any.
+    /// The recording, if any (its first file when it was split).
     pub recording: Option<PathBuf>,
+    /// Files of the recording (more than one when split: `[recording] split_mb`).
+    pub recording_parts: u32,
     /// The recorder failed (a full disk, a device gone): the recording is lost from this tick.
     pub recording_lost_from_tick: Option<u64>,
     /// Why.
@@ -215,9 +219,17 @@ impl std::fmt::Display for RunSummary {
         match &self.recording {
             Some(r) => writeln!(
                 f,
-                "  recording {} ({} messages)",
+                "  recording {} ({} messages{})",
                 r.display(),
-                self.messages
+                self.messages,
+                if self.recording_parts > 1 {
+                    format!(
+                        ", in {} files: the first and its .partNNN.mcap",
+                        self.recording_parts
+                    )
+                } else {
+                    String::new()
+                }
             ),
             None => writeln!(f, "  not recorded"),
         }
@@ -225,12 +237,16 @@ impl std::fmt::Display for RunSummary {
 }
 
 /// The run's recorder until it fails; then the tick from which the recording is lost.
-struct Sink {
+struct Sink<'a> {
     rec: Option<Recorder<std::io::BufWriter<std::fs::File>>>,
+    /// The recording's file (its partial file, lock and parts).
+    file: Option<RecordingFile>,
     on_error: OnRecordError,
     lost: Option<(u64, String)>,
-    /// Messages written before it failed.
+    /// Messages written before it failed, or into the parts finished.
     written: u64,
+    /// Split into parts of about this size, and what a new part is made from.
+    split: Option<(u64, &'a RunOptions, &'a Setup)>,
     /// Lockstep: where the launcher tells the link how far it has drained (and recorded) the
     /// graph, so the link never runs more than `topics::RECORDER_LAG_TICKS` ahead of it.
     progress: Option<Pub<Status>>,
@@ -238,7 +254,10 @@ struct Sink {
     progress_tick: Option<u64>,
 }
 
-impl Sink {
+/// Messages between two looks at the size of a part being written.
+const SPLIT_CHECK_EVERY: u64 = 1024;
+
+impl Sink<'_> {
     /// Lockstep: every sample up to the Joints of `tick` is drained (and recorded if recording).
     fn progress(&mut self, tick: u64) -> Result<(), GraphError> {
         let Some(p) = &self.progress else {
@@ -272,12 +291,15 @@ impl Sink {
         let Some(r) = self.rec.as_mut() else {
             return Ok(None);
         };
-        let Err(e) = r.write(topic, msg, monotonic_ns()) else {
-            return Ok(None);
-        };
         let tick = msg.stamp().tick;
-        let why = e.to_string();
-        self.written = r.message_count();
+        let why = match r.write(topic, msg, monotonic_ns()) {
+            Ok(()) => match self.split_if_due() {
+                Ok(()) => return Ok(None),
+                Err(e) => e.to_string(),
+            },
+            Err(e) => e.to_string(),
+        };
+        self.written += self.rec.as_ref().map_or(0, Recorder::message_count);
         eprintln!("hexapod run: the recorder stopped at tick {tick}: {why}");
         self.rec = None;
         self.lost = Some((tick, why.clone()));
@@ -291,6 +313,34 @@ impl Sink {
             ))),
             OnRecordError::Stop => Err(format!("the recorder failed at tick {tick}: {why}")),
         }
+    }
+
+    /// `[recording] split_mb`: once the part being written has grown to the size, it is
+    /// finished (summary and index: a complete file) and put in place, and the next part
+    /// begins with the run's metadata and attachments.
+    fn split_if_due(&mut self) -> anyhow::Result<()> {
+        let (Some((limit, opts, setup)), Some(file), Some(rec)) =
+            (self.split, self.file.as_mut(), self.rec.as_ref())
+        else {
+            return Ok(());
+        };
+        if !rec.message_count().is_multiple_of(SPLIT_CHECK_EVERY)
+            || std::fs::metadata(file.partial()).map_or(0, |m| m.len()) < limit
+        {
+            return Ok(());
+        }
+        if let Some(done) = self.rec.take() {
+            self.written += done.message_count();
+            done.finish()?;
+        }
+        file.next_part()?;
+        self.rec = Some(open_recording(
+            file.partial(),
+            opts,
+            setup,
+            file.parts() - 1,
+        )?);
+        Ok(())
     }
 }
 
@@ -445,7 +495,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let subs = Readers::open(&graph, opts.record.is_some())?;
     // The recording's path is claimed (never another run's, never an input, an existing file
     // only with overwrite); the recorder writes a partial file beside it until the end.
-    let mut claim = match &opts.record {
+    let claim = match &opts.record {
         Some(path) => {
             let mut inputs = vec![opts.scenario.as_path(), setup.vehicle_path.as_path()];
             inputs.extend(opts.operator.as_deref());
@@ -456,9 +506,11 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     };
     let mut sink = Sink {
         rec: match &claim {
-            Some(c) => Some(open_recording(c.partial(), opts, &setup)?),
+            Some(c) => Some(open_recording(c.partial(), opts, &setup, 0)?),
             None => None,
         },
+        file: claim,
+        split: opts.split_bytes.map(|b| (b, opts, &setup)),
         on_error: opts.on_record_error,
         lost: None,
         written: 0,
@@ -472,7 +524,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let service_log = setup.work.join("services.log");
     let mut services = spawn(opts, &setup, &graph, &service_log)?;
     let events = graph.publisher(topics::EVENT)?;
-    if let Some(c) = claim.as_mut() {
+    if let Some(c) = sink.file.as_mut() {
         c.started();
     }
     let _ = events.send(event(
@@ -541,7 +593,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         .map(|v| (v.spec.binary.to_owned(), v.restarts))
         .collect();
     if let Some(r) = sink.rec {
-        s.messages = r.message_count();
+        s.messages = sink.written + r.message_count();
         r.finish()?;
     }
     if let Some((tick, why)) = sink.lost {
@@ -549,7 +601,8 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         s.recording_lost_from_tick = Some(tick);
         s.recording_error = Some(why);
     }
-    if let Some(c) = claim {
+    if let Some(c) = sink.file {
+        s.recording_parts = c.parts();
         s.recording = Some(c.commit()?);
     }
     drop(subs);
@@ -893,6 +946,7 @@ fn open_recording(
     path: &Path,
     opts: &RunOptions,
     setup: &Setup,
+    part: u32,
 ) -> anyhow::Result<Recorder<std::io::BufWriter<std::fs::File>>> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
@@ -914,6 +968,9 @@ fn open_recording(
     );
     meta.insert("dt_s".to_owned(), opts.dt_s.to_string());
     meta.insert("end_tick".to_owned(), setup.timeline.end_tick.to_string());
+    if opts.split_bytes.is_some() {
+        meta.insert("part".to_owned(), part.to_string());
+    }
     rec.metadata("run", meta)?;
     let now = monotonic_ns();
     rec.attach(

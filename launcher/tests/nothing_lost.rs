@@ -293,3 +293,90 @@ fn a_missing_serial_device_is_named() {
     );
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// `--split-mb` (`[recording] split_mb`): the recording is a series of complete files, each
+/// with the run's metadata and configs, and every tool reads the series as one recording. A run
+/// that replaces it with --overwrite takes its later parts away too.
+#[test]
+fn a_split_recording_is_a_series_of_complete_files_read_as_one() {
+    let d = dir("split");
+    let record = d.join("run.mcap");
+    let hexapod = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+            .args(args)
+            .current_dir(workspace())
+            .output()
+            .unwrap();
+        common::assert_success(&out);
+        let text = String::from_utf8_lossy(&out.stdout).into_owned();
+        // The whole output (info's JSON spans lines), or its last line (run's summary).
+        serde_json::from_str::<serde_json::Value>(&text)
+            .or_else(|_| serde_json::from_str(text.lines().last().unwrap_or_default()))
+            .unwrap_or_else(|e| panic!("{e}: {text}"))
+    };
+    let file = record.to_str().unwrap();
+    let summary = hexapod(&[
+        "run",
+        "--lockstep",
+        "--json",
+        "--scenario",
+        "configs/scenarios/walk-short.toml",
+        "--record",
+        file,
+        "--split-mb",
+        "1",
+    ]);
+    assert_eq!(summary["recording_parts"], 2, "{summary}");
+    let second = hexapod_recording::series::part_path(&record, 1);
+    let mut plans = 0;
+    for part in [&record, &second] {
+        let bytes = std::fs::read(part).unwrap();
+        // Each part is a complete MCAP file of its own, configs and all.
+        let s = mcap::Summary::read(&bytes).unwrap().unwrap();
+        let names: Vec<&str> = s
+            .attachment_indexes
+            .iter()
+            .map(|a| a.name.as_str())
+            .collect();
+        assert!(
+            names.contains(&"vehicle.toml"),
+            "{}: {names:?}",
+            part.display()
+        );
+        plans += common::decoded::<hexapod_ipc_types::Plan>(&bytes, "plan").len();
+    }
+    assert_eq!(plans, 3000);
+    let info = hexapod(&["info", file, "--json"]);
+    assert_eq!(
+        (info["parts"].as_u64(), info["complete"].as_bool()),
+        (Some(2), Some(true)),
+        "{info}"
+    );
+    assert_eq!(info["messages"]["plan"], 3000, "{info}");
+    let replay = hexapod(&["replay", file, "--check", "--json"]);
+    assert_eq!(
+        (replay["identical"].as_bool(), replay["ticks"].as_u64()),
+        (Some(true), Some(3000)),
+        "{replay}"
+    );
+    let profile = hexapod(&["profile", file, "--json"]);
+    assert_eq!(profile["ticks"], 3000, "{profile}");
+    // Replaced by a run of one file: no part of the old series is left to be read with it.
+    hexapod(&[
+        "run",
+        "--lockstep",
+        "--json",
+        "--scenario",
+        "configs/scenarios/walk-short.toml",
+        "--ticks",
+        "200",
+        "--record",
+        file,
+        "--overwrite",
+    ]);
+    assert!(!second.exists());
+    let info = hexapod(&["info", file, "--json"]);
+    assert_eq!(info["parts"], 1, "{info}");
+    assert_eq!(info["messages"]["plan"], 200, "{info}");
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -66,14 +66,10 @@ fn stalled_run(victim: &str, stop_s: u64) -> (serde_json::Value, Vec<Event>, Vec
     (summary, events, truth)
 }
 
-#[test]
-fn a_stopped_link_or_vehicle_is_waited_for_and_the_run_finishes_standing() {
-    for (victim, stop_s) in [
-        ("hexapod-link", 2),
-        ("hexapod-link", 5),
-        ("hexapod-sim", 2),
-        ("hexapod-sim", 5),
-    ] {
+/// The run survived the stop: no fault, no tip, to its end, with the stall and the recovery
+/// recorded as Events.
+fn survived(victim: &str, stop_s: u64) {
+    {
         let (summary, events, truth) = stalled_run(victim, stop_s);
         println!("{victim} stopped {stop_s} s: {summary}");
         assert_eq!(
@@ -101,6 +97,26 @@ fn a_stopped_link_or_vehicle_is_waited_for_and_the_run_finishes_standing() {
             "{victim} {stop_s}: no recovery event"
         );
     }
+}
+
+#[test]
+fn a_stopped_link_or_vehicle_is_waited_for_and_the_run_finishes_standing() {
+    for (victim, stop_s) in [
+        ("hexapod-link", 2),
+        ("hexapod-link", 5),
+        ("hexapod-sim", 2),
+        ("hexapod-sim", 5),
+    ] {
+        survived(victim, stop_s);
+    }
+}
+
+/// Half a minute (a paused VM): the link and the vehicle, side by side.
+#[test]
+fn a_30_s_stop_of_the_link_or_the_vehicle_is_survived_too() {
+    let link = std::thread::spawn(|| survived("hexapod-link", 30));
+    survived("hexapod-sim", 30);
+    link.join().unwrap();
 }
 
 /// In lockstep the launcher, which records every topic, is part of the loop: stopped for 2 s

@@ -4,10 +4,12 @@
 //! * [`recording`]: reads a recording back, streamed sample by sample (replay --check, profile,
 //!   info) or into memory (playback, render, the graph replay).
 //! * [`recover`]: scans a damaged or truncated file and salvages what it can.
+//! * [`series`]: a recording split into parts, read as one.
 
 pub mod recorder;
 pub mod recording;
 pub mod recover;
+pub mod series;
 
 pub use recorder::{Recorder, RecorderError};
 pub use recording::{RecordedRun, RecordingError, RunHeader, Sample};

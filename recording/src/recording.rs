@@ -158,16 +158,30 @@ impl RunHeader {
     }
 }
 
+/// What a streamed reader is handed each message with: the header, the publish time, the
+/// sample; an error stops the read.
+pub type Each<'a> = dyn FnMut(&RunHeader, u64, Sample) -> Result<(), String> + 'a;
+
 /// Streams a recording: each message, decoded, in file order with its publish time (ns), and
 /// the header as read so far (complete from the first message on). Memory is bounded by a
 /// chunk, not by the file. `each` may stop the read with an error (reported as a content
 /// error of the file). Returns the header.
+///
+/// A recording split into parts (`crate::series`) is read as one: its parts in order.
 pub fn stream(
     path: &Path,
-    each: impl FnMut(&RunHeader, u64, Sample) -> Result<(), String>,
+    mut each: impl FnMut(&RunHeader, u64, Sample) -> Result<(), String>,
 ) -> Result<RunHeader, RecordingError> {
-    let shown = path.display().to_string();
-    stream_from(open(path)?, &shown, each)
+    let mut first: Option<RunHeader> = None;
+    for part in crate::series::series(path) {
+        let shown = part.display().to_string();
+        let header = stream_from(open(&part)?, &shown, &mut each)?;
+        first.get_or_insert(header);
+    }
+    first.ok_or_else(|| RecordingError::Read {
+        path: path.display().to_string(),
+        detail: "no file".into(),
+    })
 }
 
 /// [`stream`] from any source; `shown` names it in errors.

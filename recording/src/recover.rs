@@ -32,6 +32,8 @@ pub struct Scan {
     pub stopped: Option<String>,
     /// The records that could not be read and were skipped (the walk went on after each).
     pub damaged: Vec<String>,
+    /// Files of the recording (more than one when it was split).
+    pub parts: usize,
 }
 
 /// What `hexapod info` (and `recover`) report about a file: its scan, flattened.
@@ -45,6 +47,8 @@ pub struct Info {
     pub stopped: Option<String>,
     /// The records that could not be read and were skipped.
     pub damaged: Vec<String>,
+    /// Files of the recording (more than one when it was split into parts).
+    pub parts: usize,
     /// Messages per topic.
     pub messages: BTreeMap<String, u64>,
     /// Messages in all.
@@ -65,6 +69,7 @@ impl Info {
             complete: scan.complete,
             stopped: scan.stopped.clone(),
             damaged: scan.damaged.clone(),
+            parts: scan.parts.max(1),
             messages: scan.messages.clone(),
             total: scan.total(),
             span_s: scan.span_ns.map_or(0.0, |(a, b)| (b - a) as f64 / 1e9),
@@ -78,8 +83,13 @@ impl std::fmt::Display for Info {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
-            "{}: {} messages over {:.2} s, {}",
+            "{}{}: {} messages over {:.2} s, {}",
             self.file,
+            if self.parts > 1 {
+                format!(" (and {} more parts)", self.parts - 1)
+            } else {
+                String::new()
+            },
             self.total,
             self.span_s,
             if self.complete {
@@ -349,8 +359,35 @@ fn summary_records<S: Read + Seek>(source: &mut S, mut each: impl FnMut(Record<'
 }
 
 /// What a recording holds, read record by record as a stream (works on a truncated file too).
+///
+/// A recording split into parts is scanned as one: counts and span over every part, complete
+/// when every part is.
 pub fn scan(path: &Path) -> Result<Scan, RecordingError> {
-    Ok(records(open(path)?, |_| Ok(())))
+    let mut all = Scan::default();
+    for (n, part) in crate::series::series(path).iter().enumerate() {
+        let s = records(open(part)?, |_| Ok(()));
+        if n == 0 {
+            all = s;
+            all.parts = 1;
+            continue;
+        }
+        all.parts += 1;
+        for (topic, k) in s.messages {
+            *all.messages.entry(topic).or_default() += k;
+        }
+        all.span_ns = match (all.span_ns, s.span_ns) {
+            (Some((a, b)), Some((c, d))) => Some((a.min(c), b.max(d))),
+            (x, y) => x.or(y),
+        };
+        let shown = part.display();
+        all.damaged
+            .extend(s.damaged.into_iter().map(|d| format!("{shown}: {d}")));
+        if all.stopped.is_none() {
+            all.stopped = s.stopped.map(|why| format!("{shown}: {why}"));
+        }
+        all.complete &= s.complete;
+    }
+    Ok(all)
 }
 
 /// [`scan`] of a recording held in memory.

@@ -65,6 +65,10 @@ pub struct RunArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
+    /// Split the recording into files of about this many MB (default: the graph file's
+    /// `[recording] split_mb`, else one file).
+    #[arg(long, value_name = "MB")]
+    split_mb: Option<u64>,
     /// Test aid: line noise on the serial wire before every Nth feedback frame.
     #[arg(long, value_name = "N")]
     inject_line_noise: Option<u64>,
@@ -106,6 +110,10 @@ impl RunArgs {
             record: (!self.no_record).then_some(record),
             overwrite: self.overwrite,
             on_record_error: graph.recording.on_error,
+            split_bytes: match self.split_mb.or(graph.recording.split_mb) {
+                Some(0) => anyhow::bail!("--split-mb / [recording] split_mb must be at least 1"),
+                mb => mb.map(|mb| mb << 20),
+            },
             config: self.config.clone(),
             ticks: self.ticks,
             dt_s: check_dt(self.dt.or(graph.tick_hz.map(|hz| 1.0 / hz)).unwrap_or(0.01))
