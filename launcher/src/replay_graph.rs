@@ -2,7 +2,10 @@
 //! starts `hexapod-planner` (lockstep) and `hexapod-servo` in a fresh iceoryx2 prefix, publishes
 //! each recorded tick's Feedback and Command on the graph exactly as recorded, waits for the
 //! Plan and Joints the processes make of them, records inputs and outputs, and compares every
-//! output field with the recording (the publication time is the only field allowed to differ).
+//! output field with the recording (the publication time and the seq, the publisher's counters,
+//! are the fields allowed to differ, as in `--check`). A service restart of the recording (a seq
+//! that does not grow) restarts the replay's process at that tick; a real-time fallback plan is
+//! remade by a Command of its tick that carries the fallback's flags, which the planner obeys.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -120,13 +123,31 @@ fn replay_in(
         joints: 0,
         divergence: None,
     };
+    let barrier = graph_spec::barrier(&specs, &own);
+    let (mut last_plan_seq, mut last_joints_seq) = (0u64, 0u64);
     for recorded in recording.plans() {
         let tick = recorded.stamp.tick;
-        if StampFlags(recorded.stamp.flags).contains(StampFlags::NO_FRESH_COMMAND) {
-            bail!(
-                "the plan of tick {tick} was made without a fresh command (a real-time fallback); it cannot be replayed"
-            );
+        // A seq that does not grow is a restarted planner (or servo): so is the replay's, the
+        // new process connected before this tick's inputs go out.
+        let joints_seq = recording
+            .inputs()
+            .joints_of_plan(recorded.stamp.seq, tick)
+            .map(|j| j.stamp.seq);
+        let mut restarted = false;
+        if recorded.stamp.seq <= last_plan_seq {
+            services.restart(graph_spec::PLANNER.binary)?;
+            restarted = true;
         }
+        if joints_seq.is_some_and(|s| s <= last_joints_seq) {
+            services.restart(graph_spec::SERVO.binary)?;
+            restarted = true;
+        }
+        if restarted {
+            services.wait_at_barrier(&graph, &barrier, Duration::from_secs(20))?;
+        }
+        last_plan_seq = recorded.stamp.seq;
+        last_joints_seq = joints_seq.unwrap_or(last_joints_seq);
+        let flags = StampFlags(recorded.stamp.flags);
         let fb = *recording
             .inputs()
             .feedback(recorded.feedback_seq, tick)
@@ -136,22 +157,33 @@ fn replay_in(
                     recorded.feedback_seq
                 )
             })?;
-        let cmd = *recording
-            .inputs()
-            .command(recorded.command_seq, tick)
-            .with_context(|| {
+        let kept = recording.inputs().command(recorded.command_seq, tick);
+        let cmd = if flags.contains(StampFlags::NO_FRESH_COMMAND) {
+            // A real-time fallback: the planner is told to make it (the kept Command, or Halt,
+            // as the flags say) by a Command of the tick that carries the flags.
+            let mut order = kept.copied().unwrap_or_default();
+            order.stamp.tick = tick;
+            order.stamp.seq = recorded.command_seq;
+            order.stamp.flags = flags.0;
+            order
+        } else {
+            *kept.with_context(|| {
                 format!(
                     "tick {tick}: its command (seq {}) is not in the recording",
                     recorded.command_seq
                 )
-            })?;
+            })?
+        };
         rec.write(topics::FEEDBACK, &fb, monotonic_ns())?;
         feedback_pub.send(fb)?;
         rec.write(topics::COMMAND, &cmd, monotonic_ns())?;
         command_pub.send(cmd)?;
         let mut plan = next_of_tick(&plans, tick, &mut services, topics::PLAN.name())?;
         rec.write(topics::PLAN, &plan, monotonic_ns())?;
+        // Seq and send time are the publisher's counters, not behaviour (a restarted process
+        // counts the history it was handed), as `--check` has it.
         plan.stamp.t_pub_ns = recorded.stamp.t_pub_ns;
+        plan.stamp.seq = recorded.stamp.seq;
         report.ticks += 1;
         if let Some(d) = first_difference(tick, topics::PLAN.name(), recorded, &plan) {
             report.divergence = Some(d);
@@ -161,6 +193,7 @@ fn replay_in(
             let mut got = next_of_tick(&joints, tick, &mut services, topics::JOINTS.name())?;
             rec.write(topics::JOINTS, &got, monotonic_ns())?;
             got.stamp.t_pub_ns = want.stamp.t_pub_ns;
+            got.stamp.seq = want.stamp.seq;
             report.joints += 1;
             if let Some(d) = first_difference(tick, topics::JOINTS.name(), want, &got) {
                 report.divergence = Some(d);

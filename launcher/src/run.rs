@@ -250,9 +250,12 @@ struct Sink<'a> {
     /// Lockstep: where the launcher tells the link how far it has drained (and recorded) the
     /// graph, so the link never runs more than `topics::RECORDER_LAG_TICKS` ahead of it.
     progress: Option<Pub<Status>>,
-    /// The tick last told.
-    progress_tick: Option<u64>,
+    /// The tick last told, and when.
+    progress_tick: Option<(u64, Instant)>,
 }
+
+/// How often the launcher repeats its lockstep progress when it has not moved.
+const PROGRESS_REPEAT: Duration = Duration::from_millis(20);
 
 /// Messages between two looks at the size of a part being written.
 const SPLIT_CHECK_EVERY: u64 = 1024;
@@ -263,10 +266,16 @@ impl Sink<'_> {
         let Some(p) = &self.progress else {
             return Ok(());
         };
-        if self.progress_tick.is_some_and(|t| t >= tick) {
+        // Told again now and then though nothing moved: a link restarted meanwhile (its reader
+        // new) learns where the launcher is, instead of waiting for news that never comes while
+        // the graph waits for it.
+        if self
+            .progress_tick
+            .is_some_and(|(t, at)| t >= tick && at.elapsed() < PROGRESS_REPEAT)
+        {
             return Ok(());
         }
-        self.progress_tick = Some(tick);
+        self.progress_tick = Some((tick, Instant::now()));
         p.send(Status {
             stamp: Stamp {
                 tick,
@@ -718,7 +727,9 @@ fn record(
             ($sub:expr, $topic:expr, |$m:ident| $body:block) => {
                 if let Some(sub) = &$sub {
                     while let Some($m) = sub.try_recv()? {
-                        any = true;
+                        // The launcher's own Events are not the graph talking (its "the
+                        // vehicle is silent" would otherwise wake it as news).
+                        any |= $m.stamp.source != Source::Launcher as u32;
                         match sink.write($topic, &$m) {
                             Ok(None) => {}
                             Ok(Some(e)) => {
@@ -761,9 +772,7 @@ fn record(
             truth_done |= m.stamp.tick >= last_tick;
             truth_tick = truth_tick.max(m.stamp.tick);
         });
-        if s.ticks > 0 {
-            sink.progress(s.ticks - 1)?;
-        }
+        sink.progress(s.ticks.saturating_sub(1))?;
         if !opts.lockstep
             && s.ticks > 0
             && let Some(e) =
@@ -812,6 +821,18 @@ fn record(
             // Complete, and one more pass found nothing: the samples published between this
             // pass's drain of one topic and the next (Feedback of the last ticks while their
             // Joints came in) are all recorded.
+            break;
+        } else if truth_done && !opts.lockstep && last_progress.elapsed() > END_GRACE {
+            // The vehicle has run to its end, and the control path, late after a stall, left
+            // its last ticks out (a real-time planner skips a backlog): the run is over.
+            let _ = events.send(event(
+                tick_now,
+                EventKind::ServiceLate,
+                Source::Launcher,
+                last_tick.saturating_sub(s.ticks.saturating_sub(1)) as i64,
+                "the vehicle ended before the control path reached its last tick",
+            ));
+            s.late_episodes += 1;
             break;
         } else {
             let silent = last_progress.elapsed();
@@ -990,6 +1011,9 @@ fn open_recording(
 
 /// A real-time graph silent this long is recorded as an Event (the vehicle or its line paused).
 const SILENT_EVENT: Duration = Duration::from_secs(1);
+/// A real-time vehicle that has run to its end is waited for this long for the control path's
+/// last ticks.
+const END_GRACE: Duration = Duration::from_secs(2);
 /// ... and this long is a fault (a paused VM resumes well within it).
 const REALTIME_STALL: Duration = Duration::from_secs(60);
 /// A lockstep graph silent this long is a fault (every sample is owed at once).

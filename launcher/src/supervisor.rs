@@ -253,27 +253,47 @@ impl Services {
         None
     }
 
+    /// Stops `binary` (SIGTERM, then SIGKILL after 2 s) and starts it again with its command
+    /// line: `hexapod replay --graph` remaking a restart the recording has.
+    pub(crate) fn restart(&mut self, binary: &str) -> anyhow::Result<()> {
+        let Some(i) = self.list.iter().position(|s| s.spec.binary == binary) else {
+            anyhow::bail!("{binary} is not a service of this graph");
+        };
+        stop_child(&mut self.list[i].child);
+        let (spec, args, cpus) = {
+            let s = &self.list[i];
+            (s.spec, s.args.clone(), s.cpus.clone())
+        };
+        self.list[i].child = self.start(spec, &args, cpus.as_deref())?;
+        self.list[i].restarts += 1;
+        Ok(())
+    }
+
     /// Stops the services in reverse start order, each before the next: the link is gone
     /// before the simulator closes the far end of its line.
     pub(crate) fn stop(&mut self) {
         for svc in self.list.iter_mut().rev() {
-            let c = &mut svc.child;
-            if c.try_wait().ok().flatten().is_some() {
-                continue;
-            }
-            let _ = nix::sys::signal::kill(
-                nix::unistd::Pid::from_raw(c.id() as i32),
-                nix::sys::signal::Signal::SIGTERM,
-            );
-            let deadline = Instant::now() + Duration::from_secs(2);
-            while c.try_wait().ok().flatten().is_none() && Instant::now() < deadline {
-                std::thread::sleep(Duration::from_millis(2));
-            }
-            if c.try_wait().ok().flatten().is_none() {
-                let _ = c.kill();
-                let _ = c.wait();
-            }
+            stop_child(&mut svc.child);
         }
+    }
+}
+
+/// Stops one child: SIGTERM (it leaves the graph in order), SIGKILL after 2 s.
+fn stop_child(c: &mut Child) {
+    if c.try_wait().ok().flatten().is_some() {
+        return;
+    }
+    let _ = nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(c.id() as i32),
+        nix::sys::signal::Signal::SIGTERM,
+    );
+    let deadline = Instant::now() + Duration::from_secs(2);
+    while c.try_wait().ok().flatten().is_none() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    if c.try_wait().ok().flatten().is_none() {
+        let _ = c.kill();
+        let _ = c.wait();
     }
 }
 

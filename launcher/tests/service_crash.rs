@@ -115,9 +115,20 @@ fn run_with_kills(
         .arg(&record)
         .output()
         .unwrap();
-    let replay: serde_json::Value = serde_json::from_slice(&replay.stdout).unwrap_or_else(
+    let mut replay: serde_json::Value = serde_json::from_slice(&replay.stdout).unwrap_or_else(
         |_| serde_json::json!({ "error": String::from_utf8_lossy(&replay.stderr) }),
     );
+    // And through the real planner and servo processes (restarted where the recording's were).
+    let replayed = dir.join("replayed.mcap");
+    let graph = Process::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .args(["replay", "--graph", "--json", "--record"])
+        .arg(&replayed)
+        .arg(&record)
+        .output()
+        .unwrap();
+    replay["graph"] = serde_json::from_slice(&graph.stdout)
+        .unwrap_or_else(|_| serde_json::json!({ "error": String::from_utf8_lossy(&graph.stderr) }));
     std::fs::remove_dir_all(&dir).unwrap();
     let _ = hexapod_runtime::graph::remove_prefix_leftovers(&prefix);
     (out.status.success(), summary, events, truth, replay)
@@ -203,6 +214,12 @@ fn every_control_service_killed_in_lockstep_is_restarted_and_the_run_finishes() 
     check_restarts(true, &summary, &events, &truth);
     assert_eq!(replay["identical"], true, "replay after restarts: {replay}");
     assert_eq!(replay["ticks"], 3000, "every tick replayed: {replay}");
+    let graph = &replay["graph"];
+    assert_eq!(
+        graph["identical"], true,
+        "graph replay after restarts: {graph}"
+    );
+    assert_eq!(graph["ticks"], 3000, "{graph}");
 }
 
 #[test]
@@ -216,8 +233,15 @@ fn every_control_service_killed_in_real_time_is_restarted_and_the_run_finishes()
     let (ok, summary, events, truth, replay) = run_with_kills(false, &victims, "rt");
     assert!(ok, "{summary}");
     check_restarts(false, &summary, &events, &truth);
-    // Restarts and the input's stall (fallback plans) replay as they were made.
+    // Restarts and the input's stall (fallback plans) replay as they were made, in this
+    // process and through the real planner and servo processes.
     assert_eq!(replay["identical"], true, "replay after restarts: {replay}");
+    let graph = &replay["graph"];
+    assert_eq!(
+        graph["identical"], true,
+        "graph replay after restarts: {graph}"
+    );
+    assert_eq!(graph["ticks"], replay["ticks"], "{graph}");
 }
 
 #[test]

@@ -103,6 +103,13 @@ impl PlannerTick {
     pub fn step(&mut self, feedback: &msg::Feedback, arrived_ns: u64, now_ns: u64) -> Decision {
         let tick = feedback.stamp.tick;
         if let Some(cmd) = self.take(tick) {
+            // `hexapod replay --graph` remaking a real-time fallback plan: the Command of the
+            // tick carries the fallback's flags (the input never flags a Command).
+            let flags = StampFlags(cmd.stamp.flags);
+            if flags.contains(StampFlags::NO_FRESH_COMMAND) {
+                let plan = self.replay_fallback(feedback, Some(&cmd), cmd.stamp.seq, flags);
+                return Decision::Plan(Box::new(plan));
+            }
             let plan = self.plan(
                 feedback,
                 &ipc::command(&cmd),
