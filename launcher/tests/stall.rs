@@ -17,33 +17,54 @@ fn signal(pid: i32, s: nix::sys::signal::Signal) {
     let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid), s);
 }
 
-/// A real-time run of 800 ticks with `victim` stopped for `stop_s` after 2 s.
-fn stalled_run(victim: &str, stop_s: u64) -> (serde_json::Value, Vec<Event>, Vec<Truth>) {
-    let tag = format!("{}{stop_s}", victim.trim_start_matches("hexapod-"));
+/// A run of the short walk for `ticks` (in lockstep or real time), recorded into a folder of
+/// its own, started and past its first service: (folder, recording, prefix, launcher).
+fn start_run(
+    tag: &str,
+    ticks: u64,
+    lockstep: bool,
+) -> (
+    std::path::PathBuf,
+    std::path::PathBuf,
+    String,
+    std::process::Child,
+) {
     let dir =
         Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("stall-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let record = dir.join("run.mcap");
     let prefix = format!("hxstall_{tag}_{}_", std::process::id());
+    let ticks = ticks.to_string();
+    let mut args = vec![
+        "run",
+        "--json",
+        "--ticks",
+        &ticks,
+        "--scenario",
+        "configs/scenarios/walk-short.toml",
+        "--prefix",
+        &prefix,
+    ];
+    if lockstep {
+        args.push("--lockstep");
+    }
     let child = Process::new(env!("CARGO_BIN_EXE_hexapod"))
         .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
-        .args([
-            "run",
-            "--json",
-            "--ticks",
-            "800",
-            "--scenario",
-            "configs/scenarios/walk-short.toml",
-            "--prefix",
-            &prefix,
-            "--record",
-        ])
+        .args(&args)
+        .arg("--record")
         .arg(&record)
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
     assert!(common::wait_for_service("hexapod-input", &prefix));
+    (dir, record, prefix, child)
+}
+
+/// A real-time run of 800 ticks with `victim` stopped for `stop_s` after 2 s.
+fn stalled_run(victim: &str, stop_s: u64) -> (serde_json::Value, Vec<Event>, Vec<Truth>) {
+    let tag = format!("{}{stop_s}", victim.trim_start_matches("hexapod-"));
+    let (dir, record, prefix, child) = start_run(&tag, 800, false);
     std::thread::sleep(Duration::from_secs(2));
     let pid = find_service(victim, &prefix).unwrap();
     signal(pid, nix::sys::signal::Signal::SIGSTOP);
@@ -137,31 +158,7 @@ fn a_30_s_stop_of_the_link_or_the_vehicle_is_survived_too() {
 #[test]
 fn a_stopped_recorder_holds_a_lockstep_graph_and_loses_nothing() {
     const TICKS: u64 = 5000;
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("stall-recorder-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let record = dir.join("run.mcap");
-    let prefix = format!("hxstallrec_{}_", std::process::id());
-    let ticks = TICKS.to_string();
-    let child = Process::new(env!("CARGO_BIN_EXE_hexapod"))
-        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
-        .args([
-            "run",
-            "--lockstep",
-            "--json",
-            "--ticks",
-            &ticks,
-            "--scenario",
-            "configs/scenarios/walk-short.toml",
-            "--prefix",
-            &prefix,
-            "--record",
-        ])
-        .arg(&record)
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    assert!(common::wait_for_service("hexapod-input", &prefix));
+    let (dir, record, prefix, child) = start_run("recorder", TICKS, true);
     std::thread::sleep(Duration::from_secs(1));
     let launcher = child.id() as i32;
     signal(launcher, nix::sys::signal::Signal::SIGSTOP);
