@@ -569,3 +569,54 @@ fn the_interchange_returns_the_old_tripod_to_the_foothold_of_the_present_command
     );
     assert!(returned[1] > 0.05, "forward stick: ahead ({})", returned[1]);
 }
+
+/// Manual Tripod's interchange lowers the tripod the operator placed straight down (seed L1373,
+/// L1411): a foot put at 0.98 R_A, beyond the safety circle, lands there, not pulled inward.
+#[test]
+fn the_interchange_lands_a_foot_where_the_operator_put_it_even_at_the_edge_of_reach() {
+    let mut cl = initialized("flat");
+    let v = cl.simulator().vehicle().clone();
+    let ra = v.config().geometry.reach_radius_m;
+    let transfer: Vec<usize> = (0..6)
+        .filter(|&i| cl.planner().state().feet().unwrap()[i].phase == FootPhase::Transfer)
+        .collect();
+    assert_eq!(transfer.len(), 3);
+    let fraction = |t: &Tick, i: usize| {
+        v.reach(LegId::ALL[i])
+            .radius_fraction(&t.plan.feet[i].desired_pos_body_m)
+    };
+    // T: forward until a transfer foot is at 0.98 R_A, then still.
+    until(
+        &mut cl,
+        manual(ManualSub::Transfer, [0.0, 1.0, 0.0]),
+        3_000,
+        "T forward",
+        |t| transfer.iter().any(|&i| fraction(t, i) >= 0.98),
+    );
+    let held = run(&mut cl, manual(ManualSub::Transfer, [0.0; 3]), 20);
+    let before = held.last().unwrap().plan.feet;
+    let edge = *transfer
+        .iter()
+        .max_by(|&&a, &&b| {
+            fraction(held.last().unwrap(), a).total_cmp(&fraction(held.last().unwrap(), b))
+        })
+        .unwrap();
+    assert!(fraction(held.last().unwrap(), edge) >= 0.98);
+    // S: the interchange lowers it (and lifts the other tripod).
+    let mut ticks = run(&mut cl, manual(ManualSub::Support, [0.0; 3]), 1);
+    while cl.planner().state().manual().interchange.is_some() {
+        ticks.extend(run(&mut cl, manual(ManualSub::Support, [0.0; 3]), 1));
+        assert!(ticks.len() < 5_000, "the interchange did not finish");
+    }
+    let last = ticks.last().unwrap();
+    assert_eq!(last.plan.feet[edge].phase, FootPhase::Support);
+    assert!(last.truth.contact[edge], "foot {} stands", edge + 1);
+    let moved = (last.plan.feet[edge].desired_pos_body_m.xy() - before[edge].desired_pos_body_m.xy())
+        .norm();
+    assert!(
+        moved < 0.002 && fraction(last, edge) >= 0.975,
+        "foot {} landed {moved} m from where it was put, at {:.3} R_A ({ra} m)",
+        edge + 1,
+        fraction(last, edge)
+    );
+}

@@ -6,13 +6,15 @@
 //!   [`safeguards::kinematic_limits`] without body accommodation; a foot that touches the ground becomes
 //!   support and can then only be lifted.
 //! * S, the first time after a T (or on entering M): the tripods interchange. The supporting
-//!   tripod changes; every foot not in contact is lowered until all six are loaded, the old
+//!   tripod changes; every foot not in contact is lowered straight down in the body frame (X and
+//!   Y fixed, seed L1373, L1411: it lands on the foothold the operator chose) until all six are
+//!   loaded, the old
 //!   tripod is lifted to the transfer height and moved to the foothold of the present stick
 //!   command (the prose's optional feature, L1413-1417): the [`SpecialSection`] sequence.
 //! * S afterwards: the body moves at the stick's (u, v, r) on the supporting tripod, the other
 //!   tripod riding with it, within [`safeguards::at_limit`] ("AT-LIMIT n").
 
-use hexapod_vehicle::{GaitProfile, LEG_COUNT, Tripod};
+use hexapod_vehicle::{LEG_COUNT, Tripod};
 use nalgebra::Vector3;
 
 use crate::Warnings;
@@ -96,7 +98,7 @@ impl ManualTripod {
                     // The first S: the other tripod takes the load, this one is lifted.
                     let old = self.support;
                     self.support = old.other();
-                    self.interchange = Some(SpecialSection::new(old, GaitProfile::Seed));
+                    self.interchange = Some(SpecialSection::manual(old));
                 }
                 let velocity = command.tripod_velocity(&cfg.joystick);
                 if let Some(interchange) = &mut self.interchange {

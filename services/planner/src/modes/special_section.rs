@@ -32,6 +32,17 @@ pub enum SpecialState {
     ReturnTripod,
 }
 
+/// How LegsDown lowers a foot in the air.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Lowering {
+    /// Down, and inward past the safety circle ([`descend`]): Dual Tripod's feet, carried
+    /// outward by the body, land within reach.
+    IntoReach,
+    /// Straight down in the body frame, X and Y fixed (Manual Tripod's interchange, seed L1373,
+    /// L1411): the foot lands on the foothold the operator chose, anywhere in its reach circle.
+    StraightDown,
+}
+
 /// A SpecialSection in progress.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SpecialSection {
@@ -42,6 +53,8 @@ pub struct SpecialSection {
     /// Its heights and rates: Dual Tripod's gait profile, or the seed's for Manual Tripod's
     /// interchange (a precision mode keeps the listing's transfer height).
     pub profile: GaitProfile,
+    /// How the feet in the air are lowered.
+    pub lowering: Lowering,
 }
 
 impl SpecialSection {
@@ -51,6 +64,16 @@ impl SpecialSection {
             state: SpecialState::StopLegs,
             old,
             profile,
+            lowering: Lowering::IntoReach,
+        }
+    }
+
+    /// Manual Tripod's interchange: the seed's heights and rates, the feet lowered straight
+    /// down where the operator put them.
+    pub fn manual(old: Tripod) -> SpecialSection {
+        SpecialSection {
+            lowering: Lowering::StraightDown,
+            ..SpecialSection::new(old, GaitProfile::Seed)
         }
     }
 
@@ -80,7 +103,12 @@ impl SpecialSection {
                         }
                         f.hold();
                     } else {
-                        descend(leg, f, rates.place_m_s, ctx, warnings);
+                        match self.lowering {
+                            Lowering::IntoReach => descend(leg, f, rates.place_m_s, ctx, warnings),
+                            Lowering::StraightDown => {
+                                lower_straight(leg, f, rates.place_m_s, ctx, warnings);
+                            }
+                        }
                     }
                 }
             }
@@ -153,5 +181,16 @@ impl SpecialSection {
     ) -> bool {
         f.desired_pos_body_m.z >= place_point(leg, f, cmd, self.profile, ground, ctx).z
             && !ctx.contact[leg.index()]
+    }
+}
+
+/// Lowers a foot straight down in the body frame at `rate`, X and Y fixed, or holds it at the
+/// lower z limit ("NO GROUND n").
+fn lower_straight(leg: LegId, foot: &mut Foot, rate_m_s: f64, ctx: &Context, warnings: &mut Warnings) {
+    if foot.desired_pos_body_m.z <= ctx.vehicle.config().geometry.foot_z_min_m {
+        foot.hold();
+        warnings.set(Warnings::no_ground(leg.index()));
+    } else {
+        foot.plan(Vector3::new(0.0, 0.0, -rate_m_s), RateType::Absolute);
     }
 }
