@@ -611,8 +611,9 @@ fn the_interchange_lands_a_foot_where_the_operator_put_it_even_at_the_edge_of_re
     let last = ticks.last().unwrap();
     assert_eq!(last.plan.feet[edge].phase, FootPhase::Support);
     assert!(last.truth.contact[edge], "foot {} stands", edge + 1);
-    let moved = (last.plan.feet[edge].desired_pos_body_m.xy() - before[edge].desired_pos_body_m.xy())
-        .norm();
+    let moved = (last.plan.feet[edge].desired_pos_body_m.xy()
+        - before[edge].desired_pos_body_m.xy())
+    .norm();
     assert!(
         moved < 0.002 && fraction(last, edge) >= 0.975,
         "foot {} landed {moved} m from where it was put, at {:.3} R_A ({ra} m)",

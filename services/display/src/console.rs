@@ -558,7 +558,13 @@ pub(crate) mod tests {
             top.matches('o').count() >= 3,
             "three feet in transfer:\n{s}"
         );
-        assert!(top.contains("OSP"), "the OSP marker:\n{s}");
+        assert!(!top.contains("OSP"), "no OSP marker outside mode O:\n{s}");
+        let mut stabilizing = plan(0);
+        stabilizing.mode = b'O';
+        let mut o = Console::new(vehicle());
+        o.plan(stabilizing);
+        let so = screen(&mut o, 140, 44);
+        assert!(so.contains("OSP"), "the OSP marker in mode O:\n{so}");
         let braille = top
             .chars()
             .filter(|c| ('\u{2801}'..='\u{28ff}').contains(c))

@@ -45,15 +45,18 @@ pub struct TopView {
     pub reach: [([f64; 2], f64); 6],
     /// The present support polygon (leg indices, in order).
     pub support_polygon: Vec<usize>,
-    /// The predicted support polygon (leg indices): in Individual Foot Control the support
-    /// feet without the selected one (what is left when it lifts); otherwise the feet in
-    /// transfer where they are going (the tripod that will stand next).
+    /// The predicted support polygon (leg indices), Figure 5.3 item 3 (seed L1449): "the shape
+    /// that the actual support polygon would have if the leg presently being controlled were
+    /// to be placed in the support phase": in Individual Foot Control the support feet with the
+    /// selected one; otherwise the feet in transfer where they are going (the tripod that will
+    /// stand next).
     pub predicted_polygon: Vec<usize>,
     /// The leg under Individual Foot Control (index 0-5).
     pub selected_leg: Option<usize>,
     /// The support edges with their levels.
     pub edges: Vec<EdgeMark>,
-    /// The OSP (Body Stabilization), body-plane (a, b), m.
+    /// The OSP (Body Stabilization), body-plane (a, b) from where the body is now, m: it meets
+    /// the CG square as the body gets there (Figures 5.31, 5.32); none outside mode O.
     pub osp_ab_m: Option<[f64; 2]>,
     /// Mode key.
     pub mode: char,
@@ -127,11 +130,11 @@ impl TopView {
             .contains(&plan.selected_leg)
             .then(|| usize::from(plan.selected_leg) - 1);
         let predicted = match selected_leg {
-            Some(s) if feet[s].support => {
-                let rest: Vec<usize> = (0..6).filter(|&i| feet[i].support && i != s).collect();
-                hull(&feet, &rest)
+            Some(s) => {
+                let with: Vec<usize> = (0..6).filter(|&i| feet[i].support || i == s).collect();
+                hull(&feet, &with)
             }
-            _ => hull(&feet, &transfer),
+            None => hull(&feet, &transfer),
         };
         // The boundary as the planner found it; only sane leg numbers are drawn.
         let n = usize::from(plan.boundary_count).min(6);
@@ -163,7 +166,11 @@ impl TopView {
             predicted_polygon: predicted,
             selected_leg,
             edges,
-            osp_ab_m: (plan.has_osp != 0).then(|| [plan.osp_ab_m[0], plan.osp_ab_m[1]]),
+            // The OSP less the progress made towards it, in Body Stabilization only.
+            osp_ab_m: (plan.has_osp != 0 && plan.mode == b'O').then(|| {
+                let o = plan.osp_ab_m;
+                [o[0] - o[2], o[1] - o[3]]
+            }),
             mode: char::from(plan.mode),
             velocity: [v.x, v.y, v.z],
             margins_m: (plan.has_stability != 0).then_some((plan.esm_m, plan.static_margin_m)),
@@ -273,12 +280,56 @@ mod tests {
         assert_eq!(warnings(&p), ["LIMITED 62%"]);
         p.governor_cut = 0.001;
         assert!(warnings(&p).is_empty(), "a negligible cut is not shown");
-        assert_eq!(v.osp_ab_m, Some([0.02, 0.0]));
+        assert_eq!(v.osp_ab_m, None, "the OSP is Body Stabilization's");
         assert_eq!(v.margins_m, Some((0.0456, 0.123)));
         assert_eq!(v.attitude_rad, (0.05, -0.02));
         assert_eq!(v.step_height_m, Some(0.0508));
         assert_eq!(v.step_line(), "step 5.1 cm");
         assert_eq!(mode_name(v.mode), "Dual Tripod");
+    }
+
+    /// Figure 5.3 item 3: with the controlled foot in the air, the predicted polygon is the
+    /// support feet with it (where they will stand once it is put down).
+    #[test]
+    fn the_predicted_polygon_holds_the_controlled_foot_in_the_air() {
+        let mut p = plan(0);
+        p.mode = b'F';
+        p.selected_leg = 2; // index 1, in transfer in this plan
+        let v = TopView::new(&vehicle(), &p, &feedback(&p));
+        assert!(!v.feet[1].support);
+        let mut got = v.predicted_polygon.clone();
+        got.sort_unstable();
+        assert_eq!(got, [0, 1, 3, 4], "support 1, 4, 5 and the controlled 2");
+        // A supporting selected foot: the present polygon.
+        p.selected_leg = 1;
+        let v = TopView::new(&vehicle(), &p, &feedback(&p));
+        let mut got = v.predicted_polygon.clone();
+        got.sort_unstable();
+        assert_eq!(got, [0, 3, 4]);
+    }
+
+    /// The OSP marker shows where the OSP is from the body now: it meets the CG square as the
+    /// body arrives (Figures 5.31, 5.32), and only in Body Stabilization.
+    #[test]
+    fn the_osp_marker_follows_the_progress_in_mode_o() {
+        let mut p = plan(0);
+        p.mode = b'O';
+        p.has_osp = 1;
+        p.osp_ab_m = [0.04, -0.02, 0.01, -0.005];
+        let v = TopView::new(&vehicle(), &p, &feedback(&p));
+        let [a, b] = v.osp_ab_m.unwrap();
+        assert!(
+            (a - 0.03).abs() < 1e-12 && (b + 0.015).abs() < 1e-12,
+            "{a} {b}"
+        );
+        p.osp_ab_m = [0.04, -0.02, 0.04, -0.02];
+        assert_eq!(
+            TopView::new(&vehicle(), &p, &feedback(&p)).osp_ab_m,
+            Some([0.0, 0.0]),
+            "arrived: on the CG"
+        );
+        p.mode = b'H';
+        assert_eq!(TopView::new(&vehicle(), &p, &feedback(&p)).osp_ab_m, None);
     }
 
     #[test]

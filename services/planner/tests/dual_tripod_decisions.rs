@@ -233,8 +233,7 @@ fn special_section_touchdown_sets_ground_and_only_the_old_tripod_is_lifted_and_r
     let mut feet_b = tripod_stance(&v);
     let mut sb = SpecialSection {
         state: SpecialState::ReturnTripod,
-        old: Tripod::B,
-        profile: GaitProfile::Seed,
+        ..SpecialSection::new(Tripod::B, GaitProfile::Seed)
     };
     sb.step(
         &mut feet_b,

@@ -186,7 +186,13 @@ impl SpecialSection {
 
 /// Lowers a foot straight down in the body frame at `rate`, X and Y fixed, or holds it at the
 /// lower z limit ("NO GROUND n").
-fn lower_straight(leg: LegId, foot: &mut Foot, rate_m_s: f64, ctx: &Context, warnings: &mut Warnings) {
+fn lower_straight(
+    leg: LegId,
+    foot: &mut Foot,
+    rate_m_s: f64,
+    ctx: &Context,
+    warnings: &mut Warnings,
+) {
     if foot.desired_pos_body_m.z <= ctx.vehicle.config().geometry.foot_z_min_m {
         foot.hold();
         warnings.set(Warnings::no_ground(leg.index()));
