@@ -86,7 +86,7 @@ fn every_seed_configuration_plots_and_its_paths_reach_the_optimum() {
         .map(|e| e.unwrap().path())
         .collect();
     files.sort();
-    assert_eq!(files.len(), 5);
+    assert_eq!(files.len(), 6);
     let scratch = Scratch::new("plots");
     for f in files {
         let a = hexapod_analysis::esm::Analysis::load(&f).unwrap();
@@ -201,4 +201,22 @@ fn bad_input_gives_a_clear_error_and_a_non_zero_exit() {
         !out.status.success()
             && String::from_utf8_lossy(&out.stderr).contains("must end in .svg or .png")
     );
+}
+
+/// Each configuration names the seed's figures it reproduces, as the seed's list of figures
+/// numbers them (5.14-5.16 the Level Energy Curves, 5.20-5.25 the optimal paths).
+#[test]
+fn every_seed_configuration_names_its_figures_as_the_seed_numbers_them() {
+    for (file, figures) in [
+        ("level-ground.json", "Figure 5.14"),
+        ("incline-20.json", "Figures 5.15, 5.21"),
+        ("incline-20-left-front-lifted.json", "Figures 5.16, 5.22"),
+        ("incline-20-rocks.json", "Figure 5.23"),
+        ("incline-20-body-pitched.json", "Figure 5.24"),
+        ("tripod-level.json", "Figure 5.25"),
+    ] {
+        let a = hexapod_analysis::esm::Analysis::load(&configs().join(file)).unwrap();
+        let name = a.input.name.unwrap_or_default();
+        assert!(name.contains(&format!("seed {figures}")), "{file}: {name}");
+    }
 }
