@@ -31,7 +31,8 @@ bench: deps
 fmt:
 	$(CARGO) fmt --all
 
-## The Energy Stability figures of the seed's configurations (configs/esm/*.json -> docs/figures/).
+## The Energy Stability figures of the seed's configurations (configs/esm/*.json -> docs/figures/),
+## and Figure 5.17 (the search without the blending function).
 figures: deps
 	$(CARGO) build --locked -p hexapod-launcher
 	@mkdir -p docs/figures
@@ -39,6 +40,7 @@ figures: deps
 	  n=$$(basename $$f .json); \
 	  target/debug/hexapod esm $$f --plot docs/figures/esm-$$n.png > /dev/null && echo "docs/figures/esm-$$n.png"; \
 	done
+	@target/debug/hexapod esm configs/esm/incline-20.json --no-blend --plot docs/figures/esm-incline-20-no-blend.png > /dev/null && echo "docs/figures/esm-incline-20-no-blend.png (Figure 5.17)"
 
 ## Regenerate the golden recordings (recordings/golden/) and the reference frames rendered from
 ## them (launcher/tests/reference/) after a deliberate change of behaviour;

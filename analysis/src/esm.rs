@@ -240,6 +240,24 @@ impl Analysis {
         })
     }
 
+    /// The same without the blending function (seed Figure 5.17): the steepest ascent
+    /// follows each ridge by turning sharply from one side of it to the other at every step.
+    pub fn without_blending(mut self) -> Analysis {
+        self.params.blending = false;
+        self.osp = find_optimum(&self.boundary, Vector2::zeros(), &self.params);
+        if let Some(name) = &mut self.input.name {
+            // Its own figure: the configuration's figure numbers give way to 5.17's.
+            let bare = name
+                .split(" (seed")
+                .next()
+                .unwrap_or_default()
+                .trim()
+                .to_owned();
+            *name = format!("{bare}, without blending (seed Figure 5.17)");
+        }
+        self
+    }
+
     /// The report printed by `--json`.
     pub fn report(&self, name: &str) -> EsmReport {
         let mass = self.vehicle.vehicle.mass_kg;

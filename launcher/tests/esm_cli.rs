@@ -220,3 +220,36 @@ fn every_seed_configuration_names_its_figures_as_the_seed_numbers_them() {
         assert!(name.contains(&format!("seed {figures}")), "{file}: {name}");
     }
 }
+
+/// Sharp turns along a path: consecutive steps more than 90 degrees apart.
+fn sharp_turns(path: &[nalgebra::Vector2<f64>]) -> usize {
+    path.windows(3)
+        .filter(|w| (w[1] - w[0]).dot(&(w[2] - w[1])) < 0.0)
+        .count()
+}
+
+/// Figure 5.17: without the blending function the steepest ascent zig-zags along each ridge;
+/// with it, it follows the ridge smoothly. `--no-blend` draws it.
+#[test]
+fn without_blending_the_optimal_paths_oscillate_on_the_ridges() {
+    let a = hexapod_analysis::esm::Analysis::load(&configs().join("incline-20.json")).unwrap();
+    let smooth: usize = a.optimal_paths().iter().map(|p| sharp_turns(&p.path)).sum();
+    let b = a.without_blending();
+    let zigzag: usize = b.optimal_paths().iter().map(|p| sharp_turns(&p.path)).sum();
+    assert!(
+        zigzag > 10 * smooth.max(1),
+        "sharp turns: {zigzag} without blending, {smooth} with"
+    );
+    let scratch = Scratch::new("noblend");
+    let out = scratch.path("figure-5-17.svg");
+    let status = hexapod()
+        .args(["esm"])
+        .arg(configs().join("incline-20.json"))
+        .args(["--no-blend", "--plot"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    common::assert_success(&status);
+    let svg = std::fs::read_to_string(&out).unwrap();
+    assert!(svg.contains("without blending (seed Figure 5.17)"));
+}

@@ -18,10 +18,17 @@ pub struct EsmArgs {
     /// Write the figure (level curves, optimal paths, OSP) to this .svg or .png.
     #[arg(long, value_name = "OUT")]
     plot: Option<PathBuf>,
+    /// Trace the optimal paths without the blending function: the oscillating search of the
+    /// seed's Figure 5.17.
+    #[arg(long)]
+    no_blend: bool,
 }
 
 pub fn execute(a: EsmArgs) -> anyhow::Result<()> {
-    let analysis = Analysis::load(&a.file)?;
+    let mut analysis = Analysis::load(&a.file)?;
+    if a.no_blend {
+        analysis = analysis.without_blending();
+    }
     let name = stem(&a.file, "");
     emit(&analysis.report(&name), Format::json(a.json, true))?;
     if let Some(out) = a.plot {
