@@ -117,11 +117,13 @@ proptest! {
                 let _ = hexapod_input::Timeline::parse(&text, 0.01);
             }
             _ => {
-                let dir = std::env::temp_dir().join(format!("hexapod-bad-graph-{}", std::process::id()));
+                let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+                    .join(format!("bad-graph-{}", std::process::id()));
                 std::fs::create_dir_all(&dir).unwrap();
                 let p = dir.join("graph.toml");
                 std::fs::write(&p, &text).unwrap();
                 let _ = GraphConfig::load(&p);
+                let _ = std::fs::remove_dir_all(&dir);
             }
         }
     }
