@@ -22,7 +22,7 @@ use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
 use crate::foot::{descend, place_point};
 use crate::gait;
 use crate::ground_plane::GroundPlane;
-use crate::modes::lost_foot::{LostFeet, tripod_index};
+use crate::modes::lost_foot::{LostFeet, put_down, tripod_index};
 use crate::modes::special_section::SpecialSection;
 use crate::modes::{ModePlanner, ModeTick, Outcome};
 use crate::safeguards::unstable::would_destabilize;
@@ -202,12 +202,7 @@ impl DualTripod {
                     .iter()
                     .all(|l| feet[l.index()].transfer != TransferState::LiftOff);
             if hovering && !self.tripod_down[tripod_index(t)] {
-                for l in legs {
-                    if feet[l.index()].phase == FootPhase::Transfer {
-                        feet[l.index()].transfer = TransferState::PlaceDown;
-                    }
-                }
-                self.tripod_down[tripod_index(t)] = true;
+                put_down(t, feet, &mut self.tripod_down);
             }
         }
     }

@@ -114,14 +114,7 @@ impl LostFeet {
             f.transfer = TransferState::PlaceDown;
             // Unloaded now: this reading is its airborne tare (ZeroForce, AX 5.9).
             f.force_tare_n = ctx.load_n[i];
-            let other = leg.tripod().other();
-            for l in other.legs() {
-                let g = &mut feet[l.index()];
-                if g.phase == FootPhase::Transfer {
-                    g.transfer = TransferState::PlaceDown;
-                }
-            }
-            tripod_down[tripod_index(other)] = true;
+            put_down(leg.tripod().other(), feet, tripod_down);
         }
         self.any()
     }
@@ -194,6 +187,18 @@ impl LostFeet {
         }
         None
     }
+}
+
+/// Orders the feet of `tripod` that are in the air down where they are, and records it in the
+/// gait's "down" flags (SupportPhase's Tripod145Down, Tripod236Down).
+pub fn put_down(tripod: Tripod, feet: &mut [Foot; LEG_COUNT], tripod_down: &mut [bool; 2]) {
+    for l in tripod.legs() {
+        let f = &mut feet[l.index()];
+        if f.phase == FootPhase::Transfer {
+            f.transfer = TransferState::PlaceDown;
+        }
+    }
+    tripod_down[tripod_index(tripod)] = true;
 }
 
 /// The index of a tripod in the gait's per-tripod flags.
