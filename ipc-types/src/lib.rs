@@ -29,7 +29,7 @@ pub use iceoryx2_bb_derive_macros::ZeroCopySend;
 pub use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 pub use messages::*;
 pub use ros::{RosField, RosMessage};
-pub use warnings::Warnings;
+pub use warnings::{Refusal, Warnings};
 pub use wire::{EventKind, ModeKey, Phase, ServiceState, StampFlags, StopReason, TransferStage};
 
 /// A topic message: it begins with a [`Stamp`].
@@ -69,6 +69,43 @@ pub enum Source {
     Sim = 5,
     /// The operator display.
     Display = 6,
+}
+
+/// Who drives the vehicle in a tick (`Command::driver`): the input service's sources in their
+/// order of authority, the script until the operator takes over.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum Driver {
+    /// Not recorded (a recording older than the field).
+    Unknown = 0,
+    /// The scenario's script.
+    Script = 1,
+    /// The console's keys (the incremental velocity of the arrows, `<` and `>`).
+    Keys = 2,
+    /// A gamepad; its deadman is `Command::deadman`.
+    Gamepad = 3,
+}
+
+impl Driver {
+    /// The driver of a `Command::driver` code.
+    pub fn from_code(code: u8) -> Driver {
+        match code {
+            1 => Driver::Script,
+            2 => Driver::Keys,
+            3 => Driver::Gamepad,
+            _ => Driver::Unknown,
+        }
+    }
+
+    /// Its name on the console.
+    pub fn name(self) -> &'static str {
+        match self {
+            Driver::Unknown => "-",
+            Driver::Script => "script",
+            Driver::Keys => "keys",
+            Driver::Gamepad => "gamepad",
+        }
+    }
 }
 
 impl Source {

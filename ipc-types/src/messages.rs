@@ -63,6 +63,15 @@ ros_message! {
         /// planner keeps it within the vehicle's range. Appended last: a recording made before
         /// it existed reads as 0, the vehicle's, which it was.
         step_height_m: f64,
+        /// The stick as the operator holds it, each in [-1, 1] (lateral + right, fore/aft +
+        /// forward, twist + CCW), before the joystick assignment turns it into `axes`: what the
+        /// console's input line shows. Zero while the script drives. Appended, as the two below:
+        /// zero in older recordings.
+        stick: [f64; 3],
+        /// The joystick assignment in force: 1 velocity, 2 turning centre, 3 Vertut.
+        assignment: u8,
+        /// Who drives this tick ([`crate::Driver`]).
+        driver: u8,
     }
 }
 
@@ -172,6 +181,13 @@ ros_message! {
         /// Support feet lost so far: a foot that lost its ground contact under load (the
         /// per-leg LOST FOOT warnings say which; appended, 0 in older recordings).
         lost_foot_count: u64,
+        /// The foot (1-6) this tick's CRITICAL or KINEMATIC LIMIT was about; 0: none. Appended,
+        /// as the two below: zero in older recordings.
+        refused_leg: u8,
+        /// Why it was refused ([`crate::warnings::Refusal`]).
+        refusal: u8,
+        /// For a CRITICAL refusal: the static margin lifting the foot would leave, m.
+        refusal_margin_m: f64,
     }
 }
 

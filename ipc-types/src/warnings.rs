@@ -91,6 +91,79 @@ impl Warnings {
     }
 }
 
+/// Why a foot motion was refused (`Plan::refusal`, with `Plan::refused_leg`): the reason behind
+/// CRITICAL and KINEMATIC LIMIT, so the operator is told which foot and why.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum Refusal {
+    /// Nothing refused (and every plan older than the field).
+    None = 0,
+    /// CRITICAL: lifting the foot would leave `Plan::refusal_margin_m` of static margin.
+    Critical = 1,
+    /// CRITICAL: lifting the foot would leave no support area (fewer than three feet).
+    CriticalNoArea = 2,
+    /// KINEMATIC LIMIT: the foot is at its top and commanded up.
+    AtTop = 3,
+    /// KINEMATIC LIMIT: the foot is at its lowest and commanded down.
+    AtBottom = 4,
+    /// KINEMATIC LIMIT: the foot is on its reach circle and commanded outward.
+    AtReach = 5,
+    /// KINEMATIC LIMIT: lifted to its top and still loaded (the force reading was re-tared).
+    Retared = 6,
+}
+
+impl Refusal {
+    /// The refusal of a `Plan::refusal` code.
+    pub fn from_code(code: u8) -> Refusal {
+        match code {
+            1 => Refusal::Critical,
+            2 => Refusal::CriticalNoArea,
+            3 => Refusal::AtTop,
+            4 => Refusal::AtBottom,
+            5 => Refusal::AtReach,
+            6 => Refusal::Retared,
+            _ => Refusal::None,
+        }
+    }
+
+    /// The operator's sentence for foot `leg` (1-6), with the margin it would leave and the
+    /// vehicle's threshold for a CRITICAL one: "CRITICAL: foot 2, lifting it leaves 61 mm <
+    /// 76 mm". None for [`Refusal::None`].
+    pub fn text(self, leg: u8, margin_m: f64, threshold_m: f64) -> Option<String> {
+        let mm = |m: f64| format!("{:.0} mm", m * 1e3);
+        Some(match self {
+            Refusal::None => return None,
+            Refusal::Critical => format!(
+                "CRITICAL: foot {leg}, lifting it leaves {} < {}",
+                mm(margin_m),
+                mm(threshold_m)
+            ),
+            Refusal::CriticalNoArea => {
+                format!("CRITICAL: foot {leg}, lifting it leaves no support area")
+            }
+            Refusal::AtTop => format!("KINEMATIC LIMIT: foot {leg} at its top, cannot rise"),
+            Refusal::AtBottom => {
+                format!("KINEMATIC LIMIT: foot {leg} at its lowest, cannot descend")
+            }
+            Refusal::AtReach => {
+                format!("KINEMATIC LIMIT: foot {leg} on its reach circle, cannot go further out")
+            }
+            Refusal::Retared => {
+                format!("KINEMATIC LIMIT: foot {leg} at its top and still loaded, force re-tared")
+            }
+        })
+    }
+
+    /// The warning flag the refusal explains.
+    pub fn flag(self) -> u32 {
+        match self {
+            Refusal::None => 0,
+            Refusal::Critical | Refusal::CriticalNoArea => Warnings::CRITICAL,
+            _ => Warnings::KINEMATIC_LIMIT,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -127,5 +200,24 @@ mod tests {
         .chain((0..6).map(Warnings::at_limit))
         .chain((0..6).map(Warnings::lost_foot));
         assert_eq!(all.fold(0, |acc, b| acc | b).count_ones(), 24);
+    }
+
+    #[test]
+    fn a_refusal_names_the_foot_and_the_reason() {
+        assert_eq!(
+            Refusal::Critical.text(2, 0.0612, 0.0762).as_deref(),
+            Some("CRITICAL: foot 2, lifting it leaves 61 mm < 76 mm")
+        );
+        for code in 0..=7u8 {
+            let r = Refusal::from_code(code);
+            assert_eq!(r as u8, if code <= 6 { code } else { 0 });
+            let text = r.text(4, 0.01, 0.0762);
+            assert_eq!(text.is_some(), r != Refusal::None);
+            if let Some(t) = text {
+                assert!(t.contains("foot 4"), "{t}");
+                let word = Warnings(r.flag()).texts().remove(0);
+                assert!(t.starts_with(&word), "{t} under {word}");
+            }
+        }
     }
 }

@@ -45,9 +45,13 @@ fn fields_are_aligned_to_their_size() {
         deadman: 1,
         axes: [0.5, -1.0, 0.25],
         step_height_m: 0.0635,
+        stick: [0.5, -1.0, 0.25],
+        assignment: 2,
+        driver: 3,
     };
     let bytes = cmd.to_cdr();
-    assert_eq!(bytes.len(), 4 + 32 + 4 + 4 + 24 + 8);
+    assert_eq!(bytes.len(), 4 + 32 + 4 + 4 + 24 + 8 + 24 + 2);
+    assert_eq!(&bytes[bytes.len() - 2..], &[2, 3]);
     assert_eq!(&bytes[4 + 32..4 + 36], &[b'D', 0, 3, 1]);
     assert_eq!(&bytes[4 + 36..4 + 40], &[0, 0, 0, 0]);
     assert_eq!(Command::from_cdr(&bytes).unwrap(), cmd);
@@ -129,6 +133,9 @@ fn every_topic_type_round_trips() {
         governor_cut: 0.25,
         step_height_m: 0.0508,
         lost_foot_count: 2,
+        refused_leg: 4,
+        refusal: 5,
+        refusal_margin_m: 0.061,
     });
     filled(Joints {
         stamp: stamp(5),
@@ -269,24 +276,31 @@ fn an_older_version_of_a_message_reads_with_its_missing_fields_zero() {
     // without the last lines.
     let own = Plan::own_definition();
     let old_own = own
-        .strip_suffix("float64 governor_cut\nfloat64 step_height_m\nuint64 lost_foot_count\n")
+        .strip_suffix(concat!(
+            "float64 governor_cut\nfloat64 step_height_m\nuint64 lost_foot_count\n",
+            "uint8 refused_leg\nuint8 refusal\nfloat64 refusal_margin_m\n"
+        ))
         .unwrap();
     let old_schema = today.replacen(&own, old_own, 1);
     assert!(Plan::is_older_definition(&old_schema));
     assert!(!Plan::is_older_definition(&today), "today's is not older");
     assert!(!Plan::is_older_definition("uint8 something_else\n"));
-    // Its bytes: today's encoding without the last three fields (8 bytes each).
+    // Its bytes: today's encoding without the last six fields (three of 8 bytes, two of 1
+    // padded to 8, and one of 8).
     let plan = Plan {
         governor_cut: 0.5,
         step_height_m: 0.06,
         lost_foot_count: 2,
+        refused_leg: 2,
+        refusal: 1,
+        refusal_margin_m: 0.05,
         mode: b'D',
         selected_leg: 3,
         ..Plan::default()
     };
     let bytes = plan.to_cdr();
     // The old message ended at `selected_leg` (non-zero here): no padding, no last fields.
-    let mut end = bytes.len() - 24;
+    let mut end = bytes.len() - 40;
     while bytes[end - 1] == 0 {
         end -= 1;
     }
@@ -302,10 +316,17 @@ fn an_older_version_of_a_message_reads_with_its_missing_fields_zero() {
     );
     assert_eq!((read.mode, read.selected_leg), (b'D', 3));
     // One version back: with `governor_cut`, without the step height and the lost feet.
-    let read = Plan::from_cdr_evolved(&bytes[..bytes.len() - 16]).unwrap();
+    let read = Plan::from_cdr_evolved(&bytes[..bytes.len() - 32]).unwrap();
     assert_eq!(
         (read.governor_cut, read.step_height_m, read.lost_foot_count),
         (0.5, 0.0, 0)
+    );
+    // The version before the refusal: the lost feet read, the refusal zero (none).
+    let read = Plan::from_cdr_evolved(&bytes[..bytes.len() - 16]).unwrap();
+    assert_eq!(read.lost_foot_count, 2);
+    assert_eq!(
+        (read.refused_leg, read.refusal, read.refusal_margin_m),
+        (0, 0, 0.0)
     );
     assert_eq!(Plan::from_cdr_evolved(&bytes).unwrap(), plan);
 }

@@ -87,6 +87,9 @@ fn the_official_readers_decode_every_message_to_the_values_written() {
             deadman: (k % 2) as u8,
             axes: [f(k, 0), -f(k, 1), f(k, 2) / 3.0],
             step_height_m: f(k, 3).abs() / 10.0,
+            stick: [f(k, 4), f(k, 5), -f(k, 6)],
+            assignment: (1 + k % 3) as u8,
+            driver: (k % 4) as u8,
         };
         rec.write(topics::COMMAND, &c, log).unwrap();
         push(&mut rec, "command", c.to_json(), &c.stamp, log);
@@ -143,6 +146,9 @@ fn the_official_readers_decode_every_message_to_the_values_written() {
             governor_cut: k as f64 / 100.0,
             step_height_m: f(k, 6).abs() / 10.0,
             lost_foot_count: k / 13,
+            refused_leg: (k % 7) as u8,
+            refusal: (k % 7) as u8,
+            refusal_margin_m: f(k, 8) / 10.0,
         };
         rec.write(topics::PLAN, &plan, log + 2).unwrap();
         push(&mut rec, "plan", plan.to_json(), &plan.stamp, log + 2);

@@ -10,6 +10,8 @@
 
 use hexapod_closed_loop::{ClosedLoop, Tick};
 use hexapod_planner::foot::FootPhase;
+use hexapod_planner::safeguards::kinematic_limits::KinematicLimit;
+use hexapod_planner::safeguards::refusal::Refusal;
 use hexapod_planner::{Command, ManualSub, Mode, Warnings};
 use hexapod_sim::Scenario;
 use hexapod_vehicle::LegId;
@@ -117,6 +119,19 @@ fn individual_foot_control_critical_feet_and_the_unstable_margin() {
     // With 5 up, foot 6 is critical (the rest would leave the CG on the edge 3-4): refused.
     let t = run(&mut cl, foot(6, [0.0, 0.0, 1.0]), 100);
     assert!(t.iter().all(|t| t.plan.warnings.has(Warnings::CRITICAL)));
+    // The plan names the foot and the margin lifting it would leave (the console's words).
+    for t in &t {
+        match t.plan.refusal {
+            Some(Refusal::Critical {
+                leg,
+                margin_m: Some(m),
+            }) => {
+                assert_eq!(leg.number(), 6);
+                assert!(m < threshold, "{m} m left, under {threshold} m");
+            }
+            other => panic!("CRITICAL without its foot and margin: {other:?}"),
+        }
+    }
     assert!(t.iter().all(|t| t.truth.contact[5]), "foot 6 stays down");
     assert!(t.iter().all(|t| t.plan.critical_feet[5]));
     // Put 5 down again; move the middle feet 3 and 4 back 0.12 m, one at a time.
@@ -502,6 +517,15 @@ fn manual_tripod_t_holds_the_transfer_tripod_inside_its_limits_without_moving_th
     // Far forward: the transfer feet stop on their reach circles, KINEMATIC LIMIT, body still.
     let t = run(&mut cl, manual(ManualSub::Transfer, [0.0, 1.0, 0.0]), 1000);
     assert!(warned(&t[900..], Warnings::KINEMATIC_LIMIT));
+    assert!(
+        t[900..].iter().all(|t| matches!(
+            t.plan.refusal,
+            Some(Refusal::Kinematic { leg, limit: KinematicLimit::Reach })
+                if [2, 3, 6].contains(&leg.number())
+        )),
+        "the reach circle of a transfer foot is named: {:?}",
+        t[999].plan.refusal
+    );
     assert!(velocity(&t).norm() < 0.002, "the body stands");
     let last = t.last().unwrap();
     for leg in [LegId::ALL[1], LegId::ALL[2], LegId::ALL[5]] {
@@ -524,6 +548,17 @@ fn manual_tripod_t_holds_the_transfer_tripod_inside_its_limits_without_moving_th
     let t = run(&mut cl, manual(ManualSub::Transfer, [0.0, 0.0, 1.0]), 1500);
     let z = t.last().unwrap().truth.feet_world_m[1].z;
     assert!(warned(&t, Warnings::KINEMATIC_LIMIT));
+    assert!(
+        matches!(
+            t.last().unwrap().plan.refusal,
+            Some(Refusal::Kinematic {
+                limit: KinematicLimit::Top,
+                ..
+            })
+        ),
+        "{:?}",
+        t.last().unwrap().plan.refusal
+    );
     let body_z = t.last().unwrap().truth.pose.position_world_m.z;
     assert!(
         z - body_z <= g.foot_z_max_m + 0.01,

@@ -10,6 +10,7 @@
 //! key pressed wins. Whatever comes in, the axes that leave are finite and within [-1, 1], and
 //! every value that had to be repaired is counted.
 
+use hexapod_ipc_types::Driver;
 use hexapod_vehicle::StepHeightRange;
 use serde::Deserialize;
 
@@ -59,8 +60,12 @@ pub struct OperatorCommand {
     pub deadman: u8,
     /// Lateral, fore/aft, twist in [-1, 1].
     pub axes: [f64; 3],
+    /// The stick as held (lateral, fore/aft, twist in [-1, 1]), before the assignment.
+    pub stick: [f64; 3],
     /// The assignment in force (1-3).
     pub assignment: u8,
+    /// Who drives this tick.
+    pub driver: Driver,
     /// The step height the operator chose, m (the vehicle file's until + or - is pressed).
     pub step_height_m: f64,
 }
@@ -173,23 +178,26 @@ impl Operator {
             self.taken_over = true;
         }
 
-        let (mode, stick, deadman) = if !self.taken_over {
+        let no_pad = pad.is_none_or(|p| !p.connected);
+        let (mode, stick, deadman, driver) = if !self.taken_over {
             // The script's sub-command and leg hold until the operator takes over; the
             // operator's keys then start from them.
             self.sub_mode = script.sub_mode;
             self.leg = script.leg;
-            (script.mode, script.axes, 1)
+            (script.mode, script.axes, 1, Driver::Script)
         } else if reading.deadman {
-            (self.mode, reading.stick, 1)
-        } else if self.keyboard_used && pad.is_none_or(|p| !p.connected) {
-            (self.mode, self.keyboard, 1)
+            (self.mode, reading.stick, 1, Driver::Gamepad)
+        } else if no_pad {
+            // The keys drive: their velocity once one was used (centred before).
+            let held = if self.keyboard_used {
+                self.keyboard
+            } else {
+                [0.0; 3]
+            };
+            (self.mode, held, 1, Driver::Keys)
         } else {
-            // A pad without its deadman (or unplugged): centred, whatever else was asked.
-            (
-                self.mode,
-                [0.0; 3],
-                u8::from(pad.is_none_or(|p| !p.connected)),
-            )
+            // A pad without its deadman: centred, whatever else was asked.
+            (self.mode, [0.0; 3], 0, Driver::Gamepad)
         };
         let bad = stick
             .iter()
@@ -202,7 +210,15 @@ impl Operator {
             leg: self.leg,
             deadman,
             axes: axes(self.assignment, stick, &self.scale),
+            stick: stick.map(|a| {
+                if a.is_finite() {
+                    a.clamp(-1.0, 1.0)
+                } else {
+                    0.0
+                }
+            }),
             assignment: self.assignment.number(),
+            driver,
             step_height_m: self.step_height_m,
         }
     }
@@ -283,6 +299,31 @@ mod tests {
         let c = o.command(&[], Some(&pad(0.5, true, &[])), &script());
         assert_eq!(c.mode, b'H');
         assert!(c.axes[1] > 0.4 && c.deadman == 1, "{c:?}");
+    }
+
+    #[test]
+    fn the_command_says_who_drives_and_what_stick_is_held() {
+        let mut o = op();
+        let c = o.command(&[], None, &script());
+        assert_eq!((c.driver, c.stick), (Driver::Script, [0.0, 1.0, 0.0]));
+        // The keys take over; H halts and the stick stays held (X would zero it).
+        let c = o.command(&['d', keys_up()], None, &script());
+        assert_eq!((c.driver, c.stick[1]), (Driver::Keys, 0.1));
+        let c = o.command(&['h'], None, &script());
+        assert_eq!((c.mode, c.driver, c.stick[1]), (b'H', Driver::Keys, 0.1));
+        let c = o.command(&['x'], None, &script());
+        assert_eq!(c.stick, [0.0; 3]);
+        // J: the assignment's number follows.
+        assert_eq!(o.command(&['j'], None, &script()).assignment, 2);
+        // A pad: its deadman as it is, its stick only while held.
+        let c = o.command(&[], Some(&pad(0.5, false, &[])), &script());
+        assert_eq!(
+            (c.driver, c.deadman, c.stick),
+            (Driver::Gamepad, 0, [0.0; 3])
+        );
+        let c = o.command(&[], Some(&pad(0.5, true, &[])), &script());
+        assert_eq!((c.driver, c.deadman), (Driver::Gamepad, 1));
+        assert!(c.stick[1] > 0.4, "{c:?}");
     }
 
     #[test]

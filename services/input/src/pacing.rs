@@ -128,6 +128,9 @@ impl InputTick {
                 deadman: c.deadman,
                 axes: c.axes,
                 step_height_m: c.step_height_m,
+                stick: c.stick,
+                assignment: c.assignment,
+                driver: c.driver as u8,
             })?;
         }
         self.next = Some(fb.stamp.tick + 1 + self.lead);

@@ -8,6 +8,8 @@ use nalgebra::Vector3;
 
 use crate::foot::{FootPhase, TransferState};
 use crate::mode::ManualSub;
+use crate::safeguards::kinematic_limits::KinematicLimit;
+use crate::safeguards::refusal::Refusal;
 use crate::{Command, Mode, Plan};
 
 /// The mode of a listing key (either case); unknown keys halt.
@@ -63,6 +65,24 @@ pub fn plan(p: &Plan, stamp: msg::Stamp, command_seq: u64, feedback_seq: u64) ->
         None => (0, [0.0; 4]),
     };
     let edges = p.support_boundary.as_slice();
+    let (refused_leg, refusal, refusal_margin_m) = match p.refusal {
+        None => (0, msg::Refusal::None, 0.0),
+        Some(Refusal::Critical { leg, margin_m }) => match margin_m {
+            Some(m) => (leg.number(), msg::Refusal::Critical, m),
+            None => (leg.number(), msg::Refusal::CriticalNoArea, 0.0),
+        },
+        Some(Refusal::Kinematic { leg, limit }) => (
+            leg.number(),
+            match limit {
+                KinematicLimit::Top => msg::Refusal::AtTop,
+                KinematicLimit::Bottom => msg::Refusal::AtBottom,
+                KinematicLimit::Reach => msg::Refusal::AtReach,
+                KinematicLimit::Retared => msg::Refusal::Retared,
+            },
+            0.0,
+        ),
+    };
+    let refusal = refusal as u8;
     msg::Plan {
         stamp,
         command_seq,
@@ -118,5 +138,8 @@ pub fn plan(p: &Plan, stamp: msg::Stamp, command_seq: u64, feedback_seq: u64) ->
         governor_cut: 1.0 - p.speed_factor,
         step_height_m: p.step_height_m,
         lost_foot_count: p.lost_foot_count,
+        refused_leg,
+        refusal,
+        refusal_margin_m,
     }
 }

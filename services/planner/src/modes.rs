@@ -9,6 +9,7 @@ use crate::Warnings;
 use crate::context::Context;
 use crate::foot::{BodyRates, Foot};
 use crate::mode::Command;
+use crate::safeguards::refusal::Refusal;
 
 pub mod body_stabilization;
 pub mod dual_tripod;
@@ -45,12 +46,18 @@ pub struct Outcome {
     pub body: BodyRates,
     /// A sequence mode (N, I, O) completed this tick.
     pub done: bool,
+    /// The foot motion refused this tick, and why (the foot modes).
+    pub refusal: Option<Refusal>,
 }
 
 impl Outcome {
     /// A tick that moves the body at `body` and goes on.
     pub fn moving(body: BodyRates) -> Outcome {
-        Outcome { body, done: false }
+        Outcome {
+            body,
+            done: false,
+            refusal: None,
+        }
     }
 }
 

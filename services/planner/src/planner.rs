@@ -23,6 +23,7 @@ use crate::modes::normalize_body::NormalizeBody;
 use crate::modes::tripod_initialize::TripodInitialize;
 use crate::modes::{ModePlanner, ModeTick, Outcome};
 use crate::safeguards::critical_feet::critical_feet;
+use crate::safeguards::refusal::Refusal;
 use crate::safeguards::unstable::check_body_stability;
 use crate::stability::EdgeLevel;
 
@@ -185,6 +186,8 @@ pub struct Plan {
     pub step_height_m: f64,
     /// Support feet lost so far (Dual Tripod's LOST FOOT).
     pub lost_foot_count: u64,
+    /// The foot motion refused this tick and why (CRITICAL, KINEMATIC LIMIT).
+    pub refusal: Option<Refusal>,
     /// Dead-reckoned body pose.
     pub odometry: Odometry,
     /// Body Stabilization's Optimally Stable Position (body-plane displacement at the time of
@@ -302,7 +305,11 @@ impl Planner {
             critical: &critical,
             normalized: self.state.normalized,
         };
-        let Outcome { mut body, done } = self
+        let Outcome {
+            mut body,
+            done,
+            refusal,
+        } = self
             .state
             .modes
             .with(mode, |m| m.step(&tick, &mut feet, &ctx, &mut warnings));
@@ -371,6 +378,7 @@ impl Planner {
                 + self.state.modes.manual.interchange_count,
             step_height_m,
             lost_foot_count: self.state.modes.dual.lost_foot_count(),
+            refusal,
             selected_leg: (mode == Mode::FootControl).then_some(command.leg).flatten(),
             odometry: self.state.odometry,
             osp: self

@@ -58,7 +58,7 @@ fn run(
         normalized: true,
     };
     for t in 0..100_000 {
-        let Outcome { body, done } = s.step(&tick, &mut f, &c, &mut w);
+        let Outcome { body, done, .. } = s.step(&tick, &mut f, &c, &mut w);
         if s.state == StabilizeState::MoveBody && !done {
             let speed = body.linear_m_s.norm();
             assert!(

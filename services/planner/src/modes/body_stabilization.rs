@@ -154,6 +154,10 @@ impl ModePlanner for BodyStabilization {
         warnings: &mut Warnings,
     ) -> Outcome {
         let (body, done) = self.tick(feet, ctx, warnings);
-        Outcome { body, done }
+        Outcome {
+            body,
+            done,
+            refusal: None,
+        }
     }
 }

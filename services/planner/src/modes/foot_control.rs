@@ -13,11 +13,12 @@ use hexapod_vehicle::LEG_COUNT;
 
 use crate::Warnings;
 use crate::context::Context;
-use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
+use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState, static_margin_m};
 use crate::mode::Command;
 use crate::modes::{ModePlanner, ModeTick, Outcome};
 use crate::safeguards::at_limit::body_limit;
 use crate::safeguards::kinematic_limits::{Controller, kinematic_limits};
+use crate::safeguards::refusal::Refusal;
 
 /// The rate type that keeps a foot where it is: on the ground if support, with the body if not.
 fn hold_type(f: &Foot) -> RateType {
@@ -34,26 +35,34 @@ pub fn leg_motion(
     feet: &mut [Foot; LEG_COUNT],
     ctx: &Context,
     warnings: &mut Warnings,
-) -> BodyRates {
+) -> Outcome {
     let mut body = BodyRates::default();
     for f in feet.iter_mut() {
         let t = hold_type(f);
         f.plan(nalgebra::Vector3::zeros(), t);
     }
     let Some(leg) = command.leg else {
-        return body;
+        return Outcome::moving(body);
     };
     let i = leg.index();
     if critical[i] && feet[i].phase == FootPhase::Support {
         warnings.set(Warnings::CRITICAL);
-        return body;
+        let margin_m = static_margin_m(feet, ctx.pitch_rad, ctx.roll_rad, Some(i));
+        return Outcome {
+            refusal: Some(Refusal::Critical { leg, margin_m }),
+            ..Outcome::moving(body)
+        };
     }
     let t = feet[i].rate_type;
     feet[i].plan(command.foot_rate(&ctx.vehicle.config().joystick), t);
-    if kinematic_limits(leg, Controller::FootControl, feet, &mut body, ctx) {
+    let limit = kinematic_limits(leg, Controller::FootControl, feet, &mut body, ctx);
+    if limit.is_some() {
         warnings.set(Warnings::KINEMATIC_LIMIT);
     }
-    body
+    Outcome {
+        refusal: limit.map(|limit| Refusal::Kinematic { leg, limit }),
+        ..Outcome::moving(body)
+    }
 }
 
 /// Which body motion the stick commands.
@@ -110,7 +119,7 @@ impl ModePlanner for FootControl {
         ctx: &Context<'_>,
         warnings: &mut Warnings,
     ) -> Outcome {
-        Outcome::moving(leg_motion(tick.command, tick.critical, feet, ctx, warnings))
+        leg_motion(tick.command, tick.critical, feet, ctx, warnings)
     }
 }
 

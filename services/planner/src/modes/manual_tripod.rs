@@ -26,6 +26,7 @@ use crate::modes::special_section::SpecialSection;
 use crate::modes::{ModePlanner, ModeTick, Outcome};
 use crate::safeguards::at_limit::body_limit;
 use crate::safeguards::kinematic_limits::{Controller, kinematic_limits};
+use crate::safeguards::refusal::Refusal;
 
 /// Manual Tripod state between ticks.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -38,6 +39,8 @@ pub struct ManualTripod {
     last_sub: Option<ManualSub>,
     /// Interchanges completed.
     pub interchange_count: u64,
+    /// The first transfer foot held at a kinematic limit this tick.
+    held: Option<Refusal>,
 }
 
 impl Default for ManualTripod {
@@ -47,6 +50,7 @@ impl Default for ManualTripod {
             interchange: None,
             last_sub: None,
             interchange_count: 0,
+            held: None,
         }
     }
 }
@@ -78,6 +82,7 @@ impl ManualTripod {
     ) -> BodyRates {
         let cfg = ctx.vehicle.config();
         let mut body = BodyRates::default();
+        self.held = None;
         let sub = command.sub_mode;
         match sub {
             None => feet.iter_mut().for_each(Foot::hold),
@@ -88,8 +93,11 @@ impl ManualTripod {
                 let rate = command.manual_foot_rate(&cfg.joystick);
                 for leg in self.support.other().legs() {
                     feet[leg.index()].plan(rate, RateType::Absolute);
-                    if kinematic_limits(leg, Controller::ManualTripod, feet, &mut body, ctx) {
+                    if let Some(limit) =
+                        kinematic_limits(leg, Controller::ManualTripod, feet, &mut body, ctx)
+                    {
                         warnings.set(Warnings::KINEMATIC_LIMIT);
+                        self.held = self.held.or(Some(Refusal::Kinematic { leg, limit }));
                     }
                 }
             }
@@ -140,6 +148,10 @@ impl ModePlanner for ManualTripod {
         ctx: &Context<'_>,
         warnings: &mut Warnings,
     ) -> Outcome {
-        Outcome::moving(self.tick(tick.command, feet, ctx, warnings))
+        let body = self.tick(tick.command, feet, ctx, warnings);
+        Outcome {
+            refusal: self.held,
+            ..Outcome::moving(body)
+        }
     }
 }

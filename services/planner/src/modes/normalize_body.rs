@@ -110,7 +110,11 @@ impl ModePlanner for NormalizeBody {
                 }
             }
         }
-        Outcome { body, done }
+        Outcome {
+            body,
+            done,
+            refusal: None,
+        }
     }
 }
 

@@ -69,12 +69,14 @@ impl ModePlanner for TripodInitialize<'_> {
             Outcome {
                 body: BodyRates::default(),
                 done: step(feet, ctx),
+                refusal: None,
             }
         } else {
             warnings.set(Warnings::NOT_NORMALIZED);
             Outcome {
                 body: halt(feet),
                 done: true,
+                refusal: None,
             }
         }
     }

@@ -29,21 +29,33 @@ pub enum Controller {
     FootControl,
 }
 
+/// The limit a foot was held at (what the operator's KINEMATIC LIMIT names).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum KinematicLimit {
+    /// In the air at its top (`foot_z_max_m`), commanded up.
+    Top,
+    /// In the air at its bottom (`foot_z_min_m`), commanded down.
+    Bottom,
+    /// On its reach circle, commanded outward.
+    Reach,
+    /// Lifted to its top and still loaded: the force reading was taken as the new tare.
+    Retared,
+}
+
 /// Applies the limits to foot `leg`'s planned rate (and, in foot control, to the body rates).
-/// Returns true when the foot was held at a limit the body could not take over (KINEMATIC
-/// LIMIT).
+/// Returns the limit the foot was held at when the body could not take it over (KINEMATIC
+/// LIMIT); a vertical limit is named before the reach circle.
 pub fn kinematic_limits(
     leg: LegId,
     controller: Controller,
     feet: &mut [Foot; LEG_COUNT],
     body: &mut BodyRates,
     ctx: &Context,
-) -> bool {
+) -> Option<KinematicLimit> {
     let cfg = ctx.vehicle.config();
     let g = &cfg.geometry;
     let i = leg.index();
     let actual_z = ctx.actual_pos_body_m[i].z;
-    let mut limited = false;
     if ctx.contact[i] {
         let f = &mut feet[i];
         f.phase = FootPhase::Support;
@@ -56,9 +68,9 @@ pub fn kinematic_limits(
             // Lifted to the top and still "loaded": re-tare (seed L4003-4011).
             f.force_tare_n = ctx.load_n[i];
             f.planned_rate_m_s.z = 0.0;
-            limited = true;
+            return Some(KinematicLimit::Retared);
         }
-        return limited;
+        return None;
     }
     {
         let f = &mut feet[i];
@@ -75,14 +87,21 @@ pub fn kinematic_limits(
     } else {
         None
     };
+    let mut limited = None;
     if let Some(dir) = vertical {
-        limited |= match controller {
+        let held = match controller {
             Controller::ManualTripod => {
                 feet[i].planned_rate_m_s.z = 0.0;
                 true
             }
             Controller::FootControl => up_down_limit(leg, dir, feet, body, ctx),
         };
+        if held {
+            limited = Some(match dir {
+                Vertical::Up => KinematicLimit::Top,
+                Vertical::Down => KinematicLimit::Bottom,
+            });
+        }
     }
     let reach = ctx.vehicle.reach(leg);
     let ahead = predict(feet, body, ctx.dt_s);
@@ -91,7 +110,7 @@ pub fn kinematic_limits(
         &ahead[i].desired_pos_body_m,
         1.0,
     ) {
-        limited |= match controller {
+        let held = match controller {
             Controller::ManualTripod => {
                 feet[i].planned_rate_m_s.x = 0.0;
                 feet[i].planned_rate_m_s.y = 0.0;
@@ -99,6 +118,9 @@ pub fn kinematic_limits(
             }
             Controller::FootControl => xy_limit(leg, feet, body, ctx),
         };
+        if held {
+            limited = limited.or(Some(KinematicLimit::Reach));
+        }
     }
     limited
 }
@@ -148,7 +170,7 @@ mod tests {
         let c = ctx(&v, &feet, true);
         let mut body = BodyRates::default();
         let limited = kinematic_limits(leg1(), Controller::FootControl, &mut feet, &mut body, &c);
-        assert!(!limited);
+        assert_eq!(limited, None);
         assert_eq!(feet[0].phase, FootPhase::Support);
         assert_eq!(feet[0].planned_rate_m_s, Vector3::zeros());
     }
@@ -161,13 +183,10 @@ mod tests {
         feet[0].plan(Vector3::new(0.0, 0.0, 0.1), RateType::Relative);
         let c = ctx(&v, &feet, true);
         let mut body = BodyRates::default();
-        assert!(kinematic_limits(
-            leg1(),
-            Controller::FootControl,
-            &mut feet,
-            &mut body,
-            &c
-        ));
+        assert_eq!(
+            kinematic_limits(leg1(), Controller::FootControl, &mut feet, &mut body, &c),
+            Some(KinematicLimit::Retared)
+        );
         assert_eq!(feet[0].force_tare_n, 400.0);
         assert_eq!(feet[0].planned_rate_m_s.z, 0.0);
     }
@@ -178,7 +197,7 @@ mod tests {
         v: &Vehicle,
         pos: Point3<f64>,
         rate: Vector3<f64>,
-    ) -> [(bool, Vector3<f64>, BodyRates); 2] {
+    ) -> [(Option<KinematicLimit>, Vector3<f64>, BodyRates); 2] {
         let mut feet = stance(v);
         feet[0].desired_pos_body_m = pos;
         feet[0].plan(rate, RateType::Absolute);
@@ -198,15 +217,29 @@ mod tests {
         // In the air at the top, commanded up.
         let top = Point3::new(0.58, 0.61, g.foot_z_max_m);
         let [m, f] = both(&v, top, Vector3::new(0.0, 0.0, 0.1));
-        assert_eq!(m, (true, Vector3::zeros(), BodyRates::default()));
-        assert!(!f.0 && f.1 == Vector3::zeros());
+        assert_eq!(
+            m,
+            (
+                Some(KinematicLimit::Top),
+                Vector3::zeros(),
+                BodyRates::default()
+            )
+        );
+        assert!(f.0.is_none() && f.1 == Vector3::zeros());
         assert!((f.2.linear_m_s.z - 0.1 * ratio).abs() < 1e-12);
         // On its reach circle, commanded outward.
         let r = v.reach(leg1());
         let edge = Point3::new(r.centre_xy_m.x + r.radius_m, r.centre_xy_m.y, -0.3);
         let [m, f] = both(&v, edge, Vector3::new(0.1, 0.0, 0.0));
-        assert_eq!(m, (true, Vector3::zeros(), BodyRates::default()));
-        assert!(!f.0 && f.1 == Vector3::zeros());
+        assert_eq!(
+            m,
+            (
+                Some(KinematicLimit::Reach),
+                Vector3::zeros(),
+                BodyRates::default()
+            )
+        );
+        assert!(f.0.is_none() && f.1 == Vector3::zeros());
         assert!((f.2.linear_m_s.x - 0.1 * ratio).abs() < 1e-12);
         // Inward from outside is always allowed.
         let mut feet = stance(&v);
@@ -215,13 +248,10 @@ mod tests {
         feet[0].plan(Vector3::new(-0.1, 0.0, 0.0), RateType::Absolute);
         let c = ctx(&v, &feet, false);
         let mut body = BodyRates::default();
-        assert!(!kinematic_limits(
-            leg1(),
-            Controller::ManualTripod,
-            &mut feet,
-            &mut body,
-            &c
-        ));
+        assert_eq!(
+            kinematic_limits(leg1(), Controller::ManualTripod, &mut feet, &mut body, &c),
+            None
+        );
         assert_eq!(feet[0].planned_rate_m_s.x, -0.1);
     }
 }
