@@ -22,6 +22,8 @@ pub struct DriveLine {
     frame_seq: u32,
     last_tick: u64,
     watchdog_stops: u64,
+    /// Joints have come at least once: from then on a silence is the servo's fault.
+    driving: bool,
 }
 
 impl DriveLine {
@@ -32,6 +34,7 @@ impl DriveLine {
             frame_seq: 0,
             last_tick: 0,
             watchdog_stops: 0,
+            driving: false,
         }
     }
 
@@ -41,6 +44,7 @@ impl DriveLine {
             return None;
         }
         self.last_tick = joints.stamp.tick;
+        self.driving = true;
         Some(self.frame(Payload::Drives(ipc::drives(joints))))
     }
 
@@ -61,11 +65,15 @@ impl DriveLine {
     }
 
     /// The servo was silent for the watchdog's time: the zero-drive frame to send, in real time.
+    /// It is counted as a watchdog stop once the servo has driven: before its first Joints the
+    /// vehicle stands at zero drive anyway, and a start-up is not a fault.
     pub fn silent(&mut self) -> Option<Vec<u8>> {
         if self.lockstep {
             return None;
         }
-        self.watchdog_stops += 1;
+        if self.driving {
+            self.watchdog_stops += 1;
+        }
         Some(self.frame(Payload::Drives(Drives::STOP)))
     }
 
@@ -185,6 +193,11 @@ mod tests {
         let mut lockstep = DriveLine::new(true);
         assert!(lockstep.silent().is_none());
         let mut rt = DriveLine::new(false);
+        assert!(
+            rt.silent().is_some(),
+            "zero drive before the servo's first joints"
+        );
+        assert_eq!(rt.watchdog_stops(), 0, "a start-up is not a watchdog stop");
         rt.joints(&joints(8));
         let f = decode(&rt.silent().unwrap());
         assert!(matches!(f.payload, Payload::Drives(d) if d == Drives::STOP));
