@@ -196,8 +196,8 @@ impl std::fmt::Display for RunSummary {
         )?;
         writeln!(
             f,
-            "  warnings 0x{:x}, SpecialSections {}, faults {:?}, restarts {:?}{}",
-            self.warnings,
+            "  warnings {}; SpecialSections {}, faults {:?}, restarts {:?}{}",
+            warning_words(self.warnings),
             self.special_sections,
             self.faults,
             self.restarts,
@@ -1067,6 +1067,18 @@ fn sweep_stale_runs() {
     }
 }
 
+/// The warnings a run raised, in the operator's words ("none" for none); a SpecialSection is
+/// counted on its own, not listed as a warning.
+fn warning_words(bits: u32) -> String {
+    let texts =
+        hexapod_ipc_types::Warnings(bits & !hexapod_ipc_types::Warnings::SPECIAL_SECTION).texts();
+    if texts.is_empty() {
+        "none".to_owned()
+    } else {
+        texts.join(", ")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1145,5 +1157,17 @@ mod tests {
             assert!(json.get(key).is_some(), "{key}");
         }
         assert!(json.get("profile").is_none());
+    }
+
+    #[test]
+    fn the_summary_says_the_warnings_in_words() {
+        use hexapod_ipc_types::Warnings;
+        assert_eq!(super::warning_words(0), "none");
+        assert_eq!(
+            super::warning_words(
+                Warnings::SPECIAL_SECTION | Warnings::UNSTABLE | Warnings::at_limit(1)
+            ),
+            "UNSTABLE, AT-LIMIT 2"
+        );
     }
 }

@@ -115,10 +115,95 @@ fn wait_exit(exit_file: &Path, tmux: &Tmux) -> i32 {
     }
 }
 
-/// The commanded forward velocity the console shows (`u +0.025 m/s`).
+/// The plan's commanded forward velocity the console shows (`plan u +0.025`).
 fn shown_u(pane: &str) -> Option<f64> {
-    let at = pane.find("u ")?;
-    pane[at + 2..].split_whitespace().next()?.parse().ok()
+    let at = pane.find("plan u ")?;
+    pane[at + 7..].split_whitespace().next()?.parse().ok()
+}
+
+/// The stick's fore/aft deflection the input line shows (`fwd +0.30`).
+fn shown_fwd(pane: &str) -> Option<f64> {
+    let at = pane.find(" fwd ")?;
+    pane[at + 5..].split_whitespace().next()?.parse().ok()
+}
+
+/// The operator's first drive, at one terminal size: N, I, a refused lift (CRITICAL names the
+/// foot), D with the arrows, H (the input line still holds the stick, the plan stops), D again
+/// (it walks at the held stick), J (the assignment by name), reading ESM and the static margin
+/// on the way.
+fn first_drive(name: &str, width: u16, height: u16) {
+    let dir = work_dir(name);
+    let exit_file = dir.join("exit");
+    let prefix = format!("hx{name}_{}_", std::process::id());
+    let tmux = Tmux::start(
+        name,
+        width,
+        height,
+        &run_command(
+            &format!(
+                "--scenario configs/scenarios/operator.toml --prefix {prefix} --record {}",
+                dir.join("run.mcap").display()
+            ),
+            &exit_file,
+        ),
+    );
+    let pane = tmux.wait_text("MODE H Halt", 30);
+    assert!(pane.contains("input script"), "the script drives:\n{pane}");
+    assert!(pane.contains("I needs a normalized body"), "{pane}");
+    let last = pane.lines().last().unwrap_or_default();
+    assert!(
+        last.starts_with("q quit  H halt, holds stick  X stop, zeroes stick"),
+        "one help line, not wrapped:\n{pane}"
+    );
+    tmux.keys(&["N"]);
+    tmux.wait_text("MODE N Normalize Body", 10);
+    tmux.wait_text("MODE H Halt", 40);
+    tmux.keys(&["I"]);
+    tmux.wait_text("MODE I Tripod Initialize", 10);
+    tmux.wait_text("MODE H Halt", 40);
+    // On the tripod Tripod Initialize leaves, foot 1 is critical: lifting it is refused, and
+    // the console says which foot and why.
+    tmux.keys(&["F", "1", "<"]);
+    let pane = tmux.wait_text("CRITICAL: foot 1, lifting it leaves", 10);
+    assert!(pane.contains("leg 1"), "{pane}");
+    for text in ["ESM ", "static margin ", "critical feet 1"] {
+        assert!(pane.contains(text), "{text:?} at {width}x{height}:\n{pane}");
+    }
+    tmux.keys(&["Space", "D", "Up", "Up", "Up"]);
+    tmux.wait_text("MODE D Dual Tripod", 10);
+    tmux.wait_for("the plan walking forward", 20, |p| {
+        shown_u(p).is_some_and(|u| u > 0.0)
+    });
+    // H: the plan stops, the input line still shows the stick the operator holds.
+    tmux.keys(&["H"]);
+    let pane = tmux.wait_for("a halt at a zero plan", 10, |p| {
+        p.contains("MODE H Halt") && shown_u(p) == Some(0.0)
+    });
+    assert_eq!(shown_fwd(&pane), Some(0.3), "the stick is held:\n{pane}");
+    assert!(pane.contains("input keys"), "{pane}");
+    // D again walks at the held stick.
+    tmux.keys(&["D"]);
+    tmux.wait_for("walking again", 20, |p| {
+        p.contains("MODE D Dual Tripod") && shown_u(p).is_some_and(|u| u > 0.0)
+    });
+    tmux.keys(&["J"]);
+    let pane = tmux.wait_text("J turning centre", 10);
+    assert!(
+        pane.contains("ESM ") && pane.contains("static margin "),
+        "{pane}"
+    );
+    tmux.keys(&["q"]);
+    assert_eq!(wait_exit(&exit_file, &tmux), 0, "{}", tmux.pane());
+}
+
+#[test]
+fn a_first_drive_on_a_large_terminal() {
+    first_drive("drive200", 200, 55);
+}
+
+#[test]
+fn a_first_drive_on_an_80x24_terminal() {
+    first_drive("drive80", 80, 24);
 }
 
 /// Inside the top view's box: the left part of the pane without its title line, its bottom

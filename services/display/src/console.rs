@@ -3,15 +3,20 @@
 //! is plain values ([`Console`] is fed samples and drawn into any ratatui backend), so the
 //! drawing is tested without a terminal; `main.rs` owns the terminal and the ports.
 //!
-//! Layout: the top view on the left (reach circles, present and predicted support polygons,
-//! energy-level segments, feet X / o with critical feet boxed, the CG square, the OSP marker);
-//! on the right the pitch and roll views and the numbers (mode and sub-mode, selected leg,
-//! commanded velocity, ESM and static margin, warnings, link and service faults); a key help
-//! line at the bottom.
+//! Layout (docs/console.md): the top view on the left (reach circles, present and predicted
+//! support polygons, energy-level segments, feet X / o in fixed colours with critical feet boxed
+//! and the controlled foot highlighted, the CG square, the OSP marker); on the right the pitch
+//! and roll views and the vehicle panel: the mode, the warnings (naming the foot and why), the
+//! stability numbers, the input line (what the operator holds, who drives, what the stick
+//! drives in this mode), the plan's command, the link and the events, then the mode's help.
+//! Below [`COMPACT_BELOW`] the pitch and roll views become one line of numbers and the panel's
+//! numbers come first; the key help line is shortened per mode so it never wraps.
 
 use std::collections::VecDeque;
 
-use hexapod_ipc_types::{Command, Event, Feedback, Plan, Source, Status, Warnings};
+use hexapod_ipc_types::{
+    Command, Driver, Event, Feedback, Plan, Refusal, Source, Status, Warnings,
+};
 use hexapod_vehicle::Vehicle;
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout, Rect};
@@ -21,18 +26,49 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::canvas::{Canvas, Circle, Context, Line as Segment, Rectangle};
 use ratatui::widgets::{Block, Paragraph, Wrap};
 
-use crate::top_view::{TopView, mode_name};
+use crate::mode_help;
+use crate::top_view::{TopView, limited, mode_name};
 
-/// Fault events kept for the display.
+/// Events kept for the display (the launcher's faults and restarts, the link's counters).
 const EVENTS_SHOWN: usize = 4;
 
 /// Frames a warning stays on screen after the last plan that carried it (2 s at 20 Hz): some
 /// last a single tick (Tripod Initialize before Normalize Body falls back to Halt at once), and
-/// the operator must be able to read them.
+/// the operator must be able to read them. A held warning shows its age.
 pub const WARNING_HOLD_FRAMES: u64 = 40;
 
-/// The key help line (the listing's keys, AX 4.5, and the console's own).
-pub const HELP: &str = "N normalize  I initialize  D dual tripod  O stabilize  M manual (S T)  F foot (1-6)  L linear  A angular  H halt  X stop  arrows < > space: velocity  + - step height  J joystick  q quit";
+/// The console's frame rate the ages of held warnings are told in (the display's `--fps`).
+pub const FRAMES_PER_S: f64 = 20.0;
+
+/// Under this many columns, or [`COMPACT_ROWS`] rows, the console is compact: the pitch and roll
+/// views collapse into a line of numbers and the numbers panel takes the wider half.
+pub const COMPACT_BELOW: u16 = 100;
+/// See [`COMPACT_BELOW`].
+pub const COMPACT_ROWS: u16 = 30;
+/// Under this many columns the top view is left out: the numbers and help take the screen.
+const NO_TOP_VIEW_BELOW: u16 = 60;
+
+/// The fixed colours of the top view's markers, whatever is drawn under them.
+const SUPPORT_MARK: Color = Color::White;
+/// See [`SUPPORT_MARK`].
+const TRANSFER_MARK: Color = Color::LightBlue;
+/// The controlled foot's marker (Individual Foot Control's leg, Manual Tripod's T tripod).
+const CONTROLLED_MARK: Color = Color::LightYellow;
+
+/// A warning on screen: its text and the frame of the last plan that carried it.
+#[derive(Clone, Debug, PartialEq)]
+struct Held {
+    text: String,
+    frame: u64,
+}
+
+/// The link's counters as last seen, to tell the operator when one moves.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct LinkCounters {
+    dropped_frames: u64,
+    skipped_bytes: u64,
+    watchdog_stops: u64,
+}
 
 /// The console's picture of the graph: the newest sample of each topic it shows.
 pub struct Console {
@@ -47,8 +83,10 @@ pub struct Console {
     last_key: Option<char>,
     /// Frames drawn so far.
     frame: u64,
-    /// Per warning bit: the frame of the last plan that carried it, plus one (0: never).
-    warning_seen: [u64; 32],
+    /// The warnings of the last [`WARNING_HOLD_FRAMES`], oldest first.
+    held: Vec<Held>,
+    /// The link's counters when last seen.
+    counters: Option<LinkCounters>,
 }
 
 impl Console {
@@ -64,39 +102,56 @@ impl Console {
             stale: false,
             last_key: None,
             frame: 0,
-            warning_seen: [0; 32],
+            held: Vec::new(),
+            counters: None,
         }
     }
 
     /// A new plan. Feed every plan, not only the newest: its warnings are held on screen.
     pub fn plan(&mut self, p: Plan) {
-        for bit in 0..32 {
-            if p.warnings & (1 << bit) != 0 {
-                self.warning_seen[bit] = self.frame + 1;
-            }
+        let threshold_m = self.vehicle.config().thresholds.static_margin_m;
+        for text in fault_texts(&p, threshold_m) {
+            self.held.retain(|h| h.text != text);
+            self.held.push(Held {
+                text,
+                frame: self.frame,
+            });
         }
         self.plan = Some(p);
     }
 
-    /// The warnings on screen: every one a plan carried in the last [`WARNING_HOLD_FRAMES`].
-    pub fn warnings(&self) -> Warnings {
-        Warnings((0..32).fold(0, |bits, bit| {
-            let seen = self.warning_seen[bit];
-            if seen > 0 && self.frame + 1 - seen < WARNING_HOLD_FRAMES {
-                bits | 1 << bit
-            } else {
-                bits
-            }
-        }))
+    /// The warnings on screen, oldest first: each a plan carried in the last
+    /// [`WARNING_HOLD_FRAMES`] frames, with its age in seconds (0 while plans still carry it).
+    pub fn warnings(&self) -> Vec<(String, f64)> {
+        self.held
+            .iter()
+            .filter(|h| self.frame - h.frame < WARNING_HOLD_FRAMES)
+            .map(|h| (h.text.clone(), (self.frame - h.frame) as f64 / FRAMES_PER_S))
+            .collect()
     }
 
-    /// New feedback.
+    /// New feedback; a change of the link's counters becomes an event with what it means.
     pub fn feedback(&mut self, f: Feedback) {
         self.feedback = Some(f);
+        self.link_counters(LinkCounters {
+            dropped_frames: f.link_dropped_frames,
+            skipped_bytes: f.link_skipped_bytes,
+            ..self.counters.unwrap_or_default()
+        });
     }
 
-    /// A new operator command.
+    /// A new operator command; a change of the joystick assignment becomes an event.
     pub fn command(&mut self, c: Command) {
+        if let Some(before) = self.command
+            && before.assignment != c.assignment
+            && before.assignment != 0
+        {
+            self.push_event(format!(
+                "tick {}: joystick assignment {} (J)",
+                c.stamp.tick,
+                assignment_name(c.assignment)
+            ));
+        }
         self.command = Some(c);
     }
 
@@ -104,6 +159,36 @@ impl Console {
     pub fn status(&mut self, s: Status) {
         if s.service == Source::Link as u32 {
             self.link = Some(s);
+            self.link_counters(LinkCounters {
+                watchdog_stops: s.deadline_misses,
+                ..self.counters.unwrap_or_default()
+            });
+        }
+    }
+
+    fn link_counters(&mut self, now: LinkCounters) {
+        let before = self.counters.replace(now).unwrap_or_default();
+        let tick = self.tick();
+        let mut say = |n: u64, what: &str| {
+            if n > 0 {
+                self.events
+                    .push_back(format!("tick {tick}: link: {what}, {n} more"));
+            }
+        };
+        say(
+            now.dropped_frames.saturating_sub(before.dropped_frames),
+            "feedback frames dropped (bad CRC or type)",
+        );
+        say(
+            now.skipped_bytes.saturating_sub(before.skipped_bytes),
+            "bytes skipped to find the next frame",
+        );
+        say(
+            now.watchdog_stops.saturating_sub(before.watchdog_stops),
+            "watchdog stopped the drives (no joints in time)",
+        );
+        while self.events.len() > EVENTS_SHOWN {
+            self.events.pop_front();
         }
     }
 
@@ -111,11 +196,14 @@ impl Console {
     pub fn event(&mut self, e: Event) {
         let n = e.text.iter().position(|&b| b == 0).unwrap_or(e.text.len());
         let text = String::from_utf8_lossy(&e.text[..n]).into_owned();
+        self.push_event(format!("tick {}: {text}", e.stamp.tick));
+    }
+
+    fn push_event(&mut self, line: String) {
         if self.events.len() == EVENTS_SHOWN {
             self.events.pop_front();
         }
-        self.events
-            .push_back(format!("tick {}: {text}", e.stamp.tick));
+        self.events.push_back(line);
     }
 
     /// Whether the feedback has stopped coming.
@@ -139,93 +227,162 @@ impl Console {
         let plan = self.plan.as_ref()?;
         let fb = self.feedback.unwrap_or_else(|| zeroed_feedback(plan));
         let mut view = TopView::new(&self.vehicle, plan, &fb);
-        view.warnings = self.warnings().texts();
-        view.warnings.extend(crate::top_view::limited(plan));
+        view.warnings = self.warnings().into_iter().map(|(t, _)| t).collect();
+        view.warnings.extend(states(plan));
         Some(view)
+    }
+
+    /// The foot (index 0-5) the operator controls: the leg in Individual Foot Control.
+    fn controlled(&self, v: &TopView) -> [bool; 6] {
+        let transfer_tripod = v.mode == 'M' && self.command.is_some_and(|c| c.sub_mode == b'T');
+        core::array::from_fn(|i| {
+            v.selected_leg == Some(i) || (transfer_tripod && !v.feet[i].support)
+        })
     }
 
     /// Draws the console into the frame; one call per frame (the warnings' clock).
     pub fn draw(&mut self, frame: &mut Frame) {
         self.draw_frame(frame);
         self.frame += 1;
+        let frame_now = self.frame;
+        self.held
+            .retain(|h| frame_now - h.frame < WARNING_HOLD_FRAMES);
     }
 
     fn draw_frame(&self, frame: &mut Frame) {
+        let area = frame.area();
+        let compact = area.width < COMPACT_BELOW || area.height < COMPACT_ROWS;
         let [main, help] =
-            Layout::vertical([Constraint::Min(10), Constraint::Length(2)]).areas(frame.area());
-        let [left, right] =
-            Layout::horizontal([Constraint::Percentage(58), Constraint::Percentage(42)])
-                .areas(main);
-        let [pitch, roll, text] = Layout::vertical([
-            Constraint::Length(8),
-            Constraint::Length(8),
-            Constraint::Min(6),
-        ])
-        .areas(right);
+            Layout::vertical([Constraint::Min(3), Constraint::Length(1)]).areas(area);
         let view = self.view();
-        match &view {
-            Some(v) => {
-                draw_top(frame, left, v);
-                draw_side(frame, pitch, v, "pitch", v.attitude_rad.0, 0);
-                draw_side(frame, roll, v, "roll", v.attitude_rad.1, 1);
-            }
-            None => frame.render_widget(
-                Paragraph::new("waiting for the first plan ...")
-                    .block(Block::bordered().title(" top view ")),
-                left,
-            ),
-        }
+        let mode = view.as_ref().map_or('H', |v| v.mode);
         frame.render_widget(
-            Paragraph::new(self.lines(view.as_ref()))
-                .block(Block::bordered().title(" vehicle "))
-                .wrap(Wrap { trim: true }),
-            text,
-        );
-        frame.render_widget(
-            Paragraph::new(HELP)
-                .style(Style::new().fg(Color::Gray))
-                .wrap(Wrap { trim: true }),
+            Paragraph::new(mode_help::help_line(mode, usize::from(area.width)))
+                .style(Style::new().fg(Color::Gray)),
             help,
         );
+        let top_share = if area.width < NO_TOP_VIEW_BELOW {
+            0
+        } else if compact {
+            40
+        } else {
+            58
+        };
+        let [left, right] = Layout::horizontal([
+            Constraint::Percentage(top_share),
+            Constraint::Percentage(100 - top_share),
+        ])
+        .areas(main);
+        let panel = if compact {
+            right
+        } else {
+            let [pitch, roll, panel] = Layout::vertical([
+                Constraint::Length(8),
+                Constraint::Length(8),
+                Constraint::Min(6),
+            ])
+            .areas(right);
+            if let Some(v) = &view {
+                draw_side(frame, pitch, v, Side::Pitch);
+                draw_side(frame, roll, v, Side::Roll);
+            }
+            panel
+        };
+        if top_share > 0 {
+            match &view {
+                Some(v) => draw_top(frame, left, v, &self.controlled(v)),
+                None => frame.render_widget(
+                    Paragraph::new("waiting for the first plan ...")
+                        .wrap(Wrap { trim: true })
+                        .block(Block::bordered().title(" top view ")),
+                    left,
+                ),
+            }
+        }
+        let numbers = self.lines(view.as_ref(), compact);
+        let help_lines = self.mode_help_lines(view.as_ref());
+        // The mode's help below the numbers, where the panel has room for both.
+        let inner_rows = panel.height.saturating_sub(2);
+        let width = usize::from(panel.width.saturating_sub(2).max(1));
+        let (numbers_rows, help_rows) = (rows(&numbers, width), rows(&help_lines, width));
+        if help_lines.is_empty() || inner_rows < numbers_rows + help_rows + 3 {
+            frame.render_widget(
+                Paragraph::new(numbers)
+                    .block(Block::bordered().title(" vehicle "))
+                    .wrap(Wrap { trim: true }),
+                panel,
+            );
+        } else {
+            let [upper, lower] = Layout::vertical([
+                Constraint::Min(numbers_rows + 2),
+                Constraint::Length(help_rows + 2),
+            ])
+            .areas(panel);
+            frame.render_widget(
+                Paragraph::new(numbers)
+                    .block(Block::bordered().title(" vehicle "))
+                    .wrap(Wrap { trim: true }),
+                upper,
+            );
+            frame.render_widget(
+                Paragraph::new(help_lines)
+                    .style(Style::new().fg(Color::Gray))
+                    .block(Block::bordered().title(format!(" mode {mode} ")))
+                    .wrap(Wrap { trim: true }),
+                lower,
+            );
+        }
     }
 
-    /// The numbers and messages of the right panel.
-    fn lines(&self, view: Option<&TopView>) -> Vec<Line<'static>> {
+    /// The mode-help pane's lines for the mode in force.
+    fn mode_help_lines(&self, view: Option<&TopView>) -> Vec<Line<'static>> {
+        let Some(v) = view else {
+            return Vec::new();
+        };
+        let (sub, leg) = self.command.map_or((0, 0), |c| (c.sub_mode, c.leg));
+        let normalized = self.plan.is_some_and(|p| p.normalized != 0);
+        mode_help::pane(v.mode, sub, leg, normalized)
+            .into_iter()
+            .map(Line::from)
+            .collect()
+    }
+
+    /// The numbers and messages of the vehicle panel, most important first (a small terminal
+    /// cuts the end).
+    fn lines(&self, view: Option<&TopView>, compact: bool) -> Vec<Line<'static>> {
         let bold = Style::new().add_modifier(Modifier::BOLD);
         let alarm = Style::new().fg(Color::Red).add_modifier(Modifier::BOLD);
+        let state = Style::new().fg(Color::Cyan);
         let mut out = Vec::new();
         if let Some(v) = view {
-            out.push(Line::from(vec![
+            let mut head = vec![
                 Span::raw(format!("tick {:<7} ", v.tick)),
                 Span::styled(format!("MODE {} {}", v.mode, mode_name(v.mode)), bold),
-            ]));
-        }
-        if let Some(c) = &self.command {
-            let show = |b: u8| {
-                if b == 0 {
-                    "-".to_owned()
-                } else if b < 10 {
-                    b.to_string()
-                } else {
-                    char::from(b).to_string()
+            ];
+            // Sub-mode and leg only where they mean something.
+            match (v.mode, self.command) {
+                ('M', Some(c)) if c.sub_mode != 0 => {
+                    head.push(Span::raw(format!("  sub-mode {}", char::from(c.sub_mode))));
                 }
-            };
-            out.push(Line::from(format!(
-                "operator {}  sub-mode {}  leg {}  deadman {}",
-                char::from(c.mode),
-                show(c.sub_mode),
-                show(c.leg),
-                if c.deadman != 0 { "held" } else { "-" },
-            )));
-        }
-        if let Some(v) = view {
-            out.push(Line::from(format!(
-                "u {:+.3} m/s  v {:+.3} m/s  r {:+.3} rad/s  {}",
-                v.velocity[0],
-                v.velocity[1],
-                v.velocity[2],
-                v.step_line()
-            )));
+                ('F', _) => head.push(Span::raw(match v.selected_leg {
+                    Some(l) => format!("  leg {}", l + 1),
+                    None => "  leg -".to_owned(),
+                })),
+                _ => {}
+            }
+            out.push(Line::from(head));
+            for (text, age_s) in self.warnings() {
+                if age_s > 0.0 {
+                    out.push(Line::styled(format!("{text}  ({age_s:.1} s ago)"), alarm));
+                } else {
+                    out.push(Line::styled(text, alarm));
+                }
+            }
+            if let Some(p) = &self.plan {
+                for s in states(p) {
+                    out.push(Line::styled(s, state));
+                }
+            }
             out.push(Line::from(match v.margins_m {
                 Some((esm, sm)) => {
                     format!("ESM {:.1} mm   static margin {:.1} mm", esm * 1e3, sm * 1e3)
@@ -244,12 +401,29 @@ impl Console {
                     critical.join(" ")
                 }
             )));
-            for w in &v.warnings {
-                out.push(Line::styled(w.clone(), alarm));
-            }
         }
         if self.stale {
             out.push(Line::styled("NO FEEDBACK FROM THE VEHICLE", alarm));
+        }
+        if let Some(c) = &self.command {
+            out.extend(self.input_lines(c, view.map(|v| v.mode)));
+        }
+        if let Some(v) = view {
+            let plan_line = format!(
+                "plan u {:+.3} v {:+.3} m/s  r {:+.3} rad/s",
+                v.velocity[0], v.velocity[1], v.velocity[2],
+            );
+            if compact {
+                out.push(Line::from(plan_line));
+                out.push(Line::from(format!(
+                    "pitch {} roll {}  {}",
+                    bearing(v.attitude_rad.0, "nose down", "nose up"),
+                    bearing(v.attitude_rad.1, "right down", "left down"),
+                    v.step_line()
+                )));
+            } else {
+                out.push(Line::from(format!("{plan_line}  {}", v.step_line())));
+            }
         }
         if let Some(f) = &self.feedback {
             let watchdog = self.link.map_or(0, |s| s.deadline_misses);
@@ -259,10 +433,17 @@ impl Console {
                 Style::new()
             };
             out.push(Line::styled(
-                format!(
-                    "link: {} frames dropped, {} bytes skipped, {} watchdog stops",
-                    f.link_dropped_frames, f.link_skipped_bytes, watchdog
-                ),
+                if compact {
+                    format!(
+                        "link {} dropped, {} skipped, {} watchdog",
+                        f.link_dropped_frames, f.link_skipped_bytes, watchdog
+                    )
+                } else {
+                    format!(
+                        "link: {} frames dropped, {} bytes skipped, {} watchdog stops",
+                        f.link_dropped_frames, f.link_skipped_bytes, watchdog
+                    )
+                },
                 style,
             ));
         }
@@ -273,6 +454,100 @@ impl Console {
             out.push(Line::from(format!("last key {}", printable(k))));
         }
         out
+    }
+
+    /// The input line: what the operator holds, who drives, under which assignment, and what
+    /// the stick drives in the present mode.
+    fn input_lines(&self, c: &Command, mode: Option<char>) -> Vec<Line<'static>> {
+        let driver = Driver::from_code(c.driver);
+        let who = match driver {
+            Driver::Gamepad if c.deadman != 0 => "gamepad, deadman held".to_owned(),
+            Driver::Gamepad => "gamepad, deadman released: stick ignored".to_owned(),
+            d => d.name().to_owned(),
+        };
+        let [lat, fwd, twist] = c.stick;
+        let mode = mode.unwrap_or(char::from(c.mode));
+        vec![
+            Line::from(vec![
+                Span::styled(
+                    format!("input {who}"),
+                    Style::new().add_modifier(Modifier::BOLD),
+                ),
+                Span::raw(format!("  lat {lat:+.2} fwd {fwd:+.2} twist {twist:+.2}")),
+            ]),
+            Line::from(format!(
+                "J {}  stick drives {}",
+                assignment_name(c.assignment),
+                mode_help::stick_drives(mode, c.sub_mode, c.leg, &self.vehicle.config().joystick)
+            )),
+        ]
+    }
+}
+
+/// The rows `lines` take wrapped at `width` columns (a word-wrapping estimate: a line of n
+/// characters takes n / width rows, rounded up, plus one for a word pushed over).
+fn rows(lines: &[Line], width: usize) -> u16 {
+    lines
+        .iter()
+        .map(|l| {
+            let n = l.width();
+            if n <= width { 1 } else { n / width + 1 }
+        })
+        .sum::<usize>()
+        .min(usize::from(u16::MAX)) as u16
+}
+
+/// The faults of a plan as the operator reads them: the warnings, with CRITICAL and KINEMATIC
+/// LIMIT naming the foot and the reason when the plan says (older recordings do not).
+fn fault_texts(p: &Plan, threshold_m: f64) -> Vec<String> {
+    let refusal = Refusal::from_code(p.refusal);
+    let explained = refusal.text(p.refused_leg, p.refusal_margin_m, threshold_m);
+    let bare = Warnings(refusal.flag()).texts();
+    let mut out: Vec<String> = Warnings(p.warnings & !Warnings::SPECIAL_SECTION)
+        .texts()
+        .into_iter()
+        .map(|t| match &explained {
+            Some(e) if bare.contains(&t) => e.clone(),
+            _ => t,
+        })
+        .collect();
+    out.dedup();
+    out
+}
+
+/// The plan's states (not faults): a SpecialSection running, the velocity governor holding the
+/// stick back.
+fn states(p: &Plan) -> Vec<String> {
+    let mut out = Vec::new();
+    if p.warnings & Warnings::SPECIAL_SECTION != 0 || p.special_section != 0 {
+        out.push("SPECIAL SECTION (tripods interchanging, body stopped)".to_owned());
+    }
+    out.extend(limited(p));
+    out
+}
+
+/// An attitude angle with the side that is down ("+0.7 deg nose down"; "level" under 0.05 deg).
+fn bearing(angle_rad: f64, positive: &str, negative: &str) -> String {
+    let deg = angle_rad.to_degrees();
+    if !deg.is_finite() {
+        "-".to_owned()
+    } else if deg.abs() < 0.05 {
+        "level".to_owned()
+    } else {
+        format!(
+            "{deg:+.1} deg {}",
+            if deg > 0.0 { positive } else { negative }
+        )
+    }
+}
+
+/// The name of a joystick assignment number (services/input assignment.rs).
+pub fn assignment_name(n: u8) -> &'static str {
+    match n {
+        1 => "velocity",
+        2 => "turning centre",
+        3 => "Vertut",
+        _ => "-",
     }
 }
 
@@ -286,33 +561,15 @@ fn printable(k: char) -> String {
 
 /// A feedback with only the stamp of the plan (attitude level), for a plan seen first.
 pub(crate) fn zeroed_feedback(plan: &Plan) -> Feedback {
-    let zero_j = hexapod_ipc_types::Joint3 {
-        q0: 0.0,
-        q1: 0.0,
-        q2: 0.0,
-    };
-    let zero_v = hexapod_ipc_types::Vec3 {
-        x: 0.0,
-        y: 0.0,
-        z: 0.0,
-    };
     Feedback {
         stamp: plan.stamp,
-        joint_position: [zero_j; 6],
-        joint_rate: [zero_j; 6],
-        foot_force_body_n: [zero_v; 6],
-        pitch_rad: 0.0,
-        roll_rad: 0.0,
-        status_flags: 0,
-        words: [0; 72],
-        link_dropped_frames: 0,
-        link_skipped_bytes: 0,
+        ..Feedback::default()
     }
 }
 
 /// The top view: body X up the screen, body Y to the left (canvas x = -Y, y = X), square on a
 /// terminal whose cells are about twice as tall as wide.
-fn draw_top(frame: &mut Frame, area: Rect, v: &TopView) {
+fn draw_top(frame: &mut Frame, area: Rect, v: &TopView, controlled: &[bool; 6]) {
     let extent = v.extent_m();
     let inner_w = f64::from(area.width.saturating_sub(2).max(1));
     let inner_h = f64::from(area.height.saturating_sub(2).max(1));
@@ -323,8 +580,13 @@ fn draw_top(frame: &mut Frame, area: Rect, v: &TopView) {
         (extent, extent / aspect)
     };
     let at = |p: &[f64; 3]| (-p[1], p[0]);
+    let title = if area.width >= 50 {
+        " top view: X support  o transfer  [] critical "
+    } else {
+        " X support  o transfer "
+    };
     let canvas = Canvas::default()
-        .block(Block::bordered().title(" top view: X support  o transfer  [] critical "))
+        .block(Block::bordered().title(title))
         .marker(Marker::Braille)
         .x_bounds([-xr, xr])
         .y_bounds([-yr, yr])
@@ -374,12 +636,34 @@ fn draw_top(frame: &mut Frame, area: Rect, v: &TopView) {
                         color: Color::Yellow,
                     });
                 }
-                let mark = if f.support { "X" } else { "o" };
-                ctx.print(
-                    x,
-                    y,
-                    Span::styled(mark, Style::new().add_modifier(Modifier::BOLD)),
-                );
+                if controlled[i] {
+                    ctx.draw(&Circle {
+                        x,
+                        y,
+                        radius: 1.4 * b,
+                        color: CONTROLLED_MARK,
+                    });
+                }
+            }
+            // The markers over everything, in their own colours: the layer is drawn after
+            // the lines, and a styled span keeps its colour whatever braille is under it.
+            ctx.layer();
+            for (i, f) in v.feet.iter().enumerate() {
+                let (x, y) = at(&f.pos_body_m);
+                let (mark, colour) = if f.support {
+                    ("X", SUPPORT_MARK)
+                } else {
+                    ("o", TRANSFER_MARK)
+                };
+                let style = if controlled[i] {
+                    Style::new()
+                        .fg(Color::Black)
+                        .bg(CONTROLLED_MARK)
+                        .add_modifier(Modifier::BOLD)
+                } else {
+                    Style::new().fg(colour).add_modifier(Modifier::BOLD)
+                };
+                ctx.print(x, y, Span::styled(mark, style));
                 ctx.print(
                     x + 1.6 * b,
                     y + 1.6 * b,
@@ -410,9 +694,23 @@ fn polygon(ctx: &mut Context, v: &TopView, legs: &[usize], color: Color) {
     }
 }
 
-/// A side view (pitch: body X to the right; roll: body Y to the left), the body a bar tilted
-/// by the measured angle, the feet at their heights (support filled, transfer hollow).
-fn draw_side(frame: &mut Frame, area: Rect, v: &TopView, label: &str, angle: f64, axis: usize) {
+/// Which side view.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Side {
+    /// Seen from the right: body X to the right (front), pitch tilts it.
+    Pitch,
+    /// Seen from behind: body -Y to the right (the right side), roll tilts it.
+    Roll,
+}
+
+/// The least tilt of the body bar drawn, in braille dots across the bar: a smaller one would
+/// show as a one-dot break in the middle of a level bar (the title gives the exact angle).
+const LEAST_DRAWN_RISE_DOTS: f64 = 2.0;
+
+/// A side view: the body a bar tilted by the measured angle, the feet at their heights (support
+/// filled, transfer hollow), the ground line under the support feet, and the bearings (front
+/// and rear, or left and right) at the ends.
+fn draw_side(frame: &mut Frame, area: Rect, v: &TopView, side: Side) {
     let extent = v.extent_m();
     let depth = v
         .feet
@@ -420,14 +718,42 @@ fn draw_side(frame: &mut Frame, area: Rect, v: &TopView, label: &str, angle: f64
         .map(|f| f.pos_body_m[2].abs())
         .fold(0.1f64, f64::max)
         * 1.2;
-    let (c, s) = (angle.cos(), angle.sin());
+    let (label, angle, ends) = match side {
+        Side::Pitch => ("pitch", v.attitude_rad.0, ("rear", "front")),
+        Side::Roll => ("roll", v.attitude_rad.1, ("left", "right")),
+    };
+    let half = extent * 0.6;
+    // The bar's rise across its length in braille dots (4 a row over 1.3 depth).
+    let dots_per_m = f64::from(area.height.saturating_sub(2).max(1)) * 4.0 / (1.3 * depth);
+    let drawn = if (2.0 * half * angle.sin() * dots_per_m).abs() < LEAST_DRAWN_RISE_DOTS {
+        0.0
+    } else {
+        angle
+    };
+    let (c, s) = (drawn.cos(), drawn.sin());
+    let along = |f: &crate::top_view::FootMark| match side {
+        Side::Pitch => f.pos_body_m[0],
+        Side::Roll => -f.pos_body_m[1],
+    };
+    // Level-frame position of a body-frame point (u along the view, z up).
+    let level = move |u: f64, z: f64| (u * c + z * s, -u * s + z * c);
+    let support_z: Vec<f64> = v
+        .feet
+        .iter()
+        .filter(|f| f.support)
+        .map(|f| level(along(f), f.pos_body_m[2]).1)
+        .collect();
+    let ground =
+        (!support_z.is_empty()).then(|| support_z.iter().sum::<f64>() / support_z.len() as f64);
     let canvas = Canvas::default()
         .block(Block::bordered().title(format!(" {label} {:+.1} deg ", angle.to_degrees())))
         .marker(Marker::Braille)
         .x_bounds([-extent, extent])
         .y_bounds([-depth, depth * 0.3])
         .paint(move |ctx| {
-            let half = extent * 0.6;
+            if let Some(g) = ground {
+                ctx.draw(&Segment::new(-extent, g, extent, g, Color::DarkGray));
+            }
             ctx.draw(&Segment::new(
                 -half * c,
                 half * s,
@@ -435,16 +761,26 @@ fn draw_side(frame: &mut Frame, area: Rect, v: &TopView, label: &str, angle: f64
                 -half * s,
                 Color::Cyan,
             ));
+            ctx.layer();
             for f in &v.feet {
-                let u = if axis == 0 {
-                    f.pos_body_m[0]
+                let (x, y) = level(along(f), f.pos_body_m[2]);
+                let (mark, colour) = if f.support {
+                    ("*", SUPPORT_MARK)
                 } else {
-                    -f.pos_body_m[1]
+                    ("o", TRANSFER_MARK)
                 };
-                let z = f.pos_body_m[2];
-                let (x, y) = (u * c + z * s, -u * s + z * c);
-                ctx.print(x, y, if f.support { "*" } else { "o" });
+                ctx.print(x, y, Span::styled(mark, Style::new().fg(colour)));
             }
+            ctx.print(
+                -extent,
+                depth * 0.3,
+                Span::styled(ends.0, Style::new().fg(Color::Gray)),
+            );
+            ctx.print(
+                extent * 0.75,
+                depth * 0.3,
+                Span::styled(ends.1, Style::new().fg(Color::Gray)),
+            );
         });
     frame.render_widget(canvas, area);
 }
@@ -521,6 +857,9 @@ pub(crate) mod tests {
             governor_cut: 0.0,
             step_height_m: 0.0508,
             lost_foot_count: 0,
+            refused_leg: 0,
+            refusal: 0,
+            refusal_margin_m: 0.0,
         }
     }
 
@@ -548,9 +887,9 @@ pub(crate) mod tests {
         c.plan(plan(Warnings::BODY_LIMIT | Warnings::no_ground(1)));
         let s = screen(&mut c, 140, 44);
         // The top view's box, below its title.
-        let top: String = s
-            .lines()
-            .skip(1)
+        let lines: Vec<&str> = s.lines().collect();
+        let top: String = lines[1..lines.len() - 1]
+            .iter()
             .map(|l| l.chars().take(80).collect::<String>())
             .collect();
         assert_eq!(top.matches('X').count(), 3, "three support feet:\n{s}");
@@ -575,7 +914,7 @@ pub(crate) mod tests {
         );
         for text in [
             "MODE D Dual Tripod",
-            "u +0.050 m/s",
+            "plan u +0.050",
             "ESM 45.6 mm",
             "static margin 123.0 mm",
             "critical feet 1 4 5",
@@ -645,5 +984,238 @@ pub(crate) mod tests {
         for (w, h) in [(1, 1), (10, 5), (40, 12), (300, 100)] {
             let _ = screen(&mut c, w, h);
         }
+    }
+
+    fn command(mode: u8, sub_mode: u8, leg: u8, driver: Driver, stick: [f64; 3]) -> Command {
+        Command {
+            stamp: plan(0).stamp,
+            mode,
+            sub_mode,
+            leg,
+            deadman: 1,
+            axes: stick,
+            step_height_m: 0.05,
+            stick,
+            assignment: 1,
+            driver: driver as u8,
+        }
+    }
+
+    /// The cell of the first `text` on screen (column, row).
+    fn find(t: &Terminal<TestBackend>, text: &str) -> Option<(u16, u16)> {
+        let buf = t.backend().buffer();
+        let (w, h) = (buf.area.width, buf.area.height);
+        (0..h).find_map(|y| {
+            let row: String = (0..w).map(|x| buf[(x, y)].symbol().to_owned()).collect();
+            row.find(text)
+                .map(|at| (row[..at].chars().count() as u16, y))
+        })
+    }
+
+    #[test]
+    fn the_input_line_shows_the_held_stick_who_drives_and_what_it_drives() {
+        let mut c = Console::new(vehicle());
+        let mut halted = plan(0);
+        halted.mode = b'H';
+        halted.command_velocity = v(0.0, 0.0, 0.0);
+        c.plan(halted);
+        c.command(command(b'H', 0, 0, Driver::Keys, [0.0, 0.3, 0.0]));
+        let s = screen(&mut c, 200, 55);
+        for text in [
+            "input keys",
+            "input keys  lat +0.00 fwd +0.30 twist +0.00",
+            "J velocity",
+            "stick drives H: nothing (held)",
+            "plan u +0.000",
+            "X stop, zeroes stick",
+        ] {
+            assert!(s.contains(text), "{text:?} missing:\n{s}");
+        }
+        // J: the assignment by name, and an event saying so.
+        let mut j = command(b'H', 0, 0, Driver::Keys, [0.0, 0.3, 0.0]);
+        j.assignment = 2;
+        c.command(j);
+        let s = screen(&mut c, 200, 55);
+        assert!(s.contains("J turning centre"), "{s}");
+        assert!(s.contains("joystick assignment turning centre (J)"), "{s}");
+        // A gamepad's deadman as it is; the script named.
+        let mut pad = command(b'D', 0, 0, Driver::Gamepad, [0.0; 3]);
+        pad.deadman = 0;
+        c.command(pad);
+        assert!(screen(&mut c, 200, 55).contains("gamepad, deadman released"));
+        c.command(command(b'D', 0, 0, Driver::Script, [0.0; 3]));
+        let s = screen(&mut c, 200, 55);
+        assert!(s.contains("input script") && !s.contains("deadman"), "{s}");
+    }
+
+    #[test]
+    fn a_refusal_names_the_foot_and_a_held_one_its_age() {
+        let mut c = Console::new(vehicle());
+        let mut p = plan(Warnings::CRITICAL);
+        p.mode = b'F';
+        p.selected_leg = 2;
+        p.refused_leg = 2;
+        p.refusal = Refusal::Critical as u8;
+        p.refusal_margin_m = 0.0612;
+        c.plan(p);
+        c.command(command(b'F', 0, 2, Driver::Keys, [0.0; 3]));
+        let s = screen(&mut c, 200, 55);
+        assert!(
+            s.contains("CRITICAL: foot 2, lifting it leaves 61 mm < 76 mm"),
+            "{s}"
+        );
+        assert!(!s.contains("s ago"), "a present warning has no age:\n{s}");
+        // The operator switches to leg 1: the warning about foot 2 is held, with its age.
+        let mut q = plan(0);
+        q.mode = b'F';
+        q.selected_leg = 1;
+        c.plan(q);
+        for _ in 0..9 {
+            let _ = screen(&mut c, 200, 55);
+        }
+        let s = screen(&mut c, 200, 55);
+        assert!(
+            s.contains("CRITICAL: foot 2, lifting it leaves 61 mm < 76 mm  (0.5 s ago)"),
+            "{s}"
+        );
+        assert!(s.contains("MODE F Foot Control  leg 1"), "{s}");
+    }
+
+    #[test]
+    fn special_section_and_limited_are_states_not_faults() {
+        let mut c = Console::new(vehicle());
+        let mut p = plan(Warnings::SPECIAL_SECTION);
+        p.special_section = 1;
+        p.governor_cut = 0.38;
+        c.plan(p);
+        let mut t = Terminal::new(TestBackend::new(200, 55)).unwrap();
+        t.draw(|f| c.draw(f)).unwrap();
+        for text in ["SPECIAL SECTION", "LIMITED 62%"] {
+            let (x, y) = find(&t, text).unwrap_or_else(|| panic!("{text} missing"));
+            assert_eq!(t.backend().buffer()[(x, y)].fg, Color::Cyan, "{text}");
+        }
+        let mut faulted = Console::new(vehicle());
+        faulted.plan(plan(Warnings::BODY_LIMIT));
+        let mut t = Terminal::new(TestBackend::new(200, 55)).unwrap();
+        t.draw(|f| faulted.draw(f)).unwrap();
+        let (x, y) = find(&t, "BODY LIMIT").unwrap();
+        assert_eq!(t.backend().buffer()[(x, y)].fg, Color::Red);
+    }
+
+    #[test]
+    fn markers_keep_their_colours_and_the_controlled_foot_stands_out() {
+        let mut c = Console::new(vehicle());
+        let mut p = plan(0);
+        p.mode = b'F';
+        p.selected_leg = 2;
+        c.plan(p);
+        c.command(command(b'F', 0, 2, Driver::Keys, [0.0; 3]));
+        let mut t = Terminal::new(TestBackend::new(140, 44)).unwrap();
+        t.draw(|f| c.draw(f)).unwrap();
+        let buf = t.backend().buffer();
+        let (mut support, mut transfer, mut controlled) = (0, 0, 0);
+        for y in 1..43 {
+            for x in 1..80 {
+                let cell = &buf[(x, y)];
+                match (cell.symbol(), cell.bg) {
+                    ("X" | "o", CONTROLLED_MARK) => controlled += 1,
+                    ("X", _) => {
+                        assert_eq!(cell.fg, SUPPORT_MARK);
+                        support += 1;
+                    }
+                    ("o", _) => {
+                        assert_eq!(cell.fg, TRANSFER_MARK);
+                        transfer += 1;
+                    }
+                    _ => {}
+                }
+            }
+        }
+        // Foot 2 (in transfer) is the controlled one.
+        assert_eq!((support, transfer, controlled), (3, 2, 1));
+    }
+
+    #[test]
+    fn sub_mode_and_leg_are_shown_only_where_they_mean_something() {
+        let mut c = Console::new(vehicle());
+        c.plan(plan(0));
+        c.command(command(b'D', b'S', 1, Driver::Keys, [0.0; 3]));
+        let s = screen(&mut c, 200, 55);
+        assert!(!s.contains("sub-mode") && !s.contains("leg 1"), "{s}");
+        let mut m = plan(0);
+        m.mode = b'M';
+        c.plan(m);
+        c.command(command(b'M', b'T', 1, Driver::Keys, [0.0; 3]));
+        let s = screen(&mut c, 200, 55);
+        assert!(s.contains("MODE M Manual Tripod  sub-mode T"), "{s}");
+        assert!(s.contains("M/T: transfer tripod x y z"), "{s}");
+    }
+
+    #[test]
+    fn at_80x24_the_numbers_warnings_and_help_come_first() {
+        let mut c = Console::new(vehicle());
+        let mut p = plan(Warnings::CRITICAL);
+        p.mode = b'F';
+        p.selected_leg = 2;
+        p.refused_leg = 2;
+        p.refusal = Refusal::Critical as u8;
+        p.refusal_margin_m = 0.0612;
+        c.plan(p);
+        c.command(command(b'F', 0, 2, Driver::Keys, [0.0; 3]));
+        let s = screen(&mut c, 80, 24);
+        for text in [
+            "MODE F",
+            "CRITICAL: foot 2",
+            "ESM 45.6 mm",
+            "static margin 123.0 mm",
+            "pitch level roll level",
+            "input keys",
+        ] {
+            assert!(s.contains(text), "{text:?} missing at 80x24:\n{s}");
+        }
+        let last = s.lines().last().unwrap();
+        assert!(
+            last.starts_with("q quit  H halt, holds stick  X stop") && last.contains("1-6 foot"),
+            "{last}"
+        );
+        assert!(!s.contains("pitch +0.0 deg ─"), "no pitch view box:\n{s}");
+    }
+
+    #[test]
+    fn a_small_tilt_is_drawn_level_and_the_views_have_bearings() {
+        let mut c = Console::new(vehicle());
+        let p = plan(0);
+        c.plan(p);
+        let mut fb = zeroed_feedback(&p);
+        fb.pitch_rad = 0.7f64.to_radians();
+        c.feedback(fb);
+        let s = screen(&mut c, 200, 55);
+        assert!(s.contains("pitch +0.7 deg"), "{s}");
+        for bearing in ["rear", "front", "left", "right"] {
+            assert!(s.contains(bearing), "{bearing}:\n{s}");
+        }
+        // The body bar is one straight braille run in the pitch view (no one-dot step).
+        let bar_rows = s.lines().take(8).filter(|l| l.contains("⠒⠒⠒⠒⠒")).count();
+        assert_eq!(bar_rows, 1, "{s}");
+        // A large tilt is drawn tilted.
+        fb.pitch_rad = 10f64.to_radians();
+        c.feedback(fb);
+        let s = screen(&mut c, 200, 55);
+        assert!(s.contains("pitch +10.0 deg"));
+    }
+
+    #[test]
+    fn a_change_of_a_link_counter_is_an_event_saying_what_it_means() {
+        let mut c = Console::new(vehicle());
+        c.plan(plan(0));
+        let mut fb = zeroed_feedback(&plan(0));
+        c.feedback(fb);
+        fb.link_dropped_frames = 3;
+        c.feedback(fb);
+        let s = screen(&mut c, 200, 55);
+        assert!(
+            s.contains("link: feedback frames dropped (bad CRC or type), 3 more"),
+            "{s}"
+        );
     }
 }

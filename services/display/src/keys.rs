@@ -7,8 +7,9 @@ use hexapod_ipc_types::key_codes;
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 
 /// The characters the input service reads (upper case; letters are published upper case): the
-/// listing's mode keys (AX 4.5), S and T, legs 1-6, X, J, and the velocity steps.
-pub const OPERATOR_KEYS: &str = "DMFLAONIHST123456XJ <>";
+/// listing's mode keys (AX 4.5), S and T, legs 1-6, X, J, the velocity steps, and the step
+/// height's `+` (or `=`) and `-`.
+pub const OPERATOR_KEYS: &str = "DMFLAONIHST123456XJ <>+=-";
 
 /// What a key press does at the console.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -73,7 +74,7 @@ mod tests {
 
     #[test]
     fn mode_keys_are_published_upper_case_and_arrows_as_arrows() {
-        for c in "dmflaonihst123456xj <>".chars() {
+        for c in "dmflaonihst123456xj <>+=-".chars() {
             assert_eq!(
                 key_input(&press(KeyCode::Char(c))),
                 Some(KeyInput::Publish(c.to_ascii_uppercase())),

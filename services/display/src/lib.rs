@@ -6,9 +6,11 @@
 //! * [`svg`]: the view as SVG (the headless frames of `hexapod render`).
 //! * [`console`]: the terminal console (ratatui), fed the newest samples.
 //! * [`keys`]: which terminal keys the console publishes on the `key` topic.
+//! * [`mode_help`]: what the stick and the keys do in each mode, for the console.
 
 pub mod console;
 pub mod keys;
+pub mod mode_help;
 pub mod svg;
 pub mod top_view;
 
