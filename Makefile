@@ -57,3 +57,5 @@ golden: deps
 	target/debug/hexapod render recordings/golden/walk-short.mcap --tick 2600 -o launcher/tests/reference/walk-short-2600.png
 	target/debug/hexapod render recordings/golden/stabilize-incline.mcap --tick 2000 -o launcher/tests/reference/stabilize-incline-2000.png
 	target/debug/hexapod render recordings/golden/figure-5-30.mcap --tick 462 -o launcher/tests/reference/figure-5-30-462.png
+	target/debug/hexapod render recordings/golden/walk-short.mcap --tick 2600 --console --size 120x40 -o launcher/tests/reference/console-walk-short-2600.png
+	cp launcher/tests/reference/console-walk-short-2600.png docs/console.png

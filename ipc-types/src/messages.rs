@@ -65,7 +65,7 @@ ros_message! {
         step_height_m: f64,
         /// The stick as the operator holds it, each in [-1, 1] (lateral + right, fore/aft +
         /// forward, twist + CCW), before the joystick assignment turns it into `axes`: what the
-        /// console's input line shows. Zero while the script drives. Appended, as the two below:
+        /// console's input line shows (the script's while the script drives). Appended, as the two below:
         /// zero in older recordings.
         stick: [f64; 3],
         /// The joystick assignment in force: 1 velocity, 2 turning centre, 3 Vertut.

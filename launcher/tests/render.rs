@@ -98,3 +98,72 @@ fn rendered_frames_match_their_references() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+fn render_console(recording: &str, tick: u64, size: &str, out: &Path) -> std::process::Output {
+    let workspace = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    Process::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(&workspace)
+        .args([
+            "render",
+            recording,
+            "--tick",
+            &tick.to_string(),
+            "--console",
+        ])
+        .args(["--size", size, "-o"])
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
+/// The console as the operator saw it at a tick of the walk: the input line, the plan's line,
+/// the markers in their fixed colours (support X white, transfer o blue), against its
+/// reference; the SVG holds the words.
+#[test]
+fn a_rendered_console_frame_matches_its_reference() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("render-console-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("console.png");
+    let o = render_console("recordings/golden/walk-short.mcap", 2600, "120x40", &png);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let got = Pixmap::decode_png(&std::fs::read(&png).unwrap()).unwrap();
+    let want = Pixmap::decode_png(
+        &std::fs::read(
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("tests/reference/console-walk-short-2600.png"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let d = differing(&got, &want);
+    assert!(d < 0.002, "{:.3} % of the pixels differ", d * 100.0);
+    // The markers' colours: white X and blue o pixels are both there.
+    let count = |rgb: [u8; 3]| {
+        got.data()
+            .chunks(4)
+            .filter(|p| p[..3].iter().zip(rgb).all(|(a, b)| a.abs_diff(b) < 8))
+            .count()
+    };
+    assert!(count([0xff, 0xff, 0xff]) > 50, "white support marks");
+    assert!(count([0x3b, 0x8e, 0xea]) > 50, "blue transfer marks");
+    let svg = dir.join("console.svg");
+    let o = render_console("recordings/golden/walk-short.mcap", 2600, "120x40", &svg);
+    assert!(o.status.success());
+    let text = std::fs::read_to_string(&svg).unwrap();
+    for words in [
+        "MODE D Dual Tripod",
+        "input script",
+        "fwd +1.00",
+        "J velocity",
+        "stick drives D: body u v r",
+        "plan u +0.028",
+    ] {
+        assert!(text.contains(words), "{words:?} not in the frame");
+    }
+    // A bad size is a clear error.
+    let o = render_console("recordings/golden/walk-short.mcap", 2600, "12x4", &svg);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("20-400 wide"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
