@@ -40,6 +40,14 @@ impl Warnings {
         (Self::KINEMATIC_LIMIT, "KINEMATIC LIMIT"),
     ];
 
+    /// Every word a warning can show, per-leg ones without their leg number ("AT-LIMIT" for
+    /// "AT-LIMIT 2"): what the operator's glossary must explain.
+    pub fn every_word() -> Vec<&'static str> {
+        let mut out: Vec<&'static str> = Self::TEXTS.iter().map(|(_, t)| *t).collect();
+        out.extend(["NO GROUND", "AT-LIMIT", "LOST FOOT"]);
+        out
+    }
+
     /// Sets a flag.
     pub fn set(&mut self, flag: u32) {
         self.0 |= flag;

@@ -3,7 +3,7 @@
 //! is plain values ([`Console`] is fed samples and drawn into any ratatui backend), so the
 //! drawing is tested without a terminal; `main.rs` owns the terminal and the ports.
 //!
-//! Layout (docs/console.md): the top view on the left (reach circles, present and predicted
+//! Layout (the README's "The console"): the top view on the left (reach circles, present and predicted
 //! support polygons, energy-level segments, feet X / o in fixed colours with critical feet boxed
 //! and the controlled foot highlighted, the CG square, the OSP marker); on the right the pitch
 //! and roll views and the vehicle panel: the mode, the warnings (naming the foot and why), the
