@@ -1048,8 +1048,8 @@ pub(crate) mod tests {
         assert!(s.contains("input script") && !s.contains("deadman"), "{s}");
     }
 
-    #[test]
-    fn a_refusal_names_the_foot_and_a_held_one_its_age() {
+    /// A console in Foot Control whose plan refused lifting the critical foot 2.
+    fn lifting_critical_foot_2() -> Console {
         let mut c = Console::new(vehicle());
         let mut p = plan(Warnings::CRITICAL);
         p.mode = b'F';
@@ -1059,6 +1059,12 @@ pub(crate) mod tests {
         p.refusal_margin_m = 0.0612;
         c.plan(p);
         c.command(command(b'F', 0, 2, Driver::Keys, [0.0; 3]));
+        c
+    }
+
+    #[test]
+    fn a_refusal_names_the_foot_and_a_held_one_its_age() {
+        let mut c = lifting_critical_foot_2();
         let s = screen(&mut c, 200, 55);
         assert!(
             s.contains("CRITICAL: foot 2, lifting it leaves 61 mm < 76 mm"),
@@ -1153,15 +1159,7 @@ pub(crate) mod tests {
 
     #[test]
     fn at_80x24_the_numbers_warnings_and_help_come_first() {
-        let mut c = Console::new(vehicle());
-        let mut p = plan(Warnings::CRITICAL);
-        p.mode = b'F';
-        p.selected_leg = 2;
-        p.refused_leg = 2;
-        p.refusal = Refusal::Critical as u8;
-        p.refusal_margin_m = 0.0612;
-        c.plan(p);
-        c.command(command(b'F', 0, 2, Driver::Keys, [0.0; 3]));
+        let mut c = lifting_critical_foot_2();
         let s = screen(&mut c, 80, 24);
         for text in [
             "MODE F",
