@@ -35,6 +35,7 @@ mod profile;
 mod render;
 mod replay;
 mod run;
+mod urdf;
 
 #[derive(Parser)]
 #[command(
@@ -70,6 +71,8 @@ enum Command {
     Esm(esm::EsmArgs),
     /// Locomotion quality: driving scenarios in the closed loop, the walk against the stick.
     GaitBench(gait_bench::GaitBenchArgs),
+    /// The vehicle's URDF robot description, generated from its vehicle file.
+    Urdf(urdf::UrdfArgs),
 }
 
 impl Cli {
@@ -86,6 +89,7 @@ impl Cli {
             Command::Profile(a) => profile::execute(a),
             Command::Esm(a) => esm::execute(a),
             Command::GaitBench(a) => gait_bench::execute(a),
+            Command::Urdf(a) => urdf::execute(a),
         }
     }
 }

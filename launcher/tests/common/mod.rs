@@ -7,7 +7,13 @@ use std::process::{Command, Output};
 /// A private Python environment with the official MCAP readers (`mcap`, `mcap-ros2-support`,
 /// pinned), created on first use under the target directory.
 pub fn python() -> PathBuf {
-    let env = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pyenv-mcap");
+    python_env("pyenv-mcap", &["mcap==1.6.0", "mcap-ros2-support==0.6.0"])
+}
+
+/// A private Python environment `name` under the target directory with `packages` (pinned),
+/// created on first use.
+pub fn python_env(name: &str, packages: &[&str]) -> PathBuf {
+    let env = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
     let py = env.join("bin/python");
     let ready = env.join(".ready");
     if !ready.exists() {
@@ -28,13 +34,12 @@ pub fn python() -> PathBuf {
                 "install",
                 "--quiet",
                 "--disable-pip-version-check",
-                "mcap==1.6.0",
-                "mcap-ros2-support==0.6.0",
             ])
+            .args(packages)
             .status()
             .unwrap()
             .success();
-        assert!(ok, "pip install of mcap and mcap-ros2-support failed");
+        assert!(ok, "pip install of {packages:?} failed");
         std::fs::write(&ready, "").unwrap();
     }
     py

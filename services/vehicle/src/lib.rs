@@ -5,6 +5,7 @@
 //! * [`frames`]: body frame, leg numbering, tripods, polygon vertex order.
 //! * [`kinematics`]: the leg trait with the arthropod and pantograph legs (FK, IK, Jacobian).
 //! * [`reach`]: the reach cylinder of each foot.
+//! * [`urdf`]: the vehicle as a URDF robot description, and the legs as chains of joint points.
 //! * [`body_motion`]: body motion on an arc and the motion of support feet (eqs. 4.15-4.36).
 //! * [`polygon`]: support polygon (convex hull) and static stability margins.
 //! * [`data_link`]: drive codes, 10-bit feedback scales and the serial frames, shared by both
@@ -21,6 +22,7 @@ pub mod kinematics;
 mod model;
 pub mod polygon;
 pub mod reach;
+pub mod urdf;
 
 pub use config::{
     ConfigError, Gait, GaitProfile, StepHeightRange, VehicleConfig, with_gait_profile,
