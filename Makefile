@@ -6,6 +6,7 @@ export CARGO_TERM_COLOR ?= never
 
 deps:
 	@scripts/ensure-deps.sh
+	@cd tests/foxglove-client && npm ci --no-audit --no-fund --ignore-scripts --loglevel=error
 
 ## Everything CI checks: formatting, lints, and the whole test suite. The service binaries are
 ## built first: the end-to-end test runs them as separate processes.

@@ -69,6 +69,8 @@ pub enum Source {
     Sim = 5,
     /// The operator display.
     Display = 6,
+    /// The Foxglove live view.
+    Foxglove = 7,
 }
 
 /// Who drives the vehicle in a tick (`Command::driver`): the input service's sources in their
@@ -110,7 +112,7 @@ impl Driver {
 
 impl Source {
     /// Every source, by code.
-    pub const ALL: [Source; 7] = [
+    pub const ALL: [Source; 8] = [
         Source::Launcher,
         Source::Input,
         Source::Planner,
@@ -118,5 +120,6 @@ impl Source {
         Source::Link,
         Source::Sim,
         Source::Display,
+        Source::Foxglove,
     ];
 }

@@ -178,6 +178,7 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             operator: None,
             gamepad: false,
             console: false,
+            foxglove: None,
         })?;
         if !summary.faults.is_empty() {
             bail!("the {name} graph run had faults: {:?}", summary.faults);

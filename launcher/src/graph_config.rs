@@ -285,6 +285,22 @@ pub struct GraphConfig {
     /// Open the operator console when `hexapod run` is started in a terminal.
     #[serde(default)]
     pub console: Option<bool>,
+    /// `[foxglove]`: serve the live view to Foxglove.
+    #[serde(default)]
+    pub foxglove: Option<FoxgloveConfig>,
+}
+
+/// `[foxglove]`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FoxgloveConfig {
+    /// Where to serve, HOST:PORT (`"127.0.0.1:8765"`: this machine only).
+    #[serde(default = "default_foxglove_bind")]
+    pub bind: String,
+}
+
+fn default_foxglove_bind() -> String {
+    crate::graph_spec::DEFAULT_FOXGLOVE_BIND.to_owned()
 }
 
 impl GraphConfig {

@@ -47,6 +47,10 @@ pub struct Launch<'a> {
     pub gamepad: bool,
     /// Test aid: line noise before every Nth feedback frame.
     pub line_noise_every: Option<u64>,
+    /// Where the Foxglove view serves (HOST:PORT), when it runs.
+    pub foxglove: Option<&'a str>,
+    /// The vehicle is the simulator (the Foxglove view waits for its truth).
+    pub simulated: bool,
 }
 
 /// One service of the graph.
@@ -58,6 +62,9 @@ pub struct ServiceSpec {
     pub source: Source,
     /// Whether the supervision policy may restart it (the vehicle is never restarted).
     pub restartable: bool,
+    /// Whether the run needs it: a service that is not (the Foxglove view) may exit, with an
+    /// event, while the run goes on, and the start barrier does not wait for it.
+    pub essential: bool,
     /// Where it runs.
     pub cpu: CpuClass,
     /// Topics it publishes.
@@ -91,6 +98,7 @@ pub const SIM: ServiceSpec = ServiceSpec {
     binary: "hexapod-sim",
     source: Source::Sim,
     restartable: false,
+    essential: true,
     cpu: CpuClass::Control,
     publishes: &[topics::TRUTH.erased()],
     subscribes: &[],
@@ -121,6 +129,7 @@ pub const LINK: ServiceSpec = ServiceSpec {
     binary: "hexapod-link",
     source: Source::Link,
     restartable: true,
+    essential: true,
     cpu: CpuClass::Control,
     publishes: &[topics::FEEDBACK.erased(), topics::STATUS.erased()],
     subscribes: &[topics::JOINTS.erased()],
@@ -146,6 +155,7 @@ pub const PLANNER: ServiceSpec = ServiceSpec {
     binary: "hexapod-planner",
     source: Source::Planner,
     restartable: true,
+    essential: true,
     cpu: CpuClass::Control,
     publishes: &[topics::PLAN.erased()],
     subscribes: &[topics::FEEDBACK.erased(), topics::COMMAND.erased()],
@@ -167,6 +177,7 @@ pub const SERVO: ServiceSpec = ServiceSpec {
     binary: "hexapod-servo",
     source: Source::Servo,
     restartable: true,
+    essential: true,
     cpu: CpuClass::Control,
     publishes: &[topics::JOINTS.erased()],
     subscribes: &[topics::PLAN.erased()],
@@ -180,6 +191,7 @@ pub const INPUT: ServiceSpec = ServiceSpec {
     binary: "hexapod-input",
     source: Source::Input,
     restartable: true,
+    essential: true,
     cpu: CpuClass::Other,
     publishes: &[topics::COMMAND.erased()],
     subscribes: &[topics::FEEDBACK.erased()],
@@ -209,6 +221,7 @@ pub const DISPLAY: ServiceSpec = ServiceSpec {
     binary: "hexapod-display",
     source: Source::Display,
     restartable: true,
+    essential: true,
     cpu: CpuClass::Other,
     publishes: &[topics::KEY.erased()],
     subscribes: &[],
@@ -221,6 +234,33 @@ pub const DISPLAY: ServiceSpec = ServiceSpec {
     ],
     args: |l| vec!["--vehicle".into(), path(l.vehicle)],
 };
+
+/// The Foxglove live view: a reader of every topic, like the console; not essential (a port it
+/// cannot bind ends it, not the run).
+pub const FOXGLOVE: ServiceSpec = ServiceSpec {
+    binary: "hexapod-foxglove",
+    source: Source::Foxglove,
+    restartable: false,
+    essential: false,
+    cpu: CpuClass::Other,
+    publishes: &[],
+    subscribes: &[],
+    reads: &topics::ALL,
+    args: |l| {
+        let mut a = vec![
+            "--vehicle".into(),
+            path(l.vehicle),
+            "--bind".into(),
+            l.foxglove.unwrap_or(DEFAULT_FOXGLOVE_BIND).to_owned(),
+        ];
+        a.extend(flag(l.simulated, "--simulated"));
+        a
+    },
+};
+
+/// Where the Foxglove view serves unless told: localhost only, so no port is open to the
+/// network without the user asking.
+pub const DEFAULT_FOXGLOVE_BIND: &str = "127.0.0.1:8765";
 
 /// What the launcher itself publishes (supervision events).
 pub const LAUNCHER_PUBLISHES: &[AnyTopic] = &[topics::EVENT.erased()];
@@ -236,12 +276,15 @@ pub const SUMMARY_READS: &[AnyTopic] = &[
 
 /// The services of a run, in start order (the simulator first: it opens the line the link
 /// needs; the console last). Stopped in reverse.
-pub fn services(simulated: bool, console: bool) -> Vec<&'static ServiceSpec> {
+pub fn services(simulated: bool, console: bool, foxglove: bool) -> Vec<&'static ServiceSpec> {
     let mut list = Vec::new();
     if simulated {
         list.push(&SIM);
     }
     list.extend([&LINK, &PLANNER, &SERVO, &INPUT]);
+    if foxglove {
+        list.push(&FOXGLOVE);
+    }
     if console {
         list.push(&DISPLAY);
     }
@@ -252,7 +295,7 @@ pub fn services(simulated: bool, console: bool) -> Vec<&'static ServiceSpec> {
 /// recording order: the recorder's channels. A run without the console or the simulator still
 /// has their channels, empty, so every recording has the same layout.
 pub fn recorded_topics() -> Vec<AnyTopic> {
-    let table = services(true, true);
+    let table = services(true, true, true);
     topics::ALL
         .into_iter()
         .filter(|t| LAUNCHER_PUBLISHES.contains(t) || table.iter().any(|s| s.publishes.contains(t)))
@@ -278,7 +321,10 @@ pub fn barrier(services: &[&ServiceSpec], launcher_reads: &[AnyTopic]) -> Vec<(A
     topics::ALL
         .into_iter()
         .map(|t| {
-            let n = services.iter().filter(|s| s.listens_to(t)).count()
+            let n = services
+                .iter()
+                .filter(|s| s.essential && s.listens_to(t))
+                .count()
                 + usize::from(launcher_reads.contains(&t));
             (t, n)
         })
@@ -309,7 +355,7 @@ mod tests {
 
     #[test]
     fn every_topic_a_service_listens_to_is_published_by_one() {
-        let all = services(true, true);
+        let all = services(true, true, true);
         for s in &all {
             for t in s.subscribes.iter().chain(s.reads) {
                 assert!(
@@ -326,17 +372,18 @@ mod tests {
     fn the_barrier_counts_every_listener_of_the_control_path() {
         // Recorded run without the console: Feedback has the planner, the servo, the input and
         // the recorder; Command the planner and the recorder; Plan the servo and the recorder.
-        let b = barrier(&services(true, false), &launcher_reads(true));
+        let b = barrier(&services(true, false, false), &launcher_reads(true));
         assert_eq!(count(&b, topics::FEEDBACK.erased()), 4);
         assert_eq!(count(&b, topics::COMMAND.erased()), 2);
         assert_eq!(count(&b, topics::PLAN.erased()), 2);
         assert_eq!(count(&b, topics::JOINTS.erased()), 2);
         // Unrecorded, Command has only the planner.
-        let b = barrier(&services(true, false), SUMMARY_READS);
+        let b = barrier(&services(true, false, false), SUMMARY_READS);
         assert_eq!(count(&b, topics::COMMAND.erased()), 1);
-        // The console reads five topics more.
-        let b = barrier(&services(true, true), SUMMARY_READS);
+        // The console reads five topics more; the Foxglove view is not waited for.
+        let b = barrier(&services(true, true, true), SUMMARY_READS);
         assert_eq!(count(&b, topics::FEEDBACK.erased()), 5);
+        assert_eq!(b, barrier(&services(true, true, false), SUMMARY_READS));
     }
 
     #[test]
@@ -360,7 +407,13 @@ mod tests {
             operator: None,
             gamepad: false,
             line_noise_every: Some(7),
+            foxglove: Some("127.0.0.1:9000"),
+            simulated: true,
         };
+        assert_eq!(
+            (FOXGLOVE.args)(&l).join(" "),
+            "--vehicle v.toml --bind 127.0.0.1:9000 --simulated"
+        );
         assert_eq!(
             (SIM.args)(&l).join(" "),
             "--scenario s.toml --dt 0.001 --pty-path-file pty --start-file start --end-tick 42 --lockstep --line-noise-every 7"
@@ -374,7 +427,7 @@ mod tests {
             "--scenario s.toml --vehicle v.toml --dt 0.001 --end-tick 42 --lockstep"
         );
         assert!(
-            services(false, false)
+            services(false, false, false)
                 .iter()
                 .all(|s| s.binary != "hexapod-sim")
         );

@@ -90,6 +90,8 @@ fn replay_in(
         operator: None,
         gamepad: false,
         line_noise_every: None,
+        foxglove: None,
+        simulated: false,
     };
     let specs = [&graph_spec::PLANNER, &graph_spec::SERVO];
     for spec in specs {

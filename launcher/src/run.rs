@@ -76,6 +76,8 @@ pub struct RunOptions {
     pub gamepad: bool,
     /// Open the operator console in this terminal (`hexapod-display`); closing it ends the run.
     pub console: bool,
+    /// Serve the live Foxglove view at this HOST:PORT (`hexapod-foxglove`).
+    pub foxglove: Option<String>,
 }
 
 /// What a run did: the summary `hexapod run` prints (as text, or as JSON with `--json`).
@@ -654,8 +656,10 @@ fn spawn(
         operator: opts.operator.as_deref(),
         gamepad: opts.gamepad,
         line_noise_every: opts.line_noise_every,
+        foxglove: opts.foxglove.as_deref(),
+        simulated: opts.device.is_none(),
     };
-    let specs = graph_spec::services(opts.device.is_none(), opts.console);
+    let specs = graph_spec::services(opts.device.is_none(), opts.console, opts.foxglove.is_some());
     // The simulator first: the link needs the pseudo-terminal it opens.
     let pty = if specs.iter().any(|s| s.binary == graph_spec::SIM.binary) {
         services.spawn(&graph_spec::SIM, (graph_spec::SIM.args)(&launch))?;

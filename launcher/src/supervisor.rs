@@ -30,6 +30,8 @@ pub(crate) struct Service {
     /// It exited and is to be started again at this time (the restart backoff, waited out
     /// without blocking the recorder).
     pub(crate) restart_at: Option<Instant>,
+    /// A service the run does not need exited, was reported, and is left out from then on.
+    pub(crate) ended: bool,
 }
 
 pub(crate) struct Services {
@@ -117,6 +119,7 @@ impl Services {
             child,
             restarts: 0,
             restart_at: None,
+            ended: false,
         });
         Ok(())
     }
@@ -181,6 +184,9 @@ impl Services {
         tick: u64,
     ) -> Result<(), String> {
         let name = svc.spec.binary;
+        if svc.ended {
+            return Ok(());
+        }
         if let Some(at) = svc.restart_at {
             if Instant::now() < at {
                 return Ok(());
@@ -216,6 +222,11 @@ impl Services {
             code,
             &format!("{name} exited ({status})"),
         ));
+        if !svc.spec.essential {
+            // The run goes on without it (a Foxglove view whose port was taken).
+            svc.ended = true;
+            return Ok(());
+        }
         let can = svc.spec.restartable
             && policy.policy == Policy::Restart
             && svc.restarts < policy.max_restarts;
@@ -245,7 +256,7 @@ impl Services {
     }
 
     pub(crate) fn exited(&mut self) -> Option<String> {
-        for svc in &mut self.list {
+        for svc in self.list.iter_mut().filter(|s| s.spec.essential) {
             if let Ok(Some(status)) = svc.child.try_wait() {
                 return Some(format!("{} exited ({status})", svc.spec.binary));
             }

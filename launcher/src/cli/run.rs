@@ -51,6 +51,11 @@ pub struct RunArgs {
     /// No console, even when the graph file asks for one.
     #[arg(long)]
     headless: bool,
+    /// Serve the live view to Foxglove (a WebSocket server; default 127.0.0.1:8765, localhost
+    /// only unless an address is given).
+    #[arg(long, value_name = "HOST:PORT", num_args = 0..=1,
+          default_missing_value = hexapod_launcher::graph_spec::DEFAULT_FOXGLOVE_BIND)]
+    foxglove: Option<String>,
     /// Tick period, s (default: from the graph file, else 0.01).
     #[arg(long)]
     dt: Option<f64>,
@@ -130,6 +135,7 @@ impl RunArgs {
             operator: self.operator.or(graph.operator),
             gamepad: self.gamepad || graph.gamepad.unwrap_or(false),
             console,
+            foxglove: self.foxglove.or(graph.foxglove.map(|f| f.bind)),
         })
     }
 }

@@ -1,0 +1,158 @@
+//! The live Foxglove view, checked with Foxglove's own client library and decoders
+//! (`tests/foxglove-client`: `@foxglove/ws-protocol`, `@foxglove/rosmsg2-serialization`, and
+//! protobufjs on the schemas the server sends) while a lockstep run goes on; and a port in use.
+#![allow(clippy::unwrap_used)] // a test: a panic is the test failing
+
+use std::net::{TcpListener, TcpStream};
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn workspace() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+}
+
+/// A port nobody listens on now.
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+#[test]
+fn foxglove_s_client_sees_the_plan_the_scene_and_the_true_body_pose() {
+    let port = free_port();
+    let dir =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("foxglove-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(workspace())
+        .args([
+            "run",
+            "--lockstep",
+            "--scenario",
+            "configs/scenarios/walk-short.toml",
+        ])
+        .args([
+            "--ticks",
+            "40000",
+            "--foxglove",
+            &format!("127.0.0.1:{port}"),
+        ])
+        .args(["--prefix", &format!("hxfox_{}_", std::process::id())])
+        .arg("--record")
+        .arg(dir.join("run.mcap"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let until = Instant::now() + Duration::from_secs(30);
+    while TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(Instant::now() < until, "the Foxglove server did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let client = Command::new("node")
+        .arg(workspace().join("tests/foxglove-client/client.mjs"))
+        .arg(format!("ws://127.0.0.1:{port}"))
+        .arg("4")
+        .output()
+        .unwrap();
+    let _ = nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(run.id() as i32),
+        nix::sys::signal::Signal::SIGINT,
+    );
+    let out = run.wait_with_output().unwrap();
+    assert!(
+        client.status.success(),
+        "node: {}",
+        String::from_utf8_lossy(&client.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&client.stdout).unwrap();
+    assert_eq!(r["errors"].as_array().unwrap().len(), 0, "{}", r["errors"]);
+    let topics: Vec<&str> = r["channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["topic"].as_str().unwrap())
+        .collect();
+    for t in [
+        "/command",
+        "/feedback",
+        "/plan",
+        "/joints",
+        "/status",
+        "/truth",
+        "/event",
+        "/scene",
+        "/tf",
+        "/joint_states",
+        "/robot_description",
+    ] {
+        assert!(topics.contains(&t), "{t} not advertised: {topics:?}");
+    }
+    // Plans arrive in tick order, none twice.
+    let ticks: Vec<u64> = r["planTicks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_u64().unwrap())
+        .collect();
+    assert!(ticks.len() > 100, "{} plans", ticks.len());
+    assert!(ticks.windows(2).all(|w| w[0] < w[1]), "out of order");
+    // Every scene: six feet at the plan's feet, the support polygon through the plan's support
+    // feet.
+    let scenes = r["scenes"].as_array().unwrap();
+    assert!(scenes.len() > 20, "{} scenes", scenes.len());
+    for s in scenes {
+        assert_eq!(s["feet"], 6, "{s}");
+        assert_eq!(s["planSeen"], true, "{s}");
+        assert_eq!(s["verticesAreSupportFeet"], true, "{s}");
+        assert_eq!(s["feetArePlanFeet"], true, "{s}");
+    }
+    // The body's pose in /tf is the simulator's truth of the tick.
+    let poses = r["poses"].as_array().unwrap();
+    assert!(poses.len() > 20, "{} poses", poses.len());
+    for p in poses {
+        assert!(p["error_m"].as_f64().unwrap() < 1e-9, "{p}");
+    }
+    assert!(r["robotDescription"].as_u64().unwrap() > 1000, "a URDF");
+    assert_eq!(r["jointStates"], 18);
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("hexapod run:"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_port_in_use_is_a_clear_error_and_the_run_goes_on_without_the_view() {
+    let taken = TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = taken.local_addr().unwrap().port();
+    let out = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(workspace())
+        .args([
+            "run",
+            "--lockstep",
+            "--scenario",
+            "configs/scenarios/walk-short.toml",
+        ])
+        .args(["--ticks", "400", "--no-record", "--json"])
+        .args(["--foxglove", &format!("127.0.0.1:{port}")])
+        .args(["--prefix", &format!("hxfoxbusy_{}_", std::process::id())])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains(&format!("cannot serve Foxglove on 127.0.0.1:{port}")),
+        "{err}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).lines().last().unwrap()).unwrap();
+    assert_eq!(summary["ticks"], 400, "{summary}");
+    assert_eq!(summary["faults"].as_array().unwrap().len(), 0, "{summary}");
+    drop(taken);
+}

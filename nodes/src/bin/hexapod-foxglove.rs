@@ -1,0 +1,101 @@
+//! `hexapod-foxglove`: the live view in Foxglove. A reader of every graph topic (no wake-ups
+//! are sent to it, so it never holds up the control path), serving them on a Foxglove
+//! WebSocket server as they are recorded, with the 3D scene, transforms, joint states and the
+//! robot description built from them (`hexapod_foxglove::Bridge`). A port it cannot bind is an
+//! error before it joins the graph: the run goes on without it.
+
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use anyhow::Context as _;
+use clap::Parser;
+use hexapod_foxglove::Bridge;
+use hexapod_foxglove::latest::Latest;
+use hexapod_ipc_types::{RosMessage, Source, topics};
+use hexapod_runtime::{Next, Node, Receive as _, Trigger};
+
+/// How often the 3D channels are drawn, and the topics passed on.
+const PERIOD: Duration = Duration::from_millis(10);
+/// How often the robot description is sent again (a viewer that joins later gets it).
+const DESCRIPTION_EVERY: Duration = Duration::from_secs(1);
+
+#[derive(Parser)]
+struct Args {
+    /// The vehicle file.
+    #[arg(long)]
+    vehicle: std::path::PathBuf,
+    /// Where to serve, HOST:PORT.
+    #[arg(long, default_value = "127.0.0.1:8765")]
+    bind: String,
+    /// The simulator runs (draw each tick with its truth).
+    #[arg(long)]
+    simulated: bool,
+}
+
+fn main() -> std::process::ExitCode {
+    hexapod_runtime::main_of("hexapod-foxglove", run)
+}
+
+fn now_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+}
+
+fn run() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let (host, port) = args
+        .bind
+        .rsplit_once(':')
+        .and_then(|(h, p)| Some((h.to_owned(), p.parse::<u16>().ok()?)))
+        .with_context(|| format!("--bind {:?} is not HOST:PORT", args.bind))?;
+    let vehicle = hexapod_vehicle::Vehicle::load(&args.vehicle)?;
+    let ctx = foxglove::Context::new();
+    let server = foxglove::WebSocketServer::new()
+        .name("hexapod")
+        .bind(host.clone(), port)
+        .context(&ctx)
+        .start_blocking()
+        .with_context(|| format!("cannot serve Foxglove on {host}:{port} (is the port in use?)"))?;
+    eprintln!("hexapod-foxglove: serving on ws://{host}:{}", server.port());
+    let bridge = Bridge::new(&ctx, vehicle, &topics::ALL)?;
+    let node = Node::join("foxglove", Source::Foxglove)?;
+    let commands = node.reader(topics::COMMAND)?;
+    let feedback = node.reader(topics::FEEDBACK)?;
+    let plans = node.reader(topics::PLAN)?;
+    let joints = node.reader(topics::JOINTS)?;
+    let keys = node.reader(topics::KEY)?;
+    let events = node.reader(topics::EVENT)?;
+    let status = node.reader(topics::STATUS)?;
+    let truth = node.reader(topics::TRUTH)?;
+    let mut latest = Latest::default();
+    let mut described: Option<Instant> = None;
+    node.spin(Trigger::step_blocks(), |_| {
+        commands.drain(|m| bridge.raw(topics::COMMAND.erased(), &m.to_cdr()))?;
+        feedback.drain(|m| {
+            bridge.raw(topics::FEEDBACK.erased(), &m.to_cdr());
+            latest.feedback(m);
+        })?;
+        plans.drain(|m| {
+            bridge.raw(topics::PLAN.erased(), &m.to_cdr());
+            latest.plan(m);
+        })?;
+        joints.drain(|m| bridge.raw(topics::JOINTS.erased(), &m.to_cdr()))?;
+        keys.drain(|m| bridge.raw(topics::KEY.erased(), &m.to_cdr()))?;
+        events.drain(|m| bridge.raw(topics::EVENT.erased(), &m.to_cdr()))?;
+        status.drain(|m| bridge.raw(topics::STATUS.erased(), &m.to_cdr()))?;
+        truth.drain(|m| {
+            bridge.raw(topics::TRUTH.erased(), &m.to_cdr());
+            latest.truth(m);
+        })?;
+        if let Some((p, f, t)) = latest.take(args.simulated) {
+            bridge.tick(&p, &f, t.as_ref(), now_ns());
+        }
+        if described.is_none_or(|t| t.elapsed() >= DESCRIPTION_EVERY) {
+            bridge.robot_description();
+            described = Some(Instant::now());
+        }
+        Ok::<_, anyhow::Error>(Next::Sleep(PERIOD))
+    })?;
+    server.stop().wait_blocking();
+    Ok(())
+}

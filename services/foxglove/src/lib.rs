@@ -1,0 +1,18 @@
+//! The graph seen in Foxglove (docs/architecture.md, "Foxglove"): a reader of the graph's
+//! topics, like the console, that never holds up the control path.
+//!
+//! * [`scene`]: the 3D scene of one tick (`/scene`, `foxglove.SceneUpdate`) from the display's
+//!   model and the measured joints.
+//! * [`transforms`]: world to body and body to each foot (`/tf`, `foxglove.FrameTransforms`).
+//! * [`ros_std`]: the two ROS standard messages a URDF viewer needs, `sensor_msgs/JointState`
+//!   and `std_msgs/String`, in ros2msg and CDR.
+//! * [`bridge`]: every channel of the live server on one foxglove context.
+//! * [`latest`]: the newest plan with the feedback and truth it belongs with.
+
+pub mod bridge;
+pub mod latest;
+pub mod ros_std;
+pub mod scene;
+pub mod transforms;
+
+pub use bridge::Bridge;

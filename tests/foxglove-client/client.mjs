@@ -1,0 +1,119 @@
+// Foxglove's own client (@foxglove/ws-protocol) and decoders (@foxglove/rosmsg2-serialization
+// for cdr, protobufjs with the schema the server sends for foxglove.*) against the live view.
+// Usage: node client.mjs ws://HOST:PORT SECONDS
+// Prints one JSON report: the plan ticks in arrival order, and per scene its tick, feet and
+// support polygon checked against the plan of that tick, and the body pose against truth.
+import wsProtocol from "@foxglove/ws-protocol";
+import rosmsg from "@foxglove/rosmsg";
+import rosmsg2 from "@foxglove/rosmsg2-serialization";
+import protobuf from "protobufjs";
+import descriptor from "protobufjs/ext/descriptor/index.js";
+import WebSocket from "ws";
+
+const { FoxgloveClient } = wsProtocol;
+const { parse } = rosmsg;
+const { MessageReader } = rosmsg2;
+
+const [url, seconds] = [process.argv[2], Number(process.argv[3] ?? 5)];
+// The SDK's server names the ws-protocol "foxglove.sdk.v1" (the client library's own name for it
+// is "foxglove.websocket.v1"; the library takes the WebSocket as given).
+const ws = new WebSocket(url, ["foxglove.sdk.v1"]);
+const client = new FoxgloveClient({ ws });
+const decoders = new Map(); // subscription id -> { topic, decode }
+const report = { channels: [], planTicks: [], scenes: [], poses: [], errors: [] };
+const plans = new Map(); // tick -> plan
+const truths = new Map(); // tick -> truth
+let lastSceneTick = null;
+
+function decoderOf(channel) {
+  if (channel.encoding === "cdr") {
+    const reader = new MessageReader(parse(channel.schema, { ros2: true }));
+    return (data) => reader.readMessage(data);
+  }
+  if (channel.encoding === "protobuf") {
+    const bytes = Buffer.from(channel.schema, "base64");
+    const set = descriptor.FileDescriptorSet.decode(bytes);
+    const type = protobuf.Root.fromDescriptor(set).lookupType(channel.schemaName);
+    return (data) => type.toObject(type.decode(data), { defaults: true, longs: Number });
+  }
+  return null;
+}
+
+client.on("advertise", (channels) => {
+  for (const c of channels) {
+    report.channels.push({ topic: c.topic, encoding: c.encoding, schemaName: c.schemaName });
+    if (["/plan", "/scene", "/tf", "/truth", "/joint_states", "/robot_description"].includes(c.topic)) {
+      const decode = decoderOf(c);
+      if (decode) {
+        decoders.set(client.subscribe(c.id), { topic: c.topic, decode });
+      }
+    }
+  }
+});
+
+const near = (a, b) => Math.abs(a - b) < 1e-6;
+
+client.on("message", ({ subscriptionId, data }) => {
+  const d = decoders.get(subscriptionId);
+  if (!d) return;
+  let m;
+  try {
+    m = d.decode(new Uint8Array(data.buffer, data.byteOffset, data.byteLength));
+  } catch (e) {
+    report.errors.push(`${d.topic}: ${e}`);
+    return;
+  }
+  if (d.topic === "/plan") {
+    const tick = Number(m.stamp.tick);
+    report.planTicks.push(tick);
+    plans.set(tick, m);
+  } else if (d.topic === "/truth") {
+    truths.set(Number(m.stamp.tick), m);
+  } else if (d.topic === "/scene") {
+    const feet = m.entities.find((e) => e.id === "feet");
+    const poly = m.entities.find((e) => e.id === "support_polygon");
+    const tick = Number(feet.metadata.find((kv) => kv.key === "tick").value);
+    lastSceneTick = tick;
+    const plan = plans.get(tick);
+    const vertices = poly.lines.length ? poly.lines[0].points : [];
+    const support = plan ? plan.feet.filter((f) => f.phase === 0).map((f) => f.desired_pos_body_m) : [];
+    report.scenes.push({
+      tick,
+      feet: feet.spheres.length,
+      vertices: vertices.length,
+      planSeen: Boolean(plan),
+      verticesAreSupportFeet:
+        Boolean(plan) &&
+        vertices.length >= 3 &&
+        vertices.every((p) => support.some((f) => near(f.x, p.x) && near(f.y, p.y) && near(f.z, p.z))),
+      feetArePlanFeet:
+        Boolean(plan) &&
+        feet.spheres.every((s, i) => near(s.pose.position.x, plan.feet[i].desired_pos_body_m.x)),
+    });
+  } else if (d.topic === "/tf") {
+    // protobufjs keeps the schema's field names (parent_frame_id) from a descriptor.
+    const body = m.transforms.find(
+      (t) => (t.parent_frame_id ?? t.parentFrameId) === "world" && (t.child_frame_id ?? t.childFrameId) === "base_link",
+    );
+    const truth = truths.get(lastSceneTick);
+    if (body && truth) {
+      const p = truth.position_world_m;
+      const t = body.translation;
+      report.poses.push({
+        tick: lastSceneTick,
+        error_m: Math.hypot(t.x - p.x, t.y - p.y, t.z - p.z),
+      });
+    }
+  } else if (d.topic === "/robot_description") {
+    report.robotDescription = m.data.length;
+  } else if (d.topic === "/joint_states") {
+    report.jointStates = m.name.length;
+  }
+});
+
+client.on("error", (e) => report.errors.push(String(e?.message ?? e)));
+setTimeout(() => {
+  console.log(JSON.stringify(report));
+  ws.close();
+  process.exit(0);
+}, seconds * 1000);
