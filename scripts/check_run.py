@@ -17,7 +17,11 @@ def main(path, end_tick):
     topics = {}
     with open(path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        for _schema, channel, _message, decoded in reader.iter_decoded_messages(log_time_order=False):
+        # The graph's own topics (the 3D view beside them, /scene and the like, is another's).
+        graph = [c.topic for c in reader.get_summary().channels.values() if not c.topic.startswith("/")]
+        for _schema, channel, _message, decoded in reader.iter_decoded_messages(
+            topics=graph, log_time_order=False
+        ):
             topics.setdefault(channel.topic, []).append(to_py(decoded))
     problems = []
     by_tick = {}

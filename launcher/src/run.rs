@@ -254,7 +254,16 @@ struct Sink<'a> {
     progress: Option<Pub<Status>>,
     /// The tick last told, and when.
     progress_tick: Option<(u64, Instant)>,
+    /// The 3D view written beside the raw topics (`/scene`, `/tf`, `/joint_states`), a frame
+    /// every this many ticks; none when not recording.
+    view: Option<(hexapod_foxglove::View3d, u64)>,
+    /// Sequence numbers of the 3D messages.
+    view_seq: u32,
 }
+
+/// The 3D view's frames a second in a recording (every tick at 100 Hz; a 1 kHz run keeps one
+/// in ten).
+const VIEW_HZ: f64 = 100.0;
 
 /// How often the launcher repeats its lockstep progress when it has not moved.
 const PROGRESS_REPEAT: Duration = Duration::from_millis(20);
@@ -310,6 +319,40 @@ impl Sink<'_> {
             },
             Err(e) => e.to_string(),
         };
+        self.failed(tick, why)
+    }
+
+    /// Feeds the 3D view a plan, feedback or truth (a no-op when not recording).
+    fn view(&mut self, feed: impl FnOnce(&mut hexapod_foxglove::View3d)) {
+        if let Some((v, _)) = self.view.as_mut() {
+            feed(v);
+        }
+    }
+
+    /// Writes the 3D frames of every plan whose feedback and truth are in. A write error
+    /// stops the recorder as for a raw topic.
+    fn write_view(&mut self) -> Result<Option<Event>, String> {
+        let (Some((view, every)), Some(rec)) = (self.view.as_mut(), self.rec.as_mut()) else {
+            return Ok(None);
+        };
+        let now = monotonic_ns();
+        let every = *every;
+        for (tick, messages) in view.take_all(now, |t| t % every == 0) {
+            for (topic, data) in &messages {
+                let Some(id) = rec.raw_channel(topic) else {
+                    continue;
+                };
+                self.view_seq = self.view_seq.wrapping_add(1);
+                if let Err(e) = rec.write_raw(id, self.view_seq, now, data) {
+                    return self.failed(tick, e.to_string());
+                }
+            }
+        }
+        Ok(None)
+    }
+
+    /// The recorder failed at `tick`: it is stopped, and the Event (or fault) returned.
+    fn failed(&mut self, tick: u64, why: String) -> Result<Option<Event>, String> {
         self.written += self.rec.as_ref().map_or(0, Recorder::message_count);
         eprintln!("hexapod run: the recorder stopped at tick {tick}: {why}");
         self.rec = None;
@@ -515,6 +558,14 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         }
         None => None,
     };
+    // The vehicle of the 3D view, when recording.
+    let claim_view = match &claim {
+        Some(_) => Some(hexapod_vehicle::Vehicle::from_toml_str(
+            &setup.vehicle_text,
+            &setup.vehicle_path.display().to_string(),
+        )?),
+        None => None,
+    };
     let mut sink = Sink {
         rec: match &claim {
             Some(c) => Some(open_recording(c.partial(), opts, &setup, 0)?),
@@ -531,6 +582,13 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
             None
         },
         progress_tick: None,
+        view: claim_view.map(|vehicle| {
+            (
+                hexapod_foxglove::View3d::new(vehicle, opts.device.is_none()),
+                ((1.0 / (opts.dt_s * VIEW_HZ)).round() as u64).max(1),
+            )
+        }),
+        view_seq: 0,
     };
     let service_log = setup.work.join("services.log");
     let mut services = spawn(opts, &setup, &graph, &service_log)?;
@@ -751,10 +809,12 @@ fn record(
         }
         drain!(subs.command, topics::COMMAND, |_m| {});
         drain!(subs.feedback, topics::FEEDBACK, |m| {
+            sink.view(|v| v.feedback(m));
             timing.feedback(&m);
             feedback_tick = feedback_tick.max(m.stamp.tick);
         });
         drain!(subs.plan, topics::PLAN, |m| {
+            sink.view(|v| v.plan(m));
             s.plan(&m);
             timing.plan(&m);
             plan_tick = plan_tick.max(m.stamp.tick);
@@ -772,10 +832,21 @@ fn record(
             link_done |= m.stamp.source == Source::Link as u32 && m.stamp.tick >= last_tick;
         });
         drain!(subs.truth, topics::TRUTH, |m| {
+            sink.view(|v| v.truth(m));
             s.truth(&m, &mut start_xy);
             truth_done |= m.stamp.tick >= last_tick;
             truth_tick = truth_tick.max(m.stamp.tick);
         });
+        match sink.write_view() {
+            Ok(None) => {}
+            Ok(Some(e)) => {
+                let _ = events.send(e);
+            }
+            Err(f) => {
+                s.faults.push(f);
+                break 'run;
+            }
+        }
         sink.progress(s.ticks.saturating_sub(1))?;
         if !opts.lockstep
             && s.ticks > 0
@@ -979,6 +1050,28 @@ fn open_recording(
     let mut rec = Recorder::create(path)?;
     for topic in graph_spec::recorded_topics() {
         rec.add(topic)?;
+    }
+    // The 3D view beside them, and the robot description once at the start of each file.
+    for c in hexapod_foxglove::view3d::channels() {
+        rec.add_raw(
+            c.topic,
+            &c.schema_name,
+            &c.schema_encoding,
+            &c.schema,
+            &c.message_encoding,
+        )?;
+    }
+    let vehicle = hexapod_vehicle::Vehicle::from_toml_str(
+        &setup.vehicle_text,
+        &setup.vehicle_path.display().to_string(),
+    )?;
+    if let Some(id) = rec.raw_channel(hexapod_foxglove::view3d::ROBOT_DESCRIPTION) {
+        rec.write_raw(
+            id,
+            0,
+            monotonic_ns(),
+            &hexapod_foxglove::View3d::new(vehicle, false).robot_description(),
+        )?;
     }
     let mut meta = BTreeMap::new();
     meta.insert("version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());

@@ -156,3 +156,130 @@ fn a_port_in_use_is_a_clear_error_and_the_run_goes_on_without_the_view() {
     assert_eq!(summary["faults"].as_array().unwrap().len(), 0, "{summary}");
     drop(taken);
 }
+
+mod common;
+
+/// The official readers' view of a recording's 3D channels (`scripts/check_3d.py`).
+fn decoded_3d(file: &Path) -> serde_json::Value {
+    let py = common::python_env(
+        "pyenv-3d",
+        &[
+            "mcap==1.6.0",
+            "mcap-protobuf-support==0.6.0",
+            "mcap-ros2-support==0.6.0",
+            "protobuf==7.37.0",
+        ],
+    );
+    let out = Command::new(py)
+        .arg(workspace().join("scripts/check_3d.py"))
+        .arg(file)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// A walk's 3D view as the readers decoded it: a scene, a body transform and joint states per
+/// tick, the URDF once.
+fn assert_walk_in_3d(r: &serde_json::Value, ticks: u64) {
+    for topic in ["/scene", "/tf", "/joint_states"] {
+        assert_eq!(r["counts"][topic], ticks, "{topic}: {r}");
+    }
+    assert_eq!(r["counts"]["/robot_description"], 1, "{r}");
+    assert_eq!(r["bodies"], ticks, "a body transform per tick");
+    assert!(r["urdf_chars"].as_u64().unwrap() > 1000);
+    assert_eq!(r["joints"], 18);
+    let s = &r["last_scene"];
+    assert_eq!(s["schema"], "foxglove.SceneUpdate");
+    assert_eq!(s["tick"], ticks - 1);
+    assert_eq!((s["feet"].as_u64(), s["legs"].as_u64()), (Some(6), Some(6)));
+    assert!(s["vertices"].as_u64().unwrap() >= 3, "{s}");
+    for id in [
+        "body",
+        "support_polygon",
+        "predicted_polygon",
+        "cg",
+        "energy_levels",
+    ] {
+        assert!(
+            s["ids"].as_array().unwrap().iter().any(|i| i == id),
+            "{id}: {s}"
+        );
+    }
+}
+
+#[test]
+fn a_recording_shows_the_walk_in_3d_and_an_older_one_is_exported_so() {
+    let dir =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("foxglove-3d-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let record = dir.join("walk.mcap");
+    let out = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(workspace())
+        .args([
+            "run",
+            "--lockstep",
+            "--scenario",
+            "configs/scenarios/walk-short.toml",
+        ])
+        .args([
+            "--ticks",
+            "600",
+            "--prefix",
+            &format!("hxfox3d_{}_", std::process::id()),
+        ])
+        .arg("--record")
+        .arg(&record)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_walk_in_3d(&decoded_3d(&record), 600);
+    // A recording made before the 3D view existed gains it, and still replays identically.
+    let exported = dir.join("exported.mcap");
+    let out = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(workspace())
+        .args([
+            "export",
+            "recordings/golden/walk-short-before-gait.mcap",
+            "-o",
+        ])
+        .arg(&exported)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_walk_in_3d(&decoded_3d(&exported), 3000);
+    let out = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .arg("replay")
+        .arg("--check")
+        .arg(&exported)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && text.contains("identical"), "{text}");
+    // It refuses to overwrite.
+    let again = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(workspace())
+        .args([
+            "export",
+            "recordings/golden/walk-short-before-gait.mcap",
+            "-o",
+        ])
+        .arg(&exported)
+        .output()
+        .unwrap();
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("exists"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -46,6 +46,8 @@ pub enum RecorderError {
 pub struct Recorder<W: Write + Seek> {
     writer: mcap::Writer<W>,
     channels: BTreeMap<String, (u16, &'static str)>,
+    /// Channels of other message types (the 3D view's), by topic.
+    raw_channels: BTreeMap<String, u16>,
     last_flush_ns: Option<u64>,
     messages: u64,
 }
@@ -75,6 +77,7 @@ impl<W: Write + Seek> Recorder<W> {
         Ok(Recorder {
             writer,
             channels: BTreeMap::new(),
+            raw_channels: BTreeMap::new(),
             last_flush_ns: None,
             messages: 0,
         })
@@ -117,13 +120,66 @@ impl<W: Write + Seek> Recorder<W> {
             )));
         }
         let stamp = msg.stamp();
+        self.write_message(
+            channel_id,
+            stamp.seq as u32,
+            log_time_ns,
+            stamp.t_pub_ns,
+            &msg.to_cdr(),
+        )
+    }
+
+    /// Adds a channel of a message type that is not one of the graph's (the 3D view's
+    /// `foxglove.SceneUpdate`, a ROS standard message): its schema as given. Returns its id.
+    pub fn add_raw(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema_encoding: &str,
+        schema: &[u8],
+        message_encoding: &str,
+    ) -> Result<u16, RecorderError> {
+        let schema = self
+            .writer
+            .add_schema(schema_name, schema_encoding, schema)?;
+        let id = self
+            .writer
+            .add_channel(schema, topic, message_encoding, &BTreeMap::new())?;
+        self.raw_channels.insert(topic.to_owned(), id);
+        Ok(id)
+    }
+
+    /// The id of a channel of [`Recorder::add_raw`], by its topic.
+    pub fn raw_channel(&self, topic: &str) -> Option<u16> {
+        self.raw_channels.get(topic).copied()
+    }
+
+    /// Records an encoded message on a channel of [`Recorder::add_raw`].
+    pub fn write_raw(
+        &mut self,
+        channel_id: u16,
+        sequence: u32,
+        log_time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), RecorderError> {
+        self.write_message(channel_id, sequence, log_time_ns, log_time_ns, data)
+    }
+
+    fn write_message(
+        &mut self,
+        channel_id: u16,
+        sequence: u32,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), RecorderError> {
         let header = mcap::records::MessageHeader {
             channel_id,
-            sequence: stamp.seq as u32,
+            sequence,
             log_time: log_time_ns,
-            publish_time: stamp.t_pub_ns,
+            publish_time: publish_time_ns,
         };
-        self.writer.write_to_known_channel(&header, &msg.to_cdr())?;
+        self.writer.write_to_known_channel(&header, data)?;
         self.messages += 1;
         match self.last_flush_ns {
             None => self.last_flush_ns = Some(log_time_ns),

@@ -244,7 +244,11 @@ pub fn stream_from(
 }
 
 /// A message of a recorded topic, decoded (`None`: a topic this reader does not know).
-fn decode_sample(topic: &str, data: &[u8], older: bool) -> Result<Option<Sample>, String> {
+pub(crate) fn decode_sample(
+    topic: &str,
+    data: &[u8],
+    older: bool,
+) -> Result<Option<Sample>, String> {
     let bad = |e: CdrError| format!("{topic} message: {e}");
     Ok(Some(match topic {
         t if t == topics::COMMAND.name() => {
@@ -371,7 +375,7 @@ fn decode<T: RosMessage>(data: &[u8], older: bool) -> Result<T, CdrError> {
 }
 
 /// Whether the schema a recording gives `topic` is an older version of today's type.
-fn older_schema(topic: &str, schema: &str) -> bool {
+pub(crate) fn older_schema(topic: &str, schema: &str) -> bool {
     match topic {
         t if t == topics::COMMAND.name() => Command::is_older_definition(schema),
         t if t == topics::FEEDBACK.name() => Feedback::is_older_definition(schema),

@@ -13,7 +13,7 @@ use std::io::{Read, Seek, SeekFrom};
 
 use mcap::records::{Record, op};
 
-use crate::recording::{RECORD_LIMIT, RecordingError, open};
+use crate::recording::{RECORD_LIMIT, RecordingError, Sample, decode_sample, older_schema, open};
 
 /// What a scan of a recording found.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -397,6 +397,51 @@ pub fn scan_bytes(bytes: &[u8]) -> Scan {
 
 /// Salvages `input` into `output`; returns what was kept.
 pub fn recover(input: &Path, output: &Path) -> Result<Scan, RecordingError> {
+    copy_adding(input, output, &[], &[], |_| Ok(Vec::new()))
+}
+
+/// A channel [`copy_adding`] adds to the copy.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct AddedChannel {
+    /// Its topic.
+    pub topic: String,
+    /// Its schema's name, encoding and data.
+    pub schema_name: String,
+    /// See `schema_name`.
+    pub schema_encoding: String,
+    /// See `schema_name`.
+    pub schema: Vec<u8>,
+    /// Its message encoding.
+    pub message_encoding: String,
+}
+
+/// What [`copy_adding`] hands its caller on the way.
+#[derive(Debug)]
+pub enum Copied<'a> {
+    /// An attachment (the run's configs come before its messages) with its log time, ns.
+    Attachment(&'a str, &'a [u8], u64),
+    /// A sample of a graph topic with its log time, ns.
+    Sample(u64, &'a Sample),
+}
+
+/// A message to add: the index of its channel in the added ones, its log time (ns) and data.
+pub type Added = (usize, u64, Vec<u8>);
+
+/// The first schema and channel id of the added channels (above any the recorder gives).
+const ADDED_ID0: u16 = 0xF000;
+
+/// Copies `input` into `output` record by record, as [`recover`] does (a damaged record is
+/// skipped), leaving out the messages and channels of `drop_topics` and adding the `added`
+/// channels; `each` is handed every attachment and every decoded sample in file order and
+/// returns the messages to add after it (`hexapod export` adds the 3D view to an older
+/// recording). Memory is bounded by a record.
+pub fn copy_adding(
+    input: &Path,
+    output: &Path,
+    added: &[AddedChannel],
+    drop_topics: &[&str],
+    mut each: impl FnMut(Copied) -> Result<Vec<Added>, String>,
+) -> Result<Scan, RecordingError> {
     let shown = input.display().to_string();
     let read = |detail: String| RecordingError::Read {
         path: shown.clone(),
@@ -415,31 +460,97 @@ pub fn recover(input: &Path, output: &Path) -> Result<Scan, RecordingError> {
         .profile("ros2")
         .create(BufWriter::new(file))
         .map_err(|e| read(e.to_string()))?;
-    let scan = records(source, |record| match record {
-        Record::Schema { header, data } => w
-            .add_schema_with_id(header.id, &header.name, &header.encoding, &data)
-            .map(|_| ()),
-        Record::Channel(c) => w
-            .add_channel_with_id(
-                c.id,
-                c.schema_id,
-                &c.topic,
-                &c.message_encoding,
-                &c.metadata,
-            )
-            .map(|_| ()),
-        Record::Message { header, data } => w.write_to_known_channel(&header, &data),
-        Record::Attachment { header, data, .. } => w.attach(&mcap::Attachment {
-            log_time: header.log_time,
-            create_time: header.create_time,
-            name: header.name,
-            media_type: header.media_type,
-            data: Cow::Borrowed(&data),
-        }),
-        Record::Metadata(m) => w.write_metadata(&m),
-        _ => Ok(()),
+    for (k, c) in added.iter().enumerate() {
+        let id = ADDED_ID0 + k as u16;
+        w.add_schema_with_id(id, &c.schema_name, &c.schema_encoding, &c.schema)
+            .and_then(|_| {
+                w.add_channel_with_id(id, id, &c.topic, &c.message_encoding, &BTreeMap::new())
+            })
+            .map_err(|e| read(e.to_string()))?;
+    }
+    // Each channel's topic and whether its schema is an older version of today's type.
+    let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
+    let mut topics: BTreeMap<u16, (String, bool)> = BTreeMap::new();
+    let mut sequence = 0u32;
+    let mut failed: Option<String> = None;
+    let scan = records(source, |record| {
+        let mut add = |w: &mut mcap::Writer<_>, messages: Result<Vec<Added>, String>| {
+            let messages = messages.unwrap_or_else(|e| {
+                failed.get_or_insert(e);
+                Vec::new()
+            });
+            for (k, log_time, data) in messages {
+                sequence = sequence.wrapping_add(1);
+                let header = mcap::records::MessageHeader {
+                    channel_id: ADDED_ID0 + k as u16,
+                    sequence,
+                    log_time,
+                    publish_time: log_time,
+                };
+                w.write_to_known_channel(&header, &data)?;
+            }
+            Ok(())
+        };
+        match record {
+            Record::Schema { header, data } => {
+                schemas.insert(header.id, String::from_utf8_lossy(&data).into_owned());
+                w.add_schema_with_id(header.id, &header.name, &header.encoding, &data)
+                    .map(|_| ())
+            }
+            Record::Channel(c) => {
+                let schema = schemas.get(&c.schema_id).map_or("", String::as_str);
+                topics.insert(c.id, (c.topic.clone(), older_schema(&c.topic, schema)));
+                if drop_topics.contains(&c.topic.as_str()) {
+                    return Ok(());
+                }
+                w.add_channel_with_id(
+                    c.id,
+                    c.schema_id,
+                    &c.topic,
+                    &c.message_encoding,
+                    &c.metadata,
+                )
+                .map(|_| ())
+            }
+            Record::Message { header, data } => {
+                let (topic, older) = topics
+                    .get(&header.channel_id)
+                    .map_or(("", false), |(t, o)| (t.as_str(), *o));
+                if drop_topics.contains(&topic) {
+                    return Ok(());
+                }
+                w.write_to_known_channel(&header, &data)?;
+                match decode_sample(topic, &data, older) {
+                    Ok(Some(sample)) => add(&mut w, each(Copied::Sample(header.log_time, &sample))),
+                    Ok(None) => Ok(()),
+                    Err(e) => {
+                        failed.get_or_insert(e);
+                        Ok(())
+                    }
+                }
+            }
+            Record::Attachment { header, data, .. } => {
+                w.attach(&mcap::Attachment {
+                    log_time: header.log_time,
+                    create_time: header.create_time,
+                    name: header.name.clone(),
+                    media_type: header.media_type,
+                    data: Cow::Borrowed(&data),
+                })?;
+                add(
+                    &mut w,
+                    each(Copied::Attachment(&header.name, &data, header.log_time)),
+                )
+            }
+            Record::Metadata(m) => w.write_metadata(&m),
+            _ => Ok(()),
+        }
     });
     w.finish().map_err(|e| read(e.to_string()))?;
+    if let Some(e) = failed {
+        let _ = std::fs::remove_file(output);
+        return Err(read(e));
+    }
     if scan.total() == 0 {
         let _ = std::fs::remove_file(output);
         return Err(read(format!(

@@ -29,6 +29,7 @@ macro_rules! print {
 
 mod bench;
 mod esm;
+mod export;
 mod gait_bench;
 mod info;
 mod profile;
@@ -73,6 +74,8 @@ enum Command {
     GaitBench(gait_bench::GaitBenchArgs),
     /// The vehicle's URDF robot description, generated from its vehicle file.
     Urdf(urdf::UrdfArgs),
+    /// A copy of a recording with the 3D view added (scene, transforms, joint states, URDF).
+    Export(export::ExportArgs),
 }
 
 impl Cli {
@@ -90,6 +93,7 @@ impl Cli {
             Command::Esm(a) => esm::execute(a),
             Command::GaitBench(a) => gait_bench::execute(a),
             Command::Urdf(a) => urdf::execute(a),
+            Command::Export(a) => export::execute(a),
         }
     }
 }

@@ -8,8 +8,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::Context as _;
 use clap::Parser;
-use hexapod_foxglove::Bridge;
-use hexapod_foxglove::latest::Latest;
+use hexapod_foxglove::{Bridge, View3d};
 use hexapod_ipc_types::{RosMessage, Source, topics};
 use hexapod_runtime::{Next, Node, Receive as _, Trigger};
 
@@ -57,7 +56,8 @@ fn run() -> anyhow::Result<()> {
         .start_blocking()
         .with_context(|| format!("cannot serve Foxglove on {host}:{port} (is the port in use?)"))?;
     eprintln!("hexapod-foxglove: serving on ws://{host}:{}", server.port());
-    let bridge = Bridge::new(&ctx, vehicle, &topics::ALL)?;
+    let bridge = Bridge::new(&ctx, &topics::ALL)?;
+    let mut view = View3d::new(vehicle, args.simulated);
     let node = Node::join("foxglove", Source::Foxglove)?;
     let commands = node.reader(topics::COMMAND)?;
     let feedback = node.reader(topics::FEEDBACK)?;
@@ -67,17 +67,16 @@ fn run() -> anyhow::Result<()> {
     let events = node.reader(topics::EVENT)?;
     let status = node.reader(topics::STATUS)?;
     let truth = node.reader(topics::TRUTH)?;
-    let mut latest = Latest::default();
     let mut described: Option<Instant> = None;
     node.spin(Trigger::step_blocks(), |_| {
         commands.drain(|m| bridge.raw(topics::COMMAND.erased(), &m.to_cdr()))?;
         feedback.drain(|m| {
             bridge.raw(topics::FEEDBACK.erased(), &m.to_cdr());
-            latest.feedback(m);
+            view.feedback(m);
         })?;
         plans.drain(|m| {
             bridge.raw(topics::PLAN.erased(), &m.to_cdr());
-            latest.plan(m);
+            view.plan(m);
         })?;
         joints.drain(|m| bridge.raw(topics::JOINTS.erased(), &m.to_cdr()))?;
         keys.drain(|m| bridge.raw(topics::KEY.erased(), &m.to_cdr()))?;
@@ -85,13 +84,13 @@ fn run() -> anyhow::Result<()> {
         status.drain(|m| bridge.raw(topics::STATUS.erased(), &m.to_cdr()))?;
         truth.drain(|m| {
             bridge.raw(topics::TRUTH.erased(), &m.to_cdr());
-            latest.truth(m);
+            view.truth(m);
         })?;
-        if let Some((p, f, t)) = latest.take(args.simulated) {
-            bridge.tick(&p, &f, t.as_ref(), now_ns());
+        if let Some((_, messages)) = view.take(now_ns()) {
+            bridge.tick(&messages);
         }
         if described.is_none_or(|t| t.elapsed() >= DESCRIPTION_EVERY) {
-            bridge.robot_description();
+            bridge.robot_description(&view.robot_description());
             described = Some(Instant::now());
         }
         Ok::<_, anyhow::Error>(Next::Sleep(PERIOD))

@@ -1,6 +1,7 @@
-//! The newest tick the 3D view can draw: the newest plan, with the feedback it was planned
-//! from (by seq) and the simulator's truth of the same tick. The three arrive on their own
-//! topics in any order; a short history of each is kept until the plan's partners are in.
+//! The ticks the 3D view can draw: each plan with the feedback it was planned from (by seq) and
+//! the simulator's truth of the same tick. The three arrive on their own topics in any order; a
+//! short history of each is kept until a plan's partners are in (a plan whose partners never
+//! come is dropped when the history is full).
 
 use std::collections::VecDeque;
 
@@ -12,10 +13,9 @@ const HISTORY: usize = 64;
 /// The newest plan and its partners.
 #[derive(Debug, Default)]
 pub struct Latest {
-    plan: Option<Plan>,
+    plans: VecDeque<Plan>,
     feedback: VecDeque<Feedback>,
     truth: VecDeque<Truth>,
-    drawn_tick: Option<u64>,
 }
 
 fn keep<T>(q: &mut VecDeque<T>, x: T) {
@@ -28,7 +28,7 @@ fn keep<T>(q: &mut VecDeque<T>, x: T) {
 impl Latest {
     /// A plan came.
     pub fn plan(&mut self, p: Plan) {
-        self.plan = Some(p);
+        keep(&mut self.plans, p);
     }
 
     /// A feedback came.
@@ -41,29 +41,33 @@ impl Latest {
         keep(&mut self.truth, t);
     }
 
-    /// The newest plan not drawn yet, with its feedback and (if the simulator runs, `with_truth`)
-    /// its truth; none while a partner is missing.
+    /// The plans whose partners are in, oldest first, each with its feedback and (if the
+    /// simulator runs, `with_truth`) its truth; a plan waits while a partner is missing.
+    pub fn ready(&mut self, with_truth: bool) -> Vec<(Plan, Feedback, Option<Truth>)> {
+        let mut out = Vec::new();
+        while let Some(p) = self.plans.front().copied() {
+            let f = self
+                .feedback
+                .iter()
+                .rev()
+                .find(|f| f.stamp.seq == p.feedback_seq);
+            let t = self
+                .truth
+                .iter()
+                .rev()
+                .find(|t| t.stamp.tick == p.stamp.tick);
+            match (f, t) {
+                (Some(f), t) if t.is_some() || !with_truth => out.push((p, *f, t.copied())),
+                _ => break,
+            }
+            self.plans.pop_front();
+        }
+        out
+    }
+
+    /// The newest plan whose partners are in (the older ones ready are passed over).
     pub fn take(&mut self, with_truth: bool) -> Option<(Plan, Feedback, Option<Truth>)> {
-        let p = self.plan?;
-        if self.drawn_tick == Some(p.stamp.tick) {
-            return None;
-        }
-        let f = *self
-            .feedback
-            .iter()
-            .rev()
-            .find(|f| f.stamp.seq == p.feedback_seq)?;
-        let t = self
-            .truth
-            .iter()
-            .rev()
-            .find(|t| t.stamp.tick == p.stamp.tick)
-            .copied();
-        if with_truth && t.is_none() {
-            return None;
-        }
-        self.drawn_tick = Some(p.stamp.tick);
-        Some((p, f, t))
+        self.ready(with_truth).pop()
     }
 }
 
@@ -113,5 +117,26 @@ mod tests {
             (8, 3, Some(8))
         );
         assert!(l.take(true).is_none(), "drawn once");
+        // In order, each once its partners are in.
+        for tick in 10..13 {
+            l.plan(Plan {
+                stamp: stamp(tick, tick),
+                feedback_seq: tick,
+                ..Plan::default()
+            });
+            l.feedback(Feedback {
+                stamp: stamp(tick, tick),
+                ..Feedback::default()
+            });
+        }
+        assert!(l.ready(true).is_empty());
+        for tick in 10..12 {
+            l.truth(Truth {
+                stamp: stamp(tick, tick),
+                ..Truth::default()
+            });
+        }
+        let ready: Vec<u64> = l.ready(true).iter().map(|(p, _, _)| p.stamp.tick).collect();
+        assert_eq!(ready, [10, 11], "12 waits for its truth");
     }
 }

@@ -6,6 +6,7 @@
 //! * [`transforms`]: world to body and body to each foot (`/tf`, `foxglove.FrameTransforms`).
 //! * [`ros_std`]: the two ROS standard messages a URDF viewer needs, `sensor_msgs/JointState`
 //!   and `std_msgs/String`, in ros2msg and CDR.
+//! * [`view3d`]: the 3D channels of a tick, encoded once for the live view and the recording.
 //! * [`bridge`]: every channel of the live server on one foxglove context.
 //! * [`latest`]: the newest plan with the feedback and truth it belongs with.
 
@@ -14,5 +15,7 @@ pub mod latest;
 pub mod ros_std;
 pub mod scene;
 pub mod transforms;
+pub mod view3d;
 
 pub use bridge::Bridge;
+pub use view3d::View3d;

@@ -1,0 +1,102 @@
+//! `hexapod export IN.mcap -o OUT.mcap`: a recording with the 3D view added (`/scene`, `/tf`,
+//! `/joint_states`, `/robot_description`, as `hexapod run` records them today), so that an older
+//! recording shows the vehicle walking in Foxglove. Everything else is copied as it is; a 3D view
+//! the input already has is drawn anew.
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use clap::Args;
+use hexapod_foxglove::View3d;
+use hexapod_foxglove::view3d::{ROBOT_DESCRIPTION, channels};
+use hexapod_recording::Sample;
+use hexapod_recording::recover::{AddedChannel, Copied, copy_adding};
+use hexapod_vehicle::Vehicle;
+
+#[derive(Args)]
+pub struct ExportArgs {
+    /// The recording.
+    input: PathBuf,
+    /// The recording to write.
+    #[arg(short, long)]
+    output: PathBuf,
+}
+
+pub fn execute(a: ExportArgs) -> anyhow::Result<()> {
+    if a.output.exists() {
+        anyhow::bail!("{} exists: give another output", a.output.display());
+    }
+    // A simulated run's truth gives the body's pose; without it, the plan's odometry.
+    let simulated = hexapod_recording::recover::scan(&a.input)?
+        .messages
+        .get(hexapod_ipc_types::topics::TRUTH.name())
+        .is_some_and(|&n| n > 0);
+    let added = channels();
+    let index = |topic: &str| added.iter().position(|c| c.topic == topic).unwrap_or(0);
+    let drop: Vec<&str> = added.iter().map(|c| c.topic).collect();
+    let mut view: Option<View3d> = None;
+    let mut frames = 0u64;
+    let scan = copy_adding(
+        &a.input,
+        &a.output,
+        &added
+            .iter()
+            .map(|c| AddedChannel {
+                topic: c.topic.to_owned(),
+                schema_name: c.schema_name.clone(),
+                schema_encoding: c.schema_encoding.clone(),
+                schema: c.schema.clone(),
+                message_encoding: c.message_encoding.clone(),
+            })
+            .collect::<Vec<_>>(),
+        &drop,
+        |copied| {
+            Ok(match copied {
+                Copied::Attachment("vehicle.toml", data, log_time) => {
+                    let vehicle = Vehicle::from_toml_str(
+                        &String::from_utf8_lossy(data),
+                        "recorded vehicle.toml",
+                    )
+                    .map_err(|e| e.to_string())?;
+                    let v = View3d::new(vehicle, simulated);
+                    let description = v.robot_description();
+                    view = Some(v);
+                    vec![(index(ROBOT_DESCRIPTION), log_time, description)]
+                }
+                Copied::Attachment(..) => Vec::new(),
+                Copied::Sample(log_time, sample) => {
+                    let Some(v) = view.as_mut() else {
+                        return Ok(Vec::new());
+                    };
+                    match sample {
+                        Sample::Plan(p) => v.plan(*p),
+                        Sample::Feedback(f) => v.feedback(*f),
+                        Sample::Truth(t) => v.truth(*t),
+                        _ => {}
+                    }
+                    v.take_all(log_time, |_| true)
+                        .into_iter()
+                        .flat_map(|(_, messages)| {
+                            frames += 1;
+                            messages.map(|(topic, data)| (index(topic), log_time, data))
+                        })
+                        .collect()
+                }
+            })
+        },
+    )
+    .with_context(|| format!("exporting {}", a.input.display()))?;
+    if view.is_none() {
+        let _ = std::fs::remove_file(&a.output);
+        anyhow::bail!(
+            "{} has no vehicle.toml attachment: the 3D view cannot be drawn",
+            a.input.display()
+        );
+    }
+    println!(
+        "{}: {} messages copied, {frames} 3D frames added",
+        a.output.display(),
+        scan.total()
+    );
+    Ok(())
+}

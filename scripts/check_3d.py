@@ -1,0 +1,53 @@
+#!/usr/bin/env python3
+"""Decode a recording's 3D and log channels with the official readers: mcap, mcap-protobuf-
+support (protobuf decoded from the schema the file carries) and mcap-ros2-support.
+
+Usage: check_3d.py FILE
+Prints JSON: per topic the message count, and from the first and the last /scene its entity ids,
+feet and support-polygon vertices; the body translations of /tf; the URDF's length; the joint
+names of /joint_states; the /log lines by level.
+"""
+import json
+import sys
+
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoder
+from mcap_ros2.decoder import DecoderFactory as Ros2Decoder
+
+
+def main():
+    out = {"counts": {}, "scenes": [], "bodies": 0, "log_levels": {}, "log_names": []}
+    topics = ["/scene", "/tf", "/joint_states", "/robot_description", "/log"]
+    with open(sys.argv[1], "rb") as f:
+        reader = make_reader(f, decoder_factories=[ProtobufDecoder(), Ros2Decoder()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages(topics=topics):
+            t = channel.topic
+            out["counts"][t] = out["counts"].get(t, 0) + 1
+            if t == "/scene":
+                ents = {e.id: e for e in decoded.entities}
+                tick = next(kv.value for kv in ents["feet"].metadata if kv.key == "tick")
+                poly = ents["support_polygon"].lines
+                out["last_scene"] = {
+                    "schema": schema.name,
+                    "ids": sorted(ents),
+                    "tick": int(tick),
+                    "feet": len(ents["feet"].spheres),
+                    "legs": len(ents["legs"].lines),
+                    "vertices": len(poly[0].points) if poly else 0,
+                }
+            elif t == "/tf":
+                if any(tr.parent_frame_id == "world" and tr.child_frame_id == "base_link" for tr in decoded.transforms):
+                    out["bodies"] += 1
+            elif t == "/robot_description":
+                out["urdf_chars"] = len(decoded.data)
+            elif t == "/joint_states":
+                out["joints"] = len(decoded.name)
+            elif t == "/log":
+                out["log_levels"][str(decoded.level)] = out["log_levels"].get(str(decoded.level), 0) + 1
+                if decoded.name not in out["log_names"]:
+                    out["log_names"].append(decoded.name)
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()

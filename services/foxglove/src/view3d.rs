@@ -1,0 +1,189 @@
+//! The 3D channels of a run, encoded once for both their readers: the live server
+//! ([`crate::Bridge`]) and the recording (`hexapod run` writes them beside the raw topics,
+//! `hexapod export` adds them to an older file), so that a recording dropped into Foxglove shows
+//! the vehicle walking in 3D.
+//!
+//! `/scene` (`foxglove.SceneUpdate`) and `/tf` (`foxglove.FrameTransforms`) in protobuf, as the
+//! foxglove SDK encodes them, with its schemas; `/joint_states` (`sensor_msgs/msg/JointState`)
+//! and `/robot_description` (`std_msgs/msg/String`, the generated URDF) in ros2msg and CDR.
+
+use foxglove::Encode;
+use foxglove::messages::{FrameTransforms, SceneUpdate, Timestamp};
+use hexapod_ipc_types::{Feedback, Plan, Truth};
+use hexapod_vehicle::kinematics::JointPositions;
+use hexapod_vehicle::urdf::{all_joint_names, joint_values, urdf};
+use hexapod_vehicle::{LegId, Vehicle};
+
+use crate::latest::Latest;
+use crate::ros_std;
+
+/// The 3D scene.
+pub const SCENE: &str = "/scene";
+/// The frames.
+pub const TF: &str = "/tf";
+/// The joints, for a URDF viewer.
+pub const JOINT_STATES: &str = "/joint_states";
+/// The URDF.
+pub const ROBOT_DESCRIPTION: &str = "/robot_description";
+
+/// A channel's topic, schema and message encoding.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Channel3d {
+    /// The topic.
+    pub topic: &'static str,
+    /// Schema name.
+    pub schema_name: String,
+    /// Schema encoding (`protobuf`, `ros2msg`).
+    pub schema_encoding: String,
+    /// Schema data.
+    pub schema: Vec<u8>,
+    /// Message encoding (`protobuf`, `cdr`).
+    pub message_encoding: String,
+}
+
+fn protobuf<T: Encode>(topic: &'static str) -> Channel3d {
+    // The SDK's own message types always have a schema.
+    let schema = T::get_schema().unwrap_or_else(|| foxglove::Schema::new("", "", Vec::new()));
+    Channel3d {
+        topic,
+        schema_name: schema.name,
+        schema_encoding: schema.encoding,
+        schema: schema.data.into_owned(),
+        message_encoding: T::get_message_encoding(),
+    }
+}
+
+fn ros2(topic: &'static str, name: &str, schema: &str) -> Channel3d {
+    Channel3d {
+        topic,
+        schema_name: name.to_owned(),
+        schema_encoding: "ros2msg".to_owned(),
+        schema: schema.as_bytes().to_vec(),
+        message_encoding: "cdr".to_owned(),
+    }
+}
+
+/// The four 3D channels.
+pub fn channels() -> Vec<Channel3d> {
+    vec![
+        protobuf::<SceneUpdate>(SCENE),
+        protobuf::<FrameTransforms>(TF),
+        ros2(
+            JOINT_STATES,
+            ros_std::JOINT_STATE,
+            ros_std::JOINT_STATE_SCHEMA,
+        ),
+        ros2(ROBOT_DESCRIPTION, ros_std::STRING, ros_std::STRING_SCHEMA),
+    ]
+}
+
+fn encoded<T: Encode>(m: &T) -> Vec<u8> {
+    let mut buf = Vec::with_capacity(m.encoded_len().unwrap_or(1024));
+    // Encoding into a growable buffer cannot run out of room.
+    let _ = m.encode(&mut buf);
+    buf
+}
+
+/// One tick's 3D messages, each with its topic.
+pub type Tick3d = [(&'static str, Vec<u8>); 3];
+
+/// The 3D view of a run: fed the plans, feedback and truth as they come, it draws each plan
+/// once its partners are in.
+pub struct View3d {
+    vehicle: Vehicle,
+    urdf: String,
+    joint_names: Vec<String>,
+    latest: Latest,
+    simulated: bool,
+}
+
+impl View3d {
+    /// The view of a vehicle; `simulated`: truth comes too (the body's pose is taken from it).
+    pub fn new(vehicle: Vehicle, simulated: bool) -> View3d {
+        View3d {
+            urdf: urdf(&vehicle),
+            joint_names: all_joint_names(&vehicle),
+            vehicle,
+            latest: Latest::default(),
+            simulated,
+        }
+    }
+
+    /// A plan came.
+    pub fn plan(&mut self, p: Plan) {
+        self.latest.plan(p);
+    }
+
+    /// A feedback came.
+    pub fn feedback(&mut self, f: Feedback) {
+        self.latest.feedback(f);
+    }
+
+    /// A truth came.
+    pub fn truth(&mut self, t: Truth) {
+        self.latest.truth(t);
+    }
+
+    /// The robot description message.
+    pub fn robot_description(&self) -> Vec<u8> {
+        ros_std::string(&self.urdf)
+    }
+
+    /// The newest plan not drawn yet, drawn at `stamp_ns` (ns since the epoch): scene,
+    /// transforms and joint states, with the plan's tick (the live view).
+    pub fn take(&mut self, stamp_ns: u64) -> Option<(u64, Tick3d)> {
+        let (plan, feedback, truth) = self.latest.take(self.simulated)?;
+        Some((
+            plan.stamp.tick,
+            self.draw(&plan, &feedback, truth.as_ref(), stamp_ns),
+        ))
+    }
+
+    /// Every plan whose partners are in, oldest first, drawn at `stamp_ns` if `wanted(tick)`
+    /// (the recording, which may keep fewer 3D frames than ticks).
+    pub fn take_all(&mut self, stamp_ns: u64, wanted: impl Fn(u64) -> bool) -> Vec<(u64, Tick3d)> {
+        self.latest
+            .ready(self.simulated)
+            .into_iter()
+            .filter(|(p, _, _)| wanted(p.stamp.tick))
+            .map(|(p, f, t)| (p.stamp.tick, self.draw(&p, &f, t.as_ref(), stamp_ns)))
+            .collect()
+    }
+
+    /// The 3D messages of a plan with its feedback and truth.
+    pub fn draw(
+        &self,
+        plan: &Plan,
+        feedback: &Feedback,
+        truth: Option<&Truth>,
+        stamp_ns: u64,
+    ) -> Tick3d {
+        let stamp = Timestamp::new(
+            (stamp_ns / 1_000_000_000) as u32,
+            (stamp_ns % 1_000_000_000) as u32,
+        );
+        let height = self.vehicle.config().geometry.normalized_body_height_m;
+        let mut position = Vec::with_capacity(self.joint_names.len());
+        let mut velocity = Vec::with_capacity(self.joint_names.len());
+        for leg in LegId::ALL {
+            let q = JointPositions(feedback.joint_position[leg.index()].into());
+            let qd = JointPositions(feedback.joint_rate[leg.index()].into());
+            position.extend(joint_values(&self.vehicle, &q));
+            velocity.extend(joint_values(&self.vehicle, &qd));
+        }
+        [
+            (
+                SCENE,
+                encoded(&crate::scene::scene(&self.vehicle, plan, feedback, stamp)),
+            ),
+            (
+                TF,
+                encoded(&crate::transforms::transforms(plan, truth, height, stamp)),
+            ),
+            (
+                JOINT_STATES,
+                ros_std::joint_state(stamp_ns, &self.joint_names, &position, &velocity),
+            ),
+        ]
+    }
+}
