@@ -49,7 +49,9 @@ macro_rules! stamped {
     )*};
 }
 
-stamped!(Command, Feedback, Plan, Joints, Key, Event, Status, Truth);
+stamped!(
+    Command, Feedback, Plan, Joints, Key, Event, Status, Truth, Teleop
+);
 
 /// The services of the graph, as `Stamp::source` and in events and status.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -86,6 +88,8 @@ pub enum Driver {
     Keys = 2,
     /// A gamepad; its deadman is `Command::deadman`.
     Gamepad = 3,
+    /// A Foxglove Teleop panel (`/cmd_vel`), while its messages keep coming.
+    Teleop = 4,
 }
 
 impl Driver {
@@ -95,6 +99,7 @@ impl Driver {
             1 => Driver::Script,
             2 => Driver::Keys,
             3 => Driver::Gamepad,
+            4 => Driver::Teleop,
             _ => Driver::Unknown,
         }
     }
@@ -106,6 +111,7 @@ impl Driver {
             Driver::Script => "script",
             Driver::Keys => "keys",
             Driver::Gamepad => "gamepad",
+            Driver::Teleop => "foxglove teleop",
         }
     }
 }

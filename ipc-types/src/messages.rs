@@ -242,6 +242,20 @@ ros_message! {
 }
 
 ros_message! {
+    /// A body velocity from a Foxglove Teleop panel (`/cmd_vel`, a `geometry_msgs/Twist`), as
+    /// the Foxglove view received it; the input service takes it as the stick while they keep
+    /// coming.
+    Teleop = "hexapod_msgs/Teleop" {
+        /// Header (the tick the view had seen when it came).
+        stamp: Stamp,
+        /// Linear velocity, body frame (x forward, y left), m/s.
+        linear_m_s: Vec3,
+        /// Angular velocity (z counter-clockwise), rad/s.
+        angular_rad_s: Vec3,
+    }
+}
+
+ros_message! {
     /// A key pressed at the console.
     Key = "hexapod_msgs/Key" {
         /// Header.

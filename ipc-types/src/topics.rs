@@ -6,7 +6,7 @@
 use core::marker::PhantomData;
 
 use crate::ros::RosMessage;
-use crate::{Command, Event, Feedback, Joints, Key, Plan, Status, Truth};
+use crate::{Command, Event, Feedback, Joints, Key, Plan, Status, Teleop, Truth};
 
 /// A topic carrying messages of type `T`.
 pub struct Topic<T> {
@@ -70,6 +70,8 @@ pub const EVENT: Topic<Event> = Topic::new("event");
 pub const STATUS: Topic<Status> = Topic::new("status");
 /// The simulator's ground truth (recorded; never read by the control path).
 pub const TRUTH: Topic<Truth> = Topic::new("truth");
+/// A Foxglove Teleop panel's velocity (foxglove -> input).
+pub const TELEOP: Topic<Teleop> = Topic::new("teleop");
 
 /// Lockstep's pace-maker: the launcher's progress, a Status whose tick is the newest tick whose
 /// Joints it has drained (and recorded). In lockstep the link holds a tick's drives while the
@@ -113,7 +115,7 @@ impl<T: RosMessage> Topic<T> {
 }
 
 /// Every topic, in recording order.
-pub const ALL: [AnyTopic; 8] = [
+pub const ALL: [AnyTopic; 9] = [
     COMMAND.erased(),
     FEEDBACK.erased(),
     PLAN.erased(),
@@ -122,6 +124,7 @@ pub const ALL: [AnyTopic; 8] = [
     EVENT.erased(),
     STATUS.erased(),
     TRUTH.erased(),
+    TELEOP.erased(),
 ];
 
 /// The iceoryx2 service name of a topic name.

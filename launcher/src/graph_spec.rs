@@ -195,7 +195,7 @@ pub const INPUT: ServiceSpec = ServiceSpec {
     cpu: CpuClass::Other,
     publishes: &[topics::COMMAND.erased()],
     subscribes: &[topics::FEEDBACK.erased()],
-    reads: &[topics::KEY.erased()],
+    reads: &[topics::KEY.erased(), topics::TELEOP.erased()],
     args: |l| {
         let mut a = vec![
             "--scenario".into(),
@@ -243,7 +243,7 @@ pub const FOXGLOVE: ServiceSpec = ServiceSpec {
     restartable: false,
     essential: false,
     cpu: CpuClass::Other,
-    publishes: &[],
+    publishes: &[topics::TELEOP.erased()],
     subscribes: &[],
     reads: &topics::ALL,
     args: |l| {
@@ -341,7 +341,9 @@ pub fn subscriber_count(graph: &Graph, topic: AnyTopic) -> Result<usize, GraphEr
             })*
         };
     }
-    typed!(COMMAND, FEEDBACK, PLAN, JOINTS, KEY, EVENT, STATUS, TRUTH);
+    typed!(
+        COMMAND, FEEDBACK, PLAN, JOINTS, KEY, EVENT, STATUS, TRUTH, TELEOP
+    );
     Ok(0)
 }
 

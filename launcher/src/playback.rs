@@ -44,6 +44,7 @@ struct Publishers {
     event: Pub<Event>,
     status: Pub<Status>,
     truth: Pub<Truth>,
+    teleop: Pub<hexapod_ipc_types::Teleop>,
 }
 
 /// The slowest playback, times the recorded pace (a 90 s run then takes a day).
@@ -66,6 +67,7 @@ pub fn play(run: &RecordedRun, prefix: &str, speed: f64) -> anyhow::Result<Playb
         event: graph.publisher(topics::EVENT)?,
         status: graph.publisher(topics::STATUS)?,
         truth: graph.publisher(topics::TRUTH)?,
+        teleop: graph.publisher(topics::TELEOP)?,
     };
     let first = run.samples.iter().map(|(t, _)| *t).min().unwrap_or(0);
     let last = run.samples.iter().map(|(t, _)| *t).max().unwrap_or(0);
@@ -97,6 +99,7 @@ pub fn play(run: &RecordedRun, prefix: &str, speed: f64) -> anyhow::Result<Playb
             Sample::Event(m) => p.event.send(m)?,
             Sample::Status(m) => p.status.send(m)?,
             Sample::Truth(m) => p.truth.send(m)?,
+            Sample::Teleop(m) => p.teleop.send(m)?,
         }
         summary.published += 1;
     }

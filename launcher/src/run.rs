@@ -409,6 +409,7 @@ struct Readers {
     event: Option<Sub<Event>>,
     status: Option<Sub<Status>>,
     truth: Option<Sub<Truth>>,
+    teleop: Option<Sub<hexapod_ipc_types::Teleop>>,
 }
 
 impl Readers {
@@ -432,6 +433,7 @@ impl Readers {
             event: reader!(topics::EVENT),
             status: reader!(topics::STATUS),
             truth: reader!(topics::TRUTH),
+            teleop: reader!(topics::TELEOP),
         })
     }
 }
@@ -826,6 +828,7 @@ fn record(
             tick_now = m.stamp.tick;
         });
         drain!(subs.key, topics::KEY, |_m| {});
+        drain!(subs.teleop, topics::TELEOP, |_m| {});
         drain!(subs.event, topics::EVENT, |_m| {});
         drain!(subs.status, topics::STATUS, |m| {
             timing.status(&m);

@@ -283,3 +283,114 @@ fn a_recording_shows_the_walk_in_3d_and_an_older_one_is_exported_so() {
     assert!(String::from_utf8_lossy(&again.stderr).contains("exists"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Teleop: Twists on /cmd_vel, published as a Foxglove Teleop panel does, walk the vehicle; when
+/// they stop, the stick is centred within the hold time (0.25 s) and the body stops.
+#[test]
+fn a_foxglove_teleop_panel_drives_the_vehicle_and_it_halts_when_the_twists_stop() {
+    let port = free_port();
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("foxglove-teleop-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let record = dir.join("teleop.mcap");
+    let run = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(workspace())
+        .args([
+            "run",
+            "--scenario",
+            "configs/scenarios/teleop.toml",
+            "--ticks",
+            "1000",
+        ])
+        .args(["--foxglove", &format!("127.0.0.1:{port}")])
+        .args(["--prefix", &format!("hxfoxtele_{}_", std::process::id())])
+        .arg("--record")
+        .arg(&record)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let until = Instant::now() + Duration::from_secs(30);
+    while TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(Instant::now() < until, "the Foxglove server did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let client = Command::new("node")
+        .arg(workspace().join("tests/foxglove-client/teleop.mjs"))
+        .arg(format!("ws://127.0.0.1:{port}"))
+        .args(["3", "2", "0.02794"])
+        .output()
+        .unwrap();
+    assert!(
+        client.status.success(),
+        "{}",
+        String::from_utf8_lossy(&client.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&client.stdout).unwrap();
+    assert!(
+        r["capabilities"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|c| c == "clientPublish"),
+        "{r}"
+    );
+    assert!(r["sent"].as_u64().unwrap() > 40, "{r}");
+    let out = run.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rec = hexapod_recording::RecordedRun::load(&record).unwrap();
+    let teleop: Vec<u64> = rec
+        .topic(|s| match s {
+            hexapod_recording::Sample::Teleop(t) => Some(t.stamp.tick),
+            _ => None,
+        })
+        .collect();
+    assert!(teleop.len() > 40, "{} Twists recorded", teleop.len());
+    let last = *teleop.iter().max().unwrap();
+    let hold = 25; // 0.25 s at 100 Hz
+    let commands: Vec<_> = rec.commands().collect();
+    let driven: Vec<_> = commands
+        .iter()
+        .filter(|c| c.driver == hexapod_ipc_types::Driver::Teleop as u8)
+        .collect();
+    assert!(driven.len() > 200, "{} teleop commands", driven.len());
+    assert!(
+        driven
+            .iter()
+            .all(|c| c.mode == b'D' && (c.stick[1] - 1.0).abs() < 1e-9)
+    );
+    // Centred within the hold time after the last Twist.
+    for c in commands.iter().filter(|c| c.stamp.tick > last + hold) {
+        assert_eq!(
+            c.stick, [0.0; 3],
+            "tick {} (last Twist at {last})",
+            c.stamp.tick
+        );
+        assert_ne!(c.driver, hexapod_ipc_types::Driver::Teleop as u8);
+    }
+    // It walked while driven, and stands after.
+    let x = |tick: u64| {
+        rec.topic(|s| match s {
+            hexapod_recording::Sample::Truth(t) if t.stamp.tick == tick => {
+                Some(t.position_world_m.x)
+            }
+            _ => None,
+        })
+        .next()
+        .unwrap()
+    };
+    let first = driven.first().unwrap().stamp.tick;
+    assert!(x(last) - x(first) > 0.04, "walked {} m", x(last) - x(first));
+    let end = commands.last().unwrap().stamp.tick;
+    assert!(end > last + hold + 50, "the run went on after the Twists");
+    assert!(
+        (x(end) - x(last + hold + 20)).abs() < 0.005,
+        "the body stopped: {} m after",
+        x(end) - x(last + hold + 20)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -7,7 +7,9 @@ use std::path::Path;
 
 use hexapod_ipc_types::cdr::CdrError;
 use hexapod_ipc_types::topics;
-use hexapod_ipc_types::{Command, Event, Feedback, Joints, Key, Plan, RosMessage, Status, Truth};
+use hexapod_ipc_types::{
+    Command, Event, Feedback, Joints, Key, Plan, RosMessage, Status, Teleop, Truth,
+};
 
 /// Why a recording cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -117,6 +119,8 @@ pub enum Sample {
     Status(Status),
     /// `truth`.
     Truth(Truth),
+    /// `teleop`.
+    Teleop(Teleop),
 }
 
 /// What a recording says about its run: the `run` metadata and the attached configs, which the
@@ -267,6 +271,9 @@ pub(crate) fn decode_sample(
             Sample::Status(decode::<Status>(data, older).map_err(bad)?)
         }
         t if t == topics::TRUTH.name() => Sample::Truth(decode::<Truth>(data, older).map_err(bad)?),
+        t if t == topics::TELEOP.name() => {
+            Sample::Teleop(decode::<Teleop>(data, older).map_err(bad)?)
+        }
         _ => return Ok(None),
     }))
 }
@@ -385,6 +392,7 @@ pub(crate) fn older_schema(topic: &str, schema: &str) -> bool {
         t if t == topics::EVENT.name() => Event::is_older_definition(schema),
         t if t == topics::STATUS.name() => Status::is_older_definition(schema),
         t if t == topics::TRUTH.name() => Truth::is_older_definition(schema),
+        t if t == topics::TELEOP.name() => Teleop::is_older_definition(schema),
         _ => false,
     }
 }

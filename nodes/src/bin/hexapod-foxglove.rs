@@ -1,13 +1,15 @@
 //! `hexapod-foxglove`: the live view in Foxglove. A reader of every graph topic (no wake-ups
 //! are sent to it, so it never holds up the control path), serving them on a Foxglove
 //! WebSocket server as they are recorded, with the 3D scene, transforms, joint states and the
-//! robot description built from them (`hexapod_foxglove::Bridge`). A port it cannot bind is an
-//! error before it joins the graph: the run goes on without it.
+//! robot description built from them (`hexapod_foxglove::Bridge`). A Foxglove Teleop panel's
+//! Twist on `/cmd_vel` is published on the `teleop` topic for the input service. A port it
+//! cannot bind is an error before it joins the graph: the run goes on without it.
 
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::Context as _;
 use clap::Parser;
+use hexapod_foxglove::teleop::TeleopListener;
 use hexapod_foxglove::{Bridge, View3d};
 use hexapod_ipc_types::{RosMessage, Source, topics};
 use hexapod_runtime::{Next, Node, Receive as _, Trigger};
@@ -49,10 +51,14 @@ fn run() -> anyhow::Result<()> {
         .with_context(|| format!("--bind {:?} is not HOST:PORT", args.bind))?;
     let vehicle = hexapod_vehicle::Vehicle::load(&args.vehicle)?;
     let ctx = foxglove::Context::new();
+    let (teleop_tx, teleop_rx) = std::sync::mpsc::channel();
     let server = foxglove::WebSocketServer::new()
         .name("hexapod")
         .bind(host.clone(), port)
         .context(&ctx)
+        .capabilities([foxglove::websocket::Capability::ClientPublish])
+        .supported_encodings(["json", "cdr"])
+        .listener(std::sync::Arc::new(TeleopListener::new(teleop_tx)))
         .start_blocking()
         .with_context(|| format!("cannot serve Foxglove on {host}:{port} (is the port in use?)"))?;
     eprintln!("hexapod-foxglove: serving on ws://{host}:{}", server.port());
@@ -67,6 +73,9 @@ fn run() -> anyhow::Result<()> {
     let events = node.reader(topics::EVENT)?;
     let status = node.reader(topics::STATUS)?;
     let truth = node.reader(topics::TRUTH)?;
+    let teleop = node.publisher(topics::TELEOP)?;
+    let mut tick = 0u64;
+    let mut refused = 0u64;
     let mut described: Option<Instant> = None;
     node.spin(Trigger::step_blocks(), |_| {
         commands.drain(|m| bridge.raw(topics::COMMAND.erased(), &m.to_cdr()))?;
@@ -76,6 +85,7 @@ fn run() -> anyhow::Result<()> {
         })?;
         plans.drain(|m| {
             bridge.raw(topics::PLAN.erased(), &m.to_cdr());
+            tick = tick.max(m.stamp.tick);
             view.plan(m);
         })?;
         joints.drain(|m| bridge.raw(topics::JOINTS.erased(), &m.to_cdr()))?;
@@ -86,6 +96,22 @@ fn run() -> anyhow::Result<()> {
             bridge.raw(topics::TRUTH.erased(), &m.to_cdr());
             view.truth(m);
         })?;
+        // A Teleop panel's Twists, stamped with the newest tick seen: the input holds each for
+        // its teleop time from that tick.
+        while let Ok(twist) = teleop_rx.try_recv() {
+            match twist {
+                Ok(mut t) => {
+                    t.stamp.tick = tick;
+                    teleop.publish(t)?;
+                }
+                Err(e) => {
+                    refused += 1;
+                    if refused.is_power_of_two() {
+                        eprintln!("hexapod-foxglove: {e} ({refused} refused so far)");
+                    }
+                }
+            }
+        }
         if let Some((_, messages)) = view.take(now_ns()) {
             bridge.tick(&messages);
         }

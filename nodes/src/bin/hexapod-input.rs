@@ -50,6 +50,7 @@ fn run() -> anyhow::Result<()> {
     });
     let node = Node::join("input", Source::Input)?;
     let keys = node.reader(topics::KEY)?;
+    let teleop = node.reader(topics::TELEOP)?;
     let commands = node.publisher(topics::COMMAND)?;
     let (sub, reader);
     let (feedback, trigger): (&dyn Receive<Feedback>, _) = if a.lockstep {
@@ -63,6 +64,9 @@ fn run() -> anyhow::Result<()> {
     node.spin(trigger.refreshing(&[&commands]), |_| {
         while let Some(k) = keys.try_recv()? {
             input.key(k.code);
+        }
+        while let Some(t) = teleop.try_recv()? {
+            input.teleop(&t);
         }
         let pad = pads.as_mut().map(read_gilrs);
         while let Some(fb) = feedback.try_recv()? {

@@ -7,6 +7,7 @@
 //! * [`ros_std`]: the two ROS standard messages a URDF viewer needs, `sensor_msgs/JointState`
 //!   and `std_msgs/String`, in ros2msg and CDR.
 //! * [`view3d`]: the 3D channels of a tick, encoded once for the live view and the recording.
+//! * [`teleop`]: a Foxglove Teleop panel's Twist on `/cmd_vel`, as a Teleop sample.
 //! * [`bridge`]: every channel of the live server on one foxglove context.
 //! * [`latest`]: the newest plan with the feedback and truth it belongs with.
 
@@ -14,6 +15,7 @@ pub mod bridge;
 pub mod latest;
 pub mod ros_std;
 pub mod scene;
+pub mod teleop;
 pub mod transforms;
 pub mod view3d;
 

@@ -2,8 +2,11 @@
 //! tick step 2). Sources, in order of authority:
 //!
 //! 1. a gamepad with its deadman held: its stick, through the joystick assignment;
-//! 2. the keyboard's incremental velocity (once a velocity key was used);
-//! 3. the scenario's script, until the operator takes over (the first key, or the deadman).
+//! 2. a Foxglove Teleop panel while its Twists keep coming: a body velocity (u, v, r), so the
+//!    velocity assignment whatever the one in force;
+//! 3. the keyboard's incremental velocity (once a velocity key was used);
+//! 4. the scenario's script, until the operator takes over (the first key, the deadman, or a
+//!    Teleop Twist; the operator then starts from the script's mode).
 //!
 //! Mode keys come from the keyboard and from the pad's buttons. Two rules keep contradictions
 //! safe: within one tick Halt (H) and Stop (X) win over any other mode key; otherwise the last
@@ -14,7 +17,7 @@ use hexapod_ipc_types::Driver;
 use hexapod_vehicle::StepHeightRange;
 use serde::Deserialize;
 
-use crate::assignment::{Assignment, Scale, axes};
+use crate::assignment::{Assignment, Scale, Stick, axes};
 use crate::gamepad::{PadMap, PadState};
 use crate::keyboard::{KeyAction, action};
 use crate::timeline::Input;
@@ -33,6 +36,9 @@ pub struct OperatorConfig {
     pub velocity_step: f64,
     /// The gamepad mapping.
     pub gamepad: PadMap,
+    /// A Foxglove Teleop panel's Twist holds the stick this long after it came, s (like the
+    /// gamepad's deadman: when they stop coming, the stick is centred).
+    pub teleop_hold_s: f64,
 }
 
 impl Default for OperatorConfig {
@@ -43,6 +49,7 @@ impl Default for OperatorConfig {
             centre_min_m: 0.5,
             velocity_step: 0.1,
             gamepad: PadMap::default(),
+            teleop_hold_s: 0.25,
         }
     }
 }
@@ -85,6 +92,8 @@ pub struct Operator {
     repaired: u64,
     step_heights: StepHeightRange,
     step_height_m: f64,
+    /// The Teleop stick in force this tick (a fresh Twist), if any.
+    teleop: Option<Stick>,
 }
 
 impl Operator {
@@ -115,7 +124,41 @@ impl Operator {
             repaired: 0,
             step_height_m: step_heights.default_m,
             step_heights,
+            teleop: None,
         }
+    }
+
+    /// The stick of a Teleop Twist: the body velocity over the full-stick rates (lateral +
+    /// right is the Twist's -y), each axis within [-1, 1]; a non-finite value is centred.
+    pub fn teleop_stick(
+        &self,
+        linear_x_m_s: f64,
+        linear_y_m_s: f64,
+        angular_z_rad_s: f64,
+    ) -> Stick {
+        let axis = |v: f64, full: f64| {
+            let a = v / full;
+            if a.is_finite() {
+                a.clamp(-1.0, 1.0)
+            } else {
+                0.0
+            }
+        };
+        [
+            axis(-linear_y_m_s, self.scale.linear_m_s),
+            axis(linear_x_m_s, self.scale.linear_m_s),
+            axis(angular_z_rad_s, self.scale.angular_rad_s),
+        ]
+    }
+
+    /// The Teleop stick for the next command: a fresh Twist's, or none (they stopped).
+    pub fn set_teleop(&mut self, stick: Option<Stick>) {
+        self.teleop = stick;
+    }
+
+    /// How long a Teleop Twist holds, s.
+    pub fn teleop_hold_s(&self) -> f64 {
+        self.config.teleop_hold_s
     }
 
     /// Values repaired so far (non-finite or out of range, from any source).
@@ -174,6 +217,16 @@ impl Operator {
         } else if let Some(&m) = modes.last() {
             self.mode = m;
         }
+        if self.teleop.is_some() && !self.taken_over {
+            // A Teleop panel has no mode keys: it drives on in the script's mode, sub-command
+            // and leg (a gamepad's deadman takes over in the operator's, Halt until a key).
+            self.taken_over = true;
+            if modes.is_empty() {
+                self.mode = script.mode;
+            }
+            self.sub_mode = script.sub_mode;
+            self.leg = script.leg;
+        }
         if reading.deadman {
             self.taken_over = true;
         }
@@ -187,6 +240,8 @@ impl Operator {
             (script.mode, script.axes, 1, Driver::Script)
         } else if reading.deadman {
             (self.mode, reading.stick, 1, Driver::Gamepad)
+        } else if let Some(stick) = self.teleop {
+            (self.mode, stick, 1, Driver::Teleop)
         } else if no_pad {
             // The keys drive: their velocity once one was used (centred before).
             let held = if self.keyboard_used {
@@ -209,7 +264,12 @@ impl Operator {
             sub_mode: self.sub_mode,
             leg: self.leg,
             deadman,
-            axes: axes(self.assignment, stick, &self.scale),
+            // A Teleop Twist is a body velocity: the velocity assignment.
+            axes: if driver == Driver::Teleop {
+                axes(Assignment::Velocity, stick, &self.scale)
+            } else {
+                axes(self.assignment, stick, &self.scale)
+            },
             stick: stick.map(|a| {
                 if a.is_finite() {
                     a.clamp(-1.0, 1.0)
@@ -324,6 +384,26 @@ mod tests {
         let c = o.command(&[], Some(&pad(0.5, true, &[])), &script());
         assert_eq!((c.driver, c.deadman), (Driver::Gamepad, 1));
         assert!(c.stick[1] > 0.4, "{c:?}");
+    }
+
+    #[test]
+    fn a_teleop_twist_drives_in_the_script_s_mode_while_it_is_fresh() {
+        let mut o = op();
+        // Full forward (the vehicle's full-stick rate) and a little twist, to the left.
+        let stick = o.teleop_stick(2.0, 0.5, 0.1);
+        assert_eq!(stick[1], 1.0, "clamped to full");
+        assert!(stick[0] < 0.0, "+y (left) is a left stick");
+        o.set_teleop(Some([0.0, 0.5, 0.0]));
+        let c = o.command(&[], None, &script());
+        assert_eq!(
+            (c.mode, c.driver, c.stick[1], c.axes[1]),
+            (b'D', Driver::Teleop, 0.5, 0.5)
+        );
+        // The Twists stop: the stick is centred in that tick; the mode stays.
+        o.set_teleop(None);
+        let c = o.command(&[], None, &script());
+        assert_eq!((c.mode, c.stick, c.axes), (b'D', [0.0; 3], [0.0; 3]));
+        assert_eq!(o.teleop_stick(f64::NAN, 0.0, 0.0), [0.0; 3]);
     }
 
     #[test]

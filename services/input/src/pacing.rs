@@ -43,19 +43,25 @@ pub struct InputTick {
     next: Option<u64>,
     /// Keys pressed since the last Command.
     keys: Vec<char>,
+    /// The newest Teleop Twist: the tick it was stamped with and its stick.
+    teleop: Option<(u64, [f64; 3])>,
+    /// A Twist holds this many ticks.
+    teleop_hold_ticks: u64,
 }
 
 impl InputTick {
     /// An input for `timeline` ending at `end_tick` (default: the script's end).
     pub fn new(operator: Operator, timeline: Timeline, dt_s: f64, end_tick: Option<u64>) -> Self {
         InputTick {
-            operator,
             end_tick: end_tick.unwrap_or(timeline.end_tick),
             timeline,
             lead: lead_ticks(dt_s),
             half_period_ns: (dt_s * 0.5e9) as u64,
             next: None,
             keys: Vec::new(),
+            teleop: None,
+            teleop_hold_ticks: (operator.teleop_hold_s() / dt_s).round().max(1.0) as u64,
+            operator,
         }
     }
 
@@ -97,6 +103,14 @@ impl InputTick {
         Duration::from_nanos(self.half_period_ns)
     }
 
+    /// A Teleop Twist came from the Foxglove view.
+    pub fn teleop(&mut self, t: &msg::Teleop) {
+        let stick = self
+            .operator
+            .teleop_stick(t.linear_m_s.x, t.linear_m_s.y, t.angular_rad_s.z);
+        self.teleop = Some((t.stamp.tick, stick));
+    }
+
     /// A key came from the console (a Unicode scalar value; anything else is ignored).
     pub fn key(&mut self, code: u32) {
         self.keys.extend(char::from_u32(code));
@@ -113,6 +127,12 @@ impl InputTick {
         mut send: impl FnMut(msg::Command) -> Result<(), E>,
     ) -> Result<Duration, E> {
         for tick in self.due(fb.stamp.tick) {
+            let hold = self.teleop_hold_ticks;
+            self.operator.set_teleop(
+                self.teleop
+                    .filter(|(at, _)| tick <= at + hold)
+                    .map(|(_, stick)| stick),
+            );
             let c = self
                 .operator
                 .command(&self.keys, pad, &self.timeline.at(tick));
