@@ -33,6 +33,7 @@ fn shifted(sample: &Sample, by: u64) -> (&'static str, Vec<u8>) {
         Sample::Event(m) => (t::EVENT.name(), at(m, |m| &mut m.stamp, by)),
         Sample::Status(m) => (t::STATUS.name(), at(m, |m| &mut m.stamp, by)),
         Sample::Truth(m) => (t::TRUTH.name(), at(m, |m| &mut m.stamp, by)),
+        Sample::Teleop(m) => (t::TELEOP.name(), at(m, |m| &mut m.stamp, by)),
     }
 }
 
