@@ -5,7 +5,8 @@ support (protobuf decoded from the schema the file carries) and mcap-ros2-suppor
 Usage: check_3d.py FILE
 Prints JSON: per topic the message count, and from the first and the last /scene its entity ids,
 feet and support-polygon vertices; the body translations of /tf; the URDF's length; the joint
-names of /joint_states; the /log lines by level.
+names of /joint_states; the /log lines per service and level (foxglove.Log numbers: 2 info,
+3 warning, 4 error), and their texts.
 """
 import json
 import sys
@@ -16,7 +17,7 @@ from mcap_ros2.decoder import DecoderFactory as Ros2Decoder
 
 
 def main():
-    out = {"counts": {}, "scenes": [], "bodies": 0, "log_levels": {}, "log_names": []}
+    out = {"counts": {}, "bodies": 0, "log": {}, "log_text": []}
     topics = ["/scene", "/tf", "/joint_states", "/robot_description", "/log"]
     with open(sys.argv[1], "rb") as f:
         reader = make_reader(f, decoder_factories=[ProtobufDecoder(), Ros2Decoder()])
@@ -43,9 +44,9 @@ def main():
             elif t == "/joint_states":
                 out["joints"] = len(decoded.name)
             elif t == "/log":
-                out["log_levels"][str(decoded.level)] = out["log_levels"].get(str(decoded.level), 0) + 1
-                if decoded.name not in out["log_names"]:
-                    out["log_names"].append(decoded.name)
+                key = f"{decoded.name} {decoded.level}"
+                out["log"][key] = out["log"].get(key, 0) + 1
+                out["log_text"].append(f"{decoded.name} {decoded.level} {decoded.message}")
     print(json.dumps(out))
 
 

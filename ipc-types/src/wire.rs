@@ -114,6 +114,9 @@ wire_enum! {
         /// The recorder could not write (a full disk, a device gone) and stopped; control went
         /// on (value: the tick from which the recording is lost).
         RecordingFailed = 7,
+        /// A service logged a warning or an error (value: 3 warning, 4 error; text: the
+        /// service and the message, shortened), for the console's event pane.
+        Log = 8,
     }
 }
 

@@ -179,6 +179,7 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             gamepad: false,
             console: false,
             foxglove: None,
+            log_level: "warn".to_owned(),
         })?;
         if !summary.faults.is_empty() {
             bail!("the {name} graph run had faults: {:?}", summary.faults);

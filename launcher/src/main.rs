@@ -7,6 +7,7 @@ use clap::Parser as _;
 mod cli;
 
 fn main() -> ExitCode {
+    hexapod_runtime::log::init();
     match cli::Cli::parse().execute() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -78,6 +78,8 @@ pub struct RunOptions {
     pub console: bool,
     /// Serve the live Foxglove view at this HOST:PORT (`hexapod-foxglove`).
     pub foxglove: Option<String>,
+    /// The services' log filter (`--log-level`, else `RUST_LOG`, else `info`).
+    pub log_level: String,
 }
 
 /// What a run did: the summary `hexapod run` prints (as text, or as JSON with `--json`).
@@ -322,6 +324,20 @@ impl Sink<'_> {
         self.failed(tick, why)
     }
 
+    /// Records a log line as `/log` (`foxglove.Log`) at `tick`. A log line is not worth a
+    /// fault: one that cannot be written is left out (a raw topic's write reports the error).
+    fn log(&mut self, line: &crate::service_log::LogLine, tick: u64) {
+        let Some(rec) = self.rec.as_mut() else {
+            return;
+        };
+        let Some(id) = rec.raw_channel(crate::service_log::LOG_TOPIC) else {
+            return;
+        };
+        let now = monotonic_ns();
+        self.view_seq = self.view_seq.wrapping_add(1);
+        let _ = rec.write_raw(id, self.view_seq, now, &line.encoded(tick, now));
+    }
+
     /// Feeds the 3D view a plan, feedback or truth (a no-op when not recording).
     fn view(&mut self, feed: impl FnOnce(&mut hexapod_foxglove::View3d)) {
         if let Some((v, _)) = self.view.as_mut() {
@@ -354,7 +370,7 @@ impl Sink<'_> {
     /// The recorder failed at `tick`: it is stopped, and the Event (or fault) returned.
     fn failed(&mut self, tick: u64, why: String) -> Result<Option<Event>, String> {
         self.written += self.rec.as_ref().map_or(0, Recorder::message_count);
-        eprintln!("hexapod run: the recorder stopped at tick {tick}: {why}");
+        tracing::error!(tick, why, "hexapod run: the recorder stopped");
         self.rec = None;
         self.lost = Some((tick, why.clone()));
         match self.on_error {
@@ -701,6 +717,14 @@ fn spawn(
                 .with_context(|| format!("creating {}", service_log.display()))?,
         );
     }
+    // Their logs, collected for the screen (that file while the console is open) and the
+    // recording.
+    let echo: Box<dyn std::io::Write + Send> = match &services.log {
+        Some(f) => Box::new(f.try_clone()?),
+        None => Box::new(std::io::stderr()),
+    };
+    services.logs = Some(crate::service_log::Collector::new(echo));
+    services.log_level.clone_from(&opts.log_level);
     let pty_file = setup.pty_file();
     let start_file = setup.start_file();
     let mut launch = Launch {
@@ -829,7 +853,13 @@ fn record(
         });
         drain!(subs.key, topics::KEY, |_m| {});
         drain!(subs.teleop, topics::TELEOP, |_m| {});
-        drain!(subs.event, topics::EVENT, |_m| {});
+        drain!(subs.event, topics::EVENT, |m| {
+            // The launcher's own events (start, exits, restarts, lateness) in the log too; a
+            // service's log line it forwarded is in it already.
+            if m.stamp.source == Source::Launcher as u32 && m.kind != EventKind::Log as u32 {
+                sink.log(&crate::service_log::LogLine::of_event(&m), m.stamp.tick);
+            }
+        });
         drain!(subs.status, topics::STATUS, |m| {
             timing.status(&m);
             link_done |= m.stamp.source == Source::Link as u32 && m.stamp.tick >= last_tick;
@@ -840,6 +870,21 @@ fn record(
             truth_done |= m.stamp.tick >= last_tick;
             truth_tick = truth_tick.max(m.stamp.tick);
         });
+        if let Some(logs) = &services.logs {
+            for line in logs.drain() {
+                if line.level >= crate::service_log::Level::Warning {
+                    let text = format!("{}: {}", line.service, line.message);
+                    let _ = events.send(event(
+                        tick_now,
+                        EventKind::Log,
+                        Source::Launcher,
+                        line.level as i64,
+                        &text,
+                    ));
+                }
+                sink.log(&line, tick_now);
+            }
+        }
         match sink.write_view() {
             Ok(None) => {}
             Ok(Some(e)) => {
@@ -1054,8 +1099,12 @@ fn open_recording(
     for topic in graph_spec::recorded_topics() {
         rec.add(topic)?;
     }
-    // The 3D view beside them, and the robot description once at the start of each file.
-    for c in hexapod_foxglove::view3d::channels() {
+    // The 3D view and the log beside them, and the robot description once at the start of
+    // each file.
+    for c in hexapod_foxglove::view3d::channels()
+        .into_iter()
+        .chain([crate::service_log::log_channel()])
+    {
         rec.add_raw(
             c.topic,
             &c.schema_name,

@@ -45,6 +45,10 @@ pub(crate) struct Services {
     /// Where the services' output goes while the console owns the terminal (`None`: the
     /// launcher's own stdout and stderr).
     pub(crate) log: Option<std::fs::File>,
+    /// The services' logs (their stderr), collected; `None` leaves their stderr as it is.
+    pub(crate) logs: Option<crate::service_log::Collector>,
+    /// The level filter handed to the services (`--log-level`).
+    pub(crate) log_level: String,
 }
 
 impl Services {
@@ -58,6 +62,8 @@ impl Services {
             scheduling: scheduling.clone(),
             ipc,
             log: None,
+            logs: None,
+            log_level: "info".to_owned(),
         }
     }
 
@@ -79,6 +85,12 @@ impl Services {
             Some(c) => process.env(CPUS_ENV, c),
             None => process.env_remove(CPUS_ENV),
         };
+        if self.logs.is_some() {
+            process
+                .env(hexapod_runtime::log::LOG_FORMAT_ENV, "json")
+                .env(hexapod_runtime::log::LOG_LEVEL_ENV, &self.log_level)
+                .stderr(std::process::Stdio::piped());
+        }
         if spec.binary == DISPLAY.binary {
             // The console stays in the terminal's foreground process group: only that group may
             // read the terminal and set it to raw mode. Ctrl-C is a key there, and closes it.
@@ -89,16 +101,22 @@ impl Services {
             if let Some(log) = &self.log {
                 process
                     .stdin(std::process::Stdio::null())
-                    .stdout(log.try_clone()?)
-                    .stderr(log.try_clone()?);
+                    .stdout(log.try_clone()?);
+                if self.logs.is_none() {
+                    process.stderr(log.try_clone()?);
+                }
             }
         }
-        process.spawn().with_context(|| {
+        let mut child = process.spawn().with_context(|| {
             format!(
                 "cannot start {} (build the workspace binaries: cargo build --workspace --bins)",
                 exe.display()
             )
-        })
+        })?;
+        if let (Some(logs), Some(stderr)) = (&self.logs, child.stderr.take()) {
+            logs.attach(spec.binary, stderr);
+        }
+        Ok(child)
     }
 
     /// Starts a service of the graph spec with its command line, on the CPUs of its class.
@@ -196,6 +214,7 @@ impl Services {
                 Ok(child) => {
                     svc.child = child;
                     svc.restarts += 1;
+                    tracing::warn!(service = name, restarts = svc.restarts, "restarted");
                     let _ = events.send(event(
                         tick,
                         EventKind::ServiceRestarted,
@@ -215,6 +234,7 @@ impl Services {
             || -i64::from(std::os::unix::process::ExitStatusExt::signal(&status).unwrap_or(0)),
             i64::from,
         );
+        tracing::warn!(service = name, %status, tick, "exited");
         let _ = events.send(event(
             tick,
             EventKind::ServiceExited,

@@ -129,6 +129,7 @@ fn foxglove_s_client_sees_the_plan_the_scene_and_the_true_body_pose() {
 
 #[test]
 fn a_port_in_use_is_a_clear_error_and_the_run_goes_on_without_the_view() {
+    // (Its log lines in the recording: `the_services_logs_are_recorded_with_name_level_and_tick`.)
     let taken = TcpListener::bind("127.0.0.1:0").unwrap();
     let port = taken.local_addr().unwrap().port();
     let out = Command::new(env!("CARGO_BIN_EXE_hexapod"))
@@ -392,5 +393,95 @@ fn a_foxglove_teleop_panel_drives_the_vehicle_and_it_halts_when_the_twists_stop(
         "the body stopped: {} m after",
         x(end) - x(last + hold + 20)
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Every service logs through `tracing`; the launcher collects the lines into the recording's
+/// `/log` (foxglove.Log, decoded by mcap-protobuf-support) with the service's name, the level
+/// and the tick, forwards warnings and errors as events for the console, and `hexapod info`
+/// counts them by level. `--log-level` filters what the services log.
+#[test]
+fn the_services_logs_are_recorded_with_name_level_and_tick() {
+    let taken = TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = taken.local_addr().unwrap().port();
+    let dir =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("foxglove-log-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let record = dir.join("log.mcap");
+    let run = |level: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+            .current_dir(workspace())
+            .args([
+                "run",
+                "--lockstep",
+                "--scenario",
+                "configs/scenarios/walk-short.toml",
+            ])
+            .args(["--ticks", "300", "--log-level", level, "--overwrite"])
+            .args(["--foxglove", &format!("127.0.0.1:{port}")])
+            .args(["--prefix", &format!("hxfoxlog_{}_", std::process::id())])
+            .arg("--record")
+            .arg(&record)
+            .env_remove("RUST_LOG")
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let shown = run("info");
+    assert!(
+        shown.contains(&format!(
+            "ERROR hexapod-foxglove: hexapod-foxglove: cannot serve Foxglove on 127.0.0.1:{port}"
+        )),
+        "{shown}"
+    );
+    let r = decoded_3d(&record);
+    assert!(r["log"]["hexapod-foxglove 4"].as_u64().unwrap() >= 1, "{r}");
+    assert!(
+        r["log"]["hexapod 2"].as_u64().unwrap() >= 1,
+        "the launcher's start: {r}"
+    );
+    let texts: Vec<&str> = r["log_text"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_str().unwrap())
+        .collect();
+    assert!(
+        texts
+            .iter()
+            .any(|t| t.contains("cannot serve Foxglove") && t.contains(" tick=")),
+        "{texts:?}"
+    );
+    // The console's event pane gets it as an event.
+    let rec = hexapod_recording::RecordedRun::load(&record).unwrap();
+    assert!(
+        rec.events()
+            .any(|e| e.kind == hexapod_ipc_types::EventKind::Log as u32
+                && String::from_utf8_lossy(&e.text).contains("cannot serve"))
+    );
+    // hexapod info counts the lines by level.
+    let out = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .args(["info", "--json"])
+        .arg(&record)
+        .output()
+        .unwrap();
+    let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(info["log_levels"]["ERROR"].as_u64().unwrap() >= 1, "{info}");
+    assert!(info["log_levels"]["INFO"].as_u64().unwrap() >= 1, "{info}");
+    // At --log-level error the service's info lines are gone, its error is not.
+    let shown = run("error");
+    assert!(!shown.contains("INFO hexapod-foxglove"), "{shown}");
+    assert!(shown.contains("ERROR hexapod-foxglove"), "{shown}");
+    assert!(
+        decoded_3d(&record)["log"]
+            .get("hexapod-foxglove 2")
+            .is_none()
+    );
+    drop(taken);
     std::fs::remove_dir_all(&dir).unwrap();
 }

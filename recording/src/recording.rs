@@ -372,6 +372,42 @@ impl RecordedRun {
     }
 }
 
+/// Every message of `topic` in a recording (its parts in order), as its bytes, streamed:
+/// what a reader of a channel that is not the graph's own needs (`hexapod info` counting the
+/// `/log` lines by level).
+pub fn each_message(
+    path: &Path,
+    topic: &str,
+    mut each: impl FnMut(&[u8]),
+) -> Result<(), RecordingError> {
+    for part in crate::series::series(path) {
+        let mut wanted: Option<std::collections::BTreeSet<u16>> = Some(Default::default());
+        let shown = part.display().to_string();
+        read_records(open(&part)?, |record| {
+            use mcap::records::Record;
+            match record {
+                Record::Channel(c) if c.topic == topic => {
+                    wanted.get_or_insert_default().insert(c.id);
+                }
+                Record::Message { header, data }
+                    if wanted
+                        .as_ref()
+                        .is_some_and(|w| w.contains(&header.channel_id)) =>
+                {
+                    each(&data);
+                }
+                _ => {}
+            }
+            Ok(())
+        })
+        .map_err(|detail| RecordingError::Read {
+            path: shown.clone(),
+            detail,
+        })?;
+    }
+    Ok(())
+}
+
 /// A message of today's type `T`, from a recording of its version (`older`: an earlier one).
 fn decode<T: RosMessage>(data: &[u8], older: bool) -> Result<T, CdrError> {
     if older {

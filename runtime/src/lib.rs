@@ -13,6 +13,7 @@
 
 pub mod clock;
 pub mod graph;
+pub mod log;
 pub mod node;
 pub mod report;
 

@@ -15,12 +15,14 @@ pub fn error_text(e: &anyhow::Error) -> String {
     text
 }
 
-/// A service's `main`: runs it, and on an error prints `name: the error` once and exits 1.
+/// A service's `main`: installs its log ([`crate::log`]), runs it, and on an error logs it once
+/// (`name: the error`, level error) and exits 1.
 pub fn main_of(name: &str, run: impl FnOnce() -> anyhow::Result<()>) -> std::process::ExitCode {
+    crate::log::init();
     match run() {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("{name}: {}", error_text(&e));
+            tracing::error!(service = name, error = %error_text(&e), "{name}: {}", error_text(&e));
             std::process::ExitCode::FAILURE
         }
     }

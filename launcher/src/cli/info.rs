@@ -5,6 +5,10 @@ use std::path::PathBuf;
 
 use clap::Args;
 use hexapod_launcher::recording_file::partial_of;
+use std::collections::BTreeMap;
+
+use hexapod_launcher::service_log::LOG_TOPIC;
+use hexapod_recording::recording::each_message;
 use hexapod_recording::recover::{Info, recover as salvage, scan};
 
 use super::{Format, emit};
@@ -30,10 +34,51 @@ pub struct RecoverArgs {
     json: bool,
 }
 
+/// What `hexapod info` reports: the recording's summary, and its log lines by level.
+#[derive(serde::Serialize)]
+struct InfoReport {
+    #[serde(flatten)]
+    info: Info,
+    /// `/log` lines per level (DEBUG, INFO, WARN, ERROR).
+    log_levels: BTreeMap<&'static str, u64>,
+}
+
+impl std::fmt::Display for InfoReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.info)?;
+        if !self.log_levels.is_empty() {
+            let levels: Vec<String> = self
+                .log_levels
+                .iter()
+                .map(|(l, n)| format!("{n} {l}"))
+                .collect();
+            writeln!(f, "  log: {}", levels.join(", "))?;
+        }
+        Ok(())
+    }
+}
+
 pub fn execute(a: InfoArgs) -> anyhow::Result<()> {
     missing_but_partial(&a.file)?;
+    let info = Info::new(&a.file, &scan(&a.file)?);
+    let mut log_levels = BTreeMap::new();
+    if info.messages.contains_key(LOG_TOPIC) {
+        each_message(&a.file, LOG_TOPIC, |data| {
+            use prost::Message as _;
+            let level =
+                foxglove::messages::Log::decode(data).map_or("unreadable", |l| match l.level {
+                    1 => "DEBUG",
+                    2 => "INFO",
+                    3 => "WARN",
+                    4 => "ERROR",
+                    5 => "FATAL",
+                    _ => "UNKNOWN",
+                });
+            *log_levels.entry(level).or_insert(0) += 1;
+        })?;
+    }
     emit(
-        &Info::new(&a.file, &scan(&a.file)?),
+        &InfoReport { info, log_levels },
         Format::json(a.json, false),
     )
 }

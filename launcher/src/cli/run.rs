@@ -56,6 +56,10 @@ pub struct RunArgs {
     #[arg(long, value_name = "HOST:PORT", num_args = 0..=1,
           default_missing_value = hexapod_launcher::graph_spec::DEFAULT_FOXGLOVE_BIND)]
     foxglove: Option<String>,
+    /// The services' log filter (`info`, `warn`, `hexapod_planner=debug,info`, ...; default:
+    /// `RUST_LOG`, else info).
+    #[arg(long, value_name = "FILTER")]
+    log_level: Option<String>,
     /// Tick period, s (default: from the graph file, else 0.01).
     #[arg(long)]
     dt: Option<f64>,
@@ -136,6 +140,14 @@ impl RunArgs {
             gamepad: self.gamepad || graph.gamepad.unwrap_or(false),
             console,
             foxglove: self.foxglove.or(graph.foxglove.map(|f| f.bind)),
+            log_level: {
+                let level = self
+                    .log_level
+                    .or_else(|| std::env::var("RUST_LOG").ok())
+                    .unwrap_or_else(|| "info".to_owned());
+                hexapod_runtime::log::check_filter(&level).map_err(anyhow::Error::msg)?;
+                level
+            },
         })
     }
 }

@@ -61,7 +61,7 @@ fn run() -> anyhow::Result<()> {
         .listener(std::sync::Arc::new(TeleopListener::new(teleop_tx)))
         .start_blocking()
         .with_context(|| format!("cannot serve Foxglove on {host}:{port} (is the port in use?)"))?;
-    eprintln!("hexapod-foxglove: serving on ws://{host}:{}", server.port());
+    tracing::info!(host, port = server.port(), "serving the Foxglove view");
     let bridge = Bridge::new(&ctx, &topics::ALL)?;
     let mut view = View3d::new(vehicle, args.simulated);
     let node = Node::join("foxglove", Source::Foxglove)?;
@@ -107,7 +107,7 @@ fn run() -> anyhow::Result<()> {
                 Err(e) => {
                     refused += 1;
                     if refused.is_power_of_two() {
-                        eprintln!("hexapod-foxglove: {e} ({refused} refused so far)");
+                        tracing::warn!(refused, error = %e, "a /cmd_vel message was refused");
                     }
                 }
             }

@@ -45,7 +45,7 @@ fn run() -> anyhow::Result<()> {
     let operator = a.operator.as_deref();
     let mut input = InputTick::load(&a.scenario, &a.vehicle, operator, a.dt, a.end_tick)?;
     let mut pads = a.gamepad.then(gilrs::Gilrs::new).and_then(|g| {
-        g.map_err(|e| eprintln!("hexapod-input: no gamepad support ({e}); keys and script only"))
+        g.map_err(|e| tracing::warn!(error = %e, "no gamepad support; keys and script only"))
             .ok()
     });
     let node = Node::join("input", Source::Input)?;

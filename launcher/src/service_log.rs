@@ -1,0 +1,254 @@
+//! The services' logs, collected (docs/architecture.md, "Logs"): each service writes its
+//! `tracing` events to its stderr, one JSON object a line (`hexapod_runtime::log`); a thread per
+//! service reads them, shows each as a readable line (on the launcher's stderr, or in the
+//! services' log file while the console owns the terminal) and hands it to the recorder, which
+//! writes it as `/log` (`foxglove.Log`) with the service's name, the level and the tick. A line
+//! that is not JSON (a panic's message, a library's print) is kept as it is, as a warning.
+
+use std::io::{BufRead as _, BufReader, Write as _};
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::{Arc, Mutex};
+
+/// A log line's level (foxglove.Log's numbering).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Level {
+    /// TRACE and DEBUG.
+    Debug = 1,
+    /// INFO.
+    Info = 2,
+    /// WARN.
+    Warning = 3,
+    /// ERROR.
+    Error = 4,
+}
+
+impl Level {
+    fn parse(s: &str) -> Level {
+        match s {
+            "ERROR" => Level::Error,
+            "WARN" => Level::Warning,
+            "INFO" => Level::Info,
+            _ => Level::Debug,
+        }
+    }
+
+    /// As `tracing` names it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Level::Debug => "DEBUG",
+            Level::Info => "INFO",
+            Level::Warning => "WARN",
+            Level::Error => "ERROR",
+        }
+    }
+}
+
+/// One line of a service's log.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LogLine {
+    /// The service (its binary).
+    pub service: &'static str,
+    /// Its level.
+    pub level: Level,
+    /// The message with its fields (`key=value`).
+    pub message: String,
+    /// Where it was logged.
+    pub file: String,
+    /// See `file`.
+    pub line: u32,
+}
+
+impl LogLine {
+    /// The line a person reads.
+    pub fn human(&self) -> String {
+        format!("{} {}: {}", self.level.name(), self.service, self.message)
+    }
+}
+
+/// A line of a service's stderr.
+pub fn parse(service: &'static str, text: &str) -> LogLine {
+    let raw = || LogLine {
+        service,
+        level: Level::Warning,
+        message: text.trim_end().to_owned(),
+        file: String::new(),
+        line: 0,
+    };
+    let Ok(serde_json::Value::Object(o)) = serde_json::from_str::<serde_json::Value>(text) else {
+        return raw();
+    };
+    let Some(level) = o.get("level").and_then(|l| l.as_str()) else {
+        return raw();
+    };
+    let mut message = o
+        .get("message")
+        .and_then(|m| m.as_str())
+        .unwrap_or_default()
+        .to_owned();
+    for (k, v) in &o {
+        if matches!(
+            k.as_str(),
+            "timestamp" | "level" | "message" | "target" | "filename" | "line_number"
+        ) {
+            continue;
+        }
+        let v = match v {
+            serde_json::Value::String(s) => s.clone(),
+            other => other.to_string(),
+        };
+        message.push_str(&format!(" {k}={v}"));
+    }
+    LogLine {
+        service,
+        level: Level::parse(level),
+        message,
+        file: o
+            .get("filename")
+            .and_then(|f| f.as_str())
+            .unwrap_or_default()
+            .to_owned(),
+        line: o.get("line_number").and_then(|l| l.as_u64()).unwrap_or(0) as u32,
+    }
+}
+
+/// The recording's log channel.
+pub const LOG_TOPIC: &str = "/log";
+
+/// The log channel as the 3D ones are described (foxglove.Log, protobuf).
+pub fn log_channel() -> hexapod_foxglove::view3d::Channel3d {
+    use foxglove::Encode as _;
+    let schema = foxglove::messages::Log::get_schema()
+        .unwrap_or_else(|| foxglove::Schema::new("", "", Vec::new()));
+    hexapod_foxglove::view3d::Channel3d {
+        topic: LOG_TOPIC,
+        schema_name: schema.name,
+        schema_encoding: schema.encoding,
+        schema: schema.data.into_owned(),
+        message_encoding: foxglove::messages::Log::get_message_encoding(),
+    }
+}
+
+impl LogLine {
+    /// A launcher Event as a log line of `hexapod` (exits, restarts and lateness are warnings).
+    pub fn of_event(e: &hexapod_ipc_types::Event) -> LogLine {
+        use hexapod_ipc_types::EventKind as K;
+        let n = e.text.iter().position(|&b| b == 0).unwrap_or(e.text.len());
+        let warning = [
+            K::ServiceExited,
+            K::ServiceRestarted,
+            K::ServiceLate,
+            K::RecordingFailed,
+        ]
+        .iter()
+        .any(|k| *k as u32 == e.kind);
+        LogLine {
+            service: "hexapod",
+            level: if warning { Level::Warning } else { Level::Info },
+            message: String::from_utf8_lossy(&e.text[..n]).into_owned(),
+            file: String::new(),
+            line: 0,
+        }
+    }
+
+    /// As `foxglove.Log` (protobuf) at `tick`, stamped `time_ns`: the service as its name, the
+    /// tick as a field of the message.
+    pub fn encoded(&self, tick: u64, time_ns: u64) -> Vec<u8> {
+        use foxglove::Encode as _;
+        let log = foxglove::messages::Log {
+            timestamp: Some(foxglove::messages::Timestamp::new(
+                (time_ns / 1_000_000_000) as u32,
+                (time_ns % 1_000_000_000) as u32,
+            )),
+            level: self.level as i32,
+            message: format!("{} tick={tick}", self.message),
+            name: self.service.to_owned(),
+            file: self.file.clone(),
+            line: self.line,
+        };
+        let mut buf = Vec::new();
+        let _ = log.encode(&mut buf);
+        buf
+    }
+}
+
+/// Where readable lines are shown.
+type Echo = Arc<Mutex<Box<dyn std::io::Write + Send>>>;
+
+/// The collector: every service's lines, in the order they came.
+pub struct Collector {
+    tx: Sender<LogLine>,
+    rx: Receiver<LogLine>,
+    echo: Echo,
+}
+
+impl Collector {
+    /// A collector showing lines on `echo`.
+    pub fn new(echo: Box<dyn std::io::Write + Send>) -> Collector {
+        let (tx, rx) = channel();
+        Collector {
+            tx,
+            rx,
+            echo: Arc::new(Mutex::new(echo)),
+        }
+    }
+
+    /// Reads a service's stderr until it closes (the service ended).
+    pub fn attach(&self, service: &'static str, stderr: std::process::ChildStderr) {
+        let (tx, echo) = (self.tx.clone(), self.echo.clone());
+        let _ = std::thread::Builder::new()
+            .name(format!("log-{service}"))
+            .spawn(move || {
+                for text in BufReader::new(stderr).lines().map_while(Result::ok) {
+                    let line = parse(service, &text);
+                    if let Ok(mut e) = echo.lock() {
+                        let _ = writeln!(e, "{}", line.human());
+                    }
+                    if tx.send(line).is_err() {
+                        break;
+                    }
+                }
+            });
+    }
+
+    /// The lines that came since the last call.
+    pub fn drain(&self) -> Vec<LogLine> {
+        self.rx.try_iter().collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_json_line_becomes_a_log_line_with_its_fields_and_other_text_a_warning() {
+        let l = parse(
+            "hexapod-link",
+            r#"{"timestamp":"2026-12-15T16:00:00Z","level":"WARN","message":"frame dropped","crc":"0x1234","tick":77,"target":"x","filename":"nodes/src/bin/hexapod-link.rs","line_number":42}"#,
+        );
+        assert_eq!(l.level, Level::Warning);
+        assert_eq!(l.message, "frame dropped crc=0x1234 tick=77");
+        assert_eq!(
+            (l.file.as_str(), l.line),
+            ("nodes/src/bin/hexapod-link.rs", 42)
+        );
+        assert_eq!(
+            l.human(),
+            "WARN hexapod-link: frame dropped crc=0x1234 tick=77"
+        );
+        let p = parse("hexapod-planner", "thread 'main' panicked at src/x.rs:1:1:");
+        assert_eq!(
+            (p.level, p.message.as_str()),
+            (Level::Warning, "thread 'main' panicked at src/x.rs:1:1:")
+        );
+        assert_eq!(
+            parse("x", r#"{"level":"ERROR","message":"m"}"#).level,
+            Level::Error
+        );
+        assert_eq!(
+            parse("x", "{}").level,
+            Level::Warning,
+            "no level: kept as text"
+        );
+    }
+}
