@@ -202,7 +202,8 @@ mod tests {
         assert!(EventKind::try_from(0).is_err());
         assert_eq!(ServiceState::try_from(1), Ok(ServiceState::Running));
         assert_eq!(Source::try_from(4), Ok(Source::Link));
-        assert!(Source::try_from(7).is_err());
+        assert_eq!(Source::try_from(7), Ok(Source::Foxglove));
+        assert!(Source::try_from(8).is_err());
         assert!(StampFlags(3).contains(StampFlags::NO_FRESH_COMMAND));
         assert!(!StampFlags::NONE.contains(StampFlags::NO_FRESH_COMMAND));
     }

@@ -128,6 +128,19 @@ pub struct BenchReport {
     pub e2e_unpinned_p99_us: f64,
     /// Deadline misses of the unpinned run.
     pub deadline_misses_unpinned: usize,
+    /// The control path, recorded without the 3D view: p50.
+    pub e2e_without_3d_p50_us: f64,
+    /// p99.
+    pub e2e_without_3d_p99_us: f64,
+    /// The control path, recorded with the 3D view and the live Foxglove server on: p50.
+    pub e2e_with_foxglove_p50_us: f64,
+    /// p99.
+    pub e2e_with_foxglove_p99_us: f64,
+    /// Deadline misses of that run.
+    pub deadline_misses_with_foxglove: usize,
+    /// What the recorder's 3D channels and the live server cost together at p50, as a
+    /// fraction of the p50 recorded without them.
+    pub view3d_and_foxglove_cost_p50: f64,
     /// Every stage of the recorded run.
     pub stages: std::collections::BTreeMap<&'static str, Percentiles>,
     /// `e2e_p50_us` over the raw hop p50 of iceoryx2's default wake-up (the socket): how the
@@ -151,10 +164,12 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
     let first = opts.ipc;
     let raw = raw_hop(opts, first)?;
     // One graph run in real time; its profile, or an error if it had faults.
-    let graph_run = |name: &str,
-                     record: Option<PathBuf>,
-                     scheduling: Scheduling,
-                     ipc: Ipc|
+    let graph_run_with = |name: &str,
+                          record: Option<PathBuf>,
+                          scheduling: Scheduling,
+                          ipc: Ipc,
+                          view3d: bool,
+                          foxglove: Option<String>|
      -> anyhow::Result<Profile> {
         let summary = run(&RunOptions {
             scenario: opts.scenario.clone(),
@@ -178,8 +193,9 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             operator: None,
             gamepad: false,
             console: false,
-            foxglove: None,
+            foxglove,
             log_level: "warn".to_owned(),
+            view3d,
         })?;
         if !summary.faults.is_empty() {
             bail!("the {name} graph run had faults: {:?}", summary.faults);
@@ -188,8 +204,32 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             .profile
             .ok_or_else(|| anyhow::anyhow!("the {name} graph run has no profile"))
     };
+    let graph_run = |name: &str, record: Option<PathBuf>, scheduling: Scheduling, ipc: Ipc| {
+        graph_run_with(name, record, scheduling, ipc, true, None)
+    };
     let record = Some(opts.record.clone());
     let p_on = graph_run("recorded", record.clone(), Scheduling::split(), first)?;
+    // What the 3D view and the Foxglove server cost: recorded without the 3D channels, and
+    // with them and the live view serving on a free port of this machine.
+    let p_plain = graph_run_with(
+        "recorded without 3D",
+        record.clone(),
+        Scheduling::split(),
+        first,
+        false,
+        None,
+    )?;
+    let port = std::net::TcpListener::bind("127.0.0.1:0")?
+        .local_addr()?
+        .port();
+    let p_fox = graph_run_with(
+        "recorded with the Foxglove view",
+        record.clone(),
+        Scheduling::split(),
+        first,
+        true,
+        Some(format!("127.0.0.1:{port}")),
+    )?;
     let p_off = graph_run("unrecorded", None, Scheduling::split(), first)?;
     let p_free = graph_run("unpinned", record.clone(), Scheduling::default(), first)?;
     let report = |v: Ipc, raw: &Percentiles, p: &Profile| {
@@ -219,9 +259,11 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
         .iter()
         .find(|w| w.wakeup == Wakeup::Socket.name() && w.spin_us == 0)
         .map_or(raw.p50, |w| w.raw_hop_p50_us);
-    let (off, free) = (
+    let (off, free, plain, fox) = (
         &p_off.stages["feedback_to_joints"],
         &p_free.stages["feedback_to_joints"],
+        &p_plain.stages["feedback_to_joints"],
+        &p_fox.stages["feedback_to_joints"],
     );
     Ok(BenchReport {
         rate_hz: opts.rate_hz,
@@ -236,6 +278,12 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
         e2e_unpinned_p50_us: free.p50,
         e2e_unpinned_p99_us: free.p99,
         deadline_misses_unpinned: p_free.deadline_misses,
+        e2e_without_3d_p50_us: plain.p50,
+        e2e_without_3d_p99_us: plain.p99,
+        e2e_with_foxglove_p50_us: fox.p50,
+        e2e_with_foxglove_p99_us: fox.p99,
+        deadline_misses_with_foxglove: p_fox.deadline_misses,
+        view3d_and_foxglove_cost_p50: (fox.p50 - plain.p50) / plain.p50,
         stages: p_on.stages,
         raw_hop: raw,
     })
@@ -383,6 +431,15 @@ impl std::fmt::Display for BenchReport {
             fp99 = self.e2e_unpinned_p99_us,
             fdm = self.deadline_misses_unpinned,
         );
+        text.push_str(&format!(
+            "  recorded without the 3D view: p50 {:.1} us, p99 {:.1} us; with it and the Foxglove server: p50 {:.1} us, p99 {:.1} us, deadline misses {} ({:+.1} % at p50)\n",
+            self.e2e_without_3d_p50_us,
+            self.e2e_without_3d_p99_us,
+            self.e2e_with_foxglove_p50_us,
+            self.e2e_with_foxglove_p99_us,
+            self.deadline_misses_with_foxglove,
+            self.view3d_and_foxglove_cost_p50 * 100.0
+        ));
         text.push_str(&format!(
             "  the same over iceoryx2's default floor (socket): {:.2} x raw p50\n\
              \x20 wake-ups side by side (recorder on, each against its own floor):\n",

@@ -80,6 +80,8 @@ pub struct RunOptions {
     pub foxglove: Option<String>,
     /// The services' log filter (`--log-level`, else `RUST_LOG`, else `info`).
     pub log_level: String,
+    /// Record the 3D view (`/scene`, `/tf`, `/joint_states`) beside the graph's topics.
+    pub view3d: bool,
 }
 
 /// What a run did: the summary `hexapod run` prints (as text, or as JSON with `--json`).
@@ -576,13 +578,13 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         }
         None => None,
     };
-    // The vehicle of the 3D view, when recording.
+    // The vehicle of the 3D view, when recording it.
     let claim_view = match &claim {
-        Some(_) => Some(hexapod_vehicle::Vehicle::from_toml_str(
+        Some(_) if opts.view3d => Some(hexapod_vehicle::Vehicle::from_toml_str(
             &setup.vehicle_text,
             &setup.vehicle_path.display().to_string(),
         )?),
-        None => None,
+        _ => None,
     };
     let mut sink = Sink {
         rec: match &claim {

@@ -78,13 +78,14 @@ fn foxglove_s_client_sees_the_plan_the_scene_and_the_true_body_pose() {
         .map(|c| c["topic"].as_str().unwrap())
         .collect();
     for t in [
-        "/command",
-        "/feedback",
-        "/plan",
-        "/joints",
-        "/status",
-        "/truth",
-        "/event",
+        "command",
+        "feedback",
+        "plan",
+        "joints",
+        "status",
+        "truth",
+        "event",
+        "teleop",
         "/scene",
         "/tf",
         "/joint_states",
@@ -484,4 +485,69 @@ fn the_services_logs_are_recorded_with_name_level_and_tick() {
     );
     drop(taken);
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The layout in docs/ names only topics a recording has (or the Teleop panel publishes, or its
+/// own user script makes).
+#[test]
+fn the_foxglove_layout_names_the_recording_s_topics() {
+    let layout: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(workspace().join("docs/foxglove-layout.json")).unwrap(),
+    )
+    .unwrap();
+    let run =
+        hexapod_recording::recover::scan(&workspace().join("recordings/golden/walk-short.mcap"))
+            .unwrap();
+    let mut have: Vec<String> = run.messages.keys().cloned().collect();
+    // The 3D view and the log of a recording made today (the goldens predate them).
+    have.extend(
+        [
+            "/scene",
+            "/tf",
+            "/joint_states",
+            "/robot_description",
+            "/log",
+        ]
+        .map(String::from),
+    );
+    let mut named = Vec::new();
+    let config = &layout["configById"];
+    for (id, panel) in config.as_object().unwrap() {
+        for key in ["topicPath", "topic", "topicToRender"] {
+            if let Some(t) = panel[key].as_str() {
+                named.push((id.clone(), t.split('.').next().unwrap().to_owned()));
+            }
+        }
+        for p in panel["paths"].as_array().into_iter().flatten() {
+            let t = p["value"]
+                .as_str()
+                .unwrap()
+                .split('.')
+                .next()
+                .unwrap()
+                .to_owned();
+            named.push((id.clone(), t));
+        }
+        for (t, _) in panel["topics"].as_object().into_iter().flatten() {
+            named.push((id.clone(), t.clone()));
+        }
+        for (_, l) in panel["layers"].as_object().into_iter().flatten() {
+            if let Some(t) = l["topic"].as_str() {
+                named.push((id.clone(), t.to_owned()));
+            }
+        }
+    }
+    assert!(named.len() >= 8, "{named:?}");
+    for (panel, topic) in &named {
+        let published = topic == "/cmd_vel" || topic.starts_with("/studio_script/");
+        assert!(
+            published || have.contains(topic),
+            "{panel} names {topic}, which a recording does not have ({have:?})"
+        );
+    }
+    // The latency script reads the feedback and the link's status.
+    let script = layout["userNodes"]["control-path-latency"]["sourceCode"]
+        .as_str()
+        .unwrap();
+    assert!(script.contains("[\"feedback\", \"status\"]"), "{script}");
 }

@@ -42,7 +42,7 @@ function decoderOf(channel) {
 client.on("advertise", (channels) => {
   for (const c of channels) {
     report.channels.push({ topic: c.topic, encoding: c.encoding, schemaName: c.schemaName });
-    if (["/plan", "/scene", "/tf", "/truth", "/joint_states", "/robot_description"].includes(c.topic)) {
+    if (["plan", "/scene", "/tf", "truth", "/joint_states", "/robot_description"].includes(c.topic)) {
       const decode = decoderOf(c);
       if (decode) {
         decoders.set(client.subscribe(c.id), { topic: c.topic, decode });
@@ -63,11 +63,11 @@ client.on("message", ({ subscriptionId, data }) => {
     report.errors.push(`${d.topic}: ${e}`);
     return;
   }
-  if (d.topic === "/plan") {
+  if (d.topic === "plan") {
     const tick = Number(m.stamp.tick);
     report.planTicks.push(tick);
     plans.set(tick, m);
-  } else if (d.topic === "/truth") {
+  } else if (d.topic === "truth") {
     truths.set(Number(m.stamp.tick), m);
   } else if (d.topic === "/scene") {
     const feet = m.entities.find((e) => e.id === "feet");

@@ -60,6 +60,9 @@ pub struct RunArgs {
     /// `RUST_LOG`, else info).
     #[arg(long, value_name = "FILTER")]
     log_level: Option<String>,
+    /// Record only the graph's topics, without the 3D view (/scene, /tf, /joint_states).
+    #[arg(long)]
+    no_3d: bool,
     /// Tick period, s (default: from the graph file, else 0.01).
     #[arg(long)]
     dt: Option<f64>,
@@ -148,6 +151,7 @@ impl RunArgs {
                 hexapod_runtime::log::check_filter(&level).map_err(anyhow::Error::msg)?;
                 level
             },
+            view3d: !self.no_3d,
         })
     }
 }

@@ -1,5 +1,6 @@
 //! Every channel of the live view on one foxglove context: the graph's topics as they are
-//! recorded (`ros2msg` schemas, `cdr` bytes), and the 3D channels of [`crate::view3d`].
+//! recorded (the same names, `ros2msg` schemas and `cdr` bytes, so one layout serves a live run
+//! and a recording), and the 3D channels of [`crate::view3d`].
 
 use std::sync::Arc;
 
@@ -28,13 +29,14 @@ fn channel(
 }
 
 impl Bridge {
-    /// The channels of `topics` (by their graph names, `/plan` for `plan`) and the 3D ones.
+    /// The channels of `topics` (by their graph names, as the recording has them: `plan`) and
+    /// the 3D ones.
     pub fn new(ctx: &Arc<Context>, topics: &[AnyTopic]) -> Result<Bridge, FoxgloveError> {
         let raw = topics
             .iter()
             .map(|t| {
                 let schema = Schema::new(t.schema_name, "ros2msg", (t.schema)().into_bytes());
-                Ok((*t, channel(ctx, &format!("/{}", t.name), schema, "cdr")?))
+                Ok((*t, channel(ctx, t.name, schema, "cdr")?))
             })
             .collect::<Result<Vec<_>, FoxgloveError>>()?;
         let view = channels()
