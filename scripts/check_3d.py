@@ -3,8 +3,8 @@
 support (protobuf decoded from the schema the file carries) and mcap-ros2-support.
 
 Usage: check_3d.py FILE
-Prints JSON: per topic the message count, and from the first and the last /scene its entity ids,
-feet and support-polygon vertices; the body translations of /tf; the URDF's length; the joint
+Prints JSON: per topic the message count; the terrain (its frame, boxes and cones); from the last
+tick's /scene its entity ids, feet, legs and support-polygon vertices; the body translations of /tf; the URDF's length; the joint
 names of /joint_states; the /log lines per service and level (foxglove.Log numbers: 2 info,
 3 warning, 4 error), and their texts.
 """
@@ -26,6 +26,10 @@ def main():
             out["counts"][t] = out["counts"].get(t, 0) + 1
             if t == "/scene":
                 ents = {e.id: e for e in decoded.entities}
+                if "terrain" in ents:
+                    e = ents["terrain"]
+                    out["terrain"] = {"frame": e.frame_id, "cubes": len(e.cubes), "cylinders": len(e.cylinders)}
+                    continue
                 tick = next(kv.value for kv in ents["feet"].metadata if kv.key == "tick")
                 poly = ents["support_polygon"].lines
                 out["last_scene"] = {

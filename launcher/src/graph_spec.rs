@@ -253,7 +253,9 @@ pub const FOXGLOVE: ServiceSpec = ServiceSpec {
             "--bind".into(),
             l.foxglove.unwrap_or(DEFAULT_FOXGLOVE_BIND).to_owned(),
         ];
-        a.extend(flag(l.simulated, "--simulated"));
+        if l.simulated {
+            a.extend(["--simulated".into(), "--scenario".into(), path(l.scenario)]);
+        }
         a
     },
 };
@@ -414,7 +416,7 @@ mod tests {
         };
         assert_eq!(
             (FOXGLOVE.args)(&l).join(" "),
-            "--vehicle v.toml --bind 127.0.0.1:9000 --simulated"
+            "--vehicle v.toml --bind 127.0.0.1:9000 --simulated --scenario s.toml"
         );
         assert_eq!(
             (SIM.args)(&l).join(" "),

@@ -1119,13 +1119,24 @@ fn open_recording(
         &setup.vehicle_text,
         &setup.vehicle_path.display().to_string(),
     )?;
+    let mut view = hexapod_foxglove::View3d::new(vehicle, false);
+    if opts.device.is_none() {
+        view = view.with_terrain(
+            hexapod_sim::Scenario::load(&opts.scenario)?
+                .simulator
+                .terrain()
+                .clone(),
+        );
+    }
+    let now = monotonic_ns();
     if let Some(id) = rec.raw_channel(hexapod_foxglove::view3d::ROBOT_DESCRIPTION) {
-        rec.write_raw(
-            id,
-            0,
-            monotonic_ns(),
-            &hexapod_foxglove::View3d::new(vehicle, false).robot_description(),
-        )?;
+        rec.write_raw(id, 0, now, &view.robot_description())?;
+    }
+    if let (Some(id), Some(terrain)) = (
+        rec.raw_channel(hexapod_foxglove::view3d::SCENE),
+        view.terrain(now),
+    ) {
+        rec.write_raw(id, 0, now, &terrain)?;
     }
     let mut meta = BTreeMap::new();
     meta.insert("version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());

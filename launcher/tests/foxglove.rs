@@ -119,6 +119,10 @@ fn foxglove_s_client_sees_the_plan_the_scene_and_the_true_body_pose() {
         assert!(p["error_m"].as_f64().unwrap() < 1e-9, "{p}");
     }
     assert!(r["robotDescription"].as_u64().unwrap() > 1000, "a URDF");
+    assert_eq!(
+        r["terrain"]["frame"], "world",
+        "the terrain, sent now and then: {r}"
+    );
     assert_eq!(r["jointStates"], 18);
     assert!(
         String::from_utf8_lossy(&out.stdout).contains("hexapod run:"),
@@ -186,11 +190,15 @@ fn decoded_3d(file: &Path) -> serde_json::Value {
 }
 
 /// A walk's 3D view as the readers decoded it: a scene, a body transform and joint states per
-/// tick, the URDF once.
+/// tick, the URDF and the terrain once.
 fn assert_walk_in_3d(r: &serde_json::Value, ticks: u64) {
-    for topic in ["/scene", "/tf", "/joint_states"] {
+    for topic in ["/tf", "/joint_states"] {
         assert_eq!(r["counts"][topic], ticks, "{topic}: {r}");
     }
+    // A scene a tick, and the terrain once (flat ground: the base slab).
+    assert_eq!(r["counts"]["/scene"], ticks + 1, "{r}");
+    assert_eq!(r["terrain"]["frame"], "world", "{r}");
+    assert_eq!(r["terrain"]["cubes"], 1, "{r}");
     assert_eq!(r["counts"]["/robot_description"], 1, "{r}");
     assert_eq!(r["bodies"], ticks, "a body transform per tick");
     assert!(r["urdf_chars"].as_u64().unwrap() > 1000);

@@ -70,6 +70,11 @@ client.on("message", ({ subscriptionId, data }) => {
   } else if (d.topic === "truth") {
     truths.set(Number(m.stamp.tick), m);
   } else if (d.topic === "/scene") {
+    const terrain = m.entities.find((e) => e.id === "terrain");
+    if (terrain) {
+      report.terrain = { frame: terrain.frame_id ?? terrain.frameId, cubes: terrain.cubes.length };
+      return;
+    }
     const feet = m.entities.find((e) => e.id === "feet");
     const poly = m.entities.find((e) => e.id === "support_polygon");
     const tick = Number(feet.metadata.find((kv) => kv.key === "tick").value);

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use clap::Args;
 use hexapod_foxglove::View3d;
-use hexapod_foxglove::view3d::{ROBOT_DESCRIPTION, channels};
+use hexapod_foxglove::view3d::{ROBOT_DESCRIPTION, SCENE, channels};
 use hexapod_recording::Sample;
 use hexapod_recording::recover::{AddedChannel, Copied, copy_adding};
 use hexapod_vehicle::Vehicle;
@@ -35,6 +35,8 @@ pub fn execute(a: ExportArgs) -> anyhow::Result<()> {
     let index = |topic: &str| added.iter().position(|c| c.topic == topic).unwrap_or(0);
     let drop: Vec<&str> = added.iter().map(|c| c.topic).collect();
     let mut view: Option<View3d> = None;
+    // A scenario attached before the vehicle: its terrain waits for the view.
+    let mut pending_terrain: Option<hexapod_sim::Terrain> = None;
     let mut frames = 0u64;
     let scan = copy_adding(
         &a.input,
@@ -58,10 +60,39 @@ pub fn execute(a: ExportArgs) -> anyhow::Result<()> {
                         "recorded vehicle.toml",
                     )
                     .map_err(|e| e.to_string())?;
-                    let v = View3d::new(vehicle, simulated);
-                    let description = v.robot_description();
+                    let mut v = View3d::new(vehicle, simulated);
+                    let mut out = vec![(index(ROBOT_DESCRIPTION), log_time, v.robot_description())];
+                    if let Some(t) = pending_terrain.take() {
+                        v = v.with_terrain(t);
+                        out.extend(v.terrain(log_time).map(|m| (index(SCENE), log_time, m)));
+                    }
                     view = Some(v);
-                    vec![(index(ROBOT_DESCRIPTION), log_time, description)]
+                    out
+                }
+                Copied::Attachment("scenario.toml", data, log_time) => {
+                    // The simulator's terrain, drawn once (a file that does not parse as a
+                    // scenario has none to draw).
+                    let file: Option<hexapod_sim::scenario::ScenarioFile> =
+                        toml::from_str(&String::from_utf8_lossy(data)).ok();
+                    let terrain = file
+                        .filter(|_| simulated)
+                        .and_then(|f| hexapod_sim::Terrain::new(f.terrain).ok());
+                    match (terrain, view.take()) {
+                        (Some(t), Some(v)) => {
+                            let v = v.with_terrain(t);
+                            let out = v
+                                .terrain(log_time)
+                                .map(|m| vec![(index(SCENE), log_time, m)])
+                                .unwrap_or_default();
+                            view = Some(v);
+                            out
+                        }
+                        (t, v) => {
+                            pending_terrain = t;
+                            view = v;
+                            Vec::new()
+                        }
+                    }
                 }
                 Copied::Attachment(..) => Vec::new(),
                 Copied::Sample(log_time, sample) => {

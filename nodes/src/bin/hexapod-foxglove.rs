@@ -30,6 +30,9 @@ struct Args {
     /// The simulator runs (draw each tick with its truth).
     #[arg(long)]
     simulated: bool,
+    /// The simulator's scenario (its terrain is drawn).
+    #[arg(long)]
+    scenario: Option<std::path::PathBuf>,
 }
 
 fn main() -> std::process::ExitCode {
@@ -64,6 +67,14 @@ fn run() -> anyhow::Result<()> {
     tracing::info!(host, port = server.port(), "serving the Foxglove view");
     let bridge = Bridge::new(&ctx, &topics::ALL)?;
     let mut view = View3d::new(vehicle, args.simulated);
+    if let Some(path) = &args.scenario {
+        view = view.with_terrain(
+            hexapod_sim::Scenario::load(path)?
+                .simulator
+                .terrain()
+                .clone(),
+        );
+    }
     let node = Node::join("foxglove", Source::Foxglove)?;
     let commands = node.reader(topics::COMMAND)?;
     let feedback = node.reader(topics::FEEDBACK)?;
@@ -117,6 +128,9 @@ fn run() -> anyhow::Result<()> {
         }
         if described.is_none_or(|t| t.elapsed() >= DESCRIPTION_EVERY) {
             bridge.robot_description(&view.robot_description());
+            if let Some(t) = view.terrain(now_ns()) {
+                bridge.scene(&t);
+            }
             described = Some(Instant::now());
         }
         Ok::<_, anyhow::Error>(Next::Sleep(PERIOD))

@@ -67,6 +67,11 @@ impl Bridge {
         self.view(ROBOT_DESCRIPTION, data);
     }
 
+    /// A `/scene` message of its own (the terrain).
+    pub fn scene(&self, data: &[u8]) {
+        self.view(crate::view3d::SCENE, data);
+    }
+
     /// One tick's 3D messages.
     pub fn tick(&self, messages: &Tick3d) {
         for (topic, data) in messages {

@@ -3,6 +3,7 @@
 //!
 //! * [`scene`]: the 3D scene of one tick (`/scene`, `foxglove.SceneUpdate`) from the display's
 //!   model and the measured joints.
+//! * [`terrain`]: the scenario's terrain (base plane, platforms, ditches, rocks) in `world`.
 //! * [`transforms`]: world to body and body to each foot (`/tf`, `foxglove.FrameTransforms`).
 //! * [`ros_std`]: the two ROS standard messages a URDF viewer needs, `sensor_msgs/JointState`
 //!   and `std_msgs/String`, in ros2msg and CDR.
@@ -16,6 +17,7 @@ pub mod latest;
 pub mod ros_std;
 pub mod scene;
 pub mod teleop;
+pub mod terrain;
 pub mod transforms;
 pub mod view3d;
 

@@ -91,6 +91,7 @@ pub type Tick3d = [(&'static str, Vec<u8>); 3];
 /// once its partners are in.
 pub struct View3d {
     vehicle: Vehicle,
+    terrain: Option<hexapod_sim::Terrain>,
     urdf: String,
     joint_names: Vec<String>,
     latest: Latest,
@@ -101,6 +102,7 @@ impl View3d {
     /// The view of a vehicle; `simulated`: truth comes too (the body's pose is taken from it).
     pub fn new(vehicle: Vehicle, simulated: bool) -> View3d {
         View3d {
+            terrain: None,
             urdf: urdf(&vehicle),
             joint_names: all_joint_names(&vehicle),
             vehicle,
@@ -122,6 +124,24 @@ impl View3d {
     /// A truth came.
     pub fn truth(&mut self, t: Truth) {
         self.latest.truth(t);
+    }
+
+    /// The view draws the simulator's terrain too.
+    pub fn with_terrain(mut self, terrain: hexapod_sim::Terrain) -> View3d {
+        self.terrain = Some(terrain);
+        self
+    }
+
+    /// The terrain as a `/scene` message stamped `stamp_ns` (none without a simulator): sent
+    /// once at the start, and again now and then to a live viewer.
+    pub fn terrain(&self, stamp_ns: u64) -> Option<Vec<u8>> {
+        let stamp = Timestamp::new(
+            (stamp_ns / 1_000_000_000) as u32,
+            (stamp_ns % 1_000_000_000) as u32,
+        );
+        self.terrain
+            .as_ref()
+            .map(|t| encoded(&crate::terrain::terrain(t, stamp)))
     }
 
     /// The robot description message.
