@@ -113,7 +113,8 @@ fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
     let plans = kept["messages"]["plan"].as_u64().unwrap();
     assert!(plans >= 150, "{kept}");
     assert!(kept["metadata"]["run"]["dt_s"] == "0.01", "{kept}");
-    // The official reader opens the salvaged file, summary and all, and decodes every message.
+    // The official reader opens the salvaged file, summary and all, and decodes every message of
+    // the graph's topics (the 3D view's protobuf needs another decoder: launcher/tests/foxglove.rs).
     let py = common::python();
     let out = Process::new(&py)
         .args([
@@ -124,7 +125,8 @@ fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
              r = make_reader(open(sys.argv[1], 'rb'), decoder_factories=[DecoderFactory()])\n\
              assert r.get_summary() is not None\n\
              n = {}\n\
-             for s, c, m, d in r.iter_decoded_messages():\n\
+             graph = [c.topic for c in r.get_summary().channels.values() if c.message_encoding == 'cdr']\n\
+             for s, c, m, d in r.iter_decoded_messages(topics=graph):\n\
              \x20   n[c.topic] = n.get(c.topic, 0) + 1\n\
              print(json.dumps(n))",
             salvaged.to_str().unwrap(),

@@ -326,10 +326,15 @@ fn a_split_recording_is_a_series_of_complete_files_read_as_one() {
         "--split-mb",
         "1",
     ]);
-    assert_eq!(summary["recording_parts"], 2, "{summary}");
+    // The walk with its 3D view is about 2.5 MB: three parts of about 1 MB.
+    let parts = summary["recording_parts"].as_u64().unwrap();
+    assert!(parts >= 2, "{summary}");
     let second = hexapod_recording::series::part_path(&record, 1);
+    let all: Vec<std::path::PathBuf> = (0..parts as u32)
+        .map(|k| hexapod_recording::series::part_path(&record, k))
+        .collect();
     let mut plans = 0;
-    for part in [&record, &second] {
+    for part in &all {
         let bytes = std::fs::read(part).unwrap();
         // Each part is a complete MCAP file of its own, configs and all.
         let s = mcap::Summary::read(&bytes).unwrap().unwrap();
@@ -349,7 +354,7 @@ fn a_split_recording_is_a_series_of_complete_files_read_as_one() {
     let info = hexapod(&["info", file, "--json"]);
     assert_eq!(
         (info["parts"].as_u64(), info["complete"].as_bool()),
-        (Some(2), Some(true)),
+        (Some(parts), Some(true)),
         "{info}"
     );
     assert_eq!(info["messages"]["plan"], 3000, "{info}");
@@ -374,6 +379,7 @@ fn a_split_recording_is_a_series_of_complete_files_read_as_one() {
         file,
         "--overwrite",
     ]);
+    assert!(all[1..].iter().all(|p| !p.exists()), "no old part is left");
     assert!(!second.exists());
     let info = hexapod(&["info", file, "--json"]);
     assert_eq!(info["parts"], 1, "{info}");

@@ -63,7 +63,8 @@ pub fn execute(a: InfoArgs) -> anyhow::Result<()> {
     let info = Info::new(&a.file, &scan(&a.file)?);
     let mut log_levels = BTreeMap::new();
     if info.messages.contains_key(LOG_TOPIC) {
-        each_message(&a.file, LOG_TOPIC, |data| {
+        // The lines up to any damage (the scan above reports it): a count, not a verdict.
+        let _ = each_message(&a.file, LOG_TOPIC, |data| {
             use prost::Message as _;
             let level =
                 foxglove::messages::Log::decode(data).map_or("unreadable", |l| match l.level {
@@ -75,7 +76,7 @@ pub fn execute(a: InfoArgs) -> anyhow::Result<()> {
                     _ => "UNKNOWN",
                 });
             *log_levels.entry(level).or_insert(0) += 1;
-        })?;
+        });
     }
     emit(
         &InfoReport { info, log_levels },
