@@ -155,10 +155,7 @@ impl LogLine {
     pub fn encoded(&self, tick: u64, time_ns: u64) -> Vec<u8> {
         use foxglove::Encode as _;
         let log = foxglove::messages::Log {
-            timestamp: Some(foxglove::messages::Timestamp::new(
-                (time_ns / 1_000_000_000) as u32,
-                (time_ns % 1_000_000_000) as u32,
-            )),
+            timestamp: Some(hexapod_foxglove::view3d::timestamp(time_ns)),
             level: self.level as i32,
             message: format!("{} tick={tick}", self.message),
             name: self.service.to_owned(),

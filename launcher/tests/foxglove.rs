@@ -12,6 +12,15 @@ fn workspace() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
 }
 
+/// Waits up to 30 s for the Foxglove server of a run to listen on `port`.
+fn wait_for_server(port: u16) {
+    let until = Instant::now() + Duration::from_secs(30);
+    while TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(Instant::now() < until, "the Foxglove server did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
 /// A port nobody listens on now.
 fn free_port() -> u16 {
     TcpListener::bind("127.0.0.1:0")
@@ -48,11 +57,7 @@ fn foxglove_s_client_sees_the_plan_the_scene_and_the_true_body_pose() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let until = Instant::now() + Duration::from_secs(30);
-    while TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(Instant::now() < until, "the Foxglove server did not start");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_for_server(port);
     let client = Command::new("node")
         .arg(workspace().join("tests/foxglove-client/client.mjs"))
         .arg(format!("ws://127.0.0.1:{port}"))
@@ -320,11 +325,7 @@ fn a_foxglove_teleop_panel_drives_the_vehicle_and_it_halts_when_the_twists_stop(
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let until = Instant::now() + Duration::from_secs(30);
-    while TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(Instant::now() < until, "the Foxglove server did not start");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_for_server(port);
     let client = Command::new("node")
         .arg(workspace().join("tests/foxglove-client/teleop.mjs"))
         .arg(format!("ws://127.0.0.1:{port}"))

@@ -77,6 +77,11 @@ pub fn channels() -> Vec<Channel3d> {
     ]
 }
 
+/// A time in ns since the epoch (or the recording's clock) as a Foxglove timestamp.
+pub fn timestamp(ns: u64) -> Timestamp {
+    Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
+}
+
 fn encoded<T: Encode>(m: &T) -> Vec<u8> {
     let mut buf = Vec::with_capacity(m.encoded_len().unwrap_or(1024));
     // Encoding into a growable buffer cannot run out of room.
@@ -135,10 +140,7 @@ impl View3d {
     /// The terrain as a `/scene` message stamped `stamp_ns` (none without a simulator): sent
     /// once at the start, and again now and then to a live viewer.
     pub fn terrain(&self, stamp_ns: u64) -> Option<Vec<u8>> {
-        let stamp = Timestamp::new(
-            (stamp_ns / 1_000_000_000) as u32,
-            (stamp_ns % 1_000_000_000) as u32,
-        );
+        let stamp = timestamp(stamp_ns);
         self.terrain
             .as_ref()
             .map(|t| encoded(&crate::terrain::terrain(t, stamp)))
@@ -178,10 +180,7 @@ impl View3d {
         truth: Option<&Truth>,
         stamp_ns: u64,
     ) -> Tick3d {
-        let stamp = Timestamp::new(
-            (stamp_ns / 1_000_000_000) as u32,
-            (stamp_ns % 1_000_000_000) as u32,
-        );
+        let stamp = timestamp(stamp_ns);
         let height = self.vehicle.config().geometry.normalized_body_height_m;
         let mut position = Vec::with_capacity(self.joint_names.len());
         let mut velocity = Vec::with_capacity(self.joint_names.len());

@@ -77,6 +77,7 @@ pub fn chain_body_m(vehicle: &Vehicle, leg: LegId, q: &JointPositions) -> Vec<Po
 }
 
 /// A joint of the description.
+#[derive(Clone)]
 struct Joint<'a> {
     name: String,
     kind: &'a str,
@@ -157,6 +158,17 @@ pub fn urdf(vehicle: &Vehicle) -> String {
             ))
         };
         let hip_link = format!("leg{n}_coxa");
+        // The hip yaw about z, at the hip, turned to the leg's side: both leg kinds.
+        let hip_yaw = Joint {
+            name: names[0].clone(),
+            kind: "revolute",
+            parent: BASE_LINK.to_owned(),
+            child: hip_link.clone(),
+            xyz: [hip[0], hip[1], 0.0],
+            rpy: [0.0, 0.0, mount_yaw(leg)],
+            axis: Some([0.0, 0.0, 1.0]),
+            limits: lim(0, 1.0),
+        };
         match &cfg.leg {
             LegConfig::Arthropod(a) => {
                 let femur_link = format!("leg{n}_femur");
@@ -167,16 +179,7 @@ pub fn urdf(vehicle: &Vehicle) -> String {
                 write_link(&mut s, &tibia_link, a.tibia_m, 0.02);
                 write_link(&mut s, &foot_link, 0.0, 0.0);
                 let joints = [
-                    Joint {
-                        name: names[0].clone(),
-                        kind: "revolute",
-                        parent: BASE_LINK.to_owned(),
-                        child: hip_link.clone(),
-                        xyz: [hip[0], hip[1], 0.0],
-                        rpy: [0.0, 0.0, mount_yaw(leg)],
-                        axis: Some([0.0, 0.0, 1.0]),
-                        limits: lim(0, 1.0),
-                    },
+                    hip_yaw.clone(),
                     // Positive femur pitch turns x towards +z: a rotation about -y.
                     Joint {
                         name: names[1].clone(),
@@ -219,16 +222,7 @@ pub fn urdf(vehicle: &Vehicle) -> String {
                 write_link(&mut s, &horizontal_link, 0.0, 0.0);
                 write_link(&mut s, &foot_link, 0.0, 0.0);
                 let joints = [
-                    Joint {
-                        name: names[0].clone(),
-                        kind: "revolute",
-                        parent: BASE_LINK.to_owned(),
-                        child: hip_link.clone(),
-                        xyz: [hip[0], hip[1], 0.0],
-                        rpy: [0.0, 0.0, mount_yaw(leg)],
-                        axis: Some([0.0, 0.0, 1.0]),
-                        limits: lim(0, 1.0),
-                    },
+                    hip_yaw.clone(),
                     Joint {
                         name: names[1].clone(),
                         kind: "prismatic",
