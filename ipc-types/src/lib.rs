@@ -29,8 +29,10 @@ pub use iceoryx2_bb_derive_macros::ZeroCopySend;
 pub use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 pub use messages::*;
 pub use ros::{RosField, RosMessage};
-pub use warnings::{Refusal, Warnings};
-pub use wire::{EventKind, ModeKey, Phase, ServiceState, StampFlags, StopReason, TransferStage};
+pub use warnings::Warnings;
+pub use wire::{
+    Driver, EventKind, ModeKey, Phase, Refusal, ServiceState, StampFlags, StopReason, TransferStage,
+};
 
 /// A topic message: it begins with a [`Stamp`].
 pub trait Stamped: RosMessage {
@@ -75,33 +77,10 @@ pub enum Source {
     Foxglove = 7,
 }
 
-/// Who drives the vehicle in a tick (`Command::driver`): the input service's sources in their
-/// order of authority, the script until the operator takes over.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-#[repr(u8)]
-pub enum Driver {
-    /// Not recorded (a recording older than the field).
-    Unknown = 0,
-    /// The scenario's script.
-    Script = 1,
-    /// The console's keys (the incremental velocity of the arrows, `<` and `>`).
-    Keys = 2,
-    /// A gamepad; its deadman is `Command::deadman`.
-    Gamepad = 3,
-    /// A Foxglove Teleop panel (`/cmd_vel`), while its messages keep coming.
-    Teleop = 4,
-}
-
 impl Driver {
-    /// The driver of a `Command::driver` code.
+    /// The driver of a `Command::driver` code (an unknown code: [`Driver::Unknown`]).
     pub fn from_code(code: u8) -> Driver {
-        match code {
-            1 => Driver::Script,
-            2 => Driver::Keys,
-            3 => Driver::Gamepad,
-            4 => Driver::Teleop,
-            _ => Driver::Unknown,
-        }
+        Driver::try_from(code).unwrap_or(Driver::Unknown)
     }
 
     /// Its name on the console.

@@ -99,39 +99,12 @@ impl Warnings {
     }
 }
 
-/// Why a foot motion was refused (`Plan::refusal`, with `Plan::refused_leg`): the reason behind
-/// CRITICAL and KINEMATIC LIMIT, so the operator is told which foot and why.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-#[repr(u8)]
-pub enum Refusal {
-    /// Nothing refused (and every plan older than the field).
-    None = 0,
-    /// CRITICAL: lifting the foot would leave `Plan::refusal_margin_m` of static margin.
-    Critical = 1,
-    /// CRITICAL: lifting the foot would leave no support area (fewer than three feet).
-    CriticalNoArea = 2,
-    /// KINEMATIC LIMIT: the foot is at its top and commanded up.
-    AtTop = 3,
-    /// KINEMATIC LIMIT: the foot is at its lowest and commanded down.
-    AtBottom = 4,
-    /// KINEMATIC LIMIT: the foot is on its reach circle and commanded outward.
-    AtReach = 5,
-    /// KINEMATIC LIMIT: lifted to its top and still loaded (the force reading was re-tared).
-    Retared = 6,
-}
+use crate::wire::Refusal;
 
 impl Refusal {
-    /// The refusal of a `Plan::refusal` code.
+    /// The refusal of a `Plan::refusal` code (an unknown code: [`Refusal::None`]).
     pub fn from_code(code: u8) -> Refusal {
-        match code {
-            1 => Refusal::Critical,
-            2 => Refusal::CriticalNoArea,
-            3 => Refusal::AtTop,
-            4 => Refusal::AtBottom,
-            5 => Refusal::AtReach,
-            6 => Refusal::Retared,
-            _ => Refusal::None,
-        }
+        Refusal::try_from(code).unwrap_or(Refusal::None)
     }
 
     /// The operator's sentence for foot `leg` (1-6), with the margin it would leave and the

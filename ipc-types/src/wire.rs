@@ -184,6 +184,44 @@ impl StampFlags {
     }
 }
 
+wire_enum! {
+    /// Who drives the vehicle in a tick (`Command::driver`): the input service's sources in their
+    /// order of authority, the script until the operator takes over.
+    Driver: u8 {
+        /// Not recorded (a recording older than the field).
+        Unknown = 0,
+        /// The scenario's script.
+        Script = 1,
+        /// The console's keys (the incremental velocity of the arrows, `<` and `>`).
+        Keys = 2,
+        /// A gamepad; its deadman is `Command::deadman`.
+        Gamepad = 3,
+        /// A Foxglove Teleop panel (`/cmd_vel`), while its messages keep coming.
+        Teleop = 4,
+    }
+}
+
+wire_enum! {
+    /// Why a foot motion was refused (`Plan::refusal`, with `Plan::refused_leg`): the reason behind
+    /// CRITICAL and KINEMATIC LIMIT, so the operator is told which foot and why.
+    Refusal: u8 {
+        /// Nothing refused (and every plan older than the field).
+        None = 0,
+        /// CRITICAL: lifting the foot would leave `Plan::refusal_margin_m` of static margin.
+        Critical = 1,
+        /// CRITICAL: lifting the foot would leave no support area (fewer than three feet).
+        CriticalNoArea = 2,
+        /// KINEMATIC LIMIT: the foot is at its top and commanded up.
+        AtTop = 3,
+        /// KINEMATIC LIMIT: the foot is at its lowest and commanded down.
+        AtBottom = 4,
+        /// KINEMATIC LIMIT: the foot is on its reach circle and commanded outward.
+        AtReach = 5,
+        /// KINEMATIC LIMIT: lifted to its top and still loaded (the force reading was re-tared).
+        Retared = 6,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
