@@ -123,7 +123,10 @@ fn run() -> anyhow::Result<()> {
                 }
             }
         }
-        if let Some((_, messages)) = view.take(now_ns()) {
+        // Drawn only for a viewer (the plans wait, a bounded few, for one to come).
+        if bridge.watched()
+            && let Some((_, messages)) = view.take(now_ns())
+        {
             bridge.tick(&messages);
         }
         if described.is_none_or(|t| t.elapsed() >= DESCRIPTION_EVERY) {

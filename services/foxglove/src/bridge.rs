@@ -72,6 +72,12 @@ impl Bridge {
         self.view(crate::view3d::SCENE, data);
     }
 
+    /// Whether a viewer subscribes to any of the 3D channels (if none does, the tick need not
+    /// be drawn).
+    pub fn watched(&self) -> bool {
+        self.view.iter().any(|(_, c)| c.has_sinks())
+    }
+
     /// One tick's 3D messages.
     pub fn tick(&self, messages: &Tick3d) {
         for (topic, data) in messages {

@@ -136,7 +136,16 @@ pub fn scene(vehicle: &Vehicle, plan: &Plan, feedback: &Feedback, stamp: Timesta
             z.iter().sum::<f64>() / z.len() as f64
         }
     };
-    let polygon = |legs: &[usize]| legs.iter().map(|&i| point(foot(i))).collect::<Vec<_>>();
+    // A closed line through the feet of `legs` (none under three), as one entity.
+    let polygon = |id: &str, legs: &[usize], thickness: f64, color: Color| {
+        let mut e = entity(id);
+        if legs.len() >= 3 {
+            let points = legs.iter().map(|&i| point(foot(i))).collect();
+            e.lines
+                .push(line(LineType::LineLoop, points, thickness, color));
+        }
+        e
+    };
     let hips: Vec<[f64; 3]> = LegId::ALL
         .iter()
         .map(|&l| {
@@ -186,24 +195,18 @@ pub fn scene(vehicle: &Vehicle, plan: &Plan, feedback: &Feedback, stamp: Timesta
         }
     }
 
-    let mut support = entity("support_polygon");
-    if view.support_polygon.len() >= 3 {
-        support.lines.push(line(
-            LineType::LineLoop,
-            polygon(&view.support_polygon),
-            3.0,
-            SUPPORT_POLYGON,
-        ));
-    }
-    let mut predicted = entity("predicted_polygon");
-    if view.predicted_polygon.len() >= 3 {
-        predicted.lines.push(line(
-            LineType::LineLoop,
-            polygon(&view.predicted_polygon),
-            2.0,
-            PREDICTED_POLYGON,
-        ));
-    }
+    let support = polygon(
+        "support_polygon",
+        &view.support_polygon,
+        3.0,
+        SUPPORT_POLYGON,
+    );
+    let predicted = polygon(
+        "predicted_polygon",
+        &view.predicted_polygon,
+        2.0,
+        PREDICTED_POLYGON,
+    );
 
     let mut cg = entity("cg");
     cg.lines.push(line(
