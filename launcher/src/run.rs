@@ -467,6 +467,10 @@ struct Setup {
     work: PathBuf,
     /// `vehicle_path` is the vehicle file with the scenario's gait profile, to be written.
     vehicle_override: bool,
+    /// The vehicle of `vehicle_text` (the 3D view's), and the simulator's terrain (none for a
+    /// real vehicle).
+    vehicle: hexapod_vehicle::Vehicle,
+    terrain: Option<hexapod_sim::Terrain>,
 }
 
 impl Setup {
@@ -511,6 +515,10 @@ impl Setup {
             }
             None => false,
         };
+        let vehicle = hexapod_vehicle::Vehicle::from_toml_str(
+            &vehicle_text,
+            &vehicle_path.display().to_string(),
+        )?;
         Ok(Setup {
             scenario_text,
             timeline,
@@ -519,6 +527,11 @@ impl Setup {
             prefix,
             work,
             vehicle_override,
+            vehicle,
+            terrain: opts
+                .device
+                .is_none()
+                .then(|| scenario.simulator.terrain().clone()),
         })
     }
 
@@ -579,13 +592,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         None => None,
     };
     // The vehicle of the 3D view, when recording it.
-    let claim_view = match &claim {
-        Some(_) if opts.view3d => Some(hexapod_vehicle::Vehicle::from_toml_str(
-            &setup.vehicle_text,
-            &setup.vehicle_path.display().to_string(),
-        )?),
-        _ => None,
-    };
+    let claim_view = (claim.is_some() && opts.view3d).then(|| setup.vehicle.clone());
     let mut sink = Sink {
         rec: match &claim {
             Some(c) => Some(open_recording(c.partial(), opts, &setup, 0)?),
@@ -1115,18 +1122,9 @@ fn open_recording(
             &c.message_encoding,
         )?;
     }
-    let vehicle = hexapod_vehicle::Vehicle::from_toml_str(
-        &setup.vehicle_text,
-        &setup.vehicle_path.display().to_string(),
-    )?;
-    let mut view = hexapod_foxglove::View3d::new(vehicle, false);
-    if opts.device.is_none() {
-        view = view.with_terrain(
-            hexapod_sim::Scenario::load(&opts.scenario)?
-                .simulator
-                .terrain()
-                .clone(),
-        );
+    let mut view = hexapod_foxglove::View3d::new(setup.vehicle.clone(), false);
+    if let Some(t) = &setup.terrain {
+        view = view.with_terrain(t.clone());
     }
     let now = monotonic_ns();
     if let Some(id) = rec.raw_channel(hexapod_foxglove::view3d::ROBOT_DESCRIPTION) {
