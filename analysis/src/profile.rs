@@ -167,9 +167,12 @@ pub struct Timing {
     link_seen: bool,
     /// The first Feedback of the last tick closed: (tick, t_pub_ns), for the period jitter.
     last_feedback: Option<(u64, u64)>,
-    /// The last tick closed was missing its joints, and when its Feedback came (decided when
-    /// the next is closed: the run may end before the last tick's Joints reach the link).
-    pending_miss: Option<(bool, u64)>,
+    /// When the last tick closed was due ([`due_ns`]).
+    last_due_ns: u64,
+    /// The last tick closed was missing its joints, when it was due and when its Feedback came
+    /// (decided when the next is closed: the run may end before the last tick's Joints reach
+    /// the link).
+    pending_miss: Option<(bool, u64, u64)>,
     /// The path over time, the misses and the machine's stalls.
     timeline: Timeline,
     /// A stall probe ran.
@@ -178,6 +181,27 @@ pub struct Timing {
     ticks: usize,
     deadline_misses: usize,
     missing_joints: usize,
+}
+
+/// When a tick whose Feedback came at `came_ns`, `spacing_ns` after the last tick's (which came
+/// at `last_ns` and was due at `last_due_ns`), was due: where a miss's window begins when it is
+/// checked against the machine's stalls.
+///
+/// A tick that came more than a period after the last one is late: it was due a period after
+/// that one came. The ticks right behind it (less than half a period apart) are the line
+/// catching up on what it owes (a vehicle that was held up sends its missed ticks back to
+/// back; a link that was held up reads them from the line at once), each due a period after
+/// the one before, until the catching-up reaches the present. So a miss in such a burst, the
+/// planner skipping a tick it got too late, is judged by when its tick was due, which may lie
+/// within the stall that caused it. Any other tick was due when it came.
+fn due_ns(came_ns: u64, spacing_ns: u64, last_ns: u64, last_due_ns: u64, period_ns: u64) -> u64 {
+    if spacing_ns > period_ns {
+        last_ns + period_ns
+    } else if spacing_ns < period_ns / 2 {
+        came_ns.min(last_due_ns + period_ns)
+    } else {
+        came_ns
+    }
 }
 
 impl Timing {
@@ -284,23 +308,27 @@ impl Timing {
         let Some(first) = t.feedback.iter().map(|f| f.1).min() else {
             return;
         };
+        let period_ns = (self.dt_s * 1e9) as u64;
+        let mut due = first;
         if let Some((last_tick, last_ns)) = self.last_feedback
             && tick == last_tick + 1
         {
-            let period = ns(first, last_ns) as f64;
-            self.stages[stage::PERIOD_JITTER].add((period - self.dt_s * 1e9).abs().round() as u64);
+            let period = ns(first, last_ns);
+            self.stages[stage::PERIOD_JITTER]
+                .add((period as f64 - self.dt_s * 1e9).abs().round() as u64);
+            due = due_ns(first, period, last_ns, self.last_due_ns, period_ns);
         }
         self.last_feedback = Some((tick, first));
+        self.last_due_ns = due;
         self.ticks += 1;
-        let period_ns = (self.dt_s * 1e9) as u64;
-        if let Some((missing, at)) = self.pending_miss.take() {
+        if let Some((missing, at, came)) = self.pending_miss.take() {
             self.deadline_misses += 1;
             self.missing_joints += usize::from(missing);
             // It never closed: its path is taken to have run until the next tick's was due.
             // (Miss windows are kept only to be checked against a probe's stalls; a tick closes
             // a window of ticks after it came, by when the probe's start has been seen.)
             if self.probed {
-                self.timeline.miss(at, at + 2 * period_ns);
+                self.timeline.miss(at, came + 2 * period_ns);
             }
         }
         self.timeline.path(first, done);
@@ -308,11 +336,11 @@ impl Timing {
             Some(total) if total > period_ns => {
                 self.deadline_misses += 1;
                 if self.probed {
-                    self.timeline.miss(first, first + total);
+                    self.timeline.miss(due, first + total);
                 }
             }
             Some(_) => {}
-            None => self.pending_miss = Some((!has_joints, first)),
+            None => self.pending_miss = Some((!has_joints, due, first)),
         }
     }
 
@@ -655,9 +683,19 @@ mod tests {
         restart: Option<u64>,
         stage_us: impl Fn(u64) -> Option<[Option<u64>; 3]>,
     ) -> Timing {
+        run_timed(n, restart, |tick| 1_000_000 + tick * 1_000_000, stage_us)
+    }
+
+    /// The same with tick n's Feedback at `feedback_ns(n)`.
+    fn run_timed(
+        n: u64,
+        restart: Option<u64>,
+        feedback_ns: impl Fn(u64) -> u64,
+        stage_us: impl Fn(u64) -> Option<[Option<u64>; 3]>,
+    ) -> Timing {
         let mut t = Timing::new(0.001);
         for tick in 0..n {
-            let fb_ns = 1_000_000 + tick * 1_000_000;
+            let fb_ns = feedback_ns(tick);
             let seq = match restart {
                 Some(r) if tick >= r => tick - r + 1,
                 _ => tick + 1,
@@ -785,6 +823,60 @@ mod tests {
         .profile("real-time");
         assert!(!p.attribution.probed && p.attribution.stack_misses == 1);
         assert!(p.to_string().contains("no stall probe"));
+    }
+
+    /// The vehicle was held up from 100.5 ms to 106 ms, so ticks 100-105 (due at 101-106 ms)
+    /// come at 106.2 ms, back to back; the planner plans tick 100, skips 101-104 (it got them
+    /// too late) and plans 105. The probe saw the machine away from 100.6 to 105.9 ms: the
+    /// four skipped ticks were due within that stall, though they came after it, so their
+    /// misses are the machine's.
+    #[test]
+    fn ticks_skipped_in_the_burst_after_a_stall_are_the_machines() {
+        let feedback_ns = |tick: u64| match tick {
+            100..=105 => 106_200_000 + (tick - 100) * 10_000,
+            _ => 1_000_000 + tick * 1_000_000,
+        };
+        let burst = |tick: u64| match tick {
+            101..=104 => None,
+            _ => all(10, 10, 10),
+        };
+        let mut t = run_timed(200, None, feedback_ns, burst);
+        t.stall(105_900_000, 5_300_000);
+        let p = t.profile("real-time");
+        assert_eq!((p.deadline_misses, p.missing_joints), (4, 4), "{p:?}");
+        assert_eq!(
+            p.attribution,
+            Attribution {
+                probed: true,
+                machine_stalls: 1,
+                stalled_misses: 4,
+                stack_misses: 0,
+            }
+        );
+        // The same burst with no stall seen: the stack's (the vehicle's clock was starved).
+        let mut t = run_timed(200, None, feedback_ns, burst);
+        t.probe_started();
+        assert_eq!(t.profile("real-time").attribution.stack_misses, 4);
+        // A skip in steady ticks long after the stall stays the stack's.
+        let mut t = run(200, |tick| if tick == 150 { None } else { all(10, 10, 10) });
+        t.stall(105_900_000, 5_300_000);
+        assert_eq!(t.profile("real-time").attribution.stack_misses, 1);
+    }
+
+    #[test]
+    fn a_tick_is_due_a_period_after_the_last_when_it_came_late_or_in_a_burst() {
+        const P: u64 = 1_000_000;
+        // On time (or early, or a little late): due when it came.
+        assert_eq!(due_ns(10 * P, P, 9 * P, 9 * P, P), 10 * P);
+        assert_eq!(
+            due_ns(10 * P - 300_000, 700_000, 9 * P, 9 * P, P),
+            10 * P - 300_000
+        );
+        // Late: a period after the last came.
+        assert_eq!(due_ns(15 * P, 6 * P, 9 * P, 9 * P, P), 10 * P);
+        // Catching up: a period after the last was due, never after it came.
+        assert_eq!(due_ns(15 * P + 10, 10, 15 * P, 10 * P, P), 11 * P);
+        assert_eq!(due_ns(15 * P + 10, 10, 15 * P, 15 * P, P), 15 * P + 10);
     }
 
     #[test]
