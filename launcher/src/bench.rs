@@ -81,12 +81,17 @@ pub struct CopyReport {
 }
 
 /// The variants side by side: `first`, then futex without and with a spin of two periods (long
-/// enough that the control path never sleeps), then iceoryx2's two, each once.
+/// enough that the control path never sleeps) and with the idle poller, then iceoryx2's two,
+/// each once.
 pub fn side_by_side(first: Ipc, period_us: u64) -> Vec<Ipc> {
     let mut all = vec![first];
+    let idle_polled = Ipc::plain(Wakeup::Futex)
+        .idle_polling()
+        .expect("no spin: the idle poller goes with it");
     for v in [
         Ipc::plain(Wakeup::Futex),
         Ipc::futex(2 * period_us),
+        idle_polled,
         Ipc::plain(Wakeup::Semaphore),
         Ipc::plain(Wakeup::Socket),
     ] {
@@ -95,6 +100,17 @@ pub fn side_by_side(first: Ipc, period_us: u64) -> Vec<Ipc> {
         }
     }
     all
+}
+
+/// The wake-up real-time mode is measured with, beside normal mode: a spinning one's plain
+/// variant (a spinning SCHED_FIFO service would starve the lower priorities on its CPU), a
+/// sleeping one (idle-polled or not) as it is.
+fn sleeping(v: Ipc) -> Ipc {
+    if v.spin_us() > 0 {
+        Ipc::plain(v.wakeup())
+    } else {
+        v
+    }
 }
 
 /// One wake-up's floor and recorded graph run, us.
@@ -192,8 +208,8 @@ impl StepsReplayed {
     }
 }
 
-/// Real-time mode beside the normal one, us, both with the wake-up's plain (non-spinning)
-/// variant.
+/// Real-time mode beside the normal one, us, both with the measured wake-up's sleeping variant
+/// ([`sleeping`]).
 #[derive(Clone, Debug, Serialize)]
 pub struct RealtimeReport {
     /// The wake-up of both runs.
@@ -384,12 +400,11 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
         },
         first,
     )?;
-    // Real-time mode against the normal one, both with the wake-up's plain variant: a spinning
-    // SCHED_FIFO service would starve the lower priorities on its CPU (run refuses it).
+    // Real-time mode against the normal one, both with the wake-up's sleeping variant.
     let p_rt = opts
         .realtime
         .then(|| {
-            let plain = Ipc::plain(first.wakeup());
+            let plain = sleeping(first);
             let normal = graph_run(
                 "recorded, normal (for real-time)",
                 record.clone(),
@@ -480,7 +495,7 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
                 &n.stages["feedback_to_joints"],
             );
             RealtimeReport {
-                wakeup: Ipc::plain(first.wakeup()).label(),
+                wakeup: sleeping(first).label(),
                 normal_p50_us: normal.p50,
                 normal_p99_us: normal.p99,
                 normal_deadline_misses: n.deadline_misses,
@@ -540,6 +555,17 @@ fn raw_hop(opts: &BenchOptions, v: Ipc) -> anyhow::Result<Percentiles> {
     }
     set_spin_budget(Duration::from_micros(v.spin_us()));
     let _reset = SpinReset;
+    // The control core kept awake as the graph's would be.
+    let _idle_poll = v
+        .idle_poll()
+        .then(|| {
+            let cpus = match Scheduling::split().control_cpus.as_slice() {
+                [] => (0..hexapod_runtime::graph::online_cpus()).collect(),
+                placed => placed.to_vec(),
+            };
+            hexapod_runtime::idle_poll::IdlePoller::start(&cpus)
+        })
+        .transpose()?;
     let wakeup = v.wakeup();
     let prefix = format!(
         "hexapod_bench_{}_{}_",

@@ -189,6 +189,11 @@ pub struct IpcConfig {
     /// (half the p50 here: README).
     #[serde(default)]
     pub spin_us: u64,
+    /// Keep the control CPUs awake while the services sleep: a thread per CPU that polls at
+    /// `SCHED_IDLE`, so no wake-up pays for a halted CPU and nothing on those CPUs loses time
+    /// to it (`hexapod_runtime::idle_poll`; real time only). Instead of a spin, not with one.
+    #[serde(default)]
+    pub idle_poll: bool,
 }
 
 impl IpcConfig {
@@ -199,18 +204,25 @@ impl IpcConfig {
             .map_or(Ok(Wakeup::default()), Wakeup::parse)
     }
 
-    /// The wake-up and spin budget it sets, checked.
+    /// The wake-up, spin budget and idle poller it sets, checked.
     pub fn ipc(&self) -> Result<Ipc, String> {
-        Ipc::new(self.wakeup()?, self.spin_us)
+        let ipc = Ipc::new(self.wakeup()?, self.spin_us)?;
+        if self.idle_poll {
+            ipc.idle_polling()
+        } else {
+            Ok(ipc)
+        }
     }
 }
 
 /// A wake-up with its spin budget: what `[ipc]` sets, for every process of a run. Only the
-/// futex spins, so a spin budget with another wake-up cannot be made.
+/// futex spins, so a spin budget with another wake-up cannot be made; and a service that spins
+/// never sleeps, so the idle poller (which keeps a CPU awake while they sleep) goes with none.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Ipc {
     wakeup: Wakeup,
     spin_us: u64,
+    idle_poll: bool,
     copy: bool,
 }
 
@@ -225,6 +237,7 @@ impl Ipc {
         Ok(Ipc {
             wakeup,
             spin_us,
+            idle_poll: false,
             copy: false,
         })
     }
@@ -234,6 +247,7 @@ impl Ipc {
         Ipc {
             wakeup,
             spin_us: 0,
+            idle_poll: false,
             copy: false,
         }
     }
@@ -243,8 +257,30 @@ impl Ipc {
         Ipc {
             wakeup: Wakeup::Futex,
             spin_us,
+            idle_poll: false,
             copy: false,
         }
+    }
+
+    /// The same with the control CPUs kept awake by the idle poller while the services sleep
+    /// (`hexapod_runtime::idle_poll`); an error with a spin budget (a spinning service never
+    /// sleeps).
+    pub fn idle_polling(self) -> Result<Ipc, String> {
+        if self.spin_us > 0 {
+            return Err(format!(
+                "the idle poller keeps a CPU awake while the services sleep; with a spin of {} us they do not sleep (set one of idle_poll and spin_us)",
+                self.spin_us
+            ));
+        }
+        Ok(Ipc {
+            idle_poll: true,
+            ..self
+        })
+    }
+
+    /// Whether the control CPUs are kept awake by the idle poller.
+    pub fn idle_poll(self) -> bool {
+        self.idle_poll
     }
 
     /// The same, with every sample copied instead of loaned and read in place (the old way,
@@ -268,10 +304,12 @@ impl Ipc {
         self.spin_us
     }
 
-    /// `futex`, `futex+spin 2000 us`, `socket`; `, copied` when copying.
+    /// `futex`, `futex+spin 2000 us`, `futex+idle poll`, `socket`; `, copied` when copying.
     pub fn label(self) -> String {
         let wakeup = if self.spin_us > 0 {
             format!("{}+spin {} us", self.wakeup, self.spin_us)
+        } else if self.idle_poll {
+            format!("{}+idle poll", self.wakeup)
         } else {
             self.wakeup.to_string()
         };
@@ -495,6 +533,7 @@ mod tests {
         assert!(c.scenario.unwrap().ends_with("scenarios/demo.toml"));
         assert!(c.record.is_none(), "each run records to a name of its own");
         assert_eq!(c.recording.on_error, OnRecordError::Continue);
+        assert!(!c.ipc.idle_poll, "the demo leaves the CPU to idle");
         assert_eq!(
             tidy(Path::new("configs/../recordings/runs/a.mcap")),
             Path::new("recordings/runs/a.mcap")
@@ -518,6 +557,10 @@ mod tests {
         assert!(bad("[scheduling]\ncontrol_cpus = [4096]\n").contains("CPU 4096"));
         assert!(bad("[ipc]\nwakeup = \"spin\"\n").contains("futex, semaphore, socket"));
         assert!(bad("[ipc]\nwakeup = \"socket\"\nspin_us = 10\n").contains("not socket"));
+        assert!(
+            bad("[ipc]\nwakeup = \"futex\"\nspin_us = 10\nidle_poll = true\n")
+                .contains("idle poller")
+        );
         assert!(bad("[link]\nprotocol = \"can\"\n").contains("`osu`, `dynamixel1`, `dynamixel2`"));
         assert!(bad("[link]\nbus_policy = \"retry\"\n").contains("expected `hold` or `stop`"));
         std::fs::remove_dir_all(&dir).unwrap();

@@ -24,6 +24,7 @@ use hexapod_ipc_types::{
 use hexapod_runtime::graph::{
     Graph, GraphError, Pub, Sub, Wakeup, clean_stale_prefix, pin_thread, remove_prefix_leftovers,
 };
+use hexapod_runtime::idle_poll::IdlePoller;
 use hexapod_runtime::monotonic_ns;
 use hexapod_runtime::stall_probe::{ProbeOptions, Stall, StallProbe};
 use serde::Serialize;
@@ -567,7 +568,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     if opts.scheduling.realtime {
         if opts.ipc.spin_us() > 0 {
             bail!(
-                "real-time mode with a spinning wake-up ([ipc] spin_us = {}, --spin-us) would starve the lower-priority services on the control CPU (SCHED_FIFO yields only to its own priority): set spin_us = 0",
+                "real-time mode with a spinning wake-up ([ipc] spin_us = {}, --spin-us) would starve the lower-priority services on the control CPU (SCHED_FIFO yields only to its own priority): set spin_us = 0 (idle_poll = true keeps the CPU awake without that)",
                 opts.ipc.spin_us()
             );
         }
@@ -654,6 +655,8 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         }),
         view_seq: 0,
     };
+    // Declared before the services, so it stops after them.
+    let _idle_poll = start_idle_poll(opts)?;
     let service_log = setup.work.join("services.log");
     let mut services = spawn(opts, &setup, &graph, &service_log)?;
     let events = graph.publisher(topics::EVENT)?;
@@ -1264,6 +1267,19 @@ fn start_stall_probe(
         "stall probe started",
     ));
     Ok(Some(started))
+}
+
+/// In real time with `[ipc] idle_poll`, the control CPUs (every CPU when the graph is not
+/// placed) kept awake while the services sleep; none in lockstep, which never waits for time.
+fn start_idle_poll(opts: &RunOptions) -> anyhow::Result<Option<IdlePoller>> {
+    if opts.lockstep || !opts.ipc.idle_poll() {
+        return Ok(None);
+    }
+    let cpus = match opts.scheduling.control_cpus.as_slice() {
+        [] => (0..hexapod_runtime::graph::online_cpus()).collect(),
+        placed => placed.to_vec(),
+    };
+    Ok(Some(IdlePoller::start(&cpus)?))
 }
 
 /// A stall the probe saw: into the live profile, and recorded as an Event stamped with the time

@@ -187,9 +187,9 @@ fn bench_reports_the_floor_and_the_graph() {
     }
     let ratio = r["e2e_p50_us"].as_f64().unwrap() / r["raw_hop_p50_us"].as_f64().unwrap();
     assert!((ratio - r["ratio_p50"].as_f64().unwrap()).abs() < 1e-9);
-    // The wake-ups side by side, the measured one first (by default the futex with a spin of
-    // two 2 ms periods), each against its own floor.
-    assert_eq!(r["label"], "futex+spin 4000 us", "{r}");
+    // The wake-ups side by side, the measured one first (by default the futex with the idle
+    // poller), each against its own floor; the spin is of two 2 ms periods.
+    assert_eq!(r["label"], "futex+idle poll", "{r}");
     let labels: Vec<&str> = r["wakeups"]
         .as_array()
         .unwrap()
@@ -198,7 +198,13 @@ fn bench_reports_the_floor_and_the_graph() {
         .collect();
     assert_eq!(
         labels,
-        ["futex+spin 4000 us", "futex", "semaphore", "socket"]
+        [
+            "futex+idle poll",
+            "futex",
+            "futex+spin 4000 us",
+            "semaphore",
+            "socket"
+        ]
     );
     for w in r["wakeups"].as_array().unwrap() {
         for key in ["raw_hop_p50_us", "e2e_p50_us", "ratio_p50", "ratio_p99"] {
@@ -212,7 +218,7 @@ fn bench_reports_the_floor_and_the_graph() {
         );
     }
     assert_eq!(r["wakeups"][0]["e2e_p50_us"], r["e2e_p50_us"]);
-    let socket_floor = r["wakeups"][3]["raw_hop_p50_us"].as_f64().unwrap();
+    let socket_floor = r["wakeups"][4]["raw_hop_p50_us"].as_f64().unwrap();
     let vs_socket = r["e2e_p50_us"].as_f64().unwrap() / socket_floor;
     assert!((vs_socket - r["ratio_p50_socket_floor"].as_f64().unwrap()).abs() < 1e-9);
     // The recorded run is a recording profile can read.

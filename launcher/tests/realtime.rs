@@ -142,3 +142,76 @@ fn real_time_mode_refuses_a_spinning_wake_up() {
     assert!(!out.status.success(), "{err}");
     assert!(err.contains("spin_us") && err.contains("starve"), "{err}");
 }
+
+/// `--idle-poll`: while the graph runs in real time, the launcher keeps the control CPU awake
+/// with one thread there at SCHED_IDLE (none elsewhere), and the run is whole; with a spin it
+/// is refused, since a spinning service never sleeps.
+#[test]
+fn the_idle_poller_keeps_the_control_cpu_awake_at_idle_policy() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("idle-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let graph = dir.join("graph.toml");
+    std::fs::write(&graph, "[scheduling]\nsplit = true\n").unwrap();
+    let control = hexapod_runtime::graph::online_cpus() - 1;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(repo())
+        .arg("run")
+        .arg("--config")
+        .arg(&graph)
+        .args(["--ticks", "1500", "--dt", "0.001", "--json", "--no-record"])
+        .args(["--wakeup", "futex", "--idle-poll", "--headless"])
+        .args(["--prefix", &format!("idle{}", std::process::id())])
+        .args(["--scenario", "configs/scenarios/walk-short.toml"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The launcher's threads named idle-poll-N, with their policy (sched(7): SCHED_IDLE is 5).
+    let pollers = |pid: u32| -> Vec<(String, String)> {
+        let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
+            return Vec::new();
+        };
+        tasks
+            .filter_map(|t| {
+                let dir = t.ok()?.path();
+                let comm = std::fs::read_to_string(dir.join("comm")).ok()?;
+                let comm = comm.trim();
+                if !comm.starts_with("idle-poll") {
+                    return None;
+                }
+                let sched = std::fs::read_to_string(dir.join("sched")).ok()?;
+                let policy = sched.lines().find(|l| l.starts_with("policy"))?;
+                Some((comm.to_owned(), policy.split(':').nth(1)?.trim().to_owned()))
+            })
+            .collect()
+    };
+    let mut seen = Vec::new();
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while seen.is_empty()
+        && std::time::Instant::now() < until
+        && child.try_wait().unwrap().is_none()
+    {
+        seen = pollers(child.id());
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let out = child.wait_with_output().unwrap();
+    common::assert_success(&out);
+    assert_eq!(
+        seen,
+        [(format!("idle-poll-{control}"), "5".to_owned())],
+        "one poller, on the control CPU, at SCHED_IDLE"
+    );
+    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(s["ticks"], 1500, "{s}");
+    assert!(s["faults"].as_array().unwrap().is_empty(), "{s}");
+    let refused = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(repo())
+        .args(["run", "--ticks", "10", "--no-record", "--idle-poll"])
+        .args(["--wakeup", "futex", "--spin-us", "100"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success(), "{err}");
+    assert!(err.contains("idle poller") && err.contains("spin"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

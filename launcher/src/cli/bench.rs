@@ -24,12 +24,16 @@ pub struct BenchArgs {
     #[arg(long, default_value = "recordings/runs/bench.mcap")]
     record: PathBuf,
     /// The wake-up measured in full (the others are measured side by side). Default: the
-    /// fastest measured at 1 kHz, the futex with a spin.
+    /// futex, with the idle poller keeping the control core awake (as fast as a spin at 1 kHz
+    /// here, without a spin's starving of the rest of the core).
     #[arg(long, default_value_t = Wakeup::Futex)]
     wakeup: Wakeup,
-    /// Its spin budget, us (futex only; default: two tick periods with the futex, else 0).
+    /// A spin budget instead of the idle poller, us (futex only; e.g. two tick periods).
     #[arg(long)]
     spin_us: Option<u64>,
+    /// Measure the wake-up in full without the idle poller.
+    #[arg(long)]
+    no_idle_poll: bool,
     /// Also measure real-time mode (SCHED_FIFO, memory locked) beside the normal one.
     #[arg(long)]
     rt: bool,
@@ -43,23 +47,20 @@ pub struct BenchArgs {
 }
 
 pub fn execute(a: BenchArgs) -> anyhow::Result<()> {
-    let two_periods = if a.rate.is_finite() && a.rate > 0.0 {
-        (2e6 / a.rate).round() as u64
+    let spin_us = a.spin_us.unwrap_or(0);
+    let ipc = Ipc::new(a.wakeup, spin_us).map_err(anyhow::Error::msg)?;
+    let ipc = if a.no_idle_poll || spin_us > 0 {
+        ipc
     } else {
-        0 // bench() refuses the rate with a clear error
+        ipc.idle_polling().map_err(anyhow::Error::msg)?
     };
-    let spin_us = a.spin_us.unwrap_or(if a.wakeup == Wakeup::Futex {
-        two_periods
-    } else {
-        0
-    });
     let r = bench(&BenchOptions {
         rate_hz: a.rate,
         ticks: a.ticks,
         scenario: a.scenario,
         bin_dir: bin_dir()?,
         record: a.record,
-        ipc: Ipc::new(a.wakeup, spin_us).map_err(anyhow::Error::msg)?,
+        ipc,
         realtime: a.rt,
         copy: a.copy,
     })?;

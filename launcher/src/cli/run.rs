@@ -74,6 +74,11 @@ pub struct RunArgs {
     /// sleeps, us (default: the graph file's `[ipc] spin_us`, else 0).
     #[arg(long)]
     spin_us: Option<u64>,
+    /// Keep the control CPUs awake while the services sleep: a thread per CPU polling at
+    /// SCHED_IDLE, so no wake-up pays for a halted CPU (also `[ipc] idle_poll = true`; not with
+    /// a spin).
+    #[arg(long)]
+    idle_poll: bool,
     /// Real-time mode: the control services on SCHED_FIFO with their memory locked (also
     /// `[scheduling] realtime = true`); without the permission the run stops and says which.
     #[arg(long)]
@@ -158,8 +163,15 @@ impl RunArgs {
                 realtime: self.rt || graph.scheduling.realtime,
                 ..graph.scheduling
             },
-            ipc: Ipc::new(wakeup, self.spin_us.unwrap_or(graph.ipc.spin_us))
-                .map_err(anyhow::Error::msg)?,
+            ipc: {
+                let ipc = Ipc::new(wakeup, self.spin_us.unwrap_or(graph.ipc.spin_us))
+                    .map_err(anyhow::Error::msg)?;
+                if self.idle_poll || graph.ipc.idle_poll {
+                    ipc.idle_polling().map_err(anyhow::Error::msg)?
+                } else {
+                    ipc
+                }
+            },
             operator: self.operator.or(graph.operator),
             gamepad: self.gamepad || graph.gamepad.unwrap_or(false),
             console,

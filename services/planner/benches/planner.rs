@@ -73,6 +73,42 @@ fn planner(c: &mut Criterion) {
             BatchSize::PerIteration,
         )
     });
+    // What a graph's step pays that a loop of steps does not, one cause at a time. Between
+    // steps (untimed): a system call that gives the CPU up and gets it straight back (the
+    // spin of a waiting service), then a round trip through another process on the same CPU
+    // (a hop of the control path: the CPU runs another address space meanwhile).
+    let mut p = Planner::new(v.clone());
+    let mut n = 0u32;
+    c.bench_function("planner_step/dual_tripod_after_syscall", |b| {
+        b.iter_batched(
+            std::thread::yield_now,
+            |()| {
+                n += 1;
+                if n.is_multiple_of(300) {
+                    p = Planner::new(v.clone());
+                }
+                black_box(p.step(black_box(&m), &walk, 0.01))
+            },
+            BatchSize::PerIteration,
+        )
+    });
+    if let Some(mut other) = OtherProcess::on_this_cpu() {
+        let mut p = Planner::new(v.clone());
+        let mut n = 0u32;
+        c.bench_function("planner_step/dual_tripod_after_process_switch", |b| {
+            b.iter_batched(
+                || other.round_trip(),
+                |()| {
+                    n += 1;
+                    if n.is_multiple_of(300) {
+                        p = Planner::new(v.clone());
+                    }
+                    black_box(p.step(black_box(&m), &walk, 0.01))
+                },
+                BatchSize::PerIteration,
+            )
+        });
+    }
     // Precision Footing: every safeguard runs each tick (critical feet, UNSTABLE two ticks
     // ahead, the limits one tick ahead).
     for (name, command) in [
@@ -106,6 +142,49 @@ fn planner(c: &mut Criterion) {
                 black_box(p.step(black_box(&m), &command, 0.01))
             })
         });
+    }
+}
+
+/// `cat` on the bench's CPU: one byte there and back is a switch to another process and back.
+struct OtherProcess {
+    child: std::process::Child,
+    byte: [u8; 1],
+}
+
+impl OtherProcess {
+    /// Pins this thread to the CPU it is on (the child inherits it) and starts `cat`; `None`
+    /// where either cannot be done (the variant is then left out).
+    fn on_this_cpu() -> Option<OtherProcess> {
+        let me = nix::unistd::Pid::from_raw(0);
+        let cpu = (0..nix::sched::CpuSet::count()).find(|&c| {
+            nix::sched::sched_getaffinity(me).is_ok_and(|s| s.is_set(c).unwrap_or(false))
+        })?;
+        let mut one = nix::sched::CpuSet::new();
+        one.set(cpu).ok()?;
+        nix::sched::sched_setaffinity(me, &one).ok()?;
+        let child = std::process::Command::new("cat")
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .ok()?;
+        Some(OtherProcess { child, byte: [0] })
+    }
+
+    fn round_trip(&mut self) {
+        use std::io::{Read as _, Write as _};
+        let (Some(to), Some(from)) = (self.child.stdin.as_mut(), self.child.stdout.as_mut()) else {
+            return;
+        };
+        if to.write_all(&self.byte).is_ok() {
+            let _ = from.read_exact(&mut self.byte);
+        }
+    }
+}
+
+impl Drop for OtherProcess {
+    fn drop(&mut self) {
+        drop(self.child.stdin.take()); // cat sees the end of its input and exits
+        let _ = self.child.wait();
     }
 }
 
