@@ -316,7 +316,13 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
     if opts.ticks < 100 {
         bail!("--ticks must be at least 100, not {}", opts.ticks);
     }
-    let first = opts.ipc;
+    // The idle poller keeps the control path's CPU awake; a machine of one CPU has none apart.
+    let placed = !Scheduling::split().control_cpus.is_empty();
+    let first = if placed {
+        opts.ipc
+    } else {
+        opts.ipc.not_idle_polling()
+    };
     let raw = raw_hop(opts, first)?;
     // One graph run in real time; its profile, or an error if it had faults.
     let graph_run_with = |name: &str,
@@ -430,7 +436,13 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             )
         })
         .transpose()?;
-    let p_free = graph_run("unpinned", record.clone(), Scheduling::default(), first)?;
+    // Unplaced, there is no control CPU to keep awake.
+    let p_free = graph_run(
+        "unpinned",
+        record.clone(),
+        Scheduling::default(),
+        first.not_idle_polling(),
+    )?;
     let report = |v: Ipc, raw: &Percentiles, p: &Profile| {
         let e2e = &p.stages["feedback_to_joints"];
         WakeupReport {
@@ -451,7 +463,11 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
     let measured = report(first, &raw, &p_on);
     let period_us = (1e6 / opts.rate_hz).round() as u64;
     let mut wakeups = vec![measured.clone()];
-    for other in side_by_side(first, period_us).into_iter().skip(1) {
+    for other in side_by_side(first, period_us)
+        .into_iter()
+        .skip(1)
+        .filter(|v| placed || !v.idle_poll())
+    {
         let other_raw = raw_hop(opts, other)?;
         let p = graph_run(&other.label(), record.clone(), Scheduling::split(), other)?;
         wakeups.push(report(other, &other_raw, &p));
@@ -558,13 +574,7 @@ fn raw_hop(opts: &BenchOptions, v: Ipc) -> anyhow::Result<Percentiles> {
     // The control core kept awake as the graph's would be.
     let _idle_poll = v
         .idle_poll()
-        .then(|| {
-            let cpus = match Scheduling::split().control_cpus.as_slice() {
-                [] => (0..hexapod_runtime::graph::online_cpus()).collect(),
-                placed => placed.to_vec(),
-            };
-            hexapod_runtime::idle_poll::IdlePoller::start(&cpus)
-        })
+        .then(|| hexapod_runtime::idle_poll::IdlePoller::start(&Scheduling::split().control_cpus))
         .transpose()?;
     let wakeup = v.wakeup();
     let prefix = format!(

@@ -191,7 +191,8 @@ pub struct IpcConfig {
     pub spin_us: u64,
     /// Keep the control CPUs awake while the services sleep: a thread per CPU that polls at
     /// `SCHED_IDLE`, so no wake-up pays for a halted CPU and nothing on those CPUs loses time
-    /// to it (`hexapod_runtime::idle_poll`; real time only). Instead of a spin, not with one.
+    /// to it (`hexapod_runtime::idle_poll`; real time only, and only for a placed graph,
+    /// `[scheduling]`). Instead of a spin, not with one.
     #[serde(default)]
     pub idle_poll: bool,
 }
@@ -278,6 +279,14 @@ impl Ipc {
         })
     }
 
+    /// The same without the idle poller (a graph that is not placed has no control CPUs).
+    pub fn not_idle_polling(self) -> Ipc {
+        Ipc {
+            idle_poll: false,
+            ..self
+        }
+    }
+
     /// Whether the control CPUs are kept awake by the idle poller.
     pub fn idle_poll(self) -> bool {
         self.idle_poll
@@ -334,10 +343,12 @@ pub struct Scheduling {
     /// [`Scheduling::split`]); explicit lists win. No effect on a one-CPU machine.
     #[serde(default)]
     pub split: bool,
-    /// The CPUs of the control path (link, planner, servo).
+    /// The CPUs of the control path (link, planner, servo) and the simulated vehicle, whose
+    /// clock must not wait for the recorder.
     #[serde(default)]
     pub control_cpus: Vec<usize>,
-    /// The CPUs of everything else (simulator, input, the launcher and its recorder).
+    /// The CPUs of everything else (input, console, Foxglove view, the launcher and its
+    /// recorder).
     #[serde(default)]
     pub other_cpus: Vec<usize>,
     /// Real-time mode: the control services on SCHED_FIFO (link above planner above servo,

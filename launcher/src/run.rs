@@ -565,6 +565,13 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     // The services inherit the block; they are in process groups of their own and are never
     // sent one, except the console, which unblocks it.
     let hangup = hangup_signal();
+    if opts.ipc.idle_poll() && opts.scheduling.control_cpus.is_empty() {
+        // Polling every CPU with the services free to move stalled the graph here for seconds
+        // (the simulator waited in the kernel on a pseudo-terminal's work item).
+        bail!(
+            "the idle poller keeps the control path's CPUs awake, and this graph has none: place it ([scheduling] split = true, or control_cpus)"
+        );
+    }
     if opts.scheduling.realtime {
         if opts.ipc.spin_us() > 0 {
             bail!(
@@ -1269,17 +1276,13 @@ fn start_stall_probe(
     Ok(Some(started))
 }
 
-/// In real time with `[ipc] idle_poll`, the control CPUs (every CPU when the graph is not
-/// placed) kept awake while the services sleep; none in lockstep, which never waits for time.
+/// In real time with `[ipc] idle_poll`, the control CPUs kept awake while the services sleep;
+/// none in lockstep, which never waits for time.
 fn start_idle_poll(opts: &RunOptions) -> anyhow::Result<Option<IdlePoller>> {
     if opts.lockstep || !opts.ipc.idle_poll() {
         return Ok(None);
     }
-    let cpus = match opts.scheduling.control_cpus.as_slice() {
-        [] => (0..hexapod_runtime::graph::online_cpus()).collect(),
-        placed => placed.to_vec(),
-    };
-    Ok(Some(IdlePoller::start(&cpus)?))
+    Ok(Some(IdlePoller::start(&opts.scheduling.control_cpus)?))
 }
 
 /// A stall the probe saw: into the live profile, and recorded as an Event stamped with the time

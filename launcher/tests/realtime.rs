@@ -187,7 +187,8 @@ fn the_idle_poller_keeps_the_control_cpu_awake_at_idle_policy() {
     };
     let mut seen = Vec::new();
     let until = std::time::Instant::now() + std::time::Duration::from_secs(60);
-    while seen.is_empty()
+    // (A poller is named as it starts and lowers its policy a moment later.)
+    while !seen.iter().any(|(_, policy)| policy == "5")
         && std::time::Instant::now() < until
         && child.try_wait().unwrap().is_none()
     {
@@ -213,5 +214,15 @@ fn the_idle_poller_keeps_the_control_cpu_awake_at_idle_policy() {
     let err = String::from_utf8_lossy(&refused.stderr);
     assert!(!refused.status.success(), "{err}");
     assert!(err.contains("idle poller") && err.contains("spin"), "{err}");
+    // Nor without CPUs given to the control path: there is nothing to keep awake.
+    let unplaced = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(repo())
+        .args(["run", "--ticks", "10", "--no-record", "--idle-poll"])
+        .args(["--wakeup", "futex", "--headless"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&unplaced.stderr);
+    assert!(!unplaced.status.success(), "{err}");
+    assert!(err.contains("split = true"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
