@@ -39,75 +39,33 @@ fn planner(c: &mut Criterion) {
         axes: [0.3, 0.9, 0.2],
         ..Command::HALT
     };
-    let mut p = Planner::new(v.clone());
-    let mut n = 0u32;
-    c.bench_function("planner_step/dual_tripod", |b| {
-        b.iter(|| {
-            n += 1;
-            if n.is_multiple_of(300) {
-                p = Planner::new(v.clone()); // stay inside the reach circles
-            }
-            black_box(p.step(black_box(&m), &walk, 0.01))
-        })
-    });
+    let mut p = Repeated::new(&v);
+    c.bench_function("planner_step/dual_tripod", |b| b.iter(|| p.step(&m, &walk)));
     // The same step as the graph runs it: once a millisecond, after other processes ran on its
     // core, its caches cold. Between steps (untimed) a buffer larger than the caches is
     // written through, evicting the planner's code and data.
-    let mut p = Planner::new(v.clone());
-    let mut n = 0u32;
     let mut evict = vec![0u8; EVICT_BYTES];
-    c.bench_function("planner_step/dual_tripod_cold_cache", |b| {
-        b.iter_batched(
-            || {
-                for line in evict.chunks_mut(64) {
-                    line[0] = line[0].wrapping_add(1);
-                }
-            },
-            |()| {
-                n += 1;
-                if n.is_multiple_of(300) {
-                    p = Planner::new(v.clone());
-                }
-                black_box(p.step(black_box(&m), &walk, 0.01))
-            },
-            BatchSize::PerIteration,
-        )
-    });
+    step_after(
+        c,
+        "planner_step/dual_tripod_cold_cache",
+        &v,
+        &m,
+        &walk,
+        || {
+            for line in evict.chunks_mut(64) {
+                line[0] = line[0].wrapping_add(1);
+            }
+        },
+    );
     // What a graph's step pays that a loop of steps does not, one cause at a time. Between
     // steps (untimed): a system call that gives the CPU up and gets it straight back (the
     // spin of a waiting service), then a round trip through another process on the same CPU
     // (a hop of the control path: the CPU runs another address space meanwhile).
-    let mut p = Planner::new(v.clone());
-    let mut n = 0u32;
-    c.bench_function("planner_step/dual_tripod_after_syscall", |b| {
-        b.iter_batched(
-            std::thread::yield_now,
-            |()| {
-                n += 1;
-                if n.is_multiple_of(300) {
-                    p = Planner::new(v.clone());
-                }
-                black_box(p.step(black_box(&m), &walk, 0.01))
-            },
-            BatchSize::PerIteration,
-        )
-    });
+    let name = "planner_step/dual_tripod_after_syscall";
+    step_after(c, name, &v, &m, &walk, std::thread::yield_now);
     if let Some(mut other) = OtherProcess::on_this_cpu() {
-        let mut p = Planner::new(v.clone());
-        let mut n = 0u32;
-        c.bench_function("planner_step/dual_tripod_after_process_switch", |b| {
-            b.iter_batched(
-                || other.round_trip(),
-                |()| {
-                    n += 1;
-                    if n.is_multiple_of(300) {
-                        p = Planner::new(v.clone());
-                    }
-                    black_box(p.step(black_box(&m), &walk, 0.01))
-                },
-                BatchSize::PerIteration,
-            )
-        });
+        let name = "planner_step/dual_tripod_after_process_switch";
+        step_after(c, name, &v, &m, &walk, || other.round_trip());
     }
     // Precision Footing: every safeguard runs each tick (critical feet, UNSTABLE two ticks
     // ahead, the limits one tick ahead).
@@ -131,18 +89,54 @@ fn planner(c: &mut Criterion) {
             },
         ),
     ] {
-        let mut p = Planner::new(v.clone());
-        let mut n = 0u32;
-        c.bench_function(name, |b| {
-            b.iter(|| {
-                n += 1;
-                if n.is_multiple_of(300) {
-                    p = Planner::new(v.clone());
-                }
-                black_box(p.step(black_box(&m), &command, 0.01))
-            })
-        });
+        let mut p = Repeated::new(&v);
+        c.bench_function(name, |b| b.iter(|| p.step(&m, &command)));
     }
+}
+
+/// A planner stepped again and again, started afresh every 300 steps (walking on, it would
+/// leave its reach circles).
+struct Repeated {
+    vehicle: Vehicle,
+    planner: Planner,
+    steps: u32,
+}
+
+impl Repeated {
+    fn new(vehicle: &Vehicle) -> Repeated {
+        Repeated {
+            vehicle: vehicle.clone(),
+            planner: Planner::new(vehicle.clone()),
+            steps: 0,
+        }
+    }
+
+    fn step(&mut self, m: &Measured, command: &Command) {
+        self.steps += 1;
+        if self.steps.is_multiple_of(300) {
+            self.planner = Planner::new(self.vehicle.clone());
+        }
+        black_box(self.planner.step(black_box(m), command, 0.01));
+    }
+}
+
+/// The step `name`, with `before` done (untimed) before each one.
+fn step_after(
+    c: &mut Criterion,
+    name: &str,
+    v: &Vehicle,
+    m: &Measured,
+    command: &Command,
+    mut before: impl FnMut(),
+) {
+    let mut p = Repeated::new(v);
+    c.bench_function(name, |b| {
+        b.iter_batched(
+            &mut before,
+            |()| p.step(m, command),
+            BatchSize::PerIteration,
+        )
+    });
 }
 
 /// `cat` on the bench's CPU: one byte there and back is a switch to another process and back.
