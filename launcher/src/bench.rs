@@ -86,7 +86,7 @@ pub struct CopyReport {
 pub fn side_by_side(first: Ipc, period_us: u64) -> Vec<Ipc> {
     let mut all = vec![first];
     let idle_polled = Ipc::plain(Wakeup::Futex)
-        .idle_polling()
+        .idle_polled(true)
         .expect("no spin: the idle poller goes with it");
     for v in [
         Ipc::plain(Wakeup::Futex),

@@ -207,12 +207,7 @@ impl IpcConfig {
 
     /// The wake-up, spin budget and idle poller it sets, checked.
     pub fn ipc(&self) -> Result<Ipc, String> {
-        let ipc = Ipc::new(self.wakeup()?, self.spin_us)?;
-        if self.idle_poll {
-            ipc.idle_polling()
-        } else {
-            Ok(ipc)
-        }
+        Ipc::new(self.wakeup()?, self.spin_us)?.idle_polled(self.idle_poll)
     }
 }
 
@@ -263,10 +258,13 @@ impl Ipc {
         }
     }
 
-    /// The same with the control CPUs kept awake by the idle poller while the services sleep
-    /// (`hexapod_runtime::idle_poll`); an error with a spin budget (a spinning service never
-    /// sleeps).
-    pub fn idle_polling(self) -> Result<Ipc, String> {
+    /// The same with (`on`) the control CPUs kept awake by the idle poller while the services
+    /// sleep (`hexapod_runtime::idle_poll`), or without; an error with a spin budget (a
+    /// spinning service never sleeps).
+    pub fn idle_polled(self, on: bool) -> Result<Ipc, String> {
+        if !on {
+            return Ok(self.not_idle_polling());
+        }
         if self.spin_us > 0 {
             return Err(format!(
                 "the idle poller keeps a CPU awake while the services sleep; with a spin of {} us they do not sleep (set one of idle_poll and spin_us)",

@@ -48,12 +48,9 @@ pub struct BenchArgs {
 
 pub fn execute(a: BenchArgs) -> anyhow::Result<()> {
     let spin_us = a.spin_us.unwrap_or(0);
-    let ipc = Ipc::new(a.wakeup, spin_us).map_err(anyhow::Error::msg)?;
-    let ipc = if a.no_idle_poll || spin_us > 0 {
-        ipc
-    } else {
-        ipc.idle_polling().map_err(anyhow::Error::msg)?
-    };
+    let ipc = Ipc::new(a.wakeup, spin_us)
+        .and_then(|ipc| ipc.idle_polled(!a.no_idle_poll && spin_us == 0))
+        .map_err(anyhow::Error::msg)?;
     let r = bench(&BenchOptions {
         rate_hz: a.rate,
         ticks: a.ticks,

@@ -163,15 +163,9 @@ impl RunArgs {
                 realtime: self.rt || graph.scheduling.realtime,
                 ..graph.scheduling
             },
-            ipc: {
-                let ipc = Ipc::new(wakeup, self.spin_us.unwrap_or(graph.ipc.spin_us))
-                    .map_err(anyhow::Error::msg)?;
-                if self.idle_poll || graph.ipc.idle_poll {
-                    ipc.idle_polling().map_err(anyhow::Error::msg)?
-                } else {
-                    ipc
-                }
-            },
+            ipc: Ipc::new(wakeup, self.spin_us.unwrap_or(graph.ipc.spin_us))
+                .and_then(|ipc| ipc.idle_polled(self.idle_poll || graph.ipc.idle_poll))
+                .map_err(anyhow::Error::msg)?,
             operator: self.operator.or(graph.operator),
             gamepad: self.gamepad || graph.gamepad.unwrap_or(false),
             console,
