@@ -183,9 +183,9 @@ pub struct Timing {
     missing_joints: usize,
 }
 
-/// When a tick whose Feedback came at `came_ns`, `spacing_ns` after the last tick's (which came
-/// at `last_ns` and was due at `last_due_ns`), was due: where a miss's window begins when it is
-/// checked against the machine's stalls.
+/// When a tick whose Feedback came at `came_ns` was due, the last tick's having come at `last_ns`
+/// and been due at `last_due_ns`: where a miss's window begins when it is checked against the
+/// machine's stalls.
 ///
 /// A tick that came more than a period after the last one is late: it was due a period after
 /// that one came. The ticks right behind it (less than half a period apart) are the line
@@ -194,7 +194,8 @@ pub struct Timing {
 /// the one before, until the catching-up reaches the present. So a miss in such a burst, the
 /// planner skipping a tick it got too late, is judged by when its tick was due, which may lie
 /// within the stall that caused it. Any other tick was due when it came.
-fn due_ns(came_ns: u64, spacing_ns: u64, last_ns: u64, last_due_ns: u64, period_ns: u64) -> u64 {
+fn due_ns(came_ns: u64, last_ns: u64, last_due_ns: u64, period_ns: u64) -> u64 {
+    let spacing_ns = came_ns.saturating_sub(last_ns);
     if spacing_ns > period_ns {
         last_ns + period_ns
     } else if spacing_ns < period_ns / 2 {
@@ -316,7 +317,7 @@ impl Timing {
             let period = ns(first, last_ns);
             self.stages[stage::PERIOD_JITTER]
                 .add((period as f64 - self.dt_s * 1e9).abs().round() as u64);
-            due = due_ns(first, period, last_ns, self.last_due_ns, period_ns);
+            due = due_ns(first, last_ns, self.last_due_ns, period_ns);
         }
         self.last_feedback = Some((tick, first));
         self.last_due_ns = due;
@@ -867,16 +868,13 @@ mod tests {
     fn a_tick_is_due_a_period_after_the_last_when_it_came_late_or_in_a_burst() {
         const P: u64 = 1_000_000;
         // On time (or early, or a little late): due when it came.
-        assert_eq!(due_ns(10 * P, P, 9 * P, 9 * P, P), 10 * P);
-        assert_eq!(
-            due_ns(10 * P - 300_000, 700_000, 9 * P, 9 * P, P),
-            10 * P - 300_000
-        );
+        assert_eq!(due_ns(10 * P, 9 * P, 9 * P, P), 10 * P);
+        assert_eq!(due_ns(10 * P - 300_000, 9 * P, 9 * P, P), 10 * P - 300_000);
         // Late: a period after the last came.
-        assert_eq!(due_ns(15 * P, 6 * P, 9 * P, 9 * P, P), 10 * P);
+        assert_eq!(due_ns(15 * P, 9 * P, 9 * P, P), 10 * P);
         // Catching up: a period after the last was due, never after it came.
-        assert_eq!(due_ns(15 * P + 10, 10, 15 * P, 10 * P, P), 11 * P);
-        assert_eq!(due_ns(15 * P + 10, 10, 15 * P, 15 * P, P), 15 * P + 10);
+        assert_eq!(due_ns(15 * P + 10, 15 * P, 10 * P, P), 11 * P);
+        assert_eq!(due_ns(15 * P + 10, 15 * P, 15 * P, P), 15 * P + 10);
     }
 
     #[test]

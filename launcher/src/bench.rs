@@ -560,7 +560,8 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
 /// The floor: one-way hops of a paced ping-pong with a child process, woken by `v`, both on the
 /// control core.
 fn raw_hop(opts: &BenchOptions, v: Ipc) -> anyhow::Result<Percentiles> {
-    let control = Scheduling::env(&Scheduling::split().control_cpus);
+    let control_cpus = Scheduling::split().control_cpus;
+    let control = Scheduling::env(&control_cpus);
     let _pinned = control.as_deref().map(pin_thread).transpose()?;
     // This process's listeners spin as the graph's would, for this measurement only.
     struct SpinReset;
@@ -574,7 +575,7 @@ fn raw_hop(opts: &BenchOptions, v: Ipc) -> anyhow::Result<Percentiles> {
     // The control core kept awake as the graph's would be.
     let _idle_poll = v
         .idle_poll()
-        .then(|| hexapod_runtime::idle_poll::IdlePoller::start(&Scheduling::split().control_cpus))
+        .then(|| hexapod_runtime::idle_poll::IdlePoller::start(&control_cpus))
         .transpose()?;
     let wakeup = v.wakeup();
     let prefix = format!(
