@@ -128,6 +128,18 @@ wire_enum! {
         ServoFault = 11,
         /// A servo that was failing answers well again (value: its ID).
         ServoRecovered = 12,
+        /// The recorder found samples missing from a topic (a sequence number skipped: its
+        /// buffer overflowed while it was starved); value: the samples lost; text: the topic
+        /// and the ticks.
+        RecordingGap = 13,
+        /// The link has had no answer from the vehicle (no servo, or the OSU link) for the
+        /// stale limit: its Feedback is flagged stale and the planner holds (value: ticks
+        /// without an answer).
+        FeedbackStale = 14,
+        /// The vehicle answers again after stale feedback (value: ticks it was stale).
+        FeedbackFresh = 15,
+        /// Why the run failed, once, before it stops (text: the cause, as in the summary).
+        RunFailed = 16,
     }
 }
 
@@ -183,6 +195,9 @@ impl StampFlags {
     /// With [`StampFlags::NO_FRESH_COMMAND`]: the grace period had passed, the plan is Halt's
     /// (else the last Command was kept).
     pub const HALT_FALLBACK: StampFlags = StampFlags(2);
+    /// Feedback: the link has had no answer from the vehicle for the stale limit, and this
+    /// Feedback repeats its last reading. The planner makes no new motion on it.
+    pub const STALE: StampFlags = StampFlags(4);
 
     /// Both sets of bits.
     pub const fn with(self, other: StampFlags) -> StampFlags {

@@ -349,6 +349,7 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             baud: 1_000_000,
             bus: None,
             missing_servos: Vec::new(),
+            stale: Default::default(),
             supervision: Supervision::default(),
             prefix: None,
             scheduling,

@@ -66,6 +66,48 @@ pub struct LinkConfig {
     /// `"hold"` (count it, name it, hold its last goal, go on) or `"stop"` (stop the link).
     #[serde(default)]
     pub bus_policy: BusPolicy,
+    /// On a servo bus: reads in a row with no servo answering before the Feedback is flagged
+    /// stale and the planner holds.
+    #[serde(default = "default_stale_ticks")]
+    pub stale_ticks: u32,
+    /// On a servo bus: stale this long, s, and the drives go torque-off and the run stops.
+    #[serde(default = "default_stale_stop_s")]
+    pub stale_stop_s: f64,
+}
+
+/// When a silent bus's Feedback is stale, and when its drives go off.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StaleLimits {
+    /// Silent reads before the Feedback is stale.
+    pub ticks: u32,
+    /// Stale this long, s: torque off, and the link stops.
+    pub stop_s: f64,
+}
+
+impl LinkConfig {
+    /// The stale-feedback limits.
+    pub fn stale(&self) -> StaleLimits {
+        StaleLimits {
+            ticks: self.stale_ticks,
+            stop_s: self.stale_stop_s,
+        }
+    }
+}
+
+impl Default for StaleLimits {
+    fn default() -> StaleLimits {
+        StaleLimits {
+            ticks: default_stale_ticks(),
+            stop_s: default_stale_stop_s(),
+        }
+    }
+}
+
+fn default_stale_ticks() -> u32 {
+    3
+}
+fn default_stale_stop_s() -> f64 {
+    0.5
 }
 
 /// What a servo fault does to the run.
@@ -128,6 +170,8 @@ impl Default for LinkConfig {
             protocol: LinkProtocol::Osu,
             robot: None,
             bus_policy: BusPolicy::Hold,
+            stale_ticks: default_stale_ticks(),
+            stale_stop_s: default_stale_stop_s(),
         }
     }
 }

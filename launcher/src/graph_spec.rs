@@ -56,6 +56,8 @@ pub struct Launch<'a> {
     pub bus: Option<(&'static str, &'a Path, &'static str)>,
     /// Test aid, on a simulated servo bus: servos on the map but not on the line.
     pub missing_servos: &'a [u8],
+    /// On a servo bus: when its Feedback is stale, and when its drives go off.
+    pub stale: crate::graph_config::StaleLimits,
 }
 
 /// One service of the graph.
@@ -188,6 +190,10 @@ pub const LINK: ServiceSpec = ServiceSpec {
                 l.dt_s.to_string(),
                 "--bus-policy".into(),
                 policy.into(),
+                "--stale-ticks".into(),
+                l.stale.ticks.to_string(),
+                "--stale-stop-s".into(),
+                l.stale.stop_s.to_string(),
             ]);
         }
         a
@@ -469,6 +475,7 @@ mod tests {
             simulated: true,
             bus: None,
             missing_servos: &[],
+            stale: Default::default(),
         };
         assert_eq!(
             (FOXGLOVE.args)(&l).join(" "),
@@ -503,7 +510,7 @@ mod tests {
         );
         assert_eq!(
             (LINK.args)(&on_bus).join(" "),
-            "--device /dev/pts/9 --baud 115200 --vehicle v.toml --lockstep --paced-by-launcher --protocol dynamixel2 --robot servos.toml --dt 0.001 --bus-policy stop"
+            "--device /dev/pts/9 --baud 115200 --vehicle v.toml --lockstep --paced-by-launcher --protocol dynamixel2 --robot servos.toml --dt 0.001 --bus-policy stop --stale-ticks 3 --stale-stop-s 0.5"
         );
         assert_eq!(
             (INPUT.args)(&l).join(" "),

@@ -14,9 +14,12 @@
 pub mod bench;
 pub mod deploy;
 pub mod doctor;
+mod drain;
+mod events;
 pub mod graph_config;
 pub mod graph_spec;
 pub mod playback;
+mod record;
 pub mod recording_file;
 pub mod replay;
 pub mod replay_graph;
@@ -24,3 +27,4 @@ pub mod run;
 pub mod service_log;
 pub mod servos;
 pub mod supervisor;
+pub mod work_dir;

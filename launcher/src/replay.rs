@@ -177,6 +177,9 @@ pub struct CheckReport {
     pub joints: u64,
     /// The first divergence, if any.
     pub divergence: Option<Divergence>,
+    /// Where the recording has a gap (plans lost on the way to the recorder): the ticks of the
+    /// plans missing. The check stops there, since what follows depends on them.
+    pub gap: Option<(u64, u64)>,
 }
 
 /// How a recording was replayed.
@@ -207,6 +210,8 @@ pub struct ReplayReport {
     pub wall_s: f64,
     /// The first divergence, if any.
     pub divergence: Option<Divergence>,
+    /// A gap in the recording that stopped the check: the ticks missing.
+    pub gap: Option<(u64, u64)>,
 }
 
 impl ReplayReport {
@@ -214,18 +219,26 @@ impl ReplayReport {
     pub fn new(file: &Path, how: How, check: CheckReport, wall_s: f64) -> ReplayReport {
         ReplayReport {
             file: file.display().to_string(),
-            identical: check.divergence.is_none(),
+            identical: check.divergence.is_none() && check.gap.is_none(),
             how,
             ticks: check.ticks,
             joints: check.joints,
             wall_s,
             divergence: check.divergence,
+            gap: check.gap,
         }
     }
 }
 
 impl std::fmt::Display for ReplayReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if let Some((a, b)) = self.gap {
+            return writeln!(
+                f,
+                "{}: recording gap at ticks {a}-{b} (lost on the way to the recorder): {} plans and {} joints before it replayed identical; what follows depends on the ticks lost and is not checked",
+                self.file, self.ticks, self.joints
+            );
+        }
         match &self.divergence {
             Some(d) => writeln!(
                 f,
@@ -422,6 +435,7 @@ pub struct Checker {
     planner: PlannerTick,
     servo: ServoTick,
     last_plan_seq: u64,
+    last_plan_tick: u64,
     last_joints_seq: u64,
     report: CheckReport,
     /// Each step's time, when asked for ([`Recording::step_times`]).
@@ -452,12 +466,14 @@ impl Checker {
             vehicle,
             config,
             last_plan_seq: 0,
+            last_plan_tick: 0,
             last_joints_seq: 0,
             timing: None,
             report: CheckReport {
                 ticks: 0,
                 joints: 0,
                 divergence: None,
+                gap: None,
             },
         }
     }
@@ -465,6 +481,13 @@ impl Checker {
     /// Replays one recorded plan (and the joints made from it); false once they diverged.
     fn plan(&mut self, recorded: &Plan, inputs: &Inputs) -> Result<bool, String> {
         let tick = recorded.stamp.tick;
+        // A seq that skips is a gap in the recording: the plans between are lost, and every
+        // later plan depends on them.
+        if self.last_plan_seq > 0 && recorded.stamp.seq > self.last_plan_seq + 1 {
+            self.report.gap = Some((self.last_plan_tick + 1, tick.saturating_sub(1)));
+            return Ok(false);
+        }
+        self.last_plan_tick = tick;
         // A seq that does not grow is a restarted planner: so is the replay's.
         if recorded.stamp.seq <= self.last_plan_seq {
             self.planner = PlannerTick::new(Planner::new(self.vehicle.clone()), self.config);

@@ -47,11 +47,10 @@ pub fn replay_on_graph(
         std::process::id(),
         monotonic_ns() % 1_000_000_000
     );
-    let work = std::env::temp_dir().join(&prefix);
-    std::fs::create_dir_all(&work)?;
-    let result = replay_in(run, &recording, opts, &prefix, &work);
+    crate::work_dir::sweep_dead_runs();
+    let work = crate::work_dir::WorkDir::create(&prefix)?;
+    let result = replay_in(run, &recording, opts, &prefix, work.path());
     let _ = remove_prefix_leftovers(&prefix);
-    let _ = std::fs::remove_dir_all(&work);
     result
 }
 
@@ -94,6 +93,7 @@ fn replay_in(
         simulated: false,
         bus: None,
         missing_servos: &[],
+        stale: Default::default(),
     };
     let specs = [&graph_spec::PLANNER, &graph_spec::SERVO];
     for spec in specs {
@@ -126,6 +126,7 @@ fn replay_in(
         ticks: 0,
         joints: 0,
         divergence: None,
+        gap: None,
     };
     let barrier = graph_spec::barrier(&specs, &own);
     let (mut last_plan_seq, mut last_joints_seq) = (0u64, 0u64);

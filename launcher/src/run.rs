@@ -17,20 +17,20 @@ use anyhow::{Context as _, bail};
 use hexapod_input::Timeline;
 
 use hexapod_ipc_types::topics;
-use hexapod_ipc_types::{
-    Command, Event, EventKind, Feedback, Joints, Key, Plan, Source, Stamp, Status, StopReason,
-    Truth,
-};
+use hexapod_ipc_types::{Event, EventKind, Plan, Source, Stamp, Status, Truth};
 use hexapod_runtime::graph::{
-    Graph, GraphError, Pub, Sub, Wakeup, clean_stale_prefix, pin_thread, remove_prefix_leftovers,
+    Graph, GraphError, Pub, clean_stale_prefix, pin_thread, remove_prefix_leftovers,
 };
 use hexapod_runtime::idle_poll::IdlePoller;
 use hexapod_runtime::monotonic_ns;
 use hexapod_runtime::stall_probe::{ProbeOptions, Stall, StallProbe};
 use serde::Serialize;
 
+use crate::drain::{Drain, DrainOptions};
+use crate::events::Events;
 use crate::graph_config::{Ipc, OnRecordError, Scheduling, Supervision};
 use crate::graph_spec::{self, Launch};
+use crate::record::{Loop, Seen};
 use crate::recording_file::RecordingFile;
 use crate::supervisor::{Services, event};
 use hexapod_recording::recorder::Recorder;
@@ -73,6 +73,8 @@ pub struct RunOptions {
     )>,
     /// Test aid, on a simulated servo bus: servos on the map but not on the line.
     pub missing_servos: Vec<u8>,
+    /// On a servo bus: when its Feedback is stale, and when its drives go off.
+    pub stale: crate::graph_config::StaleLimits,
     /// What to do when a control service exits early.
     pub supervision: Supervision,
     /// The run's iceoryx2 prefix (default: unique per run).
@@ -146,6 +148,20 @@ pub struct RunSummary {
     pub recording_lost_from_tick: Option<u64>,
     /// Why.
     pub recording_error: Option<String>,
+    /// The link's counts at its last Status: frames dropped (or bus answers bad), watchdog
+    /// stops (drives off for want of Joints).
+    pub link_dropped: u64,
+    /// Watchdog stops of the link.
+    pub link_watchdog_stops: u64,
+    /// Times the vehicle (or its line) went silent for a second or more.
+    pub vehicle_silent: u32,
+    /// Times the link flagged its Feedback stale (a silent servo bus) and the planner held.
+    pub feedback_stale: u32,
+    /// Events the launcher could not send (each logged).
+    pub unsent_events: u64,
+    /// Samples lost on the way to the recorder (it was starved and a subscriber's buffer
+    /// overflowed), each an Event in the recording.
+    pub recording_gaps: Vec<hexapod_recording::gaps::Gap>,
     /// Lockstep (else real time).
     #[serde(skip)]
     pub lockstep: bool,
@@ -153,7 +169,7 @@ pub struct RunSummary {
 
 impl RunSummary {
     /// A plan of the run.
-    fn plan(&mut self, m: &Plan) {
+    pub(crate) fn plan(&mut self, m: &Plan) {
         if m.has_stability == 1 {
             self.min_static_margin_m = self.min_static_margin_m.min(m.static_margin_m);
             self.min_esm_m = self.min_esm_m.min(m.esm_m);
@@ -163,7 +179,7 @@ impl RunSummary {
     }
 
     /// The vehicle's truth, against where it started.
-    fn truth(&mut self, m: &Truth, start_xy: &mut Option<(f64, f64)>) {
+    pub(crate) fn truth(&mut self, m: &Truth, start_xy: &mut Option<(f64, f64)>) {
         let p = (m.position_world_m.x, m.position_world_m.y);
         let start = *start_xy.get_or_insert(p);
         self.distance_m = self
@@ -178,12 +194,21 @@ impl RunSummary {
     /// Why the run failed, if it did: its faults, or a vehicle that tipped over (a run that
     /// ends with the vehicle on its side is no success, even without a fault of the graph).
     pub fn failure(&self) -> Option<String> {
-        if !self.faults.is_empty() {
-            Some(format!("the run had faults: {:?}", self.faults))
-        } else {
-            self.tipped_at_tick
-                .map(|t| format!("the vehicle tipped over (at tick {t})"))
+        let mut causes: Vec<String> = self.faults.clone();
+        if let Some(t) = self.tipped_at_tick {
+            causes.push(format!("the vehicle tipped over (at tick {t})"));
         }
+        if let (Some(t), Some(why)) = (self.recording_lost_from_tick, &self.recording_error) {
+            causes.push(format!("the recording is lost from tick {t}: {why}"));
+        }
+        if let Some(first) = self.recording_gaps.first() {
+            let lost: u64 = self.recording_gaps.iter().map(|g| g.lost).sum();
+            causes.push(format!(
+                "the recorder lost {lost} samples in {} gaps (the first: {first})",
+                self.recording_gaps.len()
+            ));
+        }
+        (!causes.is_empty()).then(|| causes.join("; "))
     }
 }
 
@@ -233,6 +258,20 @@ impl std::fmt::Display for RunSummary {
             self.latency_p99_us,
             self.deadline_misses.unwrap_or(0)
         )?;
+        writeln!(
+            f,
+            "  link: {} frames dropped, {} watchdog stops; vehicle silent {} times; feedback stale {} times",
+            self.link_dropped, self.link_watchdog_stops, self.vehicle_silent, self.feedback_stale
+        )?;
+        for g in &self.recording_gaps {
+            writeln!(f, "  {g}")?;
+        }
+        if let (Some(t), Some(why)) = (self.recording_lost_from_tick, &self.recording_error) {
+            writeln!(f, "  RECORDING LOST from tick {t}: {why}")?;
+        }
+        if self.unsent_events > 0 {
+            writeln!(f, "  {} events could not be sent", self.unsent_events)?;
+        }
         match &self.recording {
             Some(r) => writeln!(
                 f,
@@ -254,7 +293,7 @@ impl std::fmt::Display for RunSummary {
 }
 
 /// The run's recorder until it fails; then the tick from which the recording is lost.
-struct Sink<'a> {
+pub(crate) struct Sink<'a> {
     rec: Option<Recorder<std::io::BufWriter<std::fs::File>>>,
     /// The recording's file (its partial file, lock and parts).
     file: Option<RecordingFile>,
@@ -288,7 +327,7 @@ const SPLIT_CHECK_EVERY: u64 = 1024;
 
 impl Sink<'_> {
     /// Lockstep: every sample up to the Joints of `tick` is drained (and recorded if recording).
-    fn progress(&mut self, tick: u64) -> Result<(), GraphError> {
+    pub(crate) fn progress(&mut self, tick: u64) -> Result<(), GraphError> {
         let Some(p) = &self.progress else {
             return Ok(());
         };
@@ -318,7 +357,7 @@ impl Sink<'_> {
 
     /// Records a message. A write error stops the recorder (what it wrote stays in the file)
     /// and is returned once, as the Event to publish; with `on_error = "stop"` it is a fault.
-    fn write<T: hexapod_ipc_types::Stamped>(
+    pub(crate) fn write<T: hexapod_ipc_types::Stamped>(
         &mut self,
         topic: topics::Topic<T>,
         msg: &T,
@@ -339,7 +378,7 @@ impl Sink<'_> {
 
     /// Records a log line as `/log` (`foxglove.Log`) at `tick`. A log line is not worth a
     /// fault: one that cannot be written is left out (a raw topic's write reports the error).
-    fn log(&mut self, line: &crate::service_log::LogLine, tick: u64) {
+    pub(crate) fn log(&mut self, line: &crate::service_log::LogLine, tick: u64) {
         let Some(rec) = self.rec.as_mut() else {
             return;
         };
@@ -352,7 +391,7 @@ impl Sink<'_> {
     }
 
     /// Feeds the 3D view a plan, feedback or truth (a no-op when not recording).
-    fn view(&mut self, feed: impl FnOnce(&mut hexapod_foxglove::View3d)) {
+    pub(crate) fn view(&mut self, feed: impl FnOnce(&mut hexapod_foxglove::View3d)) {
         if let Some((v, _)) = self.view.as_mut() {
             feed(v);
         }
@@ -360,7 +399,7 @@ impl Sink<'_> {
 
     /// Writes the 3D frames of every plan whose feedback and truth are in. A write error
     /// stops the recorder as for a raw topic.
-    fn write_view(&mut self) -> Result<Option<Event>, String> {
+    pub(crate) fn write_view(&mut self) -> Result<Option<Event>, String> {
         let (Some((view, every)), Some(rec)) = (self.view.as_mut(), self.rec.as_mut()) else {
             return Ok(None);
         };
@@ -378,6 +417,11 @@ impl Sink<'_> {
             }
         }
         Ok(None)
+    }
+
+    /// Where the recording was lost, and why, if the recorder failed.
+    pub(crate) fn lost(&self) -> Option<(u64, String)> {
+        self.lost.clone()
     }
 
     /// The recorder failed at `tick`: it is stopped, and the Event (or fault) returned.
@@ -427,46 +471,6 @@ impl Sink<'_> {
     }
 }
 
-/// The launcher's readers: the summary's topics always, every recorded topic when recording
-/// ([`graph_spec::launcher_reads`]).
-struct Readers {
-    command: Option<Sub<Command>>,
-    feedback: Option<Sub<Feedback>>,
-    plan: Option<Sub<Plan>>,
-    joints: Sub<Joints>,
-    key: Option<Sub<Key>>,
-    event: Option<Sub<Event>>,
-    status: Option<Sub<Status>>,
-    truth: Option<Sub<Truth>>,
-    teleop: Option<Sub<hexapod_ipc_types::Teleop>>,
-}
-
-impl Readers {
-    fn open(graph: &Graph, recording: bool) -> anyhow::Result<Readers> {
-        let reads = graph_spec::launcher_reads(recording);
-        macro_rules! reader {
-            ($topic:expr) => {
-                reads
-                    .contains(&$topic.erased())
-                    .then(|| graph.reader($topic))
-                    .transpose()?
-            };
-        }
-        Ok(Readers {
-            command: reader!(topics::COMMAND),
-            feedback: reader!(topics::FEEDBACK),
-            plan: reader!(topics::PLAN),
-            // The recorder sleeps on the Joints, the last sample of each tick.
-            joints: graph.reader(topics::JOINTS)?,
-            key: reader!(topics::KEY),
-            event: reader!(topics::EVENT),
-            status: reader!(topics::STATUS),
-            truth: reader!(topics::TRUTH),
-            teleop: reader!(topics::TELEOP),
-        })
-    }
-}
-
 /// What a run is made of before anything starts: its scenario, timeline and vehicle, its
 /// iceoryx2 prefix and its work folder.
 struct Setup {
@@ -511,7 +515,10 @@ impl Setup {
                 monotonic_ns() % 1_000_000_000
             )
         });
-        let work = std::env::temp_dir().join(&prefix);
+        if !crate::work_dir::valid_prefix(&prefix) {
+            return Err(crate::work_dir::WorkDirError::BadPrefix(prefix).into());
+        }
+        let work = crate::work_dir::runs_dir()?.join(&prefix);
         // The scenario's gait profile: the services get (and the recording keeps) the vehicle
         // file with it set, written into the run's work folder.
         let vehicle_override = match scenario.file.gait_profile.as_deref() {
@@ -594,20 +601,22 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         hexapod_runtime::realtime::preflight(top, crate::doctor::MEMLOCK_NEEDED_BYTES)?;
     }
     let setup = Setup::prepare(opts)?;
-    // A run killed with SIGKILL left its work folder and shared memory: clean them first.
-    sweep_stale_runs();
+    // A run killed with SIGKILL left its work folder and shared memory: those its lock
+    // proves dead are cleaned first (crate::work_dir), nothing else.
+    crate::work_dir::sweep_dead_runs();
+    // The run's own folder, locked for its life; a live run's prefix is refused.
+    let work = crate::work_dir::WorkDir::create(&setup.prefix)?;
     if opts.prefix.is_some() {
+        // A prefix given by name may have an earlier run's dead nodes (iceoryx2 proves them
+        // dead); one with live nodes is another application's, and refused.
         clean_stale_prefix(&setup.prefix, opts.ipc.wakeup())?;
     }
-    let _ = std::fs::remove_dir_all(&setup.work);
-    std::fs::create_dir_all(&setup.work)?;
     // Whatever happens below, the work folder and the prefix's shared memory go at the end
     // (declared before the services, so dropped after they are stopped).
     let _cleanup = RunCleanup {
-        work: setup.work.clone(),
+        _work: work,
         prefix: setup.prefix.clone(),
     };
-    std::fs::write(setup.work.join(OWNER_FILE), std::process::id().to_string())?;
     if setup.vehicle_override {
         std::fs::write(&setup.vehicle_path, &setup.vehicle_text)?;
     }
@@ -616,9 +625,16 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let _pinned = Scheduling::env(&opts.scheduling.other_cpus)
         .map(|cpus| pin_thread(&cpus))
         .transpose()?;
-    // The recorder's node and subscriptions exist before any publisher, so nothing is missed.
+    // The recorder's node, and its drain's subscriptions, exist before any publisher, so
+    // nothing is missed.
     let graph = Graph::join_with("recorder", Some(&setup.prefix), opts.ipc.wakeup())?;
-    let subs = Readers::open(&graph, opts.record.is_some())?;
+    let mut drain = Drain::start(DrainOptions {
+        prefix: setup.prefix.clone(),
+        wakeup: opts.ipc.wakeup(),
+        recording: opts.record.is_some(),
+        dt_s: opts.dt_s,
+        cpus: Scheduling::env(&opts.scheduling.other_cpus),
+    })?;
     // The recording's path is claimed (never another run's, never an input, an existing file
     // only with overwrite); the recorder writes a partial file beside it until the end.
     let claim = match &opts.record {
@@ -666,11 +682,11 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let _idle_poll = start_idle_poll(opts)?;
     let service_log = setup.work.join("services.log");
     let mut services = spawn(opts, &setup, &graph, &service_log)?;
-    let events = graph.publisher(topics::EVENT)?;
+    let events = crate::events::Events::new(graph.publisher(topics::EVENT)?);
     if let Some(c) = sink.file.as_mut() {
         c.started();
     }
-    let _ = events.send(event(
+    events.send(event(
         0,
         EventKind::Started,
         Source::Launcher,
@@ -687,48 +703,25 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     };
     let mut timing = hexapod_analysis::profile::Timing::new(opts.dt_s);
     let probe = start_stall_probe(opts, &events, &mut timing)?;
-    let tick_now = record(
+    let mut seen = Seen::new(setup.timeline.end_tick, opts.device.is_none());
+    let mut recorder = Loop {
         opts,
-        &setup,
-        &graph,
-        &subs,
-        &mut sink,
-        &mut services,
-        &events,
-        hangup.as_ref(),
-        &mut s,
-        &mut timing,
-        probe.as_ref(),
-    )?;
-    if let Some(p) = probe {
-        let (rest, _) = p.finish();
-        for stall in rest {
-            send_stall(&events, &mut timing, tick_now, stall);
-        }
-    }
-
-    let outcome = if s.interrupted {
-        StopReason::Interrupted
-    } else if s.faults.is_empty() {
-        StopReason::Clean
-    } else {
-        StopReason::Fault
+        end_tick: setup.timeline.end_tick,
+        graph: &graph,
+        drain: &mut drain,
+        sink: &mut sink,
+        services: &mut services,
+        events: &events,
+        hangup: hangup.as_ref(),
+        summary: &mut s,
+        timing: &mut timing,
+        probe,
     };
-    let _ = events.send(event(
-        tick_now,
-        EventKind::Stopped,
-        Source::Launcher,
-        i64::from(outcome as u32),
-        "graph stopped",
-    ));
-    // The stop event is recorded before the recording closes.
-    std::thread::sleep(Duration::from_millis(5));
-    if let Some(sub) = &subs.event {
-        while let Some(m) = sub.try_recv()? {
-            if let Err(f) = sink.write(topics::EVENT, &m) {
-                s.faults.push(f);
-            }
-        }
+    recorder.run(&mut seen)?;
+    recorder.stop(&mut seen);
+    drop(recorder);
+    if drain.peak() > 0 {
+        tracing::debug!(peak = drain.peak(), "the recorder's drain queue");
     }
     services.stop();
     s.restarts = services
@@ -741,11 +734,10 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         s.messages = sink.written + r.message_count();
         r.finish()?;
     }
-    if let Some((tick, why)) = sink.lost {
+    if sink.lost.is_some() {
         s.messages = sink.written;
-        s.recording_lost_from_tick = Some(tick);
-        s.recording_error = Some(why);
     }
+    s.unsent_events = events.unsent();
     if let Some(c) = sink.file {
         s.recording_parts = c.parts();
         s.recording = Some(c.commit()?);
@@ -759,7 +751,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         use std::io::Write as _;
         let _ = std::io::stderr().write_all(text.as_bytes());
     }
-    drop(subs);
+    drop(drain);
     drop(graph);
     summarise(&mut s, &timing, opts);
     s.wall_s = started.elapsed().as_secs_f64();
@@ -814,6 +806,7 @@ fn spawn(
             .as_ref()
             .map(|(p, r, policy)| (p.name(), r.as_path(), policy.name())),
         missing_servos: &opts.missing_servos,
+        stale: opts.stale,
     };
     let specs = graph_spec::services(opts.device.is_none(), opts.console, opts.foxglove.is_some());
     // The simulator first: the link needs the pseudo-terminal it opens.
@@ -852,223 +845,6 @@ fn wait_for_pty(pty_file: &Path, services: &mut Services) -> anyhow::Result<Stri
     }
 }
 
-/// Records every sample until the run is complete, interrupted or faulted, keeping the summary
-/// and the timing, watching lateness and supervising the services each pass. Returns the last
-/// tick seen.
-#[allow(clippy::too_many_arguments)] // the run's parts, each borrowed once
-fn record(
-    opts: &RunOptions,
-    setup: &Setup,
-    graph: &Graph,
-    subs: &Readers,
-    sink: &mut Sink,
-    services: &mut Services,
-    events: &Pub<Event>,
-    hangup: Option<&nix::sys::signalfd::SignalFd>,
-    s: &mut RunSummary,
-    timing: &mut hexapod_analysis::profile::Timing,
-    probe: Option<&StallProbe>,
-) -> anyhow::Result<u64> {
-    let mut start_xy: Option<(f64, f64)> = None;
-    let mut last_progress = Instant::now();
-    // The run is complete when the last tick's Joints and the vehicle's truth for it are in:
-    // they come from different processes, so either may be recorded last.
-    let last_tick = setup.timeline.end_tick.saturating_sub(1);
-    // (The link's Status of the last tick, too: it comes after the Joints, from the link.)
-    let simulated = opts.device.is_none();
-    let (mut joints_done, mut truth_done, mut link_done) = (false, !simulated, false);
-    let mut tick_now = 0;
-    let mut watch = LateWatch::new(opts.dt_s);
-    let (mut feedback_tick, mut plan_tick, mut truth_tick) = (0u64, 0u64, 0u64);
-    // A silent graph (a paused vehicle): an Event after a second, a fault after a minute.
-    let mut silent_reported = false;
-    'run: loop {
-        let mut any = false;
-        macro_rules! drain {
-            ($sub:expr, $topic:expr, |$m:ident| $body:block) => {
-                if let Some(sub) = &$sub {
-                    while let Some($m) = sub.try_recv()? {
-                        // The launcher's own Events are not the graph talking (its "the
-                        // vehicle is silent" would otherwise wake it as news).
-                        any |= $m.stamp.source != Source::Launcher as u32;
-                        match sink.write($topic, &$m) {
-                            Ok(None) => {}
-                            Ok(Some(e)) => {
-                                let _ = events.send(e);
-                            }
-                            Err(f) => {
-                                s.faults.push(f);
-                                break 'run;
-                            }
-                        }
-                        $body
-                    }
-                }
-            };
-        }
-        drain!(subs.command, topics::COMMAND, |_m| {});
-        drain!(subs.feedback, topics::FEEDBACK, |m| {
-            sink.view(|v| v.feedback(m));
-            timing.feedback(&m);
-            feedback_tick = feedback_tick.max(m.stamp.tick);
-        });
-        drain!(subs.plan, topics::PLAN, |m| {
-            sink.view(|v| v.plan(m));
-            s.plan(&m);
-            timing.plan(&m);
-            plan_tick = plan_tick.max(m.stamp.tick);
-        });
-        drain!(Some(&subs.joints), topics::JOINTS, |m| {
-            timing.joints(&m);
-            s.ticks = s.ticks.max(m.stamp.tick + 1);
-            joints_done |= m.stamp.tick >= last_tick;
-            tick_now = m.stamp.tick;
-        });
-        drain!(subs.key, topics::KEY, |_m| {});
-        drain!(subs.teleop, topics::TELEOP, |_m| {});
-        drain!(subs.event, topics::EVENT, |m| {
-            // The launcher's own events (start, exits, restarts, lateness) in the log too; a
-            // service's log line it forwarded is in it already.
-            if m.stamp.source == Source::Launcher as u32
-                && m.kind != EventKind::Log as u32
-                && m.kind != EventKind::MachineStall as u32
-            {
-                sink.log(&crate::service_log::LogLine::of_event(&m), m.stamp.tick);
-            }
-        });
-        drain!(subs.status, topics::STATUS, |m| {
-            timing.status(&m);
-            link_done |= m.stamp.source == Source::Link as u32 && m.stamp.tick >= last_tick;
-        });
-        drain!(subs.truth, topics::TRUTH, |m| {
-            sink.view(|v| v.truth(m));
-            s.truth(&m, &mut start_xy);
-            truth_done |= m.stamp.tick >= last_tick;
-            truth_tick = truth_tick.max(m.stamp.tick);
-        });
-        for stall in probe.iter().flat_map(|p| p.drain()) {
-            send_stall(events, timing, tick_now, stall);
-        }
-        if let Some(logs) = &services.logs {
-            for line in logs.drain() {
-                if line.level >= crate::service_log::Level::Warning && !line.evented {
-                    let text = format!("{}: {}", line.service, line.message);
-                    let _ = events.send(event(
-                        tick_now,
-                        EventKind::Log,
-                        Source::Launcher,
-                        line.level as i64,
-                        &text,
-                    ));
-                }
-                sink.log(&line, tick_now);
-            }
-        }
-        match sink.write_view() {
-            Ok(None) => {}
-            Ok(Some(e)) => {
-                let _ = events.send(e);
-            }
-            Err(f) => {
-                s.faults.push(f);
-                break 'run;
-            }
-        }
-        sink.progress(s.ticks.saturating_sub(1))?;
-        if !opts.lockstep
-            && s.ticks > 0
-            && let Some(e) =
-                watch.update(tick_now, truth_tick, feedback_tick, plan_tick, s.ticks - 1)
-        {
-            if e.kind == EventKind::ServiceLate as u32 {
-                s.late_episodes += 1;
-            }
-            let _ = events.send(e);
-        }
-        if hangup.is_some_and(|h| matches!(h.read_signal(), Ok(Some(_)))) {
-            // The terminal went away (its window closed): stop as on Ctrl-C, before the
-            // console's failing restarts.
-            s.interrupted = true;
-            break;
-        }
-        if opts.console && services.console_closed() {
-            s.interrupted = true;
-            s.console_closed = true;
-            break;
-        }
-        // Reap and restart, and look for Ctrl-C, every pass: at 1 kHz there is always
-        // something to drain.
-        if let Err(f) = services.supervise(&opts.supervision, events, tick_now) {
-            s.faults.push(f);
-            break;
-        }
-        if graph.wait(Duration::ZERO).is_err() {
-            s.interrupted = true;
-            break;
-        }
-
-        if any {
-            if silent_reported {
-                silent_reported = false;
-                let _ = events.send(event(
-                    tick_now,
-                    EventKind::ServiceRecovered,
-                    Source::Launcher,
-                    last_progress.elapsed().as_millis() as i64,
-                    "the graph is talking again",
-                ));
-            }
-            last_progress = Instant::now();
-        } else if joints_done && truth_done && link_done {
-            // Complete, and one more pass found nothing: the samples published between this
-            // pass's drain of one topic and the next (Feedback of the last ticks while their
-            // Joints came in) are all recorded.
-            break;
-        } else if truth_done && !opts.lockstep && last_progress.elapsed() > END_GRACE {
-            // The vehicle has run to its end, and the control path, late after a stall, left
-            // its last ticks out (a real-time planner skips a backlog): the run is over.
-            let _ = events.send(event(
-                tick_now,
-                EventKind::ServiceLate,
-                Source::Launcher,
-                last_tick.saturating_sub(s.ticks.saturating_sub(1)) as i64,
-                "the vehicle ended before the control path reached its last tick",
-            ));
-            s.late_episodes += 1;
-            break;
-        } else {
-            let silent = last_progress.elapsed();
-            if !opts.lockstep && silent > SILENT_EVENT && !silent_reported {
-                // The vehicle (or its line) went quiet: recorded, and waited for.
-                silent_reported = true;
-                s.late_episodes += 1;
-                let _ = events.send(event(
-                    tick_now,
-                    EventKind::ServiceLate,
-                    if simulated { Source::Sim } else { Source::Link },
-                    silent.as_millis() as i64,
-                    "the vehicle is silent",
-                ));
-            }
-            let limit = if opts.lockstep {
-                LOCKSTEP_STALL
-            } else {
-                REALTIME_STALL
-            };
-            if silent > limit && !services.restarting() {
-                s.faults
-                    .push(format!("the graph stalled for {} s", limit.as_secs()));
-                break;
-            }
-            // Sleep a little (the recorder's subscriptions only read: waking on every sample
-            // would put the recorder on the control path's heels).
-            subs.joints
-                .wait(Duration::from_secs_f64(opts.dt_s.min(0.005)))?;
-        }
-    }
-    Ok(tick_now)
-}
-
 /// The end of a run: the control path's latency from its timing profile.
 fn summarise(s: &mut RunSummary, timing: &hexapod_analysis::profile::Timing, opts: &RunOptions) {
     let profile = timing.profile(if opts.lockstep {
@@ -1087,14 +863,14 @@ fn summarise(s: &mut RunSummary, timing: &hexapod_analysis::profile::Timing, opt
 /// the last Joints (0.2 s, and at least a few ticks); it has recovered when it is within two.
 /// Each change is one Event.
 #[derive(Clone, Copy, Debug)]
-struct LateWatch {
+pub(crate) struct LateWatch {
     late_ticks: u64,
     /// The worst lag of the present late episode.
     late: Option<u64>,
 }
 
 impl LateWatch {
-    fn new(dt_s: f64) -> LateWatch {
+    pub(crate) fn new(dt_s: f64) -> LateWatch {
         LateWatch {
             late_ticks: ((LATE_S / dt_s).ceil() as u64).max(5),
             late: None,
@@ -1103,7 +879,7 @@ impl LateWatch {
 
     /// The Event the latest ticks call for, if any. `vehicle_tick` is the newest the vehicle
     /// is known to be at (its truth, when simulated; else its feedback).
-    fn update(
+    pub(crate) fn update(
         &mut self,
         tick_now: u64,
         vehicle_tick: u64,
@@ -1239,19 +1015,12 @@ fn open_recording(
     Ok(rec)
 }
 
-/// A real-time graph silent this long is recorded as an Event (the vehicle or its line paused).
-const SILENT_EVENT: Duration = Duration::from_secs(1);
-/// A real-time vehicle that has run to its end is waited for this long for the control path's
-/// last ticks.
-const END_GRACE: Duration = Duration::from_secs(2);
-/// ... and this long is a fault (a paused VM resumes well within it).
-const REALTIME_STALL: Duration = Duration::from_secs(60);
 /// In real time, the machine-stall probe on the control CPU (its SCHED_FIFO priority above the
 /// services' in real-time mode), announced in the recording; none in lockstep, which has no
 /// deadlines.
 fn start_stall_probe(
     opts: &RunOptions,
-    events: &Pub<Event>,
+    events: &Events,
     timing: &mut hexapod_analysis::profile::Timing,
 ) -> anyhow::Result<Option<StallProbe>> {
     if opts.lockstep || !opts.scheduling.stall_probe {
@@ -1266,7 +1035,7 @@ fn start_stall_probe(
     );
     let started = StallProbe::start(&probe)?;
     timing.probe_started();
-    let _ = events.send(event(
+    events.send(event(
         0,
         EventKind::StallProbe,
         Source::Launcher,
@@ -1287,8 +1056,8 @@ fn start_idle_poll(opts: &RunOptions) -> anyhow::Result<Option<IdlePoller>> {
 
 /// A stall the probe saw: into the live profile, and recorded as an Event stamped with the time
 /// the probe woke.
-fn send_stall(
-    events: &Pub<Event>,
+pub(crate) fn send_stall(
+    events: &Events,
     timing: &mut hexapod_analysis::profile::Timing,
     tick: u64,
     stall: Stall,
@@ -1302,57 +1071,21 @@ fn send_stall(
         &format!("machine stall {} us", stall.late_ns / 1000),
     );
     e.stamp.t_pub_ns = stall.woke_ns;
-    let _ = events.send(e);
+    events.send(e);
 }
-
-/// A lockstep graph silent this long is a fault (every sample is owed at once).
-const LOCKSTEP_STALL: Duration = Duration::from_secs(5);
 
 /// How far, s, the vehicle may run ahead of the last Joints before the control path is late.
 const LATE_S: f64 = 0.2;
 
-/// Removes a run's work folder and what its prefix left in `/dev/shm` when dropped.
+/// Removes what a run's prefix left in `/dev/shm`, then its work folder, when dropped.
 struct RunCleanup {
-    work: PathBuf,
+    _work: crate::work_dir::WorkDir,
     prefix: String,
 }
 
 impl Drop for RunCleanup {
     fn drop(&mut self) {
         let _ = remove_prefix_leftovers(&self.prefix);
-        let _ = std::fs::remove_dir_all(&self.work);
-    }
-}
-
-/// The file in a run's work folder naming the launcher that owns it.
-const OWNER_FILE: &str = "launcher.pid";
-
-/// Removes what runs whose launcher died left behind: each work folder
-/// (`$TMPDIR/<prefix>/`, named after the run's iceoryx2 prefix) whose owner is gone, with the
-/// prefix's stale iceoryx2 nodes and shared memory. A prefix still in use is left alone.
-fn sweep_stale_runs() {
-    let Ok(dir) = std::fs::read_dir(std::env::temp_dir()) else {
-        return;
-    };
-    for entry in dir.flatten() {
-        let name = entry.file_name().to_string_lossy().into_owned();
-        let owner = entry.path().join(OWNER_FILE);
-        let Some(pid) = std::fs::read_to_string(&owner)
-            .ok()
-            .and_then(|p| p.trim().parse::<i32>().ok())
-        else {
-            continue;
-        };
-        let alive = nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid), None).is_ok();
-        // Any prefix (the folder is the prefix; the owner file says it is a run's). The dead
-        // run's wake-up is not known: the one whose cleanup succeeds was it.
-        if !alive
-            && Wakeup::ALL
-                .into_iter()
-                .any(|w| clean_stale_prefix(&name, w).is_ok())
-        {
-            let _ = std::fs::remove_dir_all(entry.path());
-        }
     }
 }
 

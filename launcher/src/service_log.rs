@@ -142,12 +142,20 @@ impl LogLine {
             K::ServiceRestarted,
             K::ServiceLate,
             K::RecordingFailed,
+            K::RecordingGap,
+            K::FeedbackStale,
         ]
         .iter()
         .any(|k| *k as u32 == e.kind);
         LogLine {
             service: "hexapod",
-            level: if warning { Level::Warning } else { Level::Info },
+            level: if e.kind == K::RunFailed as u32 {
+                Level::Error
+            } else if warning {
+                Level::Warning
+            } else {
+                Level::Info
+            },
             message: e.text(),
             file: String::new(),
             line: 0,
@@ -181,6 +189,8 @@ pub struct Collector {
     tx: Sender<LogLine>,
     rx: Receiver<LogLine>,
     echo: Echo,
+    /// Each service's last error line: the cause a fault names when it exits.
+    last_errors: Arc<Mutex<std::collections::BTreeMap<&'static str, String>>>,
 }
 
 impl Collector {
@@ -191,17 +201,23 @@ impl Collector {
             tx,
             rx,
             echo: Arc::new(Mutex::new(echo)),
+            last_errors: Arc::default(),
         }
     }
 
     /// Reads a service's stderr until it closes (the service ended).
     pub fn attach(&self, service: &'static str, stderr: std::process::ChildStderr) {
-        let (tx, echo) = (self.tx.clone(), self.echo.clone());
+        let (tx, echo, errors) = (self.tx.clone(), self.echo.clone(), self.last_errors.clone());
         let _ = std::thread::Builder::new()
             .name(format!("log-{service}"))
             .spawn(move || {
                 for text in BufReader::new(stderr).lines().map_while(Result::ok) {
                     let line = parse(service, &text);
+                    if line.level >= Level::Error
+                        && let Ok(mut errors) = errors.lock()
+                    {
+                        errors.insert(service, line.message.clone());
+                    }
                     if let Ok(mut e) = echo.lock() {
                         let _ = writeln!(e, "{}", line.human());
                     }
@@ -210,6 +226,23 @@ impl Collector {
                     }
                 }
             });
+    }
+
+    /// The last error `service` logged, waiting up to `wait` for it (a service that has just
+    /// exited may still be in its reader's pipe).
+    pub fn last_error(&self, service: &str, wait: std::time::Duration) -> Option<String> {
+        let until = std::time::Instant::now() + wait;
+        loop {
+            let found = self
+                .last_errors
+                .lock()
+                .ok()
+                .and_then(|e| e.get(service).cloned());
+            if found.is_some() || std::time::Instant::now() >= until {
+                return found;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
     }
 
     /// The lines that came since the last call.

@@ -2,6 +2,7 @@
 //! on its CPUs), reaped and restarted by the supervision policy, stopped in reverse start order.
 //! Every exit and restart is an Event sample, so it is in the recording.
 
+use crate::events::Events;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command as Process};
 use std::time::{Duration, Instant};
@@ -12,7 +13,7 @@ use std::os::unix::process::CommandExt as _;
 use hexapod_ipc_types::topics::AnyTopic;
 use hexapod_ipc_types::{Event, EventKind, Source};
 use hexapod_runtime::graph::{
-    CPUS_ENV, Graph, PARENT_ENV, PREFIX_ENV, Pub, SPIN_ENV, WAKEUP_ENV, remove_dead_nodes,
+    CPUS_ENV, Graph, PARENT_ENV, PREFIX_ENV, SPIN_ENV, WAKEUP_ENV, remove_dead_nodes,
 };
 use hexapod_runtime::monotonic_ns;
 
@@ -191,7 +192,7 @@ impl Services {
     pub(crate) fn supervise(
         &mut self,
         policy: &Supervision,
-        events: &Pub<Event>,
+        events: &Events,
         tick: u64,
     ) -> Result<(), String> {
         // The list is set aside while each service is looked at, so a restart can use the rest.
@@ -207,7 +208,7 @@ impl Services {
         &self,
         svc: &mut Service,
         policy: &Supervision,
-        events: &Pub<Event>,
+        events: &Events,
         tick: u64,
     ) -> Result<(), String> {
         let name = svc.spec.binary;
@@ -224,7 +225,7 @@ impl Services {
                     svc.child = child;
                     svc.restarts += 1;
                     tracing::warn!(service = name, restarts = svc.restarts, "restarted");
-                    let _ = events.send(event(
+                    events.send(event(
                         tick,
                         EventKind::ServiceRestarted,
                         svc.spec.source,
@@ -244,7 +245,7 @@ impl Services {
             i64::from,
         );
         tracing::warn!(service = name, %status, tick, "exited");
-        let _ = events.send(event(
+        events.send(event(
             tick,
             EventKind::ServiceExited,
             svc.spec.source,
@@ -256,11 +257,33 @@ impl Services {
             svc.ended = true;
             return Ok(());
         }
+        // A fatal fault (a servo missing, a silent bus with its drives off) would only come
+        // back: never restarted.
+        let fatal = status.code() == Some(i32::from(hexapod_runtime::FATAL_EXIT));
         let can = svc.spec.restartable
+            && !fatal
             && policy.policy == Policy::Restart
             && svc.restarts < policy.max_restarts;
         if !can {
-            return Err(format!("{name} exited ({status})"));
+            // The fault names its cause: the error the service ended with, once.
+            let why = self
+                .logs
+                .as_ref()
+                .and_then(|l| l.last_error(name, Duration::from_millis(300)))
+                .map(|w| {
+                    w.strip_prefix(&format!("{name}: "))
+                        .unwrap_or(&w)
+                        .to_owned()
+                });
+            let gave_up = if svc.restarts > 0 && !fatal {
+                format!(", after {} restarts", svc.restarts)
+            } else {
+                String::new()
+            };
+            return Err(match why {
+                Some(why) => format!("{name} exited ({status}{gave_up}): {why}"),
+                None => format!("{name} exited ({status}{gave_up})"),
+            });
         }
         // Its dead node's ports go before the new one joins (docs/architecture.md,
         // supervision); the cleanup counts toward the backoff, which the recorder's loop waits

@@ -144,7 +144,9 @@ fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
     // The killed run left its work folder (and shared memory); the next run, on a prefix of
     // its own, sweeps them (the folder's owner is dead), and a run on the same prefix starts
     // cleanly and leaves nothing behind.
-    let work = std::env::temp_dir().join(&prefix);
+    let work = hexapod_launcher::work_dir::runs_dir()
+        .unwrap()
+        .join(&prefix);
     assert!(
         work.exists(),
         "the killed run's work folder {}",

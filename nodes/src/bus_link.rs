@@ -10,7 +10,7 @@ use hexapod_dynamixel::{SerialLine, ServoMap};
 use hexapod_ipc_types::{self as msg, ServiceState, Source, topics};
 use hexapod_link::bus_line::{BusLine, FaultPolicy, NamedFault, ServoChange};
 use hexapod_link::pace;
-use hexapod_runtime::{Next, Node, Publisher, Trigger, Wait as _, monotonic_ns};
+use hexapod_runtime::{Fatal, Next, Node, Publisher, Trigger, Wait as _, monotonic_ns};
 use hexapod_vehicle::{LegKinematics, Vehicle};
 
 /// How long start-up waits for every servo to answer (a simulator serves its bus once the
@@ -47,6 +47,61 @@ pub struct BusArgs<'a> {
     pub watchdog: Duration,
     /// What a servo fault does.
     pub policy: FaultPolicy,
+    /// Reads in a row with no servo answering before Feedback is flagged stale.
+    pub stale_after: u32,
+    /// Stale this long: torque off, and the link stops on a fatal fault.
+    pub stale_stop: Duration,
+}
+
+/// A silent bus: when its Feedback turned stale, and the stop that follows.
+struct Silence {
+    since: Option<Instant>,
+    /// The stop, in reads (lockstep counts reads, never the clock).
+    stop_reads: u32,
+    stop: Duration,
+    lockstep: bool,
+}
+
+impl Silence {
+    /// After a read: the Event of a change (stale, fresh), and whether the stop is due.
+    fn after_read(&mut self, bus: &BusLine, tick: u64) -> (Option<msg::Event>, bool) {
+        let reads = bus.silent_reads();
+        match (self.since, bus.stale()) {
+            (None, true) => {
+                self.since = Some(Instant::now());
+                tracing::warn!(
+                    evented = true,
+                    "the servo bus is silent: no servo has answered for {reads} reads; Feedback is stale and the planner holds"
+                );
+                let e = msg::Event::new(
+                    tick,
+                    msg::EventKind::FeedbackStale,
+                    Source::Link,
+                    i64::from(reads),
+                    "servo bus silent: feedback stale, holding",
+                );
+                (Some(e), false)
+            }
+            (Some(since), true) => {
+                let due =
+                    reads >= self.stop_reads || (!self.lockstep && since.elapsed() >= self.stop);
+                (None, due)
+            }
+            (Some(_), false) => {
+                self.since = None;
+                tracing::info!(evented = true, "the servo bus answers again");
+                let e = msg::Event::new(
+                    tick,
+                    msg::EventKind::FeedbackFresh,
+                    Source::Link,
+                    0,
+                    "servo bus answers again",
+                );
+                (Some(e), false)
+            }
+            (None, false) => (None, false),
+        }
+    }
 }
 
 fn log(faults: &[NamedFault]) {
@@ -114,7 +169,13 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
     } else {
         ANSWER_TIMEOUT
     };
-    let mut bus = BusLine::new(map, vehicle, a.policy, timeout);
+    let mut bus = BusLine::new(map, vehicle, a.policy, timeout).stale_after(a.stale_after);
+    let mut silence = Silence {
+        since: None,
+        stop_reads: (a.stale_stop.as_secs_f64() / a.period.as_secs_f64()).ceil() as u32,
+        stop: a.stale_stop,
+        lockstep: a.lockstep,
+    };
     let started = Instant::now();
     let mut warned = false;
     loop {
@@ -130,11 +191,14 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
             }
             Err(faults) => {
                 send_changes(&mut bus, &events, 0)?;
-                anyhow::bail!(
-                    "{} servo(s) did not answer at start: {}",
+                let named: Vec<String> = faults.iter().take(3).map(ToString::to_string).collect();
+                return Err(Fatal(format!(
+                    "{} servo(s) did not answer at start: {}{}",
                     faults.len(),
-                    faults[0]
-                );
+                    named.join("; "),
+                    if faults.len() > 3 { "; ..." } else { "" }
+                ))
+                .into());
             }
         }
     }
@@ -150,7 +214,14 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
     // the read of the state they answer.
     let mut read_ns = 0;
     if held.is_none() {
-        read_ns = publish(&mut bus, &mut line, &feedback, &events, &mut fb)?;
+        read_ns = publish(
+            &mut bus,
+            &mut line,
+            &feedback,
+            &events,
+            &mut fb,
+            &mut silence,
+        )?;
     }
     let mut recorded: Option<u64> = None;
     let mut next_read = Instant::now() + a.period;
@@ -179,7 +250,14 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
             bus.goals(&mut line, &j)?;
             let write_ns = monotonic_ns() - received_ns;
             if a.lockstep {
-                read_ns = publish(&mut bus, &mut line, &feedback, &events, &mut fb)?;
+                read_ns = publish(
+                    &mut bus,
+                    &mut line,
+                    &feedback,
+                    &events,
+                    &mut fb,
+                    &mut silence,
+                )?;
             }
             status.publish_at(
                 status_of(&bus, j.stamp.tick, write_ns + read_ns),
@@ -193,7 +271,14 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
             }
             if Instant::now() >= next_read {
                 next_read += a.period;
-                read_ns = publish(&mut bus, &mut line, &feedback, &events, &mut fb)?;
+                read_ns = publish(
+                    &mut bus,
+                    &mut line,
+                    &feedback,
+                    &events,
+                    &mut fb,
+                    &mut silence,
+                )?;
             }
         }
         Ok::<_, anyhow::Error>(Next::Wait)
@@ -211,13 +296,27 @@ fn publish(
     feedback: &Publisher<msg::Feedback>,
     events: &Publisher<msg::Event>,
     fb: &mut msg::Feedback,
+    silence: &mut Silence,
 ) -> anyhow::Result<u64> {
     let start = monotonic_ns();
     let read = bus.feedback(line, fb)?;
     let took = monotonic_ns() - start;
     send_changes(bus, events, fb.stamp.tick)?;
     if let Err(faults) = read {
-        anyhow::bail!("a servo fault stops the link: {}", faults[0]);
+        return Err(Fatal(format!("a servo fault stops the link: {}", faults[0])).into());
+    }
+    let (change, stop) = silence.after_read(bus, fb.stamp.tick);
+    if let Some(e) = change {
+        events.publish(e)?;
+    }
+    if stop {
+        bus.release(line)?;
+        return Err(Fatal(format!(
+            "the servo bus has been silent for {} reads ({:.1} s or more): torque off",
+            bus.silent_reads(),
+            silence.stop.as_secs_f64()
+        ))
+        .into());
     }
     feedback.publish(*fb)?;
     Ok(took)

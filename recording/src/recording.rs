@@ -123,6 +123,24 @@ pub enum Sample {
     Teleop(Teleop),
 }
 
+impl Sample {
+    /// Its topic's name and its stamp.
+    pub fn topic_and_stamp(&self) -> (&'static str, &hexapod_ipc_types::Stamp) {
+        use hexapod_ipc_types::topics;
+        match self {
+            Sample::Command(m) => (topics::COMMAND.name(), &m.stamp),
+            Sample::Feedback(m) => (topics::FEEDBACK.name(), &m.stamp),
+            Sample::Plan(m) => (topics::PLAN.name(), &m.stamp),
+            Sample::Joints(m) => (topics::JOINTS.name(), &m.stamp),
+            Sample::Key(m) => (topics::KEY.name(), &m.stamp),
+            Sample::Event(m) => (topics::EVENT.name(), &m.stamp),
+            Sample::Status(m) => (topics::STATUS.name(), &m.stamp),
+            Sample::Truth(m) => (topics::TRUTH.name(), &m.stamp),
+            Sample::Teleop(m) => (topics::TELEOP.name(), &m.stamp),
+        }
+    }
+}
+
 /// What a recording says about its run: the `run` metadata and the attached configs, which the
 /// recorder writes before the first message.
 #[derive(Clone, Debug, Default)]
@@ -380,6 +398,15 @@ pub fn each_message(
     topic: &str,
     mut each: impl FnMut(&[u8]),
 ) -> Result<(), RecordingError> {
+    each_message_timed(path, topic, |_, data| each(data))
+}
+
+/// [`each_message`], with each message's log time, ns.
+pub fn each_message_timed(
+    path: &Path,
+    topic: &str,
+    mut each: impl FnMut(u64, &[u8]),
+) -> Result<(), RecordingError> {
     for part in crate::series::series(path) {
         let mut wanted: Option<std::collections::BTreeSet<u16>> = Some(Default::default());
         let shown = part.display().to_string();
@@ -394,7 +421,7 @@ pub fn each_message(
                         .as_ref()
                         .is_some_and(|w| w.contains(&header.channel_id)) =>
                 {
-                    each(&data);
+                    each(header.log_time, &data);
                 }
                 _ => {}
             }

@@ -409,14 +409,48 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
 
 /// Removes what a run's prefix left in `/dev/shm` (iceoryx2 keeps a small management segment
 /// per prefix after the last node is gone). Call once every node of the run has ended.
+///
+/// Only the prefix's own iceoryx2 segments go: a name that is the prefix followed by
+/// iceoryx2's 40-digit hash and `_` ([`is_segment_of`]), and a file this user owns. A segment
+/// of a longer prefix that begins with this one, or anything not iceoryx2's, is left alone.
 pub fn remove_prefix_leftovers(prefix: &str) -> std::io::Result<usize> {
+    use std::os::unix::fs::MetadataExt as _;
+    let uid = nix::unistd::geteuid().as_raw();
     let mut removed = 0;
     for entry in std::fs::read_dir("/dev/shm")? {
         let entry = entry?;
-        if entry.file_name().to_string_lossy().starts_with(prefix) {
+        let name = entry.file_name();
+        let ours = std::fs::symlink_metadata(entry.path())
+            .is_ok_and(|m| m.file_type().is_file() && m.uid() == uid);
+        if ours && is_segment_of(&name.to_string_lossy(), prefix) {
             std::fs::remove_file(entry.path())?;
             removed += 1;
         }
     }
     Ok(removed)
+}
+
+/// Whether `name` in `/dev/shm` is an iceoryx2 segment of exactly `prefix`: iceoryx2 names
+/// each as the prefix, a 40-digit hex hash, `_`, and the rest.
+pub fn is_segment_of(name: &str, prefix: &str) -> bool {
+    name.strip_prefix(prefix).is_some_and(|rest| {
+        let b = rest.as_bytes();
+        b.len() > 41 && b[..40].iter().all(u8::is_ascii_hexdigit) && b[40] == b'_'
+    })
+}
+
+#[cfg(test)]
+mod segment_tests {
+    use super::is_segment_of;
+
+    #[test]
+    fn a_segment_belongs_to_its_exact_prefix_only() {
+        let seg = "hexapod_1_2_0354a209029e7d094a819e2d4030ea331e6caaf0_1584568.data";
+        assert!(is_segment_of(seg, "hexapod_1_2_"));
+        // A shorter prefix that the run's begins with is another prefix.
+        assert!(!is_segment_of(seg, "hexapod_"));
+        assert!(!is_segment_of(seg, "hexapod_1"));
+        assert!(!is_segment_of("hexapod_1_2_notahash", "hexapod_1_2_"));
+        assert!(!is_segment_of("other.data", "hexapod_1_2_"));
+    }
 }

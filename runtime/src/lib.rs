@@ -27,4 +27,4 @@ pub use graph::GraphError;
 pub use node::{
     Message, Next, Node, Publisher, Reader, Receive, Refresh, Subscriber, Trigger, Wait,
 };
-pub use report::{error_text, main_of};
+pub use report::{FATAL_EXIT, Fatal, error_text, main_of};

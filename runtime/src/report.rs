@@ -1,5 +1,16 @@
 //! How a process of the graph (a service, or the launcher) reports the error it ends with: the
-//! error and its causes on one line, each once, and exit status 1.
+//! error and its causes on one line, each once, and exit status 1, or [`FATAL_EXIT`] for a
+//! [`Fatal`] error: a fault that starting the service again cannot mend (a servo missing, a
+//! silent bus with its drives off), which the launcher never restarts.
+
+/// The exit status of a service that ended on a [`Fatal`] error.
+pub const FATAL_EXIT: u8 = 3;
+
+/// An error that restarting the service would only repeat: the supervisor does not restart it,
+/// and the run fails with its text.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Fatal(pub String);
 
 /// The text of an error and its causes, each cause once: a cause whose text the message already
 /// holds (a `source` shown in its parent's message) is not repeated.
@@ -37,7 +48,11 @@ pub fn main_of(name: &str, run: impl FnOnce() -> anyhow::Result<()>) -> std::pro
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             tracing::error!(service = name, error = %error_text(&e), "{name}: {}", error_text(&e));
-            std::process::ExitCode::FAILURE
+            if e.chain().any(|c| c.is::<Fatal>()) {
+                std::process::ExitCode::from(FATAL_EXIT)
+            } else {
+                std::process::ExitCode::FAILURE
+            }
         }
     }
 }

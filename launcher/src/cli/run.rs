@@ -147,6 +147,7 @@ impl RunArgs {
             bin_dir: bin_dir()?,
             line_noise_every: self.inject_line_noise,
             missing_servos: self.inject_missing_servo.clone(),
+            stale: graph.link.stale(),
             device: (graph.link.device != "sim").then(|| graph.link.device.clone()),
             baud: graph.link.baud,
             bus: match (graph.link.protocol, &graph.link.robot) {

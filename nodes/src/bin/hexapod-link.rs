@@ -53,6 +53,12 @@ struct Args {
     /// On a servo bus: what a servo that does not answer (or answers badly) does to the run.
     #[arg(long, value_enum, default_value = "hold")]
     bus_policy: BusPolicy,
+    /// On a servo bus: reads in a row with no servo answering before Feedback is stale.
+    #[arg(long, default_value_t = hexapod_link::bus_line::DEFAULT_STALE_AFTER_READS)]
+    stale_ticks: u32,
+    /// On a servo bus: stale this long, s, and the torque goes off and the link stops.
+    #[arg(long, default_value_t = 0.5)]
+    stale_stop_s: f64,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -91,6 +97,8 @@ fn run() -> anyhow::Result<()> {
                 BusPolicy::Hold => hexapod_link::bus_line::FaultPolicy::Hold,
                 BusPolicy::Stop => hexapod_link::bus_line::FaultPolicy::Stop,
             },
+            stale_after: args.stale_ticks,
+            stale_stop: Duration::from_secs_f64(args.stale_stop_s),
         });
     }
     let scales = FeedbackScales::for_vehicle(&hexapod_vehicle::Vehicle::load(&args.vehicle)?);

@@ -23,6 +23,10 @@ use hexapod_ipc_types::{self as msg};
 use hexapod_vehicle::{JointPositions, LEG_COUNT, LegKinematics, Vehicle};
 use nalgebra::Vector3;
 
+/// Reads in a row with no servo answering before the Feedback is stale, by default (the
+/// graph file's `[link] stale_ticks`).
+pub const DEFAULT_STALE_AFTER_READS: u32 = 3;
+
 /// What a servo fault does to the run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FaultPolicy {
@@ -114,6 +118,10 @@ pub struct BusLine {
     changes: Vec<ServoChange>,
     torque_on: bool,
     tick: u64,
+    /// Reads in a row in which no servo answered at all.
+    silent_reads: u32,
+    /// After this many silent reads the Feedback is stale ([`msg::StampFlags::STALE`]).
+    stale_after_reads: u32,
 }
 
 impl BusLine {
@@ -145,7 +153,26 @@ impl BusLine {
             changes: Vec::new(),
             torque_on: false,
             tick: 0,
+            silent_reads: 0,
+            stale_after_reads: DEFAULT_STALE_AFTER_READS,
         }
+    }
+
+    /// Feedback after `reads` silent reads in a row is stale (at least 1).
+    pub fn stale_after(mut self, reads: u32) -> BusLine {
+        self.stale_after_reads = reads.max(1);
+        self
+    }
+
+    /// Reads in a row in which no servo answered.
+    pub fn silent_reads(&self) -> u32 {
+        self.silent_reads
+    }
+
+    /// Whether the last Feedback was stale: the whole bus silent for the stale limit, so it
+    /// only repeats the last good readings.
+    pub fn stale(&self) -> bool {
+        self.silent_reads >= self.stale_after_reads
     }
 
     /// The faults so far.
@@ -291,7 +318,20 @@ impl BusLine {
         out: &mut msg::Feedback,
     ) -> std::io::Result<Result<Vec<NamedFault>, Vec<NamedFault>>> {
         let faults = self.read(line)?;
+        let silent = faults.len() == self.ids.len()
+            && self
+                .present
+                .iter()
+                .all(|p| matches!(p, Err(ServoFault::Timeout)));
+        self.silent_reads = if silent {
+            self.silent_reads.saturating_add(1)
+        } else {
+            0
+        };
         self.write_feedback(out);
+        if self.stale() {
+            out.stamp.flags |= msg::StampFlags::STALE.0;
+        }
         self.tick += 1;
         Ok(match (self.policy, faults.is_empty()) {
             (FaultPolicy::Stop, false) => Err(faults),

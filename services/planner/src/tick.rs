@@ -12,6 +12,8 @@
 //! * Feedback(n) is planned with Command(n). In lockstep the planner waits for it as long as it
 //!   takes; in real time it waits half a period, then falls back: the last Command for a grace
 //!   period, then Halt. Such a Plan is flagged [`StampFlags::NO_FRESH_COMMAND`].
+//! * A stale Feedback (the vehicle silent: the link repeats its last reading) is planned as
+//!   Halt, flagged [`StampFlags::STALE`] as well: nothing moves on a reading that is not one.
 
 use std::collections::VecDeque;
 use std::time::Duration;
@@ -109,6 +111,19 @@ impl PlannerTick {
         out: &mut msg::Plan,
     ) -> Decision {
         let tick = feedback.stamp.tick;
+        if StampFlags(feedback.stamp.flags).contains(StampFlags::STALE) {
+            // The vehicle has not answered: this Feedback only repeats its last reading. No
+            // new motion is planned on it; the body holds (Halt), whatever the Command.
+            let command_seq = self
+                .take(tick)
+                .or(self.last.map(|(c, _)| c))
+                .map_or(0, |c| c.stamp.seq);
+            let flags = StampFlags::NO_FRESH_COMMAND
+                .with(StampFlags::HALT_FALLBACK)
+                .with(StampFlags::STALE);
+            self.plan(feedback, &Command::HALT, command_seq, flags, out);
+            return Decision::Planned;
+        }
         if let Some(cmd) = self.take(tick) {
             // `hexapod replay --graph` remaking a real-time fallback plan: the Command of the
             // tick carries the fallback's flags (the input never flags a Command).
@@ -265,6 +280,25 @@ mod tests {
         assert_eq!((p.stamp.tick, p.command_seq, p.feedback_seq), (5, 41, 7));
         assert_eq!(p.stamp.flags, 0);
         assert_eq!(p.mode, b'H');
+    }
+
+    #[test]
+    fn a_stale_feedback_is_planned_as_halt_whatever_the_command() {
+        for lockstep in [true, false] {
+            let mut t = tick(lockstep);
+            t.command(command(5, 41, b'D'), 0);
+            let mut fb = feedback(5, 7);
+            fb.stamp.flags = StampFlags::STALE.0;
+            let p = planned(&mut t, &fb, 0, 0);
+            assert_eq!(p.mode, b'H', "lockstep {lockstep}");
+            let flags = StampFlags(p.stamp.flags);
+            assert!(flags.contains(StampFlags::STALE.with(StampFlags::HALT_FALLBACK)));
+            assert_eq!(p.command_seq, 41);
+            // Fresh again: the operator's Command is planned as before.
+            t.command(command(6, 42, b'D'), 0);
+            let p = planned(&mut t, &feedback(6, 8), 0, 0);
+            assert_eq!((p.mode, p.stamp.flags), (b'D', 0));
+        }
     }
 
     #[test]
