@@ -105,8 +105,22 @@ impl Silence {
 }
 
 fn log(faults: &[NamedFault]) {
-    for f in faults {
-        tracing::warn!("{f}");
+    tracing::warn!("{}", in_short(faults));
+}
+
+/// Faults in a few words: each servo's, or, when many servos share one fault (a bus that is
+/// silent as a whole), the count and the fault once.
+fn in_short(faults: &[NamedFault]) -> String {
+    match faults {
+        [] => "no fault".to_owned(),
+        [first, rest @ ..] if rest.len() >= 3 && rest.iter().all(|f| f.fault == first.fault) => {
+            format!("{} servos: {}", faults.len(), first.fault)
+        }
+        _ => faults
+            .iter()
+            .map(ToString::to_string)
+            .collect::<Vec<_>>()
+            .join("; "),
     }
 }
 
@@ -118,14 +132,37 @@ fn send_changes(
     events: &Publisher<msg::Event>,
     tick: u64,
 ) -> anyhow::Result<()> {
-    for c in bus.take_changes() {
+    let changes = bus.take_changes();
+    // Many servos changing at once (a bus silent as a whole, or back): one line says it.
+    let many = changes.len() > 3;
+    if many {
+        let failed: Vec<NamedFault> = changes
+            .iter()
+            .filter_map(|c| match c {
+                ServoChange::Failed(f) => Some(f.clone()),
+                ServoChange::Recovered { .. } => None,
+            })
+            .collect();
+        let recovered = changes.len() - failed.len();
+        if !failed.is_empty() {
+            tracing::warn!(evented = true, "{}", in_short(&failed));
+        }
+        if recovered > 0 {
+            tracing::info!(evented = true, "{recovered} servos answer again");
+        }
+    }
+    for c in changes {
         let kind = match &c {
             ServoChange::Failed(_) => {
-                tracing::warn!(evented = true, servo = c.id(), "{c}");
+                if !many {
+                    tracing::warn!(evented = true, servo = c.id(), "{c}");
+                }
                 msg::EventKind::ServoFault
             }
             ServoChange::Recovered { .. } => {
-                tracing::info!(evented = true, servo = c.id(), "{c}");
+                if !many {
+                    tracing::info!(evented = true, servo = c.id(), "{c}");
+                }
                 msg::EventKind::ServoRecovered
             }
         };
@@ -191,12 +228,10 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
             }
             Err(faults) => {
                 send_changes(&mut bus, &events, 0)?;
-                let named: Vec<String> = faults.iter().take(3).map(ToString::to_string).collect();
                 return Err(Fatal(format!(
-                    "{} servo(s) did not answer at start: {}{}",
+                    "{} servo(s) did not answer well at start: {}",
                     faults.len(),
-                    named.join("; "),
-                    if faults.len() > 3 { "; ..." } else { "" }
+                    in_short(&faults)
                 ))
                 .into());
             }

@@ -47,7 +47,8 @@ pub fn main_of(name: &str, run: impl FnOnce() -> anyhow::Result<()>) -> std::pro
     match run() {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            tracing::error!(service = name, error = %error_text(&e), "{name}: {}", error_text(&e));
+            // The message alone: the service's name is the line's, and the error is in it.
+            tracing::error!("{name}: {}", error_text(&e));
             if e.chain().any(|c| c.is::<Fatal>()) {
                 std::process::ExitCode::from(FATAL_EXIT)
             } else {

@@ -1,0 +1,442 @@
+//! The fault suite: each case a hostile but fair user found, rerun through the real process
+//! graph, and the behaviour it must have now (README, "Reliability").
+//!
+//! * A starved recorder (the launcher stopped for longer than the subscribers' buffers hold)
+//!   loses samples with a trace: a RecordingGap event per topic, a fault, a non-zero exit;
+//!   `info` lists the gaps and `replay --check` reports the gap, not a divergence.
+//! * A silent servo bus: the Feedback is flagged stale, the planner holds (Halt, no new foot
+//!   motion), and after the stale limit the drives go torque-off and the run fails, saying so.
+//! * A servo missing at start, under the default restart policy: named once, not restarted,
+//!   a RunFailed event in the recording, a non-zero exit.
+//! * A planner that never comes back (stopped for good): the run ended early, and says so.
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use hexapod_ipc_types::{EventKind, StampFlags};
+use hexapod_recording::recording::RecordedRun;
+use nix::sys::signal::{Signal, kill};
+use nix::unistd::Pid;
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn dir(tag: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("fail-safe-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn hexapod(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(workspace())
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn spawn(args: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(workspace())
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn text(out: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+fn summary(out: &Output) -> serde_json::Value {
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let last = stdout.lines().last().unwrap_or_default();
+    serde_json::from_str(last).unwrap_or_else(|e| panic!("{e}: {}", text(out)))
+}
+
+fn signal(pid: i32, s: Signal) {
+    kill(Pid::from_raw(pid), s).unwrap();
+}
+
+/// Waits until the run's Feedback has been flowing for `after` (its partial recording grows).
+fn running_for(record: &Path, after: Duration) {
+    let partial = hexapod_launcher::recording_file::partial_of(record);
+    let until = Instant::now() + Duration::from_secs(30);
+    while std::fs::metadata(&partial).map_or(0, |m| m.len()) < 200_000 && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(after);
+}
+
+/// The events of `kind` in a recording.
+fn events_of(rec: &RecordedRun, kind: EventKind) -> Vec<String> {
+    rec.events()
+        .filter(|e| e.kind == kind as u32)
+        .map(|e| e.text())
+        .collect()
+}
+
+/// A scenario of `vehicle` that walks forward at full stick from the start for `duration_s`.
+fn walking(d: &Path, vehicle: &str, duration_s: f64) -> PathBuf {
+    let path = d.join("walk.toml");
+    std::fs::write(
+        &path,
+        format!(
+            "name = \"walk\"\nvehicle = {:?}\nduration_s = {duration_s}\n\n[[inputs]]\nat_s = 0.0\nmode = \"D\"\naxes = [0.0, 1.0, 0.0]\n",
+            workspace().join("configs/vehicles").join(vehicle)
+        ),
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn a_starved_recorder_reports_its_gap_fails_the_run_and_replay_reports_the_gap() {
+    let d = dir("starved");
+    let record = d.join("run.mcap");
+    let scenario = walking(&d, "osu-hexapod.toml", 7.0);
+    // 500 Hz: a subscriber's buffer (1024 samples) holds about 2 s.
+    let child = spawn(&[
+        "run",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--dt",
+        "0.002",
+        "--record",
+        record.to_str().unwrap(),
+        "--json",
+    ]);
+    running_for(&record, Duration::from_millis(1000));
+    // The launcher (and so its recorder) starved for 3.5 s, as a swapped or throttled process.
+    let pid = child.id() as i32;
+    signal(pid, Signal::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(3500));
+    signal(pid, Signal::SIGCONT);
+    let out = child.wait_with_output().unwrap();
+    let s = summary(&out);
+    assert!(!out.status.success(), "a run that lost data failed: {s}");
+    let gaps = s["recording_gaps"].as_array().unwrap();
+    assert!(!gaps.is_empty(), "{s}");
+    let lost: u64 = gaps.iter().map(|g| g["lost"].as_u64().unwrap()).sum();
+    assert!(lost > 200, "about 1.5 s of every topic: {lost}");
+    for topic in ["feedback", "plan", "joints"] {
+        assert!(gaps.iter().any(|g| g["topic"] == topic), "{topic}: {s}");
+    }
+    assert!(text(&out).contains("the recorder lost"), "{}", text(&out));
+
+    // In the recording: each gap, and the run's failure.
+    let rec = RecordedRun::load(&record).unwrap();
+    assert_eq!(
+        events_of(&rec, EventKind::RecordingGap).len(),
+        gaps.len(),
+        "one event per gap"
+    );
+    let failed = events_of(&rec, EventKind::RunFailed);
+    assert_eq!(failed.len(), 1, "{failed:?}");
+    assert!(failed[0].contains("recorder lost"), "{failed:?}");
+
+    // info lists the gaps (found again from the sequence numbers), --events the events.
+    let info = hexapod(&["info", record.to_str().unwrap()]);
+    assert!(info.status.success(), "{}", text(&info));
+    let info_text = text(&info);
+    assert!(
+        info_text.contains("GAP: recording gap on plan at ticks"),
+        "{info_text}"
+    );
+    let listed = text(&hexapod(&["info", record.to_str().unwrap(), "--events"]));
+    assert!(
+        listed.contains("RecordingGap") && listed.contains("RunFailed"),
+        "{listed}"
+    );
+
+    // replay --check: identical up to the gap, then the gap named; never a divergence.
+    let replay = hexapod(&["replay", record.to_str().unwrap(), "--check"]);
+    let replayed = text(&replay);
+    assert!(!replay.status.success(), "{replayed}");
+    assert!(
+        replayed.contains("recording gap at ticks") && !replayed.contains("diverged"),
+        "{replayed}"
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_silent_servo_bus_holds_the_body_then_turns_the_torque_off_and_fails_the_run() {
+    let d = dir("silent-bus");
+    let scenario = walking(&d, "phantomx.toml", 12.0);
+    let graph = d.join("graph.toml");
+    std::fs::write(
+        &graph,
+        format!(
+            "tick_hz = 100.0\n[link]\nprotocol = \"dynamixel2\"\nrobot = {:?}\nbus_policy = \"hold\"\n",
+            workspace().join("configs/robots/phantomx-xl430/servos.toml")
+        ),
+    )
+    .unwrap();
+    let record = d.join("run.mcap");
+    let prefix = format!("hxfssb{}_", std::process::id());
+    let child = spawn(&[
+        "run",
+        "--config",
+        graph.to_str().unwrap(),
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--headless",
+        "--prefix",
+        &prefix,
+        "--record",
+        record.to_str().unwrap(),
+        "--json",
+    ]);
+    running_for(&record, Duration::from_millis(1500));
+    // The whole bus silent for 2 s while walking (the simulated servos stopped).
+    let sim = common::find_service("hexapod-sim", &prefix).unwrap();
+    signal(sim, Signal::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(2000));
+    signal(sim, Signal::SIGCONT);
+    let out = child.wait_with_output().unwrap();
+    let s = summary(&out);
+    assert!(!out.status.success(), "{s}");
+    let faults = s["faults"].to_string();
+    assert!(
+        faults.contains("the servo bus has been silent") && faults.contains("torque off"),
+        "{faults}"
+    );
+    assert_eq!(s["feedback_stale"], 1, "{s}");
+    let rec = RecordedRun::load(&record).unwrap();
+    assert_eq!(events_of(&rec, EventKind::FeedbackStale).len(), 1);
+    assert_eq!(events_of(&rec, EventKind::RunFailed).len(), 1);
+    // Every stale Feedback was planned as Halt, and no foot was given a new place on one.
+    let stale: Vec<u64> = rec
+        .feedback()
+        .filter(|f| StampFlags(f.stamp.flags).contains(StampFlags::STALE))
+        .map(|f| f.stamp.tick)
+        .collect();
+    assert!(stale.len() >= 3, "{stale:?}");
+    let plans: Vec<_> = rec
+        .plans()
+        .filter(|p| stale.contains(&p.stamp.tick))
+        .collect();
+    assert_eq!(plans.len(), stale.len(), "each stale Feedback planned once");
+    for p in &plans {
+        assert!(
+            StampFlags(p.stamp.flags).contains(StampFlags::STALE.with(StampFlags::HALT_FALLBACK)),
+            "tick {}: flags {}",
+            p.stamp.tick,
+            p.stamp.flags
+        );
+        assert_eq!(p.mode, b'H', "tick {}", p.stamp.tick);
+    }
+    let log = text(&out);
+    assert_eq!(
+        log.matches("the servo bus is silent").count(),
+        1,
+        "said once: {log}"
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_servo_missing_at_start_fails_the_run_naming_it_once_without_restarts() {
+    let d = dir("missing");
+    let graph = d.join("graph.toml");
+    // The shipped supervision: restarts allowed. A missing servo is not mended by one.
+    std::fs::write(
+        &graph,
+        format!(
+            "tick_hz = 100.0\n[link]\nprotocol = \"dynamixel1\"\nrobot = {:?}\n",
+            workspace().join("configs/robots/phantomx/servos.toml")
+        ),
+    )
+    .unwrap();
+    let record = d.join("run.mcap");
+    let out = hexapod(&[
+        "run",
+        "--lockstep",
+        "--config",
+        graph.to_str().unwrap(),
+        "--scenario",
+        "configs/scenarios/phantomx-walk-short.toml",
+        "--record",
+        record.to_str().unwrap(),
+        "--json",
+        "--inject-missing-servo",
+        "7",
+    ]);
+    let s = summary(&out);
+    assert!(!out.status.success(), "{s}");
+    let faults = s["faults"].as_array().unwrap();
+    assert_eq!(faults.len(), 1, "{s}");
+    let fault = faults[0].as_str().unwrap();
+    assert!(
+        fault.starts_with("hexapod-link exited (exit status: 3)")
+            && fault.contains("servo 7 (leg 3 hip yaw): no answer"),
+        "{fault}"
+    );
+    assert_eq!(fault.matches("servo 7").count(), 1, "named once: {fault}");
+    assert_eq!(s["restarts"], serde_json::json!([]), "{s}");
+    let rec = RecordedRun::load(&record).unwrap();
+    let failed = events_of(&rec, EventKind::RunFailed);
+    assert_eq!(failed.len(), 1, "{failed:?}");
+    assert!(failed[0].starts_with("hexapod-link exited"), "{failed:?}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_planner_that_never_comes_back_ends_the_run_early_and_fails_it() {
+    let d = dir("planner-gone");
+    let scenario = walking(&d, "osu-hexapod.toml", 4.0);
+    let record = d.join("run.mcap");
+    let prefix = format!("hxfspg{}_", std::process::id());
+    let child = spawn(&[
+        "run",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--prefix",
+        &prefix,
+        "--record",
+        record.to_str().unwrap(),
+        "--json",
+    ]);
+    running_for(&record, Duration::from_millis(300));
+    // Stopped for good: alive to the supervisor, silent to the graph.
+    let planner = common::find_service("hexapod-planner", &prefix).unwrap();
+    signal(planner, Signal::SIGSTOP);
+    let out = child.wait_with_output().unwrap();
+    let s = summary(&out);
+    assert!(!out.status.success(), "{s}");
+    assert!(
+        s["faults"].to_string().contains("the run ended early"),
+        "{s}"
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// The shared memory segments of `prefix` (its exact iceoryx2 segments).
+fn segments_of(prefix: &str) -> usize {
+    std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .filter(|e| {
+            hexapod_runtime::graph::is_segment_of(&e.file_name().to_string_lossy(), prefix)
+        })
+        .count()
+}
+
+#[test]
+fn the_launcher_removes_only_what_it_proves_its_own_and_dead() {
+    let pid = std::process::id();
+    // A live run whose prefix begins with a planted one's name.
+    let planted = format!("hxown{pid}_");
+    let live_prefix = format!("{planted}live_");
+    let d = dir("own");
+    let record = d.join("live.mcap");
+    let live = spawn(&[
+        "run",
+        "--scenario",
+        "configs/scenarios/walk-short.toml",
+        "--ticks",
+        "400",
+        "--prefix",
+        &live_prefix,
+        "--record",
+        record.to_str().unwrap(),
+        "--json",
+    ]);
+    running_for(&record, Duration::from_millis(200));
+    let live_segments = segments_of(&live_prefix);
+    assert!(live_segments > 10, "{live_segments}");
+
+    // The old attack: a folder in the temp dir with a dead process's launcher.pid.
+    let tmp_planted = std::env::temp_dir().join(&planted);
+    std::fs::create_dir_all(&tmp_planted).unwrap();
+    std::fs::write(tmp_planted.join("launcher.pid"), "999999").unwrap();
+    std::fs::write(tmp_planted.join("precious"), "keep me").unwrap();
+    // A dead run's folder of the planted name in the runs folder (its lock free).
+    let runs = hexapod_launcher::work_dir::runs_dir().unwrap();
+    let dead = runs.join(&planted);
+    std::fs::create_dir_all(&dead).unwrap();
+    std::fs::write(dead.join(hexapod_launcher::work_dir::LOCK_FILE), "999999").unwrap();
+    // A file in /dev/shm that begins with the live prefix but is not iceoryx2's.
+    let not_iox = Path::new("/dev/shm").join(format!("{live_prefix}not-iceoryx2"));
+    std::fs::write(&not_iox, "x").unwrap();
+    // A folder of the runs folder that no run made.
+    let foreign = format!("hxforeign{pid}_");
+    std::fs::create_dir_all(runs.join(&foreign)).unwrap();
+    std::fs::write(runs.join(&foreign).join("precious"), "keep me").unwrap();
+
+    // Another run starts (and sweeps) meanwhile, and one on the foreign name is refused.
+    let other = hexapod(&[
+        "run",
+        "--lockstep",
+        "--scenario",
+        "configs/scenarios/walk-short.toml",
+        "--ticks",
+        "50",
+        "--no-record",
+        "--json",
+    ]);
+    common::assert_success(&other);
+    let refused = hexapod(&[
+        "run",
+        "--lockstep",
+        "--scenario",
+        "configs/scenarios/walk-short.toml",
+        "--ticks",
+        "50",
+        "--no-record",
+        "--prefix",
+        &foreign,
+    ]);
+    assert!(!refused.status.success());
+    assert!(
+        text(&refused).contains("is not a run's work folder"),
+        "{}",
+        text(&refused)
+    );
+    // A live run's prefix is refused too.
+    let taken = hexapod(&[
+        "run",
+        "--lockstep",
+        "--scenario",
+        "configs/scenarios/walk-short.toml",
+        "--ticks",
+        "50",
+        "--no-record",
+        "--prefix",
+        &live_prefix,
+    ]);
+    assert!(!taken.status.success());
+    assert!(
+        text(&taken).contains("in use by a live run"),
+        "{}",
+        text(&taken)
+    );
+    assert_eq!(segments_of(&live_prefix), live_segments, "the live run is untouched");
+
+    let out = live.wait_with_output().unwrap();
+    let s = summary(&out);
+    assert!(out.status.success(), "{s}");
+    assert_eq!(s["ticks"], 400, "{s}");
+    assert!(tmp_planted.join("precious").exists(), "not the launcher's");
+    assert!(not_iox.exists(), "not iceoryx2's");
+    assert!(runs.join(&foreign).join("precious").exists(), "no run's");
+    assert!(!dead.exists(), "the dead run's folder was swept");
+    assert_eq!(segments_of(&live_prefix), 0, "the live run cleaned up after itself");
+    std::fs::remove_dir_all(&tmp_planted).unwrap();
+    std::fs::remove_dir_all(runs.join(&foreign)).unwrap();
+    std::fs::remove_file(&not_iox).unwrap();
+    std::fs::remove_dir_all(&d).unwrap();
+}
