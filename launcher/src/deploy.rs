@@ -37,8 +37,73 @@ pub const LINK_DEVICE: &str = "/dev/hexapod-link";
 /// The state directory (under /var/lib) that holds the recordings.
 pub const STATE_DIR: &str = "hexapod";
 
+/// Why a value cannot go into a unit or a udev rule.
+#[derive(Debug, thiserror::Error)]
+pub enum DeployError {
+    /// A value with a character that would end its line or its quoting, or start another.
+    #[error(
+        "{what} {value:?}: a value written into a root-run file may not hold a newline, a quote, a backslash, '$', '%' or a control character"
+    )]
+    Unsafe {
+        /// Which value.
+        what: &'static str,
+        /// The value.
+        value: String,
+    },
+    /// A path that is not absolute.
+    #[error("{what} {value:?} must be an absolute path")]
+    NotAbsolute {
+        /// Which value.
+        what: &'static str,
+        /// The value.
+        value: String,
+    },
+}
+
+/// `value` as it may go into a unit or a rule: no character that could end its line or its
+/// quoting (newline, quotes, backslash), expand (`$`, `%`: systemd's specifiers) or hide
+/// (control characters).
+pub fn checked<'a>(what: &'static str, value: &'a str) -> Result<&'a str, DeployError> {
+    let bad = |c: char| c.is_control() || matches!(c, '"' | '\'' | '\\' | '$' | '%' | '`');
+    if value.is_empty() || value.chars().any(bad) {
+        return Err(DeployError::Unsafe {
+            what,
+            value: value.to_owned(),
+        });
+    }
+    Ok(value)
+}
+
+/// A path for `ExecStart`: checked, absolute, and in double quotes (systemd's quoting, so a
+/// space stays inside the one argument).
+fn exec_path(what: &'static str, p: &Path) -> Result<String, DeployError> {
+    let text = p.to_string_lossy();
+    let text = checked(what, &text)?;
+    if !p.is_absolute() {
+        return Err(DeployError::NotAbsolute {
+            what,
+            value: text.to_owned(),
+        });
+    }
+    Ok(format!("\"{text}\""))
+}
+
+/// Every value of `d` checked as [`checked`] and [`exec_path`] require.
+pub fn check(d: &Deployment) -> Result<(), DeployError> {
+    exec_path("--bin-dir", &d.bin_dir)?;
+    exec_path("--config", &d.config)?;
+    checked("--user", &d.user)?;
+    checked("--usb-id", &d.usb_id.0)?;
+    checked("--usb-id", &d.usb_id.1)?;
+    if let Some(s) = &d.usb_serial {
+        checked("--usb-serial", s)?;
+    }
+    Ok(())
+}
+
 /// The systemd unit.
-pub fn unit(d: &Deployment, graph: &GraphConfig) -> String {
+pub fn unit(d: &Deployment, graph: &GraphConfig) -> Result<String, DeployError> {
+    check(d)?;
     let s = &graph.scheduling;
     let mut cpus: Vec<usize> = s
         .control_cpus
@@ -59,7 +124,7 @@ pub fn unit(d: &Deployment, graph: &GraphConfig) -> String {
                 .join(" ")
         )
     };
-    format!(
+    Ok(format!(
         "# hexapod deploy: the control stack as a system service.\n\
          [Unit]\n\
          Description=Hexapod control stack (hexapod run)\n\
@@ -75,7 +140,13 @@ pub fn unit(d: &Deployment, graph: &GraphConfig) -> String {
          DynamicUser=no\n\
          StateDirectory={state}\n\
          WorkingDirectory=/var/lib/{state}\n\
-         ExecStart={bin}/hexapod run --config {config} --headless\n\
+         # A private /tmp (the runs' work folders, iceoryx2's files) and a runtime folder only\n\
+         # this user can write.\n\
+         PrivateTmp=yes\n\
+         RuntimeDirectory={state}\n\
+         RuntimeDirectoryMode=0700\n\
+         Environment=TMPDIR=/run/{state}\n\
+         ExecStart={exe} run --config {config} --headless\n\
          {affinity}\
          LimitMEMLOCK=infinity\n\
          LimitRTPRIO=90\n\
@@ -89,15 +160,16 @@ pub fn unit(d: &Deployment, graph: &GraphConfig) -> String {
          \n\
          [Install]\n\
          WantedBy=multi-user.target\n",
-        bin = d.bin_dir.display(),
+        exe = exec_path("--bin-dir", &d.bin_dir.join("hexapod"))?,
         user = d.user,
         state = STATE_DIR,
-        config = d.config.display(),
-    )
+        config = exec_path("--config", &d.config)?,
+    ))
 }
 
 /// The udev rule.
-pub fn udev_rule(d: &Deployment) -> String {
+pub fn udev_rule(d: &Deployment) -> Result<String, DeployError> {
+    check(d)?;
     let (vendor, product) = &d.usb_id;
     let serial = d
         .usb_serial
@@ -105,11 +177,11 @@ pub fn udev_rule(d: &Deployment) -> String {
         .map(|s| format!(", ATTRS{{serial}}==\"{s}\""))
         .unwrap_or_default();
     let name = LINK_DEVICE.trim_start_matches("/dev/");
-    format!(
+    Ok(format!(
         "# hexapod deploy: the vehicle's USB serial adapter as {LINK_DEVICE}, with a 1 ms latency timer.\n\
          SUBSYSTEM==\"tty\", ATTRS{{idVendor}}==\"{vendor}\", ATTRS{{idProduct}}==\"{product}\"{serial}, SYMLINK+=\"{name}\", GROUP=\"dialout\", MODE=\"0660\"\n\
          ACTION==\"add\", SUBSYSTEM==\"usb-serial\", DRIVERS==\"ftdi_sio\", ATTR{{latency_timer}}=\"1\"\n"
-    )
+    ))
 }
 
 /// The steps, as the kit's INSTALL.txt.
@@ -140,17 +212,43 @@ pub fn write_kit(d: &Deployment, out: &Path) -> anyhow::Result<Vec<PathBuf>> {
     let iceoryx2 =
         hexapod_runtime::iceoryx2_config::deployment_config_toml().map_err(anyhow::Error::msg)?;
     let files = [
-        ("hexapod.service", unit(d, &graph)),
+        ("hexapod.service", unit(d, &graph)?),
         ("iceoryx2.toml", iceoryx2),
-        ("99-hexapod-serial.rules", udev_rule(d)),
+        ("99-hexapod-serial.rules", udev_rule(d)?),
         ("INSTALL.txt", install_steps(d)),
     ];
     let mut written = Vec::new();
     for (name, text) in files {
         let path = out.join(name);
-        std::fs::write(&path, text)
+        write_new(&path, text.as_bytes())
             .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         written.push(path);
     }
     Ok(written)
+}
+
+/// Writes `bytes` to `path`, mode 0644, never through a symbolic link: a symlink planted at
+/// the path is refused (`O_NOFOLLOW`), and a file there is replaced by a new one (written
+/// beside it, then renamed), never written into.
+fn write_new(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write as _;
+    use std::os::unix::fs::OpenOptionsExt as _;
+    if std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink()) {
+        return Err(std::io::Error::other(
+            "a symbolic link is there: refused (remove it, or choose another -o)",
+        ));
+    }
+    let name = path
+        .file_name()
+        .map_or_else(|| "kit".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = path.with_file_name(format!(".{name}.{}.new", std::process::id()));
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .mode(0o644)
+        .custom_flags(nix::fcntl::OFlag::O_NOFOLLOW.bits())
+        .open(&tmp)?;
+    f.write_all(bytes)?;
+    f.sync_all()?;
+    std::fs::rename(&tmp, path)
 }

@@ -1,7 +1,7 @@
 //! `hexapod doctor`: the things on a fresh board that ruin a control loop's latency, each checked
 //! and explained with its fix. Most checks read files of `/sys` and `/proc`, under a root that a
-//! test can replace with a fake tree. Three are live: the real-time permission (it tries
-//! SCHED_FIFO, through `chrt`), the free space of `/dev/shm` (statvfs), and a stall probe, a busy
+//! test can replace with a fake tree. Three are live: the real-time permission (a thread tries
+//! SCHED_FIFO with the system call), the free space of `/dev/shm` (statvfs), and a stall probe, a busy
 //! loop pinned to the control CPU that times the gaps between its clock reads. A gap is time the
 //! machine took from the loop: the hypervisor, an interrupt, a kernel thread.
 
@@ -266,31 +266,34 @@ pub fn memlock(root: &Path) -> Check {
     }
 }
 
-/// Whether this user may run a SCHED_FIFO thread (tried with `chrt`).
+/// Whether this user may run a SCHED_FIFO thread: tried with the system call itself, on a
+/// thread of its own that ends at once (never a `chrt` found on `PATH`, which as root would run
+/// whatever is first there).
 pub fn realtime_permission(live: bool) -> Check {
     let name = "real-time permission";
     if !live {
         return check(name, Verdict::Unknown, "not tried".into(), None);
     }
-    match std::process::Command::new("chrt")
-        .args(["-f", "10", "true"])
-        .stderr(std::process::Stdio::null())
-        .status()
-    {
-        Ok(s) if s.success() => check(name, Verdict::Ok, "SCHED_FIFO 10 allowed".into(), None),
-        Ok(_) => check(
+    let tried = std::thread::scope(|s| {
+        s.spawn(|| hexapod_runtime::realtime::set_fifo(10))
+            .join()
+            .ok()
+    });
+    match tried {
+        Some(Ok(())) => check(name, Verdict::Ok, "SCHED_FIFO 10 allowed".into(), None),
+        Some(Err(e)) => check(
             name,
             Verdict::Problem,
-            "SCHED_FIFO refused".into(),
+            format!("SCHED_FIFO refused ({e})"),
             Some(
                 "give the service CAP_SYS_NICE (AmbientCapabilities=CAP_SYS_NICE in the unit) or an rtprio limit (LimitRTPRIO=90)",
             ),
         ),
-        Err(e) => check(
+        None => check(
             name,
             Verdict::Unknown,
-            format!("chrt not found ({e})"),
-            Some("install util-linux"),
+            "the probe thread failed".into(),
+            None,
         ),
     }
 }

@@ -12,10 +12,12 @@
 
 use std::fs::File;
 use std::io::Write as _;
+use std::os::unix::fs::OpenOptionsExt as _;
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use hexapod_recording::series::part_path;
+pub use hexapod_recording::series::partial_of;
 
 /// The link to the newest recording, beside it.
 pub const LATEST: &str = "latest.mcap";
@@ -26,9 +28,23 @@ pub enum RecordingPathError {
     /// The path exists and the run may not overwrite it.
     #[error("{0} exists (give --overwrite to replace it, or another --record path)")]
     Exists(String),
+    /// The path is a directory, a device or a pipe.
+    #[error("--record {0} is not a file (a directory, a device or a pipe): give a file's path")]
+    NotAFile(String),
     /// The path is one of the run's own inputs.
     #[error("--record {0} is one of the run's inputs; it would be overwritten")]
     IsInput(String),
+    /// A killed run's partial recording is there, and would be lost.
+    #[error(
+        "{partial} is a killed run's partial recording at this path: salvage it with `hexapod recover {partial} -o OUT` (or give --overwrite to discard it)"
+    )]
+    PartialExists {
+        /// The partial file.
+        partial: String,
+    },
+    /// A file of the run's is a symbolic link (planted, or left): never followed.
+    #[error("{0} is a symbolic link: refused (a recording's files are never written through one)")]
+    Symlink(String),
     /// Another run is recording to it.
     #[error("{path} is being recorded by another run (launcher process {owner})")]
     Busy {
@@ -83,13 +99,35 @@ fn civil_from_days(z: i64) -> (i64, u32, u32) {
     (yoe + era * 400 + i64::from(m <= 2), m, d)
 }
 
-/// Where a run recording to `path` writes until the end (`.NAME.partial` beside it): what a
-/// killed run leaves for `hexapod recover`.
-pub fn partial_of(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map_or_else(|| "recording".into(), |n| n.to_string_lossy().into_owned());
-    path.with_file_name(format!(".{name}.partial"))
+/// The files beside `path` that would read as later parts of a recording there: its
+/// `NAME.partNNN.mcap` and their partial files.
+fn later_parts(path: &Path) -> Vec<PathBuf> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let Some(stem) = path.file_stem().and_then(|s| s.to_str()) else {
+        return Vec::new();
+    };
+    let is_part = |name: &str| {
+        let name = name
+            .strip_prefix('.')
+            .and_then(|n| n.strip_suffix(".partial"))
+            .unwrap_or(name);
+        name.strip_prefix(stem)
+            .and_then(|r| r.strip_prefix(".part"))
+            .and_then(|r| r.strip_suffix(".mcap"))
+            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+    };
+    let mut found: Vec<PathBuf> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| e.file_name().to_str().is_some_and(is_part))
+        .map(|e| e.path())
+        .collect();
+    found.sort();
+    found
 }
 
 /// A recording being written: the partial file, the lock, and where it goes at the end.
@@ -130,6 +168,11 @@ impl RecordingFile {
         if inputs.iter().any(|i| same(i)) {
             return Err(RecordingPathError::IsInput(shown));
         }
+        if std::fs::symlink_metadata(path)
+            .is_ok_and(|m| !m.file_type().is_file() && !m.file_type().is_symlink())
+        {
+            return Err(RecordingPathError::NotAFile(shown));
+        }
         let name = path
             .file_name()
             .map_or_else(|| "recording".into(), |n| n.to_string_lossy().into_owned());
@@ -139,8 +182,16 @@ impl RecordingFile {
             .truncate(false)
             .read(true)
             .write(true)
+            .mode(0o644)
+            .custom_flags(nix::fcntl::OFlag::O_NOFOLLOW.bits())
             .open(&lock_path)
-            .map_err(io)?;
+            .map_err(|e| {
+                if e.raw_os_error() == Some(nix::libc::ELOOP) {
+                    RecordingPathError::Symlink(lock_path.display().to_string())
+                } else {
+                    io(e)
+                }
+            })?;
         let lock = match nix::fcntl::Flock::lock(file, nix::fcntl::FlockArg::LockExclusiveNonblock)
         {
             Ok(lock) => lock,
@@ -152,19 +203,35 @@ impl RecordingFile {
                 });
             }
         };
-        if path.exists() && !overwrite {
+        let partial = partial_of(path);
+        let exists = |p: &Path| std::fs::symlink_metadata(p).is_ok();
+        let refused = if overwrite {
+            None
+        } else if exists(path) {
+            Some(RecordingPathError::Exists(shown.clone()))
+        } else if exists(&partial) {
+            Some(RecordingPathError::PartialExists {
+                partial: partial.display().to_string(),
+            })
+        } else {
+            // A part of another recording at this path would read as this one's.
+            later_parts(path)
+                .into_iter()
+                .next()
+                .map(|part| RecordingPathError::Exists(part.display().to_string()))
+        };
+        if let Some(e) = refused {
             drop(lock);
             let _ = std::fs::remove_file(&lock_path);
-            return Err(RecordingPathError::Exists(shown));
+            return Err(e);
         }
         lock.set_len(0).map_err(io)?;
         write!(&*lock, "{}", std::process::id()).map_err(io)?;
-        // The later parts of a recording this one replaces would read as its own.
-        for n in 1.. {
-            let stale = part_path(path, n);
-            if std::fs::remove_file(&stale).is_err() {
-                break;
-            }
+        // --overwrite: the recording this one replaces goes whole, its later parts and a
+        // partial file included (removed, never written through: a symlink is unlinked).
+        let _ = std::fs::remove_file(&partial);
+        for stale in later_parts(path) {
+            let _ = std::fs::remove_file(stale);
         }
         Ok(RecordingFile {
             partial: partial_of(path),
@@ -220,7 +287,10 @@ impl RecordingFile {
         self.committed = true;
         if let (Some(name), Some(dir)) = (self.path.file_name(), self.path.parent()) {
             let latest = dir.join(LATEST);
-            if latest != self.path {
+            // The link goes only where no real file is: a recording named latest.mcap stays.
+            let free =
+                std::fs::symlink_metadata(&latest).map_or(true, |m| m.file_type().is_symlink());
+            if latest != self.path && free {
                 let tmp = dir.join(format!(".{LATEST}.{}", std::process::id()));
                 let _ = std::fs::remove_file(&tmp);
                 std::os::unix::fs::symlink(name, &tmp)

@@ -67,12 +67,17 @@ fn the_kit_has_what_iceoryx2_real_time_and_the_serial_adapter_need() {
     assert_eq!(
         get("ExecStart"),
         [format!(
-            "{} run --config {} --headless",
+            "\"{}\" run --config \"{}\" --headless",
             bin.display(),
             graph.display()
         )
         .as_str()]
     );
+    // No other user's /tmp, and a runtime folder of the service user's alone.
+    assert_eq!(get("PrivateTmp"), ["yes"]);
+    assert_eq!(get("RuntimeDirectory"), ["hexapod"]);
+    assert_eq!(get("RuntimeDirectoryMode"), ["0700"]);
+    assert_eq!(get("Environment"), ["TMPDIR=/run/hexapod"]);
     // CPUAffinity: every CPU the graph file places a process on.
     let g = hexapod_launcher::graph_config::GraphConfig::load(&graph).unwrap();
     let mut cpus: Vec<usize> = g
@@ -139,4 +144,80 @@ fn bad_arguments_are_named() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("--usb-id"));
     let o = deploy(&out, &["--user", "a b"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("--user"));
+}
+
+#[test]
+fn no_value_injects_a_line_or_a_command_and_no_symlink_is_written_through() {
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("deploy-inject-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    // A crafted serial number would add a RUN+= command to the udev rule.
+    let o = deploy(
+        &out,
+        &["--usb-serial", "A1\", RUN+=\"/bin/sh -c 'touch /tmp/pwned'"],
+    );
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("--usb-serial"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(!out.join("99-hexapod-serial.rules").exists());
+    // A newline in the binaries' folder would add an ExecStartPre= line.
+    let bin = Path::new(env!("CARGO_BIN_EXE_hexapod"));
+    let o = Command::new(bin)
+        .current_dir(repo())
+        .args(["deploy", "--config", "configs/graph.toml", "-o"])
+        .arg(&out)
+        .arg("--bin-dir")
+        .arg("/opt/hexapod\nExecStartPre=/bin/sh -c id")
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--bin-dir"));
+    assert!(!out.join("hexapod.service").exists());
+
+    // A graph file whose path has a space: one argument, quoted.
+    let spaced = out.join("my configs");
+    std::fs::create_dir_all(&spaced).unwrap();
+    std::fs::copy(repo().join("configs/graph.toml"), spaced.join("graph.toml")).unwrap();
+    let o = Command::new(bin)
+        .current_dir(repo())
+        .args(["deploy", "-o"])
+        .arg(&out)
+        .arg("--config")
+        .arg(spaced.join("graph.toml"))
+        .arg("--bin-dir")
+        .arg(bin.parent().unwrap())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let unit = std::fs::read_to_string(out.join("hexapod.service")).unwrap();
+    let exec = keys(&unit)
+        .into_iter()
+        .find(|(k, _)| k == "ExecStart")
+        .unwrap()
+        .1;
+    assert!(
+        exec.contains(&format!(
+            "--config \"{}\"",
+            spaced.join("graph.toml").display()
+        )),
+        "{exec}"
+    );
+
+    // A symlink planted in the output folder is refused; its target is untouched.
+    let target = out.join("target.txt");
+    std::fs::write(&target, "precious").unwrap();
+    std::fs::remove_file(out.join("INSTALL.txt")).unwrap();
+    std::os::unix::fs::symlink(&target, out.join("INSTALL.txt")).unwrap();
+    let o = deploy(&out, &[]);
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("symbolic link"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(std::fs::read_to_string(&target).unwrap(), "precious");
+    std::fs::remove_dir_all(&out).unwrap();
 }

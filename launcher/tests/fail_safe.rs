@@ -329,9 +329,7 @@ fn segments_of(prefix: &str) -> usize {
     std::fs::read_dir("/dev/shm")
         .unwrap()
         .flatten()
-        .filter(|e| {
-            hexapod_runtime::graph::is_segment_of(&e.file_name().to_string_lossy(), prefix)
-        })
+        .filter(|e| hexapod_runtime::graph::is_segment_of(&e.file_name().to_string_lossy(), prefix))
         .count()
 }
 
@@ -424,7 +422,11 @@ fn the_launcher_removes_only_what_it_proves_its_own_and_dead() {
         "{}",
         text(&taken)
     );
-    assert_eq!(segments_of(&live_prefix), live_segments, "the live run is untouched");
+    assert_eq!(
+        segments_of(&live_prefix),
+        live_segments,
+        "the live run is untouched"
+    );
 
     let out = live.wait_with_output().unwrap();
     let s = summary(&out);
@@ -434,7 +436,11 @@ fn the_launcher_removes_only_what_it_proves_its_own_and_dead() {
     assert!(not_iox.exists(), "not iceoryx2's");
     assert!(runs.join(&foreign).join("precious").exists(), "no run's");
     assert!(!dead.exists(), "the dead run's folder was swept");
-    assert_eq!(segments_of(&live_prefix), 0, "the live run cleaned up after itself");
+    assert_eq!(
+        segments_of(&live_prefix),
+        0,
+        "the live run cleaned up after itself"
+    );
     std::fs::remove_dir_all(&tmp_planted).unwrap();
     std::fs::remove_dir_all(runs.join(&foreign)).unwrap();
     std::fs::remove_file(&not_iox).unwrap();

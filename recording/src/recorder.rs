@@ -53,14 +53,37 @@ pub struct Recorder<W: Write + Seek> {
 }
 
 impl Recorder<BufWriter<File>> {
-    /// A new recording at `path`.
+    /// A new recording at `path` (a file that does not exist yet: [`new_file`]).
     pub fn create(path: &Path) -> Result<Recorder<BufWriter<File>>, RecorderError> {
-        let file = File::create(path).map_err(|source| RecorderError::Create {
+        let file = new_file(path).map_err(|source| RecorderError::Create {
             path: path.display().to_string(),
             source,
         })?;
         Recorder::new(BufWriter::new(file))
     }
+}
+
+/// A new file at `path`, mode 0644: never an existing one, never through a symbolic link
+/// (`O_EXCL | O_NOFOLLOW`), so a recording cannot clobber or write through what it did not
+/// create.
+pub fn new_file(path: &Path) -> std::io::Result<File> {
+    use std::os::unix::fs::OpenOptionsExt as _;
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .mode(0o644)
+        .custom_flags(libc::O_NOFOLLOW)
+        .open(path)
+        .map_err(|e| {
+            if e.kind() == std::io::ErrorKind::AlreadyExists {
+                std::io::Error::new(
+                    e.kind(),
+                    "exists (a recording is always a new file: choose another path, or remove it)",
+                )
+            } else {
+                e
+            }
+        })
 }
 
 impl<W: Write + Seek> Recorder<W> {

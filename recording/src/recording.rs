@@ -197,8 +197,14 @@ pub fn stream(
     let mut first: Option<RunHeader> = None;
     for part in crate::series::series(path) {
         let shown = part.display().to_string();
-        let header = stream_from(open(&part)?, &shown, &mut each)?;
-        first.get_or_insert(header);
+        match stream_from(open(&part)?, &shown, &mut each) {
+            Ok(header) => {
+                first.get_or_insert(header);
+            }
+            // A killed series' last part ends where its run did: read up to the cut.
+            Err(RecordingError::Read { .. }) if crate::series::is_partial(&part) => {}
+            Err(e) => return Err(e),
+        }
     }
     first.ok_or_else(|| RecordingError::Read {
         path: path.display().to_string(),

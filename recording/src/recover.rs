@@ -451,7 +451,7 @@ pub fn copy_adding(
     if input.canonicalize().ok() == output.canonicalize().ok() {
         return Err(read("the output must be another file".into()));
     }
-    let file = std::fs::File::create(output).map_err(|e| RecordingError::Read {
+    let file = crate::recorder::new_file(output).map_err(|e| RecordingError::Read {
         path: output.display().to_string(),
         detail: e.to_string(),
     })?;

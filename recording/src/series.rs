@@ -16,7 +16,18 @@ pub fn part_path(base: &Path, part: u32) -> PathBuf {
     base.with_file_name(format!("{stem}.part{part:03}.mcap"))
 }
 
-/// The files of the recording at `base`: itself, then each later part that exists, in order.
+/// Where a run recording to `path` writes until the end (`.NAME.partial` beside it): what a
+/// killed run leaves for `hexapod recover`.
+pub fn partial_of(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map_or_else(|| "recording".into(), |n| n.to_string_lossy().into_owned());
+    path.with_file_name(format!(".{name}.partial"))
+}
+
+/// The files of the recording at `base`: itself, then each later part that exists, in order;
+/// and last, when the run that wrote them was killed while writing the next part, that
+/// part's partial file ([`partial_tail`]), which ends where the run did.
 pub fn series(base: &Path) -> Vec<PathBuf> {
     let mut parts = vec![base.to_path_buf()];
     for n in 1.. {
@@ -26,7 +37,25 @@ pub fn series(base: &Path) -> Vec<PathBuf> {
         }
         parts.push(p);
     }
+    parts.extend(partial_tail(base));
     parts
+}
+
+/// The partial file of the part after the last complete one of the series at `base`, if a
+/// killed run left one (a series is complete without it).
+pub fn partial_tail(base: &Path) -> Option<PathBuf> {
+    if !base.exists() {
+        return None;
+    }
+    let next = (1..).map(|n| part_path(base, n)).find(|p| !p.exists())?;
+    Some(partial_of(&next)).filter(|p| p.exists())
+}
+
+/// Whether `part` of a series is a killed run's partial file (read up to its cut).
+pub fn is_partial(part: &Path) -> bool {
+    part.file_name()
+        .and_then(|n| n.to_str())
+        .is_some_and(|n| n.starts_with('.') && n.ends_with(".partial"))
 }
 
 #[cfg(test)]

@@ -26,7 +26,8 @@ pub struct ReplayArgs {
     /// The graph's iceoryx2 prefix for --speed (default: unique, printed).
     #[arg(long, requires = "speed")]
     prefix: Option<String>,
-    /// Where --graph records the replayed run (default: recordings/runs/<name>-replay.mcap).
+    /// Where --graph records the replayed run, a new file (default:
+    /// recordings/runs/<name>-replay-<UTC date and time>-<pid>.mcap).
     #[arg(long, requires = "graph")]
     record: Option<PathBuf>,
     /// Print the result as JSON.
@@ -55,8 +56,10 @@ pub fn execute(a: ReplayArgs) -> anyhow::Result<()> {
     let (how, check) = if a.graph {
         let record = a.record.unwrap_or_else(|| {
             PathBuf::from(format!(
-                "recordings/runs/{}-replay.mcap",
-                stem(&a.file, "run")
+                "recordings/runs/{}-replay-{}-{}.mcap",
+                stem(&a.file, "run"),
+                hexapod_launcher::recording_file::utc_stamp(std::time::SystemTime::now()),
+                std::process::id()
             ))
         });
         let opts = GraphReplayOptions {
