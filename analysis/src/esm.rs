@@ -189,10 +189,11 @@ pub struct Analysis {
 impl Analysis {
     /// Reads and analyses an input file.
     pub fn load(path: &Path) -> Result<Analysis, EsmError> {
-        let text = std::fs::read_to_string(path).map_err(|source| EsmError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
+        let text =
+            hexapod_vehicle::config_file::read_text(path).map_err(|source| EsmError::Io {
+                path: path.to_owned(),
+                source,
+            })?;
         let input: EsmInput = serde_json::from_str(&text).map_err(|source| EsmError::Json {
             path: path.to_owned(),
             source,

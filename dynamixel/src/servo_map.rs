@@ -143,7 +143,7 @@ pub enum ServoMapError {
 impl ServoMap {
     /// Reads and checks the map at `path` against the vehicle's joint names (in joint order).
     pub fn load(path: &Path, joint_names: [&str; JOINTS]) -> Result<ServoMap, ServoMapError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ServoMapError::Io {
+        let text = read_file(path).map_err(|source| ServoMapError::Io {
             path: path.to_owned(),
             source,
         })?;
@@ -154,7 +154,7 @@ impl ServoMap {
     /// The vehicle file the map at `path` names (resolved against the map's directory): load
     /// it for the joint names and limits the map is checked against.
     pub fn vehicle_path(path: &Path) -> Result<PathBuf, ServoMapError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ServoMapError::Io {
+        let text = read_file(path).map_err(|source| ServoMapError::Io {
             path: path.to_owned(),
             source,
         })?;
@@ -346,4 +346,15 @@ impl ServoMap {
 fn unknown_model() -> String {
     let names: Vec<&str> = Model::ALL.iter().map(|m| m.spec().name).collect();
     format!("the models known are {names:?}")
+}
+
+/// A servo map's text: a regular file only (a device or a pipe would hang the read).
+fn read_file(path: &Path) -> std::io::Result<String> {
+    if !std::fs::metadata(path)?.is_file() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file (a directory, a device or a pipe)",
+        ));
+    }
+    std::fs::read_to_string(path)
 }

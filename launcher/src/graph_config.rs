@@ -34,15 +34,92 @@ pub struct RecordConfig {
 /// The fastest tick a run may have, Hz (`tick_hz`, `--dt`, `bench --rate`).
 pub const MAX_TICK_HZ: f64 = 10_000.0;
 
-/// A tick period from the command line: finite, positive, and no shorter than the fastest tick.
+/// The slowest tick a run may have, Hz: a control loop slower than this is not one.
+pub const MIN_TICK_HZ: f64 = 1.0;
+
+/// A tick period from the command line: finite, and between the fastest and the slowest tick.
 pub fn check_dt(dt_s: f64) -> Result<f64, String> {
-    if dt_s.is_finite() && dt_s >= 1.0 / MAX_TICK_HZ {
+    if dt_s.is_finite() && (1.0 / MAX_TICK_HZ..=1.0 / MIN_TICK_HZ).contains(&dt_s) {
         Ok(dt_s)
     } else {
         Err(format!(
-            "--dt {dt_s} must be a period of at least {} s (a tick rate of at most {MAX_TICK_HZ} Hz)",
-            1.0 / MAX_TICK_HZ
+            "--dt {dt_s:?} must be a period in [{}, {}] s (a tick rate of {MIN_TICK_HZ} to {MAX_TICK_HZ} Hz)",
+            1.0 / MAX_TICK_HZ,
+            1.0 / MIN_TICK_HZ
         ))
+    }
+}
+
+/// The practical bounds of the graph file's numbers (and of the flags that override them):
+/// a value outside is refused with its range, never wrapped, saturated or waited out.
+pub mod bounds {
+    /// `[recording] split_mb` / `--split-mb`: 1 MB to 1 TiB.
+    pub const SPLIT_MB: (u64, u64) = (1, 1 << 20);
+    /// `[ipc] spin_us` / `--spin-us`: up to 10 ms.
+    pub const SPIN_US: (u64, u64) = (0, 10_000);
+    /// `[supervision] backoff_ms`: up to a minute.
+    pub const BACKOFF_MS: (u64, u64) = (0, 60_000);
+    /// `[supervision] max_restarts`.
+    pub const MAX_RESTARTS: (u32, u32) = (0, 100);
+    /// `[link] baud`: 1200 baud to 12 Mbaud (the fastest USB serial adapters).
+    pub const BAUD: (u32, u32) = (1200, 12_000_000);
+    /// `[link] stale_ticks`.
+    pub const STALE_TICKS: (u32, u32) = (1, 1000);
+    /// `[link] stale_stop_s`.
+    pub const STALE_STOP_S: (f64, f64) = (0.05, 60.0);
+
+    /// `value` of `key` if within `(lo, hi)`, else the error with the range.
+    pub fn check<T: PartialOrd + std::fmt::Debug + Copy>(
+        key: &str,
+        value: T,
+        (lo, hi): (T, T),
+    ) -> Result<T, String> {
+        if lo <= value && value <= hi {
+            Ok(value)
+        } else {
+            Err(format!(
+                "{key} = {value:?} is out of range: it must be in [{lo:?}, {hi:?}]"
+            ))
+        }
+    }
+}
+
+impl GraphConfig {
+    /// Every number of the file within its bounds ([`bounds`]).
+    fn check_bounds(&self) -> Result<(), String> {
+        use bounds::check;
+        if let Some(hz) = self.tick_hz {
+            check("tick_hz", hz, (MIN_TICK_HZ, MAX_TICK_HZ))?;
+            if !hz.is_finite() {
+                return Err(format!("tick_hz = {hz} must be a number"));
+            }
+        }
+        if let Some(mb) = self.recording.split_mb {
+            check("[recording] split_mb", mb, bounds::SPLIT_MB)?;
+        }
+        check("[ipc] spin_us", self.ipc.spin_us, bounds::SPIN_US)?;
+        check(
+            "[supervision] backoff_ms",
+            self.supervision.backoff_ms,
+            bounds::BACKOFF_MS,
+        )?;
+        check(
+            "[supervision] max_restarts",
+            self.supervision.max_restarts,
+            bounds::MAX_RESTARTS,
+        )?;
+        check("[link] baud", self.link.baud, bounds::BAUD)?;
+        check(
+            "[link] stale_ticks",
+            self.link.stale_ticks,
+            bounds::STALE_TICKS,
+        )?;
+        check(
+            "[link] stale_stop_s",
+            self.link.stale_stop_s,
+            bounds::STALE_STOP_S,
+        )?;
+        Ok(())
     }
 }
 
@@ -508,17 +585,12 @@ fn default_foxglove_bind() -> String {
 impl GraphConfig {
     /// Reads and validates a graph file; its relative paths are made relative to its folder.
     pub fn load(path: &Path) -> anyhow::Result<GraphConfig> {
-        let text = std::fs::read_to_string(path)
+        let text = hexapod_vehicle::config_file::read_text(path)
             .map_err(|e| anyhow::anyhow!("cannot read graph file {}: {e}", path.display()))?;
         let mut c: GraphConfig = toml::from_str(&text)
             .map_err(|e| anyhow::anyhow!("graph file {}: {e}", path.display()))?;
-        if let Some(hz) = c.tick_hz
-            && !(hz.is_finite() && hz > 0.0 && hz <= MAX_TICK_HZ)
-        {
-            anyhow::bail!(
-                "graph file {}: tick_hz = {hz} must be in (0, {MAX_TICK_HZ}]",
-                path.display()
-            );
+        if let Err(e) = c.check_bounds() {
+            anyhow::bail!("graph file {}: {e}", path.display());
         }
         if let Err(e) = c.ipc.ipc() {
             anyhow::bail!("graph file {}: [ipc]: {e}", path.display());

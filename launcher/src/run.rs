@@ -490,11 +490,15 @@ struct Setup {
 
 impl Setup {
     fn prepare(opts: &RunOptions) -> anyhow::Result<Setup> {
-        let scenario_text = std::fs::read_to_string(&opts.scenario)
+        let scenario_text = hexapod_vehicle::config_file::read_text(&opts.scenario)
             .with_context(|| format!("reading {}", opts.scenario.display()))?;
         let scenario = hexapod_sim::Scenario::load(&opts.scenario)?;
-        let mut timeline = Timeline::parse(&scenario_text, opts.dt_s)?;
+        let mut timeline = Timeline::parse(&scenario_text, opts.dt_s)
+            .with_context(|| format!("scenario {}", opts.scenario.display()))?;
         if let Some(n) = opts.ticks {
+            if n == 0 {
+                bail!("--ticks 0: a run is at least one tick");
+            }
             timeline.end_tick = n;
         }
         if let Some(device) = &opts.device
@@ -506,7 +510,7 @@ impl Setup {
         }
         let base = opts.scenario.parent().unwrap_or(Path::new("."));
         let mut vehicle_path = base.join(&scenario.file.vehicle);
-        let mut vehicle_text = std::fs::read_to_string(&vehicle_path)
+        let mut vehicle_text = hexapod_vehicle::config_file::read_text(&vehicle_path)
             .with_context(|| format!("reading {}", vehicle_path.display()))?;
         let prefix = opts.prefix.clone().unwrap_or_else(|| {
             format!(
@@ -537,6 +541,21 @@ impl Setup {
             &vehicle_text,
             &vehicle_path.display().to_string(),
         )?;
+        if let Some((_, robot, _)) = &opts.bus {
+            // A servo map is made for one vehicle's joints and limits.
+            let map_vehicle = hexapod_dynamixel::ServoMap::vehicle_path(robot)?;
+            let theirs = hexapod_vehicle::VehicleConfig::load(&map_vehicle)?;
+            let ours = &vehicle.config().vehicle.name;
+            if &theirs.vehicle.name != ours {
+                bail!(
+                    "servo map {} is for the vehicle {:?} ({}), but the scenario {} drives {ours:?}",
+                    robot.display(),
+                    theirs.vehicle.name,
+                    map_vehicle.display(),
+                    opts.scenario.display()
+                );
+            }
+        }
         Ok(Setup {
             scenario_text,
             timeline,

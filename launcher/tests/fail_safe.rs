@@ -446,3 +446,234 @@ fn the_launcher_removes_only_what_it_proves_its_own_and_dead() {
     std::fs::remove_file(&not_iox).unwrap();
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// A short lockstep run recording to `record`, with `extra` arguments.
+fn short_run(record: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "run",
+        "--lockstep",
+        "--scenario",
+        "configs/scenarios/walk-short.toml",
+        "--ticks",
+        "30",
+        "--no-3d",
+        "--record",
+        record.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    hexapod(&args)
+}
+
+#[test]
+fn no_recording_is_clobbered_and_no_symlink_is_followed() {
+    let d = dir("clobber");
+    // Parts of an unrelated recording: refused, kept.
+    std::fs::write(d.join("foo.part001.mcap"), "one").unwrap();
+    std::fs::write(d.join("foo.part002.mcap"), "two").unwrap();
+    let out = short_run(&d.join("foo.mcap"), &[]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out).contains("foo.part001.mcap exists"),
+        "{}",
+        text(&out)
+    );
+    assert_eq!(
+        std::fs::read_to_string(d.join("foo.part002.mcap")).unwrap(),
+        "two"
+    );
+
+    // A killed run's partial recording: refused, pointing to recover, kept.
+    let partial = d.join(".bar.mcap.partial");
+    std::fs::write(&partial, "salvage me").unwrap();
+    let out = short_run(&d.join("bar.mcap"), &[]);
+    assert!(!out.status.success());
+    assert!(text(&out).contains("hexapod recover"), "{}", text(&out));
+    assert_eq!(std::fs::read_to_string(&partial).unwrap(), "salvage me");
+
+    // A real file named latest.mcap stays; the link is made only where none is.
+    std::fs::write(d.join("latest.mcap"), "mine").unwrap();
+    let out = short_run(&d.join("baz.mcap"), &[]);
+    common::assert_success(&out);
+    assert_eq!(
+        std::fs::read_to_string(d.join("latest.mcap")).unwrap(),
+        "mine"
+    );
+
+    // recover never replaces a file.
+    std::fs::write(d.join("kept.mcap"), "kept").unwrap();
+    let out = hexapod(&[
+        "recover",
+        d.join("baz.mcap").to_str().unwrap(),
+        "-o",
+        d.join("kept.mcap").to_str().unwrap(),
+    ]);
+    assert!(!out.status.success(), "{}", text(&out));
+    assert!(text(&out).contains("exists"), "{}", text(&out));
+    assert_eq!(
+        std::fs::read_to_string(d.join("kept.mcap")).unwrap(),
+        "kept"
+    );
+
+    // A planted lock symlink is refused; its target is untouched.
+    let target = d.join("target.txt");
+    std::fs::write(&target, "precious").unwrap();
+    std::os::unix::fs::symlink(&target, d.join("qux.mcap.lock")).unwrap();
+    let out = short_run(&d.join("qux.mcap"), &[]);
+    assert!(!out.status.success());
+    assert!(text(&out).contains("symbolic link"), "{}", text(&out));
+    // A planted partial symlink, even with --overwrite, is unlinked, never written through.
+    std::os::unix::fs::symlink(&target, d.join(".quux.mcap.partial")).unwrap();
+    let out = short_run(&d.join("quux.mcap"), &["--overwrite"]);
+    common::assert_success(&out);
+    assert_eq!(std::fs::read_to_string(&target).unwrap(), "precious");
+
+    // A directory as the recording is refused before anything runs.
+    std::fs::create_dir_all(d.join("adir")).unwrap();
+    let started = Instant::now();
+    let out = short_run(&d.join("adir"), &["--overwrite"]);
+    assert!(!out.status.success());
+    assert!(text(&out).contains("is not a file"), "{}", text(&out));
+    assert!(started.elapsed() < Duration::from_secs(5));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_killed_split_series_is_reported_with_its_partial_part_and_checked_up_to_the_cut() {
+    let d = dir("split");
+    let record = d.join("s.mcap");
+    let mut child = spawn(&[
+        "run",
+        "--lockstep",
+        "--scenario",
+        "configs/scenarios/walk-short.toml",
+        "--split-mb",
+        "1",
+        "--record",
+        record.to_str().unwrap(),
+    ]);
+    let first_part = d.join("s.part001.mcap");
+    let until = Instant::now() + Duration::from_secs(60);
+    while !first_part.exists() && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let tail = hexapod_recording::series::partial_tail(&record).expect("a partial last part");
+    let info = text(&hexapod(&["info", record.to_str().unwrap()]));
+    assert!(
+        info.contains("truncated") && info.contains(&tail.display().to_string()),
+        "{info}"
+    );
+    let replay = hexapod(&["replay", record.to_str().unwrap(), "--check", "--json"]);
+    let r: serde_json::Value =
+        serde_json::from_slice(&replay.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&replay)));
+    assert!(replay.status.success() && r["identical"] == true, "{r}");
+    assert!(r["ticks"].as_u64().unwrap() > 1000, "{r}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn every_number_has_a_range_and_every_input_is_a_regular_file() {
+    let d = dir("bounds");
+    let graph = |name: &str, text: &str| {
+        let p = d.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_owned()
+    };
+    let g_hz = graph("hz.toml", "tick_hz = 1e-300\n");
+    let g_baud = graph("baud.toml", "[link]\nbaud = 0\n");
+    let g_restarts = graph(
+        "restarts.toml",
+        "[supervision]\nmax_restarts = 4294967295\n",
+    );
+    let g_backoff = graph(
+        "backoff.toml",
+        "[supervision]\nbackoff_ms = 18446744073709551615\n",
+    );
+    let g_split = graph("split.toml", "[recording]\nsplit_mb = 17592186044416\n");
+    let scenario = d.join("long.toml");
+    std::fs::write(
+        &scenario,
+        format!(
+            "vehicle = {:?}\nduration_s = 1e300\n",
+            workspace().join("configs/vehicles/osu-hexapod.toml")
+        ),
+    )
+    .unwrap();
+    let vehicle = d.join("fast.toml");
+    std::fs::write(
+        &vehicle,
+        std::fs::read_to_string(workspace().join("configs/vehicles/osu-hexapod.toml"))
+            .unwrap()
+            .replacen("tripod_linear_m_s = ", "tripod_linear_m_s = 1e12 # ", 1),
+    )
+    .unwrap();
+    let fast = d.join("fast-scenario.toml");
+    std::fs::write(&fast, format!("vehicle = {vehicle:?}\nduration_s = 1.0\n")).unwrap();
+    let bad_inputs = d.join("inputs.toml");
+    std::fs::write(
+        &bad_inputs,
+        format!(
+            "vehicle = {:?}\n[[inputs]]\nat_s = 0.0\nmode = \"Z\"\n",
+            workspace().join("configs/vehicles/osu-hexapod.toml")
+        ),
+    )
+    .unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--dt", "1e300"], "must be a period in"),
+        (vec!["--ticks", "0"], "--ticks 0"),
+        (vec!["--split-mb", "17592186044416"], "[1, 1048576]"),
+        (vec!["--spin-us", "18446744073709551615"], "[0, 10000]"),
+        (vec!["--config", &g_hz], "tick_hz = 1e-300 is out of range"),
+        (vec!["--config", &g_baud], "baud = 0 is out of range"),
+        (
+            vec!["--config", &g_restarts],
+            "max_restarts = 4294967295 is out of range",
+        ),
+        (vec!["--config", &g_backoff], "backoff_ms"),
+        (vec!["--config", &g_split], "split_mb"),
+        (vec!["--config", "/dev/zero"], "not a regular file"),
+        (vec!["--scenario", "/dev/zero"], "not a regular file"),
+        (
+            vec!["--scenario", scenario.to_str().unwrap()],
+            "duration_s = 1e300",
+        ),
+        (
+            vec!["--scenario", fast.to_str().unwrap()],
+            "joystick.tripod_linear_m_s",
+        ),
+        (
+            vec!["--scenario", bad_inputs.to_str().unwrap()],
+            "inputs.toml",
+        ),
+    ];
+    for (args, want) in cases {
+        let mut all = vec!["run", "--lockstep", "--no-record"];
+        if !args.contains(&"--scenario") {
+            all.extend(["--scenario", "configs/scenarios/walk-short.toml"]);
+        }
+        all.extend(&args);
+        let started = Instant::now();
+        let out = hexapod(&all);
+        assert!(!out.status.success(), "{args:?}");
+        assert!(text(&out).contains(want), "{args:?}: {}", text(&out));
+        assert!(
+            started.elapsed() < Duration::from_secs(5),
+            "{args:?} refused at once"
+        );
+    }
+    // The recording tools too: a device is not a recording.
+    for tool in [
+        vec!["info", "/dev/zero"],
+        vec!["replay", "/dev/zero", "--check"],
+    ] {
+        let out = hexapod(&tool);
+        assert!(!out.status.success());
+        assert!(
+            text(&out).contains("not a regular file"),
+            "{tool:?}: {}",
+            text(&out)
+        );
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}

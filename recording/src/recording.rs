@@ -85,6 +85,13 @@ pub fn open(path: &Path) -> Result<std::io::BufReader<std::fs::File>, RecordingE
         path: path.display().to_string(),
         detail,
     };
+    // Looked at before it is opened: a pipe would wait for a writer, a device never end.
+    let meta = std::fs::metadata(path).map_err(|e| read(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(read(
+            "not a regular file (a directory, a device or a pipe): a recording is a file".into(),
+        ));
+    }
     let file = std::fs::File::open(path).map_err(|e| read(e.to_string()))?;
     let mut r = BufReader::with_capacity(READ_BUFFER, file);
     let head = r.fill_buf().map_err(|e| read(e.to_string()))?;

@@ -47,7 +47,12 @@ pub struct BenchArgs {
 }
 
 pub fn execute(a: BenchArgs) -> anyhow::Result<()> {
-    let spin_us = a.spin_us.unwrap_or(0);
+    let spin_us = hexapod_launcher::graph_config::bounds::check(
+        "--spin-us",
+        a.spin_us.unwrap_or(0),
+        hexapod_launcher::graph_config::bounds::SPIN_US,
+    )
+    .map_err(anyhow::Error::msg)?;
     let ipc = Ipc::new(a.wakeup, spin_us)
         .and_then(|ipc| ipc.idle_polled(!a.no_idle_poll && spin_us == 0))
         .map_err(anyhow::Error::msg)?;

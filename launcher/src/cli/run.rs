@@ -5,7 +5,9 @@ use std::io::IsTerminal as _;
 use std::path::PathBuf;
 
 use clap::Args;
-use hexapod_launcher::graph_config::{GraphConfig, Ipc, LinkProtocol, Scheduling, check_dt};
+use hexapod_launcher::graph_config::{
+    GraphConfig, Ipc, LinkProtocol, Scheduling, bounds, check_dt,
+};
 use hexapod_launcher::recording_file::default_path;
 use hexapod_launcher::run::{RunOptions, run};
 use hexapod_runtime::graph::Wakeup;
@@ -136,10 +138,14 @@ impl RunArgs {
             record: (!self.no_record).then_some(record),
             overwrite: self.overwrite,
             on_record_error: graph.recording.on_error,
-            split_bytes: match self.split_mb.or(graph.recording.split_mb) {
-                Some(0) => anyhow::bail!("--split-mb / [recording] split_mb must be at least 1"),
-                mb => mb.map(|mb| mb << 20),
-            },
+            split_bytes: match self.split_mb {
+                Some(mb) => Some(
+                    bounds::check("--split-mb", mb, bounds::SPLIT_MB)
+                        .map_err(anyhow::Error::msg)?,
+                ),
+                None => graph.recording.split_mb,
+            }
+            .map(|mb| mb << 20),
             config: self.config.clone(),
             ticks: self.ticks,
             dt_s: check_dt(self.dt.or(graph.tick_hz.map(|hz| 1.0 / hz)).unwrap_or(0.01))
@@ -164,9 +170,16 @@ impl RunArgs {
                 realtime: self.rt || graph.scheduling.realtime,
                 ..graph.scheduling
             },
-            ipc: Ipc::new(wakeup, self.spin_us.unwrap_or(graph.ipc.spin_us))
-                .and_then(|ipc| ipc.idle_polled(self.idle_poll || graph.ipc.idle_poll))
-                .map_err(anyhow::Error::msg)?,
+            ipc: Ipc::new(
+                wakeup,
+                match self.spin_us {
+                    Some(us) => bounds::check("--spin-us", us, bounds::SPIN_US)
+                        .map_err(anyhow::Error::msg)?,
+                    None => graph.ipc.spin_us,
+                },
+            )
+            .and_then(|ipc| ipc.idle_polled(self.idle_poll || graph.ipc.idle_poll))
+            .map_err(anyhow::Error::msg)?,
             operator: self.operator.or(graph.operator),
             gamepad: self.gamepad || graph.gamepad.unwrap_or(false),
             console,

@@ -86,13 +86,14 @@ impl InputTick {
         dt_s: f64,
         end_tick: Option<u64>,
     ) -> anyhow::Result<InputTick> {
-        let text = std::fs::read_to_string(scenario)
+        let text = hexapod_vehicle::config_file::read_text(scenario)
             .with_context(|| format!("reading {}", scenario.display()))?;
-        let timeline = Timeline::parse(&text, dt_s)?;
+        let timeline = Timeline::parse(&text, dt_s)
+            .with_context(|| format!("scenario {}", scenario.display()))?;
         let vehicle = hexapod_vehicle::Vehicle::load(vehicle)?;
         let config = match operator {
             Some(path) => {
-                let text = std::fs::read_to_string(path)
+                let text = hexapod_vehicle::config_file::read_text(path)
                     .with_context(|| format!("reading {}", path.display()))?;
                 toml::from_str::<OperatorConfig>(&text)
                     .with_context(|| format!("operator file {}", path.display()))?

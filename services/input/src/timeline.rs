@@ -17,6 +17,10 @@ use serde::Deserialize;
 /// Mode keys the planner implements.
 pub const MODE_KEYS: &str = "HNIDOMFLA";
 
+/// A scenario's longest duration, s (a week: a field robot's run is hours; a duration past
+/// this is a typing error).
+pub const MAX_DURATION_S: f64 = 7.0 * 86_400.0;
+
 fn no_axes() -> Vec<f64> {
     vec![0.0; 3]
 }
@@ -98,6 +102,11 @@ pub struct Timeline {
 impl Timeline {
     /// The timeline of a scenario file's text, at tick period `dt_s`.
     pub fn parse(text: &str, dt_s: f64) -> Result<Timeline, TimelineError> {
+        if !(dt_s.is_finite() && dt_s > 0.0) {
+            return Err(TimelineError::Parse(format!(
+                "the tick period {dt_s} s must be positive"
+            )));
+        }
         let file: TimelineFile =
             toml::from_str(text).map_err(|e| TimelineError::Parse(e.to_string()))?;
         let mut entries = Vec::new();
@@ -173,9 +182,9 @@ impl Timeline {
             ));
         }
         let duration = file.duration_s.unwrap_or(last + 10.0);
-        if !(duration.is_finite() && duration > 0.0) {
+        if !(duration.is_finite() && duration > 0.0 && duration <= MAX_DURATION_S) {
             return Err(TimelineError::Parse(format!(
-                "duration_s = {duration} must be positive"
+                "duration_s = {duration:?} must be positive and at most {MAX_DURATION_S} s (a week)"
             )));
         }
         Ok(Timeline {

@@ -183,10 +183,11 @@ impl Scenario {
     /// Read a scenario file (and the vehicle file it names).
     pub fn load(path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
+        let text =
+            hexapod_vehicle::config_file::read_text(path).map_err(|source| ScenarioError::Io {
+                path: path.to_owned(),
+                source,
+            })?;
         let base = path.parent().unwrap_or(Path::new("."));
         Scenario::from_toml_str(&text, &path.display().to_string(), base)
     }

@@ -509,7 +509,7 @@ impl VehicleConfig {
     /// Read, parse and validate a vehicle file.
     pub fn load(path: impl AsRef<Path>) -> Result<VehicleConfig, ConfigError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        let text = crate::config_file::read_text(path).map_err(|source| ConfigError::Io {
             path: path.to_owned(),
             source,
         })?;
@@ -612,20 +612,60 @@ impl VehicleConfig {
         }
 
         let r = &self.rates;
-        v.positive("rates.dual_tripod_lift_m_s", r.dual_tripod_lift_m_s);
-        v.positive("rates.dual_tripod_return_m_s", r.dual_tripod_return_m_s);
-        v.positive("rates.dual_tripod_place_m_s", r.dual_tripod_place_m_s);
-        v.positive("rates.sequence_lift_m_s", r.sequence_lift_m_s);
-        v.positive("rates.sequence_return_m_s", r.sequence_return_m_s);
-        v.positive("rates.sequence_place_m_s", r.sequence_place_m_s);
+        v.rate(
+            "rates.dual_tripod_lift_m_s",
+            r.dual_tripod_lift_m_s,
+            MAX_LINEAR_M_S,
+        );
+        v.rate(
+            "rates.dual_tripod_return_m_s",
+            r.dual_tripod_return_m_s,
+            MAX_LINEAR_M_S,
+        );
+        v.rate(
+            "rates.dual_tripod_place_m_s",
+            r.dual_tripod_place_m_s,
+            MAX_LINEAR_M_S,
+        );
+        v.rate(
+            "rates.sequence_lift_m_s",
+            r.sequence_lift_m_s,
+            MAX_LINEAR_M_S,
+        );
+        v.rate(
+            "rates.sequence_return_m_s",
+            r.sequence_return_m_s,
+            MAX_LINEAR_M_S,
+        );
+        v.rate(
+            "rates.sequence_place_m_s",
+            r.sequence_place_m_s,
+            MAX_LINEAR_M_S,
+        );
         v.positive("rates.arrival_tolerance_m", r.arrival_tolerance_m);
 
         let j = &self.joystick;
-        v.positive("joystick.tripod_linear_m_s", j.tripod_linear_m_s);
-        v.positive("joystick.tripod_angular_rad_s", j.tripod_angular_rad_s);
-        v.positive("joystick.body_linear_m_s", j.body_linear_m_s);
-        v.positive("joystick.body_angular_rad_s", j.body_angular_rad_s);
-        v.positive("joystick.foot_m_s", j.foot_m_s);
+        v.rate(
+            "joystick.tripod_linear_m_s",
+            j.tripod_linear_m_s,
+            MAX_LINEAR_M_S,
+        );
+        v.rate(
+            "joystick.tripod_angular_rad_s",
+            j.tripod_angular_rad_s,
+            MAX_ANGULAR_RAD_S,
+        );
+        v.rate(
+            "joystick.body_linear_m_s",
+            j.body_linear_m_s,
+            MAX_LINEAR_M_S,
+        );
+        v.rate(
+            "joystick.body_angular_rad_s",
+            j.body_angular_rad_s,
+            MAX_ANGULAR_RAD_S,
+        );
+        v.rate("joystick.foot_m_s", j.foot_m_s, MAX_LINEAR_M_S);
 
         let t = &self.thresholds;
         v.positive("thresholds.contact_tripod_n", t.contact_tripod_n);
@@ -716,6 +756,12 @@ struct Validator {
     problems: Vec<InvalidValue>,
 }
 
+/// The fastest linear rate a vehicle file may give, m/s (the ASV walked at 2.3 m/s; a body or a
+/// foot faster than this is a typing error, not a vehicle).
+pub const MAX_LINEAR_M_S: f64 = 10.0;
+/// The fastest angular rate, rad/s.
+pub const MAX_ANGULAR_RAD_S: f64 = 10.0;
+
 impl Validator {
     fn push(&mut self, key: &str, value: impl core::fmt::Display, problem: &str) {
         self.problems.push(InvalidValue {
@@ -737,6 +783,13 @@ impl Validator {
     fn positive(&mut self, key: &str, x: f64) {
         if self.finite(key, x) && x <= 0.0 {
             self.push(key, x, "must be positive");
+        }
+    }
+
+    /// Positive and at most `max`: a rate beyond any walking machine's is a typing error.
+    fn rate(&mut self, key: &str, x: f64, max: f64) {
+        if self.finite(key, x) && !(x > 0.0 && x <= max) {
+            self.push(key, x, &format!("must be in (0, {max}]"));
         }
     }
 

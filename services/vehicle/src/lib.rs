@@ -16,6 +16,7 @@
 
 pub mod body_motion;
 pub mod config;
+pub mod config_file;
 pub mod data_link;
 pub mod few;
 pub mod frames;

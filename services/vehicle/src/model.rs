@@ -83,7 +83,7 @@ impl Vehicle {
     /// Read, validate and build from a vehicle file.
     pub fn load(path: impl AsRef<Path>) -> Result<Vehicle, ConfigError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        let text = crate::config_file::read_text(path).map_err(|source| ConfigError::Io {
             path: path.to_owned(),
             source,
         })?;
