@@ -358,6 +358,7 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             gamepad: false,
             console: false,
             foxglove,
+            foxglove_network_teleop: false,
             log_level: "warn".to_owned(),
             view3d,
         })?;

@@ -576,6 +576,10 @@ pub struct FoxgloveConfig {
     /// Where to serve, HOST:PORT (`"127.0.0.1:8765"`: this machine only).
     #[serde(default = "default_foxglove_bind")]
     pub bind: String,
+    /// Take teleop (a Teleop panel's `/cmd_vel`) even when `bind` is off this machine: anyone
+    /// who reaches the port may then drive the robot. Off by default.
+    #[serde(default)]
+    pub network_teleop: bool,
 }
 
 fn default_foxglove_bind() -> String {

@@ -49,6 +49,8 @@ pub struct Launch<'a> {
     pub line_noise_every: Option<u64>,
     /// Where the Foxglove view serves (HOST:PORT), when it runs.
     pub foxglove: Option<&'a str>,
+    /// The Foxglove view takes teleop even when served off this machine.
+    pub foxglove_network_teleop: bool,
     /// The vehicle is the simulator (the Foxglove view waits for its truth).
     pub simulated: bool,
     /// A servo bus: its protocol's name (`dynamixel1`, `dynamixel2`), the robot's servo map,
@@ -312,6 +314,7 @@ pub const FOXGLOVE: ServiceSpec = ServiceSpec {
             "--bind".into(),
             l.foxglove.unwrap_or(DEFAULT_FOXGLOVE_BIND).to_owned(),
         ];
+        a.extend(flag(l.foxglove_network_teleop, "--network-teleop"));
         if l.simulated {
             a.extend(["--simulated".into(), "--scenario".into(), path(l.scenario)]);
         }
@@ -472,6 +475,7 @@ mod tests {
             gamepad: false,
             line_noise_every: Some(7),
             foxglove: Some("127.0.0.1:9000"),
+            foxglove_network_teleop: false,
             simulated: true,
             bus: None,
             missing_servos: &[],

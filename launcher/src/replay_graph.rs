@@ -90,6 +90,7 @@ fn replay_in(
         gamepad: false,
         line_noise_every: None,
         foxglove: None,
+        foxglove_network_teleop: false,
         simulated: false,
         bus: None,
         missing_servos: &[],

@@ -91,6 +91,8 @@ pub struct RunOptions {
     pub console: bool,
     /// Serve the live Foxglove view at this HOST:PORT (`hexapod-foxglove`).
     pub foxglove: Option<String>,
+    /// The Foxglove view takes teleop even when served off this machine.
+    pub foxglove_network_teleop: bool,
     /// The services' log filter (`--log-level`, else `RUST_LOG`, else `info`).
     pub log_level: String,
     /// Record the 3D view (`/scene`, `/tf`, `/joint_states`) beside the graph's topics.
@@ -198,7 +200,9 @@ impl RunSummary {
         if let Some(t) = self.tipped_at_tick {
             causes.push(format!("the vehicle tipped over (at tick {t})"));
         }
-        if let (Some(t), Some(why)) = (self.recording_lost_from_tick, &self.recording_error) {
+        if let (Some(t), Some(why)) = (self.recording_lost_from_tick, &self.recording_error)
+            && !self.faults.iter().any(|f| f.starts_with(RECORDER_FAILED))
+        {
             causes.push(format!("the recording is lost from tick {t}: {why}"));
         }
         if let Some(first) = self.recording_gaps.first() {
@@ -291,6 +295,9 @@ impl std::fmt::Display for RunSummary {
         }
     }
 }
+
+/// How the fault of a recorder that failed under `on_error = "stop"` begins.
+const RECORDER_FAILED: &str = "the recorder failed";
 
 /// The run's recorder until it fails; then the tick from which the recording is lost.
 pub(crate) struct Sink<'a> {
@@ -438,7 +445,7 @@ impl Sink<'_> {
                 tick as i64,
                 "recording failed; control goes on",
             ))),
-            OnRecordError::Stop => Err(format!("the recorder failed at tick {tick}: {why}")),
+            OnRecordError::Stop => Err(format!("{RECORDER_FAILED} at tick {tick}: {why}")),
         }
     }
 
@@ -819,6 +826,7 @@ fn spawn(
         gamepad: opts.gamepad,
         line_noise_every: opts.line_noise_every,
         foxglove: opts.foxglove.as_deref(),
+        foxglove_network_teleop: opts.foxglove_network_teleop,
         simulated: opts.device.is_none(),
         bus: opts
             .bus

@@ -4,8 +4,8 @@
 #![allow(clippy::unwrap_used)] // a test: a panic is the test failing
 
 use std::net::{TcpListener, TcpStream};
-use std::path::Path;
-use std::process::{Command, Stdio};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 fn workspace() -> &'static Path {
@@ -559,4 +559,162 @@ fn the_foxglove_layout_names_the_recording_s_topics() {
         .as_str()
         .unwrap();
     assert!(script.contains("[\"feedback\", \"status\"]"), "{script}");
+}
+
+/// Runs `hexapod run` on the teleop scenario for `ticks` with the view at `bind`, a Teleop
+/// client sending as `client_args` say (after the URL); returns the run's output, the client's
+/// report, and the recording.
+fn teleop_run(
+    tag: &str,
+    bind: &str,
+    port: u16,
+    ticks: &str,
+    client_args: &[&str],
+) -> (Output, serde_json::Value, PathBuf) {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("foxglove-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let record = dir.join("run.mcap");
+    let run = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(workspace())
+        .args([
+            "run",
+            "--scenario",
+            "configs/scenarios/teleop.toml",
+            "--ticks",
+            ticks,
+        ])
+        .args(["--foxglove", bind])
+        .args(["--prefix", &format!("hxfox{tag}_{}_", std::process::id())])
+        .arg("--record")
+        .arg(&record)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_server(port);
+    let client = Command::new("node")
+        .arg(workspace().join("tests/foxglove-client/teleop.mjs"))
+        .arg(format!("ws://127.0.0.1:{port}"))
+        .args(client_args)
+        .output()
+        .unwrap();
+    assert!(
+        client.status.success(),
+        "{}",
+        String::from_utf8_lossy(&client.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&client.stdout).unwrap();
+    (run.wait_with_output().unwrap(), report, record)
+}
+
+fn teleop_ticks(record: &Path) -> usize {
+    hexapod_recording::RecordedRun::load(record)
+        .unwrap()
+        .topic(|s| match s {
+            hexapod_recording::Sample::Teleop(t) => Some(t.stamp.tick),
+            _ => None,
+        })
+        .count()
+}
+
+fn events_listed(record: &Path) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .args(["info", "--events"])
+        .arg(record)
+        .output()
+        .unwrap();
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// A /cmd_vel flood (about 30 000 Twists a second) is taken at most once a pass: what is
+/// recorded is bounded by the run's ticks, and the rest is counted in the log.
+#[test]
+fn a_teleop_flood_is_dropped_and_counted_not_recorded_one_by_one() {
+    let port = free_port();
+    let (out, report, record) = teleop_run(
+        "flood",
+        &format!("127.0.0.1:{port}"),
+        port,
+        "500",
+        &["2", "1", "0.02794", "1", "30"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let sent = report["sent"].as_u64().unwrap();
+    assert!(sent > 10_000, "a flood: {report}");
+    let recorded = teleop_ticks(&record);
+    assert!(
+        recorded > 20 && recorded <= 500,
+        "{recorded} Twists recorded of {sent} sent"
+    );
+    let listed = events_listed(&record);
+    assert!(
+        listed.contains("teleop: /cmd_vel taken at most once a pass"),
+        "{listed}"
+    );
+}
+
+/// A Twist advertised under another schema's name is refused, and moves nothing.
+#[test]
+fn a_cmd_vel_of_another_schema_is_refused() {
+    let port = free_port();
+    let (out, report, record) = teleop_run(
+        "schema",
+        &format!("127.0.0.1:{port}"),
+        port,
+        "300",
+        &["1", "1", "0.02794", "50", "1", "std_msgs/String"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(report["sent"].as_u64().unwrap() > 10, "{report}");
+    assert_eq!(teleop_ticks(&record), 0);
+    let listed = events_listed(&record);
+    assert!(listed.contains("was refused"), "{listed}");
+    assert!(listed.contains("std_msgs/String"), "{listed}");
+}
+
+/// Served off this machine: a warning on the console and in the recording, and no teleop
+/// (the server does not offer client publishing) unless network teleop is asked for.
+#[test]
+fn a_view_served_to_the_network_warns_and_takes_no_teleop() {
+    let port = free_port();
+    let (out, report, record) = teleop_run(
+        "network",
+        &format!("0.0.0.0:{port}"),
+        port,
+        "300",
+        &["1", "1", "0.02794"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        !report["capabilities"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|c| c == "clientPublish"),
+        "{report}"
+    );
+    assert_eq!(report["sent"], 0, "{report}");
+    assert_eq!(teleop_ticks(&record), 0);
+    let rec = hexapod_recording::RecordedRun::load(&record).unwrap();
+    let warned = rec.events().any(|e| {
+        e.kind == hexapod_ipc_types::EventKind::Log as u32 && e.text().contains("off this machine")
+    });
+    assert!(
+        warned,
+        "the warning is an event (the console's, the recording's)"
+    );
 }

@@ -189,7 +189,13 @@ fn a_full_disk_stops_the_recorder_not_the_vehicle() {
     };
     let path = disk.0.join("run.mcap");
     let out = run_ticks(Some(&path), 3000, &[], &workspace());
-    common::assert_success(&out);
+    // A run that lost recording data is no success, though control went on.
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("the recording is lost from tick"),
+        "{}",
+        stderr(&out)
+    );
     let s = String::from_utf8_lossy(&out.stdout);
     let v: serde_json::Value = serde_json::from_str(s.lines().last().unwrap()).unwrap();
     // Control went on to the end; the summary says from when the recording is lost.
@@ -201,13 +207,13 @@ fn a_full_disk_stops_the_recorder_not_the_vehicle() {
     assert!(lost > 0 && lost < 3000, "{v}");
     assert!(v["messages"].as_u64().unwrap() > 0, "{v}");
     // What was written is at the path, and salvages.
-    let salvaged = disk.0.join("salvaged.mcap");
+    let salvaged = Path::new(env!("CARGO_TARGET_TMPDIR")).join("salvaged-full-disk.mcap");
     let _ = std::fs::remove_file(&salvaged);
     let rec = Command::new(env!("CARGO_BIN_EXE_hexapod"))
         .args(["recover", "--json"])
         .arg(&path)
         .arg("-o")
-        .arg(Path::new(env!("CARGO_TARGET_TMPDIR")).join("salvaged-full-disk.mcap"))
+        .arg(&salvaged)
         .output()
         .unwrap();
     common::assert_success(&rec);

@@ -58,6 +58,10 @@ pub struct RunArgs {
     #[arg(long, value_name = "HOST:PORT", num_args = 0..=1,
           default_missing_value = hexapod_launcher::graph_spec::DEFAULT_FOXGLOVE_BIND)]
     foxglove: Option<String>,
+    /// Let the Foxglove view take teleop (`/cmd_vel`) even when it serves off this machine
+    /// (`[foxglove] network_teleop`): anyone who reaches the port may drive the robot.
+    #[arg(long)]
+    foxglove_network_teleop: bool,
     /// The services' log filter (`info`, `warn`, `hexapod_planner=debug,info`, ...; default:
     /// `RUST_LOG`, else info).
     #[arg(long, value_name = "FILTER")]
@@ -183,6 +187,8 @@ impl RunArgs {
             operator: self.operator.or(graph.operator),
             gamepad: self.gamepad || graph.gamepad.unwrap_or(false),
             console,
+            foxglove_network_teleop: self.foxglove_network_teleop
+                || graph.foxglove.as_ref().is_some_and(|f| f.network_teleop),
             foxglove: self.foxglove.or(graph.foxglove.map(|f| f.bind)),
             log_level: {
                 let level = self

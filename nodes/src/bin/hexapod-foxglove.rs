@@ -9,7 +9,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::Context as _;
 use clap::Parser;
-use hexapod_foxglove::teleop::TeleopListener;
+use hexapod_foxglove::teleop::{TeleopCounts, TeleopListener, TeleopSlot};
 use hexapod_foxglove::{Bridge, View3d};
 use hexapod_ipc_types::{RosMessage, Source, topics};
 use hexapod_runtime::{Next, Node, Receive as _, Trigger};
@@ -33,6 +33,9 @@ struct Args {
     /// The simulator's scenario (its terrain is drawn).
     #[arg(long)]
     scenario: Option<std::path::PathBuf>,
+    /// Take teleop (`/cmd_vel`) even when served off this machine.
+    #[arg(long)]
+    network_teleop: bool,
 }
 
 /// Messages queued for each viewer.
@@ -56,18 +59,31 @@ fn run() -> anyhow::Result<()> {
         .and_then(|(h, p)| Some((h.to_owned(), p.parse::<u16>().ok()?)))
         .with_context(|| format!("--bind {:?} is not HOST:PORT", args.bind))?;
     let vehicle = hexapod_vehicle::Vehicle::load(&args.vehicle)?;
+    let reach = hexapod_foxglove::teleop::Reach::of_host(&host);
+    let teleop_on = reach == hexapod_foxglove::teleop::Reach::ThisMachine || args.network_teleop;
+    if reach == hexapod_foxglove::teleop::Reach::Network {
+        tracing::warn!(
+            "served off this machine ({host}:{port}): anyone who reaches the Foxglove view sees the robot{}",
+            if teleop_on {
+                ", and may drive it (network teleop is on)"
+            } else {
+                "; teleop from it is off ([foxglove] network_teleop = true turns it on)"
+            }
+        );
+    }
     let ctx = foxglove::Context::new();
-    let (teleop_tx, teleop_rx) = std::sync::mpsc::channel();
+    let slot = std::sync::Arc::new(TeleopSlot::default());
+    let capabilities = teleop_on.then_some(foxglove::websocket::Capability::ClientPublish);
     let server = foxglove::WebSocketServer::new()
         .name("hexapod")
         .bind(host.clone(), port)
         .context(&ctx)
-        .capabilities([foxglove::websocket::Capability::ClientPublish])
+        .capabilities(capabilities)
         .supported_encodings(["json", "cdr"])
         // About 7 s of every topic at 100 Hz for a viewer that falls behind (a loaded machine,
         // a slow link) before the oldest are dropped; the SDK's default is under one second.
         .message_backlog_size(CLIENT_BACKLOG)
-        .listener(std::sync::Arc::new(TeleopListener::new(teleop_tx)))
+        .listener(std::sync::Arc::new(TeleopListener::new(slot.clone())))
         .start_blocking()
         .with_context(|| format!("cannot serve Foxglove on {host}:{port} (is the port in use?)"))?;
     tracing::info!(host, port = server.port(), "serving the Foxglove view");
@@ -92,7 +108,8 @@ fn run() -> anyhow::Result<()> {
     let truth = node.reader(topics::TRUTH)?;
     let teleop = node.publisher(topics::TELEOP)?;
     let mut tick = 0u64;
-    let mut refused = 0u64;
+    let mut counts = TeleopCounts::default();
+    let mut reported: Option<Instant> = None;
     let mut described: Option<Instant> = None;
     node.spin(Trigger::step_blocks(), |_| {
         commands.drain(|m| bridge.raw(topics::COMMAND.erased(), &m.to_cdr()))?;
@@ -113,21 +130,33 @@ fn run() -> anyhow::Result<()> {
             bridge.raw(topics::TRUTH.erased(), &m.to_cdr());
             view.truth(m);
         })?;
-        // A Teleop panel's Twists, stamped with the newest tick seen: the input holds each for
-        // its teleop time from that tick.
-        while let Ok(twist) = teleop_rx.try_recv() {
-            match twist {
-                Ok(mut t) => {
-                    t.stamp.tick = tick;
-                    teleop.publish(t)?;
-                }
-                Err(e) => {
-                    refused += 1;
-                    if refused.is_power_of_two() {
-                        tracing::warn!(refused, error = %e, "a /cmd_vel message was refused");
-                    }
-                }
-            }
+        // A Teleop panel's newest Twist, stamped with the newest tick seen: the input holds it
+        // for its teleop time from that tick. One a pass at most; the rest are counted.
+        let taken = slot.take();
+        if let Some(mut t) = taken.twist.filter(|_| teleop_on) {
+            t.stamp.tick = tick;
+            teleop.publish(t)?;
+            counts.published += 1;
+        }
+        counts.add(&taken, teleop_on);
+        if let Some(why) = &taken.last_refusal
+            && counts.refused.is_power_of_two()
+        {
+            tracing::warn!(
+                refused = counts.refused,
+                "a /cmd_vel message was refused: {why}"
+            );
+        }
+        // The counts in the log (and so the recording), once a second while teleop comes.
+        if counts.changed && reported.is_none_or(|t| t.elapsed() >= DESCRIPTION_EVERY) {
+            tracing::info!(
+                published = counts.published,
+                dropped = counts.dropped(),
+                refused = counts.refused,
+                "teleop: /cmd_vel taken at most once a pass, the rest dropped"
+            );
+            counts.changed = false;
+            reported = Some(Instant::now());
         }
         // Drawn only for a viewer (the plans wait, a bounded few, for one to come).
         if bridge.watched()

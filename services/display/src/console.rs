@@ -408,6 +408,15 @@ impl Console {
         }
         if self.stale {
             out.push(Line::styled("NO FEEDBACK FROM THE VEHICLE", alarm));
+        } else if self.feedback.is_some_and(|f| {
+            hexapod_ipc_types::StampFlags(f.stamp.flags)
+                .contains(hexapod_ipc_types::StampFlags::STALE)
+        }) {
+            // The link repeats its last reading: the bus is silent, and the body holds.
+            out.push(Line::styled(
+                "FEEDBACK STALE: the servo bus is silent, holding",
+                alarm,
+            ));
         }
         if let Some(c) = &self.command {
             out.extend(self.input_lines(c, view.map(|v| v.mode)));
@@ -980,6 +989,20 @@ pub(crate) mod tests {
         let s = screen(&mut c, 140, 44);
         assert!(s.contains("tick 1234: hexapod-planner restarte"), "{s}");
         assert!(s.contains("NO FEEDBACK FROM THE VEHICLE"), "{s}");
+    }
+
+    #[test]
+    fn stale_feedback_is_said_until_fresh_feedback_comes() {
+        let mut c = Console::new(vehicle());
+        c.plan(plan(0));
+        let mut fb = Feedback::default();
+        fb.stamp.flags = hexapod_ipc_types::StampFlags::STALE.0;
+        c.feedback(fb);
+        let s = screen(&mut c, 140, 44);
+        assert!(s.contains("FEEDBACK STALE"), "{s}");
+        c.feedback(Feedback::default());
+        let s = screen(&mut c, 140, 44);
+        assert!(!s.contains("FEEDBACK STALE"), "{s}");
     }
 
     #[test]

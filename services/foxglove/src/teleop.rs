@@ -1,11 +1,14 @@
 //! Teleop from Foxglove: a Teleop panel publishes `geometry_msgs/Twist` on `/cmd_vel` (the
 //! server advertises the client-publish capability), in JSON or CDR. Each message becomes a
 //! [`Teleop`] sample for the input service, which takes it as the stick while they keep coming.
-//! Anything else on `/cmd_vel`, or a Twist with a value that is not a finite number, is refused
-//! with a reason (counted by the service), never taken.
+//! Anything else on `/cmd_vel` (another schema, another encoding), or a Twist with a value
+//! that is not a finite number, is refused with a reason (counted), never taken.
+//!
+//! A flood is no load on the graph: the listener keeps only the newest Twist ([`TeleopSlot`]),
+//! and the service publishes at most one per pass; the rest are dropped and counted, never
+//! recorded one by one.
 
 use std::sync::Mutex;
-use std::sync::mpsc::Sender;
 
 use foxglove::websocket::{Client, ClientChannel, ServerListener};
 use hexapod_ipc_types::{Teleop, Vec3};
@@ -25,7 +28,15 @@ pub enum TeleopError {
     /// A NaN or infinite value.
     #[error("/cmd_vel has a value that is not a finite number")]
     NotFinite,
+    /// The channel's schema is not a Twist's.
+    #[error(
+        "/cmd_vel advertised as {0:?}: only geometry_msgs/msg/Twist (or geometry_msgs/Twist) is taken"
+    )]
+    Schema(String),
 }
+
+/// The schema names of a Twist a client may advertise (ROS 2's and ROS 1's spelling).
+pub const TWIST_SCHEMAS: [&str; 2] = ["geometry_msgs/msg/Twist", "geometry_msgs/Twist"];
 
 /// A Twist: linear and angular velocity.
 fn from_parts(linear: [f64; 3], angular: [f64; 3]) -> Result<Teleop, TeleopError> {
@@ -95,27 +106,162 @@ pub fn twist(encoding: &str, payload: &[u8]) -> Result<Teleop, TeleopError> {
     }
 }
 
-/// The server's listener: each `/cmd_vel` message, parsed, to the service's loop.
+/// What came on `/cmd_vel` since the service last looked.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Taken {
+    /// The newest Twist, if it was a good one.
+    pub twist: Option<Teleop>,
+    /// Twists that came and were not refused (the newest among them, when good).
+    pub received: u64,
+    /// Messages refused, and the last reason.
+    pub refused: u64,
+    /// Why the last refused one was.
+    pub last_refusal: Option<TeleopError>,
+}
+
+/// The newest `/cmd_vel` message, kept for the service's loop: however fast they come, the
+/// loop parses and takes at most one a pass, and what came between is only counted (a flood
+/// costs a copy of each message, nothing more).
+#[derive(Debug, Default)]
+pub struct TeleopSlot {
+    slot: Mutex<Pending>,
+}
+
+/// What the listener keeps between two looks of the loop.
+#[derive(Debug, Default)]
+struct Pending {
+    /// The newest message: its encoding and payload.
+    newest: Option<(String, Vec<u8>)>,
+    /// Messages that came, the newest among them.
+    came: u64,
+    /// Messages refused before parsing (another schema), and the last reason.
+    refused: u64,
+    last_refusal: Option<TeleopError>,
+}
+
+impl TeleopSlot {
+    /// What came since the last call: the newest message parsed (a bad one is refused).
+    pub fn take(&self) -> Taken {
+        let p = self
+            .slot
+            .lock()
+            .map(|mut s| std::mem::take(&mut *s))
+            .unwrap_or_default();
+        let mut taken = Taken {
+            twist: None,
+            received: p.came,
+            refused: p.refused,
+            last_refusal: p.last_refusal,
+        };
+        if let Some((encoding, payload)) = p.newest {
+            match twist(&encoding, &payload) {
+                Ok(t) => taken.twist = Some(t),
+                Err(e) => {
+                    taken.received -= 1;
+                    taken.refused += 1;
+                    taken.last_refusal = Some(e);
+                }
+            }
+        }
+        taken
+    }
+
+    /// A message on `channel`: kept as the newest if it is advertised as a Twist, else counted
+    /// as refused.
+    pub fn put(&self, channel: &ClientChannel, payload: &[u8]) {
+        if channel.topic != CMD_VEL {
+            return;
+        }
+        if let Ok(mut s) = self.slot.lock() {
+            if TWIST_SCHEMAS.contains(&channel.schema_name.as_str()) {
+                match &mut s.newest {
+                    Some((encoding, bytes)) => {
+                        encoding.clone_from(&channel.encoding);
+                        bytes.clear();
+                        bytes.extend_from_slice(payload);
+                    }
+                    None => s.newest = Some((channel.encoding.clone(), payload.to_vec())),
+                }
+                s.came += 1;
+            } else {
+                s.refused += 1;
+                s.last_refusal = Some(TeleopError::Schema(channel.schema_name.clone()));
+            }
+        }
+    }
+}
+
+/// Where the server may be reached from, by the host it binds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reach {
+    /// A loopback address (or `localhost`): this machine only.
+    ThisMachine,
+    /// Any other address: the network.
+    Network,
+}
+
+impl Reach {
+    /// The reach of a server bound to `host`.
+    pub fn of_host(host: &str) -> Reach {
+        let bare = host.trim_start_matches('[').trim_end_matches(']');
+        let loopback = bare.eq_ignore_ascii_case("localhost")
+            || bare
+                .parse::<std::net::IpAddr>()
+                .is_ok_and(|ip| ip.is_loopback());
+        if loopback {
+            Reach::ThisMachine
+        } else {
+            Reach::Network
+        }
+    }
+}
+
+/// The service's teleop counts, logged (and so recorded) once a second while teleop comes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TeleopCounts {
+    /// Twists published.
+    pub published: u64,
+    /// Good Twists that came, published or not.
+    pub received: u64,
+    /// Messages refused (bad schema, encoding or values; or teleop off).
+    pub refused: u64,
+    /// Something changed since the last Status.
+    pub changed: bool,
+}
+
+impl TeleopCounts {
+    /// What a pass took; with teleop off, every Twist is refused.
+    pub fn add(&mut self, taken: &Taken, teleop_on: bool) {
+        if teleop_on {
+            self.received += taken.received;
+        } else {
+            self.refused += taken.received;
+        }
+        self.refused += taken.refused;
+        self.changed |= taken.received + taken.refused > 0;
+    }
+
+    /// Samples that came and were not published.
+    pub fn dropped(&self) -> u64 {
+        self.received.saturating_sub(self.published) + self.refused
+    }
+}
+
+/// The server's listener: each `/cmd_vel` message into the slot the service's loop takes from.
 pub struct TeleopListener {
-    tx: Mutex<Sender<Result<Teleop, TeleopError>>>,
+    slot: std::sync::Arc<TeleopSlot>,
 }
 
 impl TeleopListener {
-    /// A listener that sends what comes to `tx`.
-    pub fn new(tx: Sender<Result<Teleop, TeleopError>>) -> TeleopListener {
-        TeleopListener { tx: Mutex::new(tx) }
+    /// A listener that keeps what comes in `slot`.
+    pub fn new(slot: std::sync::Arc<TeleopSlot>) -> TeleopListener {
+        TeleopListener { slot }
     }
 }
 
 impl ServerListener for TeleopListener {
     fn on_message_data(&self, _client: Client, channel: &ClientChannel, payload: &[u8]) {
-        if channel.topic != CMD_VEL {
-            return;
-        }
-        if let Ok(tx) = self.tx.lock() {
-            // The loop gone: the service is stopping.
-            let _ = tx.send(twist(&channel.encoding, payload));
-        }
+        self.slot.put(channel, payload);
     }
 }
 
@@ -160,5 +306,42 @@ mod tests {
         nan[4..12].copy_from_slice(&f64::NAN.to_le_bytes());
         assert_eq!(twist("cdr", &nan), Err(TeleopError::NotFinite));
         assert!(twist("json", b"{not json").is_err());
+    }
+
+    fn channel(schema: &str, encoding: &str) -> ClientChannel {
+        ClientChannel {
+            id: foxglove::websocket::ClientChannelId::new(1),
+            topic: CMD_VEL.into(),
+            encoding: encoding.into(),
+            schema_name: schema.into(),
+            schema_encoding: None,
+            schema: None,
+        }
+    }
+
+    #[test]
+    fn a_flood_keeps_only_the_newest_twist_and_a_wrong_schema_is_refused() {
+        let slot = TeleopSlot::default();
+        let twist = channel("geometry_msgs/Twist", "json");
+        for k in 0..1000 {
+            let msg = format!(r#"{{"linear":{{"x":{}}}}}"#, f64::from(k) / 1000.0);
+            slot.put(&twist, msg.as_bytes());
+        }
+        let taken = slot.take();
+        assert_eq!(taken.received, 1000);
+        assert_eq!(taken.twist.map(|t| t.linear_m_s.x), Some(0.999));
+        assert_eq!(slot.take(), Taken::default(), "taken once");
+        slot.put(
+            &channel("std_msgs/String", "json"),
+            br#"{"linear":{"x":1.0}}"#,
+        );
+        let taken = slot.take();
+        assert_eq!((taken.twist, taken.refused), (None, 1));
+        assert!(matches!(taken.last_refusal, Some(TeleopError::Schema(_))));
+        // Another topic is not teleop at all.
+        let mut other = twist.clone();
+        other.topic = "/other".into();
+        slot.put(&other, br#"{"linear":{"x":1.0}}"#);
+        assert_eq!(slot.take(), Taken::default());
     }
 }
