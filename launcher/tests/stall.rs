@@ -74,8 +74,12 @@ fn stalled_run(victim: &str, stop_s: u64) -> (serde_json::Value, Vec<Event>, Vec
     let stdout = String::from_utf8_lossy(&out.stdout);
     let summary: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap())
         .unwrap_or_else(|_| panic!("{stdout}\n{}", String::from_utf8_lossy(&out.stderr)));
-    assert!(
+    // A stopped link that outlasts the run leaves the control path's last ticks out: the run
+    // ended early, and says so with its exit status.
+    let outlasted = victim == "hexapod-link" && stop_s >= 6;
+    assert_eq!(
         out.status.success(),
+        !outlasted,
         "{victim} stopped {stop_s} s: {summary}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
@@ -88,7 +92,8 @@ fn stalled_run(victim: &str, stop_s: u64) -> (serde_json::Value, Vec<Event>, Vec
 }
 
 /// The run survived the stop: no fault, no tip, to its end, with the stall and the recovery
-/// recorded as Events.
+/// recorded as Events; or, for a stopped link that outlasts the run, the vehicle still ran to
+/// its end standing and the run failed, saying it ended early.
 fn survived(victim: &str, stop_s: u64) {
     {
         let (summary, events, truth) = stalled_run(victim, stop_s);
@@ -96,11 +101,19 @@ fn survived(victim: &str, stop_s: u64) {
         // comes back within the run.
         let outlasted = victim == "hexapod-link" && stop_s >= 6;
         println!("{victim} stopped {stop_s} s: {summary}");
-        assert_eq!(
-            summary["faults"],
-            serde_json::json!([]),
-            "{victim} {stop_s}: {summary}"
-        );
+        if outlasted {
+            let faults = summary["faults"].to_string();
+            assert!(
+                faults.contains("the run ended early"),
+                "{victim} {stop_s}: {summary}"
+            );
+        } else {
+            assert_eq!(
+                summary["faults"],
+                serde_json::json!([]),
+                "{victim} {stop_s}: {summary}"
+            );
+        }
         assert_eq!(summary["tipped_over"], false, "{victim} {stop_s}");
         assert!(truth.iter().all(|t| t.tipped_over == 0));
         // The vehicle ran to its end (a stop that outlasts the run leaves the control path's
