@@ -333,6 +333,21 @@ fn segments_of(prefix: &str) -> usize {
         .count()
 }
 
+/// A lockstep run of 50 ticks, unrecorded, with `extra` arguments.
+fn fifty_ticks(extra: &[&str]) -> Output {
+    let mut args = vec![
+        "run",
+        "--lockstep",
+        "--scenario",
+        "configs/scenarios/walk-short.toml",
+        "--ticks",
+        "50",
+        "--no-record",
+    ];
+    args.extend(extra);
+    hexapod(&args)
+}
+
 #[test]
 fn the_launcher_removes_only_what_it_proves_its_own_and_dead() {
     let pid = std::process::id();
@@ -376,28 +391,9 @@ fn the_launcher_removes_only_what_it_proves_its_own_and_dead() {
     std::fs::write(runs.join(&foreign).join("precious"), "keep me").unwrap();
 
     // Another run starts (and sweeps) meanwhile, and one on the foreign name is refused.
-    let other = hexapod(&[
-        "run",
-        "--lockstep",
-        "--scenario",
-        "configs/scenarios/walk-short.toml",
-        "--ticks",
-        "50",
-        "--no-record",
-        "--json",
-    ]);
+    let other = fifty_ticks(&["--json"]);
     common::assert_success(&other);
-    let refused = hexapod(&[
-        "run",
-        "--lockstep",
-        "--scenario",
-        "configs/scenarios/walk-short.toml",
-        "--ticks",
-        "50",
-        "--no-record",
-        "--prefix",
-        &foreign,
-    ]);
+    let refused = fifty_ticks(&["--prefix", &foreign]);
     assert!(!refused.status.success());
     assert!(
         text(&refused).contains("is not a run's work folder"),
@@ -405,17 +401,7 @@ fn the_launcher_removes_only_what_it_proves_its_own_and_dead() {
         text(&refused)
     );
     // A live run's prefix is refused too.
-    let taken = hexapod(&[
-        "run",
-        "--lockstep",
-        "--scenario",
-        "configs/scenarios/walk-short.toml",
-        "--ticks",
-        "50",
-        "--no-record",
-        "--prefix",
-        &live_prefix,
-    ]);
+    let taken = fifty_ticks(&["--prefix", &live_prefix]);
     assert!(!taken.status.success());
     assert!(
         text(&taken).contains("in use by a live run"),
