@@ -21,6 +21,9 @@ impl Warnings {
     /// The controlled foot is held at a kinematic limit (its height, depth or reach circle) and
     /// the body cannot accommodate (KinematicLimits, seed L3931-4110).
     pub const KINEMATIC_LIMIT: u32 = 1 << 5;
+    /// The vehicle has tipped over (its attitude sensor, or the vehicle's own status word): the
+    /// planner halts, the servo stage stops the drives, for the rest of the run.
+    pub const TIPPED: u32 = 1 << 6;
     /// First bit of the per-leg "descending foot found no ground by the lower z limit" bits.
     const NO_GROUND_LEG0: u32 = 8;
     /// First bit of the per-leg "support leg at the end of its reach" bits ("AT-LIMIT n",
@@ -31,7 +34,8 @@ impl Warnings {
     const LOST_FOOT_LEG0: u32 = 24;
 
     /// The flags with their operator texts, in display order.
-    const TEXTS: [(u32, &'static str); 6] = [
+    const TEXTS: [(u32, &'static str); 7] = [
+        (Self::TIPPED, "TIPPED"),
         (Self::NOT_NORMALIZED, "BODY MUST FIRST BE NORMALIZED"),
         (Self::SPECIAL_SECTION, "SPECIAL SECTION"),
         (Self::BODY_LIMIT, "BODY LIMIT"),

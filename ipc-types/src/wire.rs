@@ -140,6 +140,10 @@ wire_enum! {
         FeedbackFresh = 15,
         /// Why the run failed, once, before it stops (text: the cause, as in the summary).
         RunFailed = 16,
+        /// The vehicle tipped over (the simulator's truth, or the planner's TIPPED from the
+        /// vehicle's status or attitude): its drives are stopped and the run ends (value: the
+        /// tick).
+        VehicleTipped = 17,
     }
 }
 

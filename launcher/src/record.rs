@@ -28,6 +28,8 @@ const REALTIME_STALL: Duration = Duration::from_secs(60);
 const START_STALL: Duration = Duration::from_secs(15);
 /// A lockstep graph silent this long is a fault (every sample is owed at once).
 const LOCKSTEP_STALL: Duration = Duration::from_secs(5);
+/// Seconds of a run recorded after the vehicle tipped over, before it ends.
+const TIP_GRACE_S: f64 = 1.0;
 /// Samples recorded in one pass at most, so that supervision and the lateness watch keep their
 /// pace while a backlog is written.
 const PASS_BUDGET: usize = 4096;
@@ -46,6 +48,8 @@ pub(crate) struct Seen {
     truth_tick: u64,
     /// A Feedback has come: the graph has started.
     heard: bool,
+    /// The vehicle tipped over at this tick (said once).
+    tipped_at: Option<u64>,
     /// Every sample's number, so that none is lost without a trace.
     seqs: SeqWatch,
 }
@@ -81,7 +85,23 @@ impl Seen {
             plan_tick: 0,
             truth_tick: 0,
             heard: false,
+            tipped_at: None,
             seqs: SeqWatch::default(),
+        }
+    }
+
+    /// The vehicle tipped over: said once, as an event.
+    fn tipped(&mut self, tick: u64, events: &Events) {
+        if self.tipped_at.is_none() {
+            self.tipped_at = Some(tick);
+            tracing::error!(tick, "the vehicle tipped over: its drives are stopped");
+            events.send(event(
+                tick,
+                EventKind::VehicleTipped,
+                Source::Launcher,
+                tick as i64,
+                "TIPPED: the vehicle tipped over; drives stopped",
+            ));
         }
     }
 
@@ -141,6 +161,9 @@ fn one(
             let talking = record!(topics::PLAN, m);
             sink.view(|v| v.plan(m));
             s.plan(&m);
+            if let Some(t) = s.tipped_at_tick {
+                seen.tipped(t, events);
+            }
             timing.plan(&m);
             seen.plan_tick = seen.plan_tick.max(m.stamp.tick);
             talking
@@ -182,6 +205,9 @@ fn one(
             let talking = record!(topics::TRUTH, m);
             sink.view(|v| v.truth(m));
             s.truth(&m, &mut seen.start_xy);
+            if let Some(t) = s.tipped_at_tick {
+                seen.tipped(t, events);
+            }
             seen.truth_done |= m.stamp.tick >= seen.last_tick;
             seen.truth_tick = seen.truth_tick.max(m.stamp.tick);
             talking
@@ -190,6 +216,11 @@ fn one(
 }
 
 impl Loop<'_, '_> {
+    /// Ticks recorded after a tip before the run ends.
+    fn tip_grace_ticks(&self) -> u64 {
+        (TIP_GRACE_S / self.opts.dt_s).ceil() as u64
+    }
+
     /// Records every sample until the run is complete, interrupted or faulted. Returns the
     /// last tick seen.
     pub(crate) fn run(&mut self, seen: &mut Seen) -> anyhow::Result<u64> {
@@ -230,7 +261,14 @@ impl Loop<'_, '_> {
                 }
                 return Ok(seen.tick_now);
             }
+            let tip_grace = self.tip_grace_ticks();
             let s = &mut *self.summary;
+            if let Some(t) = seen.tipped_at
+                && s.ticks > t + tip_grace
+            {
+                // The aftermath of a tip is recorded for a second; then the run ends.
+                return Ok(seen.tick_now);
+            }
             if any {
                 if silent_reported {
                     silent_reported = false;
@@ -393,7 +431,7 @@ impl Loop<'_, '_> {
             }
         }
         let s = &mut *self.summary;
-        if !s.interrupted && s.faults.is_empty() && s.ticks < self.end_tick {
+        if !s.interrupted && s.faults.is_empty() && !s.tipped_over && s.ticks < self.end_tick {
             s.faults.push(format!(
                 "the run ended early: the control path reached tick {} of {}",
                 s.ticks, self.end_tick

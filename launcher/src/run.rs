@@ -172,6 +172,13 @@ pub struct RunSummary {
 impl RunSummary {
     /// A plan of the run.
     pub(crate) fn plan(&mut self, m: &Plan) {
+        // A real vehicle's tip is the planner's TIPPED (its status word or attitude sensor).
+        if hexapod_ipc_types::Warnings(m.warnings).has(hexapod_ipc_types::Warnings::TIPPED)
+            && !self.tipped_over
+        {
+            self.tipped_over = true;
+            self.tipped_at_tick = Some(m.stamp.tick);
+        }
         if m.has_stability == 1 {
             self.min_static_margin_m = self.min_static_margin_m.min(m.static_margin_m);
             self.min_esm_m = self.min_esm_m.min(m.esm_m);

@@ -663,3 +663,69 @@ fn every_number_has_a_range_and_every_input_is_a_regular_file() {
     }
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn a_vehicle_that_tips_says_tipped_stops_its_drives_and_fails_the_run() {
+    let d = dir("tipped");
+    // The README's ditch, walked at full stick in D: the vehicle falls into it.
+    let scenario = d.join("ditch-d.toml");
+    std::fs::write(
+        &scenario,
+        format!(
+            "vehicle = {:?}\nduration_s = 120.0\n[[terrain.ditches]]\nx_m = [1.0, 1.25]\ny_m = [-5.0, 5.0]\ndepth_m = 0.15\n[[inputs]]\nat_s = 0.0\nmode = \"D\"\naxes = [0.0, 1.0, 0.0]\n",
+            workspace().join("configs/vehicles/osu-hexapod.toml")
+        ),
+    )
+    .unwrap();
+    let record = d.join("run.mcap");
+    let out = short_run_of(&scenario, &record);
+    let s = summary(&out);
+    assert!(!out.status.success(), "{s}");
+    assert_eq!(s["tipped_over"], true, "{s}");
+    let tick = s["tipped_at_tick"].as_u64().unwrap();
+    // The run ends a second after the tip, not at the scenario's end.
+    assert!(s["ticks"].as_u64().unwrap() < tick + 300, "{s}");
+    let rec = RecordedRun::load(&record).unwrap();
+    let tipped = events_of(&rec, EventKind::VehicleTipped);
+    assert_eq!(tipped.len(), 1, "{tipped:?}");
+    assert!(tipped[0].starts_with("TIPPED"), "{tipped:?}");
+    // From the vehicle's own status on: TIPPED in every plan, Halt, and every drive stopped.
+    let first = rec
+        .plans()
+        .find(|p| hexapod_ipc_types::Warnings(p.warnings).has(hexapod_ipc_types::Warnings::TIPPED))
+        .expect("a TIPPED plan")
+        .stamp
+        .tick;
+    for p in rec.plans().filter(|p| p.stamp.tick >= first) {
+        assert!(hexapod_ipc_types::Warnings(p.warnings).has(hexapod_ipc_types::Warnings::TIPPED));
+        assert_eq!(p.mode, b'H', "tick {}", p.stamp.tick);
+    }
+    let stopped: Vec<_> = rec.joints().filter(|j| j.stamp.tick >= first).collect();
+    assert!(!stopped.is_empty());
+    for j in stopped {
+        assert_eq!(j.enabled, 0, "tick {}", j.stamp.tick);
+        assert!(
+            j.drives
+                .iter()
+                .all(|&c| c == hexapod_vehicle::data_link::DRIVE_STOP),
+            "tick {}: {:?}",
+            j.stamp.tick,
+            j.drives
+        );
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// A lockstep run of `scenario` recorded to `record`, its summary as JSON.
+fn short_run_of(scenario: &Path, record: &Path) -> Output {
+    hexapod(&[
+        "run",
+        "--lockstep",
+        "--no-3d",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--record",
+        record.to_str().unwrap(),
+        "--json",
+    ])
+}

@@ -992,6 +992,22 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn a_tipped_vehicle_is_said_first_in_red() {
+        let mut c = Console::new(vehicle());
+        c.plan(plan(Warnings::TIPPED | Warnings::UNSTABLE));
+        let s = screen(&mut c, 140, 44);
+        let tipped = s.find("TIPPED").expect("TIPPED on the screen");
+        let unstable = s.find("UNSTABLE").expect("UNSTABLE on the screen");
+        assert!(tipped < unstable, "TIPPED comes first: {s}");
+        let lines = c.lines(c.view().as_ref(), false);
+        let line = lines
+            .iter()
+            .find(|l| l.to_string().starts_with("TIPPED"))
+            .expect("a line of its own");
+        assert_eq!(line.style.fg, Some(Color::Red));
+    }
+
+    #[test]
     fn stale_feedback_is_said_until_fresh_feedback_comes() {
         let mut c = Console::new(vehicle());
         c.plan(plan(0));

@@ -56,6 +56,16 @@ pub struct PlannerState {
     /// A sequence (N, I) that completed while still commanded: its command is consumed until
     /// the commanded mode changes, as the listing sets Commanded := 'H' (AX 4.4).
     consumed: Option<Mode>,
+    /// The vehicle has tipped over: Halt, whatever is commanded, for good.
+    tipped: bool,
+}
+
+/// Whether the feedback says the vehicle has tipped over: its status word says so, or its
+/// attitude sensor reads beyond `limit_rad` of pitch or roll.
+fn tipped(measured: &Measured, limit_rad: f64) -> bool {
+    measured.status_flags & hexapod_vehicle::data_link::STATUS_TIPPED_OVER != 0
+        || measured.pitch_rad.abs() > limit_rad
+        || measured.roll_rad.abs() > limit_rad
 }
 
 /// The modes that keep state between ticks (the others have none).
@@ -217,6 +227,7 @@ impl Planner {
                 normalized: false,
                 odometry: Odometry::default(),
                 consumed: None,
+                tipped: false,
             },
         }
     }
@@ -276,7 +287,12 @@ impl Planner {
         if self.state.consumed.is_some_and(|m| m != command.mode) {
             self.state.consumed = None;
         }
-        let commanded = if self.state.consumed == Some(command.mode) {
+        // A vehicle on its side is stopped, and stays stopped: no mode walks it.
+        self.state.tipped |= tipped(measured, cfg.thresholds.tip_attitude_rad);
+        if self.state.tipped {
+            warnings.set(Warnings::TIPPED);
+        }
+        let commanded = if self.state.consumed == Some(command.mode) || self.state.tipped {
             Mode::Halt
         } else {
             command.mode

@@ -58,18 +58,20 @@ impl ServoTick {
         else {
             return false;
         };
+        // A tipped vehicle's drives stop (zero drive; a servo bus holds where it is).
+        let enabled = !msg::Warnings(plan.warnings).has(msg::Warnings::TIPPED);
         let out = servo(
             &self.vehicle,
             &self.params,
             &ipc::joint_positions(fb),
             &ipc::targets(plan),
-            true,
+            enabled,
         );
         let stamp = msg::Stamp {
             tick: plan.stamp.tick,
             ..msg::Stamp::default()
         };
-        ipc::write_joints(j, &out, stamp, plan.stamp.seq, fb.stamp.seq, true);
+        ipc::write_joints(j, &out, stamp, plan.stamp.seq, fb.stamp.seq, enabled);
         true
     }
 }

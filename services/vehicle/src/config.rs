@@ -378,6 +378,16 @@ pub struct Thresholds {
     pub static_margin_m: f64,
     /// Body accommodation rate as a fraction of the commanded foot rate (seed L3825).
     pub body_accommodation_ratio: f64,
+    /// An attitude sensor reading more than this |pitch| or |roll| means the vehicle has tipped
+    /// over (no walking machine stands at it): the planner stops it for good (TIPPED).
+    #[serde(default = "default_tip_attitude_rad")]
+    pub tip_attitude_rad: f64,
+}
+
+/// The default [`Thresholds::tip_attitude_rad`]: 43 deg, beyond the steepest incline a vehicle
+/// file is walked on with its body level (20 deg) and the simulator's tipping tilt.
+fn default_tip_attitude_rad() -> f64 {
+    0.75
 }
 
 /// `[normalize]`: Normalize Body (seed L4164-4387).
@@ -674,6 +684,11 @@ impl VehicleConfig {
         v.fraction(
             "thresholds.body_accommodation_ratio",
             t.body_accommodation_ratio,
+        );
+        v.rate(
+            "thresholds.tip_attitude_rad",
+            t.tip_attitude_rad,
+            core::f64::consts::FRAC_PI_2,
         );
 
         let n = &self.normalize;
