@@ -2,7 +2,7 @@
 CARGO ?= cargo
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: deps test run bench fmt figures golden
+.PHONY: deps test run bench fmt figures golden gait-bench-rough
 
 deps:
 	@scripts/ensure-deps.sh
@@ -31,6 +31,12 @@ bench: deps
 
 fmt:
 	$(CARGO) fmt --all
+
+## The rough-terrain suite of the gait benchmark (README, "The rough-terrain suite"): steps,
+## ditches, rocks and inclines past the step height, every vehicle.
+gait-bench-rough: deps
+	$(CARGO) build --workspace --bins --release --locked
+	target/release/hexapod gait-bench --suite configs/gait-rough.toml --profile default
 
 ## The Energy Stability figures of the seed's configurations (configs/esm/*.json -> docs/figures/),
 ## and Figure 5.17 (the search without the blending function).

@@ -127,7 +127,35 @@ pub enum Ground {
         /// Its uphill direction against the vehicle's heading, deg (0: straight ahead).
         uphill_deg: f64,
     },
+    /// A flight of steps across the path ahead (+X): up from the ground, or (`down`) from a
+    /// landing the vehicle starts on, down to the ground.
+    Steps {
+        /// Each step's rise, m.
+        rise_m: f64,
+        /// Each step's tread (its depth along the path), m.
+        run_m: f64,
+        /// Steps in the flight.
+        count: u32,
+        /// Where the first riser is, m ahead of the start.
+        at_m: f64,
+        /// Down the flight instead of up.
+        #[serde(default)]
+        down: bool,
+    },
+    /// A ditch across the path ahead (+X).
+    Ditch {
+        /// Its width along the path, m.
+        width_m: f64,
+        /// Its depth, m.
+        depth_m: f64,
+        /// Where its near edge is, m ahead of the start.
+        at_m: f64,
+    },
 }
+
+/// How far the steps and ditches reach across the path (and a down flight's landing behind
+/// the start), m: past any vehicle's feet.
+const ACROSS_M: f64 = 50.0;
 
 /// What the stick does.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -241,6 +269,9 @@ pub struct DriveReport {
     pub min_esm_m: f64,
     /// Ticks with a joint against its limit.
     pub joint_limit_ticks: u64,
+    /// The vehicle could not stand up for the drive (it tipped in Normalize Body or Tripod
+    /// Initialize): nothing was driven.
+    pub setup_failed: Option<String>,
     /// The true path in the world (x, y), every [`SAMPLE_TICKS`] ticks.
     #[serde(skip)]
     pub true_xy: Vec<(f64, f64)>,
@@ -331,6 +362,40 @@ impl Drive {
                     "[terrain.base]\nkind = \"incline\"\nslope_rad = {}\nuphill_heading_rad = {}\n",
                     slope_deg.to_radians(),
                     uphill_deg.to_radians()
+                ));
+            }
+            Ground::Steps {
+                rise_m,
+                run_m,
+                count,
+                at_m,
+                down,
+            } => {
+                // Platforms combine by their highest: step k covers from its riser onward (up),
+                // or from behind the start to its riser (down).
+                for k in 0..*count {
+                    let riser = at_m + f64::from(k) * run_m;
+                    let (x, height) = if *down {
+                        ([-ACROSS_M, riser], f64::from(count - k) * rise_m)
+                    } else {
+                        ([riser, ACROSS_M], f64::from(k + 1) * rise_m)
+                    };
+                    text.push_str(&format!(
+                        "[[terrain.platforms]]\nx_m = [{}, {}]\ny_m = [{}, {}]\nheight_m = {height}\n",
+                        x[0], x[1], -ACROSS_M, ACROSS_M
+                    ));
+                }
+            }
+            Ground::Ditch {
+                width_m,
+                depth_m,
+                at_m,
+            } => {
+                text.push_str(&format!(
+                    "[[terrain.ditches]]\nx_m = [{at_m}, {}]\ny_m = [{}, {}]\ndepth_m = {depth_m}\n",
+                    at_m + width_m,
+                    -ACROSS_M,
+                    ACROSS_M
                 ));
             }
             Ground::Rocks {
@@ -445,10 +510,6 @@ pub fn run_drive(
         .norm();
     let joystick = vehicle.config().joystick.clone();
     let mut cl = ClosedLoop::with_planner(scenario, Planner::new(vehicle), dt_s);
-    sequence(&mut cl, Mode::Normalize, 60_000).map_err(err)?;
-    sequence(&mut cl, Mode::TripodInitialize, 10_000).map_err(err)?;
-
-    let start = cl.simulator().truth(cl.sim_state()).pose;
     let mut r = DriveReport {
         name: drive.name.clone(),
         profile: profile.name().to_owned(),
@@ -458,6 +519,21 @@ pub fn run_drive(
         min_esm_m: f64::INFINITY,
         ..DriveReport::default()
     };
+    // A vehicle that tips while it stands up (a slope steeper than it can stand on) is a
+    // result, not an error of the suite: the row says so.
+    let stood = sequence(&mut cl, Mode::Normalize, 60_000)
+        .and_then(|()| sequence(&mut cl, Mode::TripodInitialize, 10_000));
+    match stood {
+        Ok(()) => {}
+        Err(why) if why.starts_with("tipped") => {
+            r.tipped = true;
+            r.setup_failed = Some(why);
+            return Ok(r);
+        }
+        Err(why) => return Err(err(why)),
+    }
+
+    let start = cl.simulator().truth(cl.sim_state()).pose;
     let mut program = StickProgram::new(&drive.stick, dt_s);
     let (mut cx, mut cy, mut cyaw) = (start.position_world_m.x, start.position_world_m.y, 0.0);
     let mut last = start;
@@ -808,5 +884,61 @@ mod tests {
         let text = d.scenario_text(Path::new("."));
         assert_eq!(text.matches("[[terrain.rocks]]").count(), 8);
         assert_eq!(text, d.scenario_text(Path::new(".")), "seeded");
+    }
+
+    /// The ground a drive of `ground` stands on, sampled along the path.
+    fn heights(ground: Ground, xs: &[f64]) -> Vec<f64> {
+        let d = Drive {
+            name: "g".into(),
+            vehicle: "vehicles/osu-hexapod.toml".into(),
+            ground,
+            stick: Stick::Constant { axes: [0.0; 3] },
+            duration_s: 1.0,
+        };
+        let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
+        let scenario = d.scenario(&configs).unwrap_or_else(|e| panic!("{e}"));
+        let terrain = scenario.simulator.terrain().clone();
+        xs.iter().map(|&x| terrain.height_m(x, 0.3)).collect()
+    }
+
+    #[test]
+    fn a_flight_of_steps_rises_or_falls_a_rise_each_tread_and_a_ditch_sinks() {
+        let xs = [0.0, 1.1, 1.6, 2.1, 3.0];
+        let up = heights(
+            Ground::Steps {
+                rise_m: 0.05,
+                run_m: 0.5,
+                count: 3,
+                at_m: 1.0,
+                down: false,
+            },
+            &xs,
+        );
+        let round = |v: Vec<f64>| {
+            v.iter()
+                .map(|h| (h * 1e6).round() / 1e6)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(round(up), [0.0, 0.05, 0.1, 0.15, 0.15]);
+        let down = heights(
+            Ground::Steps {
+                rise_m: 0.05,
+                run_m: 0.5,
+                count: 3,
+                at_m: 1.0,
+                down: true,
+            },
+            &xs,
+        );
+        assert_eq!(round(down), [0.15, 0.1, 0.05, 0.0, 0.0]);
+        let ditch = heights(
+            Ground::Ditch {
+                width_m: 0.12,
+                depth_m: 0.2,
+                at_m: 1.0,
+            },
+            &[0.9, 1.05, 1.2],
+        );
+        assert_eq!(round(ditch), [0.0, -0.2, 0.0]);
     }
 }
