@@ -204,7 +204,7 @@ pub fn stream(
     let mut first: Option<RunHeader> = None;
     for part in crate::series::series(path) {
         let shown = part.display().to_string();
-        match stream_from(open(&part)?, &shown, &mut each) {
+        match open(&part).and_then(|source| stream_from(source, &shown, &mut each)) {
             Ok(header) => {
                 first.get_or_insert(header);
             }

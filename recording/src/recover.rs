@@ -365,7 +365,15 @@ fn summary_records<S: Read + Seek>(source: &mut S, mut each: impl FnMut(Record<'
 pub fn scan(path: &Path) -> Result<Scan, RecordingError> {
     let mut all = Scan::default();
     for (n, part) in crate::series::series(path).iter().enumerate() {
-        let s = records(open(part)?, |_| Ok(()));
+        let s = match open(part) {
+            Ok(source) => records(source, |_| Ok(())),
+            // A killed series' last part, cut before it had a record: nothing in it.
+            Err(e) if n > 0 && crate::series::is_partial(part) => Scan {
+                stopped: Some(e.to_string()),
+                ..Scan::default()
+            },
+            Err(e) => return Err(e),
+        };
         if n == 0 {
             all = s;
             all.parts = 1;
