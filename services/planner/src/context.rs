@@ -12,6 +12,9 @@ pub struct Context<'a> {
     pub contact: [bool; LEG_COUNT],
     /// Measured vertical load of each foot, -F_z in N (before the tare).
     pub load_n: [f64; LEG_COUNT],
+    /// Measured horizontal force of each foot, N, in the level frame: a foot in the air
+    /// pushing against something (a riser, a rock's side).
+    pub push_n: [f64; LEG_COUNT],
     /// Measured foot positions in the body frame (forward kinematics of the joint feedback).
     pub actual_pos_body_m: [Point3<f64>; LEG_COUNT],
     /// Measured pitch (gyro).

@@ -76,6 +76,9 @@ pub struct Foot {
     /// The body-frame height of the ground point the foot last lifted from: the default gait
     /// profile's step rises [`crate::gait`]'s step height above it.
     pub lift_from_z_m: f64,
+    /// How much higher than the step height this transfer rises: raised each time the swing
+    /// meets a face it cannot pass (the elevator reflex, [`crate::gait::elevate`]).
+    pub clearance_m: f64,
 }
 
 impl Foot {
@@ -90,6 +93,7 @@ impl Foot {
             rate_type: RateType::Relative,
             force_tare_n: 0.0,
             lift_from_z_m: desired_pos_body_m.z,
+            clearance_m: 0.0,
         }
     }
 
@@ -98,6 +102,7 @@ impl Foot {
         self.phase = FootPhase::Transfer;
         self.transfer = TransferState::LiftOff;
         self.lift_from_z_m = self.desired_pos_body_m.z;
+        self.clearance_m = 0.0;
     }
 
     /// Plans a rate of the given type.

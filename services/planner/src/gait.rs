@@ -10,9 +10,9 @@
 //!   ([`crate::velocity_governor`]) keeps the stick within what it can follow.
 
 use hexapod_vehicle::{GaitProfile, VehicleConfig};
-use nalgebra::Point2;
+use nalgebra::{Point2, Point3};
 
-use crate::foot::Foot;
+use crate::foot::{Foot, TransferState};
 use crate::ground_plane::GroundPlane;
 
 /// The default profile's foot rises straight up off the ground for this fraction of the step
@@ -47,7 +47,7 @@ pub fn lift_target_z_m(
         GaitProfile::Seed => g.transfer_height_m,
         GaitProfile::Governed => {
             let ahead = ground.map_or(foot.lift_from_z_m, |p| p.z_at(foothold_xy));
-            (foot.lift_from_z_m.max(ahead) + step_height_m).min(g.foot_z_max_m)
+            (foot.lift_from_z_m.max(ahead) + step_height_m + foot.clearance_m).min(g.foot_z_max_m)
         }
     }
 }
@@ -72,5 +72,95 @@ pub fn special_section_rates(profile: GaitProfile, cfg: &VehicleConfig) -> Trans
             place_m_s: r.sequence_place_m_s,
         },
         GaitProfile::Governed => dual_tripod_rates(cfg),
+    }
+}
+
+/// The elevator reflex (Espenschied, Quinn, Beer and Chiel 1996): a swinging foot that pushes
+/// against something it cannot pass (its horizontal force past the contact threshold) stops
+/// where it stands, rises a step height more (within its reach), and goes on. The operator's
+/// step height is a minimum, not a ceiling. Returns whether it was raised.
+pub fn elevate(
+    foot: &mut Foot,
+    actual: &Point3<f64>,
+    push_n: f64,
+    cfg: &VehicleConfig,
+    step_height_m: f64,
+) -> bool {
+    let swinging = matches!(
+        foot.transfer,
+        TransferState::LiftOff | TransferState::Return
+    );
+    if cfg.gait.profile != GaitProfile::Governed
+        || !swinging
+        || push_n < cfg.thresholds.contact_other_n
+    {
+        return false;
+    }
+    // Stop pushing: the desired foot goes back to where the foot stands.
+    foot.desired_pos_body_m.x = actual.x;
+    foot.desired_pos_body_m.y = actual.y;
+    let room = (cfg.geometry.foot_z_max_m - foot.lift_from_z_m - step_height_m).max(0.0);
+    // Above the face already (it pushes while it rises): no higher than it takes.
+    if foot.desired_pos_body_m.z >= foot.lift_from_z_m + step_height_m + foot.clearance_m {
+        foot.clearance_m = (foot.clearance_m + step_height_m).min(room);
+    }
+    foot.transfer = TransferState::LiftOff;
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hexapod_vehicle::{Vehicle, bundled_vehicles_dir};
+
+    fn cfg() -> VehicleConfig {
+        Vehicle::load(bundled_vehicles_dir().join("osu-hexapod.toml"))
+            .map(|v| v.config().clone())
+            .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    #[test]
+    fn a_swing_that_meets_a_face_stops_rises_a_step_more_and_no_more_than_its_reach() {
+        let cfg = cfg();
+        let step = cfg.gait.step_height_m;
+        let mut foot = Foot::standing(Point3::new(0.7, 0.6, -0.45));
+        foot.lift();
+        foot.transfer = TransferState::Return;
+        foot.desired_pos_body_m = Point3::new(0.75, 0.6, -0.45 + step);
+        let actual = Point3::new(0.72, 0.6, -0.45 + step);
+        let threshold = cfg.thresholds.contact_other_n;
+        // A push below the threshold is no face.
+        assert!(!elevate(&mut foot, &actual, 0.5 * threshold, &cfg, step));
+        assert_eq!(foot.transfer, TransferState::Return);
+        // Against a face: held where it stands, back to rising, a step higher.
+        assert!(elevate(&mut foot, &actual, 2.0 * threshold, &cfg, step));
+        assert_eq!(foot.transfer, TransferState::LiftOff);
+        assert_eq!(
+            (foot.desired_pos_body_m.x, foot.desired_pos_body_m.y),
+            (0.72, 0.6)
+        );
+        assert!((foot.clearance_m - step).abs() < 1e-12);
+        // Pushing again while it rises to the new height: not higher yet.
+        assert!(elevate(&mut foot, &actual, 2.0 * threshold, &cfg, step));
+        assert!((foot.clearance_m - step).abs() < 1e-12);
+        // At the new height and still against it: higher again, but never past the reach.
+        for _ in 0..100 {
+            foot.desired_pos_body_m.z = foot.lift_from_z_m + step + foot.clearance_m;
+            elevate(&mut foot, &actual, 2.0 * threshold, &cfg, step);
+        }
+        let top = foot.lift_from_z_m + step + foot.clearance_m;
+        assert!((top - cfg.geometry.foot_z_max_m).abs() < 1e-9, "{top}");
+        // A new lift starts at the operator's step height again.
+        foot.lift();
+        assert_eq!(foot.clearance_m, 0.0);
+        // A foot on the ground is never raised.
+        let mut standing = Foot::standing(Point3::new(0.7, 0.6, -0.45));
+        assert!(!elevate(
+            &mut standing,
+            &actual,
+            2.0 * threshold,
+            &cfg,
+            step
+        ));
     }
 }

@@ -260,10 +260,15 @@ impl Planner {
         };
         let contact: [bool; LEG_COUNT] =
             core::array::from_fn(|i| load_n[i] - feet[i].force_tare_n >= threshold);
+        // The feet's forces in the level frame: what of each is horizontal.
+        let level =
+            nalgebra::Rotation3::from_euler_angles(measured.roll_rad, measured.pitch_rad, 0.0);
+        let push_n = measured.foot_force_body_n.map(|f| (level * f).xy().norm());
         let ctx = Context {
             vehicle: v,
             contact,
             load_n,
+            push_n,
             actual_pos_body_m: actual,
             pitch_rad: measured.pitch_rad,
             roll_rad: measured.roll_rad,

@@ -19,6 +19,7 @@ fn osu() -> Vehicle {
 
 fn ctx(v: &Vehicle) -> Context<'_> {
     Context {
+        push_n: [0.0; hexapod_vehicle::LEG_COUNT],
         vehicle: v,
         contact: [true; LEG_COUNT],
         load_n: [200.0; LEG_COUNT],

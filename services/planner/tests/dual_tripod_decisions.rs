@@ -23,6 +23,7 @@ fn osu() -> Vehicle {
 
 fn ctx(v: &Vehicle, contact: [bool; LEG_COUNT]) -> Context<'_> {
     Context {
+        push_n: [0.0; hexapod_vehicle::LEG_COUNT],
         vehicle: v,
         contact,
         load_n: contact.map(|c| if c { 400.0 } else { 0.0 }),

@@ -104,6 +104,7 @@ pub fn solve(
     feet_body_m: &[Point3<f64>; LEG_COUNT],
     anchors: &[Option<Point3<f64>>; LEG_COUNT],
     terrain: &Terrain,
+    faces: Faces,
     model: &ContactModel,
 ) -> Result<Equilibrium, Tipping> {
     let mut pose = *guess;
@@ -115,6 +116,7 @@ pub fn solve(
             feet_body_m,
             anchors,
             terrain,
+            faces,
             model,
         )?);
     }
@@ -171,11 +173,37 @@ fn fit_horizontal(
     pose.position_world_m.y = t.y;
 }
 
-/// Ground height under each foot: at the anchor for held feet, under the foot for free ones.
-fn ground_under(world: &Point3<f64>, anchor: &Option<Point3<f64>>, terrain: &Terrain) -> f64 {
-    match anchor {
-        Some(a) => a.z,
-        None => terrain.height_m(world.x, world.y),
+/// Whether a free foot deep in the ground stands on it (`Found`: a stance being found, the
+/// initial one, whose feet are set down from above) or has come in through a face and stands
+/// on nothing (`Walking`: a foot that settles on ground is anchored as soon as it touches, so
+/// one deep below it came from the side).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Faces {
+    /// The initial stance.
+    Found,
+    /// A tick of walking, with the ground under each foot where it was the tick before: a
+    /// foot deep in ground that stands more than [`crate::sim::FACE_M`] higher than that has
+    /// come through a face (one that only descended onto its ground has not).
+    Walking([f64; LEG_COUNT]),
+}
+
+/// Ground height under each foot: at the anchor for held feet, under the foot for free ones
+/// (none, for one in a face while walking: [`Faces`]).
+fn ground_under(
+    world: &Point3<f64>,
+    anchor: &Option<Point3<f64>>,
+    faces: Faces,
+    i: usize,
+    terrain: &Terrain,
+) -> f64 {
+    if let Some(a) = anchor {
+        return a.z;
+    }
+    let g = terrain.height_m(world.x, world.y);
+    let face = crate::sim::FACE_M;
+    match faces {
+        Faces::Walking(before) if g - world.z > face && g - before[i] > face => world.z,
+        _ => g,
     }
 }
 
@@ -203,6 +231,7 @@ fn evaluate(
     feet_body_m: &[Point3<f64>; LEG_COUNT],
     anchors: &[Option<Point3<f64>>; LEG_COUNT],
     terrain: &Terrain,
+    faces: Faces,
     model: &ContactModel,
 ) -> Balance {
     let k = model.stiffness_n_per_m;
@@ -231,7 +260,7 @@ fn evaluate(
     for i in 0..LEG_COUNT {
         let p = feet_body_m[i].coords;
         let world = Point3::from(r * p + t);
-        let delta = ground_under(&world, &anchors[i], terrain) - world.z;
+        let delta = ground_under(&world, &anchors[i], faces, i, terrain) - world.z;
         b.penetration_m[i] = delta;
         if delta <= 0.0 {
             continue;
@@ -277,13 +306,14 @@ fn balance_vertical(
     feet_body_m: &[Point3<f64>; LEG_COUNT],
     anchors: &[Option<Point3<f64>>; LEG_COUNT],
     terrain: &Terrain,
+    faces: Faces,
     model: &ContactModel,
 ) -> Result<Equilibrium, Tipping> {
     let fail = Tipping::NoEquilibrium {
         max_tilt_rad: model.max_tilt_rad,
     };
     let tolerance = TOLERANCE * model.weight_n.max(1.0);
-    let mut b = evaluate(pose, feet_body_m, anchors, terrain, model);
+    let mut b = evaluate(pose, feet_body_m, anchors, terrain, faces, model);
     for _ in 0..MAX_NEWTON {
         if b.loaded > 0 && b.residual.iter().all(|x| x.abs() <= tolerance) {
             return Ok(Equilibrium {
@@ -340,11 +370,11 @@ fn balance_vertical(
         // Backtrack while the step makes the balance worse (active-set changes are nonsmooth).
         let mut alpha = 1.0;
         let mut next = moved(pose, &step);
-        let mut nb = evaluate(&next, feet_body_m, anchors, terrain, model);
+        let mut nb = evaluate(&next, feet_body_m, anchors, terrain, faces, model);
         while b.surrounds_cg && nb.norm() >= b.norm() && alpha > 1e-3 {
             alpha *= 0.5;
             next = moved(pose, &(step * alpha));
-            nb = evaluate(&next, feet_body_m, anchors, terrain, model);
+            nb = evaluate(&next, feet_body_m, anchors, terrain, faces, model);
         }
         *pose = next;
         b = nb;

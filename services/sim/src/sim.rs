@@ -86,6 +86,9 @@ pub struct SimState {
     pub watchdog_tripped: bool,
     /// Set once the vehicle has tipped over; integration stops.
     pub tipped_over: Option<Tipping>,
+    /// Each foot in the air stopped against a face of the ground this tick (a riser, a rock's
+    /// side, a ditch's far wall): the world-frame push the face gives it (zero when free).
+    pub face_push_n: [Vector3<f64>; LEG_COUNT],
 }
 
 /// Ground truth of one tick: what the vehicle really did (never seen by the control path).
@@ -122,6 +125,14 @@ pub enum SimError {
 
 /// A contact whose ground dropped more than this under it has lost that ground, m.
 const GIVEN_WAY_M: f64 = 1e-3;
+
+/// A foot in the air meets a face when the ground rises more than this within one tick's
+/// move and stands above the foot by as much, m (a foot moves a few millimetres a tick, so a
+/// slope of a rock or an incline never rises this much; a riser or a wall does).
+pub const FACE_M: f64 = 3e-3;
+
+/// Bisections that find where a move met a face (to a thousandth of the move).
+const FACE_BISECTIONS: usize = 10;
 
 /// What moves the joints in a tick.
 #[derive(Clone, Copy, Debug)]
@@ -213,13 +224,21 @@ impl Simulator {
             since_command_s: 0.0,
             watchdog_tripped: false,
             tipped_over: None,
+            face_push_n: [Vector3::zeros(); LEG_COUNT],
         };
         let feet = self.feet_body(&state);
         let terrain = self.terrain.at(0.0);
         // Contacts settle in a few passes: each pass anchors the feet the last one loaded.
         for _ in 0..4 {
-            let eq = body_pose::solve(&state.pose, &feet, &state.anchors, &terrain, &self.contact)
-                .map_err(SimError::Unstable)?;
+            let eq = body_pose::solve(
+                &state.pose,
+                &feet,
+                &state.anchors,
+                &terrain,
+                body_pose::Faces::Found,
+                &self.contact,
+            )
+            .map_err(SimError::Unstable)?;
             self.apply(&mut state, &eq, &feet, &terrain);
         }
         Ok(state)
@@ -287,8 +306,8 @@ impl Simulator {
                 next.stops[i][j] = stop;
             }
         }
-        let feet = self.feet_body(&next);
         let terrain = self.terrain.at(next.tick as f64 * dt_s);
+        let feet = self.feet_body(&next);
         // Ground that gave way under a contact lets it go.
         let mut anchors = state.anchors;
         for a in anchors.iter_mut() {
@@ -296,7 +315,16 @@ impl Simulator {
                 *a = None;
             }
         }
-        match body_pose::solve(&state.pose, &feet, &anchors, &terrain, &self.contact) {
+        let before = body_pose::world_feet(&state.pose, &self.feet_body(state));
+        let ground_before = before.map(|p| terrain.height_m(p.x, p.y));
+        match body_pose::solve(
+            &state.pose,
+            &feet,
+            &anchors,
+            &terrain,
+            body_pose::Faces::Walking(ground_before),
+            &self.contact,
+        ) {
             Ok(eq) => {
                 let tilt_step = (eq.pose.roll_rad - state.pose.roll_rad)
                     .abs()
@@ -312,12 +340,68 @@ impl Simulator {
                 } else {
                     next.anchors = anchors;
                     self.apply(&mut next, &eq, &feet, &terrain);
+                    self.keep_out_of_faces(state, &mut next, &terrain);
                 }
             }
             Err(reason) => next = Self::tipped(state, next.tick, reason),
         }
         let feedback = self.sensors(&next);
         (next, feedback)
+    }
+
+    /// A foot in the air cannot pass into the ground: one that this tick's move (of its leg,
+    /// or of the body carrying it) took deep below ground that it was above (a riser, a rock's
+    /// side, a ditch's far wall; [`FACE_M`]) is held at the face: its leg gives, the foot
+    /// staying where along its move it met the face, and the face pushes back on it with its
+    /// share of the weight against the move, which its force sensor feels, as on the real
+    /// vehicle.
+    fn keep_out_of_faces(&self, state: &SimState, next: &mut SimState, terrain: &Terrain) {
+        let before = self.feet_body(state);
+        let after = self.feet_body(next);
+        let push = self.vehicle.weight_n() / LEG_COUNT as f64;
+        let deep = |p: &Point3<f64>| terrain.height_m(p.x, p.y) - p.z > FACE_M;
+        let rises = |a: &Point3<f64>, b: &Point3<f64>| {
+            terrain.height_m(b.x, b.y) - terrain.height_m(a.x, a.y) > FACE_M
+        };
+        for (i, leg) in self.vehicle.legs().iter().enumerate() {
+            next.face_push_n[i] = Vector3::zeros();
+            if next.anchors[i].is_some() {
+                continue;
+            }
+            let (a, b) = (
+                state.pose.to_world(&before[i]),
+                next.pose.to_world(&after[i]),
+            );
+            if !deep(&b) || deep(&a) || !rises(&a, &b) {
+                continue;
+            }
+            // The last point of the move still out of the face (bisection).
+            let (mut lo, mut hi) = (0.0, 1.0);
+            for _ in 0..FACE_BISECTIONS {
+                let mid = 0.5 * (lo + hi);
+                if deep(&(a + (b - a) * mid)) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            let at = a + (b - a) * lo;
+            let at_body = next.pose.rotation().inverse() * (at - next.pose.position_world_m);
+            // The leg as it stands at the face; where that is past its reach, as it stood last
+            // tick (the foot was out of the face then).
+            let q = leg
+                .inverse(&Point3::from(at_body))
+                .map_or_else(|_| state.joints[i].map(|j| j.position), |q| q.0.into());
+            for (joint, position) in next.joints[i].iter_mut().zip(q) {
+                *joint = JointState {
+                    position,
+                    rate: 0.0,
+                };
+            }
+            let mut back = a - b;
+            back.z = 0.0;
+            next.face_push_n[i] = back.try_normalize(1e-12).unwrap_or_default() * push;
+        }
     }
 
     /// The last stable state, frozen and flagged.
@@ -344,6 +428,7 @@ impl Simulator {
         for (i, foot) in feet.iter().enumerate() {
             state.slipped[i] = false;
             let w = eq.pose.to_world(foot);
+
             let ground = |x: f64, y: f64| Point3::new(x, y, terrain.height_m(x, y));
             state.anchors[i] = match state.anchors[i] {
                 _ if eq.penetration_m[i] <= 0.0 => None,
@@ -371,9 +456,8 @@ impl Simulator {
     /// The 72 feedback words of a state.
     pub fn sensors(&self, state: &SimState) -> Feedback {
         let rotation = state.pose.rotation();
-        let force: [Vector3<f64>; LEG_COUNT] = state
-            .force_n
-            .map(|f| rotation.inverse() * Vector3::new(0.0, 0.0, -f));
+        let force: [Vector3<f64>; LEG_COUNT] =
+            core::array::from_fn(|i| self.foot_force_body(state, &rotation, i));
         let rates: [JointRates; LEG_COUNT] =
             core::array::from_fn(|i| JointRates(Vector3::from_fn(|j, _| state.joints[i][j].rate)));
         let mut status = [0u16; 14];
@@ -405,6 +489,17 @@ impl Simulator {
         )
     }
 
+    /// The body-frame force of foot `i` on the ground: down by its load, and into a face it
+    /// pushes against (the face's push on it, reversed).
+    fn foot_force_body(
+        &self,
+        state: &SimState,
+        rotation: &nalgebra::Rotation3<f64>,
+        i: usize,
+    ) -> Vector3<f64> {
+        rotation.inverse() * (Vector3::new(0.0, 0.0, -state.force_n[i]) - state.face_push_n[i])
+    }
+
     /// The torque each joint exerts to hold its foot's load, N m (or N for a stroke): `J^T F`,
     /// with F the force the foot puts on the ground, in the body frame (what a servo's
     /// present load reads).
@@ -412,7 +507,7 @@ impl Simulator {
         let rotation = state.pose.rotation();
         let q = joint_positions(state);
         core::array::from_fn(|i| {
-            let force = rotation.inverse() * Vector3::new(0.0, 0.0, -state.force_n[i]);
+            let force = self.foot_force_body(state, &rotation, i);
             let tau = self.vehicle.legs()[i].jacobian(&q[i]).transpose() * force;
             [tau.x, tau.y, tau.z]
         })

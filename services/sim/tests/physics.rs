@@ -554,3 +554,87 @@ fn a_leg_swept_into_a_box_collides_and_the_truth_says_which() {
     let plain = hexapod_sim::Simulator::new(v, sim.terrain().clone(), *sim.params());
     assert!(!plain.truth(&state).collisions.any());
 }
+
+/// A foot in the air that runs into a riser stops at its face (it does not pass into the
+/// block, nor stand on it), the face pushes back and the foot's force sensor feels it; lifted
+/// above the top, it goes on over the block and lands on it.
+#[test]
+fn a_swinging_foot_stops_at_a_riser_feels_it_and_goes_over_it_when_lifted() {
+    // The OSU Hexapod: the ASV's pantograph lifts a foot only its short vertical stroke, and
+    // the PhantomX's drive codes are too coarse for this hand-driven foot path.
+    {
+        let file = "osu-hexapod.toml";
+        let probe = scenario(file, "");
+        let leg = LegId::ALL[0].index();
+        let foot0 = probe.simulator.truth(&probe.initial_state).feet_world_m[leg];
+        let g = &probe.simulator.vehicle().config().geometry;
+        let reach = g.foot_z_max_m - g.foot_z_min_m;
+        // A block a little ahead of the first foot only, a quarter of its vertical reach tall.
+        let face_x = foot0.x + 0.05 * reach;
+        let top = 0.25 * reach;
+        let s = scenario(
+            file,
+            &format!(
+                "[[terrain.platforms]]\nx_m = [{face_x}, {}]\ny_m = [{}, {}]\nheight_m = {top}\n",
+                face_x + 2.0 * reach,
+                foot0.y - 0.1 * reach,
+                foot0.y + 0.1 * reach
+            ),
+        );
+        let sim = &s.simulator;
+        let rates = &sim.vehicle().config().rates;
+        let (lift, along) = (rates.sequence_lift_m_s, rates.sequence_return_m_s);
+        let mut state = s.initial_state;
+        let drive = |state: &mut hexapod_sim::SimState, rate: Vector3<f64>, ticks: usize| {
+            let mut fb = None;
+            for _ in 0..ticks {
+                let d = drives_for(sim, state, &one_foot(leg, rate));
+                let (next, f) = sim.step(state, Some(&d), DT);
+                *state = next;
+                fb = Some(f);
+            }
+            fb
+        };
+        // Up a little (well below the top), then forward into the face.
+        let rise_ticks = ((0.1 * reach / lift) / DT).ceil() as usize;
+        drive(&mut state, Vector3::new(0.0, 0.0, lift), rise_ticks);
+        let push_ticks = ((0.2 * reach / along) / DT).ceil() as usize;
+        let fb = drive(&mut state, Vector3::new(along, 0.0, 0.0), push_ticks).unwrap();
+        let truth = sim.truth(&state);
+        let foot = truth.feet_world_m[leg];
+        assert!(state.tipped_over.is_none(), "{file}");
+        assert!(
+            !truth.contact[leg],
+            "{file}: not standing on the block's side"
+        );
+        assert!(
+            foot.x <= face_x + 1e-3 * reach,
+            "{file}: the foot stopped at the face at {face_x}, not at {}",
+            foot.x
+        );
+        let measured = sim.scales().decode(&fb);
+        let push = measured.foot_force_body_n[leg];
+        assert!(
+            push.x > 0.05 * sim.vehicle().weight_n(),
+            "{file}: the foot's sensor feels the face: {push:?}"
+        );
+        // Lifted above the top, on over the block, and down onto it.
+        let over_ticks = (((top + 0.05 * reach) / lift) / DT).ceil() as usize;
+        drive(&mut state, Vector3::new(0.0, 0.0, lift), over_ticks);
+        drive(&mut state, Vector3::new(along, 0.0, 0.0), push_ticks);
+        let down_ticks = ((0.4 * reach / lift) / DT).ceil() as usize;
+        drive(&mut state, Vector3::new(0.0, 0.0, -lift), down_ticks);
+        let truth = sim.truth(&state);
+        assert!(
+            truth.contact[leg],
+            "{file}: landed: foot {:?}, top {top}, face {face_x}",
+            truth.feet_world_m[leg]
+        );
+        assert!(
+            (truth.feet_world_m[leg].z - top).abs() < 1e-6,
+            "{file}: on the block's top: {:?}",
+            truth.feet_world_m[leg]
+        );
+        assert!(truth.feet_world_m[leg].x > face_x, "{file}");
+    }
+}

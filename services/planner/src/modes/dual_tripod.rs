@@ -333,6 +333,13 @@ fn transfer_phase(
     let cfg = ctx.vehicle.config();
     let rates = gait::dual_tripod_rates(cfg);
     let i = leg.index();
+    gait::elevate(
+        foot,
+        &ctx.actual_pos_body_m[i],
+        ctx.push_n[i],
+        cfg,
+        ctx.step_height_m,
+    );
     match foot.transfer {
         TransferState::Ground => foot.lift(),
         TransferState::LiftOff => {
@@ -356,7 +363,9 @@ fn transfer_phase(
         TransferState::Ground => foot.hold(),
         TransferState::LiftOff => {
             let target = place_point(leg, foot, cmd, cfg.gait.profile, ground, ctx);
-            let clear = foot.lift_from_z_m + gait::LIFT_CLEAR_FRACTION * ctx.step_height_m;
+            let clear = foot.lift_from_z_m
+                + gait::LIFT_CLEAR_FRACTION * ctx.step_height_m
+                + foot.clearance_m;
             if cfg.gait.profile == GaitProfile::Governed && foot.desired_pos_body_m.z >= clear {
                 // Clear of the ground: on its way to the foothold while it rises the rest.
                 let mut across = target - foot.desired_pos_body_m;

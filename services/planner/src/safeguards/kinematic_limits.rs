@@ -149,6 +149,7 @@ mod tests {
             vehicle: v,
             contact: c,
             load_n: [400.0; LEG_COUNT],
+            push_n: [0.0; LEG_COUNT],
             actual_pos_body_m: feet.map(|f| f.desired_pos_body_m),
             pitch_rad: 0.0,
             roll_rad: 0.0,

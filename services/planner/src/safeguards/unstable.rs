@@ -96,6 +96,7 @@ mod tests {
             vehicle: v,
             contact: [true, true, true, true, false, false],
             load_n: [300.0; LEG_COUNT],
+            push_n: [0.0; LEG_COUNT],
             actual_pos_body_m: [Point3::origin(); LEG_COUNT],
             pitch_rad: 0.0,
             roll_rad: 0.0,
