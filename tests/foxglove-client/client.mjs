@@ -129,7 +129,7 @@ setTimeout(() => {
       feetArePlanFeet: Boolean(plan) && feetX.every((x, i) => near(x, plan.feet[i].desired_pos_body_m.x)),
     });
   }
-  console.log(JSON.stringify(report));
+  // Exit once the report is written: a pipe takes 64 KiB at a time, and exit would cut it.
   ws.close();
-  process.exit(0);
+  process.stdout.write(JSON.stringify(report) + "\n", () => process.exit(0));
 }, seconds * 1000);

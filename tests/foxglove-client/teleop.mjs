@@ -25,9 +25,8 @@ client.on("serverInfo", (info) => {
   if (!info.capabilities.includes("clientPublish")) {
     // The server takes no teleop: nothing to send.
     setTimeout(() => {
-      console.log(JSON.stringify(report));
       ws.close();
-      process.exit(0);
+      process.stdout.write(JSON.stringify(report) + "\n", () => process.exit(0));
     }, 200);
     return;
   }
@@ -44,9 +43,8 @@ client.on("serverInfo", (info) => {
   setTimeout(() => {
     clearInterval(timer);
     setTimeout(() => {
-      console.log(JSON.stringify(report));
       ws.close();
-      process.exit(0);
+      process.stdout.write(JSON.stringify(report) + "\n", () => process.exit(0));
     }, after * 1000);
   }, seconds * 1000);
 });
