@@ -2,7 +2,7 @@
 CARGO ?= cargo
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: deps test run bench fmt figures golden gait-bench-rough
+.PHONY: deps test run bench fmt figures golden gait-bench-rough bench-teleop-flood
 
 deps:
 	@scripts/ensure-deps.sh
@@ -31,6 +31,11 @@ bench: deps
 
 fmt:
 	$(CARGO) fmt --all
+
+## The control path's latency with and without a Foxglove /cmd_vel flood (README, "Reliability").
+bench-teleop-flood: deps
+	$(CARGO) build --workspace --bins --release --locked
+	scripts/teleop-flood-bench.sh 2 --config configs/graph.toml --headless
 
 ## The rough-terrain suite of the gait benchmark (README, "The rough-terrain suite"): steps,
 ## ditches, rocks and inclines past the step height, every vehicle.
