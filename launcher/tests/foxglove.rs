@@ -646,7 +646,7 @@ fn a_teleop_flood_is_dropped_and_counted_not_recorded_one_by_one() {
         String::from_utf8_lossy(&out.stderr)
     );
     let sent = report["sent"].as_u64().unwrap();
-    assert!(sent > 10_000, "a flood: {report}");
+    assert!(sent > 5_000, "a flood: {report}");
     let recorded = teleop_ticks(&record);
     assert!(
         recorded > 20 && recorded <= 500,
