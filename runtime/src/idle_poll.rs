@@ -142,11 +142,18 @@ mod tests {
             "{policies:?}"
         );
         drop(poller);
-        let left = std::fs::read_dir(format!("/proc/{me}/task"))
-            .expect("own tasks")
-            .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("comm")).ok())
-            .any(|c| c.trim() == "idle-poll-0");
-        assert!(!left, "the poller stopped and was joined");
+        // Joined, the thread is gone; the kernel may take a moment to drop its task entry.
+        let left = || {
+            std::fs::read_dir(format!("/proc/{me}/task"))
+                .expect("own tasks")
+                .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("comm")).ok())
+                .any(|c| c.trim() == "idle-poll-0")
+        };
+        let until = std::time::Instant::now() + std::time::Duration::from_secs(2);
+        while left() && std::time::Instant::now() < until {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        assert!(!left(), "the poller stopped and was joined");
     }
 
     /// A CPU that does not exist is refused, naming it.
