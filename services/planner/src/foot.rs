@@ -6,15 +6,12 @@
 //! `p x w - V` (eq. 4.36, AX 3.4) is added; an **Absolute** rate is the foot's rate in the body
 //! frame. Positions are integrated with explicit Euler at the fixed tick (decisions D2, D3).
 
-use hexapod_vehicle::body_motion::PlanarVelocity;
+use hexapod_vehicle::LegId;
 use hexapod_vehicle::few::Few;
-use hexapod_vehicle::{FootholdRule, GaitProfile, LegId};
 use nalgebra::{Point2, Point3, Rotation3, Vector3};
 
 use crate::Warnings;
 use crate::context::Context;
-use crate::foothold::foothold;
-use crate::ground_plane::GroundPlane;
 
 /// Support or transfer (the listing's FootState).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -74,7 +71,7 @@ pub struct Foot {
     /// Vertical force reading captured while airborne (the listing's ZeroForce tare, AX 5.9).
     pub force_tare_n: f64,
     /// The body-frame height of the ground point the foot last lifted from: the default gait
-    /// profile's step rises [`crate::gait`]'s step height above it.
+    /// profile's step rises the step height above it ([`crate::gait::lift_target_z_m`]).
     pub lift_from_z_m: f64,
     /// How much higher than the step height this transfer rises: raised each time the swing
     /// meets a face it cannot pass (the elevator reflex, [`crate::gait::elevate`]).
@@ -175,53 +172,6 @@ pub fn predict<const N: usize>(feet: &[Foot; N], body: &BodyRates, dt_s: f64) ->
 pub fn halt(feet: &mut [Foot], body: &mut BodyRates) {
     feet.iter_mut().for_each(Foot::hold);
     *body = BodyRates::default();
-}
-
-/// The foothold of `leg` for the current command: the arc foothold (eqs. 4.83-4.90), or the
-/// reach area's centre where the vehicle file's `[gait] foothold = "reach_centre"` asks for the
-/// seed's simpler alternative (L961). Its z is the transfer height of `profile`.
-pub fn place_point(
-    leg: LegId,
-    foot: &Foot,
-    cmd: &PlanarVelocity,
-    profile: GaitProfile,
-    ground: Option<&GroundPlane>,
-    ctx: &Context,
-) -> nalgebra::Point3<f64> {
-    let cfg = ctx.vehicle.config();
-    let e = ctx.vehicle.reach(leg).centre_xy_m;
-    let xy = match cfg.gait.foothold {
-        FootholdRule::ReachCentre => e,
-        FootholdRule::Arc => foothold(
-            &e,
-            cmd,
-            &Point2::new(foot.desired_pos_body_m.x, foot.desired_pos_body_m.y),
-            match profile {
-                GaitProfile::Seed => cfg.geometry.reach_radius_m,
-                GaitProfile::Governed => cfg.gait.place_fraction * cfg.geometry.reach_radius_m,
-            },
-            cfg.dual_tripod.small_turn_fraction,
-            0.0,
-        )
-        .xy(),
-    };
-    transfer_point(xy, profile, foot, ground, ctx)
-}
-
-/// `xy` at the transfer height of `profile` for `foot`.
-pub fn transfer_point(
-    xy: Point2<f64>,
-    profile: GaitProfile,
-    foot: &Foot,
-    ground: Option<&GroundPlane>,
-    ctx: &Context,
-) -> nalgebra::Point3<f64> {
-    let cfg = ctx.vehicle.config();
-    nalgebra::Point3::new(
-        xy.x,
-        xy.y,
-        crate::gait::lift_target_z_m(profile, foot, &xy, ground, cfg, ctx.step_height_m),
-    )
 }
 
 /// Lower a foot straight down (relative to the ground) at `rate`, or stop at the lower z limit.

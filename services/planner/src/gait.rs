@@ -4,15 +4,20 @@
 //! * The seed's profile lifts every foot to the body-frame transfer height (-10 in on the OSU
 //!   Hexapod: 8 in above flat ground at the normalized height) and runs SpecialSection at the
 //!   slower sequence rates, as the listing.
+//! * A transfer foot heads for its place point ([`place_point`]: the foothold of the vehicle
+//!   file's rule, at the profile's transfer height).
 //! * The default profile lifts a foot `gait.step_height_m` above the ground point it left, and
 //!   runs SpecialSection at the Dual Tripod rates and the same height: the transfer is short
 //!   enough for the full stick in every direction, and the velocity governor
 //!   ([`crate::velocity_governor`]) keeps the stick within what it can follow.
 
-use hexapod_vehicle::{GaitProfile, VehicleConfig};
+use hexapod_vehicle::body_motion::PlanarVelocity;
+use hexapod_vehicle::{FootholdRule, GaitProfile, LegId, VehicleConfig};
 use nalgebra::{Point2, Point3};
 
+use crate::context::Context;
 use crate::foot::{Foot, TransferState};
+use crate::foothold::foothold;
 use crate::ground_plane::GroundPlane;
 
 /// The default profile's foot rises straight up off the ground for this fraction of the step
@@ -106,6 +111,53 @@ pub fn elevate(
     }
     foot.transfer = TransferState::LiftOff;
     true
+}
+
+/// The foothold of `leg` for the current command: the arc foothold (eqs. 4.83-4.90), or the
+/// reach area's centre where the vehicle file's `[gait] foothold = "reach_centre"` asks for the
+/// seed's simpler alternative (L961). Its z is the transfer height of `profile`.
+pub fn place_point(
+    leg: LegId,
+    foot: &Foot,
+    cmd: &PlanarVelocity,
+    profile: GaitProfile,
+    ground: Option<&GroundPlane>,
+    ctx: &Context,
+) -> nalgebra::Point3<f64> {
+    let cfg = ctx.vehicle.config();
+    let e = ctx.vehicle.reach(leg).centre_xy_m;
+    let xy = match cfg.gait.foothold {
+        FootholdRule::ReachCentre => e,
+        FootholdRule::Arc => foothold(
+            &e,
+            cmd,
+            &Point2::new(foot.desired_pos_body_m.x, foot.desired_pos_body_m.y),
+            match profile {
+                GaitProfile::Seed => cfg.geometry.reach_radius_m,
+                GaitProfile::Governed => cfg.gait.place_fraction * cfg.geometry.reach_radius_m,
+            },
+            cfg.dual_tripod.small_turn_fraction,
+            0.0,
+        )
+        .xy(),
+    };
+    transfer_point(xy, profile, foot, ground, ctx)
+}
+
+/// `xy` at the transfer height of `profile` for `foot`.
+pub fn transfer_point(
+    xy: Point2<f64>,
+    profile: GaitProfile,
+    foot: &Foot,
+    ground: Option<&GroundPlane>,
+    ctx: &Context,
+) -> nalgebra::Point3<f64> {
+    let cfg = ctx.vehicle.config();
+    nalgebra::Point3::new(
+        xy.x,
+        xy.y,
+        lift_target_z_m(profile, foot, &xy, ground, cfg, ctx.step_height_m),
+    )
 }
 
 #[cfg(test)]

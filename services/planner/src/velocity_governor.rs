@@ -18,8 +18,9 @@ use hexapod_vehicle::{GaitProfile, LEG_COUNT, LegId};
 use nalgebra::{Point3, Vector2};
 
 use crate::context::Context;
-use crate::foot::{Foot, FootPhase, TransferState, place_point};
+use crate::foot::{Foot, FootPhase, TransferState};
 use crate::gait;
+use crate::gait::place_point;
 use crate::ground_plane::GroundPlane;
 
 /// Below this the stick asks for nothing: the factor is 1.

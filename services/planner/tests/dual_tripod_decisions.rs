@@ -256,7 +256,7 @@ fn special_section_touchdown_sets_ground_and_only_the_old_tripod_is_lifted_and_r
 /// foothold ahead of the motion.
 #[test]
 fn the_original_special_section_and_the_reach_centre_foothold_aim_at_the_equilibrium_point() {
-    use hexapod_planner::foot::place_point;
+    use hexapod_planner::gait::place_point;
     use hexapod_vehicle::{FootholdRule, SpecialSectionRule};
     let with = |special: SpecialSectionRule, foothold: FootholdRule| {
         let mut config = osu().config().clone();

@@ -16,9 +16,10 @@ use nalgebra::Vector3;
 
 use crate::Warnings;
 use crate::context::Context;
+use crate::foot::descend;
 use crate::foot::{Foot, FootPhase, RateType, TransferState};
-use crate::foot::{descend, place_point, transfer_point};
 use crate::gait;
+use crate::gait::{place_point, transfer_point};
 use crate::ground_plane::GroundPlane;
 
 /// The sub-state of a SpecialSection (the listing's SpecialSubstates).
