@@ -43,8 +43,6 @@ pub(crate) struct Drain {
     thread: Option<std::thread::JoinHandle<anyhow::Result<()>>>,
     /// A sample taken while waiting, handed out first.
     pending: Option<Sample>,
-    /// The most the queue ever held.
-    peak: usize,
 }
 
 /// The topics the launcher reads, each optional (the summary's alone when not recording).
@@ -177,15 +175,13 @@ impl Drain {
             stop,
             thread: Some(thread),
             pending: None,
-            peak: 0,
         })
     }
 
     /// The next sample, if one is queued.
     pub(crate) fn next(&mut self) -> Option<Sample> {
         let s = self.pending.take().or_else(|| self.rx.try_recv().ok())?;
-        let was = self.queued.fetch_sub(1, Ordering::AcqRel);
-        self.peak = self.peak.max(was);
+        self.queued.fetch_sub(1, Ordering::AcqRel);
         Some(s)
     }
 
@@ -225,11 +221,6 @@ impl Drain {
             Some(Err(_)) => anyhow::bail!("the recorder's drain panicked"),
             None => Ok(()),
         }
-    }
-
-    /// The most samples the queue held at once.
-    pub(crate) fn peak(&self) -> usize {
-        self.peak
     }
 }
 

@@ -35,7 +35,7 @@ const TIP_GRACE_S: f64 = 1.0;
 const PASS_BUDGET: usize = 4096;
 
 /// What the loop keeps of the samples it has seen.
-pub(crate) struct Seen {
+struct Seen {
     /// The last tick of the run (its end tick less one).
     last_tick: u64,
     start_xy: Option<(f64, f64)>,
@@ -48,8 +48,6 @@ pub(crate) struct Seen {
     truth_tick: u64,
     /// A Feedback has come: the graph has started.
     heard: bool,
-    /// The vehicle tipped over at this tick (said once).
-    tipped_at: Option<u64>,
     /// Every sample's number, so that none is lost without a trace.
     seqs: SeqWatch,
 }
@@ -70,7 +68,7 @@ pub(crate) struct Loop<'a, 'r> {
 }
 
 impl Seen {
-    pub(crate) fn new(end_tick: u64, simulated: bool) -> Seen {
+    fn new(end_tick: u64, simulated: bool) -> Seen {
         Seen {
             // The run is complete when the last tick's Joints, the vehicle's truth for it and
             // the link's Status of it are in: they come from different processes, so any may
@@ -85,23 +83,7 @@ impl Seen {
             plan_tick: 0,
             truth_tick: 0,
             heard: false,
-            tipped_at: None,
             seqs: SeqWatch::default(),
-        }
-    }
-
-    /// The vehicle tipped over: said once, as an event.
-    fn tipped(&mut self, tick: u64, events: &Events) {
-        if self.tipped_at.is_none() {
-            self.tipped_at = Some(tick);
-            tracing::error!(tick, "the vehicle tipped over: its drives are stopped");
-            events.send(event(
-                tick,
-                EventKind::VehicleTipped,
-                Source::Launcher,
-                tick as i64,
-                "TIPPED: the vehicle tipped over; drives stopped",
-            ));
         }
     }
 
@@ -145,7 +127,8 @@ fn one(
             m.stamp.source != Source::Launcher as u32
         }};
     }
-    Ok(match sample {
+    let tipped_before = s.tipped_at_tick.is_some();
+    let talking = match sample {
         Sample::Command(m) => record!(topics::COMMAND, m),
         Sample::Key(m) => record!(topics::KEY, m),
         Sample::Teleop(m) => record!(topics::TELEOP, m),
@@ -161,9 +144,6 @@ fn one(
             let talking = record!(topics::PLAN, m);
             sink.view(|v| v.plan(m));
             s.plan(&m);
-            if let Some(t) = s.tipped_at_tick {
-                seen.tipped(t, events);
-            }
             timing.plan(&m);
             seen.plan_tick = seen.plan_tick.max(m.stamp.tick);
             talking
@@ -205,14 +185,23 @@ fn one(
             let talking = record!(topics::TRUTH, m);
             sink.view(|v| v.truth(m));
             s.truth(&m, &mut seen.start_xy);
-            if let Some(t) = s.tipped_at_tick {
-                seen.tipped(t, events);
-            }
             seen.truth_done |= m.stamp.tick >= seen.last_tick;
             seen.truth_tick = seen.truth_tick.max(m.stamp.tick);
             talking
         }
-    })
+    };
+    // The plan (TIPPED) or the truth that first says the vehicle tipped over: said once.
+    if let (false, Some(tick)) = (tipped_before, s.tipped_at_tick) {
+        tracing::error!(tick, "the vehicle tipped over: its drives are stopped");
+        events.send(event(
+            tick,
+            EventKind::VehicleTipped,
+            Source::Launcher,
+            tick as i64,
+            "TIPPED: the vehicle tipped over; drives stopped",
+        ));
+    }
+    Ok(talking)
 }
 
 impl Loop<'_, '_> {
@@ -221,9 +210,17 @@ impl Loop<'_, '_> {
         (TIP_GRACE_S / self.opts.dt_s).ceil() as u64
     }
 
-    /// Records every sample until the run is complete, interrupted or faulted. Returns the
-    /// last tick seen.
-    pub(crate) fn run(&mut self, seen: &mut Seen) -> anyhow::Result<u64> {
+    /// Records every sample until the run is complete, interrupted or faulted, then ends it
+    /// ([`Loop::stop`]).
+    pub(crate) fn record(&mut self) -> anyhow::Result<()> {
+        let mut seen = Seen::new(self.end_tick, self.opts.device.is_none());
+        self.run(&mut seen)?;
+        self.stop(&mut seen);
+        Ok(())
+    }
+
+    /// The loop of [`Loop::record`].
+    fn run(&mut self, seen: &mut Seen) -> anyhow::Result<()> {
         let simulated = self.opts.device.is_none();
         let mut watch = LateWatch::new(self.opts.dt_s);
         let mut last_progress = Instant::now();
@@ -246,28 +243,28 @@ impl Loop<'_, '_> {
                     Ok(talking) => any |= talking,
                     Err(f) => {
                         self.summary.faults.push(f);
-                        return Ok(seen.tick_now);
+                        return Ok(());
                     }
                 }
             }
             if self.drain.failed() {
                 let why = self.drain.failure();
                 self.summary.faults.push(format!("{why:#}"));
-                return Ok(seen.tick_now);
+                return Ok(());
             }
             if let Some(stop) = self.pass(seen, &mut watch)? {
                 if let Err(f) = stop {
                     self.summary.faults.push(f);
                 }
-                return Ok(seen.tick_now);
+                return Ok(());
             }
             let tip_grace = self.tip_grace_ticks();
             let s = &mut *self.summary;
-            if let Some(t) = seen.tipped_at
+            if let Some(t) = s.tipped_at_tick
                 && s.ticks > t + tip_grace
             {
                 // The aftermath of a tip is recorded for a second; then the run ends.
-                return Ok(seen.tick_now);
+                return Ok(());
             }
             if any {
                 if silent_reported {
@@ -286,7 +283,7 @@ impl Loop<'_, '_> {
             if seen.complete() {
                 // Complete, and one more pass found nothing: the samples published between
                 // the last ticks' Joints and their Feedback are all recorded.
-                return Ok(seen.tick_now);
+                return Ok(());
             }
             let silent = last_progress.elapsed();
             if seen.truth_done && !self.opts.lockstep && silent > END_GRACE {
@@ -301,7 +298,7 @@ impl Loop<'_, '_> {
                     "the vehicle ended before the control path reached its last tick",
                 ));
                 s.late_episodes += 1;
-                return Ok(seen.tick_now);
+                return Ok(());
             }
             if !self.opts.lockstep && silent > SILENT_EVENT && !silent_reported {
                 // The vehicle (or its line) went quiet: recorded, and waited for.
@@ -333,7 +330,7 @@ impl Loop<'_, '_> {
                         " at its start: no Feedback ever came"
                     }
                 ));
-                return Ok(seen.tick_now);
+                return Ok(());
             }
             // Sleep a little: the drain wakes on the Joints, and the loop on what it queued.
             self.drain
@@ -422,7 +419,7 @@ impl Loop<'_, '_> {
     /// The end of a run: an early end is a fault; the cause of a failed run is an Event, once;
     /// the Stopped event; then the samples the drain still holds, each recorded (a write
     /// error is a fault).
-    pub(crate) fn stop(&mut self, seen: &mut Seen) {
+    fn stop(&mut self, seen: &mut Seen) {
         let tick_now = seen.tick_now;
         if let Some(p) = self.probe.take() {
             let (rest, _) = p.finish();

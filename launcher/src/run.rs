@@ -30,7 +30,7 @@ use crate::drain::{Drain, DrainOptions};
 use crate::events::Events;
 use crate::graph_config::{Ipc, OnRecordError, Scheduling, Supervision};
 use crate::graph_spec::{self, Launch};
-use crate::record::{Loop, Seen};
+use crate::record::Loop;
 use crate::recording_file::RecordingFile;
 use crate::supervisor::{Services, event};
 use hexapod_recording::recorder::Recorder;
@@ -533,10 +533,7 @@ impl Setup {
                 monotonic_ns() % 1_000_000_000
             )
         });
-        if !crate::work_dir::valid_prefix(&prefix) {
-            return Err(crate::work_dir::WorkDirError::BadPrefix(prefix).into());
-        }
-        let work = crate::work_dir::runs_dir()?.join(&prefix);
+        let work = crate::work_dir::WorkDir::path_for(&prefix)?;
         // The scenario's gait profile: the services get (and the recording keeps) the vehicle
         // file with it set, written into the run's work folder.
         let vehicle_override = match scenario.file.gait_profile.as_deref() {
@@ -736,7 +733,6 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     };
     let mut timing = hexapod_analysis::profile::Timing::new(opts.dt_s);
     let probe = start_stall_probe(opts, &events, &mut timing)?;
-    let mut seen = Seen::new(setup.timeline.end_tick, opts.device.is_none());
     let mut recorder = Loop {
         opts,
         end_tick: setup.timeline.end_tick,
@@ -750,12 +746,8 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         timing: &mut timing,
         probe,
     };
-    recorder.run(&mut seen)?;
-    recorder.stop(&mut seen);
+    recorder.record()?;
     drop(recorder);
-    if drain.peak() > 0 {
-        tracing::debug!(peak = drain.peak(), "the recorder's drain queue");
-    }
     services.stop();
     s.restarts = services
         .list

@@ -100,7 +100,7 @@ pub fn runs_dir() -> Result<PathBuf, WorkDirError> {
 }
 
 /// Whether `prefix` is a plain name (a folder's and an iceoryx2 prefix's).
-pub fn valid_prefix(prefix: &str) -> bool {
+fn valid_prefix(prefix: &str) -> bool {
     (1..=64).contains(&prefix.len())
         && prefix != "."
         && prefix != ".."
@@ -186,10 +186,7 @@ impl WorkDir {
     /// The work folder of the run with `prefix`: new, or a dead run's of the same prefix
     /// cleaned first. A live run's, or a folder that is not a run's, is refused.
     pub fn create(prefix: &str) -> Result<WorkDir, WorkDirError> {
-        if !valid_prefix(prefix) {
-            return Err(WorkDirError::BadPrefix(prefix.to_owned()));
-        }
-        let path = runs_dir()?.join(prefix);
+        let path = WorkDir::path_for(prefix)?;
         if std::fs::symlink_metadata(&path).is_ok() {
             match look(&path) {
                 Found::Live => return Err(WorkDirError::InUse(prefix.to_owned())),
@@ -223,6 +220,14 @@ impl WorkDir {
             let _ = writeln!(&*lock, "{} {prefix}", std::process::id());
         }
         Ok(WorkDir { path, _lock: lock })
+    }
+
+    /// Where the work folder of the run with `prefix` is (a plain name: [`valid_prefix`]).
+    pub fn path_for(prefix: &str) -> Result<PathBuf, WorkDirError> {
+        if !valid_prefix(prefix) {
+            return Err(WorkDirError::BadPrefix(prefix.to_owned()));
+        }
+        Ok(runs_dir()?.join(prefix))
     }
 
     /// The folder.
