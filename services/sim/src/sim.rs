@@ -340,7 +340,7 @@ impl Simulator {
                 } else {
                     next.anchors = anchors;
                     self.apply(&mut next, &eq, &feet, &terrain);
-                    self.keep_out_of_faces(state, &mut next, &terrain);
+                    self.keep_out_of_faces(state, &mut next, (&before, &feet), &terrain);
                 }
             }
             Err(reason) => next = Self::tipped(state, next.tick, reason),
@@ -355,9 +355,15 @@ impl Simulator {
     /// staying where along its move it met the face, and the face pushes back on it with its
     /// share of the weight against the move, which its force sensor feels, as on the real
     /// vehicle.
-    fn keep_out_of_faces(&self, state: &SimState, next: &mut SimState, terrain: &Terrain) {
-        let before = self.feet_body(state);
-        let after = self.feet_body(next);
+    /// `before` is where each foot stood last tick (world frame), `after` where the legs put it
+    /// this tick (body frame).
+    fn keep_out_of_faces(
+        &self,
+        state: &SimState,
+        next: &mut SimState,
+        (before, after): (&[Point3<f64>; LEG_COUNT], &[Point3<f64>; LEG_COUNT]),
+        terrain: &Terrain,
+    ) {
         let push = self.vehicle.weight_n() / LEG_COUNT as f64;
         let deep = |p: &Point3<f64>| terrain.height_m(p.x, p.y) - p.z > FACE_M;
         let rises = |a: &Point3<f64>, b: &Point3<f64>| {
@@ -368,10 +374,7 @@ impl Simulator {
             if next.anchors[i].is_some() {
                 continue;
             }
-            let (a, b) = (
-                state.pose.to_world(&before[i]),
-                next.pose.to_world(&after[i]),
-            );
+            let (a, b) = (before[i], next.pose.to_world(&after[i]));
             if !deep(&b) || deep(&a) || !rises(&a, &b) {
                 continue;
             }
