@@ -90,12 +90,35 @@ fn events_of(rec: &RecordedRun, kind: EventKind) -> Vec<String> {
 
 /// A scenario of `vehicle` that walks forward at full stick from the start for `duration_s`.
 fn walking(d: &Path, vehicle: &str, duration_s: f64) -> PathBuf {
+    walking_on(d, vehicle, duration_s, "")
+}
+
+/// [`walking`] on the ground `terrain` (scenario TOML).
+fn walking_on(d: &Path, vehicle: &str, duration_s: f64, terrain: &str) -> PathBuf {
     let path = d.join("walk.toml");
     std::fs::write(
         &path,
         format!(
-            "name = \"walk\"\nvehicle = {:?}\nduration_s = {duration_s}\n\n[[inputs]]\nat_s = 0.0\nmode = \"D\"\naxes = [0.0, 1.0, 0.0]\n",
+            "name = \"walk\"\nvehicle = {:?}\nduration_s = {duration_s}\n{terrain}\n[[inputs]]\nat_s = 0.0\nmode = \"D\"\naxes = [0.0, 1.0, 0.0]\n",
             workspace().join("configs/vehicles").join(vehicle)
+        ),
+    )
+    .unwrap();
+    path
+}
+
+/// A graph file at 100 Hz on a servo bus of `protocol` with the servo map of `robot`, and
+/// `extra` lines of `[link]`.
+fn bus_graph(d: &Path, protocol: &str, robot: &str, extra: &str) -> PathBuf {
+    let path = d.join("graph.toml");
+    std::fs::write(
+        &path,
+        format!(
+            "tick_hz = 100.0\n[link]\nprotocol = {protocol:?}\nrobot = {:?}\n{extra}",
+            workspace()
+                .join("configs/robots")
+                .join(robot)
+                .join("servos.toml")
         ),
     )
     .unwrap();
@@ -176,15 +199,12 @@ fn a_starved_recorder_reports_its_gap_fails_the_run_and_replay_reports_the_gap()
 fn a_silent_servo_bus_holds_the_body_then_turns_the_torque_off_and_fails_the_run() {
     let d = dir("silent-bus");
     let scenario = walking(&d, "phantomx.toml", 12.0);
-    let graph = d.join("graph.toml");
-    std::fs::write(
-        &graph,
-        format!(
-            "tick_hz = 100.0\n[link]\nprotocol = \"dynamixel2\"\nrobot = {:?}\nbus_policy = \"hold\"\n",
-            workspace().join("configs/robots/phantomx-xl430/servos.toml")
-        ),
-    )
-    .unwrap();
+    let graph = bus_graph(
+        &d,
+        "dynamixel2",
+        "phantomx-xl430",
+        "bus_policy = \"hold\"\n",
+    );
     let record = d.join("run.mcap");
     let prefix = format!("hxfssb{}_", std::process::id());
     let child = spawn(&[
@@ -251,16 +271,8 @@ fn a_silent_servo_bus_holds_the_body_then_turns_the_torque_off_and_fails_the_run
 #[test]
 fn a_servo_missing_at_start_fails_the_run_naming_it_once_without_restarts() {
     let d = dir("missing");
-    let graph = d.join("graph.toml");
     // The shipped supervision: restarts allowed. A missing servo is not mended by one.
-    std::fs::write(
-        &graph,
-        format!(
-            "tick_hz = 100.0\n[link]\nprotocol = \"dynamixel1\"\nrobot = {:?}\n",
-            workspace().join("configs/robots/phantomx/servos.toml")
-        ),
-    )
-    .unwrap();
+    let graph = bus_graph(&d, "dynamixel1", "phantomx", "");
     let record = d.join("run.mcap");
     let out = hexapod(&[
         "run",
@@ -668,15 +680,12 @@ fn every_number_has_a_range_and_every_input_is_a_regular_file() {
 fn a_vehicle_that_tips_says_tipped_stops_its_drives_and_fails_the_run() {
     let d = dir("tipped");
     // The README's ditch, walked at full stick in D: the vehicle falls into it.
-    let scenario = d.join("ditch-d.toml");
-    std::fs::write(
-        &scenario,
-        format!(
-            "vehicle = {:?}\nduration_s = 120.0\n[[terrain.ditches]]\nx_m = [1.0, 1.25]\ny_m = [-5.0, 5.0]\ndepth_m = 0.15\n[[inputs]]\nat_s = 0.0\nmode = \"D\"\naxes = [0.0, 1.0, 0.0]\n",
-            workspace().join("configs/vehicles/osu-hexapod.toml")
-        ),
-    )
-    .unwrap();
+    let scenario = walking_on(
+        &d,
+        "osu-hexapod.toml",
+        120.0,
+        "[[terrain.ditches]]\nx_m = [1.0, 1.25]\ny_m = [-5.0, 5.0]\ndepth_m = 0.15\n",
+    );
     let record = d.join("run.mcap");
     let out = short_run_of(&scenario, &record);
     let s = summary(&out);
