@@ -304,40 +304,13 @@ fn a_recording_shows_the_walk_in_3d_and_an_older_one_is_exported_so() {
 #[test]
 fn a_foxglove_teleop_panel_drives_the_vehicle_and_it_halts_when_the_twists_stop() {
     let port = free_port();
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("foxglove-teleop-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let record = dir.join("teleop.mcap");
-    let run = Command::new(env!("CARGO_BIN_EXE_hexapod"))
-        .current_dir(workspace())
-        .args([
-            "run",
-            "--scenario",
-            "configs/scenarios/teleop.toml",
-            "--ticks",
-            "1000",
-        ])
-        .args(["--foxglove", &format!("127.0.0.1:{port}")])
-        .args(["--prefix", &format!("hxfoxtele_{}_", std::process::id())])
-        .arg("--record")
-        .arg(&record)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    wait_for_server(port);
-    let client = Command::new("node")
-        .arg(workspace().join("tests/foxglove-client/teleop.mjs"))
-        .arg(format!("ws://127.0.0.1:{port}"))
-        .args(["3", "2", "0.02794"])
-        .output()
-        .unwrap();
-    assert!(
-        client.status.success(),
-        "{}",
-        String::from_utf8_lossy(&client.stderr)
+    let (out, r, record) = teleop_run(
+        "teleop",
+        &format!("127.0.0.1:{port}"),
+        port,
+        "1000",
+        &["3", "2", "0.02794"],
     );
-    let r: serde_json::Value = serde_json::from_slice(&client.stdout).unwrap();
     assert!(
         r["capabilities"]
             .as_array()
@@ -347,7 +320,6 @@ fn a_foxglove_teleop_panel_drives_the_vehicle_and_it_halts_when_the_twists_stop(
         "{r}"
     );
     assert!(r["sent"].as_u64().unwrap() > 40, "{r}");
-    let out = run.wait_with_output().unwrap();
     assert!(
         out.status.success(),
         "{}",
@@ -403,7 +375,7 @@ fn a_foxglove_teleop_panel_drives_the_vehicle_and_it_halts_when_the_twists_stop(
         "the body stopped: {} m after",
         x(end) - x(last + hold + 20)
     );
-    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::remove_dir_all(record.parent().unwrap()).unwrap();
 }
 
 /// Every service logs through `tracing`; the launcher collects the lines into the recording's
