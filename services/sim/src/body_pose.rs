@@ -96,6 +96,8 @@ const MAX_STEP_Z_M: f64 = 0.02;
 const MAX_STEP_RAD: f64 = 0.02;
 /// Relative residual at which the vertical balance has converged.
 const TOLERANCE: f64 = 1e-10;
+/// Relative residual accepted when Newton cycles on a foot at an edge instead of converging.
+const EDGE_TOLERANCE: f64 = 0.05;
 
 /// Solves the stance for body-frame feet `feet_body_m` and world anchors (`Some` for feet held
 /// by no-slip contact), starting from `guess`.
@@ -314,13 +316,18 @@ fn balance_vertical(
     };
     let tolerance = TOLERANCE * model.weight_n.max(1.0);
     let mut b = evaluate(pose, feet_body_m, anchors, terrain, faces, model);
+    let mut best: Option<(f64, Equilibrium)> = None;
     for _ in 0..MAX_NEWTON {
+        let here = Equilibrium {
+            pose: *pose,
+            force_n: b.force_n,
+            penetration_m: b.penetration_m,
+        };
         if b.loaded > 0 && b.residual.iter().all(|x| x.abs() <= tolerance) {
-            return Ok(Equilibrium {
-                pose: *pose,
-                force_n: b.force_n,
-                penetration_m: b.penetration_m,
-            });
+            return Ok(here);
+        }
+        if b.surrounds_cg && best.as_ref().is_none_or(|(n, _)| b.norm() < *n) {
+            best = Some((b.norm(), here));
         }
         let step = if b.loaded == 0 {
             // Airborne: drop until the lowest foot just touches.
@@ -382,7 +389,13 @@ fn balance_vertical(
             return Err(fail);
         }
     }
-    Err(fail)
+    // A foot on an edge (a riser's, as it rises past it) touches at one sub-millimetre step of
+    // the pose and not at the next, and Newton cycles between the two: the real foot rocks on
+    // the edge. The closest balance on feet around the CG stands, within a few per cent.
+    match best {
+        Some((norm, eq)) if norm <= EDGE_TOLERANCE * model.weight_n => Ok(eq),
+        _ => Err(fail),
+    }
 }
 
 /// A balanced stance is stable only with at least three loaded feet around the CG.

@@ -131,6 +131,9 @@ const GIVEN_WAY_M: f64 = 1e-3;
 /// slope of a rock or an incline never rises this much; a riser or a wall does).
 pub const FACE_M: f64 = 3e-3;
 
+/// How far from a face a foot it stopped is left, m (about a foot's radius).
+const FACE_STANDOFF_M: f64 = 5e-3;
+
 /// Bisections that find where a move met a face (to a thousandth of the move).
 const FACE_BISECTIONS: usize = 10;
 
@@ -378,17 +381,37 @@ impl Simulator {
             if !deep(&b) || deep(&a) || !rises(&a, &b) {
                 continue;
             }
-            // The last point of the move still out of the face (bisection).
+            // The face stops the move across it, not along it: a foot pressed up (or down) and
+            // into a riser slides up (or down) its face. Where it stands after the vertical
+            // move, the last point of the horizontal move still out of the face (bisection);
+            // when the vertical move alone goes into the ground, the last point of the whole
+            // move.
+            let slid = Point3::new(a.x, a.y, b.z);
+            let path = |s: f64| {
+                if deep(&slid) {
+                    a + (b - a) * s
+                } else {
+                    slid + (b - slid) * s
+                }
+            };
             let (mut lo, mut hi) = (0.0, 1.0);
             for _ in 0..FACE_BISECTIONS {
                 let mid = 0.5 * (lo + hi);
-                if deep(&(a + (b - a) * mid)) {
+                if deep(&path(mid)) {
                     hi = mid;
                 } else {
                     lo = mid;
                 }
             }
-            let at = a + (b - a) * lo;
+            // A standoff from the face (never back past where the foot was): a foot left on
+            // the line of a riser would stand on its edge or beside it at the next
+            // millimetre of the body's sway, which no balance settles.
+            let mut back = a - b;
+            back.z = 0.0;
+            let back = back.try_normalize(1e-12).unwrap_or_default();
+            let met = path(lo);
+            let room = (met.xy() - a.xy()).norm().min(FACE_STANDOFF_M);
+            let at = met + back * room;
             let at_body = next.pose.rotation().inverse() * (at - next.pose.position_world_m);
             // The leg as it stands at the face; where that is past its reach, as it stood last
             // tick (the foot was out of the face then).
@@ -401,9 +424,7 @@ impl Simulator {
                     rate: 0.0,
                 };
             }
-            let mut back = a - b;
-            back.z = 0.0;
-            next.face_push_n[i] = back.try_normalize(1e-12).unwrap_or_default() * push;
+            next.face_push_n[i] = back * push;
         }
     }
 
