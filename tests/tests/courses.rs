@@ -17,10 +17,11 @@ fn course(extra: &str) -> Course {
 
 #[test]
 fn a_short_curve_is_driven_through_each_assignment_within_its_lane() {
-    // Posts 2.9 m beside the start of the lane: clear of the ASV turning in place (its corners
-    // sweep 3.07 m), as the turning-centre operator does to drive sideways.
+    // Posts 3.1 m beside the start of the lane, where the turning-centre operator turns the
+    // ASV to drive sideways: clear of its corners turning in place (they sweep 3.07 m). (At
+    // 2.9 m a leg hovering in its swing passes within centimetres of them.)
     let c = course(
-        "[[terrain.cylinders]]\nat_m = [2.5, 3.4]\nradius_m = 0.5\nheight_m = 1.0\n[[terrain.cylinders]]\nat_m = [2.5, -3.4]\nradius_m = 0.5\nheight_m = 1.0\n",
+        "[[terrain.cylinders]]\nat_m = [2.5, 3.6]\nradius_m = 0.5\nheight_m = 1.0\n[[terrain.cylinders]]\nat_m = [2.5, -3.6]\nradius_m = 0.5\nheight_m = 1.0\n",
     );
     for assignment in ASSIGNMENTS {
         let r = run_course(&c, assignment, DT).unwrap();

@@ -70,12 +70,16 @@ pub struct Foot {
     pub rate_type: RateType,
     /// Vertical force reading captured while airborne (the listing's ZeroForce tare, AX 5.9).
     pub force_tare_n: f64,
-    /// The body-frame height of the ground point the foot last lifted from: the default gait
-    /// profile's step rises the step height above it ([`crate::gait::lift_target_z_m`]).
+    /// The body-frame height of the ground point the foot last lifted from, carried with the
+    /// body's motion since ([`mix`]): the default gait profile's step rises the step height
+    /// above it ([`crate::gait::lift_target_z_m`]).
     pub lift_from_z_m: f64,
     /// How much higher than the step height this transfer rises: raised each time the swing
     /// meets a face it cannot pass (the elevator reflex, [`crate::gait::elevate`]).
     pub clearance_m: f64,
+    /// The elevator reflex interrupted this foot's placement: once over its foothold at the
+    /// new height it descends again by itself (its tripod was already ordered down).
+    pub place_after_rise: bool,
 }
 
 impl Foot {
@@ -91,6 +95,7 @@ impl Foot {
             force_tare_n: 0.0,
             lift_from_z_m: desired_pos_body_m.z,
             clearance_m: 0.0,
+            place_after_rise: false,
         }
     }
 
@@ -100,6 +105,7 @@ impl Foot {
         self.transfer = TransferState::LiftOff;
         self.lift_from_z_m = self.desired_pos_body_m.z;
         self.clearance_m = 0.0;
+        self.place_after_rise = false;
     }
 
     /// Plans a rate of the given type.
@@ -137,6 +143,12 @@ pub fn mix(feet: &mut [Foot], body: &BodyRates, dt_s: f64) {
             RateType::Absolute => f.planned_rate_m_s,
         };
         f.desired_pos_body_m += f.desired_rate_body_m_s * dt_s;
+        // The ground point a transfer foot left moves in the body frame as the body moves (the
+        // body servo raises and lowers it, and tilts it): the step stays a step above that
+        // ground, so a foot hovering while the body sinks is not carried down into the ground.
+        if f.phase == FootPhase::Transfer {
+            f.lift_from_z_m += ground.z * dt_s;
+        }
     }
 }
 
@@ -218,5 +230,24 @@ mod tests {
         assert!((feet[0].desired_rate_body_m_s - want).norm() < 1e-15);
         assert_eq!(feet[1].desired_rate_body_m_s, Vector3::zeros());
         assert_eq!(feet[1].desired_pos_body_m, Point3::new(0.5, 0.6, -0.45));
+    }
+
+    #[test]
+    fn a_transfer_foot_keeps_the_height_of_the_ground_it_left_as_the_body_sinks() {
+        let sinking = BodyRates {
+            linear_m_s: Vector3::new(0.0, 0.0, -0.02),
+            angular_rad_s: Vector3::zeros(),
+        };
+        let mut feet = [Foot::standing(Point3::new(0.5, 0.6, -0.45)); 2];
+        feet[1].lift();
+        feet[1].plan(Vector3::zeros(), RateType::Absolute);
+        for _ in 0..100 {
+            mix(&mut feet, &sinking, 0.01);
+        }
+        // The ground came 2 cm closer to the body; a hovering foot's step rises with it.
+        assert!((feet[1].lift_from_z_m - (-0.43)).abs() < 1e-12);
+        // A support foot's record is not a transfer's and is left alone.
+        assert_eq!(feet[0].lift_from_z_m, -0.45);
+        assert!((feet[0].desired_pos_body_m.z - (-0.43)).abs() < 1e-12);
     }
 }

@@ -83,18 +83,22 @@ pub fn special_section_rates(profile: GaitProfile, cfg: &VehicleConfig) -> Trans
 /// The elevator reflex (Espenschied, Quinn, Beer and Chiel 1996): a swinging foot that pushes
 /// against something it cannot pass (its horizontal force past the contact threshold) stops
 /// where it stands, rises a step height more (within its reach), and goes on. The operator's
-/// step height is a minimum, not a ceiling. Returns whether it was raised.
+/// step height is a minimum, not a ceiling. A foot being placed that meets a face before it
+/// touches down (it came down against a riser's edge) does the same, and descends again once
+/// over its foothold ([`Foot::place_after_rise`]). Returns whether it was raised.
 pub fn elevate(
     foot: &mut Foot,
     actual: &Point3<f64>,
-    push_n: f64,
+    (push_n, contact): (f64, bool),
     cfg: &VehicleConfig,
     step_height_m: f64,
 ) -> bool {
-    let swinging = matches!(
-        foot.transfer,
-        TransferState::LiftOff | TransferState::Return
-    );
+    let placing = foot.transfer == TransferState::PlaceDown && !contact;
+    let swinging = placing
+        || matches!(
+            foot.transfer,
+            TransferState::LiftOff | TransferState::Return
+        );
     if cfg.gait.profile != GaitProfile::Governed
         || !swinging
         || push_n < cfg.thresholds.contact_other_n
@@ -109,6 +113,7 @@ pub fn elevate(
     if foot.desired_pos_body_m.z >= foot.lift_from_z_m + step_height_m + foot.clearance_m {
         foot.clearance_m = (foot.clearance_m + step_height_m).min(room);
     }
+    foot.place_after_rise |= placing;
     foot.transfer = TransferState::LiftOff;
     true
 }
@@ -182,10 +187,22 @@ mod tests {
         let actual = Point3::new(0.72, 0.6, -0.45 + step);
         let threshold = cfg.thresholds.contact_other_n;
         // A push below the threshold is no face.
-        assert!(!elevate(&mut foot, &actual, 0.5 * threshold, &cfg, step));
+        assert!(!elevate(
+            &mut foot,
+            &actual,
+            (0.5 * threshold, false),
+            &cfg,
+            step
+        ));
         assert_eq!(foot.transfer, TransferState::Return);
         // Against a face: held where it stands, back to rising, a step higher.
-        assert!(elevate(&mut foot, &actual, 2.0 * threshold, &cfg, step));
+        assert!(elevate(
+            &mut foot,
+            &actual,
+            (2.0 * threshold, false),
+            &cfg,
+            step
+        ));
         assert_eq!(foot.transfer, TransferState::LiftOff);
         assert_eq!(
             (foot.desired_pos_body_m.x, foot.desired_pos_body_m.y),
@@ -193,24 +210,56 @@ mod tests {
         );
         assert!((foot.clearance_m - step).abs() < 1e-12);
         // Pushing again while it rises to the new height: not higher yet.
-        assert!(elevate(&mut foot, &actual, 2.0 * threshold, &cfg, step));
+        assert!(elevate(
+            &mut foot,
+            &actual,
+            (2.0 * threshold, false),
+            &cfg,
+            step
+        ));
         assert!((foot.clearance_m - step).abs() < 1e-12);
         // At the new height and still against it: higher again, but never past the reach.
         for _ in 0..100 {
             foot.desired_pos_body_m.z = foot.lift_from_z_m + step + foot.clearance_m;
-            elevate(&mut foot, &actual, 2.0 * threshold, &cfg, step);
+            elevate(&mut foot, &actual, (2.0 * threshold, false), &cfg, step);
         }
         let top = foot.lift_from_z_m + step + foot.clearance_m;
         assert!((top - cfg.geometry.foot_z_max_m).abs() < 1e-9, "{top}");
         // A new lift starts at the operator's step height again.
         foot.lift();
         assert_eq!(foot.clearance_m, 0.0);
+        // A foot being placed that comes down against a riser's edge before it touches: up
+        // again, and down by itself once over its foothold.
+        let mut placing = Foot::standing(Point3::new(0.7, 0.6, -0.45));
+        placing.lift();
+        placing.transfer = TransferState::PlaceDown;
+        assert!(elevate(
+            &mut placing,
+            &actual,
+            (2.0 * threshold, false),
+            &cfg,
+            step
+        ));
+        assert_eq!(placing.transfer, TransferState::LiftOff);
+        assert!(placing.place_after_rise);
+        // Once it has touched down, a push is the ground's friction, not a face.
+        let mut landed = placing;
+        landed.transfer = TransferState::PlaceDown;
+        landed.place_after_rise = false;
+        assert!(!elevate(
+            &mut landed,
+            &actual,
+            (2.0 * threshold, true),
+            &cfg,
+            step
+        ));
+        assert_eq!(landed.transfer, TransferState::PlaceDown);
         // A foot on the ground is never raised.
         let mut standing = Foot::standing(Point3::new(0.7, 0.6, -0.45));
         assert!(!elevate(
             &mut standing,
             &actual,
-            2.0 * threshold,
+            (2.0 * threshold, true),
             &cfg,
             step
         ));

@@ -337,7 +337,7 @@ fn transfer_phase(
     gait::elevate(
         foot,
         &ctx.actual_pos_body_m[i],
-        ctx.push_n[i],
+        (ctx.push_n[i], ctx.contact[i]),
         cfg,
         ctx.step_height_m,
     );
@@ -389,12 +389,16 @@ fn transfer_phase(
             let delta = place_point(leg, foot, cmd, cfg.gait.profile, ground, ctx)
                 - foot.desired_pos_body_m;
             let distance = delta.norm();
-            let rate = if distance > cfg.rates.arrival_tolerance_m {
-                delta * (rates.return_m_s / distance)
+            if distance > cfg.rates.arrival_tolerance_m {
+                foot.plan(delta * (rates.return_m_s / distance), RateType::Absolute);
+            } else if foot.place_after_rise {
+                // Over its foothold again after the elevator reflex: down, as it was ordered.
+                foot.place_after_rise = false;
+                foot.transfer = TransferState::PlaceDown;
+                descend(leg, foot, rates.place_m_s, ctx, warnings);
             } else {
-                Vector3::zeros()
-            };
-            foot.plan(rate, RateType::Absolute);
+                foot.plan(Vector3::zeros(), RateType::Absolute);
+            }
         }
         TransferState::PlaceDown => descend(leg, foot, rates.place_m_s, ctx, warnings),
     }

@@ -1,0 +1,145 @@
+//! Rough ground in Dual Tripod at full stick (OSU Hexapod, default gait): a riser of the step
+//! height and twice it, the README's ditch scenario and a narrow deep ditch are crossed without
+//! a tip. A swing that meets a riser is stopped at its face, feels the push and rises over it
+//! (the elevator reflex); a foot that hovers while the body sinks is not carried into the ground.
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
+
+use std::path::Path;
+
+use hexapod_closed_loop::ClosedLoop;
+use hexapod_closed_loop::gait_bench::sequence;
+use hexapod_planner::{Command, Mode, Warnings};
+use hexapod_sim::Scenario;
+use hexapod_vehicle::LegId;
+
+const DT: f64 = 0.01;
+
+fn scenarios_dir() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/scenarios")
+}
+
+fn stood(scenario: Scenario) -> ClosedLoop {
+    let mut cl = ClosedLoop::new(scenario, DT);
+    sequence(&mut cl, Mode::Normalize, 60_000).unwrap();
+    sequence(&mut cl, Mode::TripodInitialize, 10_000).unwrap();
+    cl
+}
+
+/// What a drive did.
+#[derive(Debug, Default)]
+struct Drive {
+    /// Forward travel of the body, m.
+    travel_m: f64,
+    /// The vehicle tipped.
+    tipped: bool,
+    /// Ticks a swinging foot was held at a face of the ground.
+    face_ticks: u64,
+    /// The planner said `TIPPED`.
+    tipped_warning: bool,
+    /// Lowest the body's true height above the ground under its origin went, m.
+    min_clearance_m: f64,
+}
+
+/// Drives straight forward at full stick until the body is `past_m` ahead of where it stood,
+/// the vehicle tips, or the stick has asked for `past_m / min_travel_ratio`.
+fn forward(mut cl: ClosedLoop, past_m: f64, min_travel_ratio: f64) -> Drive {
+    let speed = cl.planner().vehicle().config().joystick.tripod_linear_m_s;
+    let start = cl.simulator().truth(cl.sim_state()).pose.position_world_m;
+    let mut d = Drive {
+        min_clearance_m: f64::INFINITY,
+        ..Drive::default()
+    };
+    let command = Command::new(Mode::DualTripod, [0.0, 1.0, 0.0]);
+    let ticks = (past_m / min_travel_ratio / speed / DT).ceil() as u64;
+    for _ in 0..ticks {
+        let t = cl.step(&command);
+        let face = cl.sim_state().face_push_n.iter().any(|f| f.norm() > 0.0);
+        d.face_ticks += u64::from(face);
+        d.tipped_warning |= t.plan.warnings.has(Warnings::TIPPED);
+        let p = t.truth.pose.position_world_m;
+        let ground = cl.simulator().terrain().height_m(p.x, p.y);
+        d.min_clearance_m = d.min_clearance_m.min(p.z - ground);
+        d.travel_m = p.x - start.x;
+        if t.truth.tipped_over {
+            d.tipped = true;
+            break;
+        }
+        if d.travel_m >= past_m {
+            break;
+        }
+    }
+    d
+}
+
+/// A flight of `count` steps of `rise_m` (treads 0.5 m), the first riser 1 m ahead.
+fn steps(rise_m: f64, count: usize) -> Scenario {
+    let mut text = String::from("name = \"steps\"\nvehicle = \"../vehicles/osu-hexapod.toml\"\n");
+    for k in 0..count {
+        // Platforms combine by their highest: step k covers from its riser onward.
+        text += &format!(
+            "[[terrain.platforms]]\nx_m = [{}, 50.0]\ny_m = [-50.0, 50.0]\nheight_m = {}\n",
+            1.0 + 0.5 * k as f64,
+            rise_m * (k + 1) as f64
+        );
+    }
+    Scenario::from_toml_str(&text, "steps", &scenarios_dir()).unwrap()
+}
+
+/// Where the rear feet have left an obstacle whose far edge is `x_m` ahead (they stand about
+/// 0.6 m behind the body's origin).
+fn rear_feet_past(cl: &ClosedLoop, x_m: f64) -> f64 {
+    let rear = LegId::ALL
+        .iter()
+        .map(|&l| cl.planner().vehicle().reach(l).centre_xy_m.x)
+        .fold(f64::INFINITY, f64::min);
+    x_m - rear + cl.planner().vehicle().config().geometry.reach_radius_m
+}
+
+#[test]
+fn flights_of_steps_one_and_two_step_heights_high_are_climbed_without_a_tip() {
+    for rise_m in [0.0508, 0.1016] {
+        let cl = stood(steps(rise_m, 3));
+        // Past the last riser (2 m ahead) with every foot, at 70 % of the stick or better.
+        let past = rear_feet_past(&cl, 2.0);
+        let d = forward(cl, past, 0.7);
+        assert!(!d.tipped && !d.tipped_warning, "rise {rise_m}: {d:?}");
+        assert!(
+            d.face_ticks > 0,
+            "rise {rise_m}: a swing met a riser: {d:?}"
+        );
+        assert!(
+            d.travel_m >= past,
+            "rise {rise_m}: crossed the flight: {d:?}"
+        );
+    }
+}
+
+#[test]
+fn the_readmes_ditch_is_crossed_at_full_stick() {
+    let scenario = Scenario::load(scenarios_dir().join("ditch.toml")).unwrap();
+    let cl = stood(scenario);
+    // The ditch is 1-1.25 m ahead.
+    let past = rear_feet_past(&cl, 1.25);
+    let d = forward(cl, past, 0.7);
+    assert!(!d.tipped && !d.tipped_warning, "{d:?}");
+    assert!(d.travel_m >= past, "{d:?}");
+}
+
+#[test]
+fn a_narrow_deep_ditch_is_crossed_and_the_body_never_sinks_into_it() {
+    // 12 cm wide, 20 cm deep: inside the leg's vertical reach.
+    let text = "name = \"narrow ditch\"\nvehicle = \"../vehicles/osu-hexapod.toml\"\n[[terrain.ditches]]\nx_m = [1.0, 1.12]\ny_m = [-5.0, 5.0]\ndepth_m = 0.2\n";
+    let cl = stood(Scenario::from_toml_str(text, "narrow ditch", &scenarios_dir()).unwrap());
+    let height = cl
+        .planner()
+        .vehicle()
+        .config()
+        .geometry
+        .normalized_body_height_m;
+    let past = rear_feet_past(&cl, 1.12);
+    let d = forward(cl, past, 0.7);
+    assert!(!d.tipped && !d.tipped_warning, "{d:?}");
+    assert!(d.travel_m >= past, "{d:?}");
+    // The body keeps well above the ground it walks on.
+    assert!(d.min_clearance_m > 0.8 * height, "{d:?}");
+}
