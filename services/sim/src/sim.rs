@@ -343,7 +343,7 @@ impl Simulator {
                 } else {
                     next.anchors = anchors;
                     self.apply(&mut next, &eq, &feet, &terrain);
-                    self.keep_out_of_faces(state, &mut next, (&before, &feet), &terrain);
+                    self.keep_out_of_faces(state, &mut next, (&before, &feet), &terrain, dt_s);
                 }
             }
             Err(reason) => next = Self::tipped(state, next.tick, reason),
@@ -366,6 +366,7 @@ impl Simulator {
         next: &mut SimState,
         (before, after): (&[Point3<f64>; LEG_COUNT], &[Point3<f64>; LEG_COUNT]),
         terrain: &Terrain,
+        dt_s: f64,
     ) {
         let push = self.vehicle.weight_n() / LEG_COUNT as f64;
         let deep = |p: &Point3<f64>| terrain.height_m(p.x, p.y) - p.z > FACE_M;
@@ -418,10 +419,12 @@ impl Simulator {
             let q = leg
                 .inverse(&Point3::from(at_body))
                 .map_or_else(|_| state.joints[i].map(|j| j.position), |q| q.0.into());
-            for (joint, position) in next.joints[i].iter_mut().zip(q) {
+            // Each joint moved as far as the face let it: that is its rate this tick (zero
+            // for a foot held still, the slide's for one sliding along the face).
+            for ((joint, position), was) in next.joints[i].iter_mut().zip(q).zip(state.joints[i]) {
                 *joint = JointState {
                     position,
-                    rate: 0.0,
+                    rate: (position - was.position) / dt_s,
                 };
             }
             next.face_push_n[i] = back * push;
