@@ -49,3 +49,29 @@ pub fn regulate(body: &mut BodyRates, feet: &[Foot; LEG_COUNT], ctx: &Context) {
         body.linear_m_s.z += (HEIGHT_GAIN_PER_S * error).clamp(-limit, limit);
     }
 }
+
+/// How fast the body lowers so that a foot with no ground within its reach finds it (the
+/// default profile, [`crate::foothold_search::out_of_reach`]): down at the Normalize Body
+/// elevation rate while some foot hangs out of reach and every support foot has a step height
+/// of room above it; `None` when no foot needs it.
+pub fn lower_for_reach(feet: &[Foot; LEG_COUNT], ctx: &Context) -> Option<f64> {
+    let cfg = ctx.vehicle.config();
+    if cfg.gait.profile != GaitProfile::Governed {
+        return None;
+    }
+    let hanging = hexapod_vehicle::LegId::ALL
+        .iter()
+        .any(|&l| crate::foothold_search::out_of_reach(l, &feet[l.index()], ctx));
+    if !hanging {
+        return None;
+    }
+    let room = feet
+        .iter()
+        .filter(|f| f.phase == FootPhase::Support)
+        .all(|f| f.desired_pos_body_m.z < cfg.geometry.foot_z_max_m - ctx.step_height_m);
+    Some(if room {
+        -cfg.normalize.elevation_rate_m_s
+    } else {
+        0.0
+    })
+}

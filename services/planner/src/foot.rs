@@ -53,6 +53,35 @@ pub struct BodyRates {
     pub angular_rad_s: Vector3<f64>,
 }
 
+/// Where a foot's search stands.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Search {
+    /// Placing, no search (or between candidates: descending on one).
+    #[default]
+    Placing,
+    /// No ground: rising back to the hover height before it moves.
+    Rising {
+        /// The body-frame foothold it will try.
+        to_xy_m: Point2<f64>,
+    },
+    /// Moving over the next foothold at the hover height.
+    Moving {
+        /// The body-frame foothold it tries.
+        to_xy_m: Point2<f64>,
+    },
+}
+
+/// The search state of one foot for its present placement.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FootholdSearch {
+    /// Its stage.
+    pub search: Search,
+    /// Candidates tried so far.
+    pub tried: u8,
+    /// Where the first placement found no ground (body frame): the candidates lie round it.
+    pub failed_xy_m: Option<Point2<f64>>,
+}
+
 /// One foot as the planner sees it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Foot {
@@ -80,6 +109,9 @@ pub struct Foot {
     /// The elevator reflex interrupted this foot's placement: once over its foothold at the
     /// new height it descends again by itself (its tripod was already ordered down).
     pub place_after_rise: bool,
+    /// The search for another foothold of this placement (the searching reflex,
+    /// [`crate::foothold_search`]).
+    pub search: FootholdSearch,
 }
 
 impl Foot {
@@ -96,6 +128,7 @@ impl Foot {
             lift_from_z_m: desired_pos_body_m.z,
             clearance_m: 0.0,
             place_after_rise: false,
+            search: FootholdSearch::default(),
         }
     }
 
@@ -106,6 +139,7 @@ impl Foot {
         self.lift_from_z_m = self.desired_pos_body_m.z;
         self.clearance_m = 0.0;
         self.place_after_rise = false;
+        self.search = FootholdSearch::default();
     }
 
     /// Plans a rate of the given type.

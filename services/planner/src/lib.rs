@@ -13,6 +13,8 @@
 //! * [`foot`]: per-foot state, the Relative/Absolute foot-rate mixing (AX 3.5, 10.1), and the
 //!   foot moves the modes share (foothold, descend).
 //! * [`foothold`]: PlacePointCalculated (eqs. 4.83-4.90).
+//! * [`foothold_search`]: the searching reflex: another foothold for a foot that finds no
+//!   ground.
 //! * [`gait`]: the gait profile's heights and rates (seed or default).
 //! * [`velocity_governor`]: the default profile's limit on the stick.
 //! * [`ground_plane`]: the support feet's plane (body height, the ground at a foothold).
@@ -30,6 +32,7 @@ pub mod body_servo;
 pub mod context;
 pub mod foot;
 pub mod foothold;
+pub mod foothold_search;
 pub mod gait;
 pub mod ground_plane;
 pub mod ipc;

@@ -16,8 +16,8 @@ use nalgebra::Vector3;
 
 use crate::Warnings;
 use crate::context::Context;
-use crate::foot::descend;
 use crate::foot::{Foot, FootPhase, RateType, TransferState};
+use crate::foothold_search::place_down;
 use crate::gait;
 use crate::gait::{place_point, transfer_point};
 use crate::ground_plane::GroundPlane;
@@ -111,7 +111,12 @@ impl SpecialSection {
             SpecialState::LegsDown => {
                 for leg in LegId::ALL {
                     let f = &mut feet[leg.index()];
-                    if ctx.contact[leg.index()] {
+                    // In the default profile a support foot stays where it stands: one lightly
+                    // loaded as the weight shifts is not lowered into the ground, which would
+                    // lever the body over the others (a lost one is LOST FOOT's, outside).
+                    let standing =
+                        self.profile == GaitProfile::Governed && f.phase == FootPhase::Support;
+                    if ctx.contact[leg.index()] || standing {
                         if f.phase == FootPhase::Transfer {
                             f.phase = FootPhase::Support;
                             f.transfer = TransferState::Ground;
@@ -119,7 +124,9 @@ impl SpecialSection {
                         f.hold();
                     } else {
                         match self.lowering {
-                            Lowering::IntoReach => descend(leg, f, rates.place_m_s, ctx, warnings),
+                            Lowering::IntoReach => {
+                                place_down(leg, f, rates.place_m_s, ctx, warnings);
+                            }
                             Lowering::StraightDown => {
                                 lower_straight(leg, f, rates.place_m_s, ctx, warnings);
                             }

@@ -1,0 +1,192 @@
+//! The searching reflex (Espenschied, Quinn, Beer and Chiel 1996): a foot being placed that
+//! finds no ground by the bottom of its reach (a ditch, the far side of a step down) does not
+//! hang there. It rises back to the height it hovered at, moves to another foothold nearby
+//! and descends again: forward along its stride, then back, then inward toward the body, each
+//! half the reach radius from where it failed and inside its place circle. Only when all three
+//! fail does it stay, with "NO GROUND n". Meanwhile the foot is not support: the gait lifts a
+//! tripod only with all six feet down (SupportPhase's State4), so the other tripod never lifts
+//! while the support would rest on a foot without ground.
+//!
+//! The default gait profile only; the seed's feet stop at the lower limit as the listing's
+//! would (AX 5.5). Not in the seed, which places a foot and trusts it (docs/decisions.md,
+//! "Rough ground: faces and the elevator reflex").
+
+use hexapod_vehicle::{GaitProfile, LegId};
+use nalgebra::{Point2, Vector2, Vector3};
+
+use crate::Warnings;
+use crate::context::Context;
+use crate::foot::{Foot, FootPhase, RateType, Search, TransferState, descend};
+
+/// Other footholds a placement tries before it gives up.
+pub const CANDIDATES: u8 = 3;
+
+/// Places `foot` at `rate_m_s`: down until contact (as [`descend`]), and in the default
+/// profile, at the bottom of its reach without ground, the search for another foothold.
+pub fn place_down(
+    leg: LegId,
+    foot: &mut Foot,
+    rate_m_s: f64,
+    ctx: &Context,
+    warnings: &mut Warnings,
+) {
+    let cfg = ctx.vehicle.config();
+    let top_z = (foot.lift_from_z_m + ctx.step_height_m).min(cfg.geometry.foot_z_max_m);
+    let p = foot.desired_pos_body_m;
+    match foot.search.search {
+        Search::Rising { to_xy_m } => {
+            if p.z < top_z {
+                foot.plan(Vector3::new(0.0, 0.0, rate_m_s), RateType::Absolute);
+            } else {
+                foot.search.search = Search::Moving { to_xy_m };
+                foot.plan(Vector3::zeros(), RateType::Absolute);
+            }
+        }
+        Search::Moving { to_xy_m } => {
+            let across = to_xy_m - Point2::new(p.x, p.y);
+            let d = across.norm();
+            if d > cfg.rates.arrival_tolerance_m {
+                let v = across * (rate_m_s / d);
+                foot.plan(Vector3::new(v.x, v.y, 0.0), RateType::Absolute);
+            } else {
+                foot.search.search = Search::Placing;
+                descend(leg, foot, rate_m_s, ctx, warnings);
+            }
+        }
+        Search::Placing => {
+            let at_bottom = p.z <= cfg.geometry.foot_z_min_m;
+            let searching = cfg.gait.profile == GaitProfile::Governed;
+            if at_bottom
+                && searching
+                && let Some(to_xy_m) = next_candidate(leg, foot, ctx)
+            {
+                foot.search.failed_xy_m.get_or_insert(Point2::new(p.x, p.y));
+                foot.search.tried += 1;
+                foot.search.search = Search::Rising { to_xy_m };
+                foot.plan(Vector3::new(0.0, 0.0, rate_m_s), RateType::Absolute);
+                warnings.set(Warnings::no_ground(leg.index()));
+            } else {
+                descend(leg, foot, rate_m_s, ctx, warnings);
+            }
+        }
+    }
+}
+
+/// The next foothold to try after `foot.search.tried` have failed, or `None` when none is left:
+/// half the reach radius forward along the stride from where the first one failed, back, then
+/// inward, each inside its place circle and far enough from the failed one to be other ground.
+pub fn next_candidate(leg: LegId, foot: &Foot, ctx: &Context) -> Option<Point2<f64>> {
+    let cfg = ctx.vehicle.config();
+    let ra = cfg.geometry.reach_radius_m;
+    let centre = ctx.vehicle.reach(leg).centre_xy_m;
+    let at = foot
+        .search
+        .failed_xy_m
+        .unwrap_or_else(|| Point2::new(foot.desired_pos_body_m.x, foot.desired_pos_body_m.y));
+    let step = 0.5 * ra;
+    let place = cfg.gait.place_fraction * ra;
+    let forward = (at - centre).try_normalize(1e-9).unwrap_or_else(Vector2::x);
+    let inward = (-centre.coords).try_normalize(1e-9).unwrap_or(-forward);
+    let within = |p: Point2<f64>| {
+        let off = p - centre;
+        let r = off.norm();
+        if r > place {
+            centre + off * (place / r)
+        } else {
+            p
+        }
+    };
+    [at + forward * step, at - forward * step, at + inward * step]
+        .into_iter()
+        .map(within)
+        .filter(|p| (p - at).norm() >= 0.5 * step)
+        .nth(usize::from(foot.search.tried))
+        .filter(|_| foot.search.tried < CANDIDATES)
+}
+
+/// Whether `foot` hangs at the bottom of its reach with no ground and no foothold left to try:
+/// the ground is below what the leg reaches from where the body stands (a step down deeper
+/// than its vertical reach), and only a lower body brings it within reach.
+pub fn out_of_reach(leg: LegId, foot: &Foot, ctx: &Context) -> bool {
+    let cfg = ctx.vehicle.config();
+    foot.phase == FootPhase::Transfer
+        && foot.transfer == TransferState::PlaceDown
+        && foot.search.search == Search::Placing
+        && foot.desired_pos_body_m.z <= cfg.geometry.foot_z_min_m
+        && !ctx.contact[leg.index()]
+        && (foot.search.tried >= CANDIDATES || next_candidate(leg, foot, ctx).is_none())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hexapod_vehicle::{LEG_COUNT, Vehicle, bundled_vehicles_dir};
+    use nalgebra::Point3;
+
+    fn ctx(v: &Vehicle) -> Context<'_> {
+        Context {
+            vehicle: v,
+            contact: [false; LEG_COUNT],
+            load_n: [0.0; LEG_COUNT],
+            push_n: [0.0; LEG_COUNT],
+            actual_pos_body_m: [Point3::origin(); LEG_COUNT],
+            pitch_rad: 0.0,
+            roll_rad: 0.0,
+            dt_s: 0.01,
+            step_height_m: v.config().gait.step_height_m,
+        }
+    }
+
+    #[test]
+    fn a_foot_without_ground_tries_forward_back_and_inward_then_stays() {
+        let v = Vehicle::load(bundled_vehicles_dir().join("osu-hexapod.toml")).unwrap();
+        let c = ctx(&v);
+        let cfg = v.config();
+        let leg = LegId::ALL[0];
+        let centre = v.reach(leg).centre_xy_m;
+        let ra = cfg.geometry.reach_radius_m;
+        // Placed half the reach radius ahead of its centre, at the bottom of its reach.
+        let mut foot = Foot::standing(Point3::new(
+            centre.x + 0.5 * ra,
+            centre.y,
+            cfg.geometry.foot_z_min_m,
+        ));
+        foot.lift();
+        foot.transfer = TransferState::PlaceDown;
+        foot.desired_pos_body_m.z = cfg.geometry.foot_z_min_m;
+        let mut w = Warnings::default();
+        let mut tried = Vec::new();
+        for _ in 0..20_000 {
+            place_down(leg, &mut foot, cfg.rates.dual_tripod_place_m_s, &c, &mut w);
+            if let Search::Moving { to_xy_m } = foot.search.search
+                && tried.last() != Some(&to_xy_m)
+            {
+                tried.push(to_xy_m);
+            }
+            crate::foot::mix(
+                core::slice::from_mut(&mut foot),
+                &crate::foot::BodyRates::default(),
+                c.dt_s,
+            );
+        }
+        let place = cfg.gait.place_fraction * ra;
+        assert_eq!(tried.len(), usize::from(CANDIDATES), "{tried:?}");
+        // Forward (clamped to the place circle), back, inward (toward the body).
+        assert!((tried[0].x - (centre.x + place)).abs() < 1e-9, "{tried:?}");
+        assert!((tried[1].x - centre.x).abs() < 1e-9, "{tried:?}");
+        assert!(tried[2].coords.norm() < (centre.coords + Vector2::x() * 0.5 * ra).norm());
+        assert!(tried.iter().all(|p| (p - centre).norm() <= place + 1e-9));
+        // All tried: it stays at the bottom, saying so, and the body may come down to it.
+        assert!(out_of_reach(leg, &foot, &c));
+        assert!(w.has(Warnings::no_ground(leg.index())));
+        // The seed's profile never searches.
+        let mut seed_cfg = cfg.clone();
+        seed_cfg.gait.profile = GaitProfile::Seed;
+        let seed = Vehicle::from_config(seed_cfg).unwrap();
+        let mut f = Foot::standing(Point3::new(centre.x, centre.y, cfg.geometry.foot_z_min_m));
+        f.lift();
+        f.transfer = TransferState::PlaceDown;
+        place_down(leg, &mut f, 0.1, &ctx(&seed), &mut w);
+        assert_eq!(f.search.search, Search::Placing);
+    }
+}
