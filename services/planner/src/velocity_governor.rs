@@ -26,6 +26,11 @@ use crate::ground_plane::GroundPlane;
 /// Below this the stick asks for nothing: the factor is 1.
 const STILL_M_S: f64 = 1e-9;
 
+/// The share of the gap between the switch and the safety circle that the reserve may take
+/// at most, for a foot the full stick moves fast (a small vehicle walking at its servos'
+/// speed): it stops past its switch circle, where it orders the hovering tripod down.
+const RESERVE_GAP_SHARE: f64 = 0.5;
+
 /// The stick scaled by `factor`.
 pub fn scaled(cmd: &PlanarVelocity, factor: f64) -> PlanarVelocity {
     PlanarVelocity {
@@ -44,6 +49,8 @@ pub fn factor(feet: &[Foot; LEG_COUNT], cmd: &PlanarVelocity, ctx: &Context) -> 
     let ground = GroundPlane::of_support(feet);
     let transfer = transfer_time_s(feet, cmd, ground.as_ref(), ctx);
     let reserve = cfg.gait.governor_margin_s;
+    let d = &cfg.dual_tripod;
+    let gap_m = (d.safety_fraction - d.switch_fraction) * cfg.geometry.reach_radius_m;
     let mut factor: f64 = 1.0;
     for leg in LegId::ALL {
         let f = &feet[leg.index()];
@@ -58,6 +65,14 @@ pub fn factor(feet: &[Foot; LEG_COUNT], cmd: &PlanarVelocity, ctx: &Context) -> 
             continue;
         }
         let t = time_to_safety_circle_s(leg, f, cmd, ctx);
+        // The reserve never reaches back inside the switch circle: a foot held there would
+        // never order the hovering tripod down, and the governor would wait for it for good.
+        let speed = ground_rate_xy(f, cmd).norm();
+        let reserve = if speed > STILL_M_S {
+            reserve.min(RESERVE_GAP_SHARE * gap_m / speed)
+        } else {
+            reserve
+        };
         factor = factor.min((t - reserve) / needed);
     }
     factor.clamp(0.0, 1.0)
@@ -67,6 +82,16 @@ pub fn factor(feet: &[Foot; LEG_COUNT], cmd: &PlanarVelocity, ctx: &Context) -> 
 fn place_time_s(f: &Foot, ctx: &Context) -> f64 {
     (f.desired_pos_body_m.z - f.lift_from_z_m).max(0.0)
         / gait::dual_tripod_rates(ctx.vehicle.config()).place_m_s
+}
+
+/// The rate of a ground-fixed foot in the body plane under `cmd`: p x omega - V, omega =
+/// (0, 0, r).
+pub fn ground_rate_xy(foot: &Foot, cmd: &PlanarVelocity) -> Vector2<f64> {
+    let p = foot.desired_pos_body_m;
+    Vector2::new(
+        cmd.r_rad_s * p.y - cmd.u_m_s,
+        -cmd.r_rad_s * p.x - cmd.v_m_s,
+    )
 }
 
 /// How long, at the full stick, support foot `leg` takes along its present motion to reach
@@ -80,11 +105,7 @@ pub fn time_to_safety_circle_s(
     let cfg = ctx.vehicle.config();
     let radius = cfg.dual_tripod.safety_fraction * cfg.geometry.reach_radius_m;
     let p = foot.desired_pos_body_m;
-    // Ground-fixed: p x omega - V in the plane, omega = (0, 0, r).
-    let w = Vector2::new(
-        cmd.r_rad_s * p.y - cmd.u_m_s,
-        -cmd.r_rad_s * p.x - cmd.v_m_s,
-    );
+    let w = ground_rate_xy(foot, cmd);
     let q = Vector2::new(p.x, p.y) - ctx.vehicle.reach(leg).centre_xy_m.coords;
     let a = w.norm_squared();
     if a < STILL_M_S * STILL_M_S {

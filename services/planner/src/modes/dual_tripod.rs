@@ -18,8 +18,8 @@ use nalgebra::Vector3;
 use crate::Warnings;
 use crate::body_servo;
 use crate::context::Context;
-use crate::foot::descend;
 use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
+use crate::foothold_search::place_down;
 use crate::gait;
 use crate::gait::place_point;
 use crate::ground_plane::GroundPlane;
@@ -59,6 +59,8 @@ pub struct DualTripod {
     pub interchange_count: u64,
     /// The velocity governor's factor of the last tick (1: the stick passed unchanged).
     pub speed_factor: f64,
+    /// The operator's stick of the last tick, before the governor.
+    pub stick: PlanarVelocity,
     /// Support feet that lost their ground, and their searches.
     pub lost: LostFeet,
 }
@@ -72,6 +74,7 @@ impl Default for DualTripod {
             special_count: 0,
             interchange_count: 0,
             speed_factor: 1.0,
+            stick: PlanarVelocity::default(),
             lost: LostFeet::default(),
         }
     }
@@ -235,7 +238,9 @@ impl DualTripod {
         ctx: &Context,
     ) -> Next {
         let i = leg.index();
-        let state = classify(leg, feet, radius[i], past_radius[i], ctx);
+        // A foot the governor holds back still goes where the stick sends it.
+        let held = (self.speed_factor < 1.0).then_some(&self.stick);
+        let state = classify(leg, feet, (radius[i], past_radius[i]), held, ctx);
         self.support_state[i] = state;
         match state {
             SupportState::State1 => {
@@ -289,21 +294,27 @@ impl DualTripod {
 
 /// The boundary evaluation of SupportPhase (L4868-4908): past the switch circle and moving
 /// outward (radius grew since last tick) decides; the safety circle forces a SpecialSection.
+/// `held` is the operator's stick when the governor held it back this tick.
 fn classify(
     leg: LegId,
     feet: &[Foot; LEG_COUNT],
-    r: f64,
-    r_prev: f64,
+    (r, r_prev): (f64, f64),
+    held: Option<&PlanarVelocity>,
     ctx: &Context,
 ) -> SupportState {
     let cfg = ctx.vehicle.config();
     let ra = cfg.geometry.reach_radius_m;
     let d = &cfg.dual_tripod;
     // Moving outward. The default profile does not count the body servo's sub-millimetre
-    // sway of a foot the governor holds still as motion.
+    // sway of a foot the governor holds still as motion, and counts a foot the governor holds
+    // back as moving where the stick sends it: else a foot stopped short of its safety circle
+    // never orders the hovering tripod down, and the governor waits for that tripod for good.
     let outward = match cfg.gait.profile {
         GaitProfile::Seed => r > r_prev,
-        GaitProfile::Governed => r > r_prev + OUTWARD_DEADBAND_M,
+        GaitProfile::Governed => {
+            r > r_prev + OUTWARD_DEADBAND_M
+                || held.is_some_and(|stick| sent_outward(leg, &feet[leg.index()], stick, ctx))
+        }
     };
     if r >= d.switch_fraction * ra && outward {
         if feet.iter().all(|f| f.phase == FootPhase::Support) {
@@ -318,6 +329,13 @@ fn classify(
     } else {
         SupportState::State1
     }
+}
+
+/// Whether `stick` moves support foot `leg` away from the centre of its reach circle.
+fn sent_outward(leg: LegId, foot: &Foot, stick: &PlanarVelocity, ctx: &Context) -> bool {
+    let p = foot.desired_pos_body_m;
+    let out = nalgebra::Point2::new(p.x, p.y) - ctx.vehicle.reach(leg).centre_xy_m;
+    out.dot(&velocity_governor::ground_rate_xy(foot, stick)) > 0.0
 }
 
 /// TransferPhase (L4980-5088): transitions first, then the rate of the new state, with the
@@ -395,12 +413,12 @@ fn transfer_phase(
                 // Over its foothold again after the elevator reflex: down, as it was ordered.
                 foot.place_after_rise = false;
                 foot.transfer = TransferState::PlaceDown;
-                descend(leg, foot, rates.place_m_s, ctx, warnings);
+                place_down(leg, foot, rates.place_m_s, ctx, warnings);
             } else {
                 foot.plan(Vector3::zeros(), RateType::Absolute);
             }
         }
-        TransferState::PlaceDown => descend(leg, foot, rates.place_m_s, ctx, warnings),
+        TransferState::PlaceDown => place_down(leg, foot, rates.place_m_s, ctx, warnings),
     }
 }
 
@@ -427,6 +445,7 @@ impl ModePlanner for DualTripod {
         } else {
             velocity_governor::factor(feet, &tick.velocity, ctx)
         };
+        self.stick = tick.velocity;
         let velocity = velocity_governor::scaled(&tick.velocity, self.speed_factor);
         let mut body = self.gait(
             feet,
@@ -444,6 +463,13 @@ impl ModePlanner for DualTripod {
             {
                 self.steady(feet, &mut body, warnings);
             }
+        }
+        // A foot whose ground is below its reach: in a SpecialSection, with nothing else
+        // moving, the body goes straight down to it (the default profile).
+        if self.special.is_some()
+            && let Some(vz) = body_servo::lower_for_reach(feet, ctx)
+        {
+            body.linear_m_s.z = vz;
         }
         Outcome::moving(body)
     }
