@@ -165,6 +165,32 @@ pub struct Gait {
     /// Where transfer feet are placed: the arc foothold or the reach area's centre.
     #[serde(default)]
     pub foothold: FootholdRule,
+    /// The default profile's Dual Tripod transfer rates and full stick: as `[rates]` and
+    /// `[joystick]` list them, or derived from the legs ([`crate::walk_limits`]).
+    #[serde(default)]
+    pub full_stick: FullStick,
+    /// With `full_stick = "derived"`: the share of the slowest foot speed the joints' rate
+    /// limits allow that a transfer uses (the servo's correction and the body's motion need
+    /// the rest).
+    #[serde(default = "default_joint_rate_share")]
+    pub joint_rate_share: f64,
+}
+
+/// Where the default profile's Dual Tripod rates come from (`[gait] full_stick`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq, Hash)]
+#[serde(rename_all = "snake_case")]
+pub enum FullStick {
+    /// `[rates]` and `[joystick]` as the vehicle file lists them (the seed's rates for the OSU
+    /// Hexapod and the ASV).
+    #[default]
+    Listed,
+    /// From the joints' rate limits, the reach and the step height ([`crate::walk_limits`]);
+    /// the seed profile still walks at the listed rates.
+    Derived,
+}
+
+fn default_joint_rate_share() -> f64 {
+    0.5
 }
 
 fn default_place_fraction() -> f64 {
@@ -238,6 +264,8 @@ impl Default for Gait {
             place_fraction: default_place_fraction(),
             special_section: SpecialSectionRule::default(),
             foothold: FootholdRule::default(),
+            full_stick: FullStick::default(),
+            joint_rate_share: default_joint_rate_share(),
         }
     }
 }
@@ -753,6 +781,7 @@ impl VehicleConfig {
         }
         v.non_negative("gait.governor_margin_s", gait.governor_margin_s);
         v.fraction("gait.place_fraction", gait.place_fraction);
+        v.fraction("gait.joint_rate_share", gait.joint_rate_share);
         v.positive(
             "sensors.foot_force_full_scale_n",
             self.sensors.foot_force_full_scale_n,

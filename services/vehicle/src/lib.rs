@@ -8,6 +8,7 @@
 //! * [`urdf`]: the vehicle as a URDF robot description, and the legs as chains of joint points.
 //! * [`body_motion`]: body motion on an arc and the motion of support feet (eqs. 4.15-4.36).
 //! * [`polygon`]: support polygon (convex hull) and static stability margins.
+//! * [`walk_limits`]: the Dual Tripod's rates derived from the legs (`full_stick = "derived"`).
 //! * [`data_link`]: drive codes, 10-bit feedback scales and the serial frames, shared by both
 //!   ends of the link.
 //!
@@ -25,9 +26,10 @@ mod model;
 pub mod polygon;
 pub mod reach;
 pub mod urdf;
+pub mod walk_limits;
 
 pub use config::{
-    CollisionShape, ConfigError, FootholdRule, Gait, GaitProfile, SpecialSectionRule,
+    CollisionShape, ConfigError, FootholdRule, FullStick, Gait, GaitProfile, SpecialSectionRule,
     StepHeightRange, VehicleConfig, with_gait_profile,
 };
 pub use frames::{LEG_COUNT, LegId, POLYGON_ORDER, Side, Tripod};

@@ -4,10 +4,11 @@ use std::path::Path;
 
 use nalgebra::{Point2, Point3};
 
-use crate::config::{ConfigError, InvalidValue, LegConfig, VehicleConfig};
+use crate::config::{ConfigError, FullStick, GaitProfile, InvalidValue, LegConfig, VehicleConfig};
 use crate::frames::{LEG_COUNT, LegId};
 use crate::kinematics::{ArthropodLeg, JointLimits, Leg, LegKinematics, PantographLeg};
 use crate::reach::ReachCylinder;
+use crate::walk_limits;
 
 /// Standard gravity.
 pub const GRAVITY_M_S2: f64 = 9.80665;
@@ -61,6 +62,22 @@ impl Vehicle {
                 problems,
             });
         }
+        // The default profile's rates from what the legs allow, where the file asks for it.
+        let config = match (config.gait.profile, config.gait.full_stick) {
+            (GaitProfile::Governed, FullStick::Derived) => {
+                walk_limits::derive(&config, &legs, &reach)
+                    .map_err(|e| ConfigError::Invalid {
+                        origin: config.vehicle.name.clone(),
+                        problems: vec![InvalidValue {
+                            key: "gait.full_stick".into(),
+                            value: "\"derived\"".into(),
+                            problem: e.to_string(),
+                        }],
+                    })?
+                    .applied_to(config)
+            }
+            _ => config,
+        };
         Ok(Vehicle {
             config,
             legs,

@@ -1,0 +1,122 @@
+//! A vehicle file may ask for its Dual Tripod rates and full stick derived from its legs
+//! (`[gait] full_stick = "derived"`, `hexapod_vehicle::walk_limits`) instead of listing them.
+//! The PhantomX kit with its servos' unloaded speed (5 rad/s) then walks at 80 mm/s and turns at
+//! 0.3 rad/s or more in the default profile, its seed profile keeps the listed rates, and the
+//! governor never holds a fast foot short of its switch circle, where it would wait for the
+//! hovering tripod for good (an arc at the full stick walks on).
+#![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
+
+use std::path::{Path, PathBuf};
+
+use hexapod_closed_loop::ClosedLoop;
+use hexapod_closed_loop::gait_bench::sequence;
+use hexapod_planner::{Command, Mode};
+use hexapod_sim::Scenario;
+use hexapod_vehicle::{GaitProfile, Vehicle, VehicleConfig, bundled_vehicles_dir};
+
+const DT: f64 = 0.01;
+
+/// The bundled PhantomX file with its joints at 5 rad/s and its rates derived.
+fn derived_phantomx(tag: &str) -> PathBuf {
+    let text = std::fs::read_to_string(bundled_vehicles_dir().join("phantomx.toml")).unwrap();
+    let mut table: toml::Table = toml::from_str(&text).unwrap();
+    let leg = table["leg"].as_table_mut().unwrap();
+    leg.insert(
+        "joint_rate_limit".into(),
+        toml::Value::try_from([5.0; 3]).unwrap(),
+    );
+    let gait = table["gait"].as_table_mut().unwrap();
+    gait.insert("full_stick".into(), "derived".into());
+    gait.insert("joint_rate_share".into(), 0.55.into());
+    gait.insert("governor_margin_s".into(), 0.15.into());
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("derived-rates-{tag}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("phantomx-derived.toml");
+    std::fs::write(&path, toml::to_string(&table).unwrap()).unwrap();
+    path
+}
+
+fn stood(vehicle: &Path) -> ClosedLoop {
+    let text = format!(
+        "name = \"flat\"\nvehicle = {:?}\n",
+        vehicle.display().to_string()
+    );
+    let scenario = Scenario::from_toml_str(&text, "derived rates", Path::new(".")).unwrap();
+    let mut cl = ClosedLoop::new(scenario, DT);
+    sequence(&mut cl, Mode::Normalize, 60_000).unwrap();
+    sequence(&mut cl, Mode::TripodInitialize, 10_000).unwrap();
+    cl
+}
+
+#[test]
+fn the_full_stick_comes_from_the_servos_in_the_default_profile_only() {
+    let path = derived_phantomx("stick");
+    let derived = Vehicle::load(&path).unwrap();
+    let j = &derived.config().joystick;
+    assert!(j.tripod_linear_m_s >= 0.08, "{j:?}");
+    assert!(j.tripod_angular_rad_s >= 0.3, "{j:?}");
+    // The transfer rates are the servos' too, and faster than the listed (scaled) ones.
+    let listed = VehicleConfig::load(&path).unwrap();
+    assert!(
+        derived.config().rates.dual_tripod_return_m_s > 4.0 * listed.rates.dual_tripod_return_m_s
+    );
+    // The seed profile walks at the listed rates.
+    let mut seed = listed.clone();
+    seed.gait.profile = GaitProfile::Seed;
+    let seed = Vehicle::from_config(seed).unwrap();
+    assert_eq!(seed.config().joystick, listed.joystick);
+    assert_eq!(seed.config().rates, listed.rates);
+    // Slower joints, a slower full stick.
+    let mut slow = listed;
+    slow.leg = match slow.leg {
+        hexapod_vehicle::config::LegConfig::Arthropod(mut a) => {
+            a.joint_rate_limit = [2.5; 3];
+            hexapod_vehicle::config::LegConfig::Arthropod(a)
+        }
+        other => other,
+    };
+    let slow = Vehicle::from_config(slow).unwrap();
+    assert!(slow.config().joystick.tripod_linear_m_s < 0.75 * j.tripod_linear_m_s);
+}
+
+/// Drives `axes` for `seconds`: the body's travel and turn.
+fn drive(cl: &mut ClosedLoop, axes: [f64; 3], seconds: f64) -> (f64, f64) {
+    let start = cl.simulator().truth(cl.sim_state()).pose;
+    let command = Command::new(Mode::DualTripod, axes);
+    for _ in 0..(seconds / DT).round() as u64 {
+        let t = cl.step(&command);
+        assert!(!t.truth.tipped_over, "{axes:?}: tipped");
+    }
+    let end = cl.simulator().truth(cl.sim_state()).pose;
+    (
+        (end.position_world_m - start.position_world_m).xy().norm(),
+        end.yaw_rad - start.yaw_rad,
+    )
+}
+
+#[test]
+fn the_phantomx_at_its_servos_speed_walks_straight_turns_and_never_waits_on_an_arc() {
+    let path = derived_phantomx("walk");
+    let mut cl = stood(&path);
+    let j = cl.planner().vehicle().config().joystick.clone();
+    let (walked, _) = drive(&mut cl, [0.0, 1.0, 0.0], 20.0);
+    println!("forward: {walked} m of {}", j.tripod_linear_m_s * 20.0);
+    assert!(
+        walked >= 0.95 * j.tripod_linear_m_s * 20.0,
+        "forward: walked {walked} m"
+    );
+    let (_, turned) = drive(&mut cl, [0.0, 0.0, 1.0], 20.0);
+    println!("turn: {turned} rad of {}", j.tripod_angular_rad_s * 20.0);
+    assert!(
+        turned >= 0.95 * j.tripod_angular_rad_s * 20.0,
+        "turned {turned} rad"
+    );
+    // Forward with half twist: outer feet move faster than the full stick's straight line, the
+    // governor slows the body, and the gait goes on (it once stopped here for good).
+    let (moved, arc_turned) = drive(&mut cl, [0.0, 1.0, 0.5], 20.0);
+    println!("arc: {moved} m, {arc_turned} rad");
+    assert!(
+        arc_turned >= 0.5 * 0.5 * j.tripod_angular_rad_s * 20.0,
+        "arc: turned {arc_turned} rad, moved {moved} m"
+    );
+}
