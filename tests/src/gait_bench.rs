@@ -269,6 +269,9 @@ pub struct DriveReport {
     pub min_esm_m: f64,
     /// Ticks with a joint against its limit.
     pub joint_limit_ticks: u64,
+    /// Ticks the servo had to slow a leg's joint rates to their limits (the plan asked a foot
+    /// to move faster than its joints can).
+    pub rate_limited_ticks: u64,
     /// The vehicle could not stand up for the drive (it tipped in Normalize Body or Tripod
     /// Initialize): nothing was driven.
     pub setup_failed: Option<String>,
@@ -602,6 +605,7 @@ pub fn run_drive(
         if status & STATUS_JOINT_AT_LIMIT != 0 {
             r.joint_limit_ticks += 1;
         }
+        r.rate_limited_ticks += u64::from(tick.servo.rate_limited.iter().any(|&l| l));
         if first_cycle_specials.is_none() && tick.plan.interchange_count >= 2 {
             first_cycle_specials = Some(tick.plan.special_count);
         }
@@ -696,7 +700,7 @@ impl std::fmt::Display for BenchReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
-            "{:<28} {:<7} {:<14} {:>7} {:>6} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>6} {:>4} {:>4} {:>4} {:>4} {:>7} {:>6}",
+            "{:<28} {:<7} {:<14} {:>7} {:>6} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>6} {:>4} {:>4} {:>4} {:>4} {:>7} {:>6} {:>6}",
             "scenario",
             "profile",
             "design",
@@ -714,12 +718,13 @@ impl std::fmt::Display for BenchReport {
             "lost",
             "LOST",
             "SM mm",
-            "limit"
+            "limit",
+            "rate"
         )?;
         for r in &self.scenarios {
             writeln!(
                 f,
-                "{:<28} {:<7} {:<14} {:>7} {:>6} {:>6} {:>5} {:>5.1} {:>5} {:>5} {:>5} {:>5.0}% {:>4} {:>4} {:>4} {:>4} {:>7.1} {:>6}",
+                "{:<28} {:<7} {:<14} {:>7} {:>6} {:>6} {:>5} {:>5.1} {:>5} {:>5} {:>5} {:>5.0}% {:>4} {:>4} {:>4} {:>4} {:>7.1} {:>6} {:>6}",
                 r.name,
                 r.profile,
                 r.design,
@@ -738,7 +743,8 @@ impl std::fmt::Display for BenchReport {
                 r.lost_contacts,
                 r.lost_feet,
                 r.min_static_margin_m * 1e3,
-                r.joint_limit_ticks
+                r.joint_limit_ticks,
+                r.rate_limited_ticks
             )?;
         }
         let mut groups: Vec<(&str, &str)> = self
