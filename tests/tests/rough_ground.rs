@@ -143,3 +143,16 @@ fn a_narrow_deep_ditch_is_crossed_and_the_body_never_sinks_into_it() {
     // The body keeps well above the ground it walks on.
     assert!(d.min_clearance_m > 0.8 * height, "{d:?}");
 }
+
+#[test]
+fn a_foot_that_finds_no_ground_in_a_ditch_searches_nearby_and_the_asv_crosses() {
+    // 18 cm wide and 2 m deep: below the ASV's reach, even with the body lowered. A foot
+    // placed over it finds no ground, rises, and tries forward, back and inward until it
+    // stands beside the ditch.
+    let text = "name = \"asv ditch\"\nvehicle = \"../vehicles/asv.toml\"\n[[terrain.ditches]]\nx_m = [3.0, 3.18]\ny_m = [-20.0, 20.0]\ndepth_m = 2.0\n";
+    let cl = stood(Scenario::from_toml_str(text, "asv ditch", &scenarios_dir()).unwrap());
+    let past = rear_feet_past(&cl, 3.18);
+    let d = forward(cl, past, 0.7);
+    assert!(!d.tipped && !d.tipped_warning, "{d:?}");
+    assert!(d.travel_m >= past, "{d:?}");
+}
