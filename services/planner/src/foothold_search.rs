@@ -9,7 +9,7 @@
 //!
 //! The default gait profile only; the seed's feet stop at the lower limit as the listing's
 //! would (AX 5.5). Not in the seed, which places a foot and trusts it (docs/decisions.md,
-//! "Rough ground: faces and the elevator reflex").
+//! "Rough ground: faces, the elevator and searching reflexes, the body coming down").
 
 use hexapod_vehicle::{GaitProfile, LegId};
 use nalgebra::{Point2, Vector2, Vector3};
