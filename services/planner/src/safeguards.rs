@@ -5,10 +5,12 @@
 //! * [`at_limit`]: AT-LIMIT, a body motion that would take a support foot out of reach.
 //! * [`unstable`]: UNSTABLE, a motion that would take the static margin below the threshold.
 //! * [`critical_feet`]: CRITICAL, the feet whose lifting would leave the vehicle unstable.
+//! * [`tip_ahead`]: the Dual Tripod's tripod that would not carry the body is not lifted.
 //! * [`refusal`]: which foot a CRITICAL or KINEMATIC LIMIT was about, and why.
 
 pub mod at_limit;
 pub mod critical_feet;
 pub mod kinematic_limits;
 pub mod refusal;
+pub mod tip_ahead;
 pub mod unstable;

@@ -26,6 +26,7 @@ use crate::ground_plane::GroundPlane;
 use crate::modes::lost_foot::{LostFeet, put_down, tripod_index};
 use crate::modes::special_section::SpecialSection;
 use crate::modes::{ModePlanner, ModeTick, Outcome};
+use crate::safeguards::tip_ahead::{self, Lift};
 use crate::safeguards::unstable::would_destabilize;
 use crate::velocity_governor;
 
@@ -63,6 +64,9 @@ pub struct DualTripod {
     pub stick: PlanarVelocity,
     /// Support feet that lost their ground, and their searches.
     pub lost: LostFeet,
+    /// This tick's back-off of the body before a lift the other tripod would not carry
+    /// ([`tip_ahead`]).
+    pub back_off: Option<Vector3<f64>>,
 }
 
 impl Default for DualTripod {
@@ -76,6 +80,7 @@ impl Default for DualTripod {
             speed_factor: 1.0,
             stick: PlanarVelocity::default(),
             lost: LostFeet::default(),
+            back_off: None,
         }
     }
 }
@@ -128,6 +133,7 @@ impl DualTripod {
         }
         // The ground under the footholds, as the support feet stand at the start of the tick.
         let ground = GroundPlane::of_support(feet);
+        self.back_off = None;
         let mut restarts = 0;
         'legs: loop {
             for leg in LegId::ALL {
@@ -153,6 +159,13 @@ impl DualTripod {
                 }
             }
             break;
+        }
+        if let Some(rate) = self.back_off {
+            warnings.set(Warnings::UNSTABLE);
+            return BodyRates {
+                linear_m_s: rate,
+                angular_rad_s: Vector3::zeros(),
+            };
         }
         BodyRates {
             linear_m_s: Vector3::new(cmd.u_m_s, cmd.v_m_s, 0.0),
@@ -270,6 +283,15 @@ impl DualTripod {
             }
             SupportState::State4 => {
                 let own = leg.tripod();
+                // The other tripod must carry the body alone: if it would not, every foot
+                // holds and the body backs off toward it first (the default profile).
+                if ctx.vehicle.config().gait.profile == GaitProfile::Governed
+                    && let Lift::BackOff(rate) = tip_ahead::judge(own, feet, ctx)
+                {
+                    self.back_off = Some(rate);
+                    feet[i].hold();
+                    return Next::Continue;
+                }
                 for l in own.legs() {
                     feet[l.index()].phase = FootPhase::Transfer;
                     feet[l.index()].transfer = TransferState::Ground;
