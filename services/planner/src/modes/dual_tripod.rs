@@ -161,7 +161,6 @@ impl DualTripod {
             break;
         }
         if let Some(rate) = self.back_off {
-            warnings.set(Warnings::UNSTABLE);
             return BodyRates {
                 linear_m_s: rate,
                 angular_rad_s: Vector3::zeros(),
