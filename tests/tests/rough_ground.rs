@@ -1,7 +1,9 @@
-//! Rough ground in Dual Tripod at full stick (OSU Hexapod, default gait): a riser of the step
-//! height and twice it, the README's ditch scenario and a narrow deep ditch are crossed without
-//! a tip. A swing that meets a riser is stopped at its face, feels the push and rises over it
-//! (the elevator reflex); a foot that hovers while the body sinks is not carried into the ground.
+//! Rough ground in Dual Tripod at full stick (default gait): flights of steps one, two and three
+//! step heights high, the README's ditch scenario and a narrow deep ditch (OSU Hexapod), and a
+//! ditch too deep for any foot (ASV) are crossed without a tip. A swing that meets a riser is
+//! stopped at its face, feels the push and rises over it (the elevator reflex); a foot that
+//! hovers while the body sinks is not carried into the ground; a foot that finds no ground
+//! searches beside it (the searching reflex).
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
 use std::path::Path;
@@ -96,8 +98,8 @@ fn rear_feet_past(cl: &ClosedLoop, x_m: f64) -> f64 {
 }
 
 #[test]
-fn flights_of_steps_one_and_two_step_heights_high_are_climbed_without_a_tip() {
-    for rise_m in [0.0508, 0.1016] {
+fn flights_of_steps_one_two_and_three_step_heights_high_are_climbed_without_a_tip() {
+    for rise_m in [0.0508, 0.1016, 0.1524] {
         let cl = stood(steps(rise_m, 3));
         // Past the last riser (2 m ahead) with every foot, at 70 % of the stick or better.
         let past = rear_feet_past(&cl, 2.0);

@@ -89,6 +89,11 @@ pub struct SimState {
     /// Each foot in the air stopped against a face of the ground this tick (a riser, a rock's
     /// side, a ditch's far wall): the world-frame push the face gives it (zero when free).
     pub face_push_n: [Vector3<f64>; LEG_COUNT],
+    /// The height of the ground each foot last stood on or moved above: its ground point's
+    /// while it holds one, the ground under it while it is above ground, and kept while it is
+    /// deep in a face (a foot standing at the foot of a riser whose leg drifts under the next
+    /// step's edge is in the riser's corner, not on the step).
+    pub ground_m: [f64; LEG_COUNT],
 }
 
 /// Ground truth of one tick: what the vehicle really did (never seen by the control path).
@@ -228,9 +233,12 @@ impl Simulator {
             watchdog_tripped: false,
             tipped_over: None,
             face_push_n: [Vector3::zeros(); LEG_COUNT],
+            ground_m: [0.0; LEG_COUNT],
         };
         let feet = self.feet_body(&state);
         let terrain = self.terrain.at(0.0);
+        let world = body_pose::world_feet(&state.pose, &feet);
+        state.ground_m = world.map(|p| terrain.height_m(p.x, p.y));
         // Contacts settle in a few passes: each pass anchors the feet the last one loaded.
         for _ in 0..4 {
             let eq = body_pose::solve(
@@ -319,7 +327,7 @@ impl Simulator {
             }
         }
         let before = body_pose::world_feet(&state.pose, &self.feet_body(state));
-        let ground_before = before.map(|p| terrain.height_m(p.x, p.y));
+        let ground_before = state.ground_m;
         match body_pose::solve(
             &state.pose,
             &feet,
@@ -344,6 +352,7 @@ impl Simulator {
                     next.anchors = anchors;
                     self.apply(&mut next, &eq, &feet, &terrain);
                     self.keep_out_of_faces(state, &mut next, (&before, &feet), &terrain, dt_s);
+                    next.ground_m = self.ground_of_feet(&next, &terrain);
                 }
             }
             Err(reason) => next = Self::tipped(state, next.tick, reason),
@@ -429,6 +438,22 @@ impl Simulator {
             }
             next.face_push_n[i] = back * push;
         }
+    }
+
+    /// [`SimState::ground_m`] after a tick.
+    fn ground_of_feet(&self, state: &SimState, terrain: &Terrain) -> [f64; LEG_COUNT] {
+        let world = body_pose::world_feet(&state.pose, &self.feet_body(state));
+        core::array::from_fn(|i| match state.anchors[i] {
+            Some(a) => a.z,
+            None => {
+                let g = terrain.height_m(world[i].x, world[i].y);
+                if g - world[i].z > FACE_M {
+                    state.ground_m[i]
+                } else {
+                    g
+                }
+            }
+        })
     }
 
     /// The last stable state, frozen and flagged.
