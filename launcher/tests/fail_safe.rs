@@ -679,12 +679,14 @@ fn every_number_has_a_range_and_every_input_is_a_regular_file() {
 #[test]
 fn a_vehicle_that_tips_says_tipped_stops_its_drives_and_fails_the_run() {
     let d = dir("tipped");
-    // The README's ditch, walked at full stick in D: the vehicle falls into it.
+    // Walking at full stick in D, the ground gives way under the whole left side 3 s in (a
+    // pit 1 m deep opens there): nothing the gait does can keep the vehicle up. (The README's
+    // ditch, which tipped it once, is now crossed: tests/tests/rough_ground.rs.)
     let scenario = walking_on(
         &d,
         "osu-hexapod.toml",
         120.0,
-        "[[terrain.ditches]]\nx_m = [1.0, 1.25]\ny_m = [-5.0, 5.0]\ndepth_m = 0.15\n",
+        "[[terrain.ditches]]\nx_m = [-5.0, 5.0]\ny_m = [0.0, 5.0]\ndepth_m = 1.0\nopens_at_s = 3.0\n",
     );
     let record = d.join("run.mcap");
     let out = short_run_of(&scenario, &record);
