@@ -1,5 +1,5 @@
 //! Rough ground in Dual Tripod at full stick (default gait): flights of steps one, two and three
-//! step heights high, the README's ditch scenario and a narrow deep ditch (OSU Hexapod), and a
+//! step heights up and three down, the README's ditch scenario and a narrow deep ditch (OSU Hexapod), and a
 //! ditch too deep for any foot (ASV) are crossed without a tip. A swing that meets a riser is
 //! stopped at its face, feels the push and rises over it (the elevator reflex); a foot that
 //! hovers while the body sinks is not carried into the ground; a foot that finds no ground
@@ -87,6 +87,20 @@ fn steps(rise_m: f64, count: usize) -> Scenario {
     Scenario::from_toml_str(&text, "steps", &scenarios_dir()).unwrap()
 }
 
+/// A flight of `count` steps of `rise_m` down (treads 0.5 m), the first edge 1 m ahead.
+fn steps_down(rise_m: f64, count: usize) -> Scenario {
+    let mut text = String::from("name = \"steps\"\nvehicle = \"../vehicles/osu-hexapod.toml\"\n");
+    for k in 0..count {
+        // Platforms combine by their highest: step k covers from behind the start to its edge.
+        text += &format!(
+            "[[terrain.platforms]]\nx_m = [-50.0, {}]\ny_m = [-50.0, 50.0]\nheight_m = {}\n",
+            1.0 + 0.5 * k as f64,
+            rise_m * (count - k) as f64
+        );
+    }
+    Scenario::from_toml_str(&text, "steps down", &scenarios_dir()).unwrap()
+}
+
 /// Where the rear feet have left an obstacle whose far edge is `x_m` ahead (they stand about
 /// 0.6 m behind the body's origin).
 fn rear_feet_past(cl: &ClosedLoop, x_m: f64) -> f64 {
@@ -114,6 +128,17 @@ fn flights_of_steps_one_two_and_three_step_heights_high_are_climbed_without_a_ti
             "rise {rise_m}: crossed the flight: {d:?}"
         );
     }
+}
+
+#[test]
+fn a_flight_of_steps_three_step_heights_down_is_walked_down_without_a_tip() {
+    // Astride it the feet span 45 cm of height: the lowest tread is reached only at the
+    // bottom of a leg's reach, where a foot that touches is down though it cannot press on.
+    let cl = stood(steps_down(0.1524, 3));
+    let past = rear_feet_past(&cl, 2.0);
+    let d = forward(cl, past, 0.7);
+    assert!(!d.tipped && !d.tipped_warning, "{d:?}");
+    assert!(d.travel_m >= past, "{d:?}");
 }
 
 #[test]

@@ -104,6 +104,18 @@ pub fn next_candidate(leg: LegId, foot: &Foot, ctx: &Context) -> Option<Point2<f
         .filter(|_| foot.search.tried < CANDIDATES)
 }
 
+/// Whether `foot`, being placed in the default profile, stands on ground at the bottom of its
+/// reach: it touches (its load past the low contact threshold, `thresholds.contact_other_n`)
+/// but can press no further to reach the mode's contact threshold. It is down: the body's
+/// weight comes onto it when the other tripod lifts. (Astride a flight of steps down, a foot
+/// reaches the lowest tread only at the bottom of its reach.)
+pub fn touches_at_bottom(leg: LegId, foot: &Foot, ctx: &Context) -> bool {
+    let cfg = ctx.vehicle.config();
+    cfg.gait.profile == GaitProfile::Governed
+        && foot.desired_pos_body_m.z <= cfg.geometry.foot_z_min_m
+        && ctx.load_n[leg.index()] - foot.force_tare_n >= cfg.thresholds.contact_other_n
+}
+
 /// Whether `foot` hangs at the bottom of its reach with no ground and no foothold left to try:
 /// the ground is below what the leg reaches from where the body stands (a step down deeper
 /// than its vertical reach), and only a lower body brings it within reach.
@@ -114,6 +126,7 @@ pub fn out_of_reach(leg: LegId, foot: &Foot, ctx: &Context) -> bool {
         && foot.search.search == Search::Placing
         && foot.desired_pos_body_m.z <= cfg.geometry.foot_z_min_m
         && !ctx.contact[leg.index()]
+        && !touches_at_bottom(leg, foot, ctx)
         && (foot.search.tried >= CANDIDATES || next_candidate(leg, foot, ctx).is_none())
 }
 

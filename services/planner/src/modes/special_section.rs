@@ -17,7 +17,7 @@ use nalgebra::Vector3;
 use crate::Warnings;
 use crate::context::Context;
 use crate::foot::{Foot, FootPhase, RateType, TransferState};
-use crate::foothold_search::place_down;
+use crate::foothold_search::{self, place_down};
 use crate::gait;
 use crate::gait::{place_point, transfer_point};
 use crate::ground_plane::GroundPlane;
@@ -116,7 +116,9 @@ impl SpecialSection {
                     // lever the body over the others (a lost one is LOST FOOT's, outside).
                     let standing =
                         self.profile == GaitProfile::Governed && f.phase == FootPhase::Support;
-                    if ctx.contact[leg.index()] || standing {
+                    let touching = f.phase == FootPhase::Transfer
+                        && foothold_search::touches_at_bottom(leg, f, ctx);
+                    if ctx.contact[leg.index()] || standing || touching {
                         if f.phase == FootPhase::Transfer {
                             f.phase = FootPhase::Support;
                             f.transfer = TransferState::Ground;
