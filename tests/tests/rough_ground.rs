@@ -73,32 +73,24 @@ fn forward(mut cl: ClosedLoop, past_m: f64, min_travel_ratio: f64) -> Drive {
     d
 }
 
-/// A flight of `count` steps of `rise_m` (treads 0.5 m), the first riser 1 m ahead.
-fn steps(rise_m: f64, count: usize) -> Scenario {
+/// A flight of `count` steps of `rise_m`, up or down (treads 0.5 m), the first edge 1 m ahead.
+fn flight(rise_m: f64, count: usize, down: bool) -> Scenario {
     let mut text = String::from("name = \"steps\"\nvehicle = \"../vehicles/osu-hexapod.toml\"\n");
     for k in 0..count {
-        // Platforms combine by their highest: step k covers from its riser onward.
+        // Platforms combine by their highest: step k covers from its edge onward (up), or from
+        // behind the start to its edge (down).
+        let edge = 1.0 + 0.5 * k as f64;
+        let (x, height) = if down {
+            ([-50.0, edge], rise_m * (count - k) as f64)
+        } else {
+            ([edge, 50.0], rise_m * (k + 1) as f64)
+        };
         text += &format!(
-            "[[terrain.platforms]]\nx_m = [{}, 50.0]\ny_m = [-50.0, 50.0]\nheight_m = {}\n",
-            1.0 + 0.5 * k as f64,
-            rise_m * (k + 1) as f64
+            "[[terrain.platforms]]\nx_m = [{}, {}]\ny_m = [-50.0, 50.0]\nheight_m = {height}\n",
+            x[0], x[1]
         );
     }
     Scenario::from_toml_str(&text, "steps", &scenarios_dir()).unwrap()
-}
-
-/// A flight of `count` steps of `rise_m` down (treads 0.5 m), the first edge 1 m ahead.
-fn steps_down(rise_m: f64, count: usize) -> Scenario {
-    let mut text = String::from("name = \"steps\"\nvehicle = \"../vehicles/osu-hexapod.toml\"\n");
-    for k in 0..count {
-        // Platforms combine by their highest: step k covers from behind the start to its edge.
-        text += &format!(
-            "[[terrain.platforms]]\nx_m = [-50.0, {}]\ny_m = [-50.0, 50.0]\nheight_m = {}\n",
-            1.0 + 0.5 * k as f64,
-            rise_m * (count - k) as f64
-        );
-    }
-    Scenario::from_toml_str(&text, "steps down", &scenarios_dir()).unwrap()
 }
 
 /// Where the rear feet have left an obstacle whose far edge is `x_m` ahead (they stand about
@@ -111,21 +103,25 @@ fn rear_feet_past(cl: &ClosedLoop, x_m: f64) -> f64 {
     x_m - rear + cl.planner().vehicle().config().geometry.reach_radius_m
 }
 
+/// Drives `scenario` forward until every foot is past `far_edge_m`, at 70 % of the stick or
+/// better, and asserts that it got there without a tip.
+fn crosses(scenario: Scenario, far_edge_m: f64) -> Drive {
+    let cl = stood(scenario);
+    let past = rear_feet_past(&cl, far_edge_m);
+    let d = forward(cl, past, 0.7);
+    assert!(!d.tipped && !d.tipped_warning, "{d:?}");
+    assert!(d.travel_m >= past, "past {past} m: {d:?}");
+    d
+}
+
 #[test]
 fn flights_of_steps_one_two_and_three_step_heights_high_are_climbed_without_a_tip() {
     for rise_m in [0.0508, 0.1016, 0.1524] {
-        let cl = stood(steps(rise_m, 3));
-        // Past the last riser (2 m ahead) with every foot, at 70 % of the stick or better.
-        let past = rear_feet_past(&cl, 2.0);
-        let d = forward(cl, past, 0.7);
-        assert!(!d.tipped && !d.tipped_warning, "rise {rise_m}: {d:?}");
+        // Past the last riser (2 m ahead) with every foot.
+        let d = crosses(flight(rise_m, 3, false), 2.0);
         assert!(
             d.face_ticks > 0,
             "rise {rise_m}: a swing met a riser: {d:?}"
-        );
-        assert!(
-            d.travel_m >= past,
-            "rise {rise_m}: crossed the flight: {d:?}"
         );
     }
 }
@@ -134,39 +130,30 @@ fn flights_of_steps_one_two_and_three_step_heights_high_are_climbed_without_a_ti
 fn a_flight_of_steps_three_step_heights_down_is_walked_down_without_a_tip() {
     // Astride it the feet span 45 cm of height: the lowest tread is reached only at the
     // bottom of a leg's reach, where a foot that touches is down though it cannot press on.
-    let cl = stood(steps_down(0.1524, 3));
-    let past = rear_feet_past(&cl, 2.0);
-    let d = forward(cl, past, 0.7);
-    assert!(!d.tipped && !d.tipped_warning, "{d:?}");
-    assert!(d.travel_m >= past, "{d:?}");
+    crosses(flight(0.1524, 3, true), 2.0);
 }
 
 #[test]
 fn the_readmes_ditch_is_crossed_at_full_stick() {
-    let scenario = Scenario::load(scenarios_dir().join("ditch.toml")).unwrap();
-    let cl = stood(scenario);
     // The ditch is 1-1.25 m ahead.
-    let past = rear_feet_past(&cl, 1.25);
-    let d = forward(cl, past, 0.7);
-    assert!(!d.tipped && !d.tipped_warning, "{d:?}");
-    assert!(d.travel_m >= past, "{d:?}");
+    crosses(
+        Scenario::load(scenarios_dir().join("ditch.toml")).unwrap(),
+        1.25,
+    );
 }
 
 #[test]
 fn a_narrow_deep_ditch_is_crossed_and_the_body_never_sinks_into_it() {
     // 12 cm wide, 20 cm deep: inside the leg's vertical reach.
     let text = "name = \"narrow ditch\"\nvehicle = \"../vehicles/osu-hexapod.toml\"\n[[terrain.ditches]]\nx_m = [1.0, 1.12]\ny_m = [-5.0, 5.0]\ndepth_m = 0.2\n";
-    let cl = stood(Scenario::from_toml_str(text, "narrow ditch", &scenarios_dir()).unwrap());
-    let height = cl
-        .planner()
+    let scenario = Scenario::from_toml_str(text, "narrow ditch", &scenarios_dir()).unwrap();
+    let height = scenario
+        .simulator
         .vehicle()
         .config()
         .geometry
         .normalized_body_height_m;
-    let past = rear_feet_past(&cl, 1.12);
-    let d = forward(cl, past, 0.7);
-    assert!(!d.tipped && !d.tipped_warning, "{d:?}");
-    assert!(d.travel_m >= past, "{d:?}");
+    let d = crosses(scenario, 1.12);
     // The body keeps well above the ground it walks on.
     assert!(d.min_clearance_m > 0.8 * height, "{d:?}");
 }
@@ -177,9 +164,8 @@ fn a_foot_that_finds_no_ground_in_a_ditch_searches_nearby_and_the_asv_crosses() 
     // placed over it finds no ground, rises, and tries forward, back and inward until it
     // stands beside the ditch.
     let text = "name = \"asv ditch\"\nvehicle = \"../vehicles/asv.toml\"\n[[terrain.ditches]]\nx_m = [3.0, 3.18]\ny_m = [-20.0, 20.0]\ndepth_m = 2.0\n";
-    let cl = stood(Scenario::from_toml_str(text, "asv ditch", &scenarios_dir()).unwrap());
-    let past = rear_feet_past(&cl, 3.18);
-    let d = forward(cl, past, 0.7);
-    assert!(!d.tipped && !d.tipped_warning, "{d:?}");
-    assert!(d.travel_m >= past, "{d:?}");
+    crosses(
+        Scenario::from_toml_str(text, "asv ditch", &scenarios_dir()).unwrap(),
+        3.18,
+    );
 }

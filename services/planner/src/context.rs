@@ -39,3 +39,22 @@ impl Context<'_> {
         (tilt_rad, Vector3::z().cross(&up_in_body))
     }
 }
+
+#[cfg(test)]
+impl<'a> Context<'a> {
+    /// The tests' context: `vehicle` level and still, every foot in contact with nothing on its
+    /// sensors, at 100 Hz and the vehicle file's step height. A test sets what it is about.
+    pub(crate) fn at_rest(vehicle: &'a Vehicle) -> Context<'a> {
+        Context {
+            vehicle,
+            contact: [true; LEG_COUNT],
+            load_n: [0.0; LEG_COUNT],
+            push_n: [0.0; LEG_COUNT],
+            actual_pos_body_m: [Point3::origin(); LEG_COUNT],
+            pitch_rad: 0.0,
+            roll_rad: 0.0,
+            dt_s: 0.01,
+            step_height_m: vehicle.config().gait.step_height_m,
+        }
+    }
+}

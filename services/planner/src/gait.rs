@@ -186,23 +186,15 @@ mod tests {
         foot.desired_pos_body_m = Point3::new(0.75, 0.6, -0.45 + step);
         let actual = Point3::new(0.72, 0.6, -0.45 + step);
         let threshold = cfg.thresholds.contact_other_n;
+        // A horizontal push of `share` times the threshold, the foot touching down or not.
+        let push = |foot: &mut Foot, share: f64, touching: bool| {
+            elevate(foot, &actual, (share * threshold, touching), &cfg, step)
+        };
         // A push below the threshold is no face.
-        assert!(!elevate(
-            &mut foot,
-            &actual,
-            (0.5 * threshold, false),
-            &cfg,
-            step
-        ));
+        assert!(!push(&mut foot, 0.5, false));
         assert_eq!(foot.transfer, TransferState::Return);
         // Against a face: held where it stands, back to rising, a step higher.
-        assert!(elevate(
-            &mut foot,
-            &actual,
-            (2.0 * threshold, false),
-            &cfg,
-            step
-        ));
+        assert!(push(&mut foot, 2.0, false));
         assert_eq!(foot.transfer, TransferState::LiftOff);
         assert_eq!(
             (foot.desired_pos_body_m.x, foot.desired_pos_body_m.y),
@@ -210,18 +202,12 @@ mod tests {
         );
         assert!((foot.clearance_m - step).abs() < 1e-12);
         // Pushing again while it rises to the new height: not higher yet.
-        assert!(elevate(
-            &mut foot,
-            &actual,
-            (2.0 * threshold, false),
-            &cfg,
-            step
-        ));
+        assert!(push(&mut foot, 2.0, false));
         assert!((foot.clearance_m - step).abs() < 1e-12);
         // At the new height and still against it: higher again, but never past the reach.
         for _ in 0..100 {
             foot.desired_pos_body_m.z = foot.lift_from_z_m + step + foot.clearance_m;
-            elevate(&mut foot, &actual, (2.0 * threshold, false), &cfg, step);
+            push(&mut foot, 2.0, false);
         }
         let top = foot.lift_from_z_m + step + foot.clearance_m;
         assert!((top - cfg.geometry.foot_z_max_m).abs() < 1e-9, "{top}");
@@ -233,35 +219,17 @@ mod tests {
         let mut placing = Foot::standing(Point3::new(0.7, 0.6, -0.45));
         placing.lift();
         placing.transfer = TransferState::PlaceDown;
-        assert!(elevate(
-            &mut placing,
-            &actual,
-            (2.0 * threshold, false),
-            &cfg,
-            step
-        ));
+        assert!(push(&mut placing, 2.0, false));
         assert_eq!(placing.transfer, TransferState::LiftOff);
         assert!(placing.place_after_rise);
         // Once it has touched down, a push is the ground's friction, not a face.
         let mut landed = placing;
         landed.transfer = TransferState::PlaceDown;
         landed.place_after_rise = false;
-        assert!(!elevate(
-            &mut landed,
-            &actual,
-            (2.0 * threshold, true),
-            &cfg,
-            step
-        ));
+        assert!(!push(&mut landed, 2.0, true));
         assert_eq!(landed.transfer, TransferState::PlaceDown);
         // A foot on the ground is never raised.
         let mut standing = Foot::standing(Point3::new(0.7, 0.6, -0.45));
-        assert!(!elevate(
-            &mut standing,
-            &actual,
-            (2.0 * threshold, true),
-            &cfg,
-            step
-        ));
+        assert!(!push(&mut standing, 2.0, true));
     }
 }

@@ -146,15 +146,10 @@ mod tests {
         let mut c = [true; LEG_COUNT];
         c[0] = contact;
         Context {
-            vehicle: v,
             contact: c,
             load_n: [400.0; LEG_COUNT],
-            push_n: [0.0; LEG_COUNT],
             actual_pos_body_m: feet.map(|f| f.desired_pos_body_m),
-            pitch_rad: 0.0,
-            roll_rad: 0.0,
-            dt_s: 0.01,
-            step_height_m: v.config().gait.step_height_m,
+            ..Context::at_rest(v)
         }
     }
 

@@ -63,17 +63,7 @@ mod tests {
     #[test]
     fn a_tripod_is_lifted_only_onto_one_that_carries_the_body_else_the_body_backs_off() {
         let v = Vehicle::load(bundled_vehicles_dir().join("osu-hexapod.toml")).unwrap();
-        let ctx = Context {
-            vehicle: &v,
-            contact: [true; LEG_COUNT],
-            load_n: [0.0; LEG_COUNT],
-            push_n: [0.0; LEG_COUNT],
-            actual_pos_body_m: [Point3::origin(); LEG_COUNT],
-            pitch_rad: 0.0,
-            roll_rad: 0.0,
-            dt_s: 0.01,
-            step_height_m: v.config().gait.step_height_m,
-        };
+        let ctx = Context::at_rest(&v);
         let z = -v.config().geometry.normalized_body_height_m;
         let stance = |shift_x: f64| -> [Foot; LEG_COUNT] {
             LegId::ALL.map(|l| {

@@ -93,15 +93,9 @@ mod tests {
 
     fn ctx(v: &Vehicle) -> Context<'_> {
         Context {
-            vehicle: v,
             contact: [true, true, true, true, false, false],
             load_n: [300.0; LEG_COUNT],
-            push_n: [0.0; LEG_COUNT],
-            actual_pos_body_m: [Point3::origin(); LEG_COUNT],
-            pitch_rad: 0.0,
-            roll_rad: 0.0,
-            dt_s: 0.01,
-            step_height_m: v.config().gait.step_height_m,
+            ..Context::at_rest(v)
         }
     }
 
