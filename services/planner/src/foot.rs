@@ -148,6 +148,20 @@ impl Foot {
         self.rate_type = rate_type;
     }
 
+    /// Moves across the body frame toward `to_xy_m` at `rate_m_s`, at its present height.
+    /// Returns whether it is already within `tolerance_m` of it (and plans nothing then).
+    pub fn move_across(&mut self, to_xy_m: &Point2<f64>, rate_m_s: f64, tolerance_m: f64) -> bool {
+        let p = self.desired_pos_body_m;
+        let across = to_xy_m - Point2::new(p.x, p.y);
+        let d = across.norm();
+        if d <= tolerance_m {
+            return true;
+        }
+        let v = across * (rate_m_s / d);
+        self.plan(Vector3::new(v.x, v.y, 0.0), RateType::Absolute);
+        false
+    }
+
     /// Holds still relative to the ground (the listing's "0, Relative").
     pub fn hold(&mut self) {
         self.plan(Vector3::zeros(), RateType::Relative);

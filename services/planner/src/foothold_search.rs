@@ -43,12 +43,7 @@ pub fn place_down(
             }
         }
         Search::Moving { to_xy_m } => {
-            let across = to_xy_m - Point2::new(p.x, p.y);
-            let d = across.norm();
-            if d > cfg.rates.arrival_tolerance_m {
-                let v = across * (rate_m_s / d);
-                foot.plan(Vector3::new(v.x, v.y, 0.0), RateType::Absolute);
-            } else {
+            if foot.move_across(&to_xy_m, rate_m_s, cfg.rates.arrival_tolerance_m) {
                 foot.search.search = Search::Placing;
                 descend(leg, foot, rate_m_s, ctx, warnings);
             }

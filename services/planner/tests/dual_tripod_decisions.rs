@@ -71,7 +71,14 @@ fn tick_with_foot1(
     let mut dual = DualTripod::default();
     let mut warnings = Warnings::default();
     let c = ctx(v, [true, false, false, true, true, false]);
-    let body = dual.gait(&mut feet, &radius, &past, &FORWARD, &c, &mut warnings);
+    let body = dual.gait(
+        &mut feet,
+        (&radius, &past),
+        &FORWARD,
+        None,
+        &c,
+        &mut warnings,
+    );
     (dual, feet, warnings, body.linear_m_s)
 }
 
@@ -139,9 +146,9 @@ fn a_rising_tripod_is_not_lowered() {
     let c = ctx(&v, [true, false, false, true, true, false]);
     dual.gait(
         &mut feet,
-        &radius,
-        &past,
+        (&radius, &past),
         &FORWARD,
+        None,
         &c,
         &mut Warnings::default(),
     );
@@ -170,9 +177,9 @@ fn a_descending_foot_stops_at_the_lower_z_limit_with_a_warning_and_never_lands_o
     let c = ctx(&v, [true, false, false, true, true, false]);
     dual.gait(
         &mut feet,
-        &[0.0; LEG_COUNT],
-        &[0.0; LEG_COUNT],
+        (&[0.0; LEG_COUNT], &[0.0; LEG_COUNT]),
         &FORWARD,
+        None,
         &c,
         &mut warnings,
     );

@@ -136,6 +136,11 @@ const GIVEN_WAY_M: f64 = 1e-3;
 /// slope of a rock or an incline never rises this much; a riser or a wall does).
 pub const FACE_M: f64 = 3e-3;
 
+/// Whether `p` (world) is more than [`FACE_M`] below the ground under it: in a face, not on it.
+fn deep_in_face(terrain: &Terrain, p: &Point3<f64>) -> bool {
+    terrain.height_m(p.x, p.y) - p.z > FACE_M
+}
+
 /// How far from a face a foot it stopped is left, m (about a foot's radius).
 const FACE_STANDOFF_M: f64 = 5e-3;
 
@@ -378,7 +383,7 @@ impl Simulator {
         dt_s: f64,
     ) {
         let push = self.vehicle.weight_n() / LEG_COUNT as f64;
-        let deep = |p: &Point3<f64>| terrain.height_m(p.x, p.y) - p.z > FACE_M;
+        let deep = |p: &Point3<f64>| deep_in_face(terrain, p);
         let rises = |a: &Point3<f64>, b: &Point3<f64>| {
             terrain.height_m(b.x, b.y) - terrain.height_m(a.x, a.y) > FACE_M
         };
@@ -445,14 +450,8 @@ impl Simulator {
         let world = body_pose::world_feet(&state.pose, &self.feet_body(state));
         core::array::from_fn(|i| match state.anchors[i] {
             Some(a) => a.z,
-            None => {
-                let g = terrain.height_m(world[i].x, world[i].y);
-                if g - world[i].z > FACE_M {
-                    state.ground_m[i]
-                } else {
-                    g
-                }
-            }
+            None if deep_in_face(terrain, &world[i]) => state.ground_m[i],
+            None => terrain.height_m(world[i].x, world[i].y),
         })
     }
 

@@ -10,6 +10,10 @@ use crate::kinematics::{ArthropodLeg, JointLimits, Leg, LegKinematics, Pantograp
 use crate::reach::ReachCylinder;
 use crate::walk_limits;
 
+/// The grid (rings, spokes, levels) over which a reach cylinder is checked at load, and over
+/// which [`walk_limits`] finds the legs' speeds.
+pub(crate) const REACH_GRID: (usize, usize, usize) = (4, 16, 5);
+
 /// Standard gravity.
 pub const GRAVITY_M_S2: f64 = 9.80665;
 
@@ -47,13 +51,15 @@ impl Vehicle {
             .iter()
             .filter_map(|leg| {
                 let cyl = &reach[leg.index()];
-                cyl.grid(4, 16, 5).into_iter().find_map(|p| {
-                    legs[leg.index()].inverse(&p).err().map(|e| InvalidValue {
-                        key: format!("leg ({leg})"),
-                        value: format!("[{:.4}, {:.4}, {:.4}]", p.x, p.y, p.z),
-                        problem: format!("reach cylinder point not reachable: {e}"),
+                cyl.grid(REACH_GRID.0, REACH_GRID.1, REACH_GRID.2)
+                    .into_iter()
+                    .find_map(|p| {
+                        legs[leg.index()].inverse(&p).err().map(|e| InvalidValue {
+                            key: format!("leg ({leg})"),
+                            value: format!("[{:.4}, {:.4}, {:.4}]", p.x, p.y, p.z),
+                            problem: format!("reach cylinder point not reachable: {e}"),
+                        })
                     })
-                })
             })
             .collect();
         if !problems.is_empty() {

@@ -27,12 +27,10 @@
 use nalgebra::Vector3;
 
 use crate::config::VehicleConfig;
-use crate::frames::LEG_COUNT;
+use crate::frames::{LEG_COUNT, LegId};
 use crate::kinematics::{JointPositions, Leg, LegKinematics};
+use crate::model::REACH_GRID;
 use crate::reach::ReachCylinder;
-
-/// The reach grid the foot speed is found on (rings, spokes, levels): the loader's own.
-const GRID: (usize, usize, usize) = (4, 16, 5);
 
 /// What the legs allow.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -60,7 +58,7 @@ pub struct WalkLimits {
 pub enum WalkLimitsError {
     /// Some point of a reach volume has no finite foot speed (a singular leg there).
     #[error("{0}: the foot cannot move everywhere in its reach volume (singular Jacobian)")]
-    Singular(String),
+    Singular(LegId),
 }
 
 /// The speed a leg at `q` can move its foot along unit `direction` with every joint within
@@ -80,12 +78,10 @@ pub fn derive(
     legs: &[Leg; LEG_COUNT],
     reach: &[ReachCylinder; LEG_COUNT],
 ) -> Result<WalkLimits, WalkLimitsError> {
-    let horizontal: Vec<Vector3<f64>> = (0..8)
-        .map(|k| {
-            let a = f64::from(k) * core::f64::consts::FRAC_PI_4;
-            Vector3::new(a.cos(), a.sin(), 0.0)
-        })
-        .collect();
+    let horizontal: [Vector3<f64>; 8] = core::array::from_fn(|k| {
+        let a = k as f64 * core::f64::consts::FRAC_PI_4;
+        Vector3::new(a.cos(), a.sin(), 0.0)
+    });
     let vertical = [Vector3::z(), -Vector3::z()];
     let (mut slowest_h, mut slowest_v) = (f64::INFINITY, f64::INFINITY);
     // Where the gait walks: the reach circle, from the ground at the normalized height up to
@@ -96,14 +92,14 @@ pub fn derive(
         (-g.normalized_body_height_m + config.gait.step_height_range(g).max_m).min(g.foot_z_max_m),
     );
     for (leg, cylinder) in legs.iter().zip(reach) {
-        let (rings, spokes, levels) = GRID;
+        let (rings, spokes, levels) = REACH_GRID;
         let walked = ReachCylinder {
             z_min_m: walked_z.0,
             z_max_m: walked_z.1.max(walked_z.0),
             ..*cylinder
         };
         for p in walked.grid(rings, spokes, levels) {
-            let singular = || WalkLimitsError::Singular(format!("{}", leg.id()));
+            let singular = || WalkLimitsError::Singular(leg.id());
             let q = leg.inverse(&p).map_err(|_| singular())?;
             for d in &horizontal {
                 slowest_h = slowest_h.min(foot_speed_m_s(leg, &q, d).ok_or_else(singular)?);

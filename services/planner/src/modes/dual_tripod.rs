@@ -60,13 +60,8 @@ pub struct DualTripod {
     pub interchange_count: u64,
     /// The velocity governor's factor of the last tick (1: the stick passed unchanged).
     pub speed_factor: f64,
-    /// The operator's stick of the last tick, before the governor.
-    pub stick: PlanarVelocity,
     /// Support feet that lost their ground, and their searches.
     pub lost: LostFeet,
-    /// This tick's back-off of the body before a lift the other tripod would not carry
-    /// ([`tip_ahead`]).
-    pub back_off: Option<Vector3<f64>>,
 }
 
 impl Default for DualTripod {
@@ -78,9 +73,7 @@ impl Default for DualTripod {
             special_count: 0,
             interchange_count: 0,
             speed_factor: 1.0,
-            stick: PlanarVelocity::default(),
             lost: LostFeet::default(),
-            back_off: None,
         }
     }
 }
@@ -90,6 +83,9 @@ enum Next {
     Continue,
     Restart,
     Special,
+    /// A lift the other tripod would not carry ([`tip_ahead`]): the body backs off at this
+    /// rate this tick instead of following the stick.
+    BackOff(Vector3<f64>),
 }
 
 /// The default profile's least outward step of a foot's radius in one tick that counts as moving
@@ -113,15 +109,16 @@ impl DualTripod {
         self.lost.count
     }
 
-    /// One tick of the gait (the DualTripod driver, L5383-5478). `radius` and `past_radius` are
-    /// each foot's distance from its equilibrium XY this tick and last tick. Without the body
-    /// servo, which [`ModePlanner::step`] adds outside a SpecialSection.
+    /// One tick of the gait (the DualTripod driver, L5383-5478). `radii` are each foot's
+    /// distance from its equilibrium XY this tick and last tick; `held` is the operator's stick
+    /// when the governor scaled it down to `cmd`. Without the body servo, which
+    /// [`ModePlanner::step`] adds outside a SpecialSection.
     pub fn gait(
         &mut self,
         feet: &mut [Foot; LEG_COUNT],
-        radius: &[f64; LEG_COUNT],
-        past_radius: &[f64; LEG_COUNT],
+        radii: (&[f64; LEG_COUNT], &[f64; LEG_COUNT]),
         cmd: &PlanarVelocity,
+        held: Option<&PlanarVelocity>,
         ctx: &Context,
         warnings: &mut Warnings,
     ) -> BodyRates {
@@ -133,13 +130,14 @@ impl DualTripod {
         }
         // The ground under the footholds, as the support feet stand at the start of the tick.
         let ground = GroundPlane::of_support(feet);
-        self.back_off = None;
+        let mut back_off = None;
         let mut restarts = 0;
         'legs: loop {
             for leg in LegId::ALL {
                 if feet[leg.index()].phase == FootPhase::Support {
-                    match self.support_phase(leg, feet, radius, past_radius, ctx) {
+                    match self.support_phase(leg, feet, radii, held, ctx) {
                         Next::Continue => {}
+                        Next::BackOff(rate) => back_off = Some(rate),
                         Next::Restart if restarts < MAX_RESTARTS => {
                             restarts += 1;
                             continue 'legs;
@@ -160,7 +158,7 @@ impl DualTripod {
             }
             break;
         }
-        if let Some(rate) = self.back_off {
+        if let Some(rate) = back_off {
             return BodyRates {
                 linear_m_s: rate,
                 angular_rad_s: Vector3::zeros(),
@@ -245,13 +243,11 @@ impl DualTripod {
         &mut self,
         leg: LegId,
         feet: &mut [Foot; LEG_COUNT],
-        radius: &[f64; LEG_COUNT],
-        past_radius: &[f64; LEG_COUNT],
+        (radius, past_radius): (&[f64; LEG_COUNT], &[f64; LEG_COUNT]),
+        held: Option<&PlanarVelocity>,
         ctx: &Context,
     ) -> Next {
         let i = leg.index();
-        // A foot the governor holds back still goes where the stick sends it.
-        let held = (self.speed_factor < 1.0).then_some(&self.stick);
         let state = classify(leg, feet, (radius[i], past_radius[i]), held, ctx);
         self.support_state[i] = state;
         match state {
@@ -287,9 +283,8 @@ impl DualTripod {
                 if ctx.vehicle.config().gait.profile == GaitProfile::Governed
                     && let Lift::BackOff(rate) = tip_ahead::judge(own, feet, ctx)
                 {
-                    self.back_off = Some(rate);
                     feet[i].hold();
-                    return Next::Continue;
+                    return Next::BackOff(rate);
                 }
                 for l in own.legs() {
                     feet[l.index()].phase = FootPhase::Transfer;
@@ -466,13 +461,14 @@ impl ModePlanner for DualTripod {
         } else {
             velocity_governor::factor(feet, &tick.velocity, ctx)
         };
-        self.stick = tick.velocity;
         let velocity = velocity_governor::scaled(&tick.velocity, self.speed_factor);
+        // A foot the governor holds back still goes where the stick sends it.
+        let held = (self.speed_factor < 1.0).then_some(&tick.velocity);
         let mut body = self.gait(
             feet,
-            tick.radius_m,
-            tick.past_radius_m,
+            (tick.radius_m, tick.past_radius_m),
             &velocity,
+            held,
             ctx,
             warnings,
         );
@@ -484,12 +480,9 @@ impl ModePlanner for DualTripod {
             {
                 self.steady(feet, &mut body, warnings);
             }
-        }
-        // A foot whose ground is below its reach: in a SpecialSection, with nothing else
-        // moving, the body goes straight down to it (the default profile).
-        if self.special.is_some()
-            && let Some(vz) = body_servo::lower_for_reach(feet, ctx)
-        {
+        } else if let Some(vz) = body_servo::lower_for_reach(feet, ctx) {
+            // A foot whose ground is below its reach: in the SpecialSection, with nothing else
+            // moving, the body goes straight down to it (the default profile).
             body.linear_m_s.z = vz;
         }
         Outcome::moving(body)

@@ -164,13 +164,12 @@ impl LostFeet {
                 foot.plan(Vector3::zeros(), RateType::Absolute);
             }
             SearchStage::Over => {
-                let p = foot.desired_pos_body_m;
-                let across = s.retry_xy_m - Point2::new(p.x, p.y);
-                let d = across.norm();
-                if d > cfg.rates.arrival_tolerance_m {
-                    let v = across * (rates.return_m_s / d);
-                    foot.plan(Vector3::new(v.x, v.y, 0.0), RateType::Absolute);
-                } else {
+                let arrived = foot.move_across(
+                    &s.retry_xy_m,
+                    rates.return_m_s,
+                    cfg.rates.arrival_tolerance_m,
+                );
+                if arrived {
                     s.stage = SearchStage::DownAgain;
                     foot.transfer = TransferState::PlaceDown;
                     foot.plan(Vector3::zeros(), RateType::Absolute);
