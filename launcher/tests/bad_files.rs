@@ -8,7 +8,9 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use common::workspace;
+
+use std::path::Path;
 use std::sync::OnceLock;
 
 use hexapod_launcher::graph_config::GraphConfig;
@@ -19,10 +21,6 @@ use proptest::test_runner::RngSeed;
 
 /// Fixed, so CI runs the same cases every time (change it to explore others).
 const SEED: u64 = 1985;
-
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
 
 /// A way of breaking a file.
 #[derive(Clone, Debug)]

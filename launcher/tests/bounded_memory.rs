@@ -5,17 +5,15 @@
 
 mod common;
 
+use common::workspace;
+
 use std::io::BufWriter;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use hexapod_ipc_types::{RosMessage, Stamp};
 use hexapod_recording::recording::{RecordedRun, Sample};
-
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
 
 /// Shifts a sample's tick (its stamp) by `by`; returns its topic and CDR bytes.
 fn shifted(sample: &Sample, by: u64) -> (&'static str, Vec<u8>) {

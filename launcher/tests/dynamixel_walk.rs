@@ -8,16 +8,14 @@
 
 mod common;
 
+use common::workspace;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 use hexapod_ipc_types::Source;
 use hexapod_recording::recording::{RecordedRun, Sample};
-
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
 
 /// A graph file on a servo bus of `protocol` with the servo map `robot`, and `extra` lines.
 fn graph_file(dir: &Path, scenario: &str, protocol: &str, robot: &str, extra: &str) -> PathBuf {

@@ -13,6 +13,8 @@
 
 mod common;
 
+use common::{hexapod, workspace};
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -22,24 +24,12 @@ use hexapod_recording::recording::RecordedRun;
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
 fn dir(tag: &str) -> PathBuf {
     let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
         .join(format!("fail-safe-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-fn hexapod(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hexapod"))
-        .current_dir(workspace())
-        .args(args)
-        .output()
-        .unwrap()
 }
 
 fn spawn(args: &[&str]) -> Child {

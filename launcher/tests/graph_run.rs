@@ -8,17 +8,15 @@
 
 mod common;
 
+use common::workspace;
+
 use common::python;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command as Process;
 
 /// The demo scenario's 90 s at 100 Hz.
 const END_TICK: u64 = 9000;
-
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
 
 fn run_once(record: &Path, extra: &[&str]) -> serde_json::Value {
     let hexapod = Path::new(env!("CARGO_BIN_EXE_hexapod"));

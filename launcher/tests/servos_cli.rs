@@ -7,8 +7,10 @@
 
 mod common;
 
+use common::{hexapod, workspace};
+
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output};
+use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
 struct Sim {
@@ -23,10 +25,6 @@ impl Drop for Sim {
         common::stop_and_clean(&mut self.child, &self.prefix);
         let _ = std::fs::remove_dir_all(&self.dir);
     }
-}
-
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
 fn sim(name: &str, missing: &[&str]) -> Sim {
@@ -70,14 +68,6 @@ fn sim(name: &str, missing: &[&str]) -> Sim {
         dir,
         prefix,
     }
-}
-
-fn hexapod(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hexapod"))
-        .current_dir(workspace())
-        .args(args)
-        .output()
-        .unwrap()
 }
 
 /// The angle and the time of a move's report line (`... at A rad (...) after S s`).

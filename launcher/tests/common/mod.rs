@@ -4,6 +4,20 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+/// The workspace's root (where `configs/` and `recordings/` are).
+pub fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// `hexapod ARGS` run to its end in the workspace.
+pub fn hexapod(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(workspace())
+        .args(args)
+        .output()
+        .unwrap()
+}
+
 /// A private Python environment with the official MCAP readers (`mcap`, `mcap-ros2-support`,
 /// pinned), created on first use under the target directory.
 pub fn python() -> PathBuf {
