@@ -75,7 +75,7 @@ pub enum Search {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FootholdSearch {
     /// Its stage.
-    pub search: Search,
+    pub stage: Search,
     /// Candidates tried so far.
     pub tried: u8,
     /// Where the first placement found no ground (body frame): the candidates lie round it.

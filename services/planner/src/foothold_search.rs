@@ -33,18 +33,18 @@ pub fn place_down(
     let cfg = ctx.vehicle.config();
     let top_z = (foot.lift_from_z_m + ctx.step_height_m).min(cfg.geometry.foot_z_max_m);
     let p = foot.desired_pos_body_m;
-    match foot.search.search {
+    match foot.search.stage {
         Search::Rising { to_xy_m } => {
             if p.z < top_z {
                 foot.plan(Vector3::new(0.0, 0.0, rate_m_s), RateType::Absolute);
             } else {
-                foot.search.search = Search::Moving { to_xy_m };
+                foot.search.stage = Search::Moving { to_xy_m };
                 foot.plan(Vector3::zeros(), RateType::Absolute);
             }
         }
         Search::Moving { to_xy_m } => {
             if foot.move_across(&to_xy_m, rate_m_s, cfg.rates.arrival_tolerance_m) {
-                foot.search.search = Search::Placing;
+                foot.search.stage = Search::Placing;
                 descend(leg, foot, rate_m_s, ctx, warnings);
             }
         }
@@ -57,7 +57,7 @@ pub fn place_down(
             {
                 foot.search.failed_xy_m.get_or_insert(Point2::new(p.x, p.y));
                 foot.search.tried += 1;
-                foot.search.search = Search::Rising { to_xy_m };
+                foot.search.stage = Search::Rising { to_xy_m };
                 foot.plan(Vector3::new(0.0, 0.0, rate_m_s), RateType::Absolute);
                 warnings.set(Warnings::no_ground(leg.index()));
             } else {
@@ -118,7 +118,7 @@ pub fn out_of_reach(leg: LegId, foot: &Foot, ctx: &Context) -> bool {
     let cfg = ctx.vehicle.config();
     foot.phase == FootPhase::Transfer
         && foot.transfer == TransferState::PlaceDown
-        && foot.search.search == Search::Placing
+        && foot.search.stage == Search::Placing
         && foot.desired_pos_body_m.z <= cfg.geometry.foot_z_min_m
         && !ctx.contact[leg.index()]
         && !touches_at_bottom(leg, foot, ctx)
@@ -159,7 +159,7 @@ mod tests {
         let mut tried = Vec::new();
         for _ in 0..20_000 {
             place_down(leg, &mut foot, cfg.rates.dual_tripod_place_m_s, &c, &mut w);
-            if let Search::Moving { to_xy_m } = foot.search.search
+            if let Search::Moving { to_xy_m } = foot.search.stage
                 && tried.last() != Some(&to_xy_m)
             {
                 tried.push(to_xy_m);
@@ -188,6 +188,6 @@ mod tests {
         f.lift();
         f.transfer = TransferState::PlaceDown;
         place_down(leg, &mut f, 0.1, &ctx(&seed), &mut w);
-        assert_eq!(f.search.search, Search::Placing);
+        assert_eq!(f.search.stage, Search::Placing);
     }
 }
