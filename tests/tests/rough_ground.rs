@@ -3,7 +3,8 @@
 //! ditch too deep for any foot (ASV) are crossed without a tip. A swing that meets a riser is
 //! stopped at its face, feels the push and rises over it (the elevator reflex); a foot that
 //! hovers while the body sinks is not carried into the ground; a foot that finds no ground
-//! searches beside it (the searching reflex).
+//! searches beside it (the searching reflex). On an incline steeper than its legs can stand
+//! level on, the PhantomX tilts its body toward the ground as far as its reach needs.
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
 use std::path::Path;
@@ -168,4 +169,42 @@ fn a_foot_that_finds_no_ground_in_a_ditch_searches_nearby_and_the_asv_crosses() 
         Scenario::from_toml_str(text, "asv ditch", &scenarios_dir()).unwrap(),
         3.18,
     );
+}
+
+#[test]
+fn the_phantomx_stands_up_on_15_deg_with_its_body_tilted_and_walks_up_without_a_slip() {
+    // Its legs reach 5 cm vertically over a stance 33 cm long: level on 15 deg, the uphill feet
+    // stand above their reach, and lifting a tripod from there tipped it in Normalize Body.
+    let slope_rad = 15f64.to_radians();
+    let text = format!(
+        "name = \"incline\"\nvehicle = \"../vehicles/phantomx.toml\"\n[terrain.base]\nkind = \"incline\"\nslope_rad = {slope_rad}\nuphill_heading_rad = 0.0\n"
+    );
+    let mut cl = stood(Scenario::from_toml_str(&text, "incline", &scenarios_dir()).unwrap());
+    let g = cl.planner().vehicle().config().geometry.clone();
+    let command = Command::new(Mode::DualTripod, [0.0, 1.0, 0.0]);
+    let start = cl.simulator().truth(cl.sim_state()).pose.position_world_m;
+    let mut slips = 0;
+    for _ in 0..3000 {
+        let t = cl.step(&command);
+        assert!(!t.truth.tipped_over, "tipped");
+        slips += t.truth.slipped.iter().filter(|&&s| s).count();
+        // Nose up (negative pitch), short of the slope itself; every support foot in reach.
+        let pitch = -t.truth.pose.pitch_rad;
+        assert!(
+            pitch > 5f64.to_radians() && pitch < slope_rad,
+            "pitch {pitch}"
+        );
+        for f in t.plan.feet.iter().filter(|f| f.contact) {
+            let z = f.desired_pos_body_m.z;
+            assert!(
+                z >= g.foot_z_min_m - 1e-3 && z <= g.foot_z_max_m + 1e-3,
+                "z {z}"
+            );
+        }
+    }
+    let end = cl.simulator().truth(cl.sim_state()).pose.position_world_m;
+    let speed = cl.planner().vehicle().config().joystick.tripod_linear_m_s;
+    let along_slope_m = (end.x - start.x) / slope_rad.cos();
+    assert!(along_slope_m > 0.7 * speed * 30.0, "{along_slope_m} m");
+    assert_eq!(slips, 0);
 }

@@ -8,13 +8,15 @@
 //! compression (about 7 mm on the OSU Hexapod model) and bakes the present tilt into the new
 //! footholds. The body servo therefore closes the loops the original design had: it turns the
 //! measured tilt back to level and holds the mean support-foot height at the normalized height,
-//! each at most at the Normalize Body rates (erection and elevation rates).
+//! each at most at the Normalize Body rates (erection and elevation rates). In the default
+//! profile, "level" is as level as the legs reach on a slope ([`crate::slope_attitude`]).
 
 use hexapod_vehicle::{GaitProfile, LEG_COUNT};
 
 use crate::context::Context;
 use crate::foot::{BodyRates, Foot, FootPhase};
 use crate::ground_plane::GroundPlane;
+use crate::slope_attitude;
 
 /// Attitude loop gain, 1/s.
 pub const ATTITUDE_GAIN_PER_S: f64 = 1.0;
@@ -24,8 +26,9 @@ pub const HEIGHT_GAIN_PER_S: f64 = 1.0;
 /// Adds the attitude and height corrections to `body`.
 pub fn regulate(body: &mut BodyRates, feet: &[Foot; LEG_COUNT], ctx: &Context) {
     let cfg = ctx.vehicle.config();
-    // Attitude: rotate about the horizontal axis that brings the body's Z to the vertical.
-    let (tilt, axis) = ctx.tilt_from_vertical();
+    // Attitude: rotate about the horizontal axis that brings the body's Z to the vertical (in
+    // the default profile, as near it as the legs reach on a slope).
+    let (tilt, axis) = slope_attitude::tilt_toward(&slope_attitude::target_up_body(feet, ctx));
     if axis.norm() > 0.0 {
         let rate = (ATTITUDE_GAIN_PER_S * tilt).min(cfg.normalize.erection_rate_rad_s);
         body.angular_rad_s += axis.normalize() * rate;

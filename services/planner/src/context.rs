@@ -1,7 +1,7 @@
 //! What every mode sees of the vehicle in one tick.
 
 use hexapod_vehicle::{LEG_COUNT, Vehicle};
-use nalgebra::{Point3, Rotation3, Vector3};
+use nalgebra::{Point3, Rotation3, UnitVector3, Vector3};
 
 /// Per-tick inputs of the mode planners, derived from the feedback.
 #[derive(Clone, Copy, Debug)]
@@ -33,10 +33,15 @@ impl Context<'_> {
     /// no part: both ErectBody (L4158-4238) and the attitude loop level the body
     /// about this axis.
     pub fn tilt_from_vertical(&self) -> (f64, Vector3<f64>) {
-        let attitude = Rotation3::from_euler_angles(self.roll_rad, self.pitch_rad, 0.0);
-        let up_in_body = attitude.inverse() * Vector3::z();
+        let up_in_body = self.up_in_body();
         let tilt_rad = up_in_body.z.clamp(-1.0, 1.0).acos();
         (tilt_rad, Vector3::z().cross(&up_in_body))
+    }
+
+    /// The world vertical in the body frame, from the measured pitch and roll.
+    pub fn up_in_body(&self) -> UnitVector3<f64> {
+        let attitude = Rotation3::from_euler_angles(self.roll_rad, self.pitch_rad, 0.0);
+        UnitVector3::new_unchecked(attitude.inverse() * Vector3::z())
     }
 }
 

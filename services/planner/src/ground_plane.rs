@@ -4,7 +4,7 @@
 //! other's), and the default gait how high the ground is under a foothold not yet reached.
 
 use hexapod_vehicle::LEG_COUNT;
-use nalgebra::{Matrix3, Point2, Point3, Vector3};
+use nalgebra::{Matrix3, Point2, Point3, Vector2, Vector3};
 
 use crate::foot::{Foot, FootPhase};
 
@@ -47,9 +47,29 @@ impl GroundPlane {
         GroundPlane::through(&support)
     }
 
+    /// The plane of the whole stance: the support feet where they stand, each transfer foot
+    /// at the height it left the ground. On a flight of steps it is the flight's mean slope,
+    /// not the tilt of whichever tripod happens to stand across a riser.
+    pub fn of_stance(feet: &[Foot; LEG_COUNT]) -> Option<GroundPlane> {
+        let stance = feet.map(|f| match f.phase {
+            FootPhase::Support => f.desired_pos_body_m,
+            FootPhase::Transfer => Point3::new(
+                f.desired_pos_body_m.x,
+                f.desired_pos_body_m.y,
+                f.lift_from_z_m,
+            ),
+        });
+        GroundPlane::through(&stance)
+    }
+
     /// Its height at `xy`.
     pub fn z_at(&self, xy: &Point2<f64>) -> f64 {
         self.abc.x + self.abc.y * xy.x + self.abc.z * xy.y
+    }
+
+    /// Its rise per metre along body x and y: the uphill direction, as steep as it is long.
+    pub fn slope(&self) -> Vector2<f64> {
+        Vector2::new(self.abc.y, self.abc.z)
     }
 
     /// How far below the body origin it is.

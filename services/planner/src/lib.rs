@@ -19,6 +19,7 @@
 //! * [`velocity_governor`]: the default profile's limit on the stick.
 //! * [`ground_plane`]: the support feet's plane (body height, the ground at a foothold).
 //! * [`body_servo`]: attitude and height feedback on the body rates.
+//! * [`slope_attitude`]: the attitude the body holds on a slope its legs cannot level on.
 //! * [`body_accommodation`]: Body Accommodation (AX 8.1-8.2).
 //! * [`stability`]: ESM, OSP, Level Energy Curves (seed section 5.4.2).
 //! * [`ipc`]: conversions to and from the graph's messages.
@@ -40,6 +41,7 @@ pub mod mode;
 pub mod modes;
 mod planner;
 pub mod safeguards;
+pub mod slope_attitude;
 pub mod stability;
 pub mod tick;
 pub mod velocity_governor;

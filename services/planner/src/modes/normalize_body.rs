@@ -3,7 +3,8 @@
 //! (Move2), then bring the body to its normalized height (Elevation).
 //!
 //! Erection levels the *measured* attitude (gyro pitch and roll) at the erection rate until the
-//! tilt is within the level tolerance (2 deg). The listing levelled its desired rotation matrix,
+//! tilt is within the level tolerance (2 deg). In the default profile, on a slope steeper than
+//! the legs can stand level on, it stops as near level as they reach ([`slope_attitude`]). The listing levelled its desired rotation matrix,
 //! which equals the attitude only while nothing else tilts the body; against a real or simulated
 //! vehicle the measured attitude is what must become level.
 
@@ -15,6 +16,7 @@ use crate::context::Context;
 use crate::foot::descend;
 use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
 use crate::modes::{ModePlanner, ModeTick, Outcome};
+use crate::slope_attitude;
 
 /// The phase of Normalize Body (the listing's NormalizeMode).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -69,7 +71,7 @@ impl ModePlanner for NormalizeBody {
         let mut done = false;
         match self.state {
             NormalState::Ready => self.state = NormalState::Erection,
-            NormalState::Erection => match erection_rate(ctx) {
+            NormalState::Erection => match erection_rate(feet, ctx) {
                 Some(w) => body.angular_rad_s = w,
                 None => {
                     self.state = NormalState::Move1;
@@ -120,10 +122,11 @@ impl ModePlanner for NormalizeBody {
 
 /// The body angular rate that levels the measured attitude, or `None` when it is level.
 /// The rotation axis is horizontal in the body frame (no yaw): the body's Z axis turns toward
-/// the world vertical.
-fn erection_rate(ctx: &Context) -> Option<Vector3<f64>> {
+/// the world vertical; in the default profile, on a slope the legs cannot level on, toward the
+/// attitude nearest level that they reach ([`slope_attitude`]).
+fn erection_rate(feet: &[Foot; LEG_COUNT], ctx: &Context) -> Option<Vector3<f64>> {
     let cfg = ctx.vehicle.config();
-    let (tilt, axis) = ctx.tilt_from_vertical();
+    let (tilt, axis) = slope_attitude::tilt_toward(&slope_attitude::target_up_body(feet, ctx));
     if tilt <= cfg.normalize.level_tolerance_rad {
         return None;
     }
