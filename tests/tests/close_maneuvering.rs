@@ -356,6 +356,37 @@ fn full_twist_turns_in_place_without_a_special_section_in_the_default_gait() {
     }
 }
 
+/// A SpecialSection is Dual Tripod's: the operator who leaves D in the middle of one sees it end
+/// at once, in Halt and through Normalize Body, on the console and in the recording.
+#[test]
+fn a_special_section_ends_on_screen_when_the_operator_leaves_dual_tripod() {
+    let (file, base) = &initialized_seed()[0];
+    let mut cl = base.clone();
+    let twist = Command::new(Mode::DualTripod, [0.0, 0.0, 1.0]);
+    let in_special = (0..6000).any(|_| cl.step(&twist).plan.special_section);
+    assert!(
+        in_special,
+        "{file}: expected a SpecialSection at full twist"
+    );
+    let halt = cl.step(&Command::new(Mode::Halt, [0.0; 3]));
+    assert!(
+        !halt.plan.special_section,
+        "{file}: still in a SpecialSection in Halt"
+    );
+    for t in 0..60_000 {
+        let tick = cl.step(&Command::new(Mode::Normalize, [0.0; 3]));
+        assert!(
+            !tick.plan.special_section,
+            "{file}: SpecialSection in {:?}",
+            tick.plan.mode
+        );
+        if t > 0 && tick.plan.mode == Mode::Halt {
+            return;
+        }
+    }
+    panic!("{file}: Normalize Body did not finish");
+}
+
 /// The seed's gait at full twist outruns the transfer (the corner feet move at more than twice
 /// the rated linear speed): SpecialSections occur, each completes and walking resumes, and the
 /// body turns as the planner commanded it (pauses included).

@@ -182,7 +182,7 @@ pub struct Plan {
     pub warnings: Warnings,
     /// Normalize Body has completed.
     pub normalized: bool,
-    /// A SpecialSection is running.
+    /// A Dual Tripod SpecialSection is running (false in every other mode).
     pub special_section: bool,
     /// SpecialSections started so far.
     pub special_count: u64,
@@ -388,7 +388,9 @@ impl Planner {
             critical_feet: stability.critical,
             warnings,
             normalized: self.state.normalized,
-            special_section: self.state.modes.dual.special.is_some(),
+            // Dual Tripod's own state: one left behind when the operator leaves D mid-way is
+            // dropped when D is entered again, and is not shown meanwhile.
+            special_section: mode == Mode::DualTripod && self.state.modes.dual.special.is_some(),
             special_count: self.state.modes.dual.special_count,
             speed_factor: if mode == Mode::DualTripod {
                 self.state.modes.dual.speed_factor
