@@ -356,6 +356,40 @@ fn full_twist_turns_in_place_without_a_special_section_in_the_default_gait() {
     }
 }
 
+/// Under "LIMITED n%" the plan's command is the stick as the governor passes it, so the console's
+/// plan line shows what the body is asked to do, not the whole stick.
+#[test]
+fn the_plans_command_is_the_governed_stick() {
+    let (file, base) = &initialized()[0];
+    let mut cl = base.clone();
+    let joystick = cl.planner().vehicle().config().joystick.clone();
+    let command = Command::new(Mode::DualTripod, [1.0, 1.0, 1.0]);
+    let stick = command.tripod_velocity(&joystick);
+    let mut governed = 0;
+    for _ in 0..3000 {
+        let plan = cl.step(&command).plan;
+        let k = plan.speed_factor;
+        governed += usize::from(k < 1.0);
+        let c = plan.command;
+        assert!(
+            (c.u_m_s - stick.u_m_s * k).abs() < 1e-12,
+            "{file}: {c:?} at {k}"
+        );
+        assert!(
+            (c.v_m_s - stick.v_m_s * k).abs() < 1e-12,
+            "{file}: {c:?} at {k}"
+        );
+        assert!(
+            (c.r_rad_s - stick.r_rad_s * k).abs() < 1e-12,
+            "{file}: {c:?} at {k}"
+        );
+    }
+    assert!(
+        governed > 0,
+        "{file}: the governor never held the full stick back"
+    );
+}
+
 /// A SpecialSection is Dual Tripod's: the operator who leaves D in the middle of one sees it end
 /// at once, in Halt and through Normalize Body, on the console and in the recording.
 #[test]

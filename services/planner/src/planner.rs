@@ -164,8 +164,9 @@ pub struct Plan {
     pub feet: [FootPlan; LEG_COUNT],
     /// Commanded body rates.
     pub body: BodyRates,
-    /// The commanded planar velocity: the stick's (u, v, r) in the tripod modes (D, M), the
-    /// body's commanded planar rates after the safeguards in the others.
+    /// The commanded planar velocity: the stick's (u, v, r) in the tripod modes (D, M; in D
+    /// scaled by the velocity governor's factor), the body's commanded planar rates after the
+    /// safeguards in the others.
     pub command: PlanarVelocity,
     /// Static stability margin of the desired support feet (level frame), if they span an area.
     pub static_margin_m: Option<f64>,
@@ -371,9 +372,13 @@ impl Planner {
                 contact: contact[i],
             }),
             body,
-            // The tripod modes report the stick's (u, v, r); the others the body's commanded
-            // planar rates after the safeguards (the stick means foot or body rates there).
-            command: if matches!(mode, Mode::DualTripod | Mode::ManualTripod) {
+            // The tripod modes report the stick's (u, v, r), in Dual Tripod as the velocity
+            // governor passes it (what the body is asked to do under "LIMITED n%"); the others
+            // the body's commanded planar rates after the safeguards (the stick means foot or
+            // body rates there).
+            command: if mode == Mode::DualTripod {
+                crate::velocity_governor::scaled(&velocity, self.state.modes.dual.speed_factor)
+            } else if mode == Mode::ManualTripod {
                 velocity
             } else {
                 PlanarVelocity {
