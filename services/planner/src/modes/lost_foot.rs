@@ -112,8 +112,6 @@ impl LostFeet {
             });
             f.phase = FootPhase::Transfer;
             f.transfer = TransferState::PlaceDown;
-            // Unloaded now: this reading is its airborne tare (ZeroForce, AX 5.9).
-            f.force_tare_n = ctx.load_n[i];
             put_down(leg.tripod().other(), feet, tripod_down);
         }
         self.any()
@@ -136,7 +134,7 @@ impl LostFeet {
         let top_z = (s.lost_z_m + ctx.step_height_m).min(cfg.geometry.foot_z_max_m);
         let at_bottom = foot.desired_pos_body_m.z <= cfg.geometry.foot_z_min_m;
         match s.stage {
-            SearchStage::Down | SearchStage::DownAgain if ctx.contact[i] => {
+            SearchStage::Down | SearchStage::DownAgain if found(i, foot, ctx) => {
                 foot.phase = FootPhase::Support;
                 foot.transfer = TransferState::Ground;
                 foot.hold();
@@ -186,6 +184,17 @@ impl LostFeet {
         }
         None
     }
+}
+
+/// A lost foot searching down has found ground when its load passes the low contact threshold
+/// it was lost under (or the mode's own). Not the Dual Tripod's higher threshold alone: a lost
+/// foot that stands on ground but carries little, because the body leans on the others, would
+/// press on until it carried that much, levering the body over the feet that carry it (the ASV
+/// and the PhantomX down a flight of steps). Its tare is the airborne reading from its last
+/// lift, not this reading: a foot lost while it still touched read part of its load.
+fn found(i: usize, foot: &Foot, ctx: &Context) -> bool {
+    let cfg = ctx.vehicle.config();
+    ctx.contact[i] || ctx.load_n[i] - foot.force_tare_n >= cfg.thresholds.contact_other_n
 }
 
 /// Orders the feet of `tripod` that are in the air down where they are, and records it in the
