@@ -97,7 +97,7 @@ const MAX_STEP_RAD: f64 = 0.02;
 /// Relative residual at which the vertical balance has converged.
 const TOLERANCE: f64 = 1e-10;
 /// Relative residual accepted when Newton cycles on a foot at an edge instead of converging.
-const EDGE_TOLERANCE: f64 = 0.05;
+const EDGE_TOLERANCE: f64 = 0.1;
 
 /// Solves the stance for body-frame feet `feet_body_m` and world anchors (`Some` for feet held
 /// by no-slip contact), starting from `guess`.
