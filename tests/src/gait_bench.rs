@@ -427,7 +427,7 @@ impl Drive {
 }
 
 /// The stick of tick `t` of a drive.
-struct StickProgram {
+pub struct StickProgram {
     stick: Stick,
     rng: SplitMix,
     every_ticks: u64,
@@ -435,7 +435,8 @@ struct StickProgram {
 }
 
 impl StickProgram {
-    fn new(stick: &Stick, dt_s: f64) -> StickProgram {
+    /// The program of `stick` at a tick of `dt_s`.
+    pub fn new(stick: &Stick, dt_s: f64) -> StickProgram {
         let (rng, every_ticks) = match *stick {
             Stick::Constant { .. } => (SplitMix::new(0), u64::MAX),
             Stick::Random { seed, every_s } => (
@@ -454,7 +455,8 @@ impl StickProgram {
         }
     }
 
-    fn axes(&mut self, t: u64) -> [f64; 3] {
+    /// The stick's axes at tick `t` (ticks asked in order).
+    pub fn axes(&mut self, t: u64) -> [f64; 3] {
         match self.stick {
             Stick::Constant { axes } => axes,
             Stick::Reversals { axes, .. } => {

@@ -10,10 +10,10 @@
 use std::path::Path;
 
 use hexapod_closed_loop::ClosedLoop;
-use hexapod_closed_loop::gait_bench::sequence;
+use hexapod_closed_loop::gait_bench::{Design, Suite, run_drive, sequence};
 use hexapod_planner::{Command, Mode, Warnings};
 use hexapod_sim::Scenario;
-use hexapod_vehicle::LegId;
+use hexapod_vehicle::{GaitProfile, LegId};
 
 const DT: f64 = 0.01;
 
@@ -207,4 +207,26 @@ fn the_phantomx_stands_up_on_15_deg_with_its_body_tilted_and_walks_up_without_a_
     let along_slope_m = (end.x - start.x) / slope_rad.cos();
     assert!(along_slope_m > 0.7 * speed * 30.0, "{along_slope_m} m");
     assert_eq!(slips, 0);
+}
+
+/// The rough suite's drives that tipped while this round was built (`make gait-bench-rough`
+/// runs them all): a foot lost on a tread that pressed on to the Dual Tripod's threshold down a
+/// flight of steps; a swinging foot that rode onto a rock and zeroed its sensor on the rock; a
+/// foot rocking on a riser's edge that the simulator's balance took for a fall.
+#[test]
+fn the_rough_suites_drives_that_tipped_stand() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/gait-rough.toml");
+    let (suite, base) = Suite::load(&path).unwrap();
+    for name in [
+        "asv steps down 3x",
+        "asv rocks 1.5x 1",
+        "phantomx steps up 1x",
+        "phantomx steps down 3x",
+    ] {
+        let drive = suite.scenario.iter().find(|d| d.name == name).unwrap();
+        let r = run_drive(drive, &base, suite.dt_s, GaitProfile::Governed, Design::default())
+            .unwrap();
+        assert!(!r.tipped, "{name}: tipped");
+        assert_eq!(r.lost_contacts, 0, "{name}: a support foot lost contact unseen");
+    }
 }

@@ -6,7 +6,7 @@
 //! `p x w - V` (eq. 4.36, AX 3.4) is added; an **Absolute** rate is the foot's rate in the body
 //! frame. Positions are integrated with explicit Euler at the fixed tick (decisions D2, D3).
 
-use hexapod_vehicle::LegId;
+use hexapod_vehicle::{GaitProfile, LegId};
 use hexapod_vehicle::few::Few;
 use nalgebra::{Point2, Point3, Rotation3, Vector3};
 
@@ -142,6 +142,20 @@ impl Foot {
         self.search = FootholdSearch::default();
     }
 
+    /// ZeroForce (AX 5.9): an airborne foot's reading becomes its zero. In the default profile
+    /// a reading that is itself a load (past the low contact threshold from the zero it has) is
+    /// not taken: a foot that leaves the ground still touching it, or rides on a rock's top,
+    /// reads the ground, and a zero of ten times the threshold (the ASV in a rock field) made
+    /// it blind to its next touchdown: it pressed on at the bottom of its reach and rolled the
+    /// vehicle over. The seed's profile zeroes every reading, as the listing does.
+    pub fn tare(&mut self, load_n: f64, ctx: &Context) {
+        let cfg = ctx.vehicle.config();
+        let loaded = load_n - self.force_tare_n >= cfg.thresholds.contact_other_n;
+        if cfg.gait.profile == GaitProfile::Seed || !loaded {
+            self.force_tare_n = load_n;
+        }
+    }
+
     /// Plans a rate of the given type.
     pub fn plan(&mut self, rate_m_s: Vector3<f64>, rate_type: RateType) {
         self.planned_rate_m_s = rate_m_s;
@@ -263,6 +277,27 @@ pub fn descend(leg: LegId, foot: &mut Foot, rate_m_s: f64, ctx: &Context, warnin
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_reading_that_is_a_load_is_not_taken_for_the_zero_but_in_the_seeds_profile() {
+        let vehicle = hexapod_vehicle::Vehicle::load(
+            hexapod_vehicle::bundled_vehicles_dir().join("osu-hexapod.toml"),
+        )
+        .unwrap();
+        let ctx = Context::at_rest(&vehicle);
+        let threshold = vehicle.config().thresholds.contact_other_n;
+        let mut foot = Foot::standing(Point3::new(0.5, 0.6, -0.45));
+        foot.tare(0.3 * threshold, &ctx);
+        assert_eq!(foot.force_tare_n, 0.3 * threshold);
+        // Resting on a rock's top: the reading is the rock, not the sensor's zero.
+        foot.tare(1.5 * threshold, &ctx);
+        assert_eq!(foot.force_tare_n, 0.3 * threshold);
+        let mut config = vehicle.config().clone();
+        config.gait.profile = GaitProfile::Seed;
+        let seed = hexapod_vehicle::Vehicle::from_config(config).unwrap();
+        foot.tare(1.5 * threshold, &Context::at_rest(&seed));
+        assert_eq!(foot.force_tare_n, 1.5 * threshold);
+    }
 
     #[test]
     fn relative_zero_stays_on_the_ground_absolute_zero_stays_with_the_body() {

@@ -85,23 +85,28 @@ pub fn special_section_rates(profile: GaitProfile, cfg: &VehicleConfig) -> Trans
 /// where it stands, rises a step height more (within its reach), and goes on. The operator's
 /// step height is a minimum, not a ceiling. A foot being placed that meets a face before it
 /// touches down (it came down against a riser's edge) does the same, and descends again once
-/// over its foothold ([`Foot::place_after_rise`]). Returns whether it was raised.
+/// over its foothold ([`Foot::place_after_rise`]), and so does a foot on its way across that
+/// carries load from below (it rides over a rock's top, higher than its swing). Returns
+/// whether it was raised.
 pub fn elevate(
     foot: &mut Foot,
     actual: &Point3<f64>,
-    (push_n, contact): (f64, bool),
+    felt: Felt,
     cfg: &VehicleConfig,
     step_height_m: f64,
 ) -> bool {
-    let placing = foot.transfer == TransferState::PlaceDown && !contact;
+    let threshold = cfg.thresholds.contact_other_n;
+    let placing = foot.transfer == TransferState::PlaceDown && !felt.contact;
     let swinging = placing
         || matches!(
             foot.transfer,
             TransferState::LiftOff | TransferState::Return
         );
+    // A foot on its way across that carries load rides on something higher than its swing.
+    let riding = foot.transfer == TransferState::Return && felt.load_n >= threshold;
     if cfg.gait.profile != GaitProfile::Governed
         || !swinging
-        || push_n < cfg.thresholds.contact_other_n
+        || (felt.push_n < threshold && !riding)
     {
         return false;
     }
@@ -116,6 +121,17 @@ pub fn elevate(
     foot.place_after_rise |= placing;
     foot.transfer = TransferState::LiftOff;
     true
+}
+
+/// What a swinging foot's sensor tells the elevator reflex.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Felt {
+    /// The horizontal force in the level frame (a face pushing back).
+    pub push_n: f64,
+    /// The vertical load from its airborne zero (ground under it).
+    pub load_n: f64,
+    /// The mode's contact.
+    pub contact: bool,
 }
 
 /// The foothold of `leg` for the current command: the arc foothold (eqs. 4.83-4.90), or the
@@ -188,7 +204,12 @@ mod tests {
         let threshold = cfg.thresholds.contact_other_n;
         // A horizontal push of `share` times the threshold, the foot touching down or not.
         let push = |foot: &mut Foot, share: f64, touching: bool| {
-            elevate(foot, &actual, (share * threshold, touching), &cfg, step)
+            let felt = Felt {
+                push_n: share * threshold,
+                load_n: 0.0,
+                contact: touching,
+            };
+            elevate(foot, &actual, felt, &cfg, step)
         };
         // A push below the threshold is no face.
         assert!(!push(&mut foot, 0.5, false));
@@ -222,6 +243,19 @@ mod tests {
         assert!(push(&mut placing, 2.0, false));
         assert_eq!(placing.transfer, TransferState::LiftOff);
         assert!(placing.place_after_rise);
+        // A foot on its way across that carries load from below rides on something higher
+        // than its swing: up again, as against a face.
+        let mut riding = Foot::standing(Point3::new(0.7, 0.6, -0.45));
+        riding.lift();
+        riding.transfer = TransferState::Return;
+        let felt = |load_n: f64| Felt {
+            push_n: 0.0,
+            load_n,
+            contact: false,
+        };
+        assert!(!elevate(&mut riding, &actual, felt(0.5 * threshold), &cfg, step));
+        assert!(elevate(&mut riding, &actual, felt(2.0 * threshold), &cfg, step));
+        assert_eq!(riding.transfer, TransferState::LiftOff);
         // Once it has touched down, a push is the ground's friction, not a face.
         let mut landed = placing;
         landed.transfer = TransferState::PlaceDown;

@@ -371,7 +371,11 @@ fn transfer_phase(
     gait::elevate(
         foot,
         &ctx.actual_pos_body_m[i],
-        (ctx.push_n[i], ctx.contact[i]),
+        gait::Felt {
+            push_n: ctx.push_n[i],
+            load_n: ctx.load_n[i] - foot.force_tare_n,
+            contact: ctx.contact[i],
+        },
         cfg,
         ctx.step_height_m,
     );
@@ -383,10 +387,16 @@ fn transfer_phase(
             let top = place_point(leg, foot, cmd, cfg.gait.profile, ground, ctx).z;
             if foot.desired_pos_body_m.z >= top && !ctx.contact[i] {
                 foot.transfer = TransferState::Return;
-                foot.force_tare_n = ctx.load_n[i];
+                foot.tare(ctx.load_n[i], ctx);
             }
         }
-        TransferState::Return => foot.force_tare_n = ctx.load_n[i],
+        // The listing zeroes the sensor every tick of the swing. The default profile keeps the
+        // zero of the lift: a reading that creeps up as the foot rides onto a rock would be
+        // zeroed tick by tick, each step under the threshold, and hide the rock.
+        TransferState::Return if cfg.gait.profile == GaitProfile::Seed => {
+            foot.force_tare_n = ctx.load_n[i]
+        }
+        TransferState::Return => {}
         TransferState::PlaceDown => {
             if ctx.contact[i] {
                 foot.transfer = TransferState::Ground;
