@@ -10,7 +10,7 @@
 use std::path::Path;
 
 use hexapod_closed_loop::ClosedLoop;
-use hexapod_closed_loop::gait_bench::{Design, Suite, run_drive, sequence};
+use hexapod_closed_loop::gait_bench::{Design, DriveReport, Suite, run_drive, sequence};
 use hexapod_planner::{Command, Mode, Warnings};
 use hexapod_sim::Scenario;
 use hexapod_vehicle::{GaitProfile, LegId};
@@ -215,18 +215,46 @@ fn the_phantomx_stands_up_on_15_deg_with_its_body_tilted_and_walks_up_without_a_
 /// foot rocking on a riser's edge that the simulator's balance took for a fall.
 #[test]
 fn the_rough_suites_drives_that_tipped_stand() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/gait-rough.toml");
-    let (suite, base) = Suite::load(&path).unwrap();
     for name in [
         "asv steps down 3x",
         "asv rocks 1.5x 1",
         "phantomx steps up 1x",
         "phantomx steps down 3x",
     ] {
-        let drive = suite.scenario.iter().find(|d| d.name == name).unwrap();
-        let r = run_drive(drive, &base, suite.dt_s, GaitProfile::Governed, Design::default())
-            .unwrap();
+        let r = rough_suite_drive(name);
         assert!(!r.tipped, "{name}: tipped");
-        assert_eq!(r.lost_contacts, 0, "{name}: a support foot lost contact unseen");
+        assert_eq!(
+            r.lost_contacts, 0,
+            "{name}: a support foot lost contact unseen"
+        );
     }
+}
+
+/// Runs the rough suite's drive `name` in the default profile.
+fn rough_suite_drive(name: &str) -> DriveReport {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/gait-rough.toml");
+    let (suite, base) = Suite::load(&path).unwrap();
+    let drive = suite.scenario.iter().find(|d| d.name == name).unwrap();
+    run_drive(
+        drive,
+        &base,
+        suite.dt_s,
+        GaitProfile::Governed,
+        Design::default(),
+    )
+    .unwrap()
+}
+
+#[test]
+fn the_phantomx_crosses_a_ditch_two_thirds_as_wide_as_its_reach_area() {
+    // 60 mm wide, 40 mm deep: below its reach even with the body down, and the reach area 90
+    // mm across. Only the far side of the place circle, behind where the foot failed, stands
+    // on ground; the foot tries it once the body is as low as it comes.
+    let r = rough_suite_drive("phantomx ditch 60 mm");
+    assert!(!r.tipped);
+    assert!(
+        r.travel_ratio.is_some_and(|t| t >= 0.7),
+        "{:?}",
+        r.travel_ratio
+    );
 }

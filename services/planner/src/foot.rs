@@ -6,8 +6,8 @@
 //! `p x w - V` (eq. 4.36, AX 3.4) is added; an **Absolute** rate is the foot's rate in the body
 //! frame. Positions are integrated with explicit Euler at the fixed tick (decisions D2, D3).
 
-use hexapod_vehicle::{GaitProfile, LegId};
 use hexapod_vehicle::few::Few;
+use hexapod_vehicle::{GaitProfile, LegId};
 use nalgebra::{Point2, Point3, Rotation3, Vector3};
 
 use crate::Warnings;

@@ -2,8 +2,9 @@
 //! finds no ground by the bottom of its reach (a ditch, the far side of a step down) does not
 //! hang there. It rises back to the height it hovered at, moves to another foothold nearby
 //! and descends again: forward along its stride, then back, then inward toward the body, each
-//! half the reach radius from where it failed and inside its place circle. Only when all three
-//! fail does it stay, with "NO GROUND n". Meanwhile the foot is not support: the gait lifts a
+//! half the reach radius from where it failed and inside its place circle; when the body has
+//! come down as far as it can and the foot still hangs, the far side of its place circle.
+//! Only when all fail does it stay, with "NO GROUND n". Meanwhile the foot is not support: the gait lifts a
 //! tripod only with all six feet down (SupportPhase's State4), so the other tripod never lifts
 //! while the support would rest on a foot without ground.
 //!
@@ -19,7 +20,7 @@ use crate::context::Context;
 use crate::foot::{Foot, FootPhase, RateType, Search, TransferState, descend};
 
 /// Other footholds a placement tries before it gives up.
-pub const CANDIDATES: u8 = 3;
+pub const CANDIDATES: u8 = 4;
 
 /// Places `foot` at `rate_m_s`: down until contact (as [`descend`]), and in the default
 /// profile, at the bottom of its reach without ground, the search for another foothold.
@@ -69,7 +70,9 @@ pub fn place_down(
 
 /// The next foothold to try after `foot.search.tried` have failed, or `None` when none is left:
 /// half the reach radius forward along the stride from where the first one failed, back, then
-/// inward, each inside its place circle and far enough from the failed one to be other ground.
+/// inward, and, once the body can come no lower, the far side of the place circle (a ditch
+/// nearly as wide as the reach area leaves ground only there); each inside its place circle and
+/// far enough from the failed one to be other ground.
 pub fn next_candidate(leg: LegId, foot: &Foot, ctx: &Context) -> Option<Point2<f64>> {
     let cfg = ctx.vehicle.config();
     let ra = cfg.geometry.reach_radius_m;
@@ -91,12 +94,27 @@ pub fn next_candidate(leg: LegId, foot: &Foot, ctx: &Context) -> Option<Point2<f
             p
         }
     };
-    [at + forward * step, at - forward * step, at + inward * step]
-        .into_iter()
+    let near = [at + forward * step, at - forward * step, at + inward * step];
+    // The far side last, and only once the body can come no lower: over a step down a lower
+    // body reaches the lower tread, and a foot put back on the upper one would only shorten
+    // every stride.
+    let far = body_at_its_lowest(ctx).then_some(centre - forward * place);
+    near.into_iter()
+        .chain(far)
         .map(within)
         .filter(|p| (p - at).norm() >= 0.5 * step)
         .nth(usize::from(foot.search.tried))
         .filter(|_| foot.search.tried < CANDIDATES)
+}
+
+/// Whether the body can come no lower for a foot out of reach: a foot on the ground has less
+/// than a step height of room above it (as [`crate::body_servo::lower_for_reach`] judges).
+fn body_at_its_lowest(ctx: &Context) -> bool {
+    let top = ctx.vehicle.config().geometry.foot_z_max_m - ctx.step_height_m;
+    ctx.actual_pos_body_m
+        .iter()
+        .zip(ctx.contact)
+        .any(|(p, down)| down && p.z >= top)
 }
 
 /// Whether `foot`, being placed in the default profile, stands on ground at the bottom of its
@@ -138,6 +156,31 @@ mod tests {
         }
     }
 
+    /// Runs `foot`'s placement for 200 s of ticks and returns the footholds it moved to.
+    fn search(leg: LegId, foot: &mut Foot, c: &Context, w: &mut Warnings) -> Vec<Point2<f64>> {
+        let mut tried = Vec::new();
+        for _ in 0..20_000 {
+            place_down(
+                leg,
+                foot,
+                c.vehicle.config().rates.dual_tripod_place_m_s,
+                c,
+                w,
+            );
+            if let Search::Moving { to_xy_m } = foot.search.stage
+                && tried.last() != Some(&to_xy_m)
+            {
+                tried.push(to_xy_m);
+            }
+            crate::foot::mix(
+                core::slice::from_mut(foot),
+                &crate::foot::BodyRates::default(),
+                c.dt_s,
+            );
+        }
+        tried
+    }
+
     #[test]
     fn a_foot_without_ground_tries_forward_back_and_inward_then_stays() {
         let v = Vehicle::load(bundled_vehicles_dir().join("osu-hexapod.toml")).unwrap();
@@ -156,22 +199,9 @@ mod tests {
         foot.transfer = TransferState::PlaceDown;
         foot.desired_pos_body_m.z = cfg.geometry.foot_z_min_m;
         let mut w = Warnings::default();
-        let mut tried = Vec::new();
-        for _ in 0..20_000 {
-            place_down(leg, &mut foot, cfg.rates.dual_tripod_place_m_s, &c, &mut w);
-            if let Search::Moving { to_xy_m } = foot.search.stage
-                && tried.last() != Some(&to_xy_m)
-            {
-                tried.push(to_xy_m);
-            }
-            crate::foot::mix(
-                core::slice::from_mut(&mut foot),
-                &crate::foot::BodyRates::default(),
-                c.dt_s,
-            );
-        }
+        let tried = search(leg, &mut foot, &c, &mut w);
         let place = cfg.gait.place_fraction * ra;
-        assert_eq!(tried.len(), usize::from(CANDIDATES), "{tried:?}");
+        assert_eq!(tried.len(), 3, "{tried:?}");
         // Forward (clamped to the place circle), back, inward (toward the body).
         assert!((tried[0].x - (centre.x + place)).abs() < 1e-9, "{tried:?}");
         assert!((tried[1].x - centre.x).abs() < 1e-9, "{tried:?}");
@@ -180,6 +210,17 @@ mod tests {
         // All tried: it stays at the bottom, saying so, and the body may come down to it.
         assert!(out_of_reach(leg, &foot, &c));
         assert!(w.has(Warnings::no_ground(leg.index())));
+        // Once the body is as low as it comes (a foot on the ground has less than a step
+        // height above it), the far side of its place circle, behind where it failed.
+        let mut lowest = ctx(&v);
+        lowest.contact[1] = true;
+        lowest.actual_pos_body_m[1].z = cfg.geometry.foot_z_max_m;
+        assert!(!out_of_reach(leg, &foot, &lowest));
+        let far = search(leg, &mut foot, &lowest, &mut w);
+        assert_eq!(far.len(), 1, "{far:?}");
+        assert!((far[0].x - (centre.x - place)).abs() < 1e-9, "{far:?}");
+        assert_eq!(foot.search.tried, CANDIDATES);
+        assert!(out_of_reach(leg, &foot, &lowest));
         // The seed's profile never searches.
         let mut seed_cfg = cfg.clone();
         seed_cfg.gait.profile = GaitProfile::Seed;

@@ -253,8 +253,20 @@ mod tests {
             load_n,
             contact: false,
         };
-        assert!(!elevate(&mut riding, &actual, felt(0.5 * threshold), &cfg, step));
-        assert!(elevate(&mut riding, &actual, felt(2.0 * threshold), &cfg, step));
+        assert!(!elevate(
+            &mut riding,
+            &actual,
+            felt(0.5 * threshold),
+            &cfg,
+            step
+        ));
+        assert!(elevate(
+            &mut riding,
+            &actual,
+            felt(2.0 * threshold),
+            &cfg,
+            step
+        ));
         assert_eq!(riding.transfer, TransferState::LiftOff);
         // Once it has touched down, a push is the ground's friction, not a face.
         let mut landed = placing;
