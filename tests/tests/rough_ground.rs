@@ -246,15 +246,20 @@ fn rough_suite_drive(name: &str) -> DriveReport {
 }
 
 #[test]
-fn the_phantomx_crosses_a_ditch_two_thirds_as_wide_as_its_reach_area() {
-    // 60 mm wide, 40 mm deep: below its reach even with the body down, and the reach area 90
-    // mm across. Only the far side of the place circle, behind where the foot failed, stands
-    // on ground; the foot tries it once the body is as low as it comes.
-    let r = rough_suite_drive("phantomx ditch 60 mm");
-    assert!(!r.tipped);
-    assert!(
-        r.travel_ratio.is_some_and(|t| t >= 0.7),
-        "{:?}",
-        r.travel_ratio
-    );
+fn the_phantomx_crosses_a_ditch_two_thirds_as_wide_as_its_reach_area_and_walks_down_two_steps() {
+    // The ditch: 60 mm wide, 40 mm deep, below its reach even with the body down, and the
+    // reach area 90 mm across. Only the far side of the place circle, behind where the foot
+    // failed, stands on ground; the foot tries it once the body is as low as it comes.
+    // The steps: 2.5 cm each, half its vertical reach. A foot over the lower tread hangs at the
+    // bottom of its reach while the body waits on UNSTABLE; the body comes down to it, and it
+    // is down once it touches there.
+    for name in ["phantomx ditch 60 mm", "phantomx steps down 2x"] {
+        let r = rough_suite_drive(name);
+        assert!(!r.tipped, "{name}");
+        assert!(
+            r.travel_ratio.is_some_and(|t| t >= 0.7),
+            "{name}: {:?}",
+            r.travel_ratio
+        );
+    }
 }

@@ -19,7 +19,7 @@ use crate::Warnings;
 use crate::body_servo;
 use crate::context::Context;
 use crate::foot::{BodyRates, Foot, FootPhase, RateType, TransferState};
-use crate::foothold_search::place_down;
+use crate::foothold_search::{place_down, touches_at_bottom};
 use crate::gait;
 use crate::gait::place_point;
 use crate::ground_plane::GroundPlane;
@@ -398,7 +398,7 @@ fn transfer_phase(
         }
         TransferState::Return => {}
         TransferState::PlaceDown => {
-            if ctx.contact[i] {
+            if ctx.contact[i] || touches_at_bottom(leg, foot, ctx) {
                 foot.transfer = TransferState::Ground;
                 foot.phase = FootPhase::Support;
             }
@@ -489,6 +489,12 @@ impl ModePlanner for DualTripod {
                 && would_destabilize(feet, &body, ctx)
             {
                 self.steady(feet, &mut body, warnings);
+                // Waiting for a foot whose ground is below its reach, with nothing else
+                // moving: as in a SpecialSection, the body goes straight down to it (a pure
+                // height change keeps the support polygon).
+                if let Some(vz) = body_servo::lower_for_reach(feet, ctx) {
+                    body.linear_m_s.z = vz;
+                }
             }
         } else if let Some(vz) = body_servo::lower_for_reach(feet, ctx) {
             // A foot whose ground is below its reach: in the SpecialSection, with nothing else
