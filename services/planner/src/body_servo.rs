@@ -78,3 +78,67 @@ pub fn lower_for_reach(feet: &[Foot; LEG_COUNT], ctx: &Context) -> Option<f64> {
         0.0
     })
 }
+
+/// How fast the body rises so that a swinging foot held at a face at the top of its reach
+/// clears it (the default profile): the elevator reflex lifts a foot against a riser as high as
+/// its reach goes, and a riser higher than that held it there for good (the PhantomX on steps two
+/// step heights high, with its 5 cm of vertical reach). Up at the Normalize Body elevation rate
+/// while some foot is held so and every support foot stays within its reach below;
+/// `None` when no foot needs it.
+pub fn raise_for_reach(feet: &[Foot; LEG_COUNT], ctx: &Context) -> Option<f64> {
+    let cfg = ctx.vehicle.config();
+    if cfg.gait.profile != GaitProfile::Governed {
+        return None;
+    }
+    let g = &cfg.geometry;
+    let held = feet.iter().zip(ctx.push_n).any(|(f, push_n)| {
+        f.phase == FootPhase::Transfer
+            && f.desired_pos_body_m.z >= g.foot_z_max_m
+            && push_n >= cfg.thresholds.contact_other_n
+    });
+    if !held {
+        return None;
+    }
+    let rate = cfg.normalize.elevation_rate_m_s;
+    let room = feet
+        .iter()
+        .filter(|f| f.phase == FootPhase::Support)
+        .all(|f| f.desired_pos_body_m.z - rate * ctx.dt_s > g.foot_z_min_m);
+    Some(if room { rate } else { 0.0 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::foot::TransferState;
+    use hexapod_vehicle::{LegId, Vehicle, bundled_vehicles_dir};
+    use nalgebra::Point3;
+
+    #[test]
+    fn a_swing_held_at_a_face_at_the_top_of_its_reach_raises_the_body_while_the_others_reach_down()
+    {
+        let v = Vehicle::load(bundled_vehicles_dir().join("phantomx.toml")).expect("bundled");
+        let g = &v.config().geometry;
+        let mut ctx = Context::at_rest(&v);
+        let mut feet = LegId::ALL.map(|l| {
+            let c = v.reach(l).centre_xy_m;
+            Foot::standing(Point3::new(c.x, c.y, -g.normalized_body_height_m))
+        });
+        // Nothing held: no answer.
+        assert_eq!(raise_for_reach(&feet, &ctx), None);
+        // Foot 1 swinging at the top of its reach, pushed back by a riser.
+        feet[0].lift();
+        feet[0].transfer = TransferState::LiftOff;
+        feet[0].desired_pos_body_m.z = g.foot_z_max_m;
+        ctx.push_n[0] = 2.0 * v.config().thresholds.contact_other_n;
+        let rate = v.config().normalize.elevation_rate_m_s;
+        assert_eq!(raise_for_reach(&feet, &ctx), Some(rate));
+        // A support foot already at the bottom of its reach: the body stays.
+        feet[3].desired_pos_body_m.z = g.foot_z_min_m;
+        assert_eq!(raise_for_reach(&feet, &ctx), Some(0.0));
+        // Below the top, the elevator reflex still has room: no answer.
+        feet[3].desired_pos_body_m.z = -g.normalized_body_height_m;
+        feet[0].desired_pos_body_m.z = g.foot_z_max_m - 0.01;
+        assert_eq!(raise_for_reach(&feet, &ctx), None);
+    }
+}

@@ -485,6 +485,9 @@ impl ModePlanner for DualTripod {
         // The body stands still through a SpecialSection (seed L5139-5140).
         if self.special.is_none() {
             body_servo::regulate(&mut body, feet, ctx);
+            if let Some(vz) = body_servo::raise_for_reach(feet, ctx) {
+                body.linear_m_s.z = vz;
+            }
             if ctx.vehicle.config().gait.profile == GaitProfile::Governed
                 && would_destabilize(feet, &body, ctx)
             {
