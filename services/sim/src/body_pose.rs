@@ -398,6 +398,38 @@ fn balance_vertical(
     }
 }
 
+/// The slope of the plane through the anchored feet, rad, when they span an area (not a line:
+/// the smaller spread of their footprint at least a fiftieth of the larger; feet along one side
+/// of the body, as when the other side has dropped into a pit, do not), else `None`.
+pub fn stance_slope_rad(anchors: &[Option<Point3<f64>>; LEG_COUNT]) -> Option<f64> {
+    let points: Vec<Point3<f64>> = anchors.iter().flatten().copied().collect();
+    if points.len() < 3 {
+        return None;
+    }
+    let n = points.len() as f64;
+    let mean = points.iter().fold(Vector3::zeros(), |m, p| m + p.coords) / n;
+    let (mut sxx, mut sxy, mut syy, mut sxz, mut syz) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for p in &points {
+        let d = p.coords - mean;
+        sxx += d.x * d.x;
+        sxy += d.x * d.y;
+        syy += d.y * d.y;
+        sxz += d.x * d.z;
+        syz += d.y * d.z;
+    }
+    // The footprint's spreads: the eigenvalues of its 2x2 covariance.
+    let half_trace = 0.5 * (sxx + syy);
+    let gap = (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt();
+    let (small, large) = (half_trace - gap, half_trace + gap);
+    if large <= 0.0 || small < 0.02 * large {
+        return None;
+    }
+    let det = sxx * syy - sxy * sxy;
+    let b = (sxz * syy - syz * sxy) / det;
+    let c = (syz * sxx - sxz * sxy) / det;
+    Some(b.hypot(c).atan())
+}
+
 /// A balanced stance is stable only with at least three loaded feet around the CG.
 fn check_support(
     eq: &Equilibrium,
@@ -434,4 +466,41 @@ pub fn feet_body(
     q: &[hexapod_vehicle::JointPositions; LEG_COUNT],
 ) -> [Point3<f64>; LEG_COUNT] {
     core::array::from_fn(|i| vehicle.legs()[i].forward(&q[i]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_stance_slope_is_the_planes_of_the_anchored_feet_and_none_for_a_line_of_them() {
+        // A tripod on ground rising 20 deg forward.
+        let rise = 20f64.to_radians().tan();
+        let at = |x: f64, y: f64| Some(Point3::new(x, y, x * rise));
+        let tripod = [
+            at(0.12, 0.21),
+            None,
+            None,
+            at(0.0, -0.25),
+            at(-0.12, 0.21),
+            None,
+        ];
+        let slope = stance_slope_rad(&tripod).expect("a triangle spans an area");
+        assert!((slope - 20f64.to_radians()).abs() < 1e-9, "{slope}");
+        // Feet along one side (the other side dropped into a pit): a line, no plane.
+        let side = [
+            at(0.12, 0.21),
+            None,
+            at(0.0, 0.21),
+            None,
+            at(-0.12, 0.21),
+            None,
+        ];
+        assert_eq!(stance_slope_rad(&side), None);
+        // Fewer than three feet.
+        assert_eq!(
+            stance_slope_rad(&[at(0.1, 0.2), None, None, None, None, at(-0.1, -0.2)]),
+            None
+        );
+    }
 }

@@ -333,13 +333,22 @@ impl Simulator {
         }
         let before = body_pose::world_feet(&state.pose, &self.feet_body(state));
         let ground_before = state.ground_m;
+        // A stance that leans with the ground it stands on has not fallen: on a flight of steps
+        // steeper than the base the tilt limit counts from the slope of the anchored feet.
+        let base_slope_rad = terrain.base_normal().z.clamp(-1.0, 1.0).acos();
+        let leaning_rad = body_pose::stance_slope_rad(&anchors)
+            .map_or(0.0, |slope| (slope - base_slope_rad).max(0.0));
+        let contact = ContactModel {
+            max_tilt_rad: self.contact.max_tilt_rad + leaning_rad,
+            ..self.contact
+        };
         match body_pose::solve(
             &state.pose,
             &feet,
             &anchors,
             &terrain,
             body_pose::Faces::Walking(ground_before),
-            &self.contact,
+            &contact,
         ) {
             Ok(eq) => {
                 let tilt_step = (eq.pose.roll_rad - state.pose.roll_rad)
