@@ -401,6 +401,15 @@ fn transfer_phase(
             if ctx.contact[i] || touches_at_bottom(leg, foot, ctx) {
                 foot.transfer = TransferState::Ground;
                 foot.phase = FootPhase::Support;
+                // Down where it touched: a foot whose drives still lag its swing by more than
+                // the arrival tolerance would be dragged, anchored, to where it was asked to be.
+                let actual = ctx.actual_pos_body_m[i];
+                let lag = (foot.desired_pos_body_m.xy() - actual.xy()).norm();
+                if cfg.gait.profile == GaitProfile::Governed && lag > cfg.rates.arrival_tolerance_m
+                {
+                    foot.desired_pos_body_m.x = actual.x;
+                    foot.desired_pos_body_m.y = actual.y;
+                }
             }
         }
     }
