@@ -79,18 +79,21 @@ fn the_full_stick_comes_from_the_servos_in_the_default_profile_only() {
     assert!(slow.config().joystick.tripod_linear_m_s < 0.75 * j.tripod_linear_m_s);
 }
 
-/// Drives `axes` for `seconds`: the body's travel and turn.
-fn drive(cl: &mut ClosedLoop, axes: [f64; 3], seconds: f64) -> (f64, f64) {
+/// Drives `axes` for `seconds`: the body's travel and turn, and the feet that slipped.
+fn drive(cl: &mut ClosedLoop, axes: [f64; 3], seconds: f64) -> (f64, f64, usize) {
     let start = cl.simulator().truth(cl.sim_state()).pose;
     let command = Command::new(Mode::DualTripod, axes);
+    let mut slipped = 0;
     for _ in 0..(seconds / DT).round() as u64 {
         let t = cl.step(&command);
         assert!(!t.truth.tipped_over, "{axes:?}: tipped");
+        slipped += t.truth.slipped.iter().filter(|&&s| s).count();
     }
     let end = cl.simulator().truth(cl.sim_state()).pose;
     (
         (end.position_world_m - start.position_world_m).xy().norm(),
         end.yaw_rad - start.yaw_rad,
+        slipped,
     )
 }
 
@@ -99,13 +102,17 @@ fn the_phantomx_at_its_servos_speed_walks_straight_turns_and_never_waits_on_an_a
     let path = derived_phantomx("walk");
     let mut cl = stood(&path);
     let j = cl.planner().vehicle().config().joystick.clone();
-    let (walked, _) = drive(&mut cl, [0.0, 1.0, 0.0], 20.0);
+    let (walked, _, slipped) = drive(&mut cl, [0.0, 1.0, 0.0], 20.0);
     println!("forward: {walked} m of {}", j.tripod_linear_m_s * 20.0);
+    // As far as the stick asks, not more, and no foot slips: a foot that came down while its
+    // drives still lagged its swing was dragged once anchored, and the body ran 6 % ahead.
+    let asked = j.tripod_linear_m_s * 20.0;
     assert!(
-        walked >= 0.95 * j.tripod_linear_m_s * 20.0,
-        "forward: walked {walked} m"
+        (walked - asked).abs() <= 0.03 * asked,
+        "forward: walked {walked} m of {asked}"
     );
-    let (_, turned) = drive(&mut cl, [0.0, 0.0, 1.0], 20.0);
+    assert_eq!(slipped, 0, "forward: slipped feet");
+    let (_, turned, _) = drive(&mut cl, [0.0, 0.0, 1.0], 20.0);
     println!("turn: {turned} rad of {}", j.tripod_angular_rad_s * 20.0);
     assert!(
         turned >= 0.95 * j.tripod_angular_rad_s * 20.0,
@@ -113,7 +120,7 @@ fn the_phantomx_at_its_servos_speed_walks_straight_turns_and_never_waits_on_an_a
     );
     // Forward with half twist: outer feet move faster than the full stick's straight line, the
     // governor slows the body, and the gait goes on (it once stopped here for good).
-    let (moved, arc_turned) = drive(&mut cl, [0.0, 1.0, 0.5], 20.0);
+    let (moved, arc_turned, _) = drive(&mut cl, [0.0, 1.0, 0.5], 20.0);
     println!("arc: {moved} m, {arc_turned} rad");
     assert!(
         arc_turned >= 0.5 * 0.5 * j.tripod_angular_rad_s * 20.0,
