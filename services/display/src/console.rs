@@ -14,9 +14,7 @@
 
 use std::collections::VecDeque;
 
-use hexapod_ipc_types::{
-    Command, Driver, Event, Feedback, Plan, Refusal, Source, Status, Warnings,
-};
+use hexapod_ipc_types::{Command, Driver, Event, Feedback, Plan, Source, Status};
 use hexapod_vehicle::Vehicle;
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout, Rect};
@@ -27,7 +25,7 @@ use ratatui::widgets::canvas::{Canvas, Circle, Context, Line as Segment, Rectang
 use ratatui::widgets::{Block, Paragraph, Wrap};
 
 use crate::mode_help;
-use crate::top_view::{TopView, limited, mode_name};
+use crate::top_view::{TopView, faults, mode_name, states};
 
 /// Events kept for the display (the launcher's faults and restarts, the link's counters).
 const EVENTS_SHOWN: usize = 4;
@@ -110,7 +108,7 @@ impl Console {
     /// A new plan. Feed every plan, not only the newest: its warnings are held on screen.
     pub fn plan(&mut self, p: Plan) {
         let threshold_m = self.vehicle.config().thresholds.static_margin_m;
-        for text in fault_texts(&p, threshold_m) {
+        for text in faults(&p, threshold_m) {
             self.held.retain(|h| h.text != text);
             self.held.push(Held {
                 text,
@@ -231,8 +229,8 @@ impl Console {
         let plan = self.plan.as_ref()?;
         let fb = self.feedback.unwrap_or_else(|| zeroed_feedback(plan));
         let mut view = TopView::new(&self.vehicle, plan, &fb);
+        // The faults held on screen for a while, as the panel shows them.
         view.warnings = self.warnings().into_iter().map(|(t, _)| t).collect();
-        view.warnings.extend(states(plan));
         Some(view)
     }
 
@@ -510,35 +508,6 @@ fn rows(lines: &[Line], width: usize) -> u16 {
         .min(usize::from(u16::MAX)) as u16
 }
 
-/// The faults of a plan as the operator reads them: the warnings, with CRITICAL and KINEMATIC
-/// LIMIT naming the foot and the reason when the plan says (older recordings do not).
-fn fault_texts(p: &Plan, threshold_m: f64) -> Vec<String> {
-    let refusal = Refusal::from_code(p.refusal);
-    let explained = refusal.text(p.refused_leg, p.refusal_margin_m, threshold_m);
-    let bare = Warnings(refusal.flag()).texts();
-    let mut out: Vec<String> = Warnings(p.warnings & !Warnings::SPECIAL_SECTION)
-        .texts()
-        .into_iter()
-        .map(|t| match &explained {
-            Some(e) if bare.contains(&t) => e.clone(),
-            _ => t,
-        })
-        .collect();
-    out.dedup();
-    out
-}
-
-/// The plan's states (not faults): a SpecialSection running, the velocity governor holding the
-/// stick back.
-fn states(p: &Plan) -> Vec<String> {
-    let mut out = Vec::new();
-    if p.warnings & Warnings::SPECIAL_SECTION != 0 || p.special_section != 0 {
-        out.push("SPECIAL SECTION (tripods interchanging, body stopped)".to_owned());
-    }
-    out.extend(limited(p));
-    out
-}
-
 /// An attitude angle with the side that is down ("+0.7 deg nose down"; "level" under 0.05 deg).
 fn bearing(angle_rad: f64, positive: &str, negative: &str) -> String {
     let deg = angle_rad.to_degrees();
@@ -803,7 +772,7 @@ pub(crate) mod tests {
     #![allow(clippy::unwrap_used)]
 
     use super::*;
-    use hexapod_ipc_types::{FootPlan, Stamp, Vec3};
+    use hexapod_ipc_types::{FootPlan, Refusal, Stamp, Vec3, Warnings};
     use ratatui::Terminal;
     use ratatui::backend::TestBackend;
 

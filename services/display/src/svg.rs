@@ -5,6 +5,11 @@ use std::fmt::Write as _;
 
 use crate::top_view::TopView;
 
+/// A fault's colour (the console's red).
+const FAULT_COLOUR: &str = "#c22";
+/// A state's colour (the console's cyan, dark enough on white).
+const STATE_COLOUR: &str = "#08899a";
+
 /// Text for SVG: the three characters XML gives meaning to.
 pub fn escape(t: &str) -> String {
     t.replace('&', "&amp;")
@@ -193,9 +198,19 @@ impl TopView {
             }
             None => lines.push("ESM -, static margin -".into()),
         }
+        let numbers = lines.len();
         lines.extend(self.warnings.iter().cloned());
+        let faults = lines.len();
+        lines.extend(self.states.iter().cloned());
         for (i, l) in lines.iter().enumerate() {
-            let colour = if i >= 5 { "#c22" } else { "#111" };
+            // The console's colours: faults red, states cyan.
+            let colour = if i >= faults {
+                STATE_COLOUR
+            } else if i >= numbers {
+                FAULT_COLOUR
+            } else {
+                "#111"
+            };
             let _ = write!(
                 s,
                 r#"<text x="650" y="{:.1}" font-size="15" fill="{colour}">{}</text>"#,

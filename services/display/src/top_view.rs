@@ -10,7 +10,7 @@
 //! planner); only the reach circles come from the vehicle model, and the attitude from Feedback.
 //! The console ([`crate::console`]) and the headless frames ([`crate::svg`]) draw this model.
 
-use hexapod_ipc_types::{Feedback, Phase, Plan, Warnings};
+use hexapod_ipc_types::{Feedback, Phase, Plan, Refusal, Warnings};
 use hexapod_vehicle::{LegId, Vehicle};
 use nalgebra::Point2;
 
@@ -64,8 +64,11 @@ pub struct TopView {
     pub velocity: [f64; 3],
     /// ESM and static margin, m (when the plan had them).
     pub margins_m: Option<(f64, f64)>,
-    /// Warning texts.
+    /// The faults, as the operator reads them (CRITICAL and KINEMATIC LIMIT with their foot and
+    /// reason), drawn red.
     pub warnings: Vec<String>,
+    /// The states (a SpecialSection running, "LIMITED n%"), drawn cyan as on the console.
+    pub states: Vec<String>,
     /// Measured pitch and roll, rad.
     pub attitude_rad: (f64, f64),
     /// The default gait's step height in force, m (`+` and `-` change it); none in the seed's
@@ -73,12 +76,33 @@ pub struct TopView {
     pub step_height_m: Option<f64>,
 }
 
-/// The plan's warnings, and "LIMITED n%" while the velocity governor holds the stick back
-/// (n: the share of the stick the body follows).
-pub fn warnings(plan: &Plan) -> Vec<String> {
-    let mut w = Warnings(plan.warnings).texts();
-    w.extend(limited(plan));
-    w
+/// The faults of a plan as the operator reads them: the warnings, with CRITICAL and KINEMATIC
+/// LIMIT naming the foot and the reason when the plan says (older recordings do not).
+pub fn faults(p: &Plan, threshold_m: f64) -> Vec<String> {
+    let refusal = Refusal::from_code(p.refusal);
+    let explained = refusal.text(p.refused_leg, p.refusal_margin_m, threshold_m);
+    let bare = Warnings(refusal.flag()).texts();
+    let mut out: Vec<String> = Warnings(p.warnings & !Warnings::SPECIAL_SECTION)
+        .texts()
+        .into_iter()
+        .map(|t| match &explained {
+            Some(e) if bare.contains(&t) => e.clone(),
+            _ => t,
+        })
+        .collect();
+    out.dedup();
+    out
+}
+
+/// The plan's states (not faults): a SpecialSection running, the velocity governor holding the
+/// stick back.
+pub fn states(p: &Plan) -> Vec<String> {
+    let mut out = Vec::new();
+    if p.warnings & Warnings::SPECIAL_SECTION != 0 || p.special_section != 0 {
+        out.push("SPECIAL SECTION (tripods interchanging, body stopped)".to_owned());
+    }
+    out.extend(limited(p));
+    out
 }
 
 /// "LIMITED n%" while the velocity governor holds the stick back.
@@ -174,7 +198,8 @@ impl TopView {
             mode: char::from(plan.mode),
             velocity: [v.x, v.y, v.z],
             margins_m: (plan.has_stability != 0).then_some((plan.esm_m, plan.static_margin_m)),
-            warnings: warnings(plan),
+            warnings: faults(plan, vehicle.config().thresholds.static_margin_m),
+            states: states(plan),
             attitude_rad: (feedback.pitch_rad, feedback.roll_rad),
             step_height_m: (plan.step_height_m.is_finite() && plan.step_height_m > 0.0)
                 .then_some(plan.step_height_m),
@@ -273,13 +298,18 @@ mod tests {
         assert_eq!(v.predicted_polygon.len(), 3);
         let critical: Vec<bool> = v.feet.iter().map(|f| f.critical).collect();
         assert_eq!(critical, [true, false, false, true, true, false]);
-        assert_eq!(v.warnings, ["SPECIAL SECTION"]);
+        // A SpecialSection is a state, not a fault.
+        assert!(v.warnings.is_empty(), "{:?}", v.warnings);
+        assert_eq!(
+            v.states,
+            ["SPECIAL SECTION (tripods interchanging, body stopped)"]
+        );
         // The governor's cut of the stick is shown as the share the body follows.
         let mut p = plan(0);
         p.governor_cut = 0.38;
-        assert_eq!(warnings(&p), ["LIMITED 62%"]);
+        assert_eq!(states(&p), ["LIMITED 62%"]);
         p.governor_cut = 0.001;
-        assert!(warnings(&p).is_empty(), "a negligible cut is not shown");
+        assert!(states(&p).is_empty(), "a negligible cut is not shown");
         assert_eq!(v.osp_ab_m, None, "the OSP is Body Stabilization's");
         assert_eq!(v.margins_m, Some((0.0456, 0.123)));
         assert_eq!(v.attitude_rad, (0.05, -0.02));
@@ -356,5 +386,22 @@ mod tests {
         assert!(v.edges.is_empty());
         let svg = v.svg("damaged");
         assert!(svg.ends_with("</svg>"));
+    }
+
+    #[test]
+    fn the_figure_says_a_fault_with_its_reason_in_red_and_a_state_in_the_consoles_cyan() {
+        let mut p = plan(Warnings::CRITICAL);
+        p.mode = b'F';
+        p.selected_leg = 2;
+        p.refused_leg = 2;
+        p.refusal = Refusal::Critical as u8;
+        p.refusal_margin_m = 0.0612;
+        p.governor_cut = 0.38;
+        let svg = TopView::new(&vehicle(), &p, &feedback(&p)).svg("refused");
+        assert!(
+            svg.contains(r##"fill="#c22">CRITICAL: foot 2, lifting it leaves 61 mm &lt; 76 mm"##),
+            "{svg}"
+        );
+        assert!(svg.contains(r##"fill="#08899a">LIMITED 62%"##), "{svg}");
     }
 }
