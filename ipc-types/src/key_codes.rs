@@ -10,3 +10,35 @@ pub const DOWN: char = '\u{2193}';
 pub const LEFT: char = '\u{2190}';
 /// Right.
 pub const RIGHT: char = '\u{2192}';
+
+/// The key that switches to the next joystick assignment.
+pub const NEXT_ASSIGNMENT: char = 'J';
+
+/// Why the next joystick assignment is refused now, if it is, for the operator (the input
+/// service refuses it, the console says why). The assignments are Dual Tripod's: the key table
+/// says D. And a new one takes the stick over only while it is centred: switched under a held
+/// stick, the same deflection would at once mean another motion (a forward stick under the
+/// velocity assignment turning into a sideways one under the turning centre's).
+pub fn assignment_switch_refused(mode: u8, stick: [f64; 3]) -> Option<&'static str> {
+    if mode != b'D' {
+        Some("only in Dual Tripod (D)")
+    } else if stick.iter().any(|a| *a != 0.0) {
+        Some("centre the stick first")
+    } else {
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_assignment_switches_in_dual_tripod_with_the_stick_centred_only() {
+        assert_eq!(assignment_switch_refused(b'D', [0.0; 3]), None);
+        assert!(assignment_switch_refused(b'H', [0.0; 3]).is_some_and(|r| r.contains("(D)")));
+        assert!(
+            assignment_switch_refused(b'D', [0.0, 0.4, 0.0]).is_some_and(|r| r.contains("centre"))
+        );
+    }
+}

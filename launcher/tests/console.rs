@@ -202,7 +202,10 @@ fn first_drive(name: &str, width: u16, height: u16) {
     tmux.wait_for("walking again", 20, |p| {
         p.contains("MODE D Dual Tripod") && shown_u(p).is_some_and(|u| u > 0.0)
     });
+    // J under the held stick is refused, and the console says why; centred, it switches.
     tmux.keys(&["J"]);
+    tmux.wait_text("last key J: centre the stick first", 10);
+    tmux.keys(&["Space", "J"]);
     tmux.wait_all(&["J turning centre", "ESM ", "static margin "], 10);
     tmux.keys(&["q"]);
     assert_eq!(wait_exit(&exit_file, &tmux), 0, "{}", tmux.pane());

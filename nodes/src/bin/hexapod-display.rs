@@ -76,18 +76,24 @@ fn frames(
         events.drain(|e| console.event(e))?;
         console.set_stale(last_feedback.is_some_and(|t| t.elapsed() > STALE_AFTER));
         term.draw(|f| console.draw(f))?;
-        let quit = keys_until(frame_end, |c| {
-            let stamp = Stamp {
-                tick: console.tick(),
-                ..Stamp::default()
-            };
-            keys.publish(Key {
-                stamp,
-                code: u32::from(c),
-            })?;
-            console.key_sent(c);
-            Ok::<_, anyhow::Error>(())
-        })?;
+        let mut ignored = Vec::new();
+        let quit = keys_until(
+            frame_end,
+            |c| {
+                let stamp = Stamp {
+                    tick: console.tick(),
+                    ..Stamp::default()
+                };
+                keys.publish(Key {
+                    stamp,
+                    code: u32::from(c),
+                })?;
+                console.key_sent(c);
+                Ok::<_, anyhow::Error>(())
+            },
+            |c| ignored.push(c),
+        )?;
+        ignored.into_iter().for_each(|c| console.key_ignored(c));
         if quit {
             return Ok(Next::Stop);
         }

@@ -14,7 +14,7 @@
 
 use std::collections::VecDeque;
 
-use hexapod_ipc_types::{Command, Driver, Event, Feedback, Plan, Source, Status};
+use hexapod_ipc_types::{Command, Driver, Event, Feedback, Plan, Source, Status, key_codes};
 use hexapod_vehicle::Vehicle;
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout, Rect};
@@ -68,6 +68,14 @@ struct LinkCounters {
     watchdog_stops: u64,
 }
 
+/// The operator's last key, and the console's answer when it did nothing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct LastKey {
+    key: char,
+    /// Why the key did nothing (a character without a meaning, J refused).
+    answer: Option<&'static str>,
+}
+
 /// The console's picture of the graph: the newest sample of each topic it shows.
 pub struct Console {
     vehicle: Vehicle,
@@ -78,7 +86,8 @@ pub struct Console {
     events: VecDeque<String>,
     /// No new feedback for a while (the caller decides how long).
     stale: bool,
-    last_key: Option<char>,
+    /// The last key the operator typed.
+    last_key: Option<LastKey>,
     /// Frames drawn so far.
     frame: u64,
     /// The warnings of the last [`WARNING_HOLD_FRAMES`], oldest first.
@@ -215,7 +224,26 @@ impl Console {
 
     /// A key the console published.
     pub fn key_sent(&mut self, key: char) {
-        self.last_key = Some(key);
+        // J is refused outside Dual Tripod and under a held stick (the input service's rule).
+        let refused = (key == key_codes::NEXT_ASSIGNMENT)
+            .then(|| {
+                let mode = self.plan.map_or(b'H', |p| p.mode);
+                let stick = self.command.map_or([0.0; 3], |c| c.stick);
+                key_codes::assignment_switch_refused(mode, stick)
+            })
+            .flatten();
+        self.last_key = Some(LastKey {
+            key,
+            answer: refused,
+        });
+    }
+
+    /// A character the operator typed that has no meaning (not published).
+    pub fn key_ignored(&mut self, key: char) {
+        self.last_key = Some(LastKey {
+            key,
+            answer: Some("no meaning here (the keys are on the line below)"),
+        });
     }
 
     /// The newest tick seen.
@@ -462,7 +490,13 @@ impl Console {
             out.push(Line::styled(e.clone(), Style::new().fg(Color::Yellow)));
         }
         if let Some(k) = self.last_key {
-            out.push(Line::from(format!("last key {}", printable(k))));
+            out.push(match k.answer {
+                Some(why) => Line::styled(
+                    format!("last key {}: {why}", printable(k.key)),
+                    Style::new().fg(Color::Yellow),
+                ),
+                None => Line::from(format!("last key {}", printable(k.key))),
+            });
         }
         out
     }
@@ -1073,6 +1107,35 @@ pub(crate) mod tests {
         c.plan(p);
         c.command(command(b'F', 0, 2, Driver::Keys, [0.0; 3]));
         c
+    }
+
+    #[test]
+    fn a_key_that_did_nothing_is_answered_on_the_last_key_line() {
+        let mut c = Console::new(vehicle());
+        let mut halt = plan(0);
+        halt.mode = b'H';
+        c.plan(halt);
+        c.command(command(b'H', 0, 0, Driver::Keys, [0.0; 3]));
+        c.key_ignored('W');
+        let s = screen(&mut c, 120, 40);
+        assert!(s.contains("last key W: no meaning here"), "{s}");
+        c.key_sent('J');
+        let s = screen(&mut c, 120, 40);
+        assert!(s.contains("last key J: only in Dual Tripod (D)"), "{s}");
+        let mut d = plan(0);
+        d.mode = b'D';
+        c.plan(d);
+        c.command(command(b'D', 0, 0, Driver::Keys, [0.0, 0.3, 0.0]));
+        c.key_sent('J');
+        let s = screen(&mut c, 120, 40);
+        assert!(s.contains("last key J: centre the stick first"), "{s}");
+        c.command(command(b'D', 0, 0, Driver::Keys, [0.0; 3]));
+        c.key_sent('J');
+        let s = screen(&mut c, 120, 40);
+        assert!(
+            s.contains("last key J") && !s.contains("last key J:"),
+            "{s}"
+        );
     }
 
     #[test]

@@ -16,6 +16,9 @@ pub const OPERATOR_KEYS: &str = "DMFLAONIHST123456XJ <>+=-";
 pub enum KeyInput {
     /// Publish this code on the `key` topic.
     Publish(char),
+    /// A character with no meaning: not published (a stray key must not take the vehicle
+    /// over), but answered on the console.
+    Ignored(char),
     /// Close the console (q, Esc, Ctrl-C): the launcher then stops the run.
     Quit,
 }
@@ -35,17 +38,23 @@ pub fn key_input(k: &KeyEvent) -> Option<KeyInput> {
         KeyCode::Right => Some(KeyInput::Publish(key_codes::RIGHT)),
         KeyCode::Char(c) if !k.modifiers.contains(KeyModifiers::CONTROL) => {
             let c = c.to_ascii_uppercase();
-            OPERATOR_KEYS.contains(c).then_some(KeyInput::Publish(c))
+            Some(if OPERATOR_KEYS.contains(c) {
+                KeyInput::Publish(c)
+            } else {
+                KeyInput::Ignored(c)
+            })
         }
         _ => None,
     }
 }
 
 /// The terminal's keys until `deadline`: each key to publish is handed to `publish` on the
-/// way; returns whether the operator closed the console (then at once).
+/// way, each character without a meaning to `ignored`; returns whether the operator closed the
+/// console (then at once).
 pub fn keys_until<E: From<std::io::Error>>(
     deadline: std::time::Instant,
     mut publish: impl FnMut(char) -> Result<(), E>,
+    mut ignored: impl FnMut(char),
 ) -> Result<bool, E> {
     use ratatui::crossterm::event::{self, Event};
     while let Some(left) = deadline.checked_duration_since(std::time::Instant::now()) {
@@ -58,6 +67,7 @@ pub fn keys_until<E: From<std::io::Error>>(
         match key_input(&k) {
             Some(KeyInput::Quit) => return Ok(true),
             Some(KeyInput::Publish(c)) => publish(c)?,
+            Some(KeyInput::Ignored(c)) => ignored(c),
             None => {}
         }
     }
@@ -92,18 +102,20 @@ mod tests {
     }
 
     #[test]
-    fn quit_keys_close_and_stray_keys_do_nothing() {
+    fn quit_keys_close_and_stray_keys_are_answered_but_never_published() {
         for code in [KeyCode::Char('q'), KeyCode::Esc] {
             assert_eq!(key_input(&press(code)), Some(KeyInput::Quit));
         }
         let ctrl_c = KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL);
         assert_eq!(key_input(&ctrl_c), Some(KeyInput::Quit));
-        for code in [
-            KeyCode::Char('z'),
-            KeyCode::Char('7'),
-            KeyCode::Tab,
-            KeyCode::F(1),
-        ] {
+        // A character without a meaning: the console answers it, nothing is published.
+        for (c, shown) in [('z', 'Z'), ('7', '7')] {
+            assert_eq!(
+                key_input(&press(KeyCode::Char(c))),
+                Some(KeyInput::Ignored(shown))
+            );
+        }
+        for code in [KeyCode::Tab, KeyCode::F(1)] {
             assert_eq!(key_input(&press(code)), None, "{code:?}");
         }
         let ctrl_d = KeyEvent::new(KeyCode::Char('d'), KeyModifiers::CONTROL);

@@ -14,6 +14,7 @@
 //! every value that had to be repaired is counted.
 
 use hexapod_ipc_types::Driver;
+use hexapod_ipc_types::key_codes::assignment_switch_refused;
 use hexapod_vehicle::StepHeightRange;
 use serde::Deserialize;
 
@@ -207,6 +208,7 @@ impl Operator {
         self.pad_before = pad_now.clone();
 
         let mut modes = Vec::new();
+        let mut next_assignment = false;
         for key in pressed {
             let Some(act) = action(key) else { continue };
             if let KeyAction::StepHeight(steps) = act {
@@ -232,10 +234,8 @@ impl Operator {
                     self.keyboard = [0.0; 3];
                     modes.push(b'H');
                 }
-                KeyAction::NextAssignment => {
-                    self.assignment = self.assignment.next();
-                    self.vertut = None; // entered anew: the heading reference is the pose's
-                }
+                // Judged below, with this tick's mode and stick.
+                KeyAction::NextAssignment => next_assignment = true,
                 KeyAction::StepHeight(_) => {}
             }
         }
@@ -293,6 +293,11 @@ impl Operator {
                 0.0
             }
         });
+        // J switches only in Dual Tripod and with the stick centred (the console says why not).
+        if next_assignment && assignment_switch_refused(mode, held).is_none() {
+            self.assignment = self.assignment.next();
+            self.vertut = None; // entered anew: the heading reference is the pose's
+        }
         OperatorCommand {
             mode,
             sub_mode: self.sub_mode,
@@ -409,8 +414,9 @@ mod tests {
         assert_eq!((c.mode, c.driver, c.stick[1]), (b'H', Driver::Keys, 0.1));
         let c = o.command(&['x'], None, &script());
         assert_eq!(c.stick, [0.0; 3]);
-        // J: the assignment's number follows.
-        assert_eq!(o.command(&['j'], None, &script()).assignment, 2);
+        // J: refused in Halt; in D with the stick centred the assignment's number follows.
+        assert_eq!(o.command(&['j'], None, &script()).assignment, 1);
+        assert_eq!(o.command(&['d', 'j'], None, &script()).assignment, 2);
         // A pad: its deadman as it is, its stick only while held.
         let c = o.command(&[], Some(&pad(0.5, false, &[])), &script());
         assert_eq!(
@@ -495,15 +501,25 @@ mod tests {
     }
 
     #[test]
-    fn the_assignment_switches_at_run_time() {
+    fn the_assignment_switches_at_run_time_in_dual_tripod_with_the_stick_centred() {
         let mut o = op();
+        // In Halt J does nothing (the key table says D).
+        let c = o.command(&['j'], Some(&pad(0.0, true, &[])), &script());
+        assert_eq!((c.mode, c.assignment), (b'H', 1));
         let c = o.command(&['d'], Some(&pad(0.5, true, &[])), &script());
         assert_eq!(c.assignment, 1);
+        // Under a held stick J does nothing: the same deflection would at once mean another
+        // motion.
         let c = o.command(&['j'], Some(&pad(0.5, true, &[])), &script());
+        assert_eq!(c.assignment, 1);
+        let c = o.command(&['j'], Some(&pad(0.0, true, &[])), &script());
+        assert_eq!(c.assignment, 2);
         // Turning centre, no twist: the centre is placed, but nothing turns.
+        let c = o.command(&[], Some(&pad(0.5, true, &[])), &script());
         assert_eq!((c.assignment, c.axes), (2, [0.0; 3]));
-        let c = o.command(&[], Some(&pad(0.5, true, &[Button::Select])), &script());
+        let c = o.command(&[], Some(&pad(0.0, true, &[Button::Select])), &script());
         assert_eq!(c.assignment, 3);
+        let c = o.command(&[], Some(&pad(0.5, true, &[])), &script());
         assert!(c.axes[1] > 0.4, "Vertut: fore/aft is the speed");
     }
 
