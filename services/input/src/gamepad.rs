@@ -37,9 +37,11 @@ pub enum Button {
     West,
     /// Top face button.
     North,
-    /// Left shoulder.
+    /// Left shoulder (also spelt `LeftShoulder` in the operator file).
+    #[serde(alias = "LeftShoulder")]
     LeftTrigger,
-    /// Right shoulder.
+    /// Right shoulder (also spelt `RightShoulder` in the operator file).
+    #[serde(alias = "RightShoulder")]
     RightTrigger,
     /// Select / back.
     Select,
@@ -69,24 +71,24 @@ pub struct PadMap {
     pub deadman: Button,
     /// Radial deadzone of the translation stick, and of twist, as a fraction of full deflection.
     pub deadzone: f64,
-    /// Buttons that act as keys (the key's character).
-    pub keys: BTreeMap<String, char>,
+    /// Buttons that act as keys (the key's character); a button the pad does not have is an
+    /// error of the operator file, not a key that never comes.
+    pub keys: BTreeMap<Button, char>,
 }
 
 impl Default for PadMap {
     fn default() -> PadMap {
         let keys = [
-            ("South", 'D'),
-            ("East", 'H'),
-            ("West", 'N'),
-            ("North", 'I'),
-            ("Select", 'J'),
-            ("Start", 'X'),
-            ("DPadUp", '+'),
-            ("DPadDown", '-'),
+            (Button::South, 'D'),
+            (Button::East, 'H'),
+            (Button::West, 'N'),
+            (Button::North, 'I'),
+            (Button::Select, 'J'),
+            (Button::Start, 'X'),
+            (Button::DPadUp, '+'),
+            (Button::DPadDown, '-'),
         ]
         .into_iter()
-        .map(|(b, k)| (b.to_owned(), k))
         .collect();
         PadMap {
             lateral: Axis::LeftStickX,
@@ -165,7 +167,7 @@ impl PadMap {
         now.held
             .iter()
             .filter(|b| !before.held.contains(b))
-            .filter_map(|b| self.keys.get(&format!("{b:?}")).copied())
+            .filter_map(|b| self.keys.get(b).copied())
             .collect()
     }
 }
@@ -287,5 +289,16 @@ mod tests {
         d2.held.push(Button::DPadUp);
         assert_eq!(m2.pressed_keys(&up, &d2), vec!['O']);
         assert!(toml::from_str::<PadMap>("deadman = \"Nothing\"\n").is_err());
+    }
+
+    #[test]
+    fn the_shoulders_answer_to_both_names_and_a_button_the_pad_lacks_is_an_error() {
+        let m: PadMap = toml::from_str("deadman = \"RightShoulder\"\n").unwrap();
+        assert_eq!(m.deadman, Button::RightTrigger);
+        let m: PadMap = toml::from_str("[keys]\nLeftShoulder = 'H'\n").unwrap();
+        assert_eq!(m.keys.get(&Button::LeftTrigger), Some(&'H'));
+        // A typo in the key table used to be a key that never came.
+        let e = toml::from_str::<PadMap>("[keys]\nY = 'D'\n").unwrap_err();
+        assert!(e.to_string().contains('Y'), "{e}");
     }
 }
