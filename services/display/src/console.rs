@@ -69,11 +69,12 @@ struct LinkCounters {
 }
 
 /// The operator's last key, and the console's answer when it did nothing.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 struct LastKey {
     key: char,
-    /// Why the key did nothing (a character without a meaning, J refused).
-    answer: Option<&'static str>,
+    /// Why the key did nothing (a character without a meaning, J refused, the step height at
+    /// its limit).
+    answer: Option<String>,
 }
 
 /// The console's picture of the graph: the newest sample of each topic it shows.
@@ -224,25 +225,36 @@ impl Console {
 
     /// A key the console published.
     pub fn key_sent(&mut self, key: char) {
-        // J is refused outside Dual Tripod and under a held stick (the input service's rule).
-        let refused = (key == key_codes::NEXT_ASSIGNMENT)
-            .then(|| {
+        let answer = match key {
+            // J is refused outside Dual Tripod and under a held stick (the input service's rule).
+            key_codes::NEXT_ASSIGNMENT => {
                 let mode = self.plan.map_or(b'H', |p| p.mode);
                 let stick = self.command.map_or([0.0; 3], |c| c.stick);
-                key_codes::assignment_switch_refused(mode, stick)
-            })
-            .flatten();
-        self.last_key = Some(LastKey {
-            key,
-            answer: refused,
-        });
+                key_codes::assignment_switch_refused(mode, stick).map(str::to_owned)
+            }
+            '+' | '=' => self.step_height_limit(1),
+            '-' => self.step_height_limit(-1),
+            _ => None,
+        };
+        self.last_key = Some(LastKey { key, answer });
+    }
+
+    /// "at its highest/lowest" when one more step of the step height goes nowhere.
+    fn step_height_limit(&self, steps: i32) -> Option<String> {
+        let now_m = self.command.map(|c| c.step_height_m)?;
+        let g = self.vehicle.config();
+        let range = g.gait.step_height_range(&g.geometry);
+        (range.stepped(now_m, steps) == range.clamp(now_m)).then(|| {
+            let end = if steps > 0 { "highest" } else { "lowest" };
+            format!("the step height is at its {end}, {:.1} cm", now_m * 100.0)
+        })
     }
 
     /// A character the operator typed that has no meaning (not published).
     pub fn key_ignored(&mut self, key: char) {
         self.last_key = Some(LastKey {
             key,
-            answer: Some("no meaning here (the keys are on the line below)"),
+            answer: Some("no meaning here (the keys are on the line below)".to_owned()),
         });
     }
 
@@ -489,8 +501,8 @@ impl Console {
         for e in &self.events {
             out.push(Line::styled(e.clone(), Style::new().fg(Color::Yellow)));
         }
-        if let Some(k) = self.last_key {
-            out.push(match k.answer {
+        if let Some(k) = &self.last_key {
+            out.push(match &k.answer {
                 Some(why) => Line::styled(
                     format!("last key {}: {why}", printable(k.key)),
                     Style::new().fg(Color::Yellow),
@@ -1134,6 +1146,24 @@ pub(crate) mod tests {
         let s = screen(&mut c, 120, 40);
         assert!(
             s.contains("last key J") && !s.contains("last key J:"),
+            "{s}"
+        );
+        // The step height at its highest: + says so; - is answered by the step it takes.
+        let g = vehicle().config().clone();
+        let range = g.gait.step_height_range(&g.geometry);
+        let mut top = command(b'D', 0, 0, Driver::Keys, [0.0; 3]);
+        top.step_height_m = range.max_m;
+        c.command(top);
+        c.key_sent('+');
+        let s = screen(&mut c, 120, 40);
+        assert!(
+            s.contains("last key +: the step height is at its highest"),
+            "{s}"
+        );
+        c.key_sent('-');
+        let s = screen(&mut c, 120, 40);
+        assert!(
+            s.contains("last key -") && !s.contains("last key -:"),
             "{s}"
         );
     }
