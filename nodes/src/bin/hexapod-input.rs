@@ -63,6 +63,8 @@ fn run() -> anyhow::Result<()> {
         (&reader, Trigger::step_blocks())
     };
     let mut sleep = input.first_sleep();
+    // Whether a pad was connected last tick: said when it changes, and at the start.
+    let mut pad_was: Option<bool> = None;
     node.spin(trigger.refreshing(&[&commands]), |_| {
         while let Some(k) = keys.try_recv()? {
             input.key(k.code);
@@ -71,6 +73,16 @@ fn run() -> anyhow::Result<()> {
             input.teleop(&t);
         }
         let pad = pads.as_mut().map(read_gilrs);
+        if let Some(p) = &pad
+            && pad_was != Some(p.connected)
+        {
+            if p.connected {
+                tracing::info!("gamepad connected: hold the deadman (right shoulder) to drive");
+            } else {
+                tracing::warn!("no gamepad found: the keys and the script drive");
+            }
+            pad_was = Some(p.connected);
+        }
         while let Some(fb) = feedback.try_recv()? {
             // Every Plan published before this Feedback (the Vertut assignment's pose).
             while let Some(p) = plans.try_recv()? {
