@@ -407,3 +407,28 @@ fn recover_salvages_around_a_damaged_chunk_attachment_or_header() {
         "{report}"
     );
 }
+
+/// `hexapod run` with no scenario anywhere, outside the repository: the error says where it
+/// looked for the default and what to give instead (it used to be a bare "No such file").
+#[test]
+fn a_run_without_a_scenario_outside_the_repository_says_where_it_looked() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("no-scenario-here");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(&dir)
+        .args(["run", "--lockstep", "--headless"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("configs/scenarios/demo.toml is not under the current directory"),
+        "{err}"
+    );
+    assert!(err.contains("--scenario FILE"), "{err}");
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        0,
+        "nothing written"
+    );
+}

@@ -14,6 +14,9 @@ use hexapod_runtime::graph::Wakeup;
 
 use super::{Format, bin_dir, emit, stem};
 
+/// The scenario a run without one drives: the repository's demo, from the current directory.
+const DEFAULT_SCENARIO: &str = "configs/scenarios/demo.toml";
+
 #[derive(Args)]
 pub struct RunArgs {
     /// The graph file (tick rate, link device, supervision; see configs/graph.toml).
@@ -22,7 +25,7 @@ pub struct RunArgs {
     /// The run's iceoryx2 prefix (default: unique per run).
     #[arg(long)]
     prefix: Option<String>,
-    /// The scenario (default: configs/scenarios/demo.toml).
+    /// The scenario (default: configs/scenarios/demo.toml, from the current directory).
     #[arg(long)]
     scenario: Option<PathBuf>,
     /// Lockstep: as fast as the machine allows, exactly deterministic.
@@ -113,10 +116,23 @@ impl RunArgs {
             Some(path) => GraphConfig::load(path)?,
             None => GraphConfig::default(),
         };
-        let scenario = self
-            .scenario
-            .or(graph.scenario)
-            .unwrap_or_else(|| PathBuf::from("configs/scenarios/demo.toml"));
+        let scenario = match self.scenario.or(graph.scenario) {
+            Some(path) => path,
+            None => {
+                // The default is the repository's demo, found from the current directory.
+                let demo = PathBuf::from(DEFAULT_SCENARIO);
+                if !demo.is_file() {
+                    let here = std::env::current_dir()
+                        .map_or_else(|_| "?".to_owned(), |d| d.display().to_string());
+                    anyhow::bail!(
+                        "no scenario given, and the default {DEFAULT_SCENARIO} is not under the \
+                         current directory ({here}): run from the repository, or give \
+                         --scenario FILE or --config FILE"
+                    );
+                }
+                demo
+            }
+        };
         let lockstep = self.lockstep || graph.lockstep.unwrap_or(false);
         let record = self.record.or(graph.record).unwrap_or_else(|| {
             default_path(
