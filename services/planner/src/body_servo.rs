@@ -71,12 +71,18 @@ pub fn lower_for_reach(feet: &[Foot; LEG_COUNT], ctx: &Context) -> Option<f64> {
     let room = feet
         .iter()
         .filter(|f| f.phase == FootPhase::Support)
-        .all(|f| f.desired_pos_body_m.z < cfg.geometry.foot_z_max_m - ctx.step_height_m);
+        .all(|f| room_to_lower(f.desired_pos_body_m.z, ctx));
     Some(if room {
         -cfg.normalize.elevation_rate_m_s
     } else {
         0.0
     })
+}
+
+/// Whether a foot on the ground this high in the body frame lets the body come lower: it keeps
+/// a step height of room under the top of its reach (to lift from there).
+pub fn room_to_lower(foot_z_body_m: f64, ctx: &Context) -> bool {
+    foot_z_body_m < ctx.vehicle.config().geometry.foot_z_max_m - ctx.step_height_m
 }
 
 /// How fast the body rises so that a swinging foot held at a face at the top of its reach

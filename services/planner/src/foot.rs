@@ -149,11 +149,16 @@ impl Foot {
     /// it blind to its next touchdown: it pressed on at the bottom of its reach and rolled the
     /// vehicle over. The seed's profile zeroes every reading, as the listing does.
     pub fn tare(&mut self, load_n: f64, ctx: &Context) {
-        let cfg = ctx.vehicle.config();
-        let loaded = load_n - self.force_tare_n >= cfg.thresholds.contact_other_n;
-        if cfg.gait.profile == GaitProfile::Seed || !loaded {
+        if ctx.vehicle.config().gait.profile == GaitProfile::Seed || !self.touches(load_n, ctx) {
             self.force_tare_n = load_n;
         }
+    }
+
+    /// Whether `load_n`, from the foot's zero, passes the low contact threshold
+    /// (`thresholds.contact_other_n`): the foot stands on something, though it may carry less
+    /// than the mode's contact threshold.
+    pub fn touches(&self, load_n: f64, ctx: &Context) -> bool {
+        load_n - self.force_tare_n >= ctx.vehicle.config().thresholds.contact_other_n
     }
 
     /// Plans a rate of the given type.

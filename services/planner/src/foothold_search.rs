@@ -108,13 +108,13 @@ pub fn next_candidate(leg: LegId, foot: &Foot, ctx: &Context) -> Option<Point2<f
 }
 
 /// Whether the body can come no lower for a foot out of reach: a foot on the ground has less
-/// than a step height of room above it (as [`crate::body_servo::lower_for_reach`] judges).
+/// than a step height of room above it ([`crate::body_servo::room_to_lower`], by which
+/// [`crate::body_servo::lower_for_reach`] stops).
 fn body_at_its_lowest(ctx: &Context) -> bool {
-    let top = ctx.vehicle.config().geometry.foot_z_max_m - ctx.step_height_m;
     ctx.actual_pos_body_m
         .iter()
         .zip(ctx.contact)
-        .any(|(p, down)| down && p.z >= top)
+        .any(|(p, down)| down && !crate::body_servo::room_to_lower(p.z, ctx))
 }
 
 /// Whether `foot`, being placed in the default profile, stands on ground at the bottom of its
@@ -126,7 +126,7 @@ pub fn touches_at_bottom(leg: LegId, foot: &Foot, ctx: &Context) -> bool {
     let cfg = ctx.vehicle.config();
     cfg.gait.profile == GaitProfile::Governed
         && foot.desired_pos_body_m.z <= cfg.geometry.foot_z_min_m
-        && ctx.load_n[leg.index()] - foot.force_tare_n >= cfg.thresholds.contact_other_n
+        && foot.touches(ctx.load_n[leg.index()], ctx)
 }
 
 /// Whether `foot` hangs at the bottom of its reach with no ground and no foothold left to try:

@@ -394,7 +394,7 @@ fn transfer_phase(
         // zero of the lift: a reading that creeps up as the foot rides onto a rock would be
         // zeroed tick by tick, each step under the threshold, and hide the rock.
         TransferState::Return if cfg.gait.profile == GaitProfile::Seed => {
-            foot.force_tare_n = ctx.load_n[i]
+            foot.tare(ctx.load_n[i], ctx)
         }
         TransferState::Return => {}
         TransferState::PlaceDown => {

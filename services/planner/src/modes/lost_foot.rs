@@ -90,11 +90,10 @@ impl LostFeet {
         tripod_down: &mut [bool; 2],
         ctx: &Context,
     ) -> bool {
-        let cfg = ctx.vehicle.config();
         for leg in LegId::ALL {
             let i = leg.index();
             let f = &mut feet[i];
-            let unloaded = ctx.load_n[i] - f.force_tare_n < cfg.thresholds.contact_other_n;
+            let unloaded = !f.touches(ctx.load_n[i], ctx);
             if f.phase != FootPhase::Support || self.search[i].is_some() || !unloaded {
                 self.unloaded_ticks[i] = 0;
                 continue;
@@ -193,8 +192,7 @@ impl LostFeet {
 /// and the PhantomX down a flight of steps). Its tare is the airborne reading from its last
 /// lift, not this reading: a foot lost while it still touched read part of its load.
 fn found(i: usize, foot: &Foot, ctx: &Context) -> bool {
-    let cfg = ctx.vehicle.config();
-    ctx.contact[i] || ctx.load_n[i] - foot.force_tare_n >= cfg.thresholds.contact_other_n
+    ctx.contact[i] || foot.touches(ctx.load_n[i], ctx)
 }
 
 /// Orders the feet of `tripod` that are in the air down where they are, and records it in the
