@@ -402,14 +402,14 @@ fn balance_vertical(
 /// the smaller spread of their footprint at least a fiftieth of the larger; feet along one side
 /// of the body, as when the other side has dropped into a pit, do not), else `None`.
 pub fn stance_slope_rad(anchors: &[Option<Point3<f64>>; LEG_COUNT]) -> Option<f64> {
-    let points: Vec<Point3<f64>> = anchors.iter().flatten().copied().collect();
-    if points.len() < 3 {
+    let points = || anchors.iter().flatten();
+    let count = points().count();
+    if count < 3 {
         return None;
     }
-    let n = points.len() as f64;
-    let mean = points.iter().fold(Vector3::zeros(), |m, p| m + p.coords) / n;
+    let mean = points().fold(Vector3::zeros(), |m, p| m + p.coords) / count as f64;
     let (mut sxx, mut sxy, mut syy, mut sxz, mut syz) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for p in &points {
+    for p in points() {
         let d = p.coords - mean;
         sxx += d.x * d.x;
         sxy += d.x * d.y;
