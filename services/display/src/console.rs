@@ -1107,16 +1107,21 @@ pub(crate) mod tests {
         assert!(s.contains("input script") && !s.contains("deadman"), "{s}");
     }
 
-    /// A console in Foot Control whose plan refused lifting the critical foot 2.
-    fn lifting_critical_foot_2() -> Console {
-        let mut c = Console::new(vehicle());
+    /// A Foot Control plan that refused lifting the critical foot 2 (61 mm left).
+    pub(crate) fn critical_foot_2_refused() -> Plan {
         let mut p = plan(Warnings::CRITICAL);
         p.mode = b'F';
         p.selected_leg = 2;
         p.refused_leg = 2;
         p.refusal = Refusal::Critical as u8;
         p.refusal_margin_m = 0.0612;
-        c.plan(p);
+        p
+    }
+
+    /// A console in Foot Control whose plan refused lifting the critical foot 2.
+    fn lifting_critical_foot_2() -> Console {
+        let mut c = Console::new(vehicle());
+        c.plan(critical_foot_2_refused());
         c.command(command(b'F', 0, 2, Driver::Keys, [0.0; 3]));
         c
     }

@@ -263,7 +263,7 @@ mod tests {
     #![allow(clippy::unwrap_used)]
 
     use super::*;
-    use crate::console::tests::{plan, vehicle};
+    use crate::console::tests::{critical_foot_2_refused, plan, vehicle};
 
     fn feedback(plan: &Plan) -> Feedback {
         Feedback {
@@ -390,12 +390,7 @@ mod tests {
 
     #[test]
     fn the_figure_says_a_fault_with_its_reason_in_red_and_a_state_in_the_consoles_cyan() {
-        let mut p = plan(Warnings::CRITICAL);
-        p.mode = b'F';
-        p.selected_leg = 2;
-        p.refused_leg = 2;
-        p.refusal = Refusal::Critical as u8;
-        p.refusal_margin_m = 0.0612;
+        let mut p = critical_foot_2_refused();
         p.governor_cut = 0.38;
         let svg = TopView::new(&vehicle(), &p, &feedback(&p)).svg("refused");
         assert!(
