@@ -1,47 +1,60 @@
 #!/usr/bin/env python3
-"""Decode a recording's 3D and log channels with the official readers: mcap, mcap-protobuf-
-support (protobuf decoded from the schema the file carries) and mcap-ros2-support.
+"""Decode a recording's 3D and log channels with the official readers: mcap and
+mcap-ros2-support (every channel is a ROS 2 type, decoded from the schema the file carries).
 
 Usage: check_3d.py FILE
-Prints JSON: per topic the message count; the terrain (its frame, boxes and cones); from the last
-tick's /scene its entity ids, feet, legs and support-polygon vertices; the body translations of /tf; the URDF's length; the joint
-names of /joint_states; the /log lines per service and level (foxglove.Log numbers: 2 info,
-3 warning, 4 error), and their texts.
+Prints JSON: per topic the message count; the terrain (its frame, boxes and upright shapes:
+cylinders and the rocks' triangle-list cones); from the last tick's /scene its marker namespaces,
+tick (its label), feet, legs and support-polygon vertices; the body transforms of /tf; the URDF's
+length; the joint names of /joint_states; the /log lines per service and level
+(rcl_interfaces/msg/Log numbers: 20 info, 30 warn, 40 error), and their texts.
 """
 import json
 import sys
 
 from mcap.reader import make_reader
-from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoder
 from mcap_ros2.decoder import DecoderFactory as Ros2Decoder
+
+CUBE, SPHERE, CYLINDER, LINE_STRIP, TEXT, TRIANGLE_LIST = 1, 2, 3, 4, 9, 11
+DELETEALL = 3
 
 
 def main():
-    out = {"counts": {}, "bodies": 0, "log": {}, "log_text": []}
-    topics = ["/scene", "/tf", "/joint_states", "/robot_description", "/log"]
+    out = {"counts": {}, "bodies": 0, "log": {}, "log_text": [], "schemas": {}}
+    topics = ["/scene", "/terrain", "/tf", "/joint_states", "/robot_description", "/log"]
     with open(sys.argv[1], "rb") as f:
-        reader = make_reader(f, decoder_factories=[ProtobufDecoder(), Ros2Decoder()])
+        reader = make_reader(f, decoder_factories=[Ros2Decoder()])
         for schema, channel, message, decoded in reader.iter_decoded_messages(topics=topics):
             t = channel.topic
             out["counts"][t] = out["counts"].get(t, 0) + 1
-            if t == "/scene":
-                ents = {e.id: e for e in decoded.entities}
-                if "terrain" in ents:
-                    e = ents["terrain"]
-                    out["terrain"] = {"frame": e.frame_id, "cubes": len(e.cubes), "cylinders": len(e.cylinders)}
-                    continue
-                tick = next(kv.value for kv in ents["feet"].metadata if kv.key == "tick")
-                poly = ents["support_polygon"].lines
+            out["schemas"][t] = schema.name
+            if t == "/terrain":
+                ms = decoded.markers
+                out["terrain"] = {
+                    "frame": ms[0].header.frame_id if ms else None,
+                    "cubes": sum(m.type == CUBE for m in ms),
+                    "cylinders": sum(m.type in (CYLINDER, TRIANGLE_LIST) for m in ms),
+                }
+            elif t == "/scene":
+                ms = decoded.markers
+                by_ns = {}
+                for m in ms:
+                    if m.action != DELETEALL:
+                        by_ns.setdefault(m.ns, []).append(m)
+                label = [m.text for m in by_ns.get("tick", []) if m.type == TEXT]
+                poly = [m for m in by_ns.get("support_polygon", []) if m.type == LINE_STRIP]
                 out["last_scene"] = {
                     "schema": schema.name,
-                    "ids": sorted(ents),
-                    "tick": int(tick),
-                    "feet": len(ents["feet"].spheres),
-                    "legs": len(ents["legs"].lines),
-                    "vertices": len(poly[0].points) if poly else 0,
+                    "deletes_first": bool(ms) and ms[0].action == DELETEALL,
+                    "ids": sorted(by_ns),
+                    "tick": int(label[0].split()[1]) if label else None,
+                    "feet": sum(m.type == SPHERE for m in by_ns.get("feet", [])),
+                    "legs": sum(m.type == LINE_STRIP for m in by_ns.get("legs", [])),
+                    # A closed line: its first point again at the end.
+                    "vertices": len(poly[0].points) - 1 if poly else 0,
                 }
             elif t == "/tf":
-                if any(tr.parent_frame_id == "world" and tr.child_frame_id == "base_link" for tr in decoded.transforms):
+                if any(tr.header.frame_id == "world" and tr.child_frame_id == "base_link" for tr in decoded.transforms):
                     out["bodies"] += 1
             elif t == "/robot_description":
                 out["urdf_chars"] = len(decoded.data)
@@ -50,7 +63,7 @@ def main():
             elif t == "/log":
                 key = f"{decoded.name} {decoded.level}"
                 out["log"][key] = out["log"].get(key, 0) + 1
-                out["log_text"].append(f"{decoded.name} {decoded.level} {decoded.message}")
+                out["log_text"].append(f"{decoded.name} {decoded.level} {decoded.msg}")
     print(json.dumps(out))
 
 

@@ -17,12 +17,18 @@ def main(path, end_tick):
     topics = {}
     with open(path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        # The graph's own topics (the 3D view beside them, /scene and the like, is another's).
-        graph = [c.topic for c in reader.get_summary().channels.values() if not c.topic.startswith("/")]
+        # The graph's own topics, by their graph names (`/plan` is `plan`; the 3D view beside
+        # them, /scene and the like, is another's).
+        summary = reader.get_summary()
+        graph = [
+            c.topic
+            for c in summary.channels.values()
+            if summary.schemas[c.schema_id].name.startswith("hexapod_msgs/")
+        ]
         for _schema, channel, _message, decoded in reader.iter_decoded_messages(
             topics=graph, log_time_order=False
         ):
-            topics.setdefault(channel.topic, []).append(to_py(decoded))
+            topics.setdefault(channel.topic.lstrip("/"), []).append(to_py(decoded))
     problems = []
     by_tick = {}
     for topic in ["feedback", "command", "plan", "joints", "truth"]:

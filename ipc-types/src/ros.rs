@@ -70,6 +70,15 @@ impl<T: RosField, const N: usize> RosField for [T; N] {
     }
 }
 
+/// The ROS 2 name of a message type (`hexapod_msgs/msg/Plan`) from its `package/Type` (which
+/// the schema texts use for fields and `MSG:` lines, as rosbag2 writes them).
+pub fn ros2_type_name(name: &str) -> String {
+    match name.split_once('/') {
+        Some((package, ty)) if !ty.contains('/') => format!("{package}/msg/{ty}"),
+        _ => name.to_owned(),
+    }
+}
+
 /// A whole message: a schema name and a definition for MCAP's `ros2msg` schema encoding.
 pub trait RosMessage: RosField {
     /// `package/Type`.

@@ -1,7 +1,9 @@
 //! The graph's topics, typed: a [`Topic<T>`] names one topic and the message type it carries,
 //! so a port of the wrong type cannot be opened and no topic name is written as a string
 //! anywhere else. Each topic is an iceoryx2 publish-subscribe service `hexapod/<name>` (and an
-//! event service of the same name for wake-ups) and an MCAP channel `<name>`.
+//! event service of the same name for wake-ups) and an MCAP channel `/<name>` of ROS 2 type
+//! `hexapod_msgs/msg/<Type>` (a recording made before the ROS 2 names has the channel `<name>`:
+//! [`graph_name`] reads both).
 
 use core::marker::PhantomData;
 
@@ -11,6 +13,7 @@ use crate::{Command, Event, Feedback, Joints, Key, Plan, Status, Teleop, Truth};
 /// A topic carrying messages of type `T`.
 pub struct Topic<T> {
     name: &'static str,
+    channel: &'static str,
     _message: PhantomData<fn() -> T>,
 }
 
@@ -29,16 +32,22 @@ impl<T> core::fmt::Debug for Topic<T> {
 }
 
 impl<T> Topic<T> {
-    const fn new(name: &'static str) -> Topic<T> {
+    const fn new(name: &'static str, channel: &'static str) -> Topic<T> {
         Topic {
             name,
+            channel,
             _message: PhantomData,
         }
     }
 
-    /// The topic's name (the MCAP channel).
+    /// The topic's name in the graph (`plan`).
     pub const fn name(self) -> &'static str {
         self.name
+    }
+
+    /// Its channel in a recording and the live view, a ROS 2 topic name (`/plan`).
+    pub const fn channel(self) -> &'static str {
+        self.channel
     }
 
     /// The topic's iceoryx2 service name.
@@ -55,29 +64,29 @@ impl<T: RosMessage> Topic<T> {
 }
 
 /// The operator's Command of each tick (input -> planner).
-pub const COMMAND: Topic<Command> = Topic::new("command");
+pub const COMMAND: Topic<Command> = Topic::new("command", "/command");
 /// The vehicle's Feedback of each tick (link -> planner, servo, input).
-pub const FEEDBACK: Topic<Feedback> = Topic::new("feedback");
+pub const FEEDBACK: Topic<Feedback> = Topic::new("feedback", "/feedback");
 /// The planner's Plan of each tick (planner -> servo).
-pub const PLAN: Topic<Plan> = Topic::new("plan");
+pub const PLAN: Topic<Plan> = Topic::new("plan", "/plan");
 /// The servo's Joints of each tick (servo -> link).
-pub const JOINTS: Topic<Joints> = Topic::new("joints");
+pub const JOINTS: Topic<Joints> = Topic::new("joints", "/joints");
 /// The console's keys (display -> input).
-pub const KEY: Topic<Key> = Topic::new("key");
+pub const KEY: Topic<Key> = Topic::new("key", "/key");
 /// Launcher and fault events.
-pub const EVENT: Topic<Event> = Topic::new("event");
+pub const EVENT: Topic<Event> = Topic::new("event", "/event");
 /// Service health (the link's per-tick Status closes the control path).
-pub const STATUS: Topic<Status> = Topic::new("status");
+pub const STATUS: Topic<Status> = Topic::new("status", "/status");
 /// The simulator's ground truth (recorded; never read by the control path).
-pub const TRUTH: Topic<Truth> = Topic::new("truth");
+pub const TRUTH: Topic<Truth> = Topic::new("truth", "/truth");
 /// A Foxglove Teleop panel's velocity (foxglove -> input).
-pub const TELEOP: Topic<Teleop> = Topic::new("teleop");
+pub const TELEOP: Topic<Teleop> = Topic::new("teleop", "/teleop");
 
 /// Lockstep's pace-maker: the launcher's progress, a Status whose tick is the newest tick whose
 /// Joints it has drained (and recorded). In lockstep the link holds a tick's drives while the
 /// launcher is [`RECORDER_LAG_TICKS`] behind, so the recorder never loses a sample to a full
 /// buffer however fast the graph runs. Not recorded (it is not in [`ALL`]).
-pub const RECORDED: Topic<Status> = Topic::new("recorded");
+pub const RECORDED: Topic<Status> = Topic::new("recorded", "/recorded");
 
 /// How many ticks the launcher may lag behind the link in lockstep (well within a subscriber's
 /// buffer of samples).
@@ -89,7 +98,10 @@ pub const RECORDER_LAG_TICKS: u64 = 256;
 pub struct AnyTopic {
     /// The topic's name.
     pub name: &'static str,
-    /// Its message type's schema name (`hexapod_msgs/Plan`).
+    /// Its channel in a recording (`/plan`).
+    pub channel: &'static str,
+    /// Its message type's name in the schemas (`hexapod_msgs/Plan`; a channel's schema is
+    /// named with [`crate::ros::ros2_type_name`]).
     pub schema_name: &'static str,
     /// Its message type's ros2msg schema text.
     pub schema: fn() -> String,
@@ -110,6 +122,7 @@ impl<T: RosMessage> Topic<T> {
     pub const fn erased(self) -> AnyTopic {
         AnyTopic {
             name: self.name,
+            channel: self.channel,
             schema_name: T::NAME,
             schema: T::schema,
             sample_bytes: core::mem::size_of::<T>(),
@@ -130,6 +143,15 @@ pub const ALL: [AnyTopic; 9] = [
     TELEOP.erased(),
 ];
 
+/// The graph topic a recorded channel carries: `/plan` (and `plan`, as recordings before the ROS 2
+/// names have it) is `plan`; any other channel (`/scene`) is itself.
+pub fn graph_name(channel: &str) -> &str {
+    match channel.strip_prefix('/') {
+        Some(name) if ALL.iter().any(|t| t.name == name) => name,
+        _ => channel,
+    }
+}
+
 /// The iceoryx2 service name of a topic name.
 pub fn service_name(topic: &str) -> String {
     format!("hexapod/{topic}")
@@ -142,7 +164,7 @@ pub mod bench {
     use crate::Key;
 
     /// Ping, there.
-    pub const PING: Topic<Key> = Topic::new("bench-ping");
+    pub const PING: Topic<Key> = Topic::new("bench-ping", "/bench-ping");
     /// Pong, back.
-    pub const PONG: Topic<Key> = Topic::new("bench-pong");
+    pub const PONG: Topic<Key> = Topic::new("bench-pong", "/bench-pong");
 }

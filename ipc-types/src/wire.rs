@@ -144,6 +144,9 @@ wire_enum! {
         /// vehicle's status or attitude): its drives are stopped and the run ends (value: the
         /// tick).
         VehicleTipped = 17,
+        /// A part of the recording's series was deleted to keep it within its disk budget
+        /// (`[recording] max_total_mb`): value: its size, bytes; text: its name.
+        RecordingRotated = 18,
     }
 }
 

@@ -343,3 +343,26 @@ fn an_older_version_of_a_message_reads_with_its_missing_fields_zero() {
     assert_eq!((read.refusal_margin_m, read.t_in_ns), (0.05, 0));
     assert_eq!(Plan::from_cdr_evolved(&bytes).unwrap(), plan);
 }
+
+#[test]
+fn recorded_channels_have_ros2_names_and_older_names_still_read() {
+    use hexapod_ipc_types::ros::ros2_type_name;
+    use hexapod_ipc_types::topics::{self, graph_name};
+    assert_eq!(topics::PLAN.channel(), "/plan");
+    assert_eq!(ros2_type_name(Plan::NAME), "hexapod_msgs/msg/Plan");
+    assert_eq!(
+        ros2_type_name("hexapod_msgs/msg/Plan"),
+        "hexapod_msgs/msg/Plan"
+    );
+    for t in topics::ALL {
+        assert_eq!(t.channel, format!("/{}", t.name));
+        assert_eq!(graph_name(t.channel), t.name);
+        assert_eq!(
+            graph_name(t.name),
+            t.name,
+            "a recording before the ROS 2 names"
+        );
+    }
+    assert_eq!(graph_name("/scene"), "/scene");
+    assert_eq!(graph_name("/nonsense"), "/nonsense");
+}

@@ -341,6 +341,8 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             config: None,
             on_record_error: OnRecordError::Stop,
             split_bytes: None,
+            split_s: None,
+            max_total_bytes: None,
             ticks: Some(opts.ticks),
             dt_s: 1.0 / opts.rate_hz,
             bin_dir: opts.bin_dir.clone(),

@@ -19,7 +19,7 @@ pub enum OnRecordError {
 }
 
 /// `[recording]` in the graph file (beside the `record` path).
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RecordConfig {
     /// `on_error = "continue" | "stop"`.
@@ -29,6 +29,15 @@ pub struct RecordConfig {
     /// `run.part001.mcap`, ...), read by every tool as one recording. Absent: one file.
     #[serde(default)]
     pub split_mb: Option<u64>,
+    /// `split_s = S`: a new part every S seconds of the run (its ticks, so a lockstep run's
+    /// parts hold as much driving as a real-time one's), beside or instead of `split_mb`.
+    #[serde(default)]
+    pub split_s: Option<f64>,
+    /// `max_total_mb = N`: the series keeps under N MB: once a part is finished, the oldest
+    /// parts this run wrote are deleted until the rest fit, each deletion an Event in the
+    /// newest part. Needs `split_mb` or `split_s`.
+    #[serde(default)]
+    pub max_total_mb: Option<u64>,
 }
 
 /// The fastest tick a run may have, Hz (`tick_hz`, `--dt`, `bench --rate`).
@@ -55,6 +64,10 @@ pub fn check_dt(dt_s: f64) -> Result<f64, String> {
 pub mod bounds {
     /// `[recording] split_mb` / `--split-mb`: 1 MB to 1 TiB.
     pub const SPLIT_MB: (u64, u64) = (1, 1 << 20);
+    /// `[recording] split_s` / `--split-s`: a second to a day.
+    pub const SPLIT_S: (f64, f64) = (1.0, 86_400.0);
+    /// `[recording] max_total_mb` / `--max-total-mb`: 1 MB to 1 PiB.
+    pub const MAX_TOTAL_MB: (u64, u64) = (1, 1 << 30);
     /// `[ipc] spin_us` / `--spin-us`: up to 10 ms.
     pub const SPIN_US: (u64, u64) = (0, 10_000);
     /// `[supervision] backoff_ms`: up to a minute.
@@ -96,6 +109,12 @@ impl GraphConfig {
         }
         if let Some(mb) = self.recording.split_mb {
             check("[recording] split_mb", mb, bounds::SPLIT_MB)?;
+        }
+        if let Some(s) = self.recording.split_s {
+            check("[recording] split_s", s, bounds::SPLIT_S)?;
+        }
+        if let Some(mb) = self.recording.max_total_mb {
+            check("[recording] max_total_mb", mb, bounds::MAX_TOTAL_MB)?;
         }
         check("[ipc] spin_us", self.ipc.spin_us, bounds::SPIN_US)?;
         check(

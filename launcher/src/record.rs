@@ -121,7 +121,7 @@ fn one(
                 ));
                 s.recording_gaps.push(gap);
             }
-            if let Some(e) = sink.write($topic, &m)? {
+            for e in sink.write($topic, &m)? {
                 events.send(e);
             }
             m.stamp.source != Source::Launcher as u32

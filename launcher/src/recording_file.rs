@@ -142,6 +142,29 @@ pub struct RecordingFile {
     committed: bool,
     /// The run started: a partial file is worth keeping for `hexapod recover`.
     started: bool,
+    /// The parts this run finished and still keeps, oldest first: each path with the file's
+    /// identity (device, inode) when it was put there, so that a rotation deletes only a file
+    /// this run made.
+    finished: std::collections::VecDeque<(PathBuf, (u64, u64))>,
+    /// Parts deleted by a rotation.
+    rotated: u32,
+}
+
+/// A part of the series deleted to keep it within its budget.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Rotated {
+    /// The part.
+    pub path: PathBuf,
+    /// Its size, bytes.
+    pub bytes: u64,
+}
+
+fn identity(path: &Path) -> Option<(u64, u64)> {
+    use std::os::unix::fs::MetadataExt as _;
+    std::fs::symlink_metadata(path)
+        .ok()
+        .filter(|m| m.file_type().is_file())
+        .map(|m| (m.dev(), m.ino()))
 }
 
 impl RecordingFile {
@@ -241,6 +264,8 @@ impl RecordingFile {
             _lock: lock,
             committed: false,
             started: false,
+            finished: std::collections::VecDeque::new(),
+            rotated: 0,
         })
     }
 
@@ -264,6 +289,11 @@ impl RecordingFile {
         self.part + 1
     }
 
+    /// Of them, the ones deleted by [`RecordingFile::rotate`].
+    pub fn rotated(&self) -> u32 {
+        self.rotated
+    }
+
     /// The part being written is complete (`[recording] split_mb`): into place, and the next
     /// part's partial file is where the recorder writes on. Returns the finished part.
     pub fn next_part(&mut self) -> Result<PathBuf, RecordingPathError> {
@@ -272,9 +302,44 @@ impl RecordingFile {
             path: done.display().to_string(),
             source,
         })?;
+        if let Some(id) = identity(&done) {
+            self.finished.push_back((done.clone(), id));
+        }
         self.part += 1;
         self.partial = partial_of(&part_path(&self.path, self.part));
         Ok(done)
+    }
+
+    /// `[recording] max_total_mb`: deletes the oldest finished parts until the series (the
+    /// part being written included) is within `budget_bytes`; the part being written always
+    /// stays. A part whose file is no longer the one this run wrote (replaced, or gone) is
+    /// never deleted, only forgotten. Returns what was deleted.
+    pub fn rotate(&mut self, budget_bytes: u64) -> Vec<Rotated> {
+        let size = |p: &Path| std::fs::metadata(p).map_or(0, |m| m.len());
+        let mut total: u64 =
+            size(&self.partial) + self.finished.iter().map(|(p, _)| size(p)).sum::<u64>();
+        let mut rotated = Vec::new();
+        while total > budget_bytes {
+            let Some((path, id)) = self.finished.pop_front() else {
+                break;
+            };
+            let bytes = size(&path);
+            total = total.saturating_sub(bytes);
+            if identity(&path) == Some(id) && std::fs::remove_file(&path).is_ok() {
+                self.rotated += 1;
+                rotated.push(Rotated { path, bytes });
+            }
+        }
+        rotated
+    }
+
+    /// The oldest part of the recording still kept (the first path unless rotated away).
+    pub fn oldest_kept(&self) -> PathBuf {
+        match self.finished.front() {
+            Some((p, _)) => p.clone(),
+            None if self.part == 0 || self.path.exists() => self.path.clone(),
+            None => part_path(&self.path, self.part),
+        }
     }
 
     /// The recording is complete: into place, and `latest.mcap` beside it links to it.
@@ -285,12 +350,14 @@ impl RecordingFile {
         };
         std::fs::rename(&self.partial, part_path(&self.path, self.part)).map_err(io)?;
         self.committed = true;
-        if let (Some(name), Some(dir)) = (self.path.file_name(), self.path.parent()) {
+        // The series begins at its oldest kept part (the first, unless rotated away).
+        let first = self.oldest_kept();
+        if let (Some(name), Some(dir)) = (first.file_name(), self.path.parent()) {
             let latest = dir.join(LATEST);
             // The link goes only where no real file is: a recording named latest.mcap stays.
             let free =
                 std::fs::symlink_metadata(&latest).map_or(true, |m| m.file_type().is_symlink());
-            if latest != self.path && free {
+            if latest != first && free {
                 let tmp = dir.join(format!(".{LATEST}.{}", std::process::id()));
                 let _ = std::fs::remove_file(&tmp);
                 std::os::unix::fs::symlink(name, &tmp)
@@ -298,7 +365,7 @@ impl RecordingFile {
                     .map_err(io)?;
             }
         }
-        Ok(self.path.clone())
+        Ok(first)
     }
 }
 

@@ -52,6 +52,11 @@ pub struct RunOptions {
     pub on_record_error: OnRecordError,
     /// Start a new file of the recording at about this size (`[recording] split_mb`).
     pub split_bytes: Option<u64>,
+    /// ... and every this many seconds of ticks (`[recording] split_s`).
+    pub split_s: Option<f64>,
+    /// Keep the series under this many bytes, deleting its oldest parts
+    /// (`[recording] max_total_mb`).
+    pub max_total_bytes: Option<u64>,
     /// Run this many ticks instead of the scenario's duration.
     pub ticks: Option<u64>,
     /// Tick period, s.
@@ -146,6 +151,8 @@ pub struct RunSummary {
     pub recording: Option<PathBuf>,
     /// Files of the recording (more than one when split: `[recording] split_mb`).
     pub recording_parts: u32,
+    /// Of them, the oldest deleted to keep the series within `[recording] max_total_mb`.
+    pub recording_rotated: u32,
     /// The recorder failed (a full disk, a device gone): the recording is lost from this tick.
     pub recording_lost_from_tick: Option<u64>,
     /// Why.
@@ -289,7 +296,13 @@ impl std::fmt::Display for RunSummary {
                 "  recording {} ({} messages{})",
                 r.display(),
                 self.messages,
-                if self.recording_parts > 1 {
+                if self.recording_rotated > 0 {
+                    format!(
+                        ", in {} files from the oldest kept: {} older ones rotated away (max_total_mb)",
+                        self.recording_parts - self.recording_rotated,
+                        self.recording_rotated
+                    )
+                } else if self.recording_parts > 1 {
                     format!(
                         ", in {} files: the first and its .partNNN.mcap",
                         self.recording_parts
@@ -315,8 +328,13 @@ pub(crate) struct Sink<'a> {
     lost: Option<(u64, String)>,
     /// Messages written before it failed, or into the parts finished.
     written: u64,
-    /// Split into parts of about this size, and what a new part is made from.
-    split: Option<(u64, &'a RunOptions, &'a Setup)>,
+    /// Split into parts (by size, by ticks, or both), and what a new part is made from.
+    split: Option<(Split, &'a RunOptions, &'a Setup)>,
+    /// The first tick recorded into the part being written.
+    part_first_tick: Option<u64>,
+    /// The part's size at the last look, and the most it grew between two looks: the
+    /// budget keeps that much room, so the series is within it between looks too.
+    part_bytes_seen: (u64, u64),
     /// Lockstep: where the launcher tells the link how far it has drained (and recorded) the
     /// graph, so the link never runs more than `topics::RECORDER_LAG_TICKS` ahead of it.
     progress: Option<Pub<Status>>,
@@ -338,6 +356,32 @@ const PROGRESS_REPEAT: Duration = Duration::from_millis(20);
 
 /// Messages between two looks at the size of a part being written.
 const SPLIT_CHECK_EVERY: u64 = 1024;
+
+/// When a part of the recording is finished and the next begun (`[recording] split_mb`,
+/// `split_s`), and what the series may hold in all (`max_total_mb`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Split {
+    /// A part this many bytes long is finished.
+    pub bytes: Option<u64>,
+    /// A part is finished at the first sample this many ticks after its first.
+    pub ticks: Option<u64>,
+    /// The series' budget, bytes.
+    pub budget_bytes: Option<u64>,
+}
+
+impl Split {
+    /// The run's split, if it has one.
+    pub(crate) fn of(opts: &RunOptions) -> Option<Split> {
+        let ticks = opts
+            .split_s
+            .map(|s| ((s / opts.dt_s).round() as u64).max(1));
+        (opts.split_bytes.is_some() || ticks.is_some()).then_some(Split {
+            bytes: opts.split_bytes,
+            ticks,
+            budget_bytes: opts.max_total_bytes,
+        })
+    }
+}
 
 impl Sink<'_> {
     /// Lockstep: every sample up to the Joints of `tick` is drained (and recorded if recording).
@@ -371,23 +415,24 @@ impl Sink<'_> {
 
     /// Records a message. A write error stops the recorder (what it wrote stays in the file)
     /// and is returned once, as the Event to publish; with `on_error = "stop"` it is a fault.
+    /// The parts a split rotated away are returned as Events too.
     pub(crate) fn write<T: hexapod_ipc_types::Stamped>(
         &mut self,
         topic: topics::Topic<T>,
         msg: &T,
-    ) -> Result<Option<Event>, String> {
+    ) -> Result<Vec<Event>, String> {
         let Some(r) = self.rec.as_mut() else {
-            return Ok(None);
+            return Ok(Vec::new());
         };
         let tick = msg.stamp().tick;
         let why = match r.write(topic, msg, monotonic_ns()) {
-            Ok(()) => match self.split_if_due() {
-                Ok(()) => return Ok(None),
+            Ok(()) => match self.split_if_due(tick) {
+                Ok(rotated) => return Ok(rotated),
                 Err(e) => e.to_string(),
             },
             Err(e) => e.to_string(),
         };
-        self.failed(tick, why)
+        Ok(self.failed(tick, why)?.into_iter().collect())
     }
 
     /// Records a log line as `/log` (`foxglove.Log`) at `tick`. A log line is not worth a
@@ -456,32 +501,66 @@ impl Sink<'_> {
         }
     }
 
-    /// `[recording] split_mb`: once the part being written has grown to the size, it is
-    /// finished (summary and index: a complete file) and put in place, and the next part
-    /// begins with the run's metadata and attachments.
-    fn split_if_due(&mut self) -> anyhow::Result<()> {
-        let (Some((limit, opts, setup)), Some(file), Some(rec)) =
+    /// `[recording] split_mb`, `split_s`: once the part being written has grown to the size,
+    /// or a sample of `tick` is the split's ticks after its first, it is finished (summary and
+    /// index: a complete file) and put in place, and the next part begins with the run's
+    /// metadata and attachments. Under `max_total_mb` (looked at with the size), the oldest
+    /// parts go until the series fits: each one an Event (in the part being written).
+    fn split_if_due(&mut self, tick: u64) -> anyhow::Result<Vec<Event>> {
+        let (Some((split, opts, setup)), Some(file), Some(rec)) =
             (self.split, self.file.as_mut(), self.rec.as_ref())
         else {
-            return Ok(());
+            return Ok(Vec::new());
         };
-        if !rec.message_count().is_multiple_of(SPLIT_CHECK_EVERY)
-            || std::fs::metadata(file.partial()).map_or(0, |m| m.len()) < limit
-        {
-            return Ok(());
+        let first = *self.part_first_tick.get_or_insert(tick);
+        let by_ticks = split.ticks.is_some_and(|n| tick >= first + n);
+        // Sizes are looked at now and then, not at every message.
+        let look = rec.message_count().is_multiple_of(SPLIT_CHECK_EVERY);
+        let by_bytes = look
+            && split.bytes.is_some_and(|limit| {
+                std::fs::metadata(file.partial()).map_or(0, |m| m.len()) >= limit
+            });
+        if !by_ticks && !by_bytes && !look {
+            return Ok(Vec::new());
         }
-        if let Some(done) = self.rec.take() {
-            self.written += done.message_count();
-            done.finish()?;
+        if by_ticks || by_bytes {
+            if let Some(done) = self.rec.take() {
+                self.written += done.message_count();
+                done.finish()?;
+            }
+            file.next_part()?;
+            self.part_first_tick = Some(tick);
+            self.part_bytes_seen.0 = 0;
+            self.rec = Some(open_recording(
+                file.partial(),
+                opts,
+                setup,
+                file.parts() - 1,
+            )?);
         }
-        file.next_part()?;
-        self.rec = Some(open_recording(
-            file.partial(),
-            opts,
-            setup,
-            file.parts() - 1,
-        )?);
-        Ok(())
+        // The budget is kept as the part grows too, so the series stays within it by more
+        // than a part's size only when one part alone is larger.
+        let rotated = split
+            .budget_bytes
+            .map(|b| file.rotate(b))
+            .unwrap_or_default();
+        Ok(rotated
+            .iter()
+            .map(|r| {
+                let name = r.path.file_name().map_or_else(
+                    || r.path.display().to_string(),
+                    |n| n.to_string_lossy().into_owned(),
+                );
+                tracing::info!(part = %name, bytes = r.bytes, "recording: rotated away");
+                event(
+                    tick,
+                    EventKind::RecordingRotated,
+                    Source::Launcher,
+                    r.bytes as i64,
+                    &format!("rotated away {name} (max_total_mb)"),
+                )
+            })
+            .collect())
     }
 }
 
@@ -602,6 +681,11 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     // The services inherit the block; they are in process groups of their own and are never
     // sent one, except the console, which unblocks it.
     let hangup = hangup_signal();
+    if opts.max_total_bytes.is_some() && opts.split_bytes.is_none() && opts.split_s.is_none() {
+        anyhow::bail!(
+            "[recording] max_total_mb needs a series to rotate: set split_s or split_mb too"
+        );
+    }
     if opts.ipc.idle_poll() && opts.scheduling.control_cpus.is_empty() {
         // Polling every CPU with the services free to move stalled the graph here for seconds
         // (the simulator waited in the kernel on a pseudo-terminal's work item).
@@ -684,7 +768,9 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
             None => None,
         },
         file: claim,
-        split: opts.split_bytes.map(|b| (b, opts, &setup)),
+        split: Split::of(opts).map(|split| (split, opts, &setup)),
+        part_first_tick: None,
+        part_bytes_seen: (0, 0),
         on_error: opts.on_record_error,
         lost: None,
         written: 0,
@@ -765,6 +851,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     s.unsent_events = events.unsent();
     if let Some(c) = sink.file {
         s.recording_parts = c.parts();
+        s.recording_rotated = c.rotated();
         s.recording = Some(c.commit()?);
     }
     // What the services printed while the console owned the terminal, now that the recording
@@ -1003,7 +1090,7 @@ fn open_recording(
         rec.write_raw(id, 0, now, &view.robot_description())?;
     }
     if let (Some(id), Some(terrain)) = (
-        rec.raw_channel(hexapod_foxglove::view3d::SCENE),
+        rec.raw_channel(hexapod_foxglove::view3d::TERRAIN),
         view.terrain(now),
     ) {
         rec.write_raw(id, 0, now, &terrain)?;
@@ -1021,7 +1108,7 @@ fn open_recording(
     );
     meta.insert("dt_s".to_owned(), opts.dt_s.to_string());
     meta.insert("end_tick".to_owned(), setup.timeline.end_tick.to_string());
-    if opts.split_bytes.is_some() {
+    if Split::of(opts).is_some() {
         meta.insert("part".to_owned(), part.to_string());
     }
     rec.metadata("run", meta)?;

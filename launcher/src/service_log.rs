@@ -23,6 +23,11 @@ pub enum Level {
 }
 
 impl Level {
+    /// The level in `rcl_interfaces/msg/Log` numbers (10 debug, 20 info, 30 warn, 40 error).
+    pub fn ros2(self) -> u8 {
+        self as u8 * 10
+    }
+
     fn parse(s: &str) -> Level {
         match s {
             "ERROR" => Level::Error,
@@ -119,18 +124,10 @@ pub fn parse(service: &'static str, text: &str) -> LogLine {
 /// The recording's log channel.
 pub const LOG_TOPIC: &str = "/log";
 
-/// The log channel as the 3D ones are described (foxglove.Log, protobuf).
+/// The log channel as the 3D ones are described (`rcl_interfaces/msg/Log`, CDR).
 pub fn log_channel() -> hexapod_foxglove::view3d::Channel3d {
-    use foxglove::Encode as _;
-    let schema = foxglove::messages::Log::get_schema()
-        .unwrap_or_else(|| foxglove::Schema::new("", "", Vec::new()));
-    hexapod_foxglove::view3d::Channel3d {
-        topic: LOG_TOPIC,
-        schema_name: schema.name,
-        schema_encoding: schema.encoding,
-        schema: schema.data.into_owned(),
-        message_encoding: foxglove::messages::Log::get_message_encoding(),
-    }
+    use hexapod_foxglove::ros_std;
+    hexapod_foxglove::view3d::ros2(LOG_TOPIC, ros_std::LOG, &ros_std::log_schema())
 }
 
 impl LogLine {
@@ -163,21 +160,17 @@ impl LogLine {
         }
     }
 
-    /// As `foxglove.Log` (protobuf) at `tick`, stamped `time_ns`: the service as its name, the
-    /// tick as a field of the message.
+    /// As `rcl_interfaces/msg/Log` at `tick`, stamped `time_ns`: the service as its name, the
+    /// tick at the end of the message (`... tick=N`).
     pub fn encoded(&self, tick: u64, time_ns: u64) -> Vec<u8> {
-        use foxglove::Encode as _;
-        let log = foxglove::messages::Log {
-            timestamp: Some(hexapod_foxglove::view3d::timestamp(time_ns)),
-            level: self.level as i32,
-            message: format!("{} tick={tick}", self.message),
-            name: self.service.to_owned(),
-            file: self.file.clone(),
-            line: self.line,
-        };
-        let mut buf = Vec::new();
-        let _ = log.encode(&mut buf);
-        buf
+        hexapod_foxglove::ros_std::log(
+            time_ns,
+            self.level.ros2(),
+            self.service,
+            &format!("{} tick={tick}", self.message),
+            &self.file,
+            self.line,
+        )
     }
 }
 

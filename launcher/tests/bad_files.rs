@@ -337,7 +337,7 @@ fn recover_salvages_around_a_damaged_chunk_attachment_or_header() {
     let plan_channel = summary
         .channels
         .values()
-        .find(|c| c.topic == "plan")
+        .find(|c| hexapod_ipc_types::topics::graph_name(&c.topic) == "plan")
         .unwrap()
         .id;
     let in_chunk = |offset: usize| -> usize {

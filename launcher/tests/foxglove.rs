@@ -83,15 +83,16 @@ fn foxglove_s_client_sees_the_plan_the_scene_and_the_true_body_pose() {
         .map(|c| c["topic"].as_str().unwrap())
         .collect();
     for t in [
-        "command",
-        "feedback",
-        "plan",
-        "joints",
-        "status",
-        "truth",
-        "event",
-        "teleop",
+        "/command",
+        "/feedback",
+        "/plan",
+        "/joints",
+        "/status",
+        "/truth",
+        "/event",
+        "/teleop",
         "/scene",
+        "/terrain",
         "/tf",
         "/joint_states",
         "/robot_description",
@@ -113,6 +114,7 @@ fn foxglove_s_client_sees_the_plan_the_scene_and_the_true_body_pose() {
     assert!(scenes.len() > 20, "{} scenes", scenes.len());
     for s in scenes {
         assert_eq!(s["feet"], 6, "{s}");
+        assert_eq!(s["deletesFirst"], true, "{s}");
         assert_eq!(s["planSeen"], true, "{s}");
         assert_eq!(s["verticesAreSupportFeet"], true, "{s}");
         assert_eq!(s["feetArePlanFeet"], true, "{s}");
@@ -172,15 +174,7 @@ mod common;
 
 /// The official readers' view of a recording's 3D channels (`scripts/check_3d.py`).
 fn decoded_3d(file: &Path) -> serde_json::Value {
-    let py = common::python_env(
-        "pyenv-3d",
-        &[
-            "mcap==1.6.0",
-            "mcap-protobuf-support==0.6.0",
-            "mcap-ros2-support==0.6.0",
-            "protobuf==7.37.0",
-        ],
-    );
+    let py = common::python_env("pyenv-3d", &["mcap==1.6.0", "mcap-ros2-support==0.6.0"]);
     let out = Command::new(py)
         .arg(workspace().join("scripts/check_3d.py"))
         .arg(file)
@@ -201,7 +195,8 @@ fn assert_walk_in_3d(r: &serde_json::Value, ticks: u64) {
         assert_eq!(r["counts"][topic], ticks, "{topic}: {r}");
     }
     // A scene a tick, and the terrain once (flat ground: the base slab).
-    assert_eq!(r["counts"]["/scene"], ticks + 1, "{r}");
+    assert_eq!(r["counts"]["/scene"], ticks, "{r}");
+    assert_eq!(r["counts"]["/terrain"], 1, "{r}");
     assert_eq!(r["terrain"]["frame"], "world", "{r}");
     assert_eq!(r["terrain"]["cubes"], 1, "{r}");
     assert_eq!(r["counts"]["/robot_description"], 1, "{r}");
@@ -209,7 +204,19 @@ fn assert_walk_in_3d(r: &serde_json::Value, ticks: u64) {
     assert!(r["urdf_chars"].as_u64().unwrap() > 1000);
     assert_eq!(r["joints"], 18);
     let s = &r["last_scene"];
-    assert_eq!(s["schema"], "foxglove.SceneUpdate");
+    assert_eq!(s["schema"], "visualization_msgs/msg/MarkerArray");
+    assert_eq!(
+        s["deletes_first"], true,
+        "a tick's scene replaces the last: {s}"
+    );
+    // Every channel a ROS 2 type.
+    for (topic, ty) in [
+        ("/tf", "tf2_msgs/msg/TFMessage"),
+        ("/terrain", "visualization_msgs/msg/MarkerArray"),
+        ("/joint_states", "sensor_msgs/msg/JointState"),
+    ] {
+        assert_eq!(r["schemas"][topic], ty, "{r}");
+    }
     assert_eq!(s["tick"], ticks - 1);
     assert_eq!((s["feet"].as_u64(), s["legs"].as_u64()), (Some(6), Some(6)));
     assert!(s["vertices"].as_u64().unwrap() >= 3, "{s}");
@@ -422,9 +429,12 @@ fn the_services_logs_are_recorded_with_name_level_and_tick() {
         "{shown}"
     );
     let r = decoded_3d(&record);
-    assert!(r["log"]["hexapod-foxglove 4"].as_u64().unwrap() >= 1, "{r}");
     assert!(
-        r["log"]["hexapod 2"].as_u64().unwrap() >= 1,
+        r["log"]["hexapod-foxglove 40"].as_u64().unwrap() >= 1,
+        "{r}"
+    );
+    assert!(
+        r["log"]["hexapod 20"].as_u64().unwrap() >= 1,
         "the launcher's start: {r}"
     );
     let texts: Vec<&str> = r["log_text"]
@@ -461,7 +471,7 @@ fn the_services_logs_are_recorded_with_name_level_and_tick() {
     assert!(shown.contains("ERROR hexapod-foxglove"), "{shown}");
     assert!(
         decoded_3d(&record)["log"]
-            .get("hexapod-foxglove 2")
+            .get("hexapod-foxglove 20")
             .is_none()
     );
     drop(taken);
@@ -476,14 +486,15 @@ fn the_foxglove_layout_names_the_recording_s_topics() {
         &std::fs::read_to_string(workspace().join("docs/foxglove-layout.json")).unwrap(),
     )
     .unwrap();
-    let run =
-        hexapod_recording::recover::scan(&workspace().join("recordings/golden/walk-short.mcap"))
-            .unwrap();
-    let mut have: Vec<String> = run.messages.keys().cloned().collect();
-    // The 3D view and the log of a recording made today (the goldens predate them).
+    // The channels of a recording made today: the graph's topics, the 3D view and the log.
+    let mut have: Vec<String> = hexapod_ipc_types::topics::ALL
+        .iter()
+        .map(|t| t.channel.to_owned())
+        .collect();
     have.extend(
         [
             "/scene",
+            "/terrain",
             "/tf",
             "/joint_states",
             "/robot_description",
@@ -530,7 +541,7 @@ fn the_foxglove_layout_names_the_recording_s_topics() {
     let script = layout["userNodes"]["control-path-latency"]["sourceCode"]
         .as_str()
         .unwrap();
-    assert!(script.contains("[\"feedback\", \"status\"]"), "{script}");
+    assert!(script.contains("[\"/feedback\", \"/status\"]"), "{script}");
 }
 
 /// Runs `hexapod run` on the teleop scenario for `ticks` with the view at `bind`, a Teleop

@@ -114,7 +114,7 @@ fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
     assert!(plans >= 150, "{kept}");
     assert!(kept["metadata"]["run"]["dt_s"] == "0.01", "{kept}");
     // The official reader opens the salvaged file, summary and all, and decodes every message of
-    // the graph's topics (the 3D view's protobuf needs another decoder: launcher/tests/foxglove.rs).
+    // every channel (all ROS 2 types: the graph's topics, the 3D view and the log).
     let py = common::python();
     let out = Process::new(&py)
         .args([
@@ -135,7 +135,8 @@ fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
         .unwrap();
     common::assert_success(&out);
     let counts: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(counts["plan"].as_u64(), Some(plans), "{counts}");
+    assert_eq!(counts["/plan"].as_u64(), Some(plans), "{counts}");
+    assert!(counts["/scene"].as_u64() > Some(0), "{counts}");
     // And it is still a replayable recording.
     let out = hexapod(&["replay", salvaged.to_str().unwrap(), "--check", "--json"]);
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();

@@ -76,7 +76,7 @@ fn keys_published_on_the_graph_change_the_mode() {
         .unwrap()
         .map(Result::unwrap)
     {
-        match m.channel.topic.as_str() {
+        match hexapod_ipc_types::topics::graph_name(&m.channel.topic) {
             "command" => commands.push(Command::from_cdr(&m.data).unwrap()),
             "plan" => plans.push(Plan::from_cdr(&m.data).unwrap()),
             _ => {}

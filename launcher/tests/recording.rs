@@ -70,7 +70,7 @@ fn the_official_readers_decode_every_message_to_the_values_written() {
     let mut expected = String::new();
     let mut push = |rec: &mut Recorder<_>, topic: &str, json: String, s: &Stamp, log: u64| {
         expected.push_str(&format!(
-            "{{\"topic\":\"{topic}\",\"log_time\":{log},\"publish_time\":{},\"sequence\":{},\"msg\":{json}}}\n",
+            "{{\"topic\":\"/{topic}\",\"log_time\":{log},\"publish_time\":{},\"sequence\":{},\"msg\":{json}}}\n",
             s.t_pub_ns,
             s.seq as u32
         ));

@@ -48,7 +48,9 @@ fn copy_with_edited_plan(src: &Path, dst: &Path, tick: u64, edit: impl Fn(&mut V
             .unwrap()
         });
         let mut data = m.data.to_vec();
-        if m.channel.topic == "plan" && Plan::from_cdr(&data).unwrap().stamp.tick == tick {
+        if hexapod_ipc_types::topics::graph_name(&m.channel.topic) == "plan"
+            && Plan::from_cdr(&data).unwrap().stamp.tick == tick
+        {
             edit(&mut data);
         }
         let header = mcap::records::MessageHeader {

@@ -187,7 +187,7 @@ fn a_stopped_recorder_holds_a_lockstep_graph_and_loses_nothing() {
         let n = mcap::MessageStream::new(&bytes)
             .unwrap()
             .map(Result::unwrap)
-            .filter(|m| m.channel.topic == topic)
+            .filter(|m| hexapod_ipc_types::topics::graph_name(&m.channel.topic) == topic)
             .count() as u64;
         assert_eq!(n, TICKS, "{topic}: {n} of {TICKS} recorded");
     }

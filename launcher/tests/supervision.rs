@@ -89,7 +89,7 @@ fn a_killed_planner_is_restarted_and_the_run_finishes() {
     let mut last_plan_tick = 0;
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
-        match m.channel.topic.as_str() {
+        match hexapod_ipc_types::topics::graph_name(&m.channel.topic) {
             "event" => events.push(Event::from_cdr(&m.data).unwrap()),
             "plan" => {
                 last_plan_tick = last_plan_tick.max(Plan::from_cdr(&m.data).unwrap().stamp.tick)
@@ -152,7 +152,7 @@ fn a_stopped_planner_leaves_the_vehicle_standing_and_the_graph_recovers() {
     let (mut events, mut truth, mut joints) = (Vec::new(), Vec::new(), Vec::new());
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
-        match m.channel.topic.as_str() {
+        match hexapod_ipc_types::topics::graph_name(&m.channel.topic) {
             "event" => events.push(Event::from_cdr(&m.data).unwrap()),
             "truth" => truth.push(Truth::from_cdr(&m.data).unwrap()),
             "joints" => joints.push(Joints::from_cdr(&m.data).unwrap()),

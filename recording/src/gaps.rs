@@ -51,6 +51,9 @@ pub struct SeqWatch {
     last: BTreeMap<(&'static str, u32), (u64, u64)>,
     /// Samples lost in all.
     lost: u64,
+    /// The samples begin mid-run (a series whose first parts were rotated away): each
+    /// stream's first number is where it begins, not a loss since the start.
+    mid_run: bool,
 }
 
 impl SeqWatch {
@@ -65,7 +68,7 @@ impl SeqWatch {
             // A new stream: the first sample of a publisher, or a restarted one (its numbers
             // begin again). A recorder subscribed before any publisher sees seq 1 first.
             Some(_) => return None,
-            None if seq > 1 => (0, tick),
+            None if seq > 1 && !self.mid_run => (0, tick),
             None => return None,
         };
         let lost = seq - last_seq - 1;
@@ -93,7 +96,9 @@ impl SeqWatch {
 pub fn of_recording(path: &std::path::Path) -> (Vec<Gap>, Option<crate::RecordingError>) {
     let mut watch = SeqWatch::default();
     let mut gaps = Vec::new();
-    let read = crate::recording::stream(path, |_, _, sample| {
+    let read = crate::recording::stream(path, |header, _, sample| {
+        // A series kept from a later part (the first rotated away) begins mid-run.
+        watch.mid_run = header.run.get("part").is_some_and(|p| p != "0");
         let (topic, stamp) = sample.topic_and_stamp();
         gaps.extend(watch.see(topic, stamp.source, stamp.seq, stamp.tick));
         Ok(())
@@ -127,6 +132,19 @@ mod tests {
         assert_eq!(w.see("event", 1, 0, 5), None);
         assert_eq!(w.see("event", 1, 0, 5), None);
         assert_eq!(w.lost(), 7);
+    }
+
+    #[test]
+    fn a_recording_that_begins_mid_run_loses_nothing_before_it() {
+        let mut w = SeqWatch {
+            mid_run: true,
+            ..SeqWatch::default()
+        };
+        assert_eq!(w.see("feedback", 2, 500, 499), None);
+        assert!(
+            w.see("feedback", 2, 502, 501).is_some(),
+            "a gap after it is one"
+        );
     }
 
     #[test]

@@ -1,6 +1,8 @@
-//! The MCAP recorder (docs/architecture.md): one channel per topic, schema encoding `ros2msg`
-//! with the definition generated from the Rust type, message encoding `cdr`, so Foxglove, the
-//! official `mcap` readers and ROS 2 tools decode the recording.
+//! The MCAP recorder (docs/architecture.md): one channel per topic, named as a ROS 2 topic
+//! (`/plan`), schema encoding `ros2msg` named as a ROS 2 type (`hexapod_msgs/msg/Plan`) with the
+//! definition generated from the Rust type, message encoding `cdr`, so Foxglove, the official
+//! `mcap` readers and ROS 2 tools (`rosbags`) decode the recording. The profile is `ros2`, and
+//! every channel of it is one: the 3D view and the log are ROS 2 types too.
 //!
 //! `log_time` is the receive time, `publish_time` the stamp's `t_pub_ns`, `sequence` the stamp's
 //! seq (modulo 2^32, the MCAP field's width). Chunks are zstd-compressed and closed at least
@@ -18,7 +20,7 @@ use hexapod_ipc_types::{RosMessage, Stamped};
 /// The recorder's library name in the MCAP header.
 pub const LIBRARY: &str = concat!("hexapod-launcher ", env!("CARGO_PKG_VERSION"));
 /// Uncompressed bytes per chunk.
-const CHUNK_BYTES: u64 = 128 * 1024;
+pub const CHUNK_BYTES: u64 = 128 * 1024;
 
 /// Longest time between chunk flushes, in ns of log time.
 pub const FLUSH_INTERVAL_NS: u64 = 1_000_000_000;
@@ -113,12 +115,14 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// Adds a channel for a topic of a table (the graph's recorded topics).
     pub fn add(&mut self, topic: AnyTopic) -> Result<(), RecorderError> {
-        let schema =
-            self.writer
-                .add_schema(topic.schema_name, "ros2msg", (topic.schema)().as_bytes())?;
+        let schema = self.writer.add_schema(
+            &hexapod_ipc_types::ros::ros2_type_name(topic.schema_name),
+            "ros2msg",
+            (topic.schema)().as_bytes(),
+        )?;
         let channel = self
             .writer
-            .add_channel(schema, topic.name, "cdr", &BTreeMap::new())?;
+            .add_channel(schema, topic.channel, "cdr", &BTreeMap::new())?;
         self.channels
             .insert(topic.name.to_owned(), (channel, topic.schema_name));
         Ok(())

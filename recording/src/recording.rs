@@ -242,8 +242,9 @@ pub fn stream_from(
             }
             Record::Channel(c) => {
                 let schema = schemas.get(&c.schema_id).map_or("", String::as_str);
-                let older = older_schema(&c.topic, schema);
-                topics.insert(c.id, (c.topic, older));
+                let topic = topics::graph_name(&c.topic).to_owned();
+                let older = older_schema(&topic, schema);
+                topics.insert(c.id, (topic, older));
             }
             Record::Attachment {
                 header: a, data, ..
@@ -426,7 +427,7 @@ pub fn each_message_timed(
         read_records(open(&part)?, |record| {
             use mcap::records::Record;
             match record {
-                Record::Channel(c) if c.topic == topic => {
+                Record::Channel(c) if topics::graph_name(&c.topic) == topic => {
                     wanted.get_or_insert_default().insert(c.id);
                 }
                 Record::Message { header, data }

@@ -4,6 +4,7 @@
 //! first one that is not, and written to a new, complete recording (same schema and channel
 //! ids, attachments and metadata kept, a fresh summary and index).
 
+use hexapod_ipc_types::topics::graph_name;
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::io::BufWriter;
@@ -179,7 +180,7 @@ fn records<S: Read + Seek>(
     // a damaged first one (which holds them in the data) still name their topics.
     summary_records(&mut source, |r| {
         if let Record::Channel(c) = &r {
-            channels.insert(c.id, c.topic.clone());
+            channels.insert(c.id, graph_name(&c.topic).to_owned());
         }
         if each(r).is_err() {
             refused += 1;
@@ -224,7 +225,7 @@ fn records<S: Read + Seek>(
         let result = crate::recording::read_records(&record[..], |r| {
             match &r {
                 Record::Channel(c) => {
-                    channels.insert(c.id, c.topic.clone());
+                    channels.insert(c.id, graph_name(&c.topic).to_owned());
                 }
                 Record::Message { header, .. } => {
                     let topic = channels
@@ -430,6 +431,9 @@ pub enum Copied<'a> {
     Attachment(&'a str, &'a [u8], u64),
     /// A sample of a graph topic with its log time, ns.
     Sample(u64, &'a Sample),
+    /// A message of a dropped topic (its topic, log time and data), for a copy that writes it
+    /// anew (`hexapod export` writes an older recording's protobuf log as a ROS 2 one).
+    Dropped(&'a str, u64, &'a [u8]),
 }
 
 /// A message to add: the index of its channel in the added ones, its log time (ns) and data.
@@ -479,6 +483,8 @@ pub fn copy_adding(
     // Each channel's topic and whether its schema is an older version of today's type.
     let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
     let mut topics: BTreeMap<u16, (String, bool)> = BTreeMap::new();
+    // Channels of `drop_topics`.
+    let mut dropped: BTreeMap<u16, bool> = BTreeMap::new();
     let mut sequence = 0u32;
     let mut failed: Option<String> = None;
     let scan = records(source, |record| {
@@ -502,30 +508,42 @@ pub fn copy_adding(
         match record {
             Record::Schema { header, data } => {
                 schemas.insert(header.id, String::from_utf8_lossy(&data).into_owned());
-                w.add_schema_with_id(header.id, &header.name, &header.encoding, &data)
+                // A recording before the ROS 2 names gives its types as `package/Type`.
+                let name = if header.encoding == "ros2msg" {
+                    hexapod_ipc_types::ros::ros2_type_name(&header.name)
+                } else {
+                    header.name.clone()
+                };
+                w.add_schema_with_id(header.id, &name, &header.encoding, &data)
                     .map(|_| ())
             }
             Record::Channel(c) => {
                 let schema = schemas.get(&c.schema_id).map_or("", String::as_str);
-                topics.insert(c.id, (c.topic.clone(), older_schema(&c.topic, schema)));
+                let graph = graph_name(&c.topic).to_owned();
+                let older = older_schema(&graph, schema);
+                topics.insert(c.id, (graph.clone(), older));
+                dropped.insert(c.id, drop_topics.contains(&c.topic.as_str()));
                 if drop_topics.contains(&c.topic.as_str()) {
                     return Ok(());
                 }
-                w.add_channel_with_id(
-                    c.id,
-                    c.schema_id,
-                    &c.topic,
-                    &c.message_encoding,
-                    &c.metadata,
-                )
-                .map(|_| ())
+                // ... and its graph topics by their names in the graph (`plan`).
+                let channel = hexapod_ipc_types::topics::ALL
+                    .iter()
+                    .find(|t| t.name == graph)
+                    .map_or(c.topic.as_str(), |t| t.channel);
+                w.add_channel_with_id(c.id, c.schema_id, channel, &c.message_encoding, &c.metadata)
+                    .map(|_| ())
             }
             Record::Message { header, data } => {
                 let (topic, older) = topics
                     .get(&header.channel_id)
                     .map_or(("", false), |(t, o)| (t.as_str(), *o));
-                if drop_topics.contains(&topic) {
-                    return Ok(());
+                if dropped.get(&header.channel_id).copied().unwrap_or(false) {
+                    let topic = topic.to_owned();
+                    return add(
+                        &mut w,
+                        each(Copied::Dropped(&topic, header.log_time, &data)),
+                    );
                 }
                 w.write_to_known_channel(&header, &data)?;
                 match decode_sample(topic, &data, older) {

@@ -1,5 +1,5 @@
 // Foxglove's own client (@foxglove/ws-protocol) and decoders (@foxglove/rosmsg2-serialization
-// for cdr, protobufjs with the schema the server sends for foxglove.*) against the live view.
+// for cdr: every channel of the live view is a ROS 2 type) against the live view.
 // Usage: node client.mjs ws://HOST:PORT SECONDS
 // Prints one JSON report: the plan ticks in arrival order, and per scene its tick, feet and
 // support polygon checked against the plan of that tick, and the body pose against truth.
@@ -43,7 +43,7 @@ function decoderOf(channel) {
 client.on("advertise", (channels) => {
   for (const c of channels) {
     report.channels.push({ topic: c.topic, encoding: c.encoding, schemaName: c.schemaName });
-    if (["plan", "/scene", "/tf", "truth", "/joint_states", "/robot_description"].includes(c.topic)) {
+    if (["/plan", "/scene", "/terrain", "/tf", "/truth", "/joint_states", "/robot_description"].includes(c.topic)) {
       const decode = decoderOf(c);
       if (decode) {
         decoders.set(client.subscribe(c.id), { topic: c.topic, decode });
@@ -64,38 +64,41 @@ client.on("message", ({ subscriptionId, data }) => {
     report.errors.push(`${d.topic}: ${e}`);
     return;
   }
-  if (d.topic === "plan") {
+  if (d.topic === "/plan") {
     const tick = Number(m.stamp.tick);
     report.planTicks.push(tick);
     plans.set(tick, m);
-  } else if (d.topic === "truth") {
+  } else if (d.topic === "/truth") {
     truths.set(Number(m.stamp.tick), m);
+  } else if (d.topic === "/terrain") {
+    // visualization_msgs/MarkerArray: the slab and every feature, CUBE markers and the like.
+    const cubes = m.markers.filter((k) => k.type === 1);
+    report.terrain = { frame: m.markers[0]?.header.frame_id, cubes: cubes.length };
   } else if (d.topic === "/scene") {
-    const terrain = m.entities.find((e) => e.id === "terrain");
-    if (terrain) {
-      report.terrain = { frame: terrain.frame_id ?? terrain.frameId, cubes: terrain.cubes.length };
-      return;
-    }
-    const feet = m.entities.find((e) => e.id === "feet");
-    const poly = m.entities.find((e) => e.id === "support_polygon");
-    const tick = Number(feet.metadata.find((kv) => kv.key === "tick").value);
+    // A tick's markers: a DELETEALL first, then each entity's primitives in its namespace, and
+    // the tick's label (TEXT_VIEW_FACING, ns "tick").
+    const ns = (name) => m.markers.filter((k) => k.ns === name && k.action === 0);
+    const label = ns("tick").find((k) => k.type === 9);
+    const tick = Number(label.text.split(" ")[1]);
     lastSceneTick = tick;
+    const poly = ns("support_polygon").filter((k) => k.type === 4);
+    // A closed line: its first point again at the end.
+    const vertices = poly.length ? poly[0].points.slice(0, -1) : [];
     // Judged at the end against the plan of its tick: the scene and the plan reach the server
     // by different paths, so under load a scene may come a moment before its plan.
     scenes.push({
       tick,
-      feetX: feet.spheres.map((sp) => sp.pose.position.x),
-      vertices: poly.lines.length ? poly.lines[0].points : [],
+      deletesFirst: m.markers[0]?.action === 3,
+      feetX: ns("feet").filter((k) => k.type === 2).map((k) => k.pose.position.x),
+      vertices,
     });
   } else if (d.topic === "/tf") {
-    // protobufjs keeps the schema's field names (parent_frame_id) from a descriptor.
-    const body = m.transforms.find(
-      (t) => (t.parent_frame_id ?? t.parentFrameId) === "world" && (t.child_frame_id ?? t.childFrameId) === "base_link",
-    );
+    // tf2_msgs/TFMessage.
+    const body = m.transforms.find((t) => t.header.frame_id === "world" && t.child_frame_id === "base_link");
     const truth = truths.get(lastSceneTick);
     if (body && truth) {
       const p = truth.position_world_m;
-      const t = body.translation;
+      const t = body.transform.translation;
       report.poses.push({
         tick: lastSceneTick,
         error_m: Math.hypot(t.x - p.x, t.y - p.y, t.z - p.z),
@@ -114,12 +117,13 @@ setTimeout(() => {
   // the first plan, and the last ones after the last: only scenes between are judged.
   const first = Math.min(...report.planTicks);
   const last = Math.max(...report.planTicks);
-  for (const { tick, feetX, vertices } of scenes.filter((s) => s.tick >= first && s.tick <= last)) {
+  for (const { tick, feetX, vertices, deletesFirst } of scenes.filter((s) => s.tick >= first && s.tick <= last)) {
     const plan = plans.get(tick);
     const support = plan ? plan.feet.filter((f) => f.phase === 0).map((f) => f.desired_pos_body_m) : [];
     report.scenes.push({
       tick,
       feet: feetX.length,
+      deletesFirst,
       vertices: vertices.length,
       planSeen: Boolean(plan),
       verticesAreSupportFeet:

@@ -1,14 +1,17 @@
-//! `hexapod export IN.mcap -o OUT.mcap`: a recording with the 3D view added (`/scene`, `/tf`,
-//! `/joint_states`, `/robot_description`, as `hexapod run` records them today), so that an older
-//! recording shows the vehicle walking in Foxglove. Everything else is copied as it is; a 3D view
-//! the input already has is drawn anew.
+//! `hexapod export IN.mcap -o OUT.mcap`: a recording with the 3D view added (`/scene`,
+//! `/terrain`, `/tf`, `/joint_states`, `/robot_description`, as `hexapod run` records them
+//! today), so that an older recording shows the vehicle walking in Foxglove. A 3D view the input
+//! already has is drawn anew, and its log is written as `rcl_interfaces/msg/Log`; the graph's
+//! topics and types take their ROS 2 names (`/plan`, `hexapod_msgs/msg/Plan`). Everything else
+//! is copied as it is: the copy is a ROS 2 recording, whatever the age of the input.
 
 use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::Args;
 use hexapod_foxglove::View3d;
-use hexapod_foxglove::view3d::{ROBOT_DESCRIPTION, SCENE, channels};
+use hexapod_foxglove::view3d::{ROBOT_DESCRIPTION, TERRAIN, channels};
+use hexapod_launcher::service_log::{LOG_TOPIC, log_channel};
 use hexapod_recording::Sample;
 use hexapod_recording::recover::{AddedChannel, Copied, copy_adding};
 use hexapod_vehicle::Vehicle;
@@ -31,7 +34,8 @@ pub fn execute(a: ExportArgs) -> anyhow::Result<()> {
         .messages
         .get(hexapod_ipc_types::topics::TRUTH.name())
         .is_some_and(|&n| n > 0);
-    let added = channels();
+    let mut added = channels();
+    added.push(log_channel());
     let index = |topic: &str| added.iter().position(|c| c.topic == topic).unwrap_or(0);
     let drop: Vec<&str> = added.iter().map(|c| c.topic).collect();
     let mut view: Option<View3d> = None;
@@ -64,7 +68,7 @@ pub fn execute(a: ExportArgs) -> anyhow::Result<()> {
                     let mut out = vec![(index(ROBOT_DESCRIPTION), log_time, v.robot_description())];
                     if let Some(t) = pending_terrain.take() {
                         v = v.with_terrain(t);
-                        out.extend(v.terrain(log_time).map(|m| (index(SCENE), log_time, m)));
+                        out.extend(v.terrain(log_time).map(|m| (index(TERRAIN), log_time, m)));
                     }
                     view = Some(v);
                     out
@@ -82,7 +86,7 @@ pub fn execute(a: ExportArgs) -> anyhow::Result<()> {
                             let v = v.with_terrain(t);
                             let out = v
                                 .terrain(log_time)
-                                .map(|m| vec![(index(SCENE), log_time, m)])
+                                .map(|m| vec![(index(TERRAIN), log_time, m)])
                                 .unwrap_or_default();
                             view = Some(v);
                             out
@@ -95,6 +99,18 @@ pub fn execute(a: ExportArgs) -> anyhow::Result<()> {
                     }
                 }
                 Copied::Attachment(..) => Vec::new(),
+                Copied::Dropped(topic, log_time, data) if topic == LOG_TOPIC => {
+                    // A line that does not read is left out, as the recorder leaves it out.
+                    hexapod_foxglove::ros_std::read_log(data)
+                        .map(|l| {
+                            let line = hexapod_foxglove::ros_std::log(
+                                log_time, l.level, &l.name, &l.msg, "", 0,
+                            );
+                            vec![(index(LOG_TOPIC), log_time, line)]
+                        })
+                        .unwrap_or_default()
+                }
+                Copied::Dropped(..) => Vec::new(),
                 Copied::Sample(log_time, sample) => {
                     let Some(v) = view.as_mut() else {
                         return Ok(Vec::new());

@@ -7,6 +7,7 @@ use clap::Args;
 use hexapod_launcher::recording_file::partial_of;
 use std::collections::BTreeMap;
 
+use hexapod_foxglove::ros_std::read_log;
 use hexapod_launcher::service_log::LOG_TOPIC;
 use hexapod_recording::gaps::{self, Gap};
 use hexapod_recording::recording::{each_message, each_message_timed};
@@ -47,6 +48,12 @@ struct InfoReport {
     log_levels: BTreeMap<&'static str, u64>,
     /// Samples missing from the recording (sequence numbers skipped), up to any damage.
     gaps: Vec<Gap>,
+    /// The files of the series that are kept, oldest first.
+    kept: Vec<String>,
+    /// The parts the run deleted to stay within `[recording] max_total_mb` (every part before
+    /// the oldest kept one), with their sizes in bytes where a kept part's rotation event
+    /// says (an event went with the part it was recorded in).
+    rotated_away: Vec<(String, Option<u64>)>,
 }
 
 impl std::fmt::Display for InfoReport {
@@ -60,6 +67,23 @@ impl std::fmt::Display for InfoReport {
                 .collect();
             writeln!(f, "  log: {}", levels.join(", "))?;
         }
+        if self.kept.len() > 1 || !self.rotated_away.is_empty() {
+            writeln!(f, "  series: kept {}", self.kept.join(", "))?;
+        }
+        if !self.rotated_away.is_empty() {
+            let (first, last) = (
+                &self.rotated_away[0].0,
+                &self.rotated_away[self.rotated_away.len() - 1].0,
+            );
+            let known: Vec<u64> = self.rotated_away.iter().filter_map(|(_, b)| *b).collect();
+            writeln!(
+                f,
+                "  rotated away (max_total_mb): {} parts, {first} to {last}; the last {} of them {:.1} MB",
+                self.rotated_away.len(),
+                known.len(),
+                known.iter().sum::<u64>() as f64 / f64::from(1u32 << 20)
+            )?;
+        }
         if self.gaps.is_empty() {
             writeln!(f, "  gaps: none (no sample missing)")?;
         }
@@ -67,6 +91,18 @@ impl std::fmt::Display for InfoReport {
             writeln!(f, "  GAP: {g}")?;
         }
         Ok(())
+    }
+}
+
+/// A log level's name (`rcl_interfaces` numbers).
+fn level_name(level: u8) -> &'static str {
+    match level {
+        10 => "DEBUG",
+        20 => "INFO",
+        30 => "WARN",
+        40 => "ERROR",
+        50 => "FATAL",
+        _ => "UNKNOWN",
     }
 }
 
@@ -80,25 +116,56 @@ pub fn execute(a: InfoArgs) -> anyhow::Result<()> {
     if info.messages.contains_key(LOG_TOPIC) {
         // The lines up to any damage (the scan above reports it): a count, not a verdict.
         let _ = each_message(&a.file, LOG_TOPIC, |data| {
-            use prost::Message as _;
-            let level =
-                foxglove::messages::Log::decode(data).map_or("unreadable", |l| match l.level {
-                    1 => "DEBUG",
-                    2 => "INFO",
-                    3 => "WARN",
-                    4 => "ERROR",
-                    5 => "FATAL",
-                    _ => "UNKNOWN",
-                });
+            let level = read_log(data).map_or("unreadable", |l| level_name(l.level));
             *log_levels.entry(level).or_insert(0) += 1;
         });
     }
     let (gaps, _) = gaps::of_recording(&a.file);
+    let name = |p: &std::path::Path| {
+        p.file_name().map_or_else(
+            || p.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        )
+    };
+    let files = hexapod_recording::series::series(&a.file);
+    let kept: Vec<String> = files.iter().map(|p| name(p)).collect();
+    let mut sizes = BTreeMap::new();
+    // Up to any damage, as the gaps.
+    let _ = hexapod_recording::recording::stream(&a.file, |_, _, sample| {
+        if let hexapod_recording::Sample::Event(e) = sample
+            && e.kind == hexapod_ipc_types::EventKind::RecordingRotated as u32
+        {
+            let text = e.text();
+            let name = text
+                .strip_prefix("rotated away ")
+                .and_then(|t| t.split_whitespace().next())
+                .unwrap_or(&text)
+                .to_owned();
+            sizes.insert(name, e.value.max(0) as u64);
+        }
+        Ok(())
+    });
+    // A series kept from part N (or given as part N) lost parts 0 to N-1 to its budget only
+    // if a kept part says so; else it is a series read from a later part.
+    let (base, first) = hexapod_recording::series::base_of(&files[0]);
+    let rotated_away = if sizes.is_empty() {
+        Vec::new()
+    } else {
+        (0..first)
+            .map(|n| {
+                let n = name(&hexapod_recording::series::part_path(&base, n));
+                let b = sizes.get(&n).copied();
+                (n, b)
+            })
+            .collect()
+    };
     emit(
         &InfoReport {
             info,
             log_levels,
             gaps,
+            kept,
+            rotated_away,
         },
         Format::json(a.json, false),
     )
@@ -151,24 +218,20 @@ fn events(file: &std::path::Path, json: bool) -> anyhow::Result<()> {
         Ok(())
     });
     let _ = each_message_timed(file, LOG_TOPIC, |log_time, data| {
-        use prost::Message as _;
         // The launcher's own lines mirror its events, listed already.
-        if let Ok(l) = foxglove::messages::Log::decode(data)
+        if let Some(l) = read_log(data)
             && l.name != "hexapod"
         {
-            let (text, tick) = match l.message.rsplit_once(" tick=") {
+            let (text, tick) = match l.msg.rsplit_once(" tick=") {
                 Some((t, n)) => (t.to_owned(), n.parse().unwrap_or(0)),
-                None => (l.message.clone(), 0),
+                None => (l.msg.clone(), 0),
             };
             lines.push((
                 log_time,
                 EventLine {
                     t_s: 0.0,
                     tick,
-                    kind: ["DEBUG", "DEBUG", "INFO", "WARN", "ERROR", "FATAL"]
-                        .get(l.level as usize)
-                        .unwrap_or(&"LOG")
-                        .to_string(),
+                    kind: level_name(l.level).to_owned(),
                     source: l.name,
                     value: None,
                     text,

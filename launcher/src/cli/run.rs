@@ -99,6 +99,14 @@ pub struct RunArgs {
     /// `[recording] split_mb`, else one file).
     #[arg(long, value_name = "MB")]
     split_mb: Option<u64>,
+    /// Start a new file of the recording every this many seconds of the run (default: the
+    /// graph file's `[recording] split_s`).
+    #[arg(long, value_name = "S")]
+    split_s: Option<f64>,
+    /// Keep the recording's series under this many MB, deleting its oldest parts as the run
+    /// goes (default: the graph file's `[recording] max_total_mb`; needs a split).
+    #[arg(long, value_name = "MB")]
+    max_total_mb: Option<u64>,
     /// Test aid: line noise on the serial wire before every Nth feedback frame (on a
     /// simulated servo bus: every Nth servo answer corrupted).
     #[arg(long, value_name = "N")]
@@ -164,6 +172,20 @@ impl RunArgs {
                         .map_err(anyhow::Error::msg)?,
                 ),
                 None => graph.recording.split_mb,
+            }
+            .map(|mb| mb << 20),
+            split_s: match self.split_s {
+                Some(s) => Some(
+                    bounds::check("--split-s", s, bounds::SPLIT_S).map_err(anyhow::Error::msg)?,
+                ),
+                None => graph.recording.split_s,
+            },
+            max_total_bytes: match self.max_total_mb {
+                Some(mb) => Some(
+                    bounds::check("--max-total-mb", mb, bounds::MAX_TOTAL_MB)
+                        .map_err(anyhow::Error::msg)?,
+                ),
+                None => graph.recording.max_total_mb,
             }
             .map(|mb| mb << 20),
             config: self.config.clone(),

@@ -110,7 +110,7 @@ pub fn decoded<T: hexapod_ipc_types::RosMessage>(bytes: &[u8], topic: &str) -> V
     mcap::MessageStream::new(bytes)
         .unwrap()
         .map(Result::unwrap)
-        .filter(|m| m.channel.topic == topic)
+        .filter(|m| hexapod_ipc_types::topics::graph_name(&m.channel.topic) == topic)
         // Evolved: a golden recording predates the fields appended since.
         .map(|m| T::from_cdr_evolved(&m.data).unwrap())
         .collect()

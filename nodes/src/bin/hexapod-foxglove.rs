@@ -167,7 +167,7 @@ fn run() -> anyhow::Result<()> {
         if described.is_none_or(|t| t.elapsed() >= DESCRIPTION_EVERY) {
             bridge.robot_description(&view.robot_description());
             if let Some(t) = view.terrain(now_ns()) {
-                bridge.scene(&t);
+                bridge.terrain(&t);
             }
             described = Some(Instant::now());
         }

@@ -29,14 +29,18 @@ fn channel(
 }
 
 impl Bridge {
-    /// The channels of `topics` (by their graph names, as the recording has them: `plan`) and
-    /// the 3D ones.
+    /// The channels of `topics` (by their channel names, as the recording has them: `/plan`)
+    /// and the 3D ones.
     pub fn new(ctx: &Arc<Context>, topics: &[AnyTopic]) -> Result<Bridge, FoxgloveError> {
         let raw = topics
             .iter()
             .map(|t| {
-                let schema = Schema::new(t.schema_name, "ros2msg", (t.schema)().into_bytes());
-                Ok((*t, channel(ctx, t.name, schema, "cdr")?))
+                let schema = Schema::new(
+                    hexapod_ipc_types::ros::ros2_type_name(t.schema_name),
+                    "ros2msg",
+                    (t.schema)().into_bytes(),
+                );
+                Ok((*t, channel(ctx, t.channel, schema, "cdr")?))
             })
             .collect::<Result<Vec<_>, FoxgloveError>>()?;
         let view = channels()
@@ -67,9 +71,9 @@ impl Bridge {
         self.view(ROBOT_DESCRIPTION, data);
     }
 
-    /// A `/scene` message of its own (the terrain).
-    pub fn scene(&self, data: &[u8]) {
-        self.view(crate::view3d::SCENE, data);
+    /// The terrain (`/terrain`).
+    pub fn terrain(&self, data: &[u8]) {
+        self.view(crate::view3d::TERRAIN, data);
     }
 
     /// Whether a viewer subscribes to any of the 3D channels (if none does, the tick need not

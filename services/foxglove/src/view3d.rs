@@ -3,22 +3,26 @@
 //! `hexapod export` adds them to an older file), so that a recording dropped into Foxglove shows
 //! the vehicle walking in 3D.
 //!
-//! `/scene` (`foxglove.SceneUpdate`) and `/tf` (`foxglove.FrameTransforms`) in protobuf, as the
-//! foxglove SDK encodes them, with its schemas; `/joint_states` (`sensor_msgs/msg/JointState`)
-//! and `/robot_description` (`std_msgs/msg/String`, the generated URDF) in ros2msg and CDR.
+//! Every channel is a ROS 2 type in ros2msg and CDR, so that one layout serves a live run and a
+//! recording, and a recording of profile `ros2` holds nothing else: `/scene` and `/terrain`
+//! (`visualization_msgs/msg/MarkerArray`, [`crate::markers`]), `/tf` (`tf2_msgs/msg/TFMessage`),
+//! `/joint_states` (`sensor_msgs/msg/JointState`) and `/robot_description` (`std_msgs/msg/String`,
+//! the generated URDF).
 
-use foxglove::Encode;
-use foxglove::messages::{FrameTransforms, SceneUpdate, Timestamp};
+use foxglove::messages::Timestamp;
 use hexapod_ipc_types::{Feedback, Plan, Truth};
 use hexapod_vehicle::kinematics::JointPositions;
 use hexapod_vehicle::urdf::{all_joint_names, joint_values, urdf};
 use hexapod_vehicle::{LegId, Vehicle};
 
 use crate::latest::Latest;
+use crate::markers::{Replace, marker_array};
 use crate::ros_std;
 
 /// The 3D scene.
 pub const SCENE: &str = "/scene";
+/// The simulator's terrain (sent once, and again now and then to a live viewer).
+pub const TERRAIN: &str = "/terrain";
 /// The frames.
 pub const TF: &str = "/tf";
 /// The joints, for a URDF viewer.
@@ -41,19 +45,8 @@ pub struct Channel3d {
     pub message_encoding: String,
 }
 
-fn protobuf<T: Encode>(topic: &'static str) -> Channel3d {
-    // The SDK's own message types always have a schema.
-    let schema = T::get_schema().unwrap_or_else(|| foxglove::Schema::new("", "", Vec::new()));
-    Channel3d {
-        topic,
-        schema_name: schema.name,
-        schema_encoding: schema.encoding,
-        schema: schema.data.into_owned(),
-        message_encoding: T::get_message_encoding(),
-    }
-}
-
-fn ros2(topic: &'static str, name: &str, schema: &str) -> Channel3d {
+/// A ROS 2 channel (ros2msg, cdr).
+pub fn ros2(topic: &'static str, name: &str, schema: &str) -> Channel3d {
     Channel3d {
         topic,
         schema_name: name.to_owned(),
@@ -63,15 +56,17 @@ fn ros2(topic: &'static str, name: &str, schema: &str) -> Channel3d {
     }
 }
 
-/// The four 3D channels.
+/// The five 3D channels.
 pub fn channels() -> Vec<Channel3d> {
+    let markers = ros_std::marker_array_schema();
     vec![
-        protobuf::<SceneUpdate>(SCENE),
-        protobuf::<FrameTransforms>(TF),
+        ros2(SCENE, ros_std::MARKER_ARRAY, &markers),
+        ros2(TERRAIN, ros_std::MARKER_ARRAY, &markers),
+        ros2(TF, ros_std::TF_MESSAGE, &ros_std::tf_message_schema()),
         ros2(
             JOINT_STATES,
             ros_std::JOINT_STATE,
-            ros_std::JOINT_STATE_SCHEMA,
+            &ros_std::joint_state_schema(),
         ),
         ros2(ROBOT_DESCRIPTION, ros_std::STRING, ros_std::STRING_SCHEMA),
     ]
@@ -80,13 +75,6 @@ pub fn channels() -> Vec<Channel3d> {
 /// A time in ns since the epoch (or the recording's clock) as a Foxglove timestamp.
 pub fn timestamp(ns: u64) -> Timestamp {
     Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
-}
-
-fn encoded<T: Encode>(m: &T) -> Vec<u8> {
-    let mut buf = Vec::with_capacity(m.encoded_len().unwrap_or(1024));
-    // Encoding into a growable buffer cannot run out of room.
-    let _ = m.encode(&mut buf);
-    buf
 }
 
 /// One tick's 3D messages, each with its topic.
@@ -147,13 +135,13 @@ impl View3d {
         self
     }
 
-    /// The terrain as a `/scene` message stamped `stamp_ns` (none without a simulator): sent
+    /// The terrain as a `/terrain` message stamped `stamp_ns` (none without a simulator): sent
     /// once at the start, and again now and then to a live viewer.
     pub fn terrain(&self, stamp_ns: u64) -> Option<Vec<u8>> {
         let stamp = timestamp(stamp_ns);
         self.terrain
             .as_ref()
-            .map(|t| encoded(&crate::terrain::terrain(t, stamp)))
+            .map(|t| marker_array(&crate::terrain::terrain(t, stamp), Replace::Same, None))
     }
 
     /// The robot description message.
@@ -203,11 +191,15 @@ impl View3d {
         [
             (
                 SCENE,
-                encoded(&crate::scene::scene(&self.vehicle, plan, feedback, stamp)),
+                marker_array(
+                    &crate::scene::scene(&self.vehicle, plan, feedback, stamp),
+                    Replace::All,
+                    Some((plan.stamp.tick, "body")),
+                ),
             ),
             (
                 TF,
-                encoded(&crate::transforms::transforms(plan, truth, height, stamp)),
+                ros_std::tf_message(&crate::transforms::transforms(plan, truth, height, stamp)),
             ),
             (
                 JOINT_STATES,

@@ -1,0 +1,280 @@
+//! A scene as ROS 2 markers (`visualization_msgs/msg/MarkerArray`), the type Foxglove's 3D panel
+//! and RViz draw from a ROS 2 recording: the scene is built once ([`crate::scene`],
+//! [`crate::terrain`]) in Foxglove's primitives and written here as markers.
+//!
+//! Each entity is a namespace (`ns` = the entity's id) and each primitive a marker in it,
+//! numbered in order. A tick's scene begins with one `DELETEALL`, as a `SceneUpdate` replaces
+//! its entities: a critical-foot box that is gone this tick is gone from the view. The terrain
+//! goes on a topic of its own (`/terrain`), which that `DELETEALL` leaves alone. The tick is
+//! drawn as a label over the body (`ns` `tick`), where a reader finds it too.
+//!
+//! Foxglove draws a line's thickness in pixels when it is scale-invariant; a marker's line
+//! width is in metres, [`LINE_M_PER_PX`] of them per pixel. A cone or frustum (a cylinder whose
+//! top is narrower: the rocks) has no marker type and is written as a triangle list.
+
+use foxglove::messages::{
+    Color, CylinderPrimitive, LinePrimitive, Pose, SceneEntity, SceneUpdate,
+    line_primitive::Type as LineType,
+};
+
+use crate::ros_std::Ros2Writer;
+
+/// A marker's line width per pixel of Foxglove's scale-invariant thickness, m.
+pub const LINE_M_PER_PX: f64 = 0.004;
+/// The height of the tick label's letters, m.
+const LABEL_M: f64 = 0.05;
+/// Sides of a frustum's triangle list.
+const FRUSTUM_SIDES: usize = 16;
+
+/// Marker types (visualization_msgs/Marker).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(i32)]
+enum Kind {
+    Cube = 1,
+    Sphere = 2,
+    Cylinder = 3,
+    LineStrip = 4,
+    LineList = 5,
+    TextViewFacing = 9,
+    TriangleList = 11,
+}
+
+/// Marker actions.
+const ADD: i32 = 0;
+const DELETEALL: i32 = 3;
+
+/// One marker's content.
+struct Marker<'a> {
+    kind: Kind,
+    pose: Option<&'a Pose>,
+    scale: [f64; 3],
+    color: Option<&'a Color>,
+    points: Vec<[f64; 3]>,
+    text: String,
+}
+
+/// How a scene's markers begin.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Replace {
+    /// With a `DELETEALL`: the update replaces everything of its topic (a tick's scene).
+    All,
+    /// As they are (the terrain, sent once and again with the same ids).
+    Same,
+}
+
+fn write_marker(w: &mut Ros2Writer, e: &SceneEntity, id: i32, action: i32, m: &Marker) {
+    let stamp = e.timestamp.map_or(0, |s| s.total_nanos());
+    w.header(stamp, &e.frame_id);
+    w.string(&e.id);
+    w.i32(id);
+    w.i32(m.kind as i32);
+    w.i32(action);
+    let (p, q) = m.pose.map_or(([0.0; 3], [0.0, 0.0, 0.0, 1.0]), |pose| {
+        let p = pose.position.unwrap_or_default();
+        let q = pose
+            .orientation
+            .map_or([0.0, 0.0, 0.0, 1.0], |q| [q.x, q.y, q.z, q.w]);
+        ([p.x, p.y, p.z], q)
+    });
+    for x in p.into_iter().chain(q).chain(m.scale) {
+        w.f64(x);
+    }
+    let c = m.color.map_or([1.0; 4], |c| [c.r, c.g, c.b, c.a]);
+    for x in c {
+        w.f32(x as f32);
+    }
+    // lifetime 0: until replaced.
+    w.time(0);
+    w.u8(u8::from(e.frame_locked));
+    w.u32(m.points.len() as u32);
+    for p in &m.points {
+        for &x in p {
+            w.f64(x);
+        }
+    }
+    // colors, texture_resource, texture (header, format, data), uv_coordinates.
+    w.u32(0);
+    w.string("");
+    w.header(0, "");
+    w.string("");
+    w.u32(0);
+    w.u32(0);
+    w.string(&m.text);
+    // mesh_resource, mesh_file (filename, data), mesh_use_embedded_materials.
+    w.string("");
+    w.string("");
+    w.u32(0);
+    w.u8(0);
+}
+
+fn size(v: Option<foxglove::messages::Vector3>) -> [f64; 3] {
+    v.map_or([0.0; 3], |v| [v.x, v.y, v.z])
+}
+
+fn line(l: &LinePrimitive) -> Marker<'_> {
+    let mut points: Vec<[f64; 3]> = l.points.iter().map(|p| [p.x, p.y, p.z]).collect();
+    let kind = match LineType::try_from(l.r#type) {
+        Ok(LineType::LineList) => Kind::LineList,
+        Ok(LineType::LineLoop) => {
+            if let Some(&first) = points.first() {
+                points.push(first);
+            }
+            Kind::LineStrip
+        }
+        _ => Kind::LineStrip,
+    };
+    let width_m = if l.scale_invariant {
+        l.thickness * LINE_M_PER_PX
+    } else {
+        l.thickness
+    };
+    Marker {
+        kind,
+        pose: l.pose.as_ref(),
+        scale: [width_m, 0.0, 0.0],
+        color: l.color.as_ref(),
+        points,
+        text: String::new(),
+    }
+}
+
+/// A cylinder, or a frustum as triangles about its pose (its axis along the pose's z).
+fn cylinder(c: &CylinderPrimitive) -> Marker<'_> {
+    let [sx, sy, sz] = size(c.size);
+    if c.top_scale == 1.0 && c.bottom_scale == 1.0 {
+        return Marker {
+            kind: Kind::Cylinder,
+            pose: c.pose.as_ref(),
+            scale: [sx, sy, sz],
+            color: c.color.as_ref(),
+            points: Vec::new(),
+            text: String::new(),
+        };
+    }
+    let ring = |scale: f64, z: f64, k: usize| {
+        let a = std::f64::consts::TAU * k as f64 / FRUSTUM_SIDES as f64;
+        [scale * sx / 2.0 * a.cos(), scale * sy / 2.0 * a.sin(), z]
+    };
+    let (bottom, top) = (-sz / 2.0, sz / 2.0);
+    let mut points = Vec::with_capacity(FRUSTUM_SIDES * 12);
+    for k in 0..FRUSTUM_SIDES {
+        let (b0, b1) = (
+            ring(c.bottom_scale, bottom, k),
+            ring(c.bottom_scale, bottom, k + 1),
+        );
+        let (t0, t1) = (ring(c.top_scale, top, k), ring(c.top_scale, top, k + 1));
+        // The side as two triangles, then the top's and the bottom's slices.
+        points.extend([b0, b1, t1, b0, t1, t0]);
+        points.extend([[0.0, 0.0, top], t0, t1, [0.0, 0.0, bottom], b1, b0]);
+    }
+    Marker {
+        kind: Kind::TriangleList,
+        pose: c.pose.as_ref(),
+        scale: [1.0; 3],
+        color: c.color.as_ref(),
+        points,
+        text: String::new(),
+    }
+}
+
+/// The markers of an entity's primitives, in order: cubes, spheres, cylinders, lines (the
+/// kinds the scene and the terrain use).
+fn solid<'a>(
+    kind: Kind,
+    pose: &'a Option<Pose>,
+    s: Option<foxglove::messages::Vector3>,
+    color: &'a Option<Color>,
+) -> Marker<'a> {
+    Marker {
+        kind,
+        pose: pose.as_ref(),
+        scale: size(s),
+        color: color.as_ref(),
+        points: Vec::new(),
+        text: String::new(),
+    }
+}
+
+fn markers(e: &SceneEntity) -> Vec<Marker<'_>> {
+    let mut out = Vec::new();
+    out.extend(
+        e.cubes
+            .iter()
+            .map(|c| solid(Kind::Cube, &c.pose, c.size, &c.color)),
+    );
+    out.extend(
+        e.spheres
+            .iter()
+            .map(|c| solid(Kind::Sphere, &c.pose, c.size, &c.color)),
+    );
+    out.extend(e.cylinders.iter().map(cylinder));
+    out.extend(e.lines.iter().map(line));
+    out
+}
+
+/// The scene as a MarkerArray. `label`: the tick, drawn over the entity `at` (its frame) as
+/// `tick N`.
+pub fn marker_array(update: &SceneUpdate, replace: Replace, label: Option<(u64, &str)>) -> Vec<u8> {
+    let mut w = Ros2Writer::default();
+    let per_entity: Vec<(&SceneEntity, Vec<Marker>)> =
+        update.entities.iter().map(|e| (e, markers(e))).collect();
+    let labelled = label.and_then(|(tick, at)| {
+        let e = update.entities.iter().find(|e| e.id == at)?;
+        Some((e, tick))
+    });
+    let count = per_entity.iter().map(|(_, m)| m.len()).sum::<usize>()
+        + usize::from(replace == Replace::All)
+        + usize::from(labelled.is_some());
+    w.u32(count as u32);
+    if replace == Replace::All {
+        let first = update.entities.first().cloned().unwrap_or_default();
+        let all = SceneEntity {
+            id: String::new(),
+            ..first
+        };
+        let nothing = Marker {
+            kind: Kind::Cube,
+            pose: None,
+            scale: [0.0; 3],
+            color: None,
+            points: Vec::new(),
+            text: String::new(),
+        };
+        write_marker(&mut w, &all, 0, DELETEALL, &nothing);
+    }
+    for (e, ms) in &per_entity {
+        for (id, m) in ms.iter().enumerate() {
+            write_marker(&mut w, e, id as i32, ADD, m);
+        }
+    }
+    if let Some((e, tick)) = labelled {
+        let text = SceneEntity {
+            id: "tick".to_owned(),
+            ..e.clone()
+        };
+        let white = Color {
+            r: 1.0,
+            g: 1.0,
+            b: 1.0,
+            a: 1.0,
+        };
+        let pose = Pose {
+            position: Some(foxglove::messages::Vector3 {
+                x: 0.0,
+                y: 0.0,
+                z: 3.0 * LABEL_M,
+            }),
+            orientation: None,
+        };
+        let m = Marker {
+            kind: Kind::TextViewFacing,
+            pose: Some(&pose),
+            scale: [0.0, 0.0, LABEL_M],
+            color: Some(&white),
+            points: Vec::new(),
+            text: format!("tick {tick}"),
+        };
+        write_marker(&mut w, &text, 0, ADD, &m);
+    }
+    w.finish()
+}
