@@ -321,6 +321,125 @@ fn playback_publishes_every_sample_at_the_asked_pace() {
     let _ = remove_prefix_leftovers(&prefix);
 }
 
+/// `--topics plan,feedback --from 20s --loop --speed 2` plays those topics from tick 2000 (20 s
+/// of the run at 100 Hz) again and again until Ctrl-C, and nothing else; `--to` ends a pass.
+#[test]
+fn playback_plays_the_topics_from_the_tick_asked_in_a_loop() {
+    use hexapod_runtime::graph::{Graph, remove_prefix_leftovers};
+    let workspace = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let golden = workspace.join("recordings/golden/walk-short.mcap");
+    let prefix = format!("hexapod_playloop_test_{}_", std::process::id());
+    let graph = Graph::join_with_prefix("watcher", Some(&prefix)).unwrap();
+    let plans = graph.subscriber(topics::PLAN).unwrap();
+    let feedback = graph.subscriber(topics::FEEDBACK).unwrap();
+    let commands = graph.subscriber(topics::COMMAND).unwrap();
+    let truth = graph.subscriber(topics::TRUTH).unwrap();
+    let child = Process::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(&workspace)
+        .args(["replay", golden.to_str().unwrap()])
+        .args(["--topics", "plan,/feedback", "--from", "20s", "--loop"])
+        .args(["--speed", "2", "--prefix", &prefix, "--json"])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    let (mut plan_ticks, mut feedback_n, mut others) = (Vec::new(), 0, 0);
+    // Until a third pass has begun (a pass is 1000 ticks, about 0.2 s at 2x here).
+    while plan_ticks.windows(2).filter(|w| w[1] < w[0]).count() < 2 {
+        assert!(
+            started.elapsed() < std::time::Duration::from_secs(60),
+            "{} plans",
+            plan_ticks.len()
+        );
+        while let Some(p) = plans.try_recv().unwrap() {
+            plan_ticks.push(p.stamp.tick);
+        }
+        while let Some(f) = feedback.try_recv().unwrap() {
+            assert!(f.stamp.tick >= 2000, "{}", f.stamp.tick);
+            feedback_n += 1;
+        }
+        while commands.try_recv().unwrap().is_some() || truth.try_recv().unwrap().is_some() {
+            others += 1;
+        }
+        plans.wait(std::time::Duration::from_millis(10)).unwrap();
+    }
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(child.id() as i32),
+        nix::sys::signal::Signal::SIGINT,
+    )
+    .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "Ctrl-C ends a loop cleanly");
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(others, 0, "only the topics asked for");
+    assert!(feedback_n > 1000, "{feedback_n}");
+    assert!(plan_ticks.iter().all(|&t| t >= 2000), "from 20 s");
+    // Each pass: ticks 2000 to 2999 in order, then 2000 again.
+    let wraps: Vec<usize> = (1..plan_ticks.len())
+        .filter(|&i| plan_ticks[i] < plan_ticks[i - 1])
+        .collect();
+    assert_eq!(
+        &plan_ticks[wraps[0]..wraps[1]],
+        (2000..3000).collect::<Vec<_>>()
+    );
+    assert!(
+        r["passes"].as_u64() >= Some(2) && r["interrupted"] == true,
+        "{r}"
+    );
+
+    // What the loop sent after the last look is not the next run's.
+    while plans.try_recv().unwrap().is_some() {}
+    // --to: one pass of ticks 2000 to 2100 (slowly: the plans are read as they come).
+    let mut child = Process::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(&workspace)
+        .args(["replay", golden.to_str().unwrap()])
+        .args(["--topics", "plan", "--from", "2000", "--to", "21s"])
+        .args(["--speed", "0.05", "--prefix", &prefix, "--json"])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut ticks = Vec::new();
+    while child.try_wait().unwrap().is_none() {
+        while let Some(p) = plans.try_recv().unwrap() {
+            ticks.push(p.stamp.tick);
+        }
+        plans.wait(std::time::Duration::from_millis(10)).unwrap();
+    }
+    while let Some(p) = plans.try_recv().unwrap() {
+        ticks.push(p.stamp.tick);
+    }
+    assert!(child.wait().unwrap().success());
+    assert_eq!(ticks, (2000..=2100).collect::<Vec<_>>());
+    // Places and topics that are none: clear errors.
+    for (flag, bad, says) in [
+        ("--from", "12.5", "neither a tick"),
+        ("--from", "-3s", "neither a tick"),
+        ("--to", "nan s", "neither a tick"),
+        ("--topics", "plan,scenery", "no topic \"scenery\""),
+        ("--from", "40s", "nothing to play"),
+    ] {
+        let out = hexapod(
+            &[
+                "replay",
+                golden.to_str().unwrap(),
+                "--speed",
+                "1",
+                flag,
+                bad,
+            ],
+            &workspace,
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains(says),
+            "{flag} {bad}: {err}"
+        );
+    }
+    drop((plans, feedback, commands, truth));
+    drop(graph);
+    let _ = remove_prefix_leftovers(&prefix);
+}
+
 /// A recording without a topic replay needs (here the joints) is an error, exit 1, not an
 /// "identical" with nothing compared.
 #[test]

@@ -1,8 +1,10 @@
-//! `hexapod replay FILE [--check | --graph | --speed X]`.
+//! `hexapod replay FILE [--check | --graph | --speed X [--topics a,b] [--from AT] [--to AT]
+//! [--loop]]`.
 
 use std::path::PathBuf;
 
 use clap::Args;
+use hexapod_launcher::playback::PlaybackOptions;
 use hexapod_launcher::replay::{How, ReplayReport, check_file};
 use hexapod_launcher::replay_graph::{GraphReplayOptions, replay_on_graph};
 use hexapod_recording::RecordedRun;
@@ -23,6 +25,28 @@ pub struct ReplayArgs {
     /// Play every recorded topic back on a graph at this multiple of the recorded pace.
     #[arg(long, group = "how", value_name = "X", allow_negative_numbers = true)]
     speed: Option<f64>,
+    /// --speed: play only these topics (comma-separated: plan,feedback).
+    #[arg(long, requires = "speed", value_name = "TOPICS")]
+    topics: Option<String>,
+    /// --speed: from this tick (1200) or time of the run (30s).
+    #[arg(
+        long,
+        requires = "speed",
+        value_name = "TICK|SECONDSs",
+        allow_hyphen_values = true
+    )]
+    from: Option<hexapod_launcher::playback::At>,
+    /// --speed: up to this tick or time of the run.
+    #[arg(
+        long,
+        requires = "speed",
+        value_name = "TICK|SECONDSs",
+        allow_hyphen_values = true
+    )]
+    to: Option<hexapod_launcher::playback::At>,
+    /// --speed: from the start again when done, until Ctrl-C.
+    #[arg(long = "loop", requires = "speed")]
+    looping: bool,
     /// The graph's iceoryx2 prefix for --speed (default: unique, printed).
     #[arg(long, requires = "speed")]
     prefix: Option<String>,
@@ -39,7 +63,22 @@ pub fn execute(a: ReplayArgs) -> anyhow::Result<()> {
     let started = std::time::Instant::now();
     let format = Format::json(a.json, false);
     if let Some(speed) = a.speed {
+        let opts = PlaybackOptions {
+            topics: a
+                .topics
+                .as_deref()
+                .map(PlaybackOptions::parse_topics)
+                .transpose()
+                .map_err(anyhow::Error::msg)?,
+            from: a.from,
+            to: a.to,
+            looping: a.looping,
+            ..PlaybackOptions::at_speed(speed)
+        };
         let run = RecordedRun::load(&a.file)?;
+        // A prefix of its own is the playback's to clean; one it was given is a graph others
+        // (a console) use, whose segments it leaves alone.
+        let own_prefix = a.prefix.is_none();
         let prefix = a
             .prefix
             .unwrap_or_else(|| format!("hexapod_playback_{}_", std::process::id()));
@@ -49,8 +88,10 @@ pub fn execute(a: ReplayArgs) -> anyhow::Result<()> {
                 a.file.display()
             );
         }
-        let played = hexapod_launcher::playback::play(&run, &prefix, speed);
-        let _ = hexapod_runtime::graph::remove_prefix_leftovers(&prefix);
+        let played = hexapod_launcher::playback::play(&run, &prefix, &opts);
+        if own_prefix {
+            let _ = hexapod_runtime::graph::remove_prefix_leftovers(&prefix);
+        }
         return emit(&played?, format);
     }
     let (how, check) = if a.graph {
