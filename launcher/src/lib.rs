@@ -12,6 +12,7 @@
 //! * [`servos`]: `hexapod servos`, bring-up of a robot's servo bus.
 
 pub mod bench;
+pub mod checkpoint;
 pub mod deploy;
 pub mod doctor;
 mod drain;

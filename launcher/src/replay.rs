@@ -16,6 +16,8 @@ use hexapod_recording::recording::{Each, RecordedRun, RecordingError, RunHeader,
 use hexapod_servo::{ServoParams, ServoTick};
 use hexapod_vehicle::Vehicle;
 
+use crate::checkpoint::Checkpoint;
+
 /// The recorded messages a replay looks a plan's inputs and outputs up in. By (seq, tick): a
 /// restarted service counts its seq from 1 again, so a seq alone is not one message; with the
 /// tick it is.
@@ -180,6 +182,9 @@ pub struct CheckReport {
     /// Where the recording has a gap (plans lost on the way to the recorder): the ticks of the
     /// plans missing. The check stops there, since what follows depends on them.
     pub gap: Option<(u64, u64)>,
+    /// The recording begins mid-run: the replay resumed from its checkpoint after this tick,
+    /// and the first tick it replayed is the next.
+    pub resumed_after: Option<u64>,
 }
 
 /// How a recording was replayed.
@@ -212,6 +217,9 @@ pub struct ReplayReport {
     pub divergence: Option<Divergence>,
     /// A gap in the recording that stopped the check: the ticks missing.
     pub gap: Option<(u64, u64)>,
+    /// The first tick replayed, when the recording begins mid-run (resumed from its
+    /// checkpoint); none: from the run's start.
+    pub from_tick: Option<u64>,
 }
 
 impl ReplayReport {
@@ -226,6 +234,7 @@ impl ReplayReport {
             wall_s,
             divergence: check.divergence,
             gap: check.gap,
+            from_tick: check.resumed_after.map(|t| t + 1),
         }
     }
 }
@@ -247,7 +256,7 @@ impl std::fmt::Display for ReplayReport {
             ),
             None => writeln!(
                 f,
-                "{}: {} plans and {} joints replayed ({}), identical ({:.0} ticks/s)",
+                "{}: {} plans and {} joints replayed ({}){}, identical ({:.0} ticks/s)",
                 self.file,
                 self.ticks,
                 self.joints,
@@ -255,6 +264,9 @@ impl std::fmt::Display for ReplayReport {
                     How::Check => "check",
                     How::Graph => "graph",
                 },
+                self.from_tick.map_or_else(String::new, |t| format!(
+                    " from tick {t}, its first replayable (the recording begins mid-run; resumed from its checkpoint)"
+                )),
                 self.ticks as f64 / self.wall_s
             ),
         }
@@ -359,54 +371,67 @@ pub fn check_stream(
     check_with(|each| hexapod_recording::recording::stream_from(source, shown, each))
 }
 
-/// The check of what `read` streams.
-fn check_with(
-    read: impl FnOnce(&mut Each<'_>) -> Result<RunHeader, RecordingError>,
-) -> Result<CheckReport, RecordingError> {
-    struct Stream {
-        checker: Checker,
-        inputs: Inputs,
-        pending: VecDeque<Plan>,
-        newest_tick: u64,
-        done: bool,
+/// A replay fed a recording's samples as they come, in any order within a window of ticks:
+/// each plan is replayed once the stream is the window past its tick, and older messages are
+/// forgotten, so memory is bounded by the window. `replay --check` streams a file through one
+/// (window [`WINDOW_TICKS`]); the flight recorder streams the run it records, to take
+/// [`Checkpoint`]s.
+pub struct StreamedCheck {
+    checker: Checker,
+    inputs: Inputs,
+    pending: VecDeque<Plan>,
+    newest_tick: u64,
+    window_ticks: u64,
+    /// Plans of ticks up to this one are not replayed (a resumed replay's checkpoint).
+    resumed_after: Option<u64>,
+    done: bool,
+}
+
+impl StreamedCheck {
+    /// A replay from the run's start, for `vehicle` at `dt_s`.
+    pub fn new(vehicle: Vehicle, dt_s: f64, window_ticks: u64) -> StreamedCheck {
+        StreamedCheck::with(Checker::new(vehicle, dt_s), window_ticks, None)
     }
-    impl Stream {
-        /// Replays the pending plans before `tick` (all of them at the end).
-        fn replay_before(&mut self, tick: u64) -> Result<(), String> {
-            while !self.done
-                && let Some(p) = self.pending.front()
-                && p.stamp.tick < tick
-            {
-                let p = self.pending.pop_front().unwrap_or_default();
-                self.done = !self.checker.plan(&p, &self.inputs)?;
-                self.inputs
-                    .forget_before(p.stamp.tick.saturating_sub(WINDOW_TICKS));
-            }
-            Ok(())
+
+    /// A replay resumed from `checkpoint`.
+    pub fn resumed(
+        vehicle: Vehicle,
+        dt_s: f64,
+        window_ticks: u64,
+        checkpoint: &Checkpoint,
+    ) -> Result<StreamedCheck, String> {
+        let checker = Checker::resume(vehicle, dt_s, checkpoint)?;
+        Ok(StreamedCheck::with(
+            checker,
+            window_ticks,
+            Some(checkpoint.tick),
+        ))
+    }
+
+    fn with(checker: Checker, window_ticks: u64, resumed_after: Option<u64>) -> StreamedCheck {
+        StreamedCheck {
+            checker,
+            inputs: Inputs::default(),
+            pending: VecDeque::new(),
+            newest_tick: 0,
+            window_ticks,
+            resumed_after,
+            done: false,
         }
     }
-    let mut stream: Option<Stream> = None;
-    let header = read(&mut |header, _, sample| {
-        let s = match &mut stream {
-            Some(s) => s,
-            None => stream.insert(Stream {
-                checker: Checker::new(
-                    recorded_vehicle(header).map_err(|e| e.to_string())?,
-                    header.dt_s().map_err(|e| e.to_string())?,
-                ),
-                inputs: Inputs::default(),
-                pending: VecDeque::new(),
-                newest_tick: 0,
-                done: false,
-            }),
-        };
-        if s.done {
+
+    /// Takes a recorded sample; replays what the window has passed, calling `replayed` with
+    /// the replay after each plan it replayed identically.
+    pub fn take(&mut self, sample: &Sample, replayed: impl FnMut(&Checker)) -> Result<(), String> {
+        if self.done {
             return Ok(());
         }
-        s.inputs.add(&sample);
-        let tick = match &sample {
+        self.inputs.add(sample);
+        let tick = match sample {
             Sample::Plan(p) => {
-                s.pending.push_back(*p);
+                if self.resumed_after.is_none_or(|c| p.stamp.tick > c) {
+                    self.pending.push_back(*p);
+                }
                 p.stamp.tick
             }
             Sample::Feedback(f) => f.stamp.tick,
@@ -414,16 +439,79 @@ fn check_with(
             Sample::Joints(j) => j.stamp.tick,
             _ => return Ok(()),
         };
-        s.newest_tick = s.newest_tick.max(tick);
-        s.replay_before(s.newest_tick.saturating_sub(WINDOW_TICKS))
+        self.newest_tick = self.newest_tick.max(tick);
+        self.replay_before(self.newest_tick.saturating_sub(self.window_ticks), replayed)
+    }
+
+    /// Replays the pending plans before `tick`.
+    fn replay_before(
+        &mut self,
+        tick: u64,
+        mut replayed: impl FnMut(&Checker),
+    ) -> Result<(), String> {
+        while !self.done
+            && let Some(p) = self.pending.front()
+            && p.stamp.tick < tick
+        {
+            let p = self.pending.pop_front().unwrap_or_default();
+            self.done = !self.checker.plan(&p, &self.inputs)?;
+            if !self.done {
+                replayed(&self.checker);
+            }
+            self.inputs.forget_before(
+                p.stamp
+                    .tick
+                    .saturating_sub(WINDOW_TICKS.max(self.window_ticks)),
+            );
+        }
+        Ok(())
+    }
+
+    /// The replay has diverged (or met a gap): it replays no more.
+    pub fn stopped(&self) -> Option<&CheckReport> {
+        self.done.then_some(&self.checker.report)
+    }
+
+    /// Replays what is left, and reports.
+    pub fn finish(mut self) -> Result<CheckReport, String> {
+        self.inputs.complete()?;
+        self.replay_before(u64::MAX, |_| {})?;
+        Ok(self.checker.report)
+    }
+}
+
+/// The check of what `read` streams: from the run's start, or from the recording's
+/// checkpoint when it begins mid-run.
+fn check_with(
+    read: impl FnOnce(&mut Each<'_>) -> Result<RunHeader, RecordingError>,
+) -> Result<CheckReport, RecordingError> {
+    let mut stream: Option<StreamedCheck> = None;
+    let header = read(&mut |header, _, sample| {
+        let s = match &mut stream {
+            Some(s) => s,
+            None => {
+                let vehicle = recorded_vehicle(header).map_err(|e| e.to_string())?;
+                let dt_s = header.dt_s().map_err(|e| e.to_string())?;
+                stream.insert(
+                    match header.attachments.get(crate::checkpoint::ATTACHMENT) {
+                        Some(bytes) => StreamedCheck::resumed(
+                            vehicle,
+                            dt_s,
+                            WINDOW_TICKS,
+                            &Checkpoint::decode(bytes)?,
+                        )?,
+                        None => StreamedCheck::new(vehicle, dt_s, WINDOW_TICKS),
+                    },
+                )
+            }
+        };
+        s.take(&sample, |_| {})
     })?;
-    let Some(mut s) = stream else {
+    let Some(s) = stream else {
         let none = Inputs::default().complete().err();
         return Err(header.content(none.unwrap_or_else(|| "no messages".into())));
     };
-    s.inputs.complete().map_err(|e| header.content(e))?;
-    s.replay_before(u64::MAX).map_err(|e| header.content(e))?;
-    Ok(s.checker.report)
+    s.finish().map_err(|e| header.content(e))
 }
 
 /// Replays plans one by one through today's libraries and compares: the recorded Command and
@@ -454,6 +542,31 @@ pub struct StepTimes {
 }
 
 impl Checker {
+    /// The replay's state after the plan it replayed last.
+    pub fn checkpoint(&self) -> Checkpoint {
+        Checkpoint {
+            tick: self.last_plan_tick,
+            last_plan_seq: self.last_plan_seq,
+            last_joints_seq: self.last_joints_seq,
+            planner: self.planner.save(),
+            servo: self.servo.save(),
+        }
+    }
+
+    /// A replay resumed from `checkpoint`: it goes on with the plan after its tick.
+    pub fn resume(vehicle: Vehicle, dt_s: f64, checkpoint: &Checkpoint) -> Result<Checker, String> {
+        let mut c = Checker::new(vehicle.clone(), dt_s);
+        c.planner =
+            hexapod_planner::checkpoint::restore(vehicle.clone(), c.config, &checkpoint.planner)
+                .map_err(|e| e.to_string())?;
+        c.servo = ServoTick::restore(vehicle, ServoParams::default(), &checkpoint.servo)?;
+        c.last_plan_seq = checkpoint.last_plan_seq;
+        c.last_plan_tick = checkpoint.tick;
+        c.last_joints_seq = checkpoint.last_joints_seq;
+        c.report.resumed_after = Some(checkpoint.tick);
+        Ok(c)
+    }
+
     fn new(vehicle: Vehicle, dt_s: f64) -> Checker {
         let config = TickConfig {
             dt_s,
@@ -474,6 +587,7 @@ impl Checker {
                 joints: 0,
                 divergence: None,
                 gap: None,
+                resumed_after: None,
             },
         }
     }

@@ -41,6 +41,16 @@ pub fn replay_on_graph(
     run: &RecordedRun,
     opts: &GraphReplayOptions,
 ) -> anyhow::Result<CheckReport> {
+    if run
+        .header
+        .attachments
+        .contains_key(crate::checkpoint::ATTACHMENT)
+    {
+        anyhow::bail!(
+            "{} begins mid-run (a snapshot): --graph replays a run from its start on fresh processes; `replay --check` resumes it from its checkpoint",
+            run.header.path
+        );
+    }
     let recording = Recording::from_run(run)?;
     let prefix = format!(
         "hexapod_replay_{}_{}_",
@@ -128,6 +138,7 @@ fn replay_in(
         joints: 0,
         divergence: None,
         gap: None,
+        resumed_after: None,
     };
     let barrier = graph_spec::barrier(&specs, &own);
     let (mut last_plan_seq, mut last_joints_seq) = (0u64, 0u64);

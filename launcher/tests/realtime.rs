@@ -51,11 +51,10 @@ fn the_control_services_run_on_sched_fifo_in_priority_order() {
         &record,
         hexapod_launcher::service_log::LOG_TOPIC,
         |data| {
-            use prost::Message as _;
-            if let Ok(l) = foxglove::messages::Log::decode(data)
-                && l.message.contains("SCHED_FIFO")
+            if let Some(l) = hexapod_foxglove::ros_std::read_log(data)
+                && l.msg.contains("SCHED_FIFO")
             {
-                lines.push((l.name, l.message));
+                lines.push((l.name, l.msg));
             }
         },
     )

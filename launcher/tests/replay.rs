@@ -478,3 +478,70 @@ fn a_recording_missing_a_topic_replay_needs_is_an_error() {
     assert!(err.contains("no joints messages"), "{err}");
     std::fs::remove_file(&path).unwrap();
 }
+
+/// A replay saved after any tick and resumed from the saved bytes goes on exactly as the
+/// replay that never stopped: every later plan and joints identical to the recording. (What a
+/// flight recorder's snapshot, which begins mid-run, is checked with.)
+#[test]
+fn a_replay_resumed_from_a_checkpoint_replays_the_rest_identically() {
+    use hexapod_launcher::checkpoint::Checkpoint;
+    use hexapod_launcher::replay::{StreamedCheck, WINDOW_TICKS};
+    let workspace = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    for (golden, at) in [
+        ("walk-short.mcap", 1500),
+        ("stabilize-incline.mcap", 1100),
+        ("figure-5-30.mcap", 700),
+    ] {
+        let file = workspace.join("recordings/golden").join(golden);
+        let run = hexapod_recording::RecordedRun::load(&file).unwrap();
+        let vehicle = hexapod_vehicle::Vehicle::from_toml_str(
+            &run.header.attachment_text("vehicle.toml").unwrap(),
+            "vehicle",
+        )
+        .unwrap();
+        let dt_s = run.dt_s().unwrap();
+        // A short window, as the recorder's: the plans are replayed (and saved) as they come.
+        let mut whole = StreamedCheck::new(vehicle.clone(), dt_s, 300);
+        let mut saved = None;
+        for (_, s) in &run.samples {
+            whole
+                .take(s, |c| {
+                    if saved.is_none() && c.checkpoint().tick == at {
+                        saved = Some(c.checkpoint().encode());
+                    }
+                })
+                .unwrap();
+        }
+        let whole = whole.finish().unwrap();
+        let checkpoint = Checkpoint::decode(&saved.unwrap()).unwrap();
+        assert_eq!(checkpoint.tick, at);
+        let mut rest = StreamedCheck::resumed(vehicle, dt_s, WINDOW_TICKS, &checkpoint).unwrap();
+        for (_, s) in &run.samples {
+            rest.take(s, |_| {}).unwrap();
+        }
+        let rest = rest.finish().unwrap();
+        assert_eq!(rest.divergence, None, "{golden}");
+        assert_eq!(rest.resumed_after, Some(at));
+        assert_eq!(
+            rest.ticks,
+            whole.ticks - (at + 1),
+            "{golden}: every tick after it"
+        );
+        // A checkpoint of another layout is refused, not misread.
+        let mut bad = checkpoint.clone();
+        bad.planner[0] = 99;
+        let err = StreamedCheck::resumed(
+            hexapod_vehicle::Vehicle::from_toml_str(
+                &run.header.attachment_text("vehicle.toml").unwrap(),
+                "vehicle",
+            )
+            .unwrap(),
+            dt_s,
+            WINDOW_TICKS,
+            &bad,
+        )
+        .err()
+        .unwrap();
+        assert!(err.contains("checkpoint format 99"), "{err}");
+    }
+}

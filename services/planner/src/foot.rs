@@ -14,7 +14,7 @@ use crate::Warnings;
 use crate::context::Context;
 
 /// Support or transfer (the listing's FootState).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum FootPhase {
     /// On the ground, carrying the body.
     Support,
@@ -23,7 +23,7 @@ pub enum FootPhase {
 }
 
 /// The transfer sub-state of a foot (the listing's FootSubstate; `Error` is never used).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum TransferState {
     /// On the ground.
     Ground,
@@ -36,7 +36,7 @@ pub enum TransferState {
 }
 
 /// How a planned foot rate is meant (AX 3.5).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum RateType {
     /// In the body frame: zero keeps the foot fixed relative to the body.
     Absolute,
@@ -54,7 +54,7 @@ pub struct BodyRates {
 }
 
 /// Where a foot's search stands.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, Default, PartialEq)]
 pub enum Search {
     /// Placing, no search (or between candidates: descending on one).
     #[default]
@@ -72,7 +72,7 @@ pub enum Search {
 }
 
 /// The search state of one foot for its present placement.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, Default, PartialEq)]
 pub struct FootholdSearch {
     /// Its stage.
     pub stage: Search,
@@ -83,7 +83,7 @@ pub struct FootholdSearch {
 }
 
 /// One foot as the planner sees it.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq)]
 pub struct Foot {
     /// Desired position in the body frame (planning, stability and display use this, D4).
     pub desired_pos_body_m: Point3<f64>,

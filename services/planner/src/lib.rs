@@ -30,6 +30,7 @@
 
 pub mod body_accommodation;
 pub mod body_servo;
+pub mod checkpoint;
 pub mod context;
 pub mod foot;
 pub mod foothold;

@@ -6,7 +6,7 @@ use hexapod_vehicle::config::JoystickScale;
 use nalgebra::Vector3;
 
 /// A vehicle mode, named after the listing's mode keys.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Mode {
     /// 'H': halt; every foot holds still and the body does not move.
     Halt,
@@ -60,7 +60,7 @@ impl Mode {
 }
 
 /// Manual Tripod's sub-commands (AX 6.1).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ManualSub {
     /// 'T': move the transfer tripod relative to the body.
     Transfer,

@@ -28,7 +28,7 @@ use crate::safeguards::unstable::check_body_stability;
 use crate::stability::EdgeLevel;
 
 /// The body's planar pose dead-reckoned from the commanded rates (world frame of the start).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, Default, PartialEq)]
 pub struct Odometry {
     /// Forward of the start.
     pub x_m: f64,
@@ -40,7 +40,7 @@ pub struct Odometry {
 
 /// Everything the planner remembers between ticks. Only the planner changes it; the accessors
 /// are for the display's and the tests' eyes.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug, PartialEq)]
 pub struct PlannerState {
     tick: u64,
     mode: Mode,
@@ -69,7 +69,7 @@ fn tipped(measured: &Measured, limit_rad: f64) -> bool {
 }
 
 /// The modes that keep state between ticks (the others have none).
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Debug, Default, PartialEq)]
 struct Modes {
     dual: DualTripod,
     normalize: NormalizeBody,
@@ -236,6 +236,11 @@ impl Planner {
     /// The vehicle planned for.
     pub fn vehicle(&self) -> &Vehicle {
         &self.vehicle
+    }
+
+    /// A planner resumed in `state` (a checkpoint's).
+    pub(crate) fn with_state(vehicle: Vehicle, state: PlannerState) -> Planner {
+        Planner { vehicle, state }
     }
 
     /// The state between ticks.

@@ -72,6 +72,34 @@ impl PlannerTick {
         }
     }
 
+    /// A tick resumed from a checkpoint's parts ([`crate::checkpoint::restore`]).
+    pub(crate) fn resumed(
+        planner: Planner,
+        config: TickConfig,
+        queue: VecDeque<msg::Command>,
+        last: Option<(msg::Command, u64)>,
+        last_planned: Option<u64>,
+    ) -> PlannerTick {
+        PlannerTick {
+            planner,
+            config,
+            queue,
+            last,
+            last_planned,
+        }
+    }
+
+    /// The tick between two steps, saved ([`crate::checkpoint`]): resumed by
+    /// [`crate::checkpoint::restore`], it plans on exactly as this one would.
+    pub fn save(&self) -> Vec<u8> {
+        crate::checkpoint::save(crate::checkpoint::Parts {
+            state: self.planner.state(),
+            queue: &self.queue,
+            last: self.last,
+            last_planned: self.last_planned,
+        })
+    }
+
     /// The planner.
     pub fn planner(&self) -> &Planner {
         &self.planner

@@ -32,6 +32,52 @@ impl ServoTick {
         }
     }
 
+    /// The window of Feedback, saved for a checkpoint: each as its CDR bytes, oldest first,
+    /// behind their count (`u32`, little-endian) and each one's length.
+    pub fn save(&self) -> Vec<u8> {
+        use msg::RosMessage as _;
+        let mut out = (self.recent.len() as u32).to_le_bytes().to_vec();
+        for f in &self.recent {
+            let b = f.to_cdr();
+            out.extend((b.len() as u32).to_le_bytes());
+            out.extend(b);
+        }
+        out
+    }
+
+    /// A servo tick resumed from [`ServoTick::save`]'s bytes.
+    pub fn restore(
+        vehicle: Vehicle,
+        params: ServoParams,
+        bytes: &[u8],
+    ) -> Result<ServoTick, String> {
+        use msg::RosMessage as _;
+        let mut tick = ServoTick::new(vehicle, params);
+        let mut rest = bytes;
+        let mut take = |n: usize| -> Result<&[u8], String> {
+            if rest.len() < n {
+                return Err("servo checkpoint truncated".into());
+            }
+            let (a, b) = rest.split_at(n);
+            rest = b;
+            Ok(a)
+        };
+        let word = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize;
+        let count = word(take(4)?);
+        if count > RECENT_FEEDBACK {
+            return Err(format!(
+                "servo checkpoint: {count} feedback kept, more than the window of {RECENT_FEEDBACK}"
+            ));
+        }
+        for _ in 0..count {
+            let len = word(take(4)?);
+            let f = msg::Feedback::from_cdr(take(len)?)
+                .map_err(|e| format!("servo checkpoint: {e}"))?;
+            tick.feedback(f);
+        }
+        Ok(tick)
+    }
+
     /// A Feedback arrived.
     pub fn feedback(&mut self, feedback: msg::Feedback) {
         if self.recent.len() == RECENT_FEEDBACK {

@@ -58,7 +58,7 @@ pub struct CollisionShape {
 }
 
 /// Which gait Dual Tripod walks.
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq, Hash)]
+#[derive(serde::Serialize, Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq, Hash)]
 pub enum GaitProfile {
     /// The listing's: the transfer tripod rises to `geometry.transfer_height_m`, SpecialSection
     /// at the sequence rates, no velocity governor.
@@ -92,7 +92,7 @@ impl GaitProfile {
 
 /// Where SpecialSection's ReturnTripod takes the lifted tripod (`[gait] special_section`; seed
 /// L1303-1306: the seed's own design comparison).
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq, Hash)]
+#[derive(serde::Serialize, Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq, Hash)]
 #[serde(rename_all = "snake_case")]
 pub enum SpecialSectionRule {
     /// The revised subroutine: to the foothold of the present command, so a tripod forced down

@@ -11,7 +11,9 @@ pub const LEG_COUNT: usize = 6;
 
 /// One of the six legs: 1 left front, 2 right front, 3 left middle, 4 right middle,
 /// 5 left rear, 6 right rear (seed L485; equilibrium table L2512-2517). Odd legs are on the left.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[derive(
+    serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash,
+)]
 pub struct LegId(u8);
 
 impl LegId {
@@ -94,7 +96,7 @@ impl Side {
 ///
 /// A = {1, 4, 5} is the listing's `Left` group, B = {2, 3, 6} its `Right` group (seed L1409;
 /// code L4889-4893, L5182-5199). Tripod Initialize leaves A supporting (L4632-4637).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Tripod {
     /// Legs 1, 4, 5 (the listing's `Left`).
     A,

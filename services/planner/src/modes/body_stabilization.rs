@@ -15,7 +15,7 @@ use crate::modes::{ModePlanner, ModeTick, Outcome};
 use crate::stability::{OspParams, find_optimum_untraced};
 
 /// The phase of Body Stabilization (the listing's StabilizeMode).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum StabilizeState {
     /// Halt for one tick.
     Stop,
@@ -33,7 +33,7 @@ fn outside_m(reach: &hexapod_vehicle::ReachCylinder, p: &Point3<f64>) -> f64 {
 }
 
 /// Body Stabilization between ticks.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq)]
 pub struct BodyStabilization {
     /// Where it is.
     pub state: StabilizeState,

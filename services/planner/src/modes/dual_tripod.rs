@@ -31,7 +31,7 @@ use crate::safeguards::unstable::would_destabilize;
 use crate::velocity_governor;
 
 /// The support-leg state of SupportPhase (the listing's FiveSubstates).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SupportState {
     /// Inside the switch circle or not moving outward: hold.
     State1,
@@ -46,7 +46,7 @@ pub enum SupportState {
 }
 
 /// Dual Tripod state between ticks.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq)]
 pub struct DualTripod {
     /// Each support foot's last SupportPhase state.
     pub support_state: [SupportState; LEG_COUNT],

@@ -28,7 +28,7 @@ use crate::gait;
 pub const LOST_AFTER_TICKS: u8 = 2;
 
 /// Where the search of one lost foot is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SearchStage {
     /// Searching down where it stood.
     Down,
@@ -43,7 +43,7 @@ pub enum SearchStage {
 }
 
 /// The search of one lost foot.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq)]
 pub struct Search {
     /// Its stage.
     pub stage: SearchStage,
@@ -54,7 +54,7 @@ pub struct Search {
 }
 
 /// The lost feet of the gait, between ticks.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, Default, PartialEq)]
 pub struct LostFeet {
     /// Consecutive ticks each support foot has read unloaded.
     unloaded_ticks: [u8; LEG_COUNT],

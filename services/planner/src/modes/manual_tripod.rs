@@ -29,7 +29,7 @@ use crate::safeguards::kinematic_limits::{Controller, kinematic_limits};
 use crate::safeguards::refusal::Refusal;
 
 /// Manual Tripod state between ticks.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq)]
 pub struct ManualTripod {
     /// The tripod that supports (or will, once an interchange completes): SupportTripod.
     pub support: Tripod,

@@ -19,7 +19,7 @@ use crate::modes::{ModePlanner, ModeTick, Outcome};
 use crate::slope_attitude;
 
 /// The phase of Normalize Body (the listing's NormalizeMode).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum NormalState {
     /// Not started.
     Ready,
@@ -34,7 +34,7 @@ pub enum NormalState {
 }
 
 /// Normalize Body between ticks.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq)]
 pub struct NormalizeBody {
     /// Where it is.
     pub state: NormalState,

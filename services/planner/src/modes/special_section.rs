@@ -23,7 +23,7 @@ use crate::gait::{place_point, transfer_point};
 use crate::ground_plane::GroundPlane;
 
 /// The sub-state of a SpecialSection (the listing's SpecialSubstates).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SpecialState {
     /// Stop every foot for one tick.
     StopLegs,
@@ -36,7 +36,7 @@ pub enum SpecialState {
 }
 
 /// How LegsDown lowers a foot in the air.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Lowering {
     /// Down, and inward past the safety circle ([`descend`]): Dual Tripod's feet, carried
     /// outward by the body, land within reach.
@@ -47,7 +47,7 @@ pub enum Lowering {
 }
 
 /// A SpecialSection in progress.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq)]
 pub struct SpecialSection {
     /// Where it is.
     pub state: SpecialState,

@@ -30,7 +30,7 @@ pub enum Controller {
 }
 
 /// The limit a foot was held at (what the operator's KINEMATIC LIMIT names).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum KinematicLimit {
     /// In the air at its top (`foot_z_max_m`), commanded up.
     Top,

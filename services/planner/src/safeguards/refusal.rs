@@ -7,7 +7,7 @@ use hexapod_vehicle::LegId;
 use crate::safeguards::kinematic_limits::KinematicLimit;
 
 /// One tick's refusal of a foot motion.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq)]
 pub enum Refusal {
     /// CRITICAL: the selected support foot may not be lifted.
     Critical {
