@@ -11,6 +11,10 @@ pub const LEFT: char = '\u{2190}';
 /// Right.
 pub const RIGHT: char = '\u{2192}';
 
+/// The key that asks the flight recorder for a snapshot (`[recording] mode = "snapshot"`): the
+/// launcher's recorder reads it, the input service has no meaning for it (no take-over).
+pub const SNAPSHOT: char = 'R';
+
 /// The key that switches to the next joystick assignment.
 pub const NEXT_ASSIGNMENT: char = 'J';
 

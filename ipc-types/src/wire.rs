@@ -147,6 +147,9 @@ wire_enum! {
         /// A part of the recording's series was deleted to keep it within its disk budget
         /// (`[recording] max_total_mb`): value: its size, bytes; text: its name.
         RecordingRotated = 18,
+        /// The flight recorder wrote a snapshot (`[recording] mode = "snapshot"`): value: its
+        /// first replayable tick, or -1 without one; text: the file and its trigger.
+        SnapshotWritten = 19,
     }
 }
 

@@ -343,6 +343,7 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             split_bytes: None,
             split_s: None,
             max_total_bytes: None,
+            snapshot_s: None,
             ticks: Some(opts.ticks),
             dt_s: 1.0 / opts.rate_hz,
             bin_dir: opts.bin_dir.clone(),

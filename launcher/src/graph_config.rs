@@ -38,6 +38,25 @@ pub struct RecordConfig {
     /// newest part. Needs `split_mb` or `split_s`.
     #[serde(default)]
     pub max_total_mb: Option<u64>,
+    /// `mode = "continuous"` (the default: everything, to a file or a series) or `"snapshot"`:
+    /// the flight recorder keeps the last `snapshot_s` in memory and writes them when a fault,
+    /// a tip, the operator's `R` key or `hexapod snapshot` asks.
+    #[serde(default)]
+    pub mode: RecordMode,
+    /// `snapshot_s = S`: the seconds a snapshot keeps (default 30).
+    #[serde(default)]
+    pub snapshot_s: Option<f64>,
+}
+
+/// `[recording] mode`.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum RecordMode {
+    /// Everything, as it comes.
+    #[default]
+    Continuous,
+    /// The last seconds in memory, written when asked.
+    Snapshot,
 }
 
 /// The fastest tick a run may have, Hz (`tick_hz`, `--dt`, `bench --rate`).
@@ -68,6 +87,9 @@ pub mod bounds {
     pub const SPLIT_S: (f64, f64) = (1.0, 86_400.0);
     /// `[recording] max_total_mb` / `--max-total-mb`: 1 MB to 1 PiB.
     pub const MAX_TOTAL_MB: (u64, u64) = (1, 1 << 30);
+    /// `[recording] snapshot_s` / `--snapshot-s`: two seconds to an hour (a checkpoint inside
+    /// the window needs a few ticks; memory grows with it).
+    pub const SNAPSHOT_S: (f64, f64) = (2.0, 3600.0);
     /// `[ipc] spin_us` / `--spin-us`: up to 10 ms.
     pub const SPIN_US: (u64, u64) = (0, 10_000);
     /// `[supervision] backoff_ms`: up to a minute.
@@ -115,6 +137,9 @@ impl GraphConfig {
         }
         if let Some(mb) = self.recording.max_total_mb {
             check("[recording] max_total_mb", mb, bounds::MAX_TOTAL_MB)?;
+        }
+        if let Some(s) = self.recording.snapshot_s {
+            check("[recording] snapshot_s", s, bounds::SNAPSHOT_S)?;
         }
         check("[ipc] spin_us", self.ipc.spin_us, bounds::SPIN_US)?;
         check(

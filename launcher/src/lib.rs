@@ -27,5 +27,6 @@ pub mod replay_graph;
 pub mod run;
 pub mod service_log;
 pub mod servos;
+pub mod snapshot;
 pub mod supervisor;
 pub mod work_dir;

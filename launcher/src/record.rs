@@ -62,6 +62,8 @@ pub(crate) struct Loop<'a, 'r> {
     pub services: &'a mut Services,
     pub events: &'a Events,
     pub hangup: Option<&'a nix::sys::signalfd::SignalFd>,
+    /// `hexapod snapshot` (SIGUSR1) asks the flight recorder for a snapshot.
+    pub snapshot_asked: Option<&'a nix::sys::signalfd::SignalFd>,
     pub summary: &'a mut RunSummary,
     pub timing: &'a mut hexapod_analysis::profile::Timing,
     pub probe: Option<StallProbe>,
@@ -128,6 +130,10 @@ fn one(
         }};
     }
     let tipped_before = s.tipped_at_tick.is_some();
+    // The flight recorder's replay and triggers see every sample (it holds what is written).
+    if let Some(e) = sink.flight_take(&sample) {
+        events.send(e);
+    }
     let talking = match sample {
         Sample::Command(m) => record!(topics::COMMAND, m),
         Sample::Key(m) => record!(topics::KEY, m),
@@ -387,6 +393,12 @@ impl Loop<'_, '_> {
             events.send(e);
         }
         if self
+            .snapshot_asked
+            .is_some_and(|h| matches!(h.read_signal(), Ok(Some(_))))
+        {
+            self.sink.flight_trigger(tick_now, "hexapod snapshot");
+        }
+        if self
             .hangup
             .is_some_and(|h| matches!(h.read_signal(), Ok(Some(_))))
         {
@@ -470,6 +482,10 @@ impl Loop<'_, '_> {
                 s.faults.push(f);
                 break;
             }
+        }
+        // A snapshot asked for in the run's last second: written with what there is.
+        if let Some(e) = self.sink.flight_write() {
+            self.events.send(e);
         }
     }
 }

@@ -78,10 +78,10 @@ impl Inputs {
         }
     }
 
-    /// Forgets what arrived with a tick before `tick` (commands: [`COMMAND_WINDOW_TICKS`]
-    /// further back).
-    fn forget_before(&mut self, tick: u64) {
-        let command_tick = tick.saturating_sub(COMMAND_WINDOW_TICKS - WINDOW_TICKS);
+    /// Forgets what arrived with a tick before `tick`, commands `command_extra_ticks` further
+    /// back.
+    fn forget_before(&mut self, tick: u64, command_extra_ticks: u64) {
+        let command_tick = tick.saturating_sub(command_extra_ticks);
         for (kind, limit) in [
             (Kind::Feedback, tick),
             (Kind::Command, command_tick),
@@ -382,6 +382,8 @@ pub struct StreamedCheck {
     pending: VecDeque<Plan>,
     newest_tick: u64,
     window_ticks: u64,
+    /// Inputs are kept this many ticks behind the plan replayed, and Commands this many more.
+    keep_ticks: (u64, u64),
     /// Plans of ticks up to this one are not replayed (a resumed replay's checkpoint).
     resumed_after: Option<u64>,
     done: bool,
@@ -415,9 +417,18 @@ impl StreamedCheck {
             pending: VecDeque::new(),
             newest_tick: 0,
             window_ticks,
+            keep_ticks: (WINDOW_TICKS, COMMAND_WINDOW_TICKS - WINDOW_TICKS),
             resumed_after,
             done: false,
         }
+    }
+
+    /// Keeps inputs `inputs_ticks` behind the plan replayed and Commands `command_ticks`
+    /// more (the defaults: [`WINDOW_TICKS`], [`COMMAND_WINDOW_TICKS`]): a replay that runs
+    /// beside a recorder keeps what its window needs, not what a whole file could.
+    pub fn keeping(mut self, inputs_ticks: u64, command_ticks: u64) -> StreamedCheck {
+        self.keep_ticks = (inputs_ticks.max(self.window_ticks), command_ticks);
+        self
     }
 
     /// Takes a recorded sample; replays what the window has passed, calling `replayed` with
@@ -459,9 +470,8 @@ impl StreamedCheck {
                 replayed(&self.checker);
             }
             self.inputs.forget_before(
-                p.stamp
-                    .tick
-                    .saturating_sub(WINDOW_TICKS.max(self.window_ticks)),
+                p.stamp.tick.saturating_sub(self.keep_ticks.0),
+                self.keep_ticks.1,
             );
         }
         Ok(())

@@ -57,6 +57,9 @@ pub struct RunOptions {
     /// Keep the series under this many bytes, deleting its oldest parts
     /// (`[recording] max_total_mb`).
     pub max_total_bytes: Option<u64>,
+    /// A flight recorder keeping this many seconds instead of a continuous recording
+    /// (`[recording] mode = "snapshot"`, `snapshot_s`).
+    pub snapshot_s: Option<f64>,
     /// Run this many ticks instead of the scenario's duration.
     pub ticks: Option<u64>,
     /// Tick period, s.
@@ -153,6 +156,12 @@ pub struct RunSummary {
     pub recording_parts: u32,
     /// Of them, the oldest deleted to keep the series within `[recording] max_total_mb`.
     pub recording_rotated: u32,
+    /// The flight recorder's snapshots (`[recording] mode = "snapshot"`).
+    pub snapshots: Vec<crate::snapshot::Written>,
+    /// The run recorded as a flight recorder.
+    pub snapshot_mode: bool,
+    /// The most the flight recorder held in memory at once, bytes.
+    pub snapshot_held_peak_bytes: u64,
     /// The recorder failed (a full disk, a device gone): the recording is lost from this tick.
     pub recording_lost_from_tick: Option<u64>,
     /// Why.
@@ -290,6 +299,34 @@ impl std::fmt::Display for RunSummary {
         if self.unsent_events > 0 {
             writeln!(f, "  {} events could not be sent", self.unsent_events)?;
         }
+        if self.snapshot_mode {
+            writeln!(
+                f,
+                "  flight recorder: at most {:.1} MB held",
+                self.snapshot_held_peak_bytes as f64 / f64::from(1u32 << 20)
+            )?;
+            if self.snapshots.is_empty() {
+                return writeln!(
+                    f,
+                    "  flight recorder: nothing asked for a snapshot, nothing written"
+                );
+            }
+            for w in &self.snapshots {
+                writeln!(
+                    f,
+                    "  snapshot {} ({} messages, ticks {} on; {}): {}",
+                    w.path.display(),
+                    w.messages,
+                    w.first_tick,
+                    match w.first_replayable_tick {
+                        Some(t) => format!("replay --check from tick {t}"),
+                        None => "no checkpoint: not replayable".to_owned(),
+                    },
+                    w.reason
+                )?;
+            }
+            return Ok(());
+        }
         match &self.recording {
             Some(r) => writeln!(
                 f,
@@ -345,6 +382,9 @@ pub(crate) struct Sink<'a> {
     view: Option<(hexapod_foxglove::View3d, u64)>,
     /// Sequence numbers of the 3D messages.
     view_seq: u32,
+    /// `[recording] mode = "snapshot"`: the flight recorder holds what `rec` would write, and
+    /// the run's options and setup its snapshots are opened with.
+    flight: Option<(crate::snapshot::FlightRecorder, &'a RunOptions, &'a Setup)>,
 }
 
 /// The 3D view's frames a second in a recording (every tick at 100 Hz; a 1 kHz run keeps one
@@ -421,6 +461,19 @@ impl Sink<'_> {
         topic: topics::Topic<T>,
         msg: &T,
     ) -> Result<Vec<Event>, String> {
+        if let Some((f, _, _)) = self.flight.as_mut() {
+            let stamp = msg.stamp();
+            let now = monotonic_ns();
+            f.hold(
+                crate::snapshot::Channel::Graph(topic.name()),
+                stamp.tick,
+                stamp.seq as u32,
+                now,
+                stamp.t_pub_ns,
+                msg.to_cdr(),
+            );
+            return Ok(Vec::new());
+        }
         let Some(r) = self.rec.as_mut() else {
             return Ok(Vec::new());
         };
@@ -438,6 +491,19 @@ impl Sink<'_> {
     /// Records a log line as `/log` (`foxglove.Log`) at `tick`. A log line is not worth a
     /// fault: one that cannot be written is left out (a raw topic's write reports the error).
     pub(crate) fn log(&mut self, line: &crate::service_log::LogLine, tick: u64) {
+        if let Some((f, _, _)) = self.flight.as_mut() {
+            let now = monotonic_ns();
+            self.view_seq = self.view_seq.wrapping_add(1);
+            f.hold(
+                crate::snapshot::Channel::Raw(crate::service_log::LOG_TOPIC),
+                tick,
+                self.view_seq,
+                now,
+                now,
+                line.encoded(tick, now),
+            );
+            return;
+        }
         let Some(rec) = self.rec.as_mut() else {
             return;
         };
@@ -459,6 +525,24 @@ impl Sink<'_> {
     /// Writes the 3D frames of every plan whose feedback and truth are in. A write error
     /// stops the recorder as for a raw topic.
     pub(crate) fn write_view(&mut self) -> Result<Option<Event>, String> {
+        if let (Some((view, every)), Some((f, _, _))) = (self.view.as_mut(), self.flight.as_mut()) {
+            let now = monotonic_ns();
+            let every = *every;
+            for (tick, messages) in view.take_all(now, |t| t % every == 0) {
+                for (topic, data) in messages {
+                    self.view_seq = self.view_seq.wrapping_add(1);
+                    f.hold(
+                        crate::snapshot::Channel::Raw(topic),
+                        tick,
+                        self.view_seq,
+                        now,
+                        now,
+                        data,
+                    );
+                }
+            }
+            return Ok(None);
+        }
         let (Some((view, every)), Some(rec)) = (self.view.as_mut(), self.rec.as_mut()) else {
             return Ok(None);
         };
@@ -476,6 +560,68 @@ impl Sink<'_> {
             }
         }
         Ok(None)
+    }
+
+    /// The flight recorder takes a sample the loop took (its replay goes on, a fault is a
+    /// trigger); a snapshot whose second after the trigger is in is written, and its Event
+    /// returned.
+    pub(crate) fn flight_take(&mut self, sample: &hexapod_recording::Sample) -> Option<Event> {
+        let (f, _, _) = self.flight.as_mut()?;
+        f.take(sample);
+        if f.due() {
+            return self.flight_write();
+        }
+        None
+    }
+
+    /// `hexapod snapshot` (SIGUSR1) asked for a snapshot at `tick`.
+    pub(crate) fn flight_trigger(&mut self, tick: u64, reason: &str) {
+        if let Some((f, _, _)) = self.flight.as_mut() {
+            f.trigger(crate::snapshot::Trigger {
+                tick,
+                reason: reason.to_owned(),
+            });
+        }
+    }
+
+    /// Writes the flight recorder's pending snapshot, if any: its Event (written, or failed).
+    pub(crate) fn flight_write(&mut self) -> Option<Event> {
+        let (f, opts, setup) = self.flight.as_mut()?;
+        if !f.pending() {
+            return None;
+        }
+        let (opts, setup) = (*opts, *setup);
+        Some(
+            match f.write(|p| open_recording(p, opts, setup, 0).map_err(|e| format!("{e:#}"))) {
+                Ok(Some(w)) => event(
+                    w.trigger_tick,
+                    EventKind::SnapshotWritten,
+                    Source::Launcher,
+                    w.first_replayable_tick.map_or(-1, |t| t as i64),
+                    &format!("snapshot {} ({})", w.path.display(), w.reason),
+                ),
+                Ok(None) => return None,
+                Err(why) => {
+                    tracing::error!(why, "flight recorder: the snapshot could not be written");
+                    self.lost = Some((0, why.clone()));
+                    event(
+                        0,
+                        EventKind::RecordingFailed,
+                        Source::Launcher,
+                        0,
+                        &format!("snapshot not written: {why}"),
+                    )
+                }
+            },
+        )
+    }
+
+    /// The snapshots written.
+    pub(crate) fn snapshots(&self) -> Vec<crate::snapshot::Written> {
+        self.flight
+            .as_ref()
+            .map(|(f, _, _)| f.written().to_vec())
+            .unwrap_or_default()
     }
 
     /// Where the recording was lost, and why, if the recorder failed.
@@ -681,6 +827,14 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     // The services inherit the block; they are in process groups of their own and are never
     // sent one, except the console, which unblocks it.
     let hangup = hangup_signal();
+    let snapshot_asked = snapshot_signal();
+    if opts.snapshot_s.is_some()
+        && (opts.split_bytes.is_some() || opts.split_s.is_some() || opts.max_total_bytes.is_some())
+    {
+        anyhow::bail!(
+            "[recording] mode = \"snapshot\" writes snapshots of its last seconds, not a series: split_mb, split_s and max_total_mb are for mode = \"continuous\""
+        );
+    }
     if opts.max_total_bytes.is_some() && opts.split_bytes.is_none() && opts.split_s.is_none() {
         anyhow::bail!(
             "[recording] max_total_mb needs a series to rotate: set split_s or split_mb too"
@@ -752,6 +906,8 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     // The recording's path is claimed (never another run's, never an input, an existing file
     // only with overwrite); the recorder writes a partial file beside it until the end.
     let claim = match &opts.record {
+        // A flight recorder writes snapshots of their own beside the path, not the path.
+        Some(_) if opts.snapshot_s.is_some() => None,
         Some(path) => {
             let mut inputs = vec![opts.scenario.as_path(), setup.vehicle_path.as_path()];
             inputs.extend(opts.operator.as_deref());
@@ -761,7 +917,20 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         None => None,
     };
     // The vehicle of the 3D view, when recording it.
-    let claim_view = (claim.is_some() && opts.view3d).then(|| setup.vehicle.clone());
+    let flight = match (&opts.record, opts.snapshot_s) {
+        (Some(path), Some(snapshot_s)) => Some(crate::snapshot::FlightRecorder::new(
+            path,
+            setup.vehicle.clone(),
+            opts.dt_s,
+            snapshot_s,
+        )),
+        _ => None,
+    };
+    if flight.is_some() {
+        std::fs::write(setup.work.join(crate::snapshot::FLIGHT_RECORDER_MARK), b"")?;
+    }
+    let claim_view =
+        ((claim.is_some() || flight.is_some()) && opts.view3d).then(|| setup.vehicle.clone());
     let mut sink = Sink {
         rec: match &claim {
             Some(c) => Some(open_recording(c.partial(), opts, &setup, 0)?),
@@ -793,6 +962,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
             )
         }),
         view_seq: 0,
+        flight: flight.map(|f| (f, opts, &setup)),
     };
     // Declared before the services, so it stops after them.
     let _idle_poll = start_idle_poll(opts)?;
@@ -828,6 +998,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         services: &mut services,
         events: &events,
         hangup: hangup.as_ref(),
+        snapshot_asked: snapshot_asked.as_ref(),
         summary: &mut s,
         timing: &mut timing,
         probe,
@@ -841,6 +1012,12 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         .filter(|v| v.restarts > 0)
         .map(|v| (v.spec.binary.to_owned(), v.restarts))
         .collect();
+    s.snapshots = sink.snapshots();
+    s.snapshot_mode = opts.snapshot_s.is_some();
+    s.snapshot_held_peak_bytes = sink
+        .flight
+        .as_ref()
+        .map_or(0, |(f, _, _)| f.peak_held_bytes() as u64);
     if let Some(r) = sink.rec {
         s.messages = sink.written + r.message_count();
         r.finish()?;
@@ -849,6 +1026,9 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         s.messages = sink.written;
     }
     s.unsent_events = events.unsent();
+    if opts.snapshot_s.is_some() {
+        s.recording = s.snapshots.last().map(|w| w.path.clone());
+    }
     if let Some(c) = sink.file {
         s.recording_parts = c.parts();
         s.recording_rotated = c.rotated();
@@ -1045,10 +1225,21 @@ impl LateWatch {
 /// SIGHUP, blocked and readable without waiting; `None` if the system refuses (then a hang-up
 /// ends the launcher as before, and the next run cleans up after it).
 fn hangup_signal() -> Option<nix::sys::signalfd::SignalFd> {
-    use nix::sys::signal::{SigSet, Signal};
+    signal_file(nix::sys::signal::Signal::SIGHUP)
+}
+
+/// SIGUSR1, `hexapod snapshot`'s request to a flight recorder, read from a file descriptor
+/// like SIGHUP (blocked first, so that it never kills the launcher, and inherited blocked by
+/// the services, none of which uses it).
+fn snapshot_signal() -> Option<nix::sys::signalfd::SignalFd> {
+    signal_file(nix::sys::signal::Signal::SIGUSR1)
+}
+
+fn signal_file(signal: nix::sys::signal::Signal) -> Option<nix::sys::signalfd::SignalFd> {
+    use nix::sys::signal::SigSet;
     use nix::sys::signalfd::{SfdFlags, SignalFd};
     let mut set = SigSet::empty();
-    set.add(Signal::SIGHUP);
+    set.add(signal);
     set.thread_block().ok()?;
     SignalFd::with_flags(&set, SfdFlags::SFD_NONBLOCK | SfdFlags::SFD_CLOEXEC).ok()
 }

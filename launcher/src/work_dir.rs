@@ -182,6 +182,41 @@ pub fn sweep_dead_runs() -> usize {
         .count()
 }
 
+/// A live run, as its work folder shows it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LiveRun {
+    /// Its prefix (its folder's name).
+    pub prefix: String,
+    /// Its launcher's process id, as its lock file says.
+    pub pid: i32,
+    /// Its folder.
+    pub folder: PathBuf,
+}
+
+/// The runs live now (their folder's lock is held), by prefix.
+pub fn live_runs() -> Vec<LiveRun> {
+    let Ok(dir) = runs_dir() else {
+        return Vec::new();
+    };
+    let mut runs: Vec<LiveRun> = std::fs::read_dir(&dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| matches!(look(&e.path()), Found::Live))
+        .filter_map(|e| {
+            let text = std::fs::read_to_string(e.path().join(LOCK_FILE)).ok()?;
+            let (pid, prefix) = text.trim().split_once(' ')?;
+            Some(LiveRun {
+                prefix: prefix.to_owned(),
+                pid: pid.parse().ok()?,
+                folder: e.path(),
+            })
+        })
+        .collect();
+    runs.sort_by(|a, b| a.prefix.cmp(&b.prefix));
+    runs
+}
+
 impl WorkDir {
     /// The work folder of the run with `prefix`: new, or a dead run's of the same prefix
     /// cleaned first. A live run's, or a folder that is not a run's, is refused.

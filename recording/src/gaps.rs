@@ -97,8 +97,10 @@ pub fn of_recording(path: &std::path::Path) -> (Vec<Gap>, Option<crate::Recordin
     let mut watch = SeqWatch::default();
     let mut gaps = Vec::new();
     let read = crate::recording::stream(path, |header, _, sample| {
-        // A series kept from a later part (the first rotated away) begins mid-run.
-        watch.mid_run = header.run.get("part").is_some_and(|p| p != "0");
+        // A series kept from a later part (the first rotated away), or a flight recorder's
+        // snapshot, begins mid-run.
+        watch.mid_run = header.run.get("part").is_some_and(|p| p != "0")
+            || header.run.contains_key("first_tick");
         let (topic, stamp) = sample.topic_and_stamp();
         gaps.extend(watch.see(topic, stamp.source, stamp.seq, stamp.tick));
         Ok(())

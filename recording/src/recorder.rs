@@ -156,6 +156,23 @@ impl<W: Write + Seek> Recorder<W> {
         )
     }
 
+    /// Records a graph topic's message already encoded (a flight recorder's held one), by the
+    /// topic's graph name.
+    pub fn write_encoded(
+        &mut self,
+        topic: &str,
+        sequence: u32,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+        cdr: &[u8],
+    ) -> Result<(), RecorderError> {
+        let &(channel_id, _) = self
+            .channels
+            .get(topic)
+            .ok_or_else(|| RecorderError::UnknownTopic(topic.to_owned()))?;
+        self.write_message(channel_id, sequence, log_time_ns, publish_time_ns, cdr)
+    }
+
     /// Adds a channel of a message type that is not one of the graph's (the 3D view's
     /// `foxglove.SceneUpdate`, a ROS standard message): its schema as given. Returns its id.
     pub fn add_raw(

@@ -40,6 +40,7 @@ mod render;
 mod replay;
 mod run;
 mod servos;
+mod snapshot;
 mod urdf;
 
 #[derive(Parser)]
@@ -89,6 +90,8 @@ enum Command {
     /// Bring-up of a robot's servo bus: scan for servos, move one joint.
     #[command(subcommand_required = true)]
     Servos(servos::ServosArgs),
+    /// Ask a running flight recorder (`hexapod run --snapshot`) for a snapshot of its last seconds.
+    Snapshot(snapshot::SnapshotArgs),
 }
 
 impl Cli {
@@ -110,6 +113,7 @@ impl Cli {
             Command::Deploy(a) => deploy::execute(a),
             Command::Urdf(a) => urdf::execute(a),
             Command::Export(a) => export::execute(a),
+            Command::Snapshot(a) => snapshot::execute(a),
             Command::Servos(a) => servos::execute(a),
         }
     }

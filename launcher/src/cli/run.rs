@@ -107,6 +107,15 @@ pub struct RunArgs {
     /// goes (default: the graph file's `[recording] max_total_mb`; needs a split).
     #[arg(long, value_name = "MB")]
     max_total_mb: Option<u64>,
+    /// Record as a flight recorder: keep the last seconds in memory, and write them when a
+    /// fault, a tip, the console's R key or `hexapod snapshot` asks (default: the graph
+    /// file's `[recording] mode`).
+    #[arg(long)]
+    snapshot: bool,
+    /// The seconds a snapshot keeps (implies --snapshot; default: the graph file's
+    /// `[recording] snapshot_s`, else 30).
+    #[arg(long, value_name = "S")]
+    snapshot_s: Option<f64>,
     /// Test aid: line noise on the serial wire before every Nth feedback frame (on a
     /// simulated servo bus: every Nth servo answer corrupted).
     #[arg(long, value_name = "N")]
@@ -188,6 +197,24 @@ impl RunArgs {
                 None => graph.recording.max_total_mb,
             }
             .map(|mb| mb << 20),
+            snapshot_s: match self.snapshot_s {
+                Some(s) => Some(
+                    bounds::check("--snapshot-s", s, bounds::SNAPSHOT_S)
+                        .map_err(anyhow::Error::msg)?,
+                ),
+                None if self.snapshot
+                    || graph.recording.mode
+                        == hexapod_launcher::graph_config::RecordMode::Snapshot =>
+                {
+                    Some(
+                        graph
+                            .recording
+                            .snapshot_s
+                            .unwrap_or(hexapod_launcher::snapshot::DEFAULT_SNAPSHOT_S),
+                    )
+                }
+                None => None,
+            },
             config: self.config.clone(),
             ticks: self.ticks,
             dt_s: check_dt(self.dt.or(graph.tick_hz.map(|hz| 1.0 / hz)).unwrap_or(0.01))

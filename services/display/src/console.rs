@@ -234,6 +234,11 @@ impl Console {
             }
             '+' | '=' => self.step_height_limit(1),
             '-' => self.step_height_limit(-1),
+            // The recorder's key: what it does depends on the run's recording mode.
+            key_codes::SNAPSHOT => Some(
+                "snapshot asked: a flight recorder ([recording] mode = \"snapshot\") writes its last seconds"
+                    .to_owned(),
+            ),
             _ => None,
         };
         self.last_key = Some(LastKey { key, answer });

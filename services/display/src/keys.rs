@@ -38,7 +38,7 @@ pub fn key_input(k: &KeyEvent) -> Option<KeyInput> {
         KeyCode::Right => Some(KeyInput::Publish(key_codes::RIGHT)),
         KeyCode::Char(c) if !k.modifiers.contains(KeyModifiers::CONTROL) => {
             let c = c.to_ascii_uppercase();
-            Some(if OPERATOR_KEYS.contains(c) {
+            Some(if OPERATOR_KEYS.contains(c) || c == key_codes::SNAPSHOT {
                 KeyInput::Publish(c)
             } else {
                 KeyInput::Ignored(c)
