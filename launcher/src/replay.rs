@@ -490,6 +490,20 @@ impl StreamedCheck {
     }
 }
 
+/// Why a recording begins mid-run, if it does: a later part of a series read on its own (or
+/// kept after its first parts were rotated away), or a snapshot.
+fn begins_mid_run(header: &RunHeader) -> Option<String> {
+    if let Some(part) = header.run.get("part").filter(|p| *p != "0") {
+        return Some(format!(
+            "it begins at part {part} of its series (the parts before it are not here: given on its own, or rotated away under max_total_mb)"
+        ));
+    }
+    header
+        .run
+        .get("first_tick")
+        .map(|t| format!("it begins mid-run, at tick {t}"))
+}
+
 /// The check of what `read` streams: from the run's start, or from the recording's
 /// checkpoint when it begins mid-run.
 fn check_with(
@@ -510,7 +524,14 @@ fn check_with(
                             WINDOW_TICKS,
                             &Checkpoint::decode(bytes)?,
                         )?,
-                        None => StreamedCheck::new(vehicle, dt_s, WINDOW_TICKS),
+                        None => {
+                            if let Some(why) = begins_mid_run(header) {
+                                return Err(format!(
+                                    "{why}, and carries no checkpoint: the state its first plans grew from is not in it, so no tick of it replays (replay --check needs the run's start, or a flight recorder's snapshot)"
+                                ));
+                            }
+                            StreamedCheck::new(vehicle, dt_s, WINDOW_TICKS)
+                        }
                     },
                 )
             }

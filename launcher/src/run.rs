@@ -662,10 +662,16 @@ impl Sink<'_> {
         let by_ticks = split.ticks.is_some_and(|n| tick >= first + n);
         // Sizes are looked at now and then, not at every message.
         let look = rec.message_count().is_multiple_of(SPLIT_CHECK_EVERY);
-        let by_bytes = look
-            && split.bytes.is_some_and(|limit| {
-                std::fs::metadata(file.partial()).map_or(0, |m| m.len()) >= limit
-            });
+        let part_bytes = if look {
+            std::fs::metadata(file.partial()).map_or(0, |m| m.len())
+        } else {
+            0
+        };
+        if look {
+            let (seen, growth) = self.part_bytes_seen;
+            self.part_bytes_seen = (part_bytes, growth.max(part_bytes.saturating_sub(seen)));
+        }
+        let by_bytes = look && split.bytes.is_some_and(|limit| part_bytes >= limit);
         if !by_ticks && !by_bytes && !look {
             return Ok(Vec::new());
         }
@@ -686,11 +692,28 @@ impl Sink<'_> {
         }
         // The budget is kept as the part grows too, so the series stays within it by more
         // than a part's size only when one part alone is larger.
+        Ok(self.rotate(tick))
+    }
+
+    /// Room the budget keeps for what the files do not show yet: the chunk in the writer's
+    /// memory (at most a chunk's bytes uncompressed) and two looks' growth (the next look's,
+    /// and the summary a part ends with).
+    fn budget_room(&self) -> u64 {
+        hexapod_recording::recorder::CHUNK_BYTES + 2 * self.part_bytes_seen.1
+    }
+
+    /// `[recording] max_total_mb`: the oldest parts go until the series fits with
+    /// [`Sink::budget_room`] to spare; each one an Event.
+    fn rotate(&mut self, tick: u64) -> Vec<Event> {
+        let room = self.budget_room();
+        let (Some((split, _, _)), Some(file)) = (self.split, self.file.as_mut()) else {
+            return Vec::new();
+        };
         let rotated = split
             .budget_bytes
-            .map(|b| file.rotate(b))
+            .map(|b| file.rotate(b.saturating_sub(room)))
             .unwrap_or_default();
-        Ok(rotated
+        rotated
             .iter()
             .map(|r| {
                 let name = r.path.file_name().map_or_else(
@@ -706,7 +729,17 @@ impl Sink<'_> {
                     &format!("rotated away {name} (max_total_mb)"),
                 )
             })
-            .collect())
+            .collect()
+    }
+
+    /// The run is over: a last rotation before the part being written is finished, its
+    /// Events written into that part (the graph is stopped; they go straight to the file).
+    pub(crate) fn finish_within_budget(&mut self, tick: u64) {
+        for e in self.rotate(tick) {
+            if let Some(r) = self.rec.as_mut() {
+                let _ = r.write(topics::EVENT, &e, monotonic_ns());
+            }
+        }
     }
 }
 
@@ -1018,6 +1051,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         .flight
         .as_ref()
         .map_or(0, |(f, _, _)| f.peak_held_bytes() as u64);
+    sink.finish_within_budget(s.ticks);
     if let Some(r) = sink.rec {
         s.messages = sink.written + r.message_count();
         r.finish()?;
