@@ -2,7 +2,7 @@
 CARGO ?= cargo
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: deps test run bench fmt figures golden gait-bench-rough bench-teleop-flood
+.PHONY: deps test run bench fmt figures golden gait-bench-rough bench-teleop-flood bench-recording soak-recording
 
 deps:
 	@scripts/ensure-deps.sh
@@ -36,6 +36,18 @@ fmt:
 bench-teleop-flood: deps
 	$(CARGO) build --workspace --bins --release --locked
 	scripts/teleop-flood-bench.sh 2 --config configs/graph.toml --headless
+
+## What recording costs by mode (README, "Recording for the field"): ten minutes of walking
+## recorded continuously, as a series within a budget, and as a flight recorder.
+bench-recording: deps
+	$(CARGO) build --workspace --bins --release --locked
+	scripts/recording-bench.sh 600 50
+
+## An hour of simulated driving recorded in 60 s parts within 50 MB (README, "Recording for the
+## field"): the series stays within its budget, with a rotation event for every part it drops.
+soak-recording: deps
+	$(CARGO) build --workspace --bins --release --locked
+	scripts/recording-bench.sh 3600 50
 
 ## The rough-terrain suite of the gait benchmark (README, "The rough-terrain suite"): steps,
 ## ditches, rocks and inclines past the step height, every vehicle.

@@ -736,6 +736,21 @@ mod tests {
         );
         assert!(bad("[link]\nprotocol = \"can\"\n").contains("`osu`, `dynamixel1`, `dynamixel2`"));
         assert!(bad("[link]\nbus_policy = \"retry\"\n").contains("expected `hold` or `stop`"));
+        assert!(bad("[recording]\nmode = \"snaps\"\n").contains("`continuous` or `snapshot`"));
+        assert!(bad("[recording]\nsnapshot_s = 0.5\n").contains("[2.0, 3600.0]"));
+        assert!(bad("[recording]\nsplit_s = nan\n").contains("split_s = NaN"));
+        assert!(bad("[recording]\nmax_total_mb = 0\n").contains("max_total_mb = 0"));
+        let p = dir.join("g.toml");
+        std::fs::write(
+            &p,
+            "[recording]\nmode = \"snapshot\"\nsnapshot_s = 12.5\nsplit_s = 60\nmax_total_mb = 9\n",
+        )
+        .unwrap();
+        let r = GraphConfig::load(&p).unwrap().recording;
+        assert_eq!(
+            (r.mode, r.snapshot_s, r.split_s, r.max_total_mb),
+            (RecordMode::Snapshot, Some(12.5), Some(60.0), Some(9))
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -8,7 +8,8 @@ use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 
 /// The characters the input service reads (upper case; letters are published upper case): the
 /// listing's mode keys (AX 4.5), S and T, legs 1-6, X, J, the velocity steps, and the step
-/// height's `+` (or `=`) and `-`.
+/// height's `+` (or `=`) and `-`. (R, the flight recorder's, is published too: the launcher's
+/// recorder reads it.)
 pub const OPERATOR_KEYS: &str = "DMFLAONIHST123456XJ <>+=-";
 
 /// What a key press does at the console.
@@ -115,6 +116,11 @@ mod tests {
                 Some(KeyInput::Ignored(shown))
             );
         }
+        // The flight recorder's key is the recorder's, published for it to read.
+        assert_eq!(
+            key_input(&press(KeyCode::Char('r'))),
+            Some(KeyInput::Publish(key_codes::SNAPSHOT))
+        );
         for code in [KeyCode::Tab, KeyCode::F(1)] {
             assert_eq!(key_input(&press(code)), None, "{code:?}");
         }
