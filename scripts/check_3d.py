@@ -15,7 +15,13 @@ import sys
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory as Ros2Decoder
 
-CUBE, SPHERE, CYLINDER, LINE_STRIP, TEXT, TRIANGLE_LIST = 1, 2, 3, 4, 9, 11
+CUBE, SPHERE, CYLINDER, LINE_STRIP, LINE_LIST, CUBE_LIST, SPHERE_LIST, TEXT, TRIANGLE_LIST = (
+    1, 2, 3, 4, 5, 6, 7, 9, 11)
+
+
+def count(markers, one, many):
+    """Primitives drawn: a marker of kind `one` each, a list marker `many` a point each."""
+    return sum(1 if m.type == one else len(m.points) if m.type == many else 0 for m in markers)
 DELETEALL = 3
 
 
@@ -32,7 +38,7 @@ def main():
                 ms = decoded.markers
                 out["terrain"] = {
                     "frame": ms[0].header.frame_id if ms else None,
-                    "cubes": sum(m.type == CUBE for m in ms),
+                    "cubes": count(ms, CUBE, CUBE_LIST),
                     "cylinders": sum(m.type in (CYLINDER, TRIANGLE_LIST) for m in ms),
                 }
             elif t == "/scene":
@@ -48,8 +54,11 @@ def main():
                     "deletes_first": bool(ms) and ms[0].action == DELETEALL,
                     "ids": sorted(by_ns),
                     "tick": int(label[0].split()[1]) if label else None,
-                    "feet": sum(m.type == SPHERE for m in by_ns.get("feet", [])),
-                    "legs": sum(m.type == LINE_STRIP for m in by_ns.get("legs", [])),
+                    "markers": len(ms),
+                    "bytes": len(message.data),
+                    "feet": count(by_ns.get("feet", []), SPHERE, SPHERE_LIST),
+                    # The legs' segments (one LINE_LIST), each leg a colour run of its own.
+                    "leg_segments": sum(len(m.points) // 2 for m in by_ns.get("legs", []) if m.type == LINE_LIST),
                     # A closed line: its first point again at the end.
                     "vertices": len(poly[0].points) - 1 if poly else 0,
                 }

@@ -525,41 +525,57 @@ impl Sink<'_> {
     /// Writes the 3D frames of every plan whose feedback and truth are in. A write error
     /// stops the recorder as for a raw topic.
     pub(crate) fn write_view(&mut self) -> Result<Option<Event>, String> {
-        if let (Some((view, every)), Some((f, _, _))) = (self.view.as_mut(), self.flight.as_mut()) {
-            let now = monotonic_ns();
-            let every = *every;
-            for (tick, messages) in view.take_all(now, |t| t % every == 0) {
-                for (topic, data) in messages {
-                    self.view_seq = self.view_seq.wrapping_add(1);
-                    f.hold(
-                        crate::snapshot::Channel::Raw(topic),
-                        tick,
-                        self.view_seq,
-                        now,
-                        now,
-                        data,
-                    );
-                }
-            }
-            return Ok(None);
-        }
-        let (Some((view, every)), Some(rec)) = (self.view.as_mut(), self.rec.as_mut()) else {
+        let Some((view, every)) = self.view.as_mut() else {
             return Ok(None);
         };
         let now = monotonic_ns();
         let every = *every;
-        for (tick, messages) in view.take_all(now, |t| t % every == 0) {
-            for (topic, data) in &messages {
-                let Some(id) = rec.raw_channel(topic) else {
-                    continue;
-                };
-                self.view_seq = self.view_seq.wrapping_add(1);
-                if let Err(e) = rec.write_raw(id, self.view_seq, now, data) {
-                    return self.failed(tick, e.to_string());
-                }
-            }
+        let seq = &mut self.view_seq;
+        // Each frame written as it is drawn: a backlog's frames are never held at once.
+        if let Some((f, _, _)) = self.flight.as_mut() {
+            let held = view.draw_ready(
+                now,
+                |t| t % every == 0,
+                |tick, messages| {
+                    for (topic, data) in messages {
+                        *seq = seq.wrapping_add(1);
+                        f.hold(
+                            crate::snapshot::Channel::Raw(topic),
+                            tick,
+                            *seq,
+                            now,
+                            now,
+                            data,
+                        );
+                    }
+                    Ok::<(), std::convert::Infallible>(())
+                },
+            );
+            held.unwrap_or_else(|e| match e {});
+            return Ok(None);
         }
-        Ok(None)
+        let Some(rec) = self.rec.as_mut() else {
+            return Ok(None);
+        };
+        let written = view.draw_ready(
+            now,
+            |t| t % every == 0,
+            |tick, messages| {
+                for (topic, data) in &messages {
+                    let Some(id) = rec.raw_channel(topic) else {
+                        continue;
+                    };
+                    *seq = seq.wrapping_add(1);
+                    rec.write_raw(id, *seq, now, data)
+                        .map_err(|e| (tick, e.to_string()))?;
+                }
+                Ok(())
+            },
+        );
+        match written {
+            Ok(()) => Ok(None),
+            Err((tick, why)) => self.failed(tick, why),
+        }
     }
 
     /// The flight recorder takes a sample the loop took (its replay goes on, a fault is a

@@ -218,7 +218,12 @@ fn assert_walk_in_3d(r: &serde_json::Value, ticks: u64) {
         assert_eq!(r["schemas"][topic], ty, "{r}");
     }
     assert_eq!(s["tick"], ticks - 1);
-    assert_eq!((s["feet"].as_u64(), s["legs"].as_u64()), (Some(6), Some(6)));
+    assert_eq!(s["feet"], 6, "{s}");
+    // Six legs of at least a hip-to-knee and a knee-to-foot segment each.
+    assert!(s["leg_segments"].as_u64() >= Some(12), "{s}");
+    // As few markers as draw it: the lists keep a tick's scene small.
+    assert!(s["markers"].as_u64() <= Some(16), "{s}");
+    assert!(s["bytes"].as_u64() < Some(8_000), "{s}");
     assert!(s["vertices"].as_u64().unwrap() >= 3, "{s}");
     for id in [
         "body",

@@ -89,7 +89,8 @@ client.on("message", ({ subscriptionId, data }) => {
     scenes.push({
       tick,
       deletesFirst: m.markers[0]?.action === 3,
-      feetX: ns("feet").filter((k) => k.type === 2).map((k) => k.pose.position.x),
+      // The feet: one SPHERE_LIST (7), a point a foot.
+      feetX: ns("feet").flatMap((k) => (k.type === 7 ? k.points.map((p) => p.x) : k.type === 2 ? [k.pose.position.x] : [])),
       vertices,
     });
   } else if (d.topic === "/tf") {

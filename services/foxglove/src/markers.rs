@@ -2,11 +2,16 @@
 //! and RViz draw from a ROS 2 recording: the scene is built once ([`crate::scene`],
 //! [`crate::terrain`]) in Foxglove's primitives and written here as markers.
 //!
-//! Each entity is a namespace (`ns` = the entity's id) and each primitive a marker in it,
-//! numbered in order. A tick's scene begins with one `DELETEALL`, as a `SceneUpdate` replaces
-//! its entities: a critical-foot box that is gone this tick is gone from the view. The terrain
-//! goes on a topic of its own (`/terrain`), which that `DELETEALL` leaves alone. The tick is
-//! drawn as a label over the body (`ns` `tick`), where a reader finds it too.
+//! Each entity is a namespace (`ns` = the entity's id), its primitives markers in it, numbered
+//! in order, and as few as draw it: its spheres of one size as one `SPHERE_LIST` and its cubes
+//! of one size as one `CUBE_LIST` (each point its own colour), its lines as one `LINE_LIST` when
+//! it has several of one width (a lone line stays a `LINE_STRIP`, a polygon one closed strip).
+//! A tick's scene is then a dozen markers, not fifty (a marker carries some 250 bytes of fields
+//! before its points): recordings a third the size, and as many fewer chunks. A tick's scene
+//! begins with one `DELETEALL`, as a `SceneUpdate` replaces its entities: a critical-foot box that
+//! is gone this tick is gone from the view. The terrain goes on a topic of its own
+//! (`/terrain`), which that `DELETEALL` leaves alone. The tick is drawn as a label over the body
+//! (`ns` `tick`), where a reader finds it too.
 //!
 //! Foxglove draws a line's thickness in pixels when it is scale-invariant; a marker's line
 //! width is in metres, [`LINE_M_PER_PX`] of them per pixel. A cone or frustum (a cylinder whose
@@ -35,6 +40,8 @@ enum Kind {
     Cylinder = 3,
     LineStrip = 4,
     LineList = 5,
+    CubeList = 6,
+    SphereList = 7,
     TextViewFacing = 9,
     TriangleList = 11,
 }
@@ -50,7 +57,13 @@ struct Marker<'a> {
     scale: [f64; 3],
     color: Option<&'a Color>,
     points: Vec<[f64; 3]>,
+    /// A colour per point (the lists), or none.
+    colors: Vec<[f64; 4]>,
     text: String,
+}
+
+fn rgba(c: Option<&Color>) -> [f64; 4] {
+    c.map_or([1.0; 4], |c| [c.r, c.g, c.b, c.a])
 }
 
 /// How a scene's markers begin.
@@ -79,8 +92,7 @@ fn write_marker(w: &mut Ros2Writer, e: &SceneEntity, id: i32, action: i32, m: &M
     for x in p.into_iter().chain(q).chain(m.scale) {
         w.f64(x);
     }
-    let c = m.color.map_or([1.0; 4], |c| [c.r, c.g, c.b, c.a]);
-    for x in c {
+    for x in rgba(m.color) {
         w.f32(x as f32);
     }
     // lifetime 0: until replaced.
@@ -92,8 +104,13 @@ fn write_marker(w: &mut Ros2Writer, e: &SceneEntity, id: i32, action: i32, m: &M
             w.f64(x);
         }
     }
-    // colors, texture_resource, texture (header, format, data), uv_coordinates.
-    w.u32(0);
+    w.u32(m.colors.len() as u32);
+    for c in &m.colors {
+        for &x in c {
+            w.f32(x as f32);
+        }
+    }
+    // texture_resource, texture (header, format, data), uv_coordinates.
     w.string("");
     w.header(0, "");
     w.string("");
@@ -134,6 +151,7 @@ fn line(l: &LinePrimitive) -> Marker<'_> {
         scale: [width_m, 0.0, 0.0],
         color: l.color.as_ref(),
         points,
+        colors: Vec::new(),
         text: String::new(),
     }
 }
@@ -148,6 +166,7 @@ fn cylinder(c: &CylinderPrimitive) -> Marker<'_> {
             scale: [sx, sy, sz],
             color: c.color.as_ref(),
             points: Vec::new(),
+            colors: Vec::new(),
             text: String::new(),
         };
     }
@@ -173,12 +192,11 @@ fn cylinder(c: &CylinderPrimitive) -> Marker<'_> {
         scale: [1.0; 3],
         color: c.color.as_ref(),
         points,
+        colors: Vec::new(),
         text: String::new(),
     }
 }
 
-/// The markers of an entity's primitives, in order: cubes, spheres, cylinders, lines (the
-/// kinds the scene and the terrain use).
 fn solid<'a>(
     kind: Kind,
     pose: &'a Option<Pose>,
@@ -191,24 +209,107 @@ fn solid<'a>(
         scale: size(s),
         color: color.as_ref(),
         points: Vec::new(),
+        colors: Vec::new(),
         text: String::new(),
     }
 }
 
+/// The position of a primitive's pose, and whether the pose turns nothing (a list's points
+/// share the marker's orientation).
+fn at(pose: &Option<Pose>) -> ([f64; 3], bool) {
+    let p = pose.as_ref().and_then(|p| p.position).unwrap_or_default();
+    let level = pose
+        .as_ref()
+        .and_then(|p| p.orientation)
+        .is_none_or(|q| q.x == 0.0 && q.y == 0.0 && q.z == 0.0);
+    ([p.x, p.y, p.z], level)
+}
+
+/// Solids of one kind as one list marker when they share a size and none is turned, else one
+/// marker each.
+fn solids<'a>(
+    out: &mut Vec<Marker<'a>>,
+    one: Kind,
+    list: Kind,
+    items: impl Iterator<
+        Item = (
+            &'a Option<Pose>,
+            Option<foxglove::messages::Vector3>,
+            &'a Option<Color>,
+        ),
+    >,
+) {
+    let items: Vec<_> = items.collect();
+    let listable = items.len() > 1
+        && items
+            .iter()
+            .all(|(p, s, _)| at(p).1 && size(*s) == size(items[0].1));
+    if listable {
+        out.push(Marker {
+            kind: list,
+            pose: None,
+            scale: size(items[0].1),
+            color: None,
+            points: items.iter().map(|(p, _, _)| at(p).0).collect(),
+            colors: items.iter().map(|(_, _, c)| rgba(c.as_ref())).collect(),
+            text: String::new(),
+        });
+    } else {
+        out.extend(items.into_iter().map(|(p, s, c)| solid(one, p, s, c)));
+    }
+}
+
+/// An entity's lines: one strip alone, several of one width (not turned) as one list of
+/// segments, each point coloured.
+fn lines<'a>(out: &mut Vec<Marker<'a>>, e: &'a SceneEntity) {
+    let same = e.lines.iter().all(|l| {
+        at(&l.pose).1
+            && at(&l.pose).0 == [0.0; 3]
+            && l.thickness == e.lines[0].thickness
+            && l.scale_invariant == e.lines[0].scale_invariant
+    });
+    if e.lines.len() < 2 || !same {
+        out.extend(e.lines.iter().map(line));
+        return;
+    }
+    let mut merged = Marker {
+        kind: Kind::LineList,
+        ..line(&e.lines[0])
+    };
+    merged.points.clear();
+    for l in &e.lines {
+        let strip = line(l);
+        let color = rgba(l.color.as_ref());
+        let segments: Vec<[f64; 3]> = match strip.kind {
+            Kind::LineList => strip.points.clone(),
+            _ => strip.points.windows(2).flat_map(|w| [w[0], w[1]]).collect(),
+        };
+        merged
+            .colors
+            .extend(std::iter::repeat_n(color, segments.len()));
+        merged.points.extend(segments);
+    }
+    out.push(merged);
+}
+
+/// The markers of an entity's primitives, in order: cubes, spheres, cylinders, lines (the
+/// kinds the scene and the terrain use).
 fn markers(e: &SceneEntity) -> Vec<Marker<'_>> {
     let mut out = Vec::new();
-    out.extend(
-        e.cubes
-            .iter()
-            .map(|c| solid(Kind::Cube, &c.pose, c.size, &c.color)),
+    solids(
+        &mut out,
+        Kind::Cube,
+        Kind::CubeList,
+        e.cubes.iter().map(|c| (&c.pose, c.size, &c.color)),
     );
-    out.extend(
-        e.spheres
-            .iter()
-            .map(|c| solid(Kind::Sphere, &c.pose, c.size, &c.color)),
+    solids(
+        &mut out,
+        Kind::Sphere,
+        Kind::SphereList,
+        e.spheres.iter().map(|c| (&c.pose, c.size, &c.color)),
     );
     out.extend(e.cylinders.iter().map(cylinder));
-    out.extend(e.lines.iter().map(line));
+    lines(&mut out, e);
     out
 }
 
@@ -238,6 +339,7 @@ pub fn marker_array(update: &SceneUpdate, replace: Replace, label: Option<(u64, 
             scale: [0.0; 3],
             color: None,
             points: Vec::new(),
+            colors: Vec::new(),
             text: String::new(),
         };
         write_marker(&mut w, &all, 0, DELETEALL, &nothing);
@@ -272,9 +374,56 @@ pub fn marker_array(update: &SceneUpdate, replace: Replace, label: Option<(u64, 
             scale: [0.0, 0.0, LABEL_M],
             color: Some(&white),
             points: Vec::new(),
+            colors: Vec::new(),
             text: format!("tick {tick}"),
         };
         write_marker(&mut w, &text, 0, ADD, &m);
     }
     w.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use foxglove::messages::{SpherePrimitive, Vector3};
+
+    fn count(bytes: &[u8]) -> u32 {
+        u32::from_le_bytes([bytes[4], bytes[5], bytes[6], bytes[7]])
+    }
+
+    fn sphere(x: f64, size: f64) -> SpherePrimitive {
+        SpherePrimitive {
+            pose: Some(Pose {
+                position: Some(Vector3 { x, y: 0.0, z: 0.0 }),
+                orientation: None,
+            }),
+            size: Some(Vector3 {
+                x: size,
+                y: size,
+                z: size,
+            }),
+            color: None,
+        }
+    }
+
+    #[test]
+    fn spheres_of_one_size_are_one_list_and_a_tick_s_scene_begins_with_a_delete_all() {
+        let update = |spheres: Vec<SpherePrimitive>| SceneUpdate {
+            deletions: Vec::new(),
+            entities: vec![SceneEntity {
+                id: "feet".into(),
+                spheres,
+                ..SceneEntity::default()
+            }],
+        };
+        let six: Vec<_> = (0..6).map(|i| sphere(f64::from(i), 0.06)).collect();
+        let listed = marker_array(&update(six), Replace::All, Some((7, "feet")));
+        // DELETEALL, one SPHERE_LIST, the tick's label.
+        assert_eq!(count(&listed), 3);
+        let mixed = vec![sphere(0.0, 0.06), sphere(1.0, 0.05)];
+        let each = marker_array(&update(mixed), Replace::Same, None);
+        assert_eq!(count(&each), 2, "two sizes: a marker each");
+        let one = marker_array(&update(vec![sphere(0.0, 0.06)]), Replace::Same, None);
+        assert_eq!(count(&one), 1, "a lone sphere stays a SPHERE");
+    }
 }

@@ -162,12 +162,30 @@ impl View3d {
     /// Every plan whose partners are in, oldest first, drawn at `stamp_ns` if `wanted(tick)`
     /// (the recording, which may keep fewer 3D frames than ticks).
     pub fn take_all(&mut self, stamp_ns: u64, wanted: impl Fn(u64) -> bool) -> Vec<(u64, Tick3d)> {
-        self.latest
-            .ready(self.simulated)
-            .into_iter()
-            .filter(|(p, _, _)| wanted(p.stamp.tick))
-            .map(|(p, f, t)| (p.stamp.tick, self.draw(&p, &f, t.as_ref(), stamp_ns)))
-            .collect()
+        let mut out = Vec::new();
+        self.draw_ready(stamp_ns, wanted, |tick, frame| {
+            out.push((tick, frame));
+            Ok::<(), std::convert::Infallible>(())
+        })
+        .unwrap_or_else(|e| match e {});
+        out
+    }
+
+    /// As [`View3d::take_all`], each frame handed to `each` as soon as it is drawn: a recorder
+    /// that catches up on a backlog holds one frame's bytes at a time, not the backlog's. The
+    /// first error stops it (the frames not drawn yet are dropped, as the recorder stops).
+    pub fn draw_ready<E>(
+        &mut self,
+        stamp_ns: u64,
+        wanted: impl Fn(u64) -> bool,
+        mut each: impl FnMut(u64, Tick3d) -> Result<(), E>,
+    ) -> Result<(), E> {
+        for (p, f, t) in self.latest.ready(self.simulated) {
+            if wanted(p.stamp.tick) {
+                each(p.stamp.tick, self.draw(&p, &f, t.as_ref(), stamp_ns))?;
+            }
+        }
+        Ok(())
     }
 
     /// The 3D messages of a plan with its feedback and truth.
