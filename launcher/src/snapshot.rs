@@ -36,6 +36,10 @@ use crate::replay::StreamedCheck;
 /// looks for it).
 pub const FLIGHT_RECORDER_MARK: &str = "flight-recorder";
 
+/// Ticks a trigger may arrive after its own tick (the lockstep recorder's lag behind the
+/// graph; beyond it, a snapshot of a late trigger holds a little less before it).
+const TRIGGER_LATE_TICKS: u64 = hexapod_ipc_types::topics::RECORDER_LAG_TICKS;
+
 /// Seconds of the run recorded after a trigger before its snapshot is written.
 pub const POST_TRIGGER_S: f64 = 1.0;
 /// The seconds a snapshot keeps by default.
@@ -248,7 +252,12 @@ impl FlightRecorder {
         if open.last_tick >= open.first_tick + self.block_ticks {
             open.seal();
         }
-        let oldest = self.newest_tick.saturating_sub(self.keep_ticks);
+        // The seconds kept before a trigger, and the second after it, and the time a trigger
+        // may take to arrive (a service's exit is noticed, evented and drained back late under
+        // load): a snapshot holds its `snapshot_s` before its trigger's tick however late.
+        let oldest = self
+            .newest_tick
+            .saturating_sub(self.keep_ticks + 2 * self.post_ticks + TRIGGER_LATE_TICKS);
         // A block goes whole once its newest tick is older than the seconds kept.
         while self.blocks.len() > 1 && self.blocks.front().is_some_and(|b| b.last_tick < oldest) {
             if let Some(b) = self.blocks.pop_front() {

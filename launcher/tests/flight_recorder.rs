@@ -113,7 +113,7 @@ fn a_fault_at_minute_seven_of_ten_leaves_the_thirty_seconds_before_it_replayable
     // The 30 s before the fault (and the second after it).
     let first = snap["first_tick"].as_u64().unwrap();
     assert!(
-        first <= trigger - 2_900 && first >= trigger - 3_100,
+        first <= trigger - 3_000 && first >= trigger - 3_600,
         "{first} for a fault at {trigger}"
     );
     // It replays identically from its first replayable tick, through the restart.
