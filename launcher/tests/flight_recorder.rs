@@ -7,32 +7,19 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{assert_success, find_service, hexapod, wait_for_service, workspace};
+use common::{
+    assert_success, find_service, fresh_dir, hexapod, lockstep_walk, rosbags, wait_for_service,
+};
 use hexapod_ipc_types::topics;
 use hexapod_runtime::graph::Graph;
 
-fn dir(tag: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("flight-recorder-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 /// A lockstep walk of `ticks` as a flight recorder, its snapshots beside `record`.
 fn start(prefix: &str, ticks: u64, record: &Path, extra: &[&str]) -> Child {
-    let child = Command::new(env!("CARGO_BIN_EXE_hexapod"))
-        .current_dir(workspace())
-        .args([
-            "run",
-            "--lockstep",
-            "--scenario",
-            "configs/scenarios/walk-short.toml",
-        ])
-        .args(["--ticks", &ticks.to_string(), "--prefix", prefix, "--json"])
+    let child = lockstep_walk(ticks)
+        .args(["--prefix", prefix, "--json"])
         .args(extra)
         .arg("--record")
         .arg(record)
@@ -79,7 +66,7 @@ fn replay_check(file: &Path) -> serde_json::Value {
 
 #[test]
 fn a_fault_at_minute_seven_of_ten_leaves_the_thirty_seconds_before_it_replayable() {
-    let d = dir("fault");
+    let d = fresh_dir("flight-recorder-fault");
     let record = d.join("run.mcap");
     let prefix = format!("hxflight_{}_", std::process::id());
     // Ten minutes of walking at 100 Hz, in lockstep; the planner killed at minute seven.
@@ -143,7 +130,7 @@ fn a_fault_at_minute_seven_of_ten_leaves_the_thirty_seconds_before_it_replayable
 
 #[test]
 fn the_operator_s_key_and_hexapod_snapshot_each_take_one() {
-    let d = dir("asked");
+    let d = fresh_dir("flight-recorder-asked");
     let record = d.join("walk.mcap");
     let prefix = format!("hxflask_{}_", std::process::id());
     let child = start(&prefix, 6_000, &record, &["--snapshot-s", "5"]);
@@ -183,14 +170,7 @@ fn the_operator_s_key_and_hexapod_snapshot_each_take_one() {
         assert_eq!(r["identical"], true, "{r}");
         assert!(r["ticks"].as_u64().unwrap() >= 400, "5 s kept: {r}");
         // A ROS 2 recording like any other: rosbags reads every message of it.
-        let py = common::python_env("pyenv-rosbags", &["rosbags==0.11.9"]);
-        let out = Command::new(py)
-            .arg(workspace().join("scripts/check_rosbags.py"))
-            .arg(&file)
-            .output()
-            .unwrap();
-        assert_success(&out);
-        let rb: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let rb = rosbags(std::slice::from_ref(&file));
         assert_eq!(rb["errors"].as_array().unwrap().len(), 0, "{rb}");
         assert_eq!(rb["messages"], snap["messages"], "{rb}");
     }

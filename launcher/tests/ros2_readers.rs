@@ -8,29 +8,12 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-use common::{assert_success, hexapod, workspace};
-
-fn dir(tag: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("ros2-readers-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::{assert_success, fresh_dir, hexapod, lockstep_walk, rosbags, workspace};
 
 /// A lockstep walk of `ticks`, recorded to `record`, with `extra` flags.
 fn walk(tag: &str, ticks: u64, record: &Path, extra: &[&str]) {
-    let out = Command::new(env!("CARGO_BIN_EXE_hexapod"))
-        .current_dir(workspace())
-        .args([
-            "run",
-            "--lockstep",
-            "--scenario",
-            "configs/scenarios/walk-short.toml",
-        ])
-        .args(["--ticks", &ticks.to_string()])
+    let out = lockstep_walk(ticks)
         .args(["--prefix", &format!("hxros2{tag}_{}_", std::process::id())])
         .args(extra)
         .arg("--record")
@@ -38,18 +21,6 @@ fn walk(tag: &str, ticks: u64, record: &Path, extra: &[&str]) {
         .output()
         .unwrap();
     assert_success(&out);
-}
-
-/// `scripts/check_rosbags.py` on the files of one recording.
-fn rosbags(files: &[PathBuf]) -> serde_json::Value {
-    let py = common::python_env("pyenv-rosbags", &["rosbags==0.11.9"]);
-    let out = Command::new(py)
-        .arg(workspace().join("scripts/check_rosbags.py"))
-        .args(files)
-        .output()
-        .unwrap();
-    assert_success(&out);
-    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 /// Messages in a recording (its whole series), as `hexapod info` counts them.
@@ -124,7 +95,7 @@ fn assert_read_whole(name: &str, r: &serde_json::Value, messages: u64, with_3d: 
 
 #[test]
 fn every_kind_of_recording_opens_in_rosbags_and_holds_only_ros2_channels() {
-    let d = dir("kinds");
+    let d = fresh_dir("ros2-readers-kinds");
     let default = d.join("walk.mcap");
     walk("default", 300, &default, &[]);
     assert_only_ros2_channels(&default);
@@ -203,7 +174,7 @@ fn every_kind_of_recording_opens_in_rosbags_and_holds_only_ros2_channels() {
 
 #[test]
 fn a_series_under_a_disk_budget_stays_within_it_and_says_what_it_rotated_away() {
-    let d = dir("budget");
+    let d = fresh_dir("ros2-readers-budget");
     let record = d.join("run.mcap");
     // 30 s of walking in parts of 3 s (each about half a megabyte), within 2 MB.
     walk(
@@ -245,15 +216,8 @@ fn a_series_under_a_disk_budget_stays_within_it_and_says_what_it_rotated_away() 
         "a series kept from mid-run lost nothing: {info}"
     );
     // A budget with nothing to rotate is refused before the run starts.
-    let out = Command::new(env!("CARGO_BIN_EXE_hexapod"))
-        .current_dir(workspace())
-        .args([
-            "run",
-            "--lockstep",
-            "--scenario",
-            "configs/scenarios/walk-short.toml",
-        ])
-        .args(["--ticks", "10", "--max-total-mb", "5"])
+    let out = lockstep_walk(10)
+        .args(["--max-total-mb", "5"])
         .arg("--record")
         .arg(d.join("unsplit.mcap"))
         .output()

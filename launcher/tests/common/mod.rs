@@ -136,3 +136,37 @@ pub fn stop_and_clean(child: &mut std::process::Child, prefix: &str) -> std::pro
         .unwrap();
     status
 }
+
+/// A new, empty folder for one test's files under the target directory.
+pub fn fresh_dir(tag: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// `hexapod run --lockstep` of the short walk for `ticks` in the workspace, to add flags to.
+pub fn lockstep_walk(ticks: u64) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_hexapod"));
+    c.current_dir(workspace())
+        .args([
+            "run",
+            "--lockstep",
+            "--scenario",
+            "configs/scenarios/walk-short.toml",
+        ])
+        .args(["--ticks", &ticks.to_string()]);
+    c
+}
+
+/// `scripts/check_rosbags.py` (rosbags from PyPI) on the files of one recording: its JSON.
+pub fn rosbags(files: &[PathBuf]) -> serde_json::Value {
+    let py = python_env("pyenv-rosbags", &["rosbags==0.11.9"]);
+    let out = Command::new(py)
+        .arg(workspace().join("scripts/check_rosbags.py"))
+        .args(files)
+        .output()
+        .unwrap();
+    assert_success(&out);
+    serde_json::from_slice(&out.stdout).unwrap()
+}
