@@ -360,6 +360,7 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             operator: None,
             gamepad: false,
             console: false,
+            open_end: false,
             foxglove,
             foxglove_network_teleop: false,
             log_level: "warn".to_owned(),

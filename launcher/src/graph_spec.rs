@@ -29,8 +29,10 @@ pub struct Launch<'a> {
     pub vehicle: &'a Path,
     /// Tick period, s.
     pub dt_s: f64,
-    /// The tick after the last.
+    /// The tick after the last (`u64::MAX`: no end of their own, the launcher ends the run).
     pub end_tick: u64,
+    /// The script's end, for the console's countdown, when the run waits for its driver.
+    pub script_end_tick: Option<u64>,
     /// Lockstep instead of real time.
     pub lockstep: bool,
     /// Where the simulator writes its pseudo-terminal's path.
@@ -292,7 +294,18 @@ pub const DISPLAY: ServiceSpec = ServiceSpec {
         topics::STATUS.erased(),
         topics::EVENT.erased(),
     ],
-    args: |l| vec!["--vehicle".into(), path(l.vehicle)],
+    args: |l| {
+        let mut a = vec![
+            "--vehicle".into(),
+            path(l.vehicle),
+            "--dt".into(),
+            l.dt_s.to_string(),
+        ];
+        if let Some(end) = l.script_end_tick {
+            a.extend(["--script-end-tick".into(), end.to_string()]);
+        }
+        a
+    },
 };
 
 /// The Foxglove live view: a reader of every topic, like the console; not essential (a port it
@@ -466,6 +479,7 @@ mod tests {
             vehicle: Path::new("v.toml"),
             dt_s: 0.001,
             end_tick: 42,
+            script_end_tick: None,
             lockstep: true,
             pty_file: Path::new("pty"),
             start_file: Path::new("start"),

@@ -48,6 +48,12 @@ struct Seen {
     truth_tick: u64,
     /// A Feedback has come: the graph has started.
     heard: bool,
+    /// The operator has taken over from the script (a Command of another driver): a run that
+    /// waits for its driver (`RunOptions::open_end`) then goes on until the console closes.
+    taken_over: bool,
+    /// The run waits for its driver (`RunOptions::open_end`): its services have no end, and
+    /// while the script drives, what they send after the script's end is not the run's.
+    open_end: bool,
     /// Every sample's number, so that none is lost without a trace.
     seqs: SeqWatch,
 }
@@ -70,7 +76,7 @@ pub(crate) struct Loop<'a, 'r> {
 }
 
 impl Seen {
-    fn new(end_tick: u64, simulated: bool) -> Seen {
+    fn new(end_tick: u64, simulated: bool, open_end: bool) -> Seen {
         Seen {
             // The run is complete when the last tick's Joints, the vehicle's truth for it and
             // the link's Status of it are in: they come from different processes, so any may
@@ -85,6 +91,8 @@ impl Seen {
             plan_tick: 0,
             truth_tick: 0,
             heard: false,
+            taken_over: false,
+            open_end,
             seqs: SeqWatch::default(),
         }
     }
@@ -129,13 +137,30 @@ fn one(
             m.stamp.source != Source::Launcher as u32
         }};
     }
+    // Past the script's end of a run the operator never took: not the run's (a run that ends
+    // with its script records its ticks, as one with an end of its own does).
+    if seen.open_end && !seen.taken_over && sample.topic_and_stamp().1.tick > seen.last_tick {
+        return Ok(false);
+    }
     let tipped_before = s.tipped_at_tick.is_some();
     // The flight recorder's replay and triggers see every sample (it holds what is written).
     if let Some(e) = sink.flight_take(&sample) {
         events.send(e);
     }
     let talking = match sample {
-        Sample::Command(m) => record!(topics::COMMAND, m),
+        Sample::Command(m) => {
+            let by = hexapod_ipc_types::Driver::from_code(m.driver);
+            if !seen.taken_over
+                && !matches!(
+                    by,
+                    hexapod_ipc_types::Driver::Script | hexapod_ipc_types::Driver::Unknown
+                )
+            {
+                // Not logged: the console owns the terminal (its input line says it).
+                seen.taken_over = true;
+            }
+            record!(topics::COMMAND, m)
+        }
         Sample::Key(m) => record!(topics::KEY, m),
         Sample::Teleop(m) => record!(topics::TELEOP, m),
         Sample::Feedback(m) => {
@@ -219,7 +244,11 @@ impl Loop<'_, '_> {
     /// Records every sample until the run is complete, interrupted or faulted, then ends it
     /// ([`Loop::stop`]).
     pub(crate) fn record(&mut self) -> anyhow::Result<()> {
-        let mut seen = Seen::new(self.end_tick, self.opts.device.is_none());
+        let mut seen = Seen::new(
+            self.end_tick,
+            self.opts.device.is_none(),
+            self.opts.open_end,
+        );
         self.run(&mut seen)?;
         self.stop(&mut seen);
         Ok(())
@@ -272,6 +301,11 @@ impl Loop<'_, '_> {
                 // The aftermath of a tip is recorded for a second; then the run ends.
                 return Ok(());
             }
+            // A run that waits for its driver, untaken at the script's end: over (its services
+            // have no end of their own, so the graph never falls silent to say so).
+            if self.opts.open_end && !seen.taken_over && seen.complete() {
+                return Ok(());
+            }
             if any {
                 if silent_reported {
                     silent_reported = false;
@@ -286,13 +320,13 @@ impl Loop<'_, '_> {
                 last_progress = Instant::now();
                 continue;
             }
-            if seen.complete() {
+            if seen.complete() && !(self.opts.open_end && seen.taken_over) {
                 // Complete, and one more pass found nothing: the samples published between
                 // the last ticks' Joints and their Feedback are all recorded.
                 return Ok(());
             }
             let silent = last_progress.elapsed();
-            if seen.truth_done && !self.opts.lockstep && silent > END_GRACE {
+            if seen.truth_done && !self.opts.lockstep && !self.opts.open_end && silent > END_GRACE {
                 // The vehicle has run to its end, and the control path, late after a stall,
                 // left its last ticks out (a real-time planner skips a backlog): the run is
                 // over (and ended early, which the run's summary says).

@@ -91,6 +91,7 @@ fn replay_in(
         vehicle: &vehicle_path,
         dt_s: recording.dt_s(),
         end_tick: 0,
+        script_end_tick: None,
         lockstep: true,
         pty_file: none,
         start_file: none,

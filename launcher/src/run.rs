@@ -62,6 +62,10 @@ pub struct RunOptions {
     pub snapshot_s: Option<f64>,
     /// Run this many ticks instead of the scenario's duration.
     pub ticks: Option<u64>,
+    /// The console's run: once the operator has taken over from the script (a Command of
+    /// another driver), it goes on past the script's end until the console closes; untaken, it
+    /// ends with the script. The simulator and the input then run without an end of their own.
+    pub open_end: bool,
     /// Tick period, s.
     pub dt_s: f64,
     /// Where the service binaries are.
@@ -736,7 +740,7 @@ impl Sink<'_> {
                     || r.path.display().to_string(),
                     |n| n.to_string_lossy().into_owned(),
                 );
-                tracing::info!(part = %name, bytes = r.bytes, "recording: rotated away");
+                tracing::debug!(part = %name, bytes = r.bytes, "recording: rotated away");
                 event(
                     tick,
                     EventKind::RecordingRotated,
@@ -1132,7 +1136,12 @@ fn spawn(
         scenario: &opts.scenario,
         vehicle: &setup.vehicle_path,
         dt_s: opts.dt_s,
-        end_tick: setup.timeline.end_tick,
+        end_tick: if opts.open_end {
+            u64::MAX
+        } else {
+            setup.timeline.end_tick
+        },
+        script_end_tick: opts.open_end.then_some(setup.timeline.end_tick),
         lockstep: opts.lockstep,
         pty_file: &pty_file,
         start_file: &start_file,

@@ -340,7 +340,7 @@ impl FlightRecorder {
     /// comes meanwhile joins it).
     pub fn trigger(&mut self, t: Trigger) {
         if self.pending.is_none() {
-            tracing::info!(
+            tracing::debug!(
                 tick = t.tick,
                 reason = t.reason,
                 "flight recorder: snapshot"
@@ -447,7 +447,7 @@ impl FlightRecorder {
             first_replayable_tick: checkpoint.map(|c| c.tick + 1),
             messages,
         };
-        tracing::info!(path = %w.path.display(), "flight recorder: snapshot written");
+        tracing::debug!(path = %w.path.display(), "flight recorder: snapshot written");
         self.written.push(w.clone());
         Ok(Some(w))
     }

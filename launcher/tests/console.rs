@@ -357,6 +357,70 @@ fn the_console_closes_and_gives_the_terminal_back_when_the_run_ends() {
     );
 }
 
+/// The demo waits for its driver: while the script drives, the console counts its end down and
+/// the run ends with it; once the operator has taken over, the run goes on past the script's
+/// end until q.
+#[test]
+fn the_run_waits_for_its_driver_once_the_operator_takes_over() {
+    for take_over in [false, true] {
+        let name = if take_over {
+            "driver-taken"
+        } else {
+            "driver-script"
+        };
+        let dir = work_dir(name);
+        let exit_file = dir.join("exit");
+        let record = dir.join("run.mcap");
+        let prefix = format!("hx{}_{}_", name.replace('-', ""), std::process::id());
+        let tmux = Tmux::start(
+            name,
+            120,
+            40,
+            &run_command(
+                &format!(
+                    "--scenario configs/scenarios/stand-4s.toml --prefix {prefix} --record {}",
+                    record.display()
+                ),
+                &exit_file,
+            ),
+        );
+        // The run's time in seconds, and the script's end counted down.
+        tmux.wait_all(&["MODE D Dual Tripod", "script ends in ", "t "], 30);
+        if !take_over {
+            assert_eq!(wait_exit(&exit_file, &tmux), 0, "{}", tmux.pane());
+            let pane = tmux.wait_text("hexapod run: 400 ticks", 5);
+            assert!(!pane.contains("console closed"), "{pane}");
+            continue;
+        }
+        tmux.keys(&["Up"]);
+        tmux.wait_for("the keys driving, the countdown gone", 10, |p| {
+            p.contains("input keys") && !p.contains("script ends in")
+        });
+        // Past the script's four seconds, and still running.
+        tmux.wait_for("the run going on past the script's end", 30, |p| {
+            p.lines().any(|l| {
+                l.split("t ")
+                    .nth(1)
+                    .and_then(|r| r.split(" s").next())
+                    .and_then(|t| t.trim().parse::<f64>().ok())
+                    .is_some_and(|t| t > 6.0)
+            })
+        });
+        assert!(
+            std::fs::read_to_string(&exit_file).is_err(),
+            "still running"
+        );
+        tmux.keys(&["q"]);
+        assert_eq!(wait_exit(&exit_file, &tmux), 0, "{}", tmux.pane());
+        let run = RecordedRun::load(&record).unwrap();
+        let last = run.plans().map(|p| p.stamp.tick).max().unwrap();
+        assert!(
+            last > 600,
+            "the run went past the script's 400 ticks: {last}"
+        );
+    }
+}
+
 #[test]
 fn the_console_without_a_terminal_is_a_clear_error() {
     let out = Command::new(env!("CARGO_BIN_EXE_hexapod"))

@@ -42,8 +42,12 @@ pub struct RunArgs {
     #[arg(long, conflicts_with = "record")]
     no_record: bool,
     /// Run this many ticks instead of the scenario's duration.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "duration")]
     ticks: Option<u64>,
+    /// Run this many seconds instead of the scenario's duration (with the console: even after
+    /// the operator has taken over).
+    #[arg(long, value_name = "S")]
+    duration: Option<f64>,
     /// The operator file (joystick assignment, deadzone, gamepad mapping).
     #[arg(long)]
     operator: Option<PathBuf>,
@@ -165,6 +169,8 @@ impl RunArgs {
         // The graph file's `console = true` opens it when there is a terminal to open it in.
         let console = self.console
             || (!self.headless && !self.json && terminal && graph.console.unwrap_or(false));
+        let dt_s = check_dt(self.dt.or(graph.tick_hz.map(|hz| 1.0 / hz)).unwrap_or(0.01))
+            .map_err(anyhow::Error::msg)?;
         let wakeup = match self.wakeup {
             Some(w) => w,
             None => graph.ipc.wakeup().map_err(anyhow::Error::msg)?,
@@ -216,9 +222,17 @@ impl RunArgs {
                 None => None,
             },
             config: self.config.clone(),
-            ticks: self.ticks,
-            dt_s: check_dt(self.dt.or(graph.tick_hz.map(|hz| 1.0 / hz)).unwrap_or(0.01))
-                .map_err(anyhow::Error::msg)?,
+            ticks: match self.duration {
+                Some(d) if d.is_finite() && d > 0.0 => Some(((d / dt_s).round() as u64).max(1)),
+                Some(d) => {
+                    anyhow::bail!("--duration {d}: a run lasts a positive number of seconds")
+                }
+                None => self.ticks,
+            },
+            // The console's run waits for its driver: taken over, it goes on past the script's
+            // end until q. A length the user gave, and every run without a console, end there.
+            open_end: console && !lockstep && self.ticks.is_none() && self.duration.is_none(),
+            dt_s,
             bin_dir: bin_dir()?,
             line_noise_every: self.inject_line_noise,
             missing_servos: self.inject_missing_servo.clone(),

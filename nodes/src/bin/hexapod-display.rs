@@ -24,6 +24,13 @@ struct Args {
     /// Frames per second.
     #[arg(long, default_value_t = 20.0)]
     fps: f64,
+    /// The run's tick period, s (the head shows the run's time).
+    #[arg(long)]
+    dt: Option<f64>,
+    /// The script's end, when the run goes on past it once the operator takes over (the
+    /// input line counts it down).
+    #[arg(long)]
+    script_end_tick: Option<u64>,
 }
 
 fn main() -> std::process::ExitCode {
@@ -36,7 +43,13 @@ fn run() -> anyhow::Result<()> {
     if !(args.fps.is_finite() && args.fps > 0.0 && args.fps <= 200.0) {
         anyhow::bail!("--fps must be in (0, 200], not {}", args.fps);
     }
-    let console = Console::new(hexapod_vehicle::Vehicle::load(&args.vehicle)?);
+    let mut console = Console::new(hexapod_vehicle::Vehicle::load(&args.vehicle)?);
+    if let Some(dt_s) = args.dt.filter(|d| d.is_finite() && *d > 0.0) {
+        console = console.with_clock(hexapod_display::RunClock {
+            dt_s,
+            script_end_tick: args.script_end_tick,
+        });
+    }
     let node = Node::join("display", Source::Display)?;
     let mut terminal =
         ratatui::try_init().context("the console needs a terminal (stdin and stdout)")?;

@@ -95,9 +95,28 @@ pub struct Console {
     held: Vec<Held>,
     /// The link's counters when last seen.
     counters: Option<LinkCounters>,
+    /// The run's clock: its tick period, s, and the script's end when the run waits for its
+    /// driver (the countdown); none: ticks only.
+    clock: Option<RunClock>,
+}
+
+/// What the console knows of the run's time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunClock {
+    /// The tick period, s.
+    pub dt_s: f64,
+    /// The script's end tick, when the run goes on past it once the operator takes over.
+    pub script_end_tick: Option<u64>,
 }
 
 impl Console {
+    /// The console of a run with this clock: its head shows the run's time in seconds, and,
+    /// while the script drives a run that waits for its driver, how long until the script ends.
+    pub fn with_clock(mut self, clock: RunClock) -> Console {
+        self.clock = Some(clock);
+        self
+    }
+
     /// A console for a vehicle (its reach circles), with nothing received yet.
     pub fn new(vehicle: Vehicle) -> Console {
         Console {
@@ -112,6 +131,7 @@ impl Console {
             frame: 0,
             held: Vec::new(),
             counters: None,
+            clock: None,
         }
     }
 
@@ -403,7 +423,10 @@ impl Console {
         let mut out = Vec::new();
         if let Some(v) = view {
             let mut head = vec![
-                Span::raw(format!("tick {:<7} ", v.tick)),
+                Span::raw(match self.clock {
+                    Some(c) => format!("t {:<8} ", format!("{:.1} s", v.tick as f64 * c.dt_s)),
+                    None => format!("tick {:<7} ", v.tick),
+                }),
                 Span::styled(format!("MODE {} {}", v.mode, mode_name(v.mode)), bold),
             ];
             // Sub-mode and leg only where they mean something.
@@ -527,6 +550,22 @@ impl Console {
             Driver::Gamepad => "gamepad, deadman released: stick ignored".to_owned(),
             d => d.name().to_owned(),
         };
+        // A run that waits for its driver: the script's end counted down while it drives (a
+        // line of its own, short enough for the smallest panel); taken over, the run goes on
+        // until q, and the line goes.
+        let countdown = match self.clock {
+            Some(RunClock {
+                dt_s,
+                script_end_tick: Some(end),
+            }) if matches!(driver, Driver::Script | Driver::Unknown) => {
+                let left_s = end.saturating_sub(c.stamp.tick) as f64 * dt_s;
+                Some(Line::styled(
+                    format!("script ends in {left_s:.0} s (a key takes over)"),
+                    Style::new().fg(Color::Cyan),
+                ))
+            }
+            _ => None,
+        };
         let [lat, fwd, twist] = c.stick;
         let mode = mode.unwrap_or(char::from(c.mode));
         vec![
@@ -543,6 +582,9 @@ impl Console {
                 mode_help::stick_drives(mode, c.sub_mode, c.leg, &self.vehicle.config().joystick)
             )),
         ]
+        .into_iter()
+        .chain(countdown)
+        .collect()
     }
 }
 
@@ -905,6 +947,35 @@ pub(crate) mod tests {
             .map(|y| (0..w).map(|x| buf[(x, y)].symbol()).collect::<String>())
             .collect::<Vec<_>>()
             .join("\n")
+    }
+
+    #[test]
+    fn a_run_that_waits_for_its_driver_shows_its_time_and_counts_the_script_down() {
+        let clock = RunClock {
+            dt_s: 0.01,
+            script_end_tick: Some(9_000),
+        };
+        let mut c = Console::new(vehicle()).with_clock(clock);
+        let mut p = plan(0);
+        p.stamp.tick = 4_250;
+        c.plan(p);
+        let mut cmd = command(b'D', 0, 0, Driver::Script, [0.0; 3]);
+        cmd.stamp.tick = 4_250;
+        c.command(cmd);
+        let s = screen(&mut c, 80, 24);
+        assert!(s.contains("t 42.5 s"), "the run's time in seconds:\n{s}");
+        assert!(s.contains("script ends in 48 s (a key takes over)"), "{s}");
+        // Taken over: the countdown goes (the run is the operator's until q).
+        c.command(Command {
+            driver: Driver::Keys as u8,
+            ..cmd
+        });
+        let s = screen(&mut c, 80, 24);
+        assert!(!s.contains("script ends in"), "{s}");
+        // Without a clock (a recording's frame): ticks, as before.
+        let mut r = Console::new(vehicle());
+        r.plan(p);
+        assert!(screen(&mut r, 80, 24).contains("tick 4250"));
     }
 
     #[test]

@@ -16,5 +16,5 @@ pub mod mode_help;
 pub mod svg;
 pub mod top_view;
 
-pub use console::Console;
+pub use console::{Console, RunClock};
 pub use top_view::TopView;
