@@ -107,6 +107,14 @@ pub fn parse(service: &'static str, text: &str) -> LogLine {
         };
         message.push_str(&format!(" {k}={v}"));
     }
+    // A service's last word names it already (`hexapod-foxglove: cannot serve ...`); the line
+    // is shown and recorded under its name, once.
+    if let Some(rest) = message
+        .strip_prefix(service)
+        .and_then(|m| m.strip_prefix(": "))
+    {
+        message = rest.to_owned();
+    }
     LogLine {
         service,
         level: Level::parse(level),
@@ -279,6 +287,12 @@ mod tests {
             "no level: kept as text"
         );
         assert!(!l.evented);
+        // A service's last word names it: shown once under its name, not twice.
+        let e = parse(
+            "hexapod-foxglove",
+            r#"{"level":"ERROR","message":"hexapod-foxglove: cannot serve Foxglove"}"#,
+        );
+        assert_eq!(e.human(), "ERROR hexapod-foxglove: cannot serve Foxglove");
     }
 
     #[test]

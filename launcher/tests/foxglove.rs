@@ -427,11 +427,12 @@ fn the_services_logs_are_recorded_with_name_level_and_tick() {
         String::from_utf8_lossy(&out.stderr).into_owned()
     };
     let shown = run("info");
+    // Once, under the service's name, and in plain text: a pipe gets no colour codes.
+    let line = format!("ERROR hexapod-foxglove: cannot serve Foxglove on 127.0.0.1:{port}");
+    assert_eq!(shown.matches(&line).count(), 1, "{shown}");
     assert!(
-        shown.contains(&format!(
-            "ERROR hexapod-foxglove: hexapod-foxglove: cannot serve Foxglove on 127.0.0.1:{port}"
-        )),
-        "{shown}"
+        !shown.contains('\u{1b}'),
+        "colour codes in a pipe: {shown:?}"
     );
     let r = decoded_3d(&record);
     assert!(

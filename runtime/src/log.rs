@@ -45,9 +45,11 @@ pub fn init() {
             .with_writer(std::io::stderr)
             .try_init()
     } else {
+        // Colour only for a person at a terminal: a pipe or a file gets plain text.
         tracing_subscriber::fmt()
             .with_env_filter(filter)
             .with_target(false)
+            .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
             .with_writer(std::io::stderr)
             .try_init()
     };
