@@ -1293,6 +1293,14 @@ pub(crate) mod tests {
         t.draw(|f| faulted.draw(f)).unwrap();
         let (x, y) = find(&t, "BODY LIMIT").unwrap();
         assert_eq!(t.backend().buffer()[(x, y)].fg, Color::Red);
+        // A state ends the tick its cause does: the next plan without it clears it at once
+        // (a fault is held on screen a while; a state is not).
+        let mut next = plan(0);
+        next.mode = b'H';
+        next.stamp.tick += 1;
+        c.plan(next);
+        let s = screen(&mut c, 200, 55);
+        assert!(!s.contains("SPECIAL SECTION") && !s.contains("LIMITED"), "{s}");
     }
 
     #[test]
