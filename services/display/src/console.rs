@@ -137,8 +137,7 @@ impl Console {
 
     /// A new plan. Feed every plan, not only the newest: its warnings are held on screen.
     pub fn plan(&mut self, p: Plan) {
-        let threshold_m = self.vehicle.config().thresholds.static_margin_m;
-        for text in faults(&p, threshold_m) {
+        for text in faults(&p, &self.vehicle.config().thresholds) {
             self.held.retain(|h| h.text != text);
             self.held.push(Held {
                 text,
@@ -502,6 +501,12 @@ impl Console {
                 )));
             } else {
                 out.push(Line::from(format!("{plan_line}  {}", v.step_line())));
+            }
+            // What the body itself does: the modes that move it, and accommodation under the
+            // tripods (the plan line's u v r are the stick's there).
+            let body = v.body_line();
+            if matches!(v.mode, 'F' | 'L' | 'A' | 'O' | 'N') || body != "body still" {
+                out.push(Line::from(body));
             }
         }
         if let Some(f) = &self.feedback {
@@ -1275,6 +1280,67 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn the_body_s_own_rates_are_shown_where_the_body_moves() {
+        let mut c = Console::new(vehicle());
+        let mut p = plan(0);
+        p.mode = b'A';
+        p.body_linear_m_s = hexapod_ipc_types::Vec3::default();
+        p.body_angular_rad_s = hexapod_ipc_types::Vec3 {
+            x: 0.02,
+            y: -0.015,
+            z: 0.0,
+        };
+        c.plan(p);
+        let s = screen(&mut c, 200, 55);
+        assert!(s.contains("body roll +0.020 pitch -0.015 rad/s"), "{s}");
+        let still = Plan {
+            mode: b'F',
+            body_linear_m_s: hexapod_ipc_types::Vec3::default(),
+            body_angular_rad_s: hexapod_ipc_types::Vec3::default(),
+            ..plan(0)
+        };
+        c.plan(still);
+        assert!(screen(&mut c, 200, 55).contains("body still"));
+        // Accommodation under the tripods: the body rises while the stick is the plan's.
+        let mut p = still;
+        p.mode = b'D';
+        p.body_linear_m_s.z = 0.01;
+        p.body_linear_m_s.x = 0.03;
+        c.plan(p);
+        let s = screen(&mut c, 200, 55);
+        assert!(
+            s.contains("body z +0.010 m/s") && !s.contains("body x"),
+            "{s}"
+        );
+        // Walking level: the walk is the plan line's, no body line.
+        p.body_linear_m_s.z = 0.0;
+        c.plan(p);
+        assert!(!screen(&mut c, 200, 55).contains("body "));
+    }
+
+    #[test]
+    fn a_low_esm_is_a_warning_in_every_mode() {
+        for mode in [b'F', b'H', b'D'] {
+            let mut c = Console::new(vehicle());
+            let mut p = plan(0);
+            p.mode = mode;
+            p.esm_m = 0.009;
+            c.plan(p);
+            let s = screen(&mut c, 200, 55);
+            assert!(
+                s.contains("LOW ESM: under 12.7 mm, little energy tips the vehicle"),
+                "{}: {s}",
+                char::from(mode)
+            );
+        }
+        let mut c = Console::new(vehicle());
+        let mut p = plan(0);
+        p.esm_m = 0.069;
+        c.plan(p);
+        assert!(!screen(&mut c, 200, 55).contains("LOW ESM"));
+    }
+
+    #[test]
     fn special_section_and_limited_are_states_not_faults() {
         let mut c = Console::new(vehicle());
         let mut p = plan(Warnings::SPECIAL_SECTION);
@@ -1300,7 +1366,10 @@ pub(crate) mod tests {
         next.stamp.tick += 1;
         c.plan(next);
         let s = screen(&mut c, 200, 55);
-        assert!(!s.contains("SPECIAL SECTION") && !s.contains("LIMITED"), "{s}");
+        assert!(
+            !s.contains("SPECIAL SECTION") && !s.contains("LIMITED"),
+            "{s}"
+        );
     }
 
     #[test]

@@ -62,6 +62,9 @@ pub struct TopView {
     pub mode: char,
     /// Commanded velocity (u m/s, v m/s, r rad/s).
     pub velocity: [f64; 3],
+    /// The body's commanded rates, linear (m/s) and angular (roll, pitch, yaw rad/s): what
+    /// the body does in F, L, A, O and N, and under body accommodation.
+    pub body_rates: ([f64; 3], [f64; 3]),
     /// ESM and static margin, m (when the plan had them).
     pub margins_m: Option<(f64, f64)>,
     /// The faults, as the operator reads them (CRITICAL and KINEMATIC LIMIT with their foot and
@@ -78,7 +81,8 @@ pub struct TopView {
 
 /// The faults of a plan as the operator reads them: the warnings, with CRITICAL and KINEMATIC
 /// LIMIT naming the foot and the reason when the plan says (older recordings do not).
-pub fn faults(p: &Plan, threshold_m: f64) -> Vec<String> {
+pub fn faults(p: &Plan, thresholds: &hexapod_vehicle::config::Thresholds) -> Vec<String> {
+    let threshold_m = thresholds.static_margin_m;
     let refusal = Refusal::from_code(p.refusal);
     let explained = refusal.text(p.refused_leg, p.refusal_margin_m, threshold_m);
     let bare = Warnings(refusal.flag()).texts();
@@ -91,6 +95,15 @@ pub fn faults(p: &Plan, threshold_m: f64) -> Vec<String> {
         })
         .collect();
     out.dedup();
+    // Standing, but on little: in every mode, not only where a safeguard refuses.
+    if p.has_stability != 0 && p.esm_m.is_finite() && p.esm_m < thresholds.esm_warning_m {
+        // The value is on the ESM line; the warning's text stays the same while it lasts (the
+        // console holds a warning by its text).
+        out.push(format!(
+            "LOW ESM: under {:.1} mm, little energy tips the vehicle",
+            thresholds.esm_warning_m * 1e3
+        ));
+    }
     out
 }
 
@@ -197,12 +210,59 @@ impl TopView {
             }),
             mode: char::from(plan.mode),
             velocity: [v.x, v.y, v.z],
+            body_rates: (
+                [
+                    plan.body_linear_m_s.x,
+                    plan.body_linear_m_s.y,
+                    plan.body_linear_m_s.z,
+                ],
+                [
+                    plan.body_angular_rad_s.x,
+                    plan.body_angular_rad_s.y,
+                    plan.body_angular_rad_s.z,
+                ],
+            ),
             margins_m: (plan.has_stability != 0).then_some((plan.esm_m, plan.static_margin_m)),
-            warnings: faults(plan, vehicle.config().thresholds.static_margin_m),
+            warnings: faults(plan, &vehicle.config().thresholds),
             states: states(plan),
             attitude_rad: (feedback.pitch_rad, feedback.roll_rad),
             step_height_m: (plan.step_height_m.is_finite() && plan.step_height_m > 0.0)
                 .then_some(plan.step_height_m),
+        }
+    }
+
+    /// The body's commanded rates in words, the axes that move only (`body z +0.010 m/s  pitch
+    /// +0.020 rad/s`), or `body still`. Under the tripods (D, M) the planar walk is the plan
+    /// line's: only what the body does besides it (height, roll, pitch: accommodation).
+    pub fn body_line(&self) -> String {
+        const STILL: f64 = 1e-6;
+        let (mut lin, mut ang) = self.body_rates;
+        if matches!(self.mode, 'D' | 'M') {
+            (lin[0], lin[1], ang[2]) = (0.0, 0.0, 0.0);
+        }
+        let mut parts = Vec::new();
+        let moving: Vec<String> = ["x", "y", "z"]
+            .iter()
+            .zip(lin)
+            .filter(|(_, r)| r.abs() > STILL)
+            .map(|(n, r)| format!("{n} {r:+.3}"))
+            .collect();
+        if !moving.is_empty() {
+            parts.push(format!("{} m/s", moving.join(" ")));
+        }
+        let turning: Vec<String> = ["roll", "pitch", "yaw"]
+            .iter()
+            .zip(ang)
+            .filter(|(_, r)| r.abs() > STILL)
+            .map(|(n, r)| format!("{n} {r:+.3}"))
+            .collect();
+        if !turning.is_empty() {
+            parts.push(format!("{} rad/s", turning.join(" ")));
+        }
+        if parts.is_empty() {
+            "body still".to_owned()
+        } else {
+            format!("body {}", parts.join("  "))
         }
     }
 

@@ -410,6 +410,12 @@ pub struct Thresholds {
     /// over (no walking machine stands at it): the planner stops it for good (TIPPED).
     #[serde(default = "default_tip_attitude_rad")]
     pub tip_attitude_rad: f64,
+    /// An Energy Stability Margin under this is a LOW ESM warning on the console, in every
+    /// mode: the vehicle stands, but little energy tips it (an operator's warning, not a
+    /// safeguard; the planner refuses by the static margin). 0: no warning (a vehicle file
+    /// before it).
+    #[serde(default)]
+    pub esm_warning_m: f64,
 }
 
 /// The default [`Thresholds::tip_attitude_rad`]: 43 deg, beyond the steepest incline a vehicle
@@ -718,6 +724,7 @@ impl VehicleConfig {
             t.tip_attitude_rad,
             core::f64::consts::FRAC_PI_2,
         );
+        v.non_negative("thresholds.esm_warning_m", t.esm_warning_m);
 
         let n = &self.normalize;
         v.positive("normalize.erection_rate_rad_s", n.erection_rate_rad_s);
