@@ -23,6 +23,7 @@ pub mod playback;
 mod record;
 pub mod recording_file;
 pub mod replay;
+pub mod replay_console;
 pub mod replay_graph;
 pub mod run;
 pub mod service_log;

@@ -421,6 +421,44 @@ fn the_run_waits_for_its_driver_once_the_operator_takes_over() {
     }
 }
 
+/// `hexapod replay FILE --console`: the recording plays into the console; space pauses, `.`
+/// steps a tick, `g` seeks to a tick typed, `n` jumps to the next event, q ends it.
+#[test]
+fn a_recording_plays_pauses_steps_and_seeks_in_the_console() {
+    let dir = work_dir("replay-console");
+    let exit_file = dir.join("exit");
+    let tmux = Tmux::start(
+        "replay",
+        120,
+        40,
+        &format!(
+            "{} replay recordings/golden/walk-short.mcap --console; echo $? > {}; sleep 600",
+            env!("CARGO_BIN_EXE_hexapod"),
+            exit_file.display()
+        ),
+    );
+    tmux.wait_all(&["PLAYING tick ", "MODE "], 30);
+    tmux.keys(&["Space"]);
+    let pane = tmux.wait_text("PAUSED tick ", 10);
+    let shown = |pane: &str| -> u64 {
+        let at = pane.find("PAUSED tick ").unwrap() + 12;
+        pane[at..].split('/').next().unwrap().parse().unwrap()
+    };
+    let paused = shown(&pane);
+    tmux.keys(&["."]);
+    tmux.wait_text(&format!("PAUSED tick {}/2999", paused + 1), 10);
+    tmux.keys(&["g", "1", "2", "0", "0", "Enter"]);
+    let pane = tmux.wait_text("PAUSED tick 1200/2999 t 12.0 s", 10);
+    // The console shows that tick, as the run did: its time on the panel's head.
+    assert!(pane.contains("t 12.0 s"), "{pane}");
+    tmux.keys(&["n"]);
+    tmux.wait_for("the next event's tick", 10, |p| {
+        p.contains("last event tick ") && p.find("PAUSED tick ").is_some_and(|_| shown(p) > 1200)
+    });
+    tmux.keys(&["q"]);
+    assert_eq!(wait_exit(&exit_file, &tmux), 0, "{}", tmux.pane());
+}
+
 #[test]
 fn the_console_without_a_terminal_is_a_clear_error() {
     let out = Command::new(env!("CARGO_BIN_EXE_hexapod"))

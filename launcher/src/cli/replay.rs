@@ -22,6 +22,10 @@ pub struct ReplayArgs {
     /// The same through the real planner and servo processes on a fresh graph.
     #[arg(long, group = "how")]
     graph: bool,
+    /// Play the recording into the operator console in this terminal: play and pause, step,
+    /// seek to a tick or a time, faster and slower, jump from event to event.
+    #[arg(long, group = "how")]
+    console: bool,
     /// Play every recorded topic back on a graph at this multiple of the recorded pace.
     #[arg(long, group = "how", value_name = "X", allow_negative_numbers = true)]
     speed: Option<f64>,
@@ -62,6 +66,9 @@ pub struct ReplayArgs {
 pub fn execute(a: ReplayArgs) -> anyhow::Result<()> {
     let started = std::time::Instant::now();
     let format = Format::json(a.json, false);
+    if a.console {
+        return hexapod_launcher::replay_console::run(&RecordedRun::load(&a.file)?);
+    }
     if let Some(speed) = a.speed {
         let opts = PlaybackOptions {
             topics: a

@@ -308,15 +308,21 @@ impl Console {
 
     /// Draws the console into the frame; one call per frame (the warnings' clock).
     pub fn draw(&mut self, frame: &mut Frame) {
-        self.draw_frame(frame);
+        let area = frame.area();
+        self.draw_in(frame, area);
+    }
+
+    /// [`Console::draw`] into a part of the frame (a recording's player keeps a line of its
+    /// own below).
+    pub fn draw_in(&mut self, frame: &mut Frame, area: ratatui::layout::Rect) {
+        self.draw_frame(frame, area);
         self.frame += 1;
         let frame_now = self.frame;
         self.held
             .retain(|h| frame_now - h.frame < WARNING_HOLD_FRAMES);
     }
 
-    fn draw_frame(&self, frame: &mut Frame) {
-        let area = frame.area();
+    fn draw_frame(&self, frame: &mut Frame, area: ratatui::layout::Rect) {
         let compact = area.width < COMPACT_BELOW || area.height < COMPACT_ROWS;
         let [main, help] =
             Layout::vertical([Constraint::Min(3), Constraint::Length(1)]).areas(area);
