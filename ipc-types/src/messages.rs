@@ -72,6 +72,10 @@ ros_message! {
         assignment: u8,
         /// Who drives this tick ([`crate::Driver`]).
         driver: u8,
+        /// Vertut (`assignment` 3): the heading the twist sets, rad, in the odometry frame
+        /// (the Plan's `odometry.z`), for the console to draw; 0 in the other assignments.
+        /// Appended last: zero in older recordings.
+        heading_set_rad: f64,
     }
 }
 

@@ -48,10 +48,13 @@ fn fields_are_aligned_to_their_size() {
         stick: [0.5, -1.0, 0.25],
         assignment: 2,
         driver: 3,
+        heading_set_rad: 0.5,
     };
     let bytes = cmd.to_cdr();
-    assert_eq!(bytes.len(), 4 + 32 + 4 + 4 + 24 + 8 + 24 + 2);
-    assert_eq!(&bytes[bytes.len() - 2..], &[2, 3]);
+    // ... assignment and driver, then the heading aligned to 8.
+    assert_eq!(bytes.len(), 4 + 32 + 4 + 4 + 24 + 8 + 24 + 2 + 6 + 8);
+    assert_eq!(&bytes[bytes.len() - 16..bytes.len() - 14], &[2, 3]);
+    assert_eq!(&bytes[bytes.len() - 8..], &0.5f64.to_le_bytes());
     assert_eq!(&bytes[4 + 32..4 + 36], &[b'D', 0, 3, 1]);
     assert_eq!(&bytes[4 + 36..4 + 40], &[0, 0, 0, 0]);
     assert_eq!(Command::from_cdr(&bytes).unwrap(), cmd);

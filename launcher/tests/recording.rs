@@ -90,6 +90,7 @@ fn the_official_readers_decode_every_message_to_the_values_written() {
             stick: [f(k, 4), f(k, 5), -f(k, 6)],
             assignment: (1 + k % 3) as u8,
             driver: (k % 4) as u8,
+            heading_set_rad: f(k, 7),
         };
         rec.write(topics::COMMAND, &c, log).unwrap();
         push(&mut rec, "command", c.to_json(), &c.stamp, log);

@@ -295,6 +295,17 @@ impl Console {
         let mut view = TopView::new(&self.vehicle, plan, &fb);
         // The faults held on screen for a while, as the panel shows them.
         view.warnings = self.warnings().into_iter().map(|(t, _)| t).collect();
+        // The joystick assignment drawn: the turning centre of the body's motion (turning
+        // centre and Vertut), and Vertut's set heading.
+        if let Some(c) = &self.command
+            && plan.mode == b'D'
+            && c.assignment >= 2
+        {
+            view.turning_centre_m = turning_centre(view.velocity);
+            if c.assignment == 3 && c.heading_set_rad.is_finite() {
+                view.heading_set_body_rad = Some(c.heading_set_rad - plan.odometry.z);
+            }
+        }
         Some(view)
     }
 
@@ -599,6 +610,13 @@ impl Console {
     }
 }
 
+/// The point of the body frame the planar motion (u, v, r) turns about, m (forward, left):
+/// where the velocity `(u - r y, v + r x)` is zero; none going straight (no turn).
+pub fn turning_centre(velocity: [f64; 3]) -> Option<[f64; 2]> {
+    let [u, v, r] = velocity;
+    (r.abs() > 1e-6 && u.is_finite() && v.is_finite()).then(|| [-v / r, u / r])
+}
+
 /// The rows `lines` take wrapped at `width` columns (a word-wrapping estimate: a line of n
 /// characters takes n / width rows, rounded up, plus one for a word pushed over).
 fn rows(lines: &[Line], width: usize) -> u16 {
@@ -655,6 +673,9 @@ pub(crate) fn zeroed_feedback(plan: &Plan) -> Feedback {
 
 /// The top view: body X up the screen, body Y to the left (canvas x = -Y, y = X), square on a
 /// terminal whose cells are about twice as tall as wide.
+/// The joystick assignment's marks on the top view: the turning centre, Vertut's heading.
+const ASSIGNMENT_MARK: Color = Color::Magenta;
+
 fn draw_top(frame: &mut Frame, area: Rect, v: &TopView, controlled: &[bool; 6]) {
     let extent = v.extent_m();
     let inner_w = f64::from(area.width.saturating_sub(2).max(1));
@@ -731,6 +752,15 @@ fn draw_top(frame: &mut Frame, area: Rect, v: &TopView, controlled: &[bool; 6]) 
                     });
                 }
             }
+            if let Some(h) = v.heading_set_body_rad {
+                ctx.draw(&Segment::new(
+                    0.0,
+                    0.0,
+                    -h.sin() * extent * 0.5,
+                    h.cos() * extent * 0.5,
+                    ASSIGNMENT_MARK,
+                ));
+            }
             // The markers over everything, in their own colours: the layer is drawn after
             // the lines, and a styled span keeps its colour whatever braille is under it.
             ctx.layer();
@@ -754,6 +784,42 @@ fn draw_top(frame: &mut Frame, area: Rect, v: &TopView, controlled: &[bool; 6]) 
                     x + 1.6 * b,
                     y + 1.6 * b,
                     Span::styled((i + 1).to_string(), Style::new().fg(Color::Gray)),
+                );
+            }
+            // The turning centre (a + where it is, or an arrow at the edge towards it) and
+            // Vertut's set heading (a line from the body centre).
+            if let Some([cx, cy]) = v.turning_centre_m {
+                let (x, y) = (-cy, cx);
+                if x.abs() < xr && y.abs() < yr {
+                    ctx.print(
+                        x,
+                        y,
+                        Span::styled(
+                            "+",
+                            Style::new()
+                                .fg(ASSIGNMENT_MARK)
+                                .add_modifier(Modifier::BOLD),
+                        ),
+                    );
+                } else {
+                    let k = (xr / x.abs()).min(yr / y.abs()) * 0.92;
+                    ctx.print(
+                        x * k,
+                        y * k,
+                        Span::styled("+>", Style::new().fg(ASSIGNMENT_MARK)),
+                    );
+                }
+            }
+            if let Some(h) = v.heading_set_body_rad {
+                ctx.print(
+                    -h.sin() * extent * 0.55,
+                    h.cos() * extent * 0.55,
+                    Span::styled(
+                        "H",
+                        Style::new()
+                            .fg(ASSIGNMENT_MARK)
+                            .add_modifier(Modifier::BOLD),
+                    ),
                 );
             }
             if let Some([a, bb]) = v.osp_ab_m {
@@ -1144,6 +1210,7 @@ pub(crate) mod tests {
             stick,
             assignment: 1,
             driver: driver as u8,
+            heading_set_rad: 0.0,
         }
     }
 
@@ -1322,6 +1389,49 @@ pub(crate) mod tests {
         p.body_linear_m_s.z = 0.0;
         c.plan(p);
         assert!(!screen(&mut c, 200, 55).contains("body "));
+    }
+
+    #[test]
+    fn the_turning_centre_and_vertut_s_heading_are_drawn_on_the_top_view() {
+        assert_eq!(turning_centre([0.1, 0.0, 0.2]), Some([0.0, 0.5]));
+        assert_eq!(turning_centre([0.1, 0.0, 0.0]), None, "straight on");
+        let top = |c: &mut Console| -> String {
+            let s = screen(c, 140, 44);
+            s.lines()
+                .skip(1)
+                .take(40)
+                .map(|l| l.chars().take(80).collect::<String>())
+                .collect()
+        };
+        let mut p = plan(0);
+        p.mode = b'D';
+        p.command_velocity = hexapod_ipc_types::Vec3 {
+            x: 0.02,
+            y: 0.0,
+            z: 0.2,
+        };
+        let mut c = Console::new(vehicle());
+        c.plan(p);
+        let mut cmd = command(b'D', 0, 0, Driver::Keys, [0.0, 0.5, 0.5]);
+        assert!(
+            !top(&mut c).contains('+'),
+            "no assignment mark before a command"
+        );
+        cmd.assignment = 2;
+        c.command(cmd);
+        assert!(top(&mut c).contains('+'), "the turning centre");
+        assert!(!top(&mut c).contains('H'), "no heading outside Vertut");
+        cmd.assignment = 3;
+        cmd.heading_set_rad = 0.6;
+        c.command(cmd);
+        let t = top(&mut c);
+        assert!(
+            t.contains('+') && t.contains('H'),
+            "centre and heading:\n{t}"
+        );
+        cmd.assignment = 1;
+        c.command(cmd);
+        assert!(!top(&mut c).contains('H'), "velocity: neither");
     }
 
     #[test]

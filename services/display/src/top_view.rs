@@ -62,6 +62,11 @@ pub struct TopView {
     pub mode: char,
     /// Commanded velocity (u m/s, v m/s, r rad/s).
     pub velocity: [f64; 3],
+    /// The turning centre of the body's motion in the body frame (forward, left), m, when the
+    /// joystick assignment is the turning centre's or Vertut's (the console sets it).
+    pub turning_centre_m: Option<[f64; 2]>,
+    /// Vertut's set heading relative to the body's, rad (counter-clockwise; the console sets it).
+    pub heading_set_body_rad: Option<f64>,
     /// The body's commanded rates, linear (m/s) and angular (roll, pitch, yaw rad/s): what
     /// the body does in F, L, A, O and N, and under body accommodation.
     pub body_rates: ([f64; 3], [f64; 3]),
@@ -210,6 +215,8 @@ impl TopView {
             }),
             mode: char::from(plan.mode),
             velocity: [v.x, v.y, v.z],
+            turning_centre_m: None,
+            heading_set_body_rad: None,
             body_rates: (
                 [
                     plan.body_linear_m_s.x,

@@ -83,6 +83,8 @@ pub struct OperatorCommand {
     pub driver: Driver,
     /// The step height the operator chose, m (the vehicle file's until + or - is pressed).
     pub step_height_m: f64,
+    /// Vertut: the heading the twist sets, rad in the odometry frame (0 otherwise).
+    pub heading_set_rad: f64,
 }
 
 /// The operator's state across ticks.
@@ -308,6 +310,10 @@ impl Operator {
             assignment: self.assignment.number(),
             driver,
             step_height_m: self.step_height_m,
+            heading_set_rad: match (self.assignment, &self.vertut) {
+                (Assignment::Vertut, Some(v)) => v.set_heading_rad(held[2], &self.vertut_scale),
+                _ => 0.0,
+            },
         }
     }
 
@@ -521,6 +527,14 @@ mod tests {
         assert_eq!(c.assignment, 3);
         let c = o.command(&[], Some(&pad(0.5, true, &[])), &script());
         assert!(c.axes[1] > 0.4, "Vertut: fore/aft is the speed");
+        // With a pose, the heading the twist sets is in the command, for the console to draw:
+        // centred, the heading at entry.
+        o.set_pose(Some(Pose {
+            yaw_rad: 0.3,
+            ..Pose::default()
+        }));
+        let c = o.command(&[], Some(&pad(0.0, true, &[])), &script());
+        assert_eq!((c.assignment, c.heading_set_rad), (3, 0.3));
     }
 
     #[test]

@@ -189,6 +189,7 @@ impl InputTick {
                 stick: c.stick,
                 assignment: c.assignment,
                 driver: c.driver as u8,
+                heading_set_rad: c.heading_set_rad,
             })?;
         }
         self.next = Some(fb.stamp.tick + 1 + self.lead);
