@@ -333,8 +333,72 @@ impl Console {
             .retain(|h| frame_now - h.frame < WARNING_HOLD_FRAMES);
     }
 
-    fn draw_frame(&self, frame: &mut Frame, area: ratatui::layout::Rect) {
+    /// How the frame of `area` is laid out: whether the top view and the side views are
+    /// drawn, the vehicle panel's lines that fit (the most important first, without wrapping
+    /// one), and whether the mode pane has room below them.
+    fn layout(&self, area: Rect) -> FrameLayout {
         let compact = area.width < COMPACT_BELOW || area.height < COMPACT_ROWS;
+        let view = self.view();
+        let top_share = if area.width < NO_TOP_VIEW_BELOW {
+            0
+        } else if compact {
+            40
+        } else {
+            58
+        };
+        let main_rows = area.height.saturating_sub(1);
+        let right_cols = area.width - area.width * top_share / 100;
+        let mut lines = self.lines(view.as_ref(), compact);
+        let help_lines = self.mode_help_lines(view.as_ref());
+        let width = usize::from(right_cols.saturating_sub(2).max(1));
+        let help_rows = usize::from(rows(&help_lines, width));
+        // The side views only where they leave the panel every line it has (their words'
+        // line aside, which they replace) and the mode pane its room: they come last.
+        let need = lines.iter().filter(|l| l.id != ATTITUDE).count() as u16;
+        let pane_need = if help_lines.is_empty() {
+            0
+        } else {
+            help_rows as u16 + 3
+        };
+        let sides = !compact && view.is_some() && main_rows >= 2 * SIDE_ROWS + need + 2 + pane_need;
+        if sides {
+            lines.retain(|l| l.id != ATTITUDE);
+        }
+        let panel_rows = if sides {
+            main_rows - 2 * SIDE_ROWS
+        } else {
+            main_rows
+        };
+        let inner = usize::from(panel_rows.saturating_sub(2));
+        let (lines, hidden) = fit(lines, inner);
+        let pane = !help_lines.is_empty() && inner >= lines.len() + help_rows + 3;
+        FrameLayout {
+            top_share,
+            sides,
+            lines,
+            hidden,
+            pane,
+        }
+    }
+
+    /// What the console shows at `width` x `height`, by line kind (the head, each warning and
+    /// state, input, plan, link, each event, the last key, the mode pane): for the layout's
+    /// test, which checks that a larger terminal shows all a smaller one does.
+    pub fn shown_at(&self, width: u16, height: u16) -> Vec<String> {
+        let l = self.layout(Rect::new(0, 0, width, height));
+        let mut out: Vec<String> = l.lines.iter().map(|p| p.id.clone()).collect();
+        if l.pane {
+            out.push("mode pane".to_owned());
+        }
+        // The side views are pitch and roll as the words' line is.
+        if l.sides {
+            out.push(ATTITUDE.to_owned());
+        }
+        out
+    }
+
+    fn draw_frame(&self, frame: &mut Frame, area: Rect) {
+        let layout = self.layout(area);
         let [main, help] =
             Layout::vertical([Constraint::Min(3), Constraint::Length(1)]).areas(area);
         let view = self.view();
@@ -344,24 +408,15 @@ impl Console {
                 .style(Style::new().fg(Color::Gray)),
             help,
         );
-        let top_share = if area.width < NO_TOP_VIEW_BELOW {
-            0
-        } else if compact {
-            40
-        } else {
-            58
-        };
         let [left, right] = Layout::horizontal([
-            Constraint::Percentage(top_share),
-            Constraint::Percentage(100 - top_share),
+            Constraint::Percentage(layout.top_share),
+            Constraint::Percentage(100 - layout.top_share),
         ])
         .areas(main);
-        let panel = if compact {
-            right
-        } else {
+        let panel = if layout.sides {
             let [pitch, roll, panel] = Layout::vertical([
-                Constraint::Length(8),
-                Constraint::Length(8),
+                Constraint::Length(SIDE_ROWS),
+                Constraint::Length(SIDE_ROWS),
                 Constraint::Min(6),
             ])
             .areas(right);
@@ -370,8 +425,10 @@ impl Console {
                 draw_side(frame, roll, v, Side::Roll);
             }
             panel
+        } else {
+            right
         };
-        if top_share > 0 {
+        if layout.top_share > 0 {
             match &view {
                 Some(v) => draw_top(frame, left, v, &self.controlled(v)),
                 None => frame.render_widget(
@@ -382,29 +439,31 @@ impl Console {
                 ),
             }
         }
-        let numbers = self.lines(view.as_ref(), compact);
-        let help_lines = self.mode_help_lines(view.as_ref());
-        // The mode's help below the numbers, where the panel has room for both.
-        let inner_rows = panel.height.saturating_sub(2);
-        let width = usize::from(panel.width.saturating_sub(2).max(1));
-        let (numbers_rows, help_rows) = (rows(&numbers, width), rows(&help_lines, width));
-        if help_lines.is_empty() || inner_rows < numbers_rows + help_rows + 3 {
+        let mut numbers: Vec<Line> = layout.lines.into_iter().map(|p| p.line).collect();
+        if layout.hidden > 0 {
+            numbers.push(Line::styled(
+                format!("... {} more: a larger terminal shows them", layout.hidden),
+                Style::new().fg(Color::DarkGray),
+            ));
+        }
+        // No line wraps: one too long for the panel is cut at its edge.
+        if !layout.pane {
             frame.render_widget(
-                Paragraph::new(numbers)
-                    .block(Block::bordered().title(" vehicle "))
-                    .wrap(Wrap { trim: true }),
+                Paragraph::new(numbers).block(Block::bordered().title(" vehicle ")),
                 panel,
             );
         } else {
+            let help_lines = self.mode_help_lines(view.as_ref());
+            let width = usize::from(panel.width.saturating_sub(2).max(1));
+            let numbers_rows = numbers.len() as u16;
+            let help_rows = rows(&help_lines, width);
             let [upper, lower] = Layout::vertical([
                 Constraint::Min(numbers_rows + 2),
                 Constraint::Length(help_rows + 2),
             ])
             .areas(panel);
             frame.render_widget(
-                Paragraph::new(numbers)
-                    .block(Block::bordered().title(" vehicle "))
-                    .wrap(Wrap { trim: true }),
+                Paragraph::new(numbers).block(Block::bordered().title(" vehicle ")),
                 upper,
             );
             frame.render_widget(
@@ -430,9 +489,9 @@ impl Console {
             .collect()
     }
 
-    /// The numbers and messages of the vehicle panel, most important first (a small terminal
-    /// cuts the end).
-    fn lines(&self, view: Option<&TopView>, compact: bool) -> Vec<Line<'static>> {
+    /// The numbers and messages of the vehicle panel, in the order they are shown, each with
+    /// its kind and priority ([`PanelLine`]): what a panel too small for all shows first.
+    fn lines(&self, view: Option<&TopView>, compact: bool) -> Vec<PanelLine> {
         let bold = Style::new().add_modifier(Modifier::BOLD);
         let alarm = Style::new().fg(Color::Red).add_modifier(Modifier::BOLD);
         let state = Style::new().fg(Color::Cyan);
@@ -456,52 +515,82 @@ impl Console {
                 })),
                 _ => {}
             }
-            out.push(Line::from(head));
+            out.push(PanelLine::new("head", Priority::Mode, Line::from(head)));
             for (text, age_s) in self.warnings() {
                 if age_s > 0.0 {
-                    out.push(Line::styled(format!("{text}  ({age_s:.1} s ago)"), alarm));
+                    out.push(PanelLine::new(
+                        format!("warning {text}"),
+                        Priority::Warning,
+                        Line::styled(format!("{text}  ({age_s:.1} s ago)"), alarm),
+                    ));
                 } else {
-                    out.push(Line::styled(text, alarm));
+                    out.push(PanelLine::new(
+                        format!("warning {text}"),
+                        Priority::Warning,
+                        Line::styled(text, alarm),
+                    ));
                 }
             }
             if let Some(p) = &self.plan {
                 for s in states(p) {
-                    out.push(Line::styled(s, state));
+                    out.push(PanelLine::new(
+                        format!("state {s}"),
+                        Priority::State,
+                        Line::styled(s, state),
+                    ));
                 }
             }
-            out.push(Line::from(match v.margins_m {
-                Some((esm, sm)) => {
-                    format!("ESM {:.1} mm   static margin {:.1} mm", esm * 1e3, sm * 1e3)
-                }
-                None => "ESM -   static margin -".to_owned(),
-            }));
+            out.push(PanelLine::new(
+                "esm",
+                Priority::Plan,
+                Line::from(match v.margins_m {
+                    Some((esm, sm)) => {
+                        format!("ESM {:.1} mm   static margin {:.1} mm", esm * 1e3, sm * 1e3)
+                    }
+                    None => "ESM -   static margin -".to_owned(),
+                }),
+            ));
             let critical: Vec<String> = (0..6)
                 .filter(|&i| v.feet[i].critical)
                 .map(|i| (i + 1).to_string())
                 .collect();
-            out.push(Line::from(format!(
-                "critical feet {}",
-                if critical.is_empty() {
-                    "-".to_owned()
-                } else {
-                    critical.join(" ")
-                }
-            )));
+            out.push(PanelLine::new(
+                "critical",
+                Priority::Plan,
+                Line::from(format!(
+                    "critical feet {}",
+                    if critical.is_empty() {
+                        "-".to_owned()
+                    } else {
+                        critical.join(" ")
+                    }
+                )),
+            ));
         }
         if self.stale {
-            out.push(Line::styled("NO FEEDBACK FROM THE VEHICLE", alarm));
+            out.push(PanelLine::new(
+                "stale",
+                Priority::Warning,
+                Line::styled("NO FEEDBACK FROM THE VEHICLE", alarm),
+            ));
         } else if self.feedback.is_some_and(|f| {
             hexapod_ipc_types::StampFlags(f.stamp.flags)
                 .contains(hexapod_ipc_types::StampFlags::STALE)
         }) {
             // The link repeats its last reading: the bus is silent, and the body holds.
-            out.push(Line::styled(
-                "FEEDBACK STALE: the servo bus is silent, holding",
-                alarm,
+            out.push(PanelLine::new(
+                "stale",
+                Priority::Warning,
+                Line::styled("FEEDBACK STALE: the servo bus is silent, holding", alarm),
             ));
         }
         if let Some(c) = &self.command {
-            out.extend(self.input_lines(c, view.map(|v| v.mode)));
+            out.extend(
+                self.input_lines(c, view.map(|v| v.mode))
+                    .into_iter()
+                    .enumerate()
+                    .map(|(i, l)| PanelLine::new(format!("input {i}"), Priority::Input, l)),
+            );
         }
         if let Some(v) = view {
             let plan_line = format!(
@@ -509,21 +598,35 @@ impl Console {
                 v.velocity[0], v.velocity[1], v.velocity[2],
             );
             if compact {
-                out.push(Line::from(plan_line));
-                out.push(Line::from(format!(
+                out.push(PanelLine::new(
+                    "plan",
+                    Priority::Plan,
+                    Line::from(plan_line),
+                ));
+            } else {
+                out.push(PanelLine::new(
+                    "plan",
+                    Priority::Plan,
+                    Line::from(format!("{plan_line}  {}", v.step_line())),
+                ));
+            }
+            // Pitch and roll in words, where the side views are not drawn (the layout drops
+            // it where they are).
+            out.push(PanelLine::new(
+                ATTITUDE,
+                Priority::Plan,
+                Line::from(format!(
                     "pitch {} roll {}  {}",
                     bearing(v.attitude_rad.0, "nose down", "nose up"),
                     bearing(v.attitude_rad.1, "right down", "left down"),
                     v.step_line()
-                )));
-            } else {
-                out.push(Line::from(format!("{plan_line}  {}", v.step_line())));
-            }
+                )),
+            ));
             // What the body itself does: the modes that move it, and accommodation under the
             // tripods (the plan line's u v r are the stick's there).
             let body = v.body_line();
             if matches!(v.mode, 'F' | 'L' | 'A' | 'O' | 'N') || body != "body still" {
-                out.push(Line::from(body));
+                out.push(PanelLine::new("body", Priority::Plan, Line::from(body)));
             }
         }
         if let Some(f) = &self.feedback {
@@ -533,32 +636,49 @@ impl Console {
             } else {
                 Style::new()
             };
-            out.push(Line::styled(
-                if compact {
-                    format!(
-                        "link {} dropped, {} skipped, {} watchdog",
-                        f.link_dropped_frames, f.link_skipped_bytes, watchdog
-                    )
-                } else {
-                    format!(
-                        "link: {} frames dropped, {} bytes skipped, {} watchdog stops",
-                        f.link_dropped_frames, f.link_skipped_bytes, watchdog
-                    )
-                },
-                style,
+            out.push(PanelLine::new(
+                "link",
+                Priority::Link,
+                Line::styled(
+                    if compact {
+                        format!(
+                            "link {} dropped, {} skipped, {} watchdog",
+                            f.link_dropped_frames, f.link_skipped_bytes, watchdog
+                        )
+                    } else {
+                        format!(
+                            "link: {} frames dropped, {} bytes skipped, {} watchdog stops",
+                            f.link_dropped_frames, f.link_skipped_bytes, watchdog
+                        )
+                    },
+                    style,
+                ),
             ));
         }
-        for e in &self.events {
-            out.push(Line::styled(e.clone(), Style::new().fg(Color::Yellow)));
+        let n = self.events.len();
+        for (i, e) in self.events.iter().enumerate() {
+            // The newest event first when not all fit.
+            out.push(
+                PanelLine::new(
+                    format!("event {e}"),
+                    Priority::Event,
+                    Line::styled(e.clone(), Style::new().fg(Color::Yellow)),
+                )
+                .rank(n - i),
+            );
         }
         if let Some(k) = &self.last_key {
-            out.push(match &k.answer {
-                Some(why) => Line::styled(
-                    format!("last key {}: {why}", printable(k.key)),
-                    Style::new().fg(Color::Yellow),
-                ),
-                None => Line::from(format!("last key {}", printable(k.key))),
-            });
+            out.push(PanelLine::new(
+                "last key",
+                Priority::LastKey,
+                match &k.answer {
+                    Some(why) => Line::styled(
+                        format!("last key {}: {why}", printable(k.key)),
+                        Style::new().fg(Color::Yellow),
+                    ),
+                    None => Line::from(format!("last key {}", printable(k.key))),
+                },
+            ));
         }
         out
     }
@@ -673,6 +793,82 @@ pub(crate) fn zeroed_feedback(plan: &Plan) -> Feedback {
 
 /// The top view: body X up the screen, body Y to the left (canvas x = -Y, y = X), square on a
 /// terminal whose cells are about twice as tall as wide.
+/// The panel line of pitch and roll in words.
+const ATTITUDE: &str = "attitude";
+
+/// Rows of each side view (pitch, roll).
+const SIDE_ROWS: u16 = 8;
+
+/// How much a line of the vehicle panel matters: a panel too small for all of them shows the
+/// first kinds first (the mode pane, below the panel, comes last of all).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Priority {
+    Mode,
+    Warning,
+    State,
+    Input,
+    Plan,
+    Link,
+    Event,
+    LastKey,
+}
+
+/// One line of the vehicle panel: what kind it is, how much it matters, and the line.
+struct PanelLine {
+    id: String,
+    priority: Priority,
+    /// Within its priority, lower first (the newest event before older ones).
+    rank: usize,
+    line: Line<'static>,
+}
+
+impl PanelLine {
+    fn new(id: impl Into<String>, priority: Priority, line: Line<'static>) -> PanelLine {
+        PanelLine {
+            id: id.into(),
+            priority,
+            rank: 0,
+            line,
+        }
+    }
+
+    fn rank(mut self, rank: usize) -> PanelLine {
+        self.rank = rank;
+        self
+    }
+}
+
+/// The lines that fit in `rows`, the most important first, shown in their own order; and how
+/// many did not fit (then the last row is kept to say so).
+fn fit(lines: Vec<PanelLine>, rows: usize) -> (Vec<PanelLine>, usize) {
+    if lines.len() <= rows {
+        return (lines, 0);
+    }
+    let room = rows.saturating_sub(1);
+    let mut order: Vec<usize> = (0..lines.len()).collect();
+    order.sort_by_key(|&i| (lines[i].priority, lines[i].rank, i));
+    let mut keep = vec![false; lines.len()];
+    for &i in order.iter().take(room) {
+        keep[i] = true;
+    }
+    let hidden = lines.len() - room;
+    let kept = lines
+        .into_iter()
+        .zip(keep)
+        .filter_map(|(l, k)| k.then_some(l))
+        .collect();
+    (kept, hidden)
+}
+
+/// A frame's layout ([`Console::shown_at`]).
+struct FrameLayout {
+    top_share: u16,
+    sides: bool,
+    lines: Vec<PanelLine>,
+    hidden: usize,
+    pane: bool,
+}
+
 /// The joystick assignment's marks on the top view: the turning centre, Vertut's heading.
 const ASSIGNMENT_MARK: Color = Color::Magenta;
 
@@ -1056,6 +1252,66 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn every_size_shows_at_least_what_the_next_smaller_one_shows() {
+        let mut c = Console::new(vehicle()).with_clock(RunClock {
+            dt_s: 0.01,
+            script_end_tick: Some(9_000),
+        });
+        let mut p = plan(Warnings::BODY_LIMIT);
+        p.special_section = 1;
+        p.governor_cut = 0.3;
+        c.plan(p);
+        c.command(command(b'D', 0, 0, Driver::Script, [0.1, 0.5, 0.0]));
+        c.feedback(zeroed_feedback(&p));
+        for k in 0..3 {
+            c.push_event(format!("tick {k}: an event"));
+        }
+        c.key_sent('D');
+        let sizes = [(60, 20), (80, 24), (100, 30), (120, 40), (160, 48)];
+        let shown: Vec<Vec<String>> = sizes.iter().map(|&(w, h)| c.shown_at(w, h)).collect();
+        for (k, pair) in shown.windows(2).enumerate() {
+            for id in &pair[0] {
+                assert!(
+                    pair[1].contains(id),
+                    "{:?} shows {id:?}, {:?} does not: {:?} vs {:?}",
+                    sizes[k],
+                    sizes[k + 1],
+                    pair[0],
+                    pair[1]
+                );
+            }
+        }
+        // Even 80x24 shows the mode, warnings and states, the input and the plan; 100x30 the
+        // events and the last key as well (it showed neither).
+        for id in ["head", "warning BODY LIMIT", "input 0", "plan"] {
+            assert!(
+                shown[1].iter().any(|s| s == id),
+                "80x24 lacks {id}: {:?}",
+                shown[1]
+            );
+        }
+        assert!(
+            shown[1].iter().any(|s| s.starts_with("state ")),
+            "{:?}",
+            shown[1]
+        );
+        for id in ["event tick 2: an event", "last key"] {
+            assert!(
+                shown[2].iter().any(|s| s == id),
+                "100x30 lacks {id}: {:?}",
+                shown[2]
+            );
+        }
+        assert!(shown[4].iter().any(|s| s == "mode pane"), "{:?}", shown[4]);
+        // No line wraps: each is one row, cut at the panel's edge.
+        let screen80 = screen(&mut c, 80, 24);
+        assert!(
+            screen80.lines().all(|l| l.chars().count() == 80),
+            "{screen80}"
+        );
+    }
+
+    #[test]
     fn before_the_first_plan_the_console_says_it_waits() {
         let mut c = Console::new(vehicle());
         let s = screen(&mut c, 120, 40);
@@ -1170,9 +1426,9 @@ pub(crate) mod tests {
         let lines = c.lines(c.view().as_ref(), false);
         let line = lines
             .iter()
-            .find(|l| l.to_string().starts_with("TIPPED"))
+            .find(|l| l.line.to_string().starts_with("TIPPED"))
             .expect("a line of its own");
-        assert_eq!(line.style.fg, Some(Color::Red));
+        assert_eq!(line.line.style.fg, Some(Color::Red));
     }
 
     #[test]
