@@ -475,10 +475,17 @@ impl std::fmt::Display for Profile {
 impl Profile {
     /// Histograms of the stages as an SVG figure (log-spaced bins, counts on a log axis).
     pub fn svg(&self, title: &str) -> String {
+        // Room on the right for the last decade's label, centred on the axis's end.
         let (w, panel_h, left, top) = (760.0, 120.0, 70.0, 40.0);
-        let plot_w = w - left - 20.0;
+        let plot_w = w - left - 40.0;
         let timeline_h = 150.0;
-        let h = top + panel_h * STAGES.len() as f64 + 40.0 + timeline_h;
+        // A stage the run never had (the servo bus's, on the OSU data link) has no panel.
+        let shown: Vec<&(&'static str, Histogram)> = self
+            .histograms
+            .iter()
+            .filter(|(_, h)| h.count() > 0)
+            .collect();
+        let h = top + panel_h * shown.len() as f64 + 40.0 + timeline_h;
         let all: Vec<f64> = self
             .histograms
             .iter()
@@ -504,7 +511,7 @@ impl Profile {
             self.deadline_misses
         );
         let bins = 60;
-        for (i, (name, histogram)) in self.histograms.iter().enumerate() {
+        for (i, (name, histogram)) in shown.into_iter().enumerate() {
             let y0 = top + panel_h * i as f64;
             let base = y0 + panel_h - 25.0;
             let mut counts = vec![0usize; bins];
@@ -783,6 +790,23 @@ mod tests {
         let svg = p.svg("x");
         assert!(svg.starts_with("<svg") && svg.ends_with("</svg>"));
         assert_eq!(svg.matches("feedback_to_plan (").count(), 1);
+        // A run without a servo bus has no bus panel.
+        assert_eq!(p.stages["bus"].p50, 0.0);
+        assert!(!svg.contains(">bus ("), "an empty bus panel");
+        // Every label, centred or not, within the figure's width.
+        let width: f64 = 760.0;
+        for piece in svg.split("<text x=\"").skip(1) {
+            let x: f64 = piece
+                .split('"')
+                .next()
+                .unwrap_or("0")
+                .parse()
+                .unwrap_or(0.0);
+            assert!(
+                x <= width - 15.0,
+                "a label at x = {x} is cut at the right edge"
+            );
+        }
     }
 
     #[test]

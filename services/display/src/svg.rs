@@ -29,7 +29,7 @@ impl TopView {
         let mut s = String::new();
         let _ = write!(
             s,
-            r##"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="DejaVu Sans, sans-serif"><rect width="100%" height="100%" fill="white"/><rect x="20" y="20" width="{view}" height="{view}" fill="none" stroke="#bbb"/>"##
+            r##"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="DejaVu Sans, sans-serif"><rect width="100%" height="100%" fill="white"/><rect x="20" y="20" width="{view}" height="{view}" fill="none" stroke="#bbb"/><text x="26" y="36" font-size="13">top view (front up)</text>"##
         );
         for (c, r) in &self.reach {
             let (x, y) = px(c[0], c[1]);
@@ -147,10 +147,16 @@ impl TopView {
             let (c, sn) = (angle.cos(), angle.sin());
             let _ = write!(
                 s,
-                r##"<rect x="{left}" y="{top}" width="{width}" height="{height}" fill="none" stroke="#bbb"/><text x="{:.1}" y="{:.1}" font-size="13">{label} {:+.1} deg</text>"##,
+                r##"<rect x="{left}" y="{top}" width="{width}" height="{height}" fill="none" stroke="#bbb"/><text x="{:.1}" y="{:.1}" font-size="13">{label} {:+.1} deg</text><text x="{:.1}" y="{:.1}" font-size="11" fill="#666">{}</text><text x="{:.1}" y="{:.1}" font-size="11" fill="#666" text-anchor="end">{}</text>"##,
                 left + 6.0,
                 top + 16.0,
-                angle.to_degrees()
+                angle.to_degrees(),
+                left + 6.0,
+                top + height - 6.0,
+                if axis == 0 { "rear" } else { "left" },
+                left + width - 6.0,
+                top + height - 6.0,
+                if axis == 0 { "front" } else { "right" },
             );
             let half = extent * 0.6;
             let _ = write!(
@@ -197,6 +203,11 @@ impl TopView {
                 lines.push(format!("static margin {:.1} mm", sm * 1e3));
             }
             None => lines.push("ESM -, static margin -".into()),
+        }
+        // What the body does, as the console says it.
+        let body = self.body_line();
+        if matches!(self.mode, 'F' | 'L' | 'A' | 'O' | 'N') || body != "body still" {
+            lines.push(body);
         }
         let numbers = lines.len();
         lines.extend(self.warnings.iter().cloned());
