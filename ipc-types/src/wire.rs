@@ -150,6 +150,9 @@ wire_enum! {
         /// The flight recorder wrote a snapshot (`[recording] mode = "snapshot"`): value: its
         /// first replayable tick, or -1 without one; text: the file and its trigger.
         SnapshotWritten = 19,
+        /// A servo bus's torque went on (value 1: the servos hold their goals) or off (value 0:
+        /// the watchdog, no Joints), for the console to say.
+        Torque = 20,
     }
 }
 

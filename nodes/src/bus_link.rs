@@ -237,7 +237,15 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
             }
         }
     }
-    tracing::info!("torque on: 18 servos hold their goals");
+    tracing::info!(evented = true, "torque on: 18 servos hold their goals");
+    // As an Event too: the console says it while it owns the terminal.
+    events.publish(msg::Event::new(
+        0,
+        msg::EventKind::Torque,
+        Source::Link,
+        1,
+        "torque on: 18 servos hold their goals",
+    ))?;
     let mut fb = msg::Feedback::default();
     // A restarted link is handed the servo stage's last Joints: the run goes on from its
     // tick. A new run has none, and starts with Feedback(0).
@@ -261,6 +269,7 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
     let mut recorded: Option<u64> = None;
     let mut next_read = Instant::now() + a.period;
     let mut last_joints = Instant::now();
+    let mut last_tick = 0;
     let wait = if a.lockstep {
         a.watchdog
     } else {
@@ -282,6 +291,7 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
             }
             let received_ns = monotonic_ns();
             last_joints = Instant::now();
+            last_tick = j.stamp.tick;
             bus.goals(&mut line, &j)?;
             let write_ns = monotonic_ns() - received_ns;
             if a.lockstep {
@@ -301,8 +311,15 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
         }
         if !a.lockstep {
             if last_joints.elapsed() > a.watchdog && bus.torque_on() {
-                tracing::warn!("no Joints for {:?}: torque off", a.watchdog);
+                tracing::warn!(evented = true, "no Joints for {:?}: torque off", a.watchdog);
                 bus.watchdog(&mut line)?;
+                events.publish(msg::Event::new(
+                    last_tick,
+                    msg::EventKind::Torque,
+                    Source::Link,
+                    0,
+                    "no Joints: torque off (the watchdog)",
+                ))?;
             }
             if Instant::now() >= next_read {
                 next_read += a.period;

@@ -98,6 +98,10 @@ pub struct Console {
     /// The run's clock: its tick period, s, and the script's end when the run waits for its
     /// driver (the countdown); none: ticks only.
     clock: Option<RunClock>,
+    /// A servo bus's torque, as its link's events say (none: not a servo bus, or not said).
+    torque_on: Option<bool>,
+    /// A servo bus's faults so far, by servo ID (its link's ServoFault events).
+    servo_faults: std::collections::BTreeMap<i64, u32>,
 }
 
 /// What the console knows of the run's time.
@@ -132,6 +136,8 @@ impl Console {
             held: Vec::new(),
             counters: None,
             clock: None,
+            torque_on: None,
+            servo_faults: std::collections::BTreeMap::new(),
         }
     }
 
@@ -226,6 +232,12 @@ impl Console {
         use hexapod_ipc_types::EventKind as K;
         if [K::MachineStall as u32, K::StallProbe as u32].contains(&e.kind) {
             return;
+        }
+        if e.kind == K::Torque as u32 {
+            self.torque_on = Some(e.value != 0);
+        }
+        if e.kind == K::ServoFault as u32 {
+            *self.servo_faults.entry(e.value).or_default() += 1;
         }
         self.push_event(format!("tick {}: {}", e.stamp.tick, e.text()));
     }
@@ -629,7 +641,50 @@ impl Console {
                 out.push(PanelLine::new("body", Priority::Plan, Line::from(body)));
             }
         }
-        if let Some(f) = &self.feedback {
+        // A servo bus: its own counters, not the OSU data link's.
+        if let Some(bus) = self.link.filter(|s| {
+            s.bus_round_trip_ns + s.bus_timeouts + s.bus_bad_checksums + s.bus_servo_errors > 0
+        }) {
+            let troubled = bus.bus_timeouts + bus.bus_bad_checksums + bus.bus_servo_errors > 0;
+            let torque = match self.torque_on {
+                Some(true) => "torque on, ",
+                Some(false) => "TORQUE OFF, ",
+                None => "",
+            };
+            out.push(PanelLine::new(
+                "link",
+                Priority::Link,
+                Line::styled(
+                    format!(
+                        "bus {:.2} ms, {torque}{} timeouts, {} bad, {} servo errors",
+                        bus.bus_round_trip_ns as f64 / 1e6,
+                        bus.bus_timeouts,
+                        bus.bus_bad_checksums,
+                        bus.bus_servo_errors
+                    ),
+                    if troubled || self.torque_on == Some(false) {
+                        Style::new().fg(Color::Yellow)
+                    } else {
+                        Style::new()
+                    },
+                ),
+            ));
+            if !self.servo_faults.is_empty() {
+                let by: Vec<String> = self
+                    .servo_faults
+                    .iter()
+                    .map(|(id, n)| format!("{id} x{n}"))
+                    .collect();
+                out.push(PanelLine::new(
+                    "servo faults",
+                    Priority::Link,
+                    Line::styled(
+                        format!("faults by servo: {}", by.join(", ")),
+                        Style::new().fg(Color::Yellow),
+                    ),
+                ));
+            }
+        } else if let Some(f) = &self.feedback {
             let watchdog = self.link.map_or(0, |s| s.deadline_misses);
             let style = if f.link_dropped_frames + f.link_skipped_bytes + watchdog > 0 {
                 Style::new().fg(Color::Yellow)
@@ -1688,6 +1743,44 @@ pub(crate) mod tests {
         cmd.assignment = 1;
         c.command(cmd);
         assert!(!top(&mut c).contains('H'), "velocity: neither");
+    }
+
+    #[test]
+    fn a_servo_bus_shows_its_own_counters_torque_and_faults_by_servo() {
+        use hexapod_ipc_types::EventKind;
+        let mut c = Console::new(vehicle());
+        c.plan(plan(0));
+        c.feedback(zeroed_feedback(&plan(0)));
+        c.status(Status {
+            service: Source::Link as u32,
+            bus_round_trip_ns: 1_800_000,
+            ..Status::default()
+        });
+        let s = screen(&mut c, 200, 55);
+        assert!(
+            s.contains("bus 1.80 ms, 0 timeouts, 0 bad, 0 servo errors"),
+            "{s}"
+        );
+        assert!(
+            !s.contains("frames dropped"),
+            "not the OSU link's counters: {s}"
+        );
+        let event = |kind: EventKind, value: i64, text: &str| {
+            hexapod_ipc_types::Event::new(5, kind, Source::Link, value, text)
+        };
+        c.event(event(EventKind::Torque, 1, "torque on"));
+        for _ in 0..2 {
+            c.event(event(
+                EventKind::ServoFault,
+                7,
+                "servo 7 (leg 3 knee): no answer",
+            ));
+        }
+        let s = screen(&mut c, 200, 55);
+        assert!(s.contains("bus 1.80 ms, torque on, 0 timeouts"), "{s}");
+        assert!(s.contains("faults by servo: 7 x2"), "{s}");
+        c.event(event(EventKind::Torque, 0, "no Joints: torque off"));
+        assert!(screen(&mut c, 200, 55).contains("TORQUE OFF"));
     }
 
     #[test]
