@@ -1699,7 +1699,8 @@ pub(crate) mod tests {
         // Walking level: the walk is the plan line's, no body line.
         p.body_linear_m_s.z = 0.0;
         c.plan(p);
-        assert!(!screen(&mut c, 200, 55).contains("body "));
+        let s = screen(&mut c, 200, 55);
+        assert!(!s.contains("body z") && !s.contains("body still"), "{s}");
     }
 
     #[test]

@@ -60,6 +60,8 @@ pub fn pane(mode: char, sub_mode: u8, leg: u8, normalized: bool) -> Vec<String> 
         ],
         'D' => vec![
             "Dual Tripod: the stick walks the body, fore/aft u, lateral v, twist r.".into(),
+            "In the body frame u is + forward, v + left (the stick's right is -v), r + turning left."
+                .into(),
             "Arrows and < > step the stick, space centres it; + - step height.".into(),
             "J changes the joystick assignment (velocity, turning centre, Vertut).".into(),
         ],
