@@ -2,11 +2,17 @@
 CARGO ?= cargo
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: deps test run bench fmt figures golden gait-bench-rough bench-teleop-flood bench-recording soak-recording
+.PHONY: deps deps-run test run bench fmt figures golden gait-bench-rough bench-teleop-flood bench-recording soak-recording
 
+## What the tests need (and what running needs): system packages, then Foxglove's client
+## libraries for the Foxglove test.
 deps:
-	@scripts/ensure-deps.sh
+	@scripts/ensure-deps.sh test
 	@cd tests/foxglove-client && npm ci --no-audit --no-fund --ignore-scripts --loglevel=error
+
+## What building and running the stack needs, and nothing more.
+deps-run:
+	@scripts/ensure-deps.sh run
 
 ## Everything CI checks: formatting, lints, and the whole test suite. The service binaries are
 ## built first: the end-to-end test runs them as separate processes.
@@ -18,7 +24,7 @@ test: deps
 
 ## The main job: the process graph with the simulated vehicle on the default demo scenario, in
 ## real time, recorded under recordings/runs/.
-run: deps
+run: deps-run
 	$(CARGO) build --workspace --bins --release --locked
 	target/release/hexapod run --config configs/graph.toml
 
@@ -32,24 +38,24 @@ bench: deps
 fmt:
 	$(CARGO) fmt --all
 
-## The control path's latency with and without a Foxglove /cmd_vel flood (README, "Reliability").
+## The control path's latency with and without a Foxglove /cmd_vel flood (docs/reference.md, "Reliability").
 bench-teleop-flood: deps
 	$(CARGO) build --workspace --bins --release --locked
 	scripts/teleop-flood-bench.sh 2 --config configs/graph.toml --headless
 
-## What recording costs by mode (README, "Recording for the field"): ten minutes of walking
+## What recording costs by mode (docs/reference.md, "Recording for the field"): ten minutes of walking
 ## recorded continuously, as a series within a budget, and as a flight recorder.
 bench-recording: deps
 	$(CARGO) build --workspace --bins --release --locked
 	scripts/recording-bench.sh 600 50
 
-## An hour of simulated driving recorded in 60 s parts within 50 MB (README, "Recording for the
+## An hour of simulated driving recorded in 60 s parts within 50 MB (docs/reference.md, "Recording for the
 ## field"): the series stays within its budget, with a rotation event for every part it drops.
 soak-recording: deps
 	$(CARGO) build --workspace --bins --release --locked
 	scripts/recording-bench.sh 3600 50
 
-## The rough-terrain suite of the gait benchmark (README, "The rough-terrain suite"): steps,
+## The rough-terrain suite of the gait benchmark (docs/reference.md, "The rough-terrain suite"): steps,
 ## ditches, rocks and inclines past the step height, every vehicle.
 gait-bench-rough: deps
 	$(CARGO) build --workspace --bins --release --locked

@@ -5,13 +5,21 @@ set -euo pipefail
 # fonts-dejavu-core: the font of the rendered figures (hexapod esm --plot OUT.png).
 # tmux: the console test drives the operator console in a tmux pane.
 # time: GNU time measures the peak memory of the recording tools (launcher/tests/bounded_memory.rs).
-packages=(libudev-dev pkg-config fonts-dejavu-core tmux time)
+# Usage: ensure-deps.sh [run|test]: `run`, what building and running the stack needs (the
+# gamepad's and the serial port's libudev); `test` (the default), that and what the tests need.
+mode=${1:-test}
+packages=(libudev-dev pkg-config)
+if [ "$mode" = test ]; then
+  packages+=(fonts-dejavu-core tmux time)
+fi
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
 # Node.js and npm: the Foxglove test runs Foxglove's own client library (tests/foxglove-client).
-command -v node >/dev/null 2>&1 && command -v npm >/dev/null 2>&1 || missing+=(nodejs npm)
+if [ "$mode" = test ]; then
+  command -v node >/dev/null 2>&1 && command -v npm >/dev/null 2>&1 || missing+=(nodejs npm)
+fi
 [ ${#missing[@]} -eq 0 ] && exit 0
 if [ "$(id -u)" -eq 0 ]; then
   echo "ensure-deps: installing ${missing[*]}"

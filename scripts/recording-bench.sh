@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# What recording costs in memory and on disk, by mode (README, "Recording for the field"): the
+# What recording costs in memory and on disk, by mode (docs/reference.md, "Recording for the field"): the
 # default walk for SECONDS of the run (default 600) in lockstep, at 100 Hz with the 3D view,
 # recorded continuously, as a series of 60 s parts within a budget of BUDGET_MB (default 50), and
 # as a flight recorder keeping 30 s. Prints a row a mode: the launcher's peak resident memory

@@ -1,5 +1,6 @@
-//! The README is the operator's manual: every word the console can show is in its glossary, and
-//! every key the console publishes, and every mode, is in its table of keys.
+//! The README is the operator's manual: every key the console publishes, and every mode, is in
+//! its table of keys; and every word the console can show is in the glossary it links
+//! (docs/glossary.md).
 #![allow(clippy::unwrap_used)] // a test: a panic is the test failing
 
 use hexapod_display::keys::OPERATOR_KEYS;
@@ -17,9 +18,18 @@ fn readme() -> String {
     std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).unwrap()
 }
 
+fn glossary() -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/glossary.md"))
+        .unwrap()
+}
+
 #[test]
 fn every_warning_and_state_the_console_shows_is_in_the_glossary() {
-    let glossary = section(&readme(), "Glossary");
+    assert!(
+        readme().contains("(docs/glossary.md)"),
+        "the README links the glossary"
+    );
+    let glossary = section(&glossary(), "Glossary");
     let mut words = Warnings::every_word();
     words.extend([
         "LIMITED",
@@ -41,7 +51,7 @@ fn every_warning_and_state_the_console_shows_is_in_the_glossary() {
     for w in words {
         assert!(
             glossary.contains(&format!("**{w}")),
-            "{w:?} is not explained in the README's glossary"
+            "{w:?} is not explained in the glossary"
         );
     }
 }
@@ -64,7 +74,15 @@ fn every_key_and_mode_is_in_the_key_table() {
             "mode {mode} ({name}) is not in the table"
         );
     }
-    for heading in ["Operator quick start", "The console", "Glossary"] {
+    for heading in [
+        "Operator quick start",
+        "The console",
+        "The two commands",
+        "Driving a real robot",
+    ] {
         section(&readme(), heading);
     }
+    // An operator's ten minutes: the README is short, the rest is in docs/.
+    let lines = readme().lines().count();
+    assert!(lines <= 300, "the README is {lines} lines");
 }
