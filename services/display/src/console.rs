@@ -452,9 +452,24 @@ impl Console {
             }
         }
         let mut numbers: Vec<Line> = layout.lines.into_iter().map(|p| p.line).collect();
+        // What does not fit is said, not left out silently.
+        let help_waiting = !layout.pane && !self.mode_help_lines(view.as_ref()).is_empty();
         if layout.hidden > 0 {
             numbers.push(Line::styled(
-                format!("... {} more: a larger terminal shows them", layout.hidden),
+                format!(
+                    "... {} more{}: a larger terminal shows them",
+                    layout.hidden,
+                    if help_waiting {
+                        " and the mode pane"
+                    } else {
+                        ""
+                    }
+                ),
+                Style::new().fg(Color::DarkGray),
+            ));
+        } else if help_waiting && numbers.len() + 2 < usize::from(panel.height) {
+            numbers.push(Line::styled(
+                "the mode pane: a taller terminal shows it",
                 Style::new().fg(Color::DarkGray),
             ));
         }

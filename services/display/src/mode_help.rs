@@ -99,8 +99,17 @@ pub fn pane(mode: char, sub_mode: u8, leg: u8, normalized: bool) -> Vec<String> 
         ],
         _ => vec![],
     };
-    if !normalized && !matches!(mode, 'N') {
-        out.push("Next: N first (I needs a normalized body).".into());
+    // Before Normalize Body: what it means for the mode at hand (D walks anyway, from the feet
+    // as they stand; I is refused).
+    if !normalized {
+        match mode {
+            'N' => {}
+            'D' | 'M' => out.push(
+                "Not normalized: it walks from the feet as they stand; N, then I, level the body and place the tripods first."
+                    .into(),
+            ),
+            _ => out.push("Next: N first (I needs a normalized body).".into()),
+        }
     }
     out
 }
@@ -156,6 +165,19 @@ pub fn help_line(mode: char, width: usize) -> String {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn before_normalize_d_says_it_walks_as_the_feet_stand_and_i_says_n_first() {
+        let d = pane('D', 0, 0, false).join(" ");
+        assert!(
+            d.contains("walks from the feet as they stand") && !d.contains("N first"),
+            "{d}"
+        );
+        let i = pane('I', 0, 0, false).join(" ");
+        assert!(i.contains("N first"), "{i}");
+        assert!(!pane('D', 0, 0, true).join(" ").contains("Not normalized"));
+    }
+
     use super::*;
 
     fn scale() -> JoystickScale {

@@ -19,8 +19,11 @@ fn readme() -> String {
 }
 
 fn glossary() -> String {
-    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/glossary.md"))
-        .unwrap()
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/glossary.md"
+    ))
+    .unwrap()
 }
 
 #[test]
