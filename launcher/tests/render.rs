@@ -156,7 +156,7 @@ fn a_rendered_console_frame_matches_its_reference() {
         "input script",
         "fwd +1.00",
         "J velocity",
-        "stick drives D: body u v r",
+        "stick drives D: fwd u, right -v",
         "plan u +0.028",
     ] {
         assert!(text.contains(words), "{words:?} not in the frame");

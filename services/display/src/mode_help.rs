@@ -10,8 +10,9 @@ use hexapod_vehicle::config::JoystickScale;
 pub fn stick_drives(mode: char, sub_mode: u8, leg: u8, scale: &JoystickScale) -> String {
     let mm_s = |v: f64| format!("{:.0} mm/s", v * 1e3);
     match (mode, sub_mode) {
+        // The body frame's signs said where the stick's are: its right is the body's -v.
         ('D', _) | ('M', b'S') => format!(
-            "{}: body u v r, full stick {} {:.3} rad/s",
+            "{}: fwd u, right -v, twist r; full stick {} {:.3} rad/s",
             if mode == 'D' { "D" } else { "M/S" },
             mm_s(scale.tripod_linear_m_s),
             scale.tripod_angular_rad_s
@@ -199,7 +200,7 @@ mod tests {
         );
         assert!(stick_drives('F', 0, 1, &s).starts_with("F 1: foot 1 x y, < up > down"));
         assert!(stick_drives('L', 0, 0, &s).starts_with("L: body linear x y, twist = altitude"));
-        assert!(stick_drives('D', 0, 0, &s).contains("u v r"));
+        assert!(stick_drives('D', 0, 0, &s).contains("fwd u, right -v, twist r"));
         assert!(stick_drives('H', 0, 0, &s).contains("held"));
     }
 
