@@ -1,6 +1,7 @@
 //! Every kind of recording the stack writes is a ROS 2 recording, read by code we did not write:
 //! `rosbags` (PyPI, the ROS 2 bag library) lists every channel and deserializes every message,
-//! the standard types also with its own ROS 2 Humble type store; the official `mcap` crate finds
+//! the standard types also with its own ROS 2 Humble type store; the official Python readers
+//! (`mcap`, `mcap-ros2-support`) decode every message too; the official `mcap` crate finds
 //! nothing in the file but ROS 2 channels under the `ros2` profile. And a series kept within a
 //! disk budget stays within it, saying what it rotated away.
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
@@ -9,7 +10,14 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{assert_success, fresh_dir, hexapod, lockstep_walk, rosbags, workspace};
+use common::{assert_success, fresh_dir, hexapod, lockstep_walk, workspace};
+
+/// rosbags' view of the files, with the official readers' count of decoded messages beside.
+fn rosbags(files: &[PathBuf]) -> serde_json::Value {
+    let mut r = common::rosbags(files);
+    r["official_decoded"] = official_decoded(files).into();
+    r
+}
 
 /// A lockstep walk of `ticks`, recorded to `record`, with `extra` flags.
 fn walk(tag: &str, ticks: u64, record: &Path, extra: &[&str]) {
@@ -57,9 +65,37 @@ fn assert_only_ros2_channels(file: &Path) {
     }
 }
 
+/// The official Python readers (`mcap` with `mcap-ros2-support`) decode every message of the
+/// files, with the schemas they carry: how many.
+fn official_decoded(files: &[PathBuf]) -> u64 {
+    let out = std::process::Command::new(common::python())
+        .args([
+            "-c",
+            "import sys\n\
+             from mcap.reader import make_reader\n\
+             from mcap_ros2.decoder import DecoderFactory\n\
+             n = 0\n\
+             for path in sys.argv[1:]:\n\
+             \x20   r = make_reader(open(path, 'rb'), decoder_factories=[DecoderFactory()])\n\
+             \x20   for s, c, m, d in r.iter_decoded_messages(log_time_order=False):\n\
+             \x20       n += 1\n\
+             print(n)",
+        ])
+        .args(files)
+        .output()
+        .unwrap();
+    assert_success(&out);
+    String::from_utf8_lossy(&out.stdout).trim().parse().unwrap()
+}
+
 /// rosbags read every message of the recording, and every topic of the control loop has some.
 fn assert_read_whole(name: &str, r: &serde_json::Value, messages: u64, with_3d: bool) {
     assert_eq!(r["errors"].as_array().unwrap().len(), 0, "{name}: {r}");
+    assert_eq!(
+        r["official_decoded"].as_u64(),
+        Some(messages),
+        "{name}: the official readers decode every message"
+    );
     assert_eq!(r["messages"].as_u64(), Some(messages), "{name}: {r}");
     let mut topics = vec![
         ("/command", "hexapod_msgs/msg/Command"),
