@@ -573,6 +573,11 @@ pub struct StepTimes {
 }
 
 impl Checker {
+    /// The tick of the plan it replayed last.
+    pub fn last_tick(&self) -> u64 {
+        self.last_plan_tick
+    }
+
     /// The replay's state after the plan it replayed last.
     pub fn checkpoint(&self) -> Checkpoint {
         Checkpoint {

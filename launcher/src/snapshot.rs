@@ -157,6 +157,8 @@ pub struct FlightRecorder {
     /// The newest tick of the blocks let go.
     evicted_through: Option<u64>,
     held_bytes: usize,
+    /// The bytes of the sealed blocks (all but the open one), kept as they come and go.
+    sealed_bytes: usize,
     /// The most held at once.
     peak_held_bytes: usize,
     newest_tick: u64,
@@ -186,6 +188,7 @@ impl FlightRecorder {
             block_ticks: ((1.0 / dt_s).round() as u64).max(1),
             evicted_through: None,
             held_bytes: 0,
+            sealed_bytes: 0,
             peak_held_bytes: 0,
             newest_tick: 0,
             // Commands a minute back: a real-time plan without a fresh one replays with the
@@ -251,7 +254,11 @@ impl FlightRecorder {
         });
         if open.last_tick >= open.first_tick + self.block_ticks {
             open.seal();
+            if open.sealed {
+                self.sealed_bytes += open.bytes();
+            }
         }
+        let open_bytes = if open.sealed { 0 } else { open.bytes() };
         // The seconds kept before a trigger, and the second after it, and the time a trigger
         // may take to arrive (a service's exit is noticed, evented and drained back late under
         // load): a snapshot holds its `snapshot_s` before its trigger's tick however late.
@@ -260,14 +267,16 @@ impl FlightRecorder {
             .saturating_sub(self.keep_ticks + 2 * self.post_ticks + TRIGGER_LATE_TICKS);
         // A block goes whole once its newest tick is older than the seconds kept.
         while self.blocks.len() > 1 && self.blocks.front().is_some_and(|b| b.last_tick < oldest) {
+            // Not the last: a sealed block.
             if let Some(b) = self.blocks.pop_front() {
+                self.sealed_bytes -= b.bytes();
                 self.evicted_through = Some(
                     self.evicted_through
                         .map_or(b.last_tick, |t| t.max(b.last_tick)),
                 );
             }
         }
-        self.held_bytes = self.blocks.iter().map(Block::bytes).sum();
+        self.held_bytes = self.sealed_bytes + open_bytes;
         self.peak_held_bytes = self.peak_held_bytes.max(self.held_bytes);
         // The checkpoints a snapshot of what is held could begin with: the oldest at or after
         // the tick before the oldest held.
@@ -295,10 +304,10 @@ impl FlightRecorder {
         if let Some(shadow) = &mut self.shadow {
             let every = self.checkpoint_every;
             let checkpoints = &mut self.checkpoints;
+            // Saved only at the ticks kept: a save serializes the planner's whole state.
             let result = shadow.take(sample, |checker| {
-                let c = checker.checkpoint();
-                if c.tick.is_multiple_of(every) {
-                    checkpoints.push_back(c);
+                if checker.last_tick().is_multiple_of(every) {
+                    checkpoints.push_back(checker.checkpoint());
                 }
             });
             let stopped = match result {

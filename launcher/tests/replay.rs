@@ -506,7 +506,7 @@ fn a_replay_resumed_from_a_checkpoint_replays_the_rest_identically() {
         for (_, s) in &run.samples {
             whole
                 .take(s, |c| {
-                    if saved.is_none() && c.checkpoint().tick == at {
+                    if saved.is_none() && c.last_tick() == at {
                         saved = Some(c.checkpoint().encode());
                     }
                 })
