@@ -75,10 +75,30 @@ pub enum Replace {
     Same,
 }
 
-fn write_marker(w: &mut Ros2Writer, e: &SceneEntity, id: i32, action: i32, m: &Marker) {
-    let stamp = e.timestamp.map_or(0, |s| s.total_nanos());
-    w.header(stamp, &e.frame_id);
-    w.string(&e.id);
+/// Where a marker goes: its entity's stamp, frame and lock, under a namespace.
+#[derive(Clone, Copy)]
+struct Ns<'a> {
+    stamp_ns: u64,
+    frame_id: &'a str,
+    frame_locked: bool,
+    ns: &'a str,
+}
+
+impl<'a> Ns<'a> {
+    /// An entity's own namespace.
+    fn of(e: &'a SceneEntity) -> Ns<'a> {
+        Ns {
+            stamp_ns: e.timestamp.map_or(0, |s| s.total_nanos()),
+            frame_id: &e.frame_id,
+            frame_locked: e.frame_locked,
+            ns: &e.id,
+        }
+    }
+}
+
+fn write_marker(w: &mut Ros2Writer, e: Ns<'_>, id: i32, action: i32, m: &Marker) {
+    w.header(e.stamp_ns, e.frame_id);
+    w.string(e.ns);
     w.i32(id);
     w.i32(m.kind as i32);
     w.i32(action);
@@ -328,11 +348,19 @@ pub fn marker_array(update: &SceneUpdate, replace: Replace, label: Option<(u64, 
         + usize::from(labelled.is_some());
     w.u32(count as u32);
     if replace == Replace::All {
-        let first = update.entities.first().cloned().unwrap_or_default();
-        let all = SceneEntity {
-            id: String::new(),
-            ..first
-        };
+        // The DELETEALL: in the first entity's frame, of no namespace.
+        let all = update.entities.first().map_or(
+            Ns {
+                stamp_ns: 0,
+                frame_id: "",
+                frame_locked: false,
+                ns: "",
+            },
+            |e| Ns {
+                ns: "",
+                ..Ns::of(e)
+            },
+        );
         let nothing = Marker {
             kind: Kind::Cube,
             pose: None,
@@ -342,17 +370,17 @@ pub fn marker_array(update: &SceneUpdate, replace: Replace, label: Option<(u64, 
             colors: Vec::new(),
             text: String::new(),
         };
-        write_marker(&mut w, &all, 0, DELETEALL, &nothing);
+        write_marker(&mut w, all, 0, DELETEALL, &nothing);
     }
     for (e, ms) in &per_entity {
         for (id, m) in ms.iter().enumerate() {
-            write_marker(&mut w, e, id as i32, ADD, m);
+            write_marker(&mut w, Ns::of(e), id as i32, ADD, m);
         }
     }
     if let Some((e, tick)) = labelled {
-        let text = SceneEntity {
-            id: "tick".to_owned(),
-            ..e.clone()
+        let text = Ns {
+            ns: "tick",
+            ..Ns::of(e)
         };
         let white = Color {
             r: 1.0,
@@ -377,7 +405,7 @@ pub fn marker_array(update: &SceneUpdate, replace: Replace, label: Option<(u64, 
             colors: Vec::new(),
             text: format!("tick {tick}"),
         };
-        write_marker(&mut w, &text, 0, ADD, &m);
+        write_marker(&mut w, text, 0, ADD, &m);
     }
     w.finish()
 }
