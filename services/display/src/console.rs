@@ -385,10 +385,12 @@ impl Console {
         let (lines, hidden) = fit(lines, inner);
         let pane = !help_lines.is_empty() && inner >= lines.len() + help_rows + 3;
         FrameLayout {
+            view,
             top_share,
             sides,
             lines,
             hidden,
+            help_lines,
             pane,
         }
     }
@@ -413,7 +415,7 @@ impl Console {
         let layout = self.layout(area);
         let [main, help] =
             Layout::vertical([Constraint::Min(3), Constraint::Length(1)]).areas(area);
-        let view = self.view();
+        let view = layout.view;
         let mode = view.as_ref().map_or('H', |v| v.mode);
         frame.render_widget(
             Paragraph::new(mode_help::help_line(mode, usize::from(area.width)))
@@ -453,7 +455,7 @@ impl Console {
         }
         let mut numbers: Vec<Line> = layout.lines.into_iter().map(|p| p.line).collect();
         // What does not fit is said, not left out silently.
-        let help_waiting = !layout.pane && !self.mode_help_lines(view.as_ref()).is_empty();
+        let help_waiting = !layout.pane && !layout.help_lines.is_empty();
         if layout.hidden > 0 {
             numbers.push(Line::styled(
                 format!(
@@ -480,7 +482,7 @@ impl Console {
                 panel,
             );
         } else {
-            let help_lines = self.mode_help_lines(view.as_ref());
+            let help_lines = layout.help_lines;
             let width = usize::from(panel.width.saturating_sub(2).max(1));
             let numbers_rows = numbers.len() as u16;
             let help_rows = rows(&help_lines, width);
@@ -932,10 +934,14 @@ fn fit(lines: Vec<PanelLine>, rows: usize) -> (Vec<PanelLine>, usize) {
 
 /// A frame's layout ([`Console::shown_at`]).
 struct FrameLayout {
+    /// The top view of the newest plan, drawn from (none before the first).
+    view: Option<TopView>,
     top_share: u16,
     sides: bool,
     lines: Vec<PanelLine>,
     hidden: usize,
+    /// The mode pane's lines, shown when `pane`.
+    help_lines: Vec<Line<'static>>,
     pane: bool,
 }
 

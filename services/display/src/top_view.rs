@@ -247,25 +247,23 @@ impl TopView {
         if matches!(self.mode, 'D' | 'M') {
             (lin[0], lin[1], ang[2]) = (0.0, 0.0, 0.0);
         }
-        let mut parts = Vec::new();
-        let moving: Vec<String> = ["x", "y", "z"]
-            .iter()
-            .zip(lin)
-            .filter(|(_, r)| r.abs() > STILL)
-            .map(|(n, r)| format!("{n} {r:+.3}"))
-            .collect();
-        if !moving.is_empty() {
-            parts.push(format!("{} m/s", moving.join(" ")));
-        }
-        let turning: Vec<String> = ["roll", "pitch", "yaw"]
-            .iter()
-            .zip(ang)
-            .filter(|(_, r)| r.abs() > STILL)
-            .map(|(n, r)| format!("{n} {r:+.3}"))
-            .collect();
-        if !turning.is_empty() {
-            parts.push(format!("{} rad/s", turning.join(" ")));
-        }
+        // The axes that move, with their unit, or none.
+        let moving = |names: [&str; 3], rates: [f64; 3], unit: &str| {
+            let axes: Vec<String> = names
+                .iter()
+                .zip(rates)
+                .filter(|(_, r)| r.abs() > STILL)
+                .map(|(n, r)| format!("{n} {r:+.3}"))
+                .collect();
+            (!axes.is_empty()).then(|| format!("{} {unit}", axes.join(" ")))
+        };
+        let parts: Vec<String> = [
+            moving(["x", "y", "z"], lin, "m/s"),
+            moving(["roll", "pitch", "yaw"], ang, "rad/s"),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
         if parts.is_empty() {
             "body still".to_owned()
         } else {
