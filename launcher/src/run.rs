@@ -495,28 +495,22 @@ impl Sink<'_> {
     /// Records a log line as `/log` (`foxglove.Log`) at `tick`. A log line is not worth a
     /// fault: one that cannot be written is left out (a raw topic's write reports the error).
     pub(crate) fn log(&mut self, line: &crate::service_log::LogLine, tick: u64) {
-        if let Some((f, _, _)) = self.flight.as_mut() {
-            let now = monotonic_ns();
-            self.view_seq = self.view_seq.wrapping_add(1);
-            f.hold(
-                crate::snapshot::Channel::Raw(crate::service_log::LOG_TOPIC),
-                tick,
-                self.view_seq,
-                now,
-                now,
-                line.encoded(tick, now),
-            );
-            return;
-        }
-        let Some(rec) = self.rec.as_mut() else {
-            return;
-        };
-        let Some(id) = rec.raw_channel(crate::service_log::LOG_TOPIC) else {
-            return;
-        };
         let now = monotonic_ns();
-        self.view_seq = self.view_seq.wrapping_add(1);
-        let _ = rec.write_raw(id, self.view_seq, now, &line.encoded(tick, now));
+        let _ = self.raw_out().put(
+            crate::service_log::LOG_TOPIC,
+            tick,
+            now,
+            line.encoded(tick, now),
+        );
+    }
+
+    /// Where a raw channel's message goes now (see [`RawOut`]).
+    fn raw_out(&mut self) -> RawOut<'_> {
+        RawOut {
+            rec: self.rec.as_mut(),
+            flight: self.flight.as_mut().map(|(f, _, _)| f),
+            seq: &mut self.view_seq,
+        }
     }
 
     /// Feeds the 3D view a plan, feedback or truth (a no-op when not recording).
@@ -534,43 +528,19 @@ impl Sink<'_> {
         };
         let now = monotonic_ns();
         let every = *every;
-        let seq = &mut self.view_seq;
-        // Each frame written as it is drawn: a backlog's frames are never held at once.
-        if let Some((f, _, _)) = self.flight.as_mut() {
-            let held = view.draw_ready(
-                now,
-                |t| t % every == 0,
-                |tick, messages| {
-                    for (topic, data) in messages {
-                        *seq = seq.wrapping_add(1);
-                        f.hold(
-                            crate::snapshot::Channel::Raw(topic),
-                            tick,
-                            *seq,
-                            now,
-                            now,
-                            data,
-                        );
-                    }
-                    Ok::<(), std::convert::Infallible>(())
-                },
-            );
-            held.unwrap_or_else(|e| match e {});
-            return Ok(None);
-        }
-        let Some(rec) = self.rec.as_mut() else {
-            return Ok(None);
+        let mut out = RawOut {
+            rec: self.rec.as_mut(),
+            flight: self.flight.as_mut().map(|(f, _, _)| f),
+            seq: &mut self.view_seq,
         };
+        // Each frame written (or held) as it is drawn: a backlog's frames are never held at
+        // once.
         let written = view.draw_ready(
             now,
             |t| t % every == 0,
             |tick, messages| {
-                for (topic, data) in &messages {
-                    let Some(id) = rec.raw_channel(topic) else {
-                        continue;
-                    };
-                    *seq = seq.wrapping_add(1);
-                    rec.write_raw(id, *seq, now, data)
+                for (topic, data) in messages {
+                    out.put(topic, tick, now, data)
                         .map_err(|e| (tick, e.to_string()))?;
                 }
                 Ok(())
@@ -760,6 +730,46 @@ impl Sink<'_> {
                 let _ = r.write(topics::EVENT, &e, monotonic_ns());
             }
         }
+    }
+}
+
+/// Where the messages of the raw channels (the 3D view's, the log's) go: the flight
+/// recorder holds them, or the recorder writes them, under one sequence of numbers.
+struct RawOut<'a> {
+    rec: Option<&'a mut Recorder<std::io::BufWriter<std::fs::File>>>,
+    flight: Option<&'a mut crate::snapshot::FlightRecorder>,
+    seq: &'a mut u32,
+}
+
+impl RawOut<'_> {
+    /// One message of `topic` for `tick`, received at `now` (ns).
+    fn put(
+        &mut self,
+        topic: &'static str,
+        tick: u64,
+        now: u64,
+        data: Vec<u8>,
+    ) -> Result<(), hexapod_recording::RecorderError> {
+        if let Some(f) = self.flight.as_mut() {
+            *self.seq = self.seq.wrapping_add(1);
+            f.hold(
+                crate::snapshot::Channel::Raw(topic),
+                tick,
+                *self.seq,
+                now,
+                now,
+                data,
+            );
+            return Ok(());
+        }
+        let Some(rec) = self.rec.as_mut() else {
+            return Ok(());
+        };
+        let Some(id) = rec.raw_channel(topic) else {
+            return Ok(());
+        };
+        *self.seq = self.seq.wrapping_add(1);
+        rec.write_raw(id, *self.seq, now, &data)
     }
 }
 
