@@ -539,10 +539,17 @@ fn a_killed_split_series_is_reported_with_its_partial_part_and_checked_up_to_the
         "--record",
         record.to_str().unwrap(),
     ]);
-    let first_part = d.join("s.part001.mcap");
+    // Killed once the second part is done and the third has bytes on disk: between a part's
+    // rename and the next part's first write there is nothing partial to find.
+    let writing = || {
+        hexapod_recording::series::partial_tail(&record)
+            .filter(|_| d.join("s.part001.mcap").exists())
+            .and_then(|p| std::fs::metadata(p).ok())
+            .is_some_and(|m| m.len() > 0)
+    };
     let until = Instant::now() + Duration::from_secs(60);
-    while !first_part.exists() && Instant::now() < until {
-        std::thread::sleep(Duration::from_millis(5));
+    while !writing() && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(2));
     }
     child.kill().unwrap();
     child.wait().unwrap();
