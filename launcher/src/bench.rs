@@ -334,7 +334,7 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
      -> anyhow::Result<Profile> {
         let summary = run(&RunOptions {
             scenario: opts.scenario.clone(),
-            lockstep: false,
+            pace: hexapod_clock::Pace::RealTime,
             record,
             // The bench's own recording: each bench replaces the last.
             overwrite: true,

@@ -35,7 +35,12 @@ impl Checkpoint {
     }
 
     /// From the attachment's bytes.
-    pub fn decode(bytes: &[u8]) -> Result<Checkpoint, String> {
-        postcard::from_bytes(bytes).map_err(|e| format!("{ATTACHMENT} unreadable: {e}"))
+    pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
+        postcard::from_bytes(bytes).map_err(CheckpointError)
     }
 }
+
+/// A recording's checkpoint attachment that does not decode.
+#[derive(Debug, thiserror::Error)]
+#[error("{ATTACHMENT} unreadable: {0}")]
+pub struct CheckpointError(#[source] pub postcard::Error);

@@ -66,16 +66,50 @@ pub const MAX_TICK_HZ: f64 = 10_000.0;
 pub const MIN_TICK_HZ: f64 = 1.0;
 
 /// A tick period from the command line: finite, and between the fastest and the slowest tick.
-pub fn check_dt(dt_s: f64) -> Result<f64, String> {
+pub fn check_dt(dt_s: f64) -> Result<f64, ValueError> {
     if dt_s.is_finite() && (1.0 / MAX_TICK_HZ..=1.0 / MIN_TICK_HZ).contains(&dt_s) {
         Ok(dt_s)
     } else {
-        Err(format!(
-            "--dt {dt_s:?} must be a period in [{}, {}] s (a tick rate of {MIN_TICK_HZ} to {MAX_TICK_HZ} Hz)",
-            1.0 / MAX_TICK_HZ,
-            1.0 / MIN_TICK_HZ
-        ))
+        Err(ValueError::Dt(dt_s))
     }
+}
+
+/// A value of the graph file or of a flag that the run does not take.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ValueError {
+    /// `--dt` outside the tick rates a run may have.
+    #[error(
+        "--dt {0:?} must be a period in [{min}, {max}] s (a tick rate of {MIN_TICK_HZ} to {MAX_TICK_HZ} Hz)",
+        min = 1.0 / MAX_TICK_HZ,
+        max = 1.0 / MIN_TICK_HZ
+    )]
+    Dt(f64),
+    /// A number outside its [`bounds`] (the values as written, `{:?}`).
+    #[error("{key} = {value} is out of range: it must be in [{lo}, {hi}]")]
+    OutOfRange {
+        /// The key or flag.
+        key: String,
+        /// The value given.
+        value: String,
+        /// The least allowed.
+        lo: String,
+        /// The most allowed.
+        hi: String,
+    },
+    /// `tick_hz` is not a number.
+    #[error("tick_hz = {0} must be a number")]
+    TickHz(f64),
+    /// An unknown wake-up.
+    #[error(transparent)]
+    Wakeup(#[from] hexapod_runtime::graph::UnknownWakeup),
+    /// A spin budget with a wake-up that does not spin.
+    #[error("a spin budget is for the futex wake-up, not {0}")]
+    SpinWithout(Wakeup),
+    /// The idle poller and a spin together.
+    #[error(
+        "the idle poller keeps a CPU awake while the services sleep; with a spin of {0} us they do not sleep (set one of idle_poll and spin_us)"
+    )]
+    IdlePollWithSpin(u64),
 }
 
 /// The practical bounds of the graph file's numbers (and of the flags that override them):
@@ -108,25 +142,28 @@ pub mod bounds {
         key: &str,
         value: T,
         (lo, hi): (T, T),
-    ) -> Result<T, String> {
+    ) -> Result<T, super::ValueError> {
         if lo <= value && value <= hi {
             Ok(value)
         } else {
-            Err(format!(
-                "{key} = {value:?} is out of range: it must be in [{lo:?}, {hi:?}]"
-            ))
+            Err(super::ValueError::OutOfRange {
+                key: key.to_owned(),
+                value: format!("{value:?}"),
+                lo: format!("{lo:?}"),
+                hi: format!("{hi:?}"),
+            })
         }
     }
 }
 
 impl GraphConfig {
     /// Every number of the file within its bounds ([`bounds`]).
-    fn check_bounds(&self) -> Result<(), String> {
+    fn check_bounds(&self) -> Result<(), ValueError> {
         use bounds::check;
         if let Some(hz) = self.tick_hz {
             check("tick_hz", hz, (MIN_TICK_HZ, MAX_TICK_HZ))?;
             if !hz.is_finite() {
-                return Err(format!("tick_hz = {hz} must be a number"));
+                return Err(ValueError::TickHz(hz));
             }
         }
         if let Some(mb) = self.recording.split_mb {
@@ -364,14 +401,15 @@ pub struct IpcConfig {
 
 impl IpcConfig {
     /// The wake-up named, the default if none.
-    pub fn wakeup(&self) -> Result<Wakeup, String> {
-        self.wakeup
+    pub fn wakeup(&self) -> Result<Wakeup, ValueError> {
+        Ok(self
+            .wakeup
             .as_deref()
-            .map_or(Ok(Wakeup::default()), Wakeup::parse)
+            .map_or(Ok(Wakeup::default()), Wakeup::parse)?)
     }
 
     /// The wake-up, spin budget and idle poller it sets, checked.
-    pub fn ipc(&self) -> Result<Ipc, String> {
+    pub fn ipc(&self) -> Result<Ipc, ValueError> {
         Ipc::new(self.wakeup()?, self.spin_us)?.idle_polled(self.idle_poll)
     }
 }
@@ -389,11 +427,9 @@ pub struct Ipc {
 
 impl Ipc {
     /// `wakeup` with `spin_us`; an error for a spin budget with another wake-up than the futex.
-    pub fn new(wakeup: Wakeup, spin_us: u64) -> Result<Ipc, String> {
+    pub fn new(wakeup: Wakeup, spin_us: u64) -> Result<Ipc, ValueError> {
         if spin_us > 0 && wakeup != Wakeup::Futex {
-            return Err(format!(
-                "a spin budget is for the futex wake-up, not {wakeup}"
-            ));
+            return Err(ValueError::SpinWithout(wakeup));
         }
         Ok(Ipc {
             wakeup,
@@ -426,15 +462,12 @@ impl Ipc {
     /// The same with (`on`) the control CPUs kept awake by the idle poller while the services
     /// sleep (`hexapod_runtime::idle_poll`), or without; an error with a spin budget (a
     /// spinning service never sleeps).
-    pub fn idle_polled(self, on: bool) -> Result<Ipc, String> {
+    pub fn idle_polled(self, on: bool) -> Result<Ipc, ValueError> {
         if !on {
             return Ok(self.not_idle_polling());
         }
         if self.spin_us > 0 {
-            return Err(format!(
-                "the idle poller keeps a CPU awake while the services sleep; with a spin of {} us they do not sleep (set one of idle_poll and spin_us)",
-                self.spin_us
-            ));
+            return Err(ValueError::IdlePollWithSpin(self.spin_us));
         }
         Ok(Ipc {
             idle_poll: true,

@@ -4,6 +4,7 @@
 //! start barrier (how many subscribers each topic must have before the vehicle's first tick) and
 //! the recorder's channel list.
 
+use hexapod_clock::{Clock, Pace};
 use std::path::Path;
 
 use hexapod_ipc_types::Source;
@@ -27,14 +28,12 @@ pub struct Launch<'a> {
     pub scenario: &'a Path,
     /// The vehicle file.
     pub vehicle: &'a Path,
-    /// Tick period, s.
-    pub dt_s: f64,
+    /// The run's clock: its period and pace.
+    pub clock: Clock,
     /// The tick after the last (`u64::MAX`: no end of their own, the launcher ends the run).
     pub end_tick: u64,
     /// The script's end, for the console's countdown, when the run waits for its driver.
     pub script_end_tick: Option<u64>,
-    /// Lockstep instead of real time.
-    pub lockstep: bool,
     /// Where the simulator writes its pseudo-terminal's path.
     pub pty_file: &'a Path,
     /// The file whose creation starts the simulator's clock (the start barrier passed).
@@ -101,6 +100,11 @@ fn flag(on: bool, name: &str) -> Option<String> {
     on.then(|| name.to_owned())
 }
 
+/// The run's pace on a service's command line (its period goes as `--dt`).
+fn pace_flag(clock: &Clock) -> Option<String> {
+    flag(clock.pace() == Pace::Lockstep, "--lockstep")
+}
+
 fn path(p: &Path) -> String {
     p.display().to_string()
 }
@@ -122,7 +126,7 @@ pub const SIM: ServiceSpec = ServiceSpec {
             "--scenario".into(),
             path(l.scenario),
             "--dt".into(),
-            l.dt_s.to_string(),
+            l.clock.period_s().to_string(),
             "--pty-path-file".into(),
             path(l.pty_file),
             "--start-file".into(),
@@ -130,7 +134,7 @@ pub const SIM: ServiceSpec = ServiceSpec {
             "--end-tick".into(),
             l.end_tick.to_string(),
         ];
-        a.extend(flag(l.lockstep, "--lockstep"));
+        a.extend(pace_flag(&l.clock));
         if let Some((protocol, robot, _)) = l.bus {
             a.extend([
                 "--bus".into(),
@@ -181,9 +185,9 @@ pub const LINK: ServiceSpec = ServiceSpec {
             "--vehicle".into(),
             path(l.vehicle),
         ];
-        a.extend(flag(l.lockstep, "--lockstep"));
+        a.extend(pace_flag(&l.clock));
         // The launcher is part of lockstep's loop (it records every topic): hexapod_link::pace.
-        a.extend(flag(l.lockstep, "--paced-by-launcher"));
+        a.extend(flag(!l.clock.ticks_by_time(), "--paced-by-launcher"));
         if let Some((protocol, robot, policy)) = l.bus {
             a.extend([
                 "--protocol".into(),
@@ -191,7 +195,7 @@ pub const LINK: ServiceSpec = ServiceSpec {
                 "--robot".into(),
                 path(robot),
                 "--dt".into(),
-                l.dt_s.to_string(),
+                l.clock.period_s().to_string(),
                 "--bus-policy".into(),
                 policy.into(),
                 "--stale-ticks".into(),
@@ -220,9 +224,9 @@ pub const PLANNER: ServiceSpec = ServiceSpec {
             "--vehicle".into(),
             path(l.vehicle),
             "--dt".into(),
-            l.dt_s.to_string(),
+            l.clock.period_s().to_string(),
         ];
-        a.extend(flag(l.lockstep, "--lockstep"));
+        a.extend(pace_flag(&l.clock));
         a
     },
 };
@@ -264,7 +268,7 @@ pub const INPUT: ServiceSpec = ServiceSpec {
             "--vehicle".into(),
             path(l.vehicle),
             "--dt".into(),
-            l.dt_s.to_string(),
+            l.clock.period_s().to_string(),
             "--end-tick".into(),
             l.end_tick.to_string(),
         ];
@@ -272,7 +276,7 @@ pub const INPUT: ServiceSpec = ServiceSpec {
             a.extend(["--operator".into(), path(p)]);
         }
         a.extend(flag(l.gamepad, "--gamepad"));
-        a.extend(flag(l.lockstep, "--lockstep"));
+        a.extend(pace_flag(&l.clock));
         a
     },
 };
@@ -299,7 +303,7 @@ pub const DISPLAY: ServiceSpec = ServiceSpec {
             "--vehicle".into(),
             path(l.vehicle),
             "--dt".into(),
-            l.dt_s.to_string(),
+            l.clock.period_s().to_string(),
         ];
         if let Some(end) = l.script_end_tick {
             a.extend(["--script-end-tick".into(), end.to_string()]);
@@ -477,10 +481,9 @@ mod tests {
         let l = Launch {
             scenario: Path::new("s.toml"),
             vehicle: Path::new("v.toml"),
-            dt_s: 0.001,
+            clock: Clock::new(0.001, Pace::Lockstep),
             end_tick: 42,
             script_end_tick: None,
-            lockstep: true,
             pty_file: Path::new("pty"),
             start_file: Path::new("start"),
             device: "/dev/pts/9",

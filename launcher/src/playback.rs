@@ -74,10 +74,15 @@ pub enum At {
     Seconds(f64),
 }
 
+/// A `--from`/`--to` value that is neither a tick nor a time of the run.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0:?} is neither a tick (1200) nor a time of the run (30s, 2.5s)")]
+pub struct BadAt(pub String);
+
 impl std::str::FromStr for At {
-    type Err = String;
-    fn from_str(s: &str) -> Result<At, String> {
-        let bad = || format!("{s:?} is neither a tick (1200) nor a time of the run (30s, 2.5s)");
+    type Err = BadAt;
+    fn from_str(s: &str) -> Result<At, BadAt> {
+        let bad = || BadAt(s.to_owned());
         match s.strip_suffix('s') {
             Some(secs) => match secs.parse::<f64>() {
                 Ok(v) if v.is_finite() && v >= 0.0 => Ok(At::Seconds(v)),

@@ -326,7 +326,11 @@ impl Loop<'_, '_> {
                 return Ok(());
             }
             let silent = last_progress.elapsed();
-            if seen.truth_done && !self.opts.lockstep && !self.opts.open_end && silent > END_GRACE {
+            if seen.truth_done
+                && self.opts.clock().ticks_by_time()
+                && !self.opts.open_end
+                && silent > END_GRACE
+            {
                 // The vehicle has run to its end, and the control path, late after a stall,
                 // left its last ticks out (a real-time planner skips a backlog): the run is
                 // over (and ended early, which the run's summary says).
@@ -340,7 +344,7 @@ impl Loop<'_, '_> {
                 s.late_episodes += 1;
                 return Ok(());
             }
-            if !self.opts.lockstep && silent > SILENT_EVENT && !silent_reported {
+            if self.opts.clock().ticks_by_time() && silent > SILENT_EVENT && !silent_reported {
                 // The vehicle (or its line) went quiet: recorded, and waited for.
                 silent_reported = true;
                 s.late_episodes += 1;
@@ -355,7 +359,7 @@ impl Loop<'_, '_> {
             }
             let limit = if !seen.heard {
                 START_STALL
-            } else if self.opts.lockstep {
+            } else if !self.opts.clock().ticks_by_time() {
                 LOCKSTEP_STALL
             } else {
                 REALTIME_STALL
@@ -411,7 +415,7 @@ impl Loop<'_, '_> {
             Err(f) => return Ok(Some(Err(f))),
         }
         self.sink.progress(s.ticks.saturating_sub(1))?;
-        if !self.opts.lockstep
+        if self.opts.clock().ticks_by_time()
             && s.ticks > 0
             && let Some(e) = watch.update(
                 tick_now,

@@ -9,6 +9,7 @@ use std::path::Path;
 use hexapod_ipc_types::topics;
 use hexapod_ipc_types::{Command, Feedback, Joints, Plan, RosMessage};
 
+use hexapod_clock::{Clock, Pace};
 use hexapod_ipc_types::StampFlags;
 use hexapod_planner::Planner;
 use hexapod_planner::tick::{Decision, PlannerTick, TickConfig};
@@ -104,7 +105,7 @@ impl Inputs {
 
     /// Every topic a replay compares or feeds must be there: a recording without its joints
     /// would otherwise "replay identically" with nothing compared.
-    fn complete(&self) -> Result<(), String> {
+    fn complete(&self) -> Result<(), ReplayError> {
         let names = [
             topics::PLAN.name(),
             topics::FEEDBACK.name(),
@@ -112,9 +113,7 @@ impl Inputs {
             topics::JOINTS.name(),
         ];
         match names.iter().zip(self.seen).find(|(_, n)| *n == 0) {
-            Some((topic, _)) => Err(format!(
-                "no {topic} messages: a replay needs the plan, feedback, command and joints topics"
-            )),
+            Some((topic, _)) => Err(ReplayError::MissingTopic(topic)),
             None => Ok(()),
         }
     }
@@ -289,7 +288,7 @@ impl Recording {
                 plans.push(*p);
             }
         }
-        inputs.complete().map_err(|e| run.content(e))?;
+        inputs.complete().map_err(|e| run.content(e.to_string()))?;
         Ok(Recording {
             vehicle: recorded_vehicle(&run.header)?,
             dt_s: run.dt_s()?,
@@ -319,7 +318,7 @@ impl Recording {
     }
 
     /// Replays every plan and joints through today's libraries and compares (see [`Checker`]).
-    pub fn check(&self) -> Result<CheckReport, String> {
+    pub fn check(&self) -> Result<CheckReport, ReplayError> {
         let mut checker = Checker::new(self.vehicle.clone(), self.dt_s);
         for recorded in &self.plans {
             if !checker.plan(recorded, &self.inputs)? {
@@ -331,19 +330,77 @@ impl Recording {
 
     /// Replays every plan as [`Recording::check`] does, timing each step (a divergence is an
     /// error: the times would not be of the recorded steps).
-    pub fn step_times(&self) -> Result<StepTimes, String> {
+    pub fn step_times(&self) -> Result<StepTimes, ReplayError> {
         let mut checker = Checker::new(self.vehicle.clone(), self.dt_s);
         checker.timing = Some(StepTimes::default());
         for recorded in &self.plans {
             if !checker.plan(recorded, &self.inputs)? {
-                return Err(format!(
-                    "the replay diverged: {:?}",
+                return Err(ReplayError::Diverged(format!(
+                    "{:?}",
                     checker.report.divergence
-                ));
+                )));
             }
         }
         Ok(checker.timing.unwrap_or_default())
     }
+}
+
+/// Why a recording cannot be replayed (a divergence is not an error: it is the check's
+/// answer, in its report).
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// A topic the replay compares or feeds has no message.
+    #[error("no {0} messages: a replay needs the plan, feedback, command and joints topics")]
+    MissingTopic(&'static str),
+    /// A plan names a Feedback the recording does not hold.
+    #[error("tick {tick}: its feedback (seq {seq}) is not in the recording")]
+    NoFeedback {
+        /// The plan's tick.
+        tick: u64,
+        /// The Feedback's seq.
+        seq: u64,
+    },
+    /// A plan names a Command the recording does not hold.
+    #[error("tick {tick}: its command (seq {seq}) is not in the recording")]
+    NoCommand {
+        /// The plan's tick.
+        tick: u64,
+        /// The Command's seq.
+        seq: u64,
+    },
+    /// A plan names a Command of another tick.
+    #[error("tick {tick}: its command (seq {seq}) is for tick {of}")]
+    CommandOfTick {
+        /// The plan's tick.
+        tick: u64,
+        /// The Command's seq.
+        seq: u64,
+        /// The Command's own tick.
+        of: u64,
+    },
+    /// The servo's window holds no Feedback for a recorded plan.
+    #[error("tick {tick}: the servo found no feedback for its plan")]
+    ServoWithoutFeedback {
+        /// The plan's tick.
+        tick: u64,
+    },
+    /// Timing asked of a replay that diverged (the times would not be of the recorded steps).
+    #[error("the replay diverged: {0}")]
+    Diverged(String),
+    /// A recording that begins mid-run (why, in the field) without a checkpoint.
+    #[error(
+        "{0}, and carries no checkpoint: the state its first plans grew from is not in it, so no tick of it replays (replay --check needs the run's start, or a flight recorder's snapshot)"
+    )]
+    NoCheckpoint(String),
+    /// The recording's checkpoint does not decode.
+    #[error(transparent)]
+    Checkpoint(#[from] crate::checkpoint::CheckpointError),
+    /// Its planner's part does not restore.
+    #[error(transparent)]
+    Planner(#[from] hexapod_planner::checkpoint::CheckpointError),
+    /// Its servo's part does not restore.
+    #[error(transparent)]
+    Servo(#[from] hexapod_servo::ServoCheckpointError),
 }
 
 /// The vehicle a recording was made with.
@@ -401,7 +458,7 @@ impl StreamedCheck {
         dt_s: f64,
         window_ticks: u64,
         checkpoint: &Checkpoint,
-    ) -> Result<StreamedCheck, String> {
+    ) -> Result<StreamedCheck, ReplayError> {
         let checker = Checker::resume(vehicle, dt_s, checkpoint)?;
         Ok(StreamedCheck::with(
             checker,
@@ -433,7 +490,11 @@ impl StreamedCheck {
 
     /// Takes a recorded sample; replays what the window has passed, calling `replayed` with
     /// the replay after each plan it replayed identically.
-    pub fn take(&mut self, sample: &Sample, replayed: impl FnMut(&Checker)) -> Result<(), String> {
+    pub fn take(
+        &mut self,
+        sample: &Sample,
+        replayed: impl FnMut(&Checker),
+    ) -> Result<(), ReplayError> {
         if self.done {
             return Ok(());
         }
@@ -459,7 +520,7 @@ impl StreamedCheck {
         &mut self,
         tick: u64,
         mut replayed: impl FnMut(&Checker),
-    ) -> Result<(), String> {
+    ) -> Result<(), ReplayError> {
         while !self.done
             && let Some(p) = self.pending.front()
             && p.stamp.tick < tick
@@ -483,7 +544,7 @@ impl StreamedCheck {
     }
 
     /// Replays what is left, and reports.
-    pub fn finish(mut self) -> Result<CheckReport, String> {
+    pub fn finish(mut self) -> Result<CheckReport, ReplayError> {
         self.inputs.complete()?;
         self.replay_before(u64::MAX, |_| {})?;
         Ok(self.checker.report)
@@ -526,9 +587,7 @@ fn check_with(
                         )?,
                         None => {
                             if let Some(why) = begins_mid_run(header) {
-                                return Err(format!(
-                                    "{why}, and carries no checkpoint: the state its first plans grew from is not in it, so no tick of it replays (replay --check needs the run's start, or a flight recorder's snapshot)"
-                                ));
+                                return Err(ReplayError::NoCheckpoint(why).into());
                             }
                             StreamedCheck::new(vehicle, dt_s, WINDOW_TICKS)
                         }
@@ -536,13 +595,13 @@ fn check_with(
                 )
             }
         };
-        s.take(&sample, |_| {})
+        Ok(s.take(&sample, |_| {})?)
     })?;
     let Some(s) = stream else {
         let none = Inputs::default().complete().err();
-        return Err(header.content(none.unwrap_or_else(|| "no messages".into())));
+        return Err(header.content(none.map_or_else(|| "no messages".into(), |e| e.to_string())));
     };
-    s.finish().map_err(|e| header.content(e))
+    s.finish().map_err(|e| header.content(e.to_string()))
 }
 
 /// Replays plans one by one through today's libraries and compares: the recorded Command and
@@ -590,11 +649,14 @@ impl Checker {
     }
 
     /// A replay resumed from `checkpoint`: it goes on with the plan after its tick.
-    pub fn resume(vehicle: Vehicle, dt_s: f64, checkpoint: &Checkpoint) -> Result<Checker, String> {
+    pub fn resume(
+        vehicle: Vehicle,
+        dt_s: f64,
+        checkpoint: &Checkpoint,
+    ) -> Result<Checker, ReplayError> {
         let mut c = Checker::new(vehicle.clone(), dt_s);
         c.planner =
-            hexapod_planner::checkpoint::restore(vehicle.clone(), c.config, &checkpoint.planner)
-                .map_err(|e| e.to_string())?;
+            hexapod_planner::checkpoint::restore(vehicle.clone(), c.config, &checkpoint.planner)?;
         c.servo = ServoTick::restore(vehicle, ServoParams::default(), &checkpoint.servo)?;
         c.last_plan_seq = checkpoint.last_plan_seq;
         c.last_plan_tick = checkpoint.tick;
@@ -604,9 +666,9 @@ impl Checker {
     }
 
     fn new(vehicle: Vehicle, dt_s: f64) -> Checker {
+        // Replay waits for every recorded Command: recorded fallbacks come with their flags.
         let config = TickConfig {
-            dt_s,
-            lockstep: true,
+            clock: Clock::new(dt_s, Pace::Lockstep),
             grace_s: 0.0,
         };
         Checker {
@@ -629,7 +691,7 @@ impl Checker {
     }
 
     /// Replays one recorded plan (and the joints made from it); false once they diverged.
-    fn plan(&mut self, recorded: &Plan, inputs: &Inputs) -> Result<bool, String> {
+    fn plan(&mut self, recorded: &Plan, inputs: &Inputs) -> Result<bool, ReplayError> {
         let tick = recorded.stamp.tick;
         // A seq that skips is a gap in the recording: the plans between are lost, and every
         // later plan depends on them.
@@ -643,10 +705,12 @@ impl Checker {
             self.planner = PlannerTick::new(Planner::new(self.vehicle.clone()), self.config);
         }
         self.last_plan_seq = recorded.stamp.seq;
-        let fb = inputs.feedback(recorded.feedback_seq, tick).ok_or(format!(
-            "tick {tick}: its feedback (seq {}) is not in the recording",
-            recorded.feedback_seq
-        ))?;
+        let fb = inputs
+            .feedback(recorded.feedback_seq, tick)
+            .ok_or(ReplayError::NoFeedback {
+                tick,
+                seq: recorded.feedback_seq,
+            })?;
         let cmd = inputs.command(recorded.command_seq, tick);
         let flags = StampFlags(recorded.stamp.flags);
         let mut replayed = if flags.contains(StampFlags::NO_FRESH_COMMAND) {
@@ -657,10 +721,10 @@ impl Checker {
             self.planner
                 .replay_fallback(fb, cmd, recorded.command_seq, flags)
         } else {
-            let cmd = cmd.ok_or(format!(
-                "tick {tick}: its command (seq {}) is not in the recording",
-                recorded.command_seq
-            ))?;
+            let cmd = cmd.ok_or(ReplayError::NoCommand {
+                tick,
+                seq: recorded.command_seq,
+            })?;
             let started = self.timing.is_some().then(hexapod_runtime::monotonic_ns);
             self.planner.command(*cmd, 0);
             let mut out = hexapod_ipc_types::Plan::default();
@@ -672,10 +736,11 @@ impl Checker {
             match decision {
                 Decision::Planned => out,
                 Decision::WaitForCommand(_) => {
-                    return Err(format!(
-                        "tick {tick}: its command (seq {}) is for tick {}",
-                        recorded.command_seq, cmd.stamp.tick
-                    ));
+                    return Err(ReplayError::CommandOfTick {
+                        tick,
+                        seq: recorded.command_seq,
+                        of: cmd.stamp.tick,
+                    });
                 }
             }
         };
@@ -702,9 +767,7 @@ impl Checker {
                     .push((hexapod_runtime::monotonic_ns() - s) as f64);
             }
             let Some(mut again) = again else {
-                return Err(format!(
-                    "tick {tick}: the servo found no feedback for its plan"
-                ));
+                return Err(ReplayError::ServoWithoutFeedback { tick });
             };
             again.stamp = j.stamp;
             again.t_in_ns = j.t_in_ns;

@@ -213,7 +213,7 @@ impl Player {
                     self.typing = None;
                     match typed.trim().parse::<At>() {
                         Ok(at) => self.seek(at.tick(self.dt_s)),
-                        Err(why) => self.said = Some(why),
+                        Err(why) => self.said = Some(why.to_string()),
                     }
                 }
                 Key::Quit => self.typing = None,

@@ -7,6 +7,7 @@
 //! that does not grow) restarts the replay's process at that tick; a real-time fallback plan is
 //! remade by a Command of its tick that carries the fallback's flags, which the planner obeys.
 
+use hexapod_clock::{Clock, Pace};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -89,10 +90,9 @@ fn replay_in(
     let launch = Launch {
         scenario: none,
         vehicle: &vehicle_path,
-        dt_s: recording.dt_s(),
+        clock: Clock::new(recording.dt_s(), Pace::Lockstep),
         end_tick: 0,
         script_end_tick: None,
-        lockstep: true,
         pty_file: none,
         start_file: none,
         device: "",

@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, bail};
+use hexapod_clock::{Clock, Pace};
 use hexapod_input::Timeline;
 
 use hexapod_ipc_types::topics;
@@ -40,8 +41,8 @@ use hexapod_recording::recorder::Recorder;
 pub struct RunOptions {
     /// The scenario file.
     pub scenario: PathBuf,
-    /// Lockstep instead of real time.
-    pub lockstep: bool,
+    /// How the run's ticks are paced (its period is `dt_s`).
+    pub pace: Pace,
     /// The recording to write; `None` runs unrecorded (to measure what recording costs).
     pub record: Option<PathBuf>,
     /// An existing recording at `record` may be replaced.
@@ -109,6 +110,13 @@ pub struct RunOptions {
     pub log_level: String,
     /// Record the 3D view (`/scene`, `/tf`, `/joint_states`) beside the graph's topics.
     pub view3d: bool,
+}
+
+impl RunOptions {
+    /// The run's clock: its period and pace.
+    pub fn clock(&self) -> Clock {
+        Clock::new(self.dt_s, self.pace)
+    }
 }
 
 /// What a run did: the summary `hexapod run` prints (as text, or as JSON with `--json`).
@@ -184,9 +192,9 @@ pub struct RunSummary {
     /// Samples lost on the way to the recorder (it was starved and a subscriber's buffer
     /// overflowed), each an Event in the recording.
     pub recording_gaps: Vec<hexapod_recording::gaps::Gap>,
-    /// Lockstep (else real time).
+    /// How the run was paced.
     #[serde(skip)]
-    pub lockstep: bool,
+    pub pace: Option<Pace>,
 }
 
 impl RunSummary {
@@ -250,10 +258,9 @@ impl std::fmt::Display for RunSummary {
             "hexapod run: {} ticks in {:.1} s ({})",
             self.ticks,
             self.wall_s,
-            if self.lockstep {
-                "lockstep"
-            } else {
-                "real time"
+            match self.pace {
+                Some(Pace::Lockstep) => "lockstep",
+                _ => "real time",
             }
         )?;
         writeln!(
@@ -1006,10 +1013,11 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         on_error: opts.on_record_error,
         lost: None,
         written: 0,
-        progress: if opts.lockstep {
-            Some(graph.publisher(topics::RECORDED)?)
-        } else {
+        // The recorder is part of the loop when inputs make the ticks (`hexapod_link::pace`).
+        progress: if opts.clock().ticks_by_time() {
             None
+        } else {
+            Some(graph.publisher(topics::RECORDED)?)
         },
         progress_tick: None,
         view: claim_view.map(|vehicle| {
@@ -1047,7 +1055,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         min_static_margin_m: f64::INFINITY,
         min_esm_m: f64::INFINITY,
         recording: opts.record.clone(),
-        lockstep: opts.lockstep,
+        pace: Some(opts.pace),
         ..RunSummary::default()
     };
     let mut timing = hexapod_analysis::profile::Timing::new(opts.dt_s);
@@ -1145,14 +1153,13 @@ fn spawn(
     let mut launch = Launch {
         scenario: &opts.scenario,
         vehicle: &setup.vehicle_path,
-        dt_s: opts.dt_s,
         end_tick: if opts.open_end {
             u64::MAX
         } else {
             setup.timeline.end_tick
         },
         script_end_tick: opts.open_end.then_some(setup.timeline.end_tick),
-        lockstep: opts.lockstep,
+        clock: opts.clock(),
         pty_file: &pty_file,
         start_file: &start_file,
         device: opts.device.as_deref().unwrap_or_default(),
@@ -1209,11 +1216,7 @@ fn wait_for_pty(pty_file: &Path, services: &mut Services) -> anyhow::Result<Stri
 
 /// The end of a run: the control path's latency from its timing profile.
 fn summarise(s: &mut RunSummary, timing: &hexapod_analysis::profile::Timing, opts: &RunOptions) {
-    let profile = timing.profile(if opts.lockstep {
-        "lockstep"
-    } else {
-        "real-time"
-    });
+    let profile = timing.profile(opts.pace.name());
     let e2e = &profile.stages["feedback_to_joints"];
     s.latency_p50_us = e2e.p50;
     s.latency_p99_us = e2e.p99;
@@ -1357,15 +1360,7 @@ fn open_recording(
     }
     let mut meta = BTreeMap::new();
     meta.insert("version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
-    meta.insert(
-        "mode".to_owned(),
-        if opts.lockstep {
-            "lockstep"
-        } else {
-            "real-time"
-        }
-        .to_owned(),
-    );
+    meta.insert("mode".to_owned(), opts.pace.name().to_owned());
     meta.insert("dt_s".to_owned(), opts.dt_s.to_string());
     meta.insert("end_tick".to_owned(), setup.timeline.end_tick.to_string());
     if Split::of(opts).is_some() {
@@ -1396,7 +1391,7 @@ fn start_stall_probe(
     events: &Events,
     timing: &mut hexapod_analysis::profile::Timing,
 ) -> anyhow::Result<Option<StallProbe>> {
-    if opts.lockstep || !opts.scheduling.stall_probe {
+    if !opts.clock().ticks_by_time() || !opts.scheduling.stall_probe {
         return Ok(None);
     }
     let probe = ProbeOptions::for_period(
@@ -1421,7 +1416,7 @@ fn start_stall_probe(
 /// In real time with `[ipc] idle_poll`, the control CPUs kept awake while the services sleep;
 /// none in lockstep, which never waits for time.
 fn start_idle_poll(opts: &RunOptions) -> anyhow::Result<Option<IdlePoller>> {
-    if opts.lockstep || !opts.ipc.idle_poll() {
+    if !opts.clock().ticks_by_time() || !opts.ipc.idle_poll() {
         return Ok(None);
     }
     Ok(Some(IdlePoller::start(&opts.scheduling.control_cpus)?))

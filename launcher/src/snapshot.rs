@@ -311,7 +311,7 @@ impl FlightRecorder {
                 }
             });
             let stopped = match result {
-                Err(e) => Some(e),
+                Err(e) => Some(e.to_string()),
                 Ok(()) => shadow.stopped().map(|r| match (&r.divergence, r.gap) {
                     (Some(d), _) => format!(
                         "the recorder's replay diverged at tick {} ({} {})",

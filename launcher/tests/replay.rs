@@ -542,6 +542,6 @@ fn a_replay_resumed_from_a_checkpoint_replays_the_rest_identically() {
         )
         .err()
         .unwrap();
-        assert!(err.contains("checkpoint format 99"), "{err}");
+        assert!(err.to_string().contains("checkpoint format 99"), "{err}");
     }
 }

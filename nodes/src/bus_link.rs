@@ -6,6 +6,7 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+use hexapod_clock::Clock;
 use hexapod_dynamixel::{SerialLine, ServoMap};
 use hexapod_ipc_types::{self as msg, ServiceState, Source, topics};
 use hexapod_link::bus_line::{BusLine, FaultPolicy, NamedFault, ServoChange};
@@ -19,13 +20,12 @@ const START_WAIT: Duration = Duration::from_secs(10);
 /// How long each servo's answer is waited for in real time (a USB adapter's latency timer
 /// can add 16 ms: `hexapod doctor` checks it).
 const ANSWER_TIMEOUT: Duration = Duration::from_millis(20);
-/// Lockstep: what a tick computes may not depend on how fast the machine is, so an answer
-/// that is only late is waited for; only a servo that is not there times out.
-const LOCKSTEP_ANSWER_TIMEOUT: Duration = Duration::from_secs(1);
+/// A run whose ticks come from its inputs: what a tick computes may not depend on how fast the
+/// machine is, so an answer that is only late is waited for; only a servo that is not there
+/// times out.
+const DRIVEN_ANSWER_TIMEOUT: Duration = Duration::from_secs(1);
 /// How long a starting link waits for the servo stage's last Joints (a restart's).
 const RESUME_WAIT: Duration = Duration::from_millis(300);
-/// How often a link holding goals looks at the launcher's progress again.
-const PACE_POLL: Duration = Duration::from_micros(100);
 
 /// What the bus link is told.
 pub struct BusArgs<'a> {
@@ -37,12 +37,10 @@ pub struct BusArgs<'a> {
     pub vehicle: &'a Path,
     /// The robot's servo map.
     pub robot: &'a Path,
-    /// Lockstep.
-    pub lockstep: bool,
+    /// The run's clock: servos read once a period, or once per write of the goals.
+    pub clock: Clock,
     /// Lockstep: hold a tick while the launcher is behind.
     pub paced_by_launcher: bool,
-    /// Real time: the tick period.
-    pub period: Duration,
     /// Real time: without Joints for this long, torque off.
     pub watchdog: Duration,
     /// What a servo fault does.
@@ -56,10 +54,10 @@ pub struct BusArgs<'a> {
 /// A silent bus: when its Feedback turned stale, and the stop that follows.
 struct Silence {
     since: Option<Instant>,
-    /// The stop, in reads (lockstep counts reads, never the clock).
+    /// The stop, in reads and by the clock (a run driven by its inputs counts reads only).
     stop_reads: u32,
     stop: Duration,
-    lockstep: bool,
+    clock: Clock,
 }
 
 impl Silence {
@@ -83,8 +81,12 @@ impl Silence {
                 (Some(e), false)
             }
             (Some(since), true) => {
-                let due =
-                    reads >= self.stop_reads || (!self.lockstep && since.elapsed() >= self.stop);
+                let due = self.clock.passed(
+                    since.elapsed(),
+                    self.stop,
+                    u64::from(reads),
+                    u64::from(self.stop_reads),
+                );
                 (None, due)
             }
             (Some(_), false) => {
@@ -201,17 +203,18 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
         .paced_by_launcher
         .then(|| node.reader(topics::RECORDED))
         .transpose()?;
-    let timeout = if a.lockstep {
-        LOCKSTEP_ANSWER_TIMEOUT
-    } else {
+    let period = Duration::from_secs_f64(a.clock.period_s());
+    let timeout = if a.clock.ticks_by_time() {
         ANSWER_TIMEOUT
+    } else {
+        DRIVEN_ANSWER_TIMEOUT
     };
     let mut bus = BusLine::new(map, vehicle, a.policy, timeout).stale_after(a.stale_after);
     let mut silence = Silence {
         since: None,
-        stop_reads: (a.stale_stop.as_secs_f64() / a.period.as_secs_f64()).ceil() as u32,
+        stop_reads: (a.stale_stop.as_secs_f64() / period.as_secs_f64()).ceil() as u32,
         stop: a.stale_stop,
-        lockstep: a.lockstep,
+        clock: a.clock,
     };
     let started = Instant::now();
     let mut warned = false;
@@ -267,13 +270,13 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
         )?;
     }
     let mut recorded: Option<u64> = None;
-    let mut next_read = Instant::now() + a.period;
+    let mut next_read = Instant::now() + period;
     let mut last_joints = Instant::now();
     let mut last_tick = 0;
-    let wait = if a.lockstep {
-        a.watchdog
+    let wait = if a.clock.ticks_by_time() {
+        period.min(a.watchdog)
     } else {
-        a.period.min(a.watchdog)
+        a.watchdog
     };
     let result = node.spin(Trigger::on(&joints, wait), |_| {
         if let Some(l) = &launcher {
@@ -287,14 +290,14 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
         {
             if launcher.is_some() && !pace::may_send(j.stamp.tick, recorded) {
                 held = Some(j);
-                return Ok(Next::Sleep(PACE_POLL));
+                return Ok(Next::Sleep(pace::POLL));
             }
             let received_ns = monotonic_ns();
             last_joints = Instant::now();
             last_tick = j.stamp.tick;
             bus.goals(&mut line, &j)?;
             let write_ns = monotonic_ns() - received_ns;
-            if a.lockstep {
+            if !a.clock.ticks_by_time() {
                 read_ns = publish(
                     &mut bus,
                     &mut line,
@@ -309,7 +312,7 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
                 received_ns,
             )?;
         }
-        if !a.lockstep {
+        if a.clock.ticks_by_time() {
             if last_joints.elapsed() > a.watchdog && bus.torque_on() {
                 tracing::warn!(evented = true, "no Joints for {:?}: torque off", a.watchdog);
                 bus.watchdog(&mut line)?;
@@ -322,7 +325,7 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
                 ))?;
             }
             if Instant::now() >= next_read {
-                next_read += a.period;
+                next_read += period;
                 read_ns = publish(
                     &mut bus,
                     &mut line,

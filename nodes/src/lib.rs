@@ -4,6 +4,7 @@
 //! `hexapod replay --check`). Nothing here decides anything a test would want to check.
 
 pub mod bus_link;
+pub mod clock_args;
 pub mod link_rx;
 pub mod serial;
 pub mod terminal;

@@ -43,8 +43,8 @@ pub const RECORD_LIMIT: usize = 256 * 1024 * 1024;
 /// or the reason it could not be read further.
 pub fn read_records(
     mut source: impl std::io::Read,
-    mut each: impl FnMut(mcap::records::Record<'_>) -> Result<(), String>,
-) -> Result<bool, String> {
+    mut each: impl FnMut(mcap::records::Record<'_>) -> Result<(), StopError>,
+) -> Result<bool, ReadError> {
     use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
@@ -54,24 +54,24 @@ pub fn read_records(
             .with_validate_chunk_crcs(true),
     );
     while let Some(event) = reader.next_event() {
-        match event.map_err(|e| e.to_string())? {
+        match event? {
             LinearReadEvent::ReadRequest(need) => {
                 let buf = reader.insert(need);
                 let n = loop {
                     match source.read(buf) {
                         Ok(n) => break n,
                         Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                        Err(e) => return Err(e.to_string()),
+                        Err(e) => return Err(ReadError::Io(e)),
                     }
                 };
                 reader.notify_read(n);
             }
             LinearReadEvent::Record { data, opcode } => {
-                let record = mcap::parse_record(opcode, data).map_err(|e| e.to_string())?;
+                let record = mcap::parse_record(opcode, data)?;
                 if matches!(record, mcap::records::Record::DataEnd(_)) {
                     return Ok(true);
                 }
-                each(record)?;
+                each(record).map_err(ReadError::Stopped)?;
             }
         }
     }
@@ -189,7 +189,35 @@ impl RunHeader {
 
 /// What a streamed reader is handed each message with: the header, the publish time, the
 /// sample; an error stops the read.
-pub type Each<'a> = dyn FnMut(&RunHeader, u64, Sample) -> Result<(), String> + 'a;
+pub type Each<'a> = dyn FnMut(&RunHeader, u64, Sample) -> Result<(), StopError> + 'a;
+
+/// Why a reader's callback stopped a read: its own error, whatever it is.
+pub type StopError = Box<dyn std::error::Error + Send + Sync>;
+
+/// Why the records of a file could not be read on.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    /// Not MCAP as the reader takes it (a bad record, a bad CRC, a record too long).
+    #[error(transparent)]
+    Mcap(#[from] mcap::McapError),
+    /// The file could not be read.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+    /// The callback stopped the read.
+    #[error(transparent)]
+    Stopped(StopError),
+}
+
+/// A recorded message that does not decode as its topic's type.
+#[derive(Debug, thiserror::Error)]
+#[error("{topic} message: {source}")]
+pub struct DecodeError {
+    /// The topic.
+    pub topic: String,
+    /// Why.
+    #[source]
+    pub source: CdrError,
+}
 
 /// Streams a recording: each message, decoded, in file order with its publish time (ns), and
 /// the header as read so far (complete from the first message on). Memory is bounded by a
@@ -199,7 +227,7 @@ pub type Each<'a> = dyn FnMut(&RunHeader, u64, Sample) -> Result<(), String> + '
 /// A recording split into parts (`crate::series`) is read as one: its parts in order.
 pub fn stream(
     path: &Path,
-    mut each: impl FnMut(&RunHeader, u64, Sample) -> Result<(), String>,
+    mut each: impl FnMut(&RunHeader, u64, Sample) -> Result<(), StopError>,
 ) -> Result<RunHeader, RecordingError> {
     let mut first: Option<RunHeader> = None;
     for part in crate::series::series(path) {
@@ -223,7 +251,7 @@ pub fn stream(
 pub fn stream_from(
     source: impl std::io::Read,
     shown: &str,
-    mut each: impl FnMut(&RunHeader, u64, Sample) -> Result<(), String>,
+    mut each: impl FnMut(&RunHeader, u64, Sample) -> Result<(), StopError>,
 ) -> Result<RunHeader, RecordingError> {
     let mut header = RunHeader {
         path: shown.to_owned(),
@@ -258,7 +286,7 @@ pub fn stream_from(
                     .map_or(("", false), |(t, o)| (t.as_str(), *o));
                 if let Some(sample) = decode_sample(topic, &data, older)? {
                     each(&header, m.publish_time, sample)
-                        .inspect_err(|e| stopped = Some(e.clone()))?;
+                        .inspect_err(|e| stopped = Some(e.to_string()))?;
                 }
             }
             _ => {}
@@ -267,9 +295,9 @@ pub fn stream_from(
     });
     match (complete, stopped) {
         (_, Some(detail)) => Err(header.content(detail)),
-        (Err(detail), None) => Err(RecordingError::Read {
+        (Err(e), None) => Err(RecordingError::Read {
             path: shown.to_owned(),
-            detail,
+            detail: e.to_string(),
         }),
         (Ok(false), None) => Err(RecordingError::Read {
             path: shown.to_owned(),
@@ -284,8 +312,11 @@ pub(crate) fn decode_sample(
     topic: &str,
     data: &[u8],
     older: bool,
-) -> Result<Option<Sample>, String> {
-    let bad = |e: CdrError| format!("{topic} message: {e}");
+) -> Result<Option<Sample>, DecodeError> {
+    let bad = |source: CdrError| DecodeError {
+        topic: topic.to_owned(),
+        source,
+    };
     Ok(Some(match topic {
         t if t == topics::COMMAND.name() => {
             Sample::Command(decode::<Command>(data, older).map_err(bad)?)
@@ -441,9 +472,9 @@ pub fn each_message_timed(
             }
             Ok(())
         })
-        .map_err(|detail| RecordingError::Read {
+        .map_err(|e| RecordingError::Read {
             path: shown.clone(),
-            detail,
+            detail: e.to_string(),
         })?;
     }
     Ok(())

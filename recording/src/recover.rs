@@ -14,7 +14,9 @@ use std::io::{Read, Seek, SeekFrom};
 
 use mcap::records::{Record, op};
 
-use crate::recording::{RECORD_LIMIT, RecordingError, Sample, decode_sample, older_schema, open};
+use crate::recording::{
+    RECORD_LIMIT, RecordingError, Sample, StopError, decode_sample, older_schema, open,
+};
 
 /// What a scan of a recording found.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -452,7 +454,7 @@ pub fn copy_adding(
     output: &Path,
     added: &[AddedChannel],
     drop_topics: &[&str],
-    mut each: impl FnMut(Copied) -> Result<Vec<Added>, String>,
+    mut each: impl FnMut(Copied) -> Result<Vec<Added>, StopError>,
 ) -> Result<Scan, RecordingError> {
     let shown = input.display().to_string();
     let read = |detail: String| RecordingError::Read {
@@ -488,9 +490,9 @@ pub fn copy_adding(
     let mut sequence = 0u32;
     let mut failed: Option<String> = None;
     let scan = records(source, |record| {
-        let mut add = |w: &mut mcap::Writer<_>, messages: Result<Vec<Added>, String>| {
+        let mut add = |w: &mut mcap::Writer<_>, messages: Result<Vec<Added>, StopError>| {
             let messages = messages.unwrap_or_else(|e| {
-                failed.get_or_insert(e);
+                failed.get_or_insert(e.to_string());
                 Vec::new()
             });
             for (k, log_time, data) in messages {
@@ -550,7 +552,7 @@ pub fn copy_adding(
                     Ok(Some(sample)) => add(&mut w, each(Copied::Sample(header.log_time, &sample))),
                     Ok(None) => Ok(()),
                     Err(e) => {
-                        failed.get_or_insert(e);
+                        failed.get_or_insert(e.to_string());
                         Ok(())
                     }
                 }

@@ -23,7 +23,9 @@ use iceoryx2_bb_system_types::file_name::FileName;
 pub use hexapod_futex_event::{set_spin_budget, spin_budget};
 use hexapod_ipc_types::topics::Topic;
 use ports::{Ports, PubPorts, SubPorts};
-pub use wakeup::{FutexService, SPIN_ENV, SemaphoreService, WAKEUP_ENV, Wakeup, spin_from_env};
+pub use wakeup::{
+    FutexService, SPIN_ENV, SemaphoreService, UnknownWakeup, WAKEUP_ENV, Wakeup, spin_from_env,
+};
 
 /// The environment variable holding the run's iceoryx2 prefix.
 pub const PREFIX_ENV: &str = "HEXAPOD_IOX_PREFIX";
@@ -42,16 +44,11 @@ pub fn exit_with_parent() -> Result<(), GraphError> {
     else {
         return Ok(());
     };
-    nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM).map_err(|e| GraphError {
-        what: "parent-death signal",
-        detail: e.to_string(),
-    })?;
+    nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM)
+        .map_err(GraphError::ParentDeathSignal)?;
     // The launcher may have died before the request was made.
     if nix::unistd::getppid().as_raw() != parent {
-        return Err(GraphError {
-            what: "parent-death signal",
-            detail: format!("the launcher (pid {parent}) is already gone"),
-        });
+        return Err(GraphError::ParentGone { parent });
     }
     Ok(())
 }
@@ -62,15 +59,12 @@ pub fn exit_with_parent() -> Result<(), GraphError> {
 pub fn clean_stale_prefix(prefix: &str, wakeup: Wakeup) -> Result<usize, GraphError> {
     let (alive, cleaned) = remove_dead_nodes(prefix, wakeup)?;
     if alive > 0 {
-        return Err(GraphError {
-            what: "prefix",
-            detail: format!("{prefix:?} is in use by {alive} live node(s) of another run"),
+        return Err(GraphError::PrefixInUse {
+            prefix: prefix.to_owned(),
+            alive,
         });
     }
-    remove_prefix_leftovers(prefix).map_err(|e| GraphError {
-        what: "shared memory cleanup",
-        detail: e.to_string(),
-    })?;
+    remove_prefix_leftovers(prefix).map_err(GraphError::Cleanup)?;
     Ok(cleaned)
 }
 
@@ -152,27 +146,24 @@ impl Drop for Pinned {
 /// Pins the calling thread to a CPU list (`"1"`, `"0,1"`); CPUs the machine does not have are
 /// an error that names them.
 pub fn pin_thread(list: &str) -> Result<Pinned, GraphError> {
-    let bad = |detail: String| GraphError {
-        what: "CPU list",
-        detail,
+    let bad = |problem: CpuListProblem| GraphError::CpuList {
+        list: list.to_owned(),
+        problem,
     };
     let mut set = nix::sched::CpuSet::new();
     let online = online_cpus();
     for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
         let cpu: usize = item
             .parse()
-            .map_err(|_| bad(format!("{list:?}: {item:?} is not a CPU number")))?;
+            .map_err(|_| bad(CpuListProblem::NotANumber(item.to_owned())))?;
         if cpu >= online {
-            return Err(bad(format!(
-                "{list:?}: CPU {cpu} does not exist (this machine has {online})"
-            )));
+            return Err(bad(CpuListProblem::Missing { cpu, online }));
         }
-        set.set(cpu).map_err(|e| bad(format!("{list:?}: {e}")))?;
+        set.set(cpu).map_err(|e| bad(CpuListProblem::Os(e)))?;
     }
     let me = nix::unistd::Pid::from_raw(0);
     let previous = nix::sched::sched_getaffinity(me).ok();
-    nix::sched::sched_setaffinity(me, &set)
-        .map_err(|e| bad(format!("{list:?}: sched_setaffinity: {e}")))?;
+    nix::sched::sched_setaffinity(me, &set).map_err(|e| bad(CpuListProblem::Os(e)))?;
     Ok(Pinned(previous))
 }
 
@@ -200,18 +191,83 @@ pub fn shm_bytes_estimate() -> u64 {
         .sum()
 }
 
-/// Why a port could not be opened or used.
+/// Why the graph could not be joined, a port opened or used, or the process placed.
 #[derive(Debug, thiserror::Error)]
-#[error("iceoryx2 {what}: {detail}")]
-pub struct GraphError {
-    what: &'static str,
-    detail: String,
+pub enum GraphError {
+    /// An iceoryx2 call failed (`what`: which one).
+    #[error("iceoryx2 {what}: {source}")]
+    Iceoryx2 {
+        /// The call.
+        what: &'static str,
+        /// iceoryx2's error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// An environment variable the launcher sets holds a value the graph does not take.
+    #[error("{variable}={value:?} is not {expected}")]
+    Environment {
+        /// The variable.
+        variable: &'static str,
+        /// Its value.
+        value: String,
+        /// What it should be.
+        expected: &'static str,
+    },
+    /// The parent-death signal could not be asked for.
+    #[error("parent-death signal: {0}")]
+    ParentDeathSignal(#[source] nix::Error),
+    /// The launcher died before this service asked to die with it.
+    #[error("parent-death signal: the launcher (pid {parent}) is already gone")]
+    ParentGone {
+        /// The launcher's pid.
+        parent: i32,
+    },
+    /// The prefix belongs to a run that is still alive.
+    #[error("prefix {prefix:?} is in use by {alive} live node(s) of another run")]
+    PrefixInUse {
+        /// The prefix.
+        prefix: String,
+        /// Its live nodes.
+        alive: usize,
+    },
+    /// A dead run's shared memory could not be removed.
+    #[error("shared memory cleanup: {0}")]
+    Cleanup(#[source] std::io::Error),
+    /// A CPU list names no CPU of this machine, or the process could not be placed on it.
+    #[error("CPU list {list:?}: {problem}")]
+    CpuList {
+        /// The list.
+        list: String,
+        /// What is wrong with it.
+        problem: CpuListProblem,
+    },
 }
 
-pub(crate) fn err<E: Debug>(what: &'static str) -> impl FnOnce(E) -> GraphError {
-    move |e| GraphError {
+/// What is wrong with a CPU list ([`GraphError::CpuList`]).
+#[derive(Debug, thiserror::Error)]
+pub enum CpuListProblem {
+    /// An item is not a number.
+    #[error("{0:?} is not a CPU number")]
+    NotANumber(String),
+    /// A CPU past the machine's.
+    #[error("CPU {cpu} does not exist (this machine has {online})")]
+    Missing {
+        /// The CPU asked for.
+        cpu: usize,
+        /// The CPUs online.
+        online: usize,
+    },
+    /// The operating system refused the set or the placement.
+    #[error("{0}")]
+    Os(#[source] nix::Error),
+}
+
+pub(crate) fn err<E: std::error::Error + Send + Sync + 'static>(
+    what: &'static str,
+) -> impl FnOnce(E) -> GraphError {
+    move |e| GraphError::Iceoryx2 {
         what,
-        detail: format!("{e:?}"),
+        source: Box::new(e),
     }
 }
 

@@ -61,8 +61,22 @@ pub fn init() {
 }
 
 /// Whether a `--log-level` value is a filter the services will accept.
-pub fn check_filter(level: &str) -> Result<(), String> {
+pub fn check_filter(level: &str) -> Result<(), LogFilterError> {
     EnvFilter::try_new(level)
         .map(|_| ())
-        .map_err(|e| format!("--log-level {level:?}: {e}"))
+        .map_err(|source| LogFilterError {
+            level: level.to_owned(),
+            source,
+        })
+}
+
+/// A `--log-level` value the services would not accept.
+#[derive(Debug, thiserror::Error)]
+#[error("--log-level {level:?}: {source}")]
+pub struct LogFilterError {
+    /// The value.
+    pub level: String,
+    /// Why `tracing` refuses it.
+    #[source]
+    pub source: tracing_subscriber::filter::ParseError,
 }

@@ -26,11 +26,16 @@ pub struct RenderArgs {
 }
 
 /// A WIDTHxHEIGHT size.
-fn cells(s: &str) -> Result<(u16, u16), String> {
-    let bad = || format!("{s:?} is not a size WIDTHxHEIGHT in cells, such as 120x40");
+fn cells(s: &str) -> Result<(u16, u16), BadSize> {
+    let bad = || BadSize(s.to_owned());
     let (w, h) = s.split_once('x').ok_or_else(bad)?;
     Ok((w.parse().map_err(|_| bad())?, h.parse().map_err(|_| bad())?))
 }
+
+/// A `--size` that is not WIDTHxHEIGHT.
+#[derive(Debug, thiserror::Error)]
+#[error("{0:?} is not a size WIDTHxHEIGHT in cells, such as 120x40")]
+struct BadSize(String);
 
 pub fn execute(a: RenderArgs) -> anyhow::Result<()> {
     let run = RecordedRun::load(&a.file)?;

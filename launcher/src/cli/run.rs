@@ -1,6 +1,7 @@
 //! `hexapod run`: the graph file and the flags resolved into [`RunOptions`], the run, its
 //! summary.
 
+use hexapod_clock::Pace;
 use std::io::IsTerminal as _;
 use std::path::PathBuf;
 
@@ -154,11 +155,18 @@ impl RunArgs {
                 demo
             }
         };
-        let lockstep = self.lockstep || graph.lockstep.unwrap_or(false);
+        let pace = if self.lockstep || graph.lockstep.unwrap_or(false) {
+            Pace::Lockstep
+        } else {
+            Pace::RealTime
+        };
         let record = self.record.or(graph.record).unwrap_or_else(|| {
             default_path(
                 &stem(&scenario, "run"),
-                if lockstep { "lockstep" } else { "realtime" },
+                match pace {
+                    Pace::Lockstep => "lockstep",
+                    Pace::RealTime => "realtime",
+                },
                 std::time::SystemTime::now(),
             )
         });
@@ -177,7 +185,7 @@ impl RunArgs {
         };
         Ok(RunOptions {
             scenario,
-            lockstep,
+            pace,
             record: (!self.no_record).then_some(record),
             overwrite: self.overwrite,
             on_record_error: graph.recording.on_error,
@@ -231,7 +239,10 @@ impl RunArgs {
             },
             // The console's run waits for its driver: taken over, it goes on past the script's
             // end until q. A length the user gave, and every run without a console, end there.
-            open_end: console && !lockstep && self.ticks.is_none() && self.duration.is_none(),
+            open_end: console
+                && pace == Pace::RealTime
+                && self.ticks.is_none()
+                && self.duration.is_none(),
             dt_s,
             bin_dir: bin_dir()?,
             line_noise_every: self.inject_line_noise,

@@ -4,12 +4,11 @@
 //! vehicle; in real time the input sleeps by the clock instead of waking on Feedback). It reads
 //! the Plans for the planner's odometry, which the Vertut assignment closes its loop on.
 
-use std::time::Duration;
-
 use clap::Parser;
 use hexapod_input::InputTick;
 use hexapod_input::gamepad::read_gilrs;
 use hexapod_ipc_types::{Feedback, Source, topics};
+use hexapod_nodes::clock_args::ClockArgs;
 use hexapod_runtime::{Next, Node, Receive, Trigger, monotonic_ns};
 
 #[derive(Parser)]
@@ -26,12 +25,9 @@ struct Args {
     /// Read the first gamepad (gilrs); without one the keys and the script drive.
     #[arg(long)]
     gamepad: bool,
-    /// Tick period, s.
-    #[arg(long, default_value_t = 0.01)]
-    dt: f64,
-    /// Lockstep: wake on every Feedback instead of sleeping by the clock.
-    #[arg(long)]
-    lockstep: bool,
+    /// The run's clock: sleep by it in real time, wake on every Feedback in lockstep.
+    #[command(flatten)]
+    clock: ClockArgs,
     /// The run's end: no Command for this tick or later (default: the scenario's duration).
     #[arg(long)]
     end_tick: Option<u64>,
@@ -43,8 +39,15 @@ fn main() -> std::process::ExitCode {
 
 fn run() -> anyhow::Result<()> {
     let a = Args::parse();
+    let clock = a.clock.clock();
     let operator = a.operator.as_deref();
-    let mut input = InputTick::load(&a.scenario, &a.vehicle, operator, a.dt, a.end_tick)?;
+    let mut input = InputTick::load(
+        &a.scenario,
+        &a.vehicle,
+        operator,
+        clock.period_s(),
+        a.end_tick,
+    )?;
     let mut pads = a.gamepad.then(gilrs::Gilrs::new).and_then(|g| {
         g.map_err(|e| tracing::warn!(error = %e, "no gamepad support; keys and script only"))
             .ok()
@@ -55,12 +58,12 @@ fn run() -> anyhow::Result<()> {
     let plans = node.reader(topics::PLAN)?;
     let commands = node.publisher(topics::COMMAND)?;
     let (sub, reader);
-    let (feedback, trigger): (&dyn Receive<Feedback>, _) = if a.lockstep {
-        sub = node.subscriber(topics::FEEDBACK)?;
-        (&sub, Trigger::on(&sub, Duration::from_millis(200)))
-    } else {
+    let (feedback, trigger): (&dyn Receive<Feedback>, _) = if clock.ticks_by_time() {
         reader = node.reader(topics::FEEDBACK)?;
         (&reader, Trigger::step_blocks())
+    } else {
+        sub = node.subscriber(topics::FEEDBACK)?;
+        (&sub, Trigger::on(&sub, clock.wake_every()))
     };
     let mut sleep = input.first_sleep();
     // Whether a pad was connected last tick: said when it changes, and at the start.
@@ -92,10 +95,10 @@ fn run() -> anyhow::Result<()> {
                 commands.publish(c).map(drop)
             })?;
         }
-        Ok::<_, anyhow::Error>(if a.lockstep {
-            Next::Wait
-        } else {
+        Ok::<_, anyhow::Error>(if clock.ticks_by_time() {
             Next::Sleep(sleep)
+        } else {
+            Next::Wait
         })
     })
 }

@@ -11,13 +11,11 @@ use anyhow::Context;
 use clap::Parser;
 use hexapod_ipc_types::{Source, topics};
 use hexapod_link::{DriveLine, FeedbackLine, pace};
+use hexapod_nodes::clock_args::ClockArgs;
 use hexapod_nodes::link_rx::receive;
 use hexapod_nodes::serial::write_or_drop;
 use hexapod_runtime::{Next, Node, Trigger, monotonic_ns};
 use hexapod_vehicle::data_link::FeedbackScales;
-
-/// How often a link holding drives looks at the launcher's progress again.
-const PACE_POLL: Duration = Duration::from_micros(100);
 
 #[derive(Parser)]
 struct Args {
@@ -30,9 +28,10 @@ struct Args {
     /// The vehicle file (for the feedback scales).
     #[arg(long)]
     vehicle: std::path::PathBuf,
-    /// Lockstep: never send anything unasked (a zero-drive frame would be an extra tick).
-    #[arg(long)]
-    lockstep: bool,
+    /// The run's clock (lockstep never sends anything unasked: a zero-drive frame would be an
+    /// extra tick).
+    #[command(flatten)]
+    clock: ClockArgs,
     /// Lockstep: hold a tick's drives while the launcher (which records every topic) is
     /// behind (`hexapod_link::pace`).
     #[arg(long, requires = "lockstep")]
@@ -47,9 +46,6 @@ struct Args {
     /// On a servo bus: the robot's servo map.
     #[arg(long, required_if_eq_any = [("protocol", "dynamixel1"), ("protocol", "dynamixel2")])]
     robot: Option<std::path::PathBuf>,
-    /// On a servo bus, real time: the tick period, s (the servos are read once a period).
-    #[arg(long, default_value_t = 0.01)]
-    dt: f64,
     /// On a servo bus: what a servo that does not answer (or answers badly) does to the run.
     #[arg(long, value_enum, default_value = "hold")]
     bus_policy: BusPolicy,
@@ -89,9 +85,8 @@ fn run() -> anyhow::Result<()> {
             baud: args.baud,
             vehicle: &args.vehicle,
             robot,
-            lockstep: args.lockstep,
+            clock: args.clock.clock(),
             paced_by_launcher: args.paced_by_launcher,
-            period: Duration::from_secs_f64(args.dt),
             watchdog: Duration::from_secs_f64(args.watchdog_s),
             policy: match args.bus_policy {
                 BusPolicy::Hold => hexapod_link::bus_line::FaultPolicy::Hold,
@@ -119,7 +114,7 @@ fn run() -> anyhow::Result<()> {
     let node = Node::join("link", Source::Link)?;
     let joints = node.subscriber(topics::JOINTS)?;
     let status = node.publisher(topics::STATUS)?;
-    let mut line = DriveLine::new(args.lockstep);
+    let mut line = DriveLine::new(args.clock.clock());
     let watchdog = Duration::from_secs_f64(args.watchdog_s);
     let launcher = args
         .paced_by_launcher
@@ -140,7 +135,7 @@ fn run() -> anyhow::Result<()> {
         if let Some((tick, frame)) = held.take() {
             if !pace::may_send(tick, recorded) {
                 held = Some((tick, frame));
-                return Ok(Next::Sleep(PACE_POLL));
+                return Ok(Next::Sleep(pace::POLL));
             }
             write_or_drop(&mut writer, &frame)?;
         }
@@ -154,7 +149,7 @@ fn run() -> anyhow::Result<()> {
                 sent = true;
                 if launcher.is_some() && !pace::may_send(tick, recorded) {
                     held = Some((tick, frame));
-                    return Ok(Next::Sleep(PACE_POLL));
+                    return Ok(Next::Sleep(pace::POLL));
                 }
                 // A stopped vehicle end fills the line: the frame is lost, the link goes on.
                 write_or_drop(&mut writer, &frame)?;

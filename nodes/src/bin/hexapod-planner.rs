@@ -1,10 +1,9 @@
 //! `hexapod-planner`: for each Feedback(n), with Command(n), one planner step -> Plan(n)
 //! (`hexapod_planner::tick` decides; this shell moves samples and reads the clock).
 
-use std::time::Duration;
-
 use clap::Parser;
 use hexapod_ipc_types::{Source, topics};
+use hexapod_nodes::clock_args::ClockArgs;
 use hexapod_planner::tick::{Decision, PlannerTick, TickConfig};
 use hexapod_runtime::{Next, Node, Trigger, Wait as _, monotonic_ns};
 
@@ -13,12 +12,8 @@ struct Args {
     /// The vehicle file.
     #[arg(long)]
     vehicle: std::path::PathBuf,
-    /// Tick period, s.
-    #[arg(long, default_value_t = 0.01)]
-    dt: f64,
-    /// Lockstep: wait for every tick's Command (a wall-clock fallback would change results).
-    #[arg(long)]
-    lockstep: bool,
+    #[command(flatten)]
+    clock: ClockArgs,
     /// Real time: without a fresh Command, keep the last one for this long, then halt.
     #[arg(long, default_value_t = 0.25)]
     grace_s: f64,
@@ -31,21 +26,15 @@ fn main() -> std::process::ExitCode {
 fn run() -> anyhow::Result<()> {
     let args = Args::parse();
     let planner = hexapod_planner::Planner::new(hexapod_vehicle::Vehicle::load(&args.vehicle)?);
-    let (dt_s, lockstep, grace_s) = (args.dt, args.lockstep, args.grace_s);
-    let mut tick = PlannerTick::new(
-        planner,
-        TickConfig {
-            dt_s,
-            lockstep,
-            grace_s,
-        },
-    );
+    let clock = args.clock.clock();
+    let grace_s = args.grace_s;
+    let mut tick = PlannerTick::new(planner, TickConfig { clock, grace_s });
     let node = Node::join("planner", Source::Planner)?;
     let feedback = node.subscriber(topics::FEEDBACK)?;
     let commands = node.subscriber(topics::COMMAND)?;
     let plans = node.publisher(topics::PLAN)?;
     // Real time wakes every tick to notice a silent line; lockstep waits as long as it takes.
-    let timeout = Duration::from_secs_f64(if lockstep { 0.2 } else { dt_s });
+    let timeout = clock.wake_every();
     let mut batch = Vec::new();
     node.spin(
         Trigger::on(&feedback, timeout).refreshing(&[&plans]),

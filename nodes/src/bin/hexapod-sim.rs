@@ -9,6 +9,7 @@ use std::time::Duration;
 use clap::Parser;
 use hexapod_dynamixel::{BusFaults, Protocol};
 use hexapod_ipc_types::{Source, topics};
+use hexapod_nodes::clock_args::ClockArgs;
 use hexapod_nodes::serial::{read_some, write_or_drop, write_whole};
 use hexapod_runtime::{Next, Node, Trigger, monotonic_ns};
 use hexapod_sim::Scenario;
@@ -20,12 +21,8 @@ struct Args {
     /// The scenario file.
     #[arg(long)]
     scenario: std::path::PathBuf,
-    /// Tick period, s.
-    #[arg(long, default_value_t = 0.01)]
-    dt: f64,
-    /// Answer each drive frame at once instead of pacing by the clock.
-    #[arg(long)]
-    lockstep: bool,
+    #[command(flatten)]
+    clock: ClockArgs,
     /// Where to write the pseudo-terminal's path (without it, the path is printed).
     #[arg(long)]
     pty_path_file: Option<std::path::PathBuf>,
@@ -85,7 +82,7 @@ fn run() -> anyhow::Result<()> {
         },
     };
     let scenario = Scenario::load(&a.scenario)?;
-    let mut vehicle = far_end::open(scenario, line, a.dt, a.lockstep, a.end_tick)?;
+    let mut vehicle = far_end::open(scenario, line, a.clock.clock(), a.end_tick)?;
     let (mut master, slave) = serialport::TTYPort::pair()?;
     let path = slave
         .name()

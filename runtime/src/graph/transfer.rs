@@ -37,9 +37,10 @@ pub fn parse(value: Option<&str>) -> Result<bool, super::GraphError> {
     match value {
         None | Some("0") => Ok(false),
         Some("1") => Ok(true),
-        Some(other) => Err(super::GraphError {
-            what: "transfer mode",
-            detail: format!("{COPY_ENV}={other:?} is neither 0 (zero-copy) nor 1 (copy)"),
+        Some(other) => Err(super::GraphError::Environment {
+            variable: COPY_ENV,
+            value: other.to_owned(),
+            expected: "0 (zero-copy) or 1 (copy)",
         }),
     }
 }

@@ -32,13 +32,19 @@ pub fn spin_from_env() -> Result<Duration, GraphError> {
             .trim()
             .parse::<u64>()
             .map(Duration::from_micros)
-            .map_err(|_| GraphError {
-                what: "spin budget",
-                detail: format!("{SPIN_ENV}={us:?} is not a whole number of microseconds"),
+            .map_err(|_| GraphError::Environment {
+                variable: SPIN_ENV,
+                value: us.clone(),
+                expected: "a whole number of microseconds",
             }),
         Err(_) => Ok(Duration::ZERO),
     }
 }
+
+/// A wake-up's name that is none of [`Wakeup::ALL`].
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown wake-up {0:?}: expected one of futex, semaphore, socket")]
+pub struct UnknownWakeup(pub String);
 
 /// The event trigger of the graph's topics.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -70,21 +76,20 @@ impl Wakeup {
     }
 
     /// The wake-up of a name; an unknown name is an error that lists the known ones.
-    pub fn parse(name: &str) -> Result<Wakeup, String> {
+    pub fn parse(name: &str) -> Result<Wakeup, UnknownWakeup> {
         Wakeup::ALL
             .into_iter()
             .find(|w| w.name() == name.trim())
-            .ok_or_else(|| {
-                format!("unknown wake-up {name:?}: expected one of futex, semaphore, socket")
-            })
+            .ok_or_else(|| UnknownWakeup(name.to_owned()))
     }
 
     /// The wake-up of [`WAKEUP_ENV`], the default when unset.
     pub fn from_env() -> Result<Wakeup, GraphError> {
         match std::env::var(WAKEUP_ENV) {
-            Ok(name) => Wakeup::parse(&name).map_err(|detail| GraphError {
-                what: "wake-up",
-                detail: format!("{WAKEUP_ENV}: {detail}"),
+            Ok(name) => Wakeup::parse(&name).map_err(|_| GraphError::Environment {
+                variable: WAKEUP_ENV,
+                value: name,
+                expected: "one of futex, semaphore, socket",
             }),
             Err(_) => Ok(Wakeup::default()),
         }
@@ -98,8 +103,8 @@ impl core::fmt::Display for Wakeup {
 }
 
 impl core::str::FromStr for Wakeup {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Wakeup, String> {
+    type Err = UnknownWakeup;
+    fn from_str(s: &str) -> Result<Wakeup, UnknownWakeup> {
         Wakeup::parse(s)
     }
 }
@@ -163,7 +168,7 @@ mod tests {
             assert_eq!(Wakeup::parse(w.name()), Ok(w));
             assert_eq!(w.to_string(), w.name());
         }
-        let e = Wakeup::parse("spin").unwrap_err();
+        let e = Wakeup::parse("spin").unwrap_err().to_string();
         assert!(
             e.contains("\"spin\"") && e.contains("futex, semaphore, socket"),
             "{e}"

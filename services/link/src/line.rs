@@ -9,6 +9,7 @@
 //! * [`FeedbackLine`] (vehicle to graph): feedback frames decoded and resynchronised, each tick
 //!   published once (a vehicle that repeats its feedback until the link listens, a duplicate).
 
+use hexapod_clock::Clock;
 use hexapod_ipc_types::{self as msg, ServiceState, Source};
 use hexapod_vehicle::data_link::wire::{Decoder, Frame, Payload};
 use hexapod_vehicle::data_link::{Drives, FeedbackScales};
@@ -18,7 +19,7 @@ use crate::ipc;
 /// The drive direction.
 #[derive(Debug)]
 pub struct DriveLine {
-    lockstep: bool,
+    clock: Clock,
     frame_seq: u32,
     last_tick: u64,
     watchdog_stops: u64,
@@ -27,10 +28,10 @@ pub struct DriveLine {
 }
 
 impl DriveLine {
-    /// A line in lockstep or real time.
-    pub fn new(lockstep: bool) -> DriveLine {
+    /// A line on the run's `clock`.
+    pub fn new(clock: Clock) -> DriveLine {
         DriveLine {
-            lockstep,
+            clock,
             frame_seq: 0,
             last_tick: 0,
             watchdog_stops: 0,
@@ -69,7 +70,7 @@ impl DriveLine {
     /// It is counted as a watchdog stop once the servo has driven: before its first Joints the
     /// vehicle stands at zero drive anyway, and a start-up is not a fault.
     pub fn silent(&mut self) -> Option<Vec<u8>> {
-        if self.lockstep {
+        if !self.clock.ticks_by_time() {
             return None;
         }
         if self.driving {
@@ -176,7 +177,7 @@ mod tests {
 
     #[test]
     fn joints_go_out_in_tick_order_and_older_ones_are_dropped() {
-        let mut line = DriveLine::new(true);
+        let mut line = DriveLine::new(Clock::new(0.01, hexapod_clock::Pace::Lockstep));
         let f = decode(&line.joints(&joints(5)).unwrap());
         assert_eq!((f.seq, f.tick), (1, 5));
         assert!(matches!(f.payload, Payload::Drives(d) if d.0[0][0] == 130));
@@ -194,9 +195,9 @@ mod tests {
 
     #[test]
     fn a_silent_servo_gets_zero_drive_in_real_time_only() {
-        let mut lockstep = DriveLine::new(true);
+        let mut lockstep = DriveLine::new(Clock::new(0.01, hexapod_clock::Pace::Lockstep));
         assert!(lockstep.silent().is_none());
-        let mut rt = DriveLine::new(false);
+        let mut rt = DriveLine::new(Clock::new(0.01, hexapod_clock::Pace::RealTime));
         assert!(
             rt.silent().is_some(),
             "zero drive before the servo's first joints"

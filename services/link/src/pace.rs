@@ -6,6 +6,9 @@
 
 pub use hexapod_ipc_types::topics::RECORDER_LAG_TICKS;
 
+/// How often a link holding drives looks at the launcher's progress again.
+pub const POLL: std::time::Duration = std::time::Duration::from_micros(100);
+
 /// Whether the drives of `tick` may go out, the launcher having drained everything up to the
 /// Joints of `recorded` (`None`: nothing yet). The first ticks always may: the launcher starts
 /// behind.

@@ -9,15 +9,17 @@
 //! * A (re)started planner plans only the newest tick: what came before is the iceoryx2 history
 //!   of a run already going.
 //! * Back from a stall in real time, only the last [`REALTIME_BACKLOG_TICKS`] are planned.
-//! * Feedback(n) is planned with Command(n). In lockstep the planner waits for it as long as it
-//!   takes; in real time it waits half a period, then falls back: the last Command for a grace
-//!   period, then Halt. Such a Plan is flagged [`StampFlags::NO_FRESH_COMMAND`].
+//! * Feedback(n) is planned with Command(n). How long it is waited for is the run's [`Clock`]'s
+//!   answer: as long as it takes in lockstep; in real time half a period, then the planner falls
+//!   back: the last Command for a grace period, then Halt. Such a Plan is flagged
+//!   [`StampFlags::NO_FRESH_COMMAND`].
 //! * A stale Feedback (the vehicle silent: the link repeats its last reading) is planned as
 //!   Halt, flagged [`StampFlags::STALE`] as well: nothing moves on a reading that is not one.
 
 use std::collections::VecDeque;
 use std::time::Duration;
 
+use hexapod_clock::{Clock, InputWait};
 use hexapod_ipc_types::{self as msg, StampFlags};
 
 use crate::{Command, Planner, ipc};
@@ -31,11 +33,9 @@ const QUEUE_LIMIT: usize = 64;
 /// How the service ticks.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TickConfig {
-    /// Tick period, s.
-    pub dt_s: f64,
-    /// Lockstep: wait for every tick's Command (a wall-clock fallback would change results).
-    pub lockstep: bool,
-    /// Real time: without a fresh Command, keep the last one for this long, then halt.
+    /// The run's clock: whether a late Command is waited for or done without.
+    pub clock: Clock,
+    /// Without a fresh Command past its wait, keep the last one for this long, then halt.
     pub grace_s: f64,
 }
 
@@ -46,7 +46,7 @@ pub enum Decision {
     /// the publisher's).
     Planned,
     /// Its Command is not here yet: wait for one this long at most (`None`: as long as it
-    /// takes, in lockstep), then decide again.
+    /// takes), then decide again.
     WaitForCommand(Option<Duration>),
 }
 
@@ -123,8 +123,8 @@ impl PlannerTick {
         };
         if self.last_planned.is_none() {
             batch.retain(|f| f.stamp.tick == newest);
-        } else if !self.config.lockstep {
-            batch.retain(|f| f.stamp.tick + REALTIME_BACKLOG_TICKS >= newest);
+        } else if let Some(backlog) = self.config.clock.backlog(REALTIME_BACKLOG_TICKS) {
+            batch.retain(|f| f.stamp.tick + backlog >= newest);
         }
     }
 
@@ -164,15 +164,10 @@ impl PlannerTick {
             self.plan(feedback, &command, cmd.stamp.seq, StampFlags::NONE, out);
             return Decision::Planned;
         }
-        if self.config.lockstep {
-            return Decision::WaitForCommand(None);
-        }
-        let command_wait_ns = (self.config.dt_s * 0.5e9) as u64;
+        let command_wait_ns = (self.config.clock.period_s() * 0.5e9) as u64;
         let waited_ns = now_ns.saturating_sub(arrived_ns);
-        if waited_ns < command_wait_ns {
-            return Decision::WaitForCommand(Some(Duration::from_nanos(
-                command_wait_ns - waited_ns,
-            )));
+        if let InputWait::Until(wait) = self.config.clock.input_wait(waited_ns, command_wait_ns) {
+            return Decision::WaitForCommand(wait);
         }
         let grace_ns = (self.config.grace_s * 1e9) as u64;
         let halt = StampFlags::NO_FRESH_COMMAND.with(StampFlags::HALT_FALLBACK);
@@ -222,9 +217,11 @@ impl PlannerTick {
         flags: StampFlags,
         out: &mut msg::Plan,
     ) {
-        let plan = self
-            .planner
-            .step(&ipc::measured(feedback), command, self.config.dt_s);
+        let plan = self.planner.step(
+            &ipc::measured(feedback),
+            command,
+            self.config.clock.period_s(),
+        );
         let stamp = msg::Stamp {
             tick: feedback.stamp.tick,
             flags: flags.0,
@@ -260,8 +257,14 @@ mod tests {
         PlannerTick::new(
             Planner::new(vehicle),
             TickConfig {
-                dt_s: 0.01,
-                lockstep,
+                clock: Clock::new(
+                    0.01,
+                    if lockstep {
+                        hexapod_clock::Pace::Lockstep
+                    } else {
+                        hexapod_clock::Pace::RealTime
+                    },
+                ),
                 grace_s: 0.25,
             },
         )

@@ -13,7 +13,7 @@
 //! drive is zero.
 
 pub mod tick;
-pub use tick::ServoTick;
+pub use tick::{ServoCheckpointError, ServoTick};
 
 use hexapod_vehicle::data_link::{DRIVE_STOP, Drives, drive_code};
 use hexapod_vehicle::{JointPositions, JointRates, LEG_COUNT, LegKinematics, Vehicle};

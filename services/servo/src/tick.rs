@@ -22,6 +22,23 @@ pub struct ServoTick {
     recent: VecDeque<msg::Feedback>,
 }
 
+/// Why a servo checkpoint could not be restored.
+#[derive(Debug, thiserror::Error)]
+pub enum ServoCheckpointError {
+    /// It ends before its last Feedback.
+    #[error("servo checkpoint truncated")]
+    Truncated,
+    /// It keeps more Feedback than the servo's window.
+    #[error("servo checkpoint: {count} feedback kept, more than the window of {RECENT_FEEDBACK}")]
+    TooMany {
+        /// The Feedback it says it keeps.
+        count: usize,
+    },
+    /// A kept Feedback does not decode.
+    #[error("servo checkpoint: {0}")]
+    Feedback(#[source] msg::cdr::CdrError),
+}
+
 impl ServoTick {
     /// A servo tick for `vehicle`.
     pub fn new(vehicle: Vehicle, params: ServoParams) -> ServoTick {
@@ -50,13 +67,13 @@ impl ServoTick {
         vehicle: Vehicle,
         params: ServoParams,
         bytes: &[u8],
-    ) -> Result<ServoTick, String> {
+    ) -> Result<ServoTick, ServoCheckpointError> {
         use msg::RosMessage as _;
         let mut tick = ServoTick::new(vehicle, params);
         let mut rest = bytes;
-        let mut take = |n: usize| -> Result<&[u8], String> {
+        let mut take = |n: usize| -> Result<&[u8], ServoCheckpointError> {
             if rest.len() < n {
-                return Err("servo checkpoint truncated".into());
+                return Err(ServoCheckpointError::Truncated);
             }
             let (a, b) = rest.split_at(n);
             rest = b;
@@ -65,14 +82,11 @@ impl ServoTick {
         let word = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize;
         let count = word(take(4)?);
         if count > RECENT_FEEDBACK {
-            return Err(format!(
-                "servo checkpoint: {count} feedback kept, more than the window of {RECENT_FEEDBACK}"
-            ));
+            return Err(ServoCheckpointError::TooMany { count });
         }
         for _ in 0..count {
             let len = word(take(4)?);
-            let f = msg::Feedback::from_cdr(take(len)?)
-                .map_err(|e| format!("servo checkpoint: {e}"))?;
+            let f = msg::Feedback::from_cdr(take(len)?).map_err(ServoCheckpointError::Feedback)?;
             tick.feedback(f);
         }
         Ok(tick)

@@ -20,17 +20,16 @@ use hexapod_ipc_types as msg;
 use hexapod_vehicle::{LEG_COUNT, LegKinematics};
 
 use crate::actuator::position_servo_rate;
-use crate::serial_vehicle::MAX_READ_WAIT;
+use crate::line::MAX_READ_WAIT;
 use crate::sim::{Actuation, truth_message};
 use crate::{Scenario, SimState, Simulator};
+use hexapod_clock::{Clock, StepSchedule};
 
 /// How the vehicle runs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BusVehicleConfig {
-    /// Tick period, s.
-    pub dt_s: f64,
-    /// A tick per write of the goals instead of per period.
-    pub lockstep: bool,
+    /// The run's clock: a tick per period, or per write of the goals.
+    pub clock: Clock,
     /// The first tick not run.
     pub end_tick: Option<u64>,
     /// Faults to inject on the bus.
@@ -80,7 +79,8 @@ pub struct BusVehicle {
     map: ServoMap,
     bus: VirtualBus,
     config: BusVehicleConfig,
-    next_step_ns: u64,
+    /// When a step by time is due.
+    schedule: StepSchedule,
     /// Late answers held back: when each is due, and its bytes.
     late: Vec<(u64, Vec<u8>)>,
 }
@@ -113,8 +113,8 @@ impl BusVehicle {
             state: scenario.initial_state,
             map,
             bus,
+            schedule: StepSchedule::new(config.clock),
             config,
-            next_step_ns: 0,
             late: Vec::new(),
         };
         update_present(
@@ -148,11 +148,7 @@ impl BusVehicle {
 
     /// Starts the clock at `now_ns`.
     pub fn start(&mut self, now_ns: u64) {
-        self.next_step_ns = now_ns + self.period_ns();
-    }
-
-    fn period_ns(&self) -> u64 {
-        (self.config.dt_s * 1e9).round() as u64
+        self.schedule.start(now_ns);
     }
 
     /// The tick the vehicle is at.
@@ -174,11 +170,7 @@ impl BusVehicle {
 
     /// How long the next read of the line may wait at `now_ns`: never past a real-time step.
     pub fn read_timeout(&self, now_ns: u64) -> Duration {
-        let step = if self.config.lockstep || self.ended() {
-            MAX_READ_WAIT
-        } else {
-            Duration::from_nanos(self.next_step_ns.saturating_sub(now_ns)).min(MAX_READ_WAIT)
-        };
+        let step = self.schedule.wait_at(now_ns, MAX_READ_WAIT, !self.ended());
         match self.late.first() {
             Some((due, _)) => step.min(Duration::from_nanos(due.saturating_sub(now_ns))),
             None => step,
@@ -199,8 +191,7 @@ impl BusVehicle {
         wire: &mut Vec<u8>,
         truths: &mut Vec<msg::Truth>,
     ) {
-        let lockstep = self.config.lockstep;
-        let ended = self.ended();
+        let stepped_by_writes = !self.config.clock.ticks_by_time() && !self.ended();
         let (sim, state, map, config) = (&self.sim, &mut self.state, &self.map, &self.config);
         // What was held back and is due goes first; a late answer holds back what follows it.
         while self.late.first().is_some_and(|(due, _)| *due <= now_ns) {
@@ -208,7 +199,7 @@ impl BusVehicle {
         }
         let start = wire.len();
         self.bus.receive_stepping(bytes, wire, |servos| {
-            if lockstep && !ended {
+            if stepped_by_writes {
                 step(sim, state, map, config, servos);
                 truths.push(truth_of(sim, state));
             }
@@ -222,7 +213,7 @@ impl BusVehicle {
             let due = self.late.last().map_or(now_ns, |l| l.0);
             self.late.push((due, after));
         }
-        if !self.config.lockstep && now_ns >= self.next_step_ns && !self.ended() {
+        if !self.ended() && self.schedule.due(now_ns) {
             step(
                 &self.sim,
                 &mut self.state,
@@ -231,8 +222,6 @@ impl BusVehicle {
                 self.bus.servos_mut(),
             );
             truths.push(truth_of(&self.sim, &self.state));
-            self.next_step_ns =
-                crate::far_end::next_step_ns(self.next_step_ns, now_ns, self.period_ns());
         }
     }
 }
@@ -277,7 +266,7 @@ fn step(
             }
         })
     });
-    let (next, _) = sim.actuate(state, Actuation::Rates(&rates), config.dt_s);
+    let (next, _) = sim.actuate(state, Actuation::Rates(&rates), config.clock.period_s());
     *state = next;
     update_present(sim, state, map, servos);
 }

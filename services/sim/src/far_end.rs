@@ -3,26 +3,10 @@
 
 use std::time::Duration;
 
+use hexapod_clock::Clock;
 use hexapod_ipc_types as msg;
 
 use crate::{BusVehicle, SerialVehicle};
-
-/// How far behind its clock a real-time simulated vehicle may fall and still catch up, s.
-pub const CATCH_UP_S: f64 = 0.05;
-
-/// When a real-time vehicle that stepped at `now_ns`, due at `due_ns`, steps next. A vehicle a
-/// little behind (a busy core) catches up a period at a time. One paused for longer than
-/// [`CATCH_UP_S`] (a stopped process, a paused machine) does not race through the time it
-/// missed, a burst of hundreds of ticks no control path could follow: its world was paused with
-/// it, and its clock starts again from now.
-pub fn next_step_ns(due_ns: u64, now_ns: u64, period_ns: u64) -> u64 {
-    let next = due_ns + period_ns;
-    if now_ns.saturating_sub(next) as f64 > CATCH_UP_S * 1e9 {
-        now_ns + period_ns
-    } else {
-        next
-    }
-}
 
 /// A simulated vehicle at the far end of a serial line.
 pub trait FarEnd {
@@ -108,21 +92,18 @@ pub enum LineKind {
     },
 }
 
-/// The vehicle of `scenario` on `line`: tick period `dt_s`, lockstep or real time, the run
-/// ending at `end_tick`.
+/// The vehicle of `scenario` on `line`, on the run's `clock`, the run ending at `end_tick`.
 pub fn open(
     scenario: crate::Scenario,
     line: LineKind,
-    dt_s: f64,
-    lockstep: bool,
+    clock: Clock,
     end_tick: Option<u64>,
 ) -> Result<Box<dyn FarEnd>, crate::BusVehicleError> {
     Ok(match line {
         LineKind::Osu { line_noise_every } => Box::new(SerialVehicle::new(
             scenario,
             crate::SerialVehicleConfig {
-                dt_s,
-                lockstep,
+                clock,
                 end_tick,
                 line_noise_every,
             },
@@ -133,8 +114,7 @@ pub fn open(
             faults,
         } => {
             let config = crate::BusVehicleConfig {
-                dt_s,
-                lockstep,
+                clock,
                 end_tick,
                 faults,
                 position_gain_per_s: crate::bus_vehicle::POSITION_GAIN_PER_S,
@@ -143,19 +123,4 @@ pub fn open(
             Box::new(BusVehicle::from_robot(scenario, &robot, protocol, config)?)
         }
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_vehicle_a_little_behind_catches_up_and_a_paused_one_starts_again_from_now() {
-        const MS: u64 = 1_000_000;
-        assert_eq!(next_step_ns(100 * MS, 100 * MS, 10 * MS), 110 * MS);
-        // 30 ms behind: the next steps come at once until it has caught up.
-        assert_eq!(next_step_ns(100 * MS, 140 * MS, 10 * MS), 110 * MS);
-        // Paused 30 s: no burst of 3000 ticks.
-        assert_eq!(next_step_ns(100 * MS, 30_100 * MS, 10 * MS), 30_110 * MS);
-    }
 }

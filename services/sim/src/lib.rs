@@ -20,6 +20,7 @@ pub mod body_pose;
 pub mod bus_vehicle;
 pub mod collision;
 pub mod far_end;
+pub mod line;
 pub mod scenario;
 pub mod serial_vehicle;
 pub mod sim;

@@ -7,38 +7,36 @@
 //! * Real time: the latest drives are kept, and [`SerialVehicle::step_period`] integrates one
 //!   period with them (none: the vehicle's own watchdog zeroes them).
 //! * The run covers ticks `0..end_tick`; after that the vehicle stands idle.
-//! * The clock comes in as a value ([`SerialVehicle::poll`] at `now_ns`): in real time a step is
-//!   due every period, and a read never waits past it; in lockstep the first feedback is sent
-//!   again every [`LOCKSTEP_RESEND_NS`] until the link answers.
+//! * The run's [`Clock`] says which, and "now" comes in as a value ([`SerialVehicle::poll`] at
+//!   `now_ns`): in real time a step is due every period, and a read never waits past it; in
+//!   lockstep the first feedback is sent again every [`UNANSWERED_RESEND_NS`] until the link
+//!   answers.
 //! * A line that cannot take a frame (the far end stopped reading) drops it and counts it, as
 //!   a serial line would ([`SerialVehicle::frame_dropped`]); the vehicle never stops for it.
 
 use std::time::Duration;
 
+use hexapod_clock::{Clock, StepSchedule};
 use hexapod_ipc_types::{self as msg};
 use hexapod_vehicle::data_link::wire::{Decoder, Frame, Payload};
 use hexapod_vehicle::data_link::{Drives, Feedback};
 
+use crate::line::MAX_READ_WAIT;
 use crate::sim::truth_message;
 use crate::{Scenario, SimState, Simulator};
 
 /// Junk, then a false sync pattern: line noise before a corrupted frame.
 const LINE_NOISE: [u8; 8] = [0x00, 0xA5, 0x13, 0x5A, 0xFF, 0xA5, 0x5A, 0x07];
 
-/// Lockstep: the feedback is sent again after this long without an answer (until the link
-/// listens; it drops duplicates).
-pub const LOCKSTEP_RESEND_NS: u64 = 100_000_000;
-
-/// The longest a read of the line waits, so a stop request is noticed.
-pub const MAX_READ_WAIT: Duration = Duration::from_millis(10);
+/// A vehicle driven by its inputs sends its feedback again after this long without an answer
+/// (until the link listens; it drops duplicates).
+pub const UNANSWERED_RESEND_NS: u64 = 100_000_000;
 
 /// How the vehicle runs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SerialVehicleConfig {
-    /// Tick period, s.
-    pub dt_s: f64,
-    /// Answer each drive frame at once instead of stepping by the clock.
-    pub lockstep: bool,
+    /// The run's clock: steps by time, or on each drive frame at once.
+    pub clock: Clock,
     /// The first tick not run.
     pub end_tick: Option<u64>,
     /// Test aid: before every Nth feedback frame, line noise and a copy of the frame with a
@@ -56,8 +54,8 @@ pub struct SerialVehicle {
     frame_seq: u32,
     decoder: Decoder,
     pending: Option<Drives>,
-    /// Real time: when the next step is due, ns.
-    next_step_ns: u64,
+    /// When a step by time is due.
+    schedule: StepSchedule,
     /// When a frame was last sent, ns.
     last_sent_ns: u64,
     /// Frames the line could not take.
@@ -80,7 +78,7 @@ impl SerialVehicle {
             frame_seq: 0,
             decoder: Decoder::new(),
             pending: None,
-            next_step_ns: 0,
+            schedule: StepSchedule::new(config.clock),
             last_sent_ns: 0,
             dropped_frames: 0,
         }
@@ -90,20 +88,12 @@ impl SerialVehicle {
     pub fn start(&mut self, now_ns: u64, wire: &mut Vec<u8>) {
         self.send_feedback(wire);
         self.last_sent_ns = now_ns;
-        self.next_step_ns = now_ns + self.period_ns();
-    }
-
-    fn period_ns(&self) -> u64 {
-        (self.config.dt_s * 1e9).round() as u64
+        self.schedule.start(now_ns);
     }
 
     /// How long the next read of the line may wait at `now_ns`: never past a real-time step.
     pub fn read_timeout(&self, now_ns: u64) -> Duration {
-        if self.config.lockstep || self.ended() {
-            MAX_READ_WAIT
-        } else {
-            Duration::from_nanos(self.next_step_ns.saturating_sub(now_ns)).min(MAX_READ_WAIT)
-        }
+        self.schedule.wait_at(now_ns, MAX_READ_WAIT, !self.ended())
     }
 
     /// One pass at `now_ns` with the bytes read (maybe none): lockstep steps on each drive
@@ -120,17 +110,15 @@ impl SerialVehicle {
         self.received(bytes, wire, truths);
         if truths.len() > before {
             self.last_sent_ns = now_ns;
-        } else if self.config.lockstep
+        } else if !self.config.clock.ticks_by_time()
             && !self.ended()
-            && now_ns.saturating_sub(self.last_sent_ns) > LOCKSTEP_RESEND_NS
+            && now_ns.saturating_sub(self.last_sent_ns) > UNANSWERED_RESEND_NS
         {
             self.send_feedback(wire);
             self.last_sent_ns = now_ns;
         }
-        if !self.config.lockstep && now_ns >= self.next_step_ns && !self.ended() {
+        if !self.ended() && self.schedule.due(now_ns) {
             self.step_period(wire, truths);
-            self.next_step_ns =
-                crate::far_end::next_step_ns(self.next_step_ns, now_ns, self.period_ns());
         }
     }
 
@@ -200,7 +188,7 @@ impl SerialVehicle {
             if self.ended() {
                 continue;
             }
-            if !self.config.lockstep {
+            if self.config.clock.ticks_by_time() {
                 self.pending = Some(d);
             } else if frame.tick == self.tick {
                 self.step(Some(d), wire, truths);
@@ -217,9 +205,9 @@ impl SerialVehicle {
     }
 
     fn step(&mut self, drives: Option<Drives>, wire: &mut Vec<u8>, truths: &mut Vec<msg::Truth>) {
-        (self.state, self.feedback) = self
-            .sim
-            .step(&self.state, drives.as_ref(), self.config.dt_s);
+        (self.state, self.feedback) =
+            self.sim
+                .step(&self.state, drives.as_ref(), self.config.clock.period_s());
         self.tick += 1;
         self.send_feedback(wire);
         truths.push(self.truth());
@@ -229,11 +217,12 @@ impl SerialVehicle {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use hexapod_clock::Pace;
     use hexapod_vehicle::data_link::wire::{Decoder, Frame, Payload};
 
     const MS: u64 = 1_000_000;
 
-    fn vehicle(lockstep: bool) -> SerialVehicle {
+    fn vehicle(pace: Pace) -> SerialVehicle {
         let scenario = Scenario::load(
             std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
                 .join("../../configs/scenarios/flat.toml"),
@@ -242,8 +231,7 @@ mod tests {
         SerialVehicle::new(
             scenario,
             SerialVehicleConfig {
-                dt_s: 0.01,
-                lockstep,
+                clock: Clock::new(0.01, pace),
                 end_tick: Some(5),
                 line_noise_every: None,
             },
@@ -269,7 +257,7 @@ mod tests {
 
     #[test]
     fn real_time_steps_once_per_period_and_never_reads_past_a_step() {
-        let mut v = vehicle(false);
+        let mut v = vehicle(Pace::RealTime);
         let (mut wire, mut truths) = (Vec::new(), Vec::new());
         v.start(0, &mut wire);
         assert_eq!(ticks_of(&wire), [0]);
@@ -293,7 +281,7 @@ mod tests {
 
     #[test]
     fn lockstep_answers_each_drive_frame_and_resends_until_the_link_listens() {
-        let mut v = vehicle(true);
+        let mut v = vehicle(Pace::Lockstep);
         let (mut wire, mut truths) = (Vec::new(), Vec::new());
         v.start(0, &mut wire);
         wire.clear();

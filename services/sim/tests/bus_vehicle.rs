@@ -8,6 +8,7 @@
 use std::path::Path;
 use std::time::Duration;
 
+use hexapod_clock::{Clock, Pace};
 use hexapod_dynamixel::{Answers, Goal, Loopback, Master, ServoFault, ServoMap};
 use hexapod_ipc_types as msg;
 use hexapod_sim::{BusVehicle, BusVehicleConfig, Scenario};
@@ -37,8 +38,7 @@ fn phantomx() -> (Wire, ServoMap, Scenario) {
     let names = scenario.simulator.vehicle().legs()[0].limits().names;
     let map = ServoMap::load(&root().join("configs/robots/phantomx/servos.toml"), names).unwrap();
     let config = BusVehicleConfig {
-        dt_s: 0.01,
-        lockstep: true,
+        clock: Clock::new(0.01, Pace::Lockstep),
         end_tick: None,
         faults: Default::default(),
         position_gain_per_s: hexapod_sim::bus_vehicle::POSITION_GAIN_PER_S,
@@ -179,8 +179,7 @@ fn late_answers_come_late_and_in_order() {
     )
     .unwrap();
     let config = BusVehicleConfig {
-        dt_s: 0.01,
-        lockstep: true,
+        clock: Clock::new(0.01, Pace::Lockstep),
         end_tick: None,
         faults: hexapod_dynamixel::BusFaults {
             late_every: Some(2),

@@ -119,15 +119,26 @@ pub enum FootholdRule {
 
 /// The vehicle file `text` with its `[gait] profile` set to `profile` (the file's other
 /// settings as they are; its comments are not kept).
-pub fn with_gait_profile(text: &str, profile: GaitProfile) -> Result<String, String> {
-    let mut table: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
+pub fn with_gait_profile(text: &str, profile: GaitProfile) -> Result<String, GaitProfileEdit> {
+    let mut table: toml::Table = toml::from_str(text)?;
     let gait = table
         .entry("gait")
         .or_insert_with(|| toml::Value::Table(toml::Table::new()));
     if let toml::Value::Table(gait) = gait {
         gait.insert("profile".into(), toml::Value::String(profile.name().into()));
     }
-    toml::to_string(&table).map_err(|e| e.to_string())
+    Ok(toml::to_string(&table)?)
+}
+
+/// Why a vehicle file's gait profile could not be set ([`with_gait_profile`]).
+#[derive(Debug, thiserror::Error)]
+pub enum GaitProfileEdit {
+    /// The file is not TOML.
+    #[error(transparent)]
+    Parse(#[from] toml::de::Error),
+    /// The edited table could not be written back.
+    #[error(transparent)]
+    Write(#[from] toml::ser::Error),
 }
 
 /// `[gait]`.
