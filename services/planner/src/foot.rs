@@ -101,10 +101,10 @@ pub struct Foot {
     pub force_tare_n: f64,
     /// The body-frame height of the ground point the foot last lifted from, carried with the
     /// body's motion since ([`mix`]): the default gait profile's step rises the step height
-    /// above it ([`crate::gait::lift_target_z_m`]).
+    /// above it (`gait::lift_target_z_m`).
     pub lift_from_z_m: f64,
     /// How much higher than the step height this transfer rises: raised each time the swing
-    /// meets a face it cannot pass (the elevator reflex, [`crate::gait::elevate`]).
+    /// meets a face it cannot pass (the elevator reflex, `gait::elevate`).
     pub clearance_m: f64,
     /// The elevator reflex interrupted this foot's placement: once over its foothold at the
     /// new height it descends again by itself (its tripod was already ordered down).
