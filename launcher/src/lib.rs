@@ -17,6 +17,7 @@ pub mod deploy;
 pub mod doctor;
 mod drain;
 mod events;
+pub mod fault;
 pub mod graph_config;
 pub mod graph_spec;
 pub mod playback;

@@ -74,6 +74,14 @@ pub enum At {
     Seconds(f64),
 }
 
+/// A `--topics` item that is no topic of the graph.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "--topics: no topic {0:?} (topics: {known})",
+    known = topics::ALL.iter().map(|a| a.name).collect::<Vec<_>>().join(", ")
+)]
+pub struct UnknownTopic(pub String);
+
 /// A `--from`/`--to` value that is neither a tick nor a time of the run.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("{0:?} is neither a tick (1200) nor a time of the run (30s, 2.5s)")]
@@ -131,7 +139,7 @@ impl PlaybackOptions {
     }
 
     /// `--topics a,b`: each a topic of the graph (`plan`, or as recorded, `/plan`).
-    pub fn parse_topics(list: &str) -> Result<Vec<&'static str>, String> {
+    pub fn parse_topics(list: &str) -> Result<Vec<&'static str>, UnknownTopic> {
         list.split(',')
             .map(str::trim)
             .filter(|t| !t.is_empty())
@@ -141,10 +149,7 @@ impl PlaybackOptions {
                     .iter()
                     .find(|a| a.name == name)
                     .map(|a| a.name)
-                    .ok_or_else(|| {
-                        let names: Vec<&str> = topics::ALL.iter().map(|a| a.name).collect();
-                        format!("--topics: no topic {t:?} (topics: {})", names.join(", "))
-                    })
+                    .ok_or_else(|| UnknownTopic(t.to_owned()))
             })
             .collect()
     }

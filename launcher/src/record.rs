@@ -3,6 +3,7 @@
 //! timing; each pass also supervises the services, watches lateness and silence, and decides
 //! when the run is over.
 
+use crate::fault::Fault;
 use std::time::{Duration, Instant};
 
 use hexapod_ipc_types::{EventKind, Source, StopReason, topics};
@@ -112,7 +113,7 @@ fn one(
     events: &Events,
     s: &mut RunSummary,
     timing: &mut hexapod_analysis::profile::Timing,
-) -> Result<bool, String> {
+) -> Result<bool, Fault> {
     macro_rules! record {
         ($topic:expr, $m:expr) => {{
             let m = $m;
@@ -277,7 +278,7 @@ impl Loop<'_, '_> {
                 ) {
                     Ok(talking) => any |= talking,
                     Err(f) => {
-                        self.summary.faults.push(f);
+                        self.summary.faults.push(f.to_string());
                         return Ok(());
                     }
                 }
@@ -289,7 +290,7 @@ impl Loop<'_, '_> {
             }
             if let Some(stop) = self.pass(seen, &mut watch)? {
                 if let Err(f) = stop {
-                    self.summary.faults.push(f);
+                    self.summary.faults.push(f.to_string());
                 }
                 return Ok(());
             }
@@ -389,7 +390,7 @@ impl Loop<'_, '_> {
         &mut self,
         seen: &mut Seen,
         watch: &mut LateWatch,
-    ) -> anyhow::Result<Option<Result<(), String>>> {
+    ) -> anyhow::Result<Option<Result<(), Fault>>> {
         let (s, events, tick_now) = (&mut *self.summary, self.events, seen.tick_now);
         for stall in self.probe.iter().flat_map(StallProbe::drain) {
             send_stall(events, self.timing, tick_now, stall);
@@ -517,7 +518,7 @@ impl Loop<'_, '_> {
         }
         while let Some(sample) = self.drain.next() {
             if let Err(f) = one(sample, seen, self.sink, self.events, s, self.timing) {
-                s.faults.push(f);
+                s.faults.push(f.to_string());
                 break;
             }
         }

@@ -13,6 +13,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use crate::fault::Fault;
 use anyhow::{Context as _, bail};
 use hexapod_clock::{Clock, Pace};
 use hexapod_input::Timeline;
@@ -236,7 +237,7 @@ impl RunSummary {
             causes.push(format!("the vehicle tipped over (at tick {t})"));
         }
         if let (Some(t), Some(why)) = (self.recording_lost_from_tick, &self.recording_error)
-            && !self.faults.iter().any(|f| f.starts_with(RECORDER_FAILED))
+            && !self.faults.iter().any(|f| Fault::is_recorder(f))
         {
             causes.push(format!("the recording is lost from tick {t}: {why}"));
         }
@@ -364,9 +365,6 @@ impl std::fmt::Display for RunSummary {
     }
 }
 
-/// How the fault of a recorder that failed under `on_error = "stop"` begins.
-const RECORDER_FAILED: &str = "the recorder failed";
-
 /// The run's recorder until it fails; then the tick from which the recording is lost.
 pub(crate) struct Sink<'a> {
     rec: Option<Recorder<std::io::BufWriter<std::fs::File>>>,
@@ -471,7 +469,7 @@ impl Sink<'_> {
         &mut self,
         topic: topics::Topic<T>,
         msg: &T,
-    ) -> Result<Vec<Event>, String> {
+    ) -> Result<Vec<Event>, Fault> {
         if let Some((f, _, _)) = self.flight.as_mut() {
             let stamp = msg.stamp();
             let now = monotonic_ns();
@@ -529,7 +527,7 @@ impl Sink<'_> {
 
     /// Writes the 3D frames of every plan whose feedback and truth are in. A write error
     /// stops the recorder as for a raw topic.
-    pub(crate) fn write_view(&mut self) -> Result<Option<Event>, String> {
+    pub(crate) fn write_view(&mut self) -> Result<Option<Event>, Fault> {
         let Some((view, every)) = self.view.as_mut() else {
             return Ok(None);
         };
@@ -588,29 +586,28 @@ impl Sink<'_> {
             return None;
         }
         let (opts, setup) = (*opts, *setup);
-        Some(
-            match f.write(|p| open_recording(p, opts, setup, 0).map_err(|e| format!("{e:#}"))) {
-                Ok(Some(w)) => event(
-                    w.trigger_tick,
-                    EventKind::SnapshotWritten,
+        Some(match f.write(|p| open_recording(p, opts, setup, 0)) {
+            Ok(Some(w)) => event(
+                w.trigger_tick,
+                EventKind::SnapshotWritten,
+                Source::Launcher,
+                w.first_replayable_tick.map_or(-1, |t| t as i64),
+                &format!("snapshot {} ({})", w.path.display(), w.reason),
+            ),
+            Ok(None) => return None,
+            Err(e) => {
+                let why = format!("{e:#}");
+                tracing::error!(why, "flight recorder: the snapshot could not be written");
+                self.lost = Some((0, why.clone()));
+                event(
+                    0,
+                    EventKind::RecordingFailed,
                     Source::Launcher,
-                    w.first_replayable_tick.map_or(-1, |t| t as i64),
-                    &format!("snapshot {} ({})", w.path.display(), w.reason),
-                ),
-                Ok(None) => return None,
-                Err(why) => {
-                    tracing::error!(why, "flight recorder: the snapshot could not be written");
-                    self.lost = Some((0, why.clone()));
-                    event(
-                        0,
-                        EventKind::RecordingFailed,
-                        Source::Launcher,
-                        0,
-                        &format!("snapshot not written: {why}"),
-                    )
-                }
-            },
-        )
+                    0,
+                    &format!("snapshot not written: {why}"),
+                )
+            }
+        })
     }
 
     /// The snapshots written.
@@ -627,7 +624,7 @@ impl Sink<'_> {
     }
 
     /// The recorder failed at `tick`: it is stopped, and the Event (or fault) returned.
-    fn failed(&mut self, tick: u64, why: String) -> Result<Option<Event>, String> {
+    fn failed(&mut self, tick: u64, why: String) -> Result<Option<Event>, Fault> {
         self.written += self.rec.as_ref().map_or(0, Recorder::message_count);
         tracing::error!(tick, why, "hexapod run: the recorder stopped");
         self.rec = None;
@@ -640,7 +637,7 @@ impl Sink<'_> {
                 tick as i64,
                 "recording failed; control goes on",
             ))),
-            OnRecordError::Stop => Err(format!("{RECORDER_FAILED} at tick {tick}: {why}")),
+            OnRecordError::Stop => Err(Fault::RecorderFailed { tick, why }),
         }
     }
 

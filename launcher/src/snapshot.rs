@@ -109,14 +109,14 @@ impl Block {
     }
 
     /// The messages' bytes, as they were held.
-    fn raw(&self) -> Result<std::borrow::Cow<'_, [u8]>, String> {
+    fn raw(&self) -> anyhow::Result<std::borrow::Cow<'_, [u8]>> {
         if !self.sealed {
             return Ok(std::borrow::Cow::Borrowed(&self.data));
         }
         let len: usize = self.entries.iter().map(|e| e.len).sum();
         zstd::bulk::decompress(&self.data, len)
             .map(std::borrow::Cow::Owned)
-            .map_err(|e| format!("flight recorder: a held block: {e}"))
+            .map_err(|e| anyhow::anyhow!("flight recorder: a held block: {e}"))
     }
 }
 
@@ -375,8 +375,8 @@ impl FlightRecorder {
     /// after shares the lead-up).
     pub fn write(
         &mut self,
-        open: impl FnOnce(&Path) -> Result<Recorder<std::io::BufWriter<std::fs::File>>, String>,
-    ) -> Result<Option<Written>, String> {
+        open: impl FnOnce(&Path) -> anyhow::Result<Recorder<std::io::BufWriter<std::fs::File>>>,
+    ) -> anyhow::Result<Option<Written>> {
         let Some(trigger) = self.pending.take() else {
             return Ok(None);
         };
@@ -404,8 +404,7 @@ impl FlightRecorder {
                         .front()
                         .and_then(|b| b.entries.first())
                         .map_or(0, |e| e.log_time_ns),
-                )
-                .map_err(|e| e.to_string())?;
+                )?;
             }
             None => {
                 meta.insert(
@@ -419,14 +418,13 @@ impl FlightRecorder {
                 );
             }
         }
-        rec.metadata("snapshot", meta).map_err(|e| e.to_string())?;
+        rec.metadata("snapshot", meta)?;
         // Beside the run's metadata: the recording begins mid-run (a reader's gap watch
         // starts at each stream's first sample).
         rec.metadata(
             "run",
             std::iter::once(("first_tick".to_owned(), first_tick.to_string())).collect(),
-        )
-        .map_err(|e| e.to_string())?;
+        )?;
         for b in &self.blocks {
             let raw = b.raw()?;
             let mut at = 0;
@@ -442,12 +440,12 @@ impl FlightRecorder {
                         None => Ok(()),
                     },
                 };
-                r.map_err(|e| e.to_string())?;
+                r?;
             }
         }
         let messages = rec.message_count();
-        rec.finish().map_err(|e| e.to_string())?;
-        std::fs::rename(&partial, &path).map_err(|e| format!("{}: {e}", path.display()))?;
+        rec.finish()?;
+        std::fs::rename(&partial, &path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         let w = Written {
             path,
             reason: trigger.reason,

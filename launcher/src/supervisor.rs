@@ -3,6 +3,7 @@
 //! Every exit and restart is an Event sample, so it is in the recording.
 
 use crate::events::Events;
+use crate::fault::Fault;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command as Process};
 use std::time::{Duration, Instant};
@@ -194,7 +195,7 @@ impl Services {
         policy: &Supervision,
         events: &Events,
         tick: u64,
-    ) -> Result<(), String> {
+    ) -> Result<(), Fault> {
         // The list is set aside while each service is looked at, so a restart can use the rest.
         let mut list = std::mem::take(&mut self.list);
         let result = list
@@ -210,7 +211,7 @@ impl Services {
         policy: &Supervision,
         events: &Events,
         tick: u64,
-    ) -> Result<(), String> {
+    ) -> Result<(), Fault> {
         let name = svc.spec.binary;
         if svc.ended {
             return Ok(());
@@ -234,7 +235,10 @@ impl Services {
                     ));
                     Ok(())
                 }
-                Err(e) => Err(format!("{name} could not be restarted: {e}")),
+                Err(source) => Err(Fault::Restart {
+                    service: name,
+                    source,
+                }),
             };
         }
         let Ok(Some(status)) = svc.child.try_wait() else {
@@ -275,14 +279,11 @@ impl Services {
                         .unwrap_or(&w)
                         .to_owned()
                 });
-            let gave_up = if svc.restarts > 0 && !fatal {
-                format!(", after {} restarts", svc.restarts)
-            } else {
-                String::new()
-            };
-            return Err(match why {
-                Some(why) => format!("{name} exited ({status}{gave_up}): {why}"),
-                None => format!("{name} exited ({status}{gave_up})"),
+            return Err(Fault::Exited {
+                service: name,
+                status: status.to_string(),
+                restarts: (svc.restarts > 0 && !fatal).then_some(svc.restarts),
+                why,
             });
         }
         // Its dead node's ports go before the new one joins (docs/architecture.md,
