@@ -324,15 +324,53 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
         opts.ipc.not_idle_polling()
     };
     let raw = raw_hop(opts, first)?;
-    // One graph run in real time; its profile, or an error if it had faults.
-    let graph_run_with = |name: &str,
-                          record: Option<PathBuf>,
-                          scheduling: Scheduling,
-                          ipc: Ipc,
-                          view3d: bool,
-                          foxglove: Option<String>|
-     -> anyhow::Result<Profile> {
-        let summary = run(&RunOptions {
+    let runs = Runs::measure(opts, first)?;
+    let measured = wakeup_report(first, &raw, &runs.on);
+    let period_us = (1e6 / opts.rate_hz).round() as u64;
+    let mut wakeups = vec![measured.clone()];
+    for other in side_by_side(first, period_us)
+        .into_iter()
+        .skip(1)
+        .filter(|v| placed || !v.idle_poll())
+    {
+        let other_raw = raw_hop(opts, other)?;
+        let p = graph_profile(opts, &other.label(), Variant::recorded(opts, other))?;
+        wakeups.push(wakeup_report(other, &other_raw, &p));
+    }
+    Ok(runs.report(opts, first, raw, measured, wakeups))
+}
+
+/// One graph run of the bench: what differs from the measured one.
+struct Variant {
+    record: Option<PathBuf>,
+    scheduling: Scheduling,
+    ipc: Ipc,
+    view3d: bool,
+    foxglove: Option<String>,
+}
+
+impl Variant {
+    /// Recorded, placed, with the 3D view: the measured graph, woken by `ipc`.
+    fn recorded(opts: &BenchOptions, ipc: Ipc) -> Variant {
+        Variant {
+            record: Some(opts.record.clone()),
+            scheduling: Scheduling::split(),
+            ipc,
+            view3d: true,
+            foxglove: None,
+        }
+    }
+
+    /// The run's options.
+    fn options(self, opts: &BenchOptions) -> RunOptions {
+        let Variant {
+            record,
+            scheduling,
+            ipc,
+            view3d,
+            foxglove,
+        } = self;
+        RunOptions {
             scenario: opts.scenario.clone(),
             pace: hexapod_clock::Pace::RealTime,
             record,
@@ -365,202 +403,246 @@ pub fn bench(opts: &BenchOptions) -> anyhow::Result<BenchReport> {
             foxglove_network_teleop: false,
             log_level: "warn".to_owned(),
             view3d,
-        })?;
-        if !summary.faults.is_empty() {
-            bail!("the {name} graph run had faults: {:?}", summary.faults);
         }
-        summary
-            .profile
-            .ok_or_else(|| anyhow::anyhow!("the {name} graph run has no profile"))
-    };
-    let graph_run = |name: &str, record: Option<PathBuf>, scheduling: Scheduling, ipc: Ipc| {
-        graph_run_with(name, record, scheduling, ipc, true, None)
-    };
-    let record = Some(opts.record.clone());
-    let p_on = graph_run("recorded", record.clone(), Scheduling::split(), first)?;
-    // Before the next run replaces the recording.
-    let steps_replayed = StepsReplayed::of(&opts.record, &p_on)?;
-    // What the 3D view and the Foxglove server cost: recorded without the 3D channels, and
-    // with them and the live view serving on a free port of this machine.
-    let p_plain = graph_run_with(
-        "recorded without 3D",
-        record.clone(),
-        Scheduling::split(),
-        first,
-        false,
-        None,
-    )?;
-    let port = std::net::TcpListener::bind("127.0.0.1:0")?
-        .local_addr()?
-        .port();
-    let p_fox = graph_run_with(
-        "recorded with the Foxglove view",
-        record.clone(),
-        Scheduling::split(),
-        first,
-        true,
-        Some(format!("127.0.0.1:{port}")),
-    )?;
-    let p_off = graph_run("unrecorded", None, Scheduling::split(), first)?;
-    // What the stall probe costs the control path it watches.
-    let p_unprobed = graph_run(
-        "recorded without the stall probe",
-        record.clone(),
-        Scheduling {
-            stall_probe: false,
-            ..Scheduling::split()
-        },
-        first,
-    )?;
-    // Real-time mode against the normal one, both with the wake-up's sleeping variant.
-    let p_rt = opts
-        .realtime
-        .then(|| {
-            let plain = sleeping(first);
-            let normal = graph_run(
-                "recorded, normal (for real-time)",
-                record.clone(),
-                Scheduling::split(),
-                plain,
-            )?;
-            let rt = Scheduling {
-                realtime: true,
-                ..Scheduling::split()
-            };
-            let realtime = graph_run("recorded, real-time", record.clone(), rt, plain)?;
-            anyhow::Ok((normal, realtime))
-        })
-        .transpose()?;
-    let p_copy = opts
-        .copy
-        .then(|| {
-            graph_run(
-                "recorded, copied",
-                record.clone(),
-                Scheduling::split(),
-                first.copying(),
-            )
-        })
-        .transpose()?;
-    // Unplaced, there is no control CPU to keep awake.
-    let p_free = graph_run(
-        "unpinned",
-        record.clone(),
-        Scheduling::default(),
-        first.not_idle_polling(),
-    )?;
-    let report = |v: Ipc, raw: &Percentiles, p: &Profile| {
-        let e2e = &p.stages["feedback_to_joints"];
-        WakeupReport {
-            label: v.label(),
-            wakeup: v.wakeup().name(),
-            spin_us: v.spin_us(),
-            raw_hop_p50_us: raw.p50,
-            raw_hop_p99_us: raw.p99,
-            e2e_p50_us: e2e.p50,
-            e2e_p99_us: e2e.p99,
-            ratio_p50: e2e.p50 / raw.p50,
-            ratio_p99: e2e.p99 / raw.p99,
-            deadline_misses: p.deadline_misses,
-            machine_stalls: p.attribution.machine_stalls,
-            stack_misses: p.attribution.stack_misses,
-        }
-    };
-    let measured = report(first, &raw, &p_on);
-    let period_us = (1e6 / opts.rate_hz).round() as u64;
-    let mut wakeups = vec![measured.clone()];
-    for other in side_by_side(first, period_us)
-        .into_iter()
-        .skip(1)
-        .filter(|v| placed || !v.idle_poll())
-    {
-        let other_raw = raw_hop(opts, other)?;
-        let p = graph_run(&other.label(), record.clone(), Scheduling::split(), other)?;
-        wakeups.push(report(other, &other_raw, &p));
     }
-    let socket_floor_p50 = wakeups
-        .iter()
-        .find(|w| w.wakeup == Wakeup::Socket.name() && w.spin_us == 0)
-        .map_or(raw.p50, |w| w.raw_hop_p50_us);
-    let unprobed = &p_unprobed.stages["feedback_to_joints"];
-    let (off, free, plain, fox) = (
-        &p_off.stages["feedback_to_joints"],
-        &p_free.stages["feedback_to_joints"],
-        &p_plain.stages["feedback_to_joints"],
-        &p_fox.stages["feedback_to_joints"],
-    );
-    Ok(BenchReport {
-        rate_hz: opts.rate_hz,
-        ticks: opts.ticks,
-        ratio_p50_socket_floor: measured.e2e_p50_us / socket_floor_p50,
-        recorder_cost_p50: (measured.e2e_p50_us - off.p50) / off.p50,
-        stall_probe_cost_p50: (measured.e2e_p50_us - unprobed.p50) / unprobed.p50,
-        measured,
-        wakeups,
-        e2e_unrecorded_p50_us: off.p50,
-        e2e_unrecorded_p99_us: off.p99,
-        deadline_misses_unrecorded: p_off.deadline_misses,
-        e2e_unprobed_p50_us: unprobed.p50,
-        e2e_unprobed_p99_us: unprobed.p99,
-        deadline_misses_unprobed: p_unprobed.deadline_misses,
-        e2e_unpinned_p50_us: free.p50,
-        e2e_unpinned_p99_us: free.p99,
-        deadline_misses_unpinned: p_free.deadline_misses,
-        e2e_without_3d_p50_us: plain.p50,
-        e2e_without_3d_p99_us: plain.p99,
-        e2e_with_foxglove_p50_us: fox.p50,
-        e2e_with_foxglove_p99_us: fox.p99,
-        deadline_misses_with_foxglove: p_fox.deadline_misses,
-        realtime: p_rt.map(|(n, p)| {
-            let (rt, normal) = (
-                &p.stages["feedback_to_joints"],
-                &n.stages["feedback_to_joints"],
-            );
-            RealtimeReport {
-                wakeup: sleeping(first).label(),
-                normal_p50_us: normal.p50,
-                normal_p99_us: normal.p99,
-                normal_deadline_misses: n.deadline_misses,
-                normal_stack_misses: n.attribution.stack_misses,
-                e2e_p50_us: rt.p50,
-                e2e_p99_us: rt.p99,
-                deadline_misses: p.deadline_misses,
-                stack_misses: p.attribution.stack_misses,
-                change_p50: (rt.p50 - normal.p50) / normal.p50,
-                change_p99: (rt.p99 - normal.p99) / normal.p99,
-            }
-        }),
-        copy: p_copy.map(|c| {
-            let (zero, copied) = (
-                &p_on.stages["feedback_to_joints"],
-                &c.stages["feedback_to_joints"],
-            );
-            CopyReport {
-                zero_copy_p50_us: zero.p50,
-                zero_copy_p99_us: zero.p99,
-                copy_p50_us: copied.p50,
-                copy_p99_us: copied.p99,
-                copy_deadline_misses: c.deadline_misses,
-                change_p50: (zero.p50 - copied.p50) / copied.p50,
-                planner_step_p50_us: [
-                    p_on.stages["planner_step"].p50,
-                    c.stages["planner_step"].p50,
-                ],
-            }
-        }),
-        view3d_and_foxglove_cost_p50: (fox.p50 - plain.p50) / plain.p50,
-        breakdown: BREAKDOWN
-            .iter()
-            .map(|&stage| StageBreakdown {
-                stage,
-                p50_us: p_on.stages[stage].p50,
-                p99_us: p_on.stages[stage].p99,
+}
+
+/// One graph run in real time: its profile, or an error if it had faults.
+fn graph_profile(opts: &BenchOptions, name: &str, variant: Variant) -> anyhow::Result<Profile> {
+    let summary = run(&variant.options(opts))?;
+    if !summary.faults.is_empty() {
+        bail!("the {name} graph run had faults: {:?}", summary.faults);
+    }
+    summary
+        .profile
+        .ok_or_else(|| anyhow::anyhow!("the {name} graph run has no profile"))
+}
+
+/// The graph runs of a bench, each changing one thing against the measured one.
+struct Runs {
+    /// The measured graph: recorded, placed, with the 3D view.
+    on: Profile,
+    steps_replayed: StepsReplayed,
+    /// Recorded without the 3D channels.
+    plain: Profile,
+    /// With the live Foxglove view serving on a free port of this machine.
+    fox: Profile,
+    /// Unrecorded.
+    off: Profile,
+    /// Without the stall probe.
+    unprobed: Profile,
+    /// Real-time mode against the normal one, both with the wake-up's sleeping variant.
+    realtime: Option<(Profile, Profile)>,
+    /// Copied samples.
+    copy: Option<Profile>,
+    /// Unplaced.
+    free: Profile,
+}
+
+impl Runs {
+    fn measure(opts: &BenchOptions, first: Ipc) -> anyhow::Result<Runs> {
+        let recorded = || Variant::recorded(opts, first);
+        let on = graph_profile(opts, "recorded", recorded())?;
+        // Before the next run replaces the recording.
+        let steps_replayed = StepsReplayed::of(&opts.record, &on)?;
+        let plain = graph_profile(
+            opts,
+            "recorded without 3D",
+            Variant {
+                view3d: false,
+                ..recorded()
+            },
+        )?;
+        let port = std::net::TcpListener::bind("127.0.0.1:0")?
+            .local_addr()?
+            .port();
+        let fox = graph_profile(
+            opts,
+            "recorded with the Foxglove view",
+            Variant {
+                foxglove: Some(format!("127.0.0.1:{port}")),
+                ..recorded()
+            },
+        )?;
+        let off = graph_profile(
+            opts,
+            "unrecorded",
+            Variant {
+                record: None,
+                ..recorded()
+            },
+        )?;
+        let unprobed = graph_profile(
+            opts,
+            "recorded without the stall probe",
+            Variant {
+                scheduling: Scheduling {
+                    stall_probe: false,
+                    ..Scheduling::split()
+                },
+                ..recorded()
+            },
+        )?;
+        let realtime = opts
+            .realtime
+            .then(|| {
+                let plain = Variant::recorded(opts, sleeping(first));
+                let normal = graph_profile(opts, "recorded, normal (for real-time)", plain)?;
+                let rt = Variant {
+                    scheduling: Scheduling {
+                        realtime: true,
+                        ..Scheduling::split()
+                    },
+                    ..Variant::recorded(opts, sleeping(first))
+                };
+                let realtime = graph_profile(opts, "recorded, real-time", rt)?;
+                anyhow::Ok((normal, realtime))
             })
-            .collect(),
-        steps_replayed,
-        stages: p_on.stages,
-        raw_hop: raw,
-    })
+            .transpose()?;
+        let copy = opts
+            .copy
+            .then(|| {
+                graph_profile(
+                    opts,
+                    "recorded, copied",
+                    Variant::recorded(opts, first.copying()),
+                )
+            })
+            .transpose()?;
+        // Unplaced, there is no control CPU to keep awake.
+        let free = graph_profile(
+            opts,
+            "unpinned",
+            Variant {
+                scheduling: Scheduling::default(),
+                ..Variant::recorded(opts, first.not_idle_polling())
+            },
+        )?;
+        Ok(Runs {
+            on,
+            steps_replayed,
+            plain,
+            fox,
+            off,
+            unprobed,
+            realtime,
+            copy,
+            free,
+        })
+    }
+
+    /// The bench's report from its runs, the raw hop and the wake-ups side by side.
+    fn report(
+        self,
+        opts: &BenchOptions,
+        first: Ipc,
+        raw: Percentiles,
+        measured: WakeupReport,
+        wakeups: Vec<WakeupReport>,
+    ) -> BenchReport {
+        let socket_floor_p50 = wakeups
+            .iter()
+            .find(|w| w.wakeup == Wakeup::Socket.name() && w.spin_us == 0)
+            .map_or(raw.p50, |w| w.raw_hop_p50_us);
+        let unprobed = &self.unprobed.stages["feedback_to_joints"];
+        let (off, free, plain, fox) = (
+            &self.off.stages["feedback_to_joints"],
+            &self.free.stages["feedback_to_joints"],
+            &self.plain.stages["feedback_to_joints"],
+            &self.fox.stages["feedback_to_joints"],
+        );
+        BenchReport {
+            rate_hz: opts.rate_hz,
+            ticks: opts.ticks,
+            ratio_p50_socket_floor: measured.e2e_p50_us / socket_floor_p50,
+            recorder_cost_p50: (measured.e2e_p50_us - off.p50) / off.p50,
+            stall_probe_cost_p50: (measured.e2e_p50_us - unprobed.p50) / unprobed.p50,
+            measured,
+            wakeups,
+            e2e_unrecorded_p50_us: off.p50,
+            e2e_unrecorded_p99_us: off.p99,
+            deadline_misses_unrecorded: self.off.deadline_misses,
+            e2e_unprobed_p50_us: unprobed.p50,
+            e2e_unprobed_p99_us: unprobed.p99,
+            deadline_misses_unprobed: self.unprobed.deadline_misses,
+            e2e_unpinned_p50_us: free.p50,
+            e2e_unpinned_p99_us: free.p99,
+            deadline_misses_unpinned: self.free.deadline_misses,
+            e2e_without_3d_p50_us: plain.p50,
+            e2e_without_3d_p99_us: plain.p99,
+            e2e_with_foxglove_p50_us: fox.p50,
+            e2e_with_foxglove_p99_us: fox.p99,
+            deadline_misses_with_foxglove: self.fox.deadline_misses,
+            realtime: self.realtime.map(|(n, p)| {
+                let (rt, normal) = (
+                    &p.stages["feedback_to_joints"],
+                    &n.stages["feedback_to_joints"],
+                );
+                RealtimeReport {
+                    wakeup: sleeping(first).label(),
+                    normal_p50_us: normal.p50,
+                    normal_p99_us: normal.p99,
+                    normal_deadline_misses: n.deadline_misses,
+                    normal_stack_misses: n.attribution.stack_misses,
+                    e2e_p50_us: rt.p50,
+                    e2e_p99_us: rt.p99,
+                    deadline_misses: p.deadline_misses,
+                    stack_misses: p.attribution.stack_misses,
+                    change_p50: (rt.p50 - normal.p50) / normal.p50,
+                    change_p99: (rt.p99 - normal.p99) / normal.p99,
+                }
+            }),
+            copy: self.copy.map(|c| {
+                let (zero, copied) = (
+                    &self.on.stages["feedback_to_joints"],
+                    &c.stages["feedback_to_joints"],
+                );
+                CopyReport {
+                    zero_copy_p50_us: zero.p50,
+                    zero_copy_p99_us: zero.p99,
+                    copy_p50_us: copied.p50,
+                    copy_p99_us: copied.p99,
+                    copy_deadline_misses: c.deadline_misses,
+                    change_p50: (zero.p50 - copied.p50) / copied.p50,
+                    planner_step_p50_us: [
+                        self.on.stages["planner_step"].p50,
+                        c.stages["planner_step"].p50,
+                    ],
+                }
+            }),
+            view3d_and_foxglove_cost_p50: (fox.p50 - plain.p50) / plain.p50,
+            breakdown: BREAKDOWN
+                .iter()
+                .map(|&stage| StageBreakdown {
+                    stage,
+                    p50_us: self.on.stages[stage].p50,
+                    p99_us: self.on.stages[stage].p99,
+                })
+                .collect(),
+            steps_replayed: self.steps_replayed,
+            stages: self.on.stages,
+            raw_hop: raw,
+        }
+    }
+}
+
+/// A wake-up's line: its raw hop beside the graph's control path.
+fn wakeup_report(v: Ipc, raw: &Percentiles, p: &Profile) -> WakeupReport {
+    let e2e = &p.stages["feedback_to_joints"];
+    WakeupReport {
+        label: v.label(),
+        wakeup: v.wakeup().name(),
+        spin_us: v.spin_us(),
+        raw_hop_p50_us: raw.p50,
+        raw_hop_p99_us: raw.p99,
+        e2e_p50_us: e2e.p50,
+        e2e_p99_us: e2e.p99,
+        ratio_p50: e2e.p50 / raw.p50,
+        ratio_p99: e2e.p99 / raw.p99,
+        deadline_misses: p.deadline_misses,
+        machine_stalls: p.attribution.machine_stalls,
+        stack_misses: p.attribution.stack_misses,
+    }
 }
 
 /// The floor: one-way hops of a paced ping-pong with a child process, woken by `v`, both on the
