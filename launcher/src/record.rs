@@ -114,30 +114,6 @@ fn one(
     s: &mut RunSummary,
     timing: &mut hexapod_analysis::profile::Timing,
 ) -> Result<bool, Fault> {
-    macro_rules! record {
-        ($topic:expr, $m:expr) => {{
-            let m = $m;
-            if let Some(gap) =
-                seen.seqs
-                    .see($topic.name(), m.stamp.source, m.stamp.seq, m.stamp.tick)
-            {
-                tracing::error!("hexapod run: {gap}");
-                let (a, b) = gap.ticks();
-                events.send(event(
-                    seen.tick_now,
-                    EventKind::RecordingGap,
-                    Source::Launcher,
-                    gap.lost as i64,
-                    &format!("{}: ticks {a}-{b} lost", gap.topic),
-                ));
-                s.recording_gaps.push(gap);
-            }
-            for e in sink.write($topic, &m)? {
-                events.send(e);
-            }
-            m.stamp.source != Source::Launcher as u32
-        }};
-    }
     // Past the script's end of a run the operator never took: not the run's (a run that ends
     // with its script records its ticks, as one with an end of its own does).
     if seen.open_end && !seen.taken_over && sample.topic_and_stamp().1.tick > seen.last_tick {
@@ -148,80 +124,24 @@ fn one(
     if let Some(e) = sink.flight_take(&sample) {
         events.send(e);
     }
-    let talking = match sample {
-        Sample::Command(m) => {
-            let by = hexapod_ipc_types::Driver::from_code(m.driver);
-            if !seen.taken_over
-                && !matches!(
-                    by,
-                    hexapod_ipc_types::Driver::Script | hexapod_ipc_types::Driver::Unknown
-                )
-            {
-                // Not logged: the console owns the terminal (its input line says it).
-                seen.taken_over = true;
-            }
-            record!(topics::COMMAND, m)
-        }
-        Sample::Key(m) => record!(topics::KEY, m),
-        Sample::Teleop(m) => record!(topics::TELEOP, m),
-        Sample::Feedback(m) => {
-            let talking = record!(topics::FEEDBACK, m);
-            sink.view(|v| v.feedback(m));
-            timing.feedback(&m);
-            seen.feedback_tick = seen.feedback_tick.max(m.stamp.tick);
-            seen.heard = true;
-            talking
-        }
-        Sample::Plan(m) => {
-            let talking = record!(topics::PLAN, m);
-            sink.view(|v| v.plan(m));
-            s.plan(&m);
-            timing.plan(&m);
-            seen.plan_tick = seen.plan_tick.max(m.stamp.tick);
-            talking
-        }
-        Sample::Joints(m) => {
-            let talking = record!(topics::JOINTS, m);
-            timing.joints(&m);
-            s.ticks = s.ticks.max(m.stamp.tick + 1);
-            seen.joints_done |= m.stamp.tick >= seen.last_tick;
-            seen.tick_now = m.stamp.tick;
-            talking
-        }
-        Sample::Event(m) => {
-            let talking = record!(topics::EVENT, m);
-            if m.kind == EventKind::FeedbackStale as u32 {
-                s.feedback_stale += 1;
-            }
-            // The launcher's own events (start, exits, restarts, lateness) in the log too; a
-            // service's log line it forwarded is in it already.
-            if m.stamp.source == Source::Launcher as u32
-                && m.kind != EventKind::Log as u32
-                && m.kind != EventKind::MachineStall as u32
-            {
-                sink.log(&crate::service_log::LogLine::of_event(&m), m.stamp.tick);
-            }
-            talking
-        }
-        Sample::Status(m) => {
-            let talking = record!(topics::STATUS, m);
-            timing.status(&m);
-            if m.stamp.source == Source::Link as u32 {
-                s.link_dropped = s.link_dropped.max(m.dropped);
-                s.link_watchdog_stops = s.link_watchdog_stops.max(m.deadline_misses);
-                seen.link_done |= m.stamp.tick >= seen.last_tick;
-            }
-            talking
-        }
-        Sample::Truth(m) => {
-            let talking = record!(topics::TRUTH, m);
-            sink.view(|v| v.truth(m));
-            s.truth(&m, &mut seen.start_xy);
-            seen.truth_done |= m.stamp.tick >= seen.last_tick;
-            seen.truth_tick = seen.truth_tick.max(m.stamp.tick);
-            talking
-        }
+    let mut out = Recorded {
+        seen,
+        sink,
+        events,
+        s,
     };
+    let talking = match &sample {
+        Sample::Command(m) => out.record(topics::COMMAND, m),
+        Sample::Key(m) => out.record(topics::KEY, m),
+        Sample::Teleop(m) => out.record(topics::TELEOP, m),
+        Sample::Feedback(m) => out.record(topics::FEEDBACK, m),
+        Sample::Plan(m) => out.record(topics::PLAN, m),
+        Sample::Joints(m) => out.record(topics::JOINTS, m),
+        Sample::Event(m) => out.record(topics::EVENT, m),
+        Sample::Status(m) => out.record(topics::STATUS, m),
+        Sample::Truth(m) => out.record(topics::TRUTH, m),
+    }?;
+    note(&sample, seen, sink, s, timing);
     // The plan (TIPPED) or the truth that first says the vehicle tipped over: said once.
     if let (false, Some(tick)) = (tipped_before, s.tipped_at_tick) {
         tracing::error!(tick, "the vehicle tipped over: its drives are stopped");
@@ -234,6 +154,115 @@ fn one(
         ));
     }
     Ok(talking)
+}
+
+/// Where a sample is recorded, and what its gaps are counted in.
+struct Recorded<'r, 'a> {
+    seen: &'r mut Seen,
+    sink: &'r mut Sink<'a>,
+    events: &'r Events,
+    s: &'r mut RunSummary,
+}
+
+impl Recorded<'_, '_> {
+    /// Records `m` on `topic`; a gap in its seqs is an Event and in the summary. Returns
+    /// whether a service sent it (the launcher's own do not show that the graph is alive).
+    fn record<T: hexapod_ipc_types::Stamped>(
+        &mut self,
+        topic: topics::Topic<T>,
+        m: &T,
+    ) -> Result<bool, Fault> {
+        let stamp = *m.stamp();
+        if let Some(gap) = self
+            .seen
+            .seqs
+            .see(topic.name(), stamp.source, stamp.seq, stamp.tick)
+        {
+            tracing::error!("hexapod run: {gap}");
+            let (a, b) = gap.ticks();
+            self.events.send(event(
+                self.seen.tick_now,
+                EventKind::RecordingGap,
+                Source::Launcher,
+                gap.lost as i64,
+                &format!("{}: ticks {a}-{b} lost", gap.topic),
+            ));
+            self.s.recording_gaps.push(gap);
+        }
+        for e in self.sink.write(topic, m)? {
+            self.events.send(e);
+        }
+        Ok(stamp.source != Source::Launcher as u32)
+    }
+}
+
+/// What a recorded sample tells the run: how far each stage has come, the 3D view, the
+/// timing profile and the summary.
+fn note(
+    sample: &Sample,
+    seen: &mut Seen,
+    sink: &mut Sink<'_>,
+    s: &mut RunSummary,
+    timing: &mut hexapod_analysis::profile::Timing,
+) {
+    match *sample {
+        Sample::Command(m) => {
+            let by = hexapod_ipc_types::Driver::from_code(m.driver);
+            if !matches!(
+                by,
+                hexapod_ipc_types::Driver::Script | hexapod_ipc_types::Driver::Unknown
+            ) {
+                // Not logged: the console owns the terminal (its input line says it).
+                seen.taken_over = true;
+            }
+        }
+        Sample::Key(_) | Sample::Teleop(_) => {}
+        Sample::Feedback(m) => {
+            sink.view(|v| v.feedback(m));
+            timing.feedback(&m);
+            seen.feedback_tick = seen.feedback_tick.max(m.stamp.tick);
+            seen.heard = true;
+        }
+        Sample::Plan(m) => {
+            sink.view(|v| v.plan(m));
+            s.plan(&m);
+            timing.plan(&m);
+            seen.plan_tick = seen.plan_tick.max(m.stamp.tick);
+        }
+        Sample::Joints(m) => {
+            timing.joints(&m);
+            s.ticks = s.ticks.max(m.stamp.tick + 1);
+            seen.joints_done |= m.stamp.tick >= seen.last_tick;
+            seen.tick_now = m.stamp.tick;
+        }
+        Sample::Event(m) => {
+            if m.kind == EventKind::FeedbackStale as u32 {
+                s.feedback_stale += 1;
+            }
+            // The launcher's own events (start, exits, restarts, lateness) in the log too; a
+            // service's log line it forwarded is in it already.
+            if m.stamp.source == Source::Launcher as u32
+                && m.kind != EventKind::Log as u32
+                && m.kind != EventKind::MachineStall as u32
+            {
+                sink.log(&crate::service_log::LogLine::of_event(&m), m.stamp.tick);
+            }
+        }
+        Sample::Status(m) => {
+            timing.status(&m);
+            if m.stamp.source == Source::Link as u32 {
+                s.link_dropped = s.link_dropped.max(m.dropped);
+                s.link_watchdog_stops = s.link_watchdog_stops.max(m.deadline_misses);
+                seen.link_done |= m.stamp.tick >= seen.last_tick;
+            }
+        }
+        Sample::Truth(m) => {
+            sink.view(|v| v.truth(m));
+            s.truth(&m, &mut seen.start_xy);
+            seen.truth_done |= m.stamp.tick >= seen.last_tick;
+            seen.truth_tick = seen.truth_tick.max(m.stamp.tick);
+        }
+    }
 }
 
 impl Loop<'_, '_> {
@@ -257,32 +286,14 @@ impl Loop<'_, '_> {
 
     /// The loop of [`Loop::record`].
     fn run(&mut self, seen: &mut Seen) -> anyhow::Result<()> {
-        let simulated = self.opts.device.is_none();
         let mut watch = LateWatch::new(self.opts.dt_s);
         let mut last_progress = Instant::now();
         // A silent graph (a paused vehicle): an Event after a second, a fault after a minute.
         let mut silent_reported = false;
         loop {
-            let mut any = false;
-            for _ in 0..PASS_BUDGET {
-                let Some(sample) = self.drain.next() else {
-                    break;
-                };
-                match one(
-                    sample,
-                    seen,
-                    self.sink,
-                    self.events,
-                    self.summary,
-                    self.timing,
-                ) {
-                    Ok(talking) => any |= talking,
-                    Err(f) => {
-                        self.summary.faults.push(f.to_string());
-                        return Ok(());
-                    }
-                }
-            }
+            let Some(any) = self.take_samples(seen) else {
+                return Ok(());
+            };
             if self.drain.failed() {
                 let why = self.drain.failure();
                 self.summary.faults.push(format!("{why:#}"));
@@ -327,60 +338,97 @@ impl Loop<'_, '_> {
                 return Ok(());
             }
             let silent = last_progress.elapsed();
-            if seen.truth_done
-                && self.opts.clock().ticks_by_time()
-                && !self.opts.open_end
-                && silent > END_GRACE
-            {
-                // The vehicle has run to its end, and the control path, late after a stall,
-                // left its last ticks out (a real-time planner skips a backlog): the run is
-                // over (and ended early, which the run's summary says).
-                self.events.send(event(
-                    seen.tick_now,
-                    EventKind::ServiceLate,
-                    Source::Launcher,
-                    seen.last_tick.saturating_sub(s.ticks.saturating_sub(1)) as i64,
-                    "the vehicle ended before the control path reached its last tick",
-                ));
-                s.late_episodes += 1;
-                return Ok(());
-            }
-            if self.opts.clock().ticks_by_time() && silent > SILENT_EVENT && !silent_reported {
-                // The vehicle (or its line) went quiet: recorded, and waited for.
-                silent_reported = true;
-                s.late_episodes += 1;
-                s.vehicle_silent += 1;
-                self.events.send(event(
-                    seen.tick_now,
-                    EventKind::ServiceLate,
-                    if simulated { Source::Sim } else { Source::Link },
-                    silent.as_millis() as i64,
-                    "the vehicle is silent",
-                ));
-            }
-            let limit = if !seen.heard {
-                START_STALL
-            } else if !self.opts.clock().ticks_by_time() {
-                LOCKSTEP_STALL
-            } else {
-                REALTIME_STALL
-            };
-            if silent > limit && !self.services.restarting() {
-                s.faults.push(format!(
-                    "the graph stalled for {} s{}",
-                    limit.as_secs(),
-                    if seen.heard {
-                        ""
-                    } else {
-                        " at its start: no Feedback ever came"
-                    }
-                ));
+            if self.quiet(seen, silent, &mut silent_reported) {
                 return Ok(());
             }
             // Sleep a little: the drain wakes on the Joints, and the loop on what it queued.
             self.drain
                 .wait(Duration::from_secs_f64(self.opts.dt_s.min(0.005)))?;
         }
+    }
+
+    /// Up to a pass's budget of samples recorded: whether a service sent any, or `None` when
+    /// a fault ends the run (in the summary).
+    fn take_samples(&mut self, seen: &mut Seen) -> Option<bool> {
+        let mut any = false;
+        for _ in 0..PASS_BUDGET {
+            let Some(sample) = self.drain.next() else {
+                break;
+            };
+            match one(
+                sample,
+                seen,
+                self.sink,
+                self.events,
+                self.summary,
+                self.timing,
+            ) {
+                Ok(talking) => any |= talking,
+                Err(f) => {
+                    self.summary.faults.push(f.to_string());
+                    return None;
+                }
+            }
+        }
+        Some(any)
+    }
+
+    /// The graph has said nothing for `silent`: a vehicle that ended before the control path
+    /// did, a silent vehicle (an Event, once), or a stall (a fault). Whether the run is over.
+    fn quiet(&mut self, seen: &Seen, silent: Duration, silent_reported: &mut bool) -> bool {
+        let simulated = self.opts.device.is_none();
+        let s = &mut *self.summary;
+        if seen.truth_done
+            && self.opts.clock().ticks_by_time()
+            && !self.opts.open_end
+            && silent > END_GRACE
+        {
+            // The vehicle has run to its end, and the control path, late after a stall,
+            // left its last ticks out (a real-time planner skips a backlog): the run is
+            // over (and ended early, which the run's summary says).
+            self.events.send(event(
+                seen.tick_now,
+                EventKind::ServiceLate,
+                Source::Launcher,
+                seen.last_tick.saturating_sub(s.ticks.saturating_sub(1)) as i64,
+                "the vehicle ended before the control path reached its last tick",
+            ));
+            s.late_episodes += 1;
+            return true;
+        }
+        if self.opts.clock().ticks_by_time() && silent > SILENT_EVENT && !*silent_reported {
+            // The vehicle (or its line) went quiet: recorded, and waited for.
+            *silent_reported = true;
+            s.late_episodes += 1;
+            s.vehicle_silent += 1;
+            self.events.send(event(
+                seen.tick_now,
+                EventKind::ServiceLate,
+                if simulated { Source::Sim } else { Source::Link },
+                silent.as_millis() as i64,
+                "the vehicle is silent",
+            ));
+        }
+        let limit = if !seen.heard {
+            START_STALL
+        } else if !self.opts.clock().ticks_by_time() {
+            LOCKSTEP_STALL
+        } else {
+            REALTIME_STALL
+        };
+        if silent > limit && !self.services.restarting() {
+            s.faults.push(format!(
+                "the graph stalled for {} s{}",
+                limit.as_secs(),
+                if seen.heard {
+                    ""
+                } else {
+                    " at its start: no Feedback ever came"
+                }
+            ));
+            return true;
+        }
+        false
     }
 
     /// A pass's work besides the samples: stalls, logs, the 3D view, lockstep progress,
