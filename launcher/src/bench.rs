@@ -766,6 +766,57 @@ pub fn pong() -> anyhow::Result<()> {
     Ok(())
 }
 
+impl BenchReport {
+    /// The stage-by-stage line, the steps replayed in one process, and the copied and
+    /// real-time comparisons when they were measured.
+    fn push_stages_and_variants(&self, text: &mut String) {
+        text.push_str("  stage by stage (recorder on):");
+        for b in &self.breakdown {
+            text.push_str(&format!(
+                " {} p50 {:.1} / p99 {:.1} us;",
+                b.stage, b.p50_us, b.p99_us
+            ));
+        }
+        text.push('\n');
+        let r = &self.steps_replayed;
+        text.push_str(&format!(
+            "  the same steps replayed warm in one process: planner p50 {:.1} / p99 {:.1} us (the graph's {:.2} x), servo p50 {:.1} / p99 {:.1} us (the graph's {:.2} x)\n",
+            r.planner_p50_us,
+            r.planner_p99_us,
+            r.planner_graph_ratio_p50,
+            r.servo_p50_us,
+            r.servo_p99_us,
+            r.servo_graph_ratio_p50
+        ));
+        if let Some(c) = &self.copy {
+            text.push_str(&format!(
+                "  zero-copy against copied samples: p50 {:.1} us against {:.1} ({:+.1} %), p99 {:.1} us against {:.1}; planner step p50 {:.1} us against {:.1}\n",
+                c.zero_copy_p50_us,
+                c.copy_p50_us,
+                c.change_p50 * 100.0,
+                c.zero_copy_p99_us,
+                c.copy_p99_us,
+                c.planner_step_p50_us[0],
+                c.planner_step_p50_us[1]
+            ));
+        }
+        if let Some(rt) = &self.realtime {
+            text.push_str(&format!(
+                "  real-time mode against normal ({}): p50 {:.1} us against {:.1} ({:+.1} %), p99 {:.1} us against {:.1} ({:+.1} %), deadline misses {} against {}\n",
+                rt.wakeup,
+                rt.e2e_p50_us,
+                rt.normal_p50_us,
+                rt.change_p50 * 100.0,
+                rt.e2e_p99_us,
+                rt.normal_p99_us,
+                rt.change_p99 * 100.0,
+                rt.deadline_misses,
+                rt.normal_deadline_misses
+            ));
+        }
+    }
+}
+
 impl std::fmt::Display for BenchReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let mut text = format!(
@@ -811,50 +862,7 @@ impl std::fmt::Display for BenchReport {
             self.deadline_misses_unprobed,
             self.stall_probe_cost_p50 * 100.0
         ));
-        text.push_str("  stage by stage (recorder on):");
-        for b in &self.breakdown {
-            text.push_str(&format!(
-                " {} p50 {:.1} / p99 {:.1} us;",
-                b.stage, b.p50_us, b.p99_us
-            ));
-        }
-        text.push('\n');
-        let r = &self.steps_replayed;
-        text.push_str(&format!(
-            "  the same steps replayed warm in one process: planner p50 {:.1} / p99 {:.1} us (the graph's {:.2} x), servo p50 {:.1} / p99 {:.1} us (the graph's {:.2} x)\n",
-            r.planner_p50_us,
-            r.planner_p99_us,
-            r.planner_graph_ratio_p50,
-            r.servo_p50_us,
-            r.servo_p99_us,
-            r.servo_graph_ratio_p50
-        ));
-        if let Some(c) = &self.copy {
-            text.push_str(&format!(
-                "  zero-copy against copied samples: p50 {:.1} us against {:.1} ({:+.1} %), p99 {:.1} us against {:.1}; planner step p50 {:.1} us against {:.1}\n",
-                c.zero_copy_p50_us,
-                c.copy_p50_us,
-                c.change_p50 * 100.0,
-                c.zero_copy_p99_us,
-                c.copy_p99_us,
-                c.planner_step_p50_us[0],
-                c.planner_step_p50_us[1]
-            ));
-        }
-        if let Some(rt) = &self.realtime {
-            text.push_str(&format!(
-                "  real-time mode against normal ({}): p50 {:.1} us against {:.1} ({:+.1} %), p99 {:.1} us against {:.1} ({:+.1} %), deadline misses {} against {}\n",
-                rt.wakeup,
-                rt.e2e_p50_us,
-                rt.normal_p50_us,
-                rt.change_p50 * 100.0,
-                rt.e2e_p99_us,
-                rt.normal_p99_us,
-                rt.change_p99 * 100.0,
-                rt.deadline_misses,
-                rt.normal_deadline_misses
-            ));
-        }
+        self.push_stages_and_variants(&mut text);
         text.push_str(&format!(
             "  the same over iceoryx2's default floor (socket): {:.2} x raw p50\n\
              \x20 wake-ups side by side (recorder on, each against its own floor):\n",

@@ -203,33 +203,45 @@ impl std::fmt::Display for RunSummary {
             writeln!(f, "  {} events could not be sent", self.unsent_events)?;
         }
         if self.snapshot_mode {
+            return self.fmt_snapshots(f);
+        }
+        self.fmt_recording(f)
+    }
+}
+
+impl RunSummary {
+    /// The flight recorder's lines: what it held, and each snapshot written.
+    fn fmt_snapshots(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "  flight recorder: at most {:.1} MB held",
+            self.snapshot_held_peak_bytes as f64 / f64::from(1u32 << 20)
+        )?;
+        if self.snapshots.is_empty() {
+            return writeln!(
+                f,
+                "  flight recorder: nothing asked for a snapshot, nothing written"
+            );
+        }
+        for w in &self.snapshots {
             writeln!(
                 f,
-                "  flight recorder: at most {:.1} MB held",
-                self.snapshot_held_peak_bytes as f64 / f64::from(1u32 << 20)
+                "  snapshot {} ({} messages, ticks {} on; {}): {}",
+                w.path.display(),
+                w.messages,
+                w.first_tick,
+                match w.first_replayable_tick {
+                    Some(t) => format!("replay --check from tick {t}"),
+                    None => "no checkpoint: not replayable".to_owned(),
+                },
+                w.reason
             )?;
-            if self.snapshots.is_empty() {
-                return writeln!(
-                    f,
-                    "  flight recorder: nothing asked for a snapshot, nothing written"
-                );
-            }
-            for w in &self.snapshots {
-                writeln!(
-                    f,
-                    "  snapshot {} ({} messages, ticks {} on; {}): {}",
-                    w.path.display(),
-                    w.messages,
-                    w.first_tick,
-                    match w.first_replayable_tick {
-                        Some(t) => format!("replay --check from tick {t}"),
-                        None => "no checkpoint: not replayable".to_owned(),
-                    },
-                    w.reason
-                )?;
-            }
-            return Ok(());
         }
+        Ok(())
+    }
+
+    /// The recording's line: where it is, and in how many files.
+    fn fmt_recording(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match &self.recording {
             Some(r) => writeln!(
                 f,
