@@ -79,60 +79,9 @@ fn replay_in(
     let joints: Sub<Joints> = graph.subscriber(topics::JOINTS)?;
     let feedback_pub = graph.publisher(topics::FEEDBACK)?;
     let command_pub = graph.publisher(topics::COMMAND)?;
-    let mut services = Services::new(
-        &opts.bin_dir,
-        prefix,
-        &Scheduling::default(),
-        Ipc::plain(graph.wakeup()),
-    );
-    // The planner and the servo as in a lockstep run (their command lines need nothing else).
-    let none = Path::new("");
-    let launch = Launch {
-        scenario: none,
-        vehicle: &vehicle_path,
-        clock: Clock::new(recording.dt_s(), Pace::Lockstep),
-        end_tick: 0,
-        script_end_tick: None,
-        pty_file: none,
-        start_file: none,
-        device: "",
-        baud: 0,
-        operator: None,
-        gamepad: false,
-        line_noise_every: None,
-        foxglove: None,
-        foxglove_network_teleop: false,
-        simulated: false,
-        bus: None,
-        missing_servos: &[],
-        stale: Default::default(),
-    };
-    let specs = [&graph_spec::PLANNER, &graph_spec::SERVO];
-    for spec in specs {
-        services.spawn(spec, (spec.args)(&launch))?;
-    }
-    let own = [topics::PLAN.erased(), topics::JOINTS.erased()];
-    services.wait_at_barrier(
-        &graph,
-        &graph_spec::barrier(&specs, &own),
-        Duration::from_secs(20),
-    )?;
+    let mut services = start(&graph, recording, opts, prefix, &vehicle_path)?;
 
-    if let Some(dir) = opts.record.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
-    let mut rec = Recorder::create(&opts.record)?;
-    rec.add_topic(topics::COMMAND)?;
-    rec.add_topic(topics::FEEDBACK)?;
-    rec.add_topic(topics::PLAN)?;
-    rec.add_topic(topics::JOINTS)?;
-    let mut meta: BTreeMap<String, String> = run.header.run.clone();
-    meta.insert("mode".into(), "replay-graph".into());
-    meta.insert("replayed".into(), run.header.path.clone());
-    rec.metadata("run", meta)?;
-    for (name, data) in &run.header.attachments {
-        rec.attach(name, "application/toml", data, monotonic_ns())?;
-    }
+    let mut rec = open_replay_recording(run, opts)?;
 
     let mut report = CheckReport {
         ticks: 0,
@@ -141,7 +90,7 @@ fn replay_in(
         gap: None,
         resumed_after: None,
     };
-    let barrier = graph_spec::barrier(&specs, &own);
+    let barrier = graph_spec::barrier(&REPLAYED, &OWN);
     let (mut last_plan_seq, mut last_joints_seq) = (0u64, 0u64);
     for recorded in recording.plans() {
         let tick = recorded.stamp.tick;
@@ -165,33 +114,7 @@ fn replay_in(
         }
         last_plan_seq = recorded.stamp.seq;
         last_joints_seq = joints_seq.unwrap_or(last_joints_seq);
-        let flags = StampFlags(recorded.stamp.flags);
-        let fb = *recording
-            .inputs()
-            .feedback(recorded.feedback_seq, tick)
-            .with_context(|| {
-                format!(
-                    "tick {tick}: its feedback (seq {}) is not in the recording",
-                    recorded.feedback_seq
-                )
-            })?;
-        let kept = recording.inputs().command(recorded.command_seq, tick);
-        let cmd = if flags.contains(StampFlags::NO_FRESH_COMMAND) {
-            // A real-time fallback: the planner is told to make it (the kept Command, or Halt,
-            // as the flags say) by a Command of the tick that carries the flags.
-            let mut order = kept.copied().unwrap_or_default();
-            order.stamp.tick = tick;
-            order.stamp.seq = recorded.command_seq;
-            order.stamp.flags = flags.0;
-            order
-        } else {
-            *kept.with_context(|| {
-                format!(
-                    "tick {tick}: its command (seq {}) is not in the recording",
-                    recorded.command_seq
-                )
-            })?
-        };
+        let (fb, cmd) = inputs_of(recording, recorded)?;
         rec.write(topics::FEEDBACK, &fb, monotonic_ns())?;
         feedback_pub.send(fb)?;
         rec.write(topics::COMMAND, &cmd, monotonic_ns())?;
@@ -225,6 +148,119 @@ fn replay_in(
     services.stop();
     rec.finish()?;
     Ok(report)
+}
+
+/// The services a graph replay runs, and the topics it publishes itself.
+const REPLAYED: [&graph_spec::ServiceSpec; 2] = [&graph_spec::PLANNER, &graph_spec::SERVO];
+const OWN: [hexapod_ipc_types::topics::AnyTopic; 2] =
+    [topics::PLAN.erased(), topics::JOINTS.erased()];
+
+/// The planner and the servo started on `graph`, as in a lockstep run, and connected.
+fn start(
+    graph: &Graph,
+    recording: &Recording,
+    opts: &GraphReplayOptions,
+    prefix: &str,
+    vehicle_path: &Path,
+) -> anyhow::Result<Services> {
+    let mut services = Services::new(
+        &opts.bin_dir,
+        prefix,
+        &Scheduling::default(),
+        Ipc::plain(graph.wakeup()),
+    );
+    // The planner and the servo as in a lockstep run (their command lines need nothing else).
+    let none = Path::new("");
+    let launch = Launch {
+        scenario: none,
+        vehicle: vehicle_path,
+        clock: Clock::new(recording.dt_s(), Pace::Lockstep),
+        end_tick: 0,
+        script_end_tick: None,
+        pty_file: none,
+        start_file: none,
+        device: "",
+        baud: 0,
+        operator: None,
+        gamepad: false,
+        line_noise_every: None,
+        foxglove: None,
+        foxglove_network_teleop: false,
+        simulated: false,
+        bus: None,
+        missing_servos: &[],
+        stale: Default::default(),
+    };
+    for spec in REPLAYED {
+        services.spawn(spec, (spec.args)(&launch))?;
+    }
+    services.wait_at_barrier(
+        graph,
+        &graph_spec::barrier(&REPLAYED, &OWN),
+        Duration::from_secs(20),
+    )?;
+    Ok(services)
+}
+
+/// The replay's own recording: what it sent and what the processes made.
+fn open_replay_recording(
+    run: &RecordedRun,
+    opts: &GraphReplayOptions,
+) -> anyhow::Result<Recorder<std::io::BufWriter<std::fs::File>>> {
+    if let Some(dir) = opts.record.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let mut rec = Recorder::create(&opts.record)?;
+    rec.add_topic(topics::COMMAND)?;
+    rec.add_topic(topics::FEEDBACK)?;
+    rec.add_topic(topics::PLAN)?;
+    rec.add_topic(topics::JOINTS)?;
+    let mut meta: BTreeMap<String, String> = run.header.run.clone();
+    meta.insert("mode".into(), "replay-graph".into());
+    meta.insert("replayed".into(), run.header.path.clone());
+    rec.metadata("run", meta)?;
+    for (name, data) in &run.header.attachments {
+        rec.attach(name, "application/toml", data, monotonic_ns())?;
+    }
+    Ok(rec)
+}
+
+/// The Feedback and Command a recorded plan was made from, as the replay sends them: a
+/// real-time fallback becomes a Command of the tick that carries the fallback's flags, which
+/// tell the planner to make it (the kept Command, or Halt).
+fn inputs_of(
+    recording: &Recording,
+    recorded: &Plan,
+) -> anyhow::Result<(hexapod_ipc_types::Feedback, hexapod_ipc_types::Command)> {
+    let tick = recorded.stamp.tick;
+    let flags = StampFlags(recorded.stamp.flags);
+    let fb = *recording
+        .inputs()
+        .feedback(recorded.feedback_seq, tick)
+        .with_context(|| {
+            format!(
+                "tick {tick}: its feedback (seq {}) is not in the recording",
+                recorded.feedback_seq
+            )
+        })?;
+    let kept = recording.inputs().command(recorded.command_seq, tick);
+    let cmd = if flags.contains(StampFlags::NO_FRESH_COMMAND) {
+        // A real-time fallback: the planner is told to make it (the kept Command, or Halt,
+        // as the flags say) by a Command of the tick that carries the flags.
+        let mut order = kept.copied().unwrap_or_default();
+        order.stamp.tick = tick;
+        order.stamp.seq = recorded.command_seq;
+        order.stamp.flags = flags.0;
+        order
+    } else {
+        *kept.with_context(|| {
+            format!(
+                "tick {tick}: its command (seq {}) is not in the recording",
+                recorded.command_seq
+            )
+        })?
+    };
+    Ok((fb, cmd))
 }
 
 /// Something with a stamp.
