@@ -138,23 +138,10 @@ impl RunArgs {
             Some(path) => GraphConfig::load(path)?,
             None => GraphConfig::default(),
         };
-        let scenario = match self.scenario.or(graph.scenario) {
-            Some(path) => path,
-            None => {
-                // The default is the repository's demo, found from the current directory.
-                let demo = PathBuf::from(DEFAULT_SCENARIO);
-                if !demo.is_file() {
-                    let here = std::env::current_dir()
-                        .map_or_else(|_| "?".to_owned(), |d| d.display().to_string());
-                    anyhow::bail!(
-                        "no scenario given, and the default {DEFAULT_SCENARIO} is not under the \
-                         current directory ({here}): run from the repository, or give \
-                         --scenario FILE or --config FILE"
-                    );
-                }
-                demo
-            }
-        };
+        let limits = self.recording_limits(&graph)?;
+        let ipc = self.ipc(&graph)?;
+        let log_level = self.log_level()?;
+        let scenario = scenario_or_demo(self.scenario.clone().or(graph.scenario.clone()))?;
         let pace = if self.lockstep || graph.lockstep.unwrap_or(false) {
             Pace::Lockstep
         } else {
@@ -179,56 +166,16 @@ impl RunArgs {
             || (!self.headless && !self.json && terminal && graph.console.unwrap_or(false));
         let dt_s = check_dt(self.dt.or(graph.tick_hz.map(|hz| 1.0 / hz)).unwrap_or(0.01))
             .map_err(anyhow::Error::msg)?;
-        let wakeup = match self.wakeup {
-            Some(w) => w,
-            None => graph.ipc.wakeup().map_err(anyhow::Error::msg)?,
-        };
         Ok(RunOptions {
             scenario,
             pace,
             record: (!self.no_record).then_some(record),
             overwrite: self.overwrite,
             on_record_error: graph.recording.on_error,
-            split_bytes: match self.split_mb {
-                Some(mb) => Some(
-                    bounds::check("--split-mb", mb, bounds::SPLIT_MB)
-                        .map_err(anyhow::Error::msg)?,
-                ),
-                None => graph.recording.split_mb,
-            }
-            .map(|mb| mb << 20),
-            split_s: match self.split_s {
-                Some(s) => Some(
-                    bounds::check("--split-s", s, bounds::SPLIT_S).map_err(anyhow::Error::msg)?,
-                ),
-                None => graph.recording.split_s,
-            },
-            max_total_bytes: match self.max_total_mb {
-                Some(mb) => Some(
-                    bounds::check("--max-total-mb", mb, bounds::MAX_TOTAL_MB)
-                        .map_err(anyhow::Error::msg)?,
-                ),
-                None => graph.recording.max_total_mb,
-            }
-            .map(|mb| mb << 20),
-            snapshot_s: match self.snapshot_s {
-                Some(s) => Some(
-                    bounds::check("--snapshot-s", s, bounds::SNAPSHOT_S)
-                        .map_err(anyhow::Error::msg)?,
-                ),
-                None if self.snapshot
-                    || graph.recording.mode
-                        == hexapod_launcher::graph_config::RecordMode::Snapshot =>
-                {
-                    Some(
-                        graph
-                            .recording
-                            .snapshot_s
-                            .unwrap_or(hexapod_launcher::snapshot::DEFAULT_SNAPSHOT_S),
-                    )
-                }
-                None => None,
-            },
+            split_bytes: limits.split_bytes,
+            split_s: limits.split_s,
+            max_total_bytes: limits.max_total_bytes,
+            snapshot_s: limits.snapshot_s,
             config: self.config.clone(),
             ticks: match self.duration {
                 Some(d) if d.is_finite() && d > 0.0 => Some(((d / dt_s).round() as u64).max(1)),
@@ -264,33 +211,96 @@ impl RunArgs {
                 realtime: self.rt || graph.scheduling.realtime,
                 ..graph.scheduling
             },
-            ipc: Ipc::new(
-                wakeup,
-                match self.spin_us {
-                    Some(us) => bounds::check("--spin-us", us, bounds::SPIN_US)
-                        .map_err(anyhow::Error::msg)?,
-                    None => graph.ipc.spin_us,
-                },
-            )
-            .and_then(|ipc| ipc.idle_polled(self.idle_poll || graph.ipc.idle_poll))
-            .map_err(anyhow::Error::msg)?,
+            ipc,
             operator: self.operator.or(graph.operator),
             gamepad: self.gamepad || graph.gamepad.unwrap_or(false),
             console,
             foxglove_network_teleop: self.foxglove_network_teleop
                 || graph.foxglove.as_ref().is_some_and(|f| f.network_teleop),
             foxglove: self.foxglove.or(graph.foxglove.map(|f| f.bind)),
-            log_level: {
-                let level = self
-                    .log_level
-                    .or_else(|| std::env::var("RUST_LOG").ok())
-                    .unwrap_or_else(|| "info".to_owned());
-                hexapod_runtime::log::check_filter(&level).map_err(anyhow::Error::msg)?;
-                level
-            },
+            log_level,
             view3d: !self.no_3d,
         })
     }
+
+    /// The recording's split, budget and flight recorder: a flag overrides the graph file's
+    /// `[recording]`, each within its bounds.
+    fn recording_limits(&self, graph: &GraphConfig) -> anyhow::Result<RecordingLimits> {
+        let flag = |key: &str, v: Option<u64>, b: (u64, u64)| {
+            v.map(|v| bounds::check(key, v, b)).transpose()
+        };
+        let seconds = |key: &str, v: Option<f64>, b: (f64, f64)| {
+            v.map(|v| bounds::check(key, v, b)).transpose()
+        };
+        let r = &graph.recording;
+        let snapshot_default = (self.snapshot
+            || r.mode == hexapod_launcher::graph_config::RecordMode::Snapshot)
+            .then(|| {
+                r.snapshot_s
+                    .unwrap_or(hexapod_launcher::snapshot::DEFAULT_SNAPSHOT_S)
+            });
+        Ok(RecordingLimits {
+            split_bytes: flag("--split-mb", self.split_mb, bounds::SPLIT_MB)?
+                .or(r.split_mb)
+                .map(|mb| mb << 20),
+            split_s: seconds("--split-s", self.split_s, bounds::SPLIT_S)?.or(r.split_s),
+            max_total_bytes: flag("--max-total-mb", self.max_total_mb, bounds::MAX_TOTAL_MB)?
+                .or(r.max_total_mb)
+                .map(|mb| mb << 20),
+            snapshot_s: seconds("--snapshot-s", self.snapshot_s, bounds::SNAPSHOT_S)?
+                .or(snapshot_default),
+        })
+    }
+
+    /// The wake-up, spin and idle poller: the flags over the graph file's `[ipc]`.
+    fn ipc(&self, graph: &GraphConfig) -> anyhow::Result<Ipc> {
+        let wakeup = match self.wakeup {
+            Some(w) => w,
+            None => graph.ipc.wakeup()?,
+        };
+        let spin_us = match self.spin_us {
+            Some(us) => bounds::check("--spin-us", us, bounds::SPIN_US)?,
+            None => graph.ipc.spin_us,
+        };
+        Ok(Ipc::new(wakeup, spin_us)?.idle_polled(self.idle_poll || graph.ipc.idle_poll)?)
+    }
+
+    /// The services' log filter: `--log-level`, else `RUST_LOG`, else `info`, checked.
+    fn log_level(&self) -> anyhow::Result<String> {
+        let level = self
+            .log_level
+            .clone()
+            .or_else(|| std::env::var("RUST_LOG").ok())
+            .unwrap_or_else(|| "info".to_owned());
+        hexapod_runtime::log::check_filter(&level)?;
+        Ok(level)
+    }
+}
+
+/// What `[recording]` and its flags set.
+struct RecordingLimits {
+    split_bytes: Option<u64>,
+    split_s: Option<f64>,
+    max_total_bytes: Option<u64>,
+    snapshot_s: Option<f64>,
+}
+
+/// The scenario given, or the repository's demo, found from the current directory.
+fn scenario_or_demo(given: Option<PathBuf>) -> anyhow::Result<PathBuf> {
+    if let Some(path) = given {
+        return Ok(path);
+    }
+    let demo = PathBuf::from(DEFAULT_SCENARIO);
+    if !demo.is_file() {
+        let here =
+            std::env::current_dir().map_or_else(|_| "?".to_owned(), |d| d.display().to_string());
+        anyhow::bail!(
+            "no scenario given, and the default {DEFAULT_SCENARIO} is not under the \
+             current directory ({here}): run from the repository, or give \
+             --scenario FILE or --config FILE"
+        );
+    }
+    Ok(demo)
 }
 
 pub fn execute(a: RunArgs) -> anyhow::Result<()> {
