@@ -236,13 +236,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
         "graph started",
     ));
 
-    let mut s = RunSummary {
-        min_static_margin_m: f64::INFINITY,
-        min_esm_m: f64::INFINITY,
-        recording: opts.record.clone(),
-        pace: Some(opts.pace),
-        ..RunSummary::default()
-    };
+    let mut s = RunSummary::of(opts);
     let mut timing = hexapod_analysis::profile::Timing::new(opts.dt_s);
     let probe = start_stall_probe(opts, &events, &mut timing)?;
     let mut recorder = Loop {
@@ -262,28 +256,28 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     recorder.record()?;
     drop(recorder);
     services.stop();
-    s.restarts = services
-        .list
-        .iter()
-        .filter(|v| v.restarts > 0)
-        .map(|v| (v.spec.binary.to_owned(), v.restarts))
-        .collect();
+    s.restarts = services.restarted();
     s.unsent_events = events.unsent();
     sink.close_into(&mut s, opts)?;
-    // What the services printed while the console owned the terminal, now that the recording
-    // is safe: the terminal may be gone (the window closed), and a failed print loses nothing.
-    if opts.console
-        && let Ok(text) = std::fs::read_to_string(&service_log)
-        && !text.is_empty()
-    {
-        use std::io::Write as _;
-        let _ = std::io::stderr().write_all(text.as_bytes());
+    if opts.console {
+        print_service_log(&service_log);
     }
     drop(drain);
     drop(graph);
     summarise(&mut s, &timing, opts);
     s.wall_s = started.elapsed().as_secs_f64();
     Ok(s)
+}
+
+/// What the services printed while the console owned the terminal, now that the recording is
+/// safe: the terminal may be gone (the window closed), and a failed print loses nothing.
+fn print_service_log(service_log: &std::path::Path) {
+    if let Ok(text) = std::fs::read_to_string(service_log)
+        && !text.is_empty()
+    {
+        use std::io::Write as _;
+        let _ = std::io::stderr().write_all(text.as_bytes());
+    }
 }
 
 /// SIGHUP, blocked and readable without waiting; `None` if the system refuses (then a hang-up

@@ -295,6 +295,15 @@ impl Services {
         Ok(())
     }
 
+    /// The services restarted during the run, and how often.
+    pub(crate) fn restarted(&self) -> Vec<(String, u32)> {
+        self.list
+            .iter()
+            .filter(|v| v.restarts > 0)
+            .map(|v| (v.spec.binary.to_owned(), v.restarts))
+            .collect()
+    }
+
     /// Whether the operator closed the console (it exited cleanly): the run ends.
     pub(crate) fn console_closed(&mut self) -> bool {
         self.list.iter_mut().any(|svc| {

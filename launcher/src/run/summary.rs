@@ -90,6 +90,17 @@ pub struct RunSummary {
 }
 
 impl RunSummary {
+    /// The summary of a run of `opts` before it starts: no margin seen yet.
+    pub(crate) fn of(opts: &RunOptions) -> RunSummary {
+        RunSummary {
+            min_static_margin_m: f64::INFINITY,
+            min_esm_m: f64::INFINITY,
+            recording: opts.record.clone(),
+            pace: Some(opts.pace),
+            ..RunSummary::default()
+        }
+    }
+
     /// A plan of the run.
     pub(crate) fn plan(&mut self, m: &Plan) {
         // A real vehicle's tip is the planner's TIPPED (its status word or attitude sensor).
