@@ -8,11 +8,14 @@
 //!   refresh).
 //! * [`graph`]: the iceoryx2 ports underneath (one publish-subscribe and one event service per
 //!   topic), the wake-up variants, CPU placement, the parent-death signal and cleanup.
+//! * [`executor`]: a [`hexapod_task::Task`] as a process of the graph (its declared ports,
+//!   stepped on its trigger).
 //! * [`clock`]: CLOCK_MONOTONIC, for stamps and the shells' real-time waits only.
 //! * [`idle_poll`]: the control CPUs kept awake at `SCHED_IDLE` while the services sleep.
 //! * [`report`]: the one-line error a process ends with.
 
 pub mod clock;
+pub mod executor;
 pub mod graph;
 pub mod iceoryx2_config;
 pub mod idle_poll;

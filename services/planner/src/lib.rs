@@ -44,6 +44,7 @@ mod planner;
 pub mod safeguards;
 pub mod slope_attitude;
 pub mod stability;
+pub mod task;
 pub mod tick;
 pub mod velocity_governor;
 

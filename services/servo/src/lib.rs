@@ -12,7 +12,9 @@
 //! A leg whose Jacobian is singular gets zero drive and is reported. When told to stop, every
 //! drive is zero.
 
+pub mod task;
 pub mod tick;
+pub use task::ServoTask;
 pub use tick::{ServoCheckpointError, ServoTick};
 
 use hexapod_vehicle::data_link::{DRIVE_STOP, Drives, drive_code};

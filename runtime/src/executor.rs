@@ -1,0 +1,239 @@
+//! The process driver of [`hexapod_task`]: a task as a process of the graph. It joins the
+//! graph as the task's node, opens exactly the ports its [`Wiring`] declares (a subscriber for
+//! its trigger and each topic it waits on, a reader for each it only reads, a publisher for
+//! each it publishes), and steps it on [`Node::spin`]: on each sample of its trigger, or when
+//! its idle time passes (then its publishers are refreshed for late joiners). The context's
+//! clock is the run's; "now" is CLOCK_MONOTONIC.
+
+use core::any::Any;
+use core::time::Duration;
+use std::collections::BTreeMap;
+
+use hexapod_ipc_types::topics;
+use hexapod_task::{Clock, Context, Erased, Ports, Task, TaskError, Wiring};
+
+use crate::node::{Message, Publisher, Reader, Refresh, Subscriber, Trigger, Wait};
+use crate::{GraphError, Next, Node, monotonic_ns};
+
+/// Why a task could not run as a process.
+#[derive(Debug, thiserror::Error)]
+pub enum ExecutorError {
+    /// The graph refused a port or the node.
+    #[error(transparent)]
+    Graph(#[from] GraphError),
+    /// The wiring names a topic the graph does not have.
+    #[error("{task}'s wiring names {topic:?}, which is no topic of the graph")]
+    UnknownTopic {
+        /// The task.
+        task: &'static str,
+        /// The topic.
+        topic: &'static str,
+    },
+    /// A step failed.
+    #[error("{task}: {source}")]
+    Step {
+        /// The task.
+        task: &'static str,
+        /// Its error.
+        #[source]
+        source: TaskError,
+    },
+}
+
+/// Runs `task` as this process's node of the graph on `clock`, until the process is asked to
+/// stop or the task says it is done.
+pub fn run(task: &mut dyn Task, clock: Clock) -> Result<(), ExecutorError> {
+    let wiring = task.wiring();
+    let node = Node::join(wiring.name, wiring.source)?;
+    let ports = ProcessPorts::open(&node, &wiring)?;
+    let refresh: Vec<&dyn Refresh> = ports.outputs.values().map(|o| o.refresh()).collect();
+    let idle = wiring.idle.on(&clock);
+    let trigger = match wiring.trigger().and_then(|t| ports.inputs.get(t.name)) {
+        Some(sub) => Trigger::on(sub.waitable(), idle),
+        None => Trigger::step_blocks(),
+    }
+    .refreshing(&refresh);
+    let ctx = Context::new(&ports, clock, wiring);
+    node.spin(trigger, |woken| match task.step(&ctx, woken) {
+        Ok(hexapod_task::Next::Wait) => Ok(Next::Wait),
+        Ok(hexapod_task::Next::Sleep(d)) => Ok(Next::Sleep(d)),
+        Ok(hexapod_task::Next::Stop) => Ok(Next::Stop),
+        Err(source) => Err(ExecutorError::Step {
+            task: wiring.name,
+            source,
+        }),
+    })
+}
+
+/// A port a task reads, its type erased.
+trait Input {
+    fn read(&self, read: &mut dyn FnMut(&dyn Any)) -> Result<bool, GraphError>;
+    fn wait(&self, timeout: Duration) -> Result<bool, GraphError>;
+    fn waitable(&self) -> &dyn Wait;
+}
+
+impl<T: Message> Input for Subscriber<T> {
+    fn read(&self, read: &mut dyn FnMut(&dyn Any)) -> Result<bool, GraphError> {
+        Ok(self.recv_with(|t| read(t))?.is_some())
+    }
+    fn wait(&self, timeout: Duration) -> Result<bool, GraphError> {
+        Wait::wait(self, timeout)
+    }
+    fn waitable(&self) -> &dyn Wait {
+        self
+    }
+}
+
+/// A reader cannot be waited on: a wait on it sleeps its time and says nothing came (the
+/// wiring declares waits as subscribers, so only a trigger-less task's reader is here).
+struct ReadOnly<T: Message>(Reader<T>);
+
+impl<T: Message> Wait for ReadOnly<T> {
+    fn wait(&self, timeout: Duration) -> Result<bool, GraphError> {
+        std::thread::sleep(timeout);
+        Ok(false)
+    }
+}
+
+impl<T: Message> Input for ReadOnly<T> {
+    fn read(&self, read: &mut dyn FnMut(&dyn Any)) -> Result<bool, GraphError> {
+        Ok(self.0.recv_with(|t| read(t))?.is_some())
+    }
+    fn wait(&self, timeout: Duration) -> Result<bool, GraphError> {
+        Wait::wait(self, timeout)
+    }
+    fn waitable(&self) -> &dyn Wait {
+        self
+    }
+}
+
+/// A port a task publishes, its type erased.
+trait Output {
+    fn write(&self, build: &mut dyn FnMut(&mut dyn Any) -> bool) -> Result<bool, GraphError>;
+    fn refresh(&self) -> &dyn Refresh;
+}
+
+impl<T: Message> Output for Publisher<T> {
+    fn write(&self, build: &mut dyn FnMut(&mut dyn Any) -> bool) -> Result<bool, GraphError> {
+        Ok(self.publish_with(|m| build(m).then_some(()))?.is_some())
+    }
+    fn refresh(&self) -> &dyn Refresh {
+        self
+    }
+}
+
+/// The ports of one task's process.
+struct ProcessPorts<'n> {
+    node: &'n Node,
+    inputs: BTreeMap<&'static str, Box<dyn Input>>,
+    outputs: BTreeMap<&'static str, Box<dyn Output>>,
+}
+
+/// Calls `$open!(topic)` for the graph's topic named `$name`, or `$none`.
+macro_rules! by_name {
+    ($name:expr, $open:ident, $none:expr) => {{
+        let name = $name;
+        if name == topics::COMMAND.name() {
+            $open!(topics::COMMAND)
+        } else if name == topics::FEEDBACK.name() {
+            $open!(topics::FEEDBACK)
+        } else if name == topics::PLAN.name() {
+            $open!(topics::PLAN)
+        } else if name == topics::JOINTS.name() {
+            $open!(topics::JOINTS)
+        } else if name == topics::KEY.name() {
+            $open!(topics::KEY)
+        } else if name == topics::EVENT.name() {
+            $open!(topics::EVENT)
+        } else if name == topics::STATUS.name() {
+            $open!(topics::STATUS)
+        } else if name == topics::TRUTH.name() {
+            $open!(topics::TRUTH)
+        } else if name == topics::TELEOP.name() {
+            $open!(topics::TELEOP)
+        } else if name == topics::RECORDED.name() {
+            $open!(topics::RECORDED)
+        } else {
+            $none
+        }
+    }};
+}
+
+impl<'n> ProcessPorts<'n> {
+    fn open(node: &'n Node, wiring: &Wiring) -> Result<ProcessPorts<'n>, ExecutorError> {
+        let unknown = |topic| ExecutorError::UnknownTopic {
+            task: wiring.name,
+            topic,
+        };
+        let mut inputs: BTreeMap<&'static str, Box<dyn Input>> = BTreeMap::new();
+        for t in wiring.subscribes {
+            macro_rules! sub {
+                ($topic:expr) => {
+                    Ok::<Box<dyn Input>, ExecutorError>(Box::new(node.subscriber($topic)?))
+                };
+            }
+            inputs.insert(t.name, by_name!(t.name, sub, Err(unknown(t.name)))?);
+        }
+        for t in wiring.reads {
+            if inputs.contains_key(t.name) {
+                continue;
+            }
+            macro_rules! reader {
+                ($topic:expr) => {
+                    Ok::<Box<dyn Input>, ExecutorError>(Box::new(ReadOnly(node.reader($topic)?)))
+                };
+            }
+            inputs.insert(t.name, by_name!(t.name, reader, Err(unknown(t.name)))?);
+        }
+        let mut outputs: BTreeMap<&'static str, Box<dyn Output>> = BTreeMap::new();
+        for t in wiring.publishes {
+            macro_rules! publisher {
+                ($topic:expr) => {
+                    Ok::<Box<dyn Output>, ExecutorError>(Box::new(node.publisher($topic)?))
+                };
+            }
+            outputs.insert(t.name, by_name!(t.name, publisher, Err(unknown(t.name)))?);
+        }
+        Ok(ProcessPorts {
+            node,
+            inputs,
+            outputs,
+        })
+    }
+}
+
+/// A topic the task used but its process has no port for (the context checks the wiring
+/// first, so this is a driver's bug).
+#[derive(Debug, thiserror::Error)]
+#[error("no port for {0:?} in this process")]
+struct NoPort(&'static str);
+
+impl Ports for ProcessPorts<'_> {
+    fn read(&self, topic: &'static str, read: &mut dyn FnMut(&dyn Any)) -> Result<bool, TaskError> {
+        let port = self.inputs.get(topic).ok_or(NoPort(topic))?;
+        Ok(port.read(read)?)
+    }
+
+    fn write(
+        &self,
+        topic: &'static str,
+        _erased: Erased,
+        build: &mut dyn FnMut(&mut dyn Any) -> bool,
+    ) -> Result<bool, TaskError> {
+        let port = self.outputs.get(topic).ok_or(NoPort(topic))?;
+        Ok(port.write(build)?)
+    }
+
+    fn wait(&self, topic: &'static str, timeout: Duration) -> Result<bool, TaskError> {
+        let port = self.inputs.get(topic).ok_or(NoPort(topic))?;
+        Ok(port.wait(timeout)?)
+    }
+
+    fn now_ns(&self) -> u64 {
+        monotonic_ns()
+    }
+
+    fn running(&self) -> bool {
+        self.node.running()
+    }
+}

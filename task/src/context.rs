@@ -1,0 +1,209 @@
+//! What a step is given: the clock, "now", and its ports, typed, over a driver's erased ones.
+
+use core::any::Any;
+use core::time::Duration;
+
+use hexapod_clock::Clock;
+use hexapod_ipc_types::topics::Topic;
+use hexapod_ipc_types::{Stamp, Stamped};
+
+use crate::{TaskError, Wiring};
+
+/// A driver's ports for one task, with their message types erased (the [`Context`] puts them
+/// back). Each method takes `&self`: a step may read one sample where it lies while it builds
+/// another in place.
+pub trait Ports {
+    /// Reads the next sample of `topic` where it lies, if one is there; whether one was.
+    fn read(&self, topic: &'static str, read: &mut dyn FnMut(&dyn Any)) -> Result<bool, TaskError>;
+    /// Builds the next sample of `topic` in place (a loaned sample over iceoryx2) and
+    /// publishes it, stamped, if `build` says so; whether it was published.
+    fn write(
+        &self,
+        topic: &'static str,
+        erased: Erased,
+        build: &mut dyn FnMut(&mut dyn Any) -> bool,
+    ) -> Result<bool, TaskError>;
+    /// Sleeps until a sample of `topic` comes or `timeout` passes; whether one came. A driver
+    /// that cannot make one come (one process, its inputs given) says so with an error.
+    fn wait(&self, topic: &'static str, timeout: Duration) -> Result<bool, TaskError>;
+    /// Now, ns, on the driver's clock (CLOCK_MONOTONIC, or the driver's own in one process).
+    fn now_ns(&self) -> u64;
+    /// Whether the task may go on (false once its process is asked to stop).
+    fn running(&self) -> bool;
+}
+
+/// What a driver that owns its samples needs of a topic's message type: a fresh sample, and
+/// its stamp (an iceoryx2 port knows its type, and ignores these).
+#[derive(Clone, Copy)]
+pub struct Erased {
+    /// A zero sample, boxed.
+    pub fresh: fn() -> Box<dyn Any>,
+    /// The sample's stamp.
+    pub stamp: for<'x> fn(&'x mut dyn Any) -> Option<&'x mut Stamp>,
+}
+
+impl Erased {
+    /// Of `T`.
+    pub fn of<T: Default + Stamped + 'static>() -> Erased {
+        fn fresh<T: Default + 'static>() -> Box<dyn Any> {
+            Box::new(T::default())
+        }
+        fn stamp<T: Stamped + 'static>(any: &mut dyn Any) -> Option<&mut Stamp> {
+            any.downcast_mut::<T>().map(Stamped::stamp_mut)
+        }
+        Erased {
+            fresh: fresh::<T>,
+            stamp: stamp::<T>,
+        }
+    }
+}
+
+/// A step's view of its task's ports and the run's clock.
+pub struct Context<'a> {
+    ports: &'a dyn Ports,
+    clock: Clock,
+    wiring: Wiring,
+}
+
+/// A task used a topic it did not declare.
+#[derive(Debug)]
+pub struct Undeclared {
+    /// The task.
+    pub task: &'static str,
+    /// What it did.
+    pub use_: &'static str,
+    /// The topic.
+    pub topic: &'static str,
+}
+
+impl core::fmt::Display for Undeclared {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "{} {} {:?}, which its wiring does not declare",
+            self.task, self.use_, self.topic
+        )
+    }
+}
+
+impl std::error::Error for Undeclared {}
+
+/// A sample whose type is not its topic's (a driver's bug, never a task's input).
+#[derive(Debug)]
+pub struct WrongType(pub &'static str);
+
+impl core::fmt::Display for WrongType {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "a sample of {:?} is not of its topic's type", self.0)
+    }
+}
+
+impl std::error::Error for WrongType {}
+
+impl<'a> Context<'a> {
+    /// A context over `ports` for the task wired as `wiring`, on `clock`.
+    pub fn new(ports: &'a dyn Ports, clock: Clock, wiring: Wiring) -> Context<'a> {
+        Context {
+            ports,
+            clock,
+            wiring,
+        }
+    }
+
+    /// The run's clock.
+    pub fn clock(&self) -> &Clock {
+        &self.clock
+    }
+
+    /// Now, ns (the driver's clock: never read by an algorithm, only passed on as a value).
+    pub fn now_ns(&self) -> u64 {
+        self.ports.now_ns()
+    }
+
+    /// Whether the task may go on.
+    pub fn running(&self) -> bool {
+        self.ports.running()
+    }
+
+    fn check(
+        &self,
+        declared: bool,
+        use_: &'static str,
+        topic: &'static str,
+    ) -> Result<(), TaskError> {
+        if declared {
+            Ok(())
+        } else {
+            Err(Box::new(Undeclared {
+                task: self.wiring.name,
+                use_,
+                topic,
+            }))
+        }
+    }
+
+    /// Reads the next sample of `topic` where it lies (zero-copy over iceoryx2); `read`
+    /// copies out what it keeps.
+    pub fn recv_with<T: 'static, R>(
+        &self,
+        topic: Topic<T>,
+        read: impl FnOnce(&T) -> R,
+    ) -> Result<Option<R>, TaskError> {
+        self.check(self.wiring.reads(topic.name()), "reads", topic.name())?;
+        let (mut read, mut out, mut typed) = (Some(read), None, true);
+        self.ports
+            .read(topic.name(), &mut |any| match any.downcast_ref::<T>() {
+                Some(t) => out = read.take().map(|f| f(t)),
+                None => typed = false,
+            })?;
+        if !typed {
+            return Err(Box::new(WrongType(topic.name())));
+        }
+        Ok(out)
+    }
+
+    /// The next sample of `topic`, copied out.
+    pub fn try_recv<T: Copy + 'static>(&self, topic: Topic<T>) -> Result<Option<T>, TaskError> {
+        self.recv_with(topic, |t| *t)
+    }
+
+    /// Builds the next sample of `topic` in place and publishes it (stamped by the driver with
+    /// its seq, source and send time; the tick and flags are `build`'s) if `build` returns
+    /// `Some`.
+    pub fn publish_with<T: Default + Stamped + 'static, R>(
+        &self,
+        topic: Topic<T>,
+        build: impl FnOnce(&mut T) -> Option<R>,
+    ) -> Result<Option<R>, TaskError> {
+        self.check(
+            self.wiring.publishes(topic.name()),
+            "publishes",
+            topic.name(),
+        )?;
+        let (mut build, mut out, mut typed) = (Some(build), None, true);
+        self.ports.write(
+            topic.name(),
+            Erased::of::<T>(),
+            &mut |any| match any.downcast_mut::<T>() {
+                Some(t) => {
+                    out = build.take().and_then(|f| f(t));
+                    out.is_some()
+                }
+                None => {
+                    typed = false;
+                    false
+                }
+            },
+        )?;
+        if !typed {
+            return Err(Box::new(WrongType(topic.name())));
+        }
+        Ok(out)
+    }
+
+    /// Sleeps until a sample of `topic` comes, or `timeout` passes; whether one came.
+    pub fn wait_for<T>(&self, topic: Topic<T>, timeout: Duration) -> Result<bool, TaskError> {
+        self.check(self.wiring.reads(topic.name()), "waits on", topic.name())?;
+        self.ports.wait(topic.name(), timeout)
+    }
+}

@@ -1,0 +1,281 @@
+//! The in-process driver: tasks stepped one after another on one thread, without IPC or
+//! wake-ups. Its owner hands each task its inputs ([`InProcess::deliver`]) and takes what the
+//! tasks published ([`InProcess::take`]); a task that would wait for an input nobody gave it
+//! fails ([`Starved`]) instead of hanging. `hexapod replay --check` drives the planner's and
+//! the servo's tasks so, and the bench times them so.
+
+use core::any::Any;
+use core::cell::{Cell, RefCell};
+use core::time::Duration;
+use std::collections::{BTreeMap, VecDeque};
+
+use hexapod_clock::Clock;
+use hexapod_ipc_types::topics::Topic;
+
+use crate::context::{Erased, Ports};
+use crate::{Context, Next, Task, TaskError, Wiring};
+
+/// A task waited for an input that nothing in this process will give it.
+#[derive(Debug)]
+pub struct Starved {
+    /// The task.
+    pub task: &'static str,
+    /// The topic it waits on.
+    pub topic: &'static str,
+}
+
+impl core::fmt::Display for Starved {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "{} waits for {:?}, which nothing in this process gives it",
+            self.task, self.topic
+        )
+    }
+}
+
+impl std::error::Error for Starved {}
+
+/// Samples by (task, topic), or by topic: each boxed with its type erased.
+type Queues<K> = RefCell<BTreeMap<K, VecDeque<Box<dyn Any>>>>;
+
+/// Tasks in one process.
+pub struct InProcess {
+    clock: Clock,
+    now_ns: Cell<u64>,
+    /// Samples waiting for each task, by (task, topic).
+    inbox: Queues<(&'static str, &'static str)>,
+    /// What the tasks published, by topic.
+    outbox: Queues<&'static str>,
+    /// The last seq of each (task, topic) published.
+    seqs: RefCell<BTreeMap<(&'static str, &'static str), u64>>,
+}
+
+impl InProcess {
+    /// A driver on `clock`, at time 0.
+    pub fn new(clock: Clock) -> InProcess {
+        InProcess {
+            clock,
+            now_ns: Cell::new(0),
+            inbox: RefCell::new(BTreeMap::new()),
+            outbox: RefCell::new(BTreeMap::new()),
+            seqs: RefCell::new(BTreeMap::new()),
+        }
+    }
+
+    /// Sets the driver's "now", ns (what a task's context says and stamps carry).
+    pub fn set_now_ns(&self, now_ns: u64) {
+        self.now_ns.set(now_ns);
+    }
+
+    /// Hands `task` a sample of `topic`.
+    pub fn deliver<T: 'static>(&self, task: &'static str, topic: Topic<T>, sample: T) {
+        self.inbox
+            .borrow_mut()
+            .entry((task, topic.name()))
+            .or_default()
+            .push_back(Box::new(sample));
+    }
+
+    /// The oldest sample the tasks published on `topic` and nobody took yet.
+    pub fn take<T: 'static>(&self, topic: Topic<T>) -> Option<T> {
+        let boxed = self
+            .outbox
+            .borrow_mut()
+            .get_mut(topic.name())?
+            .pop_front()?;
+        boxed.downcast::<T>().ok().map(|b| *b)
+    }
+
+    /// `task` starts again as a new process would: what waited for it is gone, and its seqs
+    /// count from the start.
+    pub fn restarted(&self, task: &'static str) {
+        self.inbox.borrow_mut().retain(|(t, _), _| *t != task);
+        self.seqs.borrow_mut().retain(|(t, _), _| *t != task);
+    }
+
+    /// One step of `task` (`woken`: as if a sample of its trigger had come).
+    pub fn step(&self, task: &mut dyn Task, woken: bool) -> Result<Next, TaskError> {
+        let wiring = task.wiring();
+        let ports = TaskPorts {
+            driver: self,
+            wiring,
+        };
+        task.step(&Context::new(&ports, self.clock, wiring), woken)
+    }
+}
+
+/// One task's view of the driver.
+struct TaskPorts<'a> {
+    driver: &'a InProcess,
+    wiring: Wiring,
+}
+
+impl Ports for TaskPorts<'_> {
+    fn read(&self, topic: &'static str, read: &mut dyn FnMut(&dyn Any)) -> Result<bool, TaskError> {
+        let next = self
+            .driver
+            .inbox
+            .borrow_mut()
+            .get_mut(&(self.wiring.name, topic))
+            .and_then(VecDeque::pop_front);
+        Ok(next.map(|sample| read(sample.as_ref())).is_some())
+    }
+
+    fn write(
+        &self,
+        topic: &'static str,
+        erased: Erased,
+        build: &mut dyn FnMut(&mut dyn Any) -> bool,
+    ) -> Result<bool, TaskError> {
+        let mut sample = (erased.fresh)();
+        if !build(sample.as_mut()) {
+            return Ok(false);
+        }
+        let mut seqs = self.driver.seqs.borrow_mut();
+        let seq = seqs.entry((self.wiring.name, topic)).or_default();
+        *seq += 1;
+        if let Some(stamp) = (erased.stamp)(sample.as_mut()) {
+            stamp.seq = *seq;
+            stamp.source = self.wiring.source as u32;
+            stamp.t_pub_ns = self.driver.now_ns.get();
+        }
+        self.driver
+            .outbox
+            .borrow_mut()
+            .entry(topic)
+            .or_default()
+            .push_back(sample);
+        Ok(true)
+    }
+
+    fn wait(&self, topic: &'static str, _timeout: Duration) -> Result<bool, TaskError> {
+        let waiting = self
+            .driver
+            .inbox
+            .borrow()
+            .get(&(self.wiring.name, topic))
+            .is_some_and(|q| !q.is_empty());
+        if waiting {
+            Ok(true)
+        } else {
+            Err(Box::new(Starved {
+                task: self.wiring.name,
+                topic,
+            }))
+        }
+    }
+
+    fn now_ns(&self) -> u64 {
+        self.driver.now_ns.get()
+    }
+
+    fn running(&self) -> bool {
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Idle, Pace};
+    use hexapod_ipc_types::{Key, Source, topics};
+
+    /// Answers each Key with a Status whose tick is the key's code.
+    struct Echo;
+
+    const READS: [topics::AnyTopic; 1] = [topics::KEY.erased()];
+    const PUBLISHES: [topics::AnyTopic; 1] = [topics::STATUS.erased()];
+
+    impl Task for Echo {
+        fn wiring(&self) -> Wiring {
+            Wiring {
+                name: "echo",
+                source: Source::Input,
+                subscribes: &READS,
+                triggered: true,
+                idle: Idle::Clock,
+                reads: &[],
+                publishes: &PUBLISHES,
+            }
+        }
+
+        fn step(&mut self, ctx: &Context<'_>, _woken: bool) -> Result<Next, TaskError> {
+            while let Some(code) = ctx.recv_with(topics::KEY, |k: &Key| k.code)? {
+                ctx.publish_with(topics::STATUS, |s| {
+                    s.stamp.tick = u64::from(code);
+                    Some(())
+                })?;
+            }
+            Ok(Next::Wait)
+        }
+    }
+
+    struct Stray;
+
+    impl Task for Stray {
+        fn wiring(&self) -> Wiring {
+            Wiring {
+                name: "stray",
+                ..Echo.wiring()
+            }
+        }
+
+        fn step(&mut self, ctx: &Context<'_>, _woken: bool) -> Result<Next, TaskError> {
+            ctx.publish_with(topics::PLAN, |_| Some(()))?;
+            ctx.wait_for(topics::KEY, Duration::from_secs(1))?;
+            Ok(Next::Wait)
+        }
+    }
+
+    #[test]
+    fn a_task_reads_what_it_is_given_and_its_samples_are_stamped_in_order() {
+        let driver = InProcess::new(Clock::new(0.01, Pace::Lockstep));
+        driver.set_now_ns(7);
+        for code in [3, 5] {
+            driver.deliver(
+                "echo",
+                topics::KEY,
+                Key {
+                    code,
+                    ..Key::default()
+                },
+            );
+        }
+        assert_eq!(driver.step(&mut Echo, true).unwrap(), Next::Wait);
+        let a = driver.take(topics::STATUS).unwrap();
+        let b = driver.take(topics::STATUS).unwrap();
+        assert_eq!((a.stamp.tick, a.stamp.seq, a.stamp.t_pub_ns), (3, 1, 7));
+        assert_eq!((b.stamp.tick, b.stamp.seq), (5, 2));
+        assert_eq!(b.stamp.source, Source::Input as u32);
+        assert!(driver.take(topics::STATUS).is_none());
+        // Restarted: its seqs count again from one.
+        driver.restarted("echo");
+        driver.deliver("echo", topics::KEY, Key::default());
+        driver.step(&mut Echo, true).unwrap();
+        assert_eq!(driver.take(topics::STATUS).unwrap().stamp.seq, 1);
+    }
+
+    #[test]
+    fn an_undeclared_topic_and_a_wait_nobody_answers_are_errors_that_name_them() {
+        let driver = InProcess::new(Clock::new(0.01, Pace::Lockstep));
+        let e = driver.step(&mut Stray, true).unwrap_err().to_string();
+        assert!(e.contains("stray publishes \"plan\""), "{e}");
+        assert!(driver.take(topics::PLAN).is_none());
+        struct Waits;
+        impl Task for Waits {
+            fn wiring(&self) -> Wiring {
+                Echo.wiring()
+            }
+            fn step(&mut self, ctx: &Context<'_>, _: bool) -> Result<Next, TaskError> {
+                ctx.wait_for(topics::KEY, Duration::from_secs(1))?;
+                Ok(Next::Wait)
+            }
+        }
+        let e = driver.step(&mut Waits, true).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "echo waits for \"key\", which nothing in this process gives it"
+        );
+    }
+}
