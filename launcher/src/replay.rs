@@ -12,9 +12,12 @@ use hexapod_ipc_types::{Command, Feedback, Joints, Plan, RosMessage};
 use hexapod_clock::{Clock, Pace};
 use hexapod_ipc_types::StampFlags;
 use hexapod_planner::Planner;
-use hexapod_planner::tick::{Decision, PlannerTick, TickConfig};
+use hexapod_planner::task::{self as planner_task, PlannerTask};
+use hexapod_planner::tick::{PlannerTick, TickConfig};
 use hexapod_recording::recording::{Each, RecordedRun, RecordingError, RunHeader, Sample};
+use hexapod_servo::task::{self as servo_task, ServoTask};
 use hexapod_servo::{ServoParams, ServoTick};
+use hexapod_task::InProcess;
 use hexapod_vehicle::Vehicle;
 
 use crate::checkpoint::Checkpoint;
@@ -378,6 +381,13 @@ pub enum ReplayError {
         /// The Command's own tick.
         of: u64,
     },
+    /// The replayed planner planned nothing for a recorded plan's Feedback (its tick is not
+    /// after the last it planned).
+    #[error("tick {tick}: the replayed planner does not plan it (it planned a later tick)")]
+    NotPlanned {
+        /// The plan's tick.
+        tick: u64,
+    },
     /// The servo's window holds no Feedback for a recorded plan.
     #[error("tick {tick}: the servo found no feedback for its plan")]
     ServoWithoutFeedback {
@@ -398,6 +408,9 @@ pub enum ReplayError {
     /// Its planner's part does not restore.
     #[error(transparent)]
     Planner(#[from] hexapod_planner::checkpoint::CheckpointError),
+    /// A task's step failed.
+    #[error("replayed step: {0}")]
+    Step(#[source] hexapod_task::TaskError),
     /// Its servo's part does not restore.
     #[error(transparent)]
     Servo(#[from] hexapod_servo::ServoCheckpointError),
@@ -605,13 +618,18 @@ fn check_with(
 }
 
 /// Replays plans one by one through today's libraries and compares: the recorded Command and
-/// Feedback of each plan go through the planner's and the servo's service ticks (the structs the
-/// processes run), in lockstep.
+/// Feedback of each plan go to the planner's and the servo's tasks (the code their processes
+/// run), stepped by the in-process driver ([`hexapod_task::InProcess`]) on a lockstep clock: a
+/// recorded real-time fallback comes as a Command of its tick with the fallback's flags, which
+/// the planner's task makes as its process did.
 pub struct Checker {
     vehicle: Vehicle,
     config: TickConfig,
-    planner: PlannerTick,
-    servo: ServoTick,
+    /// The planner's and the servo's tasks, the code their processes run, stepped by the
+    /// in-process driver with the recorded inputs.
+    planner: PlannerTask,
+    servo: ServoTask,
+    driver: InProcess,
     last_plan_seq: u64,
     last_plan_tick: u64,
     last_joints_seq: u64,
@@ -643,8 +661,8 @@ impl Checker {
             tick: self.last_plan_tick,
             last_plan_seq: self.last_plan_seq,
             last_joints_seq: self.last_joints_seq,
-            planner: self.planner.save(),
-            servo: self.servo.save(),
+            planner: self.planner.tick().save(),
+            servo: self.servo.tick().save(),
         }
     }
 
@@ -655,9 +673,16 @@ impl Checker {
         checkpoint: &Checkpoint,
     ) -> Result<Checker, ReplayError> {
         let mut c = Checker::new(vehicle.clone(), dt_s);
-        c.planner =
-            hexapod_planner::checkpoint::restore(vehicle.clone(), c.config, &checkpoint.planner)?;
-        c.servo = ServoTick::restore(vehicle, ServoParams::default(), &checkpoint.servo)?;
+        c.planner = PlannerTask::new(hexapod_planner::checkpoint::restore(
+            vehicle.clone(),
+            c.config,
+            &checkpoint.planner,
+        )?);
+        c.servo = ServoTask::new(ServoTick::restore(
+            vehicle,
+            ServoParams::default(),
+            &checkpoint.servo,
+        )?);
         c.last_plan_seq = checkpoint.last_plan_seq;
         c.last_plan_tick = checkpoint.tick;
         c.last_joints_seq = checkpoint.last_joints_seq;
@@ -672,8 +697,9 @@ impl Checker {
             grace_s: 0.0,
         };
         Checker {
-            planner: PlannerTick::new(Planner::new(vehicle.clone()), config),
-            servo: ServoTick::new(vehicle.clone(), ServoParams::default()),
+            planner: PlannerTask::new(PlannerTick::new(Planner::new(vehicle.clone()), config)),
+            servo: ServoTask::new(ServoTick::new(vehicle.clone(), ServoParams::default())),
+            driver: InProcess::new(config.clock),
             vehicle,
             config,
             last_plan_seq: 0,
@@ -690,6 +716,34 @@ impl Checker {
         }
     }
 
+    /// The Command a recorded plan was made with, as its planner is given it: the recorded
+    /// one, or for a real-time fallback a Command of its tick that carries the fallback's
+    /// flags (the kept Command's, or none: Halt), which the planner makes as it did.
+    fn command_of(recorded: &Plan, inputs: &Inputs) -> Result<Command, ReplayError> {
+        let tick = recorded.stamp.tick;
+        let kept = inputs.command(recorded.command_seq, tick);
+        let flags = StampFlags(recorded.stamp.flags);
+        if flags.contains(StampFlags::NO_FRESH_COMMAND) {
+            let mut order = kept.copied().unwrap_or_default();
+            order.stamp.tick = tick;
+            order.stamp.seq = recorded.command_seq;
+            order.stamp.flags = flags.0;
+            return Ok(order);
+        }
+        let cmd = kept.ok_or(ReplayError::NoCommand {
+            tick,
+            seq: recorded.command_seq,
+        })?;
+        if cmd.stamp.tick != tick {
+            return Err(ReplayError::CommandOfTick {
+                tick,
+                seq: recorded.command_seq,
+                of: cmd.stamp.tick,
+            });
+        }
+        Ok(*cmd)
+    }
+
     /// Replays one recorded plan (and the joints made from it); false once they diverged.
     fn plan(&mut self, recorded: &Plan, inputs: &Inputs) -> Result<bool, ReplayError> {
         let tick = recorded.stamp.tick;
@@ -702,7 +756,11 @@ impl Checker {
         self.last_plan_tick = tick;
         // A seq that does not grow is a restarted planner: so is the replay's.
         if recorded.stamp.seq <= self.last_plan_seq {
-            self.planner = PlannerTick::new(Planner::new(self.vehicle.clone()), self.config);
+            self.planner = PlannerTask::new(PlannerTick::new(
+                Planner::new(self.vehicle.clone()),
+                self.config,
+            ));
+            self.driver.restarted(planner_task::WIRING.name);
         }
         self.last_plan_seq = recorded.stamp.seq;
         let fb = inputs
@@ -711,38 +769,20 @@ impl Checker {
                 tick,
                 seq: recorded.feedback_seq,
             })?;
-        let cmd = inputs.command(recorded.command_seq, tick);
-        let flags = StampFlags(recorded.stamp.flags);
-        let mut replayed = if flags.contains(StampFlags::NO_FRESH_COMMAND) {
-            // The real-time fallback: the kept Command, or Halt, as the flags say.
-            if let Some(c) = cmd {
-                self.planner.command(*c, 0);
-            }
-            self.planner
-                .replay_fallback(fb, cmd, recorded.command_seq, flags)
-        } else {
-            let cmd = cmd.ok_or(ReplayError::NoCommand {
-                tick,
-                seq: recorded.command_seq,
-            })?;
-            let started = self.timing.is_some().then(hexapod_runtime::monotonic_ns);
-            self.planner.command(*cmd, 0);
-            let mut out = hexapod_ipc_types::Plan::default();
-            let decision = self.planner.step(fb, 0, 0, &mut out);
-            if let (Some(t), Some(s)) = (&mut self.timing, started) {
-                t.planner_ns
-                    .push((hexapod_runtime::monotonic_ns() - s) as f64);
-            }
-            match decision {
-                Decision::Planned => out,
-                Decision::WaitForCommand(_) => {
-                    return Err(ReplayError::CommandOfTick {
-                        tick,
-                        seq: recorded.command_seq,
-                        of: cmd.stamp.tick,
-                    });
-                }
-            }
+        let command = Self::command_of(recorded, inputs)?;
+        let planner = planner_task::WIRING.name;
+        self.driver.deliver(planner, topics::COMMAND, command);
+        self.driver.deliver(planner, topics::FEEDBACK, *fb);
+        let started = self.timing.is_some().then(hexapod_runtime::monotonic_ns);
+        self.driver
+            .step(&mut self.planner, true)
+            .map_err(ReplayError::Step)?;
+        if let (Some(t), Some(s)) = (&mut self.timing, started) {
+            t.planner_ns
+                .push((hexapod_runtime::monotonic_ns() - s) as f64);
+        }
+        let Some(mut replayed) = self.driver.take(topics::PLAN) else {
+            return Err(ReplayError::NotPlanned { tick });
         };
         // Seq, source and send time are the publisher's.
         replayed.stamp = recorded.stamp;
@@ -755,18 +795,24 @@ impl Checker {
         }
         if let Some(j) = inputs.joints_of_plan(recorded.stamp.seq, tick) {
             if j.stamp.seq <= self.last_joints_seq {
-                self.servo = ServoTick::new(self.vehicle.clone(), ServoParams::default());
+                self.servo =
+                    ServoTask::new(ServoTick::new(self.vehicle.clone(), ServoParams::default()));
+                self.driver.restarted(servo_task::WIRING.name);
             }
             self.last_joints_seq = j.stamp.seq;
+            let servo = servo_task::WIRING.name;
+            let fb_of_joints = *inputs.feedback_of_joints(j).unwrap_or(fb);
+            self.driver.deliver(servo, topics::FEEDBACK, fb_of_joints);
+            self.driver.deliver(servo, topics::PLAN, replayed);
             let started = self.timing.is_some().then(hexapod_runtime::monotonic_ns);
-            self.servo
-                .feedback(*inputs.feedback_of_joints(j).unwrap_or(fb));
-            let again = self.servo.joints(&replayed);
+            self.driver
+                .step(&mut self.servo, true)
+                .map_err(ReplayError::Step)?;
             if let (Some(t), Some(s)) = (&mut self.timing, started) {
                 t.servo_ns
                     .push((hexapod_runtime::monotonic_ns() - s) as f64);
             }
-            let Some(mut again) = again else {
+            let Some(mut again) = self.driver.take(topics::JOINTS) else {
                 return Err(ReplayError::ServoWithoutFeedback { tick });
             };
             again.stamp = j.stamp;

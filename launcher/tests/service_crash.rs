@@ -127,6 +127,22 @@ fn run_with_kills(
         .arg(&record)
         .output()
         .unwrap();
+    // What the replay had to make: the real-time fallback plans, and the planner's restarts
+    // (its seq starting again).
+    let plans: Vec<hexapod_ipc_types::Plan> = common::decoded(&bytes, topics::PLAN.name());
+    let fallbacks = plans
+        .iter()
+        .filter(|p| {
+            hexapod_ipc_types::StampFlags(p.stamp.flags)
+                .contains(hexapod_ipc_types::StampFlags::NO_FRESH_COMMAND)
+        })
+        .count();
+    let restarts = plans
+        .windows(2)
+        .filter(|w| w[1].stamp.seq <= w[0].stamp.seq)
+        .count();
+    replay["fallback_plans"] = fallbacks.into();
+    replay["planner_restarts"] = restarts.into();
     replay["graph"] = serde_json::from_slice(&graph.stdout)
         .unwrap_or_else(|_| serde_json::json!({ "error": String::from_utf8_lossy(&graph.stderr) }));
     std::fs::remove_dir_all(&dir).unwrap();
@@ -240,8 +256,11 @@ fn every_control_service_killed_in_real_time_is_restarted_and_the_run_finishes()
     let (ok, summary, events, truth, replay) = run_with_kills(false, &victims, "rt");
     assert!(ok, "{summary}");
     check_restarts(false, &summary, &events, &truth);
-    // Restarts and the input's stall (fallback plans) replay as they were made, in this
-    // process and through the real planner and servo processes.
+    // Restarts and the input's stall (fallback plans) replay as they were made: through the
+    // planner's and servo's tasks on the in-process driver (`replay --check`), and through the
+    // real planner and servo processes.
+    assert!(replay["fallback_plans"].as_u64().unwrap() > 0, "{replay}");
+    assert!(replay["planner_restarts"].as_u64().unwrap() > 0, "{replay}");
     assert_eq!(replay["identical"], true, "replay after restarts: {replay}");
     let graph = &replay["graph"];
     assert_eq!(
