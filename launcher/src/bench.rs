@@ -182,6 +182,17 @@ pub struct StepsReplayed {
     pub servo_p99_us: f64,
     /// The servo's step inside the graph over the replayed one, at p50.
     pub servo_graph_ratio_p50: f64,
+    /// The control path of a tick on the in-process driver (the planner's and the servo's
+    /// tasks, one process, no wake-ups): p50.
+    pub in_process_path_p50_us: f64,
+    /// See `in_process_path_p50_us`: p99.
+    pub in_process_path_p99_us: f64,
+    /// The same ticks' control path through the processes of the graph (feedback to joints at
+    /// the link): p50.
+    pub graph_path_p50_us: f64,
+    /// What the process boundary costs the path at p50: the graph's less the in-process one
+    /// (wake-ups, shared memory, the link's serial hop).
+    pub process_boundary_p50_us: f64,
 }
 
 impl StepsReplayed {
@@ -196,6 +207,8 @@ impl StepsReplayed {
             Percentiles::of(ns)
         };
         let (planner, servo) = (us(&mut t.planner_ns), us(&mut t.servo_ns));
+        let path = us(&mut t.path_ns);
+        let graph_path = graph.stages["feedback_to_joints"].p50;
         Ok(StepsReplayed {
             count: planner.count,
             planner_p50_us: planner.p50,
@@ -204,6 +217,10 @@ impl StepsReplayed {
             servo_p50_us: servo.p50,
             servo_p99_us: servo.p99,
             servo_graph_ratio_p50: graph.stages["servo_step"].p50 / servo.p50,
+            in_process_path_p50_us: path.p50,
+            in_process_path_p99_us: path.p99,
+            graph_path_p50_us: graph_path,
+            process_boundary_p50_us: graph_path - path.p50,
         })
     }
 }
@@ -780,13 +797,17 @@ impl BenchReport {
         text.push('\n');
         let r = &self.steps_replayed;
         text.push_str(&format!(
-            "  the same steps replayed warm in one process: planner p50 {:.1} / p99 {:.1} us (the graph's {:.2} x), servo p50 {:.1} / p99 {:.1} us (the graph's {:.2} x)\n",
+            "  in-process driver (the same tasks, one process, no wake-ups, warm): planner p50 {:.1} / p99 {:.1} us (the graph's {:.2} x), servo p50 {:.1} / p99 {:.1} us (the graph's {:.2} x); the path p50 {:.1} / p99 {:.1} us against the graph's {:.1}: the process boundary costs {:.1} us\n",
             r.planner_p50_us,
             r.planner_p99_us,
             r.planner_graph_ratio_p50,
             r.servo_p50_us,
             r.servo_p99_us,
-            r.servo_graph_ratio_p50
+            r.servo_graph_ratio_p50,
+            r.in_process_path_p50_us,
+            r.in_process_path_p99_us,
+            r.graph_path_p50_us,
+            r.process_boundary_p50_us
         ));
         if let Some(c) = &self.copy {
             text.push_str(&format!(

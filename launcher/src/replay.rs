@@ -647,6 +647,9 @@ pub struct StepTimes {
     pub planner_ns: Vec<f64>,
     /// The servo's steps.
     pub servo_ns: Vec<f64>,
+    /// Each tick's control path on the in-process driver: its Feedback and Command handed to
+    /// the planner's task, its Plan to the servo's, the Joints taken.
+    pub path_ns: Vec<f64>,
 }
 
 impl Checker {
@@ -784,6 +787,7 @@ impl Checker {
         let Some(mut replayed) = self.driver.take(topics::PLAN) else {
             return Err(ReplayError::NotPlanned { tick });
         };
+        let planned_ns = started.map(|s| hexapod_runtime::monotonic_ns() - s);
         // Seq, source and send time are the publisher's.
         replayed.stamp = recorded.stamp;
         // When the planner took its Feedback is timing, as the stamp's send time.
@@ -815,6 +819,10 @@ impl Checker {
             let Some(mut again) = self.driver.take(topics::JOINTS) else {
                 return Err(ReplayError::ServoWithoutFeedback { tick });
             };
+            if let (Some(t), Some(s)) = (&mut self.timing, started) {
+                let servo_ns = hexapod_runtime::monotonic_ns() - s;
+                t.path_ns.push((planned_ns.unwrap_or(0) + servo_ns) as f64);
+            }
             again.stamp = j.stamp;
             again.t_in_ns = j.t_in_ns;
             keep_absent_fields(j, &mut again);

@@ -185,6 +185,25 @@ fn bench_reports_the_floor_and_the_graph() {
             "{replayed}"
         );
     }
+    // The in-process driver's line: the same tasks' path of a tick in one process, beside the
+    // graph's from the same run; the difference is what the process boundary costs.
+    let path = |k: &str| replayed[k].as_f64().unwrap();
+    assert!(
+        path("in_process_path_p50_us") > 0.0
+            && path("in_process_path_p50_us") <= path("in_process_path_p99_us"),
+        "{replayed}"
+    );
+    assert!(
+        path("in_process_path_p50_us") >= 0.9 * (replayed["planner_p50_us"].as_f64().unwrap()),
+        "the path holds the planner's step: {replayed}"
+    );
+    assert_eq!(path("graph_path_p50_us"), r["e2e_p50_us"].as_f64().unwrap());
+    assert!(
+        (path("process_boundary_p50_us")
+            - (path("graph_path_p50_us") - path("in_process_path_p50_us")))
+        .abs()
+            < 1e-9
+    );
     let ratio = r["e2e_p50_us"].as_f64().unwrap() / r["raw_hop_p50_us"].as_f64().unwrap();
     assert!((ratio - r["ratio_p50"].as_f64().unwrap()).abs() < 1e-9);
     // The wake-ups side by side, the measured one first (by default the futex with the idle
