@@ -216,9 +216,10 @@ pub const PLANNER: ServiceSpec = ServiceSpec {
     essential: true,
     cpu: CpuClass::Control,
     rt_priority: Some(70),
-    publishes: &[topics::PLAN.erased()],
-    subscribes: &[topics::FEEDBACK.erased(), topics::COMMAND.erased()],
-    reads: &[],
+    // The task's own wiring, declared once (hexapod_planner::task).
+    publishes: hexapod_planner::task::WIRING.publishes,
+    subscribes: hexapod_planner::task::WIRING.subscribes,
+    reads: hexapod_planner::task::WIRING.reads,
     args: |l| {
         let mut a = vec![
             "--vehicle".into(),
@@ -239,9 +240,9 @@ pub const SERVO: ServiceSpec = ServiceSpec {
     essential: true,
     cpu: CpuClass::Control,
     rt_priority: Some(60),
-    publishes: &[topics::JOINTS.erased()],
-    subscribes: &[topics::PLAN.erased()],
-    reads: &[topics::FEEDBACK.erased()],
+    publishes: hexapod_servo::task::WIRING.publishes,
+    subscribes: hexapod_servo::task::WIRING.subscribes,
+    reads: hexapod_servo::task::WIRING.reads,
     args: |l| vec!["--vehicle".into(), path(l.vehicle)],
 };
 
