@@ -68,6 +68,10 @@ fn value_of(text: &str) -> toml::Value {
     if let Ok(i) = text.parse::<i64>() {
         return toml::Value::Integer(i);
     }
+    // A whole number past i64 (a tick meaning "no end") stays its digits for the field to read.
+    if text.parse::<u64>().is_ok() {
+        return toml::Value::String(text.to_owned());
+    }
     if let Ok(f) = text.parse::<f64>() {
         return toml::Value::Float(f);
     }

@@ -201,6 +201,20 @@ impl<'a> Context<'a> {
         Ok(out)
     }
 
+    /// Publishes `sample` as it is but for its stamp's seq, source and send time, which are
+    /// the driver's (a sample made elsewhere; [`Context::publish_with`] builds in place).
+    pub fn publish<T: Copy + Default + Stamped + 'static>(
+        &self,
+        topic: Topic<T>,
+        sample: T,
+    ) -> Result<(), TaskError> {
+        self.publish_with(topic, |m| {
+            *m = sample;
+            Some(())
+        })
+        .map(drop)
+    }
+
     /// Sleeps until a sample of `topic` comes, or `timeout` passes; whether one came.
     pub fn wait_for<T>(&self, topic: Topic<T>, timeout: Duration) -> Result<bool, TaskError> {
         self.check(self.wiring.reads(topic.name()), "waits on", topic.name())?;

@@ -8,6 +8,7 @@ pub mod gamepad;
 pub mod keyboard;
 pub mod operator;
 pub mod pacing;
+pub mod task;
 pub mod timeline;
 pub mod vertut;
 
