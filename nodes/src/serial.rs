@@ -24,6 +24,21 @@ pub fn write_or_drop(port: &mut impl std::io::Write, frame: &[u8]) -> std::io::R
     }
 }
 
+/// A pseudo-terminal's master end as the simulated vehicle's line.
+pub struct PtyLine(pub serialport::TTYPort);
+
+impl hexapod_sim::task::Line for PtyLine {
+    fn send(&mut self, bytes: &[u8]) -> std::io::Result<bool> {
+        write_or_drop(&mut self.0, bytes)
+    }
+
+    fn receive(&mut self, buf: &mut [u8], timeout: std::time::Duration) -> std::io::Result<usize> {
+        use serialport::SerialPort as _;
+        self.0.set_timeout(timeout)?;
+        Ok(read_some(&mut self.0, buf)?.unwrap_or(0))
+    }
+}
+
 /// Writes `contents` to `path` so that a reader sees all of it or nothing (a temporary file
 /// beside it, renamed).
 pub fn write_whole(path: &Path, contents: &str) -> std::io::Result<()> {

@@ -43,9 +43,47 @@ pub enum ExecutorError {
 /// Runs `task` as this process's node of the graph on `clock`, until the process is asked to
 /// stop or the task says it is done.
 pub fn run(task: &mut dyn Task, clock: Clock) -> Result<(), ExecutorError> {
-    let wiring = task.wiring();
+    join(&task.wiring())?.run(task, clock)
+}
+
+/// Joins the graph as the node of `wiring`, its ports open: a process that must be in the
+/// graph before it can run its task (the simulator, whose line starts after the start
+/// barrier) joins first and [`Joined::run`]s later.
+pub fn join(wiring: &Wiring) -> Result<Joined, ExecutorError> {
     let node = Node::join(wiring.name, wiring.source)?;
-    let ports = ProcessPorts::open(&node, &wiring)?;
+    Ok(Joined {
+        ports: ProcessPorts::open(node, wiring)?,
+        wiring: *wiring,
+    })
+}
+
+/// A task's process in the graph, its ports open, its task not yet stepped.
+pub struct Joined {
+    ports: ProcessPorts,
+    wiring: Wiring,
+}
+
+impl Joined {
+    /// Whether the process may go on (false once it was asked to stop).
+    pub fn running(&self) -> bool {
+        self.ports.node.running()
+    }
+
+    /// Steps `task` (wired as this was joined) on `clock` until the process is asked to stop
+    /// or the task says it is done.
+    pub fn run(self, task: &mut dyn Task, clock: Clock) -> Result<(), ExecutorError> {
+        let Joined { ports, wiring } = self;
+        spin(&ports, wiring, task, clock)
+    }
+}
+
+fn spin(
+    ports: &ProcessPorts,
+    wiring: Wiring,
+    task: &mut dyn Task,
+    clock: Clock,
+) -> Result<(), ExecutorError> {
+    let node = &ports.node;
     let refresh: Vec<&dyn Refresh> = ports.outputs.values().map(|o| o.refresh()).collect();
     let idle = wiring.idle.on(&clock);
     let trigger = match wiring.trigger().and_then(|t| ports.inputs.get(t.name)) {
@@ -53,7 +91,7 @@ pub fn run(task: &mut dyn Task, clock: Clock) -> Result<(), ExecutorError> {
         None => Trigger::step_blocks(),
     }
     .refreshing(&refresh);
-    let ctx = Context::new(&ports, clock, wiring);
+    let ctx = Context::new(ports, clock, wiring);
     node.spin(trigger, |woken| match task.step(&ctx, woken) {
         Ok(hexapod_task::Next::Wait) => Ok(Next::Wait),
         Ok(hexapod_task::Next::Sleep(d)) => Ok(Next::Sleep(d)),
@@ -123,8 +161,8 @@ impl<T: Message> Output for Publisher<T> {
 }
 
 /// The ports of one task's process.
-struct ProcessPorts<'n> {
-    node: &'n Node,
+struct ProcessPorts {
+    node: Node,
     inputs: BTreeMap<&'static str, Box<dyn Input>>,
     outputs: BTreeMap<&'static str, Box<dyn Output>>,
 }
@@ -159,8 +197,8 @@ macro_rules! by_name {
     }};
 }
 
-impl<'n> ProcessPorts<'n> {
-    fn open(node: &'n Node, wiring: &Wiring) -> Result<ProcessPorts<'n>, ExecutorError> {
+impl ProcessPorts {
+    fn open(node: Node, wiring: &Wiring) -> Result<ProcessPorts, ExecutorError> {
         let unknown = |topic| ExecutorError::UnknownTopic {
             task: wiring.name,
             topic,
@@ -208,7 +246,7 @@ impl<'n> ProcessPorts<'n> {
 #[error("no port for {0:?} in this process")]
 struct NoPort(&'static str);
 
-impl Ports for ProcessPorts<'_> {
+impl Ports for ProcessPorts {
     fn read(&self, topic: &'static str, read: &mut dyn FnMut(&dyn Any)) -> Result<bool, TaskError> {
         let port = self.inputs.get(topic).ok_or(NoPort(topic))?;
         Ok(port.read(read)?)

@@ -8,12 +8,11 @@ use std::time::Duration;
 
 use clap::Parser;
 use hexapod_dynamixel::{BusFaults, Protocol};
-use hexapod_ipc_types::{Source, topics};
 use hexapod_nodes::clock_args::ClockArgs;
-use hexapod_nodes::serial::{read_some, write_or_drop, write_whole};
-use hexapod_runtime::{Next, Node, Trigger, monotonic_ns};
+use hexapod_nodes::serial::{PtyLine, write_whole};
 use hexapod_sim::Scenario;
 use hexapod_sim::far_end::{self, LineKind};
+use hexapod_sim::task::SimTask;
 use serialport::SerialPort as _;
 
 #[derive(Parser)]
@@ -82,13 +81,14 @@ fn run() -> anyhow::Result<()> {
         },
     };
     let scenario = Scenario::load(&a.scenario)?;
-    let mut vehicle = far_end::open(scenario, line, a.clock.clock(), a.end_tick)?;
-    let (mut master, slave) = serialport::TTYPort::pair()?;
+    let clock = a.clock.clock();
+    let vehicle = far_end::open(scenario, line, clock, a.end_tick)?;
+    let (master, slave) = serialport::TTYPort::pair()?;
     let path = slave
         .name()
         .ok_or_else(|| anyhow::anyhow!("the pseudo-terminal has no name"))?;
-    let node = Node::join("sim", Source::Sim)?;
-    let truth = node.publisher(topics::TRUTH)?;
+    // In the graph (its truth publisher open) before the start barrier, which waits for it.
+    let joined = hexapod_runtime::executor::join(&hexapod_sim::task::WIRING)?;
     // The line is handed over once the vehicle is about to serve it: to the launcher through
     // the file, to a person (or an outside tool) on stdout when there is no file.
     match &a.pty_path_file {
@@ -96,27 +96,12 @@ fn run() -> anyhow::Result<()> {
         None => println!("{path}"),
     }
     while a.start_file.as_ref().is_some_and(|f| !f.exists()) {
-        if !node.running() {
+        if !joined.running() {
             return Ok(());
         }
         std::thread::sleep(Duration::from_millis(2));
     }
-    let (mut wire, mut truths, mut buf) = (Vec::new(), vec![vehicle.truth()], [0u8; 4096]);
-    vehicle.start(monotonic_ns(), &mut wire);
-    node.spin(Trigger::step_blocks(), |_| {
-        // The line is full (the link stopped reading): the frame is lost, as on a serial line.
-        if !write_or_drop(&mut master, &wire)? {
-            vehicle.frame_dropped();
-        }
-        wire.clear();
-        truths
-            .drain(..)
-            .try_for_each(|t| truth.publish(t).map(drop))?;
-        master.set_timeout(vehicle.read_timeout(monotonic_ns()))?;
-        let n = read_some(&mut master, &mut buf)?.unwrap_or(0);
-        vehicle.poll(&buf[..n], monotonic_ns(), &mut wire, &mut truths);
-        Ok::<_, anyhow::Error>(Next::Wait)
-    })?;
+    joined.run(&mut SimTask::new(vehicle, PtyLine(master)), clock)?;
     drop(slave);
     Ok(())
 }

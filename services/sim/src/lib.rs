@@ -24,6 +24,7 @@ pub mod line;
 pub mod scenario;
 pub mod serial_vehicle;
 pub mod sim;
+pub mod task;
 pub mod terrain;
 
 pub use body_pose::{BodyPose, Tipping};
