@@ -118,9 +118,9 @@ pub const SIM: ServiceSpec = ServiceSpec {
     essential: true,
     cpu: CpuClass::Control,
     rt_priority: Some(50),
-    publishes: &[topics::TRUTH.erased()],
-    subscribes: &[],
-    reads: &[],
+    publishes: hexapod_sim::task::WIRING.publishes,
+    subscribes: hexapod_sim::task::WIRING.subscribes,
+    reads: hexapod_sim::task::WIRING.reads,
     args: |l| {
         let mut a = vec![
             "--scenario".into(),
@@ -255,13 +255,11 @@ pub const INPUT: ServiceSpec = ServiceSpec {
     essential: true,
     cpu: CpuClass::Other,
     rt_priority: None,
-    publishes: &[topics::COMMAND.erased()],
-    subscribes: &[topics::FEEDBACK.erased()],
-    reads: &[
-        topics::KEY.erased(),
-        topics::TELEOP.erased(),
-        topics::PLAN.erased(),
-    ],
+    // Its wiring when inputs make the ticks (on a real-time clock it only reads the Feedback:
+    // either is one port).
+    publishes: hexapod_input::task::WIRING.publishes,
+    subscribes: hexapod_input::task::WIRING.subscribes,
+    reads: hexapod_input::task::WIRING.reads,
     args: |l| {
         let mut a = vec![
             "--scenario".into(),

@@ -14,6 +14,7 @@ pub mod console_svg;
 pub mod keys;
 pub mod mode_help;
 pub mod svg;
+pub mod task;
 pub mod top_view;
 
 pub use console::{Console, RunClock};
