@@ -288,15 +288,9 @@ pub const DISPLAY: ServiceSpec = ServiceSpec {
     essential: true,
     cpu: CpuClass::Other,
     rt_priority: None,
-    publishes: &[topics::KEY.erased()],
-    subscribes: &[],
-    reads: &[
-        topics::PLAN.erased(),
-        topics::FEEDBACK.erased(),
-        topics::COMMAND.erased(),
-        topics::STATUS.erased(),
-        topics::EVENT.erased(),
-    ],
+    publishes: hexapod_display::task::WIRING.publishes,
+    subscribes: hexapod_display::task::WIRING.subscribes,
+    reads: hexapod_display::task::WIRING.reads,
     args: |l| {
         let mut a = vec![
             "--vehicle".into(),
@@ -320,9 +314,9 @@ pub const FOXGLOVE: ServiceSpec = ServiceSpec {
     essential: false,
     cpu: CpuClass::Other,
     rt_priority: None,
-    publishes: &[topics::TELEOP.erased()],
-    subscribes: &[],
-    reads: &topics::ALL,
+    publishes: hexapod_foxglove::task::WIRING.publishes,
+    subscribes: hexapod_foxglove::task::WIRING.subscribes,
+    reads: hexapod_foxglove::task::WIRING.reads,
     args: |l| {
         let mut a = vec![
             "--vehicle".into(),

@@ -5,19 +5,14 @@
 //! Twist on `/cmd_vel` is published on the `teleop` topic for the input service. A port it
 //! cannot bind is an error before it joins the graph: the run goes on without it.
 
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::Context as _;
 use clap::Parser;
-use hexapod_foxglove::teleop::{TeleopCounts, TeleopListener, TeleopSlot};
+use hexapod_foxglove::task::FoxgloveTask;
+use hexapod_foxglove::teleop::{TeleopListener, TeleopSlot};
 use hexapod_foxglove::{Bridge, View3d};
-use hexapod_ipc_types::{RosMessage, Source, topics};
-use hexapod_runtime::{Next, Node, Receive as _, Trigger};
-
-/// How often the 3D channels are drawn, and the topics passed on.
-const PERIOD: Duration = Duration::from_millis(10);
-/// How often the robot description is sent again (a viewer that joins later gets it).
-const DESCRIPTION_EVERY: Duration = Duration::from_secs(1);
+use hexapod_ipc_types::topics;
 
 #[derive(Parser)]
 struct Args {
@@ -97,82 +92,14 @@ fn run() -> anyhow::Result<()> {
                 .clone(),
         );
     }
-    let node = Node::join("foxglove", Source::Foxglove)?;
-    let commands = node.reader(topics::COMMAND)?;
-    let feedback = node.reader(topics::FEEDBACK)?;
-    let plans = node.reader(topics::PLAN)?;
-    let joints = node.reader(topics::JOINTS)?;
-    let keys = node.reader(topics::KEY)?;
-    let events = node.reader(topics::EVENT)?;
-    let status = node.reader(topics::STATUS)?;
-    let truth = node.reader(topics::TRUTH)?;
-    let teleop = node.publisher(topics::TELEOP)?;
-    let mut tick = 0u64;
-    let mut counts = TeleopCounts::default();
-    let mut reported: Option<Instant> = None;
-    let mut described: Option<Instant> = None;
-    node.spin(Trigger::step_blocks(), |_| {
-        commands.drain(|m| bridge.raw(topics::COMMAND.erased(), &m.to_cdr()))?;
-        feedback.drain(|m| {
-            bridge.raw(topics::FEEDBACK.erased(), &m.to_cdr());
-            view.feedback(m);
-        })?;
-        plans.drain(|m| {
-            bridge.raw(topics::PLAN.erased(), &m.to_cdr());
-            tick = tick.max(m.stamp.tick);
-            view.plan(m);
-        })?;
-        joints.drain(|m| bridge.raw(topics::JOINTS.erased(), &m.to_cdr()))?;
-        keys.drain(|m| bridge.raw(topics::KEY.erased(), &m.to_cdr()))?;
-        events.drain(|m| bridge.raw(topics::EVENT.erased(), &m.to_cdr()))?;
-        status.drain(|m| bridge.raw(topics::STATUS.erased(), &m.to_cdr()))?;
-        truth.drain(|m| {
-            bridge.raw(topics::TRUTH.erased(), &m.to_cdr());
-            view.truth(m);
-        })?;
-        // A Teleop panel's newest Twist, stamped with the newest tick seen: the input holds it
-        // for its teleop time from that tick. One a pass at most; the rest are counted.
-        let taken = slot.take();
-        if let Some(mut t) = taken.twist.filter(|_| teleop_on) {
-            t.stamp.tick = tick;
-            teleop.publish(t)?;
-            counts.published += 1;
-        }
-        counts.add(&taken, teleop_on);
-        if let Some(why) = &taken.last_refusal
-            && counts.refused.is_power_of_two()
-        {
-            tracing::warn!(
-                refused = counts.refused,
-                "a /cmd_vel message was refused: {why}"
-            );
-        }
-        // The counts in the log (and so the recording), once a second while teleop comes.
-        if counts.changed && reported.is_none_or(|t| t.elapsed() >= DESCRIPTION_EVERY) {
-            tracing::info!(
-                published = counts.published,
-                dropped = counts.dropped(),
-                refused = counts.refused,
-                "teleop: /cmd_vel taken at most once a pass, the rest dropped"
-            );
-            counts.changed = false;
-            reported = Some(Instant::now());
-        }
-        // Drawn only for a viewer (the plans wait, a bounded few, for one to come).
-        if bridge.watched()
-            && let Some((_, messages)) = view.take(now_ns())
-        {
-            bridge.tick(&messages);
-        }
-        if described.is_none_or(|t| t.elapsed() >= DESCRIPTION_EVERY) {
-            bridge.robot_description(&view.robot_description());
-            if let Some(t) = view.terrain(now_ns()) {
-                bridge.terrain(&t);
-            }
-            described = Some(Instant::now());
-        }
-        Ok::<_, anyhow::Error>(Next::Sleep(PERIOD))
-    })?;
+    let mut task = FoxgloveTask::new(bridge, view, slot, teleop_on, now_ns);
+    // The view passes on each pass of its own period (`task::PERIOD`) and asks the clock
+    // nothing: it is not on the run's tick, and real time is what a viewer watches in.
+    let clock = hexapod_task::Clock::new(
+        hexapod_foxglove::task::PERIOD.as_secs_f64(),
+        hexapod_task::Pace::RealTime,
+    );
+    hexapod_runtime::executor::run(&mut task, clock)?;
     server.stop().wait_blocking();
     Ok(())
 }

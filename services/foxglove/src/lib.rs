@@ -18,6 +18,7 @@ pub mod latest;
 pub mod markers;
 pub mod ros_std;
 pub mod scene;
+pub mod task;
 pub mod teleop;
 pub mod terrain;
 pub mod transforms;
