@@ -5,7 +5,6 @@
 
 pub mod bus_link;
 pub mod clock_args;
-pub mod link_rx;
 pub mod serial;
 pub mod task_config;
 pub mod terminal;

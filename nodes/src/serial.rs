@@ -24,6 +24,24 @@ pub fn write_or_drop(port: &mut impl std::io::Write, frame: &[u8]) -> std::io::R
     }
 }
 
+/// A serial port's receiving end, for the link.
+pub struct PortIn(pub serialport::TTYPort);
+
+impl hexapod_link::task::SerialIn for PortIn {
+    fn receive(&mut self, buf: &mut [u8]) -> std::io::Result<Option<usize>> {
+        read_some(&mut self.0, buf)
+    }
+}
+
+/// A serial port's sending end, for the link.
+pub struct PortOut(pub serialport::TTYPort);
+
+impl hexapod_link::task::SerialOut for PortOut {
+    fn send(&mut self, frame: &[u8]) -> std::io::Result<bool> {
+        write_or_drop(&mut self.0, frame)
+    }
+}
+
 /// A pseudo-terminal's master end as the simulated vehicle's line.
 pub struct PtyLine(pub serialport::TTYPort);
 

@@ -94,6 +94,7 @@ fn spin(
     let ctx = Context::new(ports, clock, wiring);
     node.spin(trigger, |woken| match task.step(&ctx, woken) {
         Ok(hexapod_task::Next::Wait) => Ok(Next::Wait),
+        Ok(hexapod_task::Next::Idle) => Ok(Next::Idle),
         Ok(hexapod_task::Next::Sleep(d)) => Ok(Next::Sleep(d)),
         Ok(hexapod_task::Next::Stop) => Ok(Next::Stop),
         Err(source) => Err(ExecutorError::Step {
@@ -148,12 +149,30 @@ impl<T: Message> Input for ReadOnly<T> {
 /// A port a task publishes, its type erased.
 trait Output {
     fn write(&self, build: &mut dyn FnMut(&mut dyn Any) -> bool) -> Result<bool, GraphError>;
+    /// As `write`, its send time given (built on the stack and copied: a small sample).
+    fn write_at(
+        &self,
+        build: &mut dyn FnMut(&mut dyn Any) -> bool,
+        sent_at_ns: u64,
+    ) -> Result<bool, GraphError>;
     fn refresh(&self) -> &dyn Refresh;
 }
 
 impl<T: Message> Output for Publisher<T> {
     fn write(&self, build: &mut dyn FnMut(&mut dyn Any) -> bool) -> Result<bool, GraphError> {
         Ok(self.publish_with(|m| build(m).then_some(()))?.is_some())
+    }
+    fn write_at(
+        &self,
+        build: &mut dyn FnMut(&mut dyn Any) -> bool,
+        sent_at_ns: u64,
+    ) -> Result<bool, GraphError> {
+        let mut m = T::default();
+        if !build(&mut m) {
+            return Ok(false);
+        }
+        self.publish_at(m, sent_at_ns)?;
+        Ok(true)
     }
     fn refresh(&self) -> &dyn Refresh {
         self
@@ -256,10 +275,14 @@ impl Ports for ProcessPorts {
         &self,
         topic: &'static str,
         _erased: Erased,
+        sent_at: Option<u64>,
         build: &mut dyn FnMut(&mut dyn Any) -> bool,
     ) -> Result<bool, TaskError> {
         let port = self.outputs.get(topic).ok_or(NoPort(topic))?;
-        Ok(port.write(build)?)
+        Ok(match sent_at {
+            None => port.write(build)?,
+            Some(t) => port.write_at(build, t)?,
+        })
     }
 
     fn wait(&self, topic: &'static str, timeout: Duration) -> Result<bool, TaskError> {

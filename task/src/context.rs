@@ -16,11 +16,13 @@ pub trait Ports {
     /// Reads the next sample of `topic` where it lies, if one is there; whether one was.
     fn read(&self, topic: &'static str, read: &mut dyn FnMut(&dyn Any)) -> Result<bool, TaskError>;
     /// Builds the next sample of `topic` in place (a loaned sample over iceoryx2) and
-    /// publishes it, stamped, if `build` says so; whether it was published.
+    /// publishes it, stamped (its send time `sent_at`, else now), if `build` says so; whether
+    /// it was published.
     fn write(
         &self,
         topic: &'static str,
         erased: Erased,
+        sent_at: Option<u64>,
         build: &mut dyn FnMut(&mut dyn Any) -> bool,
     ) -> Result<bool, TaskError>;
     /// Sleeps until a sample of `topic` comes or `timeout` passes; whether one came. A driver
@@ -175,28 +177,47 @@ impl<'a> Context<'a> {
         topic: Topic<T>,
         build: impl FnOnce(&mut T) -> Option<R>,
     ) -> Result<Option<R>, TaskError> {
-        self.check(
-            self.wiring.publishes(topic.name()),
-            "publishes",
-            topic.name(),
-        )?;
+        self.write(topic, None, build)
+    }
+
+    /// Publishes `sample` stamped as sent at `sent_at_ns`: the link's Status carries the time
+    /// the Joints it answers arrived, which closes the control path for profiling.
+    pub fn publish_at<T: Copy + Default + Stamped + 'static>(
+        &self,
+        topic: Topic<T>,
+        sample: T,
+        sent_at_ns: u64,
+    ) -> Result<(), TaskError> {
+        self.write(topic, Some(sent_at_ns), |m| {
+            *m = sample;
+            Some(())
+        })
+        .map(drop)
+    }
+
+    fn write<T: Default + Stamped + 'static, R>(
+        &self,
+        topic: Topic<T>,
+        sent_at: Option<u64>,
+        build: impl FnOnce(&mut T) -> Option<R>,
+    ) -> Result<Option<R>, TaskError> {
+        let name = topic.name();
+        self.check(self.wiring.publishes(name), "publishes", name)?;
         let (mut build, mut out, mut typed) = (Some(build), None, true);
-        self.ports.write(
-            topic.name(),
-            Erased::of::<T>(),
-            &mut |any| match any.downcast_mut::<T>() {
-                Some(t) => {
-                    out = build.take().and_then(|f| f(t));
-                    out.is_some()
-                }
-                None => {
-                    typed = false;
-                    false
-                }
-            },
-        )?;
+        let mut each = |any: &mut dyn Any| match any.downcast_mut::<T>() {
+            Some(t) => {
+                out = build.take().and_then(|f| f(t));
+                out.is_some()
+            }
+            None => {
+                typed = false;
+                false
+            }
+        };
+        self.ports
+            .write(name, Erased::of::<T>(), sent_at, &mut each)?;
         if !typed {
-            return Err(Box::new(WrongType(topic.name())));
+            return Err(Box::new(WrongType(name)));
         }
         Ok(out)
     }

@@ -126,6 +126,7 @@ impl Ports for TaskPorts<'_> {
         &self,
         topic: &'static str,
         erased: Erased,
+        sent_at: Option<u64>,
         build: &mut dyn FnMut(&mut dyn Any) -> bool,
     ) -> Result<bool, TaskError> {
         let mut sample = (erased.fresh)();
@@ -138,7 +139,7 @@ impl Ports for TaskPorts<'_> {
         if let Some(stamp) = (erased.stamp)(sample.as_mut()) {
             stamp.seq = *seq;
             stamp.source = self.wiring.source as u32;
-            stamp.t_pub_ns = self.driver.now_ns.get();
+            stamp.t_pub_ns = sent_at.unwrap_or_else(|| self.driver.now_ns.get());
         }
         self.driver
             .outbox

@@ -89,6 +89,9 @@ impl Idle {
 pub enum Next {
     /// Wait on the trigger again.
     Wait,
+    /// Nothing came: the driver refreshes the task's publishers (a late joiner gets the last
+    /// samples), then waits again.
+    Idle,
     /// Sleep this long before the next step instead of waiting on the trigger.
     Sleep(Duration),
     /// The task is done.

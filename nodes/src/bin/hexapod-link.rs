@@ -1,7 +1,8 @@
 //! `hexapod-link`: the serial link driver. Feedback frames from the vehicle become Feedback(n);
 //! Joints(n) become drive frames, each answered by a Status(n) stamped with the time the Joints
 //! arrived (the control path's last hop). The same driver serves the simulator's pseudo-terminal
-//! and a real `/dev/tty*` device; `hexapod_link::line` holds the rules.
+//! and a real `/dev/tty*` device; `hexapod_link::task` steps both directions (`hexapod_link::line`
+//! holds the rules).
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
@@ -9,12 +10,11 @@ use std::time::Duration;
 
 use anyhow::Context;
 use clap::Parser;
-use hexapod_ipc_types::{Source, topics};
-use hexapod_link::{DriveLine, FeedbackLine, pace};
+use hexapod_link::task::{DriveTask, FeedbackTask};
+use hexapod_link::{DriveLine, FeedbackLine};
 use hexapod_nodes::clock_args::ClockArgs;
-use hexapod_nodes::link_rx::receive;
-use hexapod_nodes::serial::write_or_drop;
-use hexapod_runtime::{Next, Node, Trigger, monotonic_ns};
+use hexapod_nodes::serial::{PortIn, PortOut};
+use hexapod_runtime::executor;
 use hexapod_vehicle::data_link::FeedbackScales;
 
 #[derive(Parser)]
@@ -101,68 +101,40 @@ fn run() -> anyhow::Result<()> {
         .timeout(Duration::from_millis(20))
         .open_native()
         .with_context(|| format!("serial device {}", args.device))?;
-    let mut writer = port.try_clone_native()?;
-    // A termination request reaches one node of the process: the reader is told explicitly.
-    let (stop, dropped) = (
+    let writer = port.try_clone_native()?;
+    let clock = args.clock.clock();
+    // A termination request reaches one node of the process: the reader is told explicitly,
+    // and tells the drive side when its line fails.
+    let (stop, dropped, rx_done) = (
         Arc::new(AtomicBool::new(false)),
         Arc::new(AtomicU64::new(0)),
+        Arc::new(AtomicBool::new(false)),
     );
     let reader = std::thread::spawn({
-        let (stop, dropped) = (stop.clone(), dropped.clone());
-        move || receive(port, FeedbackLine::new(scales), &stop, &dropped)
+        let (stop, dropped, rx_done) = (stop.clone(), dropped.clone(), rx_done.clone());
+        move || {
+            let line = FeedbackLine::new(scales);
+            let mut task = FeedbackTask::new(PortIn(port), line, stop, dropped);
+            let result = executor::run(&mut task, clock);
+            rx_done.store(true, Relaxed);
+            result
+        }
     });
-    let node = Node::join("link", Source::Link)?;
-    let joints = node.subscriber(topics::JOINTS)?;
-    let status = node.publisher(topics::STATUS)?;
-    let mut line = DriveLine::new(args.clock.clock());
-    let watchdog = Duration::from_secs_f64(args.watchdog_s);
-    let launcher = args
-        .paced_by_launcher
-        .then(|| node.reader(topics::RECORDED))
-        .transpose()?;
-    let mut recorded: Option<u64> = None;
-    // Lockstep's drives of a tick the launcher is too far behind for, and their tick.
-    let mut held: Option<(u64, Vec<u8>)> = None;
-    node.spin(Trigger::on(&joints, watchdog), |woken| {
-        if reader.is_finished() {
-            return Ok(Next::Stop); // the line failed: the reader's error ends the link
-        }
-        if let Some(l) = &launcher {
-            while let Some(p) = l.try_recv()? {
-                recorded = recorded.max(Some(p.stamp.tick));
-            }
-        }
-        if let Some((tick, frame)) = held.take() {
-            if !pace::may_send(tick, recorded) {
-                held = Some((tick, frame));
-                return Ok(Next::Sleep(pace::POLL));
-            }
-            write_or_drop(&mut writer, &frame)?;
-        }
-        let mut sent = false;
-        // Each Joints is read where it lies: its drive frame is what the link keeps.
-        while let Some((received_ns, tick, drives)) =
-            joints.recv_with(|j| (monotonic_ns(), j.stamp.tick, line.joints(j)))?
-        {
-            if let Some(frame) = drives {
-                status.publish_at(line.status(dropped.load(Relaxed)), received_ns)?;
-                sent = true;
-                if launcher.is_some() && !pace::may_send(tick, recorded) {
-                    held = Some((tick, frame));
-                    return Ok(Next::Sleep(pace::POLL));
-                }
-                // A stopped vehicle end fills the line: the frame is lost, the link goes on.
-                write_or_drop(&mut writer, &frame)?;
-            }
-        }
-        if let Some(zero_drive) = (!woken && !sent).then(|| line.silent()).flatten() {
-            write_or_drop(&mut writer, &zero_drive)?; // the servo is silent
-        }
-        Ok::<_, anyhow::Error>(Next::Wait)
-    })?;
+    let mut task = DriveTask::new(
+        DriveLine::new(clock),
+        PortOut(writer),
+        args.paced_by_launcher,
+        Duration::from_secs_f64(args.watchdog_s),
+        dropped,
+        rx_done,
+    );
+    let result = executor::run(&mut task, clock);
     stop.store(true, Relaxed);
-    drop(writer);
-    reader
+    drop(task);
+    let received = reader
         .join()
-        .map_err(|_| anyhow::anyhow!("link reader panicked"))?
+        .map_err(|_| anyhow::anyhow!("link reader panicked"))?;
+    // The line's own failure first: it is why the drive side stopped.
+    received?;
+    Ok(result?)
 }

@@ -5,11 +5,13 @@
 //! * [`line`]: both directions as state machines (tick order, dedupe, the watchdog).
 //! * [`ipc`]: frames to and from messages.
 //! * [`pace`]: lockstep's pace, the launcher's recorder included.
+//! * [`task`]: both directions as tasks of the graph.
 //! * [`bus_line`]: the link over a Dynamixel servo bus instead.
 
 pub mod bus_line;
 pub mod ipc;
 pub mod line;
 pub mod pace;
+pub mod task;
 
 pub use line::{DriveLine, FeedbackLine};
