@@ -776,18 +776,10 @@ impl Checker {
         let planner = planner_task::WIRING.name;
         self.driver.deliver(planner, topics::COMMAND, command);
         self.driver.deliver(planner, topics::FEEDBACK, *fb);
-        let started = self.timing.is_some().then(hexapod_runtime::monotonic_ns);
-        self.driver
-            .step(&mut self.planner, true)
-            .map_err(ReplayError::Step)?;
-        if let (Some(t), Some(s)) = (&mut self.timing, started) {
-            t.planner_ns
-                .push((hexapod_runtime::monotonic_ns() - s) as f64);
-        }
+        let planner_ns = step_timed(&self.driver, &mut self.planner, self.timing.is_some())?;
         let Some(mut replayed) = self.driver.take(topics::PLAN) else {
             return Err(ReplayError::NotPlanned { tick });
         };
-        let planned_ns = started.map(|s| hexapod_runtime::monotonic_ns() - s);
         // Seq, source and send time are the publisher's.
         replayed.stamp = recorded.stamp;
         // When the planner took its Feedback is timing, as the stamp's send time.
@@ -808,20 +800,14 @@ impl Checker {
             let fb_of_joints = *inputs.feedback_of_joints(j).unwrap_or(fb);
             self.driver.deliver(servo, topics::FEEDBACK, fb_of_joints);
             self.driver.deliver(servo, topics::PLAN, replayed);
-            let started = self.timing.is_some().then(hexapod_runtime::monotonic_ns);
-            self.driver
-                .step(&mut self.servo, true)
-                .map_err(ReplayError::Step)?;
-            if let (Some(t), Some(s)) = (&mut self.timing, started) {
-                t.servo_ns
-                    .push((hexapod_runtime::monotonic_ns() - s) as f64);
-            }
+            let servo_ns = step_timed(&self.driver, &mut self.servo, self.timing.is_some())?;
             let Some(mut again) = self.driver.take(topics::JOINTS) else {
                 return Err(ReplayError::ServoWithoutFeedback { tick });
             };
-            if let (Some(t), Some(s)) = (&mut self.timing, started) {
-                let servo_ns = hexapod_runtime::monotonic_ns() - s;
-                t.path_ns.push((planned_ns.unwrap_or(0) + servo_ns) as f64);
+            if let (Some(t), Some(p), Some(s)) = (&mut self.timing, planner_ns, servo_ns) {
+                t.planner_ns.push(p as f64);
+                t.servo_ns.push(s as f64);
+                t.path_ns.push((p + s) as f64);
             }
             again.stamp = j.stamp;
             again.t_in_ns = j.t_in_ns;
@@ -834,6 +820,17 @@ impl Checker {
         }
         Ok(true)
     }
+}
+
+/// Steps one of the replayed tasks; how long it took, ns, when `timed`.
+fn step_timed(
+    driver: &InProcess,
+    task: &mut dyn hexapod_task::Task,
+    timed: bool,
+) -> Result<Option<u64>, ReplayError> {
+    let started = timed.then(hexapod_runtime::monotonic_ns);
+    driver.step(task, true).map_err(ReplayError::Step)?;
+    Ok(started.map(|s| hexapod_runtime::monotonic_ns() - s))
 }
 
 /// A recording made before Joints had position goals reads them as zero; they are not

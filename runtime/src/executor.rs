@@ -13,7 +13,7 @@ use hexapod_ipc_types::topics;
 use hexapod_task::{Clock, Context, Erased, Ports, Task, TaskError, Wiring};
 
 use crate::node::{Message, Publisher, Reader, Refresh, Subscriber, Trigger, Wait};
-use crate::{GraphError, Next, Node, monotonic_ns};
+use crate::{GraphError, Node, monotonic_ns};
 
 /// Why a task could not run as a process.
 #[derive(Debug, thiserror::Error)]
@@ -92,15 +92,12 @@ fn spin(
     }
     .refreshing(&refresh);
     let ctx = Context::new(ports, clock, wiring);
-    node.spin(trigger, |woken| match task.step(&ctx, woken) {
-        Ok(hexapod_task::Next::Wait) => Ok(Next::Wait),
-        Ok(hexapod_task::Next::Idle) => Ok(Next::Idle),
-        Ok(hexapod_task::Next::Sleep(d)) => Ok(Next::Sleep(d)),
-        Ok(hexapod_task::Next::Stop) => Ok(Next::Stop),
-        Err(source) => Err(ExecutorError::Step {
-            task: wiring.name,
-            source,
-        }),
+    node.spin(trigger, |woken| {
+        task.step(&ctx, woken)
+            .map_err(|source| ExecutorError::Step {
+                task: wiring.name,
+                source,
+            })
     })
 }
 

@@ -162,18 +162,9 @@ impl<'a> Trigger<'a> {
     }
 }
 
-/// What the loop does after a step.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Next {
-    /// Wait on the trigger again.
-    Wait,
-    /// Nothing came: refresh the idle publishers, then wait again.
-    Idle,
-    /// Sleep this long before the next step instead of waiting on the trigger.
-    Sleep(Duration),
-    /// End the loop.
-    Stop,
-}
+/// What the loop does after a step: a task's answer ([`hexapod_task::Next`]), one type for
+/// both.
+pub use hexapod_task::Next;
 
 /// A port the loop can sleep on.
 pub trait Wait {

@@ -68,7 +68,8 @@ pub struct Context<'a> {
 }
 
 /// A task used a topic it did not declare.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
+#[error("{task} {use_} {topic:?}, which its wiring does not declare")]
 pub struct Undeclared {
     /// The task.
     pub task: &'static str,
@@ -78,29 +79,10 @@ pub struct Undeclared {
     pub topic: &'static str,
 }
 
-impl core::fmt::Display for Undeclared {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        write!(
-            f,
-            "{} {} {:?}, which its wiring does not declare",
-            self.task, self.use_, self.topic
-        )
-    }
-}
-
-impl std::error::Error for Undeclared {}
-
 /// A sample whose type is not its topic's (a driver's bug, never a task's input).
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
+#[error("a sample of {0:?} is not of its topic's type")]
 pub struct WrongType(pub &'static str);
-
-impl core::fmt::Display for WrongType {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        write!(f, "a sample of {:?} is not of its topic's type", self.0)
-    }
-}
-
-impl std::error::Error for WrongType {}
 
 impl<'a> Context<'a> {
     /// A context over `ports` for the task wired as `wiring`, on `clock`.

@@ -16,25 +16,14 @@ use crate::context::{Erased, Ports};
 use crate::{Context, Next, Task, TaskError, Wiring};
 
 /// A task waited for an input that nothing in this process will give it.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
+#[error("{task} waits for {topic:?}, which nothing in this process gives it")]
 pub struct Starved {
     /// The task.
     pub task: &'static str,
     /// The topic it waits on.
     pub topic: &'static str,
 }
-
-impl core::fmt::Display for Starved {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        write!(
-            f,
-            "{} waits for {:?}, which nothing in this process gives it",
-            self.task, self.topic
-        )
-    }
-}
-
-impl std::error::Error for Starved {}
 
 /// Samples by (task, topic), or by topic: each boxed with its type erased.
 type Queues<K> = RefCell<BTreeMap<K, VecDeque<Box<dyn Any>>>>;
