@@ -719,34 +719,6 @@ impl Checker {
         }
     }
 
-    /// The Command a recorded plan was made with, as its planner is given it: the recorded
-    /// one, or for a real-time fallback a Command of its tick that carries the fallback's
-    /// flags (the kept Command's, or none: Halt), which the planner makes as it did.
-    fn command_of(recorded: &Plan, inputs: &Inputs) -> Result<Command, ReplayError> {
-        let tick = recorded.stamp.tick;
-        let kept = inputs.command(recorded.command_seq, tick);
-        let flags = StampFlags(recorded.stamp.flags);
-        if flags.contains(StampFlags::NO_FRESH_COMMAND) {
-            let mut order = kept.copied().unwrap_or_default();
-            order.stamp.tick = tick;
-            order.stamp.seq = recorded.command_seq;
-            order.stamp.flags = flags.0;
-            return Ok(order);
-        }
-        let cmd = kept.ok_or(ReplayError::NoCommand {
-            tick,
-            seq: recorded.command_seq,
-        })?;
-        if cmd.stamp.tick != tick {
-            return Err(ReplayError::CommandOfTick {
-                tick,
-                seq: recorded.command_seq,
-                of: cmd.stamp.tick,
-            });
-        }
-        Ok(*cmd)
-    }
-
     /// Replays one recorded plan (and the joints made from it); false once they diverged.
     fn plan(&mut self, recorded: &Plan, inputs: &Inputs) -> Result<bool, ReplayError> {
         let tick = recorded.stamp.tick;
@@ -766,16 +738,10 @@ impl Checker {
             self.driver.restarted(planner_task::WIRING.name);
         }
         self.last_plan_seq = recorded.stamp.seq;
-        let fb = inputs
-            .feedback(recorded.feedback_seq, tick)
-            .ok_or(ReplayError::NoFeedback {
-                tick,
-                seq: recorded.feedback_seq,
-            })?;
-        let command = Self::command_of(recorded, inputs)?;
+        let (fb, command) = inputs_of(recorded, inputs)?;
         let planner = planner_task::WIRING.name;
         self.driver.deliver(planner, topics::COMMAND, command);
-        self.driver.deliver(planner, topics::FEEDBACK, *fb);
+        self.driver.deliver(planner, topics::FEEDBACK, fb);
         let planner_ns = step_timed(&self.driver, &mut self.planner, self.timing.is_some())?;
         let Some(mut replayed) = self.driver.take(topics::PLAN) else {
             return Err(ReplayError::NotPlanned { tick });
@@ -797,7 +763,7 @@ impl Checker {
             }
             self.last_joints_seq = j.stamp.seq;
             let servo = servo_task::WIRING.name;
-            let fb_of_joints = *inputs.feedback_of_joints(j).unwrap_or(fb);
+            let fb_of_joints = inputs.feedback_of_joints(j).copied().unwrap_or(fb);
             self.driver.deliver(servo, topics::FEEDBACK, fb_of_joints);
             self.driver.deliver(servo, topics::PLAN, replayed);
             let servo_ns = step_timed(&self.driver, &mut self.servo, self.timing.is_some())?;
@@ -820,6 +786,41 @@ impl Checker {
         }
         Ok(true)
     }
+}
+
+/// The Feedback and Command a recorded plan was made from, as its planner is given them (by
+/// `replay --check` and `replay --graph` alike): the recorded Command, or for a real-time
+/// fallback a Command of its tick that carries the fallback's flags (the kept Command's, or
+/// none: Halt), which the planner makes as it did.
+pub fn inputs_of(recorded: &Plan, inputs: &Inputs) -> Result<(Feedback, Command), ReplayError> {
+    let tick = recorded.stamp.tick;
+    let fb = *inputs
+        .feedback(recorded.feedback_seq, tick)
+        .ok_or(ReplayError::NoFeedback {
+            tick,
+            seq: recorded.feedback_seq,
+        })?;
+    let kept = inputs.command(recorded.command_seq, tick);
+    let flags = StampFlags(recorded.stamp.flags);
+    if flags.contains(StampFlags::NO_FRESH_COMMAND) {
+        let mut order = kept.copied().unwrap_or_default();
+        order.stamp.tick = tick;
+        order.stamp.seq = recorded.command_seq;
+        order.stamp.flags = flags.0;
+        return Ok((fb, order));
+    }
+    let cmd = kept.ok_or(ReplayError::NoCommand {
+        tick,
+        seq: recorded.command_seq,
+    })?;
+    if cmd.stamp.tick != tick {
+        return Err(ReplayError::CommandOfTick {
+            tick,
+            seq: recorded.command_seq,
+            of: cmd.stamp.tick,
+        });
+    }
+    Ok((fb, *cmd))
 }
 
 /// Steps one of the replayed tasks; how long it took, ns, when `timed`.

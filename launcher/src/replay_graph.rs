@@ -12,9 +12,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context as _, bail};
+use anyhow::bail;
 use hexapod_ipc_types::topics;
-use hexapod_ipc_types::{Joints, Plan, StampFlags};
+use hexapod_ipc_types::{Joints, Plan};
 use hexapod_runtime::graph::{Graph, Sub, remove_prefix_leftovers};
 use hexapod_runtime::monotonic_ns;
 
@@ -114,7 +114,7 @@ fn replay_in(
         }
         last_plan_seq = recorded.stamp.seq;
         last_joints_seq = joints_seq.unwrap_or(last_joints_seq);
-        let (fb, cmd) = inputs_of(recording, recorded)?;
+        let (fb, cmd) = crate::replay::inputs_of(recorded, recording.inputs())?;
         rec.write(topics::FEEDBACK, &fb, monotonic_ns())?;
         feedback_pub.send(fb)?;
         rec.write(topics::COMMAND, &cmd, monotonic_ns())?;
@@ -223,44 +223,6 @@ fn open_replay_recording(
         rec.attach(name, "application/toml", data, monotonic_ns())?;
     }
     Ok(rec)
-}
-
-/// The Feedback and Command a recorded plan was made from, as the replay sends them: a
-/// real-time fallback becomes a Command of the tick that carries the fallback's flags, which
-/// tell the planner to make it (the kept Command, or Halt).
-fn inputs_of(
-    recording: &Recording,
-    recorded: &Plan,
-) -> anyhow::Result<(hexapod_ipc_types::Feedback, hexapod_ipc_types::Command)> {
-    let tick = recorded.stamp.tick;
-    let flags = StampFlags(recorded.stamp.flags);
-    let fb = *recording
-        .inputs()
-        .feedback(recorded.feedback_seq, tick)
-        .with_context(|| {
-            format!(
-                "tick {tick}: its feedback (seq {}) is not in the recording",
-                recorded.feedback_seq
-            )
-        })?;
-    let kept = recording.inputs().command(recorded.command_seq, tick);
-    let cmd = if flags.contains(StampFlags::NO_FRESH_COMMAND) {
-        // A real-time fallback: the planner is told to make it (the kept Command, or Halt,
-        // as the flags say) by a Command of the tick that carries the flags.
-        let mut order = kept.copied().unwrap_or_default();
-        order.stamp.tick = tick;
-        order.stamp.seq = recorded.command_seq;
-        order.stamp.flags = flags.0;
-        order
-    } else {
-        *kept.with_context(|| {
-            format!(
-                "tick {tick}: its command (seq {}) is not in the recording",
-                recorded.command_seq
-            )
-        })?
-    };
-    Ok((fb, cmd))
 }
 
 /// Something with a stamp.

@@ -182,19 +182,6 @@ impl PlannerTick {
         Decision::Planned
     }
 
-    /// Replays a recorded fallback plan (its flags say which): the kept `command`, or Halt.
-    pub fn replay_fallback(
-        &mut self,
-        feedback: &msg::Feedback,
-        command: Option<&msg::Command>,
-        command_seq: u64,
-        flags: StampFlags,
-    ) -> msg::Plan {
-        let mut out = msg::Plan::default();
-        self.fallback_into(feedback, command, command_seq, flags, &mut out);
-        out
-    }
-
     fn fallback_into(
         &mut self,
         feedback: &msg::Feedback,
