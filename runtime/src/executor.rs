@@ -86,8 +86,12 @@ fn spin(
     let node = &ports.node;
     let refresh: Vec<&dyn Refresh> = ports.outputs.values().map(|o| o.refresh()).collect();
     let idle = wiring.idle.on(&clock);
-    let trigger = match wiring.trigger().and_then(|t| ports.inputs.get(t.name)) {
-        Some(sub) => Trigger::on(sub.waitable(), idle),
+    let trigger = match wiring
+        .trigger()
+        .and_then(|t| ports.inputs.get(t.name))
+        .and_then(|i| i.waitable())
+    {
+        Some(sub) => Trigger::on(sub, idle),
         None => Trigger::step_blocks(),
     }
     .refreshing(&refresh);
@@ -104,42 +108,25 @@ fn spin(
 /// A port a task reads, its type erased.
 trait Input {
     fn read(&self, read: &mut dyn FnMut(&dyn Any)) -> Result<bool, GraphError>;
-    fn wait(&self, timeout: Duration) -> Result<bool, GraphError>;
-    fn waitable(&self) -> &dyn Wait;
+    /// The port to wait on: a subscriber's; a reader has no listener, so none.
+    fn waitable(&self) -> Option<&dyn Wait>;
 }
 
 impl<T: Message> Input for Subscriber<T> {
     fn read(&self, read: &mut dyn FnMut(&dyn Any)) -> Result<bool, GraphError> {
         Ok(self.recv_with(|t| read(t))?.is_some())
     }
-    fn wait(&self, timeout: Duration) -> Result<bool, GraphError> {
-        Wait::wait(self, timeout)
-    }
-    fn waitable(&self) -> &dyn Wait {
-        self
+    fn waitable(&self) -> Option<&dyn Wait> {
+        Some(self)
     }
 }
 
-/// A reader cannot be waited on: a wait on it sleeps its time and says nothing came (the
-/// wiring declares waits as subscribers, so only a trigger-less task's reader is here).
-struct ReadOnly<T: Message>(Reader<T>);
-
-impl<T: Message> Wait for ReadOnly<T> {
-    fn wait(&self, timeout: Duration) -> Result<bool, GraphError> {
-        std::thread::sleep(timeout);
-        Ok(false)
-    }
-}
-
-impl<T: Message> Input for ReadOnly<T> {
+impl<T: Message> Input for Reader<T> {
     fn read(&self, read: &mut dyn FnMut(&dyn Any)) -> Result<bool, GraphError> {
-        Ok(self.0.recv_with(|t| read(t))?.is_some())
+        Ok(self.recv_with(|t| read(t))?.is_some())
     }
-    fn wait(&self, timeout: Duration) -> Result<bool, GraphError> {
-        Wait::wait(self, timeout)
-    }
-    fn waitable(&self) -> &dyn Wait {
-        self
+    fn waitable(&self) -> Option<&dyn Wait> {
+        None
     }
 }
 
@@ -234,7 +221,7 @@ impl ProcessPorts {
             }
             macro_rules! reader {
                 ($topic:expr) => {
-                    Ok::<Box<dyn Input>, ExecutorError>(Box::new(ReadOnly(node.reader($topic)?)))
+                    Ok::<Box<dyn Input>, ExecutorError>(Box::new(node.reader($topic)?))
                 };
             }
             inputs.insert(t.name, by_name!(t.name, reader, Err(unknown(t.name)))?);
@@ -256,8 +243,8 @@ impl ProcessPorts {
     }
 }
 
-/// A topic the task used but its process has no port for (the context checks the wiring
-/// first, so this is a driver's bug).
+/// A topic the task used but its process has no port for, or none to wait on (the context
+/// checks the wiring first, so this is a driver's bug).
 #[derive(Debug, thiserror::Error)]
 #[error("no port for {0:?} in this process")]
 struct NoPort(&'static str);
@@ -283,8 +270,8 @@ impl Ports for ProcessPorts {
     }
 
     fn wait(&self, topic: &'static str, timeout: Duration) -> Result<bool, TaskError> {
-        let port = self.inputs.get(topic).ok_or(NoPort(topic))?;
-        Ok(port.wait(timeout)?)
+        let port = self.inputs.get(topic).and_then(|i| i.waitable());
+        Ok(port.ok_or(NoPort(topic))?.wait(timeout)?)
     }
 
     fn now_ns(&self) -> u64 {

@@ -220,7 +220,7 @@ impl<'a> Context<'a> {
 
     /// Sleeps until a sample of `topic` comes, or `timeout` passes; whether one came.
     pub fn wait_for<T>(&self, topic: Topic<T>, timeout: Duration) -> Result<bool, TaskError> {
-        self.check(self.wiring.reads(topic.name()), "waits on", topic.name())?;
+        self.check(self.wiring.waits_on(topic.name()), "waits on", topic.name())?;
         self.ports.wait(topic.name(), timeout)
     }
 }

@@ -267,5 +267,25 @@ mod tests {
             e,
             "echo waits for \"key\", which nothing in this process gives it"
         );
+        // A topic it only reads wakes nobody: waiting on it is refused.
+        struct WaitsOnARead;
+        const STATUS: [topics::AnyTopic; 1] = [topics::STATUS.erased()];
+        impl Task for WaitsOnARead {
+            fn wiring(&self) -> Wiring {
+                Wiring {
+                    reads: &STATUS,
+                    ..Echo.wiring()
+                }
+            }
+            fn step(&mut self, ctx: &Context<'_>, _: bool) -> Result<Next, TaskError> {
+                ctx.wait_for(topics::STATUS, Duration::from_secs(1))?;
+                Ok(Next::Wait)
+            }
+        }
+        let e = driver
+            .step(&mut WaitsOnARead, true)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("echo waits on \"status\""), "{e}");
     }
 }

@@ -58,6 +58,11 @@ impl Wiring {
             .any(|t| t.name == topic)
     }
 
+    /// Whether the task may wait on `topic` (a subscription: a read-only topic wakes nobody).
+    pub fn waits_on(&self, topic: &str) -> bool {
+        self.subscribes.iter().any(|t| t.name == topic)
+    }
+
     /// Whether the task publishes `topic`.
     pub fn publishes(&self, topic: &str) -> bool {
         self.publishes.iter().any(|t| t.name == topic)
