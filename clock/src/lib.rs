@@ -50,6 +50,9 @@ pub struct Clock {
     pace: Pace,
 }
 
+/// The tick period of a run that does not say one, s (100 Hz).
+pub const DEFAULT_PERIOD_S: f64 = 0.01;
+
 /// How long a service that waits on its inputs sleeps at most before it looks again whether it
 /// is asked to stop, when the run's clock does not wake it every period.
 pub const IDLE_WAKE: Duration = Duration::from_millis(200);

@@ -7,7 +7,7 @@ use hexapod_clock::{Clock, Pace};
 #[derive(Clone, Copy, Debug, clap::Args)]
 pub struct ClockArgs {
     /// Tick period, s.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = hexapod_clock::DEFAULT_PERIOD_S)]
     pub dt: f64,
     /// Lockstep: every tick waits for its inputs, nothing falls back on time (reproducible).
     #[arg(long)]

@@ -3,11 +3,8 @@
 //! `serde`-checked configuration is read from (an unknown key is an error that names it). The
 //! run's clock (`--dt`, `--lockstep`) is taken out first: it is the run's, not the task's.
 
-use hexapod_clock::{Clock, Pace};
+use hexapod_clock::{Clock, DEFAULT_PERIOD_S, Pace};
 use serde::de::DeserializeOwned;
-
-/// The default tick period, s.
-const DEFAULT_DT_S: f64 = 0.01;
 
 /// Why a command line is not a task's configuration.
 #[derive(Debug, thiserror::Error)]
@@ -29,7 +26,7 @@ pub fn parse<C: DeserializeOwned>(
     args: impl IntoIterator<Item = String>,
 ) -> Result<(C, Clock), TaskConfigError> {
     let mut table = toml::Table::new();
-    let (mut dt_s, mut pace) = (DEFAULT_DT_S, Pace::RealTime);
+    let (mut dt_s, mut pace) = (DEFAULT_PERIOD_S, Pace::RealTime);
     let mut args = args.into_iter().peekable();
     while let Some(arg) = args.next() {
         let key = arg
@@ -116,7 +113,7 @@ mod tests {
         );
         assert_eq!(clock, Clock::new(0.001, Pace::Lockstep));
         let (_, clock): (Config, Clock) = parse(args("--vehicle v.toml")).unwrap();
-        assert_eq!(clock, Clock::new(DEFAULT_DT_S, Pace::RealTime));
+        assert_eq!(clock, Clock::new(DEFAULT_PERIOD_S, Pace::RealTime));
     }
 
     #[test]

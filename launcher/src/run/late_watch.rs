@@ -5,16 +5,16 @@ use hexapod_ipc_types::{Event, EventKind, Source};
 use crate::supervisor::event;
 
 /// How far, s, the vehicle may run ahead of the last Joints before the control path is late.
-pub(crate) const LATE_S: f64 = 0.2;
+const LATE_S: f64 = 0.2;
 
 /// Real time: the control path is late when the vehicle is more than a limit of ticks ahead of
 /// the last Joints (0.2 s, and at least a few ticks); it has recovered when it is within two.
 /// Each change is one Event.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct LateWatch {
-    pub(crate) late_ticks: u64,
+    late_ticks: u64,
     /// The worst lag of the present late episode.
-    pub(crate) late: Option<u64>,
+    late: Option<u64>,
 }
 
 impl LateWatch {

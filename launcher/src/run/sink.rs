@@ -21,49 +21,49 @@ use hexapod_recording::recorder::Recorder;
 
 /// The run's recorder until it fails; then the tick from which the recording is lost.
 pub(crate) struct Sink<'a> {
-    pub(crate) rec: Option<Recorder<std::io::BufWriter<std::fs::File>>>,
+    rec: Option<Recorder<std::io::BufWriter<std::fs::File>>>,
     /// The recording's file (its partial file, lock and parts).
     pub(crate) file: Option<RecordingFile>,
-    pub(crate) on_error: OnRecordError,
-    pub(crate) lost: Option<(u64, String)>,
+    on_error: OnRecordError,
+    lost: Option<(u64, String)>,
     /// Messages written before it failed, or into the parts finished.
-    pub(crate) written: u64,
+    written: u64,
     /// Split into parts (by size, by ticks, or both), and what a new part is made from.
-    pub(crate) split: Option<(Split, &'a RunOptions, &'a Setup)>,
+    split: Option<(Split, &'a RunOptions, &'a Setup)>,
     /// The first tick recorded into the part being written.
-    pub(crate) part_first_tick: Option<u64>,
+    part_first_tick: Option<u64>,
     /// The part's size at the last look, and the most it grew between two looks: the
     /// budget keeps that much room, so the series is within it between looks too.
-    pub(crate) part_bytes_seen: (u64, u64),
+    part_bytes_seen: (u64, u64),
     /// Lockstep: where the launcher tells the link how far it has drained (and recorded) the
     /// graph, so the link never runs more than `topics::RECORDER_LAG_TICKS` ahead of it.
-    pub(crate) progress: Option<Pub<Status>>,
+    progress: Option<Pub<Status>>,
     /// The tick last told, and when.
-    pub(crate) progress_tick: Option<(u64, Instant)>,
+    progress_tick: Option<(u64, Instant)>,
     /// The 3D view written beside the raw topics (`/scene`, `/tf`, `/joint_states`), a frame
     /// every this many ticks; none when not recording.
-    pub(crate) view: Option<(hexapod_foxglove::View3d, u64)>,
+    view: Option<(hexapod_foxglove::View3d, u64)>,
     /// Sequence numbers of the 3D messages.
-    pub(crate) view_seq: u32,
+    view_seq: u32,
     /// `[recording] mode = "snapshot"`: the flight recorder holds what `rec` would write, and
     /// the run's options and setup its snapshots are opened with.
-    pub(crate) flight: Option<(crate::snapshot::FlightRecorder, &'a RunOptions, &'a Setup)>,
+    flight: Option<(crate::snapshot::FlightRecorder, &'a RunOptions, &'a Setup)>,
 }
 
 /// The 3D view's frames a second in a recording (every tick at 100 Hz; a 1 kHz run keeps one
 /// in ten).
-pub(crate) const VIEW_HZ: f64 = 100.0;
+const VIEW_HZ: f64 = 100.0;
 
 /// How often the launcher repeats its lockstep progress when it has not moved.
-pub(crate) const PROGRESS_REPEAT: Duration = Duration::from_millis(20);
+const PROGRESS_REPEAT: Duration = Duration::from_millis(20);
 
 /// Messages between two looks at the size of a part being written.
-pub(crate) const SPLIT_CHECK_EVERY: u64 = 1024;
+const SPLIT_CHECK_EVERY: u64 = 1024;
 
 /// When a part of the recording is finished and the next begun (`[recording] split_mb`,
 /// `split_s`), and what the series may hold in all (`max_total_mb`).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct Split {
+struct Split {
     /// A part this many bytes long is finished.
     pub bytes: Option<u64>,
     /// A part is finished at the first sample this many ticks after its first.
@@ -393,10 +393,10 @@ impl Sink<'_> {
 
 /// Where the messages of the raw channels (the 3D view's, the log's) go: the flight
 /// recorder holds them, or the recorder writes them, under one sequence of numbers.
-pub(crate) struct RawOut<'a> {
-    pub(crate) rec: Option<&'a mut Recorder<std::io::BufWriter<std::fs::File>>>,
-    pub(crate) flight: Option<&'a mut crate::snapshot::FlightRecorder>,
-    pub(crate) seq: &'a mut u32,
+struct RawOut<'a> {
+    rec: Option<&'a mut Recorder<std::io::BufWriter<std::fs::File>>>,
+    flight: Option<&'a mut crate::snapshot::FlightRecorder>,
+    seq: &'a mut u32,
 }
 
 impl RawOut<'_> {
@@ -432,7 +432,7 @@ impl RawOut<'_> {
 }
 
 /// The recorder of a run: every topic of the graph spec, the run metadata, the configs attached.
-pub(crate) fn open_recording(
+fn open_recording(
     path: &Path,
     opts: &RunOptions,
     setup: &Setup,

@@ -87,7 +87,7 @@ pub(crate) fn spawn(
 }
 
 /// The simulator's pseudo-terminal, once it has opened it.
-pub(crate) fn wait_for_pty(pty_file: &Path, services: &mut Services) -> anyhow::Result<String> {
+fn wait_for_pty(pty_file: &Path, services: &mut Services) -> anyhow::Result<String> {
     let wait_until = Instant::now() + Duration::from_secs(10);
     loop {
         if let Ok(p) = std::fs::read_to_string(pty_file) {

@@ -295,7 +295,7 @@ pub(crate) fn summarise(
 
 /// The warnings a run raised, in the operator's words ("none" for none); a SpecialSection is
 /// counted on its own, not listed as a warning.
-pub(crate) fn warning_words(bits: u32) -> String {
+fn warning_words(bits: u32) -> String {
     let texts =
         hexapod_ipc_types::Warnings(bits & !hexapod_ipc_types::Warnings::SPECIAL_SECTION).texts();
     if texts.is_empty() {
