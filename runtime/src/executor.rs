@@ -95,7 +95,7 @@ fn spin(
         None => Trigger::step_blocks(),
     }
     .refreshing(&refresh);
-    let ctx = Context::new(ports, clock, wiring);
+    let ctx = Context::new(ports, clock);
     node.spin(trigger, |woken| {
         task.step(&ctx, woken)
             .map_err(|source| ExecutorError::Step {
@@ -166,6 +166,7 @@ impl<T: Message> Output for Publisher<T> {
 /// The ports of one task's process.
 struct ProcessPorts {
     node: Node,
+    wiring: Wiring,
     inputs: BTreeMap<&'static str, Box<dyn Input>>,
     outputs: BTreeMap<&'static str, Box<dyn Output>>,
 }
@@ -237,22 +238,20 @@ impl ProcessPorts {
         }
         Ok(ProcessPorts {
             node,
+            wiring: *wiring,
             inputs,
             outputs,
         })
     }
 }
 
-/// A topic the task used but its process has no port for, or none to wait on (the context
-/// checks the wiring first, so this is a driver's bug).
-#[derive(Debug, thiserror::Error)]
-#[error("no port for {0:?} in this process")]
-struct NoPort(&'static str);
-
 impl Ports for ProcessPorts {
     fn read(&self, topic: &'static str, read: &mut dyn FnMut(&dyn Any)) -> Result<bool, TaskError> {
-        let port = self.inputs.get(topic).ok_or(NoPort(topic))?;
-        Ok(port.read(read)?)
+        // The ports are the wiring's: a topic without one was not declared.
+        let port = self.inputs.get(topic);
+        Ok(port
+            .ok_or_else(|| self.wiring.refuse("reads", topic))?
+            .read(read)?)
     }
 
     fn write(
@@ -262,7 +261,8 @@ impl Ports for ProcessPorts {
         sent_at: Option<u64>,
         build: &mut dyn FnMut(&mut dyn Any) -> bool,
     ) -> Result<bool, TaskError> {
-        let port = self.outputs.get(topic).ok_or(NoPort(topic))?;
+        let port = self.outputs.get(topic);
+        let port = port.ok_or_else(|| self.wiring.refuse("publishes", topic))?;
         Ok(match sent_at {
             None => port.write(build)?,
             Some(t) => port.write_at(build, t)?,
@@ -271,7 +271,9 @@ impl Ports for ProcessPorts {
 
     fn wait(&self, topic: &'static str, timeout: Duration) -> Result<bool, TaskError> {
         let port = self.inputs.get(topic).and_then(|i| i.waitable());
-        Ok(port.ok_or(NoPort(topic))?.wait(timeout)?)
+        Ok(port
+            .ok_or_else(|| self.wiring.refuse("waits on", topic))?
+            .wait(timeout)?)
     }
 
     fn now_ns(&self) -> u64 {

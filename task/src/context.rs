@@ -7,11 +7,12 @@ use hexapod_clock::Clock;
 use hexapod_ipc_types::topics::Topic;
 use hexapod_ipc_types::{Stamp, Stamped};
 
-use crate::{TaskError, Wiring};
+use crate::TaskError;
 
 /// A driver's ports for one task, with their message types erased (the [`Context`] puts them
 /// back). Each method takes `&self`: a step may read one sample where it lies while it builds
-/// another in place.
+/// another in place. A topic the task's wiring does not declare for the use is refused with
+/// [`Undeclared`] ([`crate::Wiring::refuse`]).
 pub trait Ports {
     /// Reads the next sample of `topic` where it lies, if one is there; whether one was.
     fn read(&self, topic: &'static str, read: &mut dyn FnMut(&dyn Any)) -> Result<bool, TaskError>;
@@ -64,7 +65,6 @@ impl Erased {
 pub struct Context<'a> {
     ports: &'a dyn Ports,
     clock: Clock,
-    wiring: Wiring,
 }
 
 /// A task used a topic it did not declare.
@@ -85,13 +85,10 @@ pub struct Undeclared {
 pub struct WrongType(pub &'static str);
 
 impl<'a> Context<'a> {
-    /// A context over `ports` for the task wired as `wiring`, on `clock`.
-    pub fn new(ports: &'a dyn Ports, clock: Clock, wiring: Wiring) -> Context<'a> {
-        Context {
-            ports,
-            clock,
-            wiring,
-        }
+    /// A context over `ports` (a task's, as its driver opened them from its wiring), on
+    /// `clock`.
+    pub fn new(ports: &'a dyn Ports, clock: Clock) -> Context<'a> {
+        Context { ports, clock }
     }
 
     /// The run's clock.
@@ -109,23 +106,6 @@ impl<'a> Context<'a> {
         self.ports.running()
     }
 
-    fn check(
-        &self,
-        declared: bool,
-        use_: &'static str,
-        topic: &'static str,
-    ) -> Result<(), TaskError> {
-        if declared {
-            Ok(())
-        } else {
-            Err(Box::new(Undeclared {
-                task: self.wiring.name,
-                use_,
-                topic,
-            }))
-        }
-    }
-
     /// Reads the next sample of `topic` where it lies (zero-copy over iceoryx2); `read`
     /// copies out what it keeps.
     pub fn recv_with<T: 'static, R>(
@@ -133,7 +113,6 @@ impl<'a> Context<'a> {
         topic: Topic<T>,
         read: impl FnOnce(&T) -> R,
     ) -> Result<Option<R>, TaskError> {
-        self.check(self.wiring.reads(topic.name()), "reads", topic.name())?;
         let (mut read, mut out, mut typed) = (Some(read), None, true);
         self.ports
             .read(topic.name(), &mut |any| match any.downcast_ref::<T>() {
@@ -184,7 +163,6 @@ impl<'a> Context<'a> {
         build: impl FnOnce(&mut T) -> Option<R>,
     ) -> Result<Option<R>, TaskError> {
         let name = topic.name();
-        self.check(self.wiring.publishes(name), "publishes", name)?;
         let (mut build, mut out, mut typed) = (Some(build), None, true);
         let mut each = |any: &mut dyn Any| match any.downcast_mut::<T>() {
             Some(t) => {
@@ -220,7 +198,6 @@ impl<'a> Context<'a> {
 
     /// Sleeps until a sample of `topic` comes, or `timeout` passes; whether one came.
     pub fn wait_for<T>(&self, topic: Topic<T>, timeout: Duration) -> Result<bool, TaskError> {
-        self.check(self.wiring.waits_on(topic.name()), "waits on", topic.name())?;
         self.ports.wait(topic.name(), timeout)
     }
 }

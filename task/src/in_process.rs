@@ -90,7 +90,7 @@ impl InProcess {
             driver: self,
             wiring,
         };
-        task.step(&Context::new(&ports, self.clock, wiring), woken)
+        task.step(&Context::new(&ports, self.clock), woken)
     }
 }
 
@@ -102,6 +102,9 @@ struct TaskPorts<'a> {
 
 impl Ports for TaskPorts<'_> {
     fn read(&self, topic: &'static str, read: &mut dyn FnMut(&dyn Any)) -> Result<bool, TaskError> {
+        if !self.wiring.reads(topic) {
+            return Err(self.wiring.refuse("reads", topic));
+        }
         let next = self
             .driver
             .inbox
@@ -118,6 +121,9 @@ impl Ports for TaskPorts<'_> {
         sent_at: Option<u64>,
         build: &mut dyn FnMut(&mut dyn Any) -> bool,
     ) -> Result<bool, TaskError> {
+        if !self.wiring.publishes(topic) {
+            return Err(self.wiring.refuse("publishes", topic));
+        }
         let mut sample = (erased.fresh)();
         if !build(sample.as_mut()) {
             return Ok(false);
@@ -140,6 +146,9 @@ impl Ports for TaskPorts<'_> {
     }
 
     fn wait(&self, topic: &'static str, _timeout: Duration) -> Result<bool, TaskError> {
+        if !self.wiring.waits_on(topic) {
+            return Err(self.wiring.refuse("waits on", topic));
+        }
         let waiting = self
             .driver
             .inbox

@@ -63,6 +63,16 @@ impl Wiring {
         self.subscribes.iter().any(|t| t.name == topic)
     }
 
+    /// The error of a use (`"reads"`, `"publishes"`, `"waits on"`) of `topic` that this
+    /// wiring does not declare.
+    pub fn refuse(&self, use_: &'static str, topic: &'static str) -> TaskError {
+        Box::new(Undeclared {
+            task: self.name,
+            use_,
+            topic,
+        })
+    }
+
     /// Whether the task publishes `topic`.
     pub fn publishes(&self, topic: &str) -> bool {
         self.publishes.iter().any(|t| t.name == topic)
