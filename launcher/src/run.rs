@@ -127,31 +127,30 @@ impl RunOptions {
     /// together, the idle poller has CPUs to keep awake, and real-time mode has its
     /// permissions, checked before anything starts.
     pub fn check(&self) -> anyhow::Result<()> {
-        let opts = self;
-        if opts.snapshot_s.is_some()
-            && (opts.split_bytes.is_some()
-                || opts.split_s.is_some()
-                || opts.max_total_bytes.is_some())
+        if self.snapshot_s.is_some()
+            && (self.split_bytes.is_some()
+                || self.split_s.is_some()
+                || self.max_total_bytes.is_some())
         {
             bail!(
                 "[recording] mode = \"snapshot\" writes snapshots of its last seconds, not a series: split_mb, split_s and max_total_mb are for mode = \"continuous\""
             );
         }
-        if opts.max_total_bytes.is_some() && opts.split_bytes.is_none() && opts.split_s.is_none() {
+        if self.max_total_bytes.is_some() && self.split_bytes.is_none() && self.split_s.is_none() {
             bail!("[recording] max_total_mb needs a series to rotate: set split_s or split_mb too");
         }
-        if opts.ipc.idle_poll() && opts.scheduling.control_cpus.is_empty() {
+        if self.ipc.idle_poll() && self.scheduling.control_cpus.is_empty() {
             // Polling every CPU with the services free to move stalled the graph here for seconds
             // (the simulator waited in the kernel on a pseudo-terminal's work item).
             bail!(
                 "the idle poller keeps the control path's CPUs awake, and this graph has none: place it ([scheduling] split = true, or control_cpus)"
             );
         }
-        if opts.scheduling.realtime {
-            if opts.ipc.spin_us() > 0 {
+        if self.scheduling.realtime {
+            if self.ipc.spin_us() > 0 {
                 bail!(
                     "real-time mode with a spinning wake-up ([ipc] spin_us = {}, --spin-us) would starve the lower-priority services on the control CPU (SCHED_FIFO yields only to its own priority): set spin_us = 0 (idle_poll = true keeps the CPU awake without that)",
-                    opts.ipc.spin_us()
+                    self.ipc.spin_us()
                 );
             }
             // Before anything starts: the permission for the highest priority, and the memlock limit.

@@ -573,26 +573,29 @@ impl<'a> Sink<'a> {
 
     /// The run is over: the recording finished (its last part within the budget) and put in
     /// place, and what it holds into the summary.
-    pub(crate) fn close_into(self, s: &mut RunSummary, opts: &RunOptions) -> anyhow::Result<()> {
-        let mut sink = self;
-        s.snapshots = sink.snapshots();
+    pub(crate) fn close_into(
+        mut self,
+        s: &mut RunSummary,
+        opts: &RunOptions,
+    ) -> anyhow::Result<()> {
+        s.snapshots = self.snapshots();
         s.snapshot_mode = opts.snapshot_s.is_some();
-        s.snapshot_held_peak_bytes = sink
+        s.snapshot_held_peak_bytes = self
             .flight
             .as_ref()
             .map_or(0, |(f, _, _)| f.peak_held_bytes() as u64);
-        sink.finish_within_budget(s.ticks);
-        if let Some(r) = sink.rec {
-            s.messages = sink.written + r.message_count();
+        self.finish_within_budget(s.ticks);
+        if let Some(r) = self.rec {
+            s.messages = self.written + r.message_count();
             r.finish()?;
         }
-        if sink.lost.is_some() {
-            s.messages = sink.written;
+        if self.lost.is_some() {
+            s.messages = self.written;
         }
         if opts.snapshot_s.is_some() {
             s.recording = s.snapshots.last().map(|w| w.path.clone());
         }
-        if let Some(c) = sink.file {
+        if let Some(c) = self.file {
             s.recording_parts = c.parts();
             s.recording_rotated = c.rotated();
             s.recording = Some(c.commit()?);
