@@ -95,8 +95,13 @@ fn a_fault_at_minute_seven_of_ten_leaves_the_thirty_seconds_before_it_replayable
             .starts_with("ServiceExited"),
         "{snap}"
     );
+    // The launcher stamps the exit with the newest tick it has recorded, which trails the
+    // plans the kill followed by up to the lockstep recorder's lag.
     let trigger = snap["trigger_tick"].as_u64().unwrap();
-    assert!((42_000..42_500).contains(&trigger), "{snap}");
+    assert!(
+        (42_000 - topics::RECORDER_LAG_TICKS..42_500).contains(&trigger),
+        "{snap}"
+    );
     // The 30 s before the fault (and the second after it).
     let first = snap["first_tick"].as_u64().unwrap();
     assert!(
