@@ -43,11 +43,75 @@ pub enum InputWait {
     Over,
 }
 
-/// A run's time: its tick period and its pace.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// A run's time: its tick period and its pace. As configuration (`[clock]` of a service's
+/// file) it is `period_s` and `pace`; a period that is not a positive number is refused.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "ClockFields")]
 pub struct Clock {
     period_s: f64,
     pace: Pace,
+}
+
+/// A clock as its configuration reads, before its period is checked.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ClockFields {
+    period_s: f64,
+    pace: Pace,
+}
+
+/// A tick period that is not one.
+#[derive(Debug, PartialEq)]
+pub struct BadPeriod(pub f64);
+
+impl std::fmt::Display for BadPeriod {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "period_s = {} is not a tick period in seconds", self.0)
+    }
+}
+
+impl std::error::Error for BadPeriod {}
+
+impl TryFrom<ClockFields> for Clock {
+    type Error = BadPeriod;
+    fn try_from(c: ClockFields) -> Result<Clock, BadPeriod> {
+        if c.period_s.is_finite() && c.period_s > 0.0 {
+            Ok(Clock::new(c.period_s, c.pace))
+        } else {
+            Err(BadPeriod(c.period_s))
+        }
+    }
+}
+
+/// A tick in a configuration: a whole number, which TOML holds up to `i64::MAX`; a tick past
+/// that (`u64::MAX`, "no end") is written as its digits (`#[serde(with = "tick_field")]`).
+pub mod tick_field {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Tick {
+        Number(u64),
+        Digits(String),
+    }
+
+    /// Writes `tick` as a number, or as its digits past `i64::MAX`.
+    pub fn serialize<S: Serializer>(tick: &Option<u64>, s: S) -> Result<S::Ok, S::Error> {
+        match tick {
+            Some(t) if i64::try_from(*t).is_ok() => s.serialize_some(t),
+            Some(t) => s.serialize_some(&t.to_string()),
+            None => s.serialize_none(),
+        }
+    }
+
+    /// Reads a tick as a number or as its digits.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<u64>, D::Error> {
+        match Option::<Tick>::deserialize(d)? {
+            Some(Tick::Number(n)) => Ok(Some(n)),
+            Some(Tick::Digits(s)) => s.parse().map(Some).map_err(serde::de::Error::custom),
+            None => Ok(None),
+        }
+    }
 }
 
 /// The tick period of a run that does not say one, s (100 Hz).
@@ -200,6 +264,40 @@ mod tests {
     use super::*;
 
     const MS: u64 = 1_000_000;
+
+    #[derive(Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+    struct Section {
+        clock: Clock,
+        #[serde(default, with = "tick_field", skip_serializing_if = "Option::is_none")]
+        end_tick: Option<u64>,
+    }
+
+    #[test]
+    fn a_clock_and_a_tick_past_i64_go_through_a_configuration_file_unchanged() {
+        for (clock, end_tick) in [
+            (Clock::new(0.001, Pace::Lockstep), Some(u64::MAX)),
+            (Clock::new(0.01, Pace::RealTime), Some(42)),
+            (Clock::new(0.01, Pace::RealTime), None),
+        ] {
+            let s = Section { clock, end_tick };
+            let text = toml::to_string(&s).unwrap();
+            assert_eq!(toml::from_str::<Section>(&text).unwrap(), s, "{text}");
+        }
+        let text = toml::to_string(&Section {
+            clock: Clock::new(0.01, Pace::RealTime),
+            end_tick: None,
+        })
+        .unwrap();
+        assert!(text.contains("pace = \"real-time\""), "{text}");
+        for bad in ["0.0", "-1.0", "nan", "inf"] {
+            let e = toml::from_str::<Section>(&format!(
+                "[clock]\nperiod_s = {bad}\npace = \"lockstep\"\n"
+            ))
+            .unwrap_err();
+            assert!(e.to_string().contains("not a tick period"), "{e}");
+        }
+        assert!(toml::from_str::<Section>("[clock]\nperiod_s = 0.01\npace = \"fast\"\n").is_err());
+    }
 
     #[test]
     fn lockstep_waits_for_every_input_and_real_time_only_for_its_allowance() {

@@ -13,12 +13,14 @@
 
 use crate::crc16::crc16;
 
-/// Which protocol a bus speaks.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+/// Which protocol a bus speaks (in a configuration, `dynamixel1` or `dynamixel2`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Protocol {
     /// Protocol 1.0 (AX and the older MX firmware).
+    #[serde(rename = "dynamixel1")]
     V1,
     /// Protocol 2.0 (the X series).
+    #[serde(rename = "dynamixel2")]
     V2,
 }
 

@@ -420,6 +420,7 @@ impl Variant {
             foxglove_network_teleop: false,
             log_level: "warn".to_owned(),
             view3d,
+            graph: crate::graph_spec::GraphSpec::built_in(),
         }
     }
 }

@@ -14,8 +14,6 @@ use hexapod_ipc_types::topics;
 use hexapod_recording::Sample;
 use hexapod_runtime::graph::{Graph, Sub, Wakeup, pin_thread};
 
-use crate::graph_spec;
-
 /// Seconds of the graph the queue holds.
 pub const QUEUE_S: f64 = 30.0;
 
@@ -27,8 +25,8 @@ const SAMPLES_PER_TICK: f64 = 8.0;
 pub(crate) struct DrainOptions {
     pub prefix: String,
     pub wakeup: Wakeup,
-    /// Every recorded topic, or only the summary's.
-    pub recording: bool,
+    /// The topics it reads: every recorded one, or only the summary's.
+    pub reads: Vec<hexapod_ipc_types::topics::AnyTopic>,
     /// The tick period, s (the queue's size, and how long the drain sleeps when idle).
     pub dt_s: f64,
     /// The CPUs the drain runs on (the recorder's, off the control path).
@@ -59,8 +57,10 @@ struct Readers {
 }
 
 impl Readers {
-    fn open(graph: &Graph, recording: bool) -> anyhow::Result<Readers> {
-        let reads = graph_spec::launcher_reads(recording);
+    fn open(
+        graph: &Graph,
+        reads: &[hexapod_ipc_types::topics::AnyTopic],
+    ) -> anyhow::Result<Readers> {
         macro_rules! reader {
             ($topic:expr) => {
                 reads
@@ -130,7 +130,7 @@ impl Drain {
                     let opened = (|| {
                         let pinned = o.cpus.as_deref().map(pin_thread).transpose()?;
                         let graph = Graph::join_with("recorder-drain", Some(&o.prefix), o.wakeup)?;
-                        let readers = Readers::open(&graph, o.recording)?;
+                        let readers = Readers::open(&graph, &o.reads)?;
                         anyhow::Ok((pinned, graph, readers))
                     })();
                     let (_pinned, _graph, readers) = match opened {

@@ -1,6 +1,8 @@
 //! The graph file (`configs/graph.toml`): tick rate, mode, scenario, recording, link device and
 //! the supervision policy of `hexapod run`. Relative paths resolve against the file.
 
+use hexapod_link::LineProtocol;
+use hexapod_link::bus_line::FaultPolicy;
 use std::path::{Path, PathBuf};
 
 use hexapod_runtime::graph::Wakeup;
@@ -217,13 +219,13 @@ pub struct LinkConfig {
     /// The line's protocol: `"osu"` (the OSU data link), or a Dynamixel servo bus,
     /// `"dynamixel1"` or `"dynamixel2"` (the simulator then answers as the robot's servos).
     #[serde(default)]
-    pub protocol: LinkProtocol,
+    pub protocol: LineProtocol,
     /// On a servo bus: the robot's servo map (`configs/robots/<robot>/servos.toml`).
     pub robot: Option<std::path::PathBuf>,
     /// On a servo bus: what a servo that does not answer (or answers badly) does to the run:
     /// `"hold"` (count it, name it, hold its last goal, go on) or `"stop"` (stop the link).
     #[serde(default)]
-    pub bus_policy: BusPolicy,
+    pub bus_policy: FaultPolicy,
     /// On a servo bus: reads in a row with no servo answering before the Feedback is flagged
     /// stale and the planner holds.
     #[serde(default = "default_stale_ticks")]
@@ -262,62 +264,17 @@ impl Default for StaleLimits {
 }
 
 fn default_stale_ticks() -> u32 {
-    3
+    hexapod_link::bus_line::DEFAULT_STALE_AFTER_READS
 }
 fn default_stale_stop_s() -> f64 {
-    0.5
-}
-
-/// What a servo fault does to the run.
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "lowercase")]
-pub enum BusPolicy {
-    /// Count it, name it, hold the joint's last goal, go on.
-    #[default]
-    Hold,
-    /// Stop the link, naming the servo (the supervision policy decides what follows).
-    Stop,
-}
-
-impl BusPolicy {
-    /// Its name on the link's command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            BusPolicy::Hold => "hold",
-            BusPolicy::Stop => "stop",
-        }
-    }
-}
-
-/// The link's protocol.
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "lowercase")]
-pub enum LinkProtocol {
-    /// The OSU Hexapod's data link.
-    #[default]
-    Osu,
-    /// Dynamixel Protocol 1.0.
-    Dynamixel1,
-    /// Dynamixel Protocol 2.0.
-    Dynamixel2,
-}
-
-impl LinkProtocol {
-    /// Its name on the command lines (`--protocol`, `--bus`).
-    pub fn name(self) -> &'static str {
-        match self {
-            LinkProtocol::Osu => "osu",
-            LinkProtocol::Dynamixel1 => "dynamixel1",
-            LinkProtocol::Dynamixel2 => "dynamixel2",
-        }
-    }
+    hexapod_link::config::DEFAULT_STALE_STOP_S
 }
 
 fn default_device() -> String {
     "sim".to_owned()
 }
 fn default_baud() -> u32 {
-    1_000_000
+    hexapod_link::config::DEFAULT_BAUD
 }
 
 impl Default for LinkConfig {
@@ -325,9 +282,9 @@ impl Default for LinkConfig {
         LinkConfig {
             device: default_device(),
             baud: default_baud(),
-            protocol: LinkProtocol::Osu,
+            protocol: LineProtocol::Osu,
             robot: None,
-            bus_policy: BusPolicy::Hold,
+            bus_policy: FaultPolicy::Hold,
             stale_ticks: default_stale_ticks(),
             stale_stop_s: default_stale_stop_s(),
         }
@@ -644,6 +601,9 @@ pub struct GraphConfig {
     /// `[foxglove]`: serve the live view to Foxglove.
     #[serde(default)]
     pub foxglove: Option<FoxgloveConfig>,
+    /// `[[service]]`: the graph's services, in start order (none: the built-in graph's).
+    #[serde(default)]
+    pub service: Vec<crate::graph_spec::ServiceSpec>,
 }
 
 /// `[foxglove]`.
@@ -660,7 +620,7 @@ pub struct FoxgloveConfig {
 }
 
 fn default_foxglove_bind() -> String {
-    crate::graph_spec::DEFAULT_FOXGLOVE_BIND.to_owned()
+    hexapod_foxglove::config::DEFAULT_BIND.to_owned()
 }
 
 impl GraphConfig {
@@ -675,6 +635,9 @@ impl GraphConfig {
         }
         if let Err(e) = c.ipc.ipc() {
             anyhow::bail!("graph file {}: [ipc]: {e}", path.display());
+        }
+        if let Err(e) = c.graph_spec() {
+            anyhow::bail!("graph file {}: {e}", path.display());
         }
         let online = hexapod_runtime::graph::online_cpus();
         for (key, cpus) in [
@@ -700,6 +663,19 @@ impl GraphConfig {
         c.operator = c.operator.map(|p| tidy(&base.join(p)));
         c.link.robot = c.link.robot.map(|p| tidy(&base.join(p)));
         Ok(c)
+    }
+}
+
+impl GraphConfig {
+    /// The graph its `[[service]]` entries make (none: the built-in graph).
+    pub fn graph_spec(
+        &self,
+    ) -> Result<crate::graph_spec::GraphSpec, crate::graph_spec::GraphSpecError> {
+        if self.service.is_empty() {
+            Ok(crate::graph_spec::GraphSpec::built_in())
+        } else {
+            crate::graph_spec::GraphSpec::new(self.service.clone())
+        }
     }
 }
 
@@ -736,7 +712,12 @@ mod tests {
         assert_eq!(c.tick_hz, Some(100.0));
         assert_eq!(c.link.device, "sim");
         assert_eq!(c.supervision.policy, Policy::Restart);
-        assert!(c.scenario.unwrap().ends_with("scenarios/demo.toml"));
+        assert!(
+            c.scenario
+                .as_ref()
+                .unwrap()
+                .ends_with("scenarios/demo.toml")
+        );
         assert!(c.record.is_none(), "each run records to a name of its own");
         assert_eq!(c.recording.on_error, OnRecordError::Continue);
         assert!(!c.ipc.idle_poll, "the demo leaves the CPU to idle");
@@ -760,6 +741,18 @@ mod tests {
         assert_eq!(check_dt(1e-4), Ok(1e-4));
         assert!(bad("[supervision]\npolicy = \"retry\"\n").contains("retry"));
         assert!(bad("[link]\nport = \"x\"\n").contains("unknown field `port`"));
+        assert_eq!(
+            c.graph_spec().unwrap(),
+            crate::graph_spec::GraphSpec::built_in()
+        );
+        let one = "[[service]]\ntask = \"planner\"\nwhen = \"always\"\ncpu = \"control\"\nrestart = true\nessential = true\npublishes = [\"plan\"]\nlisten = []\n";
+        assert!(bad(one).contains("unknown field `listen`"), "{}", bad(one));
+        let planner_only = one.replace("listen =", "listens =");
+        assert!(
+            bad(&planner_only).contains("the graph has no [[service]] task = \"link\""),
+            "{}",
+            bad(&planner_only)
+        );
         assert!(bad("[scheduling]\ncontrol_cpus = [4096]\n").contains("CPU 4096"));
         assert!(bad("[ipc]\nwakeup = \"spin\"\n").contains("futex, semaphore, socket"));
         assert!(bad("[ipc]\nwakeup = \"socket\"\nspin_us = 10\n").contains("not socket"));
@@ -793,8 +786,8 @@ mod tests {
             &Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/graph-phantomx.toml"),
         )
         .unwrap();
-        assert_eq!(c.link.protocol, LinkProtocol::Dynamixel2);
-        assert_eq!(c.link.bus_policy, BusPolicy::Hold);
+        assert_eq!(c.link.protocol, LineProtocol::Dynamixel2);
+        assert_eq!(c.link.bus_policy, FaultPolicy::Hold);
         let robot = c.link.robot.unwrap();
         assert!(
             robot.ends_with("configs/robots/phantomx-xl430/servos.toml"),

@@ -19,7 +19,7 @@ use hexapod_runtime::graph::{Graph, Sub, remove_prefix_leftovers};
 use hexapod_runtime::monotonic_ns;
 
 use crate::graph_config::{Ipc, Scheduling};
-use crate::graph_spec::{self, Launch};
+use crate::graph_spec::{self, GraphSpec, Launch, ServiceSpec, TaskKind};
 use crate::replay::{CheckReport, Recording, first_difference};
 use crate::supervisor::Services;
 use hexapod_recording::recorder::Recorder;
@@ -79,7 +79,7 @@ fn replay_in(
     let joints: Sub<Joints> = graph.subscriber(topics::JOINTS)?;
     let feedback_pub = graph.publisher(topics::FEEDBACK)?;
     let command_pub = graph.publisher(topics::COMMAND)?;
-    let mut services = start(&graph, recording, opts, prefix, &vehicle_path)?;
+    let mut services = start(&graph, recording, opts, prefix, work)?;
 
     let mut rec = open_replay_recording(run, opts)?;
 
@@ -90,7 +90,9 @@ fn replay_in(
         gap: None,
         resumed_after: None,
     };
-    let barrier = graph_spec::barrier(&REPLAYED, &OWN);
+    let spec = GraphSpec::built_in();
+    let replayed = replayed(&spec)?;
+    let barrier = graph_spec::barrier(&replayed, &OWN);
     let (mut last_plan_seq, mut last_joints_seq) = (0u64, 0u64);
     for recorded in recording.plans() {
         let tick = recorded.stamp.tick;
@@ -102,11 +104,11 @@ fn replay_in(
             .map(|j| j.stamp.seq);
         let mut restarted = false;
         if recorded.stamp.seq <= last_plan_seq {
-            services.restart(graph_spec::PLANNER.binary)?;
+            services.restart(TaskKind::Planner.binary())?;
             restarted = true;
         }
         if joints_seq.is_some_and(|s| s <= last_joints_seq) {
-            services.restart(graph_spec::SERVO.binary)?;
+            services.restart(TaskKind::Servo.binary())?;
             restarted = true;
         }
         if restarted {
@@ -150,8 +152,16 @@ fn replay_in(
     Ok(report)
 }
 
-/// The services a graph replay runs, and the topics it publishes itself.
-const REPLAYED: [&graph_spec::ServiceSpec; 2] = [&graph_spec::PLANNER, &graph_spec::SERVO];
+/// The services a graph replay runs (the planner and the servo of the built-in graph).
+fn replayed(spec: &GraphSpec) -> anyhow::Result<[&ServiceSpec; 2]> {
+    let of = |task: TaskKind| {
+        spec.service(task)
+            .ok_or_else(|| anyhow::anyhow!("the graph has no {}", task.name()))
+    };
+    Ok([of(TaskKind::Planner)?, of(TaskKind::Servo)?])
+}
+
+/// The topics a graph replay publishes itself.
 const OWN: [hexapod_ipc_types::topics::AnyTopic; 2] =
     [topics::PLAN.erased(), topics::JOINTS.erased()];
 
@@ -161,19 +171,20 @@ fn start(
     recording: &Recording,
     opts: &GraphReplayOptions,
     prefix: &str,
-    vehicle_path: &Path,
+    work: &Path,
 ) -> anyhow::Result<Services> {
+    let vehicle_path = work.join("vehicle.toml");
     let mut services = Services::new(
         &opts.bin_dir,
         prefix,
         &Scheduling::default(),
         Ipc::plain(graph.wakeup()),
     );
-    // The planner and the servo as in a lockstep run (their command lines need nothing else).
+    // The planner and the servo as in a lockstep run (their configurations need nothing else).
     let none = Path::new("");
     let launch = Launch {
         scenario: none,
-        vehicle: vehicle_path,
+        vehicle: &vehicle_path,
         clock: Clock::new(recording.dt_s(), Pace::Lockstep),
         end_tick: 0,
         script_end_tick: None,
@@ -191,12 +202,14 @@ fn start(
         missing_servos: &[],
         stale: Default::default(),
     };
-    for spec in REPLAYED {
-        services.spawn(spec, (spec.args)(&launch))?;
+    let spec = GraphSpec::built_in();
+    let replayed = replayed(&spec)?;
+    for s in replayed {
+        services.spawn_configured(s, &launch, work)?;
     }
     services.wait_at_barrier(
         graph,
-        &graph_spec::barrier(&REPLAYED, &OWN),
+        &graph_spec::barrier(&replayed, &OWN),
         Duration::from_secs(20),
     )?;
     Ok(services)

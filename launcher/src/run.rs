@@ -85,9 +85,9 @@ pub struct RunOptions {
     /// A servo bus instead of the OSU data link: its protocol, the robot's servo map, and what
     /// a servo fault does.
     pub bus: Option<(
-        crate::graph_config::LinkProtocol,
+        hexapod_link::LineProtocol,
         PathBuf,
-        crate::graph_config::BusPolicy,
+        hexapod_link::bus_line::FaultPolicy,
     )>,
     /// Test aid, on a simulated servo bus: servos on the map but not on the line.
     pub missing_servos: Vec<u8>,
@@ -111,6 +111,8 @@ pub struct RunOptions {
     pub foxglove: Option<String>,
     /// The Foxglove view takes teleop even when served off this machine.
     pub foxglove_network_teleop: bool,
+    /// The graph's services (the graph file's `[[service]]`, else the built-in graph's).
+    pub graph: crate::graph_spec::GraphSpec,
     /// The services' log filter (`--log-level`, else `RUST_LOG`, else `info`).
     pub log_level: String,
     /// Record the 3D view (`/scene`, `/tf`, `/joint_states`) beside the graph's topics.
@@ -154,17 +156,14 @@ impl RunOptions {
                 );
             }
             // Before anything starts: the permission for the highest priority, and the memlock limit.
-            let top = [
-                graph_spec::SIM,
-                graph_spec::LINK,
-                graph_spec::PLANNER,
-                graph_spec::SERVO,
-            ]
-            .iter()
-            .filter_map(|s| s.rt_priority)
-            .chain([graph_spec::STALL_PROBE_RT_PRIORITY])
-            .max()
-            .unwrap_or(1);
+            let top = self
+                .graph
+                .all()
+                .iter()
+                .filter_map(|s| s.rt_priority)
+                .chain([graph_spec::STALL_PROBE_RT_PRIORITY])
+                .max()
+                .unwrap_or(1);
             hexapod_runtime::realtime::preflight(top, crate::doctor::MEMLOCK_NEEDED_BYTES)?;
         }
         Ok(())
@@ -214,7 +213,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let mut drain = Drain::start(DrainOptions {
         prefix: setup.prefix.clone(),
         wakeup: opts.ipc.wakeup(),
-        recording: opts.record.is_some(),
+        reads: opts.graph.launcher_reads(opts.record.is_some()),
         dt_s: opts.dt_s,
         cpus: Scheduling::env(&opts.scheduling.other_cpus),
     })?;

@@ -19,12 +19,12 @@ use hexapod_runtime::graph::{
 use hexapod_runtime::monotonic_ns;
 
 use crate::graph_config::{Ipc, Policy, Scheduling, Supervision};
-use crate::graph_spec::{self, CpuClass, DISPLAY, ServiceSpec};
+use crate::graph_spec::{self, CpuClass, ServiceSpec, TaskKind};
 use hexapod_runtime::realtime::RT_PRIORITY_ENV;
 
 /// One running service of the graph.
 pub(crate) struct Service {
-    pub(crate) spec: &'static ServiceSpec,
+    pub(crate) spec: ServiceSpec,
     pub(crate) args: Vec<String>,
     /// Its CPU list ([`CPUS_ENV`]), if pinned.
     pub(crate) cpus: Option<String>,
@@ -76,7 +76,7 @@ impl Services {
         args: &[String],
         cpus: Option<&str>,
     ) -> anyhow::Result<Child> {
-        let exe = self.bin_dir.join(spec.binary);
+        let exe = self.bin_dir.join(spec.binary());
         let mut process = Process::new(&exe);
         process
             .args(args)
@@ -102,7 +102,7 @@ impl Services {
                 .env(hexapod_runtime::log::LOG_LEVEL_ENV, &self.log_level)
                 .stderr(std::process::Stdio::piped());
         }
-        if spec.binary == DISPLAY.binary {
+        if spec.task == TaskKind::Display {
             // The console stays in the terminal's foreground process group: only that group may
             // read the terminal and set it to raw mode. Ctrl-C is a key there, and closes it.
         } else {
@@ -125,24 +125,36 @@ impl Services {
             )
         })?;
         if let (Some(logs), Some(stderr)) = (&self.logs, child.stderr.take()) {
-            logs.attach(spec.binary, stderr);
+            logs.attach(spec.binary(), stderr);
         }
         Ok(child)
     }
 
-    /// Starts a service of the graph spec with its command line, on the CPUs of its class.
-    pub(crate) fn spawn(
+    /// Starts `spec`'s process on its service file for the run `launch`, written into the run's
+    /// work folder `work` (the launcher's own: a restart reads the same file).
+    pub(crate) fn spawn_configured(
         &mut self,
-        spec: &'static ServiceSpec,
-        args: Vec<String>,
+        spec: &ServiceSpec,
+        launch: &graph_spec::Launch<'_>,
+        work: &Path,
     ) -> anyhow::Result<()> {
+        let file = work.join(format!("{}.toml", spec.task.name()));
+        let text = spec
+            .file_text(launch)
+            .with_context(|| format!("the configuration of {}", spec.binary()))?;
+        std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
+        self.spawn(spec, vec![file.display().to_string()])
+    }
+
+    /// Starts a service of the graph spec with its command line, on the CPUs of its class.
+    pub(crate) fn spawn(&mut self, spec: &ServiceSpec, args: Vec<String>) -> anyhow::Result<()> {
         let cpus = Scheduling::env(match spec.cpu {
             CpuClass::Control => &self.scheduling.control_cpus,
             CpuClass::Other => &self.scheduling.other_cpus,
         });
         let child = self.start(spec, &args, cpus.as_deref())?;
         self.list.push(Service {
-            spec,
+            spec: spec.clone(),
             args,
             cpus,
             child,
@@ -212,7 +224,7 @@ impl Services {
         events: &Events,
         tick: u64,
     ) -> Result<(), Fault> {
-        let name = svc.spec.binary;
+        let name = svc.spec.binary();
         if svc.ended {
             return Ok(());
         }
@@ -221,7 +233,7 @@ impl Services {
                 return Ok(());
             }
             svc.restart_at = None;
-            return match self.start(svc.spec, &svc.args, svc.cpus.as_deref()) {
+            return match self.start(&svc.spec, &svc.args, svc.cpus.as_deref()) {
                 Ok(child) => {
                     svc.child = child;
                     svc.restarts += 1;
@@ -229,7 +241,7 @@ impl Services {
                     events.send(event(
                         tick,
                         EventKind::ServiceRestarted,
-                        svc.spec.source,
+                        svc.spec.source(),
                         i64::from(svc.restarts),
                         &format!("{name} restarted"),
                     ));
@@ -252,7 +264,7 @@ impl Services {
         events.send(event(
             tick,
             EventKind::ServiceExited,
-            svc.spec.source,
+            svc.spec.source(),
             code,
             &format!("{name} exited ({status})"),
         ));
@@ -264,7 +276,7 @@ impl Services {
         // A fatal fault (a servo missing, a silent bus with its drives off) would only come
         // back: never restarted.
         let fatal = status.code() == Some(i32::from(hexapod_runtime::FATAL_EXIT));
-        let can = svc.spec.restartable
+        let can = svc.spec.restart
             && !fatal
             && policy.policy == Policy::Restart
             && svc.restarts < policy.max_restarts;
@@ -300,14 +312,14 @@ impl Services {
         self.list
             .iter()
             .filter(|v| v.restarts > 0)
-            .map(|v| (v.spec.binary.to_owned(), v.restarts))
+            .map(|v| (v.spec.binary().to_owned(), v.restarts))
             .collect()
     }
 
     /// Whether the operator closed the console (it exited cleanly): the run ends.
     pub(crate) fn console_closed(&mut self) -> bool {
         self.list.iter_mut().any(|svc| {
-            svc.spec.binary == DISPLAY.binary
+            svc.spec.task == TaskKind::Display
                 && svc
                     .child
                     .try_wait()
@@ -320,7 +332,7 @@ impl Services {
     pub(crate) fn exited(&mut self) -> Option<String> {
         for svc in self.list.iter_mut().filter(|s| s.spec.essential) {
             if let Ok(Some(status)) = svc.child.try_wait() {
-                return Some(format!("{} exited ({status})", svc.spec.binary));
+                return Some(format!("{} exited ({status})", svc.spec.binary()));
             }
         }
         None
@@ -329,15 +341,15 @@ impl Services {
     /// Stops `binary` (SIGTERM, then SIGKILL after 2 s) and starts it again with its command
     /// line: `hexapod replay --graph` remaking a restart the recording has.
     pub(crate) fn restart(&mut self, binary: &str) -> anyhow::Result<()> {
-        let Some(i) = self.list.iter().position(|s| s.spec.binary == binary) else {
+        let Some(i) = self.list.iter().position(|s| s.spec.binary() == binary) else {
             anyhow::bail!("{binary} is not a service of this graph");
         };
         stop_child(&mut self.list[i].child);
         let (spec, args, cpus) = {
             let s = &self.list[i];
-            (s.spec, s.args.clone(), s.cpus.clone())
+            (s.spec.clone(), s.args.clone(), s.cpus.clone())
         };
-        self.list[i].child = self.start(spec, &args, cpus.as_deref())?;
+        self.list[i].child = self.start(&spec, &args, cpus.as_deref())?;
         self.list[i].restarts += 1;
         Ok(())
     }

@@ -48,7 +48,7 @@ fn big_recording(path: &Path, min_bytes: u64) -> u64 {
         .create(BufWriter::new(file))
         .unwrap();
     let mut channels = std::collections::BTreeMap::new();
-    for topic in hexapod_launcher::graph_spec::recorded_topics() {
+    for topic in hexapod_launcher::graph_spec::GraphSpec::built_in().recorded_topics() {
         let schema = w
             .add_schema(topic.schema_name, "ros2msg", (topic.schema)().as_bytes())
             .unwrap();

@@ -175,7 +175,7 @@ fn robotis_sdk_drives_the_virtual_bus_in_protocol_1() {
     check(Model::Ax12a);
 }
 
-/// The simulator's own virtual bus: `hexapod-sim --bus dynamixel1` with the PhantomX's servo
+/// The simulator's own virtual bus: `hexapod-sim` with `bus = "dynamixel1"` and the PhantomX's servo
 /// map, a servo left off the line. The SDK finds the 17 that are there, reads each joint's
 /// angle through the map, and its goals arrive (each write of them is a lockstep tick).
 #[test]
@@ -192,23 +192,24 @@ fn robotis_sdk_drives_the_simulated_phantomx() {
     );
     let scenario = workspace.join("configs/scenarios/phantomx-walk-short.toml");
     let robot = workspace.join("configs/robots/phantomx/servos.toml");
+    // Run by hand on a file of its own: lockstep, each write of the goals a tick.
+    let config = dir.join("sim.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[clock]\nperiod_s = 0.01\npace = \"lockstep\"\n\n[sim]\nscenario = {:?}\nbus = \"dynamixel1\"\nbus_missing = [18]\nrobot = {:?}\n",
+            scenario.display().to_string(),
+            robot.display().to_string()
+        ),
+    )
+    .unwrap();
     let mut child = Command::new(&sim_bin)
         .env("HEXAPOD_IOX_PREFIX", &prefix)
-        .arg("--scenario")
-        .arg(&scenario)
-        .args([
-            "--lockstep",
-            "--bus",
-            "dynamixel1",
-            "--bus-missing",
-            "18",
-            "--robot",
-        ])
-        .arg(&robot)
+        .arg(&config)
         .stdout(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    // Run by hand (no --pty-path-file), it prints its line's path for outside tools.
+    // Run by hand (no pty_path_file), it prints its line's path for outside tools.
     let mut printed = String::new();
     std::io::BufRead::read_line(
         &mut std::io::BufReader::new(child.stdout.take().unwrap()),

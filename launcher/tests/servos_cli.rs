@@ -38,20 +38,21 @@ fn sim(name: &str, missing: &[&str]) -> Sim {
         bin.exists(),
         "hexapod-sim is not built: run `cargo build --workspace --bins`"
     );
+    // Run by hand, on a file of its own (real time at the default period).
+    let config = dir.join("sim.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[sim]\nscenario = \"configs/scenarios/phantomx-walk-short.toml\"\nbus = \"dynamixel1\"\nrobot = \"configs/robots/phantomx/servos.toml\"\npty_path_file = {:?}\nbus_missing = [{}]\n",
+            pty.display().to_string(),
+            missing.join(", ")
+        ),
+    )
+    .unwrap();
     let child = Command::new(bin)
         .current_dir(workspace())
         .env("HEXAPOD_IOX_PREFIX", &prefix)
-        .args([
-            "--scenario",
-            "configs/scenarios/phantomx-walk-short.toml",
-            "--bus",
-            "dynamixel1",
-            "--robot",
-            "configs/robots/phantomx/servos.toml",
-            "--pty-path-file",
-        ])
-        .arg(&pty)
-        .args(missing.iter().flat_map(|id| ["--bus-missing", id]))
+        .arg(&config)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()

@@ -1,4 +1,4 @@
-//! `hexapod-link --protocol dynamixel1|dynamixel2`: the link over a Dynamixel bus
+//! `hexapod-link` with `protocol = "dynamixel1"` or `"dynamixel2"`: the link over a Dynamixel bus
 //! (`hexapod_link::bus_line` holds the rules). One thread: a bus answers only when asked.
 //! Lockstep: each Joints' goals go out and the servos are read at once, the next tick's
 //! Feedback. Real time: the servos are read once a period, and goals go out as Joints come.
@@ -9,9 +9,12 @@ use std::time::{Duration, Instant};
 use hexapod_clock::Clock;
 use hexapod_dynamixel::{SerialLine, ServoMap};
 use hexapod_ipc_types::{self as msg, ServiceState, Source, topics};
-use hexapod_link::bus_line::{BusLine, FaultPolicy, NamedFault, ServoChange};
+use hexapod_link::bus_line::{BusLine, NamedFault, ServoChange};
+use hexapod_link::config::LinkConfig;
 use hexapod_link::pace;
+use hexapod_link::task::BUS_WIRING;
 use hexapod_runtime::{Fatal, Next, Node, Publisher, Trigger, Wait as _, monotonic_ns};
+use hexapod_task::Declared;
 use hexapod_vehicle::{LegKinematics, Vehicle};
 
 /// How long start-up waits for every servo to answer (a simulator serves its bus once the
@@ -26,30 +29,6 @@ const ANSWER_TIMEOUT: Duration = Duration::from_millis(20);
 const DRIVEN_ANSWER_TIMEOUT: Duration = Duration::from_secs(1);
 /// How long a starting link waits for the servo stage's last Joints (a restart's).
 const RESUME_WAIT: Duration = Duration::from_millis(300);
-
-/// What the bus link is told.
-pub struct BusArgs<'a> {
-    /// The serial device.
-    pub device: &'a str,
-    /// Its baud rate.
-    pub baud: u32,
-    /// The vehicle file.
-    pub vehicle: &'a Path,
-    /// The robot's servo map.
-    pub robot: &'a Path,
-    /// The run's clock: servos read once a period, or once per write of the goals.
-    pub clock: Clock,
-    /// Lockstep: hold a tick while the launcher is behind.
-    pub paced_by_launcher: bool,
-    /// Real time: without Joints for this long, torque off.
-    pub watchdog: Duration,
-    /// What a servo fault does.
-    pub policy: FaultPolicy,
-    /// Reads in a row with no servo answering before Feedback is flagged stale.
-    pub stale_after: u32,
-    /// Stale this long: torque off, and the link stops on a fatal fault.
-    pub stale_stop: Duration,
-}
 
 /// A silent bus: when its Feedback turned stale, and the stop that follows.
 struct Silence {
@@ -181,40 +160,48 @@ fn send_changes(
 }
 
 /// Runs the link until the graph stops.
-pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
-    let vehicle = Vehicle::load(a.vehicle)?;
+pub fn run(
+    a: &LinkConfig,
+    robot: &Path,
+    clock: Clock,
+    declared: Option<&Declared>,
+) -> anyhow::Result<()> {
+    if let Some(d) = declared {
+        hexapod_task::conforms(&[BUS_WIRING], d)?;
+    }
+    let vehicle = Vehicle::load(&a.vehicle)?;
     let limits = *vehicle.legs()[0].limits();
-    let map = ServoMap::load(a.robot, limits.names)?;
+    let map = ServoMap::load(robot, limits.names)?;
     let problems = map.check_limits(limits.min, limits.max, limits.names);
     anyhow::ensure!(
         problems.is_empty(),
         "servo map {}:\n  {}",
-        a.robot.display(),
+        robot.display(),
         problems.join("\n  ")
     );
-    let mut line = SerialLine::open(a.device, a.baud)
+    let mut line = SerialLine::open(&a.device, a.baud)
         .map_err(|e| anyhow::anyhow!("serial device {}: {e}", a.device))?;
+    let watchdog = Duration::from_secs_f64(a.watchdog_s);
+    let stale_stop = Duration::from_secs_f64(a.stale_stop_s);
     let node = Node::join("link", Source::Link)?;
     let joints = node.subscriber(topics::JOINTS)?;
     let feedback = node.publisher(topics::FEEDBACK)?;
     let status = node.publisher(topics::STATUS)?;
     let events = node.publisher(topics::EVENT)?;
-    let launcher = a
-        .paced_by_launcher
-        .then(|| node.reader(topics::RECORDED))
-        .transpose()?;
-    let period = Duration::from_secs_f64(a.clock.period_s());
-    let timeout = if a.clock.ticks_by_time() {
+    let recorded_by_launcher = node.reader(topics::RECORDED)?;
+    let launcher = a.paced_by_launcher.then_some(&recorded_by_launcher);
+    let period = Duration::from_secs_f64(clock.period_s());
+    let timeout = if clock.ticks_by_time() {
         ANSWER_TIMEOUT
     } else {
         DRIVEN_ANSWER_TIMEOUT
     };
-    let mut bus = BusLine::new(map, vehicle, a.policy, timeout).stale_after(a.stale_after);
+    let mut bus = BusLine::new(map, vehicle, a.bus_policy, timeout).stale_after(a.stale_ticks);
     let mut silence = Silence {
         since: None,
-        stop_reads: (a.stale_stop.as_secs_f64() / period.as_secs_f64()).ceil() as u32,
-        stop: a.stale_stop,
-        clock: a.clock,
+        stop_reads: (stale_stop.as_secs_f64() / period.as_secs_f64()).ceil() as u32,
+        stop: stale_stop,
+        clock,
     };
     let started = Instant::now();
     let mut warned = false;
@@ -273,10 +260,10 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
     let mut next_read = Instant::now() + period;
     let mut last_joints = Instant::now();
     let mut last_tick = 0;
-    let wait = if a.clock.ticks_by_time() {
-        period.min(a.watchdog)
+    let wait = if clock.ticks_by_time() {
+        period.min(watchdog)
     } else {
-        a.watchdog
+        watchdog
     };
     let result = node.spin(Trigger::on(&joints, wait), |_| {
         if let Some(l) = &launcher {
@@ -297,7 +284,7 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
             last_tick = j.stamp.tick;
             bus.goals(&mut line, &j)?;
             let write_ns = monotonic_ns() - received_ns;
-            if !a.clock.ticks_by_time() {
+            if !clock.ticks_by_time() {
                 read_ns = publish(
                     &mut bus,
                     &mut line,
@@ -312,9 +299,9 @@ pub fn run(a: &BusArgs<'_>) -> anyhow::Result<()> {
                 received_ns,
             )?;
         }
-        if a.clock.ticks_by_time() {
-            if last_joints.elapsed() > a.watchdog && bus.torque_on() {
-                tracing::warn!(evented = true, "no Joints for {:?}: torque off", a.watchdog);
+        if clock.ticks_by_time() {
+            if last_joints.elapsed() > watchdog && bus.torque_on() {
+                tracing::warn!(evented = true, "no Joints for {:?}: torque off", watchdog);
                 bus.watchdog(&mut line)?;
                 events.publish(msg::Event::new(
                     last_tick,

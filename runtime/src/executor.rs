@@ -10,7 +10,7 @@ use core::time::Duration;
 use std::collections::BTreeMap;
 
 use hexapod_ipc_types::topics;
-use hexapod_task::{Clock, Context, Erased, Ports, Task, TaskError, Wiring};
+use hexapod_task::{Clock, Context, Declared, Erased, Ports, Task, TaskError, Wiring};
 
 use crate::node::{Message, Publisher, Reader, Refresh, Subscriber, Trigger, Wait};
 use crate::{GraphError, Node, monotonic_ns};
@@ -29,6 +29,9 @@ pub enum ExecutorError {
         /// The topic.
         topic: &'static str,
     },
+    /// The task is not wired as the graph file declares its process.
+    #[error(transparent)]
+    Wiring(#[from] hexapod_task::WiringMismatch),
     /// A step failed.
     #[error("{task}: {source}")]
     Step {
@@ -44,6 +47,27 @@ pub enum ExecutorError {
 /// stop or the task says it is done.
 pub fn run(task: &mut dyn Task, clock: Clock) -> Result<(), ExecutorError> {
     join(&task.wiring())?.run(task, clock)
+}
+
+/// [`run`], once `task`'s wiring is found to be what the graph file `declared` for its process
+/// (none: a process started by hand, wired as its task is).
+pub fn run_declared(
+    task: &mut dyn Task,
+    clock: Clock,
+    declared: Option<&Declared>,
+) -> Result<(), ExecutorError> {
+    join_declared(&task.wiring(), declared)?.run(task, clock)
+}
+
+/// [`join`], once `wiring` is found to be what the graph file `declared` for its process.
+pub fn join_declared(
+    wiring: &Wiring,
+    declared: Option<&Declared>,
+) -> Result<Joined, ExecutorError> {
+    if let Some(d) = declared {
+        hexapod_task::conforms(&[*wiring], d)?;
+    }
+    join(wiring)
 }
 
 /// Joins the graph as the node of `wiring`, its ports open: a process that must be in the

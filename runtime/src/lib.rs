@@ -23,6 +23,7 @@ pub mod log;
 pub mod node;
 pub mod realtime;
 pub mod report;
+pub mod service_file;
 pub mod stall_probe;
 
 pub use clock::monotonic_ns;

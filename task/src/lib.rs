@@ -17,7 +17,7 @@ mod in_process;
 use core::time::Duration;
 
 pub use context::{Context, Erased, Ports, Undeclared, WrongType};
-pub use hexapod_clock::{Clock, InputWait, Pace};
+pub use hexapod_clock::{Clock, DEFAULT_PERIOD_S, InputWait, Pace, tick_field};
 pub use hexapod_ipc_types::topics::AnyTopic;
 pub use in_process::{InProcess, Starved};
 
@@ -52,10 +52,7 @@ impl Wiring {
 
     /// Whether the task reads `topic` (a subscription or a read).
     pub fn reads(&self, topic: &str) -> bool {
-        self.subscribes
-            .iter()
-            .chain(self.reads)
-            .any(|t| t.name == topic)
+        self.listens().any(|t| t.name == topic)
     }
 
     /// Whether the task may wait on `topic` (a subscription: a read-only topic wakes nobody).
@@ -76,6 +73,99 @@ impl Wiring {
     /// Whether the task publishes `topic`.
     pub fn publishes(&self, topic: &str) -> bool {
         self.publishes.iter().any(|t| t.name == topic)
+    }
+}
+
+/// What the graph file declares a process publishes and listens to (waits on or reads), by
+/// topic name. Its tasks' [`Wiring`]s must keep to it ([`conforms`]): a task that publishes or
+/// listens to a topic the file does not declare for it fails at start, naming it, and so does
+/// a declared listener no task reads (it would hold up the start barrier). A declared topic
+/// the process does not publish in this run is allowed (the link's events, on a servo bus
+/// only).
+#[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Declared {
+    /// Topics the process may publish.
+    #[serde(default)]
+    pub publishes: Vec<String>,
+    /// Topics the process has a subscriber on (whether it waits on them is its task's).
+    #[serde(default)]
+    pub listens: Vec<String>,
+}
+
+/// A process whose tasks are not wired as the graph file declares it.
+#[derive(Debug, PartialEq, Eq, thiserror::Error)]
+pub enum WiringMismatch {
+    /// A task uses a topic the file does not give its process.
+    #[error("task {task} {use_} {topic:?}, which the graph file does not declare for it")]
+    Undeclared {
+        /// The task.
+        task: &'static str,
+        /// `"publishes"` or `"listens to"`.
+        use_: &'static str,
+        /// The topic.
+        topic: &'static str,
+    },
+    /// The file gives the process a listener that none of its tasks has.
+    #[error("the graph file declares that {tasks} listens to {topic:?}, which it does not")]
+    Unused {
+        /// The process's tasks.
+        tasks: String,
+        /// The topic, as the file names it.
+        topic: String,
+    },
+}
+
+impl Wiring {
+    /// The wiring's topics as the graph file declares them.
+    pub fn declared(&self) -> Declared {
+        Declared {
+            publishes: self.publishes.iter().map(|t| t.name.to_owned()).collect(),
+            listens: self.listens().map(|t| t.name.to_owned()).collect(),
+        }
+    }
+
+    /// The topics it has a subscriber on: those it waits on, then those it reads.
+    pub fn listens(&self) -> impl Iterator<Item = &AnyTopic> {
+        self.subscribes.iter().chain(self.reads)
+    }
+}
+
+/// Whether the tasks of one process (`wirings`) keep to what `declared` gives it.
+pub fn conforms(wirings: &[Wiring], declared: &Declared) -> Result<(), WiringMismatch> {
+    for w in wirings {
+        for (use_, mut ours, theirs) in [
+            (
+                "publishes",
+                Box::new(w.publishes.iter()) as Box<dyn Iterator<Item = &AnyTopic>>,
+                &declared.publishes,
+            ),
+            ("listens to", Box::new(w.listens()), &declared.listens),
+        ] {
+            if let Some(t) = ours.find(|t| !theirs.iter().any(|d| d == t.name)) {
+                return Err(WiringMismatch::Undeclared {
+                    task: w.name,
+                    use_,
+                    topic: t.name,
+                });
+            }
+        }
+    }
+    match declared.listens.iter().find(|d| {
+        !wirings
+            .iter()
+            .flat_map(Wiring::listens)
+            .any(|t| t.name == *d)
+    }) {
+        Some(d) => Err(WiringMismatch::Unused {
+            tasks: wirings
+                .iter()
+                .map(|w| w.name)
+                .collect::<Vec<_>>()
+                .join(" and "),
+            topic: d.clone(),
+        }),
+        None => Ok(()),
     }
 }
 
@@ -120,4 +210,59 @@ pub trait Task {
 
     /// One step: a sample of its trigger came (`woken`), or its idle time passed.
     fn step(&mut self, ctx: &Context<'_>, woken: bool) -> Result<Next, TaskError>;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hexapod_ipc_types::topics;
+
+    const PLANNER: Wiring = Wiring {
+        name: "planner",
+        source: hexapod_ipc_types::Source::Planner,
+        subscribes: &[topics::FEEDBACK.erased(), topics::COMMAND.erased()],
+        triggered: true,
+        idle: Idle::Clock,
+        reads: &[],
+        publishes: &[topics::PLAN.erased()],
+    };
+
+    fn declared(publishes: &[&str], listens: &[&str]) -> Declared {
+        Declared {
+            publishes: publishes.iter().map(|s| (*s).to_owned()).collect(),
+            listens: listens.iter().map(|s| (*s).to_owned()).collect(),
+        }
+    }
+
+    #[test]
+    fn a_process_keeps_to_its_declaration() {
+        let ok = |d: &Declared| conforms(&[PLANNER], d);
+        assert_eq!(ok(&PLANNER.declared()), Ok(()));
+        // In any order, and with a topic it may publish in another run.
+        assert_eq!(
+            ok(&declared(&["event", "plan"], &["command", "feedback"])),
+            Ok(())
+        );
+        assert_eq!(
+            ok(&declared(&[], &["command", "feedback"])),
+            Err(WiringMismatch::Undeclared {
+                task: "planner",
+                use_: "publishes",
+                topic: "plan"
+            })
+        );
+        let e = ok(&declared(&["plan"], &["feedback"])).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "task planner listens to \"command\", which the graph file does not declare for it"
+        );
+        // A listener nobody reads would hold up the start barrier.
+        assert_eq!(
+            ok(&declared(&["plan"], &["command", "feedback", "joints"])),
+            Err(WiringMismatch::Unused {
+                tasks: "planner".to_owned(),
+                topic: "joints".to_owned()
+            })
+        );
+    }
 }

@@ -6,9 +6,7 @@ use std::io::IsTerminal as _;
 use std::path::PathBuf;
 
 use clap::Args;
-use hexapod_launcher::graph_config::{
-    GraphConfig, Ipc, LinkProtocol, Scheduling, bounds, check_dt,
-};
+use hexapod_launcher::graph_config::{GraphConfig, Ipc, Scheduling, bounds, check_dt};
 use hexapod_launcher::recording_file::default_path;
 use hexapod_launcher::run::{RunOptions, run};
 use hexapod_runtime::graph::Wakeup;
@@ -64,7 +62,7 @@ pub struct RunArgs {
     /// Serve the live view to Foxglove (a WebSocket server; default 127.0.0.1:8765, localhost
     /// only unless an address is given).
     #[arg(long, value_name = "HOST:PORT", num_args = 0..=1,
-          default_missing_value = hexapod_launcher::graph_spec::DEFAULT_FOXGLOVE_BIND)]
+          default_missing_value = hexapod_foxglove::config::DEFAULT_BIND)]
     foxglove: Option<String>,
     /// Let the Foxglove view take teleop (`/cmd_vel`) even when it serves off this machine
     /// (`[foxglove] network_teleop`): anyone who reaches the port may drive the robot.
@@ -141,6 +139,7 @@ impl RunArgs {
         let limits = self.recording_limits(&graph)?;
         let ipc = self.ipc(&graph)?;
         let log_level = self.log_level()?;
+        let services = graph.graph_spec()?;
         let scenario = scenario_or_demo(self.scenario.clone().or(graph.scenario.clone()))?;
         let pace = if self.lockstep || graph.lockstep.unwrap_or(false) {
             Pace::Lockstep
@@ -198,7 +197,7 @@ impl RunArgs {
             device: (graph.link.device != "sim").then(|| graph.link.device.clone()),
             baud: graph.link.baud,
             bus: match (graph.link.protocol, &graph.link.robot) {
-                (LinkProtocol::Osu, _) => None,
+                (hexapod_link::LineProtocol::Osu, _) => None,
                 (p, Some(robot)) => Some((p, robot.clone(), graph.link.bus_policy)),
                 (p, None) => anyhow::bail!(
                     "[link] protocol = {:?} needs [link] robot, the robot's servo map",
@@ -220,6 +219,7 @@ impl RunArgs {
             foxglove: self.foxglove.or(graph.foxglove.map(|f| f.bind)),
             log_level,
             view3d: !self.no_3d,
+            graph: services,
         })
     }
 

@@ -14,7 +14,6 @@ use hexapod_runtime::monotonic_ns;
 
 use super::*;
 use crate::graph_config::OnRecordError;
-use crate::graph_spec::{self};
 use crate::recording_file::RecordingFile;
 use crate::supervisor::event;
 use hexapod_recording::recorder::Recorder;
@@ -442,7 +441,7 @@ fn open_recording(
         std::fs::create_dir_all(dir)?;
     }
     let mut rec = Recorder::create(path)?;
-    for topic in graph_spec::recorded_topics() {
+    for topic in opts.graph.recorded_topics() {
         rec.add(topic)?;
     }
     // The 3D view and the log beside them, and the robot description once at the start of

@@ -8,7 +8,7 @@ use anyhow::{Context as _, bail};
 use hexapod_runtime::graph::Graph;
 
 use super::*;
-use crate::graph_spec::{self, Launch};
+use crate::graph_spec::{self, Launch, TaskKind};
 use crate::supervisor::Services;
 
 /// Starts the services of the graph spec in order and waits at the start barrier: every sample
@@ -62,25 +62,29 @@ pub(crate) fn spawn(
         bus: opts
             .bus
             .as_ref()
-            .map(|(p, r, policy)| (p.name(), r.as_path(), policy.name())),
+            .map(|(p, r, policy)| (*p, r.as_path(), *policy)),
         missing_servos: &opts.missing_servos,
         stale: opts.stale,
     };
-    let specs = graph_spec::services(opts.device.is_none(), opts.console, opts.foxglove.is_some());
+    let specs = opts
+        .graph
+        .running(opts.device.is_none(), opts.console, opts.foxglove.is_some());
     // The simulator first: the link needs the pseudo-terminal it opens.
-    let pty = if specs.iter().any(|s| s.binary == graph_spec::SIM.binary) {
-        services.spawn(&graph_spec::SIM, (graph_spec::SIM.args)(&launch))?;
-        Some(wait_for_pty(&pty_file, &mut services)?)
-    } else {
-        None
+    let sim = specs.iter().find(|s| s.task == TaskKind::Sim);
+    let pty = match sim {
+        Some(spec) => {
+            services.spawn_configured(spec, &launch, &setup.work)?;
+            Some(wait_for_pty(&pty_file, &mut services)?)
+        }
+        None => None,
     };
     if let Some(p) = &pty {
         launch.device = p;
     }
-    for spec in specs.iter().filter(|s| s.binary != graph_spec::SIM.binary) {
-        services.spawn(spec, (spec.args)(&launch))?;
+    for spec in specs.iter().filter(|s| s.task != TaskKind::Sim) {
+        services.spawn_configured(spec, &launch, &setup.work)?;
     }
-    let barrier = graph_spec::barrier(&specs, &graph_spec::launcher_reads(opts.record.is_some()));
+    let barrier = graph_spec::barrier(&specs, &opts.graph.launcher_reads(opts.record.is_some()));
     services.wait_at_barrier(graph, &barrier, Duration::from_secs(20))?;
     std::fs::write(&start_file, "")?;
     Ok(services)

@@ -10,14 +10,13 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run() -> anyhow::Result<()> {
-    let (config, clock) =
-        hexapod_nodes::task_config::parse::<DisplayConfig>(std::env::args().skip(1))?;
+    let service = hexapod_runtime::service_file::load::<DisplayConfig>("hexapod-display")?;
     hexapod_nodes::terminal::unblock_hangup()?;
     let terminal =
         ratatui::try_init().context("the console needs a terminal (stdin and stdout)")?;
     // SIGTERM from the launcher (or its death) ends the loop, and the terminal is restored.
-    let result = DisplayTask::new(&config, &clock, terminal)
-        .and_then(|mut task| Ok(hexapod_runtime::executor::run(&mut task, clock)?));
+    let result = DisplayTask::new(&service.config, &service.clock, terminal)
+        .and_then(|mut task| Ok(service.run(&mut task)?));
     ratatui::restore();
     result
 }

@@ -8,8 +8,7 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run() -> anyhow::Result<()> {
-    let (config, clock) =
-        hexapod_nodes::task_config::parse::<PlannerConfig>(std::env::args().skip(1))?;
-    let mut task = PlannerTask::from_config(&config, clock)?;
-    Ok(hexapod_runtime::executor::run(&mut task, clock)?)
+    let service = hexapod_runtime::service_file::load::<PlannerConfig>("hexapod-planner")?;
+    let mut task = PlannerTask::from_config(&service.config, service.clock)?;
+    Ok(service.run(&mut task)?)
 }

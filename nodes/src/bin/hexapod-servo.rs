@@ -9,8 +9,7 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run() -> anyhow::Result<()> {
-    let (config, clock) =
-        hexapod_nodes::task_config::parse::<ServoConfig>(std::env::args().skip(1))?;
-    let mut task = ServoTask::from_config(&config)?;
-    Ok(hexapod_runtime::executor::run(&mut task, clock)?)
+    let service = hexapod_runtime::service_file::load::<ServoConfig>("hexapod-servo")?;
+    let mut task = ServoTask::from_config(&service.config)?;
+    Ok(service.run(&mut task)?)
 }

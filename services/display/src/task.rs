@@ -36,7 +36,7 @@ pub const WIRING: Wiring = Wiring {
 };
 
 /// The console's configuration.
-#[derive(Clone, Debug, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DisplayConfig {
     /// The vehicle file (its reach circles).
@@ -46,12 +46,24 @@ pub struct DisplayConfig {
     pub fps: f64,
     /// The script's end, when the run goes on past it once the operator takes over (the input
     /// line counts it down).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub script_end_tick: Option<u64>,
 }
 
 fn default_fps() -> f64 {
     20.0
+}
+
+impl DisplayConfig {
+    /// The console of the vehicle file at `vehicle` at the default frame rate, counting down
+    /// to `script_end_tick` if the run goes on past it.
+    pub fn new(vehicle: std::path::PathBuf, script_end_tick: Option<u64>) -> DisplayConfig {
+        DisplayConfig {
+            vehicle,
+            fps: default_fps(),
+            script_end_tick,
+        }
+    }
 }
 
 /// The console on a terminal, as a task.

@@ -14,6 +14,7 @@
 //! * [`latest`]: the newest plan with the feedback and truth it belongs with.
 
 pub mod bridge;
+pub mod config;
 pub mod latest;
 pub mod markers;
 pub mod ros_std;

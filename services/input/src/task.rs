@@ -47,7 +47,7 @@ pub const WIRING_BY_TIME: Wiring = Wiring {
 };
 
 /// The input's configuration.
-#[derive(Clone, Debug, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InputConfig {
     /// The scenario file (its `duration_s` and `[[inputs]]`).
@@ -55,28 +55,18 @@ pub struct InputConfig {
     /// The vehicle file (its `[joystick]` rates, for the joystick assignments).
     pub vehicle: std::path::PathBuf,
     /// The operator file (assignment, deadzone, gamepad mapping; see configs/operator.toml).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub operator: Option<std::path::PathBuf>,
     /// Read the first gamepad (gilrs); without one the keys and the script drive.
     #[serde(default)]
     pub gamepad: bool,
     /// The run's end: no Command for this tick or later (default: the scenario's duration).
-    #[serde(default, deserialize_with = "tick_of")]
+    #[serde(
+        default,
+        with = "hexapod_clock::tick_field",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub end_tick: Option<u64>,
-}
-
-/// A tick as a number, or as its digits (a tick past the largest signed integer, "no end").
-fn tick_of<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<u64>, D::Error> {
-    #[derive(serde::Deserialize)]
-    #[serde(untagged)]
-    enum Tick {
-        Number(u64),
-        Digits(String),
-    }
-    match <Tick as serde::Deserialize>::deserialize(d)? {
-        Tick::Number(n) => Ok(Some(n)),
-        Tick::Digits(s) => s.parse().map(Some).map_err(serde::de::Error::custom),
-    }
 }
 
 /// The input's service tick, with the gamepad it reads, as a task.

@@ -27,13 +27,25 @@ use nalgebra::Vector3;
 /// graph file's `[link] stale_ticks`).
 pub const DEFAULT_STALE_AFTER_READS: u32 = 3;
 
-/// What a servo fault does to the run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// What a servo fault does to the run (the graph file's `[link] bus_policy`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum FaultPolicy {
     /// Count it, name it, keep the joint's last good reading and its last goal; go on.
+    #[default]
     Hold,
     /// Stop the link with the servo's name (the supervisor decides what follows).
     Stop,
+}
+
+impl FaultPolicy {
+    /// Its name in a configuration (`hold`, `stop`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            FaultPolicy::Hold => "hold",
+            FaultPolicy::Stop => "stop",
+        }
+    }
 }
 
 /// The bus's faults so far.

@@ -9,9 +9,12 @@
 //! * [`bus_line`]: the link over a Dynamixel servo bus instead.
 
 pub mod bus_line;
+pub mod config;
 pub mod ipc;
 pub mod line;
 pub mod pace;
+pub mod protocol;
 pub mod task;
 
 pub use line::{DriveLine, FeedbackLine};
+pub use protocol::LineProtocol;

@@ -46,15 +46,32 @@ pub const RX_WIRING: Wiring = Wiring {
 };
 
 /// The drive side's wiring: woken by Joints (or the watchdog's time without one), reading the
-/// launcher's progress when it keeps its pace, publishing Status.
+/// launcher's progress (which it keeps pace with in lockstep; in real time nobody publishes
+/// it), publishing Status.
 pub const WIRING: Wiring = Wiring {
     name: "link",
     source: Source::Link,
     subscribes: &JOINTS,
     triggered: true,
     idle: Idle::After(Duration::from_millis(100)),
-    reads: &[],
+    reads: &RECORDED,
     publishes: &STATUS,
+};
+
+/// What the bus link (one thread: a bus answers only when asked) opens: Joints wake it (or the watchdog's time), the launcher's progress
+/// is read (kept pace with in lockstep), and Feedback, Status and the servos' Events go out.
+pub const BUS_WIRING: Wiring = Wiring {
+    name: "link",
+    source: Source::Link,
+    subscribes: &[topics::JOINTS.erased()],
+    triggered: true,
+    idle: Idle::Clock,
+    reads: &[topics::RECORDED.erased()],
+    publishes: &[
+        topics::FEEDBACK.erased(),
+        topics::STATUS.erased(),
+        topics::EVENT.erased(),
+    ],
 };
 
 /// The line's far end hung up (a pseudo-terminal closed, a USB adapter pulled).
@@ -167,7 +184,6 @@ impl<O: SerialOut> DriveTask<O> {
 impl<O: SerialOut> Task for DriveTask<O> {
     fn wiring(&self) -> Wiring {
         Wiring {
-            reads: if self.paced { &RECORDED } else { &[] },
             idle: Idle::After(self.watchdog),
             ..WIRING
         }

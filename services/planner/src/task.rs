@@ -25,7 +25,7 @@ pub const WIRING: Wiring = Wiring {
 };
 
 /// The planner's configuration.
-#[derive(Clone, Debug, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlannerConfig {
     /// The vehicle file.
@@ -37,6 +37,16 @@ pub struct PlannerConfig {
 
 fn default_grace_s() -> f64 {
     0.25
+}
+
+impl PlannerConfig {
+    /// The planner of the vehicle file at `vehicle`, with the default grace.
+    pub fn new(vehicle: std::path::PathBuf) -> PlannerConfig {
+        PlannerConfig {
+            vehicle,
+            grace_s: default_grace_s(),
+        }
+    }
 }
 
 /// The planner's service tick, as a task.

@@ -27,7 +27,7 @@ pub const WIRING: Wiring = Wiring {
 };
 
 /// The servo's configuration.
-#[derive(Clone, Debug, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ServoConfig {
     /// The vehicle file.

@@ -19,6 +19,7 @@ pub mod actuator;
 pub mod body_pose;
 pub mod bus_vehicle;
 pub mod collision;
+pub mod config;
 pub mod far_end;
 pub mod line;
 pub mod scenario;
