@@ -25,7 +25,7 @@ pub fn run(service: &Service<LinkConfig>) -> anyhow::Result<()> {
     if let Some(robot) = &config.robot
         && config.protocol.bus().is_some()
     {
-        return crate::bus_link::run(config, robot, clock, service.ports.as_ref());
+        return crate::bus_link::run(service, robot);
     }
     if let Some(declared) = &service.ports {
         hexapod_task::conforms(&[RX_WIRING, DRIVE_WIRING], declared)?;

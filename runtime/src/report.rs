@@ -6,11 +6,7 @@
 /// The exit status of a service that ended on a [`Fatal`] error.
 pub const FATAL_EXIT: u8 = 3;
 
-/// An error that restarting the service would only repeat: the supervisor does not restart it,
-/// and the run fails with its text.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct Fatal(pub String);
+pub use hexapod_task::Fatal;
 
 /// The text of an error and its causes, each cause once: a cause whose text the message already
 /// holds (a `source` shown in its parent's message) is not repeated.

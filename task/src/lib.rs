@@ -24,6 +24,13 @@ pub use in_process::{InProcess, Starved};
 /// A task's error: whatever its library's is.
 pub type TaskError = Box<dyn std::error::Error + Send + Sync>;
 
+/// An error that restarting the service would only repeat (a servo missing, a silent bus with
+/// its drives off): its process exits with `hexapod_runtime::FATAL_EXIT`, the supervisor does
+/// not restart it, and the run fails with its text.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Fatal(pub String);
+
 /// What a task is wired to: declared once, opened by the driver, checked at each use (a task
 /// that reads or publishes a topic it did not declare fails, naming it).
 #[derive(Clone, Copy, Debug)]

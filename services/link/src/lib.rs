@@ -9,6 +9,7 @@
 //! * [`bus_line`]: the link over a Dynamixel servo bus instead.
 
 pub mod bus_line;
+pub mod bus_task;
 pub mod config;
 pub mod ipc;
 pub mod line;
