@@ -40,22 +40,30 @@ pub trait Ports {
 #[derive(Clone, Copy)]
 pub struct Erased {
     /// A zero sample, boxed.
-    pub fresh: fn() -> Box<dyn Any>,
+    pub fresh: fn() -> Box<dyn Any + Send>,
+    /// Makes a sample zero again (a box reused for the next sample).
+    pub reset: fn(&mut dyn Any),
     /// The sample's stamp.
     pub stamp: for<'x> fn(&'x mut dyn Any) -> Option<&'x mut Stamp>,
 }
 
 impl Erased {
     /// Of `T`.
-    pub fn of<T: Default + Stamped + 'static>() -> Erased {
-        fn fresh<T: Default + 'static>() -> Box<dyn Any> {
+    pub fn of<T: Default + Send + Stamped + 'static>() -> Erased {
+        fn fresh<T: Default + Send + 'static>() -> Box<dyn Any + Send> {
             Box::new(T::default())
+        }
+        fn reset<T: Default + 'static>(any: &mut dyn Any) {
+            if let Some(t) = any.downcast_mut::<T>() {
+                *t = T::default();
+            }
         }
         fn stamp<T: Stamped + 'static>(any: &mut dyn Any) -> Option<&mut Stamp> {
             any.downcast_mut::<T>().map(Stamped::stamp_mut)
         }
         Erased {
             fresh: fresh::<T>,
+            reset: reset::<T>,
             stamp: stamp::<T>,
         }
     }
@@ -133,7 +141,7 @@ impl<'a> Context<'a> {
     /// Builds the next sample of `topic` in place and publishes it (stamped by the driver with
     /// its seq, source and send time; the tick and flags are `build`'s) if `build` returns
     /// `Some`.
-    pub fn publish_with<T: Default + Stamped + 'static, R>(
+    pub fn publish_with<T: Default + Send + Stamped + 'static, R>(
         &self,
         topic: Topic<T>,
         build: impl FnOnce(&mut T) -> Option<R>,
@@ -143,7 +151,7 @@ impl<'a> Context<'a> {
 
     /// Publishes `sample` stamped as sent at `sent_at_ns`: the link's Status carries the time
     /// the Joints it answers arrived, which closes the control path for profiling.
-    pub fn publish_at<T: Copy + Default + Stamped + 'static>(
+    pub fn publish_at<T: Copy + Default + Send + Stamped + 'static>(
         &self,
         topic: Topic<T>,
         sample: T,
@@ -156,7 +164,7 @@ impl<'a> Context<'a> {
         .map(drop)
     }
 
-    fn write<T: Default + Stamped + 'static, R>(
+    fn write<T: Default + Send + Stamped + 'static, R>(
         &self,
         topic: Topic<T>,
         sent_at: Option<u64>,
@@ -184,7 +192,7 @@ impl<'a> Context<'a> {
 
     /// Publishes `sample` as it is but for its stamp's seq, source and send time, which are
     /// the driver's (a sample made elsewhere; [`Context::publish_with`] builds in place).
-    pub fn publish<T: Copy + Default + Stamped + 'static>(
+    pub fn publish<T: Copy + Default + Send + Stamped + 'static>(
         &self,
         topic: Topic<T>,
         sample: T,

@@ -46,6 +46,29 @@ pub fn command(m: &msg::Command) -> Command {
     }
 }
 
+/// The Command message of the planner's `command` for `tick` (the closed-loop harness's
+/// operator, as the input service would send it): [`command`] reads it back unchanged.
+pub fn command_message(c: &Command, tick: u64) -> msg::Command {
+    msg::Command {
+        stamp: msg::Stamp {
+            tick,
+            ..msg::Stamp::default()
+        },
+        mode: c.mode.key() as u8,
+        sub_mode: match c.sub_mode {
+            Some(ManualSub::Support) => b'S',
+            Some(ManualSub::Transfer) => b'T',
+            None => 0,
+        },
+        leg: c.leg.map_or(0, LegId::number),
+        deadman: 1,
+        axes: c.axes,
+        step_height_m: c.step_height_m,
+        stick: c.axes,
+        ..msg::Command::default()
+    }
+}
+
 /// The feedback in physical units from a Feedback message.
 pub fn measured(m: &msg::Feedback) -> Measured {
     Measured {
@@ -156,4 +179,40 @@ pub fn write_plan(
         refusal_margin_m,
         t_in_ns: 0,
     };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_command_goes_through_its_message_unchanged() {
+        let modes = [
+            Mode::Halt,
+            Mode::Normalize,
+            Mode::TripodInitialize,
+            Mode::DualTripod,
+            Mode::Optimize,
+            Mode::ManualTripod,
+            Mode::FootControl,
+            Mode::LinearMotion,
+            Mode::AngularMotion,
+        ];
+        for (i, mode) in modes.into_iter().enumerate() {
+            for sub_mode in [None, Some(ManualSub::Support), Some(ManualSub::Transfer)] {
+                for leg in [None, Some(LegId::ALL[i % 6])] {
+                    let c = Command {
+                        mode,
+                        axes: [0.25, -0.5, 1.0],
+                        sub_mode,
+                        leg,
+                        step_height_m: 0.05,
+                    };
+                    let m = command_message(&c, 7);
+                    assert_eq!(m.stamp.tick, 7);
+                    assert_eq!(command(&m), c);
+                }
+            }
+        }
+    }
 }

@@ -50,6 +50,7 @@ impl PlannerConfig {
 }
 
 /// The planner's service tick, as a task.
+#[derive(Clone)]
 pub struct PlannerTask {
     tick: PlannerTick,
     /// The Feedback of one wake-up (kept, so a step allocates nothing once warm).

@@ -22,7 +22,7 @@ use std::time::Duration;
 use hexapod_clock::{Clock, InputWait};
 use hexapod_ipc_types::{self as msg, StampFlags};
 
-use crate::{Command, Planner, ipc};
+use crate::{Command, Plan, Planner, ipc};
 
 /// Real time: how many ticks behind the newest Feedback are still planned after a stall.
 pub const REALTIME_BACKLOG_TICKS: u64 = 2;
@@ -51,6 +51,7 @@ pub enum Decision {
 }
 
 /// The planner and the Commands it has been sent.
+#[derive(Clone)]
 pub struct PlannerTick {
     planner: Planner,
     config: TickConfig,
@@ -58,6 +59,8 @@ pub struct PlannerTick {
     /// The newest Command received and when (ns, the caller's clock).
     last: Option<(msg::Command, u64)>,
     last_planned: Option<u64>,
+    /// The last plan made, as the planner made it (before it was written as a Plan message).
+    planned: Option<Plan>,
 }
 
 impl PlannerTick {
@@ -69,6 +72,7 @@ impl PlannerTick {
             queue: VecDeque::new(),
             last: None,
             last_planned: None,
+            planned: None,
         }
     }
 
@@ -86,6 +90,7 @@ impl PlannerTick {
             queue,
             last,
             last_planned,
+            planned: None,
         }
     }
 
@@ -103,6 +108,11 @@ impl PlannerTick {
     /// The planner.
     pub fn planner(&self) -> &Planner {
         &self.planner
+    }
+
+    /// The last plan made, as the planner made it (the closed-loop harness judges it).
+    pub fn last_plan(&self) -> Option<&Plan> {
+        self.planned.as_ref()
     }
 
     /// A Command arrived at `now_ns`.
@@ -216,6 +226,7 @@ impl PlannerTick {
         };
         self.last_planned = Some(feedback.stamp.tick);
         ipc::write_plan(out, &plan, stamp, command_seq, feedback.stamp.seq);
+        self.planned = Some(plan);
     }
 
     /// Takes Command(`tick`), dropping older ones.

@@ -35,6 +35,7 @@ pub struct ServoConfig {
 }
 
 /// The servo's service tick, as a task.
+#[derive(Clone)]
 pub struct ServoTask {
     servo: ServoTick,
 }

@@ -10,16 +10,19 @@ use std::collections::VecDeque;
 use hexapod_ipc_types as msg;
 use hexapod_vehicle::Vehicle;
 
-use crate::{ServoParams, ipc, servo};
+use crate::{ServoOutput, ServoParams, ipc, servo};
 
 /// Feedback kept to match plans against.
 pub const RECENT_FEEDBACK: usize = 16;
 
 /// The Jacobian servo and its window of recent Feedback.
+#[derive(Clone)]
 pub struct ServoTick {
     vehicle: Vehicle,
     params: ServoParams,
     recent: VecDeque<msg::Feedback>,
+    /// The last output made, as the servo made it (before it was written as Joints).
+    made: Option<ServoOutput>,
 }
 
 /// Why a servo checkpoint could not be restored.
@@ -46,6 +49,7 @@ impl ServoTick {
             vehicle,
             params,
             recent: VecDeque::with_capacity(RECENT_FEEDBACK),
+            made: None,
         }
     }
 
@@ -92,6 +96,11 @@ impl ServoTick {
         Ok(tick)
     }
 
+    /// The last output made, as the servo made it (the closed-loop harness judges it).
+    pub fn last_output(&self) -> Option<ServoOutput> {
+        self.made
+    }
+
     /// A Feedback arrived.
     pub fn feedback(&mut self, feedback: msg::Feedback) {
         if self.recent.len() == RECENT_FEEDBACK {
@@ -102,14 +111,14 @@ impl ServoTick {
 
     /// The Joints of `plan` (stamped with the plan's tick; seq, source and send time are the
     /// publisher's), or `None` if its Feedback is not in the window.
-    pub fn joints(&self, plan: &msg::Plan) -> Option<msg::Joints> {
+    pub fn joints(&mut self, plan: &msg::Plan) -> Option<msg::Joints> {
         let mut j = msg::Joints::default();
         self.joints_into(plan, &mut j).then_some(j)
     }
 
     /// As [`ServoTick::joints`], written into `j` (the publisher's loaned sample); false, and
     /// `j` untouched, if the plan's Feedback is not in the window.
-    pub fn joints_into(&self, plan: &msg::Plan, j: &mut msg::Joints) -> bool {
+    pub fn joints_into(&mut self, plan: &msg::Plan, j: &mut msg::Joints) -> bool {
         let Some(fb) = self
             .recent
             .iter()
@@ -132,6 +141,7 @@ impl ServoTick {
             ..msg::Stamp::default()
         };
         ipc::write_joints(j, &out, stamp, plan.stamp.seq, fb.stamp.seq, enabled);
+        self.made = Some(out);
         true
     }
 }
