@@ -27,7 +27,7 @@ use serde::Serialize;
 use hexapod_recording::recording::{Each, RecordingError, RunHeader, Sample};
 
 use crate::histogram::Histogram;
-use crate::timeline::{Attribution, Timeline};
+use crate::timeline::{Attribution, LatencyTimeline};
 use hexapod_ipc_types::EventKind;
 
 /// Percentiles of one stage, us.
@@ -103,7 +103,7 @@ pub struct Profile {
     pub attribution: Attribution,
     /// The control path over time and the stalls (the plot's timeline; not in the JSON).
     #[serde(skip)]
-    pub timeline: Timeline,
+    pub timeline: LatencyTimeline,
     /// Each stage's histogram, in [`STAGES`] order (not in the JSON).
     #[serde(skip)]
     pub histograms: Vec<(&'static str, Histogram)>,
@@ -174,7 +174,7 @@ pub struct Timing {
     /// the link).
     pending_miss: Option<(bool, u64, u64)>,
     /// The path over time, the misses and the machine's stalls.
-    timeline: Timeline,
+    timeline: LatencyTimeline,
     /// A stall probe ran.
     probed: bool,
     stages: [Histogram; STAGES.len()],

@@ -20,7 +20,7 @@ pub const EVENTS: usize = 10_000;
 /// The control path's largest value per bucket of ticks: (time of the bucket's first Feedback,
 /// ns; the largest path, ns).
 #[derive(Clone, Debug, Default)]
-pub struct Timeline {
+pub struct LatencyTimeline {
     ticks_per_point: u64,
     filled: u64,
     points: Vec<(u64, u64)>,
@@ -44,7 +44,7 @@ pub struct Attribution {
     pub stack_misses: usize,
 }
 
-impl Timeline {
+impl LatencyTimeline {
     /// The path of a tick whose first Feedback was published at `at_ns` (none: it never
     /// reached the link).
     pub fn path(&mut self, at_ns: u64, path_ns: Option<u64>) {
@@ -134,7 +134,7 @@ mod tests {
 
     #[test]
     fn a_miss_inside_a_stall_is_the_machines_and_one_beside_it_the_stacks() {
-        let mut t = Timeline::default();
+        let mut t = LatencyTimeline::default();
         t.stall(10_000, 12_000);
         t.stall(50_000, 51_000);
         // From 11 000 to 13 000: the first stall was still on.
@@ -159,7 +159,7 @@ mod tests {
 
     #[test]
     fn the_path_keeps_each_buckets_largest_value_in_bounded_memory() {
-        let mut t = Timeline::default();
+        let mut t = LatencyTimeline::default();
         for i in 0..(3 * POINTS as u64) {
             // One spike at tick 5000.
             let v = if i == 5000 { 9_000_000 } else { 20_000 + i % 7 };

@@ -188,7 +188,7 @@ ros_message! {
         /// The foot (1-6) this tick's CRITICAL or KINEMATIC LIMIT was about; 0: none. Appended,
         /// as the two below: zero in older recordings.
         refused_leg: u8,
-        /// Why it was refused ([`crate::warnings::Refusal`]).
+        /// Why it was refused ([`crate::RefusalCode`]).
         refusal: u8,
         /// For a CRITICAL refusal: the static margin lifting the foot would leave, m.
         refusal_margin_m: f64,

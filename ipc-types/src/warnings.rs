@@ -103,37 +103,37 @@ impl Warnings {
     }
 }
 
-use crate::wire::Refusal;
+use crate::wire::RefusalCode;
 
-impl Refusal {
-    /// The refusal of a `Plan::refusal` code (an unknown code: [`Refusal::None`]).
-    pub fn from_code(code: u8) -> Refusal {
-        Refusal::try_from(code).unwrap_or(Refusal::None)
+impl RefusalCode {
+    /// The refusal of a `Plan::refusal` code (an unknown code: [`RefusalCode::None`]).
+    pub fn from_code(code: u8) -> RefusalCode {
+        RefusalCode::try_from(code).unwrap_or(RefusalCode::None)
     }
 
     /// The operator's sentence for foot `leg` (1-6), with the margin it would leave and the
     /// vehicle's threshold for a CRITICAL one: "CRITICAL: foot 2, lifting it leaves 61 mm <
-    /// 76 mm". None for [`Refusal::None`].
+    /// 76 mm". None for [`RefusalCode::None`].
     pub fn text(self, leg: u8, margin_m: f64, threshold_m: f64) -> Option<String> {
         let mm = |m: f64| format!("{:.0} mm", m * 1e3);
         Some(match self {
-            Refusal::None => return None,
-            Refusal::Critical => format!(
+            RefusalCode::None => return None,
+            RefusalCode::Critical => format!(
                 "CRITICAL: foot {leg}, lifting it leaves {} < {}",
                 mm(margin_m),
                 mm(threshold_m)
             ),
-            Refusal::CriticalNoArea => {
+            RefusalCode::CriticalNoArea => {
                 format!("CRITICAL: foot {leg}, lifting it leaves no support area")
             }
-            Refusal::AtTop => format!("KINEMATIC LIMIT: foot {leg} at its top, cannot rise"),
-            Refusal::AtBottom => {
+            RefusalCode::AtTop => format!("KINEMATIC LIMIT: foot {leg} at its top, cannot rise"),
+            RefusalCode::AtBottom => {
                 format!("KINEMATIC LIMIT: foot {leg} at its lowest, cannot descend")
             }
-            Refusal::AtReach => {
+            RefusalCode::AtReach => {
                 format!("KINEMATIC LIMIT: foot {leg} on its reach circle, cannot go further out")
             }
-            Refusal::Retared => {
+            RefusalCode::Retared => {
                 format!("KINEMATIC LIMIT: foot {leg} at its top and still loaded, force re-tared")
             }
         })
@@ -142,8 +142,8 @@ impl Refusal {
     /// The warning flag the refusal explains.
     pub fn flag(self) -> u32 {
         match self {
-            Refusal::None => 0,
-            Refusal::Critical | Refusal::CriticalNoArea => Warnings::CRITICAL,
+            RefusalCode::None => 0,
+            RefusalCode::Critical | RefusalCode::CriticalNoArea => Warnings::CRITICAL,
             _ => Warnings::KINEMATIC_LIMIT,
         }
     }
@@ -190,14 +190,14 @@ mod tests {
     #[test]
     fn a_refusal_names_the_foot_and_the_reason() {
         assert_eq!(
-            Refusal::Critical.text(2, 0.0612, 0.0762).as_deref(),
+            RefusalCode::Critical.text(2, 0.0612, 0.0762).as_deref(),
             Some("CRITICAL: foot 2, lifting it leaves 61 mm < 76 mm")
         );
         for code in 0..=7u8 {
-            let r = Refusal::from_code(code);
+            let r = RefusalCode::from_code(code);
             assert_eq!(r as u8, if code <= 6 { code } else { 0 });
             let text = r.text(4, 0.01, 0.0762);
-            assert_eq!(text.is_some(), r != Refusal::None);
+            assert_eq!(text.is_some(), r != RefusalCode::None);
             if let Some(t) = text {
                 assert!(t.contains("foot 4"), "{t}");
                 let word = Warnings(r.flag()).texts().remove(0);

@@ -243,7 +243,7 @@ wire_enum! {
 wire_enum! {
     /// Why a foot motion was refused (`Plan::refusal`, with `Plan::refused_leg`): the reason behind
     /// CRITICAL and KINEMATIC LIMIT, so the operator is told which foot and why.
-    Refusal: u8 {
+    RefusalCode: u8 {
         /// Nothing refused (and every plan older than the field).
         None = 0,
         /// CRITICAL: lifting the foot would leave `Plan::refusal_margin_m` of static margin.

@@ -1214,7 +1214,7 @@ pub(crate) mod tests {
     #![allow(clippy::unwrap_used)]
 
     use super::*;
-    use hexapod_ipc_types::{FootPlan, Refusal, Stamp, Vec3, Warnings};
+    use hexapod_ipc_types::{FootPlan, RefusalCode, Stamp, Vec3, Warnings};
     use ratatui::Terminal;
     use ratatui::backend::TestBackend;
 
@@ -1599,7 +1599,7 @@ pub(crate) mod tests {
         p.mode = b'F';
         p.selected_leg = 2;
         p.refused_leg = 2;
-        p.refusal = Refusal::Critical as u8;
+        p.refusal = RefusalCode::Critical as u8;
         p.refusal_margin_m = 0.0612;
         p
     }

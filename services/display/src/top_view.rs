@@ -10,7 +10,7 @@
 //! planner); only the reach circles come from the vehicle model, and the attitude from Feedback.
 //! The console ([`crate::console`]) and the headless frames ([`crate::svg`]) draw this model.
 
-use hexapod_ipc_types::{Feedback, Phase, Plan, Refusal, Warnings};
+use hexapod_ipc_types::{Feedback, Phase, Plan, RefusalCode, Warnings};
 use hexapod_vehicle::{LegId, Vehicle};
 use nalgebra::Point2;
 
@@ -88,7 +88,7 @@ pub struct TopView {
 /// LIMIT naming the foot and the reason when the plan says (older recordings do not).
 pub fn faults(p: &Plan, thresholds: &hexapod_vehicle::config::Thresholds) -> Vec<String> {
     let threshold_m = thresholds.static_margin_m;
-    let refusal = Refusal::from_code(p.refusal);
+    let refusal = RefusalCode::from_code(p.refusal);
     let explained = refusal.text(p.refused_leg, p.refusal_margin_m, threshold_m);
     let bare = Warnings(refusal.flag()).texts();
     let mut out: Vec<String> = Warnings(p.warnings & !Warnings::SPECIAL_SECTION)

@@ -102,18 +102,18 @@ pub fn write_plan(
     };
     let edges = p.support_boundary.as_slice();
     let (refused_leg, refusal, refusal_margin_m) = match p.refusal {
-        None => (0, msg::Refusal::None, 0.0),
+        None => (0, msg::RefusalCode::None, 0.0),
         Some(Refusal::Critical { leg, margin_m }) => match margin_m {
-            Some(m) => (leg.number(), msg::Refusal::Critical, m),
-            None => (leg.number(), msg::Refusal::CriticalNoArea, 0.0),
+            Some(m) => (leg.number(), msg::RefusalCode::Critical, m),
+            None => (leg.number(), msg::RefusalCode::CriticalNoArea, 0.0),
         },
         Some(Refusal::Kinematic { leg, limit }) => (
             leg.number(),
             match limit {
-                KinematicLimit::Top => msg::Refusal::AtTop,
-                KinematicLimit::Bottom => msg::Refusal::AtBottom,
-                KinematicLimit::Reach => msg::Refusal::AtReach,
-                KinematicLimit::Retared => msg::Refusal::Retared,
+                KinematicLimit::Top => msg::RefusalCode::AtTop,
+                KinematicLimit::Bottom => msg::RefusalCode::AtBottom,
+                KinematicLimit::Reach => msg::RefusalCode::AtReach,
+                KinematicLimit::Retared => msg::RefusalCode::Retared,
             },
             0.0,
         ),

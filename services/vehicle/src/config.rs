@@ -31,7 +31,7 @@ pub struct VehicleConfig {
     /// Body Stabilization and Optimally Stable Position search parameters.
     pub stabilization: Stabilization,
     /// Dual Tripod switch points.
-    pub dual_tripod: DualTripod,
+    pub dual_tripod: DualTripodSwitches,
     /// Scales of the sensor feedback words.
     pub sensors: Sensors,
     /// The walking gait's profile and step height (absent: the seed's gait, so a vehicle file
@@ -470,7 +470,7 @@ pub struct Stabilization {
 /// `[dual_tripod]`: switch points as fractions of R_A.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
-pub struct DualTripod {
+pub struct DualTripodSwitches {
     /// Lift the transfer tripod when a support foot moving outward passes this (prose L949).
     pub switch_fraction: f64,
     /// Force a SpecialSection when a support foot moving outward passes this (seed L4885).
