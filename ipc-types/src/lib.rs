@@ -31,7 +31,8 @@ pub use messages::*;
 pub use ros::{RosField, RosMessage};
 pub use warnings::Warnings;
 pub use wire::{
-    Driver, EventKind, ModeKey, Phase, RefusalCode, ServiceState, StampFlags, StopReason, TransferStage,
+    Driver, EventKind, ModeKey, Phase, RefusalCode, ServiceState, StampFlags, StopReason,
+    TransferStage,
 };
 
 /// A topic message: it begins with a [`Stamp`].

@@ -23,14 +23,14 @@ use hexapod_servo::tick::ServoTick;
 use hexapod_servo::{ServoOutput, ServoParams};
 use hexapod_sim::{Scenario, SimState, Simulator, Truth};
 use hexapod_task::{Clock, InProcess, Pace};
-use hexapod_vehicle::data_link::Feedback;
+use hexapod_vehicle::data_link::FeedbackWords;
 use hexapod_vehicle::data_link::wire::DecodeStats;
 
 /// One tick of the loop.
 #[derive(Clone, Copy, Debug)]
 pub struct Tick {
     /// The feedback the planner saw.
-    pub feedback: Feedback,
+    pub feedback: FeedbackWords,
     /// The plan.
     pub plan: Plan,
     /// The servo's output.
@@ -43,7 +43,7 @@ pub struct Tick {
 pub struct ClosedLoop {
     sim: Simulator,
     state: SimState,
-    feedback: Feedback,
+    feedback: FeedbackWords,
     planner: PlannerTask,
     servo: ServoTask,
     driver: InProcess,

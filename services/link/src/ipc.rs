@@ -2,13 +2,13 @@
 //! frames.
 
 use hexapod_ipc_types as msg;
-use hexapod_vehicle::data_link::{Drives, Feedback, FeedbackScales};
+use hexapod_vehicle::data_link::{Drives, FeedbackScales, FeedbackWords};
 
 use hexapod_vehicle::data_link::wire::DecodeStats;
 
 /// The Feedback message of a feedback frame, decoded with the vehicle's scales.
 pub fn feedback(
-    words: &Feedback,
+    words: &FeedbackWords,
     scales: &FeedbackScales,
     stamp: msg::Stamp,
     stats: &DecodeStats,
@@ -21,7 +21,7 @@ pub fn feedback(
 /// Writes the Feedback message of a frame's words into `out` (a loaned sample: in place).
 pub fn write_feedback(
     out: &mut msg::Feedback,
-    words: &Feedback,
+    words: &FeedbackWords,
     scales: &FeedbackScales,
     stamp: msg::Stamp,
     stats: &DecodeStats,

@@ -154,7 +154,7 @@ impl FeedbackLine {
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
-    use hexapod_vehicle::data_link::Feedback;
+    use hexapod_vehicle::data_link::FeedbackWords;
     use hexapod_vehicle::{Vehicle, bundled_vehicles_dir};
 
     fn joints(tick: u64) -> msg::Joints {
@@ -219,7 +219,7 @@ mod tests {
             Frame {
                 seq: tick as u32,
                 tick,
-                payload: Payload::Feedback(Feedback::from_words(&[0; 72])),
+                payload: Payload::Feedback(FeedbackWords::from_words(&[0; 72])),
             }
             .encode()
         };

@@ -19,7 +19,7 @@ use std::time::Duration;
 use hexapod_clock::{Clock, StepSchedule};
 use hexapod_ipc_types::{self as msg};
 use hexapod_vehicle::data_link::wire::{Decoder, Frame, Payload};
-use hexapod_vehicle::data_link::{Drives, Feedback};
+use hexapod_vehicle::data_link::{Drives, FeedbackWords};
 
 use crate::line::MAX_READ_WAIT;
 use crate::sim::truth_message;
@@ -49,7 +49,7 @@ pub struct SerialVehicle {
     sim: Simulator,
     config: SerialVehicleConfig,
     state: SimState,
-    feedback: Feedback,
+    feedback: FeedbackWords,
     tick: u64,
     frame_seq: u32,
     decoder: Decoder,

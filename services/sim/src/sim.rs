@@ -5,7 +5,7 @@
 //! Everything is a function of the state and the inputs: the same inputs give the same bits.
 
 use hexapod_vehicle::data_link::{
-    Drives, Feedback, FeedbackScales, STATUS_JOINT_AT_LIMIT, STATUS_TIPPED_OVER,
+    Drives, FeedbackScales, FeedbackWords, STATUS_JOINT_AT_LIMIT, STATUS_TIPPED_OVER,
     STATUS_WATCHDOG_TRIPPED, drive_rate,
 };
 use hexapod_vehicle::{JointPositions, JointRates, LEG_COUNT, LegKinematics, Vehicle};
@@ -266,7 +266,7 @@ impl Simulator {
         state: &SimState,
         drives: Option<&Drives>,
         dt_s: f64,
-    ) -> (SimState, Feedback) {
+    ) -> (SimState, FeedbackWords) {
         self.actuate(state, Actuation::Drives(drives), dt_s)
     }
 
@@ -276,7 +276,7 @@ impl Simulator {
         state: &SimState,
         actuation: Actuation<'_>,
         dt_s: f64,
-    ) -> (SimState, Feedback) {
+    ) -> (SimState, FeedbackWords) {
         let mut next = *state;
         next.tick += 1;
         match actuation {
@@ -514,7 +514,7 @@ impl Simulator {
     }
 
     /// The 72 feedback words of a state.
-    pub fn sensors(&self, state: &SimState) -> Feedback {
+    pub fn sensors(&self, state: &SimState) -> FeedbackWords {
         let rotation = state.pose.rotation();
         let force: [Vector3<f64>; LEG_COUNT] =
             core::array::from_fn(|i| self.foot_force_body(state, &rotation, i));

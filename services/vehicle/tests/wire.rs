@@ -4,15 +4,15 @@
 use hexapod_vehicle::data_link::wire::{
     DRIVES_FRAME_LEN, Decoder, FEEDBACK_FRAME_LEN, Frame, Payload,
 };
-use hexapod_vehicle::data_link::{Drives, Feedback};
+use hexapod_vehicle::data_link::{Drives, FeedbackWords};
 use proptest::prelude::*;
 
-fn feedback(seed: u16) -> Feedback {
+fn feedback(seed: u16) -> FeedbackWords {
     let mut w = [0u16; 72];
     for (i, x) in w.iter_mut().enumerate() {
         *x = (seed.wrapping_mul(31).wrapping_add(i as u16 * 97)) & 0x3FF;
     }
-    Feedback::from_words(&w)
+    FeedbackWords::from_words(&w)
 }
 
 fn drives(seed: u8) -> Drives {

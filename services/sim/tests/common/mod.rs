@@ -47,7 +47,7 @@ pub fn one_foot(leg_index: usize, rate: Vector3<f64>) -> [Vector3<f64>; LEG_COUN
 /// Sum of the measured vertical loads (-F_z of the decoded body-frame foot forces).
 pub fn measured_total_load_n(
     sim: &Simulator,
-    feedback: &hexapod_vehicle::data_link::Feedback,
+    feedback: &hexapod_vehicle::data_link::FeedbackWords,
 ) -> f64 {
     let m = sim.scales().decode(feedback);
     m.foot_force_body_n.iter().map(|f| -f.z).sum()

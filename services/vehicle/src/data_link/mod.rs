@@ -46,7 +46,7 @@ pub const STATUS_JOINT_AT_LIMIT: u16 = 1 << 2;
 /// joint j is at its lower stop and bit 3+j when at its upper stop; words 7..=13 are not used by
 /// this vehicle model and read 0.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Feedback {
+pub struct FeedbackWords {
     /// Joint position codes, `[leg index][joint]`.
     pub joint_position: [[u16; 3]; LEG_COUNT],
     /// Joint rate codes.
@@ -60,7 +60,7 @@ pub struct Feedback {
     pub status: [u16; 14],
 }
 
-impl Feedback {
+impl FeedbackWords {
     /// The words in link order: positions, rates, forces (leg-major, joint or axis minor),
     /// attitude, status.
     pub fn to_words(&self) -> [u16; FEEDBACK_WORDS] {
@@ -77,12 +77,12 @@ impl Feedback {
         w
     }
 
-    /// The inverse of [`Feedback::to_words`].
-    pub fn from_words(w: &[u16; FEEDBACK_WORDS]) -> Feedback {
+    /// The inverse of [`FeedbackWords::to_words`].
+    pub fn from_words(w: &[u16; FEEDBACK_WORDS]) -> FeedbackWords {
         let per_leg = |base: usize| {
             core::array::from_fn(|leg| core::array::from_fn(|j| w[base + 3 * leg + j]))
         };
-        Feedback {
+        FeedbackWords {
             joint_position: per_leg(0),
             joint_rate: per_leg(18),
             foot_force: per_leg(36),
@@ -205,8 +205,8 @@ impl FeedbackScales {
         pitch_rad: f64,
         roll_rad: f64,
         status: [u16; 14],
-    ) -> Feedback {
-        Feedback {
+    ) -> FeedbackWords {
+        FeedbackWords {
             joint_position: core::array::from_fn(|leg| {
                 core::array::from_fn(|j| self.joint_position[j].encode(joint_position[leg].0[j]))
             }),
@@ -222,7 +222,7 @@ impl FeedbackScales {
     }
 
     /// Physical values of feedback codes.
-    pub fn decode(&self, f: &Feedback) -> Measured {
+    pub fn decode(&self, f: &FeedbackWords) -> Measured {
         Measured {
             joint_position: core::array::from_fn(|leg| {
                 JointPositions(Vector3::from_fn(|j, _| {
@@ -278,7 +278,7 @@ mod tests {
 
     #[test]
     fn feedback_words_round_trip_in_link_order() {
-        let mut f = Feedback {
+        let mut f = FeedbackWords {
             joint_position: [[0; 3]; LEG_COUNT],
             joint_rate: [[0; 3]; LEG_COUNT],
             foot_force: [[0; 3]; LEG_COUNT],
@@ -293,7 +293,7 @@ mod tests {
         let w = f.to_words();
         assert_eq!((w[0], w[35], w[41], w[57], w[71]), (1, 2, 3, 4, 5));
         assert_eq!(w.iter().filter(|&&x| x != 0).count(), 5);
-        assert_eq!(Feedback::from_words(&w), f);
+        assert_eq!(FeedbackWords::from_words(&w), f);
     }
 
     #[test]

@@ -5,7 +5,7 @@
 //! A5 5A | type u8 | seq u32 LE | tick u64 LE | payload | crc16 u16 LE
 //! type 0x01 drives:   18 bytes, leg-major, joint-minor
 //! type 0x02 feedback: 72 ten-bit words packed little-endian into 90 bytes (link order of
-//!                     hexapod_vehicle::data_link::Feedback::to_words)
+//!                     hexapod_vehicle::data_link::FeedbackWords::to_words)
 //! ```
 //!
 //! The CRC covers everything after the sync bytes. [`Decoder`] takes bytes as they arrive, hands
@@ -14,7 +14,7 @@
 //! only the sync byte it started at). Every dropped byte and frame is counted.
 
 use super::crc16::crc16;
-use super::{DRIVE_WORDS, Drives, FEEDBACK_WORDS, Feedback};
+use super::{DRIVE_WORDS, Drives, FEEDBACK_WORDS, FeedbackWords};
 
 /// The two sync bytes that start every frame.
 pub const SYNC: [u8; 2] = [0xA5, 0x5A];
@@ -41,7 +41,7 @@ pub enum Payload {
     /// Computer to vehicle: the 18 drive codes.
     Drives(Drives),
     /// Vehicle to computer: the 72 feedback words.
-    Feedback(Feedback),
+    Feedback(FeedbackWords),
 }
 
 /// A decoded frame.
@@ -207,7 +207,7 @@ impl Decoder {
                 TYPE_DRIVES => Payload::Drives(Drives(core::array::from_fn(|leg| {
                     core::array::from_fn(|j| body[3 * leg + j])
                 }))),
-                _ => Payload::Feedback(Feedback::from_words(&unpack10(body))),
+                _ => Payload::Feedback(FeedbackWords::from_words(&unpack10(body))),
             };
             self.buf.drain(..len);
             self.stats.frames += 1;
