@@ -3,16 +3,22 @@
 //! recorder's loop does (writing to disk, drawing the 3D view, supervising) never lets a
 //! subscriber's buffer overflow. The queue holds [`QUEUE_S`] of the graph at its rate; past
 //! that the drain waits, the subscribers' buffers take the rest, and anything lost after
-//! them is found by its sequence number ([`hexapod_recording::gaps`]), never silently.
+//! them is found by its sequence number ([`hexapod_recording::gaps`]), never silently. The
+//! drain is a task ([`DrainTask`]) on the executor, like every service.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
 use std::time::Duration;
 
-use hexapod_ipc_types::topics;
+use hexapod_clock::Clock;
+use hexapod_ipc_types::Source;
+use hexapod_ipc_types::topics::{self, AnyTopic};
 use hexapod_recording::Sample;
-use hexapod_runtime::graph::{Graph, Sub, Wakeup, pin_thread};
+use hexapod_runtime::executor;
+use hexapod_runtime::graph::{Graph, Wakeup, pin_thread};
+use hexapod_runtime::node::Node;
+use hexapod_task::{Context, Idle, Next, Task, TaskError, Wiring};
 
 /// Seconds of the graph the queue holds.
 pub const QUEUE_S: f64 = 30.0;
@@ -25,10 +31,10 @@ const SAMPLES_PER_TICK: f64 = 8.0;
 pub(crate) struct DrainOptions {
     pub prefix: String,
     pub wakeup: Wakeup,
-    /// The topics it reads: every recorded one, or only the summary's.
-    pub reads: Vec<hexapod_ipc_types::topics::AnyTopic>,
-    /// The tick period, s (the queue's size, and how long the drain sleeps when idle).
-    pub dt_s: f64,
+    /// The topics it reads: every one of the graph's when recording, or only the summary's.
+    pub reads: &'static [AnyTopic],
+    /// The run's clock (its period sizes the queue and the drain's sleep when idle).
+    pub clock: Clock,
     /// The CPUs the drain runs on (the recorder's, off the control path).
     pub cpus: Option<String>,
 }
@@ -43,73 +49,80 @@ pub(crate) struct Drain {
     pending: Option<Sample>,
 }
 
-/// The topics the launcher reads, each optional (the summary's alone when not recording).
-struct Readers {
-    command: Option<Sub<hexapod_ipc_types::Command>>,
-    feedback: Option<Sub<hexapod_ipc_types::Feedback>>,
-    plan: Option<Sub<hexapod_ipc_types::Plan>>,
-    joints: Sub<hexapod_ipc_types::Joints>,
-    key: Option<Sub<hexapod_ipc_types::Key>>,
-    event: Option<Sub<hexapod_ipc_types::Event>>,
-    status: Option<Sub<hexapod_ipc_types::Status>>,
-    truth: Option<Sub<hexapod_ipc_types::Truth>>,
-    teleop: Option<Sub<hexapod_ipc_types::Teleop>>,
+/// The drain as a task: a reader of every topic the launcher reads (no wake-ups are sent to
+/// it), run by the executor on the recorder's own node. Each pass moves what the topics hold
+/// into the queue, up to its room; with nothing to move it sleeps a little; it ends when the
+/// launcher stops it, after a last pass, and not on the process's Ctrl-C (the launcher stops
+/// the services first, and what they published last is still drained).
+struct DrainTask {
+    reads: &'static [AnyTopic],
+    tx: Sender<Sample>,
+    queued: Arc<AtomicUsize>,
+    stop: Arc<AtomicBool>,
+    /// Samples the queue holds at most.
+    capacity: usize,
+    /// The sleep of a pass that found nothing.
+    idle: Duration,
 }
 
-impl Readers {
-    fn open(
-        graph: &Graph,
-        reads: &[hexapod_ipc_types::topics::AnyTopic],
-    ) -> anyhow::Result<Readers> {
-        macro_rules! reader {
-            ($topic:expr) => {
-                reads
-                    .contains(&$topic.erased())
-                    .then(|| graph.reader($topic))
-                    .transpose()?
-            };
-        }
-        Ok(Readers {
-            command: reader!(topics::COMMAND),
-            feedback: reader!(topics::FEEDBACK),
-            plan: reader!(topics::PLAN),
-            // The drain sleeps on the Joints, the last sample of each tick.
-            joints: graph.reader(topics::JOINTS)?,
-            key: reader!(topics::KEY),
-            event: reader!(topics::EVENT),
-            status: reader!(topics::STATUS),
-            truth: reader!(topics::TRUTH),
-            teleop: reader!(topics::TELEOP),
-        })
-    }
-
-    /// Moves what every topic holds into `tx`, up to `room` samples. Returns how many.
-    fn pass(&self, tx: &Sender<Sample>, room: usize) -> anyhow::Result<usize> {
+impl DrainTask {
+    /// Moves what every topic holds into the queue, up to `room` samples. Returns how many.
+    fn pass(&self, ctx: &Context<'_>, room: usize) -> Result<usize, TaskError> {
         let mut n = 0;
         macro_rules! take {
-            ($sub:expr, $variant:ident) => {
-                if let Some(sub) = $sub {
+            ($topic:expr, $variant:ident) => {
+                if self.reads.contains(&$topic.erased()) {
                     while n < room
-                        && let Some(m) = sub.try_recv()?
+                        && let Some(m) = ctx.try_recv($topic)?
                     {
                         n += 1;
-                        if tx.send(Sample::$variant(m)).is_err() {
+                        if self.tx.send(Sample::$variant(m)).is_err() {
                             return Ok(n);
                         }
                     }
                 }
             };
         }
-        take!(&self.command, Command);
-        take!(&self.feedback, Feedback);
-        take!(&self.plan, Plan);
-        take!(Some(&self.joints), Joints);
-        take!(&self.key, Key);
-        take!(&self.teleop, Teleop);
-        take!(&self.event, Event);
-        take!(&self.status, Status);
-        take!(&self.truth, Truth);
+        take!(topics::COMMAND, Command);
+        take!(topics::FEEDBACK, Feedback);
+        take!(topics::PLAN, Plan);
+        take!(topics::JOINTS, Joints);
+        take!(topics::KEY, Key);
+        take!(topics::TELEOP, Teleop);
+        take!(topics::EVENT, Event);
+        take!(topics::STATUS, Status);
+        take!(topics::TRUTH, Truth);
         Ok(n)
+    }
+}
+
+impl Task for DrainTask {
+    fn wiring(&self) -> Wiring {
+        Wiring {
+            name: "recorder-drain",
+            source: Source::Launcher,
+            subscribes: &[],
+            triggered: false,
+            idle: Idle::After(self.idle),
+            reads: self.reads,
+            publishes: &[],
+        }
+    }
+
+    fn step(&mut self, ctx: &Context<'_>, _woken: bool) -> Result<Next, TaskError> {
+        let stopping = self.stop.load(Ordering::Acquire);
+        let room = self
+            .capacity
+            .saturating_sub(self.queued.load(Ordering::Acquire));
+        let n = self.pass(ctx, room)?;
+        self.queued.fetch_add(n, Ordering::AcqRel);
+        Ok(match (stopping, n) {
+            (true, _) => Next::Stop,
+            // Nothing, or no room: the loop is behind by the whole queue, and the subscribers'
+            // buffers hold what comes meanwhile.
+            (false, 0) => Next::Sleep(self.idle),
+            (false, _) => Next::Wait,
+        })
     }
 }
 
@@ -117,52 +130,41 @@ impl Drain {
     /// Starts the drain; returns once its subscriptions exist (before any publisher, so that
     /// nothing is missed).
     pub(crate) fn start(o: DrainOptions) -> anyhow::Result<Drain> {
-        let capacity = ((QUEUE_S / o.dt_s) * SAMPLES_PER_TICK).ceil() as usize;
+        let capacity = ((QUEUE_S / o.clock.period_s()) * SAMPLES_PER_TICK).ceil() as usize;
         let (tx, rx) = channel();
         let queued = Arc::new(AtomicUsize::new(0));
         let stop = Arc::new(AtomicBool::new(false));
         let (ready_tx, ready_rx) = channel::<anyhow::Result<()>>();
+        let task = DrainTask {
+            reads: o.reads,
+            tx,
+            queued: queued.clone(),
+            stop: stop.clone(),
+            capacity,
+            idle: Duration::from_secs_f64(o.clock.period_s().min(0.005)),
+        };
         let thread = std::thread::Builder::new()
             .name("recorder-drain".into())
-            .spawn({
-                let (queued, stop) = (queued.clone(), stop.clone());
-                move || {
-                    let opened = (|| {
-                        let pinned = o.cpus.as_deref().map(pin_thread).transpose()?;
-                        let graph = Graph::join_with("recorder-drain", Some(&o.prefix), o.wakeup)?;
-                        let readers = Readers::open(&graph, &o.reads)?;
-                        anyhow::Ok((pinned, graph, readers))
-                    })();
-                    let (_pinned, _graph, readers) = match opened {
-                        Ok(x) => {
-                            let _ = ready_tx.send(Ok(()));
-                            x
-                        }
-                        Err(e) => {
-                            let _ = ready_tx.send(Err(anyhow::anyhow!("{e}")));
-                            return Err(e);
-                        }
-                    };
-                    let idle = Duration::from_secs_f64(o.dt_s.min(0.005));
-                    loop {
-                        let stopping = stop.load(Ordering::Acquire);
-                        let room = capacity.saturating_sub(queued.load(Ordering::Acquire));
-                        let n = readers.pass(&tx, room)?;
-                        queued.fetch_add(n, Ordering::AcqRel);
-                        if stopping {
-                            return Ok(());
-                        }
-                        if n == 0 {
-                            if room == 0 {
-                                // The queue is full: the loop is behind by the whole queue; the
-                                // subscribers' buffers hold what comes meanwhile.
-                                std::thread::sleep(idle);
-                            } else {
-                                readers.joints.wait(idle)?;
-                            }
-                        }
+            .spawn(move || {
+                let mut task = task;
+                let opened = (|| {
+                    let pinned = o.cpus.as_deref().map(pin_thread).transpose()?;
+                    let graph = Graph::join_with("recorder-drain", Some(&o.prefix), o.wakeup)?;
+                    let node = Node::with_graph(graph, Source::Launcher);
+                    let joined = executor::join_on(node, &task.wiring())?;
+                    anyhow::Ok((pinned, joined))
+                })();
+                let (_pinned, joined) = match opened {
+                    Ok(x) => {
+                        let _ = ready_tx.send(Ok(()));
+                        x
                     }
-                }
+                    Err(e) => {
+                        let _ = ready_tx.send(Err(anyhow::anyhow!("{e}")));
+                        return Err(e);
+                    }
+                };
+                Ok(joined.run_to_stop(&mut task, o.clock)?)
             })?;
         match ready_rx.recv() {
             Ok(Ok(())) => {}

@@ -213,8 +213,12 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let mut drain = Drain::start(DrainOptions {
         prefix: setup.prefix.clone(),
         wakeup: opts.ipc.wakeup(),
-        reads: opts.graph.launcher_reads(opts.record.is_some()),
-        dt_s: opts.dt_s,
+        reads: if opts.record.is_some() {
+            &topics::ALL
+        } else {
+            graph_spec::SUMMARY_READS
+        },
+        clock: opts.clock(),
         cpus: Scheduling::env(&opts.scheduling.other_cpus),
     })?;
     let mut sink = Sink::open(opts, &setup, &graph)?;

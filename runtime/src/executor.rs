@@ -81,6 +81,15 @@ pub fn join(wiring: &Wiring) -> Result<Joined, ExecutorError> {
     })
 }
 
+/// Joins the graph as the node of `wiring` on `node` (a graph joined otherwise: an explicit
+/// prefix and wake-up, inside the launcher).
+pub fn join_on(node: Node, wiring: &Wiring) -> Result<Joined, ExecutorError> {
+    Ok(Joined {
+        ports: ProcessPorts::open(node, wiring)?,
+        wiring: *wiring,
+    })
+}
+
 /// A task's process in the graph, its ports open, its task not yet stepped.
 pub struct Joined {
     ports: ProcessPorts,
@@ -97,8 +106,25 @@ impl Joined {
     /// or the task says it is done.
     pub fn run(self, task: &mut dyn Task, clock: Clock) -> Result<(), ExecutorError> {
         let Joined { ports, wiring } = self;
-        spin(&ports, wiring, task, clock)
+        spin(&ports, wiring, task, clock, Until::Terminated)
     }
+
+    /// Steps `task` on `clock` until it says it is done: a termination request of the process
+    /// does not end it (a task inside a process that stops it itself, as the launcher stops
+    /// its recorder's drain once the services are stopped).
+    pub fn run_to_stop(self, task: &mut dyn Task, clock: Clock) -> Result<(), ExecutorError> {
+        let Joined { ports, wiring } = self;
+        spin(&ports, wiring, task, clock, Until::TaskStops)
+    }
+}
+
+/// What ends a task's loop.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Until {
+    /// A termination request of the process, or the task.
+    Terminated,
+    /// The task alone.
+    TaskStops,
 }
 
 fn spin(
@@ -106,6 +132,7 @@ fn spin(
     wiring: Wiring,
     task: &mut dyn Task,
     clock: Clock,
+    until: Until,
 ) -> Result<(), ExecutorError> {
     let node = &ports.node;
     let refresh: Vec<&dyn Refresh> = ports.outputs.values().map(|o| o.refresh()).collect();
@@ -120,13 +147,17 @@ fn spin(
     }
     .refreshing(&refresh);
     let ctx = Context::new(ports, clock);
-    node.spin(trigger, |woken| {
+    let step = |woken| {
         task.step(&ctx, woken)
             .map_err(|source| ExecutorError::Step {
                 task: wiring.name,
                 source,
             })
-    })
+    };
+    match until {
+        Until::Terminated => node.spin(trigger, step),
+        Until::TaskStops => node.spin_to_stop(trigger, step),
+    }
 }
 
 /// A port a task reads, its type erased.

@@ -98,10 +98,30 @@ impl Node {
     pub fn spin<E: From<GraphError>>(
         &self,
         trigger: Trigger<'_>,
+        step: impl FnMut(bool) -> Result<Next, E>,
+    ) -> Result<(), E> {
+        self.spin_while(trigger, step, true)
+    }
+
+    /// As [`Node::spin`], but a termination request does not end it: only the step does
+    /// ([`Next::Stop`]). For a task inside a process that handles termination itself (the
+    /// launcher's recorder drain keeps draining after Ctrl-C until the services are stopped).
+    pub fn spin_to_stop<E: From<GraphError>>(
+        &self,
+        trigger: Trigger<'_>,
+        step: impl FnMut(bool) -> Result<Next, E>,
+    ) -> Result<(), E> {
+        self.spin_while(trigger, step, false)
+    }
+
+    fn spin_while<E: From<GraphError>>(
+        &self,
+        trigger: Trigger<'_>,
         mut step: impl FnMut(bool) -> Result<Next, E>,
+        until_terminated: bool,
     ) -> Result<(), E> {
         let mut sleep: Option<Duration> = None;
-        while self.running() {
+        while !until_terminated || self.running() {
             let woken = match (sleep.take(), trigger.on) {
                 (Some(d), _) => {
                     std::thread::sleep(d);
