@@ -1,8 +1,6 @@
 //! The graph file (`configs/graph.toml`): tick rate, mode, scenario, recording, link device and
 //! the supervision policy of `hexapod run`. Relative paths resolve against the file.
 
-use hexapod_link::LineProtocol;
-use hexapod_link::bus_line::FaultPolicy;
 use std::path::{Path, PathBuf};
 
 use hexapod_runtime::graph::Wakeup;
@@ -206,90 +204,8 @@ impl GraphConfig {
     }
 }
 
-/// `[link]`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct LinkConfig {
-    /// `"sim"` for the simulator's pseudo-terminal, or a serial device path.
-    #[serde(default = "default_device")]
-    pub device: String,
-    /// Baud rate of a real device.
-    #[serde(default = "default_baud")]
-    pub baud: u32,
-    /// The line's protocol: `"osu"` (the OSU data link), or a Dynamixel servo bus,
-    /// `"dynamixel1"` or `"dynamixel2"` (the simulator then answers as the robot's servos).
-    #[serde(default)]
-    pub protocol: LineProtocol,
-    /// On a servo bus: the robot's servo map (`configs/robots/<robot>/servos.toml`).
-    pub robot: Option<std::path::PathBuf>,
-    /// On a servo bus: what a servo that does not answer (or answers badly) does to the run:
-    /// `"hold"` (count it, name it, hold its last goal, go on) or `"stop"` (stop the link).
-    #[serde(default)]
-    pub bus_policy: FaultPolicy,
-    /// On a servo bus: reads in a row with no servo answering before the Feedback is flagged
-    /// stale and the planner holds.
-    #[serde(default = "default_stale_ticks")]
-    pub stale_ticks: u32,
-    /// On a servo bus: stale this long, s, and the drives go torque-off and the run stops.
-    #[serde(default = "default_stale_stop_s")]
-    pub stale_stop_s: f64,
-}
-
-/// When a silent bus's Feedback is stale, and when its drives go off.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct StaleLimits {
-    /// Silent reads before the Feedback is stale.
-    pub ticks: u32,
-    /// Stale this long, s: torque off, and the link stops.
-    pub stop_s: f64,
-}
-
-impl LinkConfig {
-    /// The stale-feedback limits.
-    pub fn stale(&self) -> StaleLimits {
-        StaleLimits {
-            ticks: self.stale_ticks,
-            stop_s: self.stale_stop_s,
-        }
-    }
-}
-
-impl Default for StaleLimits {
-    fn default() -> StaleLimits {
-        StaleLimits {
-            ticks: default_stale_ticks(),
-            stop_s: default_stale_stop_s(),
-        }
-    }
-}
-
-fn default_stale_ticks() -> u32 {
-    hexapod_link::bus_line::DEFAULT_STALE_AFTER_READS
-}
-fn default_stale_stop_s() -> f64 {
-    hexapod_link::config::DEFAULT_STALE_STOP_S
-}
-
-fn default_device() -> String {
-    "sim".to_owned()
-}
-fn default_baud() -> u32 {
-    hexapod_link::config::DEFAULT_BAUD
-}
-
-impl Default for LinkConfig {
-    fn default() -> LinkConfig {
-        LinkConfig {
-            device: default_device(),
-            baud: default_baud(),
-            protocol: LineProtocol::Osu,
-            robot: None,
-            bus_policy: FaultPolicy::Hold,
-            stale_ticks: default_stale_ticks(),
-            stale_stop_s: default_stale_stop_s(),
-        }
-    }
-}
+/// `[link]`: the link's own settings type.
+pub use hexapod_link::config::{LineSettings, StaleLimits};
 
 /// What to do when a control service exits before the end.
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
@@ -579,7 +495,7 @@ pub struct GraphConfig {
     pub recording: RecordConfig,
     /// The serial link.
     #[serde(default)]
-    pub link: LinkConfig,
+    pub link: LineSettings,
     /// The supervision policy.
     #[serde(default)]
     pub supervision: Supervision,
@@ -786,8 +702,8 @@ mod tests {
             &Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/graph-phantomx.toml"),
         )
         .unwrap();
-        assert_eq!(c.link.protocol, LineProtocol::Dynamixel2);
-        assert_eq!(c.link.bus_policy, FaultPolicy::Hold);
+        assert_eq!(c.link.protocol, hexapod_link::LineProtocol::Dynamixel2);
+        assert_eq!(c.link.bus_policy, hexapod_link::bus_line::FaultPolicy::Hold);
         let robot = c.link.robot.unwrap();
         assert!(
             robot.ends_with("configs/robots/phantomx-xl430/servos.toml"),

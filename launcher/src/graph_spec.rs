@@ -155,16 +155,18 @@ fn sim_config(l: &Launch<'_>) -> hexapod_sim::config::SimConfig {
 /// topic: `hexapod_link::pace`).
 fn link_config(l: &Launch<'_>) -> hexapod_link::config::LinkConfig {
     hexapod_link::config::LinkConfig {
-        device: l.device.to_owned(),
-        baud: l.baud,
         vehicle: l.vehicle.to_path_buf(),
         paced_by_launcher: !l.clock.ticks_by_time(),
         watchdog_s: hexapod_link::config::DEFAULT_WATCHDOG_S,
-        protocol: l.bus.map_or(LineProtocol::Osu, |(p, _, _)| p),
-        robot: l.bus.map(|(_, r, _)| r.to_path_buf()),
-        bus_policy: l.bus.map_or(FaultPolicy::Hold, |(_, _, p)| p),
-        stale_ticks: l.stale.ticks,
-        stale_stop_s: l.stale.stop_s,
+        line: hexapod_link::config::LineSettings {
+            device: l.device.to_owned(),
+            baud: l.baud,
+            protocol: l.bus.map_or(LineProtocol::Osu, |(p, _, _)| p),
+            robot: l.bus.map(|(_, r, _)| r.to_path_buf()),
+            bus_policy: l.bus.map_or(FaultPolicy::Hold, |(_, _, p)| p),
+            stale_ticks: l.stale.ticks,
+            stale_stop_s: l.stale.stop_s,
+        },
     }
 }
 
@@ -691,14 +693,14 @@ mod tests {
         );
         let link: Service<hexapod_link::config::LinkConfig> = read_back(spec(TaskKind::Link), &l);
         assert_eq!(
-            (link.config.device.as_str(), link.config.baud),
+            (link.config.line.device.as_str(), link.config.line.baud),
             ("/dev/pts/9", 115_200)
         );
         assert!(
             link.config.paced_by_launcher,
             "lockstep keeps the launcher's pace"
         );
-        assert_eq!(link.config.protocol, LineProtocol::Osu);
+        assert_eq!(link.config.line.protocol, LineProtocol::Osu);
         let on_bus = Launch {
             bus: Some((
                 LineProtocol::Dynamixel2,
@@ -731,8 +733,11 @@ mod tests {
         );
         let link: Service<hexapod_link::config::LinkConfig> =
             read_back(spec(TaskKind::Link), &on_bus);
-        assert_eq!(link.config.bus_policy, FaultPolicy::Stop);
-        assert_eq!(link.config.robot.as_deref(), Some(Path::new("servos.toml")));
+        assert_eq!(link.config.line.bus_policy, FaultPolicy::Stop);
+        assert_eq!(
+            link.config.line.robot.as_deref(),
+            Some(Path::new("servos.toml"))
+        );
         assert!(!link.config.paced_by_launcher);
         let input: Service<hexapod_input::task::InputConfig> =
             read_back(spec(TaskKind::Input), &on_bus);

@@ -34,17 +34,18 @@ pub fn run(service: &Service<LinkConfig>, robot: &Path) -> anyhow::Result<()> {
         robot.display(),
         problems.join("\n  ")
     );
-    let line = SerialLine::open(&a.device, a.baud)
-        .map_err(|e| anyhow::anyhow!("serial device {}: {e}", a.device))?;
+    let line = SerialLine::open(&a.line.device, a.line.baud)
+        .map_err(|e| anyhow::anyhow!("serial device {}: {e}", a.line.device))?;
     let timeout = if clock.ticks_by_time() {
         ANSWER_TIMEOUT
     } else {
         DRIVEN_ANSWER_TIMEOUT
     };
-    let bus = BusLine::new(map, vehicle, a.bus_policy, timeout).stale_after(a.stale_ticks);
+    let bus =
+        BusLine::new(map, vehicle, a.line.bus_policy, timeout).stale_after(a.line.stale_ticks);
     let times = BusTimes {
         watchdog: Duration::from_secs_f64(a.watchdog_s),
-        stale_stop: Duration::from_secs_f64(a.stale_stop_s),
+        stale_stop: Duration::from_secs_f64(a.line.stale_stop_s),
     };
     let mut task = BusTask::new(bus, line, clock, a.paced_by_launcher, times);
     let result = service.run(&mut task);

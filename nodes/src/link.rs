@@ -22,8 +22,8 @@ const READ_TIMEOUT: Duration = Duration::from_millis(20);
 pub fn run(service: &Service<LinkConfig>) -> anyhow::Result<()> {
     let (config, clock) = (&service.config, service.clock);
     config.check(&clock)?;
-    if let Some(robot) = &config.robot
-        && config.protocol.bus().is_some()
+    if let Some(robot) = &config.line.robot
+        && config.line.protocol.bus().is_some()
     {
         return crate::bus_link::run(service, robot);
     }
@@ -31,10 +31,10 @@ pub fn run(service: &Service<LinkConfig>) -> anyhow::Result<()> {
         hexapod_task::conforms(&[RX_WIRING, DRIVE_WIRING], declared)?;
     }
     let scales = FeedbackScales::for_vehicle(&hexapod_vehicle::Vehicle::load(&config.vehicle)?);
-    let port = serialport::new(&config.device, config.baud)
+    let port = serialport::new(&config.line.device, config.line.baud)
         .timeout(READ_TIMEOUT)
         .open_native()
-        .with_context(|| format!("serial device {}", config.device))?;
+        .with_context(|| format!("serial device {}", config.line.device))?;
     let writer = port.try_clone_native()?;
     // A termination request reaches one node of the process: the reader is told explicitly,
     // and tells the drive side when its line fails.

@@ -194,7 +194,7 @@ impl RunArgs {
             line_noise_every: self.inject_line_noise,
             missing_servos: self.inject_missing_servo.clone(),
             stale: graph.link.stale(),
-            device: (graph.link.device != "sim").then(|| graph.link.device.clone()),
+            device: (!graph.link.simulated()).then(|| graph.link.device.clone()),
             baud: graph.link.baud,
             bus: match (graph.link.protocol, &graph.link.robot) {
                 (hexapod_link::LineProtocol::Osu, _) => None,
