@@ -29,7 +29,7 @@ use hexapod_runtime::graph::{
 use hexapod_runtime::monotonic_ns;
 use serde::Serialize;
 
-use crate::graph_config::{Ipc, MAX_TICK_HZ, OnRecordError, Scheduling, Supervision};
+use crate::graph_config::{Ipc, MAX_TICK_HZ, OnRecordError, Scheduling};
 use crate::run::{RunOptions, run};
 use hexapod_analysis::profile::{Percentiles, Profile};
 
@@ -387,40 +387,38 @@ impl Variant {
             view3d,
             foxglove,
         } = self;
+        let graph = crate::graph_config::GraphConfig {
+            scenario: Some(opts.scenario.clone()),
+            lockstep: Some(false),
+            tick_hz: Some(opts.rate_hz),
+            recording: crate::graph_config::RecordConfig {
+                on_error: OnRecordError::Stop,
+                ..Default::default()
+            },
+            scheduling,
+            foxglove: foxglove.map(|bind| crate::graph_config::FoxgloveConfig {
+                bind,
+                network_teleop: false,
+            }),
+            ..Default::default()
+        };
         RunOptions {
-            scenario: opts.scenario.clone(),
-            pace: hexapod_clock::Pace::RealTime,
+            graph,
+            services: crate::graph_spec::GraphSpec::built_in(),
             record,
             // The bench's own recording: each bench replaces the last.
             overwrite: true,
             config: None,
-            on_record_error: OnRecordError::Stop,
-            split_bytes: None,
-            split_s: None,
-            max_total_bytes: None,
-            snapshot_s: None,
             ticks: Some(opts.ticks),
-            dt_s: 1.0 / opts.rate_hz,
             bin_dir: opts.bin_dir.clone(),
             line_noise_every: None,
-            device: None,
-            baud: 1_000_000,
-            bus: None,
             missing_servos: Vec::new(),
-            stale: Default::default(),
-            supervision: Supervision::default(),
             prefix: None,
-            scheduling,
             ipc,
-            operator: None,
-            gamepad: false,
             console: false,
             open_end: false,
-            foxglove,
-            foxglove_network_teleop: false,
             log_level: "warn".to_owned(),
             view3d,
-            graph: crate::graph_spec::GraphSpec::built_in(),
         }
     }
 }

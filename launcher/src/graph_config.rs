@@ -48,6 +48,26 @@ pub struct RecordConfig {
     pub snapshot_s: Option<f64>,
 }
 
+impl RecordConfig {
+    /// The size a part of a series is started at, bytes.
+    pub fn split_bytes(&self) -> Option<u64> {
+        self.split_mb.map(|mb| mb << 20)
+    }
+
+    /// The budget of a series, bytes.
+    pub fn max_total_bytes(&self) -> Option<u64> {
+        self.max_total_mb.map(|mb| mb << 20)
+    }
+
+    /// The seconds a flight recorder keeps, when the recording is one.
+    pub fn snapshot_s(&self) -> Option<f64> {
+        (self.mode == RecordMode::Snapshot).then(|| {
+            self.snapshot_s
+                .unwrap_or(crate::snapshot::DEFAULT_SNAPSHOT_S)
+        })
+    }
+}
+
 /// `[recording] mode`.
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
@@ -165,6 +185,9 @@ impl GraphConfig {
             if !hz.is_finite() {
                 return Err(ValueError::TickHz(hz));
             }
+        }
+        if let Some(dt) = self.dt_s {
+            check_dt(dt)?;
         }
         if let Some(mb) = self.recording.split_mb {
             check("[recording] split_mb", mb, bounds::SPLIT_MB)?;
@@ -478,6 +501,9 @@ impl Scheduling {
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct GraphConfig {
+    /// The tick period, s, instead of `tick_hz` (what `--dt` sets).
+    #[serde(default)]
+    pub dt_s: Option<f64>,
     /// Control ticks per second.
     #[serde(default)]
     pub tick_hz: Option<f64>,
@@ -555,6 +581,12 @@ impl GraphConfig {
         if let Err(e) = c.graph_spec() {
             anyhow::bail!("graph file {}: {e}", path.display());
         }
+        if c.dt_s.is_some() && c.tick_hz.is_some() {
+            anyhow::bail!(
+                "graph file {}: give tick_hz or dt_s, not both",
+                path.display()
+            );
+        }
         let online = hexapod_runtime::graph::online_cpus();
         for (key, cpus) in [
             ("control_cpus", &c.scheduling.control_cpus),
@@ -583,6 +615,56 @@ impl GraphConfig {
 }
 
 impl GraphConfig {
+    /// The tick period, s: `dt_s`, else `1 / tick_hz`, else 100 Hz's.
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+            .or(self.tick_hz.map(|hz| 1.0 / hz))
+            .unwrap_or(hexapod_clock::DEFAULT_PERIOD_S)
+    }
+
+    /// How the ticks are paced.
+    pub fn pace(&self) -> hexapod_clock::Pace {
+        if self.lockstep.unwrap_or(false) {
+            hexapod_clock::Pace::Lockstep
+        } else {
+            hexapod_clock::Pace::RealTime
+        }
+    }
+
+    /// The run's clock.
+    pub fn clock(&self) -> hexapod_clock::Clock {
+        hexapod_clock::Clock::new(self.dt_s(), self.pace())
+    }
+
+    /// The serial device of a real vehicle; `None` runs the simulator on a pseudo-terminal.
+    pub fn device(&self) -> Option<&str> {
+        (!self.link.simulated()).then_some(self.link.device.as_str())
+    }
+
+    /// A servo bus instead of the OSU data link: its protocol, the robot's servo map, and what
+    /// a servo fault does (a bus without its map is refused when the file is read).
+    pub fn bus(
+        &self,
+    ) -> Option<(
+        hexapod_link::LineProtocol,
+        &Path,
+        hexapod_link::bus_line::FaultPolicy,
+    )> {
+        self.link.protocol.bus()?;
+        let robot = self.link.robot.as_deref()?;
+        Some((self.link.protocol, robot, self.link.bus_policy))
+    }
+
+    /// Where the Foxglove view serves, when it runs.
+    pub fn foxglove_bind(&self) -> Option<&str> {
+        self.foxglove.as_ref().map(|f| f.bind.as_str())
+    }
+
+    /// The Foxglove view takes teleop even when it serves off this machine.
+    pub fn foxglove_network_teleop(&self) -> bool {
+        self.foxglove.as_ref().is_some_and(|f| f.network_teleop)
+    }
+
     /// The graph its `[[service]]` entries make (none: the built-in graph).
     pub fn graph_spec(
         &self,

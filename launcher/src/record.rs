@@ -268,7 +268,7 @@ fn note(
 impl Loop<'_, '_> {
     /// Ticks recorded after a tip before the run ends.
     fn tip_grace_ticks(&self) -> u64 {
-        (TIP_GRACE_S / self.opts.dt_s).ceil() as u64
+        (TIP_GRACE_S / self.opts.dt_s()).ceil() as u64
     }
 
     /// Records every sample until the run is complete, interrupted or faulted, then ends it
@@ -276,7 +276,7 @@ impl Loop<'_, '_> {
     pub(crate) fn record(&mut self) -> anyhow::Result<()> {
         let mut seen = Seen::new(
             self.end_tick,
-            self.opts.device.is_none(),
+            self.opts.graph.device().is_none(),
             self.opts.open_end,
         );
         self.run(&mut seen)?;
@@ -286,7 +286,7 @@ impl Loop<'_, '_> {
 
     /// The loop of [`Loop::record`].
     fn run(&mut self, seen: &mut Seen) -> anyhow::Result<()> {
-        let mut watch = LateWatch::new(self.opts.dt_s);
+        let mut watch = LateWatch::new(self.opts.dt_s());
         let mut last_progress = Instant::now();
         // A silent graph (a paused vehicle): an Event after a second, a fault after a minute.
         let mut silent_reported = false;
@@ -343,7 +343,7 @@ impl Loop<'_, '_> {
             }
             // Sleep a little: the drain wakes on the Joints, and the loop on what it queued.
             self.drain
-                .wait(Duration::from_secs_f64(self.opts.dt_s.min(0.005)))?;
+                .wait(Duration::from_secs_f64(self.opts.dt_s().min(0.005)))?;
         }
     }
 
@@ -376,7 +376,7 @@ impl Loop<'_, '_> {
     /// The graph has said nothing for `silent`: a vehicle that ended before the control path
     /// did, a silent vehicle (an Event, once), or a stall (a fault). Whether the run is over.
     fn quiet(&mut self, seen: &Seen, silent: Duration, silent_reported: &mut bool) -> bool {
-        let simulated = self.opts.device.is_none();
+        let simulated = self.opts.graph.device().is_none();
         let s = &mut *self.summary;
         if seen.truth_done
             && self.opts.clock().ticks_by_time()
@@ -502,7 +502,7 @@ impl Loop<'_, '_> {
         // Reap and restart, and look for Ctrl-C, every pass.
         if let Err(f) = self
             .services
-            .supervise(&self.opts.supervision, events, tick_now)
+            .supervise(&self.opts.graph.supervision, events, tick_now)
         {
             return Ok(Some(Err(f)));
         }

@@ -36,83 +36,47 @@ use hexapod_runtime::stall_probe::{ProbeOptions, Stall, StallProbe};
 
 use crate::drain::{Drain, DrainOptions};
 use crate::events::Events;
-use crate::graph_config::{Ipc, OnRecordError, Scheduling, Supervision};
+use crate::graph_config::{GraphConfig, Ipc, Scheduling};
 use crate::graph_spec::{self};
 use crate::record::Loop;
 use crate::supervisor::event;
 
-/// How to run.
+/// How to run: the typed graph configuration (the graph file, the command line's flags applied
+/// over it in one place, `hexapod run`'s `RunArgs::options`), and what belongs to this
+/// invocation alone.
 #[derive(Clone, Debug)]
 pub struct RunOptions {
-    /// The scenario file.
-    pub scenario: PathBuf,
-    /// How the run's ticks are paced (its period is `dt_s`).
-    pub pace: Pace,
+    /// The graph configuration: the tick, the scenario, the recording, the link, supervision,
+    /// scheduling, the operator's inputs, the Foxglove view and the services.
+    pub graph: GraphConfig,
+    /// The graph's services, checked (`graph`'s `[[service]]`, else the built-in graph's).
+    pub services: crate::graph_spec::GraphSpec,
     /// The recording to write; `None` runs unrecorded (to measure what recording costs).
     pub record: Option<PathBuf>,
     /// An existing recording at `record` may be replaced.
     pub overwrite: bool,
     /// The graph file the run was configured from (never recorded over).
     pub config: Option<PathBuf>,
-    /// What a write error of the recorder does.
-    pub on_record_error: OnRecordError,
-    /// Start a new file of the recording at about this size (`[recording] split_mb`).
-    pub split_bytes: Option<u64>,
-    /// ... and every this many seconds of ticks (`[recording] split_s`).
-    pub split_s: Option<f64>,
-    /// Keep the series under this many bytes, deleting its oldest parts
-    /// (`[recording] max_total_mb`).
-    pub max_total_bytes: Option<u64>,
-    /// A flight recorder keeping this many seconds instead of a continuous recording
-    /// (`[recording] mode = "snapshot"`, `snapshot_s`).
-    pub snapshot_s: Option<f64>,
     /// Run this many ticks instead of the scenario's duration.
     pub ticks: Option<u64>,
     /// The console's run: once the operator has taken over from the script (a Command of
     /// another driver), it goes on past the script's end until the console closes; untaken, it
     /// ends with the script. The simulator and the input then run without an end of their own.
     pub open_end: bool,
-    /// Tick period, s.
-    pub dt_s: f64,
     /// Where the service binaries are.
     pub bin_dir: PathBuf,
     /// Test aid: the simulator puts line noise on the wire before every Nth feedback frame.
     pub line_noise_every: Option<u64>,
-    /// The serial device of a real vehicle; `None` runs the simulator on a pseudo-terminal.
-    pub device: Option<String>,
-    /// Baud rate of a real device.
-    pub baud: u32,
-    /// A servo bus instead of the OSU data link: its protocol, the robot's servo map, and what
-    /// a servo fault does.
-    pub bus: Option<(
-        hexapod_link::LineProtocol,
-        PathBuf,
-        hexapod_link::bus_line::FaultPolicy,
-    )>,
     /// Test aid, on a simulated servo bus: servos on the map but not on the line.
     pub missing_servos: Vec<u8>,
-    /// On a servo bus: when its Feedback is stale, and when its drives go off.
-    pub stale: crate::graph_config::StaleLimits,
-    /// What to do when a control service exits early.
-    pub supervision: Supervision,
     /// The run's iceoryx2 prefix (default: unique per run).
     pub prefix: Option<String>,
-    /// CPU placement of the processes.
-    pub scheduling: Scheduling,
-    /// How subscribers are woken (every process of the run uses the same).
+    /// How subscribers are woken (every process of the run uses the same): `graph`'s `[ipc]`
+    /// resolved (and, in the bench, its variants).
     pub ipc: Ipc,
-    /// The operator file for the input service (assignment, deadzone, gamepad mapping).
-    pub operator: Option<PathBuf>,
-    /// Let the input service read a gamepad.
-    pub gamepad: bool,
-    /// Open the operator console in this terminal (`hexapod-display`); closing it ends the run.
+    /// Open the operator console in this terminal (`hexapod-display`), as `graph`'s `console`
+    /// asks when there is a terminal; closing it ends the run.
     pub console: bool,
-    /// Serve the live Foxglove view at this HOST:PORT (`hexapod-foxglove`).
-    pub foxglove: Option<String>,
-    /// The Foxglove view takes teleop even when served off this machine.
-    pub foxglove_network_teleop: bool,
-    /// The graph's services (the graph file's `[[service]]`, else the built-in graph's).
-    pub graph: crate::graph_spec::GraphSpec,
     /// The services' log filter (`--log-level`, else `RUST_LOG`, else `info`).
     pub log_level: String,
     /// Record the 3D view (`/scene`, `/tf`, `/joint_states`) beside the graph's topics.
@@ -122,33 +86,50 @@ pub struct RunOptions {
 impl RunOptions {
     /// The run's clock: its period and pace.
     pub fn clock(&self) -> Clock {
-        Clock::new(self.dt_s, self.pace)
+        self.graph.clock()
+    }
+
+    /// The tick period, s.
+    pub fn dt_s(&self) -> f64 {
+        self.graph.dt_s()
+    }
+
+    /// How the ticks are paced.
+    pub fn pace(&self) -> Pace {
+        self.graph.pace()
+    }
+
+    /// The scenario file.
+    pub fn scenario(&self) -> &std::path::Path {
+        self.graph
+            .scenario
+            .as_deref()
+            .unwrap_or(std::path::Path::new(""))
     }
 
     /// The options are a run this launcher can make: the recording's mode and its limits go
     /// together, the idle poller has CPUs to keep awake, and real-time mode has its
     /// permissions, checked before anything starts.
     pub fn check(&self) -> anyhow::Result<()> {
-        if self.snapshot_s.is_some()
-            && (self.split_bytes.is_some()
-                || self.split_s.is_some()
-                || self.max_total_bytes.is_some())
+        let r = &self.graph.recording;
+        if r.snapshot_s().is_some()
+            && (r.split_mb.is_some() || r.split_s.is_some() || r.max_total_mb.is_some())
         {
             bail!(
                 "[recording] mode = \"snapshot\" writes snapshots of its last seconds, not a series: split_mb, split_s and max_total_mb are for mode = \"continuous\""
             );
         }
-        if self.max_total_bytes.is_some() && self.split_bytes.is_none() && self.split_s.is_none() {
+        if r.max_total_mb.is_some() && r.split_mb.is_none() && r.split_s.is_none() {
             bail!("[recording] max_total_mb needs a series to rotate: set split_s or split_mb too");
         }
-        if self.ipc.idle_poll() && self.scheduling.control_cpus.is_empty() {
+        if self.ipc.idle_poll() && self.graph.scheduling.control_cpus.is_empty() {
             // Polling every CPU with the services free to move stalled the graph here for seconds
             // (the simulator waited in the kernel on a pseudo-terminal's work item).
             bail!(
                 "the idle poller keeps the control path's CPUs awake, and this graph has none: place it ([scheduling] split = true, or control_cpus)"
             );
         }
-        if self.scheduling.realtime {
+        if self.graph.scheduling.realtime {
             if self.ipc.spin_us() > 0 {
                 bail!(
                     "real-time mode with a spinning wake-up ([ipc] spin_us = {}, --spin-us) would starve the lower-priority services on the control CPU (SCHED_FIFO yields only to its own priority): set spin_us = 0 (idle_poll = true keeps the CPU awake without that)",
@@ -157,7 +138,7 @@ impl RunOptions {
             }
             // Before anything starts: the permission for the highest priority, and the memlock limit.
             let top = self
-                .graph
+                .services
                 .all()
                 .iter()
                 .filter_map(|s| s.rt_priority)
@@ -204,7 +185,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     }
 
     // The recorder (this thread) stays off the control path's CPUs.
-    let _pinned = Scheduling::env(&opts.scheduling.other_cpus)
+    let _pinned = Scheduling::env(&opts.graph.scheduling.other_cpus)
         .map(|cpus| pin_thread(&cpus))
         .transpose()?;
     // The recorder's node, and its drain's subscriptions, exist before any publisher, so
@@ -219,7 +200,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
             graph_spec::SUMMARY_READS
         },
         clock: opts.clock(),
-        cpus: Scheduling::env(&opts.scheduling.other_cpus),
+        cpus: Scheduling::env(&opts.graph.scheduling.other_cpus),
     })?;
     let mut sink = Sink::open(opts, &setup, &graph)?;
     // Declared before the services, so it stops after them.
@@ -239,7 +220,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     ));
 
     let mut s = RunSummary::of(opts);
-    let mut timing = hexapod_analysis::profile::Timing::new(opts.dt_s);
+    let mut timing = hexapod_analysis::profile::Timing::new(opts.dt_s());
     let probe = start_stall_probe(opts, &events, &mut timing)?;
     let mut recorder = Loop {
         opts,
@@ -312,13 +293,14 @@ pub(crate) fn start_stall_probe(
     events: &Events,
     timing: &mut hexapod_analysis::profile::Timing,
 ) -> anyhow::Result<Option<StallProbe>> {
-    if !opts.clock().ticks_by_time() || !opts.scheduling.stall_probe {
+    if !opts.clock().ticks_by_time() || !opts.graph.scheduling.stall_probe {
         return Ok(None);
     }
     let probe = ProbeOptions::for_period(
-        Duration::from_secs_f64(opts.dt_s),
-        Scheduling::env(&opts.scheduling.control_cpus),
-        opts.scheduling
+        Duration::from_secs_f64(opts.dt_s()),
+        Scheduling::env(&opts.graph.scheduling.control_cpus),
+        opts.graph
+            .scheduling
             .realtime
             .then_some(graph_spec::STALL_PROBE_RT_PRIORITY),
     );
@@ -340,7 +322,9 @@ pub(crate) fn start_idle_poll(opts: &RunOptions) -> anyhow::Result<Option<IdlePo
     if !opts.clock().ticks_by_time() || !opts.ipc.idle_poll() {
         return Ok(None);
     }
-    Ok(Some(IdlePoller::start(&opts.scheduling.control_cpus)?))
+    Ok(Some(IdlePoller::start(
+        &opts.graph.scheduling.control_cpus,
+    )?))
 }
 
 /// A stall the probe saw: into the live profile, and recorded as an Event stamped with the time

@@ -1,12 +1,14 @@
-//! `hexapod run`: the graph file and the flags resolved into [`RunOptions`], the run, its
-//! summary.
+//! `hexapod run`: the graph file read into its typed configuration, the flags applied over it
+//! ([`RunArgs::apply`]), the run, its summary.
 
 use hexapod_clock::Pace;
 use std::io::IsTerminal as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::Args;
-use hexapod_launcher::graph_config::{GraphConfig, Ipc, Scheduling, bounds, check_dt};
+use hexapod_launcher::graph_config::{
+    FoxgloveConfig, GraphConfig, RecordConfig, RecordMode, bounds, check_dt,
+};
 use hexapod_launcher::recording_file::default_path;
 use hexapod_launcher::run::{RunOptions, run};
 use hexapod_runtime::graph::Wakeup;
@@ -130,32 +132,32 @@ pub struct RunArgs {
 }
 
 impl RunArgs {
-    /// The run's options: each flag, else the graph file's setting, else the default.
+    /// The run's options: the graph file's typed configuration with each flag applied over it
+    /// ([`RunArgs::apply`], the one place a flag meets the file), and this invocation's own.
     fn options(self) -> anyhow::Result<RunOptions> {
-        let graph = match &self.config {
+        let mut graph = match &self.config {
             Some(path) => GraphConfig::load(path)?,
             None => GraphConfig::default(),
         };
-        let limits = self.recording_limits(&graph)?;
-        let ipc = self.ipc(&graph)?;
-        let log_level = self.log_level()?;
+        self.apply(&mut graph)?;
         let services = graph.graph_spec()?;
-        let scenario = scenario_or_demo(self.scenario.clone().or(graph.scenario.clone()))?;
-        let pace = if self.lockstep || graph.lockstep.unwrap_or(false) {
-            Pace::Lockstep
-        } else {
-            Pace::RealTime
-        };
-        let record = self.record.or(graph.record).unwrap_or_else(|| {
-            default_path(
-                &stem(&scenario, "run"),
-                match pace {
-                    Pace::Lockstep => "lockstep",
-                    Pace::RealTime => "realtime",
-                },
-                std::time::SystemTime::now(),
-            )
-        });
+        let ipc = graph.ipc.ipc()?;
+        let log_level = self.log_level()?;
+        let pace = graph.pace();
+        let record = self
+            .record
+            .clone()
+            .or(graph.record.clone())
+            .unwrap_or_else(|| {
+                default_path(
+                    &stem(graph.scenario.as_deref().unwrap_or(Path::new("run")), "run"),
+                    match pace {
+                        Pace::Lockstep => "lockstep",
+                        Pace::RealTime => "realtime",
+                    },
+                    std::time::SystemTime::now(),
+                )
+            });
         let terminal = std::io::stdin().is_terminal() && std::io::stdout().is_terminal();
         if self.console && !terminal {
             anyhow::bail!("--console needs a terminal: stdin and stdout are not one");
@@ -163,18 +165,10 @@ impl RunArgs {
         // The graph file's `console = true` opens it when there is a terminal to open it in.
         let console = self.console
             || (!self.headless && !self.json && terminal && graph.console.unwrap_or(false));
-        let dt_s = check_dt(self.dt.or(graph.tick_hz.map(|hz| 1.0 / hz)).unwrap_or(0.01))
-            .map_err(anyhow::Error::msg)?;
+        let dt_s = graph.dt_s();
         Ok(RunOptions {
-            scenario,
-            pace,
             record: (!self.no_record).then_some(record),
             overwrite: self.overwrite,
-            on_record_error: graph.recording.on_error,
-            split_bytes: limits.split_bytes,
-            split_s: limits.split_s,
-            max_total_bytes: limits.max_total_bytes,
-            snapshot_s: limits.snapshot_s,
             config: self.config.clone(),
             ticks: match self.duration {
                 Some(d) if d.is_finite() && d > 0.0 => Some(((d / dt_s).round() as u64).max(1)),
@@ -189,83 +183,89 @@ impl RunArgs {
                 && pace == Pace::RealTime
                 && self.ticks.is_none()
                 && self.duration.is_none(),
-            dt_s,
             bin_dir: bin_dir()?,
             line_noise_every: self.inject_line_noise,
             missing_servos: self.inject_missing_servo.clone(),
-            stale: graph.link.stale(),
-            device: (!graph.link.simulated()).then(|| graph.link.device.clone()),
-            baud: graph.link.baud,
-            bus: match (graph.link.protocol, &graph.link.robot) {
-                (hexapod_link::LineProtocol::Osu, _) => None,
-                (p, Some(robot)) => Some((p, robot.clone(), graph.link.bus_policy)),
-                (p, None) => anyhow::bail!(
-                    "[link] protocol = {:?} needs [link] robot, the robot's servo map",
-                    p.name()
-                ),
-            },
-            supervision: graph.supervision,
-            prefix: self.prefix,
-            scheduling: Scheduling {
-                realtime: self.rt || graph.scheduling.realtime,
-                ..graph.scheduling
-            },
+            prefix: self.prefix.clone(),
             ipc,
-            operator: self.operator.or(graph.operator),
-            gamepad: self.gamepad || graph.gamepad.unwrap_or(false),
             console,
-            foxglove_network_teleop: self.foxglove_network_teleop
-                || graph.foxglove.as_ref().is_some_and(|f| f.network_teleop),
-            foxglove: self.foxglove.or(graph.foxglove.map(|f| f.bind)),
             log_level,
             view3d: !self.no_3d,
-            graph: services,
+            services,
+            graph,
         })
+    }
+
+    /// The flags over the graph file's settings: a flag given wins, each within its bounds.
+    fn apply(&self, graph: &mut GraphConfig) -> anyhow::Result<()> {
+        graph.scenario = Some(scenario_or_demo(
+            self.scenario.clone().or(graph.scenario.clone()),
+        )?);
+        if self.lockstep {
+            graph.lockstep = Some(true);
+        }
+        if let Some(dt) = self.dt {
+            graph.dt_s = Some(dt);
+            graph.tick_hz = None;
+        }
+        check_dt(graph.dt_s()).map_err(anyhow::Error::msg)?;
+        self.apply_recording(&mut graph.recording)?;
+        if let Some(w) = self.wakeup {
+            graph.ipc.wakeup = Some(w.name().to_owned());
+        }
+        if let Some(us) = self.spin_us {
+            graph.ipc.spin_us = bounds::check("--spin-us", us, bounds::SPIN_US)?;
+        }
+        graph.ipc.idle_poll |= self.idle_poll;
+        graph.scheduling.realtime |= self.rt;
+        if self.operator.is_some() {
+            graph.operator.clone_from(&self.operator);
+        }
+        if self.gamepad {
+            graph.gamepad = Some(true);
+        }
+        if let Some(bind) = &self.foxglove {
+            let network_teleop = graph.foxglove.as_ref().is_some_and(|f| f.network_teleop);
+            graph.foxglove = Some(FoxgloveConfig {
+                bind: bind.clone(),
+                network_teleop,
+            });
+        }
+        if self.foxglove_network_teleop
+            && let Some(f) = graph.foxglove.as_mut()
+        {
+            f.network_teleop = true;
+        }
+        if graph.link.protocol.bus().is_some() && graph.link.robot.is_none() {
+            anyhow::bail!(
+                "[link] protocol = {:?} needs [link] robot, the robot's servo map",
+                graph.link.protocol.name()
+            );
+        }
+        Ok(())
     }
 
     /// The recording's split, budget and flight recorder: a flag overrides the graph file's
-    /// `[recording]`, each within its bounds.
-    fn recording_limits(&self, graph: &GraphConfig) -> anyhow::Result<RecordingLimits> {
-        let flag = |key: &str, v: Option<u64>, b: (u64, u64)| {
-            v.map(|v| bounds::check(key, v, b)).transpose()
-        };
-        let seconds = |key: &str, v: Option<f64>, b: (f64, f64)| {
-            v.map(|v| bounds::check(key, v, b)).transpose()
-        };
-        let r = &graph.recording;
-        let snapshot_default = (self.snapshot
-            || r.mode == hexapod_launcher::graph_config::RecordMode::Snapshot)
-            .then(|| {
-                r.snapshot_s
-                    .unwrap_or(hexapod_launcher::snapshot::DEFAULT_SNAPSHOT_S)
-            });
-        Ok(RecordingLimits {
-            split_bytes: flag("--split-mb", self.split_mb, bounds::SPLIT_MB)?
-                .or(r.split_mb)
-                .map(|mb| mb << 20),
-            split_s: seconds("--split-s", self.split_s, bounds::SPLIT_S)?.or(r.split_s),
-            max_total_bytes: flag("--max-total-mb", self.max_total_mb, bounds::MAX_TOTAL_MB)?
-                .or(r.max_total_mb)
-                .map(|mb| mb << 20),
-            snapshot_s: seconds("--snapshot-s", self.snapshot_s, bounds::SNAPSHOT_S)?
-                .or(snapshot_default),
-        })
+    /// `[recording]`, each within its bounds; `--snapshot-s` implies `--snapshot`.
+    fn apply_recording(&self, r: &mut RecordConfig) -> anyhow::Result<()> {
+        if let Some(mb) = self.split_mb {
+            r.split_mb = Some(bounds::check("--split-mb", mb, bounds::SPLIT_MB)?);
+        }
+        if let Some(s) = self.split_s {
+            r.split_s = Some(bounds::check("--split-s", s, bounds::SPLIT_S)?);
+        }
+        if let Some(mb) = self.max_total_mb {
+            r.max_total_mb = Some(bounds::check("--max-total-mb", mb, bounds::MAX_TOTAL_MB)?);
+        }
+        if let Some(s) = self.snapshot_s {
+            r.snapshot_s = Some(bounds::check("--snapshot-s", s, bounds::SNAPSHOT_S)?);
+        }
+        if self.snapshot || self.snapshot_s.is_some() {
+            r.mode = RecordMode::Snapshot;
+        }
+        Ok(())
     }
 
-    /// The wake-up, spin and idle poller: the flags over the graph file's `[ipc]`.
-    fn ipc(&self, graph: &GraphConfig) -> anyhow::Result<Ipc> {
-        let wakeup = match self.wakeup {
-            Some(w) => w,
-            None => graph.ipc.wakeup()?,
-        };
-        let spin_us = match self.spin_us {
-            Some(us) => bounds::check("--spin-us", us, bounds::SPIN_US)?,
-            None => graph.ipc.spin_us,
-        };
-        Ok(Ipc::new(wakeup, spin_us)?.idle_polled(self.idle_poll || graph.ipc.idle_poll)?)
-    }
-
-    /// The services' log filter: `--log-level`, else `RUST_LOG`, else `info`, checked.
     fn log_level(&self) -> anyhow::Result<String> {
         let level = self
             .log_level
@@ -275,14 +275,6 @@ impl RunArgs {
         hexapod_runtime::log::check_filter(&level)?;
         Ok(level)
     }
-}
-
-/// What `[recording]` and its flags set.
-struct RecordingLimits {
-    split_bytes: Option<u64>,
-    split_s: Option<f64>,
-    max_total_bytes: Option<u64>,
-    snapshot_s: Option<f64>,
 }
 
 /// The scenario given, or the repository's demo, found from the current directory.

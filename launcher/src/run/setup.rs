@@ -29,25 +29,25 @@ pub(crate) struct Setup {
 
 impl Setup {
     pub(crate) fn prepare(opts: &RunOptions) -> anyhow::Result<Setup> {
-        let scenario_text = hexapod_vehicle::config_file::read_text(&opts.scenario)
-            .with_context(|| format!("reading {}", opts.scenario.display()))?;
-        let scenario = hexapod_sim::Scenario::load(&opts.scenario)?;
-        let mut timeline = Timeline::parse(&scenario_text, opts.dt_s)
-            .with_context(|| format!("scenario {}", opts.scenario.display()))?;
+        let scenario_text = hexapod_vehicle::config_file::read_text(opts.scenario())
+            .with_context(|| format!("reading {}", opts.scenario().display()))?;
+        let scenario = hexapod_sim::Scenario::load(opts.scenario())?;
+        let mut timeline = Timeline::parse(&scenario_text, opts.dt_s())
+            .with_context(|| format!("scenario {}", opts.scenario().display()))?;
         if let Some(n) = opts.ticks {
             if n == 0 {
                 bail!("--ticks 0: a run is at least one tick");
             }
             timeline.end_tick = n;
         }
-        if let Some(device) = &opts.device
+        if let Some(device) = opts.graph.device()
             && !Path::new(device).exists()
         {
             anyhow::bail!(
                 "serial device {device}: no such device (the graph file's [link] device)"
             );
         }
-        let base = opts.scenario.parent().unwrap_or(Path::new("."));
+        let base = opts.scenario().parent().unwrap_or(Path::new("."));
         let mut vehicle_path = base.join(&scenario.file.vehicle);
         let mut vehicle_text = hexapod_vehicle::config_file::read_text(&vehicle_path)
             .with_context(|| format!("reading {}", vehicle_path.display()))?;
@@ -77,7 +77,7 @@ impl Setup {
             &vehicle_text,
             &vehicle_path.display().to_string(),
         )?;
-        if let Some((_, robot, _)) = &opts.bus {
+        if let Some((_, robot, _)) = opts.graph.bus() {
             // A servo map is made for one vehicle's joints and limits.
             let map_vehicle = hexapod_dynamixel::ServoMap::vehicle_path(robot)?;
             let theirs = hexapod_vehicle::VehicleConfig::load(&map_vehicle)?;
@@ -88,7 +88,7 @@ impl Setup {
                     robot.display(),
                     theirs.vehicle.name,
                     map_vehicle.display(),
-                    opts.scenario.display()
+                    opts.scenario().display()
                 );
             }
         }
@@ -102,7 +102,8 @@ impl Setup {
             vehicle_override,
             vehicle,
             terrain: opts
-                .device
+                .graph
+                .device()
                 .is_none()
                 .then(|| scenario.simulator.terrain().clone()),
         })

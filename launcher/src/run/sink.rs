@@ -75,12 +75,14 @@ impl Split {
     /// The run's split, if it has one.
     pub(crate) fn of(opts: &RunOptions) -> Option<Split> {
         let ticks = opts
+            .graph
+            .recording
             .split_s
-            .map(|s| ((s / opts.dt_s).round() as u64).max(1));
-        (opts.split_bytes.is_some() || ticks.is_some()).then_some(Split {
-            bytes: opts.split_bytes,
+            .map(|s| ((s / opts.dt_s()).round() as u64).max(1));
+        (opts.graph.recording.split_mb.is_some() || ticks.is_some()).then_some(Split {
+            bytes: opts.graph.recording.split_bytes(),
             ticks,
-            budget_bytes: opts.max_total_bytes,
+            budget_bytes: opts.graph.recording.max_total_bytes(),
         })
     }
 }
@@ -441,7 +443,7 @@ fn open_recording(
         std::fs::create_dir_all(dir)?;
     }
     let mut rec = Recorder::create(path)?;
-    for topic in opts.graph.recorded_topics() {
+    for topic in opts.services.recorded_topics() {
         rec.add(topic)?;
     }
     // The 3D view and the log beside them, and the robot description once at the start of
@@ -474,8 +476,8 @@ fn open_recording(
     }
     let mut meta = BTreeMap::new();
     meta.insert("version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
-    meta.insert("mode".to_owned(), opts.pace.name().to_owned());
-    meta.insert("dt_s".to_owned(), opts.dt_s.to_string());
+    meta.insert("mode".to_owned(), opts.pace().name().to_owned());
+    meta.insert("dt_s".to_owned(), opts.dt_s().to_string());
     meta.insert("end_tick".to_owned(), setup.timeline.end_tick.to_string());
     if Split::of(opts).is_some() {
         meta.insert("part".to_owned(), part.to_string());
@@ -510,21 +512,21 @@ impl<'a> Sink<'a> {
         // only with overwrite); the recorder writes a partial file beside it until the end.
         let claim = match &opts.record {
             // A flight recorder writes snapshots of their own beside the path, not the path.
-            Some(_) if opts.snapshot_s.is_some() => None,
+            Some(_) if opts.graph.recording.snapshot_s().is_some() => None,
             Some(path) => {
-                let mut inputs = vec![opts.scenario.as_path(), setup.vehicle_path.as_path()];
-                inputs.extend(opts.operator.as_deref());
+                let mut inputs = vec![opts.scenario(), setup.vehicle_path.as_path()];
+                inputs.extend(opts.graph.operator.as_deref());
                 inputs.extend(opts.config.as_deref());
                 Some(RecordingFile::claim(path, opts.overwrite, &inputs)?)
             }
             None => None,
         };
         // The vehicle of the 3D view, when recording it.
-        let flight = match (&opts.record, opts.snapshot_s) {
+        let flight = match (&opts.record, opts.graph.recording.snapshot_s()) {
             (Some(path), Some(snapshot_s)) => Some(crate::snapshot::FlightRecorder::new(
                 path,
                 setup.vehicle.clone(),
-                opts.dt_s,
+                opts.dt_s(),
                 snapshot_s,
             )),
             _ => None,
@@ -543,7 +545,7 @@ impl<'a> Sink<'a> {
             split: Split::of(opts).map(|split| (split, opts, setup)),
             part_first_tick: None,
             part_bytes_seen: (0, 0),
-            on_error: opts.on_record_error,
+            on_error: opts.graph.recording.on_error,
             lost: None,
             written: 0,
             // The recorder is part of the loop when inputs make the ticks (`hexapod_link::pace`).
@@ -559,10 +561,10 @@ impl<'a> Sink<'a> {
                     // overflows, every tick it records is drawn too.
                     hexapod_foxglove::View3d::for_recording(
                         vehicle,
-                        opts.device.is_none(),
+                        opts.graph.device().is_none(),
                         hexapod_runtime::graph::SUBSCRIBER_BUFFER,
                     ),
-                    ((1.0 / (opts.dt_s * VIEW_HZ)).round() as u64).max(1),
+                    ((1.0 / (opts.dt_s() * VIEW_HZ)).round() as u64).max(1),
                 )
             }),
             view_seq: 0,
@@ -578,7 +580,7 @@ impl<'a> Sink<'a> {
         opts: &RunOptions,
     ) -> anyhow::Result<()> {
         s.snapshots = self.snapshots();
-        s.snapshot_mode = opts.snapshot_s.is_some();
+        s.snapshot_mode = opts.graph.recording.snapshot_s().is_some();
         s.snapshot_held_peak_bytes = self
             .flight
             .as_ref()
@@ -591,7 +593,7 @@ impl<'a> Sink<'a> {
         if self.lost.is_some() {
             s.messages = self.written;
         }
-        if opts.snapshot_s.is_some() {
+        if opts.graph.recording.snapshot_s().is_some() {
             s.recording = s.snapshots.last().map(|w| w.path.clone());
         }
         if let Some(c) = self.file {

@@ -20,7 +20,12 @@ pub(crate) fn spawn(
     graph: &Graph,
     service_log: &Path,
 ) -> anyhow::Result<Services> {
-    let mut services = Services::new(&opts.bin_dir, &setup.prefix, &opts.scheduling, opts.ipc);
+    let mut services = Services::new(
+        &opts.bin_dir,
+        &setup.prefix,
+        &opts.graph.scheduling,
+        opts.ipc,
+    );
     // The console owns the terminal: what the other services print waits in a file, and is
     // shown once the console has closed.
     if opts.console {
@@ -40,7 +45,7 @@ pub(crate) fn spawn(
     let pty_file = setup.pty_file();
     let start_file = setup.start_file();
     let mut launch = Launch {
-        scenario: &opts.scenario,
+        scenario: opts.scenario(),
         vehicle: &setup.vehicle_path,
         end_tick: if opts.open_end {
             u64::MAX
@@ -51,24 +56,23 @@ pub(crate) fn spawn(
         clock: opts.clock(),
         pty_file: &pty_file,
         start_file: &start_file,
-        device: opts.device.as_deref().unwrap_or_default(),
-        baud: opts.baud,
-        operator: opts.operator.as_deref(),
-        gamepad: opts.gamepad,
+        device: opts.graph.device().unwrap_or_default(),
+        baud: opts.graph.link.baud,
+        operator: opts.graph.operator.as_deref(),
+        gamepad: opts.graph.gamepad.unwrap_or(false),
         line_noise_every: opts.line_noise_every,
-        foxglove: opts.foxglove.as_deref(),
-        foxglove_network_teleop: opts.foxglove_network_teleop,
-        simulated: opts.device.is_none(),
-        bus: opts
-            .bus
-            .as_ref()
-            .map(|(p, r, policy)| (*p, r.as_path(), *policy)),
+        foxglove: opts.graph.foxglove_bind(),
+        foxglove_network_teleop: opts.graph.foxglove_network_teleop(),
+        simulated: opts.graph.device().is_none(),
+        bus: opts.graph.bus(),
         missing_servos: &opts.missing_servos,
-        stale: opts.stale,
+        stale: opts.graph.link.stale(),
     };
-    let specs = opts
-        .graph
-        .running(opts.device.is_none(), opts.console, opts.foxglove.is_some());
+    let specs = opts.services.running(
+        opts.graph.device().is_none(),
+        opts.console,
+        opts.graph.foxglove.is_some(),
+    );
     // The simulator first: the link needs the pseudo-terminal it opens.
     let sim = specs.iter().find(|s| s.task == TaskKind::Sim);
     let pty = match sim {
@@ -84,7 +88,7 @@ pub(crate) fn spawn(
     for spec in specs.iter().filter(|s| s.task != TaskKind::Sim) {
         services.spawn_configured(spec, &launch, &setup.work)?;
     }
-    let barrier = graph_spec::barrier(&specs, &opts.graph.launcher_reads(opts.record.is_some()));
+    let barrier = graph_spec::barrier(&specs, &opts.services.launcher_reads(opts.record.is_some()));
     services.wait_at_barrier(graph, &barrier, Duration::from_secs(20))?;
     std::fs::write(&start_file, "")?;
     Ok(services)

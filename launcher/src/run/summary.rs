@@ -96,7 +96,7 @@ impl RunSummary {
             min_static_margin_m: f64::INFINITY,
             min_esm_m: f64::INFINITY,
             recording: opts.record.clone(),
-            pace: Some(opts.pace),
+            pace: Some(opts.pace()),
             ..RunSummary::default()
         }
     }
@@ -285,7 +285,7 @@ pub(crate) fn summarise(
     timing: &hexapod_analysis::profile::Timing,
     opts: &RunOptions,
 ) {
-    let profile = timing.profile(opts.pace.name());
+    let profile = timing.profile(opts.pace().name());
     let e2e = &profile.stages["feedback_to_joints"];
     s.latency_p50_us = e2e.p50;
     s.latency_p99_us = e2e.p99;
