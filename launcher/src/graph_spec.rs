@@ -347,21 +347,26 @@ impl GraphSpec {
         Ok(GraphSpec { services })
     }
 
-    /// The built-in graph (`configs/graph.toml`).
+    /// The built-in graph (`configs/graph.toml`), read once.
     pub fn built_in() -> GraphSpec {
         #[derive(serde::Deserialize)]
         struct Entries {
             service: Vec<ServiceSpec>,
         }
-        let entries: Result<Entries, _> = toml::from_str(BUILT_IN);
-        // The file is part of the build, and a unit test reads it: never a user's input.
-        #[allow(clippy::expect_used)]
-        GraphSpec::new(
-            entries
-                .expect("configs/graph.toml's [[service]] entries")
-                .service,
-        )
-        .expect("configs/graph.toml's [[service]] entries are a graph")
+        static BUILT_IN_SPEC: std::sync::OnceLock<GraphSpec> = std::sync::OnceLock::new();
+        BUILT_IN_SPEC
+            .get_or_init(|| {
+                let entries: Result<Entries, _> = toml::from_str(BUILT_IN);
+                // The file is part of the build, and a unit test reads it: never a user's input.
+                #[allow(clippy::expect_used)]
+                GraphSpec::new(
+                    entries
+                        .expect("configs/graph.toml's [[service]] entries")
+                        .service,
+                )
+                .expect("configs/graph.toml's [[service]] entries are a graph")
+            })
+            .clone()
     }
 
     /// The service running `task`, if the graph has one.
@@ -398,18 +403,6 @@ impl GraphSpec {
                 LAUNCHER_PUBLISHES.contains(t) || self.services.iter().any(|s| s.publishes(*t))
             })
             .collect()
-    }
-
-    /// What the launcher reads: the summary's topics, and every recorded one when it records.
-    pub fn launcher_reads(&self, recording: bool) -> Vec<AnyTopic> {
-        if recording {
-            self.recorded_topics()
-        } else {
-            topics::ALL
-                .into_iter()
-                .filter(|t| SUMMARY_READS.contains(t))
-                .collect()
-        }
     }
 }
 
@@ -469,6 +462,16 @@ pub const SUMMARY_READS: &[AnyTopic] = &[
     topics::STATUS.erased(),
     topics::TRUTH.erased(),
 ];
+
+/// What the launcher reads (its recorder's drain opens a reader on each): every graph topic
+/// when it records (a topic nobody publishes stays empty), else the summary's alone.
+pub fn launcher_reads(recording: bool) -> &'static [AnyTopic] {
+    if recording {
+        &topics::ALL
+    } else {
+        SUMMARY_READS
+    }
+}
 
 /// The start barrier: for each topic, how many subscriber ports it must have before the first
 /// sample of a lockstep run is published (each is published once): the services' and the
@@ -573,7 +576,7 @@ mod tests {
         // Recorded run without the console: Feedback has the planner, the servo, the input and
         // the recorder; Command the planner and the recorder; Plan the servo, the input (its
         // odometry, for the Vertut assignment) and the recorder.
-        let b = barrier(&g.running(true, false, false), &g.launcher_reads(true));
+        let b = barrier(&g.running(true, false, false), launcher_reads(true));
         assert_eq!(count(&b, topics::FEEDBACK.erased()), 4);
         assert_eq!(count(&b, topics::COMMAND.erased()), 2);
         assert_eq!(count(&b, topics::PLAN.erased()), 3);
@@ -596,7 +599,8 @@ mod tests {
     fn the_recorder_records_every_topic() {
         let g = GraphSpec::built_in();
         assert_eq!(g.recorded_topics(), topics::ALL.to_vec());
-        assert_eq!(g.launcher_reads(false).len(), SUMMARY_READS.len());
+        assert_eq!(launcher_reads(false), SUMMARY_READS);
+        assert_eq!(launcher_reads(true), topics::ALL);
     }
 
     #[test]

@@ -79,7 +79,9 @@ fn replay_in(
     let joints: Sub<Joints> = graph.subscriber(topics::JOINTS)?;
     let feedback_pub = graph.publisher(topics::FEEDBACK)?;
     let command_pub = graph.publisher(topics::COMMAND)?;
-    let mut services = start(&graph, recording, opts, prefix, work)?;
+    let spec = GraphSpec::built_in();
+    let replayed = replayed(&spec)?;
+    let mut services = start(&graph, recording, opts, prefix, work, replayed)?;
 
     let mut rec = open_replay_recording(run, opts)?;
 
@@ -90,8 +92,6 @@ fn replay_in(
         gap: None,
         resumed_after: None,
     };
-    let spec = GraphSpec::built_in();
-    let replayed = replayed(&spec)?;
     let barrier = graph_spec::barrier(&replayed, &OWN);
     let (mut last_plan_seq, mut last_joints_seq) = (0u64, 0u64);
     for recorded in recording.plans() {
@@ -172,6 +172,7 @@ fn start(
     opts: &GraphReplayOptions,
     prefix: &str,
     work: &Path,
+    replayed: [&ServiceSpec; 2],
 ) -> anyhow::Result<Services> {
     let vehicle_path = work.join("vehicle.toml");
     let mut services = Services::new(
@@ -202,8 +203,6 @@ fn start(
         missing_servos: &[],
         stale: Default::default(),
     };
-    let spec = GraphSpec::built_in();
-    let replayed = replayed(&spec)?;
     for s in replayed {
         services.spawn_configured(s, &launch, work)?;
     }

@@ -194,11 +194,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let mut drain = Drain::start(DrainOptions {
         prefix: setup.prefix.clone(),
         wakeup: opts.ipc.wakeup(),
-        reads: if opts.record.is_some() {
-            &topics::ALL
-        } else {
-            graph_spec::SUMMARY_READS
-        },
+        reads: graph_spec::launcher_reads(opts.record.is_some()),
         clock: opts.clock(),
         cpus: Scheduling::env(&opts.graph.scheduling.other_cpus),
     })?;

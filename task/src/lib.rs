@@ -140,22 +140,24 @@ impl Wiring {
 
 /// Whether the tasks of one process (`wirings`) keep to what `declared` gives it.
 pub fn conforms(wirings: &[Wiring], declared: &Declared) -> Result<(), WiringMismatch> {
+    fn outside<'a>(
+        mut ours: impl Iterator<Item = &'a AnyTopic>,
+        theirs: &[String],
+    ) -> Option<&'static str> {
+        ours.find(|t| !theirs.iter().any(|d| d == t.name))
+            .map(|t| t.name)
+    }
     for w in wirings {
-        for (use_, mut ours, theirs) in [
-            (
-                "publishes",
-                Box::new(w.publishes.iter()) as Box<dyn Iterator<Item = &AnyTopic>>,
-                &declared.publishes,
-            ),
-            ("listens to", Box::new(w.listens()), &declared.listens),
-        ] {
-            if let Some(t) = ours.find(|t| !theirs.iter().any(|d| d == t.name)) {
-                return Err(WiringMismatch::Undeclared {
-                    task: w.name,
-                    use_,
-                    topic: t.name,
-                });
-            }
+        let undeclared = |use_, topic| WiringMismatch::Undeclared {
+            task: w.name,
+            use_,
+            topic,
+        };
+        if let Some(t) = outside(w.publishes.iter(), &declared.publishes) {
+            return Err(undeclared("publishes", t));
+        }
+        if let Some(t) = outside(w.listens(), &declared.listens) {
+            return Err(undeclared("listens to", t));
         }
     }
     match declared.listens.iter().find(|d| {

@@ -88,7 +88,7 @@ pub(crate) fn spawn(
     for spec in specs.iter().filter(|s| s.task != TaskKind::Sim) {
         services.spawn_configured(spec, &launch, &setup.work)?;
     }
-    let barrier = graph_spec::barrier(&specs, &opts.services.launcher_reads(opts.record.is_some()));
+    let barrier = graph_spec::barrier(&specs, graph_spec::launcher_reads(opts.record.is_some()));
     services.wait_at_barrier(graph, &barrier, Duration::from_secs(20))?;
     std::fs::write(&start_file, "")?;
     Ok(services)
