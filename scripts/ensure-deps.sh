@@ -5,12 +5,14 @@ set -euo pipefail
 # fonts-dejavu-core: the font of the rendered figures (hexapod esm --plot OUT.png).
 # tmux: the console test drives the operator console in a tmux pane.
 # time: GNU time measures the peak memory of the recording tools (launcher/tests/bounded_memory.rs).
+# iproute2, nftables: the station test stands two computers in network namespaces and breaks the
+# link between them (launcher/tests/station.rs).
 # Usage: ensure-deps.sh [run|test]: `run`, what building and running the stack needs (the
 # gamepad's and the serial port's libudev); `test` (the default), that and what the tests need.
 mode=${1:-test}
 packages=(libudev-dev pkg-config)
 if [ "$mode" = test ]; then
-  packages+=(fonts-dejavu-core tmux time)
+  packages+=(fonts-dejavu-core tmux time iproute2 nftables)
 fi
 missing=()
 for p in "${packages[@]}"; do

@@ -18,6 +18,12 @@ pub const SNAPSHOT: char = 'R';
 /// The key that switches to the next joystick assignment.
 pub const NEXT_ASSIGNMENT: char = 'J';
 
+/// Whether `code` is a key the console can send: a printable character (a letter, a digit,
+/// a sign, an arrow), not a control code and not a number that is no character.
+pub fn is_key(code: u32) -> bool {
+    char::from_u32(code).is_some_and(|c| !c.is_control())
+}
+
 /// Why the next joystick assignment is refused now, if it is, for the operator (the input
 /// service refuses it, the console says why). The assignments are Dual Tripod's: the key table
 /// says D. And a new one takes the stick over only while it is centred: switched under a held

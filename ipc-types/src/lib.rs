@@ -53,7 +53,7 @@ macro_rules! stamped {
 }
 
 stamped!(
-    Command, Feedback, Plan, Joints, Key, Event, Status, Truth, Teleop
+    Command, Feedback, Plan, Joints, Key, Event, Status, Truth, Teleop, Remote, Link
 );
 
 /// The services of the graph, as `Stamp::source` and in events and status.
@@ -76,6 +76,8 @@ pub enum Source {
     Display = 6,
     /// The Foxglove live view.
     Foxglove = 7,
+    /// The bridge to the operator station on another computer.
+    Bridge = 8,
 }
 
 impl Driver {
@@ -92,13 +94,14 @@ impl Driver {
             Driver::Keys => "keys",
             Driver::Gamepad => "gamepad",
             Driver::Teleop => "foxglove teleop",
+            Driver::Remote => "station",
         }
     }
 }
 
 impl Source {
     /// Every source, by code.
-    pub const ALL: [Source; 8] = [
+    pub const ALL: [Source; 9] = [
         Source::Launcher,
         Source::Input,
         Source::Planner,
@@ -107,5 +110,6 @@ impl Source {
         Source::Sim,
         Source::Display,
         Source::Foxglove,
+        Source::Bridge,
     ];
 }

@@ -45,6 +45,67 @@ ros_message! {
 }
 
 ros_message! {
+    /// The remote operator's input as it arrived from a station on another computer (the
+    /// robot's bridge -> input): the stick and deadman as held there, and the station's newest
+    /// keys. Sent at a steady rate whether or not anything changed: its arrival is the link's
+    /// heartbeat, and the input halts the vehicle when it stops (`LINK LOST`).
+    Remote = "hexapod_msgs/Remote" {
+        /// Header (`tick`: the newest Feedback tick the robot's bridge had seen on arrival;
+        /// `t_pub_ns`: the arrival).
+        stamp: Stamp,
+        /// The station's sample counter.
+        station_seq: u64,
+        /// CLOCK_MONOTONIC on the station when it was sent, ns (timing only).
+        station_sent_ns: u64,
+        /// The stick as held (lateral + right, fore/aft + forward, twist + CCW), each in [-1, 1].
+        stick: [f64; 3],
+        /// The deadman: 1 held, 0 released.
+        deadman: u8,
+        /// Whether the station has a gamepad (0: its keys alone drive).
+        pad_connected: u8,
+        /// How many of `keys` are filled (up to 8).
+        key_count: u8,
+        /// The station's newest keys (console keys and pad buttons as key codes), oldest first:
+        /// every sample repeats them, so a key in a lost sample still arrives in the next.
+        keys: [u32; 8],
+        /// The number of the newest key in `keys` (the station's key counter, from 1; 0: none
+        /// yet): the input acts on each key once.
+        newest_key: u64,
+    }
+}
+
+ros_message! {
+    /// The state of the link to the other computer, as one bridge sees it (published by each
+    /// side's bridge, a few times a second and on every change; recorded on the robot).
+    Link = "hexapod_msgs/Link" {
+        /// Header.
+        stamp: Stamp,
+        /// 1 while the other side answers (its liveliness token is there and its samples come).
+        connected: u8,
+        /// Which side this is: 1 the robot, 2 the station.
+        side: u8,
+        /// The newest round trip, ns (a station's sample echoed back by the robot; 0 unknown).
+        round_trip_ns: u64,
+        /// The age of the newest sample from the other side, ns.
+        newest_age_ns: u64,
+        /// Samples sent to the other side.
+        sent: u64,
+        /// Samples received from it and passed on.
+        received: u64,
+        /// Samples dropped on arrival as malformed (length, version, a non-finite number, a
+        /// value out of range): never acted on.
+        dropped_malformed: u64,
+        /// Samples dropped on arrival as late (older than one already passed on).
+        dropped_late: u64,
+        /// The robot's echo of the newest station sample it received (the station's
+        /// `station_sent_ns`), from which the station measures the round trip.
+        echo_station_sent_ns: u64,
+        /// The other side's name, NUL-padded.
+        peer: [u8; 32],
+    }
+}
+
+ros_message! {
     /// The operator's command for one tick (published by `input`).
     Command = "hexapod_msgs/Command" {
         /// Header.

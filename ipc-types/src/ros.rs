@@ -20,6 +20,9 @@ pub trait RosField: Sized + Copy {
     /// Appends it as JSON (numbers in shortest round-trip form), for tests and tools that
     /// compare decoded recordings with the values that were sent.
     fn json(&self, out: &mut String);
+    /// Whether every number in it is finite (no NaN, no infinity): what a sample that crossed a
+    /// network must be before anything acts on it.
+    fn finite(&self) -> bool;
 }
 
 macro_rules! primitive {
@@ -27,6 +30,8 @@ macro_rules! primitive {
         impl RosField for $t {
             fn zero() -> Self { 0 as $t }
             fn json(&self, out: &mut String) { out.push_str(&self.to_string()) }
+            #[allow(clippy::cast_lossless, clippy::unnecessary_cast)]
+            fn finite(&self) -> bool { (*self as f64).is_finite() }
             fn ros_type() -> String { $name.to_owned() }
             fn write(&self, w: &mut CdrWriter) { w.put(core::mem::size_of::<$t>(), &self.to_le_bytes()) }
             fn read(r: &mut CdrReader) -> Result<Self, CdrError> {
@@ -57,6 +62,9 @@ impl<T: RosField, const N: usize> RosField for [T; N] {
     }
     fn dependencies(out: &mut Vec<(&'static str, String)>) {
         T::dependencies(out)
+    }
+    fn finite(&self) -> bool {
+        self.iter().all(RosField::finite)
     }
     fn json(&self, out: &mut String) {
         out.push('[');
@@ -173,6 +181,9 @@ macro_rules! ros_message {
             }
             fn read(r: &mut $crate::cdr::CdrReader) -> Result<Self, $crate::cdr::CdrError> {
                 Ok($name { $($field: <$ty as $crate::ros::RosField>::read(r)?,)* })
+            }
+            fn finite(&self) -> bool {
+                true $(&& <$ty as $crate::ros::RosField>::finite(&self.$field))*
             }
             fn json(&self, out: &mut String) {
                 out.push('{');

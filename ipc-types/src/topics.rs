@@ -8,7 +8,7 @@
 use core::marker::PhantomData;
 
 use crate::ros::RosMessage;
-use crate::{Command, Event, Feedback, Joints, Key, Plan, Status, Teleop, Truth};
+use crate::{Command, Event, Feedback, Joints, Key, Link, Plan, Remote, Status, Teleop, Truth};
 
 /// A topic carrying messages of type `T`.
 pub struct Topic<T> {
@@ -81,6 +81,10 @@ pub const STATUS: Topic<Status> = Topic::new("status", "/status");
 pub const TRUTH: Topic<Truth> = Topic::new("truth", "/truth");
 /// A Foxglove Teleop panel's velocity (foxglove -> input).
 pub const TELEOP: Topic<Teleop> = Topic::new("teleop", "/teleop");
+/// The remote operator's input as it arrived from the station (bridge -> input).
+pub const REMOTE: Topic<Remote> = Topic::new("remote", "/remote");
+/// The link to the other computer, as this side's bridge sees it.
+pub const LINK: Topic<Link> = Topic::new("link", "/link");
 
 /// Lockstep's pace-maker: the launcher's progress, a Status whose tick is the newest tick whose
 /// Joints it has drained (and recorded). In lockstep the link holds a tick's drives while the
@@ -131,7 +135,7 @@ impl<T: RosMessage> Topic<T> {
 }
 
 /// Every topic, in recording order.
-pub const ALL: [AnyTopic; 9] = [
+pub const ALL: [AnyTopic; 11] = [
     COMMAND.erased(),
     FEEDBACK.erased(),
     PLAN.erased(),
@@ -141,6 +145,8 @@ pub const ALL: [AnyTopic; 9] = [
     STATUS.erased(),
     TRUTH.erased(),
     TELEOP.erased(),
+    REMOTE.erased(),
+    LINK.erased(),
 ];
 
 /// The graph topic a recorded channel carries: `/plan` (and `plan`, as recordings before the ROS 2

@@ -153,6 +153,21 @@ wire_enum! {
         /// A servo bus's torque went on (value 1: the servos hold their goals) or off (value 0:
         /// the watchdog, no Joints), for the console to say.
         Torque = 20,
+        /// The remote operator's input is older than its deadline: the vehicle is halted
+        /// (value: the age, ms). It stays halted until the operator re-arms it.
+        LinkLost = 21,
+        /// The remote operator's input comes again after a loss; the vehicle stays halted
+        /// until it is re-armed (value: how long it was lost, ms).
+        LinkReturned = 22,
+        /// The remote operator re-armed the vehicle (a mode key, or the deadman pressed
+        /// again): its input drives again.
+        LinkRearmed = 23,
+        /// The bridge's peer on the other computer connected (value 1) or went (value 0);
+        /// text: its name.
+        LinkPeer = 24,
+        /// The robot's bridge listens without credentials, as the user asked (`--insecure`);
+        /// text: the address.
+        LinkInsecure = 25,
     }
 }
 
@@ -211,6 +226,9 @@ impl StampFlags {
     /// Feedback: the link has had no answer from the vehicle for the stale limit, and this
     /// Feedback repeats its last reading. The planner makes no new motion on it.
     pub const STALE: StampFlags = StampFlags(4);
+    /// Command: the remote operator's input is lost (older than its deadline) or not yet
+    /// re-armed; the command is Halt with the stick centred (`LINK LOST` on the console).
+    pub const LINK_LOST: StampFlags = StampFlags(8);
 
     /// Both sets of bits.
     pub const fn with(self, other: StampFlags) -> StampFlags {
@@ -237,6 +255,8 @@ wire_enum! {
         Gamepad = 3,
         /// A Foxglove Teleop panel (`/cmd_vel`), while its messages keep coming.
         Teleop = 4,
+        /// The operator station on another computer, through the bridge (`Remote`).
+        Remote = 5,
     }
 }
 

@@ -224,7 +224,7 @@ fn schemas_are_ros2msg_with_their_dependencies() {
         "uint64 tick\nuint64 seq\nuint64 t_pub_ns\nuint32 source\nuint32 flags\n"
     );
     // Every topic names its schema.
-    assert_eq!(topics::ALL.len(), 9);
+    assert_eq!(topics::ALL.len(), 11);
     assert!(topics::ALL.iter().all(
         |t| t.schema_name.starts_with("hexapod_msgs/") && (t.schema)().contains("Stamp stamp")
     ));

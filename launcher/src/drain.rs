@@ -92,6 +92,8 @@ impl DrainTask {
         take!(topics::EVENT, Event);
         take!(topics::STATUS, Status);
         take!(topics::TRUTH, Truth);
+        take!(topics::REMOTE, Remote);
+        take!(topics::LINK, Link);
         Ok(n)
     }
 }

@@ -543,6 +543,9 @@ pub struct GraphConfig {
     /// `[foxglove]`: serve the live view to Foxglove.
     #[serde(default)]
     pub foxglove: Option<FoxgloveConfig>,
+    /// `[bridge]`: listen for an operator station on another computer.
+    #[serde(default)]
+    pub bridge: Option<BridgeSection>,
     /// `[[service]]`: the graph's services, in start order (none: the built-in graph's).
     #[serde(default)]
     pub service: Vec<crate::graph_spec::ServiceSpec>,
@@ -559,6 +562,32 @@ pub struct FoxgloveConfig {
     /// who reaches the port may then drive the robot. Off by default.
     #[serde(default)]
     pub network_teleop: bool,
+}
+
+/// `[bridge]`: the robot's side of the link to an operator station on another computer
+/// (`hexapod station`); the bridge runs when `listen` is given.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BridgeSection {
+    /// Where to listen, `tcp/HOST:PORT` (what `--listen` sets).
+    #[serde(default)]
+    pub listen: Option<String>,
+    /// The robot's name, which a station picks it by (default: the vehicle's file name).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// The credentials file: `user:password` lines, the peers the robot accepts.
+    #[serde(default)]
+    pub credentials: Option<PathBuf>,
+    /// Listen off this machine without credentials (said in the recording).
+    #[serde(default)]
+    pub insecure: bool,
+    /// The network's lease, ms (a silent peer is gone after it).
+    #[serde(default)]
+    pub lease_ms: Option<u64>,
+    /// `[[bridge.topic]]`: what crosses, which way, how often (default: the console's topics
+    /// to the station, the operator's input to the robot).
+    #[serde(default)]
+    pub topic: Vec<hexapod_bridge::config::CrossingRow>,
 }
 
 fn default_foxglove_bind() -> String {
@@ -610,6 +639,12 @@ impl GraphConfig {
         c.record = c.record.map(|p| tidy(&base.join(p)));
         c.operator = c.operator.map(|p| tidy(&base.join(p)));
         c.link.robot = c.link.robot.map(|p| tidy(&base.join(p)));
+        if let Some(b) = c.bridge.as_mut() {
+            b.credentials = b.credentials.take().map(|p| tidy(&base.join(p)));
+        }
+        if let Err(e) = c.bridge_config() {
+            anyhow::bail!("graph file {}: [bridge]: {e}", path.display());
+        }
         Ok(c)
     }
 }
@@ -663,6 +698,43 @@ impl GraphConfig {
     /// The Foxglove view takes teleop even when it serves off this machine.
     pub fn foxglove_network_teleop(&self) -> bool {
         self.foxglove.as_ref().is_some_and(|f| f.network_teleop)
+    }
+
+    /// The robot's bridge, when it listens for a station: checked (a table row that may not
+    /// cross, listening off this machine without credentials, a lockstep run).
+    pub fn bridge_config(&self) -> anyhow::Result<Option<hexapod_bridge::BridgeConfig>> {
+        let Some(b) = &self.bridge else {
+            return Ok(None);
+        };
+        let Some(listen) = &b.listen else {
+            return Ok(None);
+        };
+        anyhow::ensure!(
+            self.pace() == hexapod_clock::Pace::RealTime,
+            "a robot that listens for a station (--listen, [bridge] listen) runs in real time: the remote input's deadline is a time"
+        );
+        let name = b.name.clone().unwrap_or_else(|| "hexapod".to_owned());
+        let c = hexapod_bridge::BridgeConfig {
+            side: hexapod_bridge::Side::Robot,
+            robot: name.clone(),
+            name,
+            endpoints: vec![listen.clone()],
+            credentials: b.credentials.clone(),
+            insecure: b.insecure,
+            table: if b.topic.is_empty() {
+                hexapod_bridge::config::default_table()
+            } else {
+                b.topic.clone()
+            },
+            lease_ms: b.lease_ms.unwrap_or(1000),
+            deadline_s: 0.2,
+            operator: None,
+            gamepad: false,
+            script: None,
+            contact_timeout_s: 15.0,
+        };
+        c.check()?;
+        Ok(Some(c))
     }
 
     /// The graph its `[[service]]` entries make (none: the built-in graph).

@@ -46,6 +46,8 @@ pub enum TaskKind {
     Display,
     /// The Foxglove view (`hexapod_foxglove::config::ViewConfig`).
     Foxglove,
+    /// The bridge to an operator station on another computer (`hexapod_bridge::BridgeConfig`).
+    Bridge,
 }
 
 impl TaskKind {
@@ -59,6 +61,7 @@ impl TaskKind {
             TaskKind::Input => "input",
             TaskKind::Display => "display",
             TaskKind::Foxglove => "foxglove",
+            TaskKind::Bridge => "bridge",
         }
     }
 
@@ -72,6 +75,7 @@ impl TaskKind {
             TaskKind::Input => "hexapod-input",
             TaskKind::Display => "hexapod-display",
             TaskKind::Foxglove => "hexapod-foxglove",
+            TaskKind::Bridge => "hexapod-bridge",
         }
     }
 
@@ -85,6 +89,7 @@ impl TaskKind {
             TaskKind::Input => Source::Input,
             TaskKind::Display => Source::Display,
             TaskKind::Foxglove => Source::Foxglove,
+            TaskKind::Bridge => Source::Bridge,
         }
     }
 
@@ -104,6 +109,7 @@ impl TaskKind {
                 operator: l.operator.map(Path::to_path_buf),
                 gamepad: l.gamepad,
                 end_tick: Some(l.end_tick),
+                remote: l.bridge.is_some(),
             }),
             TaskKind::Display => toml::Value::try_from(hexapod_display::task::DisplayConfig::new(
                 vehicle,
@@ -119,6 +125,12 @@ impl TaskKind {
                 scenario: l.simulated.then(|| l.scenario.to_path_buf()),
                 network_teleop: l.foxglove_network_teleop,
             }),
+            TaskKind::Bridge => match l.bridge {
+                Some(b) => toml::Value::try_from(b),
+                None => Err(serde::ser::Error::custom(
+                    "the bridge runs only when the robot listens for a station",
+                )),
+            },
         }
     }
 }
@@ -182,6 +194,8 @@ pub enum When {
     Console,
     /// When the Foxglove view is asked for.
     Foxglove,
+    /// When the robot listens for an operator station (`--listen`, `[bridge] listen`).
+    Bridge,
 }
 
 /// One service of the graph: a `[[service]]` entry of the graph file.
@@ -229,16 +243,20 @@ impl ServiceSpec {
         self.publishes.iter().any(|t| t == topic.name)
     }
 
+    /// The ports its entry declares, for its process to be checked against.
+    pub fn declared(&self) -> Declared {
+        Declared {
+            publishes: self.publishes.clone(),
+            listens: self.listens.clone(),
+        }
+    }
+
     /// Its service file for the run `l`: the run's clock, its declared ports and its task's
     /// section.
     pub fn file_text(&self, l: &Launch<'_>) -> Result<String, toml::ser::Error> {
-        let ports = Declared {
-            publishes: self.publishes.clone(),
-            listens: self.listens.clone(),
-        };
         hexapod_runtime::service_file::write_text(
             &l.clock,
-            &ports,
+            &self.declared(),
             self.task.name(),
             &self.task.config(l)?,
         )
@@ -316,6 +334,7 @@ impl GraphSpec {
                 TaskKind::Sim => When::Simulated,
                 TaskKind::Display => When::Console,
                 TaskKind::Foxglove => When::Foxglove,
+                TaskKind::Bridge => When::Bridge,
                 _ => When::Always,
             };
             if s.when != needs {
@@ -381,7 +400,13 @@ impl GraphSpec {
 
     /// The services of a run, in start order (the simulator first: it opens the line the link
     /// needs; the console last). Stopped in reverse.
-    pub fn running(&self, simulated: bool, console: bool, foxglove: bool) -> Vec<&ServiceSpec> {
+    pub fn running(
+        &self,
+        simulated: bool,
+        console: bool,
+        foxglove: bool,
+        bridge: bool,
+    ) -> Vec<&ServiceSpec> {
         self.services
             .iter()
             .filter(|s| match s.when {
@@ -389,6 +414,7 @@ impl GraphSpec {
                 When::Simulated => simulated,
                 When::Console => console,
                 When::Foxglove => foxglove,
+                When::Bridge => bridge,
             })
             .collect()
     }
@@ -445,6 +471,8 @@ pub struct Launch<'a> {
     pub missing_servos: &'a [u8],
     /// On a servo bus: when its Feedback is stale, and when its drives go off.
     pub stale: crate::graph_config::StaleLimits,
+    /// The robot's bridge to an operator station, when it listens for one.
+    pub bridge: Option<&'a hexapod_bridge::BridgeConfig>,
 }
 
 /// The SCHED_FIFO priority of the launcher's machine-stall probe in real-time mode: above every
@@ -501,7 +529,7 @@ pub fn subscriber_count(graph: &Graph, topic: AnyTopic) -> Result<usize, GraphEr
         };
     }
     typed!(
-        COMMAND, FEEDBACK, PLAN, JOINTS, KEY, EVENT, STATUS, TRUTH, TELEOP
+        COMMAND, FEEDBACK, PLAN, JOINTS, KEY, EVENT, STATUS, TRUTH, TELEOP, REMOTE, LINK
     );
     Ok(0)
 }
@@ -576,20 +604,23 @@ mod tests {
         // Recorded run without the console: Feedback has the planner, the servo, the input and
         // the recorder; Command the planner and the recorder; Plan the servo, the input (its
         // odometry, for the Vertut assignment) and the recorder.
-        let b = barrier(&g.running(true, false, false), launcher_reads(true));
+        let b = barrier(&g.running(true, false, false, false), launcher_reads(true));
         assert_eq!(count(&b, topics::FEEDBACK.erased()), 4);
         assert_eq!(count(&b, topics::COMMAND.erased()), 2);
         assert_eq!(count(&b, topics::PLAN.erased()), 3);
         assert_eq!(count(&b, topics::JOINTS.erased()), 2);
         // Unrecorded, Command has only the planner.
-        let b = barrier(&g.running(true, false, false), SUMMARY_READS);
+        let b = barrier(&g.running(true, false, false, false), SUMMARY_READS);
         assert_eq!(count(&b, topics::COMMAND.erased()), 1);
         // The console reads five topics more; the Foxglove view is not waited for.
-        let b = barrier(&g.running(true, true, true), SUMMARY_READS);
+        let b = barrier(&g.running(true, true, true, false), SUMMARY_READS);
         assert_eq!(count(&b, topics::FEEDBACK.erased()), 5);
-        assert_eq!(b, barrier(&g.running(true, true, false), SUMMARY_READS));
+        assert_eq!(
+            b,
+            barrier(&g.running(true, true, false, false), SUMMARY_READS)
+        );
         assert!(
-            g.running(false, false, false)
+            g.running(false, false, false, false)
                 .iter()
                 .all(|s| s.task != TaskKind::Sim)
         );
@@ -672,6 +703,7 @@ mod tests {
             bus: None,
             missing_servos: &[],
             stale: Default::default(),
+            bridge: None,
         };
         let view: Service<hexapod_foxglove::config::ViewConfig> =
             read_back(spec(TaskKind::Foxglove), &l);

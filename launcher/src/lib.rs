@@ -30,5 +30,6 @@ pub mod run;
 pub mod service_log;
 pub mod servos;
 pub mod snapshot;
+pub mod station;
 pub mod supervisor;
 pub mod work_dir;

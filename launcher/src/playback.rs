@@ -58,6 +58,8 @@ struct Publishers {
     status: Pub<Status>,
     truth: Pub<Truth>,
     teleop: Pub<hexapod_ipc_types::Teleop>,
+    remote: Pub<hexapod_ipc_types::Remote>,
+    link: Pub<hexapod_ipc_types::Link>,
 }
 
 /// The slowest playback, times the recorded pace (a 90 s run then takes a day).
@@ -204,6 +206,8 @@ pub fn play(
         status: graph.publisher(topics::STATUS)?,
         truth: graph.publisher(topics::TRUTH)?,
         teleop: graph.publisher(topics::TELEOP)?,
+        remote: graph.publisher(topics::REMOTE)?,
+        link: graph.publisher(topics::LINK)?,
     };
     let first = chosen.iter().map(|(t, _)| *t).min().unwrap_or(0);
     let last = chosen.iter().map(|(t, _)| *t).max().unwrap_or(0);
@@ -252,6 +256,8 @@ fn publish(p: &Publishers, sample: &Sample) -> anyhow::Result<()> {
         Sample::Status(m) => p.status.send(m)?,
         Sample::Truth(m) => p.truth.send(m)?,
         Sample::Teleop(m) => p.teleop.send(m)?,
+        Sample::Remote(m) => p.remote.send(m)?,
+        Sample::Link(m) => p.link.send(m)?,
     }
     Ok(())
 }

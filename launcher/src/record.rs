@@ -140,6 +140,8 @@ fn one(
         Sample::Event(m) => out.record(topics::EVENT, m),
         Sample::Status(m) => out.record(topics::STATUS, m),
         Sample::Truth(m) => out.record(topics::TRUTH, m),
+        Sample::Remote(m) => out.record(topics::REMOTE, m),
+        Sample::Link(m) => out.record(topics::LINK, m),
     }?;
     note(&sample, seen, sink, s, timing);
     // The plan (TIPPED) or the truth that first says the vehicle tipped over: said once.
@@ -216,7 +218,7 @@ fn note(
                 seen.taken_over = true;
             }
         }
-        Sample::Key(_) | Sample::Teleop(_) => {}
+        Sample::Key(_) | Sample::Teleop(_) | Sample::Remote(_) | Sample::Link(_) => {}
         Sample::Feedback(m) => {
             sink.view(|v| v.feedback(m));
             timing.feedback(&m);

@@ -202,6 +202,7 @@ fn start(
         bus: None,
         missing_servos: &[],
         stale: Default::default(),
+        bridge: None,
     };
     for s in replayed {
         services.spawn_configured(s, &launch, work)?;

@@ -32,6 +32,8 @@ fn shifted(sample: &Sample, by: u64) -> (&'static str, Vec<u8>) {
         Sample::Status(m) => (t::STATUS.name(), at(m, |m| &mut m.stamp, by)),
         Sample::Truth(m) => (t::TRUTH.name(), at(m, |m| &mut m.stamp, by)),
         Sample::Teleop(m) => (t::TELEOP.name(), at(m, |m| &mut m.stamp, by)),
+        Sample::Remote(m) => (t::REMOTE.name(), at(m, |m| &mut m.stamp, by)),
+        Sample::Link(m) => (t::LINK.name(), at(m, |m| &mut m.stamp, by)),
     }
 }
 

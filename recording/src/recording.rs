@@ -8,7 +8,7 @@ use std::path::Path;
 use hexapod_ipc_types::cdr::CdrError;
 use hexapod_ipc_types::topics;
 use hexapod_ipc_types::{
-    Command, Event, Feedback, Joints, Key, Plan, RosMessage, Status, Teleop, Truth,
+    Command, Event, Feedback, Joints, Key, Link, Plan, Remote, RosMessage, Status, Teleop, Truth,
 };
 
 /// Why a recording cannot be used.
@@ -128,6 +128,10 @@ pub enum Sample {
     Truth(Truth),
     /// `teleop`.
     Teleop(Teleop),
+    /// `remote`.
+    Remote(Remote),
+    /// `link`.
+    Link(Link),
 }
 
 impl Sample {
@@ -144,6 +148,8 @@ impl Sample {
             Sample::Status(m) => (topics::STATUS.name(), &m.stamp),
             Sample::Truth(m) => (topics::TRUTH.name(), &m.stamp),
             Sample::Teleop(m) => (topics::TELEOP.name(), &m.stamp),
+            Sample::Remote(m) => (topics::REMOTE.name(), &m.stamp),
+            Sample::Link(m) => (topics::LINK.name(), &m.stamp),
         }
     }
 }
@@ -337,6 +343,10 @@ pub(crate) fn decode_sample(
         t if t == topics::TELEOP.name() => {
             Sample::Teleop(decode::<Teleop>(data, older).map_err(bad)?)
         }
+        t if t == topics::REMOTE.name() => {
+            Sample::Remote(decode::<Remote>(data, older).map_err(bad)?)
+        }
+        t if t == topics::LINK.name() => Sample::Link(decode::<Link>(data, older).map_err(bad)?),
         _ => return Ok(None),
     }))
 }
@@ -501,6 +511,8 @@ pub(crate) fn older_schema(topic: &str, schema: &str) -> bool {
         t if t == topics::STATUS.name() => Status::is_older_definition(schema),
         t if t == topics::TRUTH.name() => Truth::is_older_definition(schema),
         t if t == topics::TELEOP.name() => Teleop::is_older_definition(schema),
+        t if t == topics::REMOTE.name() => Remote::is_older_definition(schema),
+        t if t == topics::LINK.name() => Link::is_older_definition(schema),
         _ => false,
     }
 }

@@ -248,6 +248,10 @@ macro_rules! by_name {
             $open!(topics::TRUTH)
         } else if name == topics::TELEOP.name() {
             $open!(topics::TELEOP)
+        } else if name == topics::REMOTE.name() {
+            $open!(topics::REMOTE)
+        } else if name == topics::LINK.name() {
+            $open!(topics::LINK)
         } else if name == topics::RECORDED.name() {
             $open!(topics::RECORDED)
         } else {

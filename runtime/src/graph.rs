@@ -173,8 +173,9 @@ pub(crate) const HISTORY: usize = 16;
 /// Samples a subscriber can hold: enough for the recorder to fall a few hundred ticks behind.
 pub const SUBSCRIBER_BUFFER: usize = 1024;
 
-/// Publishers a topic may have (one, and a restarted one while the old is cleaned up).
-pub(crate) const MAX_PUBLISHERS: usize = 2;
+/// Publishers a topic may have: one, and a restarted one while the old is cleaned up; events
+/// have several (the launcher, the link, the input, the bridge), each of which may restart.
+pub(crate) const MAX_PUBLISHERS: usize = 8;
 
 /// Subscribers a topic may have.
 pub(crate) const MAX_SUBSCRIBERS: usize = 8;

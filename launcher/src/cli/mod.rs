@@ -41,6 +41,7 @@ mod replay;
 mod run;
 mod servos;
 mod snapshot;
+mod station;
 mod urdf;
 
 #[derive(Parser)]
@@ -92,6 +93,9 @@ enum Command {
     Servos(servos::ServosArgs),
     /// Ask a running flight recorder (`hexapod run --snapshot`) for a snapshot of its last seconds.
     Snapshot(snapshot::SnapshotArgs),
+    /// Drive a robot from another computer: the console and a gamepad here, its graph there
+    /// (`hexapod run --listen`).
+    Station(station::StationArgs),
 }
 
 impl Cli {
@@ -115,6 +119,7 @@ impl Cli {
             Command::Export(a) => export::execute(a),
             Command::Snapshot(a) => snapshot::execute(a),
             Command::Servos(a) => servos::execute(a),
+            Command::Station(a) => station::execute(a),
         }
     }
 }

@@ -70,6 +70,22 @@ pub struct RunArgs {
     /// (`[foxglove] network_teleop`): anyone who reaches the port may drive the robot.
     #[arg(long)]
     foxglove_network_teleop: bool,
+    /// Listen for an operator station on another computer (`hexapod station --connect`), at
+    /// tcp/HOST:PORT (also `[bridge] listen`). Off this machine it needs --credentials (or
+    /// --insecure).
+    #[arg(long, value_name = "tcp/HOST:PORT")]
+    listen: Option<String>,
+    /// The credentials file for --listen: `user:password` lines, the stations it accepts.
+    #[arg(long, value_name = "FILE")]
+    credentials: Option<PathBuf>,
+    /// Listen off this machine without credentials: anyone who reaches the port may drive the
+    /// robot (said in the recording).
+    #[arg(long)]
+    insecure: bool,
+    /// The robot's name, which a station picks it by (`hexapod station --robot`; default
+    /// hexapod).
+    #[arg(long, value_name = "NAME")]
+    robot_name: Option<String>,
     /// The services' log filter (`info`, `warn`, `hexapod_planner=debug,info`, ...; default:
     /// `RUST_LOG`, else info).
     #[arg(long, value_name = "FILTER")]
@@ -236,6 +252,24 @@ impl RunArgs {
         {
             f.network_teleop = true;
         }
+        if self.listen.is_some()
+            || self.credentials.is_some()
+            || self.insecure
+            || self.robot_name.is_some()
+        {
+            let b = graph.bridge.get_or_insert_with(Default::default);
+            if self.listen.is_some() {
+                b.listen.clone_from(&self.listen);
+            }
+            if self.credentials.is_some() {
+                b.credentials.clone_from(&self.credentials);
+            }
+            if self.robot_name.is_some() {
+                b.name.clone_from(&self.robot_name);
+            }
+            b.insecure |= self.insecure;
+        }
+        graph.bridge_config()?;
         if graph.link.protocol.bus().is_some() && graph.link.robot.is_none() {
             anyhow::bail!(
                 "[link] protocol = {:?} needs [link] robot, the robot's servo map",

@@ -42,6 +42,7 @@ pub(crate) fn spawn(
     };
     services.logs = Some(crate::service_log::Collector::new(echo));
     services.log_level.clone_from(&opts.log_level);
+    let bridge = opts.graph.bridge_config()?;
     let pty_file = setup.pty_file();
     let start_file = setup.start_file();
     let mut launch = Launch {
@@ -67,11 +68,13 @@ pub(crate) fn spawn(
         bus: opts.graph.bus(),
         missing_servos: &opts.missing_servos,
         stale: opts.graph.link.stale(),
+        bridge: bridge.as_ref(),
     };
     let specs = opts.services.running(
         opts.graph.device().is_none(),
         opts.console,
         opts.graph.foxglove.is_some(),
+        bridge.is_some(),
     );
     // The simulator first: the link needs the pseudo-terminal it opens.
     let sim = specs.iter().find(|s| s.task == TaskKind::Sim);

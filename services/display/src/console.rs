@@ -102,6 +102,9 @@ pub struct Console {
     torque_on: Option<bool>,
     /// A servo bus's faults so far, by servo ID (its link's ServoFault events).
     servo_faults: std::collections::BTreeMap<i64, u32>,
+    /// The link to the other computer, as this side's bridge sees it (a station, or a robot
+    /// that listens for one).
+    remote_link: Option<hexapod_ipc_types::Link>,
 }
 
 /// What the console knows of the run's time.
@@ -138,6 +141,7 @@ impl Console {
             clock: None,
             torque_on: None,
             servo_faults: std::collections::BTreeMap::new(),
+            remote_link: None,
         }
     }
 
@@ -247,6 +251,38 @@ impl Console {
             self.events.pop_front();
         }
         self.events.push_back(line);
+    }
+
+    /// The link to the other computer, from this side's bridge.
+    pub fn remote_link(&mut self, l: hexapod_ipc_types::Link) {
+        self.remote_link = Some(l);
+    }
+
+    /// The link line: who is at the other end, the round trip and the age of its newest
+    /// sample, or LINK LOST.
+    fn remote_link_line(&self, alarm: Style) -> Option<Line<'static>> {
+        let l = self.remote_link?;
+        let n = l.peer.iter().position(|&b| b == 0).unwrap_or(l.peer.len());
+        let peer = String::from_utf8_lossy(&l.peer[..n]).into_owned();
+        let other = if l.side == 1 { "station" } else { "robot" };
+        Some(if l.connected == 1 {
+            Line::from(format!(
+                "LINK {other} {peer} connected  rtt {:.1} ms  newest {:.0} ms ago  dropped {}",
+                l.round_trip_ns as f64 / 1e6,
+                l.newest_age_ns as f64 / 1e6,
+                l.dropped_malformed + l.dropped_late,
+            ))
+        } else if l.received == 0 {
+            Line::styled(format!("LINK: waiting for the {other}"), alarm)
+        } else {
+            Line::styled(
+                format!(
+                    "LINK LOST: nothing from the {other} for {:.0} ms",
+                    l.newest_age_ns as f64 / 1e6
+                ),
+                alarm,
+            )
+        })
     }
 
     /// Whether the feedback has stopped coming.
@@ -612,6 +648,22 @@ impl Console {
                 Priority::Warning,
                 Line::styled("FEEDBACK STALE: the servo bus is silent, holding", alarm),
             ));
+        }
+        if self.command.is_some_and(|c| {
+            hexapod_ipc_types::StampFlags(c.stamp.flags)
+                .contains(hexapod_ipc_types::StampFlags::LINK_LOST)
+        }) {
+            out.push(PanelLine::new(
+                "link lost",
+                Priority::Warning,
+                Line::styled(
+                    "LINK LOST: halted until the station re-arms (a mode key, or the deadman again)",
+                    alarm,
+                ),
+            ));
+        }
+        if let Some(line) = self.remote_link_line(alarm) {
+            out.push(PanelLine::new("remote link", Priority::Warning, line));
         }
         if let Some(c) = &self.command {
             out.extend(

@@ -15,12 +15,13 @@ use crate::keys::keys_until;
 /// Feedback older than this is shown as a fault, ns.
 const STALE_AFTER_NS: u64 = 1_000_000_000;
 
-const READS: [AnyTopic; 5] = [
+const READS: [AnyTopic; 6] = [
     topics::PLAN.erased(),
     topics::FEEDBACK.erased(),
     topics::COMMAND.erased(),
     topics::STATUS.erased(),
     topics::EVENT.erased(),
+    topics::LINK.erased(),
 ];
 const PUBLISHES: [AnyTopic; 1] = [topics::KEY.erased()];
 
@@ -124,6 +125,9 @@ impl Task for DisplayTask {
         }
         while let Some(e) = ctx.try_recv(topics::EVENT)? {
             console.event(e);
+        }
+        while let Some(l) = ctx.try_recv(topics::LINK)? {
+            console.remote_link(l);
         }
         let now = ctx.now_ns();
         console.set_stale(

@@ -4,6 +4,8 @@
 //! 1. a gamepad with its deadman held: its stick, through the joystick assignment;
 //! 2. a Foxglove Teleop panel while its Twists keep coming: a body velocity (u, v, r), so the
 //!    velocity assignment whatever the one in force;
+//!    (a remote station's stick with its deadman ranks with the gamepad's, after it:
+//!    [`crate::remote`]);
 //! 3. the keyboard's incremental velocity (once a velocity key was used);
 //! 4. the scenario's script, until the operator takes over (the first key, the deadman, or a
 //!    Teleop Twist; the operator then starts from the script's mode).
@@ -45,6 +47,8 @@ pub struct OperatorConfig {
     /// A Foxglove Teleop panel's Twist holds the stick this long after it came, s (like the
     /// gamepad's deadman: when they stop coming, the stick is centred).
     pub teleop_hold_s: f64,
+    /// A remote station's input older than this halts the vehicle (`LINK LOST`), s.
+    pub remote_deadline_s: f64,
 }
 
 impl Default for OperatorConfig {
@@ -58,6 +62,7 @@ impl Default for OperatorConfig {
             velocity_step: 0.1,
             gamepad: PadMap::default(),
             teleop_hold_s: 0.25,
+            remote_deadline_s: 0.2,
         }
     }
 }
@@ -105,6 +110,8 @@ pub struct Operator {
     step_height_m: f64,
     /// The Teleop stick in force this tick (a fresh Twist), if any.
     teleop: Option<Stick>,
+    /// The remote station's stick and deadman this tick (a fresh sample), if any.
+    remote: Option<(Stick, bool)>,
     /// The vehicle's pose for this tick's command (the planner's odometry), once known.
     pose: Option<Pose>,
     /// Vertut's controller, from the first pose since the assignment was entered.
@@ -145,6 +152,7 @@ impl Operator {
             step_height_m: step_heights.default_m,
             step_heights,
             teleop: None,
+            remote: None,
             pose: None,
             vertut: None,
         }
@@ -181,6 +189,16 @@ impl Operator {
     /// The Teleop stick for the next command: a fresh Twist's, or none (they stopped).
     pub fn set_teleop(&mut self, stick: Option<Stick>) {
         self.teleop = stick;
+    }
+
+    /// The remote station's stick and deadman for the next command: a fresh sample's, or none.
+    pub fn set_remote(&mut self, remote: Option<(Stick, bool)>) {
+        self.remote = remote;
+    }
+
+    /// How long a remote station's input may be old before it halts the vehicle, s.
+    pub fn remote_deadline_s(&self) -> f64 {
+        self.config.remote_deadline_s
     }
 
     /// How long a Teleop Twist holds, s.
@@ -256,7 +274,8 @@ impl Operator {
             self.sub_mode = script.sub_mode;
             self.leg = script.leg;
         }
-        if reading.deadman {
+        let remote_deadman = self.remote.is_some_and(|(_, held)| held);
+        if reading.deadman || remote_deadman {
             self.taken_over = true;
         }
 
@@ -269,6 +288,11 @@ impl Operator {
             (script.mode, script.axes, 1, Driver::Script)
         } else if reading.deadman {
             (self.mode, reading.stick, 1, Driver::Gamepad)
+        } else if let Some((stick, true)) = self.remote {
+            (self.mode, stick, 1, Driver::Remote)
+        } else if self.remote.is_some() {
+            // A station without its deadman held: centred, as a pad's.
+            (self.mode, [0.0; 3], 0, Driver::Remote)
         } else if let Some(stick) = self.teleop {
             (self.mode, stick, 1, Driver::Teleop)
         } else if no_pad {

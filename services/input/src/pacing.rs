@@ -25,6 +25,7 @@ use anyhow::Context as _;
 use hexapod_ipc_types::{self as msg};
 
 use crate::gamepad::PadState;
+use crate::remote::RemoteOperator;
 use crate::vertut::Pose;
 use crate::{Operator, OperatorConfig, Timeline};
 
@@ -58,6 +59,11 @@ pub struct InputTick {
     teleop_hold_ticks: u64,
     /// The latest Plans' poses by tick, oldest first.
     poses: std::collections::VecDeque<(u64, Pose)>,
+    /// The remote station, when the robot listens for one.
+    remote: Option<RemoteOperator>,
+    /// Events not yet published: the tick, the kind and the value.
+    events: Vec<(u64, msg::EventKind, i64)>,
+    dt_s: f64,
 }
 
 impl InputTick {
@@ -74,7 +80,33 @@ impl InputTick {
             teleop_hold_ticks: (operator.teleop_hold_s() / dt_s).round().max(1.0) as u64,
             poses: std::collections::VecDeque::with_capacity(POSES_KEPT),
             operator,
+            remote: None,
+            events: Vec::new(),
+            dt_s,
         }
+    }
+
+    /// Takes input from a remote station too (the robot listens for one): Halt until it arms
+    /// the vehicle, and whenever its input is older than the operator file's deadline.
+    pub fn with_remote(mut self) -> InputTick {
+        self.remote = Some(RemoteOperator::new(
+            self.operator.remote_deadline_s(),
+            self.dt_s,
+        ));
+        self
+    }
+
+    /// A remote station's sample came through the bridge (ignored without [`Self::with_remote`]).
+    pub fn remote(&mut self, r: &msg::Remote) {
+        if let Some(o) = self.remote.as_mut() {
+            o.arrive(r);
+        }
+    }
+
+    /// The events made since the last call (the tick, the kind, the value): the link to a
+    /// remote station lost, returned, re-armed.
+    pub fn take_events(&mut self) -> std::vec::Drain<'_, (u64, msg::EventKind, i64)> {
+        self.events.drain(..)
     }
 
     /// The input of a run: the scenario's script, the vehicle's joystick rates, and the
@@ -171,13 +203,35 @@ impl InputTick {
                     .filter(|(at, _)| tick <= at + hold)
                     .map(|(_, stick)| stick),
             );
-            let c = self
+            let remote = self.remote.as_mut().map(|r| r.tick(tick));
+            if let Some(r) = &remote {
+                self.keys.extend(&r.keys);
+                self.operator.set_remote(r.stick);
+                if let Some((kind, value)) = r.event {
+                    self.events.push((tick, kind, value));
+                }
+            }
+            let mut c = self
                 .operator
                 .command(&self.keys, pad, &self.timeline.at(tick));
             self.keys.clear();
+            let halted = remote.as_ref().is_some_and(|r| r.halted);
+            if halted {
+                // LINK LOST (or not yet armed): Halt with the stick centred, whatever any
+                // source asked; the operator's own mode waits for the re-arm.
+                c.mode = b'H';
+                c.axes = [0.0; 3];
+                c.stick = [0.0; 3];
+                c.deadman = 0;
+            }
             send(msg::Command {
                 stamp: msg::Stamp {
                     tick,
+                    flags: if halted {
+                        msg::StampFlags::LINK_LOST.0
+                    } else {
+                        0
+                    },
                     ..msg::Stamp::default()
                 },
                 mode: c.mode,

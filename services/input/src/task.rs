@@ -6,25 +6,27 @@
 
 use core::time::Duration;
 
-use hexapod_ipc_types::Source;
 use hexapod_ipc_types::topics::{self, AnyTopic};
+use hexapod_ipc_types::{Event, EventKind, Source};
 use hexapod_task::{Clock, Context, Idle, Next, Task, TaskError, Wiring};
 
 use crate::InputTick;
 use crate::gamepad::read_gilrs;
 
-const PUBLISHES: [AnyTopic; 1] = [topics::COMMAND.erased()];
+const PUBLISHES: [AnyTopic; 2] = [topics::COMMAND.erased(), topics::EVENT.erased()];
 const FEEDBACK: [AnyTopic; 1] = [topics::FEEDBACK.erased()];
-const READS: [AnyTopic; 3] = [
+const READS: [AnyTopic; 4] = [
     topics::KEY.erased(),
     topics::TELEOP.erased(),
     topics::PLAN.erased(),
+    topics::REMOTE.erased(),
 ];
-const READS_WITH_FEEDBACK: [AnyTopic; 4] = [
+const READS_WITH_FEEDBACK: [AnyTopic; 5] = [
     topics::FEEDBACK.erased(),
     topics::KEY.erased(),
     topics::TELEOP.erased(),
     topics::PLAN.erased(),
+    topics::REMOTE.erased(),
 ];
 
 /// The input's wiring when its inputs make the ticks: each Feedback wakes it.
@@ -67,6 +69,10 @@ pub struct InputConfig {
         skip_serializing_if = "Option::is_none"
     )]
     pub end_tick: Option<u64>,
+    /// A station on another computer drives through the bridge (`hexapod run --listen`): Halt
+    /// until it arms the vehicle, and whenever its input is older than its deadline.
+    #[serde(default)]
+    pub remote: bool,
 }
 
 /// The input's service tick, with the gamepad it reads, as a task.
@@ -83,13 +89,16 @@ pub struct InputTask {
 impl InputTask {
     /// The task of `config` on the run's `clock`.
     pub fn from_config(config: &InputConfig, clock: &Clock) -> anyhow::Result<InputTask> {
-        let input = InputTick::load(
+        let mut input = InputTick::load(
             &config.scenario,
             &config.vehicle,
             config.operator.as_deref(),
             clock.period_s(),
             config.end_tick,
         )?;
+        if config.remote {
+            input = input.with_remote();
+        }
         let pads = config.gamepad.then(gilrs::Gilrs::new).and_then(|g| {
             g.map_err(|e| tracing::warn!(error = %e, "no gamepad support; keys and script only"))
                 .ok()
@@ -120,6 +129,9 @@ impl Task for InputTask {
         while let Some(t) = ctx.try_recv(topics::TELEOP)? {
             self.input.teleop(&t);
         }
+        while let Some(r) = ctx.try_recv(topics::REMOTE)? {
+            self.input.remote(&r);
+        }
         let pad = self.pads.as_mut().map(read_gilrs);
         if let Some(p) = &pad
             && self.pad_was != Some(p.connected)
@@ -139,6 +151,23 @@ impl Task for InputTask {
             self.sleep = self.input.feedback(&fb, pad.as_ref(), ctx.now_ns(), |c| {
                 ctx.publish(topics::COMMAND, c)
             })?;
+            for (tick, kind, value) in self.input.take_events() {
+                match kind {
+                    EventKind::LinkLost => {
+                        tracing::warn!(age_ms = value, "LINK LOST: the vehicle is halted");
+                    }
+                    _ => tracing::info!(?kind, value, "remote operator"),
+                }
+                let text = match kind {
+                    EventKind::LinkLost => "LINK LOST: halted; re-arm with a mode key",
+                    EventKind::LinkReturned => "link back: halted until re-armed",
+                    _ => "re-armed: the station drives",
+                };
+                ctx.publish(
+                    topics::EVENT,
+                    Event::new(tick, kind, Source::Input, value, text),
+                )?;
+            }
         }
         Ok(if self.ticks_by_time {
             Next::Sleep(self.sleep)
