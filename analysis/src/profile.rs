@@ -14,6 +14,11 @@
 //! * `feedback_to_joints`: the whole control path, Feedback(n) published to Joints(n) at the link
 //!   (to Joints(n) published where the recording has no link Status),
 //! * `period_jitter`: |interval between consecutive Feedback - dt|.
+//! * `station_to_bridge`: a robot driven from a station on another computer: the station sent
+//!   its operator's input -> the robot's bridge passed it on (the network hop; the station's
+//!   and the robot's CLOCK_MONOTONIC are one clock only when both run on one machine, as in
+//!   the two-namespace test),
+//! * `station_to_command`: -> the first Command the station drove after it arrived.
 //!
 //! A deadline miss is a tick whose Joints did not reach the link within one period of its
 //! Feedback (the vehicle then steps on old drives), or never did.
@@ -113,7 +118,7 @@ pub struct Profile {
 }
 
 /// Stage names, in path order.
-pub const STAGES: [&str; 8] = [
+pub const STAGES: [&str; 10] = [
     "feedback_to_plan",
     "planner_step",
     "plan_to_joints",
@@ -122,6 +127,8 @@ pub const STAGES: [&str; 8] = [
     "bus",
     "feedback_to_joints",
     "period_jitter",
+    "station_to_bridge",
+    "station_to_command",
 ];
 
 /// Where each stage's histogram is in [`STAGES`].
@@ -134,7 +141,12 @@ mod stage {
     pub const BUS: usize = 5;
     pub const FEEDBACK_TO_JOINTS: usize = 6;
     pub const PERIOD_JITTER: usize = 7;
+    pub const STATION_TO_BRIDGE: usize = 8;
+    pub const STATION_TO_COMMAND: usize = 9;
 }
+
+/// Ticks after a remote sample's tick its Command is looked for in.
+const REMOTE_COMMAND_TICKS: u64 = 8;
 
 /// Ticks a tick's samples are kept for after a later tick was seen: the samples of one tick
 /// may come in any order within this (a restarted service, a recorder that drains its topics
@@ -152,6 +164,10 @@ struct TickStamps {
     joints: Vec<(u64, u64, u64, u64)>,
     /// When Joints(tick) arrived at the link (its Status).
     link_rx_ns: Option<u64>,
+    /// Remote samples stamped with this tick: (sent by the station, passed on by the bridge).
+    remotes: Vec<(u64, u64)>,
+    /// Commands of this tick the station drove: their publish times.
+    remote_commands: Vec<u64>,
 }
 
 /// The stamps of a run, taken live (`hexapod run`) or streamed from a recording: matched tick by
@@ -246,6 +262,22 @@ impl Timing {
         self.tick(p.stamp.tick).plans.push(v);
     }
 
+    /// Adds a remote station's sample as the robot's bridge passed it on.
+    pub fn remote(&mut self, r: &hexapod_ipc_types::Remote) {
+        if r.station_sent_ns > 0 && r.stamp.t_pub_ns >= r.station_sent_ns {
+            let v = (r.station_sent_ns, r.stamp.t_pub_ns);
+            self.tick(r.stamp.tick).remotes.push(v);
+        }
+    }
+
+    /// Adds a Command (those the station drove give the network stages their end).
+    pub fn command(&mut self, c: &hexapod_ipc_types::Command) {
+        if c.driver == hexapod_ipc_types::Driver::Remote as u8 {
+            let t = c.stamp.t_pub_ns;
+            self.tick(c.stamp.tick).remote_commands.push(t);
+        }
+    }
+
     /// Adds a Joints.
     pub fn joints(&mut self, j: &hexapod_ipc_types::Joints) {
         let v = (j.plan_seq, j.feedback_seq, j.stamp.t_pub_ns, j.t_in_ns);
@@ -271,6 +303,22 @@ impl Timing {
     /// One tick's stages (by (seq, tick): a restarted service counts its seq from 1 again).
     fn close(&mut self, tick: u64, t: &TickStamps) {
         let ns = |later: u64, earlier: u64| later.saturating_sub(earlier);
+        for &(sent, passed) in &t.remotes {
+            self.stages[stage::STATION_TO_BRIDGE].add(ns(passed, sent));
+            let first_command = t
+                .remote_commands
+                .iter()
+                .chain(
+                    self.open
+                        .range(tick..=tick + REMOTE_COMMAND_TICKS)
+                        .flat_map(|(_, s)| &s.remote_commands),
+                )
+                .filter(|&&c| c >= passed)
+                .min();
+            if let Some(&c) = first_command {
+                self.stages[stage::STATION_TO_COMMAND].add(ns(c, sent));
+            }
+        }
         let feedback = |seq: u64| t.feedback.iter().find(|f| f.0 == seq).map(|f| f.1);
         for &(_, fseq, plan_ns, in_ns) in &t.plans {
             if let Some(fb) = feedback(fseq) {
@@ -412,6 +460,8 @@ fn profile_with(
             Sample::Feedback(f) => t.feedback(&f),
             Sample::Plan(p) => t.plan(&p),
             Sample::Joints(j) => t.joints(&j),
+            Sample::Remote(r) => t.remote(&r),
+            Sample::Command(c) => t.command(&c),
             Sample::Status(st) => t.status(&st),
             Sample::Event(e) if e.kind == EventKind::StallProbe as u32 => t.probe_started(),
             Sample::Event(e) if e.kind == EventKind::MachineStall as u32 => {
@@ -462,6 +512,9 @@ impl std::fmt::Display for Profile {
         );
         for name in STAGES {
             let p = &self.stages[name];
+            if p.count == 0 && name.starts_with("station") {
+                continue; // not driven from a station
+            }
             let _ = writeln!(
                 out,
                 "  {name:<20} {:>6} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1}",
@@ -550,7 +603,7 @@ impl Profile {
                     );
                 }
             }
-            if *name != "period_jitter" {
+            if !["period_jitter", "station_to_bridge", "station_to_command"].contains(name) {
                 let d = x(self.dt_s * 1e6);
                 let _ = write!(
                     s,

@@ -209,6 +209,7 @@ fn note(
 ) {
     match *sample {
         Sample::Command(m) => {
+            timing.command(&m);
             let by = hexapod_ipc_types::Driver::from_code(m.driver);
             if !matches!(
                 by,
@@ -218,7 +219,8 @@ fn note(
                 seen.taken_over = true;
             }
         }
-        Sample::Key(_) | Sample::Teleop(_) | Sample::Remote(_) | Sample::Link(_) => {}
+        Sample::Remote(m) => timing.remote(&m),
+        Sample::Key(_) | Sample::Teleop(_) | Sample::Link(_) => {}
         Sample::Feedback(m) => {
             sink.view(|v| v.feedback(m));
             timing.feedback(&m);

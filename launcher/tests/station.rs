@@ -219,13 +219,10 @@ enum Fault {
 /// What the robot recorded, and when the fault began (CLOCK_MONOTONIC, ns).
 struct Outcome {
     run: RecordedRun,
+    record: PathBuf,
     fault_ns: u64,
     station_ok: bool,
     listed: String,
-}
-
-fn bin(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_BIN_EXE_hexapod")).with_file_name(name)
 }
 
 fn pkill_bridge(prefix: &str) {
@@ -363,6 +360,7 @@ fn run_case(n: u8, fault: Fault) -> Option<Outcome> {
     drop(net);
     Some(Outcome {
         run,
+        record,
         fault_ns,
         station_ok,
         listed,
@@ -433,6 +431,11 @@ impl Outcome {
             .find(|(t, p)| *t >= self.fault_ns && p.mode == b'H')
             .expect("a Halt plan after the fault");
         let ms = |t: u64| (t - self.fault_ns) as f64 / 1e6;
+        eprintln!(
+            "fault -> LINK LOST {:.0} ms, -> Halt plan {:.0} ms",
+            ms(t_lost),
+            ms(t_halt)
+        );
         assert!(
             ms(t_lost) <= 300.0,
             "LINK LOST {:.0} ms after the fault",
@@ -534,6 +537,21 @@ fn the_station_drives_the_robot_through_the_link() {
         links > 20,
         "the bridge's link state and counters are recorded: {links}"
     );
+    // `hexapod profile` shows the network hop as a stage (one machine: one clock).
+    let out = common::hexapod(&["profile", "--json", &o.record.display().to_string()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let p: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for stage in ["station_to_bridge", "station_to_command"] {
+        let s = &p["stages"][stage];
+        eprintln!("{stage}: {s}");
+        assert!(s["count"].as_u64().unwrap() > 300, "{stage}: {s}");
+        let (p50, p99) = (s["p50"].as_f64().unwrap(), s["p99"].as_f64().unwrap());
+        assert!(0.0 < p50 && p50 <= p99 && p99 < 200_000.0, "{stage}: {s}");
+    }
 }
 
 #[test]

@@ -427,10 +427,9 @@ impl BridgeTask {
             .outgoing
             .iter_mut()
             .find(|o| o.topic.name == topics::LINK.name())
+            && o.publisher.put(wire::encode(&link)).wait().is_ok()
         {
-            if o.publisher.put(wire::encode(&link)).wait().is_ok() {
-                self.counters.sent += 1;
-            }
+            self.counters.sent += 1;
         }
         Ok(Ok(true))
     }
