@@ -207,9 +207,8 @@ impl InputTick {
             if let Some(r) = &remote {
                 self.keys.extend(&r.keys);
                 self.operator.set_remote(r.stick);
-                if let Some((kind, value)) = r.event {
-                    self.events.push((tick, kind, value));
-                }
+                self.events
+                    .extend(r.events.iter().map(|&(kind, value)| (tick, kind, value)));
             }
             let mut c = self
                 .operator

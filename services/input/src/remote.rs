@@ -45,8 +45,8 @@ pub struct RemoteTick {
     pub stick: Option<([f64; 3], bool)>,
     /// Whether the command must be Halt with the stick centred (lost, or not re-armed).
     pub halted: bool,
-    /// An event for the recording and the console: its kind and value.
-    pub event: Option<(EventKind, i64)>,
+    /// Events for the recording and the console: each kind and value.
+    pub events: Vec<(EventKind, i64)>,
 }
 
 /// The remote operator's state across ticks.
@@ -113,15 +113,15 @@ impl RemoteOperator {
         };
         self.arrived = false;
         let deadman = fresh.is_some_and(|r| r.deadman == 1);
-        let mut event = None;
+        let mut events = Vec::new();
         self.state = match (self.state, &fresh) {
             (LinkState::Armed, None) => {
                 let age = self.newest.map_or(0, |n| tick.saturating_sub(n.stamp.tick));
-                event = Some((EventKind::LinkLost, self.ms(age)));
+                events.push((EventKind::LinkLost, self.ms(age)));
                 LinkState::Lost { since_tick: tick }
             }
             (LinkState::Lost { since_tick }, Some(_)) => {
-                event = Some((
+                events.push((
                     EventKind::LinkReturned,
                     self.ms(tick.saturating_sub(since_tick)),
                 ));
@@ -134,12 +134,9 @@ impl RemoteOperator {
             },
             (LinkState::Returned { .. }, None) => LinkState::Lost { since_tick: tick },
             (LinkState::Returned { released_since }, Some(_)) => {
-                let mode_key = keys
-                    .iter()
-                    .any(|&k| matches!(action(k), Some(KeyAction::Mode(_))));
                 let pressed = released_since && deadman && !self.deadman_before;
-                if mode_key || pressed {
-                    event = Some((EventKind::LinkRearmed, 0));
+                if pressed {
+                    events.push((EventKind::LinkRearmed, 0));
                     LinkState::Armed
                 } else {
                     LinkState::Returned {
@@ -149,12 +146,20 @@ impl RemoteOperator {
             }
             (s, _) => s,
         };
+        // A mode key arms at once, in the very sample that brings the link back too.
+        let mode_key = keys
+            .iter()
+            .any(|&k| matches!(action(k), Some(KeyAction::Mode(_))));
+        if fresh.is_some() && mode_key && matches!(self.state, LinkState::Returned { .. }) {
+            events.push((EventKind::LinkRearmed, 0));
+            self.state = LinkState::Armed;
+        }
         self.deadman_before = deadman;
         RemoteTick {
             halted: self.state != LinkState::Armed,
             stick: fresh.map(|r| (r.stick, r.deadman == 1)),
             keys,
-            event,
+            events,
         }
     }
 
@@ -214,7 +219,7 @@ mod tests {
         o.arrive(&sample(3, 5, true, &[], 0));
         let t = o.tick(6);
         assert!(!t.halted, "released, then pressed: armed");
-        assert_eq!(t.event, Some((EventKind::LinkRearmed, 0)));
+        assert_eq!(t.events, vec![(EventKind::LinkRearmed, 0)]);
         assert_eq!(t.stick, Some(([0.0, 0.5, 0.0], true)));
     }
 
@@ -246,19 +251,35 @@ mod tests {
         }
         let t = o.tick(22);
         assert!(t.halted);
-        assert_eq!(t.event, Some((EventKind::LinkLost, 210)));
+        assert_eq!(t.events, vec![(EventKind::LinkLost, 210)]);
         assert_eq!(o.state(), LinkState::Lost { since_tick: 22 });
         // It comes back with the deadman held: still halted, and its stick is not used.
         o.arrive(&sample(2, 100, true, &['d'], 1));
         let t = o.tick(101);
         assert!(t.halted);
-        assert_eq!(t.event, Some((EventKind::LinkReturned, 790)));
+        assert_eq!(t.events, vec![(EventKind::LinkReturned, 790)]);
         o.arrive(&sample(3, 102, true, &['d'], 1));
         assert!(o.tick(103).halted, "held all along is not a press");
         o.arrive(&sample(4, 104, false, &['d'], 1));
         assert!(o.tick(105).halted);
         o.arrive(&sample(5, 106, true, &['d'], 1));
         assert!(!o.tick(107).halted, "released and pressed again");
+    }
+
+    #[test]
+    fn a_mode_key_in_the_sample_that_brings_the_link_back_arms_and_says_both() {
+        let mut o = RemoteOperator::new(0.2, DT);
+        o.arrive(&sample(1, 1, false, &['d'], 1));
+        assert!(!o.tick(2).halted);
+        assert!(o.tick(40).halted, "lost");
+        o.arrive(&sample(2, 50, false, &['d', 'i'], 2));
+        let t = o.tick(51);
+        assert!(!t.halted, "I re-arms");
+        assert_eq!(t.keys, vec!['i']);
+        assert_eq!(
+            t.events.iter().map(|e| e.0).collect::<Vec<_>>(),
+            vec![EventKind::LinkReturned, EventKind::LinkRearmed]
+        );
     }
 
     #[test]
