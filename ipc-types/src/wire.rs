@@ -300,7 +300,8 @@ mod tests {
         assert_eq!(ServiceState::try_from(1), Ok(ServiceState::Running));
         assert_eq!(Source::try_from(4), Ok(Source::Link));
         assert_eq!(Source::try_from(7), Ok(Source::Foxglove));
-        assert!(Source::try_from(8).is_err());
+        assert_eq!(Source::try_from(8), Ok(Source::Bridge));
+        assert!(Source::try_from(9).is_err());
         assert!(StampFlags(3).contains(StampFlags::NO_FRESH_COMMAND));
         assert!(!StampFlags::NONE.contains(StampFlags::NO_FRESH_COMMAND));
     }

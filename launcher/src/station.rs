@@ -9,6 +9,8 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use hexapod_bridge::task::STATION_WIRING;
 use hexapod_bridge::{BridgeConfig, Side};
+use hexapod_ipc_types::topics;
+use hexapod_runtime::graph::{Graph, Sub};
 use hexapod_runtime::monotonic_ns;
 use hexapod_task::Declared;
 
@@ -32,6 +34,80 @@ pub struct StationOptions {
     pub prefix: Option<String>,
     /// The services' log filter.
     pub log_level: String,
+    /// Record the station's side here (a new file).
+    pub record: Option<PathBuf>,
+}
+
+/// The station's recording: every topic of its graph as it arrived (what the robot sent, the
+/// keys, the station's own link state), read by the same tools as a run's.
+struct StationRecorder {
+    rec: hexapod_recording::Recorder<std::io::BufWriter<std::fs::File>>,
+    plan: Sub<hexapod_ipc_types::Plan>,
+    feedback: Sub<hexapod_ipc_types::Feedback>,
+    command: Sub<hexapod_ipc_types::Command>,
+    status: Sub<hexapod_ipc_types::Status>,
+    event: Sub<hexapod_ipc_types::Event>,
+    link: Sub<hexapod_ipc_types::Link>,
+    key: Sub<hexapod_ipc_types::Key>,
+}
+
+/// The topics a station records.
+const RECORDED: [hexapod_ipc_types::topics::AnyTopic; 7] = [
+    topics::COMMAND.erased(),
+    topics::FEEDBACK.erased(),
+    topics::PLAN.erased(),
+    topics::KEY.erased(),
+    topics::EVENT.erased(),
+    topics::STATUS.erased(),
+    topics::LINK.erased(),
+];
+
+impl StationRecorder {
+    /// Its readers, before the services start (none of their samples is missed), and a new
+    /// file at `path` (never an existing one).
+    fn new(graph: &Graph, path: &std::path::Path) -> anyhow::Result<StationRecorder> {
+        let mut rec = hexapod_recording::Recorder::create(path)?;
+        for t in RECORDED {
+            rec.add(t)?;
+        }
+        let mut meta = std::collections::BTreeMap::new();
+        meta.insert("version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
+        meta.insert("mode".to_owned(), "station".to_owned());
+        meta.insert(
+            "dt_s".to_owned(),
+            hexapod_clock::DEFAULT_PERIOD_S.to_string(),
+        );
+        rec.metadata("run", meta)?;
+        Ok(StationRecorder {
+            rec,
+            plan: graph.reader(topics::PLAN)?,
+            feedback: graph.reader(topics::FEEDBACK)?,
+            command: graph.reader(topics::COMMAND)?,
+            status: graph.reader(topics::STATUS)?,
+            event: graph.reader(topics::EVENT)?,
+            link: graph.reader(topics::LINK)?,
+            key: graph.reader(topics::KEY)?,
+        })
+    }
+
+    /// Writes what came since the last pass.
+    fn pass(&mut self) -> anyhow::Result<()> {
+        macro_rules! drain {
+            ($sub:ident, $topic:expr) => {
+                while let Some(m) = self.$sub.try_recv()? {
+                    self.rec.write($topic, &m, monotonic_ns())?;
+                }
+            };
+        }
+        drain!(plan, topics::PLAN);
+        drain!(feedback, topics::FEEDBACK);
+        drain!(command, topics::COMMAND);
+        drain!(status, topics::STATUS);
+        drain!(event, topics::EVENT);
+        drain!(link, topics::LINK);
+        drain!(key, topics::KEY);
+        Ok(())
+    }
 }
 
 fn spec(task: TaskKind, when: When, declared: Declared) -> ServiceSpec {
@@ -67,6 +143,14 @@ pub fn run(opts: &StationOptions) -> anyhow::Result<()> {
         hexapod_bridge::task::STEP.as_secs_f64(),
         hexapod_clock::Pace::RealTime,
     );
+    let graph = Graph::join_with_prefix("station", Some(&prefix))?;
+    let mut recorder = match &opts.record {
+        Some(path) => Some(
+            StationRecorder::new(&graph, path)
+                .with_context(|| format!("recording the station to {}", path.display()))?,
+        ),
+        None => None,
+    };
     let mut services = Services::new(
         &opts.bin_dir,
         &prefix,
@@ -104,8 +188,12 @@ pub fn run(opts: &StationOptions) -> anyhow::Result<()> {
         std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
         services.spawn(&display, vec![file.display().to_string()])?;
     }
-    let started = Instant::now();
     let result = loop {
+        if let Some(r) = recorder.as_mut()
+            && let Err(e) = r.pass()
+        {
+            break Err(e.context("recording the station"));
+        }
         if opts.console && services.console_closed() {
             break Ok(());
         }
@@ -123,10 +211,16 @@ pub fn run(opts: &StationOptions) -> anyhow::Result<()> {
                 Err(anyhow::anyhow!("{exited}"))
             };
         }
-        std::thread::sleep(Duration::from_millis(20));
-        let _ = started;
+        // Ctrl-C or SIGTERM (the node's termination request) ends the station in order.
+        if graph.wait(Duration::from_millis(20)).is_err() {
+            break Ok(());
+        }
     };
     services.stop();
+    if let Some(mut r) = recorder {
+        r.pass()?;
+        r.rec.finish()?;
+    }
     drop(work);
     result
 }

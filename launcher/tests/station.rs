@@ -219,6 +219,7 @@ enum Fault {
 /// What the robot recorded, and when the fault began (CLOCK_MONOTONIC, ns).
 struct Outcome {
     run: RecordedRun,
+    station: RecordedRun,
     record: PathBuf,
     fault_ns: u64,
     station_ok: bool,
@@ -323,6 +324,8 @@ fn run_case(n: u8, fault: Fault) -> Option<Outcome> {
         .arg(dir.join("station.txt"))
         .arg("--script")
         .arg(dir.join("operator.toml"))
+        .arg("--record")
+        .arg(dir.join("station.mcap"))
         .args(["--prefix", &station_prefix])
         .current_dir(workspace())
         .stdout(station_log.try_clone().unwrap())
@@ -357,9 +360,11 @@ fn run_case(n: u8, fault: Fault) -> Option<Outcome> {
     let log = std::fs::read_to_string(dir.join("robot.log")).unwrap_or_default();
     assert!(robot_ok, "the robot's run failed ({fault:?}):\n{log}");
     let run = RecordedRun::load(&record).unwrap();
+    let station_run = RecordedRun::load(&dir.join("station.mcap")).unwrap();
     drop(net);
     Some(Outcome {
         run,
+        station: station_run,
         record,
         fault_ns,
         station_ok,
@@ -536,6 +541,38 @@ fn the_station_drives_the_robot_through_the_link() {
     assert!(
         links > 20,
         "the bridge's link state and counters are recorded: {links}"
+    );
+    // The station's side is recorded: what the robot sent, and its own view of the link.
+    let plans = o
+        .station
+        .samples
+        .iter()
+        .filter(|(_, s)| matches!(s, Sample::Plan(_)))
+        .count();
+    assert!(
+        plans > 100,
+        "the station recorded the robot's plans: {plans}"
+    );
+    let mut rtt_ms: Vec<f64> = o
+        .station
+        .samples
+        .iter()
+        .filter_map(|(_, s)| match s {
+            Sample::Link(l) if l.side == 2 && l.connected == 1 && l.round_trip_ns > 0 => {
+                Some(l.round_trip_ns as f64 / 1e6)
+            }
+            _ => None,
+        })
+        .collect();
+    assert!(
+        rtt_ms.len() > 20,
+        "the station measured the round trip: {rtt_ms:?}"
+    );
+    rtt_ms.sort_by(f64::total_cmp);
+    eprintln!(
+        "round trip, ms: p50 {:.2}, max {:.2}",
+        rtt_ms[rtt_ms.len() / 2],
+        rtt_ms[rtt_ms.len() - 1]
     );
     // `hexapod profile` shows the network hop as a stage (one machine: one clock).
     let out = common::hexapod(&["profile", "--json", &o.record.display().to_string()]);

@@ -49,6 +49,9 @@ pub struct StationArgs {
     /// List the robots that answer at --connect, and exit.
     #[arg(long)]
     list: bool,
+    /// Record the station's side to this new file: what the robot sent, the keys, the link.
+    #[arg(long, value_name = "FILE")]
+    record: Option<PathBuf>,
     /// The station's iceoryx2 prefix (default: unique).
     #[arg(long)]
     prefix: Option<String>,
@@ -101,5 +104,6 @@ pub fn execute(a: StationArgs) -> anyhow::Result<()> {
         bin_dir: bin_dir()?,
         prefix: a.prefix,
         log_level,
+        record: a.record,
     })
 }
