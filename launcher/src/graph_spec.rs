@@ -564,7 +564,7 @@ mod tests {
     fn the_built_in_graph_declares_each_task_as_it_is_wired() {
         use hexapod_task::{Wiring, conforms};
         let g = GraphSpec::built_in();
-        let processes: [(TaskKind, &[&[Wiring]]); 7] = [
+        let processes: [(TaskKind, &[&[Wiring]]); 8] = [
             (TaskKind::Sim, &[&[hexapod_sim::task::WIRING]]),
             (
                 TaskKind::Link,
@@ -584,6 +584,7 @@ mod tests {
             ),
             (TaskKind::Display, &[&[hexapod_display::task::WIRING]]),
             (TaskKind::Foxglove, &[&[hexapod_foxglove::task::WIRING]]),
+            (TaskKind::Bridge, &[&[hexapod_bridge::task::ROBOT_WIRING]]),
         ];
         for (task, ways) in processes {
             let s = g.service(task).unwrap();
@@ -595,7 +596,7 @@ mod tests {
                 assert_eq!(conforms(wirings, &declared), Ok(()), "{}", task.name());
             }
         }
-        assert_eq!(g.all().len(), 7);
+        assert_eq!(g.all().len(), 8);
     }
 
     #[test]
@@ -604,6 +605,17 @@ mod tests {
         // Recorded run without the console: Feedback has the planner, the servo, the input and
         // the recorder; Command the planner and the recorder; Plan the servo, the input (its
         // odometry, for the Vertut assignment) and the recorder.
+        // Without a station to listen for, no bridge runs (and no port is open).
+        assert!(
+            g.running(true, true, true, false)
+                .iter()
+                .all(|s| s.task != TaskKind::Bridge)
+        );
+        assert!(
+            g.running(false, false, false, true)
+                .iter()
+                .any(|s| s.task == TaskKind::Bridge)
+        );
         let b = barrier(&g.running(true, false, false, false), launcher_reads(true));
         assert_eq!(count(&b, topics::FEEDBACK.erased()), 4);
         assert_eq!(count(&b, topics::COMMAND.erased()), 2);

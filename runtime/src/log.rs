@@ -21,7 +21,14 @@ fn filter() -> (EnvFilter, Option<String>) {
         .or_else(|| std::env::var(LOG_LEVEL_ENV).ok())
         .filter(|s| !s.trim().is_empty())
         .unwrap_or_else(|| "info".to_owned());
-    match EnvFilter::try_new(&wanted) {
+    // The network engine's own notes (its id, its addresses) are not the operator's business
+    // unless asked for by name.
+    let with_zenoh = if wanted.contains("zenoh") {
+        wanted.clone()
+    } else {
+        format!("{wanted},zenoh=warn")
+    };
+    match EnvFilter::try_new(&with_zenoh) {
         Ok(f) => (f, None),
         Err(e) => (
             EnvFilter::new("info"),
