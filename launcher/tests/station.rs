@@ -49,6 +49,15 @@ deadman = true
 /// after contact), and how long it lasts.
 const FAULT_AT_S: f64 = 3.0;
 const FAULT_FOR_S: f64 = 1.5;
+/// How long a fault lasts (the random loss long enough to have its worst moments), s.
+fn fault_for_s(fault: Fault) -> f64 {
+    if fault == Fault::RandomLoss {
+        LOSS_FOR_S
+    } else {
+        FAULT_FOR_S
+    }
+}
+const LOSS_FOR_S: f64 = 5.0;
 /// The robot's run, s.
 const ROBOT_S: f64 = 12.0;
 
@@ -349,7 +358,7 @@ fn run_case(n: u8, fault: Fault) -> Option<Outcome> {
         Fault::None | Fault::WrongCredentials => {}
     }
     if matches!(fault, Fault::Blackhole | Fault::Carrier | Fault::RandomLoss) {
-        wait_until(FAULT_AT_S + FAULT_FOR_S);
+        wait_until(FAULT_AT_S + fault_for_s(fault));
         match fault {
             Fault::Carrier => net.carrier(true),
             _ => net.nft_clear(),
@@ -370,6 +379,11 @@ fn run_case(n: u8, fault: Fault) -> Option<Outcome> {
         station_ok,
         listed,
     })
+}
+
+/// How many of a recording's samples `is` says yes to.
+fn count(run: &RecordedRun, is: impl Fn(&Sample) -> bool) -> usize {
+    run.samples.iter().filter(|(_, s)| is(s)).count()
 }
 
 impl Outcome {
@@ -522,33 +536,18 @@ fn the_station_drives_the_robot_through_the_link() {
         o.events(EventKind::LinkLost).is_empty(),
         "no LINK LOST on a good link"
     );
-    let remote = o
-        .run
-        .samples
-        .iter()
-        .filter(|(_, s)| matches!(s, Sample::Remote(_)))
-        .count();
+    let remote = count(&o.run, |s| matches!(s, Sample::Remote(_)));
     assert!(
         remote > 300,
         "the remote input is recorded as it arrived: {remote}"
     );
-    let links = o
-        .run
-        .samples
-        .iter()
-        .filter(|(_, s)| matches!(s, Sample::Link(_)))
-        .count();
+    let links = count(&o.run, |s| matches!(s, Sample::Link(_)));
     assert!(
         links > 20,
         "the bridge's link state and counters are recorded: {links}"
     );
     // The station's side is recorded: what the robot sent, and its own view of the link.
-    let plans = o
-        .station
-        .samples
-        .iter()
-        .filter(|(_, s)| matches!(s, Sample::Plan(_)))
-        .count();
+    let plans = count(&o.station, |s| matches!(s, Sample::Plan(_)));
     assert!(
         plans > 100,
         "the station recorded the robot's plans: {plans}"
@@ -638,11 +637,27 @@ fn thirty_percent_random_loss_does_not_stop_the_vehicle() {
         return;
     };
     o.drove_before_fault();
-    assert!(
-        o.events(EventKind::LinkLost).is_empty(),
-        "no LINK LOST under 30 % loss"
+    let end = o.fault_ns + (LOSS_FOR_S * 1e9) as u64;
+    let arrivals: Vec<u64> = o
+        .run
+        .samples
+        .iter()
+        .filter_map(|(t, s)| matches!(s, Sample::Remote(_)).then_some(*t))
+        .filter(|t| (o.fault_ns..end).contains(t))
+        .collect();
+    let gap_ms = arrivals
+        .windows(2)
+        .map(|w| (w[1] - w[0]) / 1_000_000)
+        .max()
+        .unwrap_or(0);
+    eprintln!(
+        "30 % loss: {} samples arrived, the longest gap {gap_ms} ms",
+        arrivals.len()
     );
-    let end = o.fault_ns + (FAULT_FOR_S * 1e9) as u64;
+    assert!(
+        o.events(EventKind::LinkLost).is_empty() && gap_ms < 200,
+        "no LINK LOST under 30 % loss (longest gap {gap_ms} ms)"
+    );
     let walking = o
         .plans()
         .filter(|(t, p)| *t > o.fault_ns && *t < end && Outcome::walking(p))
@@ -659,12 +674,7 @@ fn a_station_with_wrong_credentials_is_refused_and_moves_nothing() {
         return;
     };
     assert!(!o.station_ok, "the refused station fails, saying why");
-    let remote = o
-        .run
-        .samples
-        .iter()
-        .filter(|(_, s)| matches!(s, Sample::Remote(_)))
-        .count();
+    let remote = count(&o.run, |s| matches!(s, Sample::Remote(_)));
     assert_eq!(remote, 0, "none of its samples reached the input");
     let walking = o.plans().filter(|(_, p)| Outcome::walking(p)).count();
     assert_eq!(walking, 0, "the vehicle never moved");

@@ -63,7 +63,7 @@ pub const TO_STATION: [AnyTopic; 6] = [
 pub const TO_ROBOT: [AnyTopic; 1] = [topics::REMOTE.erased()];
 
 /// The default table: the console's topics at its rate (25 Hz), every event, and the operator's
-/// input at 50 Hz (its heartbeat: a 200 ms deadline is ten samples).
+/// input at 100 Hz (its heartbeat: a 200 ms deadline is twenty samples).
 pub fn default_table() -> Vec<CrossingRow> {
     let row = |t: AnyTopic, to, rate_hz| CrossingRow {
         topic: t.name.to_owned(),
@@ -77,7 +77,7 @@ pub fn default_table() -> Vec<CrossingRow> {
         row(topics::STATUS.erased(), Side::Station, 5.0),
         row(topics::EVENT.erased(), Side::Station, 0.0),
         row(topics::LINK.erased(), Side::Station, 0.0),
-        row(topics::REMOTE.erased(), Side::Robot, 50.0),
+        row(topics::REMOTE.erased(), Side::Robot, 100.0),
     ]
 }
 

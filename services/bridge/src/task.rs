@@ -52,14 +52,6 @@ const ROBOT_PUBLISHES: [AnyTopic; 3] = [
     topics::EVENT.erased(),
 ];
 const STATION_READS: [AnyTopic; 1] = [topics::KEY.erased()];
-const STATION_PUBLISHES: [AnyTopic; 6] = [
-    topics::PLAN.erased(),
-    topics::FEEDBACK.erased(),
-    topics::COMMAND.erased(),
-    topics::STATUS.erased(),
-    topics::EVENT.erased(),
-    topics::LINK.erased(),
-];
 
 /// The robot side's wiring: it reads the console's topics, publishes the remote input.
 pub const ROBOT_WIRING: Wiring = Wiring {
@@ -75,7 +67,8 @@ pub const ROBOT_WIRING: Wiring = Wiring {
 /// The station side's wiring: it reads its console's keys, publishes what the robot sends.
 pub const STATION_WIRING: Wiring = Wiring {
     reads: &STATION_READS,
-    publishes: &STATION_PUBLISHES,
+    // What the robot sends, into the station's graph.
+    publishes: &crate::config::TO_STATION,
     ..ROBOT_WIRING
 };
 
@@ -101,6 +94,17 @@ struct Outgoing {
     last_sent_ns: u64,
     /// The newest sample not yet sent (rate-limited topics).
     pending: Option<Vec<u8>>,
+}
+
+/// What became of a sample that arrived well-formed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Arrival {
+    /// Passed on.
+    New,
+    /// Older than one already passed on: dropped, counted.
+    Late,
+    /// The same as the last passed on (it came over the second connection too).
+    Duplicate,
 }
 
 /// One topic from the other side.
@@ -145,6 +149,11 @@ pub struct BridgeTask {
     contact_ns: Option<u64>,
     operator: Option<StationOperator>,
     lost_said: bool,
+    /// The station: a second connection that carries the operator's input again. TCP delivers
+    /// in order, so one lost packet whose retransmission is lost too holds everything behind it
+    /// until a retransmission timeout (200 ms at least): on a lossy link one connection stalls
+    /// past the deadline now and then, two at once rarely.
+    spare: Option<(zenoh::Session, Publisher<'static>)>,
 }
 
 fn peer_name(key: &str, side: Side) -> String {
@@ -229,6 +238,20 @@ impl BridgeTask {
             Side::Robot => None,
             Side::Station => Some(StationOperator::new(&config)?),
         };
+        let spare = match config.side {
+            Side::Robot => None,
+            Side::Station => {
+                let s = session::open(&config)?;
+                let p = s
+                    .declare_publisher(session::topic_key(&config.robot, topics::REMOTE.name()))
+                    .congestion_control(CongestionControl::Drop)
+                    .priority(Priority::RealTime)
+                    .express(true)
+                    .wait()
+                    .map_err(|e| zerr("declaring the second connection's publisher", e))?;
+                Some((s, p))
+            }
+        };
         match config.side {
             Side::Robot => tracing::info!(
                 robot = config.robot,
@@ -261,6 +284,7 @@ impl BridgeTask {
             contact_ns: None,
             operator,
             lost_said: false,
+            spare,
         })
     }
 
@@ -382,12 +406,13 @@ impl BridgeTask {
                     Side::Station => self.station_in(ctx, topic, &bytes, now)?,
                 };
                 match passed {
-                    Ok(true) => {
+                    Ok(Arrival::New) => {
                         self.counters.received += 1;
                         self.newest_in_ns = Some(now);
                         self.contact_ns.get_or_insert(now);
                     }
-                    Ok(false) => self.counters.late += 1,
+                    Ok(Arrival::Duplicate) => {}
+                    Ok(Arrival::Late) => self.counters.late += 1,
                     Err(e) => {
                         self.counters.malformed += 1;
                         tracing::warn!(topic = topic.name, error = %e, "dropped a malformed sample from the other side");
@@ -404,16 +429,20 @@ impl BridgeTask {
         ctx: &Context<'_>,
         bytes: &[u8],
         now: u64,
-    ) -> Result<Result<bool, WireError>, TaskError> {
+    ) -> Result<Result<Arrival, WireError>, TaskError> {
         let mut r: Remote = match wire::decode(bytes) {
             Ok(r) => r,
             Err(e) => return Ok(Err(e)),
         };
+        if self.newest_remote == Some((r.station_seq, r.station_sent_ns)) {
+            // The same sample over the second connection: passed on already.
+            return Ok(Ok(Arrival::Duplicate));
+        }
         let newer = self
             .newest_remote
             .is_none_or(|(seq, sent)| r.station_seq > seq || r.station_sent_ns > sent);
         if !newer {
-            return Ok(Ok(false));
+            return Ok(Ok(Arrival::Late));
         }
         self.newest_remote = Some((r.station_seq, r.station_sent_ns));
         r.stamp = Stamp {
@@ -431,7 +460,7 @@ impl BridgeTask {
         {
             self.counters.sent += 1;
         }
-        Ok(Ok(true))
+        Ok(Ok(Arrival::New))
     }
 
     /// The station: a robot sample, into the station's graph.
@@ -441,17 +470,17 @@ impl BridgeTask {
         topic: AnyTopic,
         bytes: &[u8],
         now: u64,
-    ) -> Result<Result<bool, WireError>, TaskError> {
+    ) -> Result<Result<Arrival, WireError>, TaskError> {
         fn pass<M: Crossing + Stamped + Copy + Default + Send + 'static>(
             ctx: &Context<'_>,
             topic: Topic<M>,
             bytes: &[u8],
-        ) -> Result<Result<bool, WireError>, TaskError> {
+        ) -> Result<Result<Arrival, WireError>, TaskError> {
             match wire::decode::<M>(bytes) {
                 Ok(m) => {
                     // The robot's stamp is kept (its tick, its seq, its source).
                     ctx.publish_at(topic, m, m.stamp().t_pub_ns)?;
-                    Ok(Ok(true))
+                    Ok(Ok(Arrival::New))
                 }
                 Err(e) => Ok(Err(e)),
             }
@@ -467,7 +496,7 @@ impl BridgeTask {
                     if l.echo_station_sent_ns > 0 {
                         self.round_trip_ns = now.saturating_sub(l.echo_station_sent_ns);
                     }
-                    Ok(Ok(true))
+                    Ok(Ok(Arrival::New))
                 }
                 Err(e) => Ok(Err(e)),
             },
@@ -662,8 +691,11 @@ impl Task for BridgeTask {
                 .find(|o| o.topic.name == topics::REMOTE.name())
                 && now.saturating_sub(out.last_sent_ns) >= out.period_ns
             {
-                let r = op.sample(now, since);
-                if out.publisher.put(wire::encode(&r)).wait().is_ok() {
+                let bytes = wire::encode(&op.sample(now, since));
+                if let Some((_, spare)) = &self.spare {
+                    let _ = spare.put(bytes.clone()).wait();
+                }
+                if out.publisher.put(bytes).wait().is_ok() {
                     self.counters.sent += 1;
                 }
                 out.last_sent_ns = now;
@@ -692,6 +724,9 @@ impl Task for BridgeTask {
 
 impl Drop for BridgeTask {
     fn drop(&mut self) {
+        if let Some((s, _)) = &self.spare {
+            let _ = s.close().wait();
+        }
         let _ = self.session.close().wait();
     }
 }

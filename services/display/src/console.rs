@@ -1574,6 +1574,50 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn the_link_to_the_other_computer_and_link_lost_are_said() {
+        let mut c = Console::new(vehicle());
+        c.plan(plan(0));
+        let mut peer = [0u8; 32];
+        peer[..3].copy_from_slice(b"osu");
+        let link = hexapod_ipc_types::Link {
+            connected: 1,
+            side: 2,
+            round_trip_ns: 2_300_000,
+            newest_age_ns: 15_000_000,
+            received: 40,
+            peer,
+            ..hexapod_ipc_types::Link::default()
+        };
+        c.remote_link(link);
+        let s = screen(&mut c, 140, 44);
+        assert!(
+            s.contains("LINK robot osu connected  rtt 2.3 ms  newest 15 ms ago"),
+            "{s}"
+        );
+        c.remote_link(hexapod_ipc_types::Link {
+            connected: 0,
+            newest_age_ns: 450_000_000,
+            ..link
+        });
+        // The robot's own word: its Commands are Halt, flagged LINK_LOST.
+        let mut halted = command(b'H', 0, 0, Driver::Remote, [0.0; 3]);
+        halted.stamp.flags = hexapod_ipc_types::StampFlags::LINK_LOST.0;
+        c.command(halted);
+        let s = screen(&mut c, 140, 44);
+        assert!(
+            s.contains("LINK LOST: nothing from the robot for 450 ms"),
+            "{s}"
+        );
+        assert!(
+            s.contains("LINK LOST: halted until the station re-arms"),
+            "{s}"
+        );
+        c.command(command(b'D', 0, 0, Driver::Remote, [0.0, 1.0, 0.0]));
+        let s = screen(&mut c, 140, 44);
+        assert!(!s.contains("halted until the station re-arms"), "{s}");
+    }
+
+    #[test]
     fn a_tiny_terminal_does_not_break_the_console() {
         let mut c = Console::new(vehicle());
         c.plan(plan(Warnings::BODY_LIMIT));
