@@ -726,7 +726,9 @@ impl GraphConfig {
             } else {
                 b.topic.clone()
             },
-            lease_ms: b.lease_ms.unwrap_or(1000),
+            lease_ms: b
+                .lease_ms
+                .unwrap_or(hexapod_bridge::config::DEFAULT_LEASE_MS),
             deadline_s: 0.2,
             operator: None,
             gamepad: false,

@@ -645,7 +645,12 @@ fn thirty_percent_random_loss_does_not_stop_the_vehicle() {
         .filter_map(|(t, s)| matches!(s, Sample::Remote(_)).then_some(*t))
         .filter(|t| (o.fault_ns..end).contains(t))
         .collect();
-    let gap_ms = arrivals
+    // From the loss's start, through every arrival, to its end.
+    let edges: Vec<u64> = std::iter::once(o.fault_ns)
+        .chain(arrivals.iter().copied())
+        .chain(std::iter::once(end))
+        .collect();
+    let gap_ms = edges
         .windows(2)
         .map(|w| (w[1] - w[0]) / 1_000_000)
         .max()

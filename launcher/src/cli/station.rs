@@ -69,7 +69,7 @@ pub fn execute(a: StationArgs) -> anyhow::Result<()> {
         credentials: a.credentials.clone(),
         insecure: false,
         table: hexapod_bridge::config::default_table(),
-        lease_ms: 1000,
+        lease_ms: hexapod_bridge::config::DEFAULT_LEASE_MS,
         deadline_s: 0.2,
         operator: a.operator.clone(),
         gamepad: a.gamepad,

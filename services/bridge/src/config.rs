@@ -179,8 +179,8 @@ pub struct BridgeConfig {
     /// What crosses.
     #[serde(default = "default_table")]
     pub table: Vec<CrossingRow>,
-    /// The network's lease: a peer silent this long is gone, ms (zenoh's default is 10 s; the
-    /// safe stop does not wait for it, the input's deadline does).
+    /// The network's lease: a peer silent this long is gone, ms ([`DEFAULT_LEASE_MS`]; zenoh's
+    /// default is 10 s; the safe stop does not wait for it, the input's deadline does).
     #[serde(default = "default_lease_ms")]
     pub lease_ms: u64,
     /// The station: the remote input's deadline, s, after which its console says LINK LOST
@@ -205,8 +205,14 @@ fn default_contact_timeout_s() -> f64 {
     15.0
 }
 
+/// The default lease, ms: long, because the safe stop does not wait for it (the input's
+/// deadline does), and a session closed by its lease must be opened again, which on a lossy
+/// link waits for TCP's first SYN timeout (1 s); on a 1 s lease, 30 % loss closed both sessions
+/// now and then for seconds.
+pub const DEFAULT_LEASE_MS: u64 = 5000;
+
 fn default_lease_ms() -> u64 {
-    1000
+    DEFAULT_LEASE_MS
 }
 
 fn default_deadline_s() -> f64 {

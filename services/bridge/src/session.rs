@@ -1,5 +1,5 @@
 //! The zenoh session of a bridge: TCP only, no scouting (the station names the robot's
-//! address), a short lease, and the credentials. Key expressions: each crossing topic is
+//! address), a lease, and the credentials. Key expressions: each crossing topic is
 //! `hexapod/<robot>/<topic>`; the robot's liveliness token `hexapod/robots/<robot>` (what
 //! `hexapod station --list` finds) and a station's `hexapod/stations/<robot>/<station>`.
 
