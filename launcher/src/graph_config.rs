@@ -714,27 +714,20 @@ impl GraphConfig {
             "a robot that listens for a station (--listen, [bridge] listen) runs in real time: the remote input's deadline is a time"
         );
         let name = b.name.clone().unwrap_or_else(|| "hexapod".to_owned());
-        let c = hexapod_bridge::BridgeConfig {
-            side: hexapod_bridge::Side::Robot,
-            robot: name.clone(),
-            name,
-            endpoints: vec![listen.clone()],
-            credentials: b.credentials.clone(),
-            insecure: b.insecure,
-            table: if b.topic.is_empty() {
-                hexapod_bridge::config::default_table()
-            } else {
-                b.topic.clone()
-            },
-            lease_ms: b
-                .lease_ms
-                .unwrap_or(hexapod_bridge::config::DEFAULT_LEASE_MS),
-            deadline_s: 0.2,
-            operator: None,
-            gamepad: false,
-            script: None,
-            contact_timeout_s: 15.0,
-        };
+        let mut c = hexapod_bridge::BridgeConfig::new(
+            hexapod_bridge::Side::Robot,
+            &name,
+            &name,
+            vec![listen.clone()],
+        );
+        c.credentials.clone_from(&b.credentials);
+        c.insecure = b.insecure;
+        if !b.topic.is_empty() {
+            c.table.clone_from(&b.topic);
+        }
+        if let Some(ms) = b.lease_ms {
+            c.lease_ms = ms;
+        }
         c.check()?;
         Ok(Some(c))
     }

@@ -123,6 +123,27 @@ fn spec(task: TaskKind, when: When, declared: Declared) -> ServiceSpec {
     }
 }
 
+/// Writes `spec`'s service file (`clock`, its ports, `config` as its task's section) into the
+/// station's work folder `work`, and starts its process.
+fn spawn(
+    services: &mut Services,
+    work: &std::path::Path,
+    spec: &ServiceSpec,
+    clock: &hexapod_clock::Clock,
+    config: &impl serde::Serialize,
+) -> anyhow::Result<()> {
+    let name = spec.task.name();
+    let file = work.join(format!("{name}.toml"));
+    let text = hexapod_runtime::service_file::write_text(
+        clock,
+        &spec.declared(),
+        name,
+        &toml::Value::try_from(config)?,
+    )?;
+    std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
+    services.spawn(spec, vec![file.display().to_string()])
+}
+
 /// Runs a station until its console closes (or, without one, until its scripted operator is
 /// done); fails with the reason its bridge ended otherwise.
 pub fn run(opts: &StationOptions) -> anyhow::Result<()> {
@@ -159,34 +180,25 @@ pub fn run(opts: &StationOptions) -> anyhow::Result<()> {
     );
     services.log_level.clone_from(&opts.log_level);
     let bridge = spec(TaskKind::Bridge, When::Bridge, STATION_WIRING.declared());
-    let file = work.path().join("bridge.toml");
-    let text = hexapod_runtime::service_file::write_text(
-        &clock,
-        &bridge.declared(),
-        "bridge",
-        &toml::Value::try_from(&opts.bridge)?,
-    )?;
-    std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
-    services.spawn(&bridge, vec![file.display().to_string()])?;
+    spawn(&mut services, work.path(), &bridge, &clock, &opts.bridge)?;
     if opts.console {
         let display = spec(
             TaskKind::Display,
             When::Console,
             hexapod_display::task::WIRING.declared(),
         );
-        let file = work.path().join("display.toml");
         let config = hexapod_display::task::DisplayConfig::new(opts.vehicle.clone(), None);
-        let text = hexapod_runtime::service_file::write_text(
-            &hexapod_clock::Clock::new(
-                hexapod_clock::DEFAULT_PERIOD_S,
-                hexapod_clock::Pace::RealTime,
-            ),
-            &display.declared(),
-            "display",
-            &toml::Value::try_from(&config)?,
+        let console_clock = hexapod_clock::Clock::new(
+            hexapod_clock::DEFAULT_PERIOD_S,
+            hexapod_clock::Pace::RealTime,
+        );
+        spawn(
+            &mut services,
+            work.path(),
+            &display,
+            &console_clock,
+            &config,
         )?;
-        std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
-        services.spawn(&display, vec![file.display().to_string()])?;
     }
     let result = loop {
         if let Some(r) = recorder.as_mut()

@@ -62,19 +62,12 @@ pub struct StationArgs {
 
 pub fn execute(a: StationArgs) -> anyhow::Result<()> {
     let bridge = BridgeConfig {
-        side: Side::Station,
-        robot: a.robot.clone(),
-        name: a.name.clone(),
-        endpoints: a.connect.clone(),
         credentials: a.credentials.clone(),
-        insecure: false,
-        table: hexapod_bridge::config::default_table(),
-        lease_ms: hexapod_bridge::config::DEFAULT_LEASE_MS,
-        deadline_s: 0.2,
         operator: a.operator.clone(),
         gamepad: a.gamepad,
         script: a.script.clone(),
         contact_timeout_s: a.connect_timeout,
+        ..BridgeConfig::new(Side::Station, &a.robot, &a.name, a.connect.clone())
     };
     if a.list {
         let names = list(&bridge, Duration::from_secs(3))?;

@@ -220,6 +220,26 @@ fn default_deadline_s() -> f64 {
 }
 
 impl BridgeConfig {
+    /// The configuration of `side` for `robot` at `endpoints`, this side named `name`, with
+    /// every other setting at its default (the default table, no credentials).
+    pub fn new(side: Side, robot: &str, name: &str, endpoints: Vec<String>) -> BridgeConfig {
+        BridgeConfig {
+            side,
+            robot: robot.to_owned(),
+            name: name.to_owned(),
+            endpoints,
+            credentials: None,
+            insecure: false,
+            table: default_table(),
+            lease_ms: DEFAULT_LEASE_MS,
+            deadline_s: default_deadline_s(),
+            operator: None,
+            gamepad: false,
+            script: None,
+            contact_timeout_s: default_contact_timeout_s(),
+        }
+    }
+
     /// Checks what can be checked before the network is touched.
     pub fn check(&self) -> Result<(), ConfigError> {
         check_table(&self.table)?;
@@ -263,21 +283,7 @@ mod tests {
     use super::*;
 
     fn robot(endpoint: &str) -> BridgeConfig {
-        BridgeConfig {
-            side: Side::Robot,
-            robot: "osu".into(),
-            name: "osu".into(),
-            endpoints: vec![endpoint.into()],
-            credentials: None,
-            insecure: false,
-            table: default_table(),
-            lease_ms: 1000,
-            deadline_s: 0.2,
-            operator: None,
-            gamepad: false,
-            script: None,
-            contact_timeout_s: 15.0,
-        }
+        BridgeConfig::new(Side::Robot, "osu", "osu", vec![endpoint.into()])
     }
 
     #[test]

@@ -200,18 +200,7 @@ impl BridgeTask {
         let mut outgoing = Vec::new();
         for row in config.toward(config.side.other()) {
             let topic = crossing_topic(&row.topic)?;
-            let express = topic.name == topics::REMOTE.name() || topic.name == topics::LINK.name();
-            let publisher = zs
-                .declare_publisher(session::topic_key(&config.robot, topic.name))
-                .congestion_control(CongestionControl::Drop)
-                .priority(if express {
-                    Priority::RealTime
-                } else {
-                    Priority::Data
-                })
-                .express(express)
-                .wait()
-                .map_err(|e| zerr("declaring a publisher", e))?;
+            let publisher = publisher(&zs, &config.robot, topic)?;
             outgoing.push(Outgoing {
                 topic,
                 publisher,
@@ -242,13 +231,7 @@ impl BridgeTask {
             Side::Robot => None,
             Side::Station => {
                 let s = session::open(&config)?;
-                let p = s
-                    .declare_publisher(session::topic_key(&config.robot, topics::REMOTE.name()))
-                    .congestion_control(CongestionControl::Drop)
-                    .priority(Priority::RealTime)
-                    .express(true)
-                    .wait()
-                    .map_err(|e| zerr("declaring the second connection's publisher", e))?;
+                let p = publisher(&s, &config.robot, topics::REMOTE.erased())?;
                 Some((s, p))
             }
         };
@@ -340,11 +323,11 @@ impl BridgeTask {
     fn send_out(&mut self, ctx: &Context<'_>, now: u64) -> Result<(), TaskError> {
         // The robot always reads Feedback: its tick stamps the remote input.
         if self.config.side == Side::Robot {
-            self.take(ctx, topics::FEEDBACK, now)?;
-            self.take(ctx, topics::PLAN, now)?;
-            self.take(ctx, topics::COMMAND, now)?;
-            self.take(ctx, topics::STATUS, now)?;
-            self.take(ctx, topics::EVENT, now)?;
+            self.take(ctx, topics::FEEDBACK)?;
+            self.take(ctx, topics::PLAN)?;
+            self.take(ctx, topics::COMMAND)?;
+            self.take(ctx, topics::STATUS)?;
+            self.take(ctx, topics::EVENT)?;
         }
         for out in &mut self.outgoing {
             let due = out.period_ns > 0 && now.saturating_sub(out.last_sent_ns) >= out.period_ns;
@@ -358,14 +341,15 @@ impl BridgeTask {
         Ok(())
     }
 
-    /// Drains `topic`, keeping (or sending) what its row says.
+    /// Drains `topic`: each sample sent (a row of every sample), or the newest kept for the
+    /// row's next turn (encoded once, not every sample it drains).
     fn take<M: Crossing + Stamped + Copy + 'static>(
         &mut self,
         ctx: &Context<'_>,
         topic: Topic<M>,
-        _now: u64,
     ) -> Result<(), TaskError> {
         let is_feedback = topic.name() == topics::FEEDBACK.name();
+        let mut newest = None;
         let mut out = self
             .outgoing
             .iter_mut()
@@ -377,16 +361,17 @@ impl BridgeTask {
             if m.stamp().source == Source::Bridge as u32 {
                 continue; // our own events do not go back out
             }
-            if let Some(o) = out.as_deref_mut() {
-                let bytes = wire::encode(&m);
-                if o.period_ns == 0 {
-                    if o.publisher.put(bytes).wait().is_ok() {
-                        self.counters.sent += 1;
-                    }
-                } else {
-                    o.pending = Some(bytes);
-                }
+            let Some(o) = out.as_deref_mut() else {
+                continue; // not in the table: read, never sent
+            };
+            if o.period_ns > 0 {
+                newest = Some(m);
+            } else if o.publisher.put(wire::encode(&m)).wait().is_ok() {
+                self.counters.sent += 1;
             }
+        }
+        if let (Some(o), Some(m)) = (out, newest) {
+            o.pending = Some(wire::encode(&m));
         }
         Ok(())
     }
@@ -557,6 +542,27 @@ impl BridgeTask {
         }
         Ok(())
     }
+}
+
+/// The publisher of `topic` for `robot` on `session`: it drops rather than blocks (a step never
+/// waits for the network); the operator's input and the link's echo go at once, ahead of the
+/// rest.
+fn publisher(
+    zs: &zenoh::Session,
+    robot: &str,
+    topic: AnyTopic,
+) -> anyhow::Result<Publisher<'static>> {
+    let express = topic.name == topics::REMOTE.name() || topic.name == topics::LINK.name();
+    zs.declare_publisher(session::topic_key(robot, topic.name))
+        .congestion_control(CongestionControl::Drop)
+        .priority(if express {
+            Priority::RealTime
+        } else {
+            Priority::Data
+        })
+        .express(express)
+        .wait()
+        .map_err(|e| anyhow::anyhow!("declaring the publisher of {}: {e}", topic.name))
 }
 
 /// The topic of a table row (checked by `BridgeConfig::check`).

@@ -15,19 +15,13 @@ use zenoh::Wait as _;
 
 fn robot(port: u16, table: Vec<CrossingRow>) -> BridgeConfig {
     BridgeConfig {
-        side: Side::Robot,
-        robot: "testbot".into(),
-        name: "testbot".into(),
-        endpoints: vec![format!("tcp/127.0.0.1:{port}")],
-        credentials: None,
-        insecure: false,
         table,
-        lease_ms: 1000,
-        deadline_s: 0.2,
-        operator: None,
-        gamepad: false,
-        script: None,
-        contact_timeout_s: 5.0,
+        ..BridgeConfig::new(
+            Side::Robot,
+            "testbot",
+            "testbot",
+            vec![format!("tcp/127.0.0.1:{port}")],
+        )
     }
 }
 
