@@ -183,14 +183,17 @@ fn fit_horizontal(
 pub enum Faces {
     /// The initial stance.
     Found,
-    /// A tick of walking, with the ground under each foot where it was the tick before: a
-    /// foot deep in ground that stands more than [`crate::sim::FACE_M`] higher than that has
-    /// come through a face (one that only descended onto its ground has not).
-    Walking([f64; LEG_COUNT]),
+    /// A tick of walking, with the ground under each foot where it was the tick before and
+    /// each foot's height the tick before. A foot below ground that stands more than
+    /// [`crate::sim::FACE_M`] higher than its ground has come through a face (one that only
+    /// descended onto its ground has not) when it is deep in it, or when it was below that
+    /// ground's top the tick before too (it came up the face). It stands on the ground it came
+    /// from: in a riser's corner, on the lower tread.
+    Walking([f64; LEG_COUNT], [f64; LEG_COUNT]),
 }
 
 /// Ground height under each foot: at the anchor for held feet, under the foot for free ones
-/// (none, for one in a face while walking: [`Faces`]).
+/// (the ground it came from, for one in a face while walking: [`Faces`]).
 fn ground_under(
     world: &Point3<f64>,
     anchor: &Option<Point3<f64>>,
@@ -204,7 +207,11 @@ fn ground_under(
     let g = terrain.height_m(world.x, world.y);
     let face = crate::sim::FACE_M;
     match faces {
-        Faces::Walking(before) if g - world.z > face && g - before[i] > face => world.z,
+        Faces::Walking(before, was_z)
+            if g - before[i] > face && (g - world.z > face || (g > world.z && g > was_z[i])) =>
+        {
+            before[i]
+        }
         _ => g,
     }
 }

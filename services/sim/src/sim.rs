@@ -9,7 +9,7 @@ use hexapod_vehicle::data_link::{
     STATUS_WATCHDOG_TRIPPED, drive_rate,
 };
 use hexapod_vehicle::{JointPositions, JointRates, LEG_COUNT, LegKinematics, Vehicle};
-use nalgebra::{Point3, Vector3};
+use nalgebra::{Point2, Point3, Vector3};
 
 use crate::actuator::{JointState, Stop, lag_factor, step_joint_at};
 use crate::body_pose::{self, BodyPose, ContactModel, Equilibrium, Tipping};
@@ -135,6 +135,26 @@ const GIVEN_WAY_M: f64 = 1e-3;
 /// move and stands above the foot by as much, m (a foot moves a few millimetres a tick, so a
 /// slope of a rock or an incline never rises this much; a riser or a wall does).
 pub const FACE_M: f64 = 3e-3;
+
+/// Whether `p` (world) is below the ground under it, that ground standing more than [`FACE_M`]
+/// above `ground_m`, the ground the foot came from: in a riser's face, not on its tread.
+fn below_riser_top(terrain: &Terrain, p: &Point3<f64>, ground_m: f64) -> bool {
+    let here = terrain.height_m(p.x, p.y);
+    here > p.z && here - ground_m > FACE_M
+}
+
+/// The ground point at `xy` of a foot that stands at height `stood_z_m`: the terrain there, or,
+/// where the terrain stands more than [`FACE_M`] above (a foot in a riser's corner, a foot slid
+/// into one), the ground it stands on. A foot slid off an edge falls to the ground below it.
+fn ground_point(terrain: &Terrain, xy: Point2<f64>, stood_z_m: f64) -> Point3<f64> {
+    let here = terrain.height_m(xy.x, xy.y);
+    let z = if here - stood_z_m > FACE_M {
+        stood_z_m
+    } else {
+        here
+    };
+    Point3::new(xy.x, xy.y, z)
+}
 
 /// Whether `p` (world) is more than [`FACE_M`] below the ground under it: in a face, not on it.
 fn deep_in_face(terrain: &Terrain, p: &Point3<f64>) -> bool {
@@ -347,7 +367,7 @@ impl Simulator {
             &feet,
             &anchors,
             &terrain,
-            body_pose::Faces::Walking(ground_before),
+            body_pose::Faces::Walking(ground_before, before.map(|p| p.z)),
             &contact,
         ) {
             Ok(eq) => {
@@ -392,7 +412,10 @@ impl Simulator {
         dt_s: f64,
     ) {
         let push = self.vehicle.weight_n() / LEG_COUNT as f64;
-        let deep = |p: &Point3<f64>| deep_in_face(terrain, p);
+        // Below the ground at all, not only deep: a foot a millimetre under a riser's top meets
+        // its edge too (within `FACE_M` of the top it used to pass onto the tread's edge, and
+        // stand on it at one trial pose of the balance and not at the next).
+        let deep = |p: &Point3<f64>| terrain.height_m(p.x, p.y) > p.z;
         let rises = |a: &Point3<f64>, b: &Point3<f64>| {
             terrain.height_m(b.x, b.y) - terrain.height_m(a.x, a.y) > FACE_M
         };
@@ -459,7 +482,13 @@ impl Simulator {
         let world = body_pose::world_feet(&state.pose, &self.feet_body(state));
         core::array::from_fn(|i| match state.anchors[i] {
             Some(a) => a.z,
-            None if deep_in_face(terrain, &world[i]) => state.ground_m[i],
+            // In a face (however shallow, below a riser's top it came up): its ground is still
+            // the one it came from, not the tread above.
+            None if deep_in_face(terrain, &world[i])
+                || below_riser_top(terrain, &world[i], state.ground_m[i]) =>
+            {
+                state.ground_m[i]
+            }
             None => terrain.height_m(world[i].x, world[i].y),
         })
     }
@@ -489,17 +518,17 @@ impl Simulator {
             state.slipped[i] = false;
             let w = eq.pose.to_world(foot);
 
-            let ground = |x: f64, y: f64| Point3::new(x, y, terrain.height_m(x, y));
             state.anchors[i] = match state.anchors[i] {
                 _ if eq.penetration_m[i] <= 0.0 => None,
-                None => Some(ground(w.x, w.y)),
+                // Where the balance found it standing.
+                None => Some(ground_point(terrain, w.xy(), w.z + eq.penetration_m[i])),
                 Some(a) => {
                     let strain = w.xy() - a.xy();
                     let excess = strain.norm() - self.params.slip_distance_m;
                     if excess > 0.0 {
                         state.slipped[i] = true;
                         let to = a.xy() + strain * (excess / strain.norm());
-                        Some(ground(to.x, to.y))
+                        Some(ground_point(terrain, to, a.z))
                     } else {
                         Some(a)
                     }

@@ -638,3 +638,74 @@ fn a_swinging_foot_stops_at_a_riser_feels_it_and_goes_over_it_when_lifted() {
         assert!(truth.feet_world_m[leg].x > face_x, "{file}");
     }
 }
+
+/// A foot that slides up a riser's face to within a millimetre or two of its top (less than
+/// `FACE_M`) still meets the edge: pushed on, it stays at the face and does not stand on the
+/// tread's edge (the balance once took it there at one trial pose and off at the next, and
+/// found no equilibrium). Lowered there, in the riser's corner, it stands on the ground it came
+/// from, not on the tread above it.
+#[test]
+fn a_foot_just_under_a_risers_top_meets_its_edge_and_stands_in_its_corner_on_the_ground_below() {
+    let file = "osu-hexapod.toml";
+    let probe = scenario(file, "");
+    let leg = LegId::ALL[0].index();
+    let foot0 = probe.simulator.truth(&probe.initial_state).feet_world_m[leg];
+    let g = &probe.simulator.vehicle().config().geometry;
+    let reach = g.foot_z_max_m - g.foot_z_min_m;
+    let face_x = foot0.x + 0.05 * reach;
+    let top = foot0.z + 0.25 * reach;
+    let s = scenario(
+        file,
+        &format!(
+            "[[terrain.platforms]]\nx_m = [{face_x}, {}]\ny_m = [{}, {}]\nheight_m = {top}\n",
+            face_x + 2.0 * reach,
+            foot0.y - 0.1 * reach,
+            foot0.y + 0.1 * reach
+        ),
+    );
+    let sim = &s.simulator;
+    let rates = &sim.vehicle().config().rates;
+    let (lift, along) = (rates.sequence_lift_m_s, rates.sequence_return_m_s);
+    let mut state = s.initial_state;
+    let drive = |state: &mut hexapod_sim::SimState, rate: Vector3<f64>, ticks: usize| {
+        for _ in 0..ticks {
+            let d = drives_for(sim, state, &one_foot(leg, rate));
+            let (next, _) = sim.step(state, Some(&d), DT);
+            *state = next;
+            assert!(state.tipped_over.is_none(), "{:?}", state.tipped_over);
+        }
+    };
+    // Up a little, into the face, then up the face to just under the top, and on.
+    let rise_ticks = ((0.1 * reach / lift) / DT).ceil() as usize;
+    drive(&mut state, Vector3::new(0.0, 0.0, lift), rise_ticks);
+    let push_ticks = ((0.2 * reach / along) / DT).ceil() as usize;
+    drive(&mut state, Vector3::new(along, 0.0, 0.0), push_ticks);
+    let just_under = top - 0.5 * hexapod_sim::sim::FACE_M;
+    for _ in 0..100_000 {
+        if sim.truth(&state).feet_world_m[leg].z >= just_under {
+            break;
+        }
+        drive(&mut state, Vector3::new(0.0, 0.0, 0.1 * lift), 1);
+    }
+    assert!(sim.truth(&state).feet_world_m[leg].z >= just_under);
+    let at_ticks = ((0.1 * reach / along) / DT).ceil() as usize;
+    drive(&mut state, Vector3::new(along, 0.0, 0.0), at_ticks);
+    let truth = sim.truth(&state);
+    let foot = truth.feet_world_m[leg];
+    assert!(foot.z < top, "{foot:?}");
+    assert!(!truth.contact[leg], "on the tread's edge: {foot:?}");
+    assert!(
+        foot.x <= face_x + 1e-3 * reach,
+        "past the face at {face_x}: {foot:?}"
+    );
+    // Down in the corner: on the ground below.
+    let down_ticks = ((0.4 * reach / lift) / DT).ceil() as usize;
+    drive(&mut state, Vector3::new(0.0, 0.0, -lift), down_ticks);
+    let truth = sim.truth(&state);
+    let foot = truth.feet_world_m[leg];
+    assert!(truth.contact[leg], "{foot:?}");
+    assert!(
+        (foot.z - foot0.z).abs() < 1e-6,
+        "on the ground below: {foot:?}"
+    );
+}
