@@ -448,3 +448,69 @@ fn support_feet_start_from_point3_footholds() {
         Point3::new(e.x + v.config().geometry.reach_radius_m, e.y, -0.254)
     );
 }
+
+/// The default profile's SpecialSection lifts its tripod only onto one that carries the body,
+/// as walking does (`safeguards::tip_ahead`): with every foot down and the carrying tripod's
+/// margin short, the body backs off toward it first and the tripod stays down. (Astride the
+/// PhantomX's steps three step heights high, a SpecialSection lifted a tripod onto a margin
+/// of 3 mm and the vehicle rolled over its edge.) The seed's lifts at once.
+#[test]
+fn a_default_special_section_lifts_only_onto_a_tripod_that_carries_the_body() {
+    let v = Vehicle::load(bundled_vehicles_dir().join("osu-hexapod.toml")).unwrap();
+    assert_eq!(v.config().gait.profile, GaitProfile::Governed);
+    let margin = v.config().thresholds.static_margin_m;
+    // Every foot down at its equilibrium point, the body shifted toward tripod A's side (the
+    // feet shifted the other way) until B, which is to carry it, has half the margin.
+    let stance = |shift_y: f64| -> [Foot; LEG_COUNT] {
+        core::array::from_fn(|i| {
+            let p = v.stance_foot_body_m(LegId::ALL[i]);
+            Foot::standing(Point3::new(p.x, p.y + shift_y, p.z))
+        })
+    };
+    let b_margin = |feet: &[Foot; LEG_COUNT]| {
+        let pts = Tripod::B
+            .legs()
+            .map(|l| feet[l.index()].desired_pos_body_m.xy());
+        hexapod_vehicle::polygon::static_margin_m(&pts, &nalgebra::Point2::origin()).unwrap()
+    };
+    let mut shift = 0.0;
+    while b_margin(&stance(shift)) > 0.5 * margin {
+        shift += 0.001;
+    }
+    let c = ctx(&v, [true; LEG_COUNT]);
+    for (profile, lifts) in [(GaitProfile::Governed, false), (GaitProfile::Seed, true)] {
+        let mut feet = stance(shift);
+        let mut s = SpecialSection {
+            state: SpecialState::LegsDown,
+            ..SpecialSection::walking(Tripod::A, profile, Default::default())
+        };
+        let rate = s.back_off(&feet, &c);
+        s.step(&mut feet, &FORWARD, &c, &mut Warnings::default());
+        assert_eq!(s.state == SpecialState::LiftTripod, lifts, "{profile:?}");
+        if lifts {
+            assert_eq!(rate, None);
+        } else {
+            // Toward B's centroid.
+            let rate = rate.expect("a back-off");
+            let centroid = Tripod::B
+                .legs()
+                .iter()
+                .map(|l| feet[l.index()].desired_pos_body_m.coords.xy())
+                .sum::<nalgebra::Vector2<f64>>()
+                / 3.0;
+            assert!(
+                rate.xy().dot(&centroid) > 0.0,
+                "{rate:?} toward {centroid:?}"
+            );
+        }
+    }
+    // With the margin there, it lifts in the default profile too.
+    let mut feet = stance(0.0);
+    let mut s = SpecialSection {
+        state: SpecialState::LegsDown,
+        ..SpecialSection::walking(Tripod::A, GaitProfile::Governed, Default::default())
+    };
+    assert_eq!(s.back_off(&feet, &c), None);
+    s.step(&mut feet, &FORWARD, &c, &mut Warnings::default());
+    assert_eq!(s.state, SpecialState::LiftTripod);
+}

@@ -235,7 +235,15 @@ impl DualTripod {
             self.special = None;
             self.tripod_down = [false; 2];
         }
-        BodyRates::default()
+        // The body stands still, unless it backs off toward the tripod that is to carry it.
+        let linear_m_s = self
+            .special
+            .and_then(|s| s.back_off(feet, ctx))
+            .unwrap_or_default();
+        BodyRates {
+            linear_m_s,
+            ..BodyRates::default()
+        }
     }
 
     /// SupportPhase (L4868-4979): the state of support foot `leg` and its action.

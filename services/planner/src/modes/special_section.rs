@@ -21,6 +21,7 @@ use crate::foothold_search::{self, place_down};
 use crate::gait;
 use crate::gait::{place_point, transfer_point};
 use crate::ground_plane::GroundPlane;
+use crate::safeguards::tip_ahead::{self, Lift};
 
 /// The sub-state of a SpecialSection (the listing's SpecialSubstates).
 #[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -176,7 +177,9 @@ impl SpecialSection {
         match self.state {
             SpecialState::StopLegs => self.state = SpecialState::LegsDown,
             SpecialState::LegsDown => {
-                if feet.iter().all(|f| f.phase == FootPhase::Support) {
+                if feet.iter().all(|f| f.phase == FootPhase::Support)
+                    && self.back_off(feet, ctx).is_none()
+                {
                     self.state = SpecialState::LiftTripod;
                 }
             }
@@ -199,6 +202,23 @@ impl SpecialSection {
             }
         }
         true
+    }
+
+    /// With every foot down, whether the old tripod may lift: in the default profile, as
+    /// walking does ([`tip_ahead::judge`]), only onto a tripod that carries the body; else
+    /// the rate at which the body backs off toward it first (six feet down, the body may move).
+    /// Once lifted, the tripod is not judged again: the body stands still until it is down.
+    pub fn back_off(&self, feet: &[Foot; LEG_COUNT], ctx: &Context) -> Option<Vector3<f64>> {
+        if self.profile != GaitProfile::Governed
+            || self.state != SpecialState::LegsDown
+            || feet.iter().any(|f| f.phase != FootPhase::Support)
+        {
+            return None;
+        }
+        match tip_ahead::judge(self.old, feet, ctx) {
+            Lift::Carried => None,
+            Lift::BackOff(rate) => Some(rate),
+        }
     }
 
     /// An old-tripod foot is up when it reached the transfer height (the profile's) and left
