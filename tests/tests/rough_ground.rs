@@ -261,3 +261,20 @@ fn the_phantomx_crosses_a_ditch_two_thirds_as_wide_as_its_reach_area_and_walks_d
         );
     }
 }
+
+/// The PhantomX up a flight of steps two step heights high (2.5 cm each, half its vertical
+/// reach, on treads shorter than its stance). Astride it, a front foot was held at a riser at
+/// the top of its reach while a rear one hung at the bottom of its own, and the gait stood for
+/// 40 s (69 % of the stick): the body now turns about its centre of gravity for both (the
+/// static margin unchanged), and a raised swing counts at its height in the stance the body
+/// tilts to.
+#[test]
+fn the_phantomx_climbs_a_flight_two_step_heights_high() {
+    let r = rough_suite_drive("phantomx steps up 2x");
+    assert!(!r.tipped);
+    assert!(
+        r.travel_ratio.is_some_and(|t| t >= 0.9),
+        "{:?}",
+        r.travel_ratio
+    );
+}

@@ -17,6 +17,7 @@ use crate::context::Context;
 use crate::foot::{BodyRates, Foot, FootPhase};
 use crate::ground_plane::GroundPlane;
 use crate::slope_attitude;
+use nalgebra::{Vector2, Vector3};
 
 /// Attitude loop gain, 1/s.
 pub const ATTITUDE_GAIN_PER_S: f64 = 1.0;
@@ -97,12 +98,11 @@ pub fn raise_for_reach(feet: &[Foot; LEG_COUNT], ctx: &Context) -> Option<f64> {
         return None;
     }
     let g = &cfg.geometry;
-    let held = feet.iter().zip(ctx.push_n).any(|(f, push_n)| {
-        f.phase == FootPhase::Transfer
-            && f.desired_pos_body_m.z >= g.foot_z_max_m
-            && push_n >= cfg.thresholds.contact_other_n
-    });
-    if !held {
+    if !feet
+        .iter()
+        .zip(ctx.push_n)
+        .any(|(f, push_n)| held_at_top(f, push_n, ctx))
+    {
         return None;
     }
     let rate = cfg.normalize.elevation_rate_m_s;
@@ -111,6 +111,59 @@ pub fn raise_for_reach(feet: &[Foot; LEG_COUNT], ctx: &Context) -> Option<f64> {
         .filter(|f| f.phase == FootPhase::Support)
         .all(|f| f.desired_pos_body_m.z - rate * ctx.dt_s > g.foot_z_min_m);
     Some(if room { rate } else { 0.0 })
+}
+
+/// Whether `foot` swings at the top of its reach, pushed back by a face it has not cleared.
+fn held_at_top(foot: &Foot, push_n: f64, ctx: &Context) -> bool {
+    let cfg = ctx.vehicle.config();
+    foot.phase == FootPhase::Transfer
+        && foot.desired_pos_body_m.z >= cfg.geometry.foot_z_max_m
+        && push_n >= cfg.thresholds.contact_other_n
+}
+
+/// How the body turns so that feet its height alone cannot serve get within reach (the
+/// default profile): astride a flight of steps steeper than the legs reach level over, a front
+/// foot is held at a riser at the top of its reach while a rear one hangs with no ground at the
+/// bottom of its own, and neither raising nor lowering the body helps both. A turn about the
+/// body origin (the centre of gravity) brings the one down and the other up, and it leaves the
+/// support polygon and the static margin as they are. The body turns at the Normalize Body
+/// erection rate about the horizontal axis that serves every such foot best, while every
+/// support foot stays within its reach; `None` when no foot needs it or no turn helps.
+pub fn tilt_for_reach(feet: &[Foot; LEG_COUNT], ctx: &Context) -> Option<Vector3<f64>> {
+    let cfg = ctx.vehicle.config();
+    if cfg.gait.profile != GaitProfile::Governed {
+        return None;
+    }
+    // A world-fixed point at body (x, y) rises in the body frame at `w_y x - w_x y` while the
+    // body turns at `w`: each foot that needs its ground higher (hanging) or lower (held)
+    // pulls the axis its way.
+    let mut pull = Vector2::zeros();
+    for (i, (f, &leg)) in feet.iter().zip(&hexapod_vehicle::LegId::ALL).enumerate() {
+        let up = if crate::foothold_search::out_of_reach(leg, f, ctx) {
+            1.0
+        } else if held_at_top(f, ctx.push_n[i], ctx) {
+            -1.0
+        } else {
+            continue;
+        };
+        let p = f.desired_pos_body_m;
+        pull += up * Vector2::new(-p.y, p.x);
+    }
+    let n = pull.norm();
+    if n < f64::EPSILON {
+        return None;
+    }
+    let w = pull / n * cfg.normalize.erection_rate_rad_s;
+    let g = &cfg.geometry;
+    let room = feet
+        .iter()
+        .filter(|f| f.phase == FootPhase::Support)
+        .all(|f| {
+            let p = f.desired_pos_body_m;
+            let z = p.z + (w.y * p.x - w.x * p.y) * ctx.dt_s;
+            z > g.foot_z_min_m && z < g.foot_z_max_m
+        });
+    room.then(|| Vector3::new(w.x, w.y, 0.0))
 }
 
 #[cfg(test)]
@@ -146,5 +199,55 @@ mod tests {
         feet[3].desired_pos_body_m.z = -g.normalized_body_height_m;
         feet[0].desired_pos_body_m.z = g.foot_z_max_m - 0.01;
         assert_eq!(raise_for_reach(&feet, &ctx), None);
+    }
+
+    /// How fast a world-fixed point at body `p` rises in the body frame while it turns at `w`.
+    fn rise(w: &Vector3<f64>, p: &Point3<f64>) -> f64 {
+        w.y * p.x - w.x * p.y
+    }
+
+    #[test]
+    fn a_front_foot_held_at_a_riser_and_a_rear_foot_hanging_turn_the_body_nose_up() {
+        let v = Vehicle::load(bundled_vehicles_dir().join("phantomx.toml")).expect("bundled");
+        let g = &v.config().geometry;
+        let mut ctx = Context::at_rest(&v);
+        let mut feet = LegId::ALL.map(|l| {
+            let c = v.reach(l).centre_xy_m;
+            Foot::standing(Point3::new(c.x, c.y, -g.normalized_body_height_m))
+        });
+        assert_eq!(tilt_for_reach(&feet, &ctx), None);
+        // Foot 1 (left front) held at a riser at the top of its reach: its ground comes down.
+        feet[0].lift();
+        feet[0].transfer = TransferState::Return;
+        feet[0].desired_pos_body_m.z = g.foot_z_max_m;
+        ctx.push_n[0] = 2.0 * v.config().thresholds.contact_other_n;
+        let rate = v.config().normalize.erection_rate_rad_s;
+        let w = tilt_for_reach(&feet, &ctx).expect("a turn");
+        assert!((w.norm() - rate).abs() < 1e-12 && w.z == 0.0, "{w:?}");
+        assert!(rise(&w, &feet[0].desired_pos_body_m) < 0.0, "{w:?}");
+        // Foot 5 (left rear) also hanging at the bottom of its reach with nothing left to
+        // try: nose up about the lateral axis, its ground comes up as foot 1's comes down.
+        feet[4].lift();
+        feet[4].transfer = TransferState::PlaceDown;
+        feet[4].desired_pos_body_m.z = g.foot_z_min_m;
+        feet[4].search.tried = crate::foothold_search::CANDIDATES;
+        ctx.contact[4] = false;
+        let w = tilt_for_reach(&feet, &ctx).expect("a turn");
+        assert!(w.y < 0.0 && w.x.abs() < 1e-12, "nose up: {w:?}");
+        assert!(rise(&w, &feet[4].desired_pos_body_m) > 0.0);
+        assert!(rise(&w, &feet[0].desired_pos_body_m) < 0.0);
+        // A support foot the turn would take out of its reach: no turn.
+        feet[1].desired_pos_body_m.z = g.foot_z_min_m + 1e-6;
+        assert_eq!(tilt_for_reach(&feet, &ctx), None);
+        // The seed's gait never turns the body for a foot.
+        feet[1].desired_pos_body_m.z = -g.normalized_body_height_m;
+        let mut seed = v.config().clone();
+        seed.gait.profile = GaitProfile::Seed;
+        let seed = Vehicle::from_config(seed).expect("seed profile");
+        let seed_ctx = Context {
+            vehicle: &seed,
+            ..ctx
+        };
+        assert_eq!(tilt_for_reach(&feet, &seed_ctx), None);
     }
 }

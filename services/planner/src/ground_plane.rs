@@ -53,6 +53,13 @@ impl GroundPlane {
     pub fn of_stance(feet: &[Foot; LEG_COUNT]) -> Option<GroundPlane> {
         let stance = feet.map(|f| match f.phase {
             FootPhase::Support => f.desired_pos_body_m,
+            // A swing the elevator reflex raised met a face it has not cleared: its ground
+            // ahead is at least as high as the foot is now.
+            FootPhase::Transfer if f.clearance_m > 0.0 => Point3::new(
+                f.desired_pos_body_m.x,
+                f.desired_pos_body_m.y,
+                f.lift_from_z_m.max(f.desired_pos_body_m.z),
+            ),
             FootPhase::Transfer => Point3::new(
                 f.desired_pos_body_m.x,
                 f.desired_pos_body_m.y,
@@ -81,6 +88,33 @@ impl GroundPlane {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_swing_raised_at_a_face_counts_at_its_height_in_the_stance() {
+        let xy = [
+            (0.1, 0.2),
+            (0.1, -0.2),
+            (0.0, 0.25),
+            (0.0, -0.25),
+            (-0.1, 0.2),
+            (-0.1, -0.2),
+        ];
+        let mut feet = xy.map(|(x, y)| Foot::standing(Point3::new(x, y, -0.1)));
+        for i in [0, 1] {
+            feet[i].phase = FootPhase::Transfer;
+            feet[i].lift_from_z_m = -0.1;
+            feet[i].desired_pos_body_m.z = -0.06;
+        }
+        // Swinging freely, the front feet count where they left: level.
+        let level = GroundPlane::of_stance(&feet).unwrap();
+        assert!(level.slope().norm() < 1e-12);
+        // Raised by the elevator reflex at a riser, where they are: the ground rises ahead.
+        for f in &mut feet[..2] {
+            f.clearance_m = 0.01;
+        }
+        let ahead = GroundPlane::of_stance(&feet).unwrap();
+        assert!(ahead.slope().x > 0.1, "{:?}", ahead.slope());
+    }
 
     #[test]
     fn the_depth_is_the_same_for_either_tripod_on_an_incline() {

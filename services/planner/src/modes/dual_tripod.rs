@@ -505,6 +505,9 @@ impl ModePlanner for DualTripod {
             if let Some(vz) = body_servo::raise_for_reach(feet, ctx) {
                 body.linear_m_s.z = vz;
             }
+            if let Some(w) = body_servo::tilt_for_reach(feet, ctx) {
+                body.angular_rad_s = w;
+            }
             if ctx.vehicle.config().gait.profile == GaitProfile::Governed
                 && would_destabilize(feet, &body, ctx)
             {
