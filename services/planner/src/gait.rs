@@ -110,10 +110,15 @@ pub fn elevate(
     {
         return false;
     }
+    let room = (cfg.geometry.foot_z_max_m - foot.lift_from_z_m - step_height_m).max(0.0);
+    // A foot being placed that has risen as high as its reach lets it would only come down
+    // against the same edge again: it goes on down the face, to the ground at its foot.
+    if placing && foot.clearance_m >= room {
+        return false;
+    }
     // Stop pushing: the desired foot goes back to where the foot stands.
     foot.desired_pos_body_m.x = actual.x;
     foot.desired_pos_body_m.y = actual.y;
-    let room = (cfg.geometry.foot_z_max_m - foot.lift_from_z_m - step_height_m).max(0.0);
     // Above the face already (it pushes while it rises): no higher than it takes.
     if foot.desired_pos_body_m.z >= foot.lift_from_z_m + step_height_m + foot.clearance_m {
         foot.clearance_m = (foot.clearance_m + step_height_m).min(room);
@@ -243,6 +248,15 @@ mod tests {
         assert!(push(&mut placing, 2.0, false));
         assert_eq!(placing.transfer, TransferState::LiftOff);
         assert!(placing.place_after_rise);
+        // One that has risen as high as its reach lets goes on down the face instead (up
+        // again, it would only come down against the same edge: the PhantomX's rear foot in a
+        // riser's corner did for 16 s).
+        let room = cfg.geometry.foot_z_max_m - placing.lift_from_z_m - step;
+        placing.clearance_m = room;
+        placing.transfer = TransferState::PlaceDown;
+        placing.place_after_rise = false;
+        assert!(!push(&mut placing, 2.0, false));
+        assert_eq!(placing.transfer, TransferState::PlaceDown);
         // A foot on its way across that carries load from below rides on something higher
         // than its swing: up again, as against a face.
         let mut riding = Foot::standing(Point3::new(0.7, 0.6, -0.45));
