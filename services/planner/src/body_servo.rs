@@ -173,16 +173,26 @@ mod tests {
     use hexapod_vehicle::{LegId, Vehicle, bundled_vehicles_dir};
     use nalgebra::Point3;
 
+    fn phantomx() -> Vehicle {
+        Vehicle::load(bundled_vehicles_dir().join("phantomx.toml")).expect("bundled")
+    }
+
+    /// Every foot on the ground at its reach centre, the body at its normalized height.
+    fn standing(v: &Vehicle) -> [Foot; LEG_COUNT] {
+        let depth = v.config().geometry.normalized_body_height_m;
+        LegId::ALL.map(|l| {
+            let c = v.reach(l).centre_xy_m;
+            Foot::standing(Point3::new(c.x, c.y, -depth))
+        })
+    }
+
     #[test]
     fn a_swing_held_at_a_face_at_the_top_of_its_reach_raises_the_body_while_the_others_reach_down()
     {
-        let v = Vehicle::load(bundled_vehicles_dir().join("phantomx.toml")).expect("bundled");
+        let v = phantomx();
         let g = &v.config().geometry;
         let mut ctx = Context::at_rest(&v);
-        let mut feet = LegId::ALL.map(|l| {
-            let c = v.reach(l).centre_xy_m;
-            Foot::standing(Point3::new(c.x, c.y, -g.normalized_body_height_m))
-        });
+        let mut feet = standing(&v);
         // Nothing held: no answer.
         assert_eq!(raise_for_reach(&feet, &ctx), None);
         // Foot 1 swinging at the top of its reach, pushed back by a riser.
@@ -208,13 +218,10 @@ mod tests {
 
     #[test]
     fn a_front_foot_held_at_a_riser_and_a_rear_foot_hanging_turn_the_body_nose_up() {
-        let v = Vehicle::load(bundled_vehicles_dir().join("phantomx.toml")).expect("bundled");
+        let v = phantomx();
         let g = &v.config().geometry;
         let mut ctx = Context::at_rest(&v);
-        let mut feet = LegId::ALL.map(|l| {
-            let c = v.reach(l).centre_xy_m;
-            Foot::standing(Point3::new(c.x, c.y, -g.normalized_body_height_m))
-        });
+        let mut feet = standing(&v);
         assert_eq!(tilt_for_reach(&feet, &ctx), None);
         // Foot 1 (left front) held at a riser at the top of its reach: its ground comes down.
         feet[0].lift();

@@ -555,23 +555,28 @@ fn a_leg_swept_into_a_box_collides_and_the_truth_says_which() {
     assert!(!plain.truth(&state).collisions.any());
 }
 
-/// A foot in the air that runs into a riser stops at its face (it does not pass into the
-/// block, nor stand on it), the face pushes back and the foot's force sensor feels it; lifted
-/// above the top, it goes on over the block and lands on it.
-#[test]
-fn a_swinging_foot_stops_at_a_riser_feels_it_and_goes_over_it_when_lifted() {
-    // The OSU Hexapod: the ASV's pantograph lifts a foot only its short vertical stroke, and
-    // the PhantomX's drive codes are too coarse for this hand-driven foot path.
-    {
-        let file = "osu-hexapod.toml";
+/// A block a little ahead of the first foot of `file`'s vehicle only, a quarter of its vertical
+/// reach tall.
+struct RiserAhead {
+    s: hexapod_sim::Scenario,
+    leg: usize,
+    /// Where the foot stands at the start (world).
+    foot0: nalgebra::Point3<f64>,
+    face_x: f64,
+    top: f64,
+    /// The leg's vertical reach, m.
+    reach: f64,
+}
+
+impl RiserAhead {
+    fn of(file: &str) -> RiserAhead {
         let probe = scenario(file, "");
         let leg = LegId::ALL[0].index();
         let foot0 = probe.simulator.truth(&probe.initial_state).feet_world_m[leg];
         let g = &probe.simulator.vehicle().config().geometry;
         let reach = g.foot_z_max_m - g.foot_z_min_m;
-        // A block a little ahead of the first foot only, a quarter of its vertical reach tall.
         let face_x = foot0.x + 0.05 * reach;
-        let top = 0.25 * reach;
+        let top = foot0.z + 0.25 * reach;
         let s = scenario(
             file,
             &format!(
@@ -581,6 +586,34 @@ fn a_swinging_foot_stops_at_a_riser_feels_it_and_goes_over_it_when_lifted() {
                 foot0.y + 0.1 * reach
             ),
         );
+        RiserAhead {
+            s,
+            leg,
+            foot0,
+            face_x,
+            top,
+            reach,
+        }
+    }
+}
+
+/// A foot in the air that runs into a riser stops at its face (it does not pass into the
+/// block, nor stand on it), the face pushes back and the foot's force sensor feels it; lifted
+/// above the top, it goes on over the block and lands on it.
+#[test]
+fn a_swinging_foot_stops_at_a_riser_feels_it_and_goes_over_it_when_lifted() {
+    // The OSU Hexapod: the ASV's pantograph lifts a foot only its short vertical stroke, and
+    // the PhantomX's drive codes are too coarse for this hand-driven foot path.
+    {
+        let file = "osu-hexapod.toml";
+        let RiserAhead {
+            s,
+            leg,
+            face_x,
+            top,
+            reach,
+            ..
+        } = RiserAhead::of(file);
         let sim = &s.simulator;
         let rates = &sim.vehicle().config().rates;
         let (lift, along) = (rates.sequence_lift_m_s, rates.sequence_return_m_s);
@@ -646,23 +679,14 @@ fn a_swinging_foot_stops_at_a_riser_feels_it_and_goes_over_it_when_lifted() {
 /// from, not on the tread above it.
 #[test]
 fn a_foot_just_under_a_risers_top_meets_its_edge_and_stands_in_its_corner_on_the_ground_below() {
-    let file = "osu-hexapod.toml";
-    let probe = scenario(file, "");
-    let leg = LegId::ALL[0].index();
-    let foot0 = probe.simulator.truth(&probe.initial_state).feet_world_m[leg];
-    let g = &probe.simulator.vehicle().config().geometry;
-    let reach = g.foot_z_max_m - g.foot_z_min_m;
-    let face_x = foot0.x + 0.05 * reach;
-    let top = foot0.z + 0.25 * reach;
-    let s = scenario(
-        file,
-        &format!(
-            "[[terrain.platforms]]\nx_m = [{face_x}, {}]\ny_m = [{}, {}]\nheight_m = {top}\n",
-            face_x + 2.0 * reach,
-            foot0.y - 0.1 * reach,
-            foot0.y + 0.1 * reach
-        ),
-    );
+    let RiserAhead {
+        s,
+        leg,
+        foot0,
+        face_x,
+        top,
+        reach,
+    } = RiserAhead::of("osu-hexapod.toml");
     let sim = &s.simulator;
     let rates = &sim.vehicle().config().rates;
     let (lift, along) = (rates.sequence_lift_m_s, rates.sequence_return_m_s);
