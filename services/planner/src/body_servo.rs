@@ -138,7 +138,8 @@ pub fn tilt_for_reach(feet: &[Foot; LEG_COUNT], ctx: &Context) -> Option<Vector3
     // body turns at `w`: each foot that needs its ground higher (hanging) or lower (held)
     // pulls the axis its way.
     let mut pull = Vector2::zeros();
-    for (i, (f, &leg)) in feet.iter().zip(&hexapod_vehicle::LegId::ALL).enumerate() {
+    for leg in hexapod_vehicle::LegId::ALL {
+        let (i, f) = (leg.index(), &feet[leg.index()]);
         let up = if crate::foothold_search::out_of_reach(leg, f, ctx) {
             1.0
         } else if held_at_top(f, ctx.push_n[i], ctx) {

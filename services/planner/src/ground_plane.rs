@@ -55,16 +55,16 @@ impl GroundPlane {
             FootPhase::Support => f.desired_pos_body_m,
             // A swing the elevator reflex raised met a face it has not cleared: its ground
             // ahead is at least as high as the foot is now.
-            FootPhase::Transfer if f.clearance_m > 0.0 => Point3::new(
-                f.desired_pos_body_m.x,
-                f.desired_pos_body_m.y,
-                f.lift_from_z_m.max(f.desired_pos_body_m.z),
-            ),
-            FootPhase::Transfer => Point3::new(
-                f.desired_pos_body_m.x,
-                f.desired_pos_body_m.y,
-                f.lift_from_z_m,
-            ),
+            FootPhase::Transfer => {
+                let p = f.desired_pos_body_m;
+                let raised = f.clearance_m > 0.0;
+                let z = if raised {
+                    f.lift_from_z_m.max(p.z)
+                } else {
+                    f.lift_from_z_m
+                };
+                Point3::new(p.x, p.y, z)
+            }
         });
         GroundPlane::through(&stance)
     }

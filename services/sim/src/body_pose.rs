@@ -205,10 +205,11 @@ fn ground_under(
         return a.z;
     }
     let g = terrain.height_m(world.x, world.y);
-    let face = crate::sim::FACE_M;
     match faces {
+        // In a face: below a riser's top, and deep in it or below it the tick before too.
         Faces::Walking(before, was_z)
-            if g - before[i] > face && (g - world.z > face || (g > world.z && g > was_z[i])) =>
+            if crate::sim::below_riser_top(terrain, world, before[i])
+                && (g - world.z > crate::sim::FACE_M || g > was_z[i]) =>
         {
             before[i]
         }

@@ -138,7 +138,7 @@ pub const FACE_M: f64 = 3e-3;
 
 /// Whether `p` (world) is below the ground under it, that ground standing more than [`FACE_M`]
 /// above `ground_m`, the ground the foot came from: in a riser's face, not on its tread.
-fn below_riser_top(terrain: &Terrain, p: &Point3<f64>, ground_m: f64) -> bool {
+pub(crate) fn below_riser_top(terrain: &Terrain, p: &Point3<f64>, ground_m: f64) -> bool {
     let here = terrain.height_m(p.x, p.y);
     here > p.z && here - ground_m > FACE_M
 }
@@ -396,8 +396,9 @@ impl Simulator {
     }
 
     /// A foot in the air cannot pass into the ground: one that this tick's move (of its leg,
-    /// or of the body carrying it) took deep below ground that it was above (a riser, a rock's
-    /// side, a ditch's far wall; [`FACE_M`]) is held at the face: its leg gives, the foot
+    /// or of the body carrying it) took below ground that it was above, ground rising more
+    /// than [`FACE_M`] along the move (a riser, a rock's side, a ditch's far wall), is held at
+    /// the face: its leg gives, the foot
     /// staying where along its move it met the face, and the face pushes back on it with its
     /// share of the weight against the move, which its force sensor feels, as on the real
     /// vehicle.
@@ -415,7 +416,7 @@ impl Simulator {
         // Below the ground at all, not only deep: a foot a millimetre under a riser's top meets
         // its edge too (within `FACE_M` of the top it used to pass onto the tread's edge, and
         // stand on it at one trial pose of the balance and not at the next).
-        let deep = |p: &Point3<f64>| terrain.height_m(p.x, p.y) > p.z;
+        let below = |p: &Point3<f64>| terrain.height_m(p.x, p.y) > p.z;
         let rises = |a: &Point3<f64>, b: &Point3<f64>| {
             terrain.height_m(b.x, b.y) - terrain.height_m(a.x, a.y) > FACE_M
         };
@@ -425,7 +426,7 @@ impl Simulator {
                 continue;
             }
             let (a, b) = (before[i], next.pose.to_world(&after[i]));
-            if !deep(&b) || deep(&a) || !rises(&a, &b) {
+            if !below(&b) || below(&a) || !rises(&a, &b) {
                 continue;
             }
             // The face stops the move across it, not along it: a foot pressed up (or down) and
@@ -435,7 +436,7 @@ impl Simulator {
             // move.
             let slid = Point3::new(a.x, a.y, b.z);
             let path = |s: f64| {
-                if deep(&slid) {
+                if below(&slid) {
                     a + (b - a) * s
                 } else {
                     slid + (b - slid) * s
@@ -444,7 +445,7 @@ impl Simulator {
             let (mut lo, mut hi) = (0.0, 1.0);
             for _ in 0..FACE_BISECTIONS {
                 let mid = 0.5 * (lo + hi);
-                if deep(&path(mid)) {
+                if below(&path(mid)) {
                     hi = mid;
                 } else {
                     lo = mid;
