@@ -406,9 +406,15 @@ fn balance_vertical(
     }
 }
 
-/// The slope of the plane through the anchored feet, rad, when they span an area (not a line:
-/// the smaller spread of their footprint at least a fiftieth of the larger; feet along one side
-/// of the body, as when the other side has dropped into a pit, do not), else `None`.
+/// Below this ratio of the smaller spread of a footprint to its larger, the feet stand on a line.
+const LINE_SPREAD_RATIO: f64 = 0.02;
+
+/// The slope of the plane through the anchored feet, rad, when they span an area (the smaller
+/// spread of their footprint at least [`LINE_SPREAD_RATIO`] of the larger). Feet on a line show
+/// only their slope along it: across it they may be hinging (feet along one side of the body,
+/// as when the other side has dropped into a pit, lean no way their line does not), but a line
+/// running down a flight of steps (two feet on its upper treads, two on its lower, the others
+/// in the air) leans with the flight. `None` for fewer than three feet.
 pub fn stance_slope_rad(anchors: &[Option<Point3<f64>>; LEG_COUNT]) -> Option<f64> {
     let points = || anchors.iter().flatten();
     let count = points().count();
@@ -429,8 +435,23 @@ pub fn stance_slope_rad(anchors: &[Option<Point3<f64>>; LEG_COUNT]) -> Option<f6
     let half_trace = 0.5 * (sxx + syy);
     let gap = (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt();
     let (small, large) = (half_trace - gap, half_trace + gap);
-    if large <= 0.0 || small < 0.02 * large {
+    if large <= 0.0 {
         return None;
+    }
+    if small < LINE_SPREAD_RATIO * large {
+        // Along the line: its principal direction, the eigenvector of the larger spread.
+        let (ax, ay) = if (large - syy).abs() >= (large - sxx).abs() {
+            (large - syy, sxy)
+        } else {
+            (sxy, large - sxx)
+        };
+        let n = ax.hypot(ay);
+        if n <= 0.0 {
+            return None;
+        }
+        let (ax, ay) = (ax / n, ay / n);
+        let along_z = ax * sxz + ay * syz;
+        return Some((along_z / large).abs().atan());
     }
     let det = sxx * syy - sxy * sxy;
     let b = (sxz * syy - syz * sxy) / det;
@@ -481,7 +502,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_stance_slope_is_the_planes_of_the_anchored_feet_and_none_for_a_line_of_them() {
+    fn the_stance_slope_is_the_planes_of_the_anchored_feet_and_a_lines_own_along_it() {
         // A tripod on ground rising 20 deg forward.
         let rise = 20f64.to_radians().tan();
         let at = |x: f64, y: f64| Some(Point3::new(x, y, x * rise));
@@ -495,7 +516,7 @@ mod tests {
         ];
         let slope = stance_slope_rad(&tripod).expect("a triangle spans an area");
         assert!((slope - 20f64.to_radians()).abs() < 1e-9, "{slope}");
-        // Feet along one side (the other side dropped into a pit): a line, no plane.
+        // Feet along one side (the other side dropped into a pit): a line, only its own slope.
         let side = [
             at(0.12, 0.21),
             None,
@@ -504,7 +525,24 @@ mod tests {
             at(-0.12, 0.21),
             None,
         ];
-        assert_eq!(stance_slope_rad(&side), None);
+        let along = stance_slope_rad(&side).expect("a line has a slope along itself");
+        assert!((along - 20f64.to_radians()).abs() < 1e-9, "{along}");
+        let across = [
+            at(0.12, 0.21),
+            None,
+            at(0.12, 0.0),
+            None,
+            at(0.12, -0.21),
+            None,
+        ];
+        assert_eq!(stance_slope_rad(&across), Some(0.0));
+        // A diagonal line down the flight: its slope along itself, less than the flight's.
+        let diagonal = [at(0.12, 0.21), None, None, None, None, at(-0.12, -0.21)];
+        assert_eq!(stance_slope_rad(&diagonal), None, "two feet");
+        let diagonal = [diagonal[0], None, at(0.0, 0.0), None, None, diagonal[5]];
+        let slope = stance_slope_rad(&diagonal).expect("a line");
+        let expected = (0.24 * rise / 0.24f64.hypot(0.42)).atan();
+        assert!((slope - expected).abs() < 1e-9, "{slope} {expected}");
         // Fewer than three feet.
         assert_eq!(
             stance_slope_rad(&[at(0.1, 0.2), None, None, None, None, at(-0.1, -0.2)]),
