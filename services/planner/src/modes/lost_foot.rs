@@ -3,10 +3,10 @@
 //! once down stays down; rough ground breaks that (docs/decisions.md, "Lost feet"). The default
 //! gait profile only: the seed's profile keeps the listing's behaviour.
 //!
-//! * **Detection.** A support foot whose load (after its tare) stays under the low contact
+//! * **Detection.** A support foot whose load (after its tare) stays under half the low contact
 //!   threshold (`thresholds.contact_other_n`, 10 lb on the OSU Hexapod: a third of a foot's share
-//!   of the weight with six down) for [`LOST_AFTER_TICKS`] ticks is lost. One tick alone is a
-//!   flicker of the force reading.
+//!   of the weight with six down; [`LOST_LOAD_FRACTION`]) for [`LOST_AFTER_TICKS`] ticks is
+//!   lost. One tick alone is a flicker of the force reading.
 //! * **Handling.** The body stops. The other tripod, if it is in the air, is put down where it
 //!   is, so the vehicle stands on five feet and never on two. The lost foot searches straight
 //!   down within its reach (to the lower z limit). If it finds no ground it rises back to where
@@ -26,6 +26,14 @@ use crate::gait;
 
 /// Ticks a support foot must read unloaded to be lost.
 pub const LOST_AFTER_TICKS: u8 = 2;
+
+/// The fraction of the low contact threshold under which a support foot reads unloaded. Not
+/// the whole threshold: with the centre of gravity near the front edge of the support (the
+/// PhantomX down a flight of steps three step heights high, a front foot still in the air) a
+/// rear foot on its ground carries only a few per cent of the weight. Lost at the threshold, it
+/// was searched down, found at once, lost again, each time pressed a little lower, and the
+/// ratchet levered the body over the front feet.
+pub const LOST_LOAD_FRACTION: f64 = 0.5;
 
 /// Where the search of one lost foot is.
 #[derive(serde::Serialize, serde::Deserialize, Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -93,7 +101,8 @@ impl LostFeet {
         for leg in LegId::ALL {
             let i = leg.index();
             let f = &mut feet[i];
-            let unloaded = !f.touches(ctx.load_n[i], ctx);
+            let unloaded = ctx.load_n[i] - f.force_tare_n
+                < LOST_LOAD_FRACTION * ctx.vehicle.config().thresholds.contact_other_n;
             if f.phase != FootPhase::Support || self.search[i].is_some() || !unloaded {
                 self.unloaded_ticks[i] = 0;
                 continue;
@@ -233,4 +242,50 @@ pub fn retry_foothold(leg: LegId, foot: &Foot, ctx: &Context) -> Point2<f64> {
         Vector2::x()
     };
     centre + dir * half
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hexapod_vehicle::{Vehicle, bundled_vehicles_dir};
+    use nalgebra::Point3;
+
+    /// Every foot down at its reach centre; feet 1-5 carry a fifth of the weight each.
+    fn standing(v: &Vehicle) -> [Foot; LEG_COUNT] {
+        let depth = v.config().geometry.normalized_body_height_m;
+        LegId::ALL.map(|l| {
+            let c = v.reach(l).centre_xy_m;
+            Foot::standing(Point3::new(c.x, c.y, -depth))
+        })
+    }
+
+    /// Whether foot 6 is lost after `LOST_AFTER_TICKS` ticks of reading `load_n`.
+    fn lost_at(load_n: f64) -> bool {
+        let v = Vehicle::load(bundled_vehicles_dir().join("phantomx.toml")).expect("bundled");
+        let mut load = [v.weight_n() / 5.0; LEG_COUNT];
+        load[5] = load_n;
+        let ctx = Context {
+            load_n: load,
+            ..Context::at_rest(&v)
+        };
+        let mut feet = standing(&v);
+        let (mut lost, mut down) = (LostFeet::default(), [true; 2]);
+        for _ in 0..LOST_AFTER_TICKS {
+            lost.detect(&mut feet, &mut down, &ctx);
+        }
+        lost.search(LegId::ALL[5]).is_some()
+    }
+
+    #[test]
+    fn a_support_foot_is_lost_only_once_it_carries_less_than_half_the_low_threshold() {
+        let v = Vehicle::load(bundled_vehicles_dir().join("phantomx.toml")).expect("bundled");
+        let low = v.config().thresholds.contact_other_n;
+        // A rear foot the body leans off (the CG near the front edge down a flight of steps)
+        // still stands on its ground: not lost, not pressed down after a load it cannot get.
+        assert!(!lost_at(0.8 * low));
+        assert!(!lost_at(0.5 * low + 1e-6));
+        // Ground that gave way: lost.
+        assert!(lost_at(0.4 * low));
+        assert!(lost_at(0.0));
+    }
 }
