@@ -230,6 +230,15 @@ pub fn static_margin_m(
     without: Option<usize>,
 ) -> Option<f64> {
     let level = Rotation3::from_euler_angles(roll_rad, pitch_rad, 0.0);
+    static_margin_at_m(feet, &level, without)
+}
+
+/// [`static_margin_m`] with the body-to-level rotation given (an attitude predicted ahead).
+pub fn static_margin_at_m(
+    feet: &[Foot],
+    level: &Rotation3<f64>,
+    without: Option<usize>,
+) -> Option<f64> {
     let points: Few<Point2<f64>> = feet
         .iter()
         .enumerate()

@@ -505,13 +505,27 @@ impl ModePlanner for DualTripod {
             if let Some(vz) = body_servo::raise_for_reach(feet, ctx) {
                 body.linear_m_s.z = vz;
             }
-            if let Some(w) = body_servo::tilt_for_reach(feet, ctx) {
+            // Not while a support foot is searched for: it reads unloaded because the body
+            // leans on the others, and a turn would lean it further.
+            let tilt = body_servo::tilt_for_reach(feet, ctx).filter(|_| !self.lost.any());
+            if let Some(w) = tilt {
                 body.angular_rad_s = w;
             }
             if ctx.vehicle.config().gait.profile == GaitProfile::Governed
                 && would_destabilize(feet, &body, ctx)
             {
                 self.steady(feet, &mut body, warnings);
+                // The turn toward a foot out of reach goes on alone: about the centre of
+                // gravity it keeps the margin (the stick's motion was what lowered it).
+                if let Some(w) = tilt {
+                    let turn = BodyRates {
+                        linear_m_s: Vector3::zeros(),
+                        angular_rad_s: w,
+                    };
+                    if !would_destabilize(feet, &turn, ctx) {
+                        body = turn;
+                    }
+                }
                 // Waiting for a foot whose ground is below its reach, with nothing else
                 // moving: as in a SpecialSection, the body goes straight down to it (a pure
                 // height change keeps the support polygon).

@@ -8,7 +8,8 @@
 //! improves stability is always allowed and the operator can recover. The listing vetoes any
 //! motion below the threshold. A refused motion halts the vehicle for the tick ("UNSTABLE").
 
-use hexapod_vehicle::LEG_COUNT;
+use hexapod_vehicle::{GaitProfile, LEG_COUNT};
+use nalgebra::Rotation3;
 
 use crate::Warnings;
 use crate::context::Context;
@@ -26,12 +27,38 @@ pub fn static_margin_m(feet: &[Foot; LEG_COUNT], ctx: &Context) -> Option<f64> {
     foot::static_margin_m(feet, ctx.pitch_rad, ctx.roll_rad, None)
 }
 
+/// The static margin of the feet predicted `ahead_s` ahead under `body`'s rates. The listing
+/// projects them at the measured attitude, so a turn of the body about the centre of gravity
+/// looks to it like feet moving under the body: the polygon it sees swings although the feet
+/// stand still. In the default profile the attitude is predicted too (turned by the body's
+/// rate), so such a turn keeps the margin it has, as it does on the ground: the body turning
+/// toward a foot that hangs over a step down was refused for a margin it did not change.
+fn predicted_margin_m(
+    ahead: &[Foot; LEG_COUNT],
+    body: &BodyRates,
+    ahead_s: f64,
+    ctx: &Context,
+) -> Option<f64> {
+    match ctx.vehicle.config().gait.profile {
+        GaitProfile::Seed => static_margin_m(ahead, ctx),
+        GaitProfile::Governed => {
+            let now = Rotation3::from_euler_angles(ctx.roll_rad, ctx.pitch_rad, 0.0);
+            let turned = now * Rotation3::from_scaled_axis(body.angular_rad_s * ahead_s);
+            foot::static_margin_at_m(ahead, &turned, None)
+        }
+    }
+}
+
 /// Whether the planned motion would take the predicted static margin below the threshold or
 /// further below it (the test of [`check_body_stability`]).
 pub fn would_destabilize(feet: &[Foot; LEG_COUNT], body: &BodyRates, ctx: &Context) -> bool {
     let threshold = ctx.vehicle.config().thresholds.static_margin_m;
-    let ahead = predict(feet, body, PREDICTION_TICKS * ctx.dt_s);
-    match (static_margin_m(feet, ctx), static_margin_m(&ahead, ctx)) {
+    let ahead_s = PREDICTION_TICKS * ctx.dt_s;
+    let ahead = predict(feet, body, ahead_s);
+    match (
+        static_margin_m(feet, ctx),
+        predicted_margin_m(&ahead, body, ahead_s, ctx),
+    ) {
         (_, Some(next)) if next >= threshold => false,
         (Some(now), Some(next)) => next < now - MARGIN_EPS_M,
         // The motion would leave no support area at all.
@@ -148,6 +175,34 @@ mod tests {
             !judge(four_feet(-0.05), BodyRates::default()).0,
             "standing: allowed"
         );
+    }
+
+    #[test]
+    fn below_the_threshold_a_turn_about_the_cg_keeps_the_margin_in_the_default_profile() {
+        // Margin 0.05 m, below the threshold. Pitching nose down (about +y) carries the
+        // world-fixed feet forward in the body frame, the rear edge 3-4 toward the CG: at the
+        // measured attitude (the listing's projection) the margin drops; with the attitude
+        // predicted too it stays, as it does on the ground.
+        let pitch = BodyRates {
+            linear_m_s: Vector3::zeros(),
+            angular_rad_s: Vector3::new(0.0, 0.1, 0.0),
+        };
+        let v = vehicle();
+        assert_eq!(v.config().gait.profile, GaitProfile::Governed);
+        let c = ctx(&v);
+        let ahead = predict(&four_feet(-0.05), &pitch, PREDICTION_TICKS * c.dt_s);
+        let listing = static_margin_m(&ahead, &c).unwrap();
+        assert!(listing < 0.05 - 1e-4, "the listing sees {listing}");
+        assert!(!would_destabilize(&four_feet(-0.05), &pitch, &c));
+        // The same turn with the body also moving back (the edge closer) is refused.
+        let mut back = pitch;
+        back.linear_m_s.x = -0.5;
+        assert!(would_destabilize(&four_feet(-0.05), &back, &c));
+        // The seed's profile judges as the listing does.
+        let mut seed = v.config().clone();
+        seed.gait.profile = GaitProfile::Seed;
+        let seed = Vehicle::from_config(seed).unwrap();
+        assert!(would_destabilize(&four_feet(-0.05), &pitch, &ctx(&seed)));
     }
 
     #[test]
