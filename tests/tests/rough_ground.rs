@@ -281,3 +281,22 @@ fn the_phantomx_climbs_flights_two_and_three_step_heights_high() {
         );
     }
 }
+
+/// Three step heights down in the rough suite (the OSU Hexapod's 15 cm on 0.5 m treads, the
+/// ASV's 45 cm on 1.5 m), at 70 % of the stick or better. Past the first riser the front foot
+/// finds no ground by the bottom of its reach. It went straight on to other footholds, and
+/// the one it found was back on the upper tread, at the back of its reach, which the next
+/// stride lifted at once: the ASV stood in SpecialSections (67 % of the stick). It now hangs
+/// while the body comes down a step height, and reaches the lower tread.
+#[test]
+fn the_osu_hexapod_and_the_asv_walk_down_three_step_heights() {
+    for name in ["osu steps down 3x", "asv steps down 3x"] {
+        let r = rough_suite_drive(name);
+        assert!(!r.tipped, "{name}");
+        assert!(
+            r.travel_ratio.is_some_and(|t| t >= 0.7),
+            "{name}: {:?}",
+            r.travel_ratio
+        );
+    }
+}

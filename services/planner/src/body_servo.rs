@@ -56,8 +56,9 @@ pub fn regulate(body: &mut BodyRates, feet: &[Foot; LEG_COUNT], ctx: &Context) {
 
 /// How fast the body lowers so that a foot with no ground within its reach finds it (the
 /// default profile, [`crate::foothold_search::out_of_reach`]): down at the Normalize Body
-/// elevation rate while some foot hangs out of reach and every support foot has a step height
-/// of room above it; `None` when no foot needs it.
+/// elevation rate while some foot hangs out of reach (or over its first foothold, for a step
+/// height of the body's way down) and every support foot has a step height of room above it;
+/// `None` when no foot needs it.
 pub fn lower_for_reach(feet: &[Foot; LEG_COUNT], ctx: &Context) -> Option<f64> {
     let cfg = ctx.vehicle.config();
     if cfg.gait.profile != GaitProfile::Governed {

@@ -80,6 +80,9 @@ pub struct FootholdSearch {
     pub tried: u8,
     /// Where the first placement found no ground (body frame): the candidates lie round it.
     pub failed_xy_m: Option<Point2<f64>>,
+    /// Ticks it has hung at the bottom of its reach over its first foothold, waiting for the
+    /// body to come down to the ground there ([`crate::foothold_search::waits_for_body`]).
+    pub waited_ticks: u32,
 }
 
 /// One foot as the planner sees it.

@@ -1,12 +1,14 @@
 //! The searching reflex (Espenschied, Quinn, Beer and Chiel 1996): a foot being placed that
 //! finds no ground by the bottom of its reach (a ditch, the far side of a step down) does not
-//! hang there. It rises back to the height it hovered at, moves to another foothold nearby
-//! and descends again: forward along its stride, then back, then inward toward the body, each
-//! half the reach radius from where it failed and inside its place circle; when the body has
-//! come down as far as it can and the foot still hangs, the far side of its place circle.
-//! Only when all fail does it stay, with "NO GROUND n". Meanwhile the foot is not support: the gait lifts a
-//! tripod only with all six feet down (SupportPhase's State4), so the other tripod never lifts
-//! while the support would rest on a foot without ground.
+//! hang there for good. Over its first foothold it hangs while the body comes down a step
+//! height toward the ground below ([`waits_for_body`]). Then it rises back to the height it
+//! hovered at, moves to another foothold nearby and descends again: forward along its stride,
+//! then back, then inward toward the body, each half the reach radius from where it failed and
+//! inside its place circle; when the body has come down as far as it can and the foot still
+//! hangs, the far side of its place circle. Only when all fail does it stay, with
+//! "NO GROUND n". Meanwhile the foot is not support: the gait lifts a tripod only with all six
+//! feet down (SupportPhase's State4), so the other tripod never lifts while the support would
+//! rest on a foot without ground.
 //!
 //! The default gait profile only; the seed's feet stop at the lower limit as the listing's
 //! would (AX 5.5). Not in the seed, which places a foot and trusts it (docs/decisions.md,
@@ -52,7 +54,10 @@ pub fn place_down(
         Search::Placing => {
             let at_bottom = p.z <= cfg.geometry.foot_z_min_m;
             let searching = cfg.gait.profile == GaitProfile::Governed;
-            if at_bottom
+            if at_bottom && searching && waits_for_body(foot, ctx) {
+                foot.search.waited_ticks += 1;
+                descend(leg, foot, rate_m_s, ctx, warnings); // holds, NO GROUND n
+            } else if at_bottom
                 && searching
                 && let Some(to_xy_m) = next_candidate(leg, foot, ctx)
             {
@@ -107,6 +112,21 @@ pub fn next_candidate(leg: LegId, foot: &Foot, ctx: &Context) -> Option<Point2<f
         .filter(|_| foot.search.tried < CANDIDATES)
 }
 
+/// Whether `foot`, at the bottom of its reach over its first foothold with no ground, hangs
+/// there while the body comes down a step height toward the ground below it, before it tries
+/// another foothold: past a step down the lower tread is where the stride put the foot, and
+/// a foothold back on the upper tread is at the back of its reach, where the next stride at
+/// once lifts it again (the ASV down three step heights stood in SpecialSections while its
+/// front foot went back to the upper tread). Not when a support foot has no room to come down,
+/// and at most as long as the body takes to come down a step height (a ditch is deeper).
+pub fn waits_for_body(foot: &Foot, ctx: &Context) -> bool {
+    let cfg = ctx.vehicle.config();
+    let wait_ticks = (ctx.step_height_m / cfg.normalize.elevation_rate_m_s / ctx.dt_s).ceil();
+    foot.search.tried == 0
+        && f64::from(foot.search.waited_ticks) < wait_ticks
+        && !body_at_its_lowest(ctx)
+}
+
 /// Whether the body can come no lower for a foot out of reach: a foot on the ground has less
 /// than a step height of room above it ([`crate::body_servo::room_to_lower`], by which
 /// [`crate::body_servo::lower_for_reach`] stops).
@@ -129,9 +149,10 @@ pub fn touches_at_bottom(leg: LegId, foot: &Foot, ctx: &Context) -> bool {
         && foot.touches(ctx.load_n[leg.index()], ctx)
 }
 
-/// Whether `foot` hangs at the bottom of its reach with no ground and no foothold left to try:
-/// the ground is below what the leg reaches from where the body stands (a step down deeper
-/// than its vertical reach), and only a lower body brings it within reach.
+/// Whether `foot` hangs at the bottom of its reach with no ground and no foothold left to try,
+/// or none it tries before the body has come down ([`waits_for_body`]): the ground is below
+/// what the leg reaches from where the body stands (a step down deeper than its vertical
+/// reach), and only a lower body, or one turned toward it, brings it within reach.
 pub fn out_of_reach(leg: LegId, foot: &Foot, ctx: &Context) -> bool {
     let cfg = ctx.vehicle.config();
     foot.phase == FootPhase::Transfer
@@ -140,7 +161,9 @@ pub fn out_of_reach(leg: LegId, foot: &Foot, ctx: &Context) -> bool {
         && foot.desired_pos_body_m.z <= cfg.geometry.foot_z_min_m
         && !ctx.contact[leg.index()]
         && !touches_at_bottom(leg, foot, ctx)
-        && (foot.search.tried >= CANDIDATES || next_candidate(leg, foot, ctx).is_none())
+        && (waits_for_body(foot, ctx)
+            || foot.search.tried >= CANDIDATES
+            || next_candidate(leg, foot, ctx).is_none())
 }
 
 #[cfg(test)]
@@ -179,6 +202,52 @@ mod tests {
             );
         }
         tried
+    }
+
+    #[test]
+    fn a_foot_without_ground_waits_for_the_body_to_come_down_a_step_height_before_it_moves() {
+        let v = Vehicle::load(bundled_vehicles_dir().join("asv.toml")).unwrap();
+        let c = ctx(&v);
+        let cfg = v.config();
+        let leg = LegId::ALL[0];
+        let centre = v.reach(leg).centre_xy_m;
+        let mut hanging =
+            Foot::standing(Point3::new(centre.x, centre.y, cfg.geometry.foot_z_min_m));
+        hanging.lift();
+        hanging.transfer = TransferState::PlaceDown;
+        let mut w = Warnings::default();
+        let rate = cfg.rates.dual_tripod_place_m_s;
+        // The body's way down a step height, in ticks.
+        let wait = (c.step_height_m / cfg.normalize.elevation_rate_m_s / c.dt_s).ceil() as u32;
+        let mut foot = hanging;
+        for tick in 0..wait {
+            assert!(
+                out_of_reach(leg, &foot, &c),
+                "tick {tick}: the body comes down to it"
+            );
+            place_down(leg, &mut foot, rate, &c, &mut w);
+            assert_eq!(foot.search.stage, Search::Placing, "tick {tick}: it hangs");
+        }
+        assert!(w.has(Warnings::no_ground(leg.index())));
+        assert_eq!(foot.search.waited_ticks, wait);
+        // Then the next foothold.
+        place_down(leg, &mut foot, rate, &c, &mut w);
+        assert!(
+            matches!(foot.search.stage, Search::Rising { .. }),
+            "{:?}",
+            foot.search
+        );
+        // With a support foot that has no room to come down, it moves at once.
+        let mut lowest = ctx(&v);
+        lowest.contact[1] = true;
+        lowest.actual_pos_body_m[1].z = cfg.geometry.foot_z_max_m;
+        let mut foot = hanging;
+        place_down(leg, &mut foot, rate, &lowest, &mut w);
+        assert!(
+            matches!(foot.search.stage, Search::Rising { .. }),
+            "{:?}",
+            foot.search
+        );
     }
 
     #[test]
