@@ -34,6 +34,12 @@ pub(crate) struct Sink<'a> {
     /// The part's size at the last look, and the most it grew between two looks: the
     /// budget keeps that much room, so the series is within it between looks too.
     part_bytes_seen: (u64, u64),
+    /// Messages in the part at the last look. A look comes once [`SPLIT_CHECK_EVERY`] more
+    /// have been written, whatever wrote them: the raw channels (log lines, the 3D view) count
+    /// too without passing here, and a look due on a multiple of it could be skipped. Then the
+    /// growth between looks, and the room the budget keeps, doubled (more log lines under load
+    /// rotated away a part the budget had room for).
+    looked_at_count: u64,
     /// Lockstep: where the launcher tells the link how far it has drained (and recorded) the
     /// graph, so the link never runs more than `topics::RECORDER_LAG_TICKS` ahead of it.
     progress: Option<Pub<Status>>,
@@ -310,13 +316,15 @@ impl Sink<'_> {
         let first = *self.part_first_tick.get_or_insert(tick);
         let by_ticks = split.ticks.is_some_and(|n| tick >= first + n);
         // Sizes are looked at now and then, not at every message.
-        let look = rec.message_count().is_multiple_of(SPLIT_CHECK_EVERY);
+        let count = rec.message_count();
+        let look = count >= self.looked_at_count + SPLIT_CHECK_EVERY;
         let part_bytes = if look {
             std::fs::metadata(file.partial()).map_or(0, |m| m.len())
         } else {
             0
         };
         if look {
+            self.looked_at_count = count;
             let (seen, growth) = self.part_bytes_seen;
             self.part_bytes_seen = (part_bytes, growth.max(part_bytes.saturating_sub(seen)));
         }
@@ -332,6 +340,7 @@ impl Sink<'_> {
             file.next_part()?;
             self.part_first_tick = Some(tick);
             self.part_bytes_seen.0 = 0;
+            self.looked_at_count = 0;
             self.rec = Some(open_recording(
                 file.partial(),
                 opts,
@@ -545,6 +554,7 @@ impl<'a> Sink<'a> {
             split: Split::of(opts).map(|split| (split, opts, setup)),
             part_first_tick: None,
             part_bytes_seen: (0, 0),
+            looked_at_count: 0,
             on_error: opts.graph.recording.on_error,
             lost: None,
             written: 0,
