@@ -287,7 +287,7 @@ fn the_phantomx_climbs_flights_two_and_three_step_heights_high() {
 /// finds no ground by the bottom of its reach. It went straight on to other footholds, and
 /// the one it found was back on the upper tread, at the back of its reach, which the next
 /// stride lifted at once: the ASV stood in SpecialSections (67 % of the stick). It now hangs
-/// while the body comes down a step height, and reaches the lower tread.
+/// while the body comes down two step heights, and reaches the lower tread.
 #[test]
 fn the_osu_hexapod_and_the_asv_walk_down_three_step_heights() {
     for name in ["osu steps down 3x", "asv steps down 3x"] {
@@ -304,15 +304,15 @@ fn the_osu_hexapod_and_the_asv_walk_down_three_step_heights() {
 /// The PhantomX three step heights down (3.7 cm on 10 cm treads, three quarters of its vertical
 /// reach): its feet span three treads, 7.5 cm of height, and its rear feet have no room for the
 /// body to come down, so the body must turn toward the lower treads. Its front foot now hangs
-/// over its first foothold while the body turns, where it went straight back to the upper tread
-/// and stepped back and forth for a minute (22 % of the stick at the start of this round, 46 %
-/// before the wait). Short of the suite's bar of 70 %: docs/decisions.md says what is left.
+/// over its first foothold while the body turns, also in a SpecialSection, where it went
+/// straight back to the upper tread and stepped back and forth for a minute (22 % of the stick
+/// at the start of this round).
 #[test]
-fn the_phantomx_walks_down_three_step_heights_at_three_fifths_of_the_stick() {
+fn the_phantomx_walks_down_three_step_heights() {
     let r = rough_suite_drive("phantomx steps down 3x");
     assert!(!r.tipped);
     assert!(
-        r.travel_ratio.is_some_and(|t| t >= 0.6),
+        r.travel_ratio.is_some_and(|t| t >= 0.7),
         "{:?}",
         r.travel_ratio
     );

@@ -1,14 +1,14 @@
 //! The searching reflex (Espenschied, Quinn, Beer and Chiel 1996): a foot being placed that
 //! finds no ground by the bottom of its reach (a ditch, the far side of a step down) does not
-//! hang there for good. Over its first foothold it hangs as long as the body takes to come
-//! down a step height, while the body comes down or turns toward it ([`waits_for_body`]).
-//! Then it rises back to the height it hovered at, moves to another foothold nearby and
-//! descends again: forward along its stride, then back, then inward toward the body, each half
-//! the reach radius from where it failed and inside its place circle; when the body has come
-//! down as far as it can and the foot still hangs, the far side of its place circle. Only when
-//! all fail does it stay, with "NO GROUND n". Meanwhile the foot is not support: the gait lifts
-//! a tripod only with all six feet down (SupportPhase's State4), so the other tripod never
-//! lifts while the support would rest on a foot without ground.
+//! hang there for good. Over its first foothold it hangs while the body comes down two step
+//! heights or turns toward it ([`waits_for_body`]). Then it rises back to the height it
+//! hovered at, moves to another foothold nearby and descends again: forward along its stride,
+//! then back, then inward toward the body, each half the reach radius from where it failed and
+//! inside its place circle; when the body has come down as far as it can and the foot still
+//! hangs, the far side of its place circle. Only when all fail does it stay, with
+//! "NO GROUND n". Meanwhile the foot is not support: the gait lifts a tripod only with all six
+//! feet down (SupportPhase's State4), so the other tripod never lifts while the support would
+//! rest on a foot without ground.
 //!
 //! The default gait profile only; the seed's feet stop at the lower limit as the listing's
 //! would (AX 5.5). Not in the seed, which places a foot and trusts it (docs/decisions.md,
@@ -112,19 +112,36 @@ pub fn next_candidate(leg: LegId, foot: &Foot, ctx: &Context) -> Option<Point2<f
         .filter(|_| foot.search.tried < CANDIDATES)
 }
 
+/// Step heights of the body's way down that a foot without ground waits for over its first
+/// foothold where the body can come down ([`waits_for_body`]): past a step down the lower tread
+/// may lie two step heights below the leg's reach (the rough suite's flights three step
+/// heights high).
+pub const WAIT_STEP_HEIGHTS_DOWN: f64 = 2.0;
+
+/// The same where the body can only turn toward the foot: one. Longer, the PhantomX's front
+/// foot over its steps down waited for a turn that did not bring it down more often than it
+/// gained (66 % of the stick, against 71).
+pub const WAIT_STEP_HEIGHTS_TURN: f64 = 1.0;
+
 /// Whether `foot`, at the bottom of its reach over its first foothold with no ground, hangs
-/// there before it tries another foothold, for as long as the body takes to come down a step
-/// height: the body comes down toward the ground below it where every support foot has room
-/// ([`crate::body_servo::lower_for_reach`]) and turns toward it where they stay in reach
+/// there before it tries another foothold: for as long as the body takes to come down
+/// [`WAIT_STEP_HEIGHTS_DOWN`] step heights where every support foot has room
+/// ([`crate::body_servo::lower_for_reach`]), else [`WAIT_STEP_HEIGHTS_TURN`], while the body
+/// turns toward it where the support feet stay in reach
 /// ([`crate::body_servo::tilt_for_reach`]). Past a step down the lower tread is where the stride
 /// put the foot, and a foothold back on the upper tread is at the back of its reach, where the
 /// next stride at once lifts it again: the ASV down three step heights stood in SpecialSections
 /// while its front foot went back to the upper tread, and the PhantomX, whose rear feet have no
 /// room to come down astride its steps, stepped its front foot back and forth for a minute.
-/// Longer waits stalled the PhantomX in its 60 mm ditch, deeper than its reach.
 pub fn waits_for_body(foot: &Foot, ctx: &Context) -> bool {
     let cfg = ctx.vehicle.config();
-    let wait_ticks = (ctx.step_height_m / cfg.normalize.elevation_rate_m_s / ctx.dt_s).ceil();
+    let step_heights = if body_at_its_lowest(ctx) {
+        WAIT_STEP_HEIGHTS_TURN
+    } else {
+        WAIT_STEP_HEIGHTS_DOWN
+    };
+    let wait_ticks =
+        (step_heights * ctx.step_height_m / cfg.normalize.elevation_rate_m_s / ctx.dt_s).ceil();
     foot.search.tried == 0 && f64::from(foot.search.waited_ticks) < wait_ticks
 }
 
@@ -206,7 +223,7 @@ mod tests {
     }
 
     #[test]
-    fn a_foot_without_ground_waits_as_long_as_the_body_takes_to_come_down_a_step_height() {
+    fn a_foot_without_ground_waits_for_the_body_to_come_down_or_turn_before_it_moves() {
         let v = Vehicle::load(bundled_vehicles_dir().join("asv.toml")).unwrap();
         let c = ctx(&v);
         let cfg = v.config();
@@ -219,7 +236,8 @@ mod tests {
         let mut w = Warnings::default();
         let rate = cfg.rates.dual_tripod_place_m_s;
         // The body's way down a step height, in ticks.
-        let wait = (c.step_height_m / cfg.normalize.elevation_rate_m_s / c.dt_s).ceil() as u32;
+        let step = c.step_height_m / cfg.normalize.elevation_rate_m_s / c.dt_s;
+        let wait = (WAIT_STEP_HEIGHTS_DOWN * step).ceil() as u32;
         let mut foot = hanging;
         for tick in 0..wait {
             assert!(
@@ -238,8 +256,8 @@ mod tests {
             "{:?}",
             foot.search
         );
-        // With a support foot that has no room to come down it waits as long (the body may
-        // turn toward it), and the body does not come down.
+        // With a support foot that has no room to come down it waits while the body may turn
+        // toward it, and the body does not come down.
         let mut lowest = ctx(&v);
         lowest.contact[1] = true;
         lowest.actual_pos_body_m[1].z = cfg.geometry.foot_z_max_m;
@@ -251,7 +269,7 @@ mod tests {
             "no room to come down"
         );
         let mut foot = hanging;
-        for _ in 0..wait {
+        for _ in 0..(WAIT_STEP_HEIGHTS_TURN * step).ceil() as u32 {
             place_down(leg, &mut foot, rate, &lowest, &mut w);
             assert_eq!(foot.search.stage, Search::Placing);
         }

@@ -533,10 +533,25 @@ impl ModePlanner for DualTripod {
                     body.linear_m_s.z = vz;
                 }
             }
-        } else if let Some(vz) = body_servo::lower_for_reach(feet, ctx) {
-            // A foot whose ground is below its reach: in the SpecialSection, with nothing else
-            // moving, the body goes straight down to it (the default profile).
-            body.linear_m_s.z = vz;
+        } else {
+            if let Some(vz) = body_servo::lower_for_reach(feet, ctx) {
+                // A foot whose ground is below its reach: in the SpecialSection, with nothing
+                // else moving, the body goes straight down to it (the default profile).
+                body.linear_m_s.z = vz;
+            }
+            // And it turns toward it: a turn about the centre of gravity moves no foot on the
+            // ground and keeps the support polygon, so the body still stands in the sense of
+            // seed L5139-5140 (it goes nowhere). Without it a foot over a ditch with every
+            // foothold tried and no room for the body to come down waited for good.
+            if let Some(w) = body_servo::tilt_for_reach(feet, ctx).filter(|_| !self.lost.any()) {
+                let turn = BodyRates {
+                    linear_m_s: body.linear_m_s,
+                    angular_rad_s: w,
+                };
+                if !would_destabilize(feet, &turn, ctx) {
+                    body = turn;
+                }
+            }
         }
         Outcome::moving(body)
     }
