@@ -228,6 +228,20 @@ fn the_rough_suites_drives_that_tipped_stand() {
     }
 }
 
+/// Runs the rough suite's drives `names` and asserts that each crossed without a tip, at
+/// `min_travel_ratio` of the stick or better.
+fn walk_without_a_tip<const N: usize>(names: [&str; N], min_travel_ratio: f64) {
+    for name in names {
+        let r = rough_suite_drive(name);
+        assert!(!r.tipped, "{name}");
+        assert!(
+            r.travel_ratio.is_some_and(|t| t >= min_travel_ratio),
+            "{name}: {:?}",
+            r.travel_ratio
+        );
+    }
+}
+
 /// Runs the rough suite's drive `name` in the default profile.
 fn rough_suite_drive(name: &str) -> DriveReport {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/gait-rough.toml");
@@ -251,15 +265,7 @@ fn the_phantomx_crosses_a_ditch_two_thirds_as_wide_as_its_reach_area_and_walks_d
     // The steps: 2.5 cm each, half its vertical reach. A foot over the lower tread hangs at the
     // bottom of its reach while the body waits on UNSTABLE; the body comes down to it, and it
     // is down once it touches there.
-    for name in ["phantomx ditch 60 mm", "phantomx steps down 2x"] {
-        let r = rough_suite_drive(name);
-        assert!(!r.tipped, "{name}");
-        assert!(
-            r.travel_ratio.is_some_and(|t| t >= 0.7),
-            "{name}: {:?}",
-            r.travel_ratio
-        );
-    }
+    walk_without_a_tip(["phantomx ditch 60 mm", "phantomx steps down 2x"], 0.7);
 }
 
 /// The PhantomX up flights of steps two and three step heights high (2.5 and 3.7 cm each, half
@@ -271,15 +277,7 @@ fn the_phantomx_crosses_a_ditch_two_thirds_as_wide_as_its_reach_area_and_walks_d
 /// riser's corner, already as high as its reach lets, goes on down to the ground there.
 #[test]
 fn the_phantomx_climbs_flights_two_and_three_step_heights_high() {
-    for name in ["phantomx steps up 2x", "phantomx steps up 3x"] {
-        let r = rough_suite_drive(name);
-        assert!(!r.tipped, "{name}");
-        assert!(
-            r.travel_ratio.is_some_and(|t| t >= 0.8),
-            "{name}: {:?}",
-            r.travel_ratio
-        );
-    }
+    walk_without_a_tip(["phantomx steps up 2x", "phantomx steps up 3x"], 0.8);
 }
 
 /// Three step heights down in the rough suite (the OSU Hexapod's 15 cm on 0.5 m treads, the
@@ -290,15 +288,7 @@ fn the_phantomx_climbs_flights_two_and_three_step_heights_high() {
 /// while the body comes down two step heights, and reaches the lower tread.
 #[test]
 fn the_osu_hexapod_and_the_asv_walk_down_three_step_heights() {
-    for name in ["osu steps down 3x", "asv steps down 3x"] {
-        let r = rough_suite_drive(name);
-        assert!(!r.tipped, "{name}");
-        assert!(
-            r.travel_ratio.is_some_and(|t| t >= 0.7),
-            "{name}: {:?}",
-            r.travel_ratio
-        );
-    }
+    walk_without_a_tip(["osu steps down 3x", "asv steps down 3x"], 0.7);
 }
 
 /// The PhantomX three step heights down (3.7 cm on 10 cm treads, three quarters of its vertical
@@ -309,11 +299,5 @@ fn the_osu_hexapod_and_the_asv_walk_down_three_step_heights() {
 /// at the start of this round).
 #[test]
 fn the_phantomx_walks_down_three_step_heights() {
-    let r = rough_suite_drive("phantomx steps down 3x");
-    assert!(!r.tipped);
-    assert!(
-        r.travel_ratio.is_some_and(|t| t >= 0.7),
-        "{:?}",
-        r.travel_ratio
-    );
+    walk_without_a_tip(["phantomx steps down 3x"], 0.7);
 }
