@@ -225,23 +225,30 @@ fn the_launchers_memory_is_flat_over_a_long_lockstep_run() {
     assert_eq!(summary["ticks"].as_u64(), Some(TICKS), "{summary}");
     std::fs::remove_file(&record).unwrap();
     let total = samples.last().unwrap().0;
-    let after_warm_up: Vec<f64> = samples
-        .iter()
-        .filter(|(t, _)| *t > total / 5)
-        .map(|(_, mb)| *mb)
-        .collect();
-    assert!(after_warm_up.len() >= 10, "{samples:?}");
-    let first = after_warm_up[0];
-    let peak = after_warm_up.iter().copied().fold(0.0, f64::max);
-    println!("launcher RSS over {TICKS} ticks: {first:.1} MB after warm-up, peak {peak:.1} MB");
-    // 125 bytes a tick (the leak this test was written for) would be 2.9 MB over the rest of
-    // this run. Since the zero-copy change the launcher's private memory grows up to 1.9 MB over
-    // it under a loaded `make test` (about 80 bytes a tick; under 1 MB alone): where from is
-    // not found yet, so the bound sits between the two.
+    // The first fifth warms up. Its end is not sharp: one clean-clone run measured 14.4 MB at
+    // the fifth, against 16 MB in every other, and counted the rest of the warm-up as growth
+    // (2.8 MB). The baseline is the most the second fifth held, and the growth is what the last
+    // three fifths reached above it.
+    let between = |from: u32, to: u32| -> Vec<f64> {
+        samples
+            .iter()
+            .filter(|(t, _)| *t > total * from / 5 && *t <= total * to / 5)
+            .map(|(_, mb)| *mb)
+            .collect()
+    };
+    let (second, rest) = (between(1, 2), between(2, 5));
+    assert!(second.len() >= 5 && rest.len() >= 10, "{samples:?}");
+    let baseline = second.iter().copied().fold(0.0, f64::max);
+    let peak = rest.iter().copied().fold(0.0, f64::max);
+    println!("launcher RSS over {TICKS} ticks: {baseline:.1} MB after warm-up, peak {peak:.1} MB");
+    // 125 bytes a tick (the leak this test was written for) would be 2.25 MB over the last
+    // three fifths of this run. Since the zero-copy change the launcher's private memory grows
+    // up to about 80 bytes a tick under a loaded `make test` (1.4 MB over them; under 1 MB
+    // alone): where from is not found yet, so the bound sits between the two.
     assert!(
-        peak - first < 2.5,
-        "the launcher grew {:.2} MB over {} ticks",
-        peak - first,
-        TICKS * 4 / 5
+        peak - baseline < 2.0,
+        "the launcher grew {:.2} MB over its last {} ticks",
+        peak - baseline,
+        TICKS * 3 / 5
     );
 }
