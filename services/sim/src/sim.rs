@@ -398,10 +398,9 @@ impl Simulator {
     /// A foot in the air cannot pass into the ground: one that this tick's move (of its leg,
     /// or of the body carrying it) took below ground that it was above, ground rising more
     /// than [`FACE_M`] along the move (a riser, a rock's side, a ditch's far wall), is held at
-    /// the face: its leg gives, the foot
-    /// staying where along its move it met the face, and the face pushes back on it with its
-    /// share of the weight against the move, which its force sensor feels, as on the real
-    /// vehicle.
+    /// the face: its leg gives, the foot staying where along its move it met the face, and the
+    /// face pushes back on it with its share of the weight against the move, which its force
+    /// sensor feels, as on the real vehicle.
     /// `before` is where each foot stood last tick (world frame), `after` where the legs put it
     /// this tick (body frame).
     fn keep_out_of_faces(

@@ -221,6 +221,13 @@ impl DualTripod {
         }
     }
 
+    /// The body's turn toward a foot out of reach ([`body_servo::tilt_for_reach`]), not while a
+    /// support foot is searched for: it reads unloaded because the body leans on the others,
+    /// and a turn would lean it further.
+    fn turn_for_reach(&self, feet: &[Foot; LEG_COUNT], ctx: &Context) -> Option<Vector3<f64>> {
+        body_servo::tilt_for_reach(feet, ctx).filter(|_| !self.lost.any())
+    }
+
     fn run_special(
         &mut self,
         feet: &mut [Foot; LEG_COUNT],
@@ -360,6 +367,21 @@ fn sent_outward(leg: LegId, foot: &Foot, stick: &PlanarVelocity, ctx: &Context) 
     let p = foot.desired_pos_body_m;
     let out = nalgebra::Point2::new(p.x, p.y) - ctx.vehicle.reach(leg).centre_xy_m;
     out.dot(&velocity_governor::ground_rate_xy(foot, stick)) > 0.0
+}
+
+/// The body's rates `linear_m_s` with the turn `w`, if they keep the static margin
+/// ([`would_destabilize`]).
+fn steady_turn(
+    feet: &[Foot; LEG_COUNT],
+    linear_m_s: Vector3<f64>,
+    w: Vector3<f64>,
+    ctx: &Context,
+) -> Option<BodyRates> {
+    let turn = BodyRates {
+        linear_m_s,
+        angular_rad_s: w,
+    };
+    (!would_destabilize(feet, &turn, ctx)).then_some(turn)
 }
 
 /// TransferPhase (L4980-5088): transitions first, then the rate of the new state, with the
@@ -505,9 +527,7 @@ impl ModePlanner for DualTripod {
             if let Some(vz) = body_servo::raise_for_reach(feet, ctx) {
                 body.linear_m_s.z = vz;
             }
-            // Not while a support foot is searched for: it reads unloaded because the body
-            // leans on the others, and a turn would lean it further.
-            let tilt = body_servo::tilt_for_reach(feet, ctx).filter(|_| !self.lost.any());
+            let tilt = self.turn_for_reach(feet, ctx);
             if let Some(w) = tilt {
                 body.angular_rad_s = w;
             }
@@ -517,14 +537,8 @@ impl ModePlanner for DualTripod {
                 self.steady(feet, &mut body, warnings);
                 // The turn toward a foot out of reach goes on alone: about the centre of
                 // gravity it keeps the margin (the stick's motion was what lowered it).
-                if let Some(w) = tilt {
-                    let turn = BodyRates {
-                        linear_m_s: Vector3::zeros(),
-                        angular_rad_s: w,
-                    };
-                    if !would_destabilize(feet, &turn, ctx) {
-                        body = turn;
-                    }
+                if let Some(turn) = tilt.and_then(|w| steady_turn(feet, Vector3::zeros(), w, ctx)) {
+                    body = turn;
                 }
                 // Waiting for a foot whose ground is below its reach, with nothing else
                 // moving: as in a SpecialSection, the body goes straight down to it (a pure
@@ -543,14 +557,11 @@ impl ModePlanner for DualTripod {
             // ground and keeps the support polygon, so the body still stands in the sense of
             // seed L5139-5140 (it goes nowhere). Without it a foot over a ditch with every
             // foothold tried and no room for the body to come down waited for good.
-            if let Some(w) = body_servo::tilt_for_reach(feet, ctx).filter(|_| !self.lost.any()) {
-                let turn = BodyRates {
-                    linear_m_s: body.linear_m_s,
-                    angular_rad_s: w,
-                };
-                if !would_destabilize(feet, &turn, ctx) {
-                    body = turn;
-                }
+            if let Some(turn) = self
+                .turn_for_reach(feet, ctx)
+                .and_then(|w| steady_turn(feet, body.linear_m_s, w, ctx))
+            {
+                body = turn;
             }
         }
         Outcome::moving(body)
