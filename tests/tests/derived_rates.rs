@@ -9,15 +9,21 @@
 use std::path::{Path, PathBuf};
 
 use hexapod_closed_loop::ClosedLoop;
-use hexapod_closed_loop::gait_bench::sequence;
+use hexapod_closed_loop::gait_bench::{Design, Drive, run_drive, sequence};
 use hexapod_planner::{Command, Mode};
 use hexapod_sim::Scenario;
 use hexapod_vehicle::{GaitProfile, Vehicle, VehicleConfig, bundled_vehicles_dir};
 
 const DT: f64 = 0.01;
 
-/// The bundled PhantomX file with its joints at 5 rad/s and its rates derived.
+/// The bundled PhantomX file with its joints at 5 rad/s and its rates derived, a transfer
+/// using 0.55 of them and the governor keeping 0.15 s in reserve.
 fn derived_phantomx(tag: &str) -> PathBuf {
+    derived_phantomx_with(tag, 0.55, 0.15)
+}
+
+/// As [`derived_phantomx`], with `share` and `reserve_s`.
+fn derived_phantomx_with(tag: &str, share: f64, reserve_s: f64) -> PathBuf {
     let text = std::fs::read_to_string(bundled_vehicles_dir().join("phantomx.toml")).unwrap();
     let mut table: toml::Table = toml::from_str(&text).unwrap();
     let leg = table["leg"].as_table_mut().unwrap();
@@ -27,8 +33,8 @@ fn derived_phantomx(tag: &str) -> PathBuf {
     );
     let gait = table["gait"].as_table_mut().unwrap();
     gait.insert("full_stick".into(), "derived".into());
-    gait.insert("joint_rate_share".into(), 0.55.into());
-    gait.insert("governor_margin_s".into(), 0.15.into());
+    gait.insert("joint_rate_share".into(), share.into());
+    gait.insert("governor_margin_s".into(), reserve_s.into());
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("derived-rates-{tag}"));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("phantomx-derived.toml");
@@ -126,4 +132,100 @@ fn the_phantomx_at_its_servos_speed_walks_straight_turns_and_never_waits_on_an_a
         arc_turned >= 0.5 * 0.5 * j.tripod_angular_rad_s * 20.0,
         "arc: turned {arc_turned} rad, moved {moved} m"
     );
+}
+
+/// The seed's stick asks 1.4 times the full stick on a full diagonal, more with twist. A full
+/// stick derived from the legs is what a support foot keeps up with, so the stick is held to
+/// it in every direction: full forward and full twist pass, a full diagonal (and any corner)
+/// moves its fastest foot at the full stick's speed, the way and the turning centre kept.
+#[test]
+fn a_full_stick_from_the_legs_asks_for_no_more_than_they_allow_in_any_direction() {
+    let derived = Vehicle::load(derived_phantomx("envelope")).unwrap();
+    let j = &derived.config().joystick;
+    let envelope = j
+        .tripod_envelope
+        .expect("the derived full stick's envelope");
+    let velocity = |axes| Command::new(Mode::DualTripod, axes).tripod_velocity(j);
+    let forward = velocity([0.0, 1.0, 0.0]);
+    assert_eq!(forward.u_m_s, j.tripod_linear_m_s);
+    assert_eq!(velocity([0.0, 0.0, 1.0]).r_rad_s, j.tripod_angular_rad_s);
+    for axes in [
+        [1.0, 1.0, 0.0],
+        [1.0, 1.0, 1.0],
+        [-1.0, 1.0, -1.0],
+        [0.0, 1.0, 1.0],
+    ] {
+        let v = velocity(axes);
+        let fastest = envelope.fastest_foot_m_s(&v);
+        assert!(
+            (fastest - j.tripod_linear_m_s).abs() < 1e-12,
+            "{axes:?}: {fastest} m/s"
+        );
+        // Every axis alike (each of these is full forward).
+        let k = v.u_m_s / j.tripod_linear_m_s;
+        assert!(k < 1.0, "{axes:?}");
+        assert!((v.v_m_s + k * axes[0] * j.tripod_linear_m_s).abs() < 1e-12);
+        assert!((v.r_rad_s - k * axes[2] * j.tripod_angular_rad_s).abs() < 1e-12);
+    }
+    // The listed rates keep the seed's stick, axis by axis.
+    let listed = Vehicle::load(bundled_vehicles_dir().join("phantomx.toml")).unwrap();
+    let j = &listed.config().joystick;
+    assert!(j.tripod_envelope.is_none());
+    let v = Command::new(Mode::DualTripod, [1.0, 1.0, 1.0]).tripod_velocity(j);
+    assert_eq!(
+        (v.u_m_s, v.v_m_s, v.r_rad_s),
+        (
+            j.tripod_linear_m_s,
+            -j.tripod_linear_m_s,
+            j.tripod_angular_rad_s
+        )
+    );
+}
+
+/// A random stick on flat ground (each axis redrawn every 3 s, five seeds of 120 s), at the
+/// servos' speed: a transfer using 0.8 of what the joints allow and a reserve of 0.35 s give
+/// 81 mm/s and 0.32 rad/s at the full stick, and the body follows 90 % of the stick's path or
+/// more on the whole and 85 % on each drive, with no joint asked to move faster than its
+/// limit, no tip and no run of SpecialSections.
+#[test]
+fn the_phantomx_at_its_servos_speed_follows_a_random_stick() {
+    let path = derived_phantomx_with("random", 0.8, 0.35);
+    let vehicle = Vehicle::load(&path).unwrap();
+    let j = &vehicle.config().joystick;
+    assert!(j.tripod_linear_m_s >= 0.08, "{j:?}");
+    assert!(j.tripod_angular_rad_s >= 0.3, "{j:?}");
+    let (mut asked_m, mut walked_m) = (0.0, 0.0);
+    for seed in 1..=5 {
+        let text = format!(
+            "name = \"random flat {seed}\"\nvehicle = {:?}\nstick = {{ kind = \"random\", seed = {seed}, every_s = 3.0 }}\nduration_s = 120.0\n",
+            path.file_name().unwrap().to_string_lossy()
+        );
+        let drive: Drive = toml::from_str(&text).unwrap();
+        let r = run_drive(
+            &drive,
+            path.parent().unwrap(),
+            DT,
+            GaitProfile::Governed,
+            Design::default(),
+        )
+        .unwrap();
+        println!(
+            "seed {seed}: path {:?}, SpecialSections {}, slips {}, LOST FOOT {}",
+            r.path_ratio, r.special_sections, r.slipped_feet, r.lost_feet
+        );
+        assert!(!r.tipped, "seed {seed}");
+        assert!(
+            r.path_ratio.is_some_and(|p| p >= 0.85),
+            "seed {seed}: {:?}",
+            r.path_ratio
+        );
+        assert_eq!(
+            r.rate_limited_ticks, 0,
+            "seed {seed}: a joint past its limit"
+        );
+        assert_eq!(r.special_sections_in_a_row, 0, "seed {seed}");
+        asked_m += r.commanded_path_m;
+        walked_m += r.true_path_m;
+    }
+    assert!(walked_m >= 0.9 * asked_m, "{walked_m} m of {asked_m}");
 }

@@ -188,6 +188,7 @@ mod tests {
             body_linear_m_s: 0.0508,
             body_angular_rad_s: 0.1,
             foot_m_s: 0.1524,
+            tripod_envelope: None,
         }
     }
 

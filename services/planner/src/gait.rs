@@ -12,8 +12,8 @@
 //!   ([`crate::velocity_governor`]) keeps the stick within what it can follow.
 
 use hexapod_vehicle::body_motion::PlanarVelocity;
-use hexapod_vehicle::{FootholdRule, GaitProfile, LegId, VehicleConfig};
-use nalgebra::{Point2, Point3};
+use hexapod_vehicle::{FootholdRule, FullStick, GaitProfile, LegId, LegKinematics, VehicleConfig};
+use nalgebra::{Point2, Point3, Vector3};
 
 use crate::context::Context;
 use crate::foot::{Foot, TransferState};
@@ -168,6 +168,37 @@ pub fn place_point(
         .xy(),
     };
     transfer_point(xy, profile, foot, ground, ctx)
+}
+
+/// A transfer foot's `rate` at `pos`, for a vehicle whose rates come from its legs
+/// (`full_stick = "derived"`), scaled down so that no joint moves faster than the share of its
+/// rate limit a transfer may use (`gait.joint_rate_share`). Rising and crossing are each that
+/// share where the reach is slowest ([`hexapod_vehicle::walk_limits`]); the rise on the way to
+/// the foothold asks for both at once, and at a share of 0.7 the servo had to slow the joints
+/// there. Listed rates are the vehicle file's, and pass as they are.
+pub fn within_joint_share(
+    leg: LegId,
+    pos: &Point3<f64>,
+    rate: Vector3<f64>,
+    ctx: &Context,
+) -> Vector3<f64> {
+    let cfg = ctx.vehicle.config();
+    if cfg.gait.full_stick != FullStick::Derived || cfg.gait.profile == GaitProfile::Seed {
+        return rate;
+    }
+    let l = ctx.vehicle.leg(leg);
+    let Some(qd) = l
+        .inverse(pos)
+        .ok()
+        .and_then(|q| l.joint_rates(&q, &rate).ok())
+    else {
+        return rate;
+    };
+    let limits = l.limits();
+    let worst = (0..3)
+        .map(|j| qd.0[j].abs() / (cfg.gait.joint_rate_share * limits.rate[j]))
+        .fold(0.0_f64, f64::max);
+    if worst > 1.0 { rate / worst } else { rate }
 }
 
 /// `xy` at the transfer height of `profile` for `foot`.

@@ -119,13 +119,19 @@ impl Command {
     }
 
     /// The Dual/Manual Tripod velocity command (UpdateVelocity, seed L4683-4685): u from fore/aft,
-    /// v from lateral (right = -Y), r from twist. No input filtering (L951).
+    /// v from lateral (right = -Y), r from twist. No input filtering (L951); for a full stick
+    /// derived from the legs, held inside their envelope (`hexapod_vehicle::stick_envelope`).
     pub fn tripod_velocity(&self, scale: &JoystickScale) -> PlanarVelocity {
         let [lateral, fore_aft, twist] = self.clean_axes();
-        PlanarVelocity {
+        let v = PlanarVelocity {
             u_m_s: fore_aft * scale.tripod_linear_m_s,
             v_m_s: -lateral * scale.tripod_linear_m_s,
             r_rad_s: twist * scale.tripod_angular_rad_s,
+        };
+        // A full stick derived from the legs asks for no more than they allow, in any direction.
+        match &scale.tripod_envelope {
+            Some(envelope) => envelope.limit(v),
+            None => v,
         }
     }
 }
@@ -203,6 +209,7 @@ mod tests {
             body_linear_m_s: 0.0508,
             body_angular_rad_s: 0.1,
             foot_m_s: 0.1524,
+            tripod_envelope: None,
         };
         let c = Command {
             mode: Mode::DualTripod,

@@ -403,6 +403,10 @@ pub struct JoystickScale {
     pub body_angular_rad_s: f64,
     /// Single-foot rate at full stick (LEG MOTION).
     pub foot_m_s: f64,
+    /// Dual and Manual Tripod's envelope of the stick, for a full stick derived from the legs
+    /// ([`crate::walk_limits::WalkLimits::applied_to`]; never read from the file).
+    #[serde(skip)]
+    pub tripod_envelope: Option<crate::stick_envelope::StickEnvelope>,
 }
 
 /// `[thresholds]`.

@@ -8,7 +8,8 @@
 //! * [`urdf`]: the vehicle as a URDF robot description, and the legs as chains of joint points.
 //! * [`body_motion`]: body motion on an arc and the motion of support feet (eqs. 4.15-4.36).
 //! * [`polygon`]: support polygon (convex hull) and static stability margins.
-//! * [`walk_limits`]: the Dual Tripod's rates derived from the legs (`full_stick = "derived"`).
+//! * [`walk_limits`]: the Dual Tripod's rates derived from the legs (`full_stick = "derived"`),
+//!   and [`stick_envelope`]: what a full stick then asks for in any direction.
 //! * [`data_link`]: drive codes, 10-bit feedback scales and the serial frames, shared by both
 //!   ends of the link.
 //!
@@ -25,6 +26,7 @@ pub mod kinematics;
 mod model;
 pub mod polygon;
 pub mod reach;
+pub mod stick_envelope;
 pub mod urdf;
 pub mod walk_limits;
 

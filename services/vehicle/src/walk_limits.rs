@@ -31,6 +31,7 @@ use crate::frames::{LEG_COUNT, LegId};
 use crate::kinematics::{JointPositions, Leg, LegKinematics};
 use crate::model::REACH_GRID;
 use crate::reach::ReachCylinder;
+use crate::stick_envelope::StickEnvelope;
 
 /// What the legs allow.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -139,13 +140,18 @@ pub fn derive(
 }
 
 impl WalkLimits {
-    /// `config` with its Dual Tripod transfer rates and full-stick rates replaced by these.
+    /// `config` with its Dual Tripod transfer rates and full-stick rates replaced by these, and
+    /// the stick held to what the legs allow in every direction ([`StickEnvelope`]).
     pub fn applied_to(&self, mut config: VehicleConfig) -> VehicleConfig {
         config.rates.dual_tripod_lift_m_s = self.lift_place_m_s;
         config.rates.dual_tripod_place_m_s = self.lift_place_m_s;
         config.rates.dual_tripod_return_m_s = self.return_m_s;
         config.joystick.tripod_linear_m_s = self.tripod_linear_m_s;
         config.joystick.tripod_angular_rad_s = self.tripod_angular_rad_s;
+        config.joystick.tripod_envelope = Some(StickEnvelope {
+            foot_speed_m_s: self.tripod_linear_m_s,
+            equilibrium_xy_m: config.geometry.equilibrium_xy_m,
+        });
         config
     }
 }

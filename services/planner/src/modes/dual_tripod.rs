@@ -130,6 +130,11 @@ impl DualTripod {
         }
         // The ground under the footholds, as the support feet stand at the start of the tick.
         let ground = GroundPlane::of_support(feet);
+        // The footholds follow the stick's way: the governor scales how fast the body goes,
+        // not where. Held to nothing, the command has no way, and its foothold would be where
+        // the foot hangs, at the back of its stride: that tripod, put down there, was lifted
+        // again at once, over and over until a SpecialSection.
+        let way = held.unwrap_or(cmd);
         let mut back_off = None;
         let mut restarts = 0;
         'legs: loop {
@@ -149,7 +154,7 @@ impl DualTripod {
                     transfer_phase(
                         leg,
                         &mut feet[leg.index()],
-                        cmd,
+                        way,
                         ground.as_ref(),
                         ctx,
                         warnings,
@@ -460,8 +465,9 @@ fn transfer_phase(
                 } else {
                     Vector3::zeros()
                 };
+                let rate = horizontal + Vector3::new(0.0, 0.0, rates.lift_m_s);
                 foot.plan(
-                    horizontal + Vector3::new(0.0, 0.0, rates.lift_m_s),
+                    gait::within_joint_share(leg, &foot.desired_pos_body_m, rate, ctx),
                     RateType::Absolute,
                 );
             } else {
