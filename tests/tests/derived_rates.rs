@@ -194,7 +194,6 @@ fn the_phantomx_at_its_servos_speed_follows_a_random_stick() {
     let j = &vehicle.config().joystick;
     assert!(j.tripod_linear_m_s >= 0.08, "{j:?}");
     assert!(j.tripod_angular_rad_s >= 0.3, "{j:?}");
-    let (mut asked_m, mut walked_m) = (0.0, 0.0);
     for seed in 1..=5 {
         let text = format!(
             "name = \"random flat {seed}\"\nvehicle = {:?}\nstick = {{ kind = \"random\", seed = {seed}, every_s = 3.0 }}\nduration_s = 120.0\n",
@@ -215,7 +214,7 @@ fn the_phantomx_at_its_servos_speed_follows_a_random_stick() {
         );
         assert!(!r.tipped, "seed {seed}");
         assert!(
-            r.path_ratio.is_some_and(|p| p >= 0.85),
+            r.path_ratio.is_some_and(|p| p >= 0.9),
             "seed {seed}: {:?}",
             r.path_ratio
         );
@@ -224,8 +223,6 @@ fn the_phantomx_at_its_servos_speed_follows_a_random_stick() {
             "seed {seed}: a joint past its limit"
         );
         assert_eq!(r.special_sections_in_a_row, 0, "seed {seed}");
-        asked_m += r.commanded_path_m;
-        walked_m += r.true_path_m;
+        assert!(r.lost_feet <= 12, "seed {seed}: {} feet lost", r.lost_feet);
     }
-    assert!(walked_m >= 0.9 * asked_m, "{walked_m} m of {asked_m}");
 }

@@ -36,6 +36,7 @@ pub fn place_down(
     let cfg = ctx.vehicle.config();
     let top_z = (foot.lift_from_z_m + ctx.step_height_m).min(cfg.geometry.foot_z_max_m);
     let p = foot.desired_pos_body_m;
+    let down_m_s = touchdown_m_s(foot, rate_m_s, ctx);
     match foot.search.stage {
         Search::Rising { to_xy_m } => {
             if p.z < top_z {
@@ -48,7 +49,7 @@ pub fn place_down(
         Search::Moving { to_xy_m } => {
             if foot.move_across(&to_xy_m, rate_m_s, cfg.rates.arrival_tolerance_m) {
                 foot.search.stage = Search::Placing;
-                descend(leg, foot, rate_m_s, ctx, warnings);
+                descend(leg, foot, down_m_s, ctx, warnings);
             }
         }
         Search::Placing => {
@@ -56,7 +57,7 @@ pub fn place_down(
             let searching = cfg.gait.profile == GaitProfile::Governed;
             if at_bottom && searching && waits_for_body(foot, ctx) {
                 foot.search.waited_ticks += 1;
-                descend(leg, foot, rate_m_s, ctx, warnings); // holds, NO GROUND n
+                descend(leg, foot, down_m_s, ctx, warnings); // holds, NO GROUND n
             } else if at_bottom
                 && searching
                 && let Some(to_xy_m) = next_candidate(leg, foot, ctx)
@@ -67,9 +68,31 @@ pub fn place_down(
                 foot.plan(Vector3::new(0.0, 0.0, rate_m_s), RateType::Absolute);
                 warnings.set(Warnings::no_ground(leg.index()));
             } else {
-                descend(leg, foot, rate_m_s, ctx, warnings);
+                descend(leg, foot, down_m_s, ctx, warnings);
             }
         }
+    }
+}
+
+/// From contact to the planner's answer: the contact is felt a tick late and acted on the
+/// tick after, and the drives lag the plan, s (measured on the PhantomX at its servos' speed:
+/// 3-4 mm of a 164 mm/s place-down).
+pub const TOUCHDOWN_LATENCY_S: f64 = 0.03;
+
+/// The rate a foot being placed comes down at in the default profile: `rate_m_s`, and below
+/// the ground it left, no faster than presses it into the ground by the arrival tolerance in
+/// [`TOUCHDOWN_LATENCY_S`]. A fast place-down ran that far past the ground before it was seen,
+/// and the foot pressed into it lifted the body off the other tripod, whose feet were then lost
+/// (the PhantomX at its servos' speed lost one every 1.3 s on a random stick). Slowing down
+/// earlier, half a step above, let the drives' lag of the swing drag feet already touching.
+/// The listed rates come down slower than that anyway.
+pub fn touchdown_m_s(foot: &Foot, rate_m_s: f64, ctx: &Context) -> f64 {
+    let cfg = ctx.vehicle.config();
+    if cfg.gait.profile == GaitProfile::Governed && foot.desired_pos_body_m.z <= foot.lift_from_z_m
+    {
+        rate_m_s.min(cfg.rates.arrival_tolerance_m / TOUCHDOWN_LATENCY_S)
+    } else {
+        rate_m_s
     }
 }
 
@@ -330,5 +353,32 @@ mod tests {
         f.transfer = TransferState::PlaceDown;
         place_down(leg, &mut f, 0.1, &ctx(&seed), &mut w);
         assert_eq!(f.search.stage, Search::Placing);
+    }
+
+    #[test]
+    fn a_fast_place_down_slows_below_the_ground_it_left_in_the_default_profile_only() {
+        let v = Vehicle::load(bundled_vehicles_dir().join("phantomx.toml")).unwrap();
+        let c = ctx(&v);
+        let tolerance = v.config().rates.arrival_tolerance_m;
+        let fast = 4.0 * tolerance / TOUCHDOWN_LATENCY_S;
+        let centre = v.reach(LegId::ALL[0]).centre_xy_m;
+        let mut foot = Foot::standing(Point3::new(centre.x, centre.y, -0.09));
+        foot.lift();
+        // Above the ground it left: as fast as asked.
+        foot.desired_pos_body_m.z += 0.005;
+        assert_eq!(touchdown_m_s(&foot, fast, &c), fast);
+        // Down where the ground is expected: no faster than sees it within the tolerance.
+        foot.desired_pos_body_m.z = foot.lift_from_z_m;
+        let slow = touchdown_m_s(&foot, fast, &c);
+        assert!(
+            (slow * TOUCHDOWN_LATENCY_S - tolerance).abs() < 1e-15,
+            "{slow}"
+        );
+        // A slow rate is kept, and the seed's profile comes down as asked.
+        assert_eq!(touchdown_m_s(&foot, 0.5 * slow, &c), 0.5 * slow);
+        let mut config = v.config().clone();
+        config.gait.profile = GaitProfile::Seed;
+        let seed = Vehicle::from_config(config).unwrap();
+        assert_eq!(touchdown_m_s(&foot, fast, &ctx(&seed)), fast);
     }
 }

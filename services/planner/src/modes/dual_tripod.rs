@@ -437,7 +437,9 @@ fn transfer_phase(
                 foot.transfer = TransferState::Ground;
                 foot.phase = FootPhase::Support;
                 // Down where it touched: a foot whose drives still lag its swing by more than
-                // the arrival tolerance would be dragged, anchored, to where it was asked to be.
+                // the arrival tolerance would be dragged, anchored, to where it was asked to be,
+                // and pressed into the ground as far as its place-down ran ahead, lifting the
+                // body off the other tripod.
                 let actual = ctx.actual_pos_body_m[i];
                 let lag = (foot.desired_pos_body_m.xy() - actual.xy()).norm();
                 if cfg.gait.profile == GaitProfile::Governed && lag > cfg.rates.arrival_tolerance_m
