@@ -90,10 +90,16 @@ pub fn touchdown_m_s(foot: &Foot, rate_m_s: f64, ctx: &Context) -> f64 {
     let cfg = ctx.vehicle.config();
     if cfg.gait.profile == GaitProfile::Governed && foot.desired_pos_body_m.z <= foot.lift_from_z_m
     {
-        rate_m_s.min(cfg.rates.arrival_tolerance_m / TOUCHDOWN_LATENCY_S)
+        rate_m_s.min(touchdown_cap_m_s(cfg))
     } else {
         rate_m_s
     }
+}
+
+/// The fastest a foot reaching for ground may come down in the default profile: the arrival
+/// tolerance in [`TOUCHDOWN_LATENCY_S`] (a lost foot searched for is at its ground already).
+pub fn touchdown_cap_m_s(cfg: &hexapod_vehicle::VehicleConfig) -> f64 {
+    cfg.rates.arrival_tolerance_m / TOUCHDOWN_LATENCY_S
 }
 
 /// The next foothold to try after `foot.search.tried` have failed, or `None` when none is left:

@@ -22,6 +22,7 @@ use nalgebra::{Point2, Vector2, Vector3};
 use crate::Warnings;
 use crate::context::Context;
 use crate::foot::{Foot, FootPhase, RateType, TransferState, descend};
+use crate::foothold_search::touchdown_cap_m_s;
 use crate::gait;
 
 /// Ticks a support foot must read unloaded to be lost.
@@ -158,7 +159,11 @@ impl LostFeet {
                 foot.transfer = TransferState::LiftOff;
             }
             SearchStage::Down | SearchStage::DownAgain => {
-                descend(leg, foot, rates.place_m_s, ctx, warnings);
+                // As slowly as a foot reaching for ground comes down: at the Dual Tripod's fast
+                // rate a found foot was pressed past its ground before it was felt, lifted the
+                // body off the others, and lost them in turn.
+                let down_m_s = rates.place_m_s.min(touchdown_cap_m_s(cfg));
+                descend(leg, foot, down_m_s, ctx, warnings);
             }
             SearchStage::Rise | SearchStage::GiveUp if foot.desired_pos_body_m.z < top_z => {
                 foot.plan(Vector3::new(0.0, 0.0, rates.lift_m_s), RateType::Absolute);
@@ -287,5 +292,38 @@ mod tests {
         // Ground that gave way: lost.
         assert!(lost_at(0.4 * low));
         assert!(lost_at(0.0));
+    }
+
+    /// A lost foot is searched for at its ground: it comes down no faster than a placed foot
+    /// near its ground, even where the Dual Tripod's place rate (derived from fast servos) is
+    /// several times that.
+    #[test]
+    fn a_lost_foot_is_searched_down_no_faster_than_a_touchdown() {
+        let v = Vehicle::load(bundled_vehicles_dir().join("phantomx.toml")).expect("bundled");
+        let mut config = v.config().clone();
+        let cap = touchdown_cap_m_s(&config);
+        config.rates.dual_tripod_place_m_s = 4.0 * cap;
+        let v = Vehicle::from_config(config).expect("valid");
+        let mut load = [v.weight_n() / 5.0; LEG_COUNT];
+        load[5] = 0.0;
+        let ctx = Context {
+            load_n: load,
+            contact: [true, true, true, true, true, false],
+            ..Context::at_rest(&v)
+        };
+        let mut feet = standing(&v);
+        let (mut lost, mut down) = (LostFeet::default(), [true; 2]);
+        for _ in 0..LOST_AFTER_TICKS {
+            lost.detect(&mut feet, &mut down, &ctx);
+        }
+        let leg = LegId::ALL[5];
+        assert!(lost.search(leg).is_some());
+        let mut w = Warnings::default();
+        lost.step(leg, &mut feet[5], &ctx, &mut w);
+        let down_m_s = -feet[5].planned_rate_m_s.z;
+        assert!(
+            (down_m_s - cap).abs() < 1e-12,
+            "{down_m_s} m/s, the cap {cap}"
+        );
     }
 }
