@@ -53,9 +53,17 @@ pub struct ServoMapFile {
     pub vehicle: PathBuf,
     /// The servos' model, where a joint does not say.
     pub model: String,
+    /// How far ahead of the plan the goals are sent, s: a position servo lags a moving goal by
+    /// its loop's time constant, and a goal led by the rate it moves at that long is reached
+    /// when the plan is there (a velocity feed-forward; 0, the default: none).
+    #[serde(default)]
+    pub goal_lead_s: f64,
     /// Every joint's servo: 18 of them.
     pub joint: Vec<JointServo>,
 }
+
+/// The longest goal lead a map may ask, s.
+pub const MAX_GOAL_LEAD_S: f64 = 0.5;
 
 /// One joint's servo, checked.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -107,6 +115,8 @@ pub struct ServoMap {
     pub vehicle: PathBuf,
     /// The bus protocol (every model on one map speaks one).
     pub protocol: Protocol,
+    /// How far ahead of the plan the goals are sent, s ([`ServoMapFile::goal_lead_s`]).
+    pub goal_lead_s: f64,
     /// The servos.
     pub servo: [[MappedServo; JOINTS]; LEGS],
 }
@@ -180,6 +190,12 @@ impl ServoMap {
         let default_model = Model::from_name(&file.model);
         if default_model.is_none() {
             problems.push(format!("model = {:?}: {}", file.model, unknown_model()));
+        }
+        if !(file.goal_lead_s.is_finite() && (0.0..=MAX_GOAL_LEAD_S).contains(&file.goal_lead_s)) {
+            problems.push(format!(
+                "goal_lead_s = {}: must be 0-{MAX_GOAL_LEAD_S} s",
+                file.goal_lead_s
+            ));
         }
         let mut slots: [[Option<MappedServo>; JOINTS]; LEGS] = [[None; JOINTS]; LEGS];
         let mut protocol = default_model.map(|m| m.spec().protocol);
@@ -299,6 +315,7 @@ impl ServoMap {
                 robot: file.robot,
                 vehicle: dir.join(&file.vehicle),
                 protocol,
+                goal_lead_s: file.goal_lead_s,
                 servo: core::array::from_fn(|l| core::array::from_fn(|j| flat[l * JOINTS + j])),
             }),
             _ => Err(ServoMapError::Invalid {

@@ -64,6 +64,7 @@ fn a_broken_map_names_every_key() {
 robot = "test"
 vehicle = "v.toml"
 model = "AX-12A"
+goal_lead_s = -0.05
 [[joint]]
 leg = 7
 joint = "elbow"
@@ -88,6 +89,7 @@ model = "XL430-W250"
         panic!("{err}");
     };
     for key in [
+        "goal_lead_s = -0.05: must be 0-0.5 s",
         "joint[0].leg = 7",
         "joint[0].joint = \"elbow\"",
         "joint[0].sign = 2",

@@ -421,3 +421,102 @@ fn a_missing_servo_is_named_and_stops_the_run() {
     );
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// The PhantomX at its servos' speed: the bundled file with its joints at 5 rad/s (the AX-12A's
+/// and the XL430's unloaded speed less a fifth) and its full stick derived from them (a share of
+/// 0.8, a reserve of 0.3 s), written to `dir` with a scenario that walks full stick forward
+/// from 21 s and turns in place at full twist from 30 s to 40 s.
+fn servo_speed_scenario(dir: &Path) -> PathBuf {
+    let w = workspace();
+    let text = std::fs::read_to_string(w.join("configs/vehicles/phantomx.toml")).unwrap();
+    let mut table: toml::Table = toml::from_str(&text).unwrap();
+    let leg = table["leg"].as_table_mut().unwrap();
+    leg.insert(
+        "joint_rate_limit".into(),
+        toml::Value::try_from([5.0; 3]).unwrap(),
+    );
+    let gait = table["gait"].as_table_mut().unwrap();
+    gait.insert("full_stick".into(), "derived".into());
+    gait.insert("joint_rate_share".into(), 0.8.into());
+    gait.insert("governor_margin_s".into(), 0.3.into());
+    std::fs::write(
+        dir.join("phantomx-servo-speed.toml"),
+        toml::to_string(&table).unwrap(),
+    )
+    .unwrap();
+    let scenario = dir.join("servo-speed.toml");
+    std::fs::write(
+        &scenario,
+        "name = \"phantomx-servo-speed\"\nvehicle = \"phantomx-servo-speed.toml\"\nduration_s = 40.0\n\
+         [[inputs]]\nat_s = 0.0\nmode = \"N\"\n\
+         [[inputs]]\nat_s = 16.0\nmode = \"I\"\n\
+         [[inputs]]\nat_s = 21.0\nmode = \"D\"\naxes = [0.0, 1.0, 0.0]\n\
+         [[inputs]]\nat_s = 30.0\nmode = \"D\"\naxes = [0.0, 0.0, 1.0]\n",
+    )
+    .unwrap();
+    scenario
+}
+
+/// Through the simulated XL430 bus (Protocol 2.0), whose servos lag a moving goal by their
+/// loop's 50 ms and which the bundled map leads its goals by: the PhantomX at its servos' speed
+/// walks 80 mm/s or more straight ahead and turns at 0.3 rad/s (18 deg/s) or more in place,
+/// with no tip and a clean bus.
+#[test]
+fn the_phantomx_at_its_servos_speed_walks_and_turns_at_its_full_stick_through_the_bus() {
+    let d = dir("speed");
+    let scenario = servo_speed_scenario(&d);
+    let graph = d.join("graph.toml");
+    std::fs::write(
+        &graph,
+        format!(
+            "tick_hz = 100.0\nscenario = {:?}\n[link]\nprotocol = \"dynamixel2\"\nrobot = {:?}\n",
+            scenario,
+            workspace().join("configs/robots/phantomx-xl430/servos.toml"),
+        ),
+    )
+    .unwrap();
+    let record = d.join("run.mcap");
+    let out = run(
+        &graph,
+        &record,
+        &format!("hxdws{}_", std::process::id()),
+        &[],
+    )
+    .wait_with_output()
+    .unwrap();
+    let s = summary(&out);
+    assert!(out.status.success(), "{s}");
+    assert_eq!(s["tipped_over"], false, "{s}");
+    assert_eq!(s["faults"], serde_json::json!([]), "{s}");
+    let j = hexapod_vehicle::Vehicle::load(d.join("phantomx-servo-speed.toml"))
+        .unwrap()
+        .config()
+        .joystick
+        .clone();
+    assert!(
+        j.tripod_linear_m_s >= 0.08 && j.tripod_angular_rad_s >= 0.3,
+        "{j:?}"
+    );
+    let rec = RecordedRun::load(&record).unwrap();
+    let truth: Vec<_> = rec
+        .topic(|x| match x {
+            Sample::Truth(t) => Some(*t),
+            _ => None,
+        })
+        .collect();
+    let at = |tick: u64| truth.iter().find(|t| t.stamp.tick == tick).unwrap();
+    // Straight ahead, once under way (22-30 s), and in place (31-40 s).
+    let (a, b) = (at(2200), at(3000));
+    let speed = (b.position_world_m.x - a.position_world_m.x)
+        .hypot(b.position_world_m.y - a.position_world_m.y)
+        / 8.0;
+    let (c, e) = (at(3100), truth.last().unwrap());
+    let turn = (e.yaw_rad - c.yaw_rad) / ((e.stamp.tick - 3100) as f64 * 0.01);
+    println!(
+        "{speed} m/s of {}, {turn} rad/s of {}",
+        j.tripod_linear_m_s, j.tripod_angular_rad_s
+    );
+    assert!(speed >= 0.08, "walked {speed} m/s");
+    assert!(turn >= 18f64.to_radians(), "turned {turn} rad/s");
+    std::fs::remove_dir_all(&d).unwrap();
+}

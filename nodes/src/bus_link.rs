@@ -41,8 +41,9 @@ pub fn run(service: &Service<LinkConfig>, robot: &Path) -> anyhow::Result<()> {
     } else {
         DRIVEN_ANSWER_TIMEOUT
     };
-    let bus =
-        BusLine::new(map, vehicle, a.line.bus_policy, timeout).stale_after(a.line.stale_ticks);
+    let bus = BusLine::new(map, vehicle, a.line.bus_policy, timeout)
+        .stale_after(a.line.stale_ticks)
+        .tick_period(clock.period_s());
     let times = BusTimes {
         watchdog: Duration::from_secs_f64(a.watchdog_s),
         stale_stop: Duration::from_secs_f64(a.line.stale_stop_s),

@@ -134,6 +134,11 @@ pub struct BusLine {
     silent_reads: u32,
     /// After this many silent reads the Feedback is stale ([`msg::StampFlags::STALE`]).
     stale_after_reads: u32,
+    /// The map's goal lead over the tick period: how many ticks of its motion each goal is
+    /// sent ahead.
+    lead_ticks: f64,
+    /// The joint goals of the last tick's write, rad (None after a hold, or before the first).
+    last_goal: Option<[[f64; 3]; LEG_COUNT]>,
 }
 
 impl BusLine {
@@ -167,7 +172,21 @@ impl BusLine {
             tick: 0,
             silent_reads: 0,
             stale_after_reads: DEFAULT_STALE_AFTER_READS,
+            lead_ticks: 0.0,
+            last_goal: None,
         }
+    }
+
+    /// Goals sent `map.goal_lead_s` ahead of the plan on ticks of `period_s`: each joint's
+    /// goal moved on by its change since the last tick, that many ticks over (a velocity
+    /// feed-forward; a lead of 0 sends the plan's goals as they are).
+    pub fn tick_period(mut self, period_s: f64) -> BusLine {
+        self.lead_ticks = if period_s > 0.0 {
+            self.map.goal_lead_s / period_s
+        } else {
+            0.0
+        };
+        self
     }
 
     /// Feedback after `reads` silent reads in a row is stale (at least 1).
@@ -287,6 +306,7 @@ impl BusLine {
 
     /// Every servo's goal where it stands now.
     fn hold(&mut self, line: &mut impl Line) -> std::io::Result<()> {
+        self.last_goal = None;
         for k in 0..18 {
             let (leg, j) = (k / 3, k % 3);
             let m = &self.map.servo[leg][j];
@@ -310,14 +330,22 @@ impl BusLine {
         if joints.enabled == 0 {
             return self.hold(line);
         }
+        let goal: [[f64; 3]; LEG_COUNT] =
+            core::array::from_fn(|leg| Vector3::from(joints.goal_position[leg]).into());
         for k in 0..18 {
             let (leg, j) = (k / 3, k % 3);
             let m = &self.map.servo[leg][j];
-            let goal = Vector3::from(joints.goal_position[leg])[j];
+            let limits = self.vehicle.legs()[leg].limits();
+            // Led by its motion since the last tick, within the joint's limits.
+            let moved = self
+                .last_goal
+                .map_or(0.0, |last| goal[leg][j] - last[leg][j]);
+            let led = (goal[leg][j] + self.lead_ticks * moved).clamp(limits.min[j], limits.max[j]);
             let rate = Vector3::from(joints.goal_rate[leg])[j];
-            self.goals[k].position_tick = m.tick(goal);
+            self.goals[k].position_tick = m.tick(led);
             self.goals[k].velocity = m.model.spec().rate_to_goal_velocity(m.servo_rate(rate));
         }
+        self.last_goal = Some(goal);
         self.master.write_goals(line, &self.goals)
     }
 

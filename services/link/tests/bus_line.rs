@@ -128,3 +128,78 @@ fn the_attempts_before_every_servo_answers_leave_no_change() {
     assert!(line.torque_on());
     assert_eq!(line.take_changes(), Vec::new(), "a start is not a fault");
 }
+
+/// The PhantomX's joints standing (every joint at the middle of its limits), femur 1 moved by
+/// `femur_rad`, at the vehicle's rate limits.
+fn standing_joints(vehicle: &Vehicle, femur_rad: f64) -> msg::Joints {
+    let limits = vehicle.legs()[0].limits();
+    let middle = nalgebra::Vector3::from_fn(|j, _| 0.5 * (limits.min[j] + limits.max[j]));
+    let mut joints = msg::Joints {
+        enabled: 1,
+        goal_position: [middle.into(); 6],
+        goal_rate: [nalgebra::Vector3::from(limits.rate).into(); 6],
+        ..msg::Joints::default()
+    };
+    joints.goal_position[0].q1 += femur_rad;
+    joints
+}
+
+/// A goal moving at a steady rate goes out the map's lead ahead of the plan (a velocity
+/// feed-forward for the servo's lag); a goal standing still, the first one and the first after
+/// a hold go out as planned, and a lead never passes the joint's limits.
+#[test]
+fn goals_go_out_the_maps_lead_ahead_of_a_moving_plan() {
+    let vehicle = Vehicle::load(configs().join("vehicles/phantomx.toml")).unwrap();
+    let names = vehicle.legs()[0].limits().names;
+    let map = ServoMap::load(&configs().join("robots/phantomx-xl430/servos.toml"), names).unwrap();
+    let femur = map.servo[0][1];
+    let lead_s = map.goal_lead_s;
+    assert!(lead_s > 0.0, "the bundled map leads its goals");
+    let (line, mut wire, _) = bus(FaultPolicy::Hold, BusFaults::default());
+    let period_s = 0.01;
+    let mut line = line.tick_period(period_s);
+    // The servo's goal, as the joint angle it stands for.
+    let sent = |wire: &Loopback| {
+        let goal = wire.bus.servo(femur.id).unwrap().goal().unwrap();
+        let tick = femur.model.spec().rad_to_tick(goal.goal_rad);
+        femur.angle_rad(tick)
+    };
+    let tick_rad = 1.0 / femur.ticks_per_rad;
+    let planned = |q: f64| femur.angle_rad(femur.tick(q));
+    let base = standing_joints(&vehicle, 0.0).goal_position[0].q1;
+    line.goals(&mut wire, &standing_joints(&vehicle, 0.0))
+        .unwrap();
+    assert!(
+        (sent(&wire) - planned(base)).abs() <= tick_rad,
+        "the first goal is the plan"
+    );
+    let step = 0.01; // rad a tick: 1 rad/s
+    line.goals(&mut wire, &standing_joints(&vehicle, step))
+        .unwrap();
+    let want = base + step + lead_s / period_s * step;
+    assert!(
+        (sent(&wire) - planned(want)).abs() <= tick_rad,
+        "led: {} rad, want {want}",
+        sent(&wire)
+    );
+    // Standing still again: the plan itself.
+    line.goals(&mut wire, &standing_joints(&vehicle, step))
+        .unwrap();
+    assert!((sent(&wire) - planned(base + step)).abs() <= tick_rad);
+    // After a hold (the servo stage stopped), the first goal is the plan again.
+    let mut stopped = standing_joints(&vehicle, step);
+    stopped.enabled = 0;
+    line.goals(&mut wire, &stopped).unwrap();
+    line.goals(&mut wire, &standing_joints(&vehicle, 3.0 * step))
+        .unwrap();
+    assert!((sent(&wire) - planned(base + 3.0 * step)).abs() <= tick_rad);
+    // Never past the joint's limit.
+    let max = vehicle.legs()[0].limits().max[1];
+    line.goals(&mut wire, &standing_joints(&vehicle, max - base - 0.001))
+        .unwrap();
+    assert!(
+        sent(&wire) <= planned(max) + tick_rad,
+        "{} of {max}",
+        sent(&wire)
+    );
+}
