@@ -17,7 +17,8 @@ use std::time::{Duration, Instant};
 use hexapod_ipc_types::Source;
 use hexapod_recording::recording::{RecordedRun, Sample};
 
-/// A graph file on a servo bus of `protocol` with the servo map `robot`, and `extra` lines.
+/// A graph file on a servo bus of `protocol` with the servo map `robot`, and `extra` lines;
+/// `scenario` is a bundled one's file name, or a path.
 fn graph_file(dir: &Path, scenario: &str, protocol: &str, robot: &str, extra: &str) -> PathBuf {
     let w = workspace();
     let text = format!(
@@ -69,6 +70,17 @@ fn failed_run(graph: &Path, record: &Path, prefix: &str, extra: &[&str]) -> Stri
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     )
+}
+
+/// The recording's ground truth, tick by tick.
+fn truth(record: &Path) -> Vec<hexapod_ipc_types::Truth> {
+    RecordedRun::load(record)
+        .unwrap()
+        .topic(|x| match x {
+            Sample::Truth(t) => Some(*t),
+            _ => None,
+        })
+        .collect()
 }
 
 fn summary(out: &Output) -> serde_json::Value {
@@ -320,13 +332,7 @@ fn the_phantomx_turns_in_place_through_the_bus() {
     .unwrap();
     let s = summary(&out);
     assert!(out.status.success() && s["tipped_over"] == false, "{s}");
-    let rec = RecordedRun::load(&record).unwrap();
-    let truth: Vec<_> = rec
-        .topic(|x| match x {
-            Sample::Truth(t) => Some(*t),
-            _ => None,
-        })
-        .collect();
+    let truth = truth(&record);
     let at = |tick: u64| truth.iter().find(|t| t.stamp.tick == tick).unwrap();
     let (start, end) = (at(2100), truth.last().unwrap());
     let turned = end.yaw_rad - start.yaw_rad;
@@ -465,16 +471,13 @@ fn servo_speed_scenario(dir: &Path) -> PathBuf {
 fn the_phantomx_at_its_servos_speed_walks_and_turns_at_its_full_stick_through_the_bus() {
     let d = dir("speed");
     let scenario = servo_speed_scenario(&d);
-    let graph = d.join("graph.toml");
-    std::fs::write(
-        &graph,
-        format!(
-            "tick_hz = 100.0\nscenario = {:?}\n[link]\nprotocol = \"dynamixel2\"\nrobot = {:?}\n",
-            scenario,
-            workspace().join("configs/robots/phantomx-xl430/servos.toml"),
-        ),
-    )
-    .unwrap();
+    let graph = graph_file(
+        &d,
+        scenario.to_str().unwrap(),
+        "dynamixel2",
+        "phantomx-xl430",
+        "",
+    );
     let record = d.join("run.mcap");
     let out = run(
         &graph,
@@ -497,13 +500,7 @@ fn the_phantomx_at_its_servos_speed_walks_and_turns_at_its_full_stick_through_th
         j.tripod_linear_m_s >= 0.08 && j.tripod_angular_rad_s >= 0.3,
         "{j:?}"
     );
-    let rec = RecordedRun::load(&record).unwrap();
-    let truth: Vec<_> = rec
-        .topic(|x| match x {
-            Sample::Truth(t) => Some(*t),
-            _ => None,
-        })
-        .collect();
+    let truth = truth(&record);
     let at = |tick: u64| truth.iter().find(|t| t.stamp.tick == tick).unwrap();
     // Straight ahead, once under way (22-30 s), and in place (31-40 s).
     let (a, b) = (at(2200), at(3000));
