@@ -228,3 +228,33 @@ fn the_phantomx_at_its_servos_speed_follows_a_random_stick() {
         assert!(r.lost_feet <= 12, "seed {seed}: {} feet lost", r.lost_feet);
     }
 }
+
+/// At its servos' speed the PhantomX crosses the rough suite's 60 mm ditch (two thirds of its
+/// reach area) as the listed one does. It once stood before it for good: a foot of the tripod
+/// that carried the body rose alone to search, hovered over its foothold, and waited for an
+/// order to come down that only the other tripod, standing with room, could give, while the
+/// governor held the body for the feet at their circles.
+#[test]
+fn the_phantomx_at_its_servos_speed_crosses_a_ditch_two_thirds_as_wide_as_its_reach_area() {
+    let path = derived_phantomx_with("ditch", 0.8, 0.3);
+    let text = format!(
+        "name = \"ditch 60 mm\"\nvehicle = {:?}\nground = {{ kind = \"ditch\", width_m = 0.06, depth_m = 0.04, at_m = 0.2 }}\nstick = {{ kind = \"constant\", axes = [0.0, 1.0, 0.0] }}\nduration_s = 150.0\n",
+        path.file_name().unwrap().to_string_lossy()
+    );
+    let drive: Drive = toml::from_str(&text).unwrap();
+    let r = run_drive(
+        &drive,
+        path.parent().unwrap(),
+        DT,
+        GaitProfile::Governed,
+        Design::default(),
+    )
+    .unwrap();
+    assert!(!r.tipped);
+    assert!(
+        r.travel_ratio.is_some_and(|t| t >= 0.9),
+        "{:?}",
+        r.travel_ratio
+    );
+    assert_eq!(r.rate_limited_ticks, 0);
+}

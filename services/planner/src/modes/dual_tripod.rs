@@ -285,6 +285,28 @@ impl DualTripod {
                     .legs()
                     .iter()
                     .any(|l| feet[l.index()].transfer == TransferState::LiftOff);
+                // A foot of its own tripod in the air (it rose alone, to search or after a
+                // loss, while the rest of its tripod carried on) is put down: the own tripod
+                // lifts next, once all six stand, and the other, standing with room, gives no
+                // order while the governor holds the body for the foot at its circle.
+                let own = leg.tripod().legs();
+                let hovering = |f: &Foot| {
+                    f.phase == FootPhase::Transfer
+                        && f.transfer == TransferState::Return
+                        && !f.place_after_rise
+                };
+                if ctx.vehicle.config().gait.profile == GaitProfile::Governed
+                    && own.iter().any(|l| hovering(&feet[l.index()]))
+                {
+                    for l in own {
+                        let f = &mut feet[l.index()];
+                        if hovering(f) {
+                            f.transfer = TransferState::PlaceDown;
+                        }
+                    }
+                    feet[i].hold();
+                    return Next::Restart;
+                }
                 if self.tripod_down[tripod_index(other)] || rising {
                     feet[i].hold();
                     Next::Continue
