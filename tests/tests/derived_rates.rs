@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 
 use hexapod_closed_loop::ClosedLoop;
-use hexapod_closed_loop::gait_bench::{Design, Drive, run_drive, sequence};
+use hexapod_closed_loop::gait_bench::{Design, Drive, DriveReport, run_drive, sequence};
 use hexapod_planner::{Command, Mode};
 use hexapod_sim::Scenario;
 use hexapod_vehicle::{GaitProfile, Vehicle, VehicleConfig, bundled_vehicles_dir};
@@ -83,6 +83,24 @@ fn the_full_stick_comes_from_the_servos_in_the_default_profile_only() {
     };
     let slow = Vehicle::from_config(slow).unwrap();
     assert!(slow.config().joystick.tripod_linear_m_s < 0.75 * j.tripod_linear_m_s);
+}
+
+/// A gait-bench drive of the vehicle file `path` in the default profile: `lines` of the drive
+/// (its ground and stick) for `seconds`.
+fn drive_on(path: &Path, lines: &str, seconds: f64) -> DriveReport {
+    let text = format!(
+        "name = \"drive\"\nvehicle = {:?}\n{lines}\nduration_s = {seconds}\n",
+        path.file_name().unwrap().to_string_lossy()
+    );
+    let drive: Drive = toml::from_str(&text).unwrap();
+    run_drive(
+        &drive,
+        path.parent().unwrap(),
+        DT,
+        GaitProfile::Governed,
+        Design::default(),
+    )
+    .unwrap()
 }
 
 /// Drives `axes` for `seconds`: the body's travel and turn, and the feet that slipped.
@@ -197,19 +215,8 @@ fn the_phantomx_at_its_servos_speed_follows_a_random_stick() {
     assert!(j.tripod_linear_m_s >= 0.08, "{j:?}");
     assert!(j.tripod_angular_rad_s >= 0.3, "{j:?}");
     for seed in 1..=5 {
-        let text = format!(
-            "name = \"random flat {seed}\"\nvehicle = {:?}\nstick = {{ kind = \"random\", seed = {seed}, every_s = 3.0 }}\nduration_s = 120.0\n",
-            path.file_name().unwrap().to_string_lossy()
-        );
-        let drive: Drive = toml::from_str(&text).unwrap();
-        let r = run_drive(
-            &drive,
-            path.parent().unwrap(),
-            DT,
-            GaitProfile::Governed,
-            Design::default(),
-        )
-        .unwrap();
+        let stick = format!("stick = {{ kind = \"random\", seed = {seed}, every_s = 3.0 }}");
+        let r = drive_on(&path, &stick, 120.0);
         println!(
             "seed {seed}: path {:?}, SpecialSections {}, slips {}, LOST FOOT {}",
             r.path_ratio, r.special_sections, r.slipped_feet, r.lost_feet
@@ -237,19 +244,12 @@ fn the_phantomx_at_its_servos_speed_follows_a_random_stick() {
 #[test]
 fn the_phantomx_at_its_servos_speed_crosses_a_ditch_two_thirds_as_wide_as_its_reach_area() {
     let path = derived_phantomx_with("ditch", 0.8, 0.3);
-    let text = format!(
-        "name = \"ditch 60 mm\"\nvehicle = {:?}\nground = {{ kind = \"ditch\", width_m = 0.06, depth_m = 0.04, at_m = 0.2 }}\nstick = {{ kind = \"constant\", axes = [0.0, 1.0, 0.0] }}\nduration_s = 150.0\n",
-        path.file_name().unwrap().to_string_lossy()
+    let r = drive_on(
+        &path,
+        "ground = { kind = \"ditch\", width_m = 0.06, depth_m = 0.04, at_m = 0.2 }\n\
+         stick = { kind = \"constant\", axes = [0.0, 1.0, 0.0] }",
+        150.0,
     );
-    let drive: Drive = toml::from_str(&text).unwrap();
-    let r = run_drive(
-        &drive,
-        path.parent().unwrap(),
-        DT,
-        GaitProfile::Governed,
-        Design::default(),
-    )
-    .unwrap();
     assert!(!r.tipped);
     assert!(
         r.travel_ratio.is_some_and(|t| t >= 0.9),
