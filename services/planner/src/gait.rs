@@ -12,7 +12,9 @@
 //!   ([`crate::velocity_governor`]) keeps the stick within what it can follow.
 
 use hexapod_vehicle::body_motion::PlanarVelocity;
-use hexapod_vehicle::{FootholdRule, FullStick, GaitProfile, LegId, LegKinematics, VehicleConfig};
+use hexapod_vehicle::{
+    FootholdRule, FullStick, GaitProfile, JointRates, LegId, LegKinematics, VehicleConfig,
+};
 use nalgebra::{Point2, Point3, Vector3};
 
 use crate::context::Context;
@@ -194,11 +196,11 @@ pub fn within_joint_share(
     else {
         return rate;
     };
-    let limits = l.limits();
-    let worst = (0..3)
-        .map(|j| qd.0[j].abs() / (cfg.gait.joint_rate_share * limits.rate[j]))
-        .fold(0.0_f64, f64::max);
-    if worst > 1.0 { rate / worst } else { rate }
+    // Within the share of each limit is within the limits for the rates over the share.
+    let (_, scale) = l
+        .limits()
+        .limit_rates(&JointRates(qd.0 / cfg.gait.joint_rate_share));
+    rate * scale
 }
 
 /// `xy` at the transfer height of `profile` for `foot`.

@@ -14,7 +14,9 @@
 //! it is a limit and not a filter (no memory, the same stick gives the same command), and the
 //! governor still governs what the feet's places ask from tick to tick.
 
-use crate::body_motion::PlanarVelocity;
+use nalgebra::Point2;
+
+use crate::body_motion::{PlanarVelocity, support_foot_velocity};
 use crate::frames::LEG_COUNT;
 
 /// The fastest a support foot at its equilibrium point may be asked to move.
@@ -27,12 +29,12 @@ pub struct StickEnvelope {
 }
 
 impl StickEnvelope {
-    /// The fastest support foot's speed under `v`, m/s: a ground-fixed foot at `p` moves in
-    /// the body frame at `p x omega - V`.
+    /// The fastest support foot's speed under `v`, m/s (a ground-fixed foot's body-frame rate,
+    /// eq. 4.36).
     pub fn fastest_foot_m_s(&self, v: &PlanarVelocity) -> f64 {
         self.equilibrium_xy_m
             .iter()
-            .map(|[x, y]| (v.r_rad_s * y - v.u_m_s).hypot(-v.r_rad_s * x - v.v_m_s))
+            .map(|&[x, y]| support_foot_velocity(&Point2::new(x, y), v).norm())
             .fold(0.0, f64::max)
     }
 
