@@ -32,6 +32,7 @@ pub mod body_accommodation;
 pub mod body_servo;
 pub mod checkpoint;
 pub mod context;
+pub mod drive_lead;
 pub mod foot;
 pub mod foothold;
 pub mod foothold_search;

@@ -143,7 +143,8 @@ impl PlannerState {
 pub struct FootPlan {
     /// Desired position in the body frame.
     pub desired_pos_body_m: Point3<f64>,
-    /// Desired rate in the body frame.
+    /// Desired rate in the body frame, as the servo is sent it: led by the drives' lag where
+    /// the vehicle file asks (`gait.drive_lead_s`, [`crate::drive_lead`]).
     pub desired_rate_body_m_s: Vector3<f64>,
     /// Support or transfer.
     pub phase: FootPhase,
@@ -259,6 +260,7 @@ impl Planner {
             .state
             .feet
             .unwrap_or_else(|| initial_feet(&actual, &load_n, cfg.thresholds.contact_other_n));
+        let rate_before = feet.map(|f| f.desired_rate_body_m_s);
         let threshold = if self.state.mode.uses_tripod_contact_threshold() {
             cfg.thresholds.contact_tripod_n
         } else {
@@ -371,7 +373,15 @@ impl Planner {
             mode,
             feet: core::array::from_fn(|i| FootPlan {
                 desired_pos_body_m: feet[i].desired_pos_body_m,
-                desired_rate_body_m_s: feet[i].desired_rate_body_m_s,
+                // Sent led by the drives' lag where the vehicle asks it.
+                desired_rate_body_m_s: crate::drive_lead::led_rate(
+                    &self.vehicle.legs()[i],
+                    self.vehicle.config(),
+                    &feet[i].desired_pos_body_m,
+                    feet[i].desired_rate_body_m_s,
+                    rate_before[i],
+                    dt_s,
+                ),
                 phase: feet[i].phase,
                 transfer: feet[i].transfer,
                 contact: contact[i],

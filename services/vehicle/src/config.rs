@@ -185,7 +185,17 @@ pub struct Gait {
     /// the rest).
     #[serde(default = "default_joint_rate_share")]
     pub joint_rate_share: f64,
+    /// The rate drives' lag the planner leads a foot's rate change by, s: the default
+    /// profile's feet sent to the servo with `lead x (change of rate) / tick` on top, within the
+    /// joints' rate limits, so that a foot whose rate steps (a swing's end, a touchdown) is
+    /// where it was planned once its drives have caught up. 0, the default: not led (the
+    /// listed rates change slowly enough). At most [`MAX_DRIVE_LEAD_S`].
+    #[serde(default)]
+    pub drive_lead_s: f64,
 }
+
+/// The longest drive lead a vehicle file may ask, s.
+pub const MAX_DRIVE_LEAD_S: f64 = 0.5;
 
 /// Where the default profile's Dual Tripod rates come from (`[gait] full_stick`).
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq, Hash)]
@@ -277,6 +287,7 @@ impl Default for Gait {
             foothold: FootholdRule::default(),
             full_stick: FullStick::default(),
             joint_rate_share: default_joint_rate_share(),
+            drive_lead_s: 0.0,
         }
     }
 }
@@ -804,6 +815,13 @@ impl VehicleConfig {
         v.non_negative("gait.governor_margin_s", gait.governor_margin_s);
         v.fraction("gait.place_fraction", gait.place_fraction);
         v.fraction("gait.joint_rate_share", gait.joint_rate_share);
+        if !(0.0..=MAX_DRIVE_LEAD_S).contains(&gait.drive_lead_s) {
+            v.push(
+                "gait.drive_lead_s",
+                gait.drive_lead_s,
+                &format!("must be 0-{MAX_DRIVE_LEAD_S} s"),
+            );
+        }
         v.positive(
             "sensors.foot_force_full_scale_n",
             self.sensors.foot_force_full_scale_n,

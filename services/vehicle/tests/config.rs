@@ -163,3 +163,18 @@ fn the_step_height_range_holds_the_default_and_fits_the_leg() {
     let e = err_text(&osu_text().replace("step_height_max_m = 0.2032", "step_height_max_m = 0.6"));
     assert!(e.contains("gait.step_height_max_m = 0.6"), "{e}");
 }
+
+#[test]
+fn a_drive_lead_past_its_bound_or_not_a_number_is_named() {
+    for (lead, shown) in [("0.6", "0.6"), ("-0.01", "-0.01"), ("nan", "NaN")] {
+        let text = osu_text().replace("[gait]", &format!("[gait]\ndrive_lead_s = {lead}"));
+        let e = err_text(&text);
+        assert!(
+            e.contains(&format!("gait.drive_lead_s = {shown}: must be 0-0.5 s")),
+            "{e}"
+        );
+    }
+    let text = osu_text().replace("[gait]", "[gait]\ndrive_lead_s = 0.03");
+    let v = Vehicle::from_toml_str(&text, "test.toml").expect("a lead within bounds loads");
+    assert_eq!(v.config().gait.drive_lead_s, 0.03);
+}
