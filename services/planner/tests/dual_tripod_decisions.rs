@@ -514,3 +514,43 @@ fn a_default_special_section_lifts_only_onto_a_tripod_that_carries_the_body() {
     s.step(&mut feet, &FORWARD, &c, &mut Warnings::default());
     assert_eq!(s.state, SpecialState::LiftTripod);
 }
+
+/// In the default profile a foot of the returning tripod that touches ground on its way is down
+/// where it stands, as in LegsDown: carried on to a foothold lower than the ground it met, it
+/// was pressed into it and levered the body off its support (the PhantomX at its servos' speed
+/// astride three step heights down). The others go on; in the seed's profile it goes on too.
+#[test]
+fn a_returning_foot_that_touches_is_down_where_it_stands_in_the_default_profile() {
+    let seed = osu();
+    let mut config = seed.config().clone();
+    config.gait.profile = GaitProfile::Governed;
+    let governed = Vehicle::from_config(config).unwrap();
+    // B returning; its first foot (leg 2, RF) meets ground.
+    let contact = [true, true, false, true, true, false];
+    for (v, profile, down) in [
+        (&governed, GaitProfile::Governed, true),
+        (&seed, GaitProfile::Seed, false),
+    ] {
+        let mut feet = tripod_stance(v);
+        let mut s = SpecialSection {
+            state: SpecialState::ReturnTripod,
+            ..SpecialSection::walking(
+                Tripod::B,
+                profile,
+                hexapod_vehicle::SpecialSectionRule::Revised,
+            )
+        };
+        let c = ctx(v, contact);
+        assert!(s.step(&mut feet, &FORWARD, &c, &mut Warnings::default()));
+        let rf = &feet[1];
+        assert_eq!(rf.phase == FootPhase::Support, down, "{profile:?}");
+        assert_eq!(rf.transfer == TransferState::Ground, down, "{profile:?}");
+        assert_eq!(rf.planned_rate_m_s == Vector3::zeros(), down, "{profile:?}");
+        // The other returning feet go on toward their footholds.
+        for l in [LegId::ALL[2], LegId::ALL[5]] {
+            let f = &feet[l.index()];
+            assert_eq!(f.transfer, TransferState::Return, "{l}");
+            assert!(f.planned_rate_m_s.norm() > 0.0, "{l}");
+        }
+    }
+}

@@ -153,6 +153,21 @@ impl SpecialSection {
                 feet.iter_mut().for_each(Foot::hold);
                 for (k, leg) in old.iter().enumerate() {
                     let f = &mut feet[leg.index()];
+                    // In the default profile a returning foot that touches is down where it
+                    // stands, as in LegsDown: one carried on toward a foothold lower than the
+                    // ground it met (the support's plane, astride a step down) was pressed into
+                    // it, and levered the body off the support it stood on.
+                    if self.profile == GaitProfile::Governed
+                        && f.phase == FootPhase::Transfer
+                        && ctx.contact[leg.index()]
+                    {
+                        f.phase = FootPhase::Support;
+                        f.transfer = TransferState::Ground;
+                    }
+                    if f.phase == FootPhase::Support {
+                        f.hold();
+                        continue;
+                    }
                     let target = match self.rule {
                         SpecialSectionRule::Revised => {
                             place_point(*leg, f, cmd, self.profile, ground.as_ref(), ctx)
