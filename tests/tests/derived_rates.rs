@@ -24,6 +24,11 @@ fn derived_phantomx(tag: &str) -> PathBuf {
 
 /// As [`derived_phantomx`], with `share` and `reserve_s`.
 fn derived_phantomx_with(tag: &str, share: f64, reserve_s: f64) -> PathBuf {
+    derived_phantomx_led(tag, share, reserve_s, 0.0)
+}
+
+/// As [`derived_phantomx_with`], its feet's rates led by `lead_s` (`[gait] drive_lead_s`).
+fn derived_phantomx_led(tag: &str, share: f64, reserve_s: f64, lead_s: f64) -> PathBuf {
     let text = std::fs::read_to_string(bundled_vehicles_dir().join("phantomx.toml")).unwrap();
     let mut table: toml::Table = toml::from_str(&text).unwrap();
     let leg = table["leg"].as_table_mut().unwrap();
@@ -35,6 +40,7 @@ fn derived_phantomx_with(tag: &str, share: f64, reserve_s: f64) -> PathBuf {
     gait.insert("full_stick".into(), "derived".into());
     gait.insert("joint_rate_share".into(), share.into());
     gait.insert("governor_margin_s".into(), reserve_s.into());
+    gait.insert("drive_lead_s".into(), lead_s.into());
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("derived-rates-{tag}"));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("phantomx-derived.toml");
@@ -257,4 +263,50 @@ fn the_phantomx_at_its_servos_speed_crosses_a_ditch_two_thirds_as_wide_as_its_re
         r.travel_ratio
     );
     assert_eq!(r.rate_limited_ticks, 0);
+}
+
+/// Led by the simulated drives' lag (30 ms, `[gait] drive_lead_s`), the PhantomX at its servos'
+/// speed slips less on a random stick (a third fewer slipped feet over three seeds when it was
+/// written) and follows more of its path: its feet touch down nearer where they were planned,
+/// and the servo drags the anchored foot less far. The lead never asks a joint past its share
+/// of the limit.
+#[test]
+fn feet_led_by_their_drives_lag_slip_less_at_the_servos_speed() {
+    let plain = derived_phantomx_led("unled", 0.8, 0.3, 0.0);
+    let led = derived_phantomx_led("led", 0.8, 0.3, 0.03);
+    let (mut slips_plain, mut slips_led) = (0, 0);
+    let (mut path_plain, mut path_led) = (0.0, 0.0);
+    for seed in 1..=3 {
+        let stick = format!("stick = {{ kind = \"random\", seed = {seed}, every_s = 3.0 }}");
+        let (p, l) = (
+            drive_on(&plain, &stick, 120.0),
+            drive_on(&led, &stick, 120.0),
+        );
+        println!(
+            "seed {seed}: slips {} led {}, path {:?} led {:?}",
+            p.slipped_feet, l.slipped_feet, p.path_ratio, l.path_ratio
+        );
+        assert!(!l.tipped, "seed {seed}");
+        assert!(
+            l.path_ratio.is_some_and(|r| r >= 0.9),
+            "seed {seed}: {:?}",
+            l.path_ratio
+        );
+        assert_eq!(
+            l.rate_limited_ticks, 0,
+            "seed {seed}: a joint past its limit"
+        );
+        slips_plain += p.slipped_feet;
+        slips_led += l.slipped_feet;
+        path_plain += p.path_ratio.unwrap();
+        path_led += l.path_ratio.unwrap();
+    }
+    assert!(
+        slips_led * 4 <= slips_plain * 3,
+        "led {slips_led} slipped feet, not led {slips_plain}"
+    );
+    assert!(
+        path_led >= path_plain,
+        "path led {path_led}, not led {path_plain}"
+    );
 }
