@@ -433,21 +433,9 @@ fn a_missing_servo_is_named_and_stops_the_run() {
 /// 0.8, a reserve of 0.3 s), written to `dir` with a scenario that walks full stick forward
 /// from 21 s and turns in place at full twist from 30 s to 40 s.
 fn servo_speed_scenario(dir: &Path) -> PathBuf {
-    let w = workspace();
-    let text = std::fs::read_to_string(w.join("configs/vehicles/phantomx.toml")).unwrap();
-    let mut table: toml::Table = toml::from_str(&text).unwrap();
-    let leg = table["leg"].as_table_mut().unwrap();
-    leg.insert(
-        "joint_rate_limit".into(),
-        toml::Value::try_from([5.0; 3]).unwrap(),
-    );
-    let gait = table["gait"].as_table_mut().unwrap();
-    gait.insert("full_stick".into(), "derived".into());
-    gait.insert("joint_rate_share".into(), 0.8.into());
-    gait.insert("governor_margin_s".into(), 0.3.into());
     std::fs::write(
         dir.join("phantomx-servo-speed.toml"),
-        toml::to_string(&table).unwrap(),
+        hexapod_closed_loop::servo_speed::phantomx_toml(0.8, 0.3, 0.0).unwrap(),
     )
     .unwrap();
     let scenario = dir.join("servo-speed.toml");

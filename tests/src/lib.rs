@@ -13,6 +13,7 @@
 
 pub mod course;
 pub mod gait_bench;
+pub mod servo_speed;
 
 use hexapod_ipc_types::{self as msg, topics};
 use hexapod_planner::task::PlannerTask;

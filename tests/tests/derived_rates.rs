@@ -8,8 +8,8 @@
 
 use std::path::{Path, PathBuf};
 
-use hexapod_closed_loop::ClosedLoop;
 use hexapod_closed_loop::gait_bench::{Design, Drive, DriveReport, run_drive, sequence};
+use hexapod_closed_loop::{ClosedLoop, servo_speed};
 use hexapod_planner::{Command, Mode};
 use hexapod_sim::Scenario;
 use hexapod_vehicle::{GaitProfile, Vehicle, VehicleConfig, bundled_vehicles_dir};
@@ -29,22 +29,11 @@ fn derived_phantomx_with(tag: &str, share: f64, reserve_s: f64) -> PathBuf {
 
 /// As [`derived_phantomx_with`], its feet's rates led by `lead_s` (`[gait] drive_lead_s`).
 fn derived_phantomx_led(tag: &str, share: f64, reserve_s: f64, lead_s: f64) -> PathBuf {
-    let text = std::fs::read_to_string(bundled_vehicles_dir().join("phantomx.toml")).unwrap();
-    let mut table: toml::Table = toml::from_str(&text).unwrap();
-    let leg = table["leg"].as_table_mut().unwrap();
-    leg.insert(
-        "joint_rate_limit".into(),
-        toml::Value::try_from([5.0; 3]).unwrap(),
-    );
-    let gait = table["gait"].as_table_mut().unwrap();
-    gait.insert("full_stick".into(), "derived".into());
-    gait.insert("joint_rate_share".into(), share.into());
-    gait.insert("governor_margin_s".into(), reserve_s.into());
-    gait.insert("drive_lead_s".into(), lead_s.into());
+    let text = servo_speed::phantomx_toml(share, reserve_s, lead_s).unwrap();
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("derived-rates-{tag}"));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("phantomx-derived.toml");
-    std::fs::write(&path, toml::to_string(&table).unwrap()).unwrap();
+    std::fs::write(&path, text).unwrap();
     path
 }
 
