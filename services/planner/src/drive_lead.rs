@@ -43,7 +43,8 @@ pub fn led_rate(
     // The share of each limit a transfer may use: the servo's position correction needs the
     // rest (led to the whole limit, the servo had to slow a leg 700 ticks a drive).
     let limit = leg.limits().rate.map(|l| l * cfg.gait.joint_rate_share);
-    // The largest share s of the lead with |planned + s led| within each joint's limit.
+    // The largest share s in [0, 1] of the lead with |planned + s led| within each joint's
+    // limit (each bound is positive: the planned rate is inside it).
     let share = (0..3).fold(1.0_f64, |s, j| {
         let (a, b, l) = (planned.0[j], led.0[j], limit[j]);
         if a.abs() >= l {
@@ -56,7 +57,7 @@ pub fn led_rate(
             s
         }
     });
-    rate + lead * share.clamp(0.0, 1.0)
+    rate + lead * share
 }
 
 #[cfg(test)]

@@ -164,8 +164,8 @@ impl SpecialSection {
                         f.phase = FootPhase::Support;
                         f.transfer = TransferState::Ground;
                     }
+                    // Down, it stands (held with the rest above).
                     if f.phase == FootPhase::Support {
-                        f.hold();
                         continue;
                     }
                     let target = match self.rule {
