@@ -299,3 +299,48 @@ fn feet_led_by_their_drives_lag_slip_less_at_the_servos_speed() {
         "path led {path_led}, not led {path_plain}"
     );
 }
+
+/// The PhantomX at its servos' speed touches down a millimetre or two short of its plan (the
+/// drives lag the swing's end), and is set down where it stands: straight, sideways and
+/// turning at the full stick no foot slips (the servo once dragged each anchored foot the rest
+/// of the way: 447 slipped feet in 30 s sideways, 180 turning). And a plan set down where it
+/// stands has not moved: every tripod interchange lifts the tripod (the set-down read as a
+/// step outward at the switch circle, ordered the tripod just put down up again, and put it
+/// down at once: a quarter of the interchanges did nothing).
+#[test]
+fn the_phantomx_at_its_servos_speed_is_down_where_it_touched_and_every_interchange_is_a_step() {
+    use hexapod_planner::foot::FootPhase;
+    use hexapod_vehicle::Tripod;
+    let path = derived_phantomx_led("touchdown", 0.8, 0.3, 0.03);
+    let mut cl = stood(&path);
+    for axes in [[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]] {
+        let command = Command::new(Mode::DualTripod, axes);
+        let (mut slipped, mut lifts) = (0, 0);
+        let mut airborne = [false; 2];
+        let mut first = None;
+        let mut last = 0;
+        for _ in 0..(20.0 / DT).round() as u64 {
+            let t = cl.step(&command);
+            assert!(!t.truth.tipped_over, "{axes:?}: tipped");
+            slipped += t.truth.slipped.iter().filter(|&&s| s).count();
+            first.get_or_insert(t.plan.interchange_count);
+            last = t.plan.interchange_count;
+            for (k, tripod) in [Tripod::A, Tripod::B].into_iter().enumerate() {
+                let up = tripod
+                    .legs()
+                    .iter()
+                    .all(|l| t.plan.feet[l.index()].phase == FootPhase::Transfer);
+                lifts += usize::from(up && !airborne[k]);
+                airborne[k] = up;
+            }
+        }
+        let interchanges = last - first.unwrap_or(last);
+        println!("{axes:?}: {slipped} slipped feet, {interchanges} interchanges, {lifts} lifts");
+        assert_eq!(slipped, 0, "{axes:?}: slipped feet");
+        assert!(interchanges >= 20, "{axes:?}: {interchanges} interchanges");
+        assert!(
+            (interchanges as i64 - lifts as i64).abs() <= 1,
+            "{axes:?}: {interchanges} interchanges, {lifts} lifts"
+        );
+    }
+}

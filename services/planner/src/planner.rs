@@ -46,7 +46,8 @@ pub struct PlannerState {
     mode: Mode,
     /// None until the first feedback arrived.
     feet: Option<[Foot; LEG_COUNT]>,
-    /// Each foot's distance from its equilibrium XY, this tick.
+    /// Each foot's distance from its equilibrium XY, this tick (in the default profile, once the
+    /// tick's gait has run: as it left the plans, before they move on).
     radius_m: [f64; LEG_COUNT],
     /// Last tick's radii.
     past_radius_m: [f64; LEG_COUNT],
@@ -58,6 +59,14 @@ pub struct PlannerState {
     consumed: Option<Mode>,
     /// The vehicle has tipped over: Halt, whatever is commanded, for good.
     tipped: bool,
+}
+
+/// Each foot's distance from the centre of its reach circle.
+fn radii(v: &Vehicle, feet: &[Foot; LEG_COUNT]) -> [f64; LEG_COUNT] {
+    core::array::from_fn(|i| {
+        let p = feet[i].desired_pos_body_m;
+        (Vector2::new(p.x, p.y) - v.reach(LegId::ALL[i]).centre_xy_m.coords).norm()
+    })
 }
 
 /// Whether the feedback says the vehicle has tipped over: its status word says so, or its
@@ -289,10 +298,7 @@ impl Planner {
         // Radii are tracked every tick, so the first Dual Tripod tick compares against the last
         // tick's radius whatever the previous mode was (AX 5.11).
         self.state.past_radius_m = self.state.radius_m;
-        self.state.radius_m = core::array::from_fn(|i| {
-            let p = feet[i].desired_pos_body_m;
-            (Vector2::new(p.x, p.y) - v.reach(LegId::ALL[i]).centre_xy_m.coords).norm()
-        });
+        self.state.radius_m = radii(v, &feet);
 
         let mut warnings = Warnings::default();
         let velocity = command.tripod_velocity(&cfg.joystick);
@@ -358,6 +364,11 @@ impl Planner {
             GaitProfile::Governed => ctx.step_height_m,
             GaitProfile::Seed => 0.0,
         };
+        // A plan moved at a stroke (a foot set down where it touched) has not moved: the next
+        // tick's "moving outward" (L4868) compares against the plan as this tick left it.
+        if cfg.gait.profile == GaitProfile::Governed {
+            self.state.radius_m = radii(v, &feet);
+        }
         foot::mix(&mut feet, &body, dt_s);
         self.integrate_odometry(&body, dt_s);
         self.state.feet = Some(feet);

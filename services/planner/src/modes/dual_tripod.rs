@@ -92,6 +92,16 @@ enum Next {
 /// outward, m (1 mm/s at 100 Hz; the full stick moves a foot 0.3 mm or more a tick).
 const OUTWARD_DEADBAND_M: f64 = 1e-5;
 
+/// The default profile sets a touched foot's plan where it stands once its drives lag it by more
+/// than this share of the arrival tolerance. Not the whole tolerance: a servo kit at its
+/// servos' speed touches down 1-2 mm short of its plan (the drives lag the swing's end), a
+/// tenth of its body height or more, and its servo then dragged the anchored foot the rest of
+/// the way while the support carried on, which slipped it (the PhantomX at 87 mm/s, on a
+/// 10 deg incline under a random stick: 695 slipped feet in 120 s, none at a fifth). Not none
+/// either: a plan moved for a tenth of a millimetre changes nothing but where chance puts the
+/// next foothold.
+pub const TOUCHDOWN_REBASE_FRACTION: f64 = 0.2;
+
 /// Restarts of the leg loop allowed in one tick (each needs a flag change, so few ever happen).
 const MAX_RESTARTS: usize = 16;
 
@@ -458,13 +468,13 @@ fn transfer_phase(
             if ctx.contact[i] || touches_at_bottom(leg, foot, ctx) {
                 foot.transfer = TransferState::Ground;
                 foot.phase = FootPhase::Support;
-                // Down where it touched: a foot whose drives still lag its swing by more than
-                // the arrival tolerance would be dragged, anchored, to where it was asked to be,
-                // and pressed into the ground as far as its place-down ran ahead, lifting the
-                // body off the other tripod.
+                // Down where it touched: a foot whose drives still lag its swing would be
+                // dragged, anchored, to where it was asked to be, and pressed into the ground as
+                // far as its place-down ran ahead, lifting the body off the other tripod.
                 let actual = ctx.actual_pos_body_m[i];
                 let lag = (foot.desired_pos_body_m.xy() - actual.xy()).norm();
-                if cfg.gait.profile == GaitProfile::Governed && lag > cfg.rates.arrival_tolerance_m
+                if cfg.gait.profile == GaitProfile::Governed
+                    && lag > TOUCHDOWN_REBASE_FRACTION * cfg.rates.arrival_tolerance_m
                 {
                     foot.desired_pos_body_m.x = actual.x;
                     foot.desired_pos_body_m.y = actual.y;
