@@ -202,6 +202,21 @@ fn a_full_stick_from_the_legs_asks_for_no_more_than_they_allow_in_any_direction(
 /// joint asked to move faster than its limit, no tip, no run of SpecialSections and a support
 /// foot lost no more than once in 10 s (a fast place-down pressed into the ground lifted the
 /// body off the other tripod once every 1.3 s).
+/// A random drive of `seed` followed without a tip, along 90 % of its path or more, and no joint
+/// asked past its rate limit.
+fn assert_follows_the_stick(seed: u64, r: &DriveReport) {
+    assert!(!r.tipped, "seed {seed}");
+    assert!(
+        r.path_ratio.is_some_and(|p| p >= 0.9),
+        "seed {seed}: {:?}",
+        r.path_ratio
+    );
+    assert_eq!(
+        r.rate_limited_ticks, 0,
+        "seed {seed}: a joint past its limit"
+    );
+}
+
 #[test]
 fn the_phantomx_at_its_servos_speed_follows_a_random_stick() {
     let path = derived_phantomx_with("random", 0.8, 0.3);
@@ -216,16 +231,7 @@ fn the_phantomx_at_its_servos_speed_follows_a_random_stick() {
             "seed {seed}: path {:?}, SpecialSections {}, slips {}, LOST FOOT {}",
             r.path_ratio, r.special_sections, r.slipped_feet, r.lost_feet
         );
-        assert!(!r.tipped, "seed {seed}");
-        assert!(
-            r.path_ratio.is_some_and(|p| p >= 0.9),
-            "seed {seed}: {:?}",
-            r.path_ratio
-        );
-        assert_eq!(
-            r.rate_limited_ticks, 0,
-            "seed {seed}: a joint past its limit"
-        );
+        assert_follows_the_stick(seed, &r);
         assert_eq!(r.special_sections_in_a_row, 0, "seed {seed}");
         assert!(r.lost_feet <= 12, "seed {seed}: {} feet lost", r.lost_feet);
     }
@@ -275,16 +281,7 @@ fn feet_led_by_their_drives_lag_slip_less_at_the_servos_speed() {
             "seed {seed}: slips {} led {}, path {:?} led {:?}",
             p.slipped_feet, l.slipped_feet, p.path_ratio, l.path_ratio
         );
-        assert!(!l.tipped, "seed {seed}");
-        assert!(
-            l.path_ratio.is_some_and(|r| r >= 0.9),
-            "seed {seed}: {:?}",
-            l.path_ratio
-        );
-        assert_eq!(
-            l.rate_limited_ticks, 0,
-            "seed {seed}: a joint past its limit"
-        );
+        assert_follows_the_stick(seed, &l);
         slips_plain += p.slipped_feet;
         slips_led += l.slipped_feet;
         path_plain += p.path_ratio.unwrap();

@@ -29,7 +29,8 @@ pub fn led_rate(
     dt_s: f64,
 ) -> Vector3<f64> {
     let lead_s = cfg.gait.drive_lead_s;
-    if lead_s <= 0.0 || dt_s <= 0.0 || cfg.gait.profile == GaitProfile::Seed {
+    // A steady rate has nothing to lead (and needs no joint solution).
+    if lead_s <= 0.0 || dt_s <= 0.0 || cfg.gait.profile == GaitProfile::Seed || rate == before {
         return rate;
     }
     let lead = (rate - before) * (lead_s / dt_s);

@@ -46,10 +46,10 @@ pub struct PlannerState {
     mode: Mode,
     /// None until the first feedback arrived.
     feet: Option<[Foot; LEG_COUNT]>,
-    /// Each foot's distance from its equilibrium XY, this tick (in the default profile, once the
-    /// tick's gait has run: as it left the plans, before they move on).
+    /// Each foot's distance from its equilibrium XY, this tick.
     radius_m: [f64; LEG_COUNT],
-    /// Last tick's radii.
+    /// The radii this tick's are compared with: last tick's (the seed profile), or in the
+    /// default profile last tick's as its gait left the plans, before they moved on.
     past_radius_m: [f64; LEG_COUNT],
     modes: Modes,
     normalized: bool,
@@ -297,7 +297,9 @@ impl Planner {
         };
         // Radii are tracked every tick, so the first Dual Tripod tick compares against the last
         // tick's radius whatever the previous mode was (AX 5.11).
-        self.state.past_radius_m = self.state.radius_m;
+        if cfg.gait.profile == GaitProfile::Seed {
+            self.state.past_radius_m = self.state.radius_m;
+        }
         self.state.radius_m = radii(v, &feet);
 
         let mut warnings = Warnings::default();
@@ -367,7 +369,7 @@ impl Planner {
         // A plan moved at a stroke (a foot set down where it touched) has not moved: the next
         // tick's "moving outward" (L4868) compares against the plan as this tick left it.
         if cfg.gait.profile == GaitProfile::Governed {
-            self.state.radius_m = radii(v, &feet);
+            self.state.past_radius_m = radii(v, &feet);
         }
         foot::mix(&mut feet, &body, dt_s);
         self.integrate_odometry(&body, dt_s);
