@@ -156,6 +156,30 @@ fn ground_point(terrain: &Terrain, xy: Point2<f64>, stood_z_m: f64) -> Point3<f6
     Point3::new(xy.x, xy.y, z)
 }
 
+/// Where a contact at `from` that slips toward `to` (world xy) comes to rest: `to`, or, where
+/// the ground along the way rises more than [`FACE_M`] above the contact (a riser, a rock's
+/// side), at the face (the last point of the way outside it, to a thousandth). A foot dragged
+/// along the ground stops at a step's riser; it does not slide on into the step (a foot once
+/// inside the solid walked on inside it, held at the height it had stood at). No standoff, as
+/// a foot in the air has: the contact stays at the lower ground however close it stands.
+fn slide_short_of_face(terrain: &Terrain, from: &Point3<f64>, to: Point2<f64>) -> Point2<f64> {
+    let start = from.xy();
+    let in_face = |p: Point2<f64>| terrain.height_m(p.x, p.y) - from.z > FACE_M;
+    if !in_face(to) || in_face(start) {
+        return to;
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..FACE_BISECTIONS {
+        let mid = 0.5 * (lo + hi);
+        if in_face(start + (to - start) * mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    start + (to - start) * lo
+}
+
 /// Whether `p` (world) is more than [`FACE_M`] below the ground under it: in a face, not on it.
 fn deep_in_face(terrain: &Terrain, p: &Point3<f64>) -> bool {
     terrain.height_m(p.x, p.y) - p.z > FACE_M
@@ -275,7 +299,7 @@ impl Simulator {
                 &self.contact,
             )
             .map_err(SimError::Unstable)?;
-            self.apply(&mut state, &eq, &feet, &terrain);
+            self.apply(&mut state, &eq, (None, &feet), &terrain);
         }
         Ok(state)
     }
@@ -384,7 +408,7 @@ impl Simulator {
                     );
                 } else {
                     next.anchors = anchors;
-                    self.apply(&mut next, &eq, &feet, &terrain);
+                    self.apply(&mut next, &eq, (Some(&before), &feet), &terrain);
                     self.keep_out_of_faces(state, &mut next, (&before, &feet), &terrain, dt_s);
                     next.ground_m = self.ground_of_feet(&next, &terrain);
                 }
@@ -424,7 +448,14 @@ impl Simulator {
             if next.anchors[i].is_some() {
                 continue;
             }
-            let (a, b) = (before[i], next.pose.to_world(&after[i]));
+            let (mut a, b) = (before[i], next.pose.to_world(&after[i]));
+            // A foot that leaves the ground stood where its ground point is, not where its
+            // leg's strain put it: against a riser that may be a millimetre inside the face.
+            if let Some(stood) = state.anchors[i]
+                && below(&a)
+            {
+                a = Point3::new(stood.x, stood.y, a.z.max(stood.z));
+            }
             if !below(&b) || below(&a) || !rises(&a, &b) {
                 continue;
             }
@@ -503,13 +534,15 @@ impl Simulator {
     }
 
     /// Takes over a solved stance: pose, forces, and contact anchors. New contacts are anchored
-    /// where they touched; unloaded feet are released; a contact whose leg has moved more than
-    /// the slip distance from its ground point slides to that distance (friction exceeded).
+    /// where they touched (short of a face they came down against, from where they were
+    /// `before` in the world); unloaded feet are released; a contact whose leg has moved more
+    /// than the slip distance from its ground point slides to that distance (friction
+    /// exceeded), and no further than a face in its way.
     fn apply(
         &self,
         state: &mut SimState,
         eq: &Equilibrium,
-        feet: &[Point3<f64>; LEG_COUNT],
+        (before, feet): (Option<&[Point3<f64>; LEG_COUNT]>, &[Point3<f64>; LEG_COUNT]),
         terrain: &Terrain,
     ) {
         state.pose = eq.pose;
@@ -520,15 +553,26 @@ impl Simulator {
 
             state.anchors[i] = match state.anchors[i] {
                 _ if eq.penetration_m[i] <= 0.0 => None,
-                // Where the balance found it standing.
-                None => Some(ground_point(terrain, w.xy(), w.z + eq.penetration_m[i])),
+                // Where the balance found it standing: a foot that came down against a riser
+                // and was swayed a millimetre into it stands at the riser's foot, not in it.
+                None => {
+                    let z = w.z + eq.penetration_m[i];
+                    let xy = before.map_or(w.xy(), |b| {
+                        slide_short_of_face(terrain, &Point3::new(b[i].x, b[i].y, z), w.xy())
+                    });
+                    Some(ground_point(terrain, xy, z))
+                }
                 Some(a) => {
                     let strain = w.xy() - a.xy();
                     let excess = strain.norm() - self.params.slip_distance_m;
                     if excess > 0.0 {
                         state.slipped[i] = true;
                         let to = a.xy() + strain * (excess / strain.norm());
-                        Some(ground_point(terrain, to, a.z))
+                        Some(ground_point(
+                            terrain,
+                            slide_short_of_face(terrain, &a, to),
+                            a.z,
+                        ))
                     } else {
                         Some(a)
                     }

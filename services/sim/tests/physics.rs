@@ -672,6 +672,67 @@ fn a_swinging_foot_stops_at_a_riser_feels_it_and_goes_over_it_when_lifted() {
     }
 }
 
+/// A standing foot dragged along the ground toward a riser slips, and stops at the riser's
+/// foot: its ground point never passes into the block (a contact once slid on into the step
+/// at the height it had stood at, and walked on inside the solid; a PhantomX front foot ended
+/// 17 cm into a flight of steps, its leg stretched past its reach, and the gait stalled).
+/// Lifted, it leaves the ground outside the face too.
+#[test]
+fn a_standing_foot_dragged_into_a_riser_slips_only_to_its_foot() {
+    let RiserAhead {
+        s,
+        leg,
+        foot0,
+        face_x,
+        reach,
+        ..
+    } = RiserAhead::of("osu-hexapod.toml");
+    let sim = &s.simulator;
+    let along = sim.vehicle().config().rates.sequence_return_m_s;
+    let mut state = s.initial_state;
+    assert!(state.anchors[leg].is_some(), "the foot stands");
+    let mut slipped = false;
+    // Forward along the ground, three times as far as the face is ahead.
+    let push_ticks = ((3.0 * (face_x - foot0.x) / along) / DT).ceil() as usize;
+    let outside = |state: &hexapod_sim::SimState| {
+        state.anchors[leg].is_none_or(|a| a.x <= face_x)
+            && sim.truth(state).feet_world_m[leg].x <= face_x + hexapod_sim::sim::FACE_M
+    };
+    for _ in 0..push_ticks {
+        let d = drives_for(sim, &state, &one_foot(leg, Vector3::new(along, 0.0, 0.0)));
+        state = sim.step(&state, Some(&d), DT).0;
+        assert!(state.tipped_over.is_none(), "{:?}", state.tipped_over);
+        slipped |= state.slipped[leg];
+        assert!(
+            outside(&state),
+            "into the riser at {face_x}: {:?}",
+            state.anchors[leg]
+        );
+    }
+    assert!(slipped, "the dragged foot slipped");
+    let a = state.anchors[leg].expect("still standing");
+    assert!(
+        a.x > foot0.x + 0.5 * (face_x - foot0.x),
+        "it slid toward the face: {a:?}"
+    );
+    assert!(
+        (a.z - foot0.z).abs() < 1e-9,
+        "on the ground it stood on: {a:?}"
+    );
+    // Up off the ground, beside the face and not in it.
+    let lift = sim.vehicle().config().rates.sequence_lift_m_s;
+    for _ in 0..((0.1 * reach / lift) / DT).ceil() as usize {
+        let d = drives_for(sim, &state, &one_foot(leg, Vector3::new(0.0, 0.0, lift)));
+        state = sim.step(&state, Some(&d), DT).0;
+        assert!(
+            outside(&state),
+            "into the riser at {face_x}: {:?}",
+            sim.truth(&state).feet_world_m[leg]
+        );
+    }
+    assert!(state.anchors[leg].is_none(), "lifted off");
+}
+
 /// A foot that slides up a riser's face to within a millimetre or two of its top (less than
 /// `FACE_M`) still meets the edge: pushed on, it stays at the face and does not stand on the
 /// tread's edge (the balance once took it there at one trial pose and off at the next, and
