@@ -121,8 +121,14 @@ pub fn elevate(
     // Stop pushing: the desired foot goes back to where the foot stands.
     foot.desired_pos_body_m.x = actual.x;
     foot.desired_pos_body_m.y = actual.y;
-    // Above the face already (it pushes while it rises): no higher than it takes.
-    if foot.desired_pos_body_m.z >= foot.lift_from_z_m + step_height_m + foot.clearance_m {
+    // A step higher: at once for a foot being placed (it met the edge on its way down, below
+    // its top: counted only at the top, a placement that met the same edge every time rose
+    // and came down against it for good, 300 times in a run on the PhantomX's flight of three
+    // step heights down, and never reached the room that sends it on down the face); for a
+    // swinging foot once above the face already (it pushes while it rises): no higher than
+    // it takes.
+    if placing || foot.desired_pos_body_m.z >= foot.lift_from_z_m + step_height_m + foot.clearance_m
+    {
         foot.clearance_m = (foot.clearance_m + step_height_m).min(room);
     }
     foot.place_after_rise |= placing;
@@ -281,11 +287,24 @@ mod tests {
         assert!(push(&mut placing, 2.0, false));
         assert_eq!(placing.transfer, TransferState::LiftOff);
         assert!(placing.place_after_rise);
+        // Each time a step higher, below its top as it is (it met the edge on the way down),
+        // until its reach is used up.
+        let room = cfg.geometry.foot_z_max_m - placing.lift_from_z_m - step;
+        assert!((placing.clearance_m - step.min(room)).abs() < 1e-12);
+        for _ in 0..100 {
+            placing.transfer = TransferState::PlaceDown;
+            if !push(&mut placing, 2.0, false) {
+                break;
+            }
+        }
+        assert!(
+            (placing.clearance_m - room).abs() < 1e-12,
+            "{}",
+            placing.clearance_m
+        );
         // One that has risen as high as its reach lets goes on down the face instead (up
         // again, it would only come down against the same edge: the PhantomX's rear foot in a
         // riser's corner did for 16 s).
-        let room = cfg.geometry.foot_z_max_m - placing.lift_from_z_m - step;
-        placing.clearance_m = room;
         placing.transfer = TransferState::PlaceDown;
         placing.place_after_rise = false;
         assert!(!push(&mut placing, 2.0, false));

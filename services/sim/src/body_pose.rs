@@ -409,6 +409,25 @@ fn balance_vertical(
 /// Below this ratio of the smaller spread of a footprint to its larger, the feet stand on a line.
 const LINE_SPREAD_RATIO: f64 = 0.02;
 
+/// The ground each foot stands over (world): its ground point while it holds one, else the
+/// point at `ground_m` (the height of the ground under it, [`crate::SimState::ground_m`]) below
+/// where it is. The slope a stance leans with is this ground's ([`stance_slope_rad`]): on a
+/// flight of steps the tripod that stands may stand on one tread, and the flight is under the
+/// other.
+pub fn ground_under_feet(
+    anchors: &[Option<Point3<f64>>; LEG_COUNT],
+    feet_world_m: &[Point3<f64>; LEG_COUNT],
+    ground_m: &[f64; LEG_COUNT],
+) -> [Option<Point3<f64>>; LEG_COUNT] {
+    core::array::from_fn(|i| {
+        anchors[i].or(Some(Point3::new(
+            feet_world_m[i].x,
+            feet_world_m[i].y,
+            ground_m[i],
+        )))
+    })
+}
+
 /// The slope of the plane through the anchored feet, rad, when they span an area (the smaller
 /// spread of their footprint at least [`LINE_SPREAD_RATIO`] of the larger). Feet on a line show
 /// only their slope along it: across it they may be hinging (feet along one side of the body,
@@ -548,5 +567,35 @@ mod tests {
             stance_slope_rad(&[at(0.1, 0.2), None, None, None, None, at(-0.1, -0.2)]),
             None
         );
+    }
+
+    #[test]
+    fn a_stance_leans_with_the_ground_under_all_six_feet_not_the_tripod_that_stands() {
+        // Down a flight: the standing tripod's feet at one height, the lifted tripod's over
+        // ground falling 37 mm for each 120 mm ahead.
+        let x = [0.12, 0.12, 0.0, 0.0, -0.12, -0.12];
+        let y = [0.21, -0.21, 0.25, -0.25, 0.21, -0.21];
+        let tread = |i: usize| -0.037 * (x[i] / 0.12);
+        let standing = [0, 3, 4];
+        let anchors: [Option<Point3<f64>>; LEG_COUNT] = core::array::from_fn(|i| {
+            standing
+                .contains(&i)
+                .then(|| Point3::new(x[i], y[i], tread(0)))
+        });
+        assert_eq!(stance_slope_rad(&anchors), Some(0.0), "one tread");
+        let feet: [Point3<f64>; LEG_COUNT] =
+            core::array::from_fn(|i| Point3::new(x[i], y[i], 0.03));
+        let ground: [f64; LEG_COUNT] = core::array::from_fn(tread);
+        let under = ground_under_feet(&anchors, &feet, &ground);
+        for i in standing {
+            assert_eq!(under[i], anchors[i], "a standing foot at its ground point");
+        }
+        assert_eq!(
+            under[5],
+            Some(Point3::new(-0.12, -0.21, 0.037)),
+            "a lifted one over its ground"
+        );
+        let slope = stance_slope_rad(&under).expect("six feet span an area");
+        assert!(slope > 0.1, "the flight's lean: {slope}");
     }
 }

@@ -377,10 +377,15 @@ impl Simulator {
         }
         let before = body_pose::world_feet(&state.pose, &self.feet_body(state));
         let ground_before = state.ground_m;
-        // A stance that leans with the ground it stands on has not fallen: on a flight of steps
-        // steeper than the base the tilt limit counts from the slope of the anchored feet.
+        // A stance that leans with the ground it stands over has not fallen: on a flight of
+        // steps steeper than the base the tilt limit counts from the slope of the ground under
+        // all six feet (a foot in the air over the ground under it), not of whichever tripod
+        // stands (on one tread, or two, its slope is not the flight's: three step heights down
+        // at its servos' speed, the PhantomX "tipped" pitched 0.27 rad on a 0.36 rad flight,
+        // the lifted tripod's ground left out).
         let base_slope_rad = terrain.base_normal().z.clamp(-1.0, 1.0).acos();
-        let leaning_rad = body_pose::stance_slope_rad(&anchors)
+        let under = body_pose::ground_under_feet(&anchors, &before, &ground_before);
+        let leaning_rad = body_pose::stance_slope_rad(&under)
             .map_or(0.0, |slope| (slope - base_slope_rad).max(0.0));
         let contact = ContactModel {
             max_tilt_rad: self.contact.max_tilt_rad + leaning_rad,
