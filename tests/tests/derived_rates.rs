@@ -195,13 +195,6 @@ fn a_full_stick_from_the_legs_asks_for_no_more_than_they_allow_in_any_direction(
     );
 }
 
-/// A random stick on flat ground (each axis redrawn every 3 s, five seeds of 120 s), at the
-/// servos' speed: a transfer using 0.8 of what the joints allow (above it the servo's position
-/// correction has too little left) and a reserve of 0.3 s give 87 mm/s and 0.35 rad/s at the
-/// full stick, and the body follows 90 % of the stick's path or more on each drive, with no
-/// joint asked to move faster than its limit, no tip, no run of SpecialSections and a support
-/// foot lost no more than once in 10 s (a fast place-down pressed into the ground lifted the
-/// body off the other tripod once every 1.3 s).
 /// A random drive of `seed` followed without a tip, along 90 % of its path or more, and no joint
 /// asked past its rate limit.
 fn assert_follows_the_stick(seed: u64, r: &DriveReport) {
@@ -217,6 +210,13 @@ fn assert_follows_the_stick(seed: u64, r: &DriveReport) {
     );
 }
 
+/// A random stick on flat ground (each axis redrawn every 3 s, five seeds of 120 s), at the
+/// servos' speed: a transfer using 0.8 of what the joints allow (above it the servo's position
+/// correction has too little left) and a reserve of 0.3 s give 87 mm/s and 0.35 rad/s at the
+/// full stick, and the body follows 90 % of the stick's path or more on each drive, with no
+/// joint asked to move faster than its limit, no tip, no run of SpecialSections and a support
+/// foot lost no more than once in 10 s (a fast place-down pressed into the ground lifted the
+/// body off the other tripod once every 1.3 s).
 #[test]
 fn the_phantomx_at_its_servos_speed_follows_a_random_stick() {
     let path = derived_phantomx_with("random", 0.8, 0.3);

@@ -168,16 +168,22 @@ fn slide_short_of_face(terrain: &Terrain, from: &Point3<f64>, to: Point2<f64>) -
     if !in_face(to) || in_face(start) {
         return to;
     }
+    start + (to - start) * last_outside(|s| in_face(start + (to - start) * s))
+}
+
+/// The last share `s` in [0, 1] of a move, to [`FACE_BISECTIONS`] halvings, at which it is not
+/// yet in a face (`inside(s)`), for a move that starts outside one and ends inside.
+fn last_outside(inside: impl Fn(f64) -> bool) -> f64 {
     let (mut lo, mut hi) = (0.0, 1.0);
     for _ in 0..FACE_BISECTIONS {
         let mid = 0.5 * (lo + hi);
-        if in_face(start + (to - start) * mid) {
+        if inside(mid) {
             hi = mid;
         } else {
             lo = mid;
         }
     }
-    start + (to - start) * lo
+    lo
 }
 
 /// Whether `p` (world) is more than [`FACE_M`] below the ground under it: in a face, not on it.
@@ -477,15 +483,7 @@ impl Simulator {
                     slid + (b - slid) * s
                 }
             };
-            let (mut lo, mut hi) = (0.0, 1.0);
-            for _ in 0..FACE_BISECTIONS {
-                let mid = 0.5 * (lo + hi);
-                if below(&path(mid)) {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                }
-            }
+            let lo = last_outside(|s| below(&path(s)));
             // A standoff from the face (never back past where the foot was): a foot left on
             // the line of a riser would stand on its edge or beside it at the next
             // millimetre of the body's sway, which no balance settles.
