@@ -716,6 +716,10 @@ fn raw_hop(opts: &BenchOptions, v: Ipc) -> anyhow::Result<Percentiles> {
         let mut next = Instant::now();
         let mut hops = Vec::with_capacity(2 * opts.ticks as usize);
         for i in 0..WARM_UP + opts.ticks {
+            // Ctrl-C is a termination request of the node (caught from the moment it joined).
+            if graph.wait(Duration::ZERO).is_err() {
+                bail!("stopped by a termination request (Ctrl-C or SIGTERM)");
+            }
             next += period;
             if let Some(d) = next.checked_duration_since(Instant::now()) {
                 std::thread::sleep(d);

@@ -96,6 +96,10 @@ fn replay_in(
     let (mut last_plan_seq, mut last_joints_seq) = (0u64, 0u64);
     for recorded in recording.plans() {
         let tick = recorded.stamp.tick;
+        // Ctrl-C is a termination request of the node (caught from the moment it joined).
+        if graph.wait(Duration::ZERO).is_err() {
+            bail!("stopped at tick {tick} by a termination request (Ctrl-C or SIGTERM)");
+        }
         // A seq that does not grow is a restarted planner (or servo): so is the replay's, the
         // new process connected before this tick's inputs go out.
         let joints_seq = recording

@@ -28,12 +28,13 @@ fn graph_file(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
 }
 
 fn run_with(graph: &Path, tag: &str) -> std::process::Output {
-    lockstep_walk(200)
-        .args(["--no-record", "--headless", "--config"])
-        .arg(graph)
-        .args(["--prefix", &format!("hxgf{tag}{}_", std::process::id())])
-        .output()
-        .unwrap()
+    common::output_within(
+        lockstep_walk(200)
+            .args(["--no-record", "--headless", "--config"])
+            .arg(graph)
+            .args(["--prefix", &format!("hxgf{tag}{}_", std::process::id())]),
+        common::HUNG_AFTER,
+    )
 }
 
 #[test]

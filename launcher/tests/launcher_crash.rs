@@ -1,7 +1,8 @@
 //! The launcher killed with SIGKILL mid-run: every service exits by itself within a second
 //! (parent-death signal), the next run on the same prefix starts cleanly (stale iceoryx2 nodes
 //! and shared memory cleaned), and `hexapod recover` salvages the partial recording up to its
-//! last flush, which the official reader then opens.
+//! last flush, which the official reader then opens. A run whose every process was killed at
+//! once, with segments whose creation was cut short, is swept by the next run all the same.
 #![allow(clippy::unwrap_used)] // test helpers: a panic is the test failing
 
 mod common;
@@ -30,6 +31,30 @@ fn children_of(pid: u32) -> Vec<u32> {
                 .is_ok_and(|env| env.split(|&b| b == 0).any(|kv| kv == needle.as_bytes()))
         })
         .collect()
+}
+
+/// Leaves every service segment (`.dynamic`) of `prefix` as a creation cut short leaves it:
+/// of length zero and writable only (iceoryx2 makes a segment readable once it is set up).
+/// Returns how many.
+fn cut_short_dynamic_segments(prefix: &str) -> usize {
+    use std::os::unix::fs::PermissionsExt as _;
+    std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .filter(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            hexapod_runtime::graph::is_segment_of(&name, prefix) && name.ends_with(".dynamic")
+        })
+        .map(|e| {
+            std::fs::OpenOptions::new()
+                .write(true)
+                .open(e.path())
+                .unwrap()
+                .set_len(0)
+                .unwrap();
+            std::fs::set_permissions(e.path(), std::fs::Permissions::from_mode(0o200)).unwrap();
+        })
+        .count()
 }
 
 #[test]
@@ -210,4 +235,63 @@ fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
         );
     }
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Every process of a run killed at once (SIGKILL: an out-of-memory kill, a power cut of the
+/// onboard computer) leaves its iceoryx2 nodes dead and their services' segments in place. One
+/// killed while it created a segment leaves that segment never sized: iceoryx2 waits without end
+/// to open it, and the sweep of the next run hung on it (and so did every later run on the
+/// machine). The next run sweeps such a run within seconds and leaves nothing of its prefix.
+#[test]
+fn a_run_killed_outright_is_swept_even_where_a_segment_was_cut_short() {
+    let prefix = format!("hxkilled_{}_", std::process::id());
+    let mut launcher = Process::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .args([
+            "run",
+            "--scenario",
+            "configs/scenarios/demo.toml",
+            "--prefix",
+            &prefix,
+            "--no-record",
+            "--headless",
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let until = Instant::now() + Duration::from_secs(20);
+    while children_of(launcher.id()).len() < 5 && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_secs(1));
+    let children = children_of(launcher.id());
+    assert_eq!(children.len(), 5, "sim, link, planner, servo, input");
+    for &p in &children {
+        let _ = nix::sys::signal::kill(
+            nix::unistd::Pid::from_raw(p as i32),
+            nix::sys::signal::Signal::SIGKILL,
+        );
+    }
+    launcher.kill().unwrap();
+    launcher.wait().unwrap();
+    let cut_short = cut_short_dynamic_segments(&prefix);
+    assert!(cut_short > 0, "the killed run left no service segment");
+
+    let other = common::output_within(
+        common::lockstep_walk(50).args(["--no-record", "--json"]),
+        Duration::from_secs(120),
+    );
+    common::assert_success(&other);
+    let work = hexapod_launcher::work_dir::runs_dir()
+        .unwrap()
+        .join(&prefix);
+    assert!(!work.exists(), "the killed run's work folder was swept");
+    let left: Vec<String> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(&prefix))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
 }

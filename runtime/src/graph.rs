@@ -53,6 +53,17 @@ pub fn exit_with_parent() -> Result<(), GraphError> {
     Ok(())
 }
 
+/// Makes SIGTERM and SIGINT termination requests from now on, before the node creates anything
+/// in shared memory. iceoryx2 installs its handler only at a node's first wait; a service told to
+/// stop while it was still creating its ports died half-way, and left a segment never sized
+/// ([`remove_interrupted_segments`]). Now it finishes creating them, and its loop's first
+/// [`Graph::wait`] ends it. A request captured before (by an earlier node of the process) is kept.
+fn capture_termination_requests() {
+    if iceoryx2_bb_posix::signal::SignalHandler::termination_requested() {
+        let _ = nix::sys::signal::raise(nix::sys::signal::Signal::SIGTERM);
+    }
+}
+
 /// Cleans what a dead run left under `prefix`: the stale resources of its dead iceoryx2 nodes
 /// (a SIGKILLed launcher or service), then its files in `/dev/shm`. Refuses while a node of the
 /// prefix is still alive (another run uses it). Returns the dead nodes cleaned.
@@ -73,6 +84,9 @@ pub fn clean_stale_prefix(prefix: &str, wakeup: Wakeup) -> Result<usize, GraphEr
 /// Returns (alive, cleaned).
 pub fn remove_dead_nodes(prefix: &str, wakeup: Wakeup) -> Result<(usize, usize), GraphError> {
     set_log_level_from_env_or(LogLevel::Error);
+    // iceoryx2 opens a dead node's services to unregister it, and waits without end on a
+    // segment that was never sized.
+    remove_interrupted_segments(prefix, INTERRUPTED_AFTER).map_err(GraphError::Cleanup)?;
     let config = prefixed_config(Some(prefix))?;
     match wakeup {
         Wakeup::Futex => ports::remove_dead_nodes::<FutexService>(&config),
@@ -330,6 +344,7 @@ impl Graph {
         // iceoryx2 warns in every process that it runs on its built-in defaults (we ship no
         // iceoryx2.toml on purpose); errors only, unless its environment variable says otherwise.
         set_log_level_from_env_or(LogLevel::Error);
+        capture_termination_requests();
         pin_thread_from_env()?;
         let config = prefixed_config(prefix)?;
         let ports = match wakeup {
@@ -481,6 +496,54 @@ pub fn remove_prefix_leftovers(prefix: &str) -> std::io::Result<usize> {
             .is_ok_and(|m| m.file_type().is_file() && m.uid() == uid);
         if ours && is_segment_of(&name.to_string_lossy(), prefix) {
             std::fs::remove_file(entry.path())?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
+/// How long a segment of length zero may stay so before it counts as never to be sized: a live
+/// process sizes the segment it creates within microseconds of creating it.
+pub const INTERRUPTED_AFTER: Duration = Duration::from_millis(100);
+
+/// Removes the segments of `prefix` whose creation was cut short: of length zero now and still
+/// after `grace`. iceoryx2 creates a segment, then sizes it; a process killed in between (SIGKILL,
+/// or a signal before its handler was installed) leaves it at length zero. Opening such a
+/// segment never ends in iceoryx2 0.10 (it waits for a size that never comes, and as root no
+/// permission check stops it), so the stale-node cleanup of a later run would hang on it.
+/// Only this user's segments of exactly `prefix` ([`is_segment_of`]) are looked at. Returns
+/// how many went.
+pub fn remove_interrupted_segments(prefix: &str, grace: Duration) -> std::io::Result<usize> {
+    use std::os::unix::fs::MetadataExt as _;
+    let uid = nix::unistd::geteuid().as_raw();
+    // Identified by inode: a segment removed and created again meanwhile is another one.
+    let unsized_now = || -> std::io::Result<Vec<(std::path::PathBuf, u64)>> {
+        let mut found = Vec::new();
+        for entry in std::fs::read_dir("/dev/shm")? {
+            let entry = entry?;
+            let Ok(meta) = std::fs::symlink_metadata(entry.path()) else {
+                continue;
+            };
+            if meta.file_type().is_file()
+                && meta.uid() == uid
+                && meta.len() == 0
+                && is_segment_of(&entry.file_name().to_string_lossy(), prefix)
+            {
+                found.push((entry.path(), meta.ino()));
+            }
+        }
+        Ok(found)
+    };
+    let first = unsized_now()?;
+    if first.is_empty() {
+        return Ok(0);
+    }
+    std::thread::sleep(grace);
+    let mut removed = 0;
+    for (path, ino) in unsized_now()? {
+        if first.contains(&(path.clone(), ino)) {
+            tracing::warn!(segment = %path.display(), "removing a segment whose creation was cut short");
+            std::fs::remove_file(&path)?;
             removed += 1;
         }
     }

@@ -175,3 +175,43 @@ fn the_wakeup_names_parse_and_a_bad_one_is_refused() {
     }
     assert!("Futex ".parse::<Wakeup>().is_err());
 }
+
+/// Set in the process that [`a_stop_request_while_joining_ends_the_process_at_its_first_wait`]
+/// starts: the prefix it joins.
+const JOINING_ENV: &str = "HEXAPOD_TEST_JOINING_PREFIX";
+
+/// A process told to stop (SIGTERM: the launcher stopping a graph that failed to start) while it
+/// joins the graph and creates its ports finishes creating them and ends at its first wait, in
+/// order. Killed half-way instead, it left a segment never sized, on which the next run's
+/// cleanup waited without end.
+#[test]
+fn a_stop_request_while_joining_ends_the_process_at_its_first_wait() {
+    if let Ok(prefix) = std::env::var(JOINING_ENV) {
+        let graph = Graph::join_with("joining", Some(&prefix), Wakeup::default()).unwrap();
+        nix::sys::signal::raise(nix::sys::signal::Signal::SIGTERM).unwrap();
+        let _publisher = graph.publisher(topics::KEY).unwrap();
+        let _subscriber = graph.subscriber(topics::KEY).unwrap();
+        assert!(
+            graph.wait(Duration::ZERO).is_err(),
+            "the stop request was lost"
+        );
+        return;
+    }
+    let prefix = format!("hxtest_joining_{}_", std::process::id());
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "a_stop_request_while_joining_ends_the_process_at_its_first_wait",
+            "--exact",
+            "--test-threads=1",
+        ])
+        .env(JOINING_ENV, &prefix)
+        .output()
+        .unwrap();
+    hexapod_runtime::graph::remove_prefix_leftovers(&prefix).unwrap();
+    assert!(
+        out.status.success(),
+        "{} (a signal: killed before its ports were made)\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout)
+    );
+}

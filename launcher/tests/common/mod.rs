@@ -2,20 +2,83 @@
 #![allow(dead_code, clippy::unwrap_used)]
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
 
 /// The workspace's root (where `configs/` and `recordings/` are).
 pub fn workspace() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// `hexapod ARGS` run to its end in the workspace.
+/// How long a `hexapod` command of a test may take before the test fails as hung (the slowest
+/// takes about a minute on the debug build).
+pub const HUNG_AFTER: Duration = Duration::from_secs(600);
+
+/// `hexapod ARGS` run to its end in the workspace (failing the test if it hangs).
 pub fn hexapod(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hexapod"))
-        .current_dir(workspace())
-        .args(args)
-        .output()
-        .unwrap()
+    output_within(
+        Command::new(env!("CARGO_BIN_EXE_hexapod"))
+            .current_dir(workspace())
+            .args(args),
+        HUNG_AFTER,
+    )
+}
+
+/// `cmd` run to its end with its output captured (as [`Command::output`]), but a command that
+/// has not ended after `limit`, or whose output stays open after it ended, is killed and fails
+/// the test, saying so: a hang fails the suite at once instead of at CI's time limit.
+pub fn output_within(cmd: &mut Command, limit: Duration) -> Output {
+    fn drain(mut pipe: impl std::io::Read + Send + 'static) -> mpsc::Receiver<Vec<u8>> {
+        let (tx, rx) = mpsc::channel();
+        std::thread::spawn(move || {
+            let mut bytes = Vec::new();
+            let _ = pipe.read_to_end(&mut bytes);
+            let _ = tx.send(bytes);
+        });
+        rx
+    }
+    let deadline = Instant::now() + limit;
+    let mut child = cmd
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = drain(child.stdout.take().unwrap());
+    let stderr = drain(child.stderr.take().unwrap());
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            let said = stderr
+                .recv_timeout(Duration::from_secs(1))
+                .unwrap_or_default();
+            panic!(
+                "{cmd:?} did not end within {limit:?}; it printed:\n{}",
+                String::from_utf8_lossy(&said)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let held = |what| {
+        panic!(
+            "{cmd:?} ended ({status}) but its {what} stayed open (a process it started lives on)"
+        )
+    };
+    let left = deadline
+        .saturating_duration_since(Instant::now())
+        .max(Duration::from_secs(5));
+    let stdout = stdout.recv_timeout(left).unwrap_or_else(|_| held("stdout"));
+    let stderr = stderr.recv_timeout(left).unwrap_or_else(|_| held("stderr"));
+    Output {
+        status,
+        stdout,
+        stderr,
+    }
 }
 
 /// A private Python environment with the official MCAP readers (`mcap`, `mcap-ros2-support`,
