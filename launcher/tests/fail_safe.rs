@@ -362,8 +362,9 @@ fn the_launcher_removes_only_what_it_proves_its_own_and_dead() {
         "run",
         "--scenario",
         "configs/scenarios/walk-short.toml",
+        // Ten seconds: it must outlive the three runs below, however loaded the machine.
         "--ticks",
-        "400",
+        "1000",
         "--prefix",
         &live_prefix,
         "--record",
@@ -419,7 +420,7 @@ fn the_launcher_removes_only_what_it_proves_its_own_and_dead() {
     let out = live.wait_with_output().unwrap();
     let s = summary(&out);
     assert!(out.status.success(), "{s}");
-    assert_eq!(s["ticks"], 400, "{s}");
+    assert_eq!(s["ticks"], 1000, "{s}");
     assert!(tmp_planted.join("precious").exists(), "not the launcher's");
     assert!(not_iox.exists(), "not iceoryx2's");
     assert!(runs.join(&foreign).join("precious").exists(), "no run's");

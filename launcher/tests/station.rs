@@ -366,6 +366,16 @@ fn run_case(n: u8, fault: Fault) -> Option<Outcome> {
     }
     let station_ok = station.wait().unwrap().success();
     let robot_ok = robot.wait().unwrap().success();
+    // Neither side leaves anything in shared memory, whatever the fault.
+    for prefix in [&station_prefix, &robot_prefix] {
+        let left: Vec<String> = std::fs::read_dir("/dev/shm")
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| hexapod_runtime::graph::is_segment_of(n, prefix))
+            .collect();
+        assert!(left.is_empty(), "{prefix} left {left:?} ({fault:?})");
+    }
     let log = std::fs::read_to_string(dir.join("robot.log")).unwrap_or_default();
     assert!(robot_ok, "the robot's run failed ({fault:?}):\n{log}");
     let run = RecordedRun::load(&record).unwrap();
