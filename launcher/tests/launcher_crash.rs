@@ -57,6 +57,26 @@ fn cut_short_dynamic_segments(prefix: &str) -> usize {
         .count()
 }
 
+/// `hexapod run` of the demo scenario in real time on `prefix` with `extra` arguments, once its
+/// five services run: the launcher and their process ids.
+fn demo_running(prefix: &str, extra: &[&str]) -> (std::process::Child, Vec<u32>) {
+    let launcher = Process::new(env!("CARGO_BIN_EXE_hexapod"))
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .args(["run", "--scenario", "configs/scenarios/demo.toml"])
+        .args(["--prefix", prefix])
+        .args(extra)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let until = Instant::now() + Duration::from_secs(20);
+    while children_of(launcher.id()).len() < 5 && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let children = children_of(launcher.id());
+    assert_eq!(children.len(), 5, "sim, link, planner, servo, input");
+    (launcher, children)
+}
+
 #[test]
 fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
     // A prefix of the user's own (not the launcher's default pattern).
@@ -64,27 +84,8 @@ fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(&prefix);
     std::fs::create_dir_all(&dir).unwrap();
     let rec = dir.join("killed.mcap");
-    let mut launcher = Process::new(env!("CARGO_BIN_EXE_hexapod"))
-        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
-        .args([
-            "run",
-            "--scenario",
-            "configs/scenarios/demo.toml",
-            "--prefix",
-            &prefix,
-            "--record",
-            rec.to_str().unwrap(),
-        ])
-        .stdout(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let (mut launcher, children) = demo_running(&prefix, &["--record", rec.to_str().unwrap()]);
     // Let it run (real time) for a few of the recorder's one-second flushes.
-    let until = Instant::now() + Duration::from_secs(20);
-    while children_of(launcher.id()).len() < 5 && Instant::now() < until {
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let children = children_of(launcher.id());
-    assert_eq!(children.len(), 5, "sim, link, planner, servo, input");
     std::thread::sleep(Duration::from_secs(3));
     launcher.kill().unwrap(); // SIGKILL
     let killed = Instant::now();
@@ -245,28 +246,8 @@ fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
 #[test]
 fn a_run_killed_outright_is_swept_even_where_a_segment_was_cut_short() {
     let prefix = format!("hxkilled_{}_", std::process::id());
-    let mut launcher = Process::new(env!("CARGO_BIN_EXE_hexapod"))
-        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
-        .args([
-            "run",
-            "--scenario",
-            "configs/scenarios/demo.toml",
-            "--prefix",
-            &prefix,
-            "--no-record",
-            "--headless",
-        ])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let until = Instant::now() + Duration::from_secs(20);
-    while children_of(launcher.id()).len() < 5 && Instant::now() < until {
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let (mut launcher, children) = demo_running(&prefix, &["--no-record", "--headless"]);
     std::thread::sleep(Duration::from_secs(1));
-    let children = children_of(launcher.id());
-    assert_eq!(children.len(), 5, "sim, link, planner, servo, input");
     for &p in &children {
         let _ = nix::sys::signal::kill(
             nix::unistd::Pid::from_raw(p as i32),
