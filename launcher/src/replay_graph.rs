@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use anyhow::bail;
 use hexapod_ipc_types::topics;
 use hexapod_ipc_types::{Joints, Plan};
-use hexapod_runtime::graph::{Graph, Sub, remove_prefix_leftovers};
+use hexapod_runtime::graph::{Graph, Sub};
 use hexapod_runtime::monotonic_ns;
 
 use crate::graph_config::{Ipc, Scheduling};
@@ -60,9 +60,7 @@ pub fn replay_on_graph(
     );
     crate::work_dir::sweep_dead_runs();
     let work = crate::work_dir::WorkDir::create(&prefix)?;
-    let result = replay_in(run, &recording, opts, &prefix, work.path());
-    let _ = remove_prefix_leftovers(&prefix);
-    result
+    replay_in(run, &recording, opts, &prefix, work.path())
 }
 
 fn replay_in(

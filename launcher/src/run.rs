@@ -30,7 +30,7 @@ use hexapod_clock::{Clock, Pace};
 
 use hexapod_ipc_types::topics;
 use hexapod_ipc_types::{EventKind, Source};
-use hexapod_runtime::graph::{Graph, clean_stale_prefix, pin_thread, remove_prefix_leftovers};
+use hexapod_runtime::graph::{Graph, clean_stale_prefix, pin_thread};
 use hexapod_runtime::idle_poll::IdlePoller;
 use hexapod_runtime::stall_probe::{ProbeOptions, Stall, StallProbe};
 
@@ -168,18 +168,14 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<RunSummary> {
     // proves dead are cleaned first (crate::work_dir), nothing else.
     crate::work_dir::sweep_dead_runs();
     // The run's own folder, locked for its life; a live run's prefix is refused.
-    let work = crate::work_dir::WorkDir::create(&setup.prefix)?;
+    // Whatever happens below, the work folder and the prefix's shared memory go at the end
+    // (declared before the services, so dropped after they are stopped).
+    let _work = crate::work_dir::WorkDir::create(&setup.prefix)?;
     if opts.prefix.is_some() {
         // A prefix given by name may have an earlier run's dead nodes (iceoryx2 proves them
         // dead); one with live nodes is another application's, and refused.
         clean_stale_prefix(&setup.prefix, opts.ipc.wakeup())?;
     }
-    // Whatever happens below, the work folder and the prefix's shared memory go at the end
-    // (declared before the services, so dropped after they are stopped).
-    let _cleanup = RunCleanup {
-        _work: work,
-        prefix: setup.prefix.clone(),
-    };
     if setup.vehicle_override {
         std::fs::write(&setup.vehicle_path, &setup.vehicle_text)?;
     }
@@ -341,16 +337,4 @@ pub(crate) fn send_stall(
     );
     e.stamp.t_pub_ns = stall.woke_ns;
     events.send(e);
-}
-
-/// Removes what a run's prefix left in `/dev/shm`, then its work folder, when dropped.
-struct RunCleanup {
-    _work: crate::work_dir::WorkDir,
-    prefix: String,
-}
-
-impl Drop for RunCleanup {
-    fn drop(&mut self) {
-        let _ = remove_prefix_leftovers(&self.prefix);
-    }
 }

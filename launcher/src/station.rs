@@ -10,7 +10,7 @@ use anyhow::Context as _;
 use hexapod_bridge::task::STATION_WIRING;
 use hexapod_bridge::{BridgeConfig, Side};
 use hexapod_ipc_types::topics;
-use hexapod_runtime::graph::{Graph, Sub, remove_prefix_leftovers};
+use hexapod_runtime::graph::{Graph, Sub};
 use hexapod_runtime::monotonic_ns;
 use hexapod_task::Declared;
 
@@ -229,15 +229,11 @@ pub fn run(opts: &StationOptions) -> anyhow::Result<()> {
         }
     };
     services.stop();
-    let finished = recorder.map_or(Ok(()), |mut r| -> anyhow::Result<()> {
+    if let Some(mut r) = recorder {
         r.pass()?;
-        Ok(r.rec.finish()?)
-    });
-    // The last node gone, iceoryx2 still keeps the prefix's management segment.
-    drop(graph);
-    let _ = remove_prefix_leftovers(&prefix);
-    drop(work);
-    finished?;
+        r.rec.finish()?;
+    }
+    // `work` goes last, with the prefix's shared memory, once the graph's node is gone.
     result
 }
 

@@ -360,12 +360,6 @@ impl Services {
         for svc in self.list.iter_mut().rev() {
             stop_child(&mut svc.child);
         }
-        // One killed (SIGKILL) while it created a segment left it never sized, and no process
-        // will size it now: an opener of it (the recorder's) would wait on it without end.
-        let _ = hexapod_runtime::graph::remove_interrupted_segments(
-            &self.prefix,
-            hexapod_runtime::graph::INTERRUPTED_AFTER,
-        );
     }
 }
 

@@ -17,7 +17,7 @@ use std::fs::File;
 use std::os::unix::fs::{DirBuilderExt as _, MetadataExt as _, OpenOptionsExt as _};
 use std::path::{Path, PathBuf};
 
-use hexapod_runtime::graph::{Wakeup, clean_stale_prefix};
+use hexapod_runtime::graph::{Wakeup, clean_stale_prefix, remove_prefix_leftovers};
 use nix::fcntl::{Flock, FlockArg};
 
 /// The lock file in a run's folder.
@@ -109,10 +109,13 @@ fn valid_prefix(prefix: &str) -> bool {
             .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'-' | b'.'))
 }
 
-/// A run's work folder, locked for the run, removed when dropped.
+/// A run's work folder, locked for the run. Dropped (once every node of the run has ended), it
+/// takes its prefix's shared memory along ([`remove_prefix_leftovers`]: iceoryx2 keeps a
+/// management segment after the last node is gone), then the folder.
 #[derive(Debug)]
 pub struct WorkDir {
     path: PathBuf,
+    prefix: String,
     _lock: Flock<File>,
 }
 
@@ -254,7 +257,11 @@ impl WorkDir {
             use std::io::Write as _;
             let _ = writeln!(&*lock, "{} {prefix}", std::process::id());
         }
-        Ok(WorkDir { path, _lock: lock })
+        Ok(WorkDir {
+            path,
+            prefix: prefix.to_owned(),
+            _lock: lock,
+        })
     }
 
     /// Where the work folder of the run with `prefix` is (a plain name: [`valid_prefix`]).
@@ -273,6 +280,7 @@ impl WorkDir {
 
 impl Drop for WorkDir {
     fn drop(&mut self) {
+        let _ = remove_prefix_leftovers(&self.prefix);
         let _ = std::fs::remove_dir_all(&self.path);
     }
 }

@@ -33,6 +33,16 @@ fn children_of(pid: u32) -> Vec<u32> {
         .collect()
 }
 
+/// The files in `/dev/shm` whose names begin with `prefix`.
+fn shm_files_of(prefix: &str) -> Vec<String> {
+    std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(prefix))
+        .collect()
+}
+
 /// Leaves every service segment (`.dynamic`) of `prefix` as a creation cut short leaves it:
 /// of length zero and writable only (iceoryx2 makes a segment readable once it is set up).
 /// Returns how many.
@@ -190,14 +200,7 @@ fn a_killed_launcher_takes_its_services_along_and_its_recording_is_salvaged() {
         "--json",
     ]);
     common::assert_success(&other);
-    let leftovers = || -> Vec<String> {
-        std::fs::read_dir("/dev/shm")
-            .unwrap()
-            .flatten()
-            .map(|e| e.file_name().to_string_lossy().into_owned())
-            .filter(|n| n.starts_with(&prefix))
-            .collect()
-    };
+    let leftovers = || shm_files_of(&prefix);
     assert!(
         !work.exists(),
         "another run swept the dead run's work folder"
@@ -268,11 +271,6 @@ fn a_run_killed_outright_is_swept_even_where_a_segment_was_cut_short() {
         .unwrap()
         .join(&prefix);
     assert!(!work.exists(), "the killed run's work folder was swept");
-    let left: Vec<String> = std::fs::read_dir("/dev/shm")
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with(&prefix))
-        .collect();
+    let left = shm_files_of(&prefix);
     assert!(left.is_empty(), "{left:?}");
 }

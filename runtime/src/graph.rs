@@ -486,20 +486,32 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sub<T> {
 /// iceoryx2's 40-digit hash and `_` ([`is_segment_of`]), and a file this user owns. A segment
 /// of a longer prefix that begins with this one, or anything not iceoryx2's, is left alone.
 pub fn remove_prefix_leftovers(prefix: &str) -> std::io::Result<usize> {
+    let segments = segments_of(prefix)?;
+    for (path, _) in &segments {
+        std::fs::remove_file(path)?;
+    }
+    Ok(segments.len())
+}
+
+/// This user's iceoryx2 segments of exactly `prefix` in `/dev/shm` ([`is_segment_of`]), each
+/// with its metadata.
+fn segments_of(prefix: &str) -> std::io::Result<Vec<(std::path::PathBuf, std::fs::Metadata)>> {
     use std::os::unix::fs::MetadataExt as _;
     let uid = nix::unistd::geteuid().as_raw();
-    let mut removed = 0;
+    let mut found = Vec::new();
     for entry in std::fs::read_dir("/dev/shm")? {
         let entry = entry?;
-        let name = entry.file_name();
-        let ours = std::fs::symlink_metadata(entry.path())
-            .is_ok_and(|m| m.file_type().is_file() && m.uid() == uid);
-        if ours && is_segment_of(&name.to_string_lossy(), prefix) {
-            std::fs::remove_file(entry.path())?;
-            removed += 1;
+        if !is_segment_of(&entry.file_name().to_string_lossy(), prefix) {
+            continue;
+        }
+        if let Ok(meta) = std::fs::symlink_metadata(entry.path())
+            && meta.file_type().is_file()
+            && meta.uid() == uid
+        {
+            found.push((entry.path(), meta));
         }
     }
-    Ok(removed)
+    Ok(found)
 }
 
 /// How long a segment of length zero may stay so before it counts as never to be sized: a live
@@ -511,28 +523,16 @@ pub const INTERRUPTED_AFTER: Duration = Duration::from_millis(100);
 /// or a signal before its handler was installed) leaves it at length zero. Opening such a
 /// segment never ends in iceoryx2 0.10 (it waits for a size that never comes, and as root no
 /// permission check stops it), so the stale-node cleanup of a later run would hang on it.
-/// Only this user's segments of exactly `prefix` ([`is_segment_of`]) are looked at. Returns
-/// how many went.
+/// Only this user's segments of exactly `prefix` are looked at. Returns how many went.
 pub fn remove_interrupted_segments(prefix: &str, grace: Duration) -> std::io::Result<usize> {
     use std::os::unix::fs::MetadataExt as _;
-    let uid = nix::unistd::geteuid().as_raw();
     // Identified by inode: a segment removed and created again meanwhile is another one.
     let unsized_now = || -> std::io::Result<Vec<(std::path::PathBuf, u64)>> {
-        let mut found = Vec::new();
-        for entry in std::fs::read_dir("/dev/shm")? {
-            let entry = entry?;
-            let Ok(meta) = std::fs::symlink_metadata(entry.path()) else {
-                continue;
-            };
-            if meta.file_type().is_file()
-                && meta.uid() == uid
-                && meta.len() == 0
-                && is_segment_of(&entry.file_name().to_string_lossy(), prefix)
-            {
-                found.push((entry.path(), meta.ino()));
-            }
-        }
-        Ok(found)
+        Ok(segments_of(prefix)?
+            .into_iter()
+            .filter(|(_, meta)| meta.len() == 0)
+            .map(|(path, meta)| (path, meta.ino()))
+            .collect())
     };
     let first = unsized_now()?;
     if first.is_empty() {
@@ -540,10 +540,10 @@ pub fn remove_interrupted_segments(prefix: &str, grace: Duration) -> std::io::Re
     }
     std::thread::sleep(grace);
     let mut removed = 0;
-    for (path, ino) in unsized_now()? {
-        if first.contains(&(path.clone(), ino)) {
-            tracing::warn!(segment = %path.display(), "removing a segment whose creation was cut short");
-            std::fs::remove_file(&path)?;
+    for segment in unsized_now()? {
+        if first.contains(&segment) {
+            tracing::warn!(segment = %segment.0.display(), "removing a segment whose creation was cut short");
+            std::fs::remove_file(&segment.0)?;
             removed += 1;
         }
     }
