@@ -215,3 +215,77 @@ fn a_stop_request_while_joining_ends_the_process_at_its_first_wait() {
         String::from_utf8_lossy(&out.stdout)
     );
 }
+
+/// Set in the child of
+/// [`two_threads_each_cleaning_a_dead_run_of_their_own_both_succeed`]: the prefixes it joins
+/// (comma-separated) before it is killed.
+const DYING_ENV: &str = "HEXAPOD_TEST_DYING_PREFIXES";
+
+/// The nodes the dying child leaves in each prefix.
+const DEAD_NODES_PER_PREFIX: usize = 6;
+
+/// Two threads of one process, each cleaning the dead nodes of a run of its own (the launcher's
+/// tests make work folders at once), both succeed and leave nothing dead. iceoryx2 lets one thread of a process clean a dead node at a time and answers
+/// the other "another instance is cleaning up", which the cleanup took for a failure: the
+/// second run refused to start with its prefix "in use".
+#[test]
+fn two_threads_each_cleaning_a_dead_run_of_their_own_both_succeed() {
+    if let Ok(prefixes) = std::env::var(DYING_ENV) {
+        let mut graphs = Vec::new();
+        for prefix in prefixes.split(',') {
+            for n in 0..DEAD_NODES_PER_PREFIX {
+                let graph = Graph::join_with(&format!("dying{n}"), Some(prefix), Wakeup::default())
+                    .unwrap();
+                let publisher = graph.publisher(topics::KEY).unwrap();
+                let subscriber = graph.subscriber(topics::KEY).unwrap();
+                graphs.push((graph, publisher, subscriber));
+            }
+        }
+        nix::sys::signal::raise(nix::sys::signal::Signal::SIGKILL).unwrap();
+        unreachable!("SIGKILL returned");
+    }
+    let prefixes: Vec<String> = ["a", "b"]
+        .iter()
+        .map(|side| format!("hxtest_dying{side}_{}_", std::process::id()))
+        .collect();
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "two_threads_each_cleaning_a_dead_run_of_their_own_both_succeed",
+            "--exact",
+            "--test-threads=1",
+        ])
+        .env(DYING_ENV, prefixes.join(","))
+        .output()
+        .unwrap();
+    assert_eq!(
+        std::os::unix::process::ExitStatusExt::signal(&out.status),
+        Some(nix::sys::signal::Signal::SIGKILL as i32),
+        "the child did not die as planned: {}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let start = std::sync::Barrier::new(prefixes.len());
+    let results: Vec<_> = std::thread::scope(|s| {
+        let cleaners: Vec<_> = prefixes
+            .iter()
+            .map(|prefix| {
+                let start = &start;
+                s.spawn(move || {
+                    start.wait();
+                    hexapod_runtime::graph::clean_stale_prefix(prefix, Wakeup::default())
+                })
+            })
+            .collect();
+        cleaners.into_iter().map(|c| c.join().unwrap()).collect()
+    });
+    for (prefix, result) in prefixes.iter().zip(results) {
+        let left = hexapod_runtime::graph::remove_dead_nodes(prefix, Wakeup::default());
+        hexapod_runtime::graph::remove_prefix_leftovers(prefix).unwrap();
+        assert_eq!(
+            result.map_err(|e| e.to_string()),
+            Ok(DEAD_NODES_PER_PREFIX),
+            "{prefix}"
+        );
+        assert_eq!(left.map_err(|e| e.to_string()), Ok((0, 0)), "{prefix}");
+    }
+}
