@@ -1,8 +1,9 @@
 //! The PhantomX at its servos' speed, for the tests that drive it: the bundled file with its
 //! joints at 5 rad/s (the AX-12A's and the XL430's unloaded speed less a fifth) and its Dual
-//! Tripod rates and full stick derived from them (`[gait] full_stick = "derived"`). Not a
-//! bundled vehicle: the bundled PhantomX keeps its listed rates until the rough suite passes at
-//! that speed (docs/decisions.md, "Full stick from the legs").
+//! Tripod rates and full stick derived from them (`[gait] full_stick = "derived"`), and with
+//! [`with_rough_pace`] a slower pace on rough ground. Not a bundled vehicle: the bundled
+//! PhantomX keeps its listed rates until every test of it holds at that speed
+//! (docs/decisions.md, "Full stick from the legs").
 
 use hexapod_vehicle::bundled_vehicles_dir;
 
@@ -48,5 +49,17 @@ pub fn phantomx_toml(share: f64, reserve_s: f64, lead_s: f64) -> Result<String, 
     gait.insert("joint_rate_share".into(), share.into());
     gait.insert("governor_margin_s".into(), reserve_s.into());
     gait.insert("drive_lead_s".into(), lead_s.into());
+    Ok(toml::to_string(&table)?)
+}
+
+/// `text` (a vehicle file at its servos' speed) slowing its whole gait to `rough_share` of what
+/// the joints allow on rough ground (`gait.rough_joint_rate_share`).
+pub fn with_rough_pace(text: &str, rough_share: f64) -> Result<String, ServoSpeedError> {
+    let mut table: toml::Table = toml::from_str(text)?;
+    let gait = table
+        .get_mut("gait")
+        .and_then(toml::Value::as_table_mut)
+        .ok_or(ServoSpeedError::Missing("gait"))?;
+    gait.insert("rough_joint_rate_share".into(), rough_share.into());
     Ok(toml::to_string(&table)?)
 }

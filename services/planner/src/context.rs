@@ -40,9 +40,14 @@ impl Context<'_> {
 
     /// The world vertical in the body frame, from the measured pitch and roll.
     pub fn up_in_body(&self) -> UnitVector3<f64> {
-        let attitude = Rotation3::from_euler_angles(self.roll_rad, self.pitch_rad, 0.0);
-        UnitVector3::new_unchecked(attitude.inverse() * Vector3::z())
+        up_in_body(self.roll_rad, self.pitch_rad)
     }
+}
+
+/// The world's vertical in the body frame of a body at `roll_rad` and `pitch_rad`.
+pub fn up_in_body(roll_rad: f64, pitch_rad: f64) -> UnitVector3<f64> {
+    let attitude = Rotation3::from_euler_angles(roll_rad, pitch_rad, 0.0);
+    UnitVector3::new_unchecked(attitude.inverse() * Vector3::z())
 }
 
 #[cfg(test)]

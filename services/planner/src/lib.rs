@@ -42,6 +42,7 @@ pub mod ipc;
 pub mod mode;
 pub mod modes;
 mod planner;
+pub mod rough_ground;
 pub mod safeguards;
 pub mod slope_attitude;
 pub mod stability;

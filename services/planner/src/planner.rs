@@ -22,6 +22,7 @@ use crate::modes::manual_tripod::ManualTripod;
 use crate::modes::normalize_body::NormalizeBody;
 use crate::modes::tripod_initialize::TripodInitialize;
 use crate::modes::{ModePlanner, ModeTick, Outcome};
+use crate::rough_ground::{self, Rough};
 use crate::safeguards::critical_feet::critical_feet;
 use crate::safeguards::refusal::Refusal;
 use crate::safeguards::unstable::check_body_stability;
@@ -197,9 +198,12 @@ pub struct Plan {
     pub special_section: bool,
     /// SpecialSections started so far.
     pub special_count: u64,
-    /// The velocity governor's factor on the stick (Dual Tripod; 1 elsewhere and when the
-    /// stick passed unchanged).
+    /// The factor on the stick (Dual Tripod; 1 elsewhere and when the stick passed unchanged):
+    /// the velocity governor's, and on rough ground the rough-ground pace's as well
+    /// ([`crate::rough_ground`]).
     pub speed_factor: f64,
+    /// Why the vehicle moves at its rough-ground pace this tick, if it does.
+    pub rough_ground: Option<Rough>,
     /// Tripod interchanges so far.
     pub interchange_count: u64,
     /// The step height in force (the operator's, within the vehicle's range), m; 0 in the seed's
@@ -220,6 +224,9 @@ pub struct Plan {
 #[derive(Clone, Debug)]
 pub struct Planner {
     vehicle: Vehicle,
+    /// The vehicle at its rough-ground pace, where its file asks for one
+    /// ([`crate::rough_ground`]).
+    rough: Option<Vehicle>,
     state: PlannerState,
 }
 
@@ -227,6 +234,7 @@ impl Planner {
     /// A planner in Halt, waiting for its first feedback.
     pub fn new(vehicle: Vehicle) -> Planner {
         Planner {
+            rough: vehicle.on_rough_ground(),
             vehicle,
             state: PlannerState {
                 tick: 0,
@@ -250,7 +258,11 @@ impl Planner {
 
     /// A planner resumed in `state` (a checkpoint's).
     pub(crate) fn with_state(vehicle: Vehicle, state: PlannerState) -> Planner {
-        Planner { vehicle, state }
+        Planner {
+            rough: vehicle.on_rough_ground(),
+            vehicle,
+            state,
+        }
     }
 
     /// The state between ticks.
@@ -260,7 +272,11 @@ impl Planner {
 
     /// One tick: the measured feedback of this tick and the operator's command.
     pub fn step(&mut self, measured: &Measured, command: &Command, dt_s: f64) -> Plan {
-        let v = &self.vehicle;
+        let on_rough = self.on_rough_ground(measured, command);
+        let v = match (&self.rough, on_rough) {
+            (Some(rough), Some(_)) => rough,
+            _ => &self.vehicle,
+        };
         let cfg = v.config();
         let actual: [Point3<f64>; LEG_COUNT] =
             core::array::from_fn(|i| v.legs()[i].forward(&measured.joint_position[i]));
@@ -376,11 +392,12 @@ impl Planner {
         self.state.feet = Some(feet);
         self.state.tick += 1;
 
-        let stability = stability_of(
-            &feet,
-            measured,
-            self.vehicle.config().thresholds.static_margin_m,
-        );
+        let v = match (&self.rough, on_rough) {
+            (Some(rough), Some(_)) => rough,
+            _ => &self.vehicle,
+        };
+        let cfg = v.config();
+        let stability = stability_of(&feet, measured, cfg.thresholds.static_margin_m);
         Plan {
             tick: self.state.tick,
             mode,
@@ -388,8 +405,8 @@ impl Planner {
                 desired_pos_body_m: feet[i].desired_pos_body_m,
                 // Sent led by the drives' lag where the vehicle asks it.
                 desired_rate_body_m_s: crate::drive_lead::led_rate(
-                    &self.vehicle.legs()[i],
-                    self.vehicle.config(),
+                    &v.legs()[i],
+                    cfg,
                     &feet[i].desired_pos_body_m,
                     feet[i].desired_rate_body_m_s,
                     rate_before[i],
@@ -426,10 +443,20 @@ impl Planner {
             special_section: mode == Mode::DualTripod && self.state.modes.dual.special.is_some(),
             special_count: self.state.modes.dual.special_count,
             speed_factor: if mode == Mode::DualTripod {
-                self.state.modes.dual.speed_factor
+                // On rough ground the full stick itself is slower: the stick is held back by
+                // that as well.
+                let pace = match (&self.rough, on_rough) {
+                    (Some(rough), Some(_)) => {
+                        rough.config().joystick.tripod_linear_m_s
+                            / self.vehicle.config().joystick.tripod_linear_m_s
+                    }
+                    _ => 1.0,
+                };
+                self.state.modes.dual.speed_factor * pace
             } else {
                 1.0
             },
+            rough_ground: on_rough,
             interchange_count: self.state.modes.dual.interchange_count
                 + self.state.modes.manual.interchange_count,
             step_height_m,
@@ -444,6 +471,26 @@ impl Planner {
                 .osp_ab_m
                 .map(|o| (o, self.state.modes.stabilize.present_ab_m)),
         }
+    }
+
+    /// Whether the vehicle stands on rough ground this tick, for a vehicle with a rough-ground
+    /// pace: last tick's stance at this tick's measured attitude ([`crate::rough_ground`]).
+    /// Every mode then moves at that pace (a Tripod Initialize on an incline places its feet
+    /// as slowly as the Dual Tripod's).
+    fn on_rough_ground(&self, measured: &Measured, command: &Command) -> Option<Rough> {
+        self.rough.as_ref()?;
+        let feet = self.state.feet.as_ref()?;
+        let cfg = self.vehicle.config();
+        let step_height_m = cfg
+            .gait
+            .step_height_range(&cfg.geometry)
+            .clamp(command.step_height_m);
+        rough_ground::underfoot(
+            feet,
+            &crate::context::up_in_body(measured.roll_rad, measured.pitch_rad),
+            step_height_m,
+            cfg.gait.rough_slope_rad,
+        )
     }
 
     fn integrate_odometry(&mut self, body: &BodyRates, dt_s: f64) {

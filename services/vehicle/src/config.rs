@@ -192,6 +192,16 @@ pub struct Gait {
     /// listed rates change slowly enough). At most [`MAX_DRIVE_LEAD_S`].
     #[serde(default)]
     pub drive_lead_s: f64,
+    /// With `full_stick = "derived"`: the share of the joints' rate limits the gait uses on
+    /// rough ground instead of `joint_rate_share` (the ground under the stance sloping
+    /// `rough_slope_rad` or more, or a swing that met a face or found no ground where it left
+    /// it), every transfer rate and the full stick derived again from it. None, the default:
+    /// one pace on any ground.
+    #[serde(default)]
+    pub rough_joint_rate_share: Option<f64>,
+    /// The slope of the ground under the stance from which it is rough, rad.
+    #[serde(default = "default_rough_slope")]
+    pub rough_slope_rad: f64,
 }
 
 /// The longest drive lead a vehicle file may ask, s.
@@ -212,6 +222,10 @@ pub enum FullStick {
 
 fn default_joint_rate_share() -> f64 {
     0.5
+}
+
+fn default_rough_slope() -> f64 {
+    3f64.to_radians()
 }
 
 fn default_place_fraction() -> f64 {
@@ -288,6 +302,8 @@ impl Default for Gait {
             full_stick: FullStick::default(),
             joint_rate_share: default_joint_rate_share(),
             drive_lead_s: 0.0,
+            rough_joint_rate_share: None,
+            rough_slope_rad: default_rough_slope(),
         }
     }
 }
@@ -815,6 +831,31 @@ impl VehicleConfig {
         v.non_negative("gait.governor_margin_s", gait.governor_margin_s);
         v.fraction("gait.place_fraction", gait.place_fraction);
         v.fraction("gait.joint_rate_share", gait.joint_rate_share);
+        if let Some(rough) = gait.rough_joint_rate_share {
+            if gait.full_stick != FullStick::Derived {
+                v.push(
+                    "gait.rough_joint_rate_share",
+                    rough,
+                    "needs gait.full_stick = \"derived\" (listed rates have no share to slow)",
+                );
+            } else if !(rough > 0.0 && rough <= gait.joint_rate_share) {
+                v.push(
+                    "gait.rough_joint_rate_share",
+                    rough,
+                    &format!(
+                        "must be more than 0 and at most gait.joint_rate_share = {}",
+                        gait.joint_rate_share
+                    ),
+                );
+            }
+        }
+        if !(gait.rough_slope_rad > 0.0 && gait.rough_slope_rad < core::f64::consts::FRAC_PI_4) {
+            v.push(
+                "gait.rough_slope_rad",
+                gait.rough_slope_rad,
+                "must be more than 0 and less than pi/4 rad",
+            );
+        }
         if !(0.0..=MAX_DRIVE_LEAD_S).contains(&gait.drive_lead_s) {
             v.push(
                 "gait.drive_lead_s",

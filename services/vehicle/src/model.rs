@@ -141,6 +141,27 @@ impl Vehicle {
         Point3::new(c.x, c.y, -self.config.geometry.normalized_body_height_m)
     }
 
+    /// The vehicle as it walks on rough ground (`[gait] rough_joint_rate_share`): its Dual
+    /// Tripod rates and full stick derived again from its legs at that share. `None` where the
+    /// file asks for one pace only (or lists its rates).
+    pub fn on_rough_ground(&self) -> Option<Vehicle> {
+        let share = self.config.gait.rough_joint_rate_share?;
+        if self.config.gait.profile != GaitProfile::Governed
+            || self.config.gait.full_stick != FullStick::Derived
+        {
+            return None;
+        }
+        let mut config = self.config.clone();
+        config.gait.joint_rate_share = share;
+        // The same legs and reach as the derivation at the other share: it cannot fail here.
+        let limits = walk_limits::derive(&config, &self.legs, &self.reach).ok()?;
+        Some(Vehicle {
+            config: limits.applied_to(config),
+            legs: self.legs,
+            reach: self.reach,
+        })
+    }
+
     /// The vehicle's weight m·g.
     pub fn weight_n(&self) -> f64 {
         self.config.vehicle.mass_kg * GRAVITY_M_S2

@@ -178,3 +178,47 @@ fn a_drive_lead_past_its_bound_or_not_a_number_is_named() {
     let v = Vehicle::from_toml_str(&text, "test.toml").expect("a lead within bounds loads");
     assert_eq!(v.config().gait.drive_lead_s, 0.03);
 }
+
+#[test]
+fn a_rough_ground_pace_needs_derived_rates_and_a_share_no_faster_than_the_gait_s() {
+    // Listed rates have no share to slow.
+    let e = err_text(&osu_text().replace("[gait]", "[gait]\nrough_joint_rate_share = 0.3"));
+    assert!(
+        e.contains("gait.rough_joint_rate_share = 0.3: needs gait.full_stick = \"derived\""),
+        "{e}"
+    );
+    let derived = |extra: &str| {
+        osu_text().replace(
+            "[gait]",
+            &format!("[gait]\nfull_stick = \"derived\"\njoint_rate_share = 0.6\n{extra}"),
+        )
+    };
+    for (share, shown) in [("0.7", "0.7"), ("0", "0"), ("nan", "NaN")] {
+        let e = err_text(&derived(&format!("rough_joint_rate_share = {share}")));
+        assert!(
+            e.contains(&format!(
+                "gait.rough_joint_rate_share = {shown}: must be more than 0 and at most gait.joint_rate_share = 0.6"
+            )),
+            "{e}"
+        );
+    }
+    for slope in ["0", "0.8", "nan"] {
+        let e = err_text(&derived(&format!("rough_slope_rad = {slope}")));
+        assert!(e.contains("gait.rough_slope_rad"), "{e}");
+    }
+    // Where it is set, the vehicle on rough ground walks at the slower share; where it is not,
+    // there is no other pace.
+    let v = Vehicle::from_toml_str(&derived("rough_joint_rate_share = 0.3"), "test.toml")
+        .expect("a rough pace within bounds loads");
+    let rough = v.on_rough_ground().expect("the rough pace");
+    assert_eq!(rough.config().gait.joint_rate_share, 0.3);
+    let (a, b) = (&v.config().rates, &rough.config().rates);
+    assert!((b.dual_tripod_place_m_s / a.dual_tripod_place_m_s - 0.5).abs() < 1e-12);
+    assert!(rough.config().joystick.tripod_linear_m_s < v.config().joystick.tripod_linear_m_s);
+    let plain = Vehicle::from_toml_str(&derived(""), "test.toml").unwrap();
+    assert!(plain.on_rough_ground().is_none());
+    for file in ["osu-hexapod.toml", "asv.toml", "phantomx.toml"] {
+        let listed = Vehicle::load(bundled_vehicles_dir().join(file)).unwrap();
+        assert!(listed.on_rough_ground().is_none(), "{file}");
+    }
+}
