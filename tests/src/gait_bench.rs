@@ -490,6 +490,25 @@ pub fn sequence(cl: &mut ClosedLoop, mode: Mode, max_ticks: u64) -> Result<(), S
     Err(format!("{mode:?} did not finish"))
 }
 
+/// The drive of one scenario written as a suite's `lines` (its ground and stick), on the vehicle
+/// file `vehicle` for `seconds`, in the default profile with today's designs: a test's drive on a
+/// vehicle file of its own.
+pub fn run_drive_on(
+    vehicle: &Path,
+    lines: &str,
+    seconds: f64,
+    dt_s: f64,
+) -> Result<DriveReport, BenchError> {
+    let name = vehicle.file_name().unwrap_or_default().to_string_lossy();
+    let text = format!("name = \"drive\"\nvehicle = {name:?}\n{lines}\nduration_s = {seconds}\n");
+    let drive: Drive = toml::from_str(&text).map_err(|e| BenchError::Scenario {
+        name: "drive".into(),
+        message: e.to_string(),
+    })?;
+    let base = vehicle.parent().unwrap_or(Path::new("."));
+    run_drive(&drive, base, dt_s, GaitProfile::Governed, Design::default())
+}
+
 /// Runs one drive with `profile` and the seed's alternatives of `design`.
 pub fn run_drive(
     drive: &Drive,

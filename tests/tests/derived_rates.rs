@@ -8,7 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
-use hexapod_closed_loop::gait_bench::{Design, Drive, DriveReport, run_drive, sequence};
+use hexapod_closed_loop::gait_bench::{DriveReport, run_drive_on, sequence};
 use hexapod_closed_loop::{ClosedLoop, servo_speed};
 use hexapod_planner::{Command, Mode};
 use hexapod_sim::Scenario;
@@ -83,19 +83,7 @@ fn the_full_stick_comes_from_the_servos_in_the_default_profile_only() {
 /// A gait-bench drive of the vehicle file `path` in the default profile: `lines` of the drive
 /// (its ground and stick) for `seconds`.
 fn drive_on(path: &Path, lines: &str, seconds: f64) -> DriveReport {
-    let text = format!(
-        "name = \"drive\"\nvehicle = {:?}\n{lines}\nduration_s = {seconds}\n",
-        path.file_name().unwrap().to_string_lossy()
-    );
-    let drive: Drive = toml::from_str(&text).unwrap();
-    run_drive(
-        &drive,
-        path.parent().unwrap(),
-        DT,
-        GaitProfile::Governed,
-        Design::default(),
-    )
-    .unwrap()
+    run_drive_on(path, lines, seconds, DT).unwrap()
 }
 
 /// Drives `axes` for `seconds`: the body's travel and turn, and the feet that slipped.

@@ -7,12 +7,12 @@
 
 use std::path::{Path, PathBuf};
 
-use hexapod_closed_loop::gait_bench::{Design, Drive, DriveReport, run_drive, sequence};
+use hexapod_closed_loop::gait_bench::{DriveReport, run_drive_on, sequence};
 use hexapod_closed_loop::{ClosedLoop, servo_speed};
 use hexapod_planner::rough_ground::Rough;
 use hexapod_planner::{Command, Mode};
 use hexapod_sim::Scenario;
-use hexapod_vehicle::{GaitProfile, Vehicle};
+use hexapod_vehicle::Vehicle;
 
 const DT: f64 = 0.01;
 
@@ -98,19 +98,7 @@ fn the_phantomx_at_its_servos_speed_walks_at_its_full_stick_on_the_flat_and_slow
 
 /// A drive of the rough suite (`configs/gait-rough.toml`) on `path`.
 fn drive(path: &Path, lines: &str, seconds: f64) -> DriveReport {
-    let text = format!(
-        "name = \"drive\"\nvehicle = {:?}\n{lines}\nduration_s = {seconds}\n",
-        path.file_name().unwrap().to_string_lossy()
-    );
-    let drive: Drive = toml::from_str(&text).unwrap();
-    run_drive(
-        &drive,
-        path.parent().unwrap(),
-        DT,
-        GaitProfile::Governed,
-        Design::default(),
-    )
-    .unwrap()
+    run_drive_on(path, lines, seconds, DT).unwrap()
 }
 
 #[test]
