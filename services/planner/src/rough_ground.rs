@@ -16,6 +16,11 @@
 //! the stance stands across), or a swing that met a face (the elevator reflex raised it) or found
 //! no ground where it left it (it reaches below that by more than a step, or searches). Not in
 //! the seed, which walks at one set of rates.
+//!
+//! The slope needs a measured vertical. A vehicle without an attitude sensor (a servo bus reads
+//! pitch and roll 0) takes its body's own tilt to the stance for a slope: through the simulated
+//! bus the PhantomX stood 3.4 deg to a level floor and walked two ticks in five at this pace
+//! (docs/decisions.md, "The rough-ground pace").
 
 use hexapod_vehicle::LEG_COUNT;
 use nalgebra::{UnitVector3, Vector3};
