@@ -430,12 +430,14 @@ fn a_missing_servo_is_named_and_stops_the_run() {
 
 /// The PhantomX at its servos' speed: the bundled file with its joints at 5 rad/s (the AX-12A's
 /// and the XL430's unloaded speed less a fifth) and its full stick derived from them (a share of
-/// 0.8, a reserve of 0.3 s), written to `dir` with a scenario that walks full stick forward
-/// from 21 s and turns in place at full twist from 30 s to 40 s.
+/// 0.8, a reserve of 0.3 s), slower on rough ground (a share of 0.36), written to `dir` with a
+/// scenario that walks full stick forward from 21 s and turns in place at full twist from 30 s
+/// to 40 s.
 fn servo_speed_scenario(dir: &Path) -> PathBuf {
+    use hexapod_closed_loop::servo_speed::{phantomx_toml, with_rough_pace};
     std::fs::write(
         dir.join("phantomx-servo-speed.toml"),
-        hexapod_closed_loop::servo_speed::phantomx_toml(0.8, 0.3, 0.0).unwrap(),
+        with_rough_pace(&phantomx_toml(0.8, 0.3, 0.0).unwrap(), 0.36).unwrap(),
     )
     .unwrap();
     let scenario = dir.join("servo-speed.toml");
@@ -454,7 +456,8 @@ fn servo_speed_scenario(dir: &Path) -> PathBuf {
 /// Through the simulated XL430 bus (Protocol 2.0), whose servos lag a moving goal by their
 /// loop's 50 ms and which the bundled map leads its goals by: the PhantomX at its servos' speed
 /// walks 80 mm/s or more straight ahead and turns at 0.3 rad/s (18 deg/s) or more in place,
-/// with no tip and a clean bus.
+/// with no tip and a clean bus. Its rough-ground pace stays off on the level floor: the bus
+/// measures no attitude, and the body's tilt to the floor once read as a slope (78 mm/s).
 #[test]
 fn the_phantomx_at_its_servos_speed_walks_and_turns_at_its_full_stick_through_the_bus() {
     let d = dir("speed");

@@ -9,7 +9,8 @@
 //! * Feedback: joint angles and rates through the map; each foot's force on the ground from its
 //!   three servos' loads, `F = (J^T)^-1 tau` (the simulator's loads are `J^T F`), which the
 //!   planner's contact thresholds judge as they judge a force sensor. There is no attitude
-//!   sensor on the bus: pitch and roll read 0.
+//!   sensor on the bus: pitch and roll read 0, and the status says so
+//!   (`STATUS_NO_ATTITUDE_SENSOR`).
 //! * Torque goes on at start, holding where each servo stands, and off when the watchdog fires
 //!   or the link stops.
 //! * A servo that does not answer, or answers corrupted or with its error bits set, is counted
@@ -403,6 +404,7 @@ impl BusLine {
             },
             link_dropped_frames: stats.bad_checksums,
             link_skipped_bytes: stats.skipped_bytes,
+            status_flags: u32::from(hexapod_vehicle::data_link::STATUS_NO_ATTITUDE_SENSOR),
             ..msg::Feedback::default()
         };
         for (leg, kin) in self.vehicle.legs().iter().enumerate() {

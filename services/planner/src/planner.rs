@@ -485,9 +485,12 @@ impl Planner {
             .gait
             .step_height_range(&cfg.geometry)
             .clamp(command.step_height_m);
+        let measures_attitude =
+            measured.status_flags & hexapod_vehicle::data_link::STATUS_NO_ATTITUDE_SENSOR == 0;
+        let up = crate::context::up_in_body(measured.roll_rad, measured.pitch_rad);
         rough_ground::underfoot(
             feet,
-            &crate::context::up_in_body(measured.roll_rad, measured.pitch_rad),
+            measures_attitude.then_some(&up),
             step_height_m,
             cfg.gait.rough_slope_rad,
         )

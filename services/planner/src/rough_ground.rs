@@ -17,10 +17,10 @@
 //! no ground where it left it (it reaches below that by more than a step, or searches). Not in
 //! the seed, which walks at one set of rates.
 //!
-//! The slope needs a measured vertical. A vehicle without an attitude sensor (a servo bus reads
-//! pitch and roll 0) takes its body's own tilt to the stance for a slope: through the simulated
-//! bus the PhantomX stood 3.4 deg to a level floor and walked two ticks in five at this pace
-//! (docs/decisions.md, "The rough-ground pace").
+//! The slope needs a measured vertical. Without an attitude sensor (a servo bus, whose link says
+//! so in the status word) the body's own tilt to the stance would read as a slope: through the
+//! simulated bus the PhantomX stood 3.4 deg to a level floor and walked two ticks in five at this
+//! pace. There only the swings judge the ground (docs/decisions.md, "The rough-ground pace").
 
 use hexapod_vehicle::LEG_COUNT;
 use nalgebra::{UnitVector3, Vector3};
@@ -37,11 +37,12 @@ pub enum Rough {
     Uneven,
 }
 
-/// Whether `feet` stand on rough ground, the world's vertical being `up_in_body` and the step
-/// height `step_height_m`, for a vehicle whose ground is rough from `slope_from_rad`.
+/// Whether `feet` stand on rough ground, the world's vertical being `up_in_body` (`None`: not
+/// measured, the slope unknown) and the step height `step_height_m`, for a vehicle whose ground
+/// is rough from `slope_from_rad`.
 pub fn underfoot(
     feet: &[Foot; LEG_COUNT],
-    up_in_body: &UnitVector3<f64>,
+    up_in_body: Option<&UnitVector3<f64>>,
     step_height_m: f64,
     slope_from_rad: f64,
 ) -> Option<Rough> {
@@ -55,6 +56,7 @@ pub fn underfoot(
     if swing_met_something {
         return Some(Rough::Uneven);
     }
+    let up_in_body = up_in_body?;
     let plane = GroundPlane::of_stance(feet)?;
     let slope = plane.slope();
     let normal = UnitVector3::new_normalize(Vector3::new(-slope.x, -slope.y, 1.0));
@@ -78,7 +80,7 @@ mod tests {
     fn rough(v: &Vehicle, feet: &[Foot; LEG_COUNT], pitch_rad: f64) -> Option<Rough> {
         let gait = &v.config().gait;
         let up = crate::context::up_in_body(0.0, pitch_rad);
-        underfoot(feet, &up, gait.step_height_m, gait.rough_slope_rad)
+        underfoot(feet, Some(&up), gait.step_height_m, gait.rough_slope_rad)
     }
 
     /// Six feet at their reach centres on ground rising `slope_rad` forward, the body level.
@@ -112,6 +114,12 @@ mod tests {
         assert_eq!(rough(&v, &feet, -pitch), None);
         // The same stance read as level by the body is a slope of `pitch` in the world.
         assert!(matches!(rough(&v, &feet, 0.0), Some(Rough::Slope(_))));
+        // With nothing measuring the vertical, no slope is judged at all.
+        let gait = &v.config().gait;
+        assert_eq!(
+            underfoot(&feet, None, gait.step_height_m, gait.rough_slope_rad),
+            None
+        );
     }
 
     #[test]

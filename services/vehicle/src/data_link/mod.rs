@@ -37,6 +37,9 @@ pub const STATUS_TIPPED_OVER: u16 = 1 << 0;
 pub const STATUS_WATCHDOG_TRIPPED: u16 = 1 << 1;
 /// Status-word 0 bit: at least one joint is against a hard stop.
 pub const STATUS_JOINT_AT_LIMIT: u16 = 1 << 2;
+/// Status-word 0 bit: nothing measures the attitude (a servo bus): pitch and roll read 0, which
+/// is not level but unknown.
+pub const STATUS_NO_ATTITUDE_SENSOR: u16 = 1 << 3;
 
 /// The 72 feedback words, typed by the seed's allocation (L481-483): 18 joint positions,
 /// 18 joint rates, 18 foot-force components, 4 attitude channels, 14 status channels.
