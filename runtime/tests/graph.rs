@@ -225,9 +225,10 @@ const DYING_ENV: &str = "HEXAPOD_TEST_DYING_PREFIXES";
 const DEAD_NODES_PER_PREFIX: usize = 6;
 
 /// Two threads of one process, each cleaning the dead nodes of a run of its own (the launcher's
-/// tests make work folders at once), both succeed and leave nothing dead. iceoryx2 lets one thread of a process clean a dead node at a time and answers
-/// the other "another instance is cleaning up", which the cleanup took for a failure: the
-/// second run refused to start with its prefix "in use".
+/// tests make work folders at once), both succeed and leave nothing dead. iceoryx2 lets one
+/// thread of a process clean a dead node at a time and answers the other "another instance is
+/// cleaning up", which the cleanup took for a failure: the second run refused to start with its
+/// prefix "in use".
 #[test]
 fn two_threads_each_cleaning_a_dead_run_of_their_own_both_succeed() {
     if let Ok(prefixes) = std::env::var(DYING_ENV) {

@@ -27,14 +27,14 @@ pub(super) struct Ports<S: Service> {
 }
 
 /// How long a dead node's cleanup waits for another cleaner of it to finish. iceoryx2 lets one
-/// thread of a process clean at a time (two runs' work folders made side by side, the two graphs
-/// of a station) and answers the others "another instance is cleaning up"; only a cleaner that
-/// hangs or died mid-way takes longer.
+/// thread of a process clean at a time (two runs' work folders made at once in one process) and
+/// answers the others "another instance is cleaning up"; only a cleaner that hangs or died
+/// mid-way takes longer.
 const ANOTHER_CLEANER_WAIT: Duration = Duration::from_secs(10);
 
 /// Removes the stale resources of the dead nodes of variant `S`, waiting for another cleaner of
-/// the same node rather than failing on it, and counting a node it cleaned as cleaned (as
-/// iceoryx2's own blocking cleanup does). Returns (alive, cleaned).
+/// the same node rather than failing on it, and counting a node the other cleaner removed as
+/// cleaned (as iceoryx2's own blocking cleanup does). Returns (alive, cleaned).
 pub(super) fn remove_dead_nodes<S: Service>(config: &Config) -> Result<(usize, usize), GraphError> {
     let (mut alive, mut dead) = (0usize, Vec::new());
     Node::<S>::list(config, |state| {
