@@ -4,7 +4,7 @@
 //! other's), and the default gait how high the ground is under a foothold not yet reached.
 
 use hexapod_vehicle::LEG_COUNT;
-use nalgebra::{Matrix3, Point2, Point3, Vector2, Vector3};
+use nalgebra::{Matrix3, Point2, Point3, UnitVector3, Vector2, Vector3};
 
 use crate::foot::{Foot, FootPhase};
 
@@ -77,6 +77,12 @@ impl GroundPlane {
     /// Its rise per metre along body x and y: the uphill direction, as steep as it is long.
     pub fn slope(&self) -> Vector2<f64> {
         Vector2::new(self.abc.y, self.abc.z)
+    }
+
+    /// Its upward unit normal in the body frame.
+    pub fn normal(&self) -> UnitVector3<f64> {
+        let slope = self.slope();
+        UnitVector3::new_normalize(Vector3::new(-slope.x, -slope.y, 1.0))
     }
 
     /// How far below the body origin it is.

@@ -272,11 +272,15 @@ impl Planner {
 
     /// One tick: the measured feedback of this tick and the operator's command.
     pub fn step(&mut self, measured: &Measured, command: &Command, dt_s: f64) -> Plan {
-        let on_rough = self.on_rough_ground(measured, command);
-        let v = match (&self.rough, on_rough) {
-            (Some(rough), Some(_)) => rough,
-            _ => &self.vehicle,
+        // The operator's step height, within the vehicle's range (the same at either pace).
+        let step_height_m = {
+            let cfg = self.vehicle.config();
+            cfg.gait
+                .step_height_range(&cfg.geometry)
+                .clamp(command.step_height_m)
         };
+        let on_rough = self.on_rough_ground(measured, step_height_m);
+        let v = paced(&self.vehicle, self.rough.as_ref(), on_rough);
         let cfg = v.config();
         let actual: [Point3<f64>; LEG_COUNT] =
             core::array::from_fn(|i| v.legs()[i].forward(&measured.joint_position[i]));
@@ -306,10 +310,7 @@ impl Planner {
             pitch_rad: measured.pitch_rad,
             roll_rad: measured.roll_rad,
             dt_s,
-            step_height_m: cfg
-                .gait
-                .step_height_range(&cfg.geometry)
-                .clamp(command.step_height_m),
+            step_height_m,
         };
         // Radii are tracked every tick, so the first Dual Tripod tick compares against the last
         // tick's radius whatever the previous mode was (AX 5.11).
@@ -392,10 +393,7 @@ impl Planner {
         self.state.feet = Some(feet);
         self.state.tick += 1;
 
-        let v = match (&self.rough, on_rough) {
-            (Some(rough), Some(_)) => rough,
-            _ => &self.vehicle,
-        };
+        let v = paced(&self.vehicle, self.rough.as_ref(), on_rough);
         let cfg = v.config();
         let stability = stability_of(&feet, measured, cfg.thresholds.static_margin_m);
         Plan {
@@ -445,12 +443,11 @@ impl Planner {
             speed_factor: if mode == Mode::DualTripod {
                 // On rough ground the full stick itself is slower: the stick is held back by
                 // that as well.
-                let pace = match (&self.rough, on_rough) {
-                    (Some(rough), Some(_)) => {
-                        rough.config().joystick.tripod_linear_m_s
-                            / self.vehicle.config().joystick.tripod_linear_m_s
-                    }
-                    _ => 1.0,
+                let pace = if on_rough.is_some() {
+                    cfg.joystick.tripod_linear_m_s
+                        / self.vehicle.config().joystick.tripod_linear_m_s
+                } else {
+                    1.0
                 };
                 self.state.modes.dual.speed_factor * pace
             } else {
@@ -477,14 +474,9 @@ impl Planner {
     /// pace: last tick's stance at this tick's measured attitude ([`crate::rough_ground`]).
     /// Every mode then moves at that pace (a Tripod Initialize on an incline places its feet
     /// as slowly as the Dual Tripod's).
-    fn on_rough_ground(&self, measured: &Measured, command: &Command) -> Option<Rough> {
+    fn on_rough_ground(&self, measured: &Measured, step_height_m: f64) -> Option<Rough> {
         self.rough.as_ref()?;
         let feet = self.state.feet.as_ref()?;
-        let cfg = self.vehicle.config();
-        let step_height_m = cfg
-            .gait
-            .step_height_range(&cfg.geometry)
-            .clamp(command.step_height_m);
         let measures_attitude =
             measured.status_flags & hexapod_vehicle::data_link::STATUS_NO_ATTITUDE_SENSOR == 0;
         let up = crate::context::up_in_body(measured.roll_rad, measured.pitch_rad);
@@ -492,7 +484,7 @@ impl Planner {
             feet,
             measures_attitude.then_some(&up),
             step_height_m,
-            cfg.gait.rough_slope_rad,
+            self.vehicle.config().gait.rough_slope_rad,
         )
     }
 
@@ -502,6 +494,19 @@ impl Planner {
         o.x_m += (c * body.linear_m_s.x - s * body.linear_m_s.y) * dt_s;
         o.y_m += (s * body.linear_m_s.x + c * body.linear_m_s.y) * dt_s;
         o.yaw_rad += body.angular_rad_s.z * dt_s;
+    }
+}
+
+/// The vehicle at the pace of the ground: `rough`, its rough-ground pace, where
+/// [`Planner::on_rough_ground`] said so (it says so only for a vehicle with one).
+fn paced<'a>(
+    vehicle: &'a Vehicle,
+    rough: Option<&'a Vehicle>,
+    on_rough: Option<Rough>,
+) -> &'a Vehicle {
+    match (rough, on_rough) {
+        (Some(rough), Some(_)) => rough,
+        _ => vehicle,
     }
 }
 

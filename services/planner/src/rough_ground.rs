@@ -23,7 +23,7 @@
 //! pace. There only the swings judge the ground (docs/decisions.md, "The rough-ground pace").
 
 use hexapod_vehicle::LEG_COUNT;
-use nalgebra::{UnitVector3, Vector3};
+use nalgebra::UnitVector3;
 
 use crate::foot::{Foot, FootPhase};
 use crate::ground_plane::GroundPlane;
@@ -57,10 +57,7 @@ pub fn underfoot(
         return Some(Rough::Uneven);
     }
     let up_in_body = up_in_body?;
-    let plane = GroundPlane::of_stance(feet)?;
-    let slope = plane.slope();
-    let normal = UnitVector3::new_normalize(Vector3::new(-slope.x, -slope.y, 1.0));
-    let slope_rad = normal.angle(up_in_body);
+    let slope_rad = GroundPlane::of_stance(feet)?.normal().angle(up_in_body);
     (slope_rad >= slope_from_rad).then_some(Rough::Slope(slope_rad))
 }
 

@@ -62,10 +62,9 @@ pub fn target_up_body(feet: &[Foot; LEG_COUNT], ctx: &Context) -> UnitVector3<f6
     let Some(plane) = GroundPlane::of_stance(feet) else {
         return up;
     };
-    let slope = plane.slope();
-    let normal = UnitVector3::new_normalize(Vector3::new(-slope.x, -slope.y, 1.0));
+    let normal = plane.normal();
     let apart_rad = normal.angle(&up);
-    let steepest = steepest_relative_slope_rad(ctx.vehicle, &slope, ctx.step_height_m);
+    let steepest = steepest_relative_slope_rad(ctx.vehicle, &plane.slope(), ctx.step_height_m);
     if apart_rad <= steepest {
         return up;
     }
